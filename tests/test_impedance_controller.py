@@ -3,6 +3,8 @@
 import unittest
 
 import numpy as np
+import scipy.linalg
+from scipy.optimize import least_squares
 
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
@@ -15,10 +17,11 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from edmps_drake.math import quaternion as quat
-from edmps_drake.pickup.waypoints import PoseSegment
+from edmps_drake.systems.pose_segment import PoseSegment
 from edmps_drake.systems.impedance_controller import (
     CartesianImpedanceController,
     rotation_error,
+    stiffness_matrix,
 )
 from edmps_drake.systems.panda import (
     ARM_TORQUE_LIMITS,
@@ -194,7 +197,6 @@ class TestCartesianImpedanceController(unittest.TestCase):
             "desired_spatial_velocity": 6,
             "desired_spatial_acceleration": 6,
             "stiffness": 6,
-            "damping": 6,
         }
         names = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
         self.assertEqual(
@@ -205,7 +207,6 @@ class TestCartesianImpedanceController(unittest.TestCase):
                 "desired_spatial_velocity",
                 "desired_spatial_acceleration",
                 "stiffness",
-                "damping",
             ],
         )
         for name, size in expected_inputs.items():
@@ -305,7 +306,8 @@ class TestCartesianImpedanceController(unittest.TestCase):
         plant, panda = MakePandaControllerPlant()
         cases = {
             "stiffness": [100.0] * 5,
-            "damping": [1.0] * 5 + [np.nan],
+            "damping_ratio": 0.0,
+            "stiffness_frame": [0.0, 0.0, 0.0, 0.0],
             "nominal_q": HOME_Q[:6],
             "torque_limits": -ARM_TORQUE_LIMITS,
             "nullspace_stiffness": -1.0,
@@ -327,7 +329,6 @@ class TestCartesianImpedanceController(unittest.TestCase):
         system = _build(
             factory,
             stiffness=[500.0] * 3 + [20000.0] * 3,
-            damping=[5.0] * 3 + [50.0] * 3,
         )
         recorder = _simulate(*system, desired=lambda t: RigidTransform(), duration=0.3)
         torques = np.abs(np.array(recorder.torques))
@@ -336,5 +337,133 @@ class TestCartesianImpedanceController(unittest.TestCase):
         self.assertTrue(np.any(np.isclose(torques, ARM_TORQUE_LIMITS).any(axis=0)))
 
 
+def _homogeneous_response(t, omega, zeta):
+    """e(t)/e(0) of ë + 2ζω ė + ω² e = 0 from rest."""
+    if abs(zeta - 1.0) < 1e-6:
+        return (1.0 + omega * t) * np.exp(-omega * t)
+    root = omega * np.sqrt(complex(zeta**2 - 1.0))
+    r1, r2 = -zeta * omega + root, -zeta * omega - root
+    return np.real((r2 * np.exp(r1 * t) - r1 * np.exp(r2 * t)) / (r2 - r1))
+
+
+def _fit_second_order(t, y):
+    """(ω, ζ) of the second-order step response that fits y(t) (normalized, y(0) = 1) best."""
+    fit = least_squares(lambda p: _homogeneous_response(t, p[0], p[1]) - y, x0=[20.0, 0.7],
+                        bounds=([0.5, 0.05], [2000.0, 10.0]))
+    return fit.x
+
+
+class TestCriticalDamping(unittest.TestCase):
+    """Step responses of the closed loop around the home pose: every task-space mode critically damped.
+
+    The modes are the generalized eigenvectors of (K, Λ(q_home)); a step of the
+    desired pose along each one is projected back onto it and fitted with a
+    second-order response. With the damping of the old controller (a diagonal
+    D for an assumed 2 kg / 0.1 kg·m²) the ratios were 0.40-0.68 in translation
+    and 0.44-3.8 in rotation.
+    """
+
+    STEP_TIME = 2e-3          # the pick-up's plant step
+    DURATION = 0.5
+
+    @classmethod
+    def setUpClass(cls):
+        cls.stiffness = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=cls.STEP_TIME, discrete_contact_approximation="sap"), builder)
+        panda = AddPanda(plant, scene_graph)
+        plant.Finalize()
+        control_plant, control_panda = MakePandaControllerPlant()
+        controller = builder.AddSystem(CartesianImpedanceController(
+            control_plant, control_panda.arm, control_panda.grasp_frame, stiffness=cls.stiffness,
+            finger_positions={control_panda.hand: [0.04, 0.04]}))
+        cls.X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
+        zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
+        fingers = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
+        builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
+        builder.Connect(zero.get_output_port(), controller.GetInputPort("desired_spatial_velocity"))
+        builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))
+        builder.Connect(fingers.get_output_port(), plant.get_actuation_input_port(panda.hand))
+        cls.diagram = builder.Build()
+        cls.plant, cls.panda, cls.controller = plant, panda, controller
+        context = cls.diagram.CreateDefaultContext()
+        controller.GetInputPort("desired_pose").FixValue(controller.GetMyContextFromRoot(context), cls.X_home)
+        cls.Lambda = controller.task_space_inertia(controller.GetMyContextFromRoot(context))
+        omega_sq, cls.modes = scipy.linalg.eigh(stiffness_matrix(cls.stiffness, np.eye(3)), cls.Lambda)
+        cls.omega = np.sqrt(omega_sq)
+        cls.fits = [cls._step_response(mode) for mode in cls.modes.T]
+
+    @classmethod
+    def _step_response(cls, mode):
+        """Fitted (ω, ζ) of the modal coordinate after a step of the desired pose along ``mode``."""
+        # Small enough to stay linear: at most 3 mm and 1.5°.
+        scale = min(3e-3 / max(np.linalg.norm(mode[3:]), 1e-12), np.radians(1.5) / max(np.linalg.norm(mode[:3]), 1e-12))
+        step = scale * mode
+        X_d = RigidTransform(RotationMatrix(quat.to_rotation_matrix(quat.from_rotation_vector(step[:3])))
+                             @ cls.X_home.rotation(), cls.X_home.translation() + step[3:])
+        simulator = Simulator(cls.diagram)
+        context = simulator.get_mutable_context()
+        cls.controller.GetInputPort("desired_pose").FixValue(
+            cls.controller.GetMyMutableContextFromRoot(context), X_d)
+        plant_context = cls.plant.GetMyContextFromRoot(context)
+        projector = cls.modes.T @ cls.Lambda          # modal coordinates of an error: Φᵀ Λ e
+        times, coordinate = [], []
+
+        def record(root):
+            X = cls.panda.grasp_frame.CalcPoseInWorld(plant_context)
+            e = np.concatenate([rotation_error(X_d.rotation().matrix(), X.rotation().matrix()),
+                                X_d.translation() - X.translation()])
+            times.append(root.get_time())
+            coordinate.append(projector @ e)
+
+        simulator.set_monitor(lambda root: record(root) and None)
+        simulator.AdvanceTo(cls.DURATION)
+        coordinate = np.array(coordinate)
+        index = int(np.argmax(np.abs(projector @ step)))
+        y = coordinate[:, index] / coordinate[0, index]
+        return _fit_second_order(np.array(times) - times[0], y)
+
+    def test_every_mode_is_critically_damped(self):
+        for i, (omega, zeta) in enumerate(self.fits):
+            with self.subTest(mode=i, predicted_omega=self.omega[i]):
+                self.assertGreaterEqual(zeta, 0.8)
+                self.assertLessEqual(zeta, 1.2)
+
+    def test_the_modes_are_the_predicted_ones(self):
+        # The fit found the mode's own frequency: the response was of the mode that was stepped.
+        # (The 2 ms step stiffens the fastest, wrist modes: +24 % at 95 rad/s, +1 % at 1 ms.)
+        np.testing.assert_allclose([omega for omega, _ in self.fits], self.omega, rtol=0.3)
+
+    def test_inertia_is_the_panda_s_not_an_assumed_one(self):
+        # The case the damping must cover: translation and rotation inertias that differ per axis.
+        eigenvalues = np.linalg.eigvalsh(self.Lambda[3:, 3:])
+        self.assertGreater(eigenvalues.max() / eigenvalues.min(), 1.5)
+
+    def test_world_axis_steps_do_not_overshoot(self):
+        # A step along a world axis mixes modes; none of them rings, so neither does the axis
+        # (ζ = 0.8 would overshoot by 1.5 %).
+        for axis in range(6):
+            mode = np.zeros(6)
+            mode[axis] = 1.0
+            with self.subTest(axis=axis):
+                self.assertGreater(self._step_response(mode)[1], 0.8)
+
+
 if __name__ == "__main__":
     unittest.main()
+
+
+class TestStiffnessFrame(unittest.TestCase):
+    def test_rotational_gains_are_about_the_learned_frame_axes(self):
+        # A schedule learned from rotation vectors relative to q_ref is stiff about q_ref's axes,
+        # not the world's: an error about F's x axis meets k_rx, about F's z axis k_rz.
+        q_ref = quat.from_rotation_vector(np.array([0.3, -1.1, 0.5]))
+        R_WF = quat.to_rotation_matrix(q_ref)
+        k = np.array([10.0, 25.0, 50.0, 200.0, 600.0, 1000.0])
+        K = stiffness_matrix(k, R_WF)
+        for i in range(3):
+            np.testing.assert_allclose(K[:3, :3] @ R_WF[:, i], k[i] * R_WF[:, i], atol=1e-12)
+        # About the world axes the gains differ from the diagonal (the old, world-frame reading).
+        self.assertGreater(np.abs(np.diag(K[:3, :3]) - k[:3]).max(), 5.0)
+        np.testing.assert_allclose(K[3:, 3:], np.diag(k[3:]))

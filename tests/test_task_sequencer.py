@@ -11,7 +11,7 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.diagram import STAGE_DURATIONS, SETTLE, pickup_segments, pickup_timeline
 from edmps_drake.pickup.targets import PickupTarget
-from edmps_drake.pickup.waypoints import PoseSegment
+from edmps_drake.systems.pose_segment import PoseSegment
 from edmps_drake.systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
 from edmps_drake.systems.pickup_logger import PickupLogger
 from edmps_drake.systems.task_sequencer import STAGES, TaskSequencer

@@ -1,25 +1,24 @@
-"""Cartesian impedance control of the Panda's grasp frame."""
+"""Cartesian impedance control of the Panda's grasp frame, damped critically for the arm's task-space inertia."""
 
 from __future__ import annotations
 
 from typing import Optional, Sequence
 
 import numpy as np
+import scipy.linalg
 
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from edmps_drake._validation import as_float_array
+from edmps_drake.math import quaternion as quat
 from edmps_drake.systems.panda import ARM_TORQUE_LIMITS, HOME_Q
 
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
-#: Default diagonal damping [rot (N·m·s/rad); trans (N·s/m)], roughly
-#: critical for the Panda's operational-space inertia near the home pose.
-DEFAULT_DAMPING = np.array([3.0, 3.0, 3.0, 120.0, 120.0, 120.0])
 
 
 def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -54,6 +53,52 @@ def as_gains(name: str, value, size: int) -> np.ndarray:
     return v
 
 
+def stiffness_matrix(stiffness: np.ndarray, R_WF: np.ndarray) -> np.ndarray:
+    """The 6x6 task-space stiffness K of a diagonal ``stiffness`` (6,) [k_rot (N·m/rad); k_trans (N/m)].
+
+    The rotational diagonal is about the axes of frame F (``R_WF`` (3, 3), e.g. the
+    skill's reference orientation, in which the GMR covariance it comes from was
+    expressed): K_rot = R_WF diag(k_rot) R_WFᵀ in world. The translational
+    diagonal is along the world axes.
+    """
+    K = np.zeros((6, 6))
+    K[:3, :3] = (R_WF * stiffness[:3]) @ R_WF.T
+    K[3:, 3:] = np.diag(stiffness[3:])
+    return K
+
+
+def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 1.0) -> np.ndarray:
+    """Damping D (6, 6) that gives every mode of Λ ë + D ė + K e = 0 the damping ratio ``ratio``.
+
+    Double diagonalization: the generalized eigenvectors Φ of K φ = ω² Λ φ
+    (ΦᵀΛΦ = I) decouple the modes, and D = ΛΦ diag(2 ζ ω) ΦᵀΛ gives each the
+    modal damping 2ζω. Unlike D = Λ^½K^½ + K^½Λ^½ this is exact when Λ and K do
+    not commute (the Panda's Λ is far from diagonal in world axes).
+    """
+    omega_sq, modes = scipy.linalg.eigh(stiffness, inertia)
+    omega = np.sqrt(np.maximum(omega_sq, 0.0))
+    A = inertia @ modes
+    return (A * (2.0 * ratio * omega)) @ A.T
+
+
+class _ArmModel:
+    """The controller's scratch model of the arm: a plant context and what it yields for one state.
+
+    It is the value of a cache entry, so every Context of the controller owns
+    its own plant context (two simulations of one diagram cannot interfere)
+    and it is recomputed only when ``robot_state`` changes.
+    """
+
+    def __init__(self, plant_context):
+        self.plant_context = plant_context
+        self.X_WG = RigidTransform()
+        self.J = np.zeros((6, 7))
+        self.Lambda = np.eye(6)
+        self.J_bar = np.zeros((7, 6))
+        self.Jdot_v = np.zeros(6)
+        self.bias = np.zeros(7)
+
+
 class CartesianImpedanceController(LeafSystem):
     """Torque-level Cartesian impedance controller for the Panda arm.
 
@@ -66,7 +111,6 @@ class CartesianImpedanceController(LeafSystem):
         - desired_spatial_velocity
         - desired_spatial_acceleration (optional)
         - stiffness (optional)
-        - damping (optional)
         output_ports:
         - arm_torque
 
@@ -80,28 +124,36 @@ class CartesianImpedanceController(LeafSystem):
       angular first, of the controlled frame's origin, expressed in world.
     - ``desired_spatial_acceleration`` (6): [α (rad/s²); a (m/s²)], same
       convention. Optional: zero if unconnected.
-    - ``stiffness`` (6): diagonal K = [k_rx, k_ry, k_rz (N·m/rad);
-      k_x, k_y, k_z (N/m)] about/along the world axes.  Optional: the
-      constructor's value if unconnected.
-    - ``damping`` (6): diagonal D = [d_rx, d_ry, d_rz (N·m·s/rad);
-      d_x, d_y, d_z (N·s/m)].  Optional as ``stiffness``.
+    - ``stiffness`` (6): diagonal [k_r1, k_r2, k_r3 (N·m/rad); k_x, k_y, k_z
+      (N/m)]; the rotational gains are about the axes of ``stiffness_frame``,
+      the translational ones along world x, y, z. Optional: the constructor's
+      value if unconnected.
     - ``arm_torque`` (7): joint torques [N·m], saturated to ±torque_limits.
       Connect to ``plant.get_actuation_input_port(panda.arm)``.
 
     Control law, with J the 6x7 world-frame spatial-velocity Jacobian of the
-    controlled frame, M the arm mass matrix, Λ = (J M⁻¹ Jᵀ)⁻¹::
+    controlled frame, M the arm mass matrix, Λ = (J M⁻¹ Jᵀ)⁻¹ the task-space
+    inertia at the current q::
 
         e   = [log(R_d Rᵀ); p_d - p]             pose error
         ė   = V_d - J v                          twist error
+        K   = blockdiag(R_F diag(k_rot) R_Fᵀ, diag(k_trans))
+        D   = ΛΦ diag(2 ζ ω) ΦᵀΛ,  K Φ = Λ Φ diag(ω²), ΦᵀΛΦ = I
         F   = K e + D ė + Λ (A_d - J̇ v)           task wrench, [torque; force]
-        τ   = Jᵀ F + N (K_n (q_n - q) - D_n v) + C(q, v) v - τ_g(q)
+        τ   = Jᵀ F + N (K_n (q_n - q) - D_n v) + C(q, v) v - τ_g(q) + B v
         N   = I - Jᵀ J̄ᵀ,  J̄ = M⁻¹ Jᵀ Λ           dynamically consistent
+
+    (B: the model's viscous joint damping, compensated like gravity.)
+    With the model exact, the closed loop is Λ ë + D ė + K e = 0: D, recomputed
+    at every step from the current Λ(q), damps every mode with the ratio ζ
+    (``damping_ratio``, 1 = critical) whatever the stiffness and the arm's pose.
 
     The model used (mass matrix, bias, gravity) is the controller's own copy
     of the Panda: pass a plant that contains the Panda as added by
     :func:`edmps_drake.systems.panda.AddPanda` (it may be the simulation
     plant itself, or a robot-only plant; only the arm's and hand's joints are
-    read, the fingers are held at ``finger_positions`` in the model).
+    read, the fingers are held at ``finger_positions`` in the model). Its
+    context lives in a cache entry of this system's Context, not on the system.
     The hand's payload (e.g. a grasped bottle) is not modelled: it causes a
     static sag of m g / k (2 mm for 0.4 kg at 2000 N/m).
     """
@@ -113,7 +165,8 @@ class CartesianImpedanceController(LeafSystem):
         frame: Frame,
         *,
         stiffness: Sequence[float] = DEFAULT_STIFFNESS,
-        damping: Sequence[float] = DEFAULT_DAMPING,
+        stiffness_frame: Optional[Sequence[float]] = None,
+        damping_ratio: float = 1.0,
         nullspace_stiffness: float = 10.0,
         nullspace_damping: float = 2.0,
         nominal_q: Sequence[float] = HOME_Q,
@@ -123,12 +176,15 @@ class CartesianImpedanceController(LeafSystem):
         """Constructs the controller.
 
         Args:
-            plant: a finalized plant containing the Panda (model only; the
-                controller creates and owns a context for it).
+            plant: a finalized plant containing the Panda (model only; every
+                Context of the controller gets its own context of it).
             arm: the arm model instance (7 joints).
             frame: the controlled frame, usually ``panda.grasp_frame``.
             stiffness: default 6-vector K (see class docs for ordering).
-            damping: default 6-vector D.
+            stiffness_frame: quaternion [w, x, y, z] of the frame F whose axes
+                the rotational stiffness is about (e.g. a skill's reference
+                orientation); None for the world axes.
+            damping_ratio: ζ of every task-space mode, > 0 (1 = critical).
             nullspace_stiffness: K_n [N·m/rad] of the posture term.
             nullspace_damping: D_n [N·m·s/rad] of the posture term.
             nominal_q: posture q_n (7) [rad] the null space is pulled to.
@@ -142,9 +198,7 @@ class CartesianImpedanceController(LeafSystem):
         self._plant = plant
         self._arm = arm
         self._frame = frame
-        self._plant_context = plant.CreateDefaultContext()
-        for model, q in (finger_positions or {}).items():
-            plant.SetPositions(self._plant_context, model, np.asarray(q, float))
+        self._finger_positions = {model: np.asarray(q, float) for model, q in (finger_positions or {}).items()}
         self._world = plant.world_frame()
         # Column indices of the arm in the plant's full v vector. The
         # Jacobian / mass matrix are computed for all of v and sliced.
@@ -159,13 +213,26 @@ class CartesianImpedanceController(LeafSystem):
         # Checked here: a wrong length would only fail (or broadcast) in the first torque
         # evaluation, and a negative limit makes np.clip output a constant torque.
         self._K_default = as_gains("stiffness", stiffness, 6)
-        self._D_default = as_gains("damping", damping, 6)
+        if stiffness_frame is None:
+            self._R_WF = np.eye(3)
+        else:
+            q_F = as_float_array("stiffness_frame", stiffness_frame, (4,), ndim=1)
+            if not np.linalg.norm(q_F) > 0.5:
+                raise ValueError(f"stiffness_frame must be a unit quaternion [w, x, y, z]; got {q_F}")
+            self._R_WF = quat.to_rotation_matrix(q_F / np.linalg.norm(q_F))
+        self._zeta = float(as_gains("damping_ratio", [damping_ratio], 1)[0])
+        if self._zeta <= 0.0:
+            raise ValueError(f"damping_ratio must be positive (1 = critical); got {damping_ratio}")
         self._kn = float(as_gains("nullspace_stiffness", [nullspace_stiffness], 1)[0])
         self._dn = float(as_gains("nullspace_damping", [nullspace_damping], 1)[0])
         self._q_nominal = as_float_array("nominal_q", nominal_q, (7,), ndim=1).copy()
         self._tau_max = as_float_array("torque_limits", torque_limits, (7,), ndim=1).copy()
         if np.any(self._tau_max <= 0.0):
             raise ValueError(f"torque_limits must be positive |τ| bounds [N·m]; got {self._tau_max}")
+        # The joints' viscous friction is part of the model: compensated like gravity, so the
+        # task-space damping is the one the controller chose (it adds up to ζ ≈ 0.3 at the wrist).
+        self._joint_damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices(arm)
+                                        if plant.get_joint(j).num_velocities() == 1])
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
         self._eye7 = np.eye(7)
@@ -177,8 +244,17 @@ class CartesianImpedanceController(LeafSystem):
         self._velocity_port = self.DeclareVectorInputPort("desired_spatial_velocity", 6)
         self._acceleration_port = self.DeclareVectorInputPort("desired_spatial_acceleration", 6)
         self._stiffness_port = self.DeclareVectorInputPort("stiffness", 6)
-        self._damping_port = self.DeclareVectorInputPort("damping", 6)
+        self._model = self.DeclareCacheEntry(
+            "arm model at robot_state",
+            ValueProducer(allocate=self._allocate_model, calc=self._calc_model),
+            {self._state_port.ticket()},
+        )
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
+
+    @property
+    def stiffness_frame(self) -> RotationMatrix:
+        """R_WF: the frame whose axes the rotational stiffness is about."""
+        return RotationMatrix(self._R_WF)
 
     def get_robot_state_input_port(self):
         return self._state_port
@@ -195,13 +271,44 @@ class CartesianImpedanceController(LeafSystem):
     def get_stiffness_input_port(self):
         return self._stiffness_port
 
-    def get_damping_input_port(self):
-        return self._damping_port
-
     def get_arm_torque_output_port(self):
         return self.get_output_port(0)
 
+    def _allocate_model(self) -> AbstractValue:
+        plant_context = self._plant.CreateDefaultContext()
+        for model, q in self._finger_positions.items():
+            self._plant.SetPositions(plant_context, model, q)
+        return AbstractValue.Make(_ArmModel(plant_context))
+
+    def _calc_model(self, context, value) -> None:
+        model = value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        plant, pc, idx = self._plant, model.plant_context, self._v_idx
+        plant.SetPositions(pc, self._arm, x[:7])
+        plant.SetVelocities(pc, self._arm, x[7:])
+        model.X_WG = self._frame.CalcPoseInWorld(pc)
+        J = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+        )[:, idx]
+        M = plant.CalcMassMatrix(pc)[idx][:, idx]
+        # Operational-space inertia; M is SPD (7x7) and J M⁻¹ Jᵀ is well
+        # conditioned away from singularities (the workspace keeps the arm there).
+        Minv = np.linalg.inv(M)
+        model.J = J
+        model.Lambda = np.linalg.inv(J @ Minv @ J.T)
+        model.J_bar = Minv @ J.T @ model.Lambda  # 7x6 dynamically consistent inverse
+        model.Jdot_v = plant.CalcBiasSpatialAcceleration(
+            pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+        ).get_coeffs()
+        model.bias = (plant.CalcBiasTerm(pc)[idx] - plant.CalcGravityGeneralizedForces(pc)[idx]
+                      + self._joint_damping * x[7:])
+
+    def task_space_inertia(self, context) -> np.ndarray:
+        """Λ(q) (6, 6) at the context's ``robot_state``, [rotation; translation] blocks."""
+        return self._model.Eval(context).Lambda.copy()
+
     def _calc_torque(self, context, output: BasicVector) -> None:
+        model = self._model.Eval(context)
         x = self._state_port.Eval(context)
         q, v = x[:7], x[7:]
         X_WGd = self._pose_port.Eval(context)
@@ -211,43 +318,22 @@ class CartesianImpedanceController(LeafSystem):
             if self._acceleration_port.HasValue(context)
             else self._zero6
         )
-        K = (
+        k = (
             self._stiffness_port.Eval(context)
             if self._stiffness_port.HasValue(context)
             else self._K_default
         )
-        D = self._damping_port.Eval(context) if self._damping_port.HasValue(context) else self._D_default
-
-        plant, pc, idx = self._plant, self._plant_context, self._v_idx
-        plant.SetPositions(pc, self._arm, q)
-        plant.SetVelocities(pc, self._arm, v)
-
-        X_WG = self._frame.CalcPoseInWorld(pc)
-        J = plant.CalcJacobianSpatialVelocity(
-            pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
-        )[:, idx]
-        M = plant.CalcMassMatrix(pc)[idx][:, idx]
-        Cv = plant.CalcBiasTerm(pc)[idx]
-        tau_g = plant.CalcGravityGeneralizedForces(pc)[idx]
-        Jdot_v = plant.CalcBiasSpatialAcceleration(
-            pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
-        ).get_coeffs()
+        K = stiffness_matrix(k, self._R_WF)
+        D = critical_damping(model.Lambda, K, self._zeta)
 
         e = np.empty(6)
-        e[:3] = rotation_error(X_WGd.rotation().matrix(), X_WG.rotation().matrix())
-        e[3:] = X_WGd.translation() - X_WG.translation()
-        e_dot = V_d - J @ v
+        e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())
+        e[3:] = X_WGd.translation() - model.X_WG.translation()
+        e_dot = V_d - model.J @ v
+        F = K @ e + D @ e_dot + model.Lambda @ (A_d - model.Jdot_v)
 
-        # Operational-space inertia; M is SPD (7x7) so a Cholesky-free solve
-        # is accurate enough, and J M⁻¹ Jᵀ is well conditioned away from
-        # singularities (the workspace keeps the arm there).
-        Minv = np.linalg.inv(M)
-        Lambda = np.linalg.inv(J @ Minv @ J.T)
-        F = K * e + D * e_dot + Lambda @ (A_d - Jdot_v)
-
-        J_bar = Minv @ J.T @ Lambda  # 7x6 dynamically consistent inverse
-        N = self._eye7 - J.T @ J_bar.T
+        N = self._eye7 - model.J.T @ model.J_bar.T
         tau_null = N @ (self._kn * (self._q_nominal - q) - self._dn * v)
 
-        tau = J.T @ F + tau_null + Cv - tau_g
+        tau = model.J.T @ F + tau_null + model.bias
         output.SetFromVector(np.clip(tau, -self._tau_max, self._tau_max))
