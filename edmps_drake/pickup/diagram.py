@@ -1,143 +1,174 @@
-"""The pick-up diagram: Panda and bottles in a MultibodyPlant, the learned reach, the controllers."""
+"""The pick-up diagram: one closed loop for all bottles — plant, the EDMP driven by its canonical system,
+live goals from the bottles' measured poses, the sequencer, the controllers, telemetry and Meshcat."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional, Sequence
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
 
 from ..learning import LearnedSkill
-from ..systems.edmp_source import EdmpTrajectorySource, add_edmp_trajectory_source
+from ..systems.canonical_system import DEFAULT_ERROR_GAIN
+from ..systems.edmp_source import EdmpSystems, add_edmp_systems
+from ..systems.frame_pose import FramePoseSensor
 from ..systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from ..systems.pickup_logger import PickupLogger
+from ..systems.grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
+from ..systems.perturbation import BodyPush
+from ..systems.pickup_telemetry import PickupTelemetry, add_telemetry_log
 from ..systems.scene import AddPandaControllers, AddPandaPickupPlant
 from ..systems.stiffness_scheduler import StiffnessScheduler
-from ..systems.task_sequencer import STAGES, PickupTimeline, TaskSequencer
-from .targets import LIFT_HEIGHT, PickupTarget
-from .waypoints import PoseSegment
+from ..systems.task_sequencer import STAGE_DURATIONS, TaskSequencer
+from .targets import APPROACH_HEIGHT, LIFT_HEIGHT, PickupTarget
 
-#: Durations (s) of the stages after the reach; the reach lasts τ plus ``SETTLE``.
-STAGE_DURATIONS = {"approach": 1.0, "close": 0.6, "lift": 1.0, "hold": 1.0, "place": 1.0,
-                   "release": 0.5, "retreat": 0.8}
+#: The reach hands over this long (s) after τ: the EDMP has converged on the pre-grasp pose.
 SETTLE = 0.3
-# LIFT_HEIGHT (imported above) lives in targets.py, whose checker tests the lifted pose.
 #: The bottle is set down this far above where it was grasped, so it lands gently.
 PLACE_CLEARANCE = 0.003
+#: Period (s) of the telemetry log (100 Hz).
+LOG_PERIOD = 0.01
+#: Period (s) of the movement systems (canonical, transformation, goal filter, sequencer): 100 Hz;
+#: the controller runs at every plant step on their outputs, taken to its time by a Taylor expansion.
+MOVEMENT_PERIOD = 0.01
+#: How long a push lasts (s).
+PUSH_DURATION = 0.2
+#: Direction of a push: horizontal, world +y (across a reach that runs mostly along x).
+PUSH_DIRECTION = np.array([0.0, 1.0, 0.0])
+#: The stiffness modes of ``build_pickup_diagram``.
+STIFFNESS_MODES = ("variable", "constant")
 
 
 @dataclass
-class PickupEpisode:
-    """One pick-up: the diagram and the handles a run needs."""
+class PickupDiagram:
+    """The diagram of a continuous pick-up and the handles a run needs."""
 
     diagram: Diagram
     plant: object
     scene: object
     panda: object
-    source: EdmpTrajectorySource
+    edmp: EdmpSystems
+    scheduler: StiffnessScheduler
     sequencer: TaskSequencer
-    logger: PickupLogger
-    timeline: PickupTimeline
-    target: PickupTarget
-    target_bottle: object
-    visualizer: MeshcatVisualizer | None
+    goal: GraspGoal
+    telemetry: PickupTelemetry
+    log: VectorLogSink
+    targets: list
+    order: list
+    reach_duration: float
+    reach_end_phase: float
+    time_step: float
+    stiffness_mode: str
+    constant_stiffness: Optional[np.ndarray]
+    push: Optional[BodyPush]
+    visualizer: Optional[MeshcatVisualizer]
 
 
-def pickup_timeline(t0: float, reach_duration: float) -> PickupTimeline:
-    """Stage start times of a pick-up starting at ``t0`` (s)."""
-    starts = [t0, t0 + reach_duration + SETTLE]
-    for stage in STAGES[1:-1]:
-        starts.append(starts[-1] + STAGE_DURATIONS[stage])
-    return PickupTimeline(tuple(starts), starts[-1] + STAGE_DURATIONS[STAGES[-1]])
+def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
+    """The fixed gains of ``--stiffness constant``: the schedule's mean over its phases, per axis
+    ([k_rot (N·m/rad); k_trans (N/m)]) — the same average stiffness, without the modulation."""
+    return np.asarray(skill.stiffness.stiffness, dtype=float).mean(axis=0)
 
 
-def pickup_segments(timeline: PickupTimeline, target: PickupTarget,
-                    reach_end: tuple[np.ndarray, np.ndarray]) -> dict[str, PoseSegment]:
-    """The straight segments after the reach: approach, close, lift, hold, place, release, retreat.
-
-    The approach starts at ``reach_end``, the commanded pose when the reach
-    hands over, so the reference is continuous (the learned reach may still be
-    settling on the pre-grasp pose by a few mm).
-    """
-    pre_p, q = target.pre_grasp_pose
-    grasp_p, _ = target.grasp_pose
-    lifted = grasp_p + np.array([0.0, 0.0, LIFT_HEIGHT])
-    placed = grasp_p + np.array([0.0, 0.0, PLACE_CLEARANCE])
-    end_p, end_q = reach_end
-    moves = {"approach": (end_p, end_q, grasp_p, GRIPPER_OPEN), "close": (grasp_p, q, grasp_p, GRIPPER_CLOSED),
-             "lift": (grasp_p, q, lifted, GRIPPER_CLOSED), "hold": (lifted, q, lifted, GRIPPER_CLOSED),
-             "place": (lifted, q, placed, GRIPPER_CLOSED), "release": (placed, q, placed, GRIPPER_OPEN),
-             "retreat": (placed, q, pre_p, GRIPPER_OPEN)}
-    segments = {stage: PoseSegment(timeline.start_of(stage), timeline.end_of(stage) - timeline.start_of(stage),
-                                   p0, q0, p1, q, width)
-                for stage, (p0, q0, p1, width) in moves.items()}
-    return segments
-
-
-def build_pickup_diagram(skill: LearnedSkill, target: PickupTarget, start_pose, placements,
-                         reach_duration: float = 2.0, time_offset: float = 0.0, time_step: float = 2e-3,
-                         meshcat: Meshcat | None = None, clear_meshcat: bool = True,
-                         target_index: int = 0, drake_models_path=None) -> PickupEpisode:
-    """Assembles plant, scene graph, the EDMP systems, the scheduler, the controllers and Meshcat.
+def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *, order: Sequence[int] = None,
+                         reach_duration: float = 2.0, time_step: float = 2e-3, stiffness: str = "variable",
+                         error_gain: float = DEFAULT_ERROR_GAIN,
+                         goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
+                         push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
+                         drake_models_path=None) -> PickupDiagram:
+    """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
-        skill: the learned skill (its EDMP drives the reach, its schedule the stiffness).
-        target: the bottle to pick up; ``placements`` lists every bottle, blue first.
-        start_pose: the robot's grasp-frame pose when the reach starts ``(p, q)``.
-        reach_duration: τ of the reach, s.
-        time_offset: simulation time at which this pick-up starts (several pick-ups
-            can share one Meshcat recording on a continuous timeline).
-        time_step: discrete plant period, s (also the EDMP systems' period).
-        meshcat: record into this Meshcat when given; ``clear_meshcat`` deletes what
-            an earlier episode drew there.
-        target_index: index of the target bottle in ``placements``.
-        drake_models_path: a local ``drake_models`` checkout for Drake's own Panda
-            (see :func:`edmps_drake.systems.panda.AddPanda`); None uses the bundled one.
+        skill: the learned skill (its EDMP drives every reach, its schedule the stiffness).
+        targets: every bottle of the scene (blue first), as placed.
+        order: which of them are picked up, in this order.
+        reach_duration: τ of each reach, s.
+        time_step: discrete plant period, s (the controllers run at it; the movement systems at
+            :data:`MOVEMENT_PERIOD`, a multiple of it).
+        stiffness: ``"variable"`` (the learned schedule over the phase) or ``"constant"``
+            (:func:`constant_stiffness_of`).
+        error_gain: α_e of phase stopping (1/m²); 0 for the open-loop phase.
+        goal_time_constant: of the low-pass filter on the measured goal, s.
+        push: ``(force N, time s)``: push the hand with ``force`` along :data:`PUSH_DIRECTION`
+            for :data:`PUSH_DURATION` from ``time``; None for no push.
+        meshcat: record into this Meshcat when given.
+        drake_models_path: a local ``drake_models`` checkout for Drake's own Panda; None for the bundled one.
     """
+    if stiffness not in STIFFNESS_MODES:
+        raise ValueError(f"stiffness must be one of {STIFFNESS_MODES}; got {stiffness!r}")
+    order = list(range(len(targets))) if order is None else [int(i) for i in order]
     builder = DiagramBuilder()
-    plant, scene_graph, panda, scene = AddPandaPickupPlant(builder, time_step=time_step,
-                                                           bottle_placements=list(placements),
-                                                           drake_models_path=drake_models_path)
-    controller, gripper = AddPandaControllers(builder, plant, panda, drake_models_path=drake_models_path)
-    source = add_edmp_trajectory_source(builder, skill.edmp, goal_pose=target.pre_grasp_pose,
-                                        start_pose=start_pose, duration=reach_duration, dt=time_step,
-                                        start_time=time_offset, name="reach")
-    scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(skill.stiffness))
-    timeline = pickup_timeline(time_offset, reach_duration)
-    # The numpy core gives the same samples as the diagram's EDMP systems: where the reach hands over.
-    reach = skill.generalize(target.pre_grasp_pose, start_pose, duration=reach_duration, dt=time_step,
-                             settle_time=SETTLE)
-    sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
-        timeline, pickup_segments(timeline, target, reach.goal_pose), open_width=GRIPPER_OPEN))
+    plant, scene_graph, panda, scene = AddPandaPickupPlant(
+        builder, time_step=time_step, bottle_placements=[t.placement for t in targets],
+        drake_models_path=drake_models_path)
+    constant = constant_stiffness_of(skill) if stiffness == "constant" else None
+    controller, gripper = AddPandaControllers(
+        builder, plant, panda, drake_models_path=drake_models_path,
+        controller_kwargs={"stiffness_frame": skill.reference_quaternion})
     connect = builder.Connect
-    connect(source.get_phase_output_port(), scheduler.GetInputPort("phase"))
-    connect(source.get_desired_pose_output_port(), sequencer.GetInputPort("reach_pose"))
-    connect(source.get_desired_spatial_velocity_output_port(), sequencer.GetInputPort("reach_velocity"))
-    connect(source.get_desired_spatial_acceleration_output_port(), sequencer.GetInputPort("reach_acceleration"))
-    connect(scheduler.GetOutputPort("stiffness"), sequencer.GetInputPort("reach_stiffness"))
-    connect(scheduler.GetOutputPort("damping"), sequencer.GetInputPort("reach_damping"))
-    for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness",
-                 "damping"):
+
+    hand_body = panda.grasp_frame.body()
+    X_HG = panda.grasp_frame.GetFixedPoseInBodyFrame()
+    hand = builder.AddNamedSystem("hand_pose", FramePoseSensor(hand_body.index(), X_HG))
+    connect(plant.get_body_poses_output_port(), hand.GetInputPort("body_poses"))
+    bottles = [b.body.index() for b in scene.bottles]
+    goal = builder.AddNamedSystem("grasp_goal", GraspGoal(
+        bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
+    connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
+
+    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, reach_duration, error_gain=error_gain,
+                            name="reach")
+    connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
+    connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
+    connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
+    scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
+        skill.stiffness if constant is None else None,
+        **({} if constant is None else {"stiffness": constant})))
+    connect(edmp.get_phase_output_port(), scheduler.get_phase_input_port())
+
+    reach_end_phase = float(np.exp(-edmp.canonical.alpha_s * (reach_duration + SETTLE) / reach_duration))
+    sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
+        order, reach_end_phase, MOVEMENT_PERIOD, open_width=GRIPPER_OPEN, closed_width=GRIPPER_CLOSED,
+        approach_height=APPROACH_HEIGHT, lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE,
+        durations=STAGE_DURATIONS))
+    connect(edmp.get_desired_pose_output_port(), sequencer.GetInputPort("reach_pose"))
+    connect(edmp.get_desired_spatial_velocity_output_port(), sequencer.GetInputPort("reach_velocity"))
+    connect(edmp.get_desired_spatial_acceleration_output_port(), sequencer.GetInputPort("reach_acceleration"))
+    connect(scheduler.get_stiffness_output_port(), sequencer.GetInputPort("reach_stiffness"))
+    connect(edmp.get_phase_output_port(), sequencer.GetInputPort("phase"))
+    connect(goal.get_grasp_pose_output_port(), sequencer.GetInputPort("grasp_pose"))
+    connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
+    for port in edmp.movement_input_ports():
+        connect(sequencer.GetOutputPort("movement"), port)
+    connect(edmp.transformation.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
+    for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
     connect(sequencer.GetOutputPort("width_command"), gripper.GetInputPort("width_command"))
 
-    bottle = scene.bottles[target_index]
-    hand_body = panda.grasp_frame.body()
-    # The other bottles are logged too: a pick-up must not knock them over.
-    neighbours = [b.body.index() for i, b in enumerate(scene.bottles) if i != target_index]
-    logger = builder.AddNamedSystem("pickup_logger", PickupLogger(
-        hand_body.index(), panda.grasp_frame.GetFixedPoseInBodyFrame(), bottle.body.index(),
-        neighbour_body_indices=neighbours))
-    connect(plant.get_body_poses_output_port(), logger.GetInputPort("body_poses"))
-    connect(sequencer.GetOutputPort("desired_pose"), logger.GetInputPort("desired_pose"))
-    connect(sequencer.GetOutputPort("stage"), logger.GetInputPort("stage"))
+    telemetry = builder.AddNamedSystem("telemetry", PickupTelemetry(bottles))
+    connect(hand.get_pose_output_port(), telemetry.GetInputPort("hand_pose"))
+    connect(sequencer.GetOutputPort("desired_pose"), telemetry.GetInputPort("desired_pose"))
+    connect(edmp.get_phase_output_port(), telemetry.GetInputPort("phase"))
+    connect(sequencer.GetOutputPort("stiffness"), telemetry.GetInputPort("stiffness"))
+    connect(sequencer.GetOutputPort("target"), telemetry.GetInputPort("target"))
+    connect(sequencer.GetOutputPort("stage"), telemetry.GetInputPort("stage"))
+    connect(plant.get_body_poses_output_port(), telemetry.GetInputPort("body_poses"))
+    log = add_telemetry_log(builder, telemetry.GetOutputPort("signals"), LOG_PERIOD)
+
+    pusher = None
+    if push is not None:
+        force, start = push
+        pusher = builder.AddNamedSystem("push", BodyPush(hand_body.index(), X_HG.translation(),
+                                                         float(force) * PUSH_DIRECTION, start, PUSH_DURATION))
+        connect(pusher.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
 
     visualizer = None
     if meshcat is not None:
-        params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1.0 / 32.0,
-                                         delete_on_initialization_event=clear_meshcat)
+        params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1.0 / 32.0)
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     diagram = builder.Build()
-    diagram.set_name(f"pickup_{target.name}")
-    return PickupEpisode(diagram, plant, scene, panda, source, sequencer, logger, timeline, target, bottle,
-                         visualizer)
+    diagram.set_name("continuous_pickup")
+    return PickupDiagram(diagram, plant, scene, panda, edmp, scheduler, sequencer, goal, telemetry, log,
+                         list(targets), order, float(reach_duration), reach_end_phase, float(time_step),
+                         stiffness, constant, pusher, visualizer)

@@ -1,40 +1,70 @@
-"""The pick-up scenario: learn a reach, generalize it to four bottles, simulate, report."""
+"""The pick-up scenario: learn a reach, pick up every bottle in one continuous simulation, report."""
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Optional, Sequence
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.analysis import Simulator
+from threadpoolctl import threadpool_limits
 
+from .._npz import write_npz
 from ..learning import LearnedSkill, learn_from_demonstrations
 from ..learning.skill import as_pose_demonstrations
 from ..metrics import evaluate
 from ..mocap import align_to_robot_start, hand_cluster, synthetic_pickup_demonstrations
 from ..mocap.files import load_demonstration_file
+from ..systems.canonical_system import DEFAULT_ERROR_GAIN
 from ..systems.panda import MakePandaControllerPlant
-from ..systems.scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
-from .diagram import PickupEpisode, build_pickup_diagram
-from .targets import PickupTarget, ReachabilityChecker, plan_targets
+from ..systems.task_sequencer import STAGE_DURATIONS, STAGES
+from .assess import RECOVERED_WITHIN, Telemetry, assess_target, recovery
+from .diagram import PUSH_DIRECTION, PUSH_DURATION, SETTLE, PickupDiagram, build_pickup_diagram
+from .targets import PickupTarget, ReachabilityChecker, check_placement, plan_targets
 
-#: Success: the bottle's bottom at least this high above the table at the end of the hold ...
-SUCCESS_HEIGHT = 0.08
-#: ... and its cap centre this close to the grasp frame (still in the hand).
-IN_HAND_DISTANCE = 0.03
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
 SYNTHETIC_BLUE_XY = (0.55, 0.05)
 SYNTHETIC_HAND_YAW = 0.6
 #: Where the exported Meshcat page looks from and at (m): the table from the front right.
 CAMERA_POSITION = np.array([1.25, -0.95, 0.75])
 CAMERA_TARGET = np.array([0.45, 0.0, 0.15])
+#: The simulation advances in chunks of this many seconds (progress, perturbations, the stop check).
+CHUNK = 0.5
+
+
+@dataclass(frozen=True)
+class PickupOptions:
+    """How a continuous pick-up run is simulated (SI units).
+
+    Attributes:
+        reach_duration: τ of every reach, s.
+        time_step: plant period, s.
+        stiffness: ``"variable"`` (learned schedule) or ``"constant"`` (its mean, fixed).
+        error_gain: α_e of phase stopping, 1/m²; 0 for the open-loop phase.
+        push: ``(F, T)``: push the hand with F newtons along world +y for 0.2 s from T s.
+        move_target: ``(D, T)``: at T s relocate the current target bottle by D m in the table
+            plane, directly away from its nearest neighbour (a scripted relocation).
+        max_time: stop (and report what was done) after this much simulated time; None for
+            1.5 x the nominal run + 10 s.
+    """
+
+    reach_duration: float = 2.0
+    time_step: float = 2e-3
+    stiffness: str = "variable"
+    error_gain: float = DEFAULT_ERROR_GAIN
+    push: Optional[tuple[float, float]] = None
+    move_target: Optional[tuple[float, float]] = None
+    max_time: Optional[float] = None
 
 
 @dataclass
 class TargetResult:
-    """Outcome of one pick-up (SI units)."""
+    """Outcome of one bottle of a continuous run (SI units; NaN where the run never got there)."""
 
     name: str
     success: bool
@@ -44,14 +74,25 @@ class TargetResult:
     tracking_rms_position_m: float
     tracking_rms_orientation_rad: float
     tracking_max_position_m: float
-    #: Largest distance any other bottle moved from where it stood during the pick-up.
+    #: Largest distance any other bottle moved from where it stood during this pick-up.
     max_neighbour_displacement_m: float
     goal_position: list
     goal_quaternion: list
     bottle_placement: list
     indicators: dict
-    sim_time_s: float
-    wall_time_s: float
+    #: The reach was tracked within the bars, perturbation windows left out (part of success).
+    tracked: bool = False
+    completed: bool = False
+    tracking_rms_position_unperturbed_m: float = math.nan
+    tracking_rms_orientation_unperturbed_rad: float = math.nan
+    #: The measured hand pose the reach started from, and when.
+    reach_start_time_s: float = math.nan
+    reach_start_position: list = field(default_factory=list)
+    reach_start_quaternion: list = field(default_factory=list)
+    reach_duration_s: float = math.nan
+    #: Handover later than the open-loop phase would have: what phase stopping cost.
+    phase_delay_s: float = math.nan
+    span_s: list = field(default_factory=list)
 
 
 @dataclass
@@ -62,13 +103,25 @@ class PickupReport:
     sim_time_s: float
     wall_time_s: float
     targets: list = field(default_factory=list)
+    run: dict = field(default_factory=dict)
+    perturbations: dict = field(default_factory=dict)
 
     @property
     def all_succeeded(self) -> bool:
-        return all(t.success for t in self.targets)
+        return bool(self.targets) and all(t.success for t in self.targets) and not self.run.get("error")
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=2)
+        return json.dumps(asdict(self), indent=2, allow_nan=True)
+
+
+@dataclass
+class PickupRun:
+    """What :func:`run_pickups` returns: per-target results, run facts, perturbation figures, telemetry."""
+
+    targets: list
+    run: dict
+    perturbations: dict
+    telemetry: Telemetry
 
 
 def robot_start_pose(drake_models_path=None) -> tuple[np.ndarray, np.ndarray]:
@@ -109,100 +162,212 @@ def learn_pickup_skill(demos: str | Sequence = "synthetic", seed: int = 0, start
                                      progress=lambda m: progress(f"  {m}"))
 
 
-def simulate_episode(episode: PickupEpisode, start_time: float,
-                     progress: Callable[[str], None] = print) -> tuple[float, float]:
-    """Runs one pick-up from ``start_time``; returns (simulated seconds, wall seconds)."""
-    simulator = Simulator(episode.diagram)
-    simulator.get_mutable_context().SetTime(start_time)
-    simulator.Initialize()
-    end = episode.timeline.end
-    wall = time.perf_counter()
-    checkpoints = np.linspace(start_time, end, 6)[1:]
-    for t in checkpoints:
-        simulator.AdvanceTo(t)
-        progress(f"  {episode.target.name}: {t - start_time:4.1f} / {end - start_time:.1f} s simulated")
-    return end - start_time, time.perf_counter() - wall
+def nominal_cycle(reach_duration: float) -> float:
+    """Seconds of one bottle's pick-up without perturbation: reach, settle, the timed stages."""
+    return reach_duration + SETTLE + sum(STAGE_DURATIONS.values())
 
 
-def assess(episode: PickupEpisode) -> dict:
-    """Success and tracking figures from the episode's log."""
-    log = episode.logger.samples()
-    timeline = episode.timeline
-    reach = (log["stage"] == 0) & (log["t"] >= timeline.starts[0])
-    error_p = np.linalg.norm(log["desired"][reach, :3, 3] - log["hand"][reach, :3, 3], axis=1)
-    R_error = np.einsum("nji,njk->nik", log["desired"][reach, :3, :3], log["hand"][reach, :3, :3])
-    error_q = np.arccos(np.clip((np.trace(R_error, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
-    end_hold = int(np.searchsorted(log["t"], timeline.end_of("hold") - 1e-9)) - 1
-    bottle, hand = log["bottle"][end_hold], log["hand"][end_hold]
-    cap = bottle[:3, :3] @ np.array([0.0, 0.0, BOTTLE_BODY_HEIGHT + 0.5 * BOTTLE_CAP_HEIGHT]) + bottle[:3, 3]
-    before_close = log["t"] <= timeline.start_of("close")
-    tilt = np.arccos(np.clip(log["bottle"][before_close, 2, 2], -1.0, 1.0)).max()
-    lift = float(bottle[2, 3])
-    neighbours = log["neighbours"]
-    moved = np.linalg.norm(neighbours - neighbours[:1], axis=-1)
-    max_neighbour = float(moved.max()) if moved.size else 0.0
-    in_hand = bool(np.linalg.norm(cap - hand[:3, 3]) < IN_HAND_DISTANCE)
-    return {"success": bool(lift >= SUCCESS_HEIGHT and in_hand), "lift_height_m": lift, "in_hand": in_hand,
-            "max_tilt_before_grasp_rad": float(tilt),
-            "tracking_rms_position_m": float(np.sqrt(np.mean(error_p**2))),
-            "tracking_rms_orientation_rad": float(np.sqrt(np.mean(error_q**2))),
-            "tracking_max_position_m": float(error_p.max()), "max_neighbour_displacement_m": max_neighbour}
+def moved_placement(targets: list[PickupTarget], index: int, distance: float,
+                    placement=None) -> tuple[tuple[float, float, float], np.ndarray]:
+    """Where ``--move-target`` puts bottle ``index``: ``distance`` m in the table plane, directly away
+    from its nearest neighbour; returns (placement, unit direction (2,))."""
+    here = np.asarray(targets[index].placement[:2] if placement is None else placement[:2], float)
+    others = [np.asarray(t.placement[:2], float) for i, t in enumerate(targets) if i != index]
+    nearest = min(others, key=lambda p: np.linalg.norm(p - here))
+    direction = (here - nearest) / np.linalg.norm(here - nearest)
+    x, y = here + distance * direction
+    return (float(x), float(y), float(targets[index].placement[2])), direction
 
 
-def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], start_pose, meshcat=None,
-                reach_duration: float = 2.0, time_step: float = 2e-3,
-                progress: Callable[[str], None] = print, only: Sequence[int] | None = None,
-                drake_models_path=None) -> list[TargetResult]:
-    """Simulates one pick-up per target on one continuous timeline (one Meshcat recording).
+def _check_move(targets, order, options: PickupOptions, checker: ReachabilityChecker) -> None:
+    """``ValueError`` unless ``--move-target`` falls in a reach and moves the bottle somewhere reachable."""
+    distance, at = options.move_target
+    cycle = nominal_cycle(options.reach_duration)
+    windows = [(k * cycle, k * cycle + options.reach_duration) for k in range(len(order))]
+    slot = next((k for k, (a, b) in enumerate(windows) if a < at < b), None)
+    if slot is None:
+        raise ValueError(f"--move-target {distance}@{at}: T must fall in a reach; the reaches run at "
+                         + ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in windows))
+    index = order[slot]
+    placement, _ = moved_placement(targets, index, distance)
+    moved = PickupTarget(targets[index].name, targets[index].colour, placement, targets[index].hand_yaw)
+    check_placement(f"{moved.name} (moved by --move-target)", placement)
+    for stage, (p, q) in (("pre-grasp", moved.pre_grasp_pose), ("grasp", moved.grasp_pose)):
+        checker.check(f"{moved.name} moved by --move-target ({stage})", p, q)
+
+
+def _relocate(pd: PickupDiagram, context, distance: float) -> dict:
+    """Moves the current target bottle (a scripted relocation, at rest); returns what was done."""
+    seq_context = pd.sequencer.GetMyContextFromRoot(context)
+    index = int(pd.sequencer.GetOutputPort("target").Eval(seq_context)[0])
+    plant_context = pd.plant.GetMyMutableContextFromRoot(context)
+    body = pd.scene.bottles[index].body
+    X = pd.plant.EvalBodyPoseInWorld(plant_context, body)
+    before = X.translation().copy()
+    placement, direction = moved_placement(pd.targets, index, distance, before)
+    check_placement(f"{pd.targets[index].name} (moved by --move-target)", placement)
+    after = np.array([placement[0], placement[1], before[2]])
+    pd.plant.SetFreeBodyPose(plant_context, body, RigidTransform(RotationMatrix(X.rotation()), after))
+    pd.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)
+    return {"target": pd.targets[index].name, "target_index": index, "from": before.tolist(),
+            "to": after.tolist(), "direction": [float(direction[0]), float(direction[1]), 0.0],
+            "stage": pd.sequencer.stage(seq_context)}
+
+
+def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> tuple[dict, Telemetry]:
+    """Runs the one continuous simulation until every bottle is done (or max_time, or an error)."""
+    simulator = Simulator(pd.diagram)
+    context = simulator.get_mutable_context()
+    seq_context = pd.sequencer.GetMyContextFromRoot(context)
+    cycle = nominal_cycle(pd.reach_duration)
+    max_time = options.max_time if options.max_time is not None else 1.5 * cycle * len(pd.order) + 10.0
+    if pd.visualizer is not None:
+        pd.visualizer.StartRecording(set_transforms_while_recording=False)
+    facts = {"error": None, "move_target": None}
+    wall = 0.0
+    slot_seen = 0
+    move_at = None if options.move_target is None else float(options.move_target[1])
+    try:
+        simulator.Initialize()
+        t = 0.0
+        # A single BLAS thread: the controller's 6x6 / 7x7 algebra runs every step, and thread
+        # hand-offs cost far more than the arithmetic (10x on a busy 2-core machine).
+        with threadpool_limits(limits=1, user_api="blas"):
+            while pd.sequencer.stage(seq_context) != "done" and t < max_time - 1e-9:
+                stop = min(t + CHUNK, max_time)
+                if move_at is not None and t < move_at <= stop:
+                    stop = move_at
+                start = time.perf_counter()
+                simulator.AdvanceTo(stop)
+                wall += time.perf_counter() - start
+                t = stop
+                if move_at is not None and abs(t - move_at) < 1e-12:
+                    facts["move_target"] = _relocate(pd, context, float(options.move_target[0]))
+                    move_at = None
+                slot = int(seq_context.get_discrete_state(0).get_value()[1])
+                if slot != slot_seen:
+                    progress(f"  {pd.targets[pd.order[slot_seen]].name} done at {t:.1f} s simulated")
+                    slot_seen = slot
+        if pd.sequencer.stage(seq_context) != "done":
+            facts["error"] = (f"stopped at {t:.1f} s simulated (max_time) before every bottle was done; "
+                              f"stage {pd.sequencer.stage(seq_context)!r}")
+    except KeyboardInterrupt:
+        facts["error"] = "interrupted"
+        raise
+    except (RuntimeError, ValueError) as error:
+        facts["error"] = f"{type(error).__name__} at {context.get_time():.2f} s simulated: {error}"
+    finally:
+        log = pd.log.FindLog(context)
+        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall)
+        facts["telemetry"] = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
+    return facts, facts.pop("telemetry")
+
+
+def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=None,
+                options: PickupOptions = PickupOptions(), progress: Callable[[str], None] = print,
+                only: Sequence[int] | None = None, drake_models_path=None) -> PickupRun:
+    """Picks up ``targets`` (all, or those in ``only``, in order) in one continuous simulation.
 
     Every target is checked first (placement on the table and reachability),
     so a bad one stops the run before anything is simulated. All bottles stand
-    in every pick-up, so ``targets`` must hold one target per scene bottle
-    (``targets.N_TARGETS`` = 4: blue, then three yellow); ``only`` restricts
-    which of them are picked up (indices into ``targets``).
-    ``drake_models_path`` selects Drake's own Panda from a local ``drake_models``
-    checkout (None: the bundled example-robot-data Panda).
+    in the scene, so ``targets`` must hold one target per scene bottle
+    (``targets.N_TARGETS`` = 4: blue, then three yellow). The robot starts at
+    home; each reach starts from the hand pose measured when it begins, and
+    its goal follows the bottle's measured pose.
     """
-    ReachabilityChecker(drake_models_path).check_targets(targets)
-    placements = [t.placement for t in targets]
-    results, t0 = [], 0.0
-    for index, target in enumerate(targets):
-        if only is not None and index not in only:
-            continue
-        episode = build_pickup_diagram(skill, target, start_pose, placements, reach_duration, t0, time_step,
-                                       meshcat, clear_meshcat=not results, target_index=index,
-                                       drake_models_path=drake_models_path)
-        if not results and episode.visualizer is not None:
-            episode.visualizer.StartRecording(set_transforms_while_recording=False)
-        sim, wall = simulate_episode(episode, t0, progress)
-        goal_p, goal_q = target.pre_grasp_pose
-        commanded = skill.generalize((goal_p, goal_q), start_pose, duration=reach_duration, dt=time_step)
-        # θ and v relative to the skill's reference orientation: the quantities its EDMP learned
-        # (in the world frame θ of a top grasp stays at π and scores nothing).
-        indicators = evaluate(skill.mean, commanded, goal_pose=(goal_p, goal_q), start_pose=start_pose,
-                              frame_quaternion=skill.reference_quaternion)
-        figures = assess(episode)
-        results.append(TargetResult(target.name, figures.pop("success"), figures.pop("lift_height_m"),
-                                    figures.pop("in_hand"), figures.pop("max_tilt_before_grasp_rad"),
-                                    **figures, goal_position=goal_p.tolist(), goal_quaternion=goal_q.tolist(),
-                                    bottle_placement=list(target.placement),
-                                    indicators=indicators.as_dict(), sim_time_s=sim, wall_time_s=wall))
-        r = results[-1]
-        progress(f"  {target.name}: {'lifted' if r.success else 'FAILED'} - bottle {100 * r.lift_height_m:.1f} cm "
+    checker = ReachabilityChecker(drake_models_path)
+    checker.check_targets(targets)
+    order = list(range(len(targets))) if only is None else [int(i) for i in only]
+    if options.move_target is not None:
+        _check_move(targets, order, options, checker)
+    pd = build_pickup_diagram(skill, targets, order=order, reach_duration=options.reach_duration,
+                              time_step=options.time_step, stiffness=options.stiffness,
+                              error_gain=options.error_gain, push=options.push, meshcat=meshcat,
+                              drake_models_path=drake_models_path)
+    facts, log = _simulate(pd, options, meshcat, progress)
+    perturbations = _perturbation_figures(pd, options, facts, log)
+    excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
+    results = [_target_result(skill, pd, log, index, excluded, options) for index in order]
+    for r in results:
+        progress(f"  {r.name}: {'lifted' if r.success else 'FAILED'} - bottle {100 * r.lift_height_m:.1f} cm "
                  f"above the table, reach tracking RMS {1e3 * r.tracking_rms_position_m:.2f} mm / "
-                 f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg, real-time factor {sim / wall:.2f}")
-        # The next pick-up starts where this one ended, on the plant's time grid.
-        t0 = round(episode.timeline.end / time_step) * time_step
-    return results
+                 f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg")
+    if "move_target" in perturbations:
+        moved = next((r for r in results if r.name == perturbations["move_target"]["target"]), None)
+        perturbations["move_target"]["lifted"] = bool(moved is not None and moved.success)
+    run = {"continuous": True, "stiffness": options.stiffness,
+           "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
+           "phase_stopping_gain": options.error_gain, "reach_duration_s": options.reach_duration,
+           "time_step_s": options.time_step, "log_rate_hz": 100.0, "order": [targets[i].name for i in order],
+           "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
+           "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
+           "max_hand_step_m": log.max_hand_step(), "error": facts["error"]}
+    return PickupRun(results, run, perturbations, log)
+
+
+def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, excluded, options) -> TargetResult:
+    target = pd.targets[index]
+    goal_p, goal_q = target.pre_grasp_pose
+    figures = assess_target(log, index, index, pd.reach_duration, pd.edmp.canonical.alpha_s, excluded)
+    if figures is None:
+        nan = math.nan
+        return TargetResult(target.name, False, nan, False, nan, nan, nan, nan, nan, goal_p.tolist(),
+                            goal_q.tolist(), list(target.placement), {})
+    start = (np.array(figures["reach_start_position"]), np.array(figures["reach_start_quaternion"]))
+    commanded = skill.generalize((goal_p, goal_q), start, duration=pd.reach_duration, dt=0.01)
+    # θ and v relative to the skill's reference orientation: the quantities its EDMP learned
+    # (in the world frame θ of a top grasp stays at π and scores nothing).
+    indicators = evaluate(skill.mean, commanded, goal_pose=(goal_p, goal_q), start_pose=start,
+                          frame_quaternion=skill.reference_quaternion).as_dict()
+    success, lift, in_hand, tilt = (figures.pop(k) for k in ("success", "lift_height_m", "in_hand",
+                                                              "max_tilt_before_grasp_rad"))
+    return TargetResult(target.name, success, lift, in_hand, tilt, **figures, goal_position=goal_p.tolist(),
+                        goal_quaternion=goal_q.tolist(), bottle_placement=list(target.placement),
+                        indicators=indicators)
+
+
+def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry) -> dict:
+    """Deviation from the commanded path, recovery time and phase delay of each perturbation."""
+    figures = {}
+    if options.push is not None:
+        force, start = options.push
+        end = start + PUSH_DURATION
+        during = (log.t >= start) & (log.t < end)
+        target = int(log.target_index[np.flatnonzero(log.t >= start)[0]]) if np.any(log.t >= start) else None
+        reach = (log.target_index == target) & (log.stage == 0) if target is not None else np.zeros(len(log.t), bool)
+        until = float(log.t[np.flatnonzero(reach)[-1]]) if np.any(reach) else end
+        deviation, recovered = recovery(log, start, end, until)
+        # The controller's pull back: the translational stiffness times the displacement.
+        restoring = np.linalg.norm(log.stiffness[during, 3:] * (log.desired_position - log.hand_position)[during],
+                                   axis=1)
+        figures["push"] = {
+            "force_N": float(force), "time_s": float(start), "duration_s": PUSH_DURATION,
+            "direction": PUSH_DIRECTION.tolist(), "target": None if target is None else pd.targets[target].name,
+            "stage": STAGES[int(log.stage[np.flatnonzero(during)[0]])] if np.any(during) else None,
+            "max_deviation_m": deviation, "recovery_time_s": recovered, "recovered_within_m": RECOVERED_WITHIN,
+            "max_restoring_force_N": float(restoring.max()) if restoring.size else math.nan,
+            "window_s": [float(start), float(end + (recovered if np.isfinite(recovered) else 1e9))]}
+    if options.move_target is not None:
+        distance, at = options.move_target
+        moved = facts.get("move_target") or {}
+        entry = {"distance_m": float(distance), "time_s": float(at), "how": "scripted relocation of the bottle "
+                 "(SetFreeBodyPose, at rest), directly away from its nearest neighbour", **moved}
+        if moved:
+            reach = (log.target_index == moved["target_index"]) & (log.stage == 0)
+            until = float(log.t[np.flatnonzero(reach)[-1]]) if np.any(reach) else at
+            deviation, recovered = recovery(log, at, at, until)
+            entry.update(max_deviation_m=deviation, recovery_time_s=recovered,
+                         window_s=[float(at), float(at + (recovered if np.isfinite(recovered) else 1e9))])
+        figures["move_target"] = entry
+    return figures
 
 
 def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_dir=None,
-                        with_meshcat: bool = True, reach_duration: float = 2.0,
+                        with_meshcat: bool = True, options: PickupOptions = PickupOptions(),
                         progress: Callable[[str], None] = print, drake_models_path=None) -> PickupReport:
-    """Learns, generalizes to the four bottles, simulates, and writes ``report.json`` and ``meshcat.html``.
-
-    ``drake_models_path``: see :func:`run_pickups`.
-    """
+    """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
+    ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
+    (the report then says where, in ``run.error``)."""
     start_pose = robot_start_pose(drake_models_path)
     skill = learn_pickup_skill(demos, seed, start_pose, progress)
     targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed)
@@ -211,22 +376,26 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         from pydrake.geometry import Meshcat
         meshcat = Meshcat()
         meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
-    results = run_pickups(skill, targets, start_pose, meshcat, reach_duration, progress=progress,
+    # A failure inside the simulation comes back as run["error"] with everything up to it.
+    outcome = run_pickups(skill, targets, meshcat=meshcat, options=options, progress=progress,
                           drake_models_path=drake_models_path)
-    sim = sum(r.sim_time_s for r in results)
-    wall = sum(r.wall_time_s for r in results)
+    run = outcome.run
     report = PickupReport(seed, demos if isinstance(demos, str) else ",".join(map(str, demos)),
-                          sim / wall, sim, wall, results)
+                          run["realtime_factor"], run["sim_time_s"], run["wall_time_s"], outcome.targets, run,
+                          outcome.perturbations)
     if out_dir is not None:
-        write_outputs(report, out_dir, meshcat)
+        write_outputs(report, out_dir, meshcat, outcome.telemetry)
     return report
 
 
-def write_outputs(report: PickupReport, out_dir, meshcat=None) -> None:
-    """``report.json`` and, with a recording Meshcat, the standalone ``meshcat.html``."""
+def write_outputs(report: PickupReport, out_dir, meshcat=None, telemetry: Optional[Telemetry] = None) -> None:
+    """``report.json``, ``trajectory.npz`` (the 100 Hz telemetry) and, with a recording Meshcat,
+    the standalone ``meshcat.html``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(report.to_json())
+    if telemetry is not None:
+        write_npz(out / "trajectory.npz", telemetry.arrays())
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()

@@ -67,18 +67,25 @@ def stiffness_matrix(stiffness: np.ndarray, R_WF: np.ndarray) -> np.ndarray:
     return K
 
 
-def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 1.0) -> np.ndarray:
+def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 1.0,
+                     inverse_inertia: Optional[np.ndarray] = None) -> np.ndarray:
     """Damping D (6, 6) that gives every mode of Λ ë + D ė + K e = 0 the damping ratio ``ratio``.
 
     Double diagonalization: the generalized eigenvectors Φ of K φ = ω² Λ φ
     (ΦᵀΛΦ = I) decouple the modes, and D = ΛΦ diag(2 ζ ω) ΦᵀΛ gives each the
     modal damping 2ζω. Unlike D = Λ^½K^½ + K^½Λ^½ this is exact when Λ and K do
     not commute (the Panda's Λ is far from diagonal in world axes).
+
+    Computed from the Cholesky factor C of Λ⁻¹ = C Cᵀ (``inverse_inertia``,
+    which the controller has anyway): Φ = C Ψ with Ψ the eigenvectors of the
+    symmetric Cᵀ K C, and ΛΦ = C⁻ᵀ Ψ.
     """
-    omega_sq, modes = scipy.linalg.eigh(stiffness, inertia)
+    A = np.linalg.inv(inertia) if inverse_inertia is None else inverse_inertia
+    C = np.linalg.cholesky(A)
+    omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
+    B = scipy.linalg.solve_triangular(C, psi, trans="T", lower=True, check_finite=False)
     omega = np.sqrt(np.maximum(omega_sq, 0.0))
-    A = inertia @ modes
-    return (A * (2.0 * ratio * omega)) @ A.T
+    return (B * (2.0 * ratio * omega)) @ B.T
 
 
 class _ArmModel:
@@ -94,6 +101,7 @@ class _ArmModel:
         self.X_WG = RigidTransform()
         self.J = np.zeros((6, 7))
         self.Lambda = np.eye(6)
+        self.Lambda_inv = np.eye(6)
         self.J_bar = np.zeros((7, 6))
         self.Jdot_v = np.zeros(6)
         self.bias = np.zeros(7)
@@ -295,7 +303,8 @@ class CartesianImpedanceController(LeafSystem):
         # conditioned away from singularities (the workspace keeps the arm there).
         Minv = np.linalg.inv(M)
         model.J = J
-        model.Lambda = np.linalg.inv(J @ Minv @ J.T)
+        model.Lambda_inv = J @ Minv @ J.T
+        model.Lambda = np.linalg.inv(model.Lambda_inv)
         model.J_bar = Minv @ J.T @ model.Lambda  # 7x6 dynamically consistent inverse
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
@@ -324,7 +333,7 @@ class CartesianImpedanceController(LeafSystem):
             else self._K_default
         )
         K = stiffness_matrix(k, self._R_WF)
-        D = critical_damping(model.Lambda, K, self._zeta)
+        D = critical_damping(model.Lambda, K, self._zeta, model.Lambda_inv)
 
         e = np.empty(6)
         e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())

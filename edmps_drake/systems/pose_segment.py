@@ -5,8 +5,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..math import quaternion as quat
-from ..reference import minimum_jerk_with_derivatives
+from edmps_drake.math import quaternion as quat
+from edmps_drake.reference import minimum_jerk_with_derivatives
 
 
 @dataclass(frozen=True)

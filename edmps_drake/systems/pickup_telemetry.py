@@ -1,0 +1,75 @@
+"""Everything a pick-up run is judged by, as one vector signal for a VectorLogSink (the log lives in the Context)."""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from .pose_transformation_system import pose_vectors
+
+
+def telemetry_layout(n_bodies: int) -> dict[str, slice]:
+    """Slices of the ``signals`` vector: hand / desired pose (p 3, q 4), phase, stiffness (6), target,
+    stage and the poses (p 3, q 4) of ``n_bodies`` watched bodies (``bodies``, flattened)."""
+    sizes = (("hand_position", 3), ("hand_quaternion", 4), ("desired_position", 3),
+             ("desired_quaternion", 4), ("phase", 1), ("stiffness", 6), ("target_index", 1), ("stage", 1),
+             ("bodies", 7 * n_bodies))
+    layout, start = {}, 0
+    for name, size in sizes:
+        layout[name] = slice(start, start + size)
+        start += size
+    return layout
+
+
+class PickupTelemetry(LeafSystem):
+    """Packs the measured and commanded hand poses, the phase, the stiffness, the target, the stage and
+    the poses of the watched bodies (the bottles) into one vector.
+
+    .. pydrake_system::
+
+        name: PickupTelemetry
+        input_ports:
+        - hand_pose
+        - desired_pose
+        - phase
+        - stiffness
+        - target
+        - stage
+        - body_poses
+        output_ports:
+        - signals
+
+    Layout: :func:`telemetry_layout`. Quaternions are [w, x, y, z] of
+    either sign: compare them up to sign.
+    """
+
+    def __init__(self, watched_bodies: Sequence):
+        LeafSystem.__init__(self)
+        self._bodies = [int(b) for b in watched_bodies]
+        self.layout = telemetry_layout(len(self._bodies))
+        size = self.layout["bodies"].stop
+        self._hand = self.DeclareAbstractInputPort("hand_pose", AbstractValue.Make(RigidTransform()))
+        self._desired = self.DeclareAbstractInputPort("desired_pose", AbstractValue.Make(RigidTransform()))
+        self._phase = self.DeclareVectorInputPort("phase", 1)
+        self._stiffness = self.DeclareVectorInputPort("stiffness", 6)
+        self._target = self.DeclareVectorInputPort("target", 1)
+        self._stage = self.DeclareVectorInputPort("stage", 1)
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareVectorOutputPort("signals", size, self._calc)
+
+    def _calc(self, context, output: BasicVector) -> None:
+        poses = self._poses.Eval(context)
+        parts = [*pose_vectors(self._hand.Eval(context)), *pose_vectors(self._desired.Eval(context)),
+                 self._phase.Eval(context), self._stiffness.Eval(context), self._target.Eval(context),
+                 self._stage.Eval(context)]
+        parts += [np.concatenate(pose_vectors(poses[b])) for b in self._bodies]
+        output.SetFromVector(np.concatenate(parts))
+
+
+def add_telemetry_log(builder: DiagramBuilder, signals: OutputPort, period: float = 0.01) -> VectorLogSink:
+    """A VectorLogSink sampling ``signals`` every ``period`` s; read it with ``sink.FindLog(root_context)``."""
+    return LogVectorOutput(signals, builder, publish_period=period)
