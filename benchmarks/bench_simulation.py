@@ -1,44 +1,90 @@
-"""Benchmark of the pick-up simulation: real-time factor with Meshcat recording, tracking, success.
+"""Benchmark of the continuous pick-up: real-time factor with Meshcat recording, tracking, success, perturbations.
 
-Runs the whole scenario (built-in demonstrations, four bottles) as
-``edmps-drake pickup`` does, once with Meshcat recording and once without,
-and prints simulated seconds per wall second (time.perf_counter around the
-simulator's AdvanceTo), the reach tracking errors and how many bottles were
-lifted. Bars on this 2-core machine: real-time factor >= 1.0 (aim for 2)
-with Meshcat recording; reach tracking RMS <= 5 mm and <= 2°; 4 of 4 lifted.
-``--other-seeds K`` then repeats the scenario without Meshcat for seeds
-1..K (other synthetic demonstrations and bottle placements) and prints one
-line each: how robust the pick-up is beyond the seed the bars are set on.
+Runs the whole scenario as ``edmps-drake pickup`` does — built-in
+demonstrations, four bottles picked up in one continuous simulation — and
+prints simulated seconds per wall second (``time.perf_counter`` around the
+simulator's ``AdvanceTo``), the reach tracking, the lift heights and the
+largest hand step between 100 Hz samples:
 
-Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K]``
+- seed 0 with Meshcat recording (the real-time-factor bar: >= 2) and without;
+- seeds 1..K without Meshcat (other demonstrations and bottle placements);
+- ``--push 30@T`` in the first reach, with variable and with constant
+  stiffness: deviation from the commanded path, recovery, phase delay, the
+  controller's restoring force, tracking near the grasp;
+- ``--move-target 0.05@T`` in the second reach.
+
+Bars (issue 9): 28 of 28 bottles lifted over seeds 0-6; no hand step above
+5 mm; reach tracking RMS <= 3 mm and <= 1° on every target; RTF >= 2 with
+Meshcat. The machine is shared: the load average is printed with the figures.
+
+Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]``
 """
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
-from edmps_drake.pickup import run_pickup_scenario
+from edmps_drake.pickup import PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario
+from edmps_drake.pickup.run import planned_reach_windows
 
 
-def run(seed: int, with_meshcat: bool) -> None:
+def _load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _summary(report) -> str:
+    targets = report.targets
+    return (f"{sum(t.success for t in targets)} of {len(targets)} lifted (heights "
+            + ", ".join(f"{100 * t.lift_height_m:.1f}" for t in targets) + " cm), real-time factor "
+            f"{report.realtime_factor:.2f}, worst reach tracking RMS "
+            f"{1e3 * max(t.tracking_rms_position_m for t in targets):.2f} mm / "
+            f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg, largest hand step "
+            f"{1e3 * report.run['max_hand_step_m']:.2f} mm" + (f", ERROR {report.run['error']}"
+                                                             if report.run["error"] else ""))
+
+
+def run(seed: int, with_meshcat: bool, options: PickupOptions = PickupOptions()):
     start = time.perf_counter()
-    report = run_pickup_scenario("synthetic", seed=seed, with_meshcat=with_meshcat, progress=lambda m: None)
+    report = run_pickup_scenario("synthetic", seed=seed, with_meshcat=with_meshcat, options=options,
+                                 progress=lambda m: None)
     total = time.perf_counter() - start
     label = "with Meshcat recording" if with_meshcat else "without Meshcat"
-    print(f"\n{label}: {report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s of simulation "
-          f"({total:.1f} s including learning and set-up)")
-    print(f"  real-time factor {report.realtime_factor:.2f}   (bar >= 1.0, aim 2)")
-    print(f"  {'target':10s}{'lifted':>7s}{'RTF':>6s}{'RMS mm':>8s}{'RMS deg':>9s}{'max mm':>8s}")
+    print(f"\nseed {seed}, {label}: {report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s of "
+          f"simulation ({total:.1f} s including learning and set-up; {_load()})")
+    print(f"  {_summary(report)}")
+    print(f"  {'target':10s}{'lifted':>7s}{'cm':>6s}{'RMS mm':>8s}{'RMS deg':>9s}{'max mm':>8s}{'delay s':>9s}")
     for t in report.targets:
-        print(f"  {t.name:10s}{'yes' if t.success else 'NO':>7s}{t.sim_time_s / t.wall_time_s:6.2f}"
+        print(f"  {t.name:10s}{'yes' if t.success else 'NO':>7s}{100 * t.lift_height_m:6.1f}"
               f"{1e3 * t.tracking_rms_position_m:8.2f}{np.degrees(t.tracking_rms_orientation_rad):9.2f}"
-              f"{1e3 * t.tracking_max_position_m:8.2f}")
-    worst_p = max(t.tracking_rms_position_m for t in report.targets)
-    worst_q = max(t.tracking_rms_orientation_rad for t in report.targets)
-    print(f"  worst reach tracking RMS {1e3 * worst_p:.2f} mm / {np.degrees(worst_q):.2f} deg "
-          f"(bars 5 mm / 2 deg); {sum(t.success for t in report.targets)} of {len(report.targets)} lifted")
+              f"{1e3 * t.tracking_max_position_m:8.2f}{t.phase_delay_s:9.3f}")
+    return report
+
+
+def perturbations(seed: int) -> None:
+    print(f"\nperturbations, seed {seed}, without Meshcat")
+    for stiffness in ("variable", "constant"):
+        report = run_pickup_scenario("synthetic", seed=seed, with_meshcat=False, progress=lambda m: None,
+                                     options=PickupOptions(push=(30.0, 0.8), stiffness=stiffness))
+        push, first = report.perturbations["push"], report.targets[0]
+        print(f"  push 30 N @ 0.8 s, {stiffness} stiffness: deviation {1e3 * push['max_deviation_m']:.1f} mm, "
+              f"restoring force {push['max_restoring_force_N']:.1f} N, recovered within 3 mm "
+              f"{push['recovery_time_s']:.2f} s after the push, phase delay {first.phase_delay_s:.3f} s; "
+              f"tracking near the grasp (unpushed targets) "
+              f"{1e3 * max(t.tracking_rms_position_near_grasp_m for t in report.targets[1:]):.2f} mm / "
+              f"{np.degrees(max(t.tracking_rms_orientation_near_grasp_rad for t in report.targets[1:])):.2f} deg; "
+              f"{_summary(report)}")
+    start = robot_start_pose()
+    skill = learn_pickup_skill("synthetic", seed=seed, start_pose=start, progress=lambda m: None)
+    at = planned_reach_windows(skill, plan_targets(skill.generalize().goal_pose, seed=seed))[1][0] + 1.0
+    report = run_pickup_scenario("synthetic", seed=seed, with_meshcat=False, progress=lambda m: None,
+                                 options=PickupOptions(move_target=(0.05, at)))
+    moved = report.perturbations["move_target"]
+    print(f"  move-target 0.05 m @ {at:.1f} s ({moved.get('target')}, {moved.get('stage')}): moved bottle "
+          f"{'lifted' if moved.get('lifted') else 'NOT lifted'}, deviation {1e3 * moved['max_deviation_m']:.1f} mm; "
+          f"{_summary(report)}")
 
 
 def main() -> None:
@@ -46,24 +92,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--other-seeds", type=int, default=6, metavar="K",
                         help="also run seeds 1..K without Meshcat (0: none)")
+    parser.add_argument("--no-perturbations", action="store_true")
     args = parser.parse_args()
-    print(f"bench_simulation: pick-up of 4 bottles, seed {args.seed}, plant step 2 ms")
-    run(args.seed, with_meshcat=True)
+    print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms ({_load()})")
+    reports = [run(args.seed, with_meshcat=True)]
     run(args.seed, with_meshcat=False)
-    if args.other_seeds > 0:
-        print(f"\nseeds 1..{args.other_seeds}, without Meshcat")
-        for seed in range(1, args.other_seeds + 1):
-            other_seed(seed)
-
-
-def other_seed(seed: int) -> None:
-    report = run_pickup_scenario("synthetic", seed=seed, with_meshcat=False, progress=lambda m: None)
-    targets = report.targets
-    print(f"  seed {seed}: {sum(t.success for t in targets)} of {len(targets)} lifted, real-time factor "
-          f"{report.realtime_factor:.2f}, worst reach tracking RMS "
-          f"{1e3 * max(t.tracking_rms_position_m for t in targets):.2f} mm / "
-          f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg, other bottles moved "
-          f"{1e3 * max(t.max_neighbour_displacement_m for t in targets):.3f} mm")
+    for seed in range(1, args.other_seeds + 1):
+        reports.append(run(seed, with_meshcat=False))
+    targets = [t for r in reports for t in r.targets]
+    print(f"\nall seeds: {sum(t.success for t in targets)} of {len(targets)} lifted; lift "
+          f"{100 * min(t.lift_height_m for t in targets):.1f}-{100 * max(t.lift_height_m for t in targets):.1f} cm; "
+          f"worst reach tracking RMS {1e3 * max(t.tracking_rms_position_m for t in targets):.2f} mm / "
+          f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg (bars 3 mm / 1 deg); "
+          f"largest hand step {1e3 * max(r.run['max_hand_step_m'] for r in reports):.2f} mm (bar 5 mm)")
+    if not args.no_perturbations:
+        perturbations(args.seed)
 
 
 if __name__ == "__main__":

@@ -61,32 +61,62 @@ def _learn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _perturbation(flag: str, what: str, unit: str):
+    """argparse type of ``VALUE@T``: (value, time s), both finite, T >= 0."""
+    def parse(text: str) -> tuple[float, float]:
+        import math
+
+        try:
+            value, at = (float(part) for part in text.split("@"))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} takes {what}@T ({unit} at T seconds), e.g. 30@0.8; "
+                                             f"got {text!r}") from None
+        if not (math.isfinite(value) and math.isfinite(at) and at >= 0.0):
+            raise argparse.ArgumentTypeError(f"{flag}: {what} and T must be finite numbers, T >= 0; got {text!r}")
+        return value, at
+    return parse
+
+
 def _pickup(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .metrics import Indicators, format_tables
-    from .pickup import run_pickup_scenario
+    from .pickup import PickupOptions, run_pickup_scenario
 
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
+    options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
+                            move_target=args.move_target,
+                            **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}))
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
-                                 reach_duration=args.duration, progress=lambda m: print(m, flush=True),
+                                 options=options, progress=lambda m: print(m, flush=True),
                                  drake_models_path=args.drake_models)
-    rows = {t.name: Indicators.from_dict(t.indicators) for t in report.targets}
-    print("\nIndicators of the commanded reaches against the learned mean (goals: the pre-grasp poses;"
-          "\nθ and v relative to the skill's reference orientation)\n")
-    print(format_tables(rows))
-    print("\nExecution on the simulated Panda")
+    rows = {t.name: Indicators.from_dict(t.indicators) for t in report.targets if t.indicators}
+    if rows:
+        print("\nIndicators of the commanded reaches against the learned mean (goals: the pre-grasp poses, "
+              "starts: the measured\nhand poses; θ and v relative to the skill's reference orientation)\n")
+        print(format_tables(rows))
+    print(f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness")
     print(f"{'target':10s}{'lifted':>8s}{'height cm':>11s}{'track RMS mm':>14s}{'track RMS deg':>15s}"
-          f"{'track max mm':>14s}{'others moved mm':>17s}")
+          f"{'track max mm':>14s}{'phase delay s':>15s}{'others moved mm':>17s}")
     for t in report.targets:
         print(f"{t.name:10s}{'yes' if t.success else 'NO':>8s}{100 * t.lift_height_m:11.1f}"
               f"{1e3 * t.tracking_rms_position_m:14.2f}{np.degrees(t.tracking_rms_orientation_rad):15.2f}"
-              f"{1e3 * t.tracking_max_position_m:14.2f}{1e3 * t.max_neighbour_displacement_m:17.3f}")
+              f"{1e3 * t.tracking_max_position_m:14.2f}{t.phase_delay_s:15.3f}"
+              f"{1e3 * t.max_neighbour_displacement_m:17.3f}")
+    for name, p in report.perturbations.items():
+        print(f"{name}: {p.get('target')} — largest deviation from the commanded path "
+              f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "
+              f"{1e3 * p.get('recovered_within_m', 3e-3):.0f} mm) {p.get('recovery_time_s', float('nan')):.2f} s "
+              "after it ended")
     print(f"\n{sum(t.success for t in report.targets)} of {len(report.targets)} bottles lifted; "
           f"{report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s (real-time factor "
-          f"{report.realtime_factor:.2f})")
+          f"{report.realtime_factor:.2f}); largest hand step between 100 Hz samples "
+          f"{1e3 * report.run['max_hand_step_m']:.1f} mm")
+    if report.run.get("error"):
+        print(f"the run stopped early: {report.run['error']}")
     if args.out:
-        print(f"wrote {args.out}/report.json" + ("" if args.no_meshcat else f" and {args.out}/meshcat.html"))
+        print(f"wrote {args.out}/report.json, {args.out}/trajectory.npz"
+              + ("" if args.no_meshcat else f" and {args.out}/meshcat.html"))
     return 0 if report.all_succeeded else 1
 
 
@@ -126,6 +156,15 @@ def build_parser() -> argparse.ArgumentParser:
     pickup.add_argument("--seed", type=int, default=0, help="seeds the demonstrations and bottle placement")
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")
     pickup.add_argument("--duration", type=float, default=2.0, help="duration of each reach, s")
+    pickup.add_argument("--stiffness", choices=("variable", "constant"), default="variable",
+                        help="variable: the learned schedule over the phase (default); constant: its mean, fixed")
+    pickup.add_argument("--push", type=_perturbation("--push", "F", "newtons"), metavar="F@T",
+                        help="push the hand with F newtons along world +y for 0.2 s from T s into the run")
+    pickup.add_argument("--move-target", type=_perturbation("--move-target", "D", "metres"), metavar="D@T",
+                        help="at T s (during a reach) relocate the current target bottle by D m in the table "
+                             "plane, directly away from its nearest neighbour")
+    pickup.add_argument("--phase-stopping", type=float, default=None, metavar="ALPHA_E",
+                        help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)")
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
     pickup.add_argument("--drake-models", metavar="DIR", default=None,
                         help="use Drake's own Panda from a local drake_models checkout (the folder holding "

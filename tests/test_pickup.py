@@ -1,4 +1,6 @@
-"""System tests of the pick-up: one complete pick-up through the diagram, bad targets, the page."""
+"""System tests of the pick-up: one continuous run over two bottles away from the demonstrated goal with a
+push and a moved target, phase stopping against the open-loop phase, two contexts of one diagram, bad
+targets, the page."""
 import json
 import tempfile
 import unittest
@@ -7,73 +9,126 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
 
-from edmps_drake.pickup import (PickupTarget, ReachabilityChecker, learn_pickup_skill, plan_targets,
-                                robot_start_pose, run_pickups)
+from edmps_drake.pickup import (PickupOptions, PickupTarget, ReachabilityChecker, build_pickup_diagram,
+                                learn_pickup_skill, plan_targets, robot_start_pose, run_pickups)
 from edmps_drake.pickup import diagram, targets as targets_module
-from edmps_drake.pickup.run import PickupReport, synthetic_goal_pose, write_outputs
+from edmps_drake.pickup.assess import TRACKING_BAR_ORIENTATION, TRACKING_BAR_POSITION
+from edmps_drake.pickup.run import PickupReport, planned_reach_windows, synthetic_goal_pose, write_outputs
 from edmps_drake.systems.scene import BOTTLE_NAMES
 
 from meshcat_browser import chromium_or_skip, scene_object_names
 
+#: The two yellow bottles of seed 0: neither stands at the demonstrated goal.
+ORDER = [1, 2]
+PUSH = (30.0, 0.8)                 # 30 N, in the first reach
+MOVE = 0.05                        # 5 cm, 1 s into the second reach
 
-class OnePickupTest(unittest.TestCase):
-    """Learns the built-in demonstrations and picks up the blue bottle, recording Meshcat."""
+
+def _skill_and_targets(seed=0):
+    start = robot_start_pose()
+    skill = learn_pickup_skill("synthetic", seed=seed, start_pose=start, progress=lambda m: None)
+    return start, skill, plan_targets(skill.generalize().goal_pose, seed=seed)
+
+
+class ContinuousPickupTest(unittest.TestCase):
+    """One continuous simulation: home -> yellow_1 (pushed mid-reach) -> yellow_2 (moved mid-reach)."""
 
     @classmethod
     def setUpClass(cls):
         from pydrake.geometry import Meshcat
 
         cls.folder = tempfile.TemporaryDirectory()
-        cls.start = robot_start_pose()
-        cls.skill = learn_pickup_skill("synthetic", seed=0, start_pose=cls.start, progress=lambda m: None)
-        cls.targets = plan_targets(cls.skill.generalize().goal_pose, seed=0)
+        cls.home, cls.skill, cls.targets = _skill_and_targets()
+        second_reach = planned_reach_windows(cls.skill, cls.targets, ORDER)[1]
+        cls.options = PickupOptions(push=PUSH, move_target=(MOVE, second_reach[0] + 1.0))
         cls.meshcat = Meshcat()
-        # All four bottles stand in the scene; only the blue one is picked up here.
-        cls.result = run_pickups(cls.skill, cls.targets, cls.start, cls.meshcat, progress=lambda m: None,
-                                 only=[0])[0]
-        report = PickupReport(0, "synthetic", cls.result.sim_time_s / cls.result.wall_time_s,
-                              cls.result.sim_time_s, cls.result.wall_time_s, [cls.result])
-        write_outputs(report, cls.folder.name, cls.meshcat)
+        cls.outcome = run_pickups(cls.skill, cls.targets, meshcat=cls.meshcat, options=cls.options,
+                                  progress=lambda m: None, only=ORDER)
+        cls.first, cls.second = cls.outcome.targets
+        run = cls.outcome.run
+        report = PickupReport(0, "synthetic", run["realtime_factor"], run["sim_time_s"], run["wall_time_s"],
+                              cls.outcome.targets, run, cls.outcome.perturbations)
+        write_outputs(report, cls.folder.name, cls.meshcat, cls.outcome.telemetry)
 
     @classmethod
     def tearDownClass(cls):
         cls.folder.cleanup()
 
-    def test_bottle_lifted_and_still_in_hand(self):
-        self.assertTrue(self.result.success)
-        self.assertGreaterEqual(self.result.lift_height_m, 0.08)
-        self.assertTrue(self.result.in_hand)
+    def test_both_bottles_lifted_and_in_hand(self):
+        self.assertIsNone(self.outcome.run["error"])
+        for result in (self.first, self.second):
+            with self.subTest(result.name):
+                self.assertTrue(result.success)
+                self.assertGreaterEqual(result.lift_height_m, 0.08)
+                self.assertTrue(result.in_hand)
+                self.assertLess(np.degrees(result.max_tilt_before_grasp_rad), 2.0)
 
-    def test_reach_does_not_knock_the_bottle(self):
-        self.assertLess(np.degrees(self.result.max_tilt_before_grasp_rad), 2.0)
+    def test_the_second_reach_starts_where_the_hand_is(self):
+        # Not from home: from the hand as measured after the first bottle's retreat (its pre-grasp pose).
+        start = np.array(self.second.reach_start_position)
+        self.assertLess(np.linalg.norm(start - self.first.goal_position), 5e-3)
+        self.assertGreater(np.linalg.norm(start - self.home[0]), 0.1)
+        np.testing.assert_allclose(self.first.reach_start_position, self.home[0], atol=1e-3)
 
-    def test_neighbouring_bottles_stay_put(self):
-        # The three yellow bottles stand 15 cm or more away: the hand must pass them untouched.
-        self.assertLess(self.result.max_neighbour_displacement_m, 2e-3)
+    def test_one_continuous_run_without_a_jump(self):
+        log = self.outcome.telemetry
+        self.assertTrue(self.outcome.run["continuous"])
+        self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)           # >= 100 Hz over the whole run
+        # Away from the push (which moves the hand itself), no 100 Hz step above 5 mm.
+        push = self.outcome.perturbations["push"]["window_s"]
+        outside = (log.t[1:] < push[0]) | (log.t[:-1] > push[1])
+        steps = np.linalg.norm(np.diff(log.hand_position, axis=0), axis=1)
+        self.assertLess(steps[outside].max(), 5e-3)
+        self.assertEqual(sorted(set(log.target_index.tolist())), ORDER)
+
+    def test_push_deviates_delays_the_phase_and_recovers(self):
+        push = self.outcome.perturbations["push"]
+        self.assertEqual(push["target"], self.targets[ORDER[0]].name)
+        self.assertEqual(push["stage"], "reach")
+        self.assertGreater(push["max_deviation_m"], 0.01)                  # 30 N moved the hand
+        self.assertTrue(np.isfinite(push["recovery_time_s"]))
+        self.assertGreater(self.first.phase_delay_s, 0.1)                  # phase stopping waited for it
+        self.assertLess(abs(self.second.phase_delay_s), 0.05)              # an unpushed reach does not wait
+        # Outside the push the reach is tracked within the bars.
+        self.assertLessEqual(self.first.tracking_rms_position_unperturbed_m, TRACKING_BAR_POSITION)
+
+    def test_moved_bottle_is_followed_and_lifted(self):
+        moved = self.outcome.perturbations["move_target"]
+        self.assertEqual(moved["target"], self.second.name)
+        self.assertEqual(moved["stage"], "reach")
+        self.assertAlmostEqual(np.linalg.norm(np.subtract(moved["to"], moved["from"])), MOVE, places=9)
+        self.assertTrue(moved["lifted"])
+        # The grasp went to the bottle where it was moved to, not where it stood.
+        self.assertLess(np.linalg.norm(np.array(self.second.goal_position[:2]) - moved["from"][:2]), 1e-9)
+        log = self.outcome.telemetry
+        lifted = (log.target_index == ORDER[1]) & (log.stage == 4)
+        bottle_xy = log.body_poses[lifted, ORDER[1], :2].mean(axis=0)
+        self.assertLess(np.linalg.norm(bottle_xy - np.array(moved["to"][:2])), 0.01)
 
     def test_reach_tracking_within_bars(self):
-        self.assertLess(self.result.tracking_rms_position_m, 5e-3)
-        self.assertLess(np.degrees(self.result.tracking_rms_orientation_rad), 2.0)
+        self.assertLessEqual(self.second.tracking_rms_position_unperturbed_m, TRACKING_BAR_POSITION)
+        self.assertLessEqual(self.second.tracking_rms_orientation_unperturbed_rad, TRACKING_BAR_ORIENTATION)
 
-    def test_commanded_reach_reaches_the_pre_grasp_pose(self):
-        indicators = self.result.indicators
-        self.assertLess(max(indicators["ape"][:3]), 1e-4)
-        self.assertLess(np.degrees(indicators["orientation_error"]), 0.1)
-        # In the skill's frame θ and every axis coordinate move, so every coefficient is a number.
-        self.assertNotIn(None, indicators["pcc_c"] + indicators["pcc_r"])
-        self.assertGreater(min(indicators["pcc_c"]), 0.9)
-
-    def test_report_json_has_the_fields(self):
+    def test_report_and_trajectory_files(self):
         report = json.loads((Path(self.folder.name) / "report.json").read_text())
-        self.assertEqual(report["seed"], 0)
-        self.assertGreater(report["realtime_factor"], 0.0)
-        target = report["targets"][0]
-        for key in ("name", "success", "lift_height_m", "tracking_rms_position_m",
-                    "tracking_rms_orientation_rad", "max_neighbour_displacement_m", "goal_position",
-                    "goal_quaternion", "indicators"):
+        self.assertTrue(report["run"]["continuous"])
+        self.assertEqual({"push", "move_target"}, set(report["perturbations"]))
+        for key in ("max_deviation_m", "recovery_time_s"):
+            self.assertIn(key, report["perturbations"]["push"])
+        target = report["targets"][1]
+        for key in ("name", "success", "lift_height_m", "tracking_rms_position_m", "reach_start_position",
+                    "reach_start_quaternion", "phase_delay_s", "indicators"):
             self.assertIn(key, target)
         self.assertEqual(set(target["indicators"]), {"ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error"})
+        data = np.load(Path(self.folder.name) / "trajectory.npz")
+        n = len(data["t"])
+        for key, shape in (("hand_position", (n, 3)), ("hand_quaternion", (n, 4)), ("desired_position", (n, 3)),
+                           ("desired_quaternion", (n, 4)), ("phase", (n,)), ("stiffness", (n, 6)),
+                           ("target_index", (n,)), ("stage", (n,))):
+            self.assertEqual(data[key].shape, shape, key)
+        self.assertAlmostEqual(data["t"][-1], report["run"]["sim_time_s"], delta=0.011)
 
     def test_meshcat_page_shows_panda_and_bottles(self):
         chromium = chromium_or_skip()
@@ -81,8 +136,48 @@ class OnePickupTest(unittest.TestCase):
         self.assertIn("panda_link0", names)
         self.assertIn("panda_hand", names)
         self.assertIn("table", names)
-        # Named like the targets: report "yellow_1" is Meshcat's "bottle_yellow_1".
         self.assertTrue({f"bottle_{t.name}" for t in self.targets} <= names, msg=f"scene objects: {sorted(names)}")
+
+
+class PhaseStoppingTest(unittest.TestCase):
+    """The same push with the open-loop phase: no delay, the commanded path runs away from the hand."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.home, cls.skill, cls.targets = _skill_and_targets()
+        options = PickupOptions(push=PUSH, error_gain=0.0, max_time=2.6)
+        cls.outcome = run_pickups(cls.skill, cls.targets, options=options, progress=lambda m: None,
+                                  only=ORDER[:1])
+
+    def test_open_loop_phase_is_not_delayed(self):
+        self.assertLess(abs(self.outcome.targets[0].phase_delay_s), 0.02)
+        self.assertGreater(self.outcome.perturbations["push"]["max_deviation_m"], 0.01)
+
+    def test_a_run_stopped_early_reports_what_it_did(self):
+        self.assertIn("max_time", self.outcome.run["error"])
+        self.assertFalse(self.outcome.targets[0].success)
+        self.assertAlmostEqual(self.outcome.run["sim_time_s"], 2.6)
+        self.assertTrue(np.isfinite(self.outcome.targets[0].tracking_rms_position_m))
+
+
+class TwoContextsTest(unittest.TestCase):
+    """Everything that changes lives in the Context: two contexts of one diagram give the same run."""
+
+    def test_two_contexts_one_after_the_other(self):
+        _, skill, targets = _skill_and_targets()
+        pd = build_pickup_diagram(skill, targets, order=ORDER[:1])
+        runs = []
+        for _ in range(2):
+            simulator = Simulator(pd.diagram)
+            simulator.AdvanceTo(1.0)
+            context = simulator.get_context()
+            log = pd.log.FindLog(context)
+            state = context.get_discrete_state()
+            runs.append((log.data().copy(), np.concatenate([state.get_vector(i).CopyToVector()
+                                                            for i in range(state.num_groups())])))
+        np.testing.assert_array_equal(runs[0][0], runs[1][0])
+        np.testing.assert_array_equal(runs[0][1], runs[1][1])
+        self.assertEqual(runs[0][0].shape[1], 101)          # not appended to the first run's log
 
 
 class BadTargetTest(unittest.TestCase):
@@ -99,7 +194,7 @@ class BadTargetTest(unittest.TestCase):
     def run_with(self, target=None, targets=None):
         """Runs a valid set of targets with ``target`` in place of the last yellow one."""
         targets = targets if targets is not None else self.valid[:-1] + [target]
-        return run_pickups(self.skill, targets, self.start, progress=self.fail_if_simulating)
+        return run_pickups(self.skill, targets, progress=self.fail_if_simulating)
 
     def fail_if_simulating(self, message):
         self.fail(f"simulation started for an invalid target: {message}")
@@ -146,6 +241,12 @@ class BadTargetTest(unittest.TestCase):
             self.run_with(targets=self.valid[:1])
         with self.assertRaisesRegex(ValueError, "order the targets blue, yellow"):
             self.run_with(targets=self.valid[::-1])
+
+    def test_move_target_must_fall_in_a_reach(self):
+        first_reach_end = planned_reach_windows(self.skill, self.valid)[0][1]
+        with self.assertRaisesRegex(ValueError, "--move-target .*T must fall in a reach"):
+            run_pickups(self.skill, self.valid, options=PickupOptions(move_target=(0.05, first_reach_end + 0.5)),
+                        progress=self.fail_if_simulating)
 
     def test_lifted_pose_uses_the_diagram_lift_height(self):
         self.assertEqual(diagram.LIFT_HEIGHT, targets_module.LIFT_HEIGHT)

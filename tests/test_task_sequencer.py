@@ -1,91 +1,118 @@
-"""TaskSequencer, the pick-up timeline, its pose segments and the pick-up logger on their own."""
+"""TaskSequencer of the continuous pick-up and its pose segments on their own (no plant)."""
 import unittest
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from edmps_drake.math import quaternion as quat
-from edmps_drake.pickup.diagram import STAGE_DURATIONS, SETTLE, pickup_segments, pickup_timeline
-from edmps_drake.pickup.targets import PickupTarget
-from edmps_drake.systems.pose_segment import PoseSegment
 from edmps_drake.systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from edmps_drake.systems.pickup_logger import PickupLogger
-from edmps_drake.systems.task_sequencer import STAGES, TaskSequencer
+from edmps_drake.systems.pose_segment import PoseSegment
+from edmps_drake.systems.task_sequencer import STAGE_DURATIONS, STAGES, TaskSequencer
+
+DT = 0.01
 
 
 class TaskSequencerTest(unittest.TestCase):
+    """Two targets: reach (until the phase has decayed) -> the timed stages -> the next reach -> done."""
+
     def setUp(self):
-        self.target = PickupTarget("blue", "blue", (0.55, 0.0, 0.0), 0.3)
-        self.timeline = pickup_timeline(1.0, 2.0)
-        reach_end = (self.target.pre_grasp_pose[0] + [0.0, 0.0, -0.003], self.target.pre_grasp_pose[1])
-        self.segments = pickup_segments(self.timeline, self.target, reach_end)
-        self.sequencer = TaskSequencer(self.timeline, self.segments, GRIPPER_OPEN)
-        self.context = self.sequencer.CreateDefaultContext()
-        self.reach_pose = RigidTransform([0.1, 0.2, 0.3])
-        self.sequencer.GetInputPort("reach_pose").FixValue(self.context, AbstractValue.Make(self.reach_pose))
-        for name, value in (("reach_velocity", 1.0), ("reach_acceleration", 2.0), ("reach_stiffness", 300.0),
-                            ("reach_damping", 30.0)):
-            self.sequencer.GetInputPort(name).FixValue(self.context, np.full(6, value))
+        self.sequencer = TaskSequencer([2, 0], reach_end_phase=0.01, dt=DT, open_width=GRIPPER_OPEN,
+                                       closed_width=GRIPPER_CLOSED, approach_height=0.08, lift_height=0.1,
+                                       place_clearance=0.003)
+        self.simulator = Simulator(self.sequencer)
+        self.context = self.simulator.get_mutable_context()
+        self.reach_pose = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.5, 0.1, 0.35])
+        self.grasp = RigidTransform(RotationMatrix.MakeXRotation(np.pi), [0.5, 0.1, 0.2])
+        self.fix("reach_pose", AbstractValue.Make(self.reach_pose))
+        self.fix("grasp_pose", AbstractValue.Make(self.grasp))
+        for name, value in (("reach_velocity", 1.0), ("reach_acceleration", 2.0), ("reach_stiffness", 300.0)):
+            self.fix(name, np.full(6, value))
+        self.fix("reach_movement", [0.0])
+        self.fix("phase", [1.0])
 
-    def output(self, name, t):
-        self.context.SetTime(t)
-        value = self.sequencer.GetOutputPort(name).Eval(self.context)
-        return value
+    def fix(self, name, value):
+        self.sequencer.GetInputPort(name).FixValue(self.context, value)
 
-    def test_ports(self):
-        self.assertEqual(self.sequencer.num_input_ports(), 5)
-        for name, size in (("desired_spatial_velocity", 6), ("stiffness", 6), ("width_command", 1), ("stage", 1)):
-            self.assertEqual(self.sequencer.GetOutputPort(name).size(), size)
+    def output(self, name):
+        return self.sequencer.GetOutputPort(name).Eval(self.context)
 
-    def test_timeline(self):
-        self.assertAlmostEqual(self.timeline.start_of("approach"), 1.0 + 2.0 + SETTLE)
-        self.assertAlmostEqual(self.timeline.end - self.timeline.start_of("approach"),
-                               sum(STAGE_DURATIONS.values()))
-        self.assertEqual([self.timeline.stage_at(self.timeline.start_of(s) + 1e-6) for s in STAGES],
-                         list(range(len(STAGES))))
+    def stage(self):
+        return STAGES[int(self.output("stage")[0])]
 
-    def test_reach_is_passed_through(self):
-        self.assertTrue(self.output("desired_pose", 2.0).IsExactlyEqualTo(self.reach_pose))
-        np.testing.assert_array_equal(self.output("stiffness", 2.0), np.full(6, 300.0))
-        np.testing.assert_array_equal(self.output("desired_spatial_velocity", 2.0), np.ones(6))
-        self.assertEqual(self.output("width_command", 2.0)[0], GRIPPER_OPEN)
+    def test_reach_waits_for_the_phase_then_the_stages_follow_in_time(self):
+        self.simulator.AdvanceTo(3.0)
+        self.assertEqual(self.stage(), "reach")            # the phase has not decayed: the reach goes on
+        self.assertTrue(self.output("desired_pose").IsExactlyEqualTo(self.reach_pose))
+        np.testing.assert_array_equal(self.output("stiffness"), np.full(6, 300.0))
+        self.fix("phase", [0.005])
+        t = 3.0
+        for stage in STAGES[1:-1]:
+            self.simulator.AdvanceTo(t + 0.02)
+            self.assertEqual(self.stage(), stage)
+            t += STAGE_DURATIONS[stage]
+            self.simulator.AdvanceTo(t - 0.005)
+            self.assertEqual(self.stage(), stage, msg=f"{stage} ended early")
+        # The approach started where the reach handed over and ended on the grasp; the lift is 10 cm.
+        self.simulator.AdvanceTo(t + 0.02)
+        self.assertEqual(self.stage(), "reach")
+        self.assertEqual(self.output("target")[0], 0.0)
+        self.assertEqual(self.output("movement")[0], 1.0)
 
-    def test_gripper_closes_for_lift_and_opens_for_release(self):
-        for stage, width in (("approach", GRIPPER_OPEN), ("close", GRIPPER_CLOSED), ("lift", GRIPPER_CLOSED),
-                             ("hold", GRIPPER_CLOSED), ("release", GRIPPER_OPEN)):
-            t = self.timeline.start_of(stage) + 0.05
-            self.assertEqual(self.output("width_command", t)[0], width, msg=stage)
-            self.assertEqual(self.output("stage", t)[0], STAGES.index(stage))
+    def test_segments_and_gripper(self):
+        self.fix("phase", [0.005])
+        starts = {}
+        t = 0.0                 # the phase is already low at the first update: the approach starts at 0
+        for stage in STAGES[1:-1]:
+            starts[stage] = t
+            t += STAGE_DURATIONS[stage]
+        samples = {}
+        for stage in STAGES[1:-1]:
+            self.simulator.AdvanceTo(starts[stage] + STAGE_DURATIONS[stage] - 0.001)
+            self.assertEqual(self.stage(), stage)
+            samples[stage] = (self.output("desired_pose").translation().copy(), self.output("width_command")[0])
+        np.testing.assert_allclose(samples["approach"][0], self.grasp.translation(), atol=1e-6)
+        np.testing.assert_allclose(samples["lift"][0] - self.grasp.translation(), [0, 0, 0.1], atol=1e-6)
+        np.testing.assert_allclose(samples["retreat"][0] - self.grasp.translation(), [0, 0, 0.08], atol=1e-6)
+        widths = {stage: width for stage, (_, width) in samples.items()}
+        self.assertEqual(widths, {"approach": GRIPPER_OPEN, "close": GRIPPER_CLOSED, "lift": GRIPPER_CLOSED,
+                                  "hold": GRIPPER_CLOSED, "place": GRIPPER_CLOSED, "release": GRIPPER_OPEN,
+                                  "retreat": GRIPPER_OPEN})
+        np.testing.assert_array_equal(self.output("stiffness"), self.sequencer._stiffness)
 
-    def test_segments_are_continuous_and_lift_10_cm(self):
-        for before, after in zip(STAGES[1:-1], STAGES[2:]):
-            t = self.timeline.start_of(after)
-            end = self.segments[before].sample(t)[0]
-            start = self.segments[after].sample(t)[0]
-            np.testing.assert_allclose(end, start, atol=1e-12, err_msg=f"{before} -> {after}")
-        grasp = self.target.grasp_pose[0]
-        lifted = self.output("desired_pose", self.timeline.start_of("hold") + 0.5).translation()
-        np.testing.assert_allclose(lifted - grasp, [0.0, 0.0, 0.10], atol=1e-12)
+    def test_next_reach_holds_until_its_movement_started(self):
+        self.fix("phase", [0.005])
+        end = sum(STAGE_DURATIONS.values())
+        self.simulator.AdvanceTo(end + 0.05)
+        self.assertEqual(self.stage(), "reach")
+        self.fix("phase", [1.0])
+        retreat_end = self.grasp.translation() + [0.0, 0.0, 0.08]
+        # The EDMP still reports movement 0: the hand holds the retreat's end, at rest.
+        np.testing.assert_allclose(self.output("desired_pose").translation(), retreat_end, atol=1e-9)
+        np.testing.assert_array_equal(self.output("desired_spatial_velocity"), np.zeros(6))
+        self.fix("reach_movement", [1.0])
+        self.assertTrue(self.output("desired_pose").IsExactlyEqualTo(self.reach_pose))
+        # The second target's pick-up ends the run.
+        self.fix("phase", [0.005])
+        self.simulator.AdvanceTo(end + 0.1 + sum(STAGE_DURATIONS.values()))
+        self.assertEqual(self.stage(), "done")
+        np.testing.assert_allclose(self.output("desired_pose").translation(), retreat_end, atol=1e-9)
 
-    def test_approach_starts_where_the_reach_hands_over(self):
-        start = self.output("desired_pose", self.timeline.start_of("approach")).translation()
-        np.testing.assert_allclose(start, self.target.pre_grasp_pose[0] + [0.0, 0.0, -0.003], atol=1e-12)
-        velocity = self.output("desired_spatial_velocity", self.timeline.start_of("approach") + 0.5)
-        self.assertLess(velocity[5], 0.0)          # moving down onto the cap
+    def test_state_lives_in_the_context(self):
+        self.fix("phase", [0.005])
+        self.simulator.AdvanceTo(2.0)
+        self.assertNotEqual(self.stage(), "reach")
+        fresh = self.sequencer.CreateDefaultContext()
+        self.assertEqual(self.sequencer.GetOutputPort("stage").Eval(fresh)[0], 0.0)
 
     def test_rejects_bad_parameters(self):
-        incomplete = {stage: segment for stage, segment in self.segments.items() if stage != "retreat"}
-        with self.assertRaisesRegex(ValueError, r"segments .*\['retreat'\]"):
-            TaskSequencer(self.timeline, incomplete, GRIPPER_OPEN)
-        for name, value in (("stiffness", np.ones(3)), ("stiffness", [np.nan] * 6), ("damping", [-1.0] * 6)):
-            with self.subTest(name, value=value), self.assertRaisesRegex(ValueError, name):
-                TaskSequencer(self.timeline, self.segments, GRIPPER_OPEN, **{name: value})
-        with self.assertRaisesRegex(ValueError, "open_width"):
-            TaskSequencer(self.timeline, self.segments, -0.01)
+        common = dict(open_width=GRIPPER_OPEN, approach_height=0.08, lift_height=0.1, place_clearance=0.003)
+        for kwargs, message in (({"targets": [], "reach_end_phase": 0.01}, "targets"),
+                                ({"targets": [0], "reach_end_phase": 1.5}, "reach_end_phase"),
+                                ({"targets": [0], "reach_end_phase": 0.01, "durations": {"lift": 1.0}}, "durations")):
+            with self.subTest(message), self.assertRaisesRegex(ValueError, message):
+                TaskSequencer(dt=DT, **kwargs, **common)
 
 
 class PoseSegmentTest(unittest.TestCase):
@@ -106,30 +133,6 @@ class PoseSegmentTest(unittest.TestCase):
             np.testing.assert_allclose(V[3:], (p_plus - p_minus) / (2 * h), atol=1e-6, err_msg=f"v at t = {t}")
             np.testing.assert_allclose(A, (V_plus - V_minus) / (2 * h), atol=1e-5, err_msg=f"A at t = {t}")
             self.assertGreater(np.linalg.norm(V[:3]), 0.1)
-
-
-class PickupLoggerTest(unittest.TestCase):
-    def test_each_simulation_starts_an_empty_log(self):
-        builder = DiagramBuilder()
-        poses = [RigidTransform([0.0, 0.0, 0.0]), RigidTransform([0.5, 0.0, 0.1]), RigidTransform([0.6, 0.2, 0.0])]
-        logger = builder.AddSystem(PickupLogger(0, RigidTransform(), 1, neighbour_body_indices=[2]))
-        body_poses = builder.AddSystem(ConstantValueSource(AbstractValue.Make(poses)))
-        desired = builder.AddSystem(ConstantValueSource(AbstractValue.Make(RigidTransform())))
-        stage = builder.AddSystem(ConstantVectorSource([3.0]))
-        builder.Connect(body_poses.get_output_port(), logger.GetInputPort("body_poses"))
-        builder.Connect(desired.get_output_port(), logger.GetInputPort("desired_pose"))
-        builder.Connect(stage.get_output_port(), logger.GetInputPort("stage"))
-        diagram = builder.Build()
-        for start in (1.0, 1.0, 0.0):           # the same diagram simulated again, from another time too
-            simulator = Simulator(diagram)
-            simulator.get_mutable_context().SetTime(start)
-            simulator.Initialize()
-            simulator.AdvanceTo(start + 0.05)
-            log = logger.samples()
-            np.testing.assert_allclose(log["t"], start + 0.01 * np.arange(6), atol=1e-12)
-            self.assertEqual(log["stage"].tolist(), [3] * 6)
-            np.testing.assert_allclose(log["bottle"][:, :3, 3], np.tile([0.5, 0.0, 0.1], (6, 1)))
-            np.testing.assert_allclose(log["neighbours"], np.tile([0.6, 0.2, 0.0], (6, 1, 1)))
 
 
 if __name__ == "__main__":

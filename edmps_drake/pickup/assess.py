@@ -138,11 +138,15 @@ def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alph
     others = [k for k in range(bottles.shape[1]) if k != bottle_slot]
     moved = np.linalg.norm(bottles[span][:, others, :3] - bottles[span[0]][None, others, :3], axis=-1)
     reach_index = np.flatnonzero(reach)
+    # Near the grasp: the last half second of the movement (phase past its value at τ - 0.5 s) and the settling.
+    near = reach & (log.phase <= np.exp(-alpha_s * max(tau - 0.5, 0.0) / tau)) & (log.t > log.t[first])
     return {"success": bool(completed and lift >= SUCCESS_HEIGHT and in_hand and tracked),
             "completed": bool(completed), "lift_height_m": lift, "in_hand": in_hand, "tracked": tracked,
             "max_tilt_before_grasp_rad": tilt,
             "tracking_rms_position_m": rms(error_p), "tracking_rms_orientation_rad": rms(error_q),
             "tracking_max_position_m": float(error_p.max()),
+            "tracking_rms_position_near_grasp_m": rms(log.position_error[near]),
+            "tracking_rms_orientation_near_grasp_rad": rms(log.orientation_error[near]),
             "tracking_rms_position_unperturbed_m": tracked_p,
             "tracking_rms_orientation_unperturbed_rad": tracked_q,
             "max_neighbour_displacement_m": float(moved.max()) if moved.size else 0.0,

@@ -36,6 +36,9 @@ MOVEMENT_PERIOD = 0.01
 PUSH_DURATION = 0.2
 #: Direction of a push: horizontal, world +y (across a reach that runs mostly along x).
 PUSH_DIRECTION = np.array([0.0, 1.0, 0.0])
+#: Peak hand speed (m/s) a reach is planned for: a reach that would be faster at the requested
+#: duration is given more time (0.45 m/s keeps every 100 Hz step under 5 mm).
+SPEED_LIMIT = 0.45
 #: The stiffness modes of ``build_pickup_diagram``.
 STIFFNESS_MODES = ("variable", "constant")
 
@@ -56,8 +59,8 @@ class PickupDiagram:
     log: VectorLogSink
     targets: list
     order: list
-    reach_duration: float
-    reach_end_phase: float
+    reach_durations: list
+    reach_end_phases: list
     time_step: float
     stiffness_mode: str
     constant_stiffness: Optional[np.ndarray]
@@ -71,8 +74,28 @@ def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
     return np.asarray(skill.stiffness.stiffness, dtype=float).mean(axis=0)
 
 
+def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], order: Sequence[int], home_pose,
+                         duration: float, speed_limit: Optional[float] = SPEED_LIMIT) -> list[float]:
+    """τ (s) of each reach: ``duration``, stretched (to a tenth of a second) where the commanded path
+    from the expected start — home for the first reach, the previous bottle's pre-grasp pose after
+    it — would be faster than ``speed_limit`` (m/s; None: no limit). A DMP slowed by a factor keeps
+    its path and divides its speed by that factor."""
+    durations, start = [], home_pose
+    for index in order:
+        goal = targets[index].pre_grasp_pose
+        tau = float(duration)
+        if speed_limit is not None:
+            path = skill.generalize(goal, start, duration, dt=0.01).position
+            peak = np.linalg.norm(np.diff(path, axis=0), axis=1).max() / 0.01
+            tau = max(tau, np.ceil(10.0 * duration * peak / speed_limit) / 10.0)
+        durations.append(tau)
+        start = goal
+    return durations
+
+
 def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *, order: Sequence[int] = None,
-                         reach_duration: float = 2.0, time_step: float = 2e-3, stiffness: str = "variable",
+                         reach_duration: float = 2.0, speed_limit: Optional[float] = SPEED_LIMIT,
+                         time_step: float = 2e-3, stiffness: str = "variable",
                          error_gain: float = DEFAULT_ERROR_GAIN,
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
                          push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
@@ -83,7 +106,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         skill: the learned skill (its EDMP drives every reach, its schedule the stiffness).
         targets: every bottle of the scene (blue first), as placed.
         order: which of them are picked up, in this order.
-        reach_duration: τ of each reach, s.
+        reach_duration: τ of each reach, s, at least; see :func:`plan_reach_durations`.
+        speed_limit: the peak hand speed (m/s) reaches are planned for; None for ``reach_duration`` always.
         time_step: discrete plant period, s (the controllers run at it; the movement systems at
             :data:`MOVEMENT_PERIOD`, a multiple of it).
         stiffness: ``"variable"`` (the learned schedule over the phase) or ``"constant"``
@@ -117,8 +141,11 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
     connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
 
-    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, reach_duration, error_gain=error_gain,
-                            name="reach")
+    X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
+    q_home = X_home.rotation().ToQuaternion()
+    durations = plan_reach_durations(skill, targets, order, (X_home.translation(), np.array(
+        [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
+    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach")
     connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
     connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
     connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
@@ -127,9 +154,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         **({} if constant is None else {"stiffness": constant})))
     connect(edmp.get_phase_output_port(), scheduler.get_phase_input_port())
 
-    reach_end_phase = float(np.exp(-edmp.canonical.alpha_s * (reach_duration + SETTLE) / reach_duration))
+    reach_end_phases = [float(np.exp(-edmp.canonical.alpha_s * (tau + SETTLE) / tau)) for tau in durations]
     sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
-        order, reach_end_phase, MOVEMENT_PERIOD, open_width=GRIPPER_OPEN, closed_width=GRIPPER_CLOSED,
+        order, reach_end_phases, MOVEMENT_PERIOD, open_width=GRIPPER_OPEN, closed_width=GRIPPER_CLOSED,
         approach_height=APPROACH_HEIGHT, lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE,
         durations=STAGE_DURATIONS))
     connect(edmp.get_desired_pose_output_port(), sequencer.GetInputPort("reach_pose"))
@@ -170,5 +197,5 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     diagram = builder.Build()
     diagram.set_name("continuous_pickup")
     return PickupDiagram(diagram, plant, scene, panda, edmp, scheduler, sequencer, goal, telemetry, log,
-                         list(targets), order, float(reach_duration), reach_end_phase, float(time_step),
+                         list(targets), order, durations, reach_end_phases, float(time_step),
                          stiffness, constant, pusher, visualizer)

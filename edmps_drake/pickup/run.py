@@ -24,7 +24,8 @@ from ..systems.canonical_system import DEFAULT_ERROR_GAIN
 from ..systems.panda import MakePandaControllerPlant
 from ..systems.task_sequencer import STAGE_DURATIONS, STAGES
 from .assess import RECOVERED_WITHIN, Telemetry, assess_target, recovery
-from .diagram import PUSH_DIRECTION, PUSH_DURATION, SETTLE, PickupDiagram, build_pickup_diagram
+from .diagram import (PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram, build_pickup_diagram,
+                      plan_reach_durations)
 from .targets import PickupTarget, ReachabilityChecker, check_placement, plan_targets
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
@@ -42,7 +43,9 @@ class PickupOptions:
     """How a continuous pick-up run is simulated (SI units).
 
     Attributes:
-        reach_duration: τ of every reach, s.
+        reach_duration: τ of every reach, s, at least: a reach whose path would be faster than
+            ``speed_limit`` at that duration is given more time.
+        speed_limit: peak hand speed (m/s) the reaches are planned for; None: ``reach_duration`` always.
         time_step: plant period, s.
         stiffness: ``"variable"`` (learned schedule) or ``"constant"`` (its mean, fixed).
         error_gain: α_e of phase stopping, 1/m²; 0 for the open-loop phase.
@@ -54,6 +57,7 @@ class PickupOptions:
     """
 
     reach_duration: float = 2.0
+    speed_limit: Optional[float] = SPEED_LIMIT
     time_step: float = 2e-3
     stiffness: str = "variable"
     error_gain: float = DEFAULT_ERROR_GAIN
@@ -83,6 +87,9 @@ class TargetResult:
     #: The reach was tracked within the bars, perturbation windows left out (part of success).
     tracked: bool = False
     completed: bool = False
+    #: Over the last 0.5 s of the reach's movement and its settling: how exactly the hand arrives.
+    tracking_rms_position_near_grasp_m: float = math.nan
+    tracking_rms_orientation_near_grasp_rad: float = math.nan
     tracking_rms_position_unperturbed_m: float = math.nan
     tracking_rms_orientation_unperturbed_rad: float = math.nan
     #: The measured hand pose the reach started from, and when.
@@ -167,6 +174,15 @@ def nominal_cycle(reach_duration: float) -> float:
     return reach_duration + SETTLE + sum(STAGE_DURATIONS.values())
 
 
+def reach_windows(durations: Sequence[float]) -> list[tuple[float, float]]:
+    """Nominal (start, end) of each reach (s), for reaches of these durations one bottle after the other."""
+    windows, t = [], 0.0
+    for tau in durations:
+        windows.append((t, t + tau))
+        t += nominal_cycle(tau)
+    return windows
+
+
 def moved_placement(targets: list[PickupTarget], index: int, distance: float,
                     placement=None) -> tuple[tuple[float, float, float], np.ndarray]:
     """Where ``--move-target`` puts bottle ``index``: ``distance`` m in the table plane, directly away
@@ -179,11 +195,19 @@ def moved_placement(targets: list[PickupTarget], index: int, distance: float,
     return (float(x), float(y), float(targets[index].placement[2])), direction
 
 
-def _check_move(targets, order, options: PickupOptions, checker: ReachabilityChecker) -> None:
+def planned_reach_windows(skill: LearnedSkill, targets: list[PickupTarget], order: Sequence[int] | None = None,
+                          options: PickupOptions = PickupOptions(), drake_models_path=None) -> list[tuple]:
+    """Nominal (start, end) times (s) of the reaches of a run without perturbations, e.g. to place a
+    ``move_target`` in one."""
+    order = list(range(len(targets))) if order is None else list(order)
+    return reach_windows(plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
+                                              options.reach_duration, options.speed_limit))
+
+
+def _check_move(targets, order, durations, options: PickupOptions, checker: ReachabilityChecker) -> None:
     """``ValueError`` unless ``--move-target`` falls in a reach and moves the bottle somewhere reachable."""
     distance, at = options.move_target
-    cycle = nominal_cycle(options.reach_duration)
-    windows = [(k * cycle, k * cycle + options.reach_duration) for k in range(len(order))]
+    windows = reach_windows(durations)
     slot = next((k for k, (a, b) in enumerate(windows) if a < at < b), None)
     if slot is None:
         raise ValueError(f"--move-target {distance}@{at}: T must fall in a reach; the reaches run at "
@@ -219,8 +243,8 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> t
     simulator = Simulator(pd.diagram)
     context = simulator.get_mutable_context()
     seq_context = pd.sequencer.GetMyContextFromRoot(context)
-    cycle = nominal_cycle(pd.reach_duration)
-    max_time = options.max_time if options.max_time is not None else 1.5 * cycle * len(pd.order) + 10.0
+    nominal = sum(nominal_cycle(tau) for tau in pd.reach_durations)
+    max_time = options.max_time if options.max_time is not None else 1.5 * nominal + 10.0
     if pd.visualizer is not None:
         pd.visualizer.StartRecording(set_transforms_while_recording=False)
     facts = {"error": None, "move_target": None}
@@ -279,8 +303,11 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     checker.check_targets(targets)
     order = list(range(len(targets))) if only is None else [int(i) for i in only]
     if options.move_target is not None:
-        _check_move(targets, order, options, checker)
+        durations = plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
+                                         options.reach_duration, options.speed_limit)
+        _check_move(targets, order, durations, options, checker)
     pd = build_pickup_diagram(skill, targets, order=order, reach_duration=options.reach_duration,
+                              speed_limit=options.speed_limit,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
                               drake_models_path=drake_models_path)
@@ -298,6 +325,7 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     run = {"continuous": True, "stiffness": options.stiffness,
            "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
            "phase_stopping_gain": options.error_gain, "reach_duration_s": options.reach_duration,
+           "speed_limit_m_per_s": options.speed_limit, "reach_durations_s": list(pd.reach_durations),
            "time_step_s": options.time_step, "log_rate_hz": 100.0, "order": [targets[i].name for i in order],
            "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
            "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
@@ -308,13 +336,14 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
 def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, excluded, options) -> TargetResult:
     target = pd.targets[index]
     goal_p, goal_q = target.pre_grasp_pose
-    figures = assess_target(log, index, index, pd.reach_duration, pd.edmp.canonical.alpha_s, excluded)
+    tau = pd.reach_durations[pd.order.index(index)]
+    figures = assess_target(log, index, index, tau, pd.edmp.canonical.alpha_s, excluded)
     if figures is None:
         nan = math.nan
         return TargetResult(target.name, False, nan, False, nan, nan, nan, nan, nan, goal_p.tolist(),
                             goal_q.tolist(), list(target.placement), {})
     start = (np.array(figures["reach_start_position"]), np.array(figures["reach_start_quaternion"]))
-    commanded = skill.generalize((goal_p, goal_q), start, duration=pd.reach_duration, dt=0.01)
+    commanded = skill.generalize((goal_p, goal_q), start, duration=tau, dt=0.01)
     # θ and v relative to the skill's reference orientation: the quantities its EDMP learned
     # (in the world frame θ of a top grasp stays at π and scores nothing).
     indicators = evaluate(skill.mean, commanded, goal_pose=(goal_p, goal_q), start_pose=start,

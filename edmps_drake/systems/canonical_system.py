@@ -66,19 +66,22 @@ class CanonicalSystem(LeafSystem):
     is s_k = exp(-α_s k dt / τ), the grid ``EDMP.generalize`` samples.
     """
 
-    def __init__(self, tau: float, dt: float, alpha_s: float = DEFAULT_ALPHA_S, *,
+    def __init__(self, tau, dt: float, alpha_s: float = DEFAULT_ALPHA_S, *,
                  error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH):
         """Constructs the canonical system.
 
         Args:
-            tau: movement duration τ (s), > 0.
+            tau: movement duration τ (s), > 0; or one per movement (movement m uses ``tau[m]``,
+                the last one after the list ends).
             dt: update period (s), > 0; use the period of the transformation systems.
             alpha_s: decay rate α_s (dimensionless), > 0; s(τ) = exp(-α_s) without coupling.
             error_gain: α_e of phase stopping (1/m²), >= 0; 0 turns phase stopping off.
             rotation_length: ℓ (m/rad), >= 0, weighs the orientation error against the position error.
         """
         LeafSystem.__init__(self)
-        self._tau = check_positive("tau", tau)
+        self._taus = tuple(check_positive("tau", t) for t in np.atleast_1d(np.asarray(tau, dtype=float)))
+        if not self._taus:
+            raise ValueError("tau must give at least one duration")
         self._dt = check_positive("dt", dt)
         self._alpha_s = check_positive("alpha_s", alpha_s)
         for name, value in (("error_gain", error_gain), ("rotation_length", rotation_length)):
@@ -100,7 +103,12 @@ class CanonicalSystem(LeafSystem):
 
     @property
     def tau(self) -> float:
-        return self._tau
+        """τ (s) of the first movement."""
+        return self._taus[0]
+
+    def tau_of(self, movement: int) -> float:
+        """τ (s) of movement ``movement`` (0, 1, ...)."""
+        return self._taus[min(max(int(movement), 0), len(self._taus) - 1)]
 
     @property
     def dt(self) -> float:
@@ -120,9 +128,9 @@ class CanonicalSystem(LeafSystem):
     def get_phase_rate_output_port(self):
         return self.GetOutputPort("phase_rate")
 
-    def nominal_time(self, s: float) -> float:
-        """The time (s) since the movement's start at which the open-loop phase equals s."""
-        return -self._tau / self._alpha_s * float(np.log(s))
+    def nominal_time(self, s: float, movement: int = 0) -> float:
+        """The time (s) since the start of ``movement`` at which the open-loop phase equals s."""
+        return -self.tau_of(movement) / self._alpha_s * float(np.log(s))
 
     def _movement_id(self, context) -> float:
         return float(self._movement.Eval(context)[0]) if self._movement.HasValue(context) else 0.0
@@ -146,7 +154,7 @@ class CanonicalSystem(LeafSystem):
         """ṡ / s (1/s) of the current step."""
         # A restarting movement has no desired pose of its own yet: no coupling on its first step.
         coupling = 0.0 if (restarting or self._error_gain == 0.0) else self._error_gain * self.squared_error(context)
-        return -self._alpha_s / (self._tau * (1.0 + coupling))
+        return -self._alpha_s / (self.tau_of(self._movement_id(context)) * (1.0 + coupling))
 
     def _rate(self, context, s: float, restarting: bool) -> float:
         return self._decay(context, restarting) * s

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
-
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
 from edmps_drake.systems.canonical_system import DEFAULT_ERROR_GAIN, DEFAULT_ROTATION_LENGTH, CanonicalSystem
@@ -55,14 +53,14 @@ class EdmpSystems:
         return self.canonical.get_phase_output_port()
 
 
-def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration: Optional[float] = None, *,
+def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
                      error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH,
                      name: str = "edmp") -> EdmpSystems:
     """Adds ``{name}_canonical`` (a :class:`CanonicalSystem`) and ``{name}_transformation`` (a
     :class:`PoseTransformationSystem`) to ``builder`` and connects them: phase and phase rate into the
     transformation system, its desired pose back into the canonical system (phase stopping).
 
-    Left to connect: the goal and start poses, the measured pose (unconnected: no phase stopping) and
+    ``duration``: τ (s) of every movement, one per movement, or None (as demonstrated). Left to connect: the goal and start poses, the measured pose (unconnected: no phase stopping) and
     the movement counter (unconnected: one movement from t = 0). ``error_gain`` = 0 turns phase
     stopping off. With phase stopping off, the desired pose after ``AdvanceTo(k·dt)`` is sample k of
     ``edmp.generalize(goal, start, duration, dt)``.
@@ -71,7 +69,8 @@ def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration: Optiona
                                             PoseTransformationSystem(edmp, dt, duration))
     stepper = transformation.stepper
     canonical = builder.AddNamedSystem(f"{name}_canonical", CanonicalSystem(
-        stepper.tau, stepper.dt, stepper.alpha_s, error_gain=error_gain, rotation_length=rotation_length))
+        transformation.durations, stepper.dt, stepper.alpha_s, error_gain=error_gain,
+        rotation_length=rotation_length))
     builder.Connect(canonical.get_phase_output_port(), transformation.GetInputPort("phase"))
     builder.Connect(canonical.get_phase_rate_output_port(), transformation.GetInputPort("phase_rate"))
     builder.Connect(transformation.get_desired_pose_output_port(), canonical.GetInputPort("desired_pose"))

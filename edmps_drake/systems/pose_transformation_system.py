@@ -81,17 +81,24 @@ class PoseTransformationSystem(LeafSystem):
     takes its first step; before it the outputs describe the start at rest).
     """
 
-    def __init__(self, edmp, dt: float, duration: Optional[float] = None):
+    def __init__(self, edmp, dt: float, duration=None):
         """Constructs the system.
 
         Args:
             edmp: a fitted :class:`edmps_drake.dmp.EDMP`.
             dt: update period (s), > 0; choose the plant's time step (or a multiple).
-            duration: τ (s) of every movement; None for the demonstrated duration.
+            duration: τ (s) of every movement, or one per movement (movement m uses
+                ``duration[m]``, the last one after the list ends; give the canonical system the
+                same); None for the demonstrated duration.
         """
         LeafSystem.__init__(self)
-        self._stepper = edmp_stepper(edmp, check_positive("dt", dt),
-                                     None if duration is None else check_positive("duration", duration))
+        dt = check_positive("dt", dt)
+        durations = [None] if duration is None else [check_positive("duration", d)
+                                                     for d in np.atleast_1d(np.asarray(duration, dtype=float))]
+        # One immutable stepper per movement duration (they hold no rollout state).
+        steppers = {d: edmp_stepper(edmp, dt, d) for d in dict.fromkeys(durations)}
+        self._steppers = tuple(steppers[d] for d in durations)
+        self._stepper = self._steppers[0]
         n = int(self._stepper.n_state)
         self._x_index = self.DeclareDiscreteState(np.zeros(n))
         # The goal the state was last stepped toward: the outputs use it, so they depend on the state only.
@@ -122,8 +129,17 @@ class PoseTransformationSystem(LeafSystem):
 
     @property
     def stepper(self):
-        """The EDMP stepper (immutable: τ, dt, α_s, n_state)."""
+        """The EDMP stepper of the first movement (immutable: τ, dt, α_s, n_state)."""
         return self._stepper
+
+    def stepper_of(self, movement: int):
+        """The stepper of movement ``movement`` (0, 1, ...)."""
+        return self._steppers[min(max(int(movement), 0), len(self._steppers) - 1)]
+
+    @property
+    def durations(self) -> tuple:
+        """τ (s) per movement."""
+        return tuple(float(s.tau) for s in self._steppers)
 
     @property
     def tau(self) -> float:
@@ -151,15 +167,16 @@ class PoseTransformationSystem(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         goal = pose_vectors(self._goal.Eval(context))
         movement = self._movement_id(context)
+        stepper = self.stepper_of(movement)
         if movement != context.get_discrete_state(self._movement_index).get_value()[0]:
-            x = self._stepper.initial_state(*pose_vectors(self._start.Eval(context)), *goal)
+            x = stepper.initial_state(*pose_vectors(self._start.Eval(context)), *goal)
             s = 1.0
-            rate = -self._stepper.alpha_s / self._stepper.tau
+            rate = -stepper.alpha_s / stepper.tau
         else:
             x = context.get_discrete_state(self._x_index).get_value()
             s = float(self._phase.Eval(context)[0])
             rate = float(self._phase_rate.Eval(context)[0])
-        discrete_state.get_mutable_vector(self._x_index).SetFromVector(self._stepper.step(x, s, rate, *goal))
+        discrete_state.get_mutable_vector(self._x_index).SetFromVector(stepper.step(x, s, rate, *goal))
         discrete_state.get_mutable_vector(self._goal_index).SetFromVector(np.concatenate(goal))
         discrete_state.get_mutable_vector(self._movement_index).SetAtIndex(0, movement)
         discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time() + self._stepper.dt)
@@ -167,12 +184,14 @@ class PoseTransformationSystem(LeafSystem):
     def _calc_output(self, context, value) -> None:
         goal = context.get_discrete_state(self._goal_index).get_value()
         x = context.get_discrete_state(self._x_index).get_value()
-        if context.get_discrete_state(self._movement_index).get_value()[0] < 0.0:
+        movement = context.get_discrete_state(self._movement_index).get_value()[0]
+        stepper = self.stepper_of(movement)
+        if movement < 0.0:
             # Before the first update there is no movement: describe the start at rest.
-            x = self._stepper.initial_state(*pose_vectors(self._start.Eval(context)),
-                                            *pose_vectors(self._goal.Eval(context)))
+            x = stepper.initial_state(*pose_vectors(self._start.Eval(context)),
+                                      *pose_vectors(self._goal.Eval(context)))
             goal = np.concatenate(pose_vectors(self._goal.Eval(context)))
-        value.set_value(self._stepper.output(x, float(self._phase.Eval(context)[0]), goal[:3], goal[3:]))
+        value.set_value(stepper.output(x, float(self._phase.Eval(context)[0]), goal[:3], goal[3:]))
 
     def _lead(self, context) -> float:
         """t - t_k (s, in (-dt, 0]): how far the context time is from the time the state describes."""

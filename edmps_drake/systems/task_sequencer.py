@@ -76,7 +76,7 @@ class TaskSequencer(LeafSystem):
         """Args:
             targets: the bottles to pick up, in order (indices for the ``target`` output, e.g. into a
                 :class:`GraspGoal`'s bottles); at least one.
-            reach_end_phase: the phase s at which the reach hands over, in (0, 1).
+            reach_end_phase: the phase s at which the reach hands over, in (0, 1); or one per target.
             dt: update period (s).
             open_width, closed_width: gripper commands (m).
             approach_height: height (m) of the pre-grasp pose over the grasp pose (the retreat's end).
@@ -89,15 +89,16 @@ class TaskSequencer(LeafSystem):
         self._targets = [int(t) for t in targets]
         if not self._targets:
             raise ValueError("targets must name at least one bottle to pick up")
-        if not 0.0 < float(reach_end_phase) < 1.0:
-            raise ValueError(f"reach_end_phase must be a phase in (0, 1); got {reach_end_phase!r}")
+        ends = np.atleast_1d(np.asarray(reach_end_phase, dtype=float))
+        if not (ends.size and np.all((ends > 0.0) & (ends < 1.0))):
+            raise ValueError(f"reach_end_phase must be a phase in (0, 1), or one per target; got {reach_end_phase!r}")
         missing = [stage for stage in _TIMED if not float(durations.get(stage, 0.0)) > 0.0]
         if missing:
             raise ValueError(f"durations must give every stage after the reach a positive time in s; "
                              f"missing or not positive: {missing}")
         if not (np.isfinite(float(open_width)) and float(open_width) > 0.0):
             raise ValueError(f"open_width must be a positive gripper opening in m; got {open_width!r}")
-        self._reach_end = float(reach_end_phase)
+        self._reach_ends = tuple(float(e) for e in ends)
         self._durations = {stage: float(durations[stage]) for stage in _TIMED}
         self._open, self._closed = float(open_width), float(closed_width)
         self._up = {"approach": float(approach_height), "lift": float(lift_height),
@@ -166,7 +167,8 @@ class TaskSequencer(LeafSystem):
         grasp = (x[21:24], x[24:28])
         name = STAGES[stage]
         if name == "reach":
-            if not self._reach_started(context) or float(self._phase.Eval(context)[0]) > self._reach_end:
+            end = self._reach_ends[min(slot, len(self._reach_ends) - 1)]
+            if not self._reach_started(context) or float(self._phase.Eval(context)[0]) > end:
                 return
             grasp = pose_vectors(self._grasp.Eval(context))
             handover = pose_vectors(self._reach_pose.Eval(context))
