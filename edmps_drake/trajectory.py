@@ -32,6 +32,8 @@ class PoseTrajectory:
     position: np.ndarray
     quaternion: np.ndarray
     _angle_axis: tuple = field(default=None, init=False, repr=False, compare=False)
+    #: For a generalization: its :class:`~edmps_drake.dmp.quality.GeneralizationQuality`.
+    quality: object = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         t = as_sample_times("t", self.t, min_samples=2)
@@ -132,9 +134,12 @@ class PoseTrajectoryBatch:
     t: np.ndarray
     position: np.ndarray
     quaternion: np.ndarray
+    #: For generalizations: their :class:`~edmps_drake.dmp.quality.GeneralizationQuality` (fields ``(B,)``).
+    quality: object = field(default=None, repr=False, compare=False)
 
     def __len__(self) -> int:
         return self.position.shape[0]
 
     def __getitem__(self, index: int) -> PoseTrajectory:
-        return PoseTrajectory(self.t, self.position[index], self.quaternion[index])
+        quality = None if self.quality is None else self.quality[index]
+        return PoseTrajectory(self.t, self.position[index], self.quaternion[index], quality=quality)

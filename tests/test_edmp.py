@@ -218,9 +218,14 @@ class BadInputTest(EDMPTestCase):
         with self.assertRaisesRegex(ValueError, "at least 25 are needed"):
             EDMP().fit(demo)
 
-    def test_goal_equal_to_start(self):
-        with self.assertRaisesRegex(ValueError, "equals the start pose"):
-            self.model.generalize(self.demo.start_pose)
+    def test_goal_equal_to_start_is_a_loop_that_returns(self):
+        # Sending the demonstrated reach back to its own start keeps its shape and
+        # closes the loop, instead of being refused.
+        out = self.model.generalize(self.demo.start_pose)
+        start_p, start_q = self.demo.start_pose
+        self.assertLess(np.abs(out.position[-1] - start_p).max(), 1e-9)
+        self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], start_q)), 1e-6)
+        self.assertGreater(np.linalg.norm(out.position - start_p, axis=1).max(), 0.05)
 
     def test_demonstration_that_does_not_move(self):
         still = PoseTrajectory(np.linspace(0, 1, 50), np.zeros((50, 3)), np.tile([0.9, 0.1, 0.3, 0.0] /

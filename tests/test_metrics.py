@@ -15,7 +15,7 @@ class MetricsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.demo = reference_demonstration()
-        cls.model = EDMP().fit(cls.demo)
+        cls.model = EDMP(reference_quaternion=None).fit(cls.demo)   # θ and v in the world frame, as evaluate()
 
     def test_perfect_reproduction_scores_zero_error_and_unit_correlation(self):
         row = evaluate(self.demo, self.demo)
@@ -32,11 +32,15 @@ class MetricsTest(unittest.TestCase):
         self.assertAlmostEqual(row.rpe[0], 0.002 / np.linalg.norm([0.2, 0.45, 0.15]), places=9)
 
     def test_mirrored_generalization_keeps_positive_pcc(self):
-        p_g, q_g = self.demo.goal_pose
-        goal = (p_g + np.array([-0.4, 0.0, 0.0]), q_g)    # x displacement 0.2 -> -0.2: η = -1
-        row = evaluate(self.demo, self.model.generalize(goal), goal_pose=goal)
-        self.assertGreater(row.pcc_c[0], 0.99)
-        self.assertLess(row.ape[:3].max(), 1e-4)
+        # x mirrored about the start: displacement 0.2 -> -0.2, so η = -1 and the
+        # paper's PCCc compares the path with the mirrored demonstration.
+        position = self.demo.position.copy()
+        position[:, 0] = 2.0 * position[0, 0] - position[:, 0]
+        mirrored = PoseTrajectory(self.demo.t, position, self.demo.quaternion)
+        goal = (position[-1], self.demo.quaternion[-1])
+        row = evaluate(self.demo, mirrored, goal_pose=goal)
+        self.assertGreater(row.pcc_c[0], 0.999)
+        self.assertLess(row.ape[:3].max(), 1e-12)
 
     def test_axis_error_measured_on_sphere(self):
         p_g, q_g = self.demo.goal_pose

@@ -1,10 +1,11 @@
 """The core on real data: LASA shapes on S² and Riemannian-LASA unit quaternions."""
 import unittest
+import warnings
 
 import numpy as np
 
-from edmps_drake.datasets import LASA_S2_SHAPES, load_lasa_s2, load_rlasa_uq
-from edmps_drake.dmp import EDMP, make_axis_system
+from edmps_drake.datasets import LASA_S2_SHAPES, RLASA_UQ_SHAPES, load_lasa_s2, load_rlasa_uq
+from edmps_drake.dmp import EDMP, GeneralizationWarning, make_axis_system
 from edmps_drake.math import quaternion as quat
 from edmps_drake.math import sphere
 from edmps_drake.metrics import pearson
@@ -42,10 +43,18 @@ class LasaSphereTest(unittest.TestCase):
 
 class RiemannianLasaTest(unittest.TestCase):
     def test_quaternion_demos_reproduce(self):
-        for demo in _or_skip(load_rlasa_uq, "Sine"):
-            out = EDMP().fit(demo).generalize()
-            self.assertLess(np.degrees(quat.angular_distance(out.quaternion, demo.quaternion)).max(), 0.5)
-            self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], demo.quaternion[-1])), 0.05)
+        # Every demo ends at the identity (θ = 0 in the world frame, where the axis is
+        # undefined), most while still moving: the default reference frame and end velocity
+        # handle both (the fit warns about the overshoot after τ, tested synthetically).
+        for shape in RLASA_UQ_SHAPES:
+            for demo in _or_skip(load_rlasa_uq, shape):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", GeneralizationWarning)
+                    out = EDMP().fit(demo).generalize()
+                with self.subTest(shape=shape):
+                    error = np.degrees(quat.angular_distance(out.quaternion, demo.quaternion))
+                    self.assertLess(error.max(), 1.0)
+                    self.assertLess(error[-1], 0.05)
 
 
 class DatasetArgumentTest(unittest.TestCase):

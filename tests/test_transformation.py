@@ -82,7 +82,7 @@ class TransformationSystemTest(unittest.TestCase):
         t = np.linspace(0, 1, 500)
         bump = 0.05 * np.sin(np.pi * t) ** 2
         y = np.column_stack([0.3 * minimum_jerk(t), bump + 1e-4 * minimum_jerk(t)])
-        auto = TransformationSystem().fit(t, y)
+        auto = TransformationSystem(formulation="auto").fit(t, y)
         self.assertEqual(list(auto.scale_free_), [False, True])
         scaled = TransformationSystem(formulation="scaled").fit(t, y)
         y0, goal = y[:1], y[-1:] + np.array([[0.0, 0.1]])
@@ -93,7 +93,8 @@ class TransformationSystemTest(unittest.TestCase):
         self.assertLess(np.abs(out_auto[:, 1]).max(), 0.2)
         self.assertAlmostEqual(out_auto[-1, 1], goal[0, 1], delta=1e-4)
         reproduction = auto.rollout(y[:1], y[-1:], 1.0, t[1], 500)[0][0]
-        self.assertLess(np.abs(reproduction - y).max(), 1e-4)
+        # The gate removes the forcing at τ, where the bump still decelerates: ~1e-4 is left there.
+        self.assertLess(np.abs(reproduction - y).max(), 2e-4)
 
     def test_bad_parameters_raise(self):
         with self.assertRaisesRegex(ValueError, "formulation"):
@@ -117,7 +118,7 @@ class TransformationSystemTest(unittest.TestCase):
     def test_scaled_formulation_refuses_a_dimension_that_does_not_move(self):
         y = self.demo.position.copy()
         y[:, 2] = 0.3 + 0.01 * np.sin(np.pi * self.demo.t / self.demo.t[-1])   # ends where it starts
-        with self.assertRaisesRegex(ValueError, r"dimension\(s\) \[2\].*formulation='auto'"):
+        with self.assertRaisesRegex(ValueError, r"dimension\(s\) \[2\].*formulation='scale_free'"):
             TransformationSystem(formulation="scaled").fit(self.demo.t, y)
         out, _ = TransformationSystem(formulation="auto").fit(self.demo.t, y).rollout(y[:1], y[-1:], 2.0, 0.002, 1001)
         self.assertTrue(np.all(np.isfinite(out)))

@@ -1,7 +1,11 @@
 """Dynamic movement primitives: canonical system, transformation systems, EDMP."""
 from .axis import AXIS_SYSTEMS, make_axis_system
 from .axis_polar import PolarAxisSystem
+from .axis_tangent import TangentAxisSystem
 from .edmp import EDMP
+from .quality import GeneralizationQuality, GeneralizationWarning
+from .stepper import EDMPStepper, StepOutput
 from .transformation import TransformationSystem
 
-__all__ = ["AXIS_SYSTEMS", "EDMP", "PolarAxisSystem", "TransformationSystem", "make_axis_system"]
+__all__ = ["AXIS_SYSTEMS", "EDMP", "EDMPStepper", "GeneralizationQuality", "GeneralizationWarning",
+           "PolarAxisSystem", "StepOutput", "TangentAxisSystem", "TransformationSystem", "make_axis_system"]

@@ -2,12 +2,15 @@
 from __future__ import annotations
 
 from .axis_polar import PolarAxisSystem
+from .axis_tangent import TangentAxisSystem
 
-AXIS_SYSTEMS = ("polar", "paper")
+AXIS_SYSTEMS = ("tangent", "polar", "paper")
 
 
 def make_axis_system(kind: str, **params):
-    """The axis system ``"polar"`` (default) or ``"paper"`` with the given parameters."""
+    """The axis system ``"tangent"`` (default), ``"polar"`` or ``"paper"`` with the given parameters."""
+    if kind == "tangent":
+        return TangentAxisSystem(**params)
     if kind == "polar":
         return PolarAxisSystem(**params)
     if kind == "paper":

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -14,10 +15,13 @@ from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
+from .reference_frame import choose_reference_orientation
+from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
+from .stepper import EDMPStepper
 from .transformation import TransformationSystem
 
 FILE_FORMAT = "edmps_drake.EDMP"
-FILE_VERSION = 1
+FILE_VERSION = 2
 #: Goals generalized together by one thread of generalize_batch.
 _CHUNK = 1024
 
@@ -26,37 +30,59 @@ class EDMP:
     """Extended DMP of an end-effector pose (scikit-learn conventions).
 
     The position (3-D) and the rotation angle θ are learned by point-attractor
-    transformation systems, the rotation axis v by a system on S² (``"polar"``,
-    the default, or ``"paper"``). All three share one canonical system.
+    transformation systems, the rotation axis v by a system on S²
+    (``"tangent"``, the default; ``"polar"`` and ``"paper"`` for comparison).
+    All three share one canonical system. Every generalization ends at rest on
+    its goal at τ, and carries a :class:`GeneralizationQuality`; one that leaves
+    the demonstrated envelope raises a :class:`GeneralizationWarning`.
 
     Args:
         n_basis: RBFs per forcing term (paper: 25).
         alpha_p: α of the position system, β = α/4 (paper: 25).
         alpha_theta: α of the angle system (paper: 5).
         alpha_v: α of the axis system (paper: 5).
-        axis_system: ``"polar"`` or ``"paper"``.
+        axis_system: ``"tangent"`` (2-D DMP in the tangent plane at the goal
+            axis, no singularity), ``"polar"`` (ρ, φ at the goal axis; φ jumps
+            where the path passes the goal axis) or ``"paper"`` (Eq. 9–14).
         alpha_s: decay rate of the canonical system.
         weight_method: ``"least_squares"`` (default; global ridge regression)
             or ``"lwr"`` (one locally weighted fit per basis). On the
             reference demonstration LWR with 25 RBFs reproduces to 2.6 mm RMS,
             least squares to 0.005 mm, so least squares is the default.
         ridge: ridge term of the weight fits (relative to the Gram trace).
+        formulation: ``"scale_free"`` (default: the demonstrated shape plus the
+            change of goal, Hoffmann/Pastor 2009), ``"scaled"`` (classic
+            per-coordinate (g - y0) scaling, kept for comparison) or ``"auto"``
+            (scaled above ``scale_free_threshold``); see
+            :mod:`edmps_drake.dmp.transformation`.
         scale_free_threshold: |g - y0| (m for positions, rad for θ and the
-            axis distance) below which a dimension uses the scale-free
-            formulation (see :mod:`edmps_drake.dmp.transformation`).
+            axis distance) below which ``"auto"`` uses the scale-free form.
+        end_velocity: ``"auto"`` (default), ``"rest"`` or ``"demonstrated"``: whether
+            rollouts arrive at rest at τ or, for a demonstration that ends
+            while still moving (auto: above 5 % of its peak speed), at its final
+            velocity — then they overshoot the goal after τ, which ``fit``
+            reports with a :class:`GeneralizationWarning` (see
+            :mod:`edmps_drake.dmp.transformation`).
+        envelope_factor: a generalization whose path length, peak speed, θ
+            range, rotation path or peak angular speed exceeds this factor
+            times what the demonstration plus the change of start and goal
+            need raises a :class:`GeneralizationWarning`.
         start_at_rest: start generalizations with zero velocity (a robot at
             rest) rather than the demonstrated, scaled start velocity.
         reference_quaternion: orientation q_ref ``(4,)`` relative to which θ
-            and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]), or None for
-            the world frame. Choose it so that θ stays clear of 0, where the
-            axis is undefined; inputs and outputs stay in the world frame.
+            and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]); ``"auto"``
+            (default) chooses one that keeps the demonstration near θ = 90°,
+            clear of θ = 0 (axis undefined) and π (see
+            :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
+            as in the paper. Inputs and outputs stay in the world frame.
     """
 
     def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_theta: float = 5.0,
-                 alpha_v: float = 5.0, axis_system: str = "polar", alpha_s: float = DEFAULT_ALPHA_S,
+                 alpha_v: float = 5.0, axis_system: str = "tangent", alpha_s: float = DEFAULT_ALPHA_S,
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
-                 reference_quaternion=None):
+                 reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
+                 envelope_factor: float = 1.5):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -68,19 +94,23 @@ class EDMP:
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
         self.reference_quaternion = reference_quaternion
+        self.formulation = formulation
+        self.end_velocity = end_velocity
+        self.envelope_factor = envelope_factor
 
     def get_params(self) -> dict:
         return {name: getattr(self, name) for name in (
             "n_basis", "alpha_p", "alpha_theta", "alpha_v", "axis_system", "alpha_s",
-            "weight_method", "ridge", "scale_free_threshold", "start_at_rest", "reference_quaternion")}
+            "weight_method", "ridge", "scale_free_threshold", "start_at_rest", "reference_quaternion",
+            "formulation", "end_velocity", "envelope_factor")}
 
     # -- learning -----------------------------------------------------------
     def _systems(self):
         common = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
                       ridge=self.ridge, scale_free_threshold=self.scale_free_threshold,
-                      start_at_rest=self.start_at_rest)
-        position = TransformationSystem(alpha=self.alpha_p, **common)
-        angle = TransformationSystem(alpha=self.alpha_theta, **common)
+                      start_at_rest=self.start_at_rest, end_velocity=self.end_velocity)
+        position = TransformationSystem(alpha=self.alpha_p, formulation=self.formulation, **common)
+        angle = TransformationSystem(alpha=self.alpha_theta, formulation=self.formulation, **common)
         axis = make_axis_system(self.axis_system, alpha=self.alpha_v, **common)
         return position, angle, axis
 
@@ -103,6 +133,8 @@ class EDMP:
         t = trajectory.t - trajectory.t[0]
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
+        elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
+            self.reference_quaternion_ = choose_reference_orientation(trajectory.quaternion)
         else:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
@@ -115,7 +147,22 @@ class EDMP:
         self.dt_ = float(np.median(np.diff(t)))
         self.start_quaternion_ = trajectory.quaternion[0].copy()
         self.goal_quaternion_ = trajectory.quaternion[-1].copy()
+        self.envelope_ = DemonstrationEnvelope.of(t, trajectory.position, trajectory.quaternion, theta).to_array()
+        self._warn_if_ending_in_motion()
         return self
+
+    def _warn_if_ending_in_motion(self) -> None:
+        """Names the systems whose rollouts cross the goal at τ at the demonstrated speed."""
+        systems = [("position", self.position_, 1e3, "mm"), ("θ", self.angle_, np.degrees(1.0), "°")]
+        if self.axis_.kind == "tangent":
+            systems.append(("axis", self.axis_.plane_, np.degrees(1.0), "°"))
+        moving = [f"{name} by up to {system.overshoot_after_tau_ * scale:.2g} {unit}"
+                  for name, system, scale, unit in systems if system.overshoot_after_tau_ * scale > 0.5]
+        if moving:
+            warnings.warn("the demonstration ends while still moving, so generalizations reach the goal at τ "
+                          "at its final speed and overshoot it after τ: " + ", ".join(moving)
+                          + "; EDMP(end_velocity='rest') makes them arrive at rest (bending the last part "
+                          "of the path instead)", GeneralizationWarning, stacklevel=3)
 
     def _relative(self, q: np.ndarray) -> np.ndarray:
         """World quaternions ``(..., 4)`` -> rotations relative to the reference, q_ref* ⊗ q."""
@@ -194,24 +241,20 @@ class EDMP:
         start_p = self._start(start_position, self.position_.y0_, "start_position", (3,), batch)
         start_q = self._start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
         start_q = as_unit_quaternions("start_quaternion", start_q)
-        same = ((np.linalg.norm(goal_p - start_p, axis=-1) < 1e-9)
-                & (quat.angular_distance(goal_q, start_q) < 1e-9))
-        if np.any(same):
-            raise ValueError(f"goal pose {int(np.argmax(same))} equals the start pose: there is no movement "
-                             "to generalize to; move the goal or the start")
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         position = np.empty((batch, n_steps, 3))
         quaternion = np.empty((batch, n_steps, 4))
+        qualities = [None] * batch
 
         def run(chunk: slice) -> None:
             theta_g, axis_g = self.decompose(goal_q[chunk], "goal")
             theta_0, axis_0 = self.decompose(start_q[chunk], "start")
             position[chunk] = self.position_.rollout(start_p[chunk], goal_p[chunk], tau, dt, n_steps)[0]
             theta = self.angle_.rollout(theta_0[:, None], theta_g[:, None], tau, dt, n_steps)[0][..., 0]
-            axis = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps)
-            relative = quat.from_angle_axis(theta, axis)
-            quaternion[chunk] = relative if self.reference_quaternion is None else \
-                quat.multiply(self.reference_quaternion_, relative)
+            quaternion[chunk] = self._compose(theta, axis_0, axis_g, tau, dt, n_steps)
+            qualities[chunk.start // _CHUNK] = self._assess(
+                dt, tau, position[chunk], quaternion[chunk], theta, goal_p[chunk], start_p[chunk],
+                goal_q[chunk], start_q[chunk], theta_g - theta_0)
 
         # Chunks keep the temporaries in cache; numpy releases the GIL, so threads use every core.
         chunks = [slice(i, i + _CHUNK) for i in range(0, batch, _CHUNK)]
@@ -220,7 +263,43 @@ class EDMP:
         else:
             with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
                 list(pool.map(run, chunks))
-        return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion)
+        quality = _concatenate([q for q in qualities if q is not None])
+        message = quality.warning_message()
+        if message is not None:
+            warnings.warn(message, GeneralizationWarning, stacklevel=3)
+        return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion, quality=quality)
+
+    def _compose(self, theta: np.ndarray, axis_0: np.ndarray, axis_g: np.ndarray, tau: float, dt: float,
+                 n_steps: int) -> np.ndarray:
+        """World quaternions ``(B, n, 4)`` = q_ref ⊗ [cos θ/2, sin θ/2 v] from θ ``(B, n)`` and the axis rollout.
+
+        q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), so with the axes as
+        c @ frame the whole composition is cos(θ/2) q_ref + sin(θ/2) c @ (frame @ Mᵀ):
+        one small product per goal instead of quaternion products per sample.
+        """
+        if hasattr(self.axis_, "rollout_in_frame"):
+            coefficients, frame = self.axis_.rollout_in_frame(axis_0, axis_g, tau, dt, n_steps)
+        else:
+            coefficients, frame = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps), np.eye(3)[None]
+        q_ref = self.reference_quaternion_
+        pure = quat.multiply(q_ref, np.concatenate([np.zeros((3, 1)), np.eye(3)], axis=1))     # (3, 4)
+        half = 0.5 * theta
+        return (np.cos(half)[..., None] * q_ref
+                + np.sin(half)[..., None] * (coefficients @ (frame @ pure)))
+
+    def _assess(self, dt, tau, position, quaternion, theta, goal_p, start_p, goal_q, start_q, theta_change):
+        """The :class:`GeneralizationQuality` of one chunk of generalizations."""
+        position_change = np.linalg.norm((goal_p - self.position_.goal_) - (start_p - self.position_.y0_), axis=-1)
+        rotation_change = (quat.angular_distance(goal_q, self.goal_quaternion_)
+                           + quat.angular_distance(start_q, self.start_quaternion_))
+        demo_theta_change = self.angle_.goal_[0] - self.angle_.y0_[0]
+        return assess(DemonstrationEnvelope.from_array(self.envelope_), dt, tau, position, quaternion, theta,
+                      position_change, rotation_change, np.abs(theta_change - demo_theta_change),
+                      float(self.envelope_factor))
+
+    def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
+        """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
+        return EDMPStepper(self, dt, duration)
 
     @staticmethod
     def _start(value, default, name, shape, batch):
@@ -286,7 +365,16 @@ def _jsonable(params: dict) -> dict:
             for key, value in params.items()}
 
 
-_EDMP_STATE = ("tau_", "dt_", "start_quaternion_", "goal_quaternion_", "reference_quaternion_")
+_EDMP_STATE = ("tau_", "dt_", "start_quaternion_", "goal_quaternion_", "reference_quaternion_", "envelope_")
+
+
+def _concatenate(qualities: list) -> GeneralizationQuality:
+    """One :class:`GeneralizationQuality` of the chunks' in order."""
+    if len(qualities) == 1:
+        return qualities[0]
+    fields = {name: np.concatenate([getattr(q, name) for q in qualities])
+              for name in GeneralizationQuality.__dataclass_fields__ if name != "factor"}
+    return GeneralizationQuality(factor=qualities[0].factor, **fields)
 _SUBSYSTEMS = ("position_", "angle_", "axis_")
 
 

@@ -1,30 +1,48 @@
-"""Point-attractor transformation system (paper Eq. 8) for positions and the angle θ.
+"""Point-attractor transformation system (paper Eq. 8) for positions, the angle θ and tangent coordinates.
 
-    τ² ÿ = α (β (g - y) - τ ẏ) + f(s),
+    τ² ÿ = α (β (g - y) - τ ẏ) + u(t),
 
-with the learned forcing f scaled per dimension in one of two formulations:
+with the learned forcing scaled per dimension in one of two formulations:
 
-- ``"scaled"`` (classic, Ijspeert 2013): f = (g - y0) · γ(s) Σψ_i w_i / Σψ_i,
-  so a new goal stretches the demonstrated shape. It breaks when the
-  demonstration barely moves in a dimension: |g - y0| → 0 makes the weights
-  explode when learning and the shape vanish when generalizing.
-- ``"scale_free"`` (after Hoffmann et al. 2009 / Pastor et al. 2009):
-  f = α β γ(s) Σψ_i w_i / Σψ_i - α β (g - y0) q(t); the shape is kept in
-  absolute units and the (g - y0) term moves the system to the goal. Where
-  Hoffmann shifts the goal by (g - y0)·s, which the spring-damper follows with
-  a lag and so misses the goal at τ by about 2 % of the change, here
-  q(t) = 1 - h(t)/(αβ) with h = τ² r̈ + α τ ṙ + α β r for the minimum-jerk
-  r(t) = m(t/τ): the exact input under which the spring-damper itself follows
-  r. A change of goal or start then moves the trajectory by (Δg - Δy0)·r(t) on
-  top of the demonstrated shape, and lands on the new goal at τ (q = 0 from τ on).
+- ``"scale_free"`` (the default, after Hoffmann et al. 2009 / Pastor et al. 2009):
+  u = α β γ(s) Σψ_i w_i / Σψ_i - α β (g - y0) q(t); the demonstrated shape is
+  kept in absolute units and the (g - y0) term moves the system to the goal.
+  Where Hoffmann shifts the goal by (g - y0)·s, which the spring-damper
+  follows with a lag and so misses the goal at τ by about 2 % of the change,
+  here q(t) = 1 - h(t)/(αβ) with h = τ² r̈ + α τ ṙ + α β r for the
+  minimum-jerk r(t) = m(t/τ): the exact input under which the spring-damper
+  itself follows r. A new start or goal then moves the trajectory by
+  (Δg - Δy0)·r(t) on top of the demonstrated shape: the path grows by at most
+  the change of goal, never by a factor, and it is the same in every frame.
+- ``"scaled"`` (classic, Ijspeert 2013): u = (g - y0) · γ(s) Σψ_i w_i / Σψ_i,
+  so a new goal stretches the shape per coordinate. It is kept for
+  comparison: when a demonstration barely moves in a coordinate, a new goal
+  multiplies the shape by a large factor or mirrors it. ``"auto"`` uses it
+  for the coordinates whose demonstrated |g - y0| exceeds
+  ``scale_free_threshold``.
 
-``formulation="auto"`` picks ``"scale_free"`` for the dimensions whose
-demonstrated |g - y0| is below ``scale_free_threshold`` and ``"scaled"`` for
-the others. γ(s) is the gate of :mod:`canonical`, zero from t = τ on.
+**At the goal at τ, on every grid.** The forcing is gated to zero from τ on
+(γ of :mod:`canonical`), but the state at τ is whatever the fitted weights
+leave: a regression of the forcing does not see the terminal state. A rollout
+is linear in the weights, so for every time grid (τ, dt) the weights are
+projected onto the two constraints z(τ) = 0 and ż(τ) = v_end (z = y - g) — the
+smallest change of the weights that satisfies them, measured by how much it
+moves the path — and the goal-shift input gets the same two-constraint
+correction.
+Every rollout therefore reaches its goal at the first sample at or after τ,
+whatever the goal, the duration or the sampling of the demonstration. v_end
+is 0 (arrive at rest and stay: no forcing after τ) unless the demonstration
+ends while still moving: then (``end_velocity="auto"`` or
+``"demonstrated"``) the rollout crosses the goal at τ at the demonstrated
+final velocity, and the spring-damper brings it back after τ, overshooting by
+:attr:`TransformationSystem.overshoot_after_tau_`. Stopping it at τ instead
+(``end_velocity="rest"``) bends the last few percent of the path: stopping
+from speed v within the last δt moves it by about v·δt/2.
 """
 from __future__ import annotations
 
 from collections import OrderedDict
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,7 +52,12 @@ from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .spring_damper import SpringDamper
 
-_FORMULATIONS = ("auto", "scaled", "scale_free")
+_FORMULATIONS = ("scale_free", "scaled", "auto")
+_END_VELOCITIES = ("auto", "rest", "demonstrated")
+#: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
+_FIT_STEPS = 250
+#: Final speed, as a fraction of the peak speed, above which ``end_velocity="auto"`` keeps it.
+_MOVING_END = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
 
 
@@ -55,6 +78,83 @@ def check_system_params(system) -> None:
         raise ValueError(f"ridge must be a non-negative number; got {system.ridge}")
 
 
+class GridResponse(NamedTuple):
+    """What a rollout on one time grid needs, computed once per (τ, dt, n_steps).
+
+    ``z_basis``/``zd_basis`` ``(n_steps, N + 1)``: forced responses (z, ż) of the
+    N gated features and of the goal-shift input; ``free`` ``(n_steps, 2, 2)``:
+    Φ_k of the free motion; ``weights`` ``(N, D)``: the fitted weights projected
+    onto the terminal constraints of this grid; ``shift_weights`` ``(N,)``: the
+    feature combination added to the goal shift so that it too ends at rest;
+    ``n_tau``: index of the first sample at or after τ.
+    """
+
+    z_basis: np.ndarray
+    zd_basis: np.ndarray
+    free: np.ndarray
+    weights: np.ndarray
+    shift_weights: np.ndarray
+    n_tau: int
+
+
+class DiscreteStep(NamedTuple):
+    """One step of a :class:`TransformationSystem`'s rollout, for a caller that keeps the state.
+
+    The same recurrence as :meth:`TransformationSystem.rollout`: the input is
+    held over the step, the spring-damper advances exactly (``Ad``, ``Bd``).
+    ``features`` below are the gated, normalized RBFs γ(s) φ(s) ``(N,)`` at
+    the phase where the input is held; ``t`` the movement time there.
+    """
+
+    Ad: np.ndarray
+    Bd: np.ndarray
+    weights: np.ndarray
+    shift_weights: np.ndarray
+    alpha: float
+    k: float
+    tau: float
+    dt: float
+    scale_free: np.ndarray
+    unit_velocity: np.ndarray
+
+    def input(self, features: np.ndarray, t: float, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """u ``(D,)`` for start and goal ``(D,)``."""
+        delta = goal - y0
+        free = self.scale_free
+        amplitude = np.where(free, self.k, delta)
+        offset = np.where(free, -self.k * delta, 0.0)
+        # The goal shift q(t) of TransformationSystem.goal_shift, in scalar arithmetic (the hot path).
+        x = min(max(t / self.tau, 0.0), 1.0)
+        r, r_dot, r_ddot = x**3 * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * (x * (1.0 - x))**2, \
+            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+        shift = 1.0 - (r_ddot + self.alpha * r_dot + self.k * r) / self.k
+        return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
+
+    def start_velocity(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """ẏ(0) ``(D,)`` as :meth:`TransformationSystem.start_velocity`."""
+        return np.where(self.scale_free, self.k, goal - y0) * self.unit_velocity
+
+    def advance(self, y: np.ndarray, yd: np.ndarray, u: np.ndarray, goal: np.ndarray, speed: float = 1.0):
+        """(y, ẏ) ``(D,)`` each after one step from (y, ẏ) under the held input u, toward ``goal``.
+
+        ``speed`` κ ≥ 0 runs the step over κ·dt of movement time (κ = 1: the
+        rollout's step; κ = 0: the system stands still). ẏ stays a rate per
+        unit of movement time; the real rate is κ ẏ.
+        """
+        if speed == 1.0:
+            Ad, Bd = self.Ad, self.Bd
+        elif speed <= 0.0:
+            return y.copy(), yd.copy()
+        else:
+            Ad, Bd = SpringDamper(self.alpha, self.k / self.alpha, self.tau, speed * self.dt).discrete_matrices
+        z, zd = y - goal, yd
+        return (Ad[0, 0] * z + Ad[0, 1] * zd + Bd[0] * u + goal, Ad[1, 0] * z + Ad[1, 1] * zd + Bd[1] * u)
+
+    def acceleration(self, y: np.ndarray, yd: np.ndarray, u: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """ÿ ``(D,)`` of τ² ÿ = αβ (g - y) - α τ ẏ + u."""
+        return (self.k * (goal - y) - self.alpha * self.tau * yd + u) / self.tau**2
+
+
 class TransformationSystem:
     """A D-dimensional discrete DMP, learned from one trajectory, rolled out in batches.
 
@@ -66,17 +166,23 @@ class TransformationSystem:
         weight_method: ``"lwr"`` (locally weighted regression, one fit per
             basis) or ``"least_squares"`` (global ridge regression).
         ridge: ridge term of the weight fit.
-        formulation: ``"auto"``, ``"scaled"`` or ``"scale_free"`` (module doc).
+        formulation: ``"scale_free"`` (default), ``"scaled"`` or ``"auto"`` (module doc).
         scale_free_threshold: |g - y0| (units of y) below which ``"auto"``
             uses the scale-free form for that dimension.
         start_at_rest: start every rollout with zero velocity instead of the
-            demonstrated (scaled) start velocity — for a robot that starts at rest.
+            demonstrated start velocity — for a robot that starts at rest.
+        end_velocity: ``"rest"``: every rollout arrives at rest at τ;
+            ``"demonstrated"``: at the demonstrated final velocity (times
+            τ_demo/τ), for demonstrations cut off while still moving — the
+            spring-damper then overshoots the goal after τ and comes back
+            (:attr:`overshoot_after_tau_`); ``"auto"`` (default): demonstrated
+            when the final speed exceeds 5 % of the peak speed, else rest.
     """
 
     def __init__(self, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
                  alpha_s: float = DEFAULT_ALPHA_S, weight_method: str = "least_squares",
-                 ridge: float = 1e-10, formulation: str = "auto", scale_free_threshold: float = 1e-2,
-                 start_at_rest: bool = False):
+                 ridge: float = 1e-10, formulation: str = "scale_free", scale_free_threshold: float = 1e-2,
+                 start_at_rest: bool = False, end_velocity: str = "auto"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.beta = beta
@@ -86,12 +192,15 @@ class TransformationSystem:
         self.formulation = formulation
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
+        self.end_velocity = end_velocity
 
     # -- learning -----------------------------------------------------------
     def _check_params(self) -> None:
         check_system_params(self)
         if self.formulation not in _FORMULATIONS:
             raise ValueError(f"formulation must be one of {_FORMULATIONS}; got {self.formulation!r}")
+        if self.end_velocity not in _END_VELOCITIES:
+            raise ValueError(f"end_velocity must be one of {_END_VELOCITIES}; got {self.end_velocity!r}")
 
     @property
     def beta_(self) -> float:
@@ -117,45 +226,112 @@ class TransformationSystem:
         if np.any(tiny):
             raise ValueError(f"dimension(s) {np.flatnonzero(tiny).tolist()} of y end (within 1e-9) where they "
                              "start, so the scaled formulation (forcing times g - y0) cannot learn them; use "
-                             "formulation='auto' or 'scale_free'")
+                             "formulation='scale_free'")
 
+        velocity = np.gradient(y, t, axis=0, edge_order=2)
+        self.yd0_ = velocity[0]
+        speed = np.linalg.norm(velocity, axis=1)
+        moving = speed[-1] > _MOVING_END * speed.max()
+        keep_end = self.end_velocity == "demonstrated" or (self.end_velocity == "auto" and moving)
+        self.yd_end_ = velocity[-1] if keep_end else np.zeros(y.shape[1])
+        self._responses = OrderedDict()
+        if self.weight_method == "lwr":
+            self.weights_ = self._fit_forcing(t, y)
+        else:
+            self.weights_ = np.zeros((int(self.n_basis), y.shape[1]))    # not used by the unprojected grid
+            self.weights_ = self._fit_path(t, y)
+            self._responses = OrderedDict()                               # cached with the zero weights
+        return self
+
+    def _fit_forcing(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Weights ``(N, D)`` regressed on the demonstrated forcing (Eq. 15–16, for LWR).
+
+        The forcing target needs the demonstration's second derivative, and
+        the fit never sees the path the spring-damper integrates from it; the
+        terminal projection of :meth:`grid` still puts every rollout on its goal.
+        """
+        tau = self.tau_
         yd = np.gradient(y, t, axis=0, edge_order=2)
         ydd = np.gradient(yd, t, axis=0, edge_order=2)
-        self.yd0_ = yd[0].copy()
-        alpha, beta = self.alpha, self.beta_
-        z = y - self.goal_
-        target = tau**2 * ydd + alpha * tau * yd + alpha * beta * z
+        target = tau**2 * ydd + self.alpha * tau * yd + self.alpha * self.beta_ * (y - self.goal_)
         s = phase(t, tau, self.alpha_s)
-        g = gate(s, self.alpha_s)
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
         target = (target - offset * self.goal_shift(t, tau)[:, None]) / amplitude
-        self.weights_ = fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, g, target,
-                                            self.ridge)
-        self._responses = OrderedDict()
-        if self.start_at_rest and np.any(np.abs(self.yd0_) > 0.0):
-            self._fit_from_rest(t, y)
-        return self
+        return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
+                                   target, self.ridge)
 
-    def _fit_from_rest(self, t: np.ndarray, y: np.ndarray) -> None:
-        """Refits the weights so that the rollout *from rest* matches the demonstration.
+    def _fit_path(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending at rest on the goal.
 
-        The forcing fit assumes the demonstrated start velocity; a robot that
-        starts at rest would carry that mismatch through the whole movement
-        (for α = 5 a third of it is left at τ). The rollout is linear in the
-        weights, so least squares on the trajectory itself removes it.
+        The rollout is linear in the weights, so this is least squares on the
+        path itself, with z(τ) = 0 and ż(τ) = v_end as exact constraints (a KKT solve):
+        no second derivatives of noisy samples, any sampling (uneven, sparse),
+        and the start velocity fitted with the weights (zero with
+        ``start_at_rest``), on the grid of :meth:`_fit_samples`.
         """
-        dt = float(np.median(np.diff(t)))
-        grid = np.arange(int(round(t[-1] / dt)) + 1) * dt
-        y = np.column_stack([np.interp(grid, t, y[:, d]) for d in range(y.shape[1])])
-        z_basis, _, free = self._response(self.tau_, dt, len(grid))
+        tau = self.tau_
+        t, y, n_grid = self._fit_samples(t, y)
+        dt = tau / n_grid
+        response = self.grid(tau, dt, n_grid + 1, project_weights=False)
+        position = t / dt
+        index = np.clip(np.round(position).astype(int), 0, n_grid)
+        if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
+            def at_samples(values: np.ndarray) -> np.ndarray:
+                return values[index]
+        else:
+            index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
+            frac = position - index
+
+            def at_samples(values: np.ndarray) -> np.ndarray:
+                f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
+                return (1.0 - f) * values[index] + f * values[index + 1]
+
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
-        residual = (y - self.goal_ - free[:, 0, 0, None] * (self.y0_ - self.goal_)
-                    - offset * z_basis[:, -1:]) / amplitude
-        design = z_basis[:, :-1]
+        free = at_samples(response.free[:, 0, :])                                   # (M, 2)
+        design = at_samples(response.z_basis[:, :-1])                               # (M, N)
+        shift = at_samples(response.z_basis[:, -1] + response.z_basis[:, :-1] @ response.shift_weights)
+        target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
+        n = design.shape[1]
+        end = response.n_tau
+        constraint = np.stack([response.z_basis[end, :-1], response.zd_basis[end, :-1]])
+        fit_velocity = not self.start_at_rest
+        if fit_velocity:
+            # The start velocity is one more unknown of the same least squares: a finite
+            # difference at the first sample is at the mercy of its noise.
+            design = np.column_stack([design, free[:, 1]])
+            constraint = np.column_stack([constraint, response.free[end, :, 1]])
+        self.yd0_ = np.zeros_like(self.yd0_)             # the terminal terms below without it
         gram = design.T @ design
-        n = gram.shape[0]
-        self.weights_ = np.linalg.solve(gram + self.ridge * np.trace(gram) / n * np.eye(n), design.T @ residual)
+        # The ridge is relative to the weights' block only (the velocity column has other units).
+        gram[:n, :n] += (self.ridge * np.trace(gram[:n, :n]) / n + 1e-300) * np.eye(n)
+        # Terminal rows: the same constraints as the projection of grid(), so that
+        # grid() leaves these weights unchanged on this grid.
+        rhs = -self._terminal_free(response.free[end], tau)
+        kkt = np.block([[gram, constraint.T], [constraint, np.zeros((2, 2))]])
+        solution = np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))
+        if fit_velocity:
+            self.yd0_ = solution[n] * amplitude[0]
+        return solution[:n]
+
+    def _fit_samples(self, t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """The samples the path fit uses and the number of steps of its rollout grid.
+
+        Uniform samples lie on the grid. Beyond ``_FIT_STEPS`` steps every k-th
+        sample is enough for N basis functions (k dividing the step count, so
+        the samples stay on the grid), which keeps the fit's cost flat in the
+        sampling rate; fewer samples get a grid refined between them. Uneven
+        samples are interpolated from a grid of at least 1000 steps.
+        """
+        steps = len(t) - 1
+        target = max(_FIT_STEPS, 10 * int(self.n_basis))
+        uniform = np.abs(np.diff(t) - t[-1] / steps).max() < 1e-9 * max(t[-1], 1.0)
+        if not uniform:
+            return t, y, max(1000, steps)
+        if steps < target:
+            return t, y, steps * int(np.ceil(target / steps))
+        stride = next(k for k in range(steps // target, 0, -1) if steps % k == 0)
+        return t[::stride], y[::stride], steps // stride
 
     def _amplitude_offset(self, y0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-dimension factors A, C of the forcing u = A·(γ φ·w) + C·q, shapes ``(B, D)``."""
@@ -165,7 +341,16 @@ class TransformationSystem:
         offset = np.where(self.scale_free_, -k * delta, 0.0)
         return amplitude, offset
 
-    _STATE = ("tau_", "y0_", "yd0_", "goal_", "centres_", "widths_", "scale_free_", "weights_")
+    _STATE = ("tau_", "y0_", "yd0_", "yd_end_", "goal_", "centres_", "widths_", "scale_free_", "weights_")
+
+    @property
+    def overshoot_after_tau_(self) -> float:
+        """How far (units of y) a rollout arriving at the demonstrated final speed overshoots after τ.
+
+        The free, critically damped spring-damper from (0, v) peaks at
+        v τ / (√(αβ) e); 0 when the rollouts arrive at rest.
+        """
+        return float(np.linalg.norm(self.yd_end_) * self.tau_ / (np.sqrt(self.alpha * self.beta_) * np.e))
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
@@ -187,65 +372,141 @@ class TransformationSystem:
         k = self.alpha * self.beta_
         return 1.0 - (tau**2 * r_ddot + self.alpha * tau * r_dot + k * r) / k
 
-    def forcing(self, t: np.ndarray, y0: np.ndarray, goal: np.ndarray, tau: float) -> np.ndarray:
-        """Forcing input u(t) ``(..., D)`` for times ``t (...)``, start/goal ``(D,)``."""
-        s = phase(t, tau, self.alpha_s)
-        g = gate(s, self.alpha_s)
-        f = normalized_features(s, self.centres_, self.widths_) @ self.weights_
-        amplitude, offset = self._amplitude_offset(np.asarray(y0)[None], np.asarray(goal)[None])
-        return amplitude[0] * g[..., None] * f + offset[0] * self.goal_shift(t, tau)[..., None]
-
     def spring_damper(self, tau: float, dt: float) -> SpringDamper:
         return SpringDamper(self.alpha, self.beta_, tau, dt)
 
-    def _response(self, tau: float, dt: float, n_steps: int):
-        """Cached forced responses of the feature and gate inputs on one grid."""
-        key = (tau, dt, n_steps)
+    def _unit_responses(self, tau: float, dt: float, n_steps: int):
+        """Forced responses of the gated features and the goal shift, and the free response, on one grid."""
+        system = self.spring_damper(tau, dt)
+        t_mid = (np.arange(n_steps) + 0.5) * dt
+        s = phase(t_mid, tau, self.alpha_s)
+        columns = np.column_stack([gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_,
+                                                                                         self.widths_),
+                                   self.goal_shift(t_mid, tau)])
+        z, zd = system.forced_response(columns)
+        return z, zd, system.free_response(n_steps)
+
+    def grid(self, tau: float, dt: float, n_steps: int | None = None, project_weights: bool = True
+             ) -> GridResponse:
+        """The :class:`GridResponse` of the grid t_k = k·dt (cached; at least up to τ).
+
+        ``project_weights=False`` (while fitting) leaves the weights unprojected.
+        """
+        n_tau = int(np.ceil(tau / dt - 1e-9))
+        n_steps = n_tau + 1 if n_steps is None else int(n_steps)
+        key = (tau, dt, n_steps, project_weights)
         if key not in self._responses:
-            system = self.spring_damper(tau, dt)
-            t_mid = (np.arange(n_steps) + 0.5) * dt
-            s = phase(t_mid, tau, self.alpha_s)
-            g = gate(s, self.alpha_s)
-            columns = np.column_stack([g[:, None] * normalized_features(s, self.centres_, self.widths_),
-                                       self.goal_shift(t_mid, tau)])
-            z, zd = system.forced_response(columns)
-            free = system.free_response(n_steps)
-            self._responses[key] = (z, zd, free)
+            n_solve = max(n_steps, n_tau + 1)
+            z, zd, free = self._unit_responses(tau, dt, n_solve)
+            weights, shift_weights = self._terminal_projection(z[:n_tau + 1], zd[n_tau], free[n_tau], tau,
+                                                               project_weights)
+            self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
+                                                shift_weights, n_tau)
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
+
+    def _terminal_projection(self, z_path: np.ndarray, zd_end: np.ndarray, free_end: np.ndarray,
+                             tau: float, project_weights: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Weights ``(N, D)`` and shift weights ``(N,)`` for which the state at τ is (0, 0) exactly.
+
+        With z = y - g, the state at τ is Φ·(z0, ż0) + A·M·w + C·(m_q + M·c) where
+        M ``(2, N)`` maps weights to (z, ż) at τ and m_q is the goal shift's. The
+        goal-proportional part (z0 = -Δ, C = αβ z0 in the scale-free form;
+        A = Δ, z0 = -A in the scaled form) and the start-velocity part
+        (ż0 = A·v with a goal-independent v) must vanish separately, so both
+        corrections are fixed per grid. Each is the change of the weights that
+        moves the *path* least (metric H = ZᵀZ of the features' responses on the
+        grid up to τ): δ = H⁻¹Mᵀ(MH⁻¹Mᵀ)⁻¹ r. A change that is small in the
+        forcing (the fit's own metric) can still bend the whole path, because
+        the spring-damper integrates it.
+        """
+        k = self.alpha * self.beta_
+        z_end = z_path[-1]
+        M = np.stack([z_end[:-1], zd_end[:-1]])                    # (2, N)
+        shift_end = np.array([z_end[-1], zd_end[-1]])
+        basis_path = z_path[:, :-1]
+        metric = basis_path.T @ basis_path
+        n = M.shape[1]
+        metric += (1e-9 * np.trace(metric) / n + 1e-300) * np.eye(n)
+        h_inv_mt = np.linalg.solve(metric, M.T)                    # (N, 2)
+        projector = h_inv_mt @ np.linalg.inv(M @ h_inv_mt)          # (N, 2)
+        shift_weights = -projector @ (free_end[:, 0] / k + shift_end)
+        if not project_weights:
+            return self.weights_, shift_weights
+        # Terminal state per unit amplitude, to be cancelled by the weight correction.
+        weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free_end, tau))
+        return weights, shift_weights
+
+    def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
+        """(z, ż) at τ ``(2, D)`` per unit amplitude that the weights must cancel: the free motion
+        from the start velocity and, in the scaled formulation, from the start offset z0 = -A (the
+        scale-free offset has its own correction), less the required final velocity."""
+        velocity = self._unit_start_velocity(tau)
+        scaled = np.where(self.scale_free_, 0.0, 1.0)
+        demo_amplitude, _ = self._amplitude_offset(self.y0_[None], self.goal_[None])
+        end = np.stack([np.zeros_like(self.yd_end_), self.yd_end_ * (self.tau_ / tau) / demo_amplitude[0]])
+        return free_end[:, 1:2] * velocity[None] - free_end[:, 0:1] * scaled[None] - end
+
+    def _unit_start_velocity(self, tau: float) -> np.ndarray:
+        """ż0 / A ``(D,)``: the start velocity per unit forcing amplitude (goal independent)."""
+        if self.start_at_rest:
+            return np.zeros(len(self.y0_))
+        demo_amplitude, _ = self._amplitude_offset(self.y0_[None], self.goal_[None])
+        return self.yd0_ * (self.tau_ / tau) / demo_amplitude[0]
+
+    def forcing(self, t: np.ndarray, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float) -> np.ndarray:
+        """Forcing input u(t) ``(..., D)`` at times ``t (...)`` for start/goal ``(D,)`` on the grid (τ, dt).
+
+        The input the rollout holds over the step [t - dt/2, t + dt/2), with
+        the weights projected for that grid (:meth:`grid`).
+        """
+        response = self.grid(tau, dt)
+        t = np.asarray(t, dtype=float)
+        s = phase(t, tau, self.alpha_s)
+        features = gate(s, self.alpha_s)[..., None] * normalized_features(s, self.centres_, self.widths_)
+        amplitude, offset = self._amplitude_offset(np.asarray(y0)[None], np.asarray(goal)[None])
+        return (amplitude[0] * (features @ response.weights)
+                + offset[0] * (self.goal_shift(t, tau) + features @ response.shift_weights)[..., None])
+
+    def discrete_step(self, tau: float, dt: float) -> "DiscreteStep":
+        """The constants of one step of the rollout on the grid (τ, dt), for step-wise use."""
+        response = self.grid(tau, dt)
+        Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
+        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.alpha, self.alpha * self.beta_,
+                            tau, dt, self.scale_free_, self._unit_start_velocity(tau))
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
                 with_velocity: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         """Positions (and velocities if asked) ``(B, n_steps, D)`` for starts and goals ``(B, D)``.
 
-        Samples t_k = k·dt. The start velocity is the demonstrated one, scaled
-        like the forcing (by (ĝ - ŷ0) / (g - y0) in the scaled formulation)
-        and by τ_demo / τ. Vectorized over B: y is linear in
+        Samples t_k = k·dt. The start velocity is the demonstrated one (scaled
+        like the forcing in the scaled formulation) times τ_demo / τ, or zero
+        with ``start_at_rest``. Vectorized over B: y is linear in
         (g, y0 - g, ẏ0, A, C), so the whole batch is one matrix product with
         the cached unit responses.
         """
-        z_basis, zd_basis, free = self._response(tau, dt, n_steps)
+        response = self.grid(tau, dt, n_steps)
+        z_basis, zd_basis, free = response.z_basis, response.zd_basis, response.free
         amplitude, offset = self._amplitude_offset(y0, goal)
         coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
                                 axis=1)                                       # (B, 5, D)
+        shift = z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
         ones = np.ones(n_steps)
         y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
-                                         z_basis[:, :-1] @ self.weights_, z_basis[:, -1]])
+                                         z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
+        shift_d = zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
         yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
-                                          zd_basis[:, :-1] @ self.weights_, zd_basis[:, -1]])
+                                          zd_basis[:, :-1] @ response.weights, shift_d])
         return y, yd
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray, tau: float) -> np.ndarray:
         """ẏ(0) ``(B, D)`` for starts and goals ``(B, D)``: the demonstrated one, scaled (or 0)."""
-        if self.start_at_rest:
-            return np.zeros_like(np.asarray(y0, dtype=float))
-        demo_delta = self.goal_ - self.y0_
-        ratio = np.where(self.scale_free_, 1.0, (goal - y0) / np.where(self.scale_free_, 1.0, demo_delta))
-        return ratio * self.yd0_ * (self.tau_ / tau)
+        amplitude, _ = self._amplitude_offset(np.asarray(y0, dtype=float), np.asarray(goal, dtype=float))
+        return amplitude * self._unit_start_velocity(tau)
 
     @staticmethod
     def _combine(coefficients: np.ndarray, responses: list) -> np.ndarray:

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from .._npz import check_format, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
+from ..dmp.reference_frame import choose_reference_orientation
 from ..dmp.canonical import DEFAULT_ALPHA_S, phase
 from ..math import quaternion as quat
 from ..math import sphere
@@ -39,21 +40,6 @@ FILE_FORMAT = "edmps_drake.LearnedSkill"
 FILE_VERSION = 1
 #: Relative rotation angles (rad) the reference orientation must keep clear of.
 _ANGLE_MARGIN = np.radians(10.0)
-
-
-def choose_reference_orientation(quaternions: np.ndarray) -> np.ndarray:
-    """q_ref ``(4,)`` for sample orientations ``(N, 4)`` (module doc)."""
-    q = np.asarray(quaternions, dtype=float)
-    mean = np.linalg.eigh(q.T @ q)[1][:, -1]              # chordal mean: principal eigenvector
-    relative = quat.multiply(quat.conjugate(mean), q)
-    relative *= np.where(relative[:, :1] < 0.0, -1.0, 1.0)
-    spread = quat.to_rotation_vector(relative)
-    if np.abs(spread).max() > 1e-9:
-        main = np.linalg.svd(spread - spread.mean(0), full_matrices=False)[2][0]
-    else:
-        main = np.array([1.0, 0.0, 0.0])
-    offset_axis = sphere.perpendicular(main)
-    return quat.multiply(mean, quat.from_rotation_vector(-0.5 * np.pi * offset_axis))
 
 
 @dataclass
@@ -221,8 +207,9 @@ def learn_from_demonstrations(demos: Sequence, n_components: int = 5, n_basis: i
     mean, covariance = gmr.predict(s[:, None], return_cov=True)
     q_mean = quat.multiply(q_ref, quat.from_rotation_vector(mean[:, 3:]))
     mean_trajectory = PoseTrajectory(t, mean[:, :3], q_mean)
+    # A reach ends at the object: the robot arrives there at rest, whatever speed the mean keeps.
     edmp = EDMP(n_basis=n_basis, alpha_s=alpha_s, reference_quaternion=q_ref.tolist(),
-                **(edmp_params or {})).fit(mean_trajectory)
+                **{"end_velocity": "rest", **(edmp_params or {})}).fit(mean_trajectory)
     report(f"EDMP fitted to the GMR mean ({m} samples over {t[-1]:.2f} s)")
     stiffness = stiffness_schedule_from_covariance(
         s, covariance, translational_stiffness_range=translational_stiffness_range,

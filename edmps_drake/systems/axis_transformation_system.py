@@ -12,6 +12,7 @@ from edmps_drake.dmp.axis_polar import PolarAxisSystem
 from edmps_drake.dmp.basis import normalized_features
 from edmps_drake.dmp.canonical import phase
 from edmps_drake.math import sphere
+from edmps_drake.math.rates import sphere_exp_derivatives
 from edmps_drake.systems.cartesian_transformation_system import _DiscreteDmp
 
 
@@ -69,6 +70,36 @@ class _PolarStepper:
         s_d, s_dd = -rate * s, rate**2 * s
         phi_s, phi_ss = n_s @ w, n_ss @ w
         return float(n @ w), phi_s * s_d, phi_ss * s_d**2 + phi_s * s_dd
+
+
+class _TangentStepper:
+    """Tangent variant: state (x, ẋ) of the 2-D DMP in the tangent plane at the goal axis."""
+
+    def __init__(self, axis, start, goal, tau, dt):
+        self.goal = goal
+        x0, b1, b2 = axis.frame(start[None], goal[None])
+        self._basis = np.stack([b1[0], b2[0]], axis=1)                       # (3, 2)
+        self._plane = _DiscreteDmp(axis.plane_, x0[0], [0.0, 0.0], tau, dt)
+        self.tau, self.dt = self._plane.tau, self._plane.dt
+        self.size = 4
+
+    def initial_state(self) -> np.ndarray:
+        return self._plane.initial_state().ravel()
+
+    def step(self, x: np.ndarray, k: int) -> np.ndarray:
+        return self._plane.step(x.reshape(2, 2), k).ravel()
+
+    def _all(self, x: np.ndarray, k: int):
+        z = x.reshape(2, 2)
+        acceleration = self._plane.acceleration(z, k)
+        return sphere_exp_derivatives(self.goal, self._basis @ z[:, 0], self._basis @ z[:, 1],
+                                      self._basis @ acceleration)
+
+    def axis(self, x: np.ndarray, k: int) -> np.ndarray:
+        return self._all(x, k)[0]
+
+    def derivatives(self, x: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        return self._all(x, k)[1:]
 
 
 class _PaperStepper:
@@ -179,7 +210,9 @@ class AxisTransformationSystem(LeafSystem):
         start = as_unit_vectors("start", np.reshape(np.asarray(start, dtype=float), 3))
         goal = as_unit_vectors("goal", np.reshape(np.asarray(goal, dtype=float), 3))
         kind = getattr(axis_system, "kind", None)
-        if kind == "polar":
+        if kind == "tangent":
+            self._stepper = _TangentStepper(axis_system, start, goal, tau, dt)
+        elif kind == "polar":
             self._stepper = _PolarStepper(axis_system, start, goal, tau, dt)
         elif kind == "paper":
             self._stepper = _PaperStepper(axis_system, start, goal, tau, dt)

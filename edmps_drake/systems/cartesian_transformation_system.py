@@ -50,7 +50,7 @@ class _DiscreteDmp:
 
     def _forcing(self, t: np.ndarray) -> np.ndarray:
         """u(t) ``(..., D)``, t in s since the start."""
-        return self.system.forcing(np.asarray(t, dtype=float), self.start, self.goal, self.tau)
+        return self.system.forcing(np.asarray(t, dtype=float), self.start, self.goal, self.tau, self.dt)
 
     def forcing_mid(self, k: int) -> np.ndarray:
         """u((k + 1/2)·dt) ``(D,)``, the input held over step k."""
