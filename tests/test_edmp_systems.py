@@ -116,9 +116,13 @@ class TestPoseTransformationSystem(unittest.TestCase):
         n = int(round((duration + 1.5) / DT))
         positions, quaternions = _desired_samples(diagram, systems, n)
         # Re-targeted: it ends at the second goal, not the first.
-        np.testing.assert_allclose(positions[-1], second[0], atol=1e-3)
+        np.testing.assert_allclose(positions[-1], second[0], atol=1e-4)
         self.assertGreater(np.linalg.norm(positions[-1] - first[0]), 0.09)
+        # The orientation is on its way (the angle system's α = 5 converges slowly after a goal that
+        # turned 0.3 rad mid-movement: measured 1.1° left 1.5 s after τ).
         self.assertLess(quat.angular_distance(quaternions[-1], second[1]), np.radians(2.0))
+        self.assertLess(quat.angular_distance(quaternions[-1], second[1]),
+                        0.2 * quat.angular_distance(quaternions[-1], first[1]))
         # The goal jumped by 10 cm; the commanded path did not: its steps stay those of a smooth path.
         unswitched = edmp.generalize(first, start, duration, DT)
         positions = np.vstack([start[0], positions])

@@ -232,7 +232,7 @@ def _relocate(pd: PickupDiagram, context, distance: float) -> dict:
     check_placement(f"{pd.targets[index].name} (moved by --move-target)", placement)
     after = np.array([placement[0], placement[1], before[2]])
     pd.plant.SetFreeBodyPose(plant_context, body, RigidTransform(RotationMatrix(X.rotation()), after))
-    pd.plant.SetFreeBodySpatialVelocity(body, SpatialVelocity.Zero(), plant_context)
+    pd.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
     return {"target": pd.targets[index].name, "target_index": index, "from": before.tolist(),
             "to": after.tolist(), "direction": [float(direction[0]), float(direction[1]), 0.0],
             "stage": pd.sequencer.stage(seq_context)}

@@ -12,7 +12,6 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from edmps_drake._validation import check_positive
-from edmps_drake.systems._stepper_shim import edmp_stepper
 
 
 def pose_vectors(X: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
@@ -64,8 +63,9 @@ class PoseTransformationSystem(LeafSystem):
     Outputs (world frame, the conventions of ``CartesianImpedanceController``):
     ``desired_pose`` X_WG, ``desired_spatial_velocity`` [ω (rad/s); v (m/s)],
     ``desired_spatial_acceleration`` [ω̇ (rad/s²); a (m/s²)]:
-    ``stepper.output`` of the state at the received phase (computed once per
-    update), taken to the context time by its second-order Taylor expansion
+    ``stepper.output`` of the state at the received phase, with the rates of
+    the last step's speed κ = ṡ/ṡ_undisturbed (real-time rates of a movement
+    slowed by phase stopping; computed once per update), taken to the context time by its second-order Taylor expansion
     — exact at the sample times, smooth in between for a controller that runs
     faster than the movement — and ``movement``
     (1): the counter of the movement the state belongs to (-1 before the
@@ -96,7 +96,7 @@ class PoseTransformationSystem(LeafSystem):
         durations = [None] if duration is None else [check_positive("duration", d)
                                                      for d in np.atleast_1d(np.asarray(duration, dtype=float))]
         # One immutable stepper per movement duration (they hold no rollout state).
-        steppers = {d: edmp_stepper(edmp, dt, d) for d in dict.fromkeys(durations)}
+        steppers = {d: edmp.stepper(dt, d) for d in dict.fromkeys(durations)}
         self._steppers = tuple(steppers[d] for d in durations)
         self._stepper = self._steppers[0]
         n = int(self._stepper.n_state)
@@ -106,6 +106,9 @@ class PoseTransformationSystem(LeafSystem):
         self._movement_index = self.DeclareDiscreteState(np.array([-1.0]))
         # The time the state describes: one period after the update that computed it.
         self._time_index = self.DeclareDiscreteState(np.array([0.0]))
+        # κ = ṡ / ṡ_undisturbed of the last step: the outputs' rates are real-time rates of the slowed
+        # movement (a stopped phase holds a pose at rest, not one that claims to move).
+        self._speed_index = self.DeclareDiscreteState(np.array([1.0]))
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self._phase_rate = self.DeclareVectorInputPort("phase_rate", 1)
         self._goal = self.DeclareAbstractInputPort("goal_pose", AbstractValue.Make(RigidTransform()))
@@ -179,7 +182,8 @@ class PoseTransformationSystem(LeafSystem):
         discrete_state.get_mutable_vector(self._x_index).SetFromVector(stepper.step(x, s, rate, *goal))
         discrete_state.get_mutable_vector(self._goal_index).SetFromVector(np.concatenate(goal))
         discrete_state.get_mutable_vector(self._movement_index).SetAtIndex(0, movement)
-        discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time() + self._stepper.dt)
+        discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time() + stepper.dt)
+        discrete_state.get_mutable_vector(self._speed_index).SetAtIndex(0, stepper.speed(s, rate))
 
     def _calc_output(self, context, value) -> None:
         goal = context.get_discrete_state(self._goal_index).get_value()
@@ -191,7 +195,10 @@ class PoseTransformationSystem(LeafSystem):
             x = stepper.initial_state(*pose_vectors(self._start.Eval(context)),
                                       *pose_vectors(self._goal.Eval(context)))
             goal = np.concatenate(pose_vectors(self._goal.Eval(context)))
-        value.set_value(stepper.output(x, float(self._phase.Eval(context)[0]), goal[:3], goal[3:]))
+        s = float(self._phase.Eval(context)[0])
+        kappa = context.get_discrete_state(self._speed_index).get_value()[0]
+        rate = kappa * -stepper.alpha_s / stepper.tau * s
+        value.set_value(stepper.output(x, s, goal[:3], goal[3:], phase_rate=rate))
 
     def _lead(self, context) -> float:
         """t - t_k (s, in (-dt, 0]): how far the context time is from the time the state describes."""
