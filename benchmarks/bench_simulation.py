@@ -39,7 +39,7 @@ def _summary(report) -> str:
     targets = report.targets
     return (f"{sum(t.success for t in targets)} of {len(targets)} lifted (heights "
             + ", ".join(f"{100 * t.lift_height_m:.1f}" for t in targets) + " cm), real-time factor "
-            f"{report.realtime_factor:.2f}, worst reach tracking RMS "
+            f"{report.realtime_factor:.2f} (per CPU second {report.run['realtime_factor_cpu']:.2f}), worst reach tracking RMS "
             f"{1e3 * max(t.tracking_rms_position_m for t in targets):.2f} mm / "
             f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg, largest hand step "
             f"{1e3 * report.run['max_hand_step_m']:.2f} mm" + (f", ERROR {report.run['error']}"

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -248,7 +249,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> t
     if pd.visualizer is not None:
         pd.visualizer.StartRecording(set_transforms_while_recording=False)
     facts = {"error": None, "move_target": None}
-    wall = 0.0
+    wall = cpu = 0.0
     slot_seen = 0
     move_at = None if options.move_target is None else float(options.move_target[1])
     try:
@@ -261,9 +262,10 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> t
                 stop = min(t + CHUNK, max_time)
                 if move_at is not None and t < move_at <= stop:
                     stop = move_at
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 simulator.AdvanceTo(stop)
                 wall += time.perf_counter() - start
+                cpu += time.process_time() - start_cpu
                 t = stop
                 if move_at is not None and abs(t - move_at) < 1e-12:
                     facts["move_target"] = _relocate(pd, context, float(options.move_target[0]))
@@ -282,7 +284,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> t
         facts["error"] = f"{type(error).__name__} at {context.get_time():.2f} s simulated: {error}"
     finally:
         log = pd.log.FindLog(context)
-        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall)
+        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall, cpu_time_s=cpu)
         facts["telemetry"] = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
     return facts, facts.pop("telemetry")
 
@@ -329,6 +331,10 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
            "time_step_s": options.time_step, "log_rate_hz": 100.0, "order": [targets[i].name for i in order],
            "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
            "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
+           # CPU seconds of this process (all its threads): what the wall time would be on an idle machine.
+           "cpu_time_s": facts["cpu_time_s"],
+           "realtime_factor_cpu": facts["sim_time_s"] / facts["cpu_time_s"] if facts["cpu_time_s"] > 0 else 0.0,
+           "load_average": list(os.getloadavg()),
            "max_hand_step_m": log.max_hand_step(), "error": facts["error"]}
     return PickupRun(results, run, perturbations, log)
 

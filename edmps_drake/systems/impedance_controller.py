@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Optional, Sequence
 
 import numpy as np
-import scipy.linalg
 
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
@@ -81,9 +80,14 @@ def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 
     symmetric Cᵀ K C, and ΛΦ = C⁻ᵀ Ψ.
     """
     A = np.linalg.inv(inertia) if inverse_inertia is None else inverse_inertia
-    C = np.linalg.cholesky(A)
+    return _modal_damping(np.linalg.inv(np.linalg.cholesky(A)), stiffness, ratio)
+
+
+def _modal_damping(C_inv: np.ndarray, stiffness: np.ndarray, ratio: float) -> np.ndarray:
+    """:func:`critical_damping` from C⁻¹, the inverse Cholesky factor of Λ⁻¹ (Λ = C⁻ᵀ C⁻¹)."""
+    C = np.linalg.inv(C_inv)
     omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
-    B = scipy.linalg.solve_triangular(C, psi, trans="T", lower=True, check_finite=False)
+    B = C_inv.T @ psi
     omega = np.sqrt(np.maximum(omega_sq, 0.0))
     return (B * (2.0 * ratio * omega)) @ B.T
 
@@ -102,6 +106,7 @@ class _ArmModel:
         self.J = np.zeros((6, 7))
         self.Lambda = np.eye(6)
         self.Lambda_inv = np.eye(6)
+        self.C_inv = np.eye(6)
         self.J_bar = np.zeros((7, 6))
         self.Jdot_v = np.zeros(6)
         self.bias = np.zeros(7)
@@ -304,7 +309,9 @@ class CartesianImpedanceController(LeafSystem):
         Minv = np.linalg.inv(M)
         model.J = J
         model.Lambda_inv = J @ Minv @ J.T
-        model.Lambda = np.linalg.inv(model.Lambda_inv)
+        # Λ from the Cholesky factor of Λ⁻¹ = C Cᵀ, which the damping needs too.
+        model.C_inv = np.linalg.inv(np.linalg.cholesky(model.Lambda_inv))
+        model.Lambda = model.C_inv.T @ model.C_inv
         model.J_bar = Minv @ J.T @ model.Lambda  # 7x6 dynamically consistent inverse
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
@@ -333,7 +340,7 @@ class CartesianImpedanceController(LeafSystem):
             else self._K_default
         )
         K = stiffness_matrix(k, self._R_WF)
-        D = critical_damping(model.Lambda, K, self._zeta, model.Lambda_inv)
+        D = _modal_damping(model.C_inv, K, self._zeta)
 
         e = np.empty(6)
         e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +24,18 @@ def pose_transform(position: np.ndarray, quaternion: np.ndarray) -> RigidTransfo
     """The RigidTransform of (position (3,), quaternion (4,) [w, x, y, z])."""
     q = np.asarray(quaternion, dtype=float)
     return RigidTransform(RotationMatrix(Quaternion(q / np.linalg.norm(q))), np.asarray(position, dtype=float))
+
+
+class _Sample(NamedTuple):
+    """A ``StepOutput`` and its orientation as a RotationMatrix."""
+
+    position: np.ndarray
+    quaternion: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    acceleration: np.ndarray
+    angular_acceleration: np.ndarray
+    rotation: RotationMatrix
 
 
 class PoseTransformationSystem(LeafSystem):
@@ -198,7 +210,9 @@ class PoseTransformationSystem(LeafSystem):
         s = float(self._phase.Eval(context)[0])
         kappa = context.get_discrete_state(self._speed_index).get_value()[0]
         rate = kappa * -stepper.alpha_s / stepper.tau * s
-        value.set_value(stepper.output(x, s, goal[:3], goal[3:], phase_rate=rate))
+        out = stepper.output(x, s, goal[:3], goal[3:], phase_rate=rate)
+        # The rotation matrix once per update, not at every controller step.
+        value.set_value(_Sample(*out, rotation=pose_transform(out.position, out.quaternion).rotation()))
 
     def _lead(self, context) -> float:
         """t - t_k (s, in (-dt, 0]): how far the context time is from the time the state describes."""
@@ -209,8 +223,8 @@ class PoseTransformationSystem(LeafSystem):
         # Second-order Taylor expansion to the context time: smooth references for a controller
         # that runs faster than the movement; exact at the sample times t_k.
         rotation = out.angular_velocity * h + 0.5 * out.angular_acceleration * h * h
-        R = pose_transform(out.position, out.quaternion).rotation()
-        angle = float(np.linalg.norm(rotation))
+        R = out.rotation
+        angle = float(np.sqrt(rotation @ rotation))
         if angle > 0.0:
             R = RotationMatrix(AngleAxis(angle, rotation / angle)) @ R
         output.set_value(RigidTransform(R, out.position + out.velocity * h + 0.5 * out.acceleration * h * h))

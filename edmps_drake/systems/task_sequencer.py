@@ -121,7 +121,11 @@ class TaskSequencer(LeafSystem):
         self._sample_cache = self.DeclareCacheEntry(
             "segment sample", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_sample),
             {self._segment_cache.ticket(), self.time_ticket()})
-        passing = state | {self._reach_movement.ticket(), self._sample_cache.ticket()}
+        # Whether the outputs pass the reach through: once per step for every output.
+        self._passing_cache = self.DeclareCacheEntry(
+            "passing", ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
+            state | {self._reach_movement.ticket()})
+        passing = state | {self._passing_cache.ticket(), self._sample_cache.ticket()}
         self.DeclareAbstractOutputPort(
             "desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
             prerequisites_of_calc=passing | {self._reach_pose.ticket()})
@@ -206,11 +210,14 @@ class TaskSequencer(LeafSystem):
     def _reach_started(self, context) -> bool:
         return float(self._reach_movement.Eval(context)[0]) == self._read(context)[3]
 
-    def _passing(self, context) -> bool:
+    def _calc_passing(self, context, value) -> None:
         """Whether the outputs are the reach's: in the reach stage once the reach has started (the
         first reach from the start: the transformation system describes the start at rest until then)."""
-        return self._read(context)[0] == 0 and (self._reach_started(context)
-                                                or self._segment_cache.Eval(context) is None)
+        value.set_value(bool(self._read(context)[0] == 0 and (self._reach_started(context)
+                                                              or self._segment_cache.Eval(context) is None)))
+
+    def _passing(self, context) -> bool:
+        return self._passing_cache.Eval(context)
 
     def _reaching(self, context) -> bool:
         return self._read(context)[0] == 0
