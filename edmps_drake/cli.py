@@ -77,6 +77,20 @@ def _perturbation(flag: str, what: str, unit: str):
     return parse
 
 
+def _non_negative(flag: str):
+    def parse(text: str) -> float:
+        import math
+
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value >= 0.0):
+            raise argparse.ArgumentTypeError(f"{flag} must be a finite number >= 0; got {text!r}")
+        return value
+    return parse
+
+
 def _pickup(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -95,7 +109,9 @@ def _pickup(args: argparse.Namespace) -> int:
         print("\nIndicators of the commanded reaches against the learned mean (goals: the pre-grasp poses, "
               "starts: the measured\nhand poses; θ and v relative to the skill's reference orientation)\n")
         print(format_tables(rows))
-    print(f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness")
+    print(f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness, reaches of "
+          + ", ".join(f"{tau:.1f}" for tau in report.run.get("reach_durations_s", [])) + " s (at least --duration, "
+          f"longer where the path would pass {report.run.get('speed_limit_m_per_s')} m/s)")
     print(f"{'target':10s}{'lifted':>8s}{'height cm':>11s}{'track RMS mm':>14s}{'track RMS deg':>15s}"
           f"{'track max mm':>14s}{'phase delay s':>15s}{'others moved mm':>17s}")
     for t in report.targets:
@@ -163,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     pickup.add_argument("--move-target", type=_perturbation("--move-target", "D", "metres"), metavar="D@T",
                         help="at T s (during a reach) relocate the current target bottle by D m in the table "
                              "plane, directly away from its nearest neighbour")
-    pickup.add_argument("--phase-stopping", type=float, default=None, metavar="ALPHA_E",
+    pickup.add_argument("--phase-stopping", type=_non_negative("--phase-stopping"), default=None, metavar="ALPHA_E",
                         help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)")
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
     pickup.add_argument("--drake-models", metavar="DIR", default=None,

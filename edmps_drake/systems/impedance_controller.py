@@ -80,12 +80,12 @@ def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 
     symmetric Cᵀ K C, and ΛΦ = C⁻ᵀ Ψ.
     """
     A = np.linalg.inv(inertia) if inverse_inertia is None else inverse_inertia
-    return _modal_damping(np.linalg.inv(np.linalg.cholesky(A)), stiffness, ratio)
+    C = np.linalg.cholesky(A)
+    return _modal_damping(C, np.linalg.inv(C), stiffness, ratio)
 
 
-def _modal_damping(C_inv: np.ndarray, stiffness: np.ndarray, ratio: float) -> np.ndarray:
-    """:func:`critical_damping` from C⁻¹, the inverse Cholesky factor of Λ⁻¹ (Λ = C⁻ᵀ C⁻¹)."""
-    C = np.linalg.inv(C_inv)
+def _modal_damping(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio: float) -> np.ndarray:
+    """:func:`critical_damping` from the Cholesky factor C of Λ⁻¹ = C Cᵀ and its inverse."""
     omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
     B = C_inv.T @ psi
     omega = np.sqrt(np.maximum(omega_sq, 0.0))
@@ -106,6 +106,7 @@ class _ArmModel:
         self.J = np.zeros((6, 7))
         self.Lambda = np.eye(6)
         self.Lambda_inv = np.eye(6)
+        self.C = np.eye(6)
         self.C_inv = np.eye(6)
         self.J_bar = np.zeros((7, 6))
         self.Jdot_v = np.zeros(6)
@@ -248,7 +249,6 @@ class CartesianImpedanceController(LeafSystem):
                                         if plant.get_joint(j).num_velocities() == 1])
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
-        self._eye7 = np.eye(7)
 
         self._state_port = self.DeclareVectorInputPort("robot_state", 14)
         self._pose_port = self.DeclareAbstractInputPort(
@@ -306,13 +306,14 @@ class CartesianImpedanceController(LeafSystem):
         M = plant.CalcMassMatrix(pc)[idx][:, idx]
         # Operational-space inertia; M is SPD (7x7) and J M⁻¹ Jᵀ is well
         # conditioned away from singularities (the workspace keeps the arm there).
-        Minv = np.linalg.inv(M)
+        Minv_Jt = np.linalg.solve(M, J.T)
         model.J = J
-        model.Lambda_inv = J @ Minv @ J.T
+        model.Lambda_inv = J @ Minv_Jt
         # Λ from the Cholesky factor of Λ⁻¹ = C Cᵀ, which the damping needs too.
-        model.C_inv = np.linalg.inv(np.linalg.cholesky(model.Lambda_inv))
+        model.C = np.linalg.cholesky(model.Lambda_inv)
+        model.C_inv = np.linalg.inv(model.C)
         model.Lambda = model.C_inv.T @ model.C_inv
-        model.J_bar = Minv @ J.T @ model.Lambda  # 7x6 dynamically consistent inverse
+        model.J_bar = Minv_Jt @ model.Lambda  # 7x6 dynamically consistent inverse
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         ).get_coeffs()
@@ -340,7 +341,7 @@ class CartesianImpedanceController(LeafSystem):
             else self._K_default
         )
         K = stiffness_matrix(k, self._R_WF)
-        D = _modal_damping(model.C_inv, K, self._zeta)
+        D = _modal_damping(model.C, model.C_inv, K, self._zeta)
 
         e = np.empty(6)
         e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())
@@ -348,8 +349,9 @@ class CartesianImpedanceController(LeafSystem):
         e_dot = V_d - model.J @ v
         F = K @ e + D @ e_dot + model.Lambda @ (A_d - model.Jdot_v)
 
-        N = self._eye7 - model.J.T @ model.J_bar.T
-        tau_null = N @ (self._kn * (self._q_nominal - q) - self._dn * v)
+        # N τ0 with N = I - Jᵀ J̄ᵀ, as two matrix-vector products.
+        tau_0 = self._kn * (self._q_nominal - q) - self._dn * v
+        tau_null = tau_0 - model.J.T @ (model.J_bar.T @ tau_0)
 
         tau = model.J.T @ F + tau_null + model.bias
         output.SetFromVector(np.clip(tau, -self._tau_max, self._tau_max))

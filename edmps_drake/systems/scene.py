@@ -244,7 +244,7 @@ def AddPandaControllers(
 
     Left for the caller to connect: the controller's ``desired_pose``,
     ``desired_spatial_velocity`` (required), ``desired_spatial_acceleration``,
-    ``stiffness``, ``damping`` (optional) and the gripper's
+    ``stiffness`` (optional) and the gripper's
     ``width_command`` (required).  The controller's dynamics model is a
     robot-only plant (:func:`MakePandaControllerPlant`) with the fingers at
     0.02 m each; it controls that model's ``grasp_frame``, which matches
