@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the built-in demonstrations (default) or demonstration files")
     pickup.add_argument("--seed", type=int, default=0, help="seeds the demonstrations and bottle placement")
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")
-    pickup.add_argument("--duration", type=float, default=2.0, help="duration of each reach, s")
+    pickup.add_argument("--duration", type=float, default=2.0,
+                        help="duration of each reach, s (at least: a reach that would pass 0.45 m/s gets longer)")
     pickup.add_argument("--stiffness", choices=("variable", "constant"), default="variable",
                         help="variable: the learned schedule over the phase (default); constant: its mean, fixed")
     pickup.add_argument("--push", type=_perturbation("--push", "F", "newtons"), metavar="F@T",

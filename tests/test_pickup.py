@@ -284,3 +284,36 @@ class TargetPlanTest(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class SuccessNeedsTrackingTest(unittest.TestCase):
+    """A bottle lifted after a reach that was not tracked is not a success (issue 8: 215-309 mm RMS
+    reaches were counted as lifted)."""
+
+    @staticmethod
+    def telemetry(reach_error: float) -> "Telemetry":
+        from edmps_drake.pickup.assess import Telemetry
+
+        n = 400
+        t = 0.01 * np.arange(n)
+        stage = np.repeat([0, 1, 2, 3, 4, 5], [100, 60, 60, 60, 60, 60])
+        hand = np.tile([0.5, 0.0, 0.3], (n, 1))
+        desired = hand.copy()
+        desired[stage == 0, 0] += reach_error
+        q = np.tile([0.0, 1.0, 0.0, 0.0], (n, 1))
+        bottle = np.tile([0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (n, 2, 1))
+        bottle[stage == 4, 0, 2] = 0.1                     # lifted 10 cm during the hold ...
+        hand[stage == 4, 2] = 0.1 + 0.2 - 0.0175           # ... with the cap in the hand
+        phase = np.exp(-2.0 * t)
+        return Telemetry(t, hand, q, desired, q, phase, np.full((n, 6), 500.0), np.zeros(n, int), stage, bottle)
+
+    def test_untracked_reach_fails(self):
+        from edmps_drake.pickup.assess import assess_target
+
+        good = assess_target(self.telemetry(1e-3), 0, 0, 2.0, 4.0)
+        bad = assess_target(self.telemetry(0.2), 0, 0, 2.0, 4.0)
+        self.assertTrue(good["success"])
+        self.assertGreaterEqual(bad["lift_height_m"], 0.08)
+        self.assertTrue(bad["in_hand"])
+        self.assertFalse(bad["tracked"])
+        self.assertFalse(bad["success"])
