@@ -123,27 +123,35 @@ class TangentAxisSystem:
         return self.coordinates(sphere.log_map(goal, start), b1, b2), b1, b2
 
     @staticmethod
-    def exp_coefficients(x: np.ndarray) -> np.ndarray:
-        """c ``(..., 3)`` with Exp_goal(x1 b1 + x2 b2) = c0 goal + c1 b1 + c2 b2, for coordinates ``x (..., 2)``.
+    def exp_coefficients(x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """c ``(..., 3)`` with Exp_goal(x1 b1 + x2 b2) = c0 goal + c1 b1 + c2 b2, for ``x (..., 2)``.
 
         (goal, b1, b2) is orthonormal, so Exp is cos|x| goal + sin|x|/|x| (x1 b1 + x2 b2):
         the axis is one product with the frame, on the sphere without renormalizing.
+        ``out`` (any ``(..., 3)`` view) receives the result without a copy.
         """
-        norm = np.hypot(x[..., 0], x[..., 1])
-        small = norm < 1e-8
-        sinc = np.where(small, 1.0 - norm**2 / 6.0, np.sin(norm) / np.where(small, 1.0, norm))
-        return np.stack([np.cos(norm), sinc * x[..., 0], sinc * x[..., 1]], axis=-1)
+        x1, x2 = x[..., 0], x[..., 1]
+        out = np.empty(x.shape[:-1] + (3,)) if out is None else out
+        norm = np.sqrt(x1 * x1 + x2 * x2)
+        np.cos(norm, out=out[..., 0])
+        sinc = np.sin(norm)
+        np.divide(sinc, norm, out=sinc, where=norm > 1e-8)
+        sinc[norm <= 1e-8] = 1.0
+        np.multiply(sinc, x1, out=out[..., 1])
+        np.multiply(sinc, x2, out=out[..., 2])
+        return out
 
-    def rollout_in_frame(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int
-                         ) -> tuple[np.ndarray, np.ndarray]:
+    def rollout_in_frame(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
+                         out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(c ``(B, n_steps, 3)``, frame ``(B, 3, 3)``) with the axes = c @ frame (rows goal, b1', b2').
 
         The factored form of :meth:`rollout`: a caller that maps the axes on
-        (the EDMP composes quaternions) folds its map into the frame once per goal.
+        (the EDMP composes quaternions) folds its map into the frame once per
+        goal; ``out`` receives c.
         """
         x0, b1, b2 = self.frame(start, goal)
         x, _ = self.plane_.rollout(x0, np.zeros_like(x0), tau, dt, n_steps)
-        return self.exp_coefficients(x), np.stack([goal, b1, b2], axis=-2)
+        return self.exp_coefficients(x, out), np.stack([goal, b1, b2], axis=-2)
 
     def rollout(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int) -> np.ndarray:
         """Axes ``(B, n_steps, 3)`` from unit start axes ``(B, 3)`` to unit goal axes ``(B, 3)``."""

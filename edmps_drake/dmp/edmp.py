@@ -273,19 +273,23 @@ class EDMP:
                  n_steps: int) -> np.ndarray:
         """World quaternions ``(B, n, 4)`` = q_ref ⊗ [cos θ/2, sin θ/2 v] from θ ``(B, n)`` and the axis rollout.
 
-        q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), so with the axes as
-        c @ frame the whole composition is cos(θ/2) q_ref + sin(θ/2) c @ (frame @ Mᵀ):
-        one small product per goal instead of quaternion products per sample.
+        q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), and the axis is c @ frame,
+        so q = [cos θ/2, sin θ/2 c] @ [q_ref; frame @ M]: one (n, 4) @ (4, 4)
+        product per goal instead of quaternion products per sample.
         """
+        weights = np.empty(theta.shape + (4,))
         if hasattr(self.axis_, "rollout_in_frame"):
-            coefficients, frame = self.axis_.rollout_in_frame(axis_0, axis_g, tau, dt, n_steps)
+            _, frame = self.axis_.rollout_in_frame(axis_0, axis_g, tau, dt, n_steps, out=weights[..., 1:])
         else:
-            coefficients, frame = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps), np.eye(3)[None]
+            weights[..., 1:] = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps)
+            frame = np.broadcast_to(np.eye(3), (len(theta), 3, 3))
         q_ref = self.reference_quaternion_
         pure = quat.multiply(q_ref, np.concatenate([np.zeros((3, 1)), np.eye(3)], axis=1))     # (3, 4)
+        kernel = np.concatenate([np.broadcast_to(q_ref, (len(theta), 1, 4)), frame @ pure], axis=1)
         half = 0.5 * theta
-        return (np.cos(half)[..., None] * q_ref
-                + np.sin(half)[..., None] * (coefficients @ (frame @ pure)))
+        weights[..., 1:] *= np.sin(half)[..., None]
+        np.cos(half, out=weights[..., 0])
+        return weights @ kernel
 
     def _assess(self, dt, tau, position, quaternion, theta, goal_p, start_p, goal_q, start_q, theta_change):
         """The :class:`GeneralizationQuality` of one chunk of generalizations."""

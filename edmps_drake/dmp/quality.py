@@ -33,9 +33,18 @@ class GeneralizationWarning(UserWarning):
     """A generalization left the demonstrated envelope (see :mod:`edmps_drake.dmp.quality`)."""
 
 
+def _step_lengths(values: np.ndarray) -> np.ndarray:
+    """|x_{k+1} - x_k| ``(B, M - 1)`` of ``values (B, M, D)`` (a sum of squares: cheaper than linalg.norm)."""
+    steps = np.diff(values, axis=1)
+    squares = steps[..., 0] ** 2
+    for d in range(1, values.shape[-1]):
+        squares += steps[..., d] ** 2
+    return np.sqrt(squares, out=squares)
+
+
 def _path_and_peak(values: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Path length and largest per-second step of ``values (B, M, D)`` sampled every ``dt`` s."""
-    steps = np.linalg.norm(np.diff(values, axis=1), axis=-1)
+    steps = _step_lengths(values)
     return steps.sum(axis=1), steps.max(axis=1) / dt
 
 
@@ -46,7 +55,7 @@ def _rotation_path_and_peak(quaternions: np.ndarray, dt: float) -> tuple[np.ndar
     exact for sign-continuous unit quaternions, accurate for small steps, and
     without a quaternion product per sample.
     """
-    chord = np.linalg.norm(np.diff(quaternions, axis=1), axis=-1)
+    chord = _step_lengths(quaternions)
     steps = 4.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
     return steps.sum(axis=1), steps.max(axis=1) / dt
 

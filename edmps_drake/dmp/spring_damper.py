@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-from scipy.signal import lfilter, ss2tf
+from scipy.signal import lfilter
 
 
 @dataclass(frozen=True)
@@ -59,9 +59,15 @@ class SpringDamper:
 
     @cached_property
     def _filter(self) -> tuple[np.ndarray, np.ndarray]:
-        Ad, Bd = self.discrete_matrices
-        b_pos, a = ss2tf(Ad, Bd[:, None], np.eye(2), np.zeros((2, 1)))
-        return b_pos, a
+        """Numerators ``(2, 3)`` (for z and ż) and denominator ``(3,)`` of the recurrence's transfer functions.
+
+        C (zI - A_d)⁻¹ B_d in closed form for the 2×2 system (what
+        ``scipy.signal.ss2tf`` computes, without its generic overhead).
+        """
+        (a00, a01), (a10, a11) = self.discrete_matrices[0]
+        b0, b1 = self.discrete_matrices[1]
+        numerators = np.array([[0.0, b0, a01 * b1 - a11 * b0], [0.0, b1, a10 * b0 - a00 * b1]])
+        return numerators, np.array([1.0, -(a00 + a11), a00 * a11 - a01 * a10])
 
     def forced_response(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """z and ż ``(n_steps, K)`` from x_0 = 0 for input columns ``u (n_steps, K)``.
