@@ -113,17 +113,22 @@ class GoalScalingTest(unittest.TestCase):
 
 class FullTurnTest(unittest.TestCase):
     def test_a_full_turn_sent_further_grows_by_the_change(self):
+        # Relative to a fixed offset reference a full turn passes θ = π with the axis sweeping
+        # around; the default reference keeps the world frame, where the axis stands still.
         t = np.linspace(0.0, 3.0, 600)
-        theta = np.radians(10.0 + 361.0 * minimum_jerk(t / 3.0))
-        demo = _angle_axis_demo(t, theta, np.tile([0.0, 1.0, 0.0], (len(t), 1)))
-        model = _fit(demo, reference_quaternion=None)
-        goal_q = quat.from_angle_axis(np.array([theta[-1] + np.radians(100.0)]), np.array([[0.0, 1.0, 0.0]]))[0]
-        out = model.generalize((demo.position[-1], goal_q))
-        self.assertLess(np.degrees(_rotation_path(out.quaternion)), 361.0 + 100.0 + 2.0)
-        demo_peak = np.degrees(quat.angular_distance(demo.quaternion[1:], demo.quaternion[:-1])).max()
-        peak = np.degrees(quat.angular_distance(out.quaternion[1:], out.quaternion[:-1])).max()
-        self.assertLess(peak, 1.5 * demo_peak)
-        self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], goal_q)), 0.05)
+        for name, profile in (("minimum jerk", minimum_jerk(t / 3.0)), ("constant speed", t / 3.0)):
+            theta = np.radians(10.0 + 361.0 * profile)
+            demo = _angle_axis_demo(t, theta, np.tile([0.0, 1.0, 0.0], (len(t), 1)))
+            model = _fit(demo)
+            goal_q = quat.from_angle_axis(np.array([theta[-1] + np.radians(100.0)]), np.array([[0.0, 1.0, 0.0]]))[0]
+            out = _generalize(model, (demo.position[-1], goal_q))
+            with self.subTest(profile=name):
+                self.assertLess(np.degrees(_rotation_path(out.quaternion)), 361.0 + 100.0 + 2.0)
+                demo_peak = np.degrees(quat.angular_distance(demo.quaternion[1:], demo.quaternion[:-1])).max()
+                peak = np.degrees(quat.angular_distance(out.quaternion[1:], out.quaternion[:-1])).max()
+                # The change adds at most a minimum-jerk profile's peak, 1.875 · 100° / τ.
+                self.assertLess(peak, demo_peak + 1.875 * 100.0 / 3.0 * (t[1] - t[0]) * 1.05)
+                self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], goal_q)), 0.05)
 
 
 class AtGoalAtTauTest(unittest.TestCase):

@@ -15,7 +15,7 @@ from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .reference_frame import choose_reference_orientation
+from .reference_frame import choose_edmp_reference
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .stepper import EDMPStepper
 from .transformation import TransformationSystem
@@ -71,8 +71,8 @@ class EDMP:
             rest) rather than the demonstrated, scaled start velocity.
         reference_quaternion: orientation q_ref ``(4,)`` relative to which θ
             and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]); ``"auto"``
-            (default) chooses one that keeps the demonstration near θ = 90°,
-            clear of θ = 0 (axis undefined) and π (see
+            (default) keeps the world frame unless an offset reference gives a
+            calmer axis path (clear of θ = 0, where the axis is undefined; see
             :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
             as in the paper. Inputs and outputs stay in the world frame.
     """
@@ -134,7 +134,7 @@ class EDMP:
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
         elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
-            self.reference_quaternion_ = choose_reference_orientation(trajectory.quaternion)
+            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion)
         else:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
