@@ -100,3 +100,117 @@ def as_sample_times(name: str, value, min_samples: int = 2) -> np.ndarray:
         raise ValueError(f"{name} must be strictly increasing; {name}[{k + 1}] = {t[k + 1]} follows "
                          f"{name}[{k}] = {t[k]}; sort the samples and drop duplicates")
     return t
+
+
+# -- hyper-parameters ---------------------------------------------------------
+#: Largest decay rate of the canonical system that is accepted. The forcing is
+#: gated by the phase s = exp(-α_s t/τ), so with a large α_s it vanishes over
+#: most of the movement and the weights must grow like exp(α_s t/τ). Measured
+#: on the reference demonstration (least squares, 25 bases): reproduction RMS
+#: 0.004 mm at α_s = 4, 0.06 mm at 12, 3.8 mm at 20, 14 mm at 25, 98 mm at 50;
+#: from about 400 the basis widths 1/Δc² overflow and the weights are NaN.
+MAX_ALPHA_S = 20.0
+#: Shortest movement duration accepted, s: τ² appears in denominators.
+MIN_DURATION = 1e-6
+
+
+def _is_real_number(value) -> bool:
+    # Strings ("5") and booleans are refused rather than coerced: a string in a
+    # parameter is a mistake (a value read from a file unparsed) and True == 1.
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def check_real(name: str, value, minimum: float | None = None, maximum: float | None = None,
+               strict_minimum: bool = False, hint: str = "") -> float:
+    """``value`` as a float after checking it is a finite real number within [minimum, maximum].
+
+    ``strict_minimum`` makes the lower bound exclusive. Strings and booleans
+    are refused (``ValueError`` naming ``name``).
+    """
+    if minimum == 0.0:
+        what = f"{name} must be a {'positive' if strict_minimum else 'non-negative'} finite number"
+    else:
+        what = f"{name} must be a finite number" + (
+            f" {'>' if strict_minimum else '>='} {minimum:g}" if minimum is not None else "")
+    if maximum is not None:
+        what += f" of at most {maximum:g}"
+    if not _is_real_number(value):
+        raise ValueError(f"{what}; got {value!r} ({type(value).__name__}){'; ' + hint if hint else ''}")
+    number = float(value)
+    if (not np.isfinite(number) or (minimum is not None and (number < minimum or strict_minimum and
+                                                                number == minimum))
+            or (maximum is not None and number > maximum)):
+        raise ValueError(f"{what}; got {value!r}{'; ' + hint if hint else ''}")
+    return number
+
+
+def check_integer(name: str, value, minimum: int) -> int:
+    """``value`` as an int after checking it is an integer (or integral float, not a bool or str) >= ``minimum``."""
+    integral = _is_real_number(value) and np.isfinite(value) and float(value).is_integer()
+    if not integral or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r} ({type(value).__name__})")
+    return int(value)
+
+
+def check_bool(name: str, value) -> bool:
+    """``value`` after checking it is a bool: ``"no"`` must not silently count as True."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False; got {value!r} ({type(value).__name__})")
+    return bool(value)
+
+
+def check_choice(name: str, value, choices: tuple) -> str:
+    """``value`` after checking it is one of ``choices``."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {choices}; got {value!r}")
+    return value
+
+
+def check_dmp_system_params(params: dict) -> None:
+    """The hyper-parameters shared by the DMP systems and the EDMP, by name (only those present).
+
+    ``n_basis`` an integer >= 2; ``alpha*`` and ``beta`` finite and > 0;
+    ``alpha_s`` at most :data:`MAX_ALPHA_S`; ``ridge`` and
+    ``scale_free_threshold`` finite and >= 0; ``start_at_rest`` a bool. O(1).
+    """
+    if "n_basis" in params:
+        check_integer("n_basis", params["n_basis"], 2)
+    for name in ("alpha", "alpha_p", "alpha_theta", "alpha_v"):
+        if name in params:
+            check_real(name, params[name], 0.0, strict_minimum=True)
+    if params.get("beta") is not None:
+        check_real("beta", params["beta"], 0.0, strict_minimum=True, hint="or None for alpha / 4")
+    if "alpha_s" in params:
+        check_real("alpha_s", params["alpha_s"], 0.0, MAX_ALPHA_S, strict_minimum=True,
+                   hint=f"above {MAX_ALPHA_S:g} the phase gate leaves the forcing almost no time to act "
+                        "and the fit loses the demonstration (the default 4 gives s(τ) = 1.8 %)")
+    if "ridge" in params:
+        check_real("ridge", params["ridge"], 0.0)
+    if "scale_free_threshold" in params:
+        check_real("scale_free_threshold", params["scale_free_threshold"], 0.0,
+                   hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)")
+    if "start_at_rest" in params:
+        check_bool("start_at_rest", params["start_at_rest"])
+
+
+def check_edmp_params(params: dict) -> None:
+    """All ``EDMP`` constructor arguments (``EDMP.get_params()``), by name; ``ValueError`` for the first bad one."""
+    check_dmp_system_params(params)
+    if "axis_system" in params:
+        check_choice("axis_system", params["axis_system"], ("polar", "paper"))
+    if "weight_method" in params:
+        check_choice("weight_method", params["weight_method"], ("least_squares", "lwr"))
+    if params.get("reference_quaternion") is not None:
+        q = as_unit_quaternions("reference_quaternion", params["reference_quaternion"])
+        if q.shape != (4,):
+            raise ValueError(f"reference_quaternion must have shape (4,); got {q.shape}")
+
+
+def check_time_grid(duration, dt, settle_time) -> None:
+    """Arguments of ``EDMP.generalize``: ``duration`` and ``dt`` None or > 0, ``settle_time`` >= 0 (s)."""
+    if duration is not None:
+        check_real("duration", duration, MIN_DURATION,
+                   hint="the movement duration τ in s, or None for the demonstrated one")
+    if dt is not None:
+        check_real("dt", dt, 0.0, strict_minimum=True, hint="the sample period in s, or None")
+    check_real("settle_time", settle_time, 0.0, hint="extra seconds after τ; 0 for none")

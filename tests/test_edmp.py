@@ -249,7 +249,7 @@ class BadInputTest(EDMPTestCase):
             EDMP().generalize()
 
     def test_paper_axis_system_checks_its_parameters(self):
-        with self.assertRaisesRegex(ValueError, "alpha must be a positive"):
+        with self.assertRaisesRegex(ValueError, r"alpha(_v)? must be a positive"):
             EDMP(alpha_v=-5.0, axis_system="paper").fit(self.demo)
         with self.assertRaisesRegex(ValueError, "weight_method must be one of"):
             EDMP(weight_method="magic", axis_system="paper").fit(self.demo)

@@ -8,7 +8,8 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._npz import check_format, read_npz, write_npz
+from .. import _memory, _validation
+from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
 from .._validation import as_float_array, as_pose, as_unit_quaternions, check_positive
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
@@ -90,6 +91,7 @@ class EDMP:
         Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples, for a
         demonstration that does not move, or where the axis is undefined.
         """
+        _validation.check_edmp_params(self.get_params())
         if not isinstance(trajectory, PoseTrajectory):
             raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
         needed = max(10, int(self.n_basis))
@@ -148,6 +150,7 @@ class EDMP:
         return quat.to_angle_axis_near(quaternions, self._relative(q_demo), theta_demo, axis_demo)
 
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
+        _validation.check_time_grid(duration, dt, settle_time)
         tau = self.tau_ if duration is None else check_positive("duration", duration)
         if dt is None:
             # As dense as the demonstration, on a grid that ends exactly at τ.
@@ -200,6 +203,7 @@ class EDMP:
             raise ValueError(f"goal pose {int(np.argmax(same))} equals the start pose: there is no movement "
                              "to generalize to; move the goal or the start")
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
+        _memory.guard_rollout(batch, n_steps, self.n_basis, dt)
         position = np.empty((batch, n_steps, 3))
         quaternion = np.empty((batch, n_steps, 4))
 
@@ -260,6 +264,7 @@ class EDMP:
         """Inverse of :meth:`to_arrays`; ``ValueError`` naming ``source`` for foreign or corrupt contents."""
         contents = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
         check_format(contents, source, FILE_FORMAT, FILE_VERSION, "an EDMP")
+        check_fitted_arrays(contents, source)
         try:
             model = cls(**json.loads(str(contents["params"])))
             _restore_fitted(model, contents)

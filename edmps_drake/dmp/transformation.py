@@ -28,6 +28,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from .. import _validation
 from .._validation import as_float_array, as_sample_times
 from ..reference import minimum_jerk_with_derivatives
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
@@ -40,6 +41,7 @@ _WEIGHT_METHODS = ("lwr", "least_squares")
 
 def check_system_params(system) -> None:
     """Rejects bad hyper-parameters shared by the transformation and axis systems, by name."""
+    _validation.check_dmp_system_params(vars(system))
     if int(system.n_basis) != system.n_basis or system.n_basis < 2:
         raise ValueError(f"n_basis must be an integer of at least 2; got {system.n_basis}")
     if system.weight_method not in _WEIGHT_METHODS:
