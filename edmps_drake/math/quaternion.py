@@ -38,14 +38,18 @@ def from_rotation_vector(rotation_vector: np.ndarray) -> np.ndarray:
     Angles beyond π are kept (``w < 0``), so this inverts :func:`to_rotation_vector`
     exactly on the continuous branch.
     """
-    r = np.asarray(rotation_vector, dtype=float)
-    theta = np.linalg.norm(r, axis=-1, keepdims=True)
+    r = as_float_array("rotation_vector", rotation_vector, (3,))
+    # |r| through the largest component: the plain norm squares first and
+    # overflows to inf for |r| beyond ~1e154, which then gives NaN.
+    peak = np.max(np.abs(r), axis=-1, keepdims=True)
+    theta = peak * np.linalg.norm(r / np.where(peak > 0.0, peak, 1.0), axis=-1, keepdims=True)
     half = 0.5 * theta
-    # sin(θ/2)/θ with its Taylor form near 0, where the quotient is 0/0.
+    # sin(θ/2)/θ with its Taylor form near 0, where the quotient is 0/0; far
+    # from 0 as sin(θ/2)·(r/θ), so that a huge θ does not overflow r·(1/θ).
     small = theta < 1e-6
     safe = np.where(small, 1.0, theta)
-    scale = np.where(small, 0.5 - theta**2 / 48.0, np.sin(half) / safe)
-    return np.concatenate([np.cos(half), scale * r], axis=-1)
+    vector = np.where(small, (0.5 - theta**2 / 48.0) * r, np.sin(half) * (r / safe))
+    return np.concatenate([np.cos(half), vector], axis=-1)
 
 
 def to_rotation_vector(q: np.ndarray) -> np.ndarray:
@@ -55,8 +59,10 @@ def to_rotation_vector(q: np.ndarray) -> np.ndarray:
     angle above π instead of being flipped, so ``from_rotation_vector`` inverts
     this exactly (except for the full turn ``[-1, 0, 0, 0]``, whose axis is
     undefined: it maps to 0). Flip the sign of ``q`` first for the shortest rotation.
+    ``q`` must hold finite unit quaternions (norms within 1e-3 of 1 are
+    normalized); anything else raises ``ValueError``.
     """
-    q = np.asarray(q, dtype=float)
+    q = as_unit_quaternions("q", q)
     u = q[..., 1:]
     n = np.linalg.norm(u, axis=-1, keepdims=True)
     theta = 2.0 * np.arctan2(n, q[..., :1])

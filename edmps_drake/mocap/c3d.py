@@ -14,16 +14,19 @@ it (from other software) start at 0 s, as the CSV reader does.
 """
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import numpy as np
 
 from .markers import MarkerTrajectories
-from .vicon import UNIT_SCALE
+from .vicon import MAX_FRAME_RATE_HZ, MIN_FRAME_RATE_HZ, UNIT_SCALE
 
 #: Group and name of the parameter holding the time of the first frame, in frames.
 T0_PARAMETER = ("EDMPS_DRAKE", "T0_IN_FRAMES")
 _MAX_HEADER_FRAME = 65535
+#: Processor type byte of the parameter section: byte order of the header words.
+_BIG_ENDIAN_PROCESSOR = 86   # MIPS; 84 (Intel) and 85 (DEC) are little-endian
 
 
 def _ezc3d():
@@ -53,12 +56,44 @@ def load_c3d(path: str | Path) -> MarkerTrajectories:
     data = np.transpose(xyz, (2, 1, 0)) * scale
     if data.shape[0] == 0:
         raise ValueError(f"{path}: the file holds no frames")
-    if rate <= 0.0:
-        raise ValueError(f"{path}: POINT:RATE must be positive; got {rate}")
+    if not MIN_FRAME_RATE_HZ <= rate <= MAX_FRAME_RATE_HZ:
+        raise ValueError(f"{path}: POINT:RATE must be a frame rate between {MIN_FRAME_RATE_HZ:g} and "
+                         f"{MAX_FRAME_RATE_HZ:g} Hz; got {rate}")
+    _check_not_truncated(path, data.shape[0])
     t = (_t0_in_frames(c3d) + np.arange(data.shape[0])) / rate
     # ezc3d counts from 0; the file header and Nexus (and the CSV reader) from 1.
     return MarkerTrajectories(t=t, labels=labels, data=data, source=str(path),
                               first_frame=int(c3d["header"]["points"]["first_frame"]) + 1)
+
+
+def header_frame_range(path: Path) -> tuple[int, int] | None:
+    """(first, last) frame numbers written in the C3D file header (words 4 and 5), None if unreadable.
+
+    ezc3d reads a file cut short without complaint and rewrites its own copy
+    of the header and of ``POINT:FRAMES`` to the frames it found, so the
+    frame count the writer meant is only in the raw bytes.
+    """
+    with path.open("rb") as stream:
+        header = stream.read(512)
+        if len(header) < 10:
+            return None
+        stream.seek(512 * (header[0] - 1) + 3 if header[0] >= 1 else 3)
+        processor = stream.read(1)
+    order = ">" if processor and processor[0] == _BIG_ENDIAN_PROCESSOR else "<"
+    first, last = struct.unpack(order + "HH", header[6:10])
+    return int(first), int(last)
+
+
+def _check_not_truncated(path: Path, n_frames: int) -> None:
+    """``ValueError`` if the file holds fewer frames than its header announces (a cut-short copy)."""
+    frames = header_frame_range(path)
+    if frames is None or frames[1] >= _MAX_HEADER_FRAME:
+        return   # no header, or more frames than its 16-bit word can count: nothing to compare
+    expected = frames[1] - frames[0] + 1
+    if n_frames < expected:
+        raise ValueError(f"{path}: truncated C3D file: its header announces {expected} frames "
+                         f"({frames[0]}-{frames[1]}) but only {n_frames} are in the file (an interrupted "
+                         "export or copy); export or copy it again")
 
 
 def _t0_in_frames(c3d) -> float:

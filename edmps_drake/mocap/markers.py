@@ -38,7 +38,10 @@ class MarkerTrajectories:
     _index: dict = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        t = as_float_array("t", self.t, ndim=1)
+        try:
+            t = as_float_array("t", self.t, ndim=1)
+        except ValueError as error:
+            raise ValueError(f"{error} ({self.source})") from None
         labels = tuple(str(label) for label in self.labels)
         data = np.array(self.data, dtype=float)
         if data.ndim != 3 or data.shape[2] != 3 or data.shape[:2] != (len(t), len(labels)):

@@ -8,14 +8,13 @@ The format is chosen by the file suffix.
 """
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
+from .._npz import read_npz
 from ..trajectory import PoseTrajectory
-from .vicon import read_csv_text
+from .vicon import number_text_ok, read_csv_text, split_csv_rows
 
 CSV_HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
 NPZ_KEYS = ("t", "position", "quaternion")
@@ -28,11 +27,17 @@ def load_pose_file(path: str | Path) -> PoseTrajectory:
     suffix = _suffix(path)
     if not path.is_file():
         raise FileNotFoundError(f"no pose file at {path}")
-    table = _read_csv(path) if suffix == ".csv" else None
+    if suffix == ".csv":
+        table = _read_csv(path)
+        arrays = {"t": table[:, 0], "position": table[:, 1:4], "quaternion": table[:, 4:8]}
+    else:
+        arrays = read_npz(path, "pose", "save_pose_file")   # names the file in its errors
     try:
-        if table is not None:
-            return PoseTrajectory(table[:, 0], table[:, 1:4], table[:, 4:8])
-        return _read_npz(path)
+        missing = [key for key in NPZ_KEYS if key not in arrays]
+        if missing:
+            raise ValueError(f"missing array(s) {missing}; a pose .npz needs {list(NPZ_KEYS)}, found "
+                             f"{list(arrays)}")
+        return PoseTrajectory(arrays["t"], arrays["position"], arrays["quaternion"])
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
 
@@ -56,7 +61,7 @@ def _suffix(path: Path) -> str:
 
 def _read_csv(path: Path) -> np.ndarray:
     text = read_csv_text(path)  # ValueError naming the file if it is not UTF-8
-    rows = [row for row in csv.reader(io.StringIO(text, newline="")) if any(cell.strip() for cell in row)]
+    rows = [row for row in split_csv_rows(text) if any(cell.strip() for cell in row)]
     if not rows:
         raise ValueError(f"{path}: empty file; expected the header {','.join(CSV_HEADER)}")
     header = tuple(cell.strip() for cell in rows[0])
@@ -78,23 +83,11 @@ def _parse_row(path: Path, line: int, row: list[str]) -> list[float]:
     values = []
     for name, cell in zip(CSV_HEADER, row):
         try:
-            value = float(cell)
+            value = float(cell) if number_text_ok(cell) else np.nan
         except ValueError:
             value = np.nan
         if not np.isfinite(value):
-            raise ValueError(f"{path}: line {line}, column {name!r}: {cell.strip()!r} is not a finite number")
+            shown = repr(cell.strip()[:40]) + ("..." if len(cell.strip()) > 40 else "")
+            raise ValueError(f"{path}: line {line}, column {name!r}: {shown} is not a finite number")
         values.append(value)
     return values
-
-
-def _read_npz(path: Path) -> PoseTrajectory:
-    try:
-        archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError) as error:
-        raise ValueError(f"not a readable .npz archive ({error})") from error
-    with archive:
-        missing = [key for key in NPZ_KEYS if key not in archive.files]
-        if missing:
-            raise ValueError(f"missing array(s) {missing}; a pose .npz needs {list(NPZ_KEYS)}, found "
-                             f"{archive.files}")
-        return PoseTrajectory(archive["t"], archive["position"], archive["quaternion"])

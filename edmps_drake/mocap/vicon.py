@@ -13,8 +13,6 @@ Positions are converted to metres here, at the edge of the library.
 """
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +24,12 @@ UNIT_SCALE = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 
 _HEADER_LINES = 5
 _FIRST_MARKER_COLUMN = 2
+#: Plausible frame rates, Hz: motion capture runs at tens to thousands of Hz; a
+#: rate outside this range is a damaged or mis-edited line 2 (1e-320 Hz would
+#: make every time infinite).
+MIN_FRAME_RATE_HZ, MAX_FRAME_RATE_HZ = 1.0, 100_000.0
+#: Separators other than the comma that spreadsheet exports use.
+_OTHER_DELIMITERS = {";": "semicolon", "\t": "tab"}
 
 
 def load_vicon_csv(path: str | Path) -> MarkerTrajectories:
@@ -49,7 +53,8 @@ def load_vicon_csv(path: str | Path) -> MarkerTrajectories:
         raise ValueError(f"{path}: the last line (line {last_line}) does not end with a newline, so the file "
                          "looks truncated (an interrupted export or copy); export or copy it again, or, if "
                          "it is complete, add a final newline")
-    rows = _strip_trailing_blank_rows(list(csv.reader(io.StringIO(text, newline=""))))
+    rows = _strip_trailing_blank_rows(split_csv_rows(text))
+    _check_delimiter(path, rows[:_HEADER_LINES])
     if len(rows) < _HEADER_LINES:
         raise ValueError(f"{path}: truncated header: {len(rows)} line(s), a Trajectories export has "
                          f"{_HEADER_LINES} header lines (name, rate, labels, axes, units) before the frames")
@@ -74,6 +79,29 @@ def read_csv_text(path: Path) -> str:
         raise not_utf8_error(path, error) from None
 
 
+def split_csv_rows(text: str) -> list[list[str]]:
+    """Rows of cells of a comma-separated text without quoting (``\\n``, ``\\r\\n`` or ``\\r`` line ends).
+
+    Vicon and pose exports never quote. A ``csv`` reader would take a stray
+    ``"`` as the start of a quoted cell running over the following lines, or
+    stop with ``csv.Error`` on a long one; split plainly, such a cell is just
+    text that is not a number, reported with its line and column.
+    """
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [line.split(",") for line in lines]
+
+
+def number_text_ok(cell: str) -> bool:
+    """False for texts that ``float``/``int`` accept but no export writes: ``1_000``, non-ASCII digits.
+
+    Python reads ``"1_000"`` as 1000 and Arabic-Indic ``"١٢"`` as 12; in a data
+    file they are damage or a foreign locale, not numbers.
+    """
+    return cell.isascii() and "_" not in cell
+
+
 def not_utf8_error(path: Path, error: UnicodeDecodeError) -> ValueError:
     """The error for a file that does not decode as UTF-8 (the bare decode error names neither file nor fix)."""
     return ValueError(f"{path}: not a UTF-8 text CSV (undecodable bytes {error.object[error.start:error.end]!r}); "
@@ -86,6 +114,16 @@ def _strip_trailing_blank_rows(rows: list[list[str]]) -> list[list[str]]:
     return rows
 
 
+def _check_delimiter(path: Path, rows: list[list[str]]) -> None:
+    """A file separated by ';' or tabs: say so, instead of a confusing error about its labels."""
+    header = [row[0] for row in rows[2:] if len(row) == 1]
+    for delimiter, name in _OTHER_DELIMITERS.items():
+        if header and any(delimiter in line for line in header):
+            raise ValueError(f"{path}: the header lines are separated by {name}s ({delimiter!r}), not commas; "
+                             "export the trajectories again as comma-separated CSV, or replace the "
+                             f"{name}s by commas (and decimal commas by points)")
+
+
 def _check_section(path: Path, row: list[str]) -> None:
     name = row[0].strip() if row else ""
     if name != "Trajectories":
@@ -96,11 +134,12 @@ def _check_section(path: Path, row: list[str]) -> None:
 def _parse_rate(path: Path, row: list[str]) -> float:
     text = row[0].strip() if row else ""
     try:
-        rate = float(text)
+        rate = float(text) if number_text_ok(text) else float("nan")
     except ValueError:
         rate = float("nan")
-    if not np.isfinite(rate) or rate <= 0.0:
-        raise ValueError(f"{path}: line 2 must hold the frame rate in Hz (e.g. '100'); got {text!r}")
+    if not MIN_FRAME_RATE_HZ <= rate <= MAX_FRAME_RATE_HZ:  # False for NaN too
+        raise ValueError(f"{path}: line 2 must hold the frame rate in Hz, between {MIN_FRAME_RATE_HZ:g} and "
+                         f"{MAX_FRAME_RATE_HZ:g} (e.g. '100'); got {text!r}")
     return rate
 
 
@@ -179,10 +218,12 @@ def _parse_frames(path: Path, rows: list[list[str]], n_markers: int) -> tuple[np
 
 def _parse_frame_number(path: Path, line: int, row: list[str]) -> float:
     try:
+        if not (number_text_ok(row[0]) and number_text_ok(row[1])):
+            raise ValueError
         frame, sub_frame = int(row[0]), int(row[1])
     except ValueError:
         raise ValueError(f"{path}: line {line}: Frame and Sub Frame must be integers; got "
-                         f"{row[0]!r}, {row[1]!r}") from None
+                         f"{_shown(row[0])}, {_shown(row[1])}") from None
     if sub_frame != 0:
         raise ValueError(f"{path}: line {line}: Sub Frame {sub_frame} is not supported (trajectories are "
                          "sampled once per frame); export the Trajectories section without sub-frames")
@@ -194,13 +235,18 @@ def _parse_cell(path: Path, line: int, column: int, cell: str) -> float:
     if not cell:
         return np.nan
     try:
-        value = float(cell)
+        value = float(cell) if number_text_ok(cell) else np.nan
     except ValueError:
         value = np.nan
     if not np.isfinite(value):
-        raise ValueError(f"{path}: line {line}, column {column + 1}: {cell!r} is not a finite number "
-                         "(leave the cell empty for a gap)")
+        raise ValueError(f"{path}: line {line}, column {column + 1}: {_shown(cell)} is not a finite number "
+                         "(digits 0-9, '.', 'e' and a sign; leave the cell empty for a gap)")
     return value
+
+
+def _shown(cell: str, limit: int = 40) -> str:
+    """``repr`` of a cell, cut to ``limit`` characters (a damaged cell can be megabytes long)."""
+    return repr(cell) if len(cell) <= limit else repr(cell[:limit]) + f"... ({len(cell)} characters)"
 
 
 def _check_complete_triples(path: Path, positions: np.ndarray) -> None:
