@@ -3,16 +3,89 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 from . import __version__
+
+#: Errors of the operating system that a user's path causes (not bugs): the CLI
+#: reports them like a ValueError.
+_USER_OS_ERRORS = (FileNotFoundError, FileExistsError, IsADirectoryError, NotADirectoryError, PermissionError)
+
+
+# -- output paths, checked before any work starts -----------------------------
+def _probe_writable(folder: Path, option: str, given: str) -> None:
+    """``ValueError`` unless a file can be created in the existing ``folder`` (tried for real: as root,
+    ``os.access`` says yes to read-only file systems)."""
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise ValueError(f"{option} {given}: cannot write in the folder {folder} ({error.strerror or error}); "
+                         "choose a folder you can write to") from None
+
+
+def _nearest_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_folder(given: str, files: tuple[str, ...] = (), option: str = "--out") -> Path:
+    """Makes sure the folder ``given`` can take ``files``; creates it. ``ValueError`` naming the problem.
+
+    Refused: an existing file at ``given``, a path under a file, a folder
+    that cannot be written, and a folder where one of ``files`` would go.
+    """
+    folder = Path(given)
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"{option} {given} is an existing file, but a folder is wanted (for "
+                         f"{', '.join(files) or 'the outputs'}); choose another path or remove the file")
+    existing = _nearest_existing(folder)
+    if not existing.is_dir():
+        raise ValueError(f"{option} {given} lies under {existing}, which is a file, not a folder; choose "
+                         "another path")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"{option} {given}: cannot create the folder ({error.strerror or error}); choose a "
+                         "folder you can write to") from None
+    _probe_writable(folder, option, given)
+    for name in files:
+        if (folder / name).is_dir():
+            raise ValueError(f"{option} {given}: {folder / name} is a folder, but the file {name} is to be "
+                             "written there; remove or rename that folder")
+    return folder
+
+
+def check_output_file(given: str, option: str = "--out") -> Path:
+    """Makes sure the file ``given`` can be written (its folder is created). ``ValueError`` naming the problem.
+
+    Refused: a folder at ``given``, a path under a file, a folder that cannot
+    be written. An existing file is overwritten, as with any output.
+    """
+    path = Path(given)
+    if path.is_dir() or given.endswith(("/", os.sep)):
+        raise ValueError(f"{option} {given} is a folder, but a file is wanted (e.g. {path / 'skill.npz'})")
+    check_output_folder(str(path.parent), option=f"{option} {given}: its folder")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ValueError(f"{option} {given}: the existing file cannot be overwritten (no write permission)")
+    return path
+
+
+def _one_line(error: BaseException) -> str:
+    """The message of ``error`` on one line (the CLI prints one line per error)."""
+    return " ".join(str(error).split())
 
 
 def _demo(args: argparse.Namespace) -> int:
     from .demo import run_reference_demo
     from .metrics import format_tables
 
+    if args.out:
+        check_output_folder(args.out, ("indicators.json",))
     rows = run_reference_demo(axis_system=args.axis_system)
     print(f"EDMP on the built-in reference demonstration (axis system: {args.axis_system})\n")
     print(format_tables(rows))
@@ -33,6 +106,8 @@ def _learn(args: argparse.Namespace) -> int:
 
     def progress(message: str) -> None:
         print(f"  {message}", flush=True)
+
+    check_output_file(args.out)
 
     if args.demos == ["synthetic"]:
         synthetic = synthetic_pickup_demonstrations(n_demos=args.n_synthetic, seed=args.seed)
@@ -67,6 +142,8 @@ def _pickup(args: argparse.Namespace) -> int:
     from .metrics import Indicators, format_tables
     from .pickup import run_pickup_scenario
 
+    if args.out:
+        check_output_folder(args.out, ("report.json", "meshcat.html"))
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  reach_duration=args.duration, progress=lambda m: print(m, flush=True),
@@ -142,8 +219,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return args.run(args)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"edmps-drake {args.command}: error: {error}", file=sys.stderr)
+    except (ValueError, *_USER_OS_ERRORS) as error:
+        # User errors (a bad file, parameter or path) as one line; anything else is a bug and keeps its traceback.
+        print(f"edmps-drake {args.command}: error: {_one_line(error)}", file=sys.stderr)
         return 2
 
 

@@ -25,7 +25,8 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._npz import check_format, read_npz, write_npz
+from .. import _validation
+from .._npz import check_finite_arrays, check_format, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S, phase
@@ -116,6 +117,7 @@ class LearnedSkill:
         """Reads :meth:`save`'s file; ``ValueError`` for a corrupt or foreign file."""
         c = read_npz(path, "skill", "LearnedSkill.save")
         check_format(c, str(path), FILE_FORMAT, FILE_VERSION, "a LearnedSkill")
+        check_finite_arrays(c, str(path))
         try:
             m = len(c["phase"])
             shapes = {"covariance": (m, 6, 6), "mean.t": (m,), "mean.position": (m, 3), "mean.quaternion": (m, 4),
@@ -148,7 +150,7 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True) -> list
     from ..mocap import MarkerTrajectories
     from ..mocap.pipeline import demonstration_from_markers
 
-    demos = list(demos)
+    demos = _validation.check_demonstration_inputs(demos, hand_frame)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
     poses = []
