@@ -48,7 +48,8 @@ def from_rotation_vector(rotation_vector: np.ndarray) -> np.ndarray:
     # from 0 as sin(θ/2)·(r/θ), so that a huge θ does not overflow r·(1/θ).
     small = theta < 1e-6
     safe = np.where(small, 1.0, theta)
-    vector = np.where(small, (0.5 - theta**2 / 48.0) * r, np.sin(half) * (r / safe))
+    tiny = np.where(small, theta, 0.0)      # (both branches are evaluated: keep the unused one finite)
+    vector = np.where(small, (0.5 - tiny**2 / 48.0) * np.where(small, r, 0.0), np.sin(half) * (r / safe))
     return np.concatenate([np.cos(half), vector], axis=-1)
 
 
