@@ -5,8 +5,9 @@ demonstrations, generalizes to new start and goal poses, scores the result
 with the APE/RPE/PCC/AAE indicators, and executes it on a simulated Franka
 Panda in Drake.
 """
+from ._memory import MemoryLimitError, set_memory_limit
 from .trajectory import PoseTrajectory, PoseTrajectoryBatch
 
 __version__ = "0.1.0"
 
-__all__ = ["PoseTrajectory", "PoseTrajectoryBatch", "__version__"]
+__all__ = ["PoseTrajectory", "PoseTrajectoryBatch", "MemoryLimitError", "set_memory_limit", "__version__"]

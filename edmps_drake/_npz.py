@@ -190,3 +190,36 @@ def _describe(expected: tuple) -> str:
     return "(" + ", ".join(str(e) for e in expected) + ("," if len(expected) == 1 else "") + ")"
 
 
+
+
+#: Shapes of the mixture arrays in a skill file: K components over F = inputs + outputs features.
+GMR_ARRAY_SHAPES: dict[str, tuple | list] = {"weights_": ("K",), "means_": ("K", "F"),
+                                              "covariances_": ("K", "F", "F"), "n_features_in_": ()}
+
+
+def check_skill_arrays(contents: dict, source: str) -> None:
+    """What ``LearnedSkill.load`` reads beyond the EDMP: finite arrays, a consistent, valid mixture.
+
+    The EDMP part (``edmp.`` keys) is checked by ``EDMP.from_arrays``; here:
+    every array finite, the GMM's weights/means/covariances of one size K and
+    feature count F, weights >= 0, covariances positive definite (a Cholesky
+    factor exists), at least one demonstration. ``ValueError`` naming ``source``.
+    """
+    check_finite_arrays(contents, source)
+    mixture = {key: value for key, value in contents.items() if key.startswith("gmr.") and key != "gmr.params"}
+    sizes: dict = {}
+    for key, value in mixture.items():
+        expected = GMR_ARRAY_SHAPES.get(key[len("gmr."):])
+        if expected is not None:
+            _check_shape(source, key, "gmr", np.shape(value), expected, sizes)
+    if "gmr.weights_" in mixture and np.any(np.asarray(mixture["gmr.weights_"]) < 0):
+        raise ValueError(f"{source} is a corrupt model file: 'gmr.weights_' holds negative mixture weights")
+    if "gmr.covariances_" in mixture:
+        try:
+            np.linalg.cholesky(np.asarray(mixture["gmr.covariances_"], dtype=float))
+        except np.linalg.LinAlgError:
+            raise ValueError(f"{source} is a corrupt model file: 'gmr.covariances_' are not all positive "
+                             "definite") from None
+    if "n_demonstrations" in contents and int(np.asarray(contents["n_demonstrations"])) < 1:
+        raise ValueError(f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1; got "
+                         f"{contents['n_demonstrations']}")

@@ -119,6 +119,37 @@ class DamagedModelFilesTest(TempDir):
             np.testing.assert_array_equal(EDMP.load(path).generalize().position, model.generalize().position)
 
 
+class DamagedSkillArraysTest(TempDir):
+    @classmethod
+    def setUpClass(cls):
+        from edmps_drake.learning import learn_from_demonstrations
+        from edmps_drake.mocap import synthetic_pickup_demonstrations
+        synthetic = synthetic_pickup_demonstrations(n_demos=3)
+        cls.skill = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+
+    def test_an_inconsistent_or_invalid_mixture_is_named_on_load(self):
+        from edmps_drake.learning import LearnedSkill
+        path = self.dir / "skill.npz"
+        self.skill.save(path)
+        with np.load(path) as archive:
+            arrays = dict(archive)
+        covariances = arrays["gmr.covariances_"].copy()
+        covariances[0] = 0.0
+        cases = {"gmr.means_": (np.zeros((5, 3)), r"'gmr.means_' gives F = 3, so the arrays do not belong"),
+                 "gmr.weights_": (np.zeros(4), r"'gmr.weights_' gives K = 4"),
+                 "gmr.covariances_": (covariances, "'gmr.covariances_' are not all positive definite"),
+                 "n_demonstrations": (np.array(0), "'n_demonstrations' must be at least 1"),
+                 "phase": (np.full(len(arrays["phase"]), np.nan), "'phase' holds NaN")}
+        for key, (value, message) in cases.items():
+            edited = self.dir / "edited.npz"
+            with open(edited, "wb") as stream:
+                np.savez(stream, **{**arrays, key: value})
+            with self.subTest(key=key), self.assertRaisesRegex(ValueError, "edited.npz is a corrupt model file: .*"
+                                                                           + message):
+                LearnedSkill.load(edited)
+        self.assertEqual(LearnedSkill.load(path).n_demonstrations, 3)
+
+
 class ViconTextFaultsTest(TempDir):
     def load(self, text):
         return load_vicon_csv(self.write("trial.csv", text))

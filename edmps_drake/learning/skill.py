@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _validation
-from .._npz import check_finite_arrays, check_format, read_npz, write_npz
+from .._npz import check_format, check_skill_arrays, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S, phase
@@ -117,7 +117,7 @@ class LearnedSkill:
         """Reads :meth:`save`'s file; ``ValueError`` for a corrupt or foreign file."""
         c = read_npz(path, "skill", "LearnedSkill.save")
         check_format(c, str(path), FILE_FORMAT, FILE_VERSION, "a LearnedSkill")
-        check_finite_arrays(c, str(path))
+        check_skill_arrays(c, str(path))
         try:
             m = len(c["phase"])
             shapes = {"covariance": (m, 6, 6), "mean.t": (m,), "mean.position": (m, 3), "mean.quaternion": (m, 4),
