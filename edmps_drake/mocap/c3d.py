@@ -48,11 +48,15 @@ def load_c3d(path: str | Path) -> MarkerTrajectories:
         c3d = ezc3d.c3d(str(path))
     except Exception as error:  # ezc3d raises bare RuntimeErrors for malformed files
         raise ValueError(f"{path}: not a readable C3D file ({error})") from error
-    point = c3d["parameters"]["POINT"]
-    labels = [str(label).strip() for label in point["LABELS"]["value"]]
-    rate = float(np.ravel(point["RATE"]["value"])[0])
+    try:
+        point = c3d["parameters"]["POINT"]
+        labels = [str(label).strip() for label in point["LABELS"]["value"]]
+        rate = float(np.ravel(point["RATE"]["value"])[0])
+        xyz = np.asarray(c3d["data"]["points"], dtype=float)[:3]  # (3, L, M)
+    except (KeyError, IndexError, TypeError, ValueError) as error:
+        raise ValueError(f"{path}: a C3D file needs the parameters POINT:LABELS and POINT:RATE and 3-D points; "
+                         f"missing or malformed: {error!r}") from None
     scale = _unit_scale(path, point)
-    xyz = np.asarray(c3d["data"]["points"], dtype=float)[:3]  # (3, L, M)
     data = np.transpose(xyz, (2, 1, 0)) * scale
     if data.shape[0] == 0:
         raise ValueError(f"{path}: the file holds no frames")
