@@ -108,6 +108,31 @@ class LoaderProperties(unittest.TestCase):
         np.testing.assert_allclose(markers.data, expected, rtol=1e-15, atol=0.0)
         np.testing.assert_allclose(markers.t, np.arange(len(positions)) / 100.0)
 
+    @SLOW
+    @given(st.integers(2, 300), st.integers(1, 5), st.integers(1, 5000), st.sampled_from([50.0, 100.0, 250.0]))
+    def test_c3d_round_trip_and_a_cut_copy_is_refused(self, n_frames, n_markers, first_frame, rate):
+        from edmps_drake.mocap import MarkerTrajectories, load_c3d, save_c3d
+        rng = np.random.default_rng(n_frames * 7 + n_markers)
+        data = rng.normal(size=(n_frames, n_markers, 3))
+        data[rng.random((n_frames, n_markers)) < 0.1] = np.nan
+        markers = MarkerTrajectories(t=np.arange(n_frames) / rate, labels=[f"M{i}" for i in range(n_markers)],
+                                     data=data, first_frame=first_frame)
+        path = FOLDER / "trial.c3d"
+        save_c3d(path, markers)
+        loaded = load_c3d(path)
+        self.assertEqual((loaded.n_frames, loaded.first_frame), (n_frames, first_frame))
+        np.testing.assert_allclose(loaded.data, data, rtol=1e-6, atol=1e-6)   # C3D stores float32
+        whole = path.read_bytes()
+        frame_bytes = 16 * n_markers
+        cut = FOLDER / "cut.c3d"
+        cut.write_bytes(whole[:len(whole) - 512 - frame_bytes])  # past the block padding: a frame is lost
+        try:
+            short = load_c3d(cut)
+        except ValueError as error:
+            self.assertIn("cut.c3d", str(error))
+        else:
+            self.fail(f"a copy missing its last frame loaded as {short.n_frames} frames")
+
     @given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=["Cs"]), max_size=12))
     def test_any_cell_text_loads_or_is_a_value_error_naming_the_file(self, cell):
         path = FOLDER / "fuzz.csv"
