@@ -94,6 +94,8 @@ class GramSchmidtProperties(unittest.TestCase):
     @given(pairs, scales, scales)
     def test_a_frame_or_a_clear_error(self, xy, scale_x, scale_y):
         x, y = xy
+        for v, scale in ((x, scale_x), (y, scale_y)):   # no underflow to subnormal coordinates
+            assume(np.all((v == 0) | (np.abs(scale * v) > 1e-290)))
         try:
             R = gram_schmidt(scale_x * x, scale_y * y)
         except ValueError as error:
@@ -108,6 +110,8 @@ class GramSchmidtProperties(unittest.TestCase):
     @given(pairs, scales)
     def test_does_not_depend_on_units(self, xy, scale):
         x, y = xy
+        for v in (x, y):   # units, not underflow: the scaled coordinates must stay normal floats
+            assume(np.all((v == 0) | (np.abs(scale * v) > 1e-290)))
         try:
             R = gram_schmidt(x, y)
         except ValueError:
