@@ -117,6 +117,8 @@ MIN_DURATION = 1e-6
 def _is_real_number(value) -> bool:
     # Strings ("5") and booleans are refused rather than coerced: a string in a
     # parameter is a mistake (a value read from a file unparsed) and True == 1.
+    if isinstance(value, np.ndarray) and value.ndim == 0:   # a 0-d array from numpy arithmetic
+        return value.dtype.kind in "iuf"
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
 
 

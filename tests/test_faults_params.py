@@ -49,6 +49,7 @@ class EDMPParameterTest(unittest.TestCase):
     def test_integral_floats_and_numpy_numbers_are_still_accepted(self):
         model = EDMP(n_basis=25.0, alpha_p=np.float32(25), start_at_rest=np.bool_(False)).fit(self.demo)
         self.assertEqual(model.position_.weights_.shape, (25, 3))
+        self.assertAlmostEqual(model.generalize(duration=np.array(1.0) * 2, settle_time=np.int64(0)).t[-1], 2.0)
 
     def test_generalize_arguments_are_named(self):
         cases = [({"settle_time": None}, "settle_time must be a non-negative"),
