@@ -106,12 +106,16 @@ def as_sample_times(name: str, value, min_samples: int = 2) -> np.ndarray:
 #: Largest decay rate of the canonical system that is accepted. The forcing is
 #: gated by the phase s = exp(-α_s t/τ), so with a large α_s it vanishes over
 #: most of the movement and the weights must grow like exp(α_s t/τ). Measured
-#: on the reference demonstration (least squares, 25 bases): reproduction RMS
-#: 0.004 mm at α_s = 4, 0.06 mm at 12, 3.8 mm at 20, 14 mm at 25, 98 mm at 50;
+#: on the reference demonstration (path fit, 25 bases): reproduction RMS
+#: 0.001 mm at α_s = 4, 0.005 mm at 8, 0.10 mm at 12, 2.1 mm at 16, 12 mm at 20;
 #: from about 400 the basis widths 1/Δc² overflow and the weights are NaN.
-MAX_ALPHA_S = 20.0
+MAX_ALPHA_S = 12.0
 #: Shortest movement duration accepted, s: τ² appears in denominators.
 MIN_DURATION = 1e-6
+#: Choices of the DMP parameters (edmps_drake.dmp documents them; listed here because it sits below).
+AXIS_SYSTEMS = ("tangent", "polar", "paper")
+FORMULATIONS = ("scale_free", "scaled", "auto")
+END_VELOCITIES = ("auto", "rest", "demonstrated")
 
 
 def _is_real_number(value) -> bool:
@@ -193,16 +197,25 @@ def check_dmp_system_params(params: dict) -> None:
                    hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)")
     if "start_at_rest" in params:
         check_bool("start_at_rest", params["start_at_rest"])
+    if "formulation" in params:
+        check_choice("formulation", params["formulation"], FORMULATIONS)
+    if "end_velocity" in params:
+        check_choice("end_velocity", params["end_velocity"], END_VELOCITIES)
 
 
 def check_edmp_params(params: dict) -> None:
     """All ``EDMP`` constructor arguments (``EDMP.get_params()``), by name; ``ValueError`` for the first bad one."""
     check_dmp_system_params(params)
     if "axis_system" in params:
-        check_choice("axis_system", params["axis_system"], ("polar", "paper"))
+        check_choice("axis_system", params["axis_system"], AXIS_SYSTEMS)
     if "weight_method" in params:
         check_choice("weight_method", params["weight_method"], ("least_squares", "lwr"))
-    if params.get("reference_quaternion") is not None:
+    if "envelope_factor" in params:
+        check_real("envelope_factor", params["envelope_factor"], 1.0,
+                   hint="the tolerated multiple of what the demonstration plus the change of goal need")
+    if isinstance(params.get("reference_quaternion"), str):
+        check_choice("reference_quaternion", params["reference_quaternion"], ("auto",))
+    elif params.get("reference_quaternion") is not None:
         q = as_unit_quaternions("reference_quaternion", params["reference_quaternion"])
         if q.shape != (4,):
             raise ValueError(f"reference_quaternion must have shape (4,); got {q.shape}")

@@ -32,15 +32,15 @@ class EDMPParameterTest(unittest.TestCase):
             EDMP(scale_free_threshold=-1).fit(self.demo)
 
     def test_a_too_large_alpha_s_is_refused_instead_of_fitting_nan(self):
-        with self.assertRaisesRegex(ValueError, "alpha_s must be a positive finite number of at most 20"):
+        with self.assertRaisesRegex(ValueError, "alpha_s must be a positive finite number of at most 12"):
             EDMP(alpha_s=500).fit(self.demo)
         with self.assertRaisesRegex(ValueError, "alpha_s must be a positive"):
             TransformationSystem(alpha_s=500).fit(self.demo.t, self.demo.position)
         # Up to the limit the fit stays finite and reproduces the demonstration to millimetres.
-        model = EDMP(alpha_s=20).fit(self.demo)
+        model = EDMP(alpha_s=12).fit(self.demo)
         out = model.generalize()
         self.assertTrue(np.all(np.isfinite(model.position_.weights_)))
-        self.assertLess(np.abs(out.position[:self.demo.n_samples] - self.demo.position).max(), 0.02)
+        self.assertLess(np.abs(out.position[:self.demo.n_samples] - self.demo.position).max(), 0.002)
 
     def test_transformation_system_refuses_none_n_basis_by_name(self):
         with self.assertRaisesRegex(ValueError, "n_basis must be an integer"):

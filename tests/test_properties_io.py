@@ -21,8 +21,11 @@ FOLDER = Path(_FOLDER.name)
 
 edmp_params = st.fixed_dictionaries({
     "n_basis": st.integers(2, 40), "alpha_p": st.floats(1.0, 60.0), "alpha_theta": st.floats(1.0, 30.0),
-    "alpha_v": st.floats(1.0, 30.0), "alpha_s": st.floats(0.5, 20.0),
-    "axis_system": st.sampled_from(["polar", "paper"]), "weight_method": st.sampled_from(["least_squares", "lwr"]),
+    "alpha_v": st.floats(1.0, 30.0), "alpha_s": st.floats(0.5, 12.0),
+    "axis_system": st.sampled_from(["tangent", "polar", "paper"]),
+    "formulation": st.sampled_from(["scale_free", "scaled", "auto"]),
+    "end_velocity": st.sampled_from(["auto", "rest", "demonstrated"]),
+    "weight_method": st.sampled_from(["least_squares", "lwr"]),
     "scale_free_threshold": st.floats(0.0, 0.5), "start_at_rest": st.booleans()})
 
 

@@ -1,10 +1,9 @@
-"""Axis transformation systems on S²: one interface, two variants."""
+"""Axis transformation systems on S²: one interface, three variants."""
 from __future__ import annotations
 
+from .._validation import AXIS_SYSTEMS
 from .axis_polar import PolarAxisSystem
 from .axis_tangent import TangentAxisSystem
-
-AXIS_SYSTEMS = ("tangent", "polar", "paper")
 
 
 def make_axis_system(kind: str, **params):

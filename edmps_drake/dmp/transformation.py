@@ -53,8 +53,6 @@ from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .spring_damper import SpringDamper
 
-_FORMULATIONS = ("scale_free", "scaled", "auto")
-_END_VELOCITIES = ("auto", "rest", "demonstrated")
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
 _FIT_STEPS = 250
 #: Final speed, as a fraction of the peak speed, above which ``end_velocity="auto"`` keeps it.
@@ -198,11 +196,7 @@ class TransformationSystem:
 
     # -- learning -----------------------------------------------------------
     def _check_params(self) -> None:
-        check_system_params(self)
-        if self.formulation not in _FORMULATIONS:
-            raise ValueError(f"formulation must be one of {_FORMULATIONS}; got {self.formulation!r}")
-        if self.end_velocity not in _END_VELOCITIES:
-            raise ValueError(f"end_velocity must be one of {_END_VELOCITIES}; got {self.end_velocity!r}")
+        check_system_params(self)      # formulation and end_velocity included
 
     @property
     def beta_(self) -> float:
