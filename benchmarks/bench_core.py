@@ -1,7 +1,7 @@
 """Benchmark of the numerical core on the reference demonstration.
 
 Prints timings (median and best of repeated runs, time.perf_counter) and
-accuracy figures against the bars of the core issue. When the optional
+accuracy figures against the bars of the core and generalization issues. When the optional
 ``movement_primitives`` package is installed (``pip install -e '.[bench]'``)
 its CartesianDMP runs on the same demonstration, side by side.
 
@@ -68,20 +68,20 @@ def accuracy(model, demo) -> None:
 
 def speed(model, demo) -> None:
     median, best = timed(lambda: EDMP().fit(demo), 50)
-    print(f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 5 ms)")
+    print(f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 3 ms)")
     goal = changed_goals(demo)[0]
     fresh = EDMP().fit(demo)
     start = time.perf_counter()
     fresh.generalize(goal)
     print(f"generalize, first call     {1e3 * (time.perf_counter() - start):6.2f} ms (builds the response cache)")
     median, best = timed(lambda: model.generalize(goal), 50)
-    print(f"generalize, 1000 steps     median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 5 ms)")
+    print(f"generalize, 1000 steps     median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 1.5 ms)")
     rng = np.random.default_rng(0)
     batch = 10_000
     goal_p = demo.position[-1] + rng.uniform(-0.1, 0.1, (batch, 3))
     goal_q = quat.multiply(quat.from_rotation_vector(rng.uniform(-0.5, 0.5, (batch, 3))), demo.quaternion[-1])
     median, best = timed(lambda: model.generalize_batch(goal_p, goal_q), 3)
-    print(f"generalize_batch 10k x 1000 median {median:6.3f} s  best {best:6.3f} s   (bar 2 s)")
+    print(f"generalize_batch 10k x 1000 median {median:6.3f} s  best {best:6.3f} s   (bar 1 s)")
     paper = EDMP(axis_system="paper").fit(demo)
     median, best = timed(lambda: paper.generalize(goal), 5)
     print(f"generalize, paper axis     median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (no bar)")
