@@ -6,10 +6,16 @@ that may slow down, "phase stopping") and a goal that may move. The stepper
 holds only constants; the rollout state is a plain vector the caller keeps
 (a Drake Context's discrete state), so one stepper serves any number of runs.
 
-State vector (``n_state = 19``): position y (3), ẏ (3); angle θ, θ̇; tangent-plane
-coordinates x (2), ẋ (2) of the axis; then the frozen start: position (3),
-θ0 (1), start axis v0 (3). With the undisturbed phase s_k = exp(-α_s k dt / τ)
-the states equal :meth:`EDMP.generalize` on the grid t_k = k·dt (to ~1e-11).
+Two component steppers mirror the paper's decoupled structure and can run in
+separate systems: :class:`CartesianStepper` (the point attractors of the
+position and θ; state p (3), ṗ (3), θ, θ̇ and the frozen start p0 (3), θ0 —
+12 numbers) and :class:`AxisStepper` (the tangent-plane system of the axis;
+state x (2), ẋ (2) and the frozen start axis v0 (3) — 7 numbers). Both read
+the goal as a :class:`GoalGeometry` (:meth:`EDMPStepper.goal`), and
+:meth:`EDMPStepper.compose` turns their outputs into the desired pose, twist
+and acceleration. :class:`EDMPStepper` also runs both on one 19-vector. With
+the undisturbed phase s_k = exp(-α_s k dt / τ) the states equal
+:meth:`EDMP.generalize` on the grid t_k = k·dt (to ~1e-11).
 
 A step costs tens of microseconds: the per-step geometry (the goal's angle
 and axis, the tangent basis carried to the goal axis) is written out for
@@ -24,13 +30,9 @@ from numpy.typing import ArrayLike
 
 from .._validation import as_float_array, as_unit_quaternions, check_positive
 from ..math import quaternion as quat
-from ..math.rates import _cross, angular_acceleration, angular_velocity, sphere_exp_derivatives
+from ..math.rates import cross3, angular_acceleration, angular_velocity, sphere_exp_derivatives
 from .basis import normalized_features
 from .canonical import gate
-
-_P, _PD, _TH, _THD, _X, _XD, _P0, _TH0, _V0 = (slice(0, 3), slice(3, 6), 6, 7, slice(8, 10), slice(10, 12),
-                                               slice(12, 15), 15, slice(16, 19))
-N_STATE = 19
 
 
 class StepOutput(NamedTuple):
@@ -48,7 +50,29 @@ class StepOutput(NamedTuple):
     angular_acceleration: np.ndarray
 
 
-class _Goal(NamedTuple):
+class CartesianOutput(NamedTuple):
+    """Position (3,) m and its rates (m/s, m/s²); θ (rad) and its rates (rad/s, rad/s²)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    theta: float
+    theta_rate: float
+    theta_acceleration: float
+
+
+class AxisOutput(NamedTuple):
+    """The unit axis v (3,) and its rates v̇ (1/s), v̈ (1/s²), in the reference frame."""
+
+    axis: np.ndarray
+    axis_rate: np.ndarray
+    axis_acceleration: np.ndarray
+
+
+class GoalGeometry(NamedTuple):
+    """A goal pose as the systems need it: position (3,) m, θ (rad) and axis (3,) on the demonstrated
+    branch, and the tangent basis b1, b2 (3,) carried to the goal axis."""
+
     position: np.ndarray
     theta: float
     axis: np.ndarray
@@ -62,87 +86,95 @@ def _left_product_matrix(p: np.ndarray) -> np.ndarray:
     return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
 
 
-class EDMPStepper:
-    """Advances a fitted EDMP by ``dt`` per call (see the module doc).
+class _Clock:
+    """The phase-to-time map and the basis activations shared by the component steppers."""
 
-    Args:
-        model: a fitted :class:`~edmps_drake.dmp.EDMP` with ``axis_system="tangent"``.
-        dt: step (s).
-        duration: movement duration τ (s); None for the demonstrated one.
-    """
-
-    def __init__(self, model, dt: float, duration: float | None = None):
-        model._check_fitted()
-        if model.axis_.kind != "tangent":
-            raise ValueError(f"the step-wise interface needs axis_system='tangent'; this model uses "
-                             f"{model.axis_.kind!r}: refit it with EDMP(axis_system='tangent')")
+    def __init__(self, model, dt: float, duration: float | None):
         self.tau = model.tau_ if duration is None else check_positive("duration", duration)
         self.dt = check_positive("dt", dt)
         if self.dt > self.tau:
             raise ValueError(f"dt ({self.dt} s) must not exceed the duration ({self.tau} s)")
         self.alpha_s = float(model.alpha_s)
-        self.n_state = N_STATE
-        axis = model.axis_
-        self._position = model.position_.discrete_step(self.tau, self.dt)
-        self._angle = model.angle_.discrete_step(self.tau, self.dt)
-        self._plane = axis.plane_.discrete_step(self.tau, self.dt)
         self._centres, self._widths = model.position_.centres_, model.position_.widths_
-        q_ref = model.reference_quaternion_
-        # Products with the constant reference as 4×4 matrices: q_ref ⊗ q = L q, q_ref* ⊗ q = Lᵀ q.
-        self._L_ref = _left_product_matrix(q_ref)
-        self._R_ref = quat.to_rotation_matrix(q_ref)
-        # The demonstrated goal, on whose branch every goal is decomposed.
-        self._goal_near = (self._L_ref.T @ model.goal_quaternion_, float(model.angle_.goal_[0]), model.axis_.goal_)
-        self._start_model = model
-        self._demo_axis_goal, self._b1, self._b2 = axis.goal_, axis.b1_, axis.b2_
-        self._memo = (None, None)
 
-    # -- phase ----------------------------------------------------------------
-    def phase_at(self, t: float) -> float:
-        """The undisturbed phase exp(-α_s t / τ) at movement time t (s)."""
-        return float(np.exp(-self.alpha_s * t / self.tau))
-
-    def _time(self, s: float) -> float:
+    def time(self, s: float) -> float:
         """Movement time (s) whose undisturbed phase is s: the clock of the time-based terms."""
         return float(-self.tau * np.log(max(s, 1e-300)) / self.alpha_s)
 
-    def _features(self, s: float) -> np.ndarray:
+    def features(self, s: float) -> np.ndarray:
         return gate(np.array(s), self.alpha_s) * normalized_features(np.array(s), self._centres, self._widths)
 
-    # -- geometry of one goal ---------------------------------------------------
-    def _goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> _Goal:
-        """:meth:`_goal_geometry`, reused while the goal stays the same (step and output share it).
+    def speed(self, phase: float, phase_rate: float) -> float:
+        """κ = ṡ / ṡ_undisturbed ≥ 0: 1 for the undisturbed clock, 0 for a stopped phase."""
+        nominal = -self.alpha_s / self.tau * float(phase)
+        if nominal == 0.0:
+            return 1.0
+        kappa = float(phase_rate) / nominal
+        return 1.0 if abs(kappa - 1.0) < 1e-12 else max(kappa, 0.0)
 
-        A memo of a pure function of its arguments: it changes no result, so
-        one stepper still serves any number of independent runs.
-        """
-        key = (np.asarray(goal_position, dtype=float).tobytes(), np.asarray(goal_quaternion, dtype=float).tobytes())
-        if self._memo[0] != key:
-            self._memo = (key, self._goal_geometry(goal_position, goal_quaternion))
-        return self._memo[1]
+    def midpoint(self, phase: float, phase_rate: float) -> tuple[np.ndarray, float, float]:
+        """(features, movement time) at the step's midpoint phase s·exp(ṡ/s · dt/2), and κ."""
+        s = float(phase)
+        s_mid = s * np.exp(float(phase_rate) / s * 0.5 * self.dt) if s > 0 else 0.0
+        return self.features(s_mid), self.time(s_mid), self.speed(s, phase_rate)
 
-    def _goal_geometry(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> _Goal:
-        """The goal's θ and axis on the demonstrated branch, and the tangent basis carried to its axis."""
-        goal_p = as_float_array("goal_position", goal_position, (3,), ndim=1)
-        q = self._L_ref.T @ as_unit_quaternions("goal_quaternion", goal_quaternion)
-        q_near, theta_near, axis_near = self._goal_near
-        theta, axis = quat.to_angle_axis_near(q, q_near, theta_near, axis_near)
-        # Minimal rotation from the demonstrated goal axis to this one, as a half-angle quaternion (w, x).
-        a, b = self._demo_axis_goal, axis
-        half = np.sqrt(max(0.0, 2.0 + 2.0 * float(a @ b)))
-        if half < 1e-6:
-            raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
-                             "cannot be carried to it uniquely; choose another goal orientation")
-        w, x = 0.5 * half, _cross(a, b) / half
 
-        def rotate(v: np.ndarray) -> np.ndarray:
-            c = _cross(x, v)
-            return v + 2.0 * w * c + 2.0 * _cross(x, c)
+class CartesianStepper:
+    """The position and θ point attractors, one step at a time (state layout in the module doc)."""
 
-        return _Goal(goal_p, float(theta), axis, rotate(self._b1), rotate(self._b2))
+    n_state = 12
+
+    def __init__(self, model, clock: _Clock):
+        self._clock = clock
+        self._position = model.position_.discrete_step(clock.tau, clock.dt)
+        self._angle = model.angle_.discrete_step(clock.tau, clock.dt)
+
+    def initial_state(self, start_position: np.ndarray, theta_0: float, goal: GoalGeometry) -> np.ndarray:
+        """p = p0 and θ = θ0 at the (scaled) demonstrated start velocities."""
+        state = np.zeros(self.n_state)
+        state[0:3] = state[8:11] = start_position
+        state[3:6] = self._position.start_velocity(start_position, goal.position)
+        state[6] = state[11] = theta_0
+        state[7] = self._angle.start_velocity(np.array([theta_0]), np.array([goal.theta]))[0]
+        return state
+
+    def step(self, state: np.ndarray, phase: float, phase_rate: float, goal: GoalGeometry) -> np.ndarray:
+        """The state after one step (see :meth:`EDMPStepper.step`)."""
+        features, t_mid, kappa = self._clock.midpoint(phase, phase_rate)
+        state = np.array(state, dtype=float)
+        theta_goal = np.array([goal.theta])
+        u = self._position.input(features, t_mid, state[8:11], goal.position)
+        state[0:3], state[3:6] = self._position.advance(state[0:3], state[3:6], u, goal.position, kappa)
+        u = self._angle.input(features, t_mid, state[11:12], theta_goal)
+        theta, theta_rate = self._angle.advance(state[6:7], state[7:8], u, theta_goal, kappa)
+        state[6], state[7] = theta[0], theta_rate[0]
+        return state
+
+    def output(self, state: np.ndarray, phase: float, goal: GoalGeometry, kappa: float = 1.0) -> CartesianOutput:
+        """Position, θ and their real-time rates (κ, κ² times the movement-time ones)."""
+        clock = self._clock
+        features, t = clock.features(float(phase)), clock.time(float(phase))
+        state = np.asarray(state, dtype=float)
+        u = self._position.input(features, t, state[8:11], goal.position)
+        acceleration = self._position.acceleration(state[0:3], state[3:6], u, goal.position)
+        theta_goal = np.array([goal.theta])
+        u = self._angle.input(features, t, state[11:12], theta_goal)
+        theta_acceleration = self._angle.acceleration(state[6:7], state[7:8], u, theta_goal)[0]
+        return CartesianOutput(state[0:3].copy(), kappa * state[3:6], kappa**2 * acceleration, float(state[6]),
+                               kappa * float(state[7]), kappa**2 * float(theta_acceleration))
+
+
+class AxisStepper:
+    """The axis system in the tangent plane at the goal axis, one step at a time."""
+
+    n_state = 7
+
+    def __init__(self, model, clock: _Clock):
+        self._clock = clock
+        self._plane = model.axis_.plane_.discrete_step(clock.tau, clock.dt)
 
     @staticmethod
-    def _plane_start(goal: _Goal, start_axis: np.ndarray) -> np.ndarray:
+    def plane_start(goal: GoalGeometry, start_axis: np.ndarray) -> np.ndarray:
         """Coordinates ``(2,)`` of Log_goal(start axis) in the goal's tangent basis."""
         g = goal.axis
         cos_d = float(g @ start_axis)
@@ -155,24 +187,133 @@ class EDMPStepper:
         tangent = factor * (start_axis - cos_d * g)
         return np.array([tangent @ goal.b1, tangent @ goal.b2])
 
-    # -- the interface ------------------------------------------------------------
+    def initial_state(self, start_axis: np.ndarray, goal: GoalGeometry) -> np.ndarray:
+        """x = the start axis in the goal's tangent plane, at the demonstrated start velocity."""
+        x0 = self.plane_start(goal, start_axis)
+        return np.concatenate([x0, self._plane.start_velocity(x0, np.zeros(2)), start_axis])
+
+    def step(self, state: np.ndarray, phase: float, phase_rate: float, goal: GoalGeometry) -> np.ndarray:
+        """The state after one step; the start is re-expressed in the (possibly moved) goal's plane."""
+        features, t_mid, kappa = self._clock.midpoint(phase, phase_rate)
+        state = np.array(state, dtype=float)
+        zero = np.zeros(2)
+        u = self._plane.input(features, t_mid, self.plane_start(goal, state[4:7]), zero)
+        state[0:2], state[2:4] = self._plane.advance(state[0:2], state[2:4], u, zero, kappa)
+        return state
+
+    def output(self, state: np.ndarray, phase: float, goal: GoalGeometry, kappa: float = 1.0) -> AxisOutput:
+        """v = Exp_goal(x1 b1 + x2 b2) and its real-time rates."""
+        clock = self._clock
+        features, t = clock.features(float(phase)), clock.time(float(phase))
+        state = np.asarray(state, dtype=float)
+        x, x_rate, zero = state[0:2], state[2:4], np.zeros(2)
+        u = self._plane.input(features, t, self.plane_start(goal, state[4:7]), zero)
+        x_acceleration = self._plane.acceleration(x, x_rate, u, zero)
+        basis = np.stack([goal.b1, goal.b2], axis=1)                                  # (3, 2)
+        axis, axis_rate, axis_acceleration = sphere_exp_derivatives(goal.axis, basis @ x, basis @ x_rate,
+                                                                    basis @ x_acceleration)
+        return AxisOutput(axis, kappa * axis_rate, kappa**2 * axis_acceleration)
+
+
+class EDMPStepper:
+    """Advances a fitted EDMP by ``dt`` per call (see the module doc).
+
+    Args:
+        model: a fitted :class:`~edmps_drake.dmp.EDMP` with ``axis_system="tangent"``.
+        dt: step (s).
+        duration: movement duration τ (s); None for the demonstrated one.
+
+    Attributes:
+        cartesian: the :class:`CartesianStepper` (state ``x[:12]`` of the full vector).
+        axis: the :class:`AxisStepper` (state ``x[12:]``).
+    """
+
+    def __init__(self, model, dt: float, duration: float | None = None):
+        model._check_fitted()
+        if model.axis_.kind != "tangent":
+            raise ValueError(f"the step-wise interface needs axis_system='tangent'; this model uses "
+                             f"{model.axis_.kind!r}: refit it with EDMP(axis_system='tangent')")
+        self._clock = _Clock(model, dt, duration)
+        self.tau, self.dt, self.alpha_s = self._clock.tau, self._clock.dt, self._clock.alpha_s
+        self.cartesian = CartesianStepper(model, self._clock)
+        self.axis = AxisStepper(model, self._clock)
+        self.n_state = CartesianStepper.n_state + AxisStepper.n_state
+        q_ref = model.reference_quaternion_
+        # Products with the constant reference as 4×4 matrices: q_ref ⊗ q = L q, q_ref* ⊗ q = Lᵀ q.
+        self._L_ref = _left_product_matrix(q_ref)
+        self._R_ref = quat.to_rotation_matrix(q_ref)
+        # The demonstrated goal and start, on whose branches every goal and start are decomposed.
+        self._goal_near = (self._L_ref.T @ model.goal_quaternion_, float(model.angle_.goal_[0]), model.axis_.goal_)
+        self._start_near = (self._L_ref.T @ model.start_quaternion_, float(model.angle_.y0_[0]),
+                            model.axis_.start_)
+        self._demo_axis_goal, self._b1, self._b2 = model.axis_.goal_, model.axis_.b1_, model.axis_.b2_
+        self._memo = (None, None)
+
+    # -- phase ----------------------------------------------------------------
+    def phase_at(self, t: float) -> float:
+        """The undisturbed phase exp(-α_s t / τ) at movement time t (s)."""
+        return float(np.exp(-self.alpha_s * t / self.tau))
+
+    def speed(self, phase: float, phase_rate: float) -> float:
+        """κ = ṡ / ṡ_undisturbed ≥ 0: 1 for the undisturbed clock, 0 for a stopped phase."""
+        return self._clock.speed(phase, phase_rate)
+
+    # -- geometry of poses ------------------------------------------------------
+    def goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> GoalGeometry:
+        """The :class:`GoalGeometry` of a goal pose, reused while the goal stays the same.
+
+        The memo is of a pure function of its arguments: it changes no result,
+        so one stepper still serves any number of independent runs.
+        """
+        key = (np.asarray(goal_position, dtype=float).tobytes(), np.asarray(goal_quaternion, dtype=float).tobytes())
+        if self._memo[0] != key:
+            self._memo = (key, self._goal_geometry(goal_position, goal_quaternion))
+        return self._memo[1]
+
+    def _goal_geometry(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> GoalGeometry:
+        goal_p = as_float_array("goal_position", goal_position, (3,), ndim=1)
+        q = self._L_ref.T @ as_unit_quaternions("goal_quaternion", goal_quaternion)
+        theta, axis = quat.to_angle_axis_near(q, *self._goal_near)
+        # Minimal rotation from the demonstrated goal axis to this one, as a half-angle quaternion (w, x).
+        a, b = self._demo_axis_goal, axis
+        half = np.sqrt(max(0.0, 2.0 + 2.0 * float(a @ b)))
+        if half < 1e-6:
+            raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
+                             "cannot be carried to it uniquely; choose another goal orientation")
+        w, x = 0.5 * half, cross3(a, b) / half
+
+        def rotate(v: np.ndarray) -> np.ndarray:
+            c = cross3(x, v)
+            return v + 2.0 * w * c + 2.0 * cross3(x, c)
+
+        return GoalGeometry(goal_p, float(theta), axis, rotate(self._b1), rotate(self._b2))
+
+    def start_angle_axis(self, start_quaternion: ArrayLike) -> tuple[float, np.ndarray]:
+        """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start."""
+        q = self._L_ref.T @ as_unit_quaternions("start_quaternion", start_quaternion)
+        theta, axis = quat.to_angle_axis_near(q, *self._start_near)
+        return float(theta), axis
+
+    def compose(self, cartesian: CartesianOutput, axis: AxisOutput) -> StepOutput:
+        """The world pose, twist and acceleration of q = q_ref ⊗ [cos θ/2, sin θ/2 v] and the position."""
+        theta, v = cartesian.theta, axis.axis
+        half = 0.5 * theta
+        relative = np.concatenate([[np.cos(half)], np.sin(half) * v])
+        omega = angular_velocity(theta, cartesian.theta_rate, v, axis.axis_rate)
+        omega_rate = angular_acceleration(theta, cartesian.theta_rate, cartesian.theta_acceleration, v,
+                                          axis.axis_rate, axis.axis_acceleration)
+        return StepOutput(cartesian.position, self._L_ref @ relative, cartesian.velocity, self._R_ref @ omega,
+                          cartesian.acceleration, self._R_ref @ omega_rate)
+
+    # -- both systems on one state vector -----------------------------------------
     def initial_state(self, start_position: ArrayLike, start_quaternion: ArrayLike, goal_position: ArrayLike,
                       goal_quaternion: ArrayLike) -> np.ndarray:
         """The state ``(n_state,)`` at t = 0: the start pose, at the (scaled) demonstrated start velocity."""
         start_p = as_float_array("start_position", start_position, (3,), ndim=1)
-        start_q = as_unit_quaternions("start_quaternion", start_quaternion)
-        theta_0, axis_0 = self._start_model.decompose(start_q[None], "start")
-        goal = self._goal(goal_position, goal_quaternion)
-        x0 = self._plane_start(goal, axis_0[0])
-        state = np.zeros(N_STATE)
-        state[_P], state[_P0] = start_p, start_p
-        state[_PD] = self._position.start_velocity(start_p, goal.position)
-        state[_TH], state[_TH0] = theta_0[0], theta_0[0]
-        state[_THD] = self._angle.start_velocity(theta_0, np.array([goal.theta]))[0]
-        state[_X] = x0
-        state[_XD] = self._plane.start_velocity(x0, np.zeros(2))
-        state[_V0] = axis_0[0]
-        return state
+        theta_0, axis_0 = self.start_angle_axis(start_quaternion)
+        goal = self.goal(goal_position, goal_quaternion)
+        return np.concatenate([self.cartesian.initial_state(start_p, theta_0, goal),
+                               self.axis.initial_state(axis_0, goal)])
 
     def step(self, state: ArrayLike, phase: float, phase_rate: float, goal_position: ArrayLike,
              goal_quaternion: ArrayLike) -> np.ndarray:
@@ -186,30 +327,11 @@ class EDMPStepper:
         drift toward the goal under a frozen forcing. The goal may change
         between calls: the attractors and the goal shift follow it.
         """
-        state = np.array(state, dtype=float)
-        goal = self._goal(goal_position, goal_quaternion)
-        s = float(phase)
-        s_mid = s * np.exp(float(phase_rate) / s * 0.5 * self.dt) if s > 0 else 0.0
-        kappa = self.speed(s, phase_rate)
-        features, t_mid = self._features(s_mid), self._time(s_mid)
-        theta_goal, zero = np.array([goal.theta]), np.zeros(2)
-        x0 = self._plane_start(goal, state[_V0])
-        u = self._position.input(features, t_mid, state[_P0], goal.position)
-        state[_P], state[_PD] = self._position.advance(state[_P], state[_PD], u, goal.position, kappa)
-        u = self._angle.input(features, t_mid, state[_TH0:_TH0 + 1], theta_goal)
-        theta, theta_rate = self._angle.advance(state[_TH:_TH + 1], state[_THD:_THD + 1], u, theta_goal, kappa)
-        state[_TH], state[_THD] = theta[0], theta_rate[0]
-        u = self._plane.input(features, t_mid, x0, zero)
-        state[_X], state[_XD] = self._plane.advance(state[_X], state[_XD], u, zero, kappa)
-        return state
-
-    def speed(self, phase: float, phase_rate: float) -> float:
-        """κ = ṡ / ṡ_undisturbed ≥ 0: 1 for the undisturbed clock, 0 for a stopped phase."""
-        nominal = -self.alpha_s / self.tau * float(phase)
-        if nominal == 0.0:
-            return 1.0
-        kappa = float(phase_rate) / nominal
-        return 1.0 if abs(kappa - 1.0) < 1e-12 else max(kappa, 0.0)
+        state = np.asarray(state, dtype=float)
+        goal = self.goal(goal_position, goal_quaternion)
+        n = CartesianStepper.n_state
+        return np.concatenate([self.cartesian.step(state[:n], phase, phase_rate, goal),
+                               self.axis.step(state[n:], phase, phase_rate, goal)])
 
     def output(self, state: ArrayLike, phase: float, goal_position: ArrayLike,
                goal_quaternion: ArrayLike, phase_rate: float | None = None) -> StepOutput:
@@ -220,27 +342,7 @@ class EDMPStepper:
         """
         kappa = 1.0 if phase_rate is None else self.speed(phase, phase_rate)
         state = np.asarray(state, dtype=float)
-        goal = self._goal(goal_position, goal_quaternion)
-        s = float(phase)
-        features, t = self._features(s), self._time(s)
-        position, velocity = state[_P], state[_PD]
-        u = self._position.input(features, t, state[_P0], goal.position)
-        acceleration = self._position.acceleration(position, velocity, u, goal.position)
-        theta, theta_rate, theta_goal = state[_TH:_TH + 1], state[_THD:_THD + 1], np.array([goal.theta])
-        u = self._angle.input(features, t, state[_TH0:_TH0 + 1], theta_goal)
-        theta_acceleration = self._angle.acceleration(theta, theta_rate, u, theta_goal)[0]
-        x, x_rate, zero = state[_X], state[_XD], np.zeros(2)
-        u = self._plane.input(features, t, self._plane_start(goal, state[_V0]), zero)
-        x_acceleration = self._plane.acceleration(x, x_rate, u, zero)
-        basis = np.stack([goal.b1, goal.b2], axis=1)                                  # (3, 2)
-        axis, axis_rate, axis_acceleration = sphere_exp_derivatives(goal.axis, basis @ x, basis @ x_rate,
-                                                                    basis @ x_acceleration)
-        theta, theta_rate = float(theta[0]), float(theta_rate[0])
-        half = 0.5 * theta
-        relative = np.concatenate([[np.cos(half)], np.sin(half) * axis])
-        omega = angular_velocity(theta, theta_rate, axis, axis_rate)
-        omega_rate = angular_acceleration(theta, theta_rate, theta_acceleration, axis, axis_rate,
-                                          axis_acceleration)
-        return StepOutput(position.copy(), self._L_ref @ relative, kappa * velocity,
-                          kappa * (self._R_ref @ omega), kappa**2 * acceleration,
-                          kappa**2 * (self._R_ref @ omega_rate))
+        goal = self.goal(goal_position, goal_quaternion)
+        n = CartesianStepper.n_state
+        return self.compose(self.cartesian.output(state[:n], phase, goal, kappa),
+                            self.axis.output(state[n:], phase, goal, kappa))

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors."""
     # np.cross costs ~20 µs for 3-vectors (axis handling); these run at every control step.
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
@@ -22,7 +23,7 @@ def angular_velocity(theta: float, theta_rate: float, axis: np.ndarray, axis_rat
     (the left Jacobian of SO(3) applied to d(θv)/dt).
     """
     return (theta_rate * axis + np.sin(theta) * axis_rate
-            + (1.0 - np.cos(theta)) * _cross(axis, axis_rate))
+            + (1.0 - np.cos(theta)) * cross3(axis, axis_rate))
 
 
 def angular_acceleration(theta: float, theta_rate: float, theta_acceleration: float, axis: np.ndarray,
@@ -30,7 +31,7 @@ def angular_acceleration(theta: float, theta_rate: float, theta_acceleration: fl
     """ω̇ (3,) in rad/s², the time derivative of :func:`angular_velocity` (v̇ × v̇ = 0 drops out)."""
     s, c = np.sin(theta), np.cos(theta)
     return (theta_acceleration * axis + (1.0 + c) * theta_rate * axis_rate + s * axis_acceleration
-            + s * theta_rate * _cross(axis, axis_rate) + (1.0 - c) * _cross(axis, axis_acceleration))
+            + s * theta_rate * cross3(axis, axis_rate) + (1.0 - c) * cross3(axis, axis_acceleration))
 
 
 def _exp_coefficients(r: float) -> tuple[float, float, float, float]:
