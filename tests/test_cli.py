@@ -1,23 +1,11 @@
 """The command line entry point."""
-import contextlib
-import io
 import json
 import tempfile
 import unittest
 from pathlib import Path
 
 from edmps_drake import __version__
-from edmps_drake.cli import main
-
-
-def run(*argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(list(argv))
-        except SystemExit as exit_:
-            code = exit_.code
-    return code, out.getvalue(), err.getvalue()
+from cli_runner import run
 
 
 class CliTest(unittest.TestCase):

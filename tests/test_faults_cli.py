@@ -1,22 +1,10 @@
 """Command lines with user errors: one line on stderr, exit code 2, checked before any work (issue 8)."""
-import contextlib
-import io
 import tempfile
 import unittest
 from pathlib import Path
 from unittest import mock
 
-from edmps_drake.cli import main
-
-
-def run(*argv):
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = main(list(argv))
-        except SystemExit as exit_:
-            code = exit_.code
-    return code, out.getvalue(), err.getvalue()
+from cli_runner import run
 
 
 def unwritable_folder() -> str | None:

@@ -33,6 +33,7 @@ import numpy as np
 
 from ..math import sphere
 from ..math.holding import hold_last_defined
+from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .transformation import check_system_params
@@ -95,13 +96,11 @@ class PaperAxisSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted attributes by name (what ``EDMP.save`` stores)."""
-        return {name: np.asarray(getattr(self, name)) for name in self._STATE}
+        return fitted_arrays(self, self._STATE)
 
     def set_state(self, state: dict[str, np.ndarray]) -> "PaperAxisSystem":
         """Restores :meth:`state`'s attributes; returns self."""
-        for name in self._STATE:
-            value = np.asarray(state[name])
-            setattr(self, name, float(value) if value.ndim == 0 else value)
+        restore_arrays(self, self._STATE, state)
         return self
 
     def forcing(self, t: np.ndarray, tau: float, r0: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..math import sphere
+from ._state import fitted_arrays, nested, restore_arrays
 from ..math.holding import hold_last_defined
 from .basis import basis_centres, basis_widths, normalized_features
 from .canonical import DEFAULT_ALPHA_S, phase
@@ -107,16 +108,14 @@ class PolarAxisSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by name (for saving)."""
-        state = {name: np.asarray(getattr(self, name)) for name in self._STATE}
+        state = fitted_arrays(self, self._STATE)
         state.update({f"radial.{k}": v for k, v in self.radial_.state().items()})
         return state
 
     def set_state(self, state: dict[str, np.ndarray]) -> "PolarAxisSystem":
-        for name in self._STATE:
-            value = np.asarray(state[name])
-            setattr(self, name, float(value) if value.ndim == 0 else value)
-        self.radial_ = self._radial_system()
-        self.radial_.set_state({k[7:]: v for k, v in state.items() if k.startswith("radial.")})
+        """Restores what :meth:`state` returned; returns self."""
+        restore_arrays(self, self._STATE, state)
+        self.radial_ = self._radial_system().set_state(nested(state, "radial"))
         return self
 
     def direction(self, t: np.ndarray, tau: float) -> np.ndarray:

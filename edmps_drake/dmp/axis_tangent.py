@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..math import sphere
+from ._state import fitted_arrays, nested, restore_arrays
 from .canonical import DEFAULT_ALPHA_S
 from .transformation import TransformationSystem, check_system_params
 
@@ -96,17 +97,14 @@ class TangentAxisSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by name (for saving)."""
-        state = {name: np.asarray(getattr(self, name)) for name in self._STATE}
+        state = fitted_arrays(self, self._STATE)
         state.update({f"plane.{k}": v for k, v in self.plane_.state().items()})
         return state
 
     def set_state(self, state: dict[str, np.ndarray]) -> "TangentAxisSystem":
         """Restores what :meth:`state` returned; returns self."""
-        for name in self._STATE:
-            value = np.asarray(state[name])
-            setattr(self, name, float(value) if value.ndim == 0 else value)
-        self.plane_ = self._plane_system().set_state({k[6:]: v for k, v in state.items()
-                                                      if k.startswith("plane.")})
+        restore_arrays(self, self._STATE, state)
+        self.plane_ = self._plane_system().set_state(nested(state, "plane"))
         return self
 
     def frame(self, start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -49,6 +49,7 @@ import numpy as np
 from .. import _validation
 from .._validation import as_float_array, as_sample_times
 from ..reference import minimum_jerk_with_derivatives
+from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .spring_damper import SpringDamper
@@ -350,13 +351,11 @@ class TransformationSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
-        return {name: np.asarray(getattr(self, name)) for name in self._STATE}
+        return fitted_arrays(self, self._STATE)
 
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
-        for name in self._STATE:
-            value = np.asarray(state[name])
-            setattr(self, name, float(value) if value.ndim == 0 else value)
+        restore_arrays(self, self._STATE, state)
         self._responses = OrderedDict()
         return self
 
