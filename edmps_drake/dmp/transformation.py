@@ -46,14 +46,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import _validation
 from .._validation import as_float_array, as_sample_times
 from ..reference import minimum_jerk_with_derivatives
+from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .spring_damper import SpringDamper
 
-_FORMULATIONS = ("scale_free", "scaled", "auto")
-_END_VELOCITIES = ("auto", "rest", "demonstrated")
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
 _FIT_STEPS = 250
 #: Final speed, as a fraction of the peak speed, above which ``end_velocity="auto"`` keeps it.
@@ -63,6 +63,7 @@ _WEIGHT_METHODS = ("lwr", "least_squares")
 
 def check_system_params(system) -> None:
     """Rejects bad hyper-parameters shared by the transformation and axis systems, by name."""
+    _validation.check_dmp_system_params(vars(system))
     if int(system.n_basis) != system.n_basis or system.n_basis < 2:
         raise ValueError(f"n_basis must be an integer of at least 2; got {system.n_basis}")
     if system.weight_method not in _WEIGHT_METHODS:
@@ -196,11 +197,7 @@ class TransformationSystem:
 
     # -- learning -----------------------------------------------------------
     def _check_params(self) -> None:
-        check_system_params(self)
-        if self.formulation not in _FORMULATIONS:
-            raise ValueError(f"formulation must be one of {_FORMULATIONS}; got {self.formulation!r}")
-        if self.end_velocity not in _END_VELOCITIES:
-            raise ValueError(f"end_velocity must be one of {_END_VELOCITIES}; got {self.end_velocity!r}")
+        check_system_params(self)      # formulation and end_velocity included
 
     @property
     def beta_(self) -> float:
@@ -354,13 +351,11 @@ class TransformationSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
-        return {name: np.asarray(getattr(self, name)) for name in self._STATE}
+        return fitted_arrays(self, self._STATE)
 
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
-        for name in self._STATE:
-            value = np.asarray(state[name])
-            setattr(self, name, float(value) if value.ndim == 0 else value)
+        restore_arrays(self, self._STATE, state)
         self._responses = OrderedDict()
         return self
 
