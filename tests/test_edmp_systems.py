@@ -18,7 +18,7 @@ from edmps_drake.reference import reference_demonstration
 from edmps_drake.systems.canonical_system import CanonicalSystem
 from edmps_drake.systems.edmp_source import add_edmp_systems
 from edmps_drake.systems.impedance_controller import DEFAULT_STIFFNESS
-from edmps_drake.systems.pose_transformation_system import pose_transform, pose_vectors
+from edmps_drake.systems.edmp_component import pose_transform, pose_vectors
 from edmps_drake.systems.stiffness_scheduler import StiffnessScheduler
 
 DT = 0.01
@@ -59,8 +59,10 @@ def _edmp_diagram(edmp, goal_source, start, duration, error_gain=0.0):
     systems = add_edmp_systems(builder, edmp, DT, duration, error_gain=error_gain)
     goal = builder.AddSystem(goal_source)
     start_source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start))))
-    builder.Connect(goal.get_output_port(0), systems.get_goal_pose_input_port())
-    builder.Connect(start_source.get_output_port(0), systems.get_start_pose_input_port())
+    for port in systems.goal_pose_input_ports():
+        builder.Connect(goal.get_output_port(0), port)
+    for port in systems.start_pose_input_ports():
+        builder.Connect(start_source.get_output_port(0), port)
     return builder.Build(), systems
 
 
@@ -69,7 +71,7 @@ def _desired_samples(diagram, systems, n_steps):
     AdvanceTo also processes the update at t = 0, so k = 0 is not the start sample)."""
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    sub = systems.transformation.GetMyContextFromRoot(context)
+    sub = systems.assembler.GetMyContextFromRoot(context)
     port = systems.get_desired_pose_output_port()
     positions, quaternions = [], []
     for k in range(1, n_steps):

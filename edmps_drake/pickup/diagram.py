@@ -29,7 +29,7 @@ SETTLE = 0.3
 PLACE_CLEARANCE = 0.003
 #: Period (s) of the telemetry log (100 Hz).
 LOG_PERIOD = 0.01
-#: Period (s) of the movement systems (canonical, transformation, goal filter, sequencer): 100 Hz;
+#: Period (s) of the movement systems (canonical, Cartesian and axis, goal filter, sequencer): 100 Hz;
 #: the controller runs at every plant step on their outputs, taken to its time by a Taylor expansion.
 MOVEMENT_PERIOD = 0.01
 #: How long a push lasts (s).
@@ -146,8 +146,10 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     durations = plan_reach_durations(skill, targets, order, (X_home.translation(), np.array(
         [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
     edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach")
-    connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
-    connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
+    for port in edmp.goal_pose_input_ports():
+        connect(goal.get_pre_grasp_pose_output_port(), port)
+    for port in edmp.start_pose_input_ports():
+        connect(hand.get_pose_output_port(), port)
     connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
     scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
         skill.stiffness if constant is None else None,
@@ -168,7 +170,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
     for port in edmp.movement_input_ports():
         connect(sequencer.GetOutputPort("movement"), port)
-    connect(edmp.transformation.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
+    connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
     connect(sequencer.GetOutputPort("width_command"), gripper.GetInputPort("width_command"))

@@ -1,53 +1,68 @@
-"""Wires a fitted EDMP into a DiagramBuilder: the canonical system (the clock) and the pose transformation system."""
+"""Wires a fitted EDMP into a DiagramBuilder: the canonical system (the clock), the Cartesian and axis
+transformation systems it drives, and the pose assembler."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
+from edmps_drake.systems.axis_transformation_system import AxisTransformationSystem
 from edmps_drake.systems.canonical_system import DEFAULT_ERROR_GAIN, DEFAULT_ROTATION_LENGTH, CanonicalSystem
-from edmps_drake.systems.pose_transformation_system import PoseTransformationSystem
+from edmps_drake.systems.cartesian_transformation_system import CartesianTransformationSystem
+from edmps_drake.systems.pose_assembler import PoseAssembler
+
+_CARTESIAN_PORTS = ("position", "velocity", "acceleration", "angle", "angle_rate", "angle_acceleration")
+_AXIS_PORTS = ("axis", "axis_rate", "axis_acceleration")
 
 
 @dataclass(frozen=True)
 class EdmpSystems:
-    """What :func:`add_edmp_systems` added: the canonical system and the transformation system it drives."""
+    """What :func:`add_edmp_systems` added."""
 
     canonical: CanonicalSystem
-    transformation: PoseTransformationSystem
+    cartesian: CartesianTransformationSystem
+    axis: AxisTransformationSystem
+    assembler: PoseAssembler
 
     @property
-    def tau(self) -> float:
-        return self.transformation.tau
+    def durations(self) -> tuple:
+        """τ (s) per movement."""
+        return self.cartesian.durations
 
     @property
     def dt(self) -> float:
-        return self.transformation.dt
+        return self.cartesian.dt
 
-    def get_goal_pose_input_port(self) -> InputPort:
-        """AbstractValue[RigidTransform]: the goal, live."""
-        return self.transformation.GetInputPort("goal_pose")
+    def goal_pose_input_ports(self) -> tuple[InputPort, InputPort]:
+        """AbstractValue[RigidTransform] (cartesian, axis): the live goal; connect both."""
+        return self.cartesian.GetInputPort("goal_pose"), self.axis.GetInputPort("goal_pose")
 
-    def get_start_pose_input_port(self) -> InputPort:
-        """AbstractValue[RigidTransform]: where a movement starts (the measured hand pose)."""
-        return self.transformation.GetInputPort("start_pose")
+    def start_pose_input_ports(self) -> tuple[InputPort, InputPort]:
+        """AbstractValue[RigidTransform] (cartesian, axis): where a movement starts (the measured hand pose)."""
+        return self.cartesian.GetInputPort("start_pose"), self.axis.GetInputPort("start_pose")
 
     def get_measured_pose_input_port(self) -> InputPort:
         """AbstractValue[RigidTransform]: the measured hand pose for phase stopping (optional)."""
         return self.canonical.GetInputPort("measured_pose")
 
-    def movement_input_ports(self) -> tuple[InputPort, InputPort]:
-        """The two ``movement`` inputs (canonical, transformation): connect both to one counter."""
-        return self.canonical.GetInputPort("movement"), self.transformation.GetInputPort("movement")
+    def movement_input_ports(self) -> tuple[InputPort, InputPort, InputPort]:
+        """The ``movement`` inputs (canonical, cartesian, axis): connect all to one counter."""
+        return (self.canonical.GetInputPort("movement"), self.cartesian.GetInputPort("movement"),
+                self.axis.GetInputPort("movement"))
+
+    def get_movement_output_port(self) -> OutputPort:
+        """(1): the movement the transformation systems' state belongs to."""
+        return self.cartesian.GetOutputPort("movement")
 
     def get_desired_pose_output_port(self) -> OutputPort:
-        return self.transformation.get_desired_pose_output_port()
+        return self.assembler.get_desired_pose_output_port()
 
     def get_desired_spatial_velocity_output_port(self) -> OutputPort:
-        return self.transformation.get_desired_spatial_velocity_output_port()
+        return self.assembler.get_desired_spatial_velocity_output_port()
 
     def get_desired_spatial_acceleration_output_port(self) -> OutputPort:
-        return self.transformation.get_desired_spatial_acceleration_output_port()
+        return self.assembler.get_desired_spatial_acceleration_output_port()
 
     def get_phase_output_port(self) -> OutputPort:
         return self.canonical.get_phase_output_port()
@@ -56,22 +71,29 @@ class EdmpSystems:
 def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
                      error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH,
                      name: str = "edmp") -> EdmpSystems:
-    """Adds ``{name}_canonical`` (a :class:`CanonicalSystem`) and ``{name}_transformation`` (a
-    :class:`PoseTransformationSystem`) to ``builder`` and connects them: phase and phase rate into the
-    transformation system, its desired pose back into the canonical system (phase stopping).
+    """Adds ``{name}_canonical``, ``{name}_cartesian``, ``{name}_axis`` and ``{name}_pose`` to ``builder``
+    and connects them: phase and phase rate into both transformation systems, their outputs into the
+    assembler, the assembled desired pose back into the canonical system (phase stopping).
 
-    ``duration``: τ (s) of every movement, one per movement, or None (as demonstrated). Left to connect: the goal and start poses, the measured pose (unconnected: no phase stopping) and
-    the movement counter (unconnected: one movement from t = 0). ``error_gain`` = 0 turns phase
-    stopping off. With phase stopping off, the desired pose after ``AdvanceTo(k·dt)`` is sample k of
-    ``edmp.generalize(goal, start, duration, dt)``.
+    ``duration``: τ (s) of every movement, one per movement, or None (as demonstrated). Left to
+    connect: the goal and start poses (both transformation systems), the measured pose (unconnected:
+    no phase stopping) and the movement counter (unconnected: one movement from t = 0).
+    ``error_gain`` = 0 turns phase stopping off; then the desired pose after ``AdvanceTo(k·dt)``
+    (k >= 1) is sample k of ``edmp.generalize(goal, start, duration, dt)``.
     """
-    transformation = builder.AddNamedSystem(f"{name}_transformation",
-                                            PoseTransformationSystem(edmp, dt, duration))
-    stepper = transformation.stepper
+    cartesian = builder.AddNamedSystem(f"{name}_cartesian", CartesianTransformationSystem(edmp, dt, duration))
+    axis = builder.AddNamedSystem(f"{name}_axis", AxisTransformationSystem(edmp, dt, duration))
+    stepper = cartesian.stepper
     canonical = builder.AddNamedSystem(f"{name}_canonical", CanonicalSystem(
-        transformation.durations, stepper.dt, stepper.alpha_s, error_gain=error_gain,
-        rotation_length=rotation_length))
-    builder.Connect(canonical.get_phase_output_port(), transformation.GetInputPort("phase"))
-    builder.Connect(canonical.get_phase_rate_output_port(), transformation.GetInputPort("phase_rate"))
-    builder.Connect(transformation.get_desired_pose_output_port(), canonical.GetInputPort("desired_pose"))
-    return EdmpSystems(canonical, transformation)
+        cartesian.durations, stepper.dt, stepper.alpha_s, error_gain=error_gain, rotation_length=rotation_length))
+    assembler = builder.AddNamedSystem(f"{name}_pose", PoseAssembler(stepper))
+    connect = builder.Connect
+    for system in (cartesian, axis):
+        connect(canonical.get_phase_output_port(), system.GetInputPort("phase"))
+        connect(canonical.get_phase_rate_output_port(), system.GetInputPort("phase_rate"))
+    for port in _CARTESIAN_PORTS + ("sample_time",):
+        connect(cartesian.GetOutputPort(port), assembler.GetInputPort(port))
+    for port in _AXIS_PORTS:
+        connect(axis.GetOutputPort(port), assembler.GetInputPort(port))
+    connect(assembler.get_desired_pose_output_port(), canonical.GetInputPort("desired_pose"))
+    return EdmpSystems(canonical, cartesian, axis, assembler)

@@ -11,7 +11,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from .impedance_controller import DEFAULT_STIFFNESS, as_gains
 from .pose_segment import PoseSegment
-from .pose_transformation_system import pose_transform, pose_vectors
+from .edmp_component import pose_transform, pose_vectors
 
 #: Stage codes of the ``stage`` output port, in order; ``done`` follows the last retreat.
 STAGES = ("reach", "approach", "close", "lift", "hold", "place", "release", "retreat", "done")

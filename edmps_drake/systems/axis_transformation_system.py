@@ -1,0 +1,59 @@
+"""The EDMP's rotation-axis system (v on S², stepped in the tangent plane at the goal axis) as a Drake system."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector
+
+from edmps_drake.systems.edmp_component import EdmpComponentSystem, pose_vectors
+
+
+class AxisTransformationSystem(EdmpComponentSystem):
+    """Steps the axis system of a fitted EDMP (``EDMPStepper.axis``) at the received phase.
+
+    .. pydrake_system::
+
+        name: AxisTransformationSystem
+        input_ports:
+        - phase
+        - phase_rate
+        - goal_pose
+        - start_pose
+        - movement (optional)
+        output_ports:
+        - axis
+        - axis_rate
+        - axis_acceleration
+        - sample_time
+        - movement
+
+    - ``axis`` (3): the unit rotation axis v relative to the skill's reference
+      orientation; ``axis_rate`` (3) 1/s, tangent to S² at v;
+      ``axis_acceleration`` (3) 1/s².
+
+    The core steps the axis as coordinates in the tangent plane at the goal
+    axis (exp map back to S², so v never leaves the sphere); a moved goal
+    re-expresses the frozen start axis in the new goal's plane. Ports, state
+    and timing as :class:`EdmpComponentSystem`.
+    """
+
+    def __init__(self, edmp, dt: float, duration=None):
+        """``edmp``: a fitted EDMP; ``dt``: update period (s); ``duration``: τ (s), one per movement, or None."""
+        EdmpComponentSystem.__init__(self, edmp, dt, duration)
+        depends = {self._output_cache.ticket()}
+        for name, field in (("axis", "axis"), ("axis_rate", "axis_rate"), ("axis_acceleration", "axis_acceleration")):
+            self.DeclareVectorOutputPort(name, 3, self._calc(field), prerequisites_of_calc=depends)
+
+    @staticmethod
+    def _component(stepper):
+        return stepper.axis
+
+    def _initial_state(self, stepper, start, goal) -> np.ndarray:
+        _, axis_0 = stepper.start_angle_axis(pose_vectors(start)[1])
+        return stepper.axis.initial_state(axis_0, goal)
+
+    def _calc(self, field: str):
+        def calc(context, output: BasicVector) -> None:
+            output.SetFromVector(getattr(self.output_value(context), field))
+        return calc
