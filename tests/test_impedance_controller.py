@@ -20,6 +20,7 @@ from edmps_drake.math import quaternion as quat
 from edmps_drake.systems.pose_segment import PoseSegment
 from edmps_drake.systems.impedance_controller import (
     CartesianImpedanceController,
+    extrapolate_reference,
     rotation_error,
     stiffness_matrix,
 )
@@ -207,11 +208,12 @@ class TestCartesianImpedanceController(unittest.TestCase):
                 "desired_spatial_velocity",
                 "desired_spatial_acceleration",
                 "stiffness",
+                "reference_time",
             ],
         )
         for name, size in expected_inputs.items():
             self.assertEqual(controller.GetInputPort(name).size(), size, name)
-        self.assertEqual(controller.num_output_ports(), 1)
+        self.assertEqual(controller.num_output_ports(), 2)
         self.assertEqual(controller.GetOutputPort("arm_torque").size(), 7)
         self.assertIsInstance(
             controller.GetInputPort("desired_pose").Allocate().get_value(), RigidTransform
@@ -452,6 +454,23 @@ class TestCriticalDamping(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class TestReferenceExtrapolation(unittest.TestCase):
+    def test_a_slow_reference_is_taken_to_the_controller_time(self):
+        # A reference sampled every 10 ms, taken 8 ms on, is where the path is then (error O(h³)).
+        q0 = quat.from_rotation_vector([0.3, -0.5, 0.9])
+        q1 = quat.multiply(quat.from_rotation_vector([0.4, 0.2, -0.6]), q0)
+        segment = PoseSegment(0.0, 1.0, np.array([0.5, 0.1, 0.3]), q0, np.array([0.4, -0.1, 0.4]), q1, 0.0)
+        p, q, V, A = segment.sample(0.4)
+        X, V_h = extrapolate_reference(RigidTransform(RotationMatrix(Quaternion(q)), p), V, A, 0.008)
+        p_true, q_true, V_true, _ = segment.sample(0.408)
+        self.assertLess(np.linalg.norm(X.translation() - p_true), 1e-6)
+        q_X = X.rotation().ToQuaternion()
+        self.assertLess(quat.angular_distance(np.array([q_X.w(), q_X.x(), q_X.y(), q_X.z()]), q_true), 2e-6)
+        np.testing.assert_allclose(V_h, V_true, atol=1e-3)      # jerk h² / 2
+        # Held instead, the pose would be off by the 8 ms of motion.
+        self.assertGreater(np.linalg.norm(p - p_true), 1e-3)
 
 
 class TestStiffnessFrame(unittest.TestCase):

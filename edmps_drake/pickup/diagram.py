@@ -173,6 +173,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
+    connect(sequencer.GetOutputPort("sample_time"), controller.GetInputPort("reference_time"))
     connect(sequencer.GetOutputPort("width_command"), gripper.GetInputPort("width_command"))
 
     telemetry = builder.AddNamedSystem("telemetry", PickupTelemetry(bottles))

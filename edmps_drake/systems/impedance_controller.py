@@ -6,6 +6,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
@@ -50,6 +51,21 @@ def as_gains(name: str, value, size: int) -> np.ndarray:
     if np.any(v < 0.0):
         raise ValueError(f"{name} must be non-negative; got {v}")
     return v
+
+
+def extrapolate_reference(X_d: RigidTransform, V_d: np.ndarray, A_d: np.ndarray, h: float):
+    """(X, V) of a reference (pose X_d, twist V_d = [ω; v], acceleration A_d = [ω̇; a], world frame)
+    taken h seconds on by its second-order Taylor expansion: p + v h + a h²/2, exp([ω h + ω̇ h²/2]×) R,
+    V + A h."""
+    if h == 0.0:
+        return X_d, V_d
+    rotation = V_d[:3] * h + 0.5 * A_d[:3] * h * h
+    angle = float(np.sqrt(rotation @ rotation))
+    R = X_d.rotation()
+    if angle > 0.0:
+        R = RotationMatrix(AngleAxis(angle, rotation / angle)) @ R
+    p = X_d.translation() + V_d[3:] * h + 0.5 * A_d[3:] * h * h
+    return RigidTransform(R, p), V_d + A_d * h
 
 
 def stiffness_matrix(stiffness: np.ndarray, R_WF: np.ndarray) -> np.ndarray:
@@ -125,8 +141,10 @@ class CartesianImpedanceController(LeafSystem):
         - desired_spatial_velocity
         - desired_spatial_acceleration (optional)
         - stiffness (optional)
+        - reference_time (optional)
         output_ports:
         - arm_torque
+        - reference_pose
 
     Ports (all world-frame quantities, SI units):
 
@@ -142,8 +160,16 @@ class CartesianImpedanceController(LeafSystem):
       (N/m)]; the rotational gains are about the axes of ``stiffness_frame``,
       the translational ones along world x, y, z. Optional: the constructor's
       value if unconnected.
+    - ``reference_time`` (1): the time (s) the reference (pose, twist,
+      acceleration) describes, for references that are updated more slowly
+      than the controller runs (the EDMP systems at 100 Hz): the controller
+      takes them to its own time t by their second-order Taylor expansion
+      (:func:`extrapolate_reference`, h = t - reference_time). Unconnected:
+      the reference is used as given.
     - ``arm_torque`` (7): joint torques [N·m], saturated to ±torque_limits.
       Connect to ``plant.get_actuation_input_port(panda.arm)``.
+    - ``reference_pose`` (AbstractValue[RigidTransform]): the desired pose
+      the controller tracks at the context time (after the extrapolation).
 
     Control law, with J the 6x7 world-frame spatial-velocity Jacobian of the
     controlled frame, M the arm mass matrix, Λ = (J M⁻¹ Jᵀ)⁻¹ the task-space
@@ -257,12 +283,15 @@ class CartesianImpedanceController(LeafSystem):
         self._velocity_port = self.DeclareVectorInputPort("desired_spatial_velocity", 6)
         self._acceleration_port = self.DeclareVectorInputPort("desired_spatial_acceleration", 6)
         self._stiffness_port = self.DeclareVectorInputPort("stiffness", 6)
+        self._reference_time_port = self.DeclareVectorInputPort("reference_time", 1)
         self._model = self.DeclareCacheEntry(
             "arm model at robot_state",
             ValueProducer(allocate=self._allocate_model, calc=self._calc_model),
             {self._state_port.ticket()},
         )
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
+        self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
+                                       self._calc_reference_pose)
 
     @property
     def stiffness_frame(self) -> RotationMatrix:
@@ -324,17 +353,28 @@ class CartesianImpedanceController(LeafSystem):
         """Λ(q) (6, 6) at the context's ``robot_state``, [rotation; translation] blocks."""
         return self._model.Eval(context).Lambda.copy()
 
-    def _calc_torque(self, context, output: BasicVector) -> None:
-        model = self._model.Eval(context)
-        x = self._state_port.Eval(context)
-        q, v = x[:7], x[7:]
-        X_WGd = self._pose_port.Eval(context)
+    def _reference(self, context):
+        """(X_d, V_d, A_d) at the context time."""
+        X_d = self._pose_port.Eval(context)
         V_d = self._velocity_port.Eval(context)
         A_d = (
             self._acceleration_port.Eval(context)
             if self._acceleration_port.HasValue(context)
             else self._zero6
         )
+        if self._reference_time_port.HasValue(context):
+            h = context.get_time() - float(self._reference_time_port.Eval(context)[0])
+            X_d, V_d = extrapolate_reference(X_d, V_d, A_d, h)
+        return X_d, V_d, A_d
+
+    def _calc_reference_pose(self, context, output) -> None:
+        output.set_value(self._reference(context)[0])
+
+    def _calc_torque(self, context, output: BasicVector) -> None:
+        model = self._model.Eval(context)
+        x = self._state_port.Eval(context)
+        q, v = x[:7], x[7:]
+        X_WGd, V_d, A_d = self._reference(context)
         k = (
             self._stiffness_port.Eval(context)
             if self._stiffness_port.HasValue(context)

@@ -6,7 +6,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
@@ -47,6 +46,7 @@ class PoseAssembler(LeafSystem):
         - desired_pose
         - desired_spatial_velocity
         - desired_spatial_acceleration
+        - sample_time
 
     Inputs: the outputs of a :class:`CartesianTransformationSystem` and an
     :class:`AxisTransformationSystem` (same names), and ``sample_time`` (1, s),
@@ -56,10 +56,10 @@ class PoseAssembler(LeafSystem):
 
     Outputs, world frame, the conventions of ``CartesianImpedanceController``:
     ``desired_pose`` X_WG, ``desired_spatial_velocity`` [ω (rad/s); v (m/s)],
-    ``desired_spatial_acceleration`` [ω̇ (rad/s²); a (m/s²)], taken from the
-    sample time to the context time t by their second-order Taylor expansion
-    — exact at the sample times, smooth in between for a controller that runs
-    faster than the movement systems.
+    ``desired_spatial_acceleration`` [ω̇ (rad/s²); a (m/s²)], all at
+    ``sample_time`` (passed through): they change at updates only. A
+    controller that runs faster takes them to its own time (the
+    ``reference_time`` input of ``CartesianImpedanceController``).
     """
 
     def __init__(self, stepper):
@@ -74,12 +74,14 @@ class PoseAssembler(LeafSystem):
         self._pose_cache = self.DeclareCacheEntry(
             "composed pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_composed),
             value_inputs)
-        depends = {self._pose_cache.ticket(), self._inputs["sample_time"].ticket(), self.time_ticket()}
+        depends = {self._pose_cache.ticket()}
         self.DeclareAbstractOutputPort("desired_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_pose, prerequisites_of_calc=depends)
         self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity, prerequisites_of_calc=depends)
         self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
-                                     prerequisites_of_calc={self._pose_cache.ticket()})
+                                     prerequisites_of_calc=depends)
+        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time,
+                                     prerequisites_of_calc={self._inputs["sample_time"].ticket()})
 
     def get_desired_pose_output_port(self):
         return self.GetOutputPort("desired_pose")
@@ -103,24 +105,17 @@ class PoseAssembler(LeafSystem):
         value.set_value(_Pose(out.position, out.velocity, out.acceleration, out.angular_velocity,
                               out.angular_acceleration, pose_transform(out.position, out.quaternion).rotation()))
 
-    def _lead(self, context) -> float:
-        """t - t_k (s): how far the context time is from the sample time (in (-dt, 0] in a simulation)."""
-        return context.get_time() - float(self._value(context, "sample_time")[0])
-
     def _calc_pose(self, context, output) -> None:
-        out, h = self._pose_cache.Eval(context), self._lead(context)
-        rotation = out.angular_velocity * h + 0.5 * out.angular_acceleration * h * h
-        R = out.rotation
-        angle = float(np.sqrt(rotation @ rotation))
-        if angle > 0.0:
-            R = RotationMatrix(AngleAxis(angle, rotation / angle)) @ R
-        output.set_value(RigidTransform(R, out.position + out.velocity * h + 0.5 * out.acceleration * h * h))
+        out = self._pose_cache.Eval(context)
+        output.set_value(RigidTransform(out.rotation, out.position))
 
     def _calc_velocity(self, context, output: BasicVector) -> None:
-        out, h = self._pose_cache.Eval(context), self._lead(context)
-        output.SetFromVector(np.concatenate([out.angular_velocity + out.angular_acceleration * h,
-                                             out.velocity + out.acceleration * h]))
+        out = self._pose_cache.Eval(context)
+        output.SetFromVector(np.concatenate([out.angular_velocity, out.velocity]))
 
     def _calc_acceleration(self, context, output: BasicVector) -> None:
         out = self._pose_cache.Eval(context)
         output.SetFromVector(np.concatenate([out.angular_acceleration, out.acceleration]))
+
+    def _calc_sample_time(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, float(self._value(context, "sample_time")[0]))

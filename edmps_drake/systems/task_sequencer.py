@@ -44,6 +44,7 @@ class TaskSequencer(LeafSystem):
         - stage
         - target
         - movement
+        - sample_time
 
     During ``reach`` it passes the learned movement through (``reach_*``,
     from a :class:`PoseTransformationSystem`, and the scheduled
@@ -59,6 +60,10 @@ class TaskSequencer(LeafSystem):
     pre-grasp pose; then the reach to the next target starts, from wherever
     the hand is (``movement`` counts up, which restarts the EDMP).
 
+    - The desired pose, twist and acceleration describe ``sample_time`` (1, s),
+      one period after the last update (as the transformation systems'
+      outputs do): they change at updates only; connect ``sample_time`` to
+      the controller's ``reference_time``, which takes them to its own time.
     - ``stage`` (1): index in :data:`STAGES`; ``target`` (1): the bottle
       being picked up (an entry of ``targets``); ``movement`` (1): the
       reach counter (0 for the first target) for the EDMP systems;
@@ -106,6 +111,10 @@ class TaskSequencer(LeafSystem):
         self._stiffness = as_gains("stiffness", stiffness, 6)
         # [stage, slot, stage start (s), movement | segment (17) | grasp p, q (7)]
         self._mode = self.DeclareDiscreteState(np.concatenate([np.zeros(4), np.zeros(17), np.zeros(7)]))
+        # The time the outputs describe: one period after the last update (the transformation
+        # systems' sample time), so that every output changes at updates only.
+        self._dt = float(dt)
+        self._sample_time_index = self.DeclareDiscreteState(np.array([0.0]))
         self._reach_pose = self.DeclareAbstractInputPort("reach_pose", AbstractValue.Make(RigidTransform()))
         self._reach_velocity = self.DeclareVectorInputPort("reach_velocity", 6)
         self._reach_acceleration = self.DeclareVectorInputPort("reach_acceleration", 6)
@@ -120,7 +129,7 @@ class TaskSequencer(LeafSystem):
             "segment", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_segment), state)
         self._sample_cache = self.DeclareCacheEntry(
             "segment sample", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_sample),
-            {self._segment_cache.ticket(), self.time_ticket()})
+            {self._segment_cache.ticket(), self.xd_ticket()})
         # Whether the outputs pass the reach through: once per step for every output.
         self._passing_cache = self.DeclareCacheEntry(
             "passing", ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
@@ -139,6 +148,7 @@ class TaskSequencer(LeafSystem):
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("target", 1, self._calc_target, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time, prerequisites_of_calc=state)
 
     @property
     def targets(self) -> list[int]:
@@ -161,9 +171,13 @@ class TaskSequencer(LeafSystem):
 
     def _calc_sample(self, context, value) -> None:
         segment = self._segment_cache.Eval(context)
-        value.set_value(None if segment is None else segment.sample(context.get_time()))
+        value.set_value(None if segment is None else segment.sample(self._sample_time(context)))
+
+    def _sample_time(self, context) -> float:
+        return float(context.get_discrete_state(self._sample_time_index).get_value()[0])
 
     def _update(self, context, discrete_state) -> None:
+        discrete_state.get_mutable_vector(self._sample_time_index).SetAtIndex(0, context.get_time() + self._dt)
         stage, slot, start, movement = self._read(context)
         t = context.get_time()
         x = context.get_discrete_state(self._mode).get_value()
@@ -256,3 +270,6 @@ class TaskSequencer(LeafSystem):
 
     def _calc_movement(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, float(self._read(context)[3]))
+
+    def _calc_sample_time(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, self._sample_time(context))
