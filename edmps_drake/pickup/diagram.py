@@ -29,9 +29,9 @@ SETTLE = 0.3
 PLACE_CLEARANCE = 0.003
 #: Period (s) of the telemetry log (100 Hz).
 LOG_PERIOD = 0.01
-#: Period (s) of the movement systems (canonical, Cartesian and axis, goal filter, sequencer): 100 Hz;
+#: Period (s) of the movement systems (canonical, Cartesian and axis, goal filter, sequencer): 50 Hz;
 #: the controller runs at every plant step on their outputs, taken to its time by a Taylor expansion.
-MOVEMENT_PERIOD = 0.01
+MOVEMENT_PERIOD = 0.02
 #: How long a push lasts (s).
 PUSH_DURATION = 0.2
 #: Direction of a push: horizontal, world +y (across a reach that runs mostly along x).
@@ -178,7 +178,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
 
     telemetry = builder.AddNamedSystem("telemetry", PickupTelemetry(bottles))
     connect(hand.get_pose_output_port(), telemetry.GetInputPort("hand_pose"))
-    connect(sequencer.GetOutputPort("desired_pose"), telemetry.GetInputPort("desired_pose"))
+    # The pose the controller tracks at the sample's time (the sequencer's is at its own sample time).
+    connect(controller.GetOutputPort("reference_pose"), telemetry.GetInputPort("desired_pose"))
     connect(edmp.get_phase_output_port(), telemetry.GetInputPort("phase"))
     connect(sequencer.GetOutputPort("stiffness"), telemetry.GetInputPort("stiffness"))
     connect(sequencer.GetOutputPort("target"), telemetry.GetInputPort("target"))
