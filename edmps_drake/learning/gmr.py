@@ -77,8 +77,10 @@ class GaussianMixtureRegression(BaseEstimator):
 
     Parameters
     ----------
-    n_components : int, default=5
-        Number of Gaussian components ``K`` of the joint mixture.
+    n_components : int or None, default=5
+        Number of Gaussian components ``K`` of the joint mixture; None chooses
+        it by the Bayesian information criterion over ``n_components_range``
+        (see :meth:`fit`); the choice is in ``n_components_``.
     covariance_floor : float, default=1e-6
         Non-negative value added to the diagonal of every component covariance
         at each M-step (scikit-learn's ``reg_covar``).  It keeps the component
@@ -106,6 +108,8 @@ class GaussianMixtureRegression(BaseEstimator):
     random_state : int, numpy Generator/RandomState or None, default=0
         Seed of the k-means initialisation (fixed by default, so fits are
         reproducible).
+    n_components_range : (int, int), default=(2, 12)
+        Inclusive bounds of the BIC search when ``n_components`` is None.
     n_threads : int or None, default=1
         Maximum number of BLAS/OpenMP threads during ``fit`` (set temporarily
         with threadpoolctl, which acts process-wide while ``fit`` runs).  The
@@ -118,6 +122,11 @@ class GaussianMixtureRegression(BaseEstimator):
     ----------
     weights_ : ndarray of shape (K,)
         Mixture weights (sum to 1).
+    n_components_ : int
+        ``K``, the given or the BIC-chosen number of components.
+    bic_ : dict or None
+        BIC (internal scaled coordinates) per tried ``K`` when ``n_components``
+        is None, else None.
     means_ : ndarray of shape (K, D_in + D_out)
         Component means of the joint vector ``[x_in, x_out]``, in data units.
     covariances_ : ndarray of shape (K, D_in + D_out, D_in + D_out)
@@ -149,7 +158,7 @@ class GaussianMixtureRegression(BaseEstimator):
 
     def __init__(
         self,
-        n_components: int = 5,
+        n_components: int | None = 5,
         covariance_floor: float = 1e-6,
         max_iter: int = 200,
         random_state: int | np.random.RandomState | np.random.Generator | None = 0,
@@ -158,6 +167,7 @@ class GaussianMixtureRegression(BaseEstimator):
         tol: float = 1e-3,
         n_init: int = 1,
         n_threads: int | None = 1,
+        n_components_range: tuple[int, int] = (2, 12),
     ) -> None:
         self.n_components = n_components
         self.covariance_floor = covariance_floor
@@ -167,12 +177,23 @@ class GaussianMixtureRegression(BaseEstimator):
         self.tol = tol
         self.n_init = n_init
         self.n_threads = n_threads
+        self.n_components_range = n_components_range
 
     # ------------------------------------------------------------------ checks
     def _check_params(self) -> None:  # noqa: D401 - private helper
         k = self.n_components
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-            raise ValueError(f"n_components must be a positive integer, got {k!r}.")
+        if k is None:
+            lo_hi = self.n_components_range
+            try:
+                lo, hi = (int(v) for v in lo_hi)
+                ok = all(int(v) == v for v in lo_hi) and 1 <= lo <= hi
+            except (TypeError, ValueError):
+                ok = False
+            if not ok:
+                raise ValueError(f"n_components_range must be a pair (k_min, k_max) of integers with "
+                                 f"1 <= k_min <= k_max, got {lo_hi!r}.")
+        elif isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise ValueError(f"n_components must be a positive integer or None (BIC), got {k!r}.")
         floor = self.covariance_floor
         if not isinstance(floor, (int, float, np.number)) or not np.isfinite(floor) or floor < 0:
             raise ValueError(
@@ -264,7 +285,7 @@ class GaussianMixtureRegression(BaseEstimator):
                 f"got {x_in.shape[0]} and {x_out.shape[0]}."
             )
         n_samples = x_in.shape[0]
-        k = int(self.n_components)
+        k = int(self.n_components) if self.n_components is not None else int(self.n_components_range[0])
         if n_samples < max(2, k):
             raise ValueError(
                 f"Too few samples: got N={n_samples} rows in X_in/X_out, need at least "
@@ -289,30 +310,15 @@ class GaussianMixtureRegression(BaseEstimator):
         else:
             reg_covar = float(self.covariance_floor) / float(scale[0]) ** 2
 
-        gmm = GaussianMixture(
-            n_components=k,
-            covariance_type="full",
-            tol=float(self.tol),
-            reg_covar=reg_covar,
-            max_iter=int(self.max_iter),
-            n_init=int(self.n_init),
-            init_params="kmeans",
-            random_state=self.random_state,
-        )
-        try:
-            if self.n_threads is None:
-                gmm.fit(z)
-            else:
-                with _threadpools().limit(limits=int(self.n_threads)):
-                    gmm.fit(z)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise ValueError(
-                "EM failed because a component covariance became singular (duplicated or "
-                "linearly dependent columns/samples); increase covariance_floor or lower "
-                f"n_components. Original error: {exc}"
-            ) from exc
+        if self.n_threads is None:
+            gmm, bic = self._fit_mixture(z, reg_covar, n_samples)
+        else:
+            with _threadpools().limit(limits=int(self.n_threads)):
+                gmm, bic = self._fit_mixture(z, reg_covar, n_samples)
 
         self.gmm_ = gmm
+        self.n_components_ = int(gmm.n_components)
+        self.bic_ = bic
         self.data_center_ = center
         self.data_scale_ = scale
         self.n_features_in_ = x_in.shape[1]
@@ -325,6 +331,51 @@ class GaussianMixtureRegression(BaseEstimator):
         self.lower_bound_ = float(gmm.lower_bound_)
         self._precompute()
         return self
+
+    def _fit_em(self, z: NDArray[np.float64], reg_covar: float, k: int) -> GaussianMixture:
+        gmm = GaussianMixture(
+            n_components=k,
+            covariance_type="full",
+            tol=float(self.tol),
+            reg_covar=reg_covar,
+            max_iter=int(self.max_iter),
+            n_init=int(self.n_init),
+            init_params="kmeans",
+            random_state=self.random_state,
+        )
+        try:
+            return gmm.fit(z)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise ValueError(
+                "EM failed because a component covariance became singular (duplicated or "
+                "linearly dependent columns/samples); increase covariance_floor or lower "
+                f"n_components. Original error: {exc}"
+            ) from exc
+
+    def _fit_mixture(
+        self, z: NDArray[np.float64], reg_covar: float, n_samples: int
+    ) -> tuple[GaussianMixture, dict | None]:
+        """EM with the given ``K``, or the BIC-best ``K`` of ``n_components_range``.
+
+        The BIC search walks up from ``k_min`` and stops once the BIC has not
+        improved for two consecutive ``K`` (it is close to convex in ``K`` for
+        these smooth curves), so a typical search costs a handful of fits.
+        """
+        if self.n_components is not None:
+            return self._fit_em(z, reg_covar, int(self.n_components)), None
+        lo, hi = (int(v) for v in self.n_components_range)
+        hi = min(hi, n_samples)
+        best, bic, worse = None, {}, 0
+        for k in range(lo, hi + 1):
+            gmm = self._fit_em(z, reg_covar, k)
+            bic[k] = float(gmm.bic(z))
+            if best is None or bic[k] < bic[best.n_components]:
+                best, worse = gmm, 0
+            else:
+                worse += 1
+                if worse >= 2:
+                    break
+        return best, bic
 
     def _precompute(self) -> None:
         """Cache the per-component conditioning quantities (all in data units)."""
@@ -366,6 +417,7 @@ class GaussianMixtureRegression(BaseEstimator):
             setattr(model, name, np.asarray(arrays[prefix + name], dtype=np.float64))
         model.n_features_in_ = int(arrays[prefix + "n_features_in_"])
         model.n_outputs_ = model.means_.shape[1] - model.n_features_in_
+        model.n_components_, model.bic_ = model.weights_.shape[0], None
         model._precompute()
         return model
 

@@ -1,11 +1,30 @@
-"""One call for the whole learning stage: demonstrations -> GMM-GMR -> EDMP + stiffness.
+"""One call for the whole learning stage: demonstrations -> mean, spread -> EDMP + stiffness.
 
-Each demonstration gets its own phase s = exp(-α_s t / τ_i) over its own
-duration, so demonstrations of different speeds align by progress. The
-GMM is fitted on ξ = [s, position (3), θv (3)] (Eq. 18–24), GMR gives the
-mean and the full covariance at the phases of one common time grid
-(Eq. 25–26), the mean pose trajectory is learned by an :class:`EDMP`, and the
-covariance becomes a stiffness schedule (Eq. 27).
+The stages, each a function of its own module:
+
+1. **One grid** (:mod:`.demonstrations`): every demonstration resampled at
+   the same M normalized times ``u = (t - t_0) / τ_i ∈ [0, 1]``, so each
+   counts once whatever its rate or duration.
+2. **Checks and frame**: orientations must be averageable (within 90° of
+   their mean at every ``u``); positions are moved to the goal frame (each
+   demonstration translated onto the others over its final approach), so the
+   spread left is that of the approach and vanishes at the grasp.
+3. **Alignment** (optional, :mod:`.alignment`): DTW warps of ``u``.
+4. **GMM-GMR** on ``ξ = [u, position (3), θv (3)]`` (Eq. 18-26), the number
+   of Gaussians by BIC when not given. Normalized time rather than the
+   exponential phase as input: the phase crowds the end of the movement into
+   a sliver near 0 (the last 30 % of the time into s < 0.05 with α_s = 4), so
+   one Gaussian covers the whole approach there.
+5. **Mean** (:mod:`.mean`): the GCV smoothing spline of the cross-sectional
+   mean, with the start and end speed of a typical demonstration; or, with
+   ``mean_method="gmr"``, the GMR mean (with the same end-speed matching).
+6. **Covariance** (:mod:`.spread`): the demonstrations' own spread about
+   their mean, smoothed over ``u``; the GMR's conditional covariance mixes in
+   the mixture's approximation error.
+7. The **EDMP** learns the mean over the demonstrations' mean duration; the
+   covariance becomes the **stiffness schedule** (Eq. 27), tabulated over the
+   EDMP's phase ``s = exp(-α_s u)`` so that ``StiffnessSchedule.at(s)`` and
+   the Drake scheduler are unchanged.
 
 Rotation vectors are expressed relative to a reference orientation q_ref:
 θv = log(q_ref* ⊗ q). Averaging rotation vectors is only meaningful away
@@ -28,17 +47,23 @@ from numpy.typing import ArrayLike
 from .._npz import check_format, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
-from ..dmp.canonical import DEFAULT_ALPHA_S, phase
+from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..math import quaternion as quat
 from ..math import sphere
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
+from .alignment import DEFAULT_BAND, apply_warps, time_warps
+from .demonstrations import check_orientation_spread, goal_offsets, resample_normalized, to_goal_frame
 from .gmr import GaussianMixtureRegression
+from .mean import DEFAULT_BOUNDARY_WINDOW, match_end_speeds, smooth_mean
+from .spread import DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance
 from .stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
 
 FILE_FORMAT = "edmps_drake.LearnedSkill"
 FILE_VERSION = 1
 #: Relative rotation angles (rad) the reference orientation must keep clear of.
 _ANGLE_MARGIN = np.radians(10.0)
+MERGE_FRAMES = ("goal", "world")
+MEAN_METHODS = ("spline", "gmr")
 
 
 def choose_reference_orientation(quaternions: np.ndarray) -> np.ndarray:
@@ -166,32 +191,61 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True) -> list
     return poses
 
 
-def learn_from_demonstrations(demos: Sequence, n_components: int = 5, n_basis: int = 25,
+def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, n_basis: int = 25,
                               n_samples: int | None = None, hand_frame=None, segment: bool = True,
                               alpha_s: float = DEFAULT_ALPHA_S, covariance_floor: float = 1e-6,
                               random_state: int = 0, translational_stiffness_range=(200.0, 1000.0),
                               rotational_stiffness_range=(10.0, 50.0), edmp_params: dict | None = None,
-                              progress: Callable[[str], None] | None = None) -> LearnedSkill:
+                              progress: Callable[[str], None] | None = None, *,
+                              merge_frame: str = "goal", align: bool = False,
+                              alignment_band: float = DEFAULT_BAND,
+                              boundary_window: float = DEFAULT_BOUNDARY_WINDOW,
+                              covariance_smoothing: float = DEFAULT_SMOOTHING,
+                              variance_floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
+                              n_components_range: tuple[int, int] = (2, 12),
+                              mean_method: str = "spline") -> LearnedSkill:
     """Merges demonstrations with GMM-GMR and learns the mean with an EDMP.
+
+    The stages (module doc): every demonstration on one grid of normalized
+    time ``u = t / τ_i`` (each counts once), orientations checked to be
+    averageable, moved to the goal frame, optionally time-aligned; a GMM on
+    ``[u, position, θv]``; the GMR mean, matched to the demonstrations at
+    both ends; the covariance from the demonstrations' spread; the EDMP of
+    the mean and the stiffness schedule of the covariance.
 
     Args:
         demos: ``PoseTrajectory`` objects, or ``MarkerTrajectories`` together
             with ``hand_frame`` (a ``HandFrameSpec``; then gaps are filled,
             markers smoothed and, if ``segment``, the reach cut out).
+        n_components: Gaussians of the GMM; None (default) chooses them by BIC
+            within ``n_components_range``.
+        n_basis: RBFs of the EDMP.
+        n_samples: samples M of the mean trajectory and of the common grid
+            (default: median demo length).
         hand_frame: the ``HandFrameSpec`` for marker demonstrations (e.g.
             ``edmps_drake.mocap.hand_cluster("R")``); unused for poses.
         segment: cut marker demonstrations to the reach (onset to the pause
             before the lift); False keeps them whole.
-        random_state: seed of the GMM's k-means initialization.
-        n_components: Gaussians of the GMM.
-        n_basis: RBFs of the EDMP.
-        n_samples: samples M of the mean trajectory (default: median demo length).
-        alpha_s: canonical decay rate (phase of the GMM input and of the EDMP).
+        alpha_s: canonical decay rate of the EDMP; the stiffness schedule is
+            tabulated over its phase ``s = exp(-α_s u)``.
         covariance_floor: GMM covariance floor (relative, see ``GaussianMixtureRegression``).
+        random_state: seed of the GMM's k-means initialization.
         translational_stiffness_range, rotational_stiffness_range: (k_min, k_max)
             of the stiffness schedule, N/m and N·m/rad.
         edmp_params: further ``EDMP`` constructor arguments.
         progress: called with a short message after each stage.
+        merge_frame: ``"goal"`` (default): demonstrations merged relative to
+            where each one ends (the object); ``"world"``: as recorded.
+        align: time-align the demonstrations by DTW before merging
+            (``edmps_drake.learning.alignment``); off by default (module doc).
+        alignment_band: largest DTW shift, as a fraction of the duration.
+        boundary_window: fraction of the movement at each end over which the
+            GMR mean is matched to the demonstrations' mean start and end
+            value and velocity; 0 keeps the plain GMR mean.
+        covariance_smoothing: width (in normalized time) of the kernel that
+            smooths the demonstrations' covariance.
+        variance_floor: (position m², rotation rad²) added to the covariance.
+        n_components_range: BIC search bounds when ``n_components`` is None.
 
     Returns:
         A :class:`LearnedSkill`; its ``mean`` lasts the demonstrations' mean
@@ -202,23 +256,25 @@ def learn_from_demonstrations(demos: Sequence, n_components: int = 5, n_basis: i
     if n_samples is not None and (int(n_samples) != n_samples or n_samples < 3):
         raise ValueError(f"n_samples must be an integer of at least 3 (or None for the median demo length); "
                          f"got {n_samples}")
+    if mean_method not in MEAN_METHODS:
+        raise ValueError(f"mean_method must be one of {MEAN_METHODS}; got {mean_method!r}")
+    if merge_frame not in MERGE_FRAMES:
+        raise ValueError(f"merge_frame must be one of {MERGE_FRAMES}; got {merge_frame!r}")
     poses = as_pose_demonstrations(demos, hand_frame, segment)
     report(f"{len(poses)} demonstration(s) ready")
-    all_q = np.concatenate([p.quaternion for p in poses])
-    q_ref = choose_reference_orientation(all_q)
-    x_in, x_out = [], []
-    for p in poses:
-        x_in.append(phase(p.t - p.t[0], p.duration, alpha_s))
-        x_out.append(np.column_stack([p.position, _rotation_vectors(q_ref, p.quaternion)]))
-    gmr = GaussianMixtureRegression(n_components=n_components, covariance_floor=covariance_floor,
-                                    random_state=random_state)
-    gmr.fit(np.concatenate(x_in)[:, None], np.concatenate(x_out))
-    report(f"GMM fitted: {n_components} components, {gmr.n_iter_} EM iterations")
-
     m = int(n_samples if n_samples is not None else np.median([p.n_samples for p in poses]))
-    t = np.linspace(0.0, float(np.mean([p.duration for p in poses])), m)
-    s = phase(t, t[-1], alpha_s)
-    mean, covariance = gmr.predict(s[:, None], return_cov=True)
+    u, values, q_ref = _common_grid(poses, m, merge_frame)
+    if align and len(poses) > 1:
+        values = apply_warps(u, values, time_warps(u, values[:, :, :3], band=alignment_band))
+        report("demonstrations time-aligned (DTW)")
+    gmr = _fit_gmr(u, values, n_components, covariance_floor, random_state, n_components_range)
+    report(f"GMM fitted: {gmr.n_components_} components, {gmr.n_iter_} EM iterations")
+
+    durations = np.array([p.duration for p in poses])
+    mean = _mean(u, values, gmr, mean_method, boundary_window, durations)
+    covariance = demonstration_covariance(u, values, covariance_smoothing, variance_floor)
+    t = u * float(durations.mean())
+    s = np.exp(-alpha_s * u)                       # the EDMP's phase at the mean's samples
     q_mean = quat.multiply(q_ref, quat.from_rotation_vector(mean[:, 3:]))
     mean_trajectory = PoseTrajectory(t, mean[:, :3], q_mean)
     edmp = EDMP(n_basis=n_basis, alpha_s=alpha_s, reference_quaternion=q_ref.tolist(),
@@ -228,6 +284,41 @@ def learn_from_demonstrations(demos: Sequence, n_components: int = 5, n_basis: i
         s, covariance, translational_stiffness_range=translational_stiffness_range,
         rotational_stiffness_range=rotational_stiffness_range)
     return LearnedSkill(edmp, gmr, q_ref, mean_trajectory, s, covariance, stiffness, len(poses))
+
+
+def _mean(u: np.ndarray, values: np.ndarray, gmr: GaussianMixtureRegression, method: str,
+          boundary_window: float, durations: np.ndarray) -> np.ndarray:
+    """The mean ``[position, θv]`` ``(M, 6)`` on ``u``, its end speeds matched to the demonstrations'."""
+    mean = smooth_mean(u, values) if method == "spline" else gmr.predict(u[:, None])
+    return match_end_speeds(u, mean, values, boundary_window, durations)
+
+
+def _common_grid(poses: Sequence[PoseTrajectory], m: int, merge_frame: str
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``u (M,)``, ``[position, θv]`` ``(N, M, 6)`` of every demonstration on one grid, and q_ref ``(4,)``."""
+    u, positions, quaternions = resample_normalized(poses, m)
+    check_orientation_spread(quaternions)
+    if merge_frame == "goal":
+        positions = to_goal_frame(positions, goal_offsets(u, positions))
+    q_ref = choose_reference_orientation(quaternions.reshape(-1, 4))
+    rotation = _rotation_vectors(q_ref, quaternions.reshape(-1, 4)).reshape(quaternions.shape[:2] + (3,))
+    return u, np.concatenate([positions, rotation], axis=2), q_ref
+
+
+#: GMM samples per demonstration: the common grid thinned to this many (a reach of about a second needs
+#: no more to place a dozen Gaussians; it keeps the BIC search fast for demonstrations at 1 kHz).
+GMM_SAMPLES_PER_DEMO = 100
+
+
+def _fit_gmr(u: np.ndarray, values: np.ndarray, n_components: int | None, covariance_floor: float,
+             random_state: int, n_components_range: tuple[int, int]) -> GaussianMixtureRegression:
+    """GMR of ``[position, θv]`` on ``u``, fitted on all demonstrations thinned to the same grid."""
+    grid = np.linspace(0.0, 1.0, min(len(u), GMM_SAMPLES_PER_DEMO))
+    thinned = np.stack([np.column_stack([np.interp(grid, u, v[:, j]) for j in range(v.shape[1])])
+                        for v in values])
+    gmr = GaussianMixtureRegression(n_components=n_components, covariance_floor=covariance_floor,
+                                    random_state=random_state, n_components_range=n_components_range)
+    return gmr.fit(np.tile(grid, len(values))[:, None], thinned.reshape(-1, values.shape[2]))
 
 
 def _rotation_vectors(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
