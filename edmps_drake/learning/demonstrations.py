@@ -42,7 +42,7 @@ __all__ = ["resample_normalized", "check_orientation_spread", "goal_offsets", "t
 #: Largest angle (rad) between a demonstration and the demonstrations' mean orientation (module doc, 2).
 MAX_ORIENTATION_SPREAD = np.radians(90.0)
 #: Fraction of the movement over which the demonstrations are superposed (goal_offsets).
-END_WINDOW = 0.1
+END_WINDOW = 0.2
 
 
 def resample_normalized(demos: Sequence[PoseTrajectory], n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -105,13 +105,15 @@ def goal_offsets(u: np.ndarray, positions: np.ndarray, window: float = END_WINDO
     """Translations ``(N, 3)`` that superpose the demonstrations over their final approach.
 
     Each demonstration is moved by the weighted mean, over the last
-    ``window`` of the movement, of its distance to the demonstrations' mean
-    (weights rising linearly to the end): the least-squares translation onto
-    the mean approach, which for demonstrations that agree at the grasp puts
-    their ends together. A weighted mean over the window instead of the last
-    sample, so that the noise of one sample (4 mm of marker noise) does not
-    move the whole demonstration (its variance is divided by the ~0.75 x
-    samples in the window).
+    ``window`` of the movement, of its distance to the demonstrations' mean,
+    with weights rising linearly to 1 at the end: the weighted least-squares
+    translation onto the mean approach, which puts ends together where the
+    demonstrations agree at the grasp. A weighted mean rather than the last
+    sample, because the noise of the sample(s) used moves the whole
+    demonstration and adds its square to the spread everywhere: with the
+    last sample that doubles the measured spread of noisy copies, with the
+    ramp over the last fifth it adds about 4/(3 n) of the noise variance for
+    n samples in the window (6 % at 100 samples per demonstration).
     """
     near = u >= 1.0 - window
     if np.count_nonzero(near) < 2:

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-__all__ = ["whittaker", "smooth_mean", "match_end_speeds"]
+__all__ = ["whittaker", "smooth_columns", "smooth_mean", "match_end_speeds"]
 
 DEFAULT_BOUNDARY_WINDOW = 0.1
 #: Order of the difference penalty of the smoother (whittaker).
@@ -71,7 +71,7 @@ def whittaker(values: np.ndarray, order: int = PENALTY_ORDER) -> np.ndarray:
     return eigvec @ (shrink[best].T * coef)
 
 
-def _smooth_columns(u: np.ndarray, columns: np.ndarray) -> np.ndarray:
+def smooth_columns(u: np.ndarray, columns: np.ndarray) -> np.ndarray:
     """:func:`whittaker` of ``columns (M, C)`` on the uniform grid ``u``, via a coarser grid when M is large."""
     if len(u) <= SMOOTHING_GRID:
         return whittaker(columns)
@@ -82,7 +82,7 @@ def _smooth_columns(u: np.ndarray, columns: np.ndarray) -> np.ndarray:
 
 def smooth_mean(u: np.ndarray, values: np.ndarray) -> np.ndarray:
     """The smoothed cross-sectional mean ``(M, D)`` of ``values (N, M, D)`` on the uniform grid ``u (M,)``."""
-    return _smooth_columns(u, values.mean(axis=0))
+    return smooth_columns(u, values.mean(axis=0))
 
 
 def _end_slopes(u: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +93,7 @@ def _end_slopes(u: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarr
     difference of raw samples would be mostly noise).
     """
     n, m, d = values.shape
-    smooth = _smooth_columns(u, np.moveaxis(values, 0, 1).reshape(m, n * d)).reshape(m, n, d)
+    smooth = smooth_columns(u, np.moveaxis(values, 0, 1).reshape(m, n * d)).reshape(m, n, d)
     slope = np.gradient(smooth, u, axis=0, edge_order=2)
     return slope[0], slope[-1]
 

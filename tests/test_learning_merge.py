@@ -1,0 +1,216 @@
+"""Learning from several demonstrations (issue 7): weights, ends at rest, spread, goal frame, BIC, DTW, refusals."""
+from __future__ import annotations
+
+import unittest
+
+import numpy as np
+
+from edmps_drake.datasets import shared_file
+from edmps_drake.learning import GaussianMixtureRegression, learn_from_demonstrations
+from edmps_drake.learning.skill import as_pose_demonstrations
+from edmps_drake.math import quaternion as quat
+from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
+from edmps_drake.mocap.pipeline import demonstration_from_markers
+from edmps_drake.reference import minimum_jerk
+from edmps_drake.trajectory import PoseTrajectory
+
+Q0 = quat.from_rotation_vector(np.array([0.0, 0.0, 1.2]))
+
+
+def arc_demo(rate: float, duration: float = 1.0, offset=(0.0, 0.0, 0.0), profile=None) -> PoseTrajectory:
+    """A lifted arc of 30 cm with a minimum-jerk profile (or ``profile(u)``), sampled at ``rate`` Hz."""
+    t = np.linspace(0.0, duration, int(round(rate * duration)) + 1)
+    s = minimum_jerk(t / duration) if profile is None else profile(t / duration)
+    position = np.column_stack([0.3 * s, 0.1 * np.sin(np.pi * s), 0.05 * np.sin(np.pi * s) ** 2]) + offset
+    q = quat.multiply(quat.from_rotation_vector(np.outer(s, [0.0, 0.6, 0.0])), Q0)
+    return PoseTrajectory(t, position, q)
+
+
+def speed(trajectory: PoseTrajectory) -> np.ndarray:
+    return np.linalg.norm(np.gradient(trajectory.position, trajectory.t, axis=0), axis=1)
+
+
+def reach_of(synthetic, k: int = 0) -> PoseTrajectory:
+    start, stop = synthetic.motion[k]
+    pose = synthetic.poses[k]
+    return PoseTrajectory(pose.t[start:stop] - pose.t[start], pose.position[start:stop], pose.quaternion[start:stop])
+
+
+def translational_tenths(skill) -> tuple[float, float]:
+    """Mean translational stiffness (N/m) over the first and the last tenth of the reach."""
+    u = -np.log(skill.stiffness.phase) / skill.edmp.alpha_s
+    k = skill.stiffness.translational_stiffness.mean(axis=1)
+    return float(k[u <= 0.1].mean()), float(k[u >= 0.9].mean())
+
+
+def adl_demos(name: str, side: str) -> list[PoseTrajectory]:
+    try:
+        files = [shared_file("vicon_ue_adl", f"{name}{k}.csv") for k in range(1, 6)]
+    except FileNotFoundError as error:
+        raise unittest.SkipTest(str(error)) from None
+    return [demonstration_from_markers(load_vicon_csv(f), hand_cluster(side)) for f in files]
+
+
+class EveryDemonstrationCountsOnceTest(unittest.TestCase):
+    def test_rate_does_not_weigh(self) -> None:
+        # A at 1000 Hz, A + 4 cm at 50 Hz: the mean belongs half way, 20 mm from each.
+        a, b = arc_demo(1000.0), arc_demo(50.0, offset=(0.0, 0.04, 0.0))
+        for kwargs in ({}, {"merge_frame": "world"}):
+            with self.subTest(**kwargs):
+                skill = learn_from_demonstrations([a, b], **kwargs)
+                middle = skill.mean.position[len(skill.mean.t) // 2]
+                self.assertAlmostEqual(middle[1] - a.position[len(a.t) // 2, 1], 0.02, delta=2e-3)
+
+    def test_duration_does_not_weigh(self) -> None:
+        # Same rate, one three times slower (three times the samples): still half way.
+        a, b = arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))
+        skill = learn_from_demonstrations([a, b])
+        offset = skill.mean.position[:, 1] - np.interp(skill.mean.t / skill.mean.duration, a.t / a.duration,
+                                                       a.position[:, 1])
+        self.assertLess(np.abs(offset - 0.02).max(), 2e-3)
+
+
+class MeanStartsAndEndsAsTheDemosTest(unittest.TestCase):
+    def check(self, demos: list[PoseTrajectory]) -> None:
+        skill = learn_from_demonstrations(demos)
+        mean_speed = speed(skill.mean)
+        for end in (0, -1):
+            demo_speed = np.median([speed(d)[end] for d in demos])
+            with self.subTest(end="start" if end == 0 else "end"):
+                self.assertLess(abs(mean_speed[end] / demo_speed - 1.0), 0.2)
+
+    def test_built_in_demonstrations(self) -> None:
+        synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0)
+        self.check(as_pose_demonstrations(synthetic.markers, synthetic.spec))
+
+    def test_adl001_right_hand(self) -> None:
+        self.check(adl_demos("ADL001DR", "R"))
+
+
+class SpreadNotApproximationErrorTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls) -> None:
+        cls.reach = reach_of(synthetic_pickup_demonstrations(n_demos=1, seed=0))
+
+    def test_identical_demonstrations_have_no_spread(self) -> None:
+        skill = learn_from_demonstrations([self.reach] * 5)
+        std = np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2))
+        self.assertLess(std.max(), 0.5e-3)
+        self.assertLess(np.abs(skill.mean.position - self.reach.position[:skill.mean.n_samples]).max(), 0.5e-3)
+
+    def test_noisy_copies_give_the_path_and_the_noise(self) -> None:
+        noise = 0.004
+        for seed in range(3):
+            rng = np.random.default_rng(seed)
+            demos = [PoseTrajectory(self.reach.t, self.reach.position + rng.normal(0.0, noise, (self.reach.n_samples, 3)),
+                                    self.reach.quaternion) for _ in range(5)]
+            skill = learn_from_demonstrations(demos)
+            u = skill.mean.t / skill.mean.duration
+            truth = np.column_stack([np.interp(u, self.reach.t / self.reach.duration, self.reach.position[:, j])
+                                     for j in range(3)])
+            error = np.linalg.norm(skill.mean.position - truth, axis=1)
+            variance = np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2) / noise**2
+            with self.subTest(seed=seed):
+                self.assertLess(np.sqrt(np.mean(error**2)), 1.5e-3)
+                low, high = np.percentile(variance, [5, 95])
+                self.assertGreater(low, 1 / 1.5)
+                self.assertLess(high, 1.5)
+
+
+class GoalFrameStiffnessTest(unittest.TestCase):
+    def test_built_in_pickup_skill_is_stiff_at_the_grasp(self) -> None:
+        from edmps_drake.pickup.run import learn_pickup_skill
+
+        skill = learn_pickup_skill("synthetic", seed=0, progress=lambda m: None)
+        first, last = translational_tenths(skill)
+        self.assertGreaterEqual(last, first)
+        self.assertGreater(last, 300.0)
+
+    def test_adl001_is_stiff_at_the_grasp(self) -> None:
+        first, last = translational_tenths(learn_from_demonstrations(adl_demos("ADL001DR", "R")))
+        self.assertGreaterEqual(last, first)
+
+    def test_goal_frame_keeps_the_goal_and_the_shape(self) -> None:
+        demos = [arc_demo(100.0, offset=(0.0, dy, 0.0)) for dy in (-0.02, 0.0, 0.03)]
+        skill = learn_from_demonstrations(demos)
+        ends = np.array([d.position[-1] for d in demos])
+        np.testing.assert_allclose(skill.mean.position[-1], ends.mean(axis=0), atol=1e-3)
+        # Translated copies of one arc: in the goal frame they coincide, so there is no spread at all.
+        std = np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2))
+        self.assertLess(std.max(), 0.5e-3)
+
+
+class ComponentsByBICTest(unittest.TestCase):
+    def test_three_linear_gaussians_give_three_components(self) -> None:
+        # Data drawn from a 3-component mixture that is linear within each component.
+        rng = np.random.default_rng(0)
+        piece = rng.integers(0, 3, 3000)
+        x = rng.normal(np.array([0.0, 2.0, 4.0])[piece], 0.3)
+        y = np.array([1.0, -2.0, 0.5])[piece] * x + np.array([0.0, 5.0, -1.0])[piece] + rng.normal(0.0, 0.05, x.size)
+        gmr = GaussianMixtureRegression(n_components=None).fit(x, y)
+        self.assertEqual(gmr.n_components_, 3)
+        self.assertIn(3, gmr.bic_)
+        self.assertTrue(all(gmr.bic_[3] <= value for value in gmr.bic_.values()))
+
+    def test_learning_chooses_within_the_range(self) -> None:
+        demos = synthetic_pickup_demonstrations(n_demos=3, seed=2).poses
+        skill = learn_from_demonstrations(demos, n_components_range=(2, 6))
+        self.assertIsNone(skill.gmr.n_components)
+        self.assertTrue(2 <= skill.gmr.n_components_ <= 6)
+
+    def test_bad_range(self) -> None:
+        with self.assertRaisesRegex(ValueError, "n_components_range"):
+            GaussianMixtureRegression(n_components=None, n_components_range=(5, 2)).fit(np.arange(10.0), np.arange(10.0))
+
+
+class TemporalAlignmentTest(unittest.TestCase):
+    def test_alignment_keeps_the_mean_on_the_path(self) -> None:
+        # One path, three timings: averaging at equal time cuts corners, aligned averaging does not.
+        profiles = [lambda u, g=g: minimum_jerk(u**g) for g in (0.6, 1.0, 1.7)]
+        demos = [arc_demo(200.0, profile=p) for p in profiles]
+        path = arc_demo(2000.0).position
+
+        def off_path(skill) -> float:
+            distance = np.linalg.norm(skill.mean.position[:, None, :] - path[None, :, :], axis=2).min(axis=1)
+            return float(distance.max())
+
+        plain = off_path(learn_from_demonstrations(demos))
+        aligned = off_path(learn_from_demonstrations(demos, align=True))
+        self.assertGreater(plain, 3e-3)
+        self.assertLess(aligned, 0.3 * plain)
+
+    def test_bad_band(self) -> None:
+        with self.assertRaisesRegex(ValueError, "alignment band"):
+            learn_from_demonstrations([arc_demo(100.0), arc_demo(80.0)], align=True, alignment_band=0.0)
+
+
+class OrientationSpreadTest(unittest.TestCase):
+    def turned(self, degrees: float) -> PoseTrajectory:
+        demo = arc_demo(100.0)
+        q = quat.multiply(quat.from_rotation_vector(np.array([0.0, 0.0, np.radians(degrees)])), demo.quaternion)
+        return PoseTrajectory(demo.t, demo.position, q)
+
+    def test_spread_of_120_degrees_is_refused(self) -> None:
+        demos = [self.turned(a) for a in (-120.0, 0.0, 120.0)]
+        with self.assertRaisesRegex(ValueError, r"too far apart to be averaged: demos \[.*\].*learn groups"):
+            learn_from_demonstrations(demos)
+
+    def test_spread_of_30_degrees_is_learned(self) -> None:
+        demos = [self.turned(a) for a in (-15.0, 0.0, 15.0)]
+        skill = learn_from_demonstrations(demos)
+        ends = [d.quaternion[-1] for d in demos]
+        self.assertLess(np.degrees(quat.angular_distance(skill.mean.quaternion[-1], ends[1])), 3.0)
+
+
+class OptionErrorsTest(unittest.TestCase):
+    def test_bad_options_name_themselves(self) -> None:
+        demos = [arc_demo(100.0), arc_demo(80.0)]
+        for kwargs, message in (({"merge_frame": "room"}, "merge_frame must be one of"),
+                                ({"mean_method": "median"}, "mean_method must be one of"),
+                                ({"boundary_window": 0.7}, "boundary_window must be in")):
+            with self.subTest(**kwargs), self.assertRaisesRegex(ValueError, message):
+                learn_from_demonstrations(demos, **kwargs)
+
+
+if __name__ == "__main__":
+    unittest.main()
