@@ -168,15 +168,23 @@ def _gmr_params(gmr: GaussianMixtureRegression) -> dict:
     return params
 
 
-def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True) -> list[PoseTrajectory]:
-    """``PoseTrajectory`` demonstrations, or marker recordings turned into poses with ``hand_frame``."""
+def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
+                           keep_outlier_segments: bool = False) -> list[PoseTrajectory]:
+    """``PoseTrajectory`` demonstrations, or marker recordings turned into poses with ``hand_frame``.
+
+    Segmented marker recordings are checked against each other
+    (``edmps_drake.mocap.segmentation.check_reach_consistency``): an outlier
+    reach is a ``ValueError`` naming its file, or, with
+    ``keep_outlier_segments``, a ``SegmentationWarning``.
+    """
     from ..mocap import MarkerTrajectories
     from ..mocap.pipeline import demonstration_from_markers
+    from ..mocap.segmentation import check_reach_consistency
 
     demos = list(demos)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
-    poses = []
+    poses, segmented = [], []
     for i, demo in enumerate(demos):
         if isinstance(demo, PoseTrajectory):
             poses.append(demo)
@@ -185,9 +193,12 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True) -> list
                 raise ValueError(f"demos[{i}] holds markers; pass hand_frame (e.g. "
                                  "edmps_drake.mocap.hand_cluster('R')) to build hand poses from them")
             poses.append(demonstration_from_markers(demo, hand_frame, segment=segment))
+            segmented.append((poses[-1], demo.source))
         else:
             raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got "
                              f"{type(demo).__name__}")
+    if segment and segmented:
+        check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
     return poses
 
 
@@ -203,7 +214,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
                               covariance_smoothing: float = DEFAULT_SMOOTHING,
                               variance_floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
                               n_components_range: tuple[int, int] = (2, 12),
-                              mean_method: str = "spline") -> LearnedSkill:
+                              mean_method: str = "spline", keep_outlier_segments: bool = False) -> LearnedSkill:
     """Merges demonstrations with GMM-GMR and learns the mean with an EDMP.
 
     The stages (module doc): every demonstration on one grid of normalized
@@ -246,6 +257,12 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
             smooths the demonstrations' covariance.
         variance_floor: (position m², rotation rad²) added to the covariance.
         n_components_range: BIC search bounds when ``n_components`` is None.
+        mean_method: ``"spline"`` (default): the smoothed cross-sectional mean
+            (``edmps_drake.learning.mean``); ``"gmr"``: the GMR mean.
+        keep_outlier_segments: keep (with a ``SegmentationWarning``) a marker
+            demonstration whose segmented reach lasts or travels more than
+            1.6x or less than 0.6x the median of the others, instead of
+            refusing it.
 
     Returns:
         A :class:`LearnedSkill`; its ``mean`` lasts the demonstrations' mean
@@ -260,7 +277,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
         raise ValueError(f"mean_method must be one of {MEAN_METHODS}; got {mean_method!r}")
     if merge_frame not in MERGE_FRAMES:
         raise ValueError(f"merge_frame must be one of {MERGE_FRAMES}; got {merge_frame!r}")
-    poses = as_pose_demonstrations(demos, hand_frame, segment)
+    poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
     report(f"{len(poses)} demonstration(s) ready")
     m = int(n_samples if n_samples is not None else np.median([p.n_samples for p in poses]))
     u, values, q_ref = _common_grid(poses, m, merge_frame)
