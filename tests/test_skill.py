@@ -63,8 +63,10 @@ class SyntheticSkillTest(unittest.TestCase):
             self.skill.save(path)
             loaded = LearnedSkill.load(path)
             np.testing.assert_array_equal(loaded.generalize().position, self.skill.generalize().position)
-            np.testing.assert_allclose(loaded.gmr.predict(self.skill.phase[:, None]),
-                                       self.skill.gmr.predict(self.skill.phase[:, None]))
+            u = self.skill.normalized_time[:, None]
+            np.testing.assert_allclose(loaded.gmr.predict(u), self.skill.gmr.predict(u))
+            self.assertEqual(loaded.gmr_input, "normalized_time")
+            self.assertEqual(loaded.gmr.n_components_, self.skill.gmr.n_components_)
             np.testing.assert_array_equal(loaded.stiffness.at(0.5)[0], self.skill.stiffness.at(0.5)[0])
             edmp_file = Path(folder) / "edmp.npz"
             self.skill.edmp.save(edmp_file)

@@ -68,18 +68,20 @@ MEAN_METHODS = ("spline", "gmr")
 
 @dataclass
 class LearnedSkill:
-    """The learned skill: EDMP of the GMR mean, the GMR, its covariance and stiffness.
+    """The learned skill: EDMP of the demonstrations' mean, their GMR, covariance and stiffness.
 
     Attributes:
         edmp: the pose primitive fitted to ``mean``.
-        gmr: the mixture over [s, position, θv].
+        gmr: the mixture over ``[gmr_input, position, θv]``.
         reference_quaternion: q_ref ``(4,)`` of the rotation vectors.
-        mean: the GMR mean trajectory (``M`` samples over the mean duration).
-        phase: phases ``(M,)`` of the mean's samples.
-        covariance: GMR covariance ``(M, 6, 6)``, position (m²) then rotation
-            vector (rad²) blocks.
-        stiffness: the schedule derived from ``covariance``.
+        mean: the mean trajectory (``M`` samples over the mean duration).
+        phase: the EDMP's phases ``s = exp(-α_s u)`` ``(M,)`` at the mean's samples.
+        covariance: the demonstrations' covariance ``(M, 6, 6)`` about the
+            mean, position (m²) then rotation vector (rad²) blocks.
+        stiffness: the schedule derived from ``covariance``, over ``phase``.
         n_demonstrations: how many demonstrations were merged.
+        gmr_input: what ``gmr`` takes as input: ``"normalized_time"`` u ∈ [0, 1]
+            (this version), or ``"phase"`` s (skills saved before it).
     """
 
     edmp: EDMP
@@ -90,6 +92,12 @@ class LearnedSkill:
     covariance: np.ndarray
     stiffness: StiffnessSchedule
     n_demonstrations: int
+    gmr_input: str = "normalized_time"
+
+    @property
+    def normalized_time(self) -> np.ndarray:
+        """u ``(M,)`` in [0, 1] of the mean's samples."""
+        return (self.mean.t - self.mean.t[0]) / self.mean.duration
 
     def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
                    duration: float | None = None, dt: float | None = None,
@@ -112,6 +120,7 @@ class LearnedSkill:
                   "gmr.params": np.array(json.dumps(_gmr_params(self.gmr))),
                   "reference_quaternion": self.reference_quaternion, "phase": self.phase,
                   "covariance": self.covariance, "n_demonstrations": np.array(self.n_demonstrations),
+                  "gmr.input": np.array(self.gmr_input),
                   "mean.t": self.mean.t, "mean.position": self.mean.position,
                   "mean.quaternion": self.mean.quaternion}
         arrays.update(self.edmp.to_arrays("edmp."))
@@ -141,7 +150,8 @@ class LearnedSkill:
                 "translational_damping", "rotational_damping")))
             return cls(edmp, gmr, c["reference_quaternion"],
                        PoseTrajectory(c["mean.t"], c["mean.position"], c["mean.quaternion"]),
-                       c["phase"], c["covariance"], stiffness, int(c["n_demonstrations"]))
+                       c["phase"], c["covariance"], stiffness, int(c["n_demonstrations"]),
+                       str(c["gmr.input"]) if "gmr.input" in c else "phase")
         except (KeyError, TypeError, json.JSONDecodeError) as error:
             raise ValueError(f"{path} is a corrupt skill file (missing or bad entry: {error})") from error
 

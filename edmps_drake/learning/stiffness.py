@@ -32,12 +32,24 @@ Linear in precision (``stiffness ~ S^-1``) follows Eq. 27; note it puts the
 high stiffness only where the variance is close to its minimum (twice the
 minimum variance already gives about the midpoint).
 
-What the covariance measures: the GMR covariance (Eq. 26) holds the spread
-of the demonstrations *and* the mixture's own approximation error, since each
-Gaussian is linear in the phase. Five identical copies of the built-in reach
-still give a position std of 1.3-11 mm with 5 components (0.1-2.8 mm with
-10), against 5-26 mm for five different demonstrations; more components
-shrink the model's share.
+What the covariance should measure: the demonstrations' spread. The GMR
+covariance (Eq. 26) also holds the mixture's own approximation error, since
+each Gaussian is linear in its input: five identical copies of the built-in
+reach still give a position std of 1.3-11 mm with 5 components. The
+learning stage therefore passes the demonstrations' own covariance
+(``edmps_drake.learning.spread``), which for identical copies is its floor,
+0.1 mm; the GMR's covariance can still be mapped with
+:func:`stiffness_schedule_from_gmr`.
+
+Where the schedule is stiff: with the demonstrations merged relative to where
+each one ends (the object), their spread vanishes at the grasp and grows
+towards the start, so the schedule is softest at the start and stiffest at
+the grasp. Being linear in precision, it stays near ``k_min`` until the
+variance approaches its minimum: on the built-in demonstrations it is at
+200-213 N/m over the first 80 % of the reach, 534 N/m on average over the
+last tenth and 532-1000 N/m (per axis) at the grasp. Orientations are not
+merged at the grasp (see ``edmps_drake.learning.demonstrations``), so the
+rotational schedule still follows their spread in the world.
 
 Degenerate case: if the precision of a block is constant over the schedule
 (relative spread <= 1e-9, e.g. a covariance at its floor everywhere), there
