@@ -8,9 +8,15 @@ smooth 6-D pose curve (position m + rotation vector rad) over the phase s,
 
 Bars:  fit <= 150 ms;  query of 1000 phases with full covariances <= 5 ms;
 whole ``learn_from_demonstrations`` on 5 pose demonstrations of about 1000
-samples <= 300 ms. Then, on real data when ``../shared/data`` is present:
-learn from ADL001DR1-4, generalize to the start and goal of ADL001DR5, and
-print the indicators against that held-out trial.
+samples, components by BIC, <= 500 ms. Then the quality of the learning
+stage (issue 7; ``--no-quality`` skips it): five identical demonstrations
+(position std), five noisy copies of one reach (mean RMS from the truth,
+variance over the noise's), the mean's start and end speed over the
+demonstrations', the translational stiffness over the first and last tenth
+of the reach; on real data when ``../shared/data`` is present, the reach
+segments of every shared trial and UE-ADL leave-one-trial-out (learn from 4
+trials, generalize to the held-out trial's start, goal and duration; PCCc
+x, y, z, θ in the world frame), without and with DTW alignment.
 Figures are the median and the best of ``--repeat`` runs (time.perf_counter).
 If the optional ``gmr`` PyPI package is importable it is timed side by side.
 ``--check`` makes the exit status 1 when a bar is missed.
@@ -109,8 +115,10 @@ def learning_stage_cases() -> list[Case]:
     synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0, frame_rate=600.0)
     poses = synthetic.poses
     samples = int(np.mean([p.n_samples for p in poses]))
-    return [Case(f"learn_from_demonstrations (5 demos x ~{samples} poses)",
-                 lambda: learn_from_demonstrations(poses), 0.300)]
+    return [Case(f"learn_from_demonstrations (5 demos x ~{samples} poses, BIC)",
+                 lambda: learn_from_demonstrations(poses), 0.500),
+            Case("learn_from_demonstrations, n_components=5",
+                 lambda: learn_from_demonstrations(poses, n_components=5))]
 
 
 def real_data_report() -> None:
@@ -154,10 +162,108 @@ def quality_report() -> None:
         )
 
 
+def _speed(trajectory) -> np.ndarray:
+    return np.linalg.norm(np.gradient(trajectory.position, trajectory.t, axis=0), axis=1)
+
+
+def _tenths(skill) -> tuple[float, float]:
+    u = -np.log(skill.stiffness.phase) / skill.edmp.alpha_s
+    k = skill.stiffness.translational_stiffness.mean(axis=1)
+    return float(k[u <= 0.1].mean()), float(k[u >= 0.9].mean())
+
+
+def _ends_line(label: str, demos, skill) -> str:
+    mean_speed = _speed(skill.mean)
+    ratios = [mean_speed[e] / np.median([_speed(d)[e] for d in demos]) for e in (0, -1)]
+    first, last = _tenths(skill)
+    return (f"  {label:34s} start/end speed over the demos' median {ratios[0]:.2f} / {ratios[1]:.2f};  "
+            f"translational stiffness first/last tenth {first:.0f} / {last:.0f} N/m")
+
+
+def quality_of_learning() -> None:
+    """The issue 7 figures of the learning stage (module doc)."""
+    import warnings
+
+    from edmps_drake.learning import learn_from_demonstrations
+    from edmps_drake.learning.skill import as_pose_demonstrations
+    from edmps_drake.mocap import synthetic_pickup_demonstrations
+    from edmps_drake.pickup.run import learn_pickup_skill
+    from edmps_drake.trajectory import PoseTrajectory
+
+    synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0)
+    start, stop = synthetic.motion[0]
+    pose = synthetic.poses[0]
+    reach = PoseTrajectory(pose.t[start:stop] - pose.t[start], pose.position[start:stop], pose.quaternion[start:stop])
+    skill = learn_from_demonstrations([reach] * 5)
+    std = np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2))
+    print(f"  five identical demonstrations:     largest position std {std.max() * 1e3:.2f} mm")
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        noisy = [PoseTrajectory(reach.t, reach.position + rng.normal(0.0, 0.004, reach.position.shape),
+                                reach.quaternion) for _ in range(5)]
+        skill = learn_from_demonstrations(noisy)
+        u = skill.mean.t / skill.mean.duration
+        truth = np.column_stack([np.interp(u, reach.t / reach.duration, reach.position[:, j]) for j in range(3)])
+        rms = np.sqrt(np.mean(np.sum((skill.mean.position - truth) ** 2, axis=1)))
+        ratio = np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2) / 0.004**2
+        print(f"  five copies + 4 mm noise (seed {seed}): mean {rms * 1e3:.2f} mm RMS (3-D) from the truth; "
+              f"variance / noise variance median {np.median(ratio):.2f}, 5-95 % {np.percentile(ratio, 5):.2f}-"
+              f"{np.percentile(ratio, 95):.2f}")
+    demos = as_pose_demonstrations(synthetic.markers, synthetic.spec)
+    print(_ends_line("built-in demos (markers, seed 0):", demos, learn_from_demonstrations(demos)))
+    first, last = _tenths(learn_pickup_skill("synthetic", seed=0, progress=lambda m: None))
+    print(f"  {'built-in pick-up skill:':34s} translational stiffness first/last tenth {first:.0f} / {last:.0f} N/m")
+    groups = _shared_groups()
+    if groups is None:
+        return
+    for name, trials in groups.items():
+        print(_ends_line(f"{name}1-5:", trials, learn_from_demonstrations(trials)))
+    print("  leave-one-trial-out, PCCc x, y, z, θ (world frame); * marks a trial with all >= 0.9:")
+    from edmps_drake.metrics import evaluate
+    for align in (False, True):
+        for name, trials in groups.items():
+            cells, good = [], 0
+            for i, held_out in enumerate(trials):
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    skill = learn_from_demonstrations([d for j, d in enumerate(trials) if j != i], align=align)
+                    out = skill.generalize(held_out.goal_pose, held_out.start_pose, duration=held_out.duration)
+                pcc = evaluate(held_out, out).pcc_c
+                ok = bool(np.nanmin(pcc) >= 0.9)
+                good += ok
+                cells.append(" ".join(f"{x:.3f}" for x in pcc) + ("*" if ok else " "))
+            print(f"    {'DTW ' if align else 'plain'} {name}: {good}/5  " + " | ".join(cells))
+
+
+def _shared_groups():
+    from edmps_drake.datasets import shared_file
+    from edmps_drake.mocap import hand_cluster, hand_poses, load_vicon_csv
+    from edmps_drake.mocap.filtering import lowpass_markers
+    from edmps_drake.mocap.gaps import fill_gaps
+    from edmps_drake.mocap.segmentation import reach_travel, segment_reach
+
+    groups = {}
+    try:
+        for name, side in (("ADL001DR", "R"), ("ADL001DL", "L"), ("ADL002DR", "R")):
+            spec, trials, rows = hand_cluster(side), [], []
+            for k in range(1, 6):
+                markers = load_vicon_csv(shared_file("vicon_ue_adl", f"{name}{k}.csv"))
+                markers = lowpass_markers(fill_gaps(markers, labels=spec.marker_labels), labels=spec.marker_labels)
+                trials.append(segment_reach(hand_poses(markers, spec)).trajectory)
+                rows.append(f"{k}: {trials[-1].duration:.2f} s {reach_travel(trials[-1]) * 1e3:.0f} mm")
+            print(f"  reach segments {name}  " + ",  ".join(rows))
+            groups[name] = trials
+    except FileNotFoundError as error:
+        print(f"  real data skipped: {error}")
+        return None
+    return groups
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=30, help="timed repetitions per case")
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar is missed")
+    parser.add_argument("--no-quality", action="store_true", help="skip the learning-quality figures")
     args = parser.parse_args(argv)
 
     print(f"bench_learning: {N_DEMOS} demos x {N_SAMPLES} samples, K={N_COMPONENTS}, repeat={args.repeat}")
@@ -174,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     quality_report()
     print()
     real_data_report()
+    if not args.no_quality:
+        print("\nquality of the learning stage (issue 7):")
+        quality_of_learning()
     return 1 if (args.check and missed) else 0
 
 
