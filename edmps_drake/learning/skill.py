@@ -210,14 +210,15 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
                               variance_floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
                               n_components_range: tuple[int, int] = (2, 12),
                               mean_method: str = "spline", keep_outlier_segments: bool = False) -> LearnedSkill:
-    """Merges demonstrations with GMM-GMR and learns the mean with an EDMP.
+    """Merges demonstrations (mean, spread, GMM-GMR) and learns the mean with an EDMP.
 
     The stages (module doc): every demonstration on one grid of normalized
     time ``u = t / τ_i`` (each counts once), orientations checked to be
-    averageable, moved to the goal frame, optionally time-aligned; a GMM on
-    ``[u, position, θv]``; the GMR mean, matched to the demonstrations at
-    both ends; the covariance from the demonstrations' spread; the EDMP of
-    the mean and the stiffness schedule of the covariance.
+    averageable, positions moved to the goal frame, optionally time-aligned;
+    a GMM on ``[u, position, θv]``; the mean (smoothed cross-sectional mean,
+    or the GMR mean) with the demonstrations' start and end speed; the
+    covariance from the demonstrations' spread; the EDMP of the mean and the
+    stiffness schedule of the covariance.
 
     Args:
         demos: ``PoseTrajectory`` objects, or ``MarkerTrajectories`` together
@@ -246,8 +247,8 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
             (``edmps_drake.learning.alignment``); off by default (module doc).
         alignment_band: largest DTW shift, as a fraction of the duration.
         boundary_window: fraction of the movement at each end over which the
-            GMR mean is matched to the demonstrations' mean start and end
-            value and velocity; 0 keeps the plain GMR mean.
+            mean's start and end speed is blended to the demonstrations'
+            typical one (``edmps_drake.learning.mean``); 0 turns it off.
         covariance_smoothing: width (in normalized time) of the kernel that
             smooths the demonstrations' covariance.
         variance_floor: (position m², rotation rad²) added to the covariance.
@@ -292,7 +293,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     # A reach ends at the object: the robot arrives there at rest, whatever speed the mean keeps.
     edmp = EDMP(n_basis=n_basis, alpha_s=alpha_s, reference_quaternion=q_ref.tolist(),
                 **{"end_velocity": "rest", **(edmp_params or {})}).fit(mean_trajectory)
-    report(f"EDMP fitted to the GMR mean ({m} samples over {t[-1]:.2f} s)")
+    report(f"EDMP fitted to the mean ({m} samples over {t[-1]:.2f} s)")
     stiffness = stiffness_schedule_from_covariance(
         s, covariance, translational_stiffness_range=translational_stiffness_range,
         rotational_stiffness_range=rotational_stiffness_range)
