@@ -152,6 +152,16 @@ class ComponentsByBICTest(unittest.TestCase):
         self.assertIn(3, gmr.bic_)
         self.assertTrue(all(gmr.bic_[3] <= value for value in gmr.bic_.values()))
 
+    def test_fewer_effective_samples_choose_fewer_components(self) -> None:
+        # Samples along smooth curves are not independent: with the effective count the BIC stops early.
+        u = np.tile(np.linspace(0.0, 1.0, 200), 5)
+        y = np.sin(3.0 * u) + 0.2 * u**3
+        plain = GaussianMixtureRegression(n_components=None).fit(u, y)
+        effective = GaussianMixtureRegression(n_components=None, bic_samples=10).fit(u, y)
+        self.assertLess(effective.n_components_, plain.n_components_)
+        with self.assertRaisesRegex(ValueError, "bic_samples"):
+            GaussianMixtureRegression(n_components=None, bic_samples=0.5).fit(u, y)
+
     def test_learning_chooses_within_the_range(self) -> None:
         demos = synthetic_pickup_demonstrations(n_demos=3, seed=2).poses
         skill = learn_from_demonstrations(demos, n_components_range=(2, 6))

@@ -110,6 +110,13 @@ class GaussianMixtureRegression(BaseEstimator):
         reproducible).
     n_components_range : (int, int), default=(2, 12)
         Inclusive bounds of the BIC search when ``n_components`` is None.
+    bic_samples : float or None, default=None
+        Effective number of independent samples ``n_eff`` for the BIC,
+        ``-2 (n_eff / N) log L + p log n_eff``; None uses the ``N`` rows.
+        Samples along smooth demonstrations are far from independent, and
+        with ``N`` the BIC keeps preferring more components (on ADL001DR1-5
+        it falls all the way to K = 17 of 2-20); see
+        :func:`edmps_drake.learning.skill` for the estimate used there.
     n_threads : int or None, default=1
         Maximum number of BLAS/OpenMP threads during ``fit`` (set temporarily
         with threadpoolctl, which acts process-wide while ``fit`` runs).  The
@@ -168,6 +175,7 @@ class GaussianMixtureRegression(BaseEstimator):
         n_init: int = 1,
         n_threads: int | None = 1,
         n_components_range: tuple[int, int] = (2, 12),
+        bic_samples: float | None = None,
     ) -> None:
         self.n_components = n_components
         self.covariance_floor = covariance_floor
@@ -178,6 +186,7 @@ class GaussianMixtureRegression(BaseEstimator):
         self.n_init = n_init
         self.n_threads = n_threads
         self.n_components_range = n_components_range
+        self.bic_samples = bic_samples
 
     # ------------------------------------------------------------------ checks
     def _check_params(self) -> None:  # noqa: D401 - private helper
@@ -213,6 +222,10 @@ class GaussianMixtureRegression(BaseEstimator):
         nt = self.n_threads
         if nt is not None and (isinstance(nt, bool) or not isinstance(nt, (int, np.integer)) or nt < 1):
             raise ValueError(f"n_threads must be None or a positive integer, got {nt!r}.")
+        nb = self.bic_samples
+        if nb is not None and (isinstance(nb, bool) or not isinstance(nb, (int, float, np.number))
+                               or not np.isfinite(nb) or nb < 1):
+            raise ValueError(f"bic_samples must be None or a finite number >= 1, got {nb!r}.")
         tol = self.tol
         if not isinstance(tol, (int, float, np.number)) or not np.isfinite(tol) or tol < 0:
             raise ValueError(f"tol must be a finite, non-negative number, got {tol!r}.")
@@ -368,7 +381,7 @@ class GaussianMixtureRegression(BaseEstimator):
         best, bic, worse = None, {}, 0
         for k in range(lo, hi + 1):
             gmm = self._fit_em(z, reg_covar, k)
-            bic[k] = float(gmm.bic(z))
+            bic[k] = self._bic(gmm, z)
             if best is None or bic[k] < bic[best.n_components]:
                 best, worse = gmm, 0
             else:
@@ -376,6 +389,15 @@ class GaussianMixtureRegression(BaseEstimator):
                 if worse >= 2:
                     break
         return best, bic
+
+    def _bic(self, gmm: GaussianMixture, z: NDArray[np.float64]) -> float:
+        """BIC of ``gmm`` on ``z`` with ``bic_samples`` effective samples (scikit-learn's for None)."""
+        if self.bic_samples is None:
+            return float(gmm.bic(z))
+        n_eff = float(self.bic_samples)
+        k, d = gmm.n_components, z.shape[1]
+        n_parameters = (k - 1) + k * d + k * d * (d + 1) / 2.0
+        return float(-2.0 * gmm.score(z) * n_eff + n_parameters * np.log(n_eff))
 
     def _precompute(self) -> None:
         """Cache the per-component conditioning quantities (all in data units)."""
