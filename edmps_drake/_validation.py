@@ -100,3 +100,155 @@ def as_sample_times(name: str, value, min_samples: int = 2) -> np.ndarray:
         raise ValueError(f"{name} must be strictly increasing; {name}[{k + 1}] = {t[k + 1]} follows "
                          f"{name}[{k}] = {t[k]}; sort the samples and drop duplicates")
     return t
+
+
+# -- hyper-parameters ---------------------------------------------------------
+#: Largest decay rate of the canonical system that is accepted. The forcing is
+#: gated by the phase s = exp(-α_s t/τ), so with a large α_s it vanishes over
+#: most of the movement and the weights must grow like exp(α_s t/τ). Measured
+#: on the reference demonstration (path fit, 25 bases): reproduction RMS
+#: 0.001 mm at α_s = 4, 0.005 mm at 8, 0.10 mm at 12, 2.1 mm at 16, 12 mm at 20;
+#: from about 400 the basis widths 1/Δc² overflow and the weights are NaN.
+MAX_ALPHA_S = 12.0
+#: Shortest movement duration accepted, s: τ² appears in denominators.
+MIN_DURATION = 1e-6
+#: Choices of the DMP parameters (edmps_drake.dmp documents them; listed here because it sits below).
+AXIS_SYSTEMS = ("tangent", "polar", "paper")
+FORMULATIONS = ("scale_free", "scaled", "auto")
+END_VELOCITIES = ("auto", "rest", "demonstrated")
+
+
+def _is_real_number(value) -> bool:
+    # Strings ("5") and booleans are refused rather than coerced: a string in a
+    # parameter is a mistake (a value read from a file unparsed) and True == 1.
+    if isinstance(value, np.ndarray) and value.ndim == 0:   # a 0-d array from numpy arithmetic
+        return value.dtype.kind in "iuf"
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def check_real(name: str, value, minimum: float | None = None, maximum: float | None = None,
+               strict_minimum: bool = False, hint: str = "") -> float:
+    """``value`` as a float after checking it is a finite real number within [minimum, maximum].
+
+    ``strict_minimum`` makes the lower bound exclusive. Strings and booleans
+    are refused (``ValueError`` naming ``name``).
+    """
+    if minimum == 0.0:
+        what = f"{name} must be a {'positive' if strict_minimum else 'non-negative'} finite number"
+    else:
+        what = f"{name} must be a finite number" + (
+            f" {'>' if strict_minimum else '>='} {minimum:g}" if minimum is not None else "")
+    if maximum is not None:
+        what += f" of at most {maximum:g}"
+    if not _is_real_number(value):
+        raise ValueError(f"{what}; got {value!r} ({type(value).__name__}){'; ' + hint if hint else ''}")
+    number = float(value)
+    if (not np.isfinite(number) or (minimum is not None and (number < minimum or strict_minimum and
+                                                                number == minimum))
+            or (maximum is not None and number > maximum)):
+        raise ValueError(f"{what}; got {value!r}{'; ' + hint if hint else ''}")
+    return number
+
+
+def check_integer(name: str, value, minimum: int) -> int:
+    """``value`` as an int after checking it is an integer (or integral float, not a bool or str) >= ``minimum``."""
+    integral = _is_real_number(value) and np.isfinite(value) and float(value).is_integer()
+    if not integral or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r} ({type(value).__name__})")
+    return int(value)
+
+
+def check_bool(name: str, value) -> bool:
+    """``value`` after checking it is a bool: ``"no"`` must not silently count as True."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False; got {value!r} ({type(value).__name__})")
+    return bool(value)
+
+
+def check_choice(name: str, value, choices: tuple) -> str:
+    """``value`` after checking it is one of ``choices``."""
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name} must be one of {choices}; got {value!r}")
+    return value
+
+
+def check_dmp_system_params(params: dict) -> None:
+    """The hyper-parameters shared by the DMP systems and the EDMP, by name (only those present).
+
+    ``n_basis`` an integer >= 2; ``alpha*`` and ``beta`` finite and > 0;
+    ``alpha_s`` at most :data:`MAX_ALPHA_S`; ``ridge`` and
+    ``scale_free_threshold`` finite and >= 0; ``start_at_rest`` a bool. O(1).
+    """
+    if "n_basis" in params:
+        check_integer("n_basis", params["n_basis"], 2)
+    for name in ("alpha", "alpha_p", "alpha_theta", "alpha_v"):
+        if name in params:
+            check_real(name, params[name], 0.0, strict_minimum=True)
+    if params.get("beta") is not None:
+        check_real("beta", params["beta"], 0.0, strict_minimum=True, hint="or None for alpha / 4")
+    if "alpha_s" in params:
+        check_real("alpha_s", params["alpha_s"], 0.0, MAX_ALPHA_S, strict_minimum=True,
+                   hint=f"above {MAX_ALPHA_S:g} the phase gate leaves the forcing almost no time to act "
+                        "and the fit loses the demonstration (the default 4 gives s(τ) = 1.8 %)")
+    if "ridge" in params:
+        check_real("ridge", params["ridge"], 0.0)
+    if "scale_free_threshold" in params:
+        check_real("scale_free_threshold", params["scale_free_threshold"], 0.0,
+                   hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)")
+    if "start_at_rest" in params:
+        check_bool("start_at_rest", params["start_at_rest"])
+    if "formulation" in params:
+        check_choice("formulation", params["formulation"], FORMULATIONS)
+    if "end_velocity" in params:
+        check_choice("end_velocity", params["end_velocity"], END_VELOCITIES)
+
+
+def check_edmp_params(params: dict) -> None:
+    """All ``EDMP`` constructor arguments (``EDMP.get_params()``), by name; ``ValueError`` for the first bad one."""
+    check_dmp_system_params(params)
+    if "axis_system" in params:
+        check_choice("axis_system", params["axis_system"], AXIS_SYSTEMS)
+    if "weight_method" in params:
+        check_choice("weight_method", params["weight_method"], ("least_squares", "lwr"))
+    if "envelope_factor" in params:
+        check_real("envelope_factor", params["envelope_factor"], 1.0,
+                   hint="the tolerated multiple of what the demonstration plus the change of goal need")
+    if isinstance(params.get("reference_quaternion"), str):
+        check_choice("reference_quaternion", params["reference_quaternion"], ("auto",))
+    elif params.get("reference_quaternion") is not None:
+        q = as_unit_quaternions("reference_quaternion", params["reference_quaternion"])
+        if q.shape != (4,):
+            raise ValueError(f"reference_quaternion must have shape (4,); got {q.shape}")
+
+
+def check_time_grid(duration, dt, settle_time) -> None:
+    """Arguments of ``EDMP.generalize``: ``duration`` and ``dt`` None or > 0, ``settle_time`` >= 0 (s)."""
+    if duration is not None:
+        check_real("duration", duration, MIN_DURATION,
+                   hint="the movement duration τ in s, or None for the demonstrated one")
+    if dt is not None:
+        check_real("dt", dt, 0.0, strict_minimum=True, hint="the sample period in s, or None")
+    check_real("settle_time", settle_time, 0.0, hint="extra seconds after τ; 0 for none")
+
+
+def check_demonstration_inputs(demos, hand_frame=None) -> list:
+    """``demos`` as a list (one demonstration or an iterable of them); ``hand_frame`` None or a ``HandFrameSpec``.
+
+    ``ValueError`` naming the argument: ``None``, a number or a string is not
+    a collection of demonstrations, and a hand frame must be a
+    ``HandFrameSpec`` (e.g. ``edmps_drake.mocap.hand_cluster('R')``), not its name.
+    """
+    from .mocap.hand_frame import HandFrameSpec   # lazy: mocap sits above this module
+    from .mocap.markers import MarkerTrajectories
+    from .trajectory import PoseTrajectory
+
+    if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
+        raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
+                         f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
+    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
+        return [demos]
+    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
+                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files."
+                         "load_demonstration_file")
+    return list(demos)

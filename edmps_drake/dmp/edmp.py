@@ -9,13 +9,14 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._npz import check_format, read_npz, write_npz
+from .. import _memory, _validation
+from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
 from .._validation import as_float_array, as_pose, as_unit_quaternions, check_positive
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .reference_frame import choose_reference_orientation
+from .reference_frame import choose_edmp_reference
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .stepper import EDMPStepper
 from .transformation import TransformationSystem
@@ -71,8 +72,8 @@ class EDMP:
             rest) rather than the demonstrated, scaled start velocity.
         reference_quaternion: orientation q_ref ``(4,)`` relative to which θ
             and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]); ``"auto"``
-            (default) chooses one that keeps the demonstration near θ = 90°,
-            clear of θ = 0 (axis undefined) and π (see
+            (default) keeps the world frame unless an offset reference gives a
+            calmer axis path (clear of θ = 0, where the axis is undefined; see
             :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
             as in the paper. Inputs and outputs stay in the world frame.
     """
@@ -120,6 +121,7 @@ class EDMP:
         Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples, for a
         demonstration that does not move, or where the axis is undefined.
         """
+        _validation.check_edmp_params(self.get_params())
         if not isinstance(trajectory, PoseTrajectory):
             raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
         needed = max(10, int(self.n_basis))
@@ -134,7 +136,7 @@ class EDMP:
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
         elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
-            self.reference_quaternion_ = choose_reference_orientation(trajectory.quaternion)
+            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion)
         else:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
@@ -195,6 +197,7 @@ class EDMP:
         return quat.to_angle_axis_near(quaternions, self._relative(q_demo), theta_demo, axis_demo)
 
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
+        _validation.check_time_grid(duration, dt, settle_time)
         tau = self.tau_ if duration is None else check_positive("duration", duration)
         if dt is None:
             # As dense as the demonstration, on a grid that ends exactly at τ.
@@ -242,6 +245,7 @@ class EDMP:
         start_q = self._start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
         start_q = as_unit_quaternions("start_quaternion", start_q)
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
+        _memory.guard_rollout(batch, n_steps, self.n_basis, dt)
         position = np.empty((batch, n_steps, 3))
         quaternion = np.empty((batch, n_steps, 4))
         qualities = [None] * batch
@@ -273,19 +277,23 @@ class EDMP:
                  n_steps: int) -> np.ndarray:
         """World quaternions ``(B, n, 4)`` = q_ref ⊗ [cos θ/2, sin θ/2 v] from θ ``(B, n)`` and the axis rollout.
 
-        q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), so with the axes as
-        c @ frame the whole composition is cos(θ/2) q_ref + sin(θ/2) c @ (frame @ Mᵀ):
-        one small product per goal instead of quaternion products per sample.
+        q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), and the axis is c @ frame,
+        so q = [cos θ/2, sin θ/2 c] @ [q_ref; frame @ M]: one (n, 4) @ (4, 4)
+        product per goal instead of quaternion products per sample.
         """
+        weights = np.empty(theta.shape + (4,))
         if hasattr(self.axis_, "rollout_in_frame"):
-            coefficients, frame = self.axis_.rollout_in_frame(axis_0, axis_g, tau, dt, n_steps)
+            _, frame = self.axis_.rollout_in_frame(axis_0, axis_g, tau, dt, n_steps, out=weights[..., 1:])
         else:
-            coefficients, frame = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps), np.eye(3)[None]
+            weights[..., 1:] = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps)
+            frame = np.broadcast_to(np.eye(3), (len(theta), 3, 3))
         q_ref = self.reference_quaternion_
         pure = quat.multiply(q_ref, np.concatenate([np.zeros((3, 1)), np.eye(3)], axis=1))     # (3, 4)
+        kernel = np.concatenate([np.broadcast_to(q_ref, (len(theta), 1, 4)), frame @ pure], axis=1)
         half = 0.5 * theta
-        return (np.cos(half)[..., None] * q_ref
-                + np.sin(half)[..., None] * (coefficients @ (frame @ pure)))
+        weights[..., 1:] *= np.sin(half)[..., None]
+        np.cos(half, out=weights[..., 0])
+        return weights @ kernel
 
     def _assess(self, dt, tau, position, quaternion, theta, goal_p, start_p, goal_q, start_q, theta_change):
         """The :class:`GeneralizationQuality` of one chunk of generalizations."""
@@ -339,6 +347,7 @@ class EDMP:
         """Inverse of :meth:`to_arrays`; ``ValueError`` naming ``source`` for foreign or corrupt contents."""
         contents = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
         check_format(contents, source, FILE_FORMAT, FILE_VERSION, "an EDMP")
+        check_fitted_arrays(contents, source)
         try:
             model = cls(**json.loads(str(contents["params"])))
             _restore_fitted(model, contents)

@@ -44,7 +44,8 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._npz import check_format, read_npz, write_npz
+from .. import _validation
+from .._npz import check_format, check_skill_arrays, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S
@@ -135,6 +136,7 @@ class LearnedSkill:
         """Reads :meth:`save`'s file; ``ValueError`` for a corrupt or foreign file."""
         c = read_npz(path, "skill", "LearnedSkill.save")
         check_format(c, str(path), FILE_FORMAT, FILE_VERSION, "a LearnedSkill")
+        check_skill_arrays(c, str(path))
         try:
             m = len(c["phase"])
             shapes = {"covariance": (m, 6, 6), "mean.t": (m,), "mean.position": (m, 3), "mean.quaternion": (m, 4),
@@ -176,7 +178,7 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
     from ..mocap.pipeline import demonstration_from_markers
     from ..mocap.segmentation import check_reach_consistency
 
-    demos = list(demos)
+    demos = _validation.check_demonstration_inputs(demos, hand_frame)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
     poses, segmented = [], []
