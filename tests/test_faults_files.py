@@ -135,8 +135,9 @@ class DamagedSkillArraysTest(TempDir):
             arrays = dict(archive)
         covariances = arrays["gmr.covariances_"].copy()
         covariances[0] = 0.0
-        cases = {"gmr.means_": (np.zeros((5, 3)), r"'gmr.means_' gives F = 3, so the arrays do not belong"),
-                 "gmr.weights_": (np.zeros(4), r"'gmr.weights_' gives K = 4"),
+        k = len(arrays["gmr.weights_"])  # the BIC's choice of components
+        cases = {"gmr.means_": (np.zeros((k, 3)), r"'gmr.means_' gives F = 3, so the arrays do not belong"),
+                 "gmr.weights_": (np.zeros(k + 1), rf"'gmr.weights_' gives K = {k + 1}"),
                  "gmr.covariances_": (covariances, "'gmr.covariances_' are not all positive definite"),
                  "n_demonstrations": (np.array(0), "'n_demonstrations' must be at least 1"),
                  "phase": (np.full(len(arrays["phase"]), np.nan), "'phase' holds NaN")}
