@@ -41,6 +41,8 @@ from threadpoolctl import ThreadpoolController
 __all__ = ["GaussianMixtureRegression"]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
+#: Rows above which the BIC search runs on every other row (GaussianMixtureRegression._fit_mixture).
+_SEARCH_ROWS = 200
 _THREADPOOLS: ThreadpoolController | None = None
 
 
@@ -372,22 +374,27 @@ class GaussianMixtureRegression(BaseEstimator):
 
         The BIC search walks up from ``k_min`` and stops once the BIC has not
         improved for two consecutive ``K`` (it is close to convex in ``K`` for
-        these smooth curves), so a typical search costs a handful of fits.
+        these smooth curves). Above ``_SEARCH_ROWS`` rows it runs on every
+        other row (a regular thinning: the rows are samples along curves) and
+        the chosen ``K`` is then fitted on all rows, which halves its cost.
         """
         if self.n_components is not None:
             return self._fit_em(z, reg_covar, int(self.n_components)), None
         lo, hi = (int(v) for v in self.n_components_range)
         hi = min(hi, n_samples)
+        search = z[::2] if len(z) > _SEARCH_ROWS else z
         best, bic, worse = None, {}, 0
-        for k in range(lo, hi + 1):
-            gmm = self._fit_em(z, reg_covar, k)
-            bic[k] = self._bic(gmm, z)
+        for k in range(lo, min(hi, len(search)) + 1):
+            gmm = self._fit_em(search, reg_covar, k)
+            bic[k] = self._bic(gmm, search)
             if best is None or bic[k] < bic[best.n_components]:
                 best, worse = gmm, 0
             else:
                 worse += 1
                 if worse >= 2:
                     break
+        if search is not z:
+            best = self._fit_em(z, reg_covar, best.n_components)
         return best, bic
 
     def _bic(self, gmm: GaussianMixture, z: NDArray[np.float64]) -> float:
