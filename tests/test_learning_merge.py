@@ -102,7 +102,8 @@ class SpreadNotApproximationErrorTest(unittest.TestCase):
         noise = 0.004
         for seed in range(3):
             rng = np.random.default_rng(seed)
-            demos = [PoseTrajectory(self.reach.t, self.reach.position + rng.normal(0.0, noise, (self.reach.n_samples, 3)),
+            shape = (self.reach.n_samples, 3)
+            demos = [PoseTrajectory(self.reach.t, self.reach.position + rng.normal(0.0, noise, shape),
                                     self.reach.quaternion) for _ in range(5)]
             skill = learn_from_demonstrations(demos)
             u = skill.mean.t / skill.mean.duration
@@ -170,7 +171,8 @@ class ComponentsByBICTest(unittest.TestCase):
 
     def test_bad_range(self) -> None:
         with self.assertRaisesRegex(ValueError, "n_components_range"):
-            GaussianMixtureRegression(n_components=None, n_components_range=(5, 2)).fit(np.arange(10.0), np.arange(10.0))
+            GaussianMixtureRegression(n_components=None, n_components_range=(5, 2)).fit(np.arange(10.0),
+                                                                                        np.arange(10.0))
 
 
 class TemporalAlignmentTest(unittest.TestCase):
