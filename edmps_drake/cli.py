@@ -125,7 +125,8 @@ def _learn(args: argparse.Namespace) -> int:
                 raise ValueError("--hand-frame styloids needs --static STATIC.csv (the static calibration trial)")
             spec = hand_cluster(args.side) if args.hand_frame == "cluster" else styloids(args.side, static)
     skill = learn_from_demonstrations(demos, n_components=args.n_components, n_basis=args.n_basis,
-                                      hand_frame=spec, segment=not args.no_segment, progress=progress)
+                                      hand_frame=spec, segment=not args.no_segment, progress=progress,
+                                      keep_outlier_segments=args.keep_outliers)
     skill.save(args.out)
     k = skill.stiffness
     print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
@@ -185,13 +186,16 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("demos", nargs="+", metavar="DEMOS",
                        help="Vicon .csv, .c3d or pose .csv/.npz files, or the word 'synthetic'")
     learn.add_argument("--out", required=True, help="skill file to write (.npz)")
-    learn.add_argument("--n-components", type=int, default=5)
+    learn.add_argument("--n-components", type=int, default=None,
+                       help="Gaussians of the GMM (default: chosen by BIC)")
     learn.add_argument("--n-basis", type=int, default=25)
     learn.add_argument("--hand-frame", choices=("cluster", "styloids"), default="cluster",
                        help="hand frame preset for marker files (default: the HAN1-4 cluster)")
     learn.add_argument("--side", choices=("R", "L"), default="R")
     learn.add_argument("--static", help="static calibration trial (for --hand-frame styloids)")
     learn.add_argument("--no-segment", action="store_true", help="keep the whole recording, not only the reach")
+    learn.add_argument("--keep-outliers", action="store_true",
+                       help="keep a reach whose duration or travel is an outlier among the trials (with a warning)")
     learn.add_argument("--n-synthetic", type=int, default=5, help="demonstrations for 'synthetic'")
     learn.add_argument("--seed", type=int, default=0)
     learn.set_defaults(run=_learn)
