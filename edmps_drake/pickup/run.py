@@ -119,7 +119,21 @@ class PickupReport:
         return bool(self.targets) and all(t.success for t in self.targets) and not self.run.get("error")
 
     def to_json(self) -> str:
-        return json.dumps(asdict(self), indent=2, allow_nan=True)
+        """Strict JSON: figures the run never got to (NaN) or a hand that never recovered (inf) are null."""
+        return json.dumps(_finite(asdict(self)), indent=2, allow_nan=False)
+
+
+def _finite(value):
+    """``value`` with every non-finite float (NaN, inf) replaced by None, recursively."""
+    if isinstance(value, dict):
+        return {key: _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
 
 
 @dataclass
