@@ -198,6 +198,38 @@ class EndVelocityTest(unittest.TestCase):
 
 
 class StepperTest(unittest.TestCase):
+    def test_a_goal_moving_across_the_branch_boundary_stays_continuous(self):
+        # A goal axis crossing 90° from the demonstrated one flips the nearest-to-demonstration
+        # branch (θ → -θ, v → -v); decomposed next to the previous goal the command stays smooth.
+        demo = _angle_axis_demo(np.linspace(0, 2, 400), np.radians(np.linspace(20, 60, 400)),
+                                np.tile([0.0, 0.0, 1.0], (400, 1)))
+        model = _fit(demo, reference_quaternion=None)
+        stepper = model.stepper(0.004)
+        goal_at = [quat.from_angle_axis(np.radians([60.0]), np.array([[np.sin(a), 0.0, np.cos(a)]]))[0]
+                   for a in np.radians(np.linspace(89.0, 91.0, 600))]
+        state = stepper.initial_state(*demo.start_pose, demo.position[-1], goal_at[0])
+        s, previous, largest = 1.0, None, 0.0
+        for k in range(600):
+            out = stepper.output(state, s, demo.position[-1], goal_at[k])
+            if previous is not None:
+                largest = max(largest, np.degrees(quat.angular_distance(previous, out.quaternion)))
+            previous = out.quaternion
+            rate = -stepper.alpha_s / stepper.tau * s
+            state = stepper.step(state, s, rate, demo.position[-1], goal_at[k])
+            s *= np.exp(rate / s * stepper.dt)
+        self.assertLess(largest, 1.0)
+
+    def test_bad_state_and_goal_shapes_are_refused_by_name(self):
+        stepper = EDMP().fit(reference_demonstration(200)).stepper(0.01)
+        goal = reference_demonstration(200).goal_pose
+        state = stepper.initial_state(*reference_demonstration(200).start_pose, *goal)
+        with self.assertRaisesRegex(ValueError, "goal_quaternion must have shape"):
+            stepper.step(state, 1.0, -2.0, goal[0], goal[1][None])
+        with self.assertRaisesRegex(ValueError, "state must have shape"):
+            stepper.step(state[:-1], 1.0, -2.0, *goal)
+        with self.assertRaisesRegex(ValueError, "phase must be a finite"):
+            stepper.step(state, float("nan"), -2.0, *goal)
+
     @classmethod
     def setUpClass(cls):
         cls.demo = reference_demonstration()
@@ -240,6 +272,9 @@ class StepperTest(unittest.TestCase):
         position = np.array([o.position for o in outputs])
         self.assertLess(np.abs(position[-1] - second[0]).max(), 1e-6)
         self.assertLess(np.degrees(quat.angular_distance(outputs[-1].quaternion, second[1])), 0.05)
+        # Re-targeting keeps the desired orientation continuous (no step at the switch).
+        turns = [np.degrees(quat.angular_distance(a.quaternion, b.quaternion)) for a, b in zip(outputs, outputs[1:])]
+        self.assertLess(max(turns[290:310]), 3.0 * max(turns[:290]) + 0.05)
         # Stopped phase: the desired pose stands still (the attractor does not drift on).
         self.assertLess(np.abs(position[299] - position[101]).max(), 1e-12)
         self.assertGreater(np.linalg.norm(position[101] - position[0]), 1e-3)

@@ -10,11 +10,14 @@ Two component steppers mirror the paper's decoupled structure and can run in
 separate systems: :class:`CartesianStepper` (the point attractors of the
 position and θ; state p (3), ṗ (3), θ, θ̇ and the frozen start p0 (3), θ0 —
 12 numbers) and :class:`AxisStepper` (the tangent-plane system of the axis;
-state x (2), ẋ (2) and the frozen start axis v0 (3) — 7 numbers). Both read
-the goal as a :class:`GoalGeometry` (:meth:`EDMPStepper.goal`), and
+state x (2), ẋ (2), the frozen start axis v0 (3) and the goal axis the state
+is expressed at (3) — 10 numbers). Both read the goal as a
+:class:`GoalGeometry` (:meth:`EDMPStepper.goal`), and
 :meth:`EDMPStepper.compose` turns their outputs into the desired pose, twist
-and acceleration. :class:`EDMPStepper` also runs both on one 19-vector. With
-the undisturbed phase s_k = exp(-α_s k dt / τ) the states equal
+and acceleration. :class:`EDMPStepper` runs both on one 27-vector whose last
+5 numbers remember the branch of the last goal, so that a goal that moves is
+decomposed next to where it was (θ and v stay continuous). With the
+undisturbed phase s_k = exp(-α_s k dt / τ) the states equal
 :meth:`EDMP.generalize` on the grid t_k = k·dt (to ~1e-11).
 
 A step costs tens of microseconds: the per-step geometry (the goal's angle
@@ -84,6 +87,10 @@ def _left_product_matrix(p: np.ndarray) -> np.ndarray:
     """L ``(4, 4)`` with p ⊗ q = L q (Hamilton, scalar first); orthogonal for a unit p."""
     w, x, y, z = p
     return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
+
+
+#: Numbers of the branch memory at the end of the state: the last goal's relative quaternion (4) and θ.
+_N_BRANCH = 5
 
 
 class _Clock:
@@ -165,37 +172,54 @@ class CartesianStepper:
 
 
 class AxisStepper:
-    """The axis system in the tangent plane at the goal axis, one step at a time."""
+    """The axis system in the tangent plane at the goal axis, one step at a time.
 
-    n_state = 7
+    State: x (2), ẋ (2) in the tangent basis of the goal axis g the state was
+    last expressed at, the frozen start axis v0 (3), and that g (3). When the
+    goal axis moves, the state is re-expressed at the new one first, so the
+    axis itself (and its rate) stays continuous: storing coordinates relative
+    to a moving goal would carry the axis along with the goal in one step.
+    """
 
-    def __init__(self, model, clock: _Clock):
+    n_state = 10
+
+    def __init__(self, model, clock: _Clock, basis_at):
         self._clock = clock
         self._plane = model.axis_.plane_.discrete_step(clock.tau, clock.dt)
+        self._basis_at = basis_at          # goal axis (3,) -> (b1, b2) carried from the demonstrated goal axis
 
     @staticmethod
     def plane_start(goal: GoalGeometry, start_axis: np.ndarray) -> np.ndarray:
         """Coordinates ``(2,)`` of Log_goal(start axis) in the goal's tangent basis."""
-        g = goal.axis
-        cos_d = float(g @ start_axis)
-        sin_d = float(np.sqrt(max(0.0, 1.0 - cos_d * cos_d)))
-        if sin_d < 1e-6 and cos_d < 0:
-            raise ValueError("start axis is antipodal to the goal axis: the geodesic between them is not "
-                             "unique; change the start or goal orientation")
-        d = np.arctan2(sin_d, cos_d)
-        factor = 1.0 + d * d / 6.0 if d < 1e-6 else d / sin_d
-        tangent = factor * (start_axis - cos_d * g)
-        return np.array([tangent @ goal.b1, tangent @ goal.b2])
+        return _plane_coordinates(goal.axis, goal.b1, goal.b2, start_axis)
 
     def initial_state(self, start_axis: np.ndarray, goal: GoalGeometry) -> np.ndarray:
         """x = the start axis in the goal's tangent plane, at the demonstrated start velocity."""
         x0 = self.plane_start(goal, start_axis)
-        return np.concatenate([x0, self._plane.start_velocity(x0, np.zeros(2)), start_axis])
+        return np.concatenate([x0, self._plane.start_velocity(x0, np.zeros(2)), start_axis, goal.axis])
+
+    def expressed_at(self, state: np.ndarray, goal: GoalGeometry) -> np.ndarray:
+        """``state`` re-expressed in the tangent plane of ``goal``'s axis (a copy; the same if it has not moved)."""
+        state = np.array(state, dtype=float)
+        old = state[7:10]
+        if np.array_equal(old, goal.axis):
+            return state
+        b1, b2 = self._basis_at(old)
+        basis = np.stack([b1, b2], axis=1)
+        zero = np.zeros(3)
+        v, v_rate, _ = sphere_exp_derivatives(old, basis @ state[0:2], basis @ state[2:4], zero)
+        x = _plane_coordinates(goal.axis, goal.b1, goal.b2, v)
+        # The rate through the differential of the log map, by a forward difference along v̇.
+        h = 1e-7
+        moved = v + h * v_rate
+        x_moved = _plane_coordinates(goal.axis, goal.b1, goal.b2, moved / np.linalg.norm(moved))
+        state[0:2], state[2:4], state[7:10] = x, (x_moved - x) / h, goal.axis
+        return state
 
     def step(self, state: np.ndarray, phase: float, phase_rate: float, goal: GoalGeometry) -> np.ndarray:
-        """The state after one step; the start is re-expressed in the (possibly moved) goal's plane."""
+        """The state after one step toward ``goal`` (re-expressed at its axis first)."""
         features, t_mid, kappa = self._clock.midpoint(phase, phase_rate)
-        state = np.array(state, dtype=float)
+        state = self.expressed_at(state, goal)
         zero = np.zeros(2)
         u = self._plane.input(features, t_mid, self.plane_start(goal, state[4:7]), zero)
         state[0:2], state[2:4] = self._plane.advance(state[0:2], state[2:4], u, zero, kappa)
@@ -205,7 +229,7 @@ class AxisStepper:
         """v = Exp_goal(x1 b1 + x2 b2) and its real-time rates."""
         clock = self._clock
         features, t = clock.features(float(phase)), clock.time(float(phase))
-        state = np.asarray(state, dtype=float)
+        state = self.expressed_at(state, goal)
         x, x_rate, zero = state[0:2], state[2:4], np.zeros(2)
         u = self._plane.input(features, t, self.plane_start(goal, state[4:7]), zero)
         x_acceleration = self._plane.acceleration(x, x_rate, u, zero)
@@ -213,6 +237,19 @@ class AxisStepper:
         axis, axis_rate, axis_acceleration = sphere_exp_derivatives(goal.axis, basis @ x, basis @ x_rate,
                                                                     basis @ x_acceleration)
         return AxisOutput(axis, kappa * axis_rate, kappa**2 * axis_acceleration)
+
+
+def _plane_coordinates(g: np.ndarray, b1: np.ndarray, b2: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Coordinates ``(2,)`` of Log_g(v) in the basis (b1, b2) of the tangent plane at the unit g."""
+    cos_d = float(g @ v)
+    sin_d = float(np.sqrt(max(0.0, 1.0 - cos_d * cos_d)))
+    if sin_d < 1e-6 and cos_d < 0:
+        raise ValueError("the axis is antipodal to the goal axis: the geodesic between them is not unique; "
+                         "change the start or goal orientation")
+    d = np.arctan2(sin_d, cos_d)
+    factor = 1.0 + d * d / 6.0 if d < 1e-6 else d / sin_d
+    tangent = factor * (v - cos_d * g)
+    return np.array([tangent @ b1, tangent @ b2])
 
 
 class EDMPStepper:
@@ -225,7 +262,8 @@ class EDMPStepper:
 
     Attributes:
         cartesian: the :class:`CartesianStepper` (state ``x[:12]`` of the full vector).
-        axis: the :class:`AxisStepper` (state ``x[12:]``).
+        axis: the :class:`AxisStepper` (state ``x[12:22]``); ``x[22:]`` remembers the branch of the
+            last goal, so that a goal that moves is decomposed continuously.
     """
 
     def __init__(self, model, dt: float, duration: float | None = None):
@@ -236,8 +274,8 @@ class EDMPStepper:
         self._clock = _Clock(model, dt, duration)
         self.tau, self.dt, self.alpha_s = self._clock.tau, self._clock.dt, self._clock.alpha_s
         self.cartesian = CartesianStepper(model, self._clock)
-        self.axis = AxisStepper(model, self._clock)
-        self.n_state = CartesianStepper.n_state + AxisStepper.n_state
+        self.axis = AxisStepper(model, self._clock, self._basis_at)
+        self.n_state = CartesianStepper.n_state + AxisStepper.n_state + _N_BRANCH
         q_ref = model.reference_quaternion_
         # Products with the constant reference as 4×4 matrices: q_ref ⊗ q = L q, q_ref* ⊗ q = Lᵀ q.
         self._L_ref = _left_product_matrix(q_ref)
@@ -259,34 +297,61 @@ class EDMPStepper:
         return self._clock.speed(phase, phase_rate)
 
     # -- geometry of poses ------------------------------------------------------
-    def goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> GoalGeometry:
-        """The :class:`GoalGeometry` of a goal pose, reused while the goal stays the same.
+    def goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike, near=None) -> GoalGeometry:
+        """The :class:`GoalGeometry` of a goal pose, on the branch (sign of q, θ mod 4π, sign of v) nearest
+        ``near`` = (relative quaternion (4,), θ, axis (3,)) — the demonstrated goal's by default.
 
-        The memo is of a pure function of its arguments: it changes no result,
-        so one stepper still serves any number of independent runs.
+        Memoized while the goal and ``near`` stay the same (a pure function of
+        its arguments: one stepper still serves any number of independent runs).
         """
-        key = (np.asarray(goal_position, dtype=float).tobytes(), np.asarray(goal_quaternion, dtype=float).tobytes())
+        goal_p = np.asarray(goal_position, dtype=float)
+        goal_q = np.asarray(goal_quaternion, dtype=float)
+        near = self._goal_near if near is None else near
+        key = (goal_p.shape, goal_p.tobytes(), goal_q.shape, goal_q.tobytes(),
+               tuple(np.asarray(n, dtype=float).tobytes() for n in near))
         if self._memo[0] != key:
-            self._memo = (key, self._goal_geometry(goal_position, goal_quaternion))
+            self._memo = (key, self._goal_geometry(goal_p, goal_q, near))
         return self._memo[1]
 
-    def _goal_geometry(self, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> GoalGeometry:
+    def _goal_geometry(self, goal_position: np.ndarray, goal_quaternion: np.ndarray, near) -> GoalGeometry:
         goal_p = as_float_array("goal_position", goal_position, (3,), ndim=1)
-        q = self._L_ref.T @ as_unit_quaternions("goal_quaternion", goal_quaternion)
-        theta, axis = quat.to_angle_axis_near(q, *self._goal_near)
-        # Minimal rotation from the demonstrated goal axis to this one, as a half-angle quaternion (w, x).
-        a, b = self._demo_axis_goal, axis
-        half = np.sqrt(max(0.0, 2.0 + 2.0 * float(a @ b)))
+        goal_q = as_unit_quaternions("goal_quaternion", goal_quaternion)
+        if goal_q.shape != (4,):
+            raise ValueError(f"goal_quaternion must have shape (4,); got {goal_q.shape}")
+        theta, axis = quat.to_angle_axis_near(self._L_ref.T @ goal_q, *near)
+        b1, b2 = self._basis_at(axis)
+        return GoalGeometry(goal_p, float(theta), axis, b1, b2)
+
+    def _basis_at(self, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The demonstrated tangent basis carried to the goal ``axis`` by the minimal rotation."""
+        a = self._demo_axis_goal
+        half = np.sqrt(max(0.0, 2.0 + 2.0 * float(a @ axis)))
         if half < 1e-6:
             raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
                              "cannot be carried to it uniquely; choose another goal orientation")
-        w, x = 0.5 * half, cross3(a, b) / half
+        # The rotation as a half-angle quaternion (w, x), applied to the two basis vectors.
+        w, x = 0.5 * half, cross3(a, axis) / half
 
         def rotate(v: np.ndarray) -> np.ndarray:
             c = cross3(x, v)
             return v + 2.0 * w * c + 2.0 * cross3(x, c)
 
-        return GoalGeometry(goal_p, float(theta), axis, rotate(self._b1), rotate(self._b2))
+        return rotate(self._b1), rotate(self._b2)
+
+    def _state_goal(self, state: np.ndarray, goal_position: ArrayLike, goal_quaternion: ArrayLike
+                    ) -> GoalGeometry:
+        """The goal on the branch nearest the one the state last moved toward (continuous re-targeting)."""
+        memory = state[self.n_state - _N_BRANCH:]
+        axis_goal = state[CartesianStepper.n_state + 7:CartesianStepper.n_state + 10]
+        return self.goal(goal_position, goal_quaternion, (memory[:4], float(memory[4]), axis_goal))
+
+    def _check_state(self, state: ArrayLike, phase: float, phase_rate: float | None = None) -> np.ndarray:
+        state = np.asarray(state, dtype=float)
+        if state.shape != (self.n_state,):
+            raise ValueError(f"state must have shape ({self.n_state},), as initial_state returns; got {state.shape}")
+        if not (np.isfinite(phase) and phase >= 0.0) or (phase_rate is not None and not np.isfinite(phase_rate)):
+            raise ValueError(f"phase must be a finite number >= 0 and phase_rate finite; got {phase}, {phase_rate}")
+        return state
 
     def start_angle_axis(self, start_quaternion: ArrayLike) -> tuple[float, np.ndarray]:
         """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start."""
@@ -313,7 +378,19 @@ class EDMPStepper:
         theta_0, axis_0 = self.start_angle_axis(start_quaternion)
         goal = self.goal(goal_position, goal_quaternion)
         return np.concatenate([self.cartesian.initial_state(start_p, theta_0, goal),
-                               self.axis.initial_state(axis_0, goal)])
+                               self.axis.initial_state(axis_0, goal), self._branch(goal_quaternion, goal)])
+
+    def _branch(self, goal_quaternion: ArrayLike, goal: GoalGeometry) -> np.ndarray:
+        """The branch memory (relative goal quaternion on its chosen sign (4), θ_g) for the next goal."""
+        q = self._L_ref.T @ np.asarray(goal_quaternion, dtype=float)
+        q = q if q @ self._branch_sign_reference(goal) >= 0.0 else -q
+        return np.append(q, goal.theta)
+
+    @staticmethod
+    def _branch_sign_reference(goal: GoalGeometry) -> np.ndarray:
+        # The sign of q that goes with (θ, v): q = ±[cos θ/2, sin θ/2 v].
+        half = 0.5 * goal.theta
+        return np.concatenate([[np.cos(half)], np.sin(half) * goal.axis])
 
     def step(self, state: ArrayLike, phase: float, phase_rate: float, goal_position: ArrayLike,
              goal_quaternion: ArrayLike) -> np.ndarray:
@@ -327,11 +404,12 @@ class EDMPStepper:
         drift toward the goal under a frozen forcing. The goal may change
         between calls: the attractors and the goal shift follow it.
         """
-        state = np.asarray(state, dtype=float)
-        goal = self.goal(goal_position, goal_quaternion)
-        n = CartesianStepper.n_state
+        state = self._check_state(state, phase, phase_rate)
+        goal = self._state_goal(state, goal_position, goal_quaternion)
+        n, m = CartesianStepper.n_state, CartesianStepper.n_state + AxisStepper.n_state
         return np.concatenate([self.cartesian.step(state[:n], phase, phase_rate, goal),
-                               self.axis.step(state[n:], phase, phase_rate, goal)])
+                               self.axis.step(state[n:m], phase, phase_rate, goal),
+                               self._branch(goal_quaternion, goal)])
 
     def output(self, state: ArrayLike, phase: float, goal_position: ArrayLike,
                goal_quaternion: ArrayLike, phase_rate: float | None = None) -> StepOutput:
@@ -340,9 +418,9 @@ class EDMPStepper:
         With ``phase_rate`` the rates are real-time rates of the slowed
         primitive (κ times the movement-time rates, κ² for accelerations).
         """
+        state = self._check_state(state, phase, phase_rate)
         kappa = 1.0 if phase_rate is None else self.speed(phase, phase_rate)
-        state = np.asarray(state, dtype=float)
-        goal = self.goal(goal_position, goal_quaternion)
-        n = CartesianStepper.n_state
+        goal = self._state_goal(state, goal_position, goal_quaternion)
+        n, m = CartesianStepper.n_state, CartesianStepper.n_state + AxisStepper.n_state
         return self.compose(self.cartesian.output(state[:n], phase, goal, kappa),
-                            self.axis.output(state[n:], phase, goal, kappa))
+                            self.axis.output(state[n:m], phase, goal, kappa))
