@@ -74,8 +74,13 @@ def check_format(contents: dict, source: str, tag: str, version: int, what: str)
         found = int(contents.get("version", -1))
     except (TypeError, ValueError):
         raise ValueError(f"{source} has an unreadable file version {contents.get('version')!r}") from None
+    if found < version:
+        raise ValueError(f"{source} was written by an older edmps_drake (file version {found} of {tag!r}; this "
+                         f"one reads version {version}, whose models differ): fit the model again from its "
+                         "demonstrations and save it")
     if found != version:
-        raise ValueError(f"{source} has file version {found}; this edmps_drake reads version {version} of {tag!r}")
+        raise ValueError(f"{source} has file version {found} of {tag!r}, newer than this edmps_drake reads "
+                         f"({version}); upgrade edmps_drake")
 
 
 #: Expected shapes of the fitted arrays of a DMP system, by attribute name (the
@@ -85,7 +90,8 @@ def check_format(contents: dict, source: str, tag: str, version: int, what: str)
 EDMP_ARRAY_SHAPES: dict[str, tuple | list] = {
     "tau_": (), "dt_": (), "r0_": (),
     "start_quaternion_": (4,), "goal_quaternion_": (4,), "reference_quaternion_": (4,),
-    "y0_": ("D",), "yd0_": ("D",), "goal_": ("D",), "start_": ("D",), "scale_free_": ("D",),
+    "y0_": ("D",), "yd0_": ("D",), "yd_end_": ("D",), "goal_": ("D",), "start_": ("D",), "scale_free_": ("D",),
+    "envelope_": (6,),
     "b1_": (3,), "b2_": (3,),
     "centres_": ("N",), "widths_": ("N",), "weights_": [("N", "D"), ("N",)], "direction_weights_": ("N",),
     "times_": ("M",), "axes_": ("M", 3),

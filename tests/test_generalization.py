@@ -111,6 +111,38 @@ class GoalScalingTest(unittest.TestCase):
         self.assertGreater(float(out.quality.path_length_ratio), 2.0)
 
 
+class ReferenceFrameTest(unittest.TestCase):
+    def setUp(self):
+        t = np.linspace(0.0, 2.0, 200)
+        u = minimum_jerk(t / 2.0)
+        axis = np.column_stack([0.1 * np.sin(np.pi * u), np.zeros(len(t)), np.ones(len(t))])
+        # Ends at the identity: θ = 0, where the world-frame axis is undefined.
+        self.demo = _angle_axis_demo(t, np.radians(60.0) * (1.0 - u), axis / np.linalg.norm(axis, axis=1)[:, None],
+                                     np.column_stack([0.2 * u, np.zeros(len(t)), np.zeros(len(t))]))
+
+    def test_auto_reference_keeps_goals_near_the_identity_well_defined(self):
+        model = _fit(self.demo)
+        for axis in ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]):
+            goal_q = _turned(self.demo.quaternion[-1], 2.0, axis)
+            out = _generalize(model, (self.demo.position[-1], goal_q))
+            with self.subTest(axis=axis):
+                self.assertLess(_max_orientation_error(out.quaternion, self.demo.quaternion), 2.5)
+
+    def test_world_frame_at_the_identity_warns_by_name(self):
+        with self.assertWarnsRegex(GeneralizationWarning, "θ at the start or goal"):
+            EDMP(reference_quaternion=None).fit(self.demo)
+
+    def test_axis_through_the_antipode_of_its_goal_axis_is_refused(self):
+        t = np.linspace(0.0, 2.0, 200)
+        u = minimum_jerk(t / 2.0)
+        # From 178° away from the goal axis to it along a meridian.
+        angle = np.radians(178.0) * (1.0 - u)
+        axis = np.column_stack([np.sin(angle), np.zeros(len(t)), np.cos(angle)])
+        demo = _angle_axis_demo(t, np.full(len(t), np.pi / 2), axis)
+        with self.assertRaisesRegex(ValueError, "antipode of its goal axis"):
+            EDMP(reference_quaternion=None).fit(demo)
+
+
 class FullTurnTest(unittest.TestCase):
     def test_a_full_turn_sent_further_grows_by_the_change(self):
         # Relative to a fixed offset reference a full turn passes θ = π with the axis sweeping
@@ -189,6 +221,19 @@ class EndVelocityTest(unittest.TestCase):
         speed = np.linalg.norm(np.diff(out.position, axis=0), axis=1)[k] / (out.t[1] - out.t[0])
         demo_speed = np.linalg.norm(self.demo.linear_velocity[-1])
         self.assertAlmostEqual(speed, demo_speed, delta=0.1 * demo_speed)
+
+    def test_noise_at_a_resting_end_is_not_taken_for_motion(self):
+        t = np.linspace(0.0, 10.0, 1001)
+        u = minimum_jerk(t / 10.0)
+        rng = np.random.default_rng(1)
+        position = np.column_stack([0.3 * u, 0.1 * np.sin(np.pi * u), 0.05 * u]) + rng.normal(0, 2e-4, (len(t), 3))
+        demo = _angle_axis_demo(t, np.radians(40.0 + 60.0 * u), np.tile([1.0, 0.0, 0.0], (len(t), 1)), position)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", GeneralizationWarning)
+            model = EDMP().fit(demo)
+        out = model.generalize(settle_time=5.0)
+        k = int(np.argmin(np.abs(out.t - 10.0)))
+        self.assertLess(np.abs(out.position[k:] - demo.position[-1]).max(), 1e-6)
 
     def test_rest_arrives_at_rest(self):
         model = EDMP(end_velocity="rest").fit(self.demo)

@@ -16,7 +16,7 @@ from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .reference_frame import choose_edmp_reference
+from .reference_frame import check_frame, choose_edmp_reference
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .stepper import EDMPStepper
 from .transformation import TransformationSystem
@@ -33,8 +33,9 @@ class EDMP:
     The position (3-D) and the rotation angle θ are learned by point-attractor
     transformation systems, the rotation axis v by a system on S²
     (``"tangent"``, the default; ``"polar"`` and ``"paper"`` for comparison).
-    All three share one canonical system. Every generalization ends at rest on
-    its goal at τ, and carries a :class:`GeneralizationQuality`; one that leaves
+    All three share one canonical system. Every generalization reaches its goal
+    at τ exactly (at rest, or at the speed of a demonstration that ends
+    moving), and carries a :class:`GeneralizationQuality`; one that leaves
     the demonstrated envelope raises a :class:`GeneralizationWarning`.
 
     Args:
@@ -132,6 +133,17 @@ class EDMP:
                 and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
             raise ValueError("trajectory does not move: every pose equals the first; a movement "
                              "primitive needs a demonstration of a movement")
+        try:
+            self._fit(trajectory)
+        except BaseException:
+            # A failed refit must not leave a model that looks fitted with half-new state.
+            for name in [key for key in vars(self) if key.endswith("_")]:
+                delattr(self, name)
+            raise
+        self._warn_if_ending_in_motion()
+        return self
+
+    def _fit(self, trajectory: PoseTrajectory) -> None:
         t = trajectory.t - trajectory.t[0]
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
@@ -141,6 +153,9 @@ class EDMP:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
         theta, axis = quat.to_angle_axis(self._relative(trajectory.quaternion), name="trajectory.quaternion")
+        risk = check_frame(theta, axis) if self.axis_system == "tangent" else None
+        if risk is not None:
+            warnings.warn(risk, GeneralizationWarning, stacklevel=2)
         self.position_, self.angle_, self.axis_ = self._systems()
         self.position_.fit(t, trajectory.position)
         self.angle_.fit(t, theta[:, None])
@@ -150,8 +165,6 @@ class EDMP:
         self.start_quaternion_ = trajectory.quaternion[0].copy()
         self.goal_quaternion_ = trajectory.quaternion[-1].copy()
         self.envelope_ = DemonstrationEnvelope.of(t, trajectory.position, trajectory.quaternion, theta).to_array()
-        self._warn_if_ending_in_motion()
-        return self
 
     def _warn_if_ending_in_motion(self) -> None:
         """Names the systems whose rollouts cross the goal at τ at the demonstrated speed."""
@@ -241,6 +254,8 @@ class EDMP:
             raise ValueError(f"goal_quaternions must have shape ({len(goal_p)}, 4) to match goal_positions; "
                              f"got {goal_q.shape}")
         batch = len(goal_p)
+        if batch == 0:
+            raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
         start_p = self._start(start_position, self.position_.y0_, "start_position", (3,), batch)
         start_q = self._start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
         start_q = as_unit_quaternions("start_quaternion", start_q)
@@ -301,9 +316,11 @@ class EDMP:
         rotation_change = (quat.angular_distance(goal_q, self.goal_quaternion_)
                            + quat.angular_distance(start_q, self.start_quaternion_))
         demo_theta_change = self.angle_.goal_[0] - self.angle_.y0_[0]
+        hint = "" if self.formulation == "scale_free" else (
+            f", or refit with formulation='scale_free' (this model scales the shape: {self.formulation!r})")
         return assess(DemonstrationEnvelope.from_array(self.envelope_), dt, tau, position, quaternion, theta,
                       position_change, rotation_change, np.abs(theta_change - demo_theta_change),
-                      float(self.envelope_factor))
+                      float(self.envelope_factor), hint)
 
     def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
         """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
@@ -356,7 +373,7 @@ class EDMP:
         return model
 
     def save(self, path) -> None:
-        """Writes a versioned ``.npz`` (format ``edmps_drake.EDMP``, version 1).
+        """Writes a versioned ``.npz`` (format ``edmps_drake.EDMP``, version 2).
 
         Keys: ``format``, ``version``, ``params`` (JSON of the constructor
         arguments) and the fitted arrays, named ``<system>.<attribute>``.
@@ -382,8 +399,8 @@ def _concatenate(qualities: list) -> GeneralizationQuality:
     if len(qualities) == 1:
         return qualities[0]
     fields = {name: np.concatenate([getattr(q, name) for q in qualities])
-              for name in GeneralizationQuality.__dataclass_fields__ if name != "factor"}
-    return GeneralizationQuality(factor=qualities[0].factor, **fields)
+              for name in GeneralizationQuality.__dataclass_fields__ if name not in ("factor", "hint")}
+    return GeneralizationQuality(factor=qualities[0].factor, hint=qualities[0].hint, **fields)
 _SUBSYSTEMS = ("position_", "angle_", "axis_")
 
 

@@ -101,7 +101,8 @@ _QUANTITIES = ("path length", "peak speed", "rotation path", "peak angular speed
 class GeneralizationQuality:
     """Quality summary of B generalizations, every field ``(B,)`` (a scalar array for one).
 
-    ``*_ratio`` fields: the generalization's value over the demonstration's.
+    ``*_ratio`` fields: the generalization's value over the demonstration's
+    (NaN where the demonstration's is 0).
     ``envelope_ratio``: the largest value over what the demonstration plus the
     change of start and goal allow (module doc); ``worst``: which quantity it
     is; ``within_envelope``: ``envelope_ratio <= factor``.
@@ -116,10 +117,12 @@ class GeneralizationQuality:
     worst: np.ndarray
     within_envelope: np.ndarray
     factor: float
+    hint: str = ""
 
     def __getitem__(self, index) -> "GeneralizationQuality":
-        fields = {name: getattr(self, name)[index] for name in self.__dataclass_fields__ if name != "factor"}
-        return GeneralizationQuality(factor=self.factor, **fields)
+        fields = {name: getattr(self, name)[index] for name in self.__dataclass_fields__
+                  if name not in ("factor", "hint")}
+        return GeneralizationQuality(factor=self.factor, hint=self.hint, **fields)
 
     def warning_message(self) -> str | None:
         """One line naming how many results left the envelope and the worst case, or None."""
@@ -131,13 +134,14 @@ class GeneralizationQuality:
         return (f"{int(outside.sum())} of {outside.size} generalization(s) leave the demonstrated envelope: "
                 f"the {np.atleast_1d(self.worst)[worst]} of goal {worst} is {ratio[worst]:.1f}x what the "
                 f"demonstration plus the change of start and goal need (limit {self.factor}x); the goal is "
-                f"outside what the demonstration supports — check the goal, or refit with "
-                f"formulation='scale_free'")
+                f"outside what the demonstration supports: check the goal and its orientation branch"
+                f"{self.hint}")
 
 
 def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.ndarray,
            quaternion: np.ndarray, theta: np.ndarray, position_change: np.ndarray,
-           rotation_change: np.ndarray, theta_change: np.ndarray, factor: float) -> GeneralizationQuality:
+           rotation_change: np.ndarray, theta_change: np.ndarray, factor: float, hint: str = ""
+           ) -> GeneralizationQuality:
     """The :class:`GeneralizationQuality` of generalizations on one grid.
 
     Args:
@@ -147,6 +151,7 @@ def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.
         position_change ``(B,)`` m, rotation_change ``(B,)`` rad, theta_change ``(B,)`` rad:
             |Δgoal - Δstart| of each, against the demonstration.
         factor: the envelope factor.
+        hint: what the warning adds as the fix (e.g. another formulation).
     """
     path, peak = _path_and_peak(position, dt)
     rotation, angular_peak = _rotation_path_and_peak(quaternion, dt)
@@ -163,9 +168,9 @@ def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.
                    _FLOOR_RAD / tau),
         np.maximum(envelope.theta_range + theta_change, _FLOOR_RAD),
     ])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratios = np.where(demo > 0, measured / np.where(demo > 0, demo, 1.0), np.inf)
+    # Relative to a demonstration that does not move in a quantity the ratio is undefined (NaN).
+    ratios = np.where(demo > 0, measured / np.where(demo > 0, demo, 1.0), np.nan)
     envelope_ratios = measured / allowed
     envelope_ratio = envelope_ratios.max(axis=0)
     worst = np.array(_QUANTITIES)[envelope_ratios.argmax(axis=0)]
-    return GeneralizationQuality(*ratios, envelope_ratio, worst, envelope_ratio <= factor, float(factor))
+    return GeneralizationQuality(*ratios, envelope_ratio, worst, envelope_ratio <= factor, float(factor), hint)

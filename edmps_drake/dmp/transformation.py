@@ -56,8 +56,10 @@ from .spring_damper import SpringDamper
 
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
 _FIT_STEPS = 250
-#: Final speed, as a fraction of the peak speed, above which ``end_velocity="auto"`` keeps it.
+#: Final speed, as a fraction of the peak speed, above which ``end_velocity="auto"`` keeps it,
+#: both measured over windows of this fraction of the movement.
 _MOVING_END = 0.05
+_END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
 
 
@@ -225,12 +227,8 @@ class TransformationSystem:
                              "start, so the scaled formulation (forcing times g - y0) cannot learn them; use "
                              "formulation='scale_free'")
 
-        velocity = np.gradient(y, t, axis=0, edge_order=2)
-        self.yd0_ = velocity[0]
-        speed = np.linalg.norm(velocity, axis=1)
-        moving = speed[-1] > _MOVING_END * speed.max()
-        keep_end = self.end_velocity == "demonstrated" or (self.end_velocity == "auto" and moving)
-        self.yd_end_ = velocity[-1] if keep_end else np.zeros(y.shape[1])
+        self.yd0_ = np.gradient(y, t, axis=0, edge_order=2)[0]
+        self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
         if self.weight_method == "lwr":
             self.weights_ = self._fit_forcing(t, y)
@@ -239,6 +237,30 @@ class TransformationSystem:
             self.weights_ = self._fit_path(t, y)
             self._responses = OrderedDict()                               # cached with the zero weights
         return self
+
+    def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The final velocity ``(D,)`` the rollouts arrive with: the demonstrated one, or 0 (``end_velocity``).
+
+        Measured over the last ``_END_WINDOW`` of the movement by least squares
+        (at least 4 samples), and compared with the peak speed over windows of
+        the same length: a finite difference at the last sample would let
+        sensor noise decide whether a demonstration ends at rest.
+        """
+        if self.end_velocity == "rest":
+            return np.zeros(y.shape[1])
+        width = _END_WINDOW * t[-1]
+        last = t >= t[-1] - width
+        if last.sum() < 4:
+            last[-4:] = True
+        # The parabola's end slope follows a decelerating end; the straight line's (its mean
+        # over the window) is the robust one to decide whether the end moves at all.
+        final = np.polyfit(t[last] - t[-1], y[last], 2)[1]
+        if self.end_velocity == "demonstrated":
+            return final
+        mean = np.polyfit(t[last] - t[-1], y[last], 1)[0]
+        lag = max(1, int(last.sum()) - 1)
+        peak = (np.linalg.norm(y[lag:] - y[:-lag], axis=1) / (t[lag:] - t[:-lag])).max()
+        return final if np.linalg.norm(mean) > _MOVING_END * peak else np.zeros(y.shape[1])
 
     def _fit_forcing(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Weights ``(N, D)`` regressed on the demonstrated forcing (Eq. 15–16, for LWR).
@@ -259,7 +281,7 @@ class TransformationSystem:
                                    target, self.ridge)
 
     def _fit_path(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending at rest on the goal.
+        """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
 
         The rollout is linear in the weights, so this is least squares on the
         path itself, with z(τ) = 0 and ż(τ) = v_end as exact constraints (a KKT solve):
@@ -403,7 +425,7 @@ class TransformationSystem:
 
     def _terminal_projection(self, z_path: np.ndarray, zd_end: np.ndarray, free_end: np.ndarray,
                              tau: float, project_weights: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """Weights ``(N, D)`` and shift weights ``(N,)`` for which the state at τ is (0, 0) exactly.
+        """Weights ``(N, D)`` and shift weights ``(N,)`` for which the state at τ is (0, v_end) exactly.
 
         With z = y - g, the state at τ is Φ·(z0, ż0) + A·M·w + C·(m_q + M·c) where
         M ``(2, N)`` maps weights to (z, ż) at τ and m_q is the goal shift's. The

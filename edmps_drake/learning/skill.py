@@ -60,7 +60,7 @@ from .spread import DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOO
 from .stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
 
 FILE_FORMAT = "edmps_drake.LearnedSkill"
-FILE_VERSION = 1
+FILE_VERSION = 2
 #: Relative rotation angles (rad) the reference orientation must keep clear of.
 _ANGLE_MARGIN = np.radians(10.0)
 MERGE_FRAMES = ("goal", "world")
@@ -116,7 +116,7 @@ class LearnedSkill:
 
     # -- persistence --------------------------------------------------------
     def save(self, path) -> None:
-        """One versioned ``.npz`` holding everything (format ``edmps_drake.LearnedSkill``, version 1)."""
+        """One versioned ``.npz`` holding everything (format ``edmps_drake.LearnedSkill``, version 2)."""
         arrays = {"format": np.array(FILE_FORMAT), "version": np.array(FILE_VERSION),
                   "gmr.params": np.array(json.dumps(_gmr_params(self.gmr))),
                   "reference_quaternion": self.reference_quaternion, "phase": self.phase,
