@@ -39,7 +39,8 @@ class Telemetry:
     @classmethod
     def from_log(cls, times: np.ndarray, data: np.ndarray, layout: dict) -> "Telemetry":
         """From a VectorLogSink's ``sample_times()`` and ``data()`` (signals x N)."""
-        rows = np.asarray(data).T
+        # A copy: the log's arrays are views into the Context, which dies with the simulator.
+        rows = np.array(data, dtype=float).T
         part = {name: rows[:, sl] for name, sl in layout.items()}
         return cls(np.asarray(times, dtype=float).copy(), part["hand_position"], part["hand_quaternion"],
                    part["desired_position"], part["desired_quaternion"], part["phase"][:, 0],

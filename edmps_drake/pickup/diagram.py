@@ -7,6 +7,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
@@ -141,10 +142,13 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
     connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
 
-    X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
+    # The context lives as long as the pose read from it (a temporary one was freed under it).
+    home_context = plant.CreateDefaultContext()
+    X_home = RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context))
     q_home = X_home.rotation().ToQuaternion()
-    durations = plan_reach_durations(skill, targets, order, (X_home.translation(), np.array(
+    durations = plan_reach_durations(skill, targets, order, (X_home.translation().copy(), np.array(
         [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
+    del home_context
     edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach")
     for port in edmp.goal_pose_input_ports():
         connect(goal.get_pre_grasp_pose_output_port(), port)

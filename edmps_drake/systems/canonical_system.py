@@ -137,7 +137,7 @@ class CanonicalSystem(LeafSystem):
 
     def _current(self, context) -> tuple[float, bool]:
         """(s of the step that starts now, whether it is the first step of a new movement)."""
-        s, movement = context.get_discrete_state(self._state_index).get_value()
+        s, movement = context.get_discrete_state(self._state_index).get_value().copy()
         restarting = self._movement_id(context) != movement
         return (1.0 if restarting else float(s)), restarting
 

@@ -47,7 +47,9 @@ class EdmpComponentSystem(LeafSystem):
 
     Discrete state: the component's state, the goal of the last step, the
     movement counter, the time the state describes (one period after the
-    update that computed it) and the last step's speed κ = ṡ/ṡ_undisturbed.
+    update that computed it), the last step's speed κ = ṡ/ṡ_undisturbed and
+    the branch (θ, v) of the last goal, next to which a moving goal is
+    decomposed (continuous θ and v, as ``EDMPStepper.step`` does).
     The outputs are the component's ``output`` of the state at the received
     phase with rates scaled by κ (real-time rates of a movement slowed by
     phase stopping), computed once per update, plus ``sample_time`` (1, s)
@@ -63,6 +65,9 @@ class EdmpComponentSystem(LeafSystem):
         self._movement_index = self.DeclareDiscreteState(np.array([-1.0]))
         self._time_index = self.DeclareDiscreteState(np.array([0.0]))
         self._speed_index = self.DeclareDiscreteState(np.array([1.0]))
+        # Branch of the last goal [known (0/1), θ, axis]: a moving goal is decomposed next to it, so θ
+        # and v stay continuous across the quaternion's branch boundaries (as EDMPStepper.step).
+        self._branch_index = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, 0.0, 1.0]))
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self._phase_rate = self.DeclareVectorInputPort("phase_rate", 1)
         self._goal = self.DeclareAbstractInputPort("goal_pose", AbstractValue.Make(RigidTransform()))
@@ -113,16 +118,26 @@ class EdmpComponentSystem(LeafSystem):
     def _movement_id(self, context) -> float:
         return float(self._movement.Eval(context)[0]) if self._movement.HasValue(context) else 0.0
 
+    def _goal_geometry(self, context, stepper, goal_p, goal_q, restart: bool = False):
+        """The goal's GoalGeometry, on the branch of the last goal (the demonstrated one's at a restart)."""
+        known, theta, *axis = context.get_discrete_state(self._branch_index).get_value().copy()
+        if restart or not known:
+            return stepper.goal(goal_p, goal_q)
+        axis = np.array(axis)
+        near = (np.concatenate([[np.cos(0.5 * theta)], np.sin(0.5 * theta) * axis]), float(theta), axis)
+        return stepper.goal(goal_p, goal_q, near)
+
     def _update(self, context, discrete_state) -> None:
         goal_p, goal_q = pose_vectors(self._goal.Eval(context))
         movement = self._movement_id(context)
         stepper = self.stepper_of(movement)
-        goal = stepper.goal(goal_p, goal_q)
-        if movement != context.get_discrete_state(self._movement_index).get_value()[0]:
+        restart = movement != context.get_discrete_state(self._movement_index).get_value()[0]
+        goal = self._goal_geometry(context, stepper, goal_p, goal_q, restart)
+        if restart:
             x = self._initial_state(stepper, self._start.Eval(context), goal)
             s, rate = 1.0, -stepper.alpha_s / stepper.tau
         else:
-            x = context.get_discrete_state(self._x_index).get_value()
+            x = context.get_discrete_state(self._x_index).get_value().copy()
             s, rate = float(self._phase.Eval(context)[0]), float(self._phase_rate.Eval(context)[0])
         discrete_state.get_mutable_vector(self._x_index).SetFromVector(self._component(stepper).step(x, s, rate,
                                                                                                     goal))
@@ -130,6 +145,8 @@ class EdmpComponentSystem(LeafSystem):
         discrete_state.get_mutable_vector(self._movement_index).SetAtIndex(0, movement)
         discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time() + stepper.dt)
         discrete_state.get_mutable_vector(self._speed_index).SetAtIndex(0, stepper.speed(s, rate))
+        discrete_state.get_mutable_vector(self._branch_index).SetFromVector(np.concatenate([[1.0, goal.theta],
+                                                                                             goal.axis]))
 
     def _calc_output(self, context, value) -> None:
         movement = context.get_discrete_state(self._movement_index).get_value()[0]
@@ -139,8 +156,9 @@ class EdmpComponentSystem(LeafSystem):
             goal = stepper.goal(*pose_vectors(self._goal.Eval(context)))
             x = self._initial_state(stepper, self._start.Eval(context), goal)
         else:
-            g = context.get_discrete_state(self._goal_index).get_value()
-            goal, x = stepper.goal(g[:3], g[3:]), context.get_discrete_state(self._x_index).get_value()
+            g = context.get_discrete_state(self._goal_index).get_value().copy()
+            goal = self._goal_geometry(context, stepper, g[:3], g[3:])
+            x = context.get_discrete_state(self._x_index).get_value().copy()
         kappa = context.get_discrete_state(self._speed_index).get_value()[0]
         value.set_value(self._component(stepper).output(x, float(self._phase.Eval(context)[0]), goal, kappa))
 

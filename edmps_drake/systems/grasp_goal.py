@@ -94,7 +94,7 @@ class GraspGoal(LeafSystem):
     def _filtered(self, context) -> RigidTransform:
         index = self._target_index(context)
         measured = self._measured(context, index)
-        state = context.get_discrete_state(self._state_index).get_value()
+        state = context.get_discrete_state(self._state_index).get_value().copy()
         if state[3] != index:
             return measured
         return RigidTransform(measured.rotation(), state[:3])
@@ -102,7 +102,7 @@ class GraspGoal(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         index = self._target_index(context)
         p = self._measured(context, index).translation()
-        state = context.get_discrete_state(self._state_index).get_value()
+        state = context.get_discrete_state(self._state_index).get_value().copy()
         p_f = state[:3] + self._gain * (p - state[:3]) if state[3] == index else p
         discrete_state.get_mutable_vector(self._state_index).SetFromVector([*p_f, index])
 

@@ -156,7 +156,7 @@ class TaskSequencer(LeafSystem):
 
     # -- state -------------------------------------------------------------
     def _read(self, context) -> tuple[int, int, float, int]:
-        stage, slot, start, movement = context.get_discrete_state(self._mode).get_value()[:4]
+        stage, slot, start, movement = context.get_discrete_state(self._mode).get_value()[:4].copy()
         return int(stage), int(slot), float(start), int(movement)
 
     def stage(self, context) -> str:
@@ -164,7 +164,7 @@ class TaskSequencer(LeafSystem):
         return STAGES[self._read(context)[0]]
 
     def _calc_segment(self, context, value) -> None:
-        x = context.get_discrete_state(self._mode).get_value()
+        x = context.get_discrete_state(self._mode).get_value().copy()
         # No segment before the first reach (zero duration); during later reaches, the hold before it.
         value.set_value(None if x[5] <= 0.0 else PoseSegment(x[4], x[5], x[6:9], x[9:13], x[13:16], x[16:20],
                                                              x[20]))
@@ -180,7 +180,7 @@ class TaskSequencer(LeafSystem):
         discrete_state.get_mutable_vector(self._sample_time_index).SetAtIndex(0, context.get_time() + self._dt)
         stage, slot, start, movement = self._read(context)
         t = context.get_time()
-        x = context.get_discrete_state(self._mode).get_value()
+        x = context.get_discrete_state(self._mode).get_value().copy()
         segment = self._segment_cache.Eval(context)
         grasp = (x[21:24], x[24:28])
         name = STAGES[stage]
