@@ -12,8 +12,7 @@ def minimum_jerk(x: np.ndarray) -> np.ndarray:
 
     ``x`` is clipped to [0, 1], so the profile holds still before and after the movement.
     """
-    x = np.clip(x, 0.0, 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+    return minimum_jerk_with_derivatives(np.asarray(x, dtype=float))[0]
 
 
 def minimum_jerk_with_derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -21,8 +20,9 @@ def minimum_jerk_with_derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
     Divide the derivatives by the duration (and its square) for time derivatives.
     """
-    x = np.clip(x, 0.0, 1.0)
-    return minimum_jerk(x), 30.0 * x**2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+    # A Python float stays one (the step-wise rollout calls this per step); arrays are clipped by numpy.
+    x = min(max(x, 0.0), 1.0) if isinstance(x, float) else np.clip(x, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
 
 
 def reference_demonstration(n_samples: int = 1000, duration: float = 2.0) -> PoseTrajectory:

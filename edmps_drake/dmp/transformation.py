@@ -127,9 +127,7 @@ class DiscreteStep(NamedTuple):
         amplitude = np.where(free, self.k, delta)
         offset = np.where(free, -self.k * delta, 0.0)
         # The goal shift q(t) of TransformationSystem.goal_shift, in scalar arithmetic (the hot path).
-        x = min(max(t / self.tau, 0.0), 1.0)
-        r, r_dot, r_ddot = x**3 * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * (x * (1.0 - x))**2, \
-            60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+        r, r_dot, r_ddot = minimum_jerk_with_derivatives(float(t) / self.tau)
         shift = 1.0 - (r_ddot + self.alpha * r_dot + self.k * r) / self.k
         return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
 

@@ -130,19 +130,27 @@ def to_angle_axis_near(q: np.ndarray, q_near: np.ndarray, theta_near: float,
                        axis_near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(θ ``(...)``, v ``(..., 3)``) of quaternions ``(..., 4)`` on the branch nearest a known one.
 
-    q and -q, θ and θ + 4π, (θ, v) and (-θ, -v) all describe one rotation;
-    of these the sign of q closest to ``q_near``, the sign of v closest to
-    ``axis_near`` and the θ closest to ``theta_near`` are taken, so that a
-    small change of q gives a small change of (θ, v). Where the axis is
-    undefined (θ ≈ 0) ``axis_near`` is used.
+    q and -q, θ and θ + 4π, (θ, v) and (-θ, -v) all describe one rotation.
+    The sign of q is the one closest to ``q_near``; of (θ, v) and (-θ, -v),
+    each with θ taken closest to ``theta_near`` modulo 4π, the pair nearer to
+    (``theta_near``, ``axis_near``) in |Δθ| + angle(v, v_near) (rad). Judging
+    by the axis alone would flip θ's sign where v passes 90° from
+    ``axis_near`` even though θ stays put; with both the choice changes only
+    far from the known branch. Where the axis is undefined (θ ≈ 0)
+    ``axis_near`` is used.
     """
     q = np.where((q @ q_near)[..., None] < 0.0, -q, q)
     u = q[..., 1:]
     n = np.linalg.norm(u, axis=-1, keepdims=True)
     axis = np.where(n > 1e-9, u / np.where(n > 1e-9, n, 1.0), axis_near)
-    axis = np.where((axis @ axis_near)[..., None] < 0.0, -axis, axis)
+    cos_near = np.clip(axis @ axis_near, -1.0, 1.0)
     theta = 2.0 * np.arctan2(np.sum(u * axis, axis=-1), q[..., 0])
-    return theta + 4.0 * np.pi * np.round((theta_near - theta) / (4.0 * np.pi)), axis
+    theta = theta + 4.0 * np.pi * np.round((theta_near - theta) / (4.0 * np.pi))
+    flipped = -theta + 4.0 * np.pi * np.round((theta_near + theta) / (4.0 * np.pi))
+    cost = np.abs(theta - theta_near) + np.arccos(cos_near)
+    cost_flipped = np.abs(flipped - theta_near) + np.arccos(-cos_near)
+    flip = cost_flipped < cost
+    return np.where(flip, flipped, theta), np.where(flip[..., None], -axis, axis)
 
 
 def from_angle_axis(theta: np.ndarray, axis: np.ndarray) -> np.ndarray:
