@@ -74,9 +74,9 @@ def gmr_figure() -> None:
     t = skill.mean.t
     for demo in as_pose_demonstrations(synthetic.markers, synthetic.spec):
         axes[0].plot(demo.t - demo.t[0], demo.position[:, 2], "0.6", lw=1)
-    axes[0].plot(t, skill.mean.position[:, 2], "C0", lw=2, label="GMR mean")
+    axes[0].plot(t, skill.mean.position[:, 2], "C0", lw=2, label="mean (smoothed average)")
     axes[0].fill_between(t, skill.mean.position[:, 2] - 2 * std[:, 2], skill.mean.position[:, 2] + 2 * std[:, 2],
-                         color="C0", alpha=0.25, label="±2σ")
+                         color="C0", alpha=0.25, label="±2σ of the demos aligned at the goal")
     axes[0].set_title("5 segmented demonstrations (grey), height z (m)")
     axes[0].set_xlabel("t (s)")
     axes[0].legend(fontsize=8)
