@@ -25,8 +25,9 @@ from ..math import quaternion as quat
 
 #: Peak of the minimum-jerk velocity profile, in units of distance / duration.
 _MINIMUM_JERK_PEAK = 1.875
-#: Floors of the allowed values, so that a still demonstration plus a tiny change does not alarm.
-_FLOOR_M, _FLOOR_RAD = 1e-3, np.radians(0.5)
+#: Floors of the allowed values (5 mm, 2°), so that a nearly still quantity plus the reproduction
+#: error (a few tenths of a degree on real shapes) does not alarm.
+_FLOOR_M, _FLOOR_RAD = 5e-3, np.radians(2.0)
 
 
 class GeneralizationWarning(UserWarning):
