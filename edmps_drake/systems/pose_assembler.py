@@ -1,40 +1,32 @@
-"""Assembles the EDMP's position, angle θ and axis v into a desired pose and twist for the controller."""
+"""Assembles the EDMP's position, angle θ and axis v into the controller's desired pose, twist and acceleration."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from edmps_drake.dmp.stepper import AxisOutput, CartesianOutput
+from edmps_drake.systems.edmp_component import pose_transform
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    # np.cross costs ~20 µs for 3-vectors (axis handling); this runs at every controller step.
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+class _Pose(NamedTuple):
+    """A composed ``StepOutput`` and its orientation as a RotationMatrix."""
 
-
-def angular_velocity(theta: float, theta_rate: float, axis: np.ndarray, axis_rate: np.ndarray) -> np.ndarray:
-    """World-frame angular velocity ω (3,) in rad/s of R(t) = exp(θ(t) [v(t)]×).
-
-    ω = θ̇ v + sin θ v̇ + (1 - cos θ) (v × v̇), for a unit v with v·v̇ = 0
-    (the left Jacobian of SO(3) applied to d(θv)/dt).
-    """
-    return (theta_rate * axis + np.sin(theta) * axis_rate
-            + (1.0 - np.cos(theta)) * _cross(axis, axis_rate))
-
-
-def angular_acceleration(theta: float, theta_rate: float, theta_acceleration: float, axis: np.ndarray,
-                         axis_rate: np.ndarray, axis_acceleration: np.ndarray) -> np.ndarray:
-    """ω̇ (3,) in rad/s², the time derivative of :func:`angular_velocity` (v̇ × v̇ = 0 drops out)."""
-    s, c = np.sin(theta), np.cos(theta)
-    return (theta_acceleration * axis + (1.0 + c) * theta_rate * axis_rate + s * axis_acceleration
-            + s * theta_rate * _cross(axis, axis_rate) + (1.0 - c) * _cross(axis, axis_acceleration))
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    angular_velocity: np.ndarray
+    angular_acceleration: np.ndarray
+    rotation: RotationMatrix
 
 
 class PoseAssembler(LeafSystem):
-    """Turns (position, θ, v) and their rates into the impedance controller's references.
+    """Composes the pose q = q_ref ⊗ [cos θ/2, sin θ/2 v], p and their rates, at the context time.
 
     .. pydrake_system::
 
@@ -42,60 +34,54 @@ class PoseAssembler(LeafSystem):
         input_ports:
         - position
         - velocity
+        - acceleration
         - angle
         - angle_rate
+        - angle_acceleration
         - axis
-        - axis_rate (optional)
-        - acceleration (optional)
-        - angle_acceleration (optional)
-        - axis_acceleration (optional)
+        - axis_rate
+        - axis_acceleration
+        - sample_time
         output_ports:
         - desired_pose
         - desired_spatial_velocity
         - desired_spatial_acceleration
+        - sample_time
 
-    Inputs (world frame, SI units):
+    Inputs: the outputs of a :class:`CartesianTransformationSystem` and an
+    :class:`AxisTransformationSystem` (same names), and ``sample_time`` (1, s),
+    the time their values describe. The composition is ``EDMPStepper.compose``
+    (ω = θ̇ v + sin θ v̇ + (1 - cos θ) v × v̇ and its derivative, rotated by the
+    reference), computed once per change of the inputs.
 
-    - ``position`` (3): p (m); ``velocity`` (3): ṗ (m/s).
-    - ``angle`` (1): θ (rad, may leave [0, π]); ``angle_rate`` (1): θ̇ (rad/s).
-    - ``axis`` (3): the rotation axis v (normalized here, so rounding off the
-      sphere does no harm); ``axis_rate`` (3): v̇ (1/s), zero if unconnected.
-    - ``acceleration`` (3) m/s², ``angle_acceleration`` (1) rad/s² and
-      ``axis_acceleration`` (3) 1/s²: each zero if unconnected; only used for
-      ``desired_spatial_acceleration``.
-
-    Outputs, with the conventions of ``CartesianImpedanceController``:
-
-    - ``desired_pose`` (AbstractValue[RigidTransform]): X_WG_desired with the
-      rotation of the quaternion [cos θ/2, sin θ/2 v] and translation p.
-    - ``desired_spatial_velocity`` (6): [ω (rad/s); ṗ (m/s)] with
-      ω = θ̇ v + sin θ v̇ + (1 - cos θ)(v × v̇), world frame.
-    - ``desired_spatial_acceleration`` (6): [ω̇ (rad/s²); p̈ (m/s²)], the
-      analytic derivative of the above from whichever accelerations are
-      connected (no finite differences).
+    Outputs, world frame, the conventions of ``CartesianImpedanceController``:
+    ``desired_pose`` X_WG, ``desired_spatial_velocity`` [ω (rad/s); v (m/s)],
+    ``desired_spatial_acceleration`` [ω̇ (rad/s²); a (m/s²)], all at
+    ``sample_time`` (passed through): they change at updates only. A
+    controller that runs faster takes them to its own time (the
+    ``reference_time`` input of ``CartesianImpedanceController``).
     """
 
-    def __init__(self, reference_quaternion=None):
-        """``reference_quaternion`` q_ref ``(4,)``: θ and v describe the rotation relative to it
-        (q = q_ref ⊗ [cos θ/2, sin θ/2 v], as ``EDMP(reference_quaternion=...)``); None = world."""
+    def __init__(self, stepper):
+        """``stepper``: an ``EDMPStepper`` of the EDMP (for its reference orientation and ``compose``)."""
         LeafSystem.__init__(self)
-        q_ref = np.array([1.0, 0.0, 0.0, 0.0]) if reference_quaternion is None else \
-            np.asarray(reference_quaternion, dtype=float) / np.linalg.norm(reference_quaternion)
-        self._R_ref = RotationMatrix(Quaternion(*q_ref))
-        self._position = self.DeclareVectorInputPort("position", 3)
-        self._velocity = self.DeclareVectorInputPort("velocity", 3)
-        self._angle = self.DeclareVectorInputPort("angle", 1)
-        self._angle_rate = self.DeclareVectorInputPort("angle_rate", 1)
-        self._axis = self.DeclareVectorInputPort("axis", 3)
-        self._axis_rate = self.DeclareVectorInputPort("axis_rate", 3)
-        self._acceleration = self.DeclareVectorInputPort("acceleration", 3)
-        self._angle_acceleration = self.DeclareVectorInputPort("angle_acceleration", 1)
-        self._axis_acceleration = self.DeclareVectorInputPort("axis_acceleration", 3)
-        self.DeclareAbstractOutputPort(
-            "desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
-        )
-        self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity)
-        self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration)
+        self._stepper = stepper
+        sizes = (("position", 3), ("velocity", 3), ("acceleration", 3), ("angle", 1), ("angle_rate", 1),
+                 ("angle_acceleration", 1), ("axis", 3), ("axis_rate", 3), ("axis_acceleration", 3),
+                 ("sample_time", 1))
+        self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in sizes}
+        value_inputs = {port.ticket() for name, port in self._inputs.items() if name != "sample_time"}
+        self._pose_cache = self.DeclareCacheEntry(
+            "composed pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_composed),
+            value_inputs)
+        depends = {self._pose_cache.ticket()}
+        self.DeclareAbstractOutputPort("desired_pose", lambda: AbstractValue.Make(RigidTransform()),
+                                       self._calc_pose, prerequisites_of_calc=depends)
+        self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity, prerequisites_of_calc=depends)
+        self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
+                                     prerequisites_of_calc=depends)
+        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time,
+                                     prerequisites_of_calc={self._inputs["sample_time"].ticket()})
 
     def get_desired_pose_output_port(self):
         return self.GetOutputPort("desired_pose")
@@ -106,34 +92,30 @@ class PoseAssembler(LeafSystem):
     def get_desired_spatial_acceleration_output_port(self):
         return self.GetOutputPort("desired_spatial_acceleration")
 
-    @staticmethod
-    def _optional(port, context, size: int) -> np.ndarray:
-        return port.Eval(context) if port.HasValue(context) else np.zeros(size)
+    def _value(self, context, name: str) -> np.ndarray:
+        return self._inputs[name].Eval(context)
 
-    def _unit_axis(self, context) -> np.ndarray:
-        v = self._axis.Eval(context)
-        norm = np.linalg.norm(v)
-        if not norm > 0.5:
-            raise RuntimeError(f"PoseAssembler: the axis input {v} is not a unit vector; connect the "
-                               "axis output of an AxisTransformationSystem")
-        return v / norm
+    def _calc_composed(self, context, value) -> None:
+        get = lambda name: self._value(context, name)  # noqa: E731
+        cartesian = CartesianOutput(get("position"), get("velocity"), get("acceleration"), float(get("angle")[0]),
+                                    float(get("angle_rate")[0]), float(get("angle_acceleration")[0]))
+        axis = AxisOutput(get("axis"), get("axis_rate"), get("axis_acceleration"))
+        out = self._stepper.compose(cartesian, axis)
+        # The rotation matrix once per movement update, not at every controller step.
+        value.set_value(_Pose(out.position, out.velocity, out.acceleration, out.angular_velocity,
+                              out.angular_acceleration, pose_transform(out.position, out.quaternion).rotation()))
 
     def _calc_pose(self, context, output) -> None:
-        theta = self._angle.Eval(context)[0]
-        v = self._unit_axis(context)
-        half = 0.5 * theta
-        q = Quaternion(np.cos(half), *(np.sin(half) * v))
-        output.set_value(RigidTransform(self._R_ref @ RotationMatrix(q), self._position.Eval(context)))
+        out = self._pose_cache.Eval(context)
+        output.set_value(RigidTransform(out.rotation, out.position))
 
     def _calc_velocity(self, context, output: BasicVector) -> None:
-        omega = angular_velocity(self._angle.Eval(context)[0], self._angle_rate.Eval(context)[0],
-                                 self._unit_axis(context), self._optional(self._axis_rate, context, 3))
-        # A constant reference rotation turns the relative angular velocity into the world's.
-        output.SetFromVector(np.concatenate([self._R_ref @ omega, self._velocity.Eval(context)]))
+        out = self._pose_cache.Eval(context)
+        output.SetFromVector(np.concatenate([out.angular_velocity, out.velocity]))
 
     def _calc_acceleration(self, context, output: BasicVector) -> None:
-        alpha = angular_acceleration(
-            self._angle.Eval(context)[0], self._angle_rate.Eval(context)[0],
-            self._optional(self._angle_acceleration, context, 1)[0], self._unit_axis(context),
-            self._optional(self._axis_rate, context, 3), self._optional(self._axis_acceleration, context, 3))
-        output.SetFromVector(np.concatenate([self._R_ref @ alpha, self._optional(self._acceleration, context, 3)]))
+        out = self._pose_cache.Eval(context)
+        output.SetFromVector(np.concatenate([out.angular_acceleration, out.acceleration]))
+
+    def _calc_sample_time(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, float(self._value(context, "sample_time")[0]))
