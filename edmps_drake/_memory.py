@@ -98,18 +98,22 @@ def guard_allocation(n_bytes: float, what: str, limit: int | None = None, hint: 
         "edmps_drake.set_memory_limit(n_bytes)")
 
 
-def rollout_bytes(batch: int, n_steps: int, n_basis: int) -> int:
+def rollout_bytes(batch: int, n_steps: int, n_basis: int, concurrent: int | None = None) -> int:
     """Estimated peak bytes of ``EDMP.generalize_batch`` for ``batch`` goals over ``n_steps`` samples.
 
     Measured with ``tracemalloc`` (25 bases): about 2.0 kB per sample for the
-    cached basis responses (grows with ``n_basis``) plus 125-165 B per
-    sample and goal for the outputs and temporaries; rounded up here.
+    cached basis responses (grows with ``n_basis``), 56 B per sample and goal
+    for the outputs, and up to about 110 B per sample for each goal being
+    computed at the same time (``concurrent``: the chunks in flight; all of
+    ``batch`` when None) for the temporaries; rounded up here.
     """
-    return 8 * int(n_steps) * (10 * (int(n_basis) + 1) + 21 * int(batch))
+    concurrent = int(batch) if concurrent is None else min(int(batch), int(concurrent))
+    return 8 * int(n_steps) * (10 * (int(n_basis) + 1) + 7 * int(batch) + 14 * concurrent)
 
 
-def guard_rollout(batch: int, n_steps: int, n_basis, dt: float) -> None:
-    """:func:`guard_allocation` for ``EDMP.generalize_batch`` of ``batch`` goals over ``n_steps`` samples."""
-    guard_allocation(rollout_bytes(batch, n_steps, int(n_basis)),
+def guard_rollout(batch: int, n_steps: int, n_basis, dt: float, concurrent: int | None = None) -> None:
+    """:func:`guard_allocation` for ``EDMP.generalize_batch`` of ``batch`` goals over ``n_steps`` samples,
+    ``concurrent`` of them computed at a time."""
+    guard_allocation(rollout_bytes(batch, n_steps, int(n_basis), concurrent),
                      f"generalizing {batch} goal(s) over {n_steps} samples (dt = {dt:g} s)",
                      hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")

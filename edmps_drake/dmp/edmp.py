@@ -260,7 +260,8 @@ class EDMP:
         start_q = self._start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
         start_q = as_unit_quaternions("start_quaternion", start_q)
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
-        _memory.guard_rollout(batch, n_steps, self.n_basis, dt)
+        workers = os.cpu_count() or 1
+        _memory.guard_rollout(batch, n_steps, self.n_basis, dt, concurrent=_CHUNK * workers)
         position = np.empty((batch, n_steps, 3))
         quaternion = np.empty((batch, n_steps, 4))
         qualities = [None] * batch
@@ -280,7 +281,7 @@ class EDMP:
         if len(chunks) == 1:
             run(chunks[0])
         else:
-            with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            with ThreadPoolExecutor(max_workers=workers) as pool:
                 list(pool.map(run, chunks))
         quality = _concatenate([q for q in qualities if q is not None])
         message = quality.warning_message()
