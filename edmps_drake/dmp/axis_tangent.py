@@ -67,8 +67,7 @@ class TangentAxisSystem:
         check_system_params(self)
         t = np.asarray(t, dtype=float) - t[0]
         goal = axis[-1]
-        distance = sphere.geodesic_distance(goal, axis)
-        if np.any(distance > np.pi - _ANTIPODE_MARGIN):
+        if np.min(axis @ goal) < np.cos(np.pi - _ANTIPODE_MARGIN):
             raise ValueError("axis: a demonstrated axis is antipodal to the goal axis, where the tangent plane "
                              "at the goal cannot describe it; express the rotations relative to another "
                              "reference (EDMP(reference_quaternion=...))")

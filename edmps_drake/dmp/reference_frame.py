@@ -42,6 +42,8 @@ def choose_reference_orientation(quaternions: np.ndarray) -> np.ndarray:
 #: new start or goal is undefined, and the axis path this far from the antipode of its goal axis,
 #: where the tangent-plane axis system loses accuracy.
 _THETA_MARGIN = np.radians(10.0)
+#: Samples the automatic choice looks at (every k-th, and the last).
+_CHOICE_SAMPLES = 100
 _ANTIPODE_MARGIN = np.radians(30.0)
 
 
@@ -96,6 +98,10 @@ def choose_edmp_reference(quaternions: np.ndarray) -> np.ndarray:
     still in the world (a full turn, a single-axis motion) keeps the world
     frame; a demonstration that starts or ends at the identity gets the offset.
     """
+    # A hundred samples decide the frame as well as a thousand do, at a fraction of the cost.
+    quaternions = np.asarray(quaternions, dtype=float)
+    stride = max(1, int(np.ceil(len(quaternions) / _CHOICE_SAMPLES)))
+    quaternions = np.concatenate([quaternions[:-1:stride], quaternions[-1:]])
     candidates = [np.array([1.0, 0.0, 0.0, 0.0]), choose_reference_orientation(quaternions)]
     scored = []
     for reference in candidates:

@@ -42,6 +42,7 @@ from speed v within the last δt moves it by about v·δt/2.
 from __future__ import annotations
 
 from collections import OrderedDict
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -126,9 +127,7 @@ class DiscreteStep(NamedTuple):
         free = self.scale_free
         amplitude = np.where(free, self.k, delta)
         offset = np.where(free, -self.k * delta, 0.0)
-        # The goal shift q(t) of TransformationSystem.goal_shift, in scalar arithmetic (the hot path).
-        r, r_dot, r_ddot = minimum_jerk_with_derivatives(float(t) / self.tau)
-        shift = 1.0 - (r_ddot + self.alpha * r_dot + self.k * r) / self.k
+        shift = goal_shift(float(t), self.tau, self.alpha, self.k)      # a float stays a float (hot path)
         return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -225,7 +224,7 @@ class TransformationSystem:
                              "start, so the scaled formulation (forcing times g - y0) cannot learn them; use "
                              "formulation='scale_free'")
 
-        self.yd0_ = np.gradient(y, t, axis=0, edge_order=2)[0]
+        self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
         if self.weight_method == "lwr":
@@ -252,10 +251,11 @@ class TransformationSystem:
             last[-4:] = True
         # The parabola's end slope follows a decelerating end; the straight line's (its mean
         # over the window) is the robust one to decide whether the end moves at all.
-        final = np.polyfit(t[last] - t[-1], y[last], 2)[1]
+        x = t[last] - t[-1]
+        final = np.linalg.lstsq(np.column_stack([np.ones_like(x), x, x * x]), y[last], rcond=None)[0][1]
         if self.end_velocity == "demonstrated":
             return final
-        mean = np.polyfit(t[last] - t[-1], y[last], 1)[0]
+        mean = np.linalg.lstsq(np.column_stack([np.ones_like(x), x]), y[last], rcond=None)[0][1]
         lag = max(1, int(last.sum()) - 1)
         peak = (np.linalg.norm(y[lag:] - y[:-lag], axis=1) / (t[lag:] - t[:-lag])).max()
         return final if np.linalg.norm(mean) > _MOVING_END * peak else np.zeros(y.shape[1])
@@ -382,24 +382,20 @@ class TransformationSystem:
     # -- generation ---------------------------------------------------------
     def goal_shift(self, t: np.ndarray, tau: float) -> np.ndarray:
         """q(t) of the scale-free formulation: 1 at t = 0, exactly 0 from τ on (module doc)."""
-        r, r_dot, r_ddot = minimum_jerk_with_derivatives(np.asarray(t, dtype=float) / tau)
-        r_dot, r_ddot = r_dot / tau, r_ddot / tau**2
-        k = self.alpha * self.beta_
-        return 1.0 - (tau**2 * r_ddot + self.alpha * tau * r_dot + k * r) / k
+        return goal_shift(np.asarray(t, dtype=float), tau, self.alpha, self.alpha * self.beta_)
 
     def spring_damper(self, tau: float, dt: float) -> SpringDamper:
         return SpringDamper(self.alpha, self.beta_, tau, dt)
 
     def _unit_responses(self, tau: float, dt: float, n_steps: int):
-        """Forced responses of the gated features and the goal shift, and the free response, on one grid."""
-        system = self.spring_damper(tau, dt)
-        t_mid = (np.arange(n_steps) + 0.5) * dt
-        s = phase(t_mid, tau, self.alpha_s)
-        columns = np.column_stack([gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_,
-                                                                                         self.widths_),
-                                   self.goal_shift(t_mid, tau)])
-        z, zd = system.forced_response(columns)
-        return z, zd, system.free_response(n_steps)
+        """Forced responses of the gated features and the goal shift, and the free response, on one grid.
+
+        They depend only on (α, β, α_s, N) and the grid, so they are shared (read-only)
+        by every system with those parameters: an EDMP's θ and axis systems, and
+        refits of demonstrations of the same duration and sampling.
+        """
+        return _unit_responses(float(self.alpha), float(self.beta_), float(self.alpha_s), int(self.n_basis),
+                               float(tau), float(dt), int(n_steps))
 
     def grid(self, tau: float, dt: float, n_steps: int | None = None, project_weights: bool = True
              ) -> GridResponse:
@@ -413,45 +409,18 @@ class TransformationSystem:
         if key not in self._responses:
             n_solve = max(n_steps, n_tau + 1)
             z, zd, free = self._unit_responses(tau, dt, n_solve)
-            weights, shift_weights = self._terminal_projection(z[:n_tau + 1], zd[n_tau], free[n_tau], tau,
-                                                               project_weights)
+            M, projector, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_),
+                                                                float(self.alpha_s), int(self.n_basis),
+                                                                float(tau), float(dt), n_tau)
+            weights = self.weights_
+            if project_weights:
+                # Terminal state per unit amplitude, to be cancelled by the weight correction.
+                weights = weights - projector @ (M @ weights + self._terminal_free(free[n_tau], tau))
             self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
                                                 shift_weights, n_tau)
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
-
-    def _terminal_projection(self, z_path: np.ndarray, zd_end: np.ndarray, free_end: np.ndarray,
-                             tau: float, project_weights: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """Weights ``(N, D)`` and shift weights ``(N,)`` for which the state at τ is (0, v_end) exactly.
-
-        With z = y - g, the state at τ is Φ·(z0, ż0) + A·M·w + C·(m_q + M·c) where
-        M ``(2, N)`` maps weights to (z, ż) at τ and m_q is the goal shift's. The
-        goal-proportional part (z0 = -Δ, C = αβ z0 in the scale-free form;
-        A = Δ, z0 = -A in the scaled form) and the start-velocity part
-        (ż0 = A·v with a goal-independent v) must vanish separately, so both
-        corrections are fixed per grid. Each is the change of the weights that
-        moves the *path* least (metric H = ZᵀZ of the features' responses on the
-        grid up to τ): δ = H⁻¹Mᵀ(MH⁻¹Mᵀ)⁻¹ r. A change that is small in the
-        forcing (the fit's own metric) can still bend the whole path, because
-        the spring-damper integrates it.
-        """
-        k = self.alpha * self.beta_
-        z_end = z_path[-1]
-        M = np.stack([z_end[:-1], zd_end[:-1]])                    # (2, N)
-        shift_end = np.array([z_end[-1], zd_end[-1]])
-        basis_path = z_path[:, :-1]
-        metric = basis_path.T @ basis_path
-        n = M.shape[1]
-        metric += (1e-9 * np.trace(metric) / n + 1e-300) * np.eye(n)
-        h_inv_mt = np.linalg.solve(metric, M.T)                    # (N, 2)
-        projector = h_inv_mt @ np.linalg.inv(M @ h_inv_mt)          # (N, 2)
-        shift_weights = -projector @ (free_end[:, 0] / k + shift_end)
-        if not project_weights:
-            return self.weights_, shift_weights
-        # Terminal state per unit amplitude, to be cancelled by the weight correction.
-        weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free_end, tau))
-        return weights, shift_weights
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
         """(z, ż) at τ ``(2, D)`` per unit amplitude that the weights must cancel: the free motion
@@ -536,3 +505,66 @@ class TransformationSystem:
                 kernel[j, d, :, d] = response[:, d]
         product = coefficients.reshape(batch, n_terms * dim) @ kernel.reshape(n_terms * dim, n_steps * dim)
         return product.reshape(batch, n_steps, dim)
+
+
+@lru_cache(maxsize=16)
+def _unit_responses(alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float,
+                    n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(z, ż) ``(n_steps, N + 1)`` of the gated features and the goal shift, Φ ``(n_steps, 2, 2)`` (read-only)."""
+    system = SpringDamper(alpha, beta, tau, dt)
+    centres = basis_centres(n_basis, alpha_s)
+    t_mid = (np.arange(n_steps) + 0.5) * dt
+    s = phase(t_mid, tau, alpha_s)
+    columns = np.column_stack([gate(s, alpha_s)[:, None] * normalized_features(s, centres, basis_widths(centres)),
+                               goal_shift(t_mid, tau, alpha, alpha * beta)])
+    z, zd = system.forced_response(columns)
+    responses = (z, zd, system.free_response(n_steps))
+    for array in responses:
+        array.flags.writeable = False
+    return responses
+
+
+def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """dy/dt ``(D,)`` at the first sample, second order on uneven samples (``np.gradient``'s edge formula)."""
+    h1, h2 = t[1] - t[0], t[2] - t[1]
+    return (-(2 * h1 + h2) / (h1 * (h1 + h2)) * y[0] + (h1 + h2) / (h1 * h2) * y[1]
+            - h1 / (h2 * (h1 + h2)) * y[2])
+
+
+def goal_shift(t, tau: float, alpha: float, k: float):
+    """q(t) = 1 - h(t)/(αβ), h = τ² r̈ + α τ ṙ + αβ r for the minimum-jerk r(t/τ) (module doc); k = αβ.
+
+    ``t`` a float or an array (s).
+    """
+    r, r_dot, r_ddot = minimum_jerk_with_derivatives(t / tau)      # derivatives in t/τ: τ cancels
+    return 1.0 - (r_ddot + alpha * r_dot + k * r) / k
+
+
+@lru_cache(maxsize=16)
+def _terminal_constraints(alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float,
+                          n_tau: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M ``(2, N)``, the projector ``(N, 2)`` and the shift weights ``(N,)`` of one grid (read-only).
+
+    With z = y - g, the state at τ (sample ``n_tau``) is Φ·(z0, ż0) + A·M·w +
+    C·(m_q + M·c), where M maps the weights to (z, ż) at τ and m_q is the goal
+    shift's. The goal-proportional part (z0 = -Δ, C = αβ z0 in the scale-free
+    form; A = Δ, z0 = -A in the scaled form) and the start-velocity part
+    (ż0 = A·v with a goal-independent v) must meet the terminal constraints
+    separately, so both corrections are fixed per grid. Each is the change of
+    the weights that moves the *path* least (metric H = ZᵀZ of the features'
+    responses on the grid up to τ): δ = H⁻¹Mᵀ(MH⁻¹Mᵀ)⁻¹ r =: P r. A change
+    small in the forcing (the regression's own metric) can still bend the
+    whole path, because the spring-damper integrates it. The shift weights c
+    make the goal shift's own terminal state vanish: c = -P (Φ[:, 0]/αβ + m_q).
+    """
+    z, zd, free = _unit_responses(alpha, beta, alpha_s, n_basis, tau, dt, n_tau + 1)
+    M = np.stack([z[n_tau, :-1], zd[n_tau, :-1]])
+    basis_path = z[:, :-1]
+    metric = basis_path.T @ basis_path
+    metric += (1e-9 * np.trace(metric) / n_basis + 1e-300) * np.eye(n_basis)
+    h_inv_mt = np.linalg.solve(metric, M.T)
+    projector = h_inv_mt @ np.linalg.inv(M @ h_inv_mt)
+    shift_weights = -projector @ (free[n_tau, :, 0] / (alpha * beta) + np.array([z[n_tau, -1], zd[n_tau, -1]]))
+    for array in (M, projector, shift_weights):
+        array.flags.writeable = False
+    return M, projector, shift_weights

@@ -20,7 +20,11 @@ def geodesic_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``arccos(a · b)`` loses half the digits.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+    # |a × b| by components (np.cross has a large constant overhead for small arrays).
+    cx = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    cy = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    cz = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), np.sum(a * b, axis=-1))
 
 
 def _check_not_antipodal(distance: np.ndarray, what: str) -> None:
