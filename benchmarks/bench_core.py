@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from edmps_drake.dmp import EDMP
+from edmps_drake.dmp import EDMP, transformation
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import reference_demonstration, single_axis_rotation
 
@@ -68,7 +68,17 @@ def accuracy(model, demo) -> None:
 
 def speed(model, demo) -> None:
     median, best = timed(lambda: EDMP().fit(demo), 50)
-    print(f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 3 ms)")
+    print(f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 3 ms; "
+          "grid responses shared with the previous fit)")
+
+    def cold_fit():
+        # Forget the shared grid responses: a demonstration of a new duration or sampling.
+        transformation._unit_responses.cache_clear()
+        transformation._terminal_constraints.cache_clear()
+        EDMP().fit(demo)
+
+    median, best = timed(cold_fit, 50)
+    print(f"fit, 1000 samples, cold    median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (a new grid)")
     goal = changed_goals(demo)[0]
     fresh = EDMP().fit(demo)
     start = time.perf_counter()
