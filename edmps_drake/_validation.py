@@ -229,26 +229,3 @@ def check_time_grid(duration, dt, settle_time) -> None:
     if dt is not None:
         check_real("dt", dt, 0.0, strict_minimum=True, hint="the sample period in s, or None")
     check_real("settle_time", settle_time, 0.0, hint="extra seconds after τ; 0 for none")
-
-
-def check_demonstration_inputs(demos, hand_frame=None) -> list:
-    """``demos`` as a list (one demonstration or an iterable of them); ``hand_frame`` None or a ``HandFrameSpec``.
-
-    ``ValueError`` naming the argument: ``None``, a number or a string is not
-    a collection of demonstrations, and a hand frame must be a
-    ``HandFrameSpec`` (e.g. ``edmps_drake.mocap.hand_cluster('R')``), not its name.
-    """
-    from .mocap.hand_frame import HandFrameSpec   # lazy: mocap sits above this module
-    from .mocap.markers import MarkerTrajectories
-    from .trajectory import PoseTrajectory
-
-    if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
-        raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
-                         f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
-    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
-        return [demos]
-    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
-                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files."
-                         "load_demonstration_file")
-    return list(demos)

@@ -44,13 +44,14 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _validation
 from .._npz import check_format, check_skill_arrays, read_npz, write_npz
 from .._validation import check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.reference_frame import choose_reference_orientation
 from ..math import quaternion as quat
+from ..mocap.hand_frame import HandFrameSpec
+from ..mocap.markers import MarkerTrajectories
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
 from .demonstrations import check_orientation_spread, goal_offsets, resample_normalized, to_goal_frame
@@ -174,11 +175,10 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
     reach is a ``ValueError`` naming its file, or, with
     ``keep_outlier_segments``, a ``SegmentationWarning``.
     """
-    from ..mocap import MarkerTrajectories
     from ..mocap.pipeline import demonstration_from_markers
     from ..mocap.segmentation import check_reach_consistency
 
-    demos = _validation.check_demonstration_inputs(demos, hand_frame)
+    demos = check_demonstration_inputs(demos, hand_frame)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
     poses, segmented = [], []
@@ -197,6 +197,25 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
     if segment and segmented:
         check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
     return poses
+
+
+def check_demonstration_inputs(demos, hand_frame=None) -> list:
+    """``demos`` as a list (one demonstration or an iterable of them); ``hand_frame`` None or a ``HandFrameSpec``.
+
+    ``ValueError`` naming the argument: ``None``, a number or a string is not
+    a collection of demonstrations, and a hand frame must be a
+    ``HandFrameSpec`` (e.g. ``edmps_drake.mocap.hand_cluster('R')``), not its name.
+    """
+    if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
+        raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
+                         f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
+    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
+        return [demos]
+    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
+                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files."
+                         "load_demonstration_file")
+    return list(demos)
 
 
 def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, n_basis: int = 25,
