@@ -1,0 +1,528 @@
+"""Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
+
+Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--check]
+
+Families (one table row each; a row's figures are the worst over its demos):
+
+- ``lasa_s2.minrot``: every demo of every ``lasa_s2`` shape; the orientation is
+  the minimal rotation taking a fixed axis a (perpendicular to the shape's
+  mean direction) to the S² point v, so q·a = v. ``lasa_s2.axis90``: the S²
+  point as the rotation axis at θ = 90°, q = [cos 45°, sin 45° v]. Both keep
+  the position constant at (0.45, -0.10, 0.30) m: no position figures, no
+  position goal offsets (EDMP must fit and generalize with still positions).
+- ``rlasa_uq``: every demo of every ``rlasa_uq`` shape, position = ``tsPos``
+  (as ``load_rlasa_uq`` gives it, read as m). Every demo ends at the identity,
+  where the world-frame axis is undefined, so the EDMP gets
+  ``reference_quaternion = choose_reference_orientation(demo.quaternion)`` (the
+  choice ``learn_from_demonstrations`` makes); movement_primitives needs none.
+- ``long_robot``: six seeded 27-s, 10-Hz robot-like demos with quaternion sign
+  flips (``generalization_cases.long_robot``); the other rows are one seeded
+  synthetic worst case each (``generalization_cases.GENERATORS``).
+- UE-ADL leave-one-trial-out (its own table): ADL001DR, ADL001DL, ADL002DR;
+  ``learn_from_demonstrations`` on 4 trials, generalized to the held-out
+  trial's start, goal and duration; movement_primitives imitates the first of
+  the 4 (one demo, as the issue does). PCCc per coordinate (``edmps_drake.metrics``)
+  in the world frame and, for θ, in the skill's reference frame too.
+
+Figures (EDMP | mp side by side):
+
+- repro: rollout to the demo's own start and goal (and duration × factor);
+  max over the demo's samples (the rollout interpolated at the demo's
+  normalized times: slerp / linear) of the orientation error (deg) and the
+  position error (mm).
+- at τ: the rollout's sample at t = τ against the commanded goal, orientation
+  (deg) and position (mm); the worst over the reproduction and all new goals.
+  For EDMP that is its own sample at τ (its grid ends there); for mp the
+  sample of its grid nearest τ (``open_loop(run_t=τ)``).
+- new goals: the demo's goal orientation turned by 20/45/90/150/200° about
+  seeded random axes *in the world frame* (q_new = R ⊗ q_goal), the goal
+  position moved by a seeded random offset of 2-5 cm (where the family has
+  positions); plus a case's extra goals. ``path×``: path length up to τ
+  (sum of sample-to-sample rotation angles, resp. distances) / the demo's;
+  ``peak×``: the largest step per unit normalized time (step / Δt · τ) /
+  the demo's; for equal durations that is the per-unit-time ratio.
+- EDMP warnings raised in fit and rollouts, counted by category name.
+
+movement_primitives: ``CartesianDMP(n_weights_per_dim=25)``, default gains and
+``int_dt = 1 ms``; its output period is the demo's median period (scaled with
+the duration). It runs in pure Python here (no Cython build), about 0.05 s
+per 2-s rollout; nothing is cached, the full run stays near a minute or two.
+
+Bars (issue 7) are printed under the table, PASS/FAIL per row, judged on EDMP:
+reproduction ≤ 1.0° on both LASA-on-S² encodings and R-LASA; on the long robot
+demos ≤ 0.8× movement_primitives'; at τ ≤ 0.05° and ≤ 0.1 mm everywhere; new
+goals: path ratio ≤ 1.2× movement_primitives' worst, peak step ≤ 10× the
+demo's; an EDMP exception is a failure of its row. UE-ADL: at least 11 of 14
+with all PCCc ≥ 0.9, here scaled to the available held-out trials
+(⌈11/14 · 15⌉ = 12 of 15); coordinates the metrics report n/a (not moving) are
+skipped. ``--check`` makes the exit status 1 when a bar fails.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import warnings
+import zlib
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+ROOT = Path(__file__).resolve().parents[1]
+for path in (ROOT, ROOT / "benchmarks"):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
+
+from edmps_drake.dmp import EDMP  # noqa: E402
+from edmps_drake.math import quaternion as quat  # noqa: E402
+from edmps_drake.math import sphere  # noqa: E402
+from edmps_drake.trajectory import PoseTrajectory  # noqa: E402
+
+import generalization_cases as gc  # noqa: E402
+
+NEW_GOAL_ANGLES_DEG = (20.0, 45.0, 90.0, 150.0, 200.0)
+GOAL_OFFSET_RANGE_M = (0.02, 0.05)
+LASA_POSITION = gc.START_POSITION
+N_WEIGHTS = 25
+#: Held-out-trial pass fraction of the issue: 11 of 14 subjects.
+UE_ADL_FRACTION = 11 / 14
+UE_ADL_GROUPS = (("ADL001", "R"), ("ADL001", "L"), ("ADL002", "R"))
+
+METRICS = ("repro_deg", "repro_mm", "tau_deg", "tau_mm", "path_rot", "path_pos", "peak_rot", "peak_pos")
+
+
+# -- metric helpers (rotation angles from edmps_drake.math.quaternion) ---------------------------
+def rotation_steps(q: np.ndarray) -> np.ndarray:
+    """Rotation angles (rad) between successive quaternions ``(M, 4)`` -> ``(M-1,)``."""
+    return quat.angular_distance(q[:-1], q[1:])
+
+
+def position_steps(p: np.ndarray) -> np.ndarray:
+    """Distances (m) between successive positions ``(M, 3)`` -> ``(M-1,)``."""
+    return np.linalg.norm(np.diff(p, axis=0), axis=-1)
+
+
+def path_lengths(trajectory: PoseTrajectory) -> tuple[float, float]:
+    """(rotation path rad, position path m) of a trajectory."""
+    return float(rotation_steps(trajectory.quaternion).sum()), float(position_steps(trajectory.position).sum())
+
+
+def peak_rates(trajectory: PoseTrajectory) -> tuple[float, float]:
+    """Largest step per unit normalized time, (rad, m) per duration: max(step / Δt) · duration."""
+    dt = np.diff(trajectory.t)
+    scale = trajectory.duration
+    return (float(np.max(rotation_steps(trajectory.quaternion) / dt)) * scale,
+            float(np.max(position_steps(trajectory.position) / dt)) * scale)
+
+
+def resample(trajectory: PoseTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(position ``(K, 3)``, quaternion ``(K, 4)``) at times ``t`` (clipped to the trajectory's span)."""
+    t = np.clip(t, trajectory.t[0], trajectory.t[-1])
+    position = np.column_stack([np.interp(t, trajectory.t, trajectory.position[:, j]) for j in range(3)])
+    rotations = Rotation.from_quat(trajectory.quaternion, scalar_first=True)
+    q = Slerp(trajectory.t, rotations)(t).as_quat(scalar_first=True)
+    return position, q
+
+
+def up_to(trajectory: PoseTrajectory, tau: float) -> PoseTrajectory:
+    """The samples with t <= τ (+1e-9 s)."""
+    keep = trajectory.t - trajectory.t[0] <= tau + 1e-9
+    return PoseTrajectory(trajectory.t[keep], trajectory.position[keep], trajectory.quaternion[keep])
+
+
+def error_at(trajectory: PoseTrajectory, tau: float, goal: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
+    """(orientation deg, position mm) of the sample nearest t = τ against ``goal``."""
+    k = int(np.argmin(np.abs(trajectory.t - trajectory.t[0] - tau)))
+    return (float(np.degrees(quat.angular_distance(trajectory.quaternion[k], goal[1]))),
+            float(np.linalg.norm(trajectory.position[k] - goal[0]) * 1e3))
+
+
+# -- the two methods -------------------------------------------------------------------------------
+class EdmpMethod:
+    label = "EDMP"
+
+    def fit(self, case: gc.Case):
+        ref = None if case.reference_quaternion is None else np.asarray(case.reference_quaternion, float)
+        return EDMP(n_basis=N_WEIGHTS, reference_quaternion=ref).fit(case.demo)
+
+    def rollout(self, model, start, goal, duration: float) -> PoseTrajectory:
+        return model.generalize(goal, start, duration=duration)
+
+
+class MovementPrimitivesMethod:
+    label = "mp"
+
+    def __init__(self):
+        from movement_primitives.dmp import CartesianDMP  # optional ([bench] extra)
+
+        self._cls = CartesianDMP
+
+    def fit(self, case: gc.Case):
+        demo = case.demo
+        t = demo.t - demo.t[0]
+        dt = float(np.median(np.diff(t)))
+        dmp = self._cls(execution_time=demo.duration, dt=dt, n_weights_per_dim=N_WEIGHTS)
+        dmp.imitate(t, np.hstack([demo.position, demo.quaternion]))
+        return dmp, demo.duration, dt
+
+    def rollout(self, model, start, goal, duration: float) -> PoseTrajectory:
+        dmp, tau, dt = model
+        dmp.execution_time_ = duration      # the setter keeps the weights
+        dmp.dt_ = dt * duration / tau
+        dmp.configure(start_y=np.hstack(start), goal_y=np.hstack(goal))
+        t, y = dmp.open_loop(run_t=duration)
+        keep = t <= duration + 0.5 * dmp.dt_
+        return PoseTrajectory(t[keep], y[keep, :3], y[keep, 3:])
+
+
+# -- scoring ---------------------------------------------------------------------------------------
+@dataclass
+class Score:
+    """Worst figures of one method over the demos of a row (NaN: not measured)."""
+
+    values: dict = field(default_factory=lambda: {m: np.nan for m in METRICS})
+    warnings: Counter = field(default_factory=Counter)
+    errors: list = field(default_factory=list)
+    n_demos: int = 0
+
+    def worst(self, metric: str, value: float) -> None:
+        if np.isfinite(value):
+            old = self.values[metric]
+            self.values[metric] = value if not np.isfinite(old) else max(old, value)
+
+    def merge(self, other: "Score") -> None:
+        for metric, value in other.values.items():
+            self.worst(metric, value)
+        self.warnings.update(other.warnings)
+        self.errors += other.errors
+        self.n_demos += other.n_demos
+
+
+def new_goals(case: gc.Case) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The five seeded new goals (module doc) plus the case's extra goals, ``(label, p, q)``."""
+    rng = np.random.default_rng(zlib.crc32(case.name.encode()))
+    p_goal, q_goal = case.demo.goal_pose
+    goals = []
+    for angle in NEW_GOAL_ANGLES_DEG:
+        axis = rng.standard_normal(3)
+        q = quat.multiply(quat.from_rotation_vector(np.radians(angle) * axis / np.linalg.norm(axis)), q_goal)
+        offset = rng.standard_normal(3)
+        offset *= rng.uniform(*GOAL_OFFSET_RANGE_M) / np.linalg.norm(offset)
+        goals.append((f"{angle:g}°", p_goal + (offset if case.has_position else 0.0), q))
+    return goals + list(case.extra_goals)
+
+
+def score_case(method, case: gc.Case) -> Score:
+    """Fits ``method`` to the case's demo and scores reproduction and new goals at every duration factor."""
+    score = Score(n_demos=1)
+    demo = case.demo
+    demo_path = path_lengths(demo)
+    demo_peak = peak_rates(demo)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            model = method.fit(case)
+        except Exception as error:  # a benchmark records failures instead of stopping
+            score.errors.append(f"{case.name}: fit: {type(error).__name__}: {error}")
+            model = None
+        for factor in case.duration_factors if model is not None else ():
+            tau = factor * demo.duration
+            goal = demo.goal_pose
+            try:
+                out = method.rollout(model, demo.start_pose, goal, tau)
+                p, q = resample(out, out.t[0] + factor * (demo.t - demo.t[0]))
+                score.worst("repro_deg", float(np.degrees(quat.angular_distance(q, demo.quaternion).max())))
+                if case.has_position:
+                    score.worst("repro_mm", float(np.linalg.norm(p - demo.position, axis=-1).max() * 1e3))
+                _score_tau(score, out, tau, goal, case.has_position)
+            except Exception as error:
+                score.errors.append(f"{case.name}: reproduction ×{factor:g}: {type(error).__name__}: {error}")
+            for label, p_goal, q_goal in new_goals(case):
+                try:
+                    out = up_to(method.rollout(model, demo.start_pose, (p_goal, q_goal), tau), tau)
+                except Exception as error:
+                    score.errors.append(f"{case.name}: goal {label} ×{factor:g}: {type(error).__name__}: {error}")
+                    continue
+                _score_tau(score, out, tau, (p_goal, q_goal), case.has_position)
+                path, peak = path_lengths(out), peak_rates(out)
+                score.worst("path_rot", path[0] / demo_path[0])
+                score.worst("peak_rot", peak[0] / demo_peak[0])
+                if case.has_position and demo_path[1] > 1e-9:
+                    score.worst("path_pos", path[1] / demo_path[1])
+                    score.worst("peak_pos", peak[1] / demo_peak[1])
+    score.warnings.update(w.category.__name__ for w in caught)
+    return score
+
+
+def _score_tau(score: Score, out: PoseTrajectory, tau: float, goal, has_position: bool) -> None:
+    deg, mm = error_at(out, tau, goal)
+    score.worst("tau_deg", deg)
+    if has_position:
+        score.worst("tau_mm", mm)
+
+
+@dataclass
+class Row:
+    name: str
+    scores: dict          # method label -> Score
+    note: str = ""
+
+
+def run_rows(cases: list[gc.Case], methods: list | None = None) -> list[Row]:
+    """Scores every case with every method and merges the cases of a row (worst figures)."""
+    methods = methods if methods is not None else [EdmpMethod(), MovementPrimitivesMethod()]
+    rows: dict[str, Row] = {}
+    for case in cases:
+        row = rows.setdefault(case.row, Row(case.row, {m.label: Score() for m in methods}, case.note))
+        for method in methods:
+            row.scores[method.label].merge(score_case(method, case))
+    return list(rows.values())
+
+
+# -- the families on the shared data ---------------------------------------------------------------
+def lasa_s2_cases(encoding: str, quick: bool = False) -> list[gc.Case]:
+    """Every (or, quick, the first demo of two) ``lasa_s2`` shape(s) as pose demos (module doc)."""
+    from edmps_drake.datasets import LASA_S2_SHAPES, load_lasa_s2
+
+    cases = []
+    for shape in (("Angle", "Sine") if quick else LASA_S2_SHAPES):
+        t, demos = load_lasa_s2(shape)
+        demos = demos[:1] if quick else demos
+        mean = np.concatenate(demos).mean(axis=0)
+        fixed = sphere.perpendicular(mean / np.linalg.norm(mean))
+        for k, v in enumerate(demos):
+            if encoding == "minrot":
+                q = quat.from_rotation_matrix(sphere.minimal_rotation(fixed, v))
+            else:
+                q = quat.from_angle_axis(np.full(len(v), 0.5 * np.pi), v)
+            demo = PoseTrajectory(t, np.broadcast_to(LASA_POSITION, (len(t), 3)), q)
+            cases.append(gc.Case(f"lasa_s2.{encoding}/{shape}#{k}", demo, has_position=False))
+    return cases
+
+
+def rlasa_cases(quick: bool = False) -> list[gc.Case]:
+    from edmps_drake.datasets import RLASA_UQ_SHAPES, load_rlasa_uq
+    from edmps_drake.learning import choose_reference_orientation
+
+    cases = []
+    for shape in (("Angle", "Sine") if quick else RLASA_UQ_SHAPES):
+        demos = load_rlasa_uq(shape)
+        for k, demo in enumerate(demos[:1] if quick else demos):
+            cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo,
+                                 reference_quaternion=choose_reference_orientation(demo.quaternion)))
+    return cases
+
+
+def shared_cases(quick: bool) -> list[gc.Case]:
+    """The shared-data families, or [] with a message when the shared data is absent."""
+    try:
+        return lasa_s2_cases("minrot", quick) + lasa_s2_cases("axis90", quick) + rlasa_cases(quick)
+    except FileNotFoundError as error:
+        print(f"shared data skipped: {error}")
+        return []
+
+
+def all_cases(quick: bool) -> list[gc.Case]:
+    return (shared_cases(quick) + gc.long_robot_cases(1 if quick else 6) + gc.synthetic_cases(0))
+
+
+# -- UE-ADL leave-one-trial-out ----------------------------------------------------------------------
+@dataclass
+class HeldOut:
+    name: str
+    pcc: dict            # method label -> (world PCCc (4,), θ PCCc in the skill frame)
+    tau: dict            # method label -> (deg, mm) at τ
+    warnings: Counter
+    error: str = ""
+
+
+def ue_adl_rows(quick: bool = False) -> list[HeldOut]:
+    from edmps_drake.datasets import shared_file
+    from edmps_drake.learning import learn_from_demonstrations
+    from edmps_drake.metrics import evaluate
+    from edmps_drake.mocap import hand_cluster, load_vicon_csv
+    from edmps_drake.mocap.pipeline import demonstration_from_markers
+
+    mp = MovementPrimitivesMethod()
+    rows = []
+    for subject, side in UE_ADL_GROUPS[:1] if quick else UE_ADL_GROUPS:
+        try:
+            files = [shared_file("vicon_ue_adl", f"{subject}D{side}{i}.csv") for i in range(1, 6)]
+        except FileNotFoundError as error:
+            print(f"UE-ADL skipped: {error}")
+            return rows
+        demos = [demonstration_from_markers(load_vicon_csv(f), hand_cluster(side)) for f in files]
+        for k, held in enumerate(demos):
+            train = [d for j, d in enumerate(demos) if j != k]
+            name = f"{subject}D{side}{k + 1}"
+            goal, start = held.goal_pose, held.start_pose
+            pcc, tau = {}, {}
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                try:
+                    skill = learn_from_demonstrations(train)
+                    out = up_to(skill.generalize(goal, start, duration=held.duration), held.duration)
+                except Exception as error:
+                    rows.append(HeldOut(name, {}, {}, Counter(), f"{type(error).__name__}: {error}"))
+                    continue
+            frame = skill.reference_quaternion
+            demo0 = train[0]
+            demo0 = PoseTrajectory(demo0.t - demo0.t[0], demo0.position, demo0.quaternion)
+            mp_out = mp.rollout(mp.fit(gc.Case(name, demo0)), start, goal, held.duration)
+            for label, traj in (("EDMP", out), ("mp", mp_out)):
+                pcc[label] = (evaluate(held, traj).pcc_c,
+                              evaluate(held, traj, frame_quaternion=frame).pcc_c[3])
+                tau[label] = error_at(traj, held.duration, goal)
+            rows.append(HeldOut(name, pcc, tau, Counter(w.category.__name__ for w in caught)))
+    return rows
+
+
+def _passes(pcc: np.ndarray) -> bool:
+    finite = pcc[np.isfinite(pcc)]
+    return bool(finite.size) and bool(np.all(finite >= 0.9))
+
+
+# -- formatting ----------------------------------------------------------------------------------------
+def _cell(x: float, width: int = 7) -> str:
+    if not np.isfinite(x):
+        return f"{'n/a':>{width}s}"
+    return f"{x:{width}.3f}" if abs(x) < 1e3 else f"{x:{width}.3g}"
+
+
+HEADERS = (("repro °", "repro_deg"), ("repro mm", "repro_mm"), ("at τ °", "tau_deg"), ("at τ mm", "tau_mm"),
+           ("path× rot", "path_rot"), ("path× pos", "path_pos"), ("peak× rot", "peak_rot"),
+           ("peak× pos", "peak_pos"))
+
+
+def format_table(rows: list[Row]) -> str:
+    """One line per row: every figure as EDMP | mp, then EDMP's warnings and errors."""
+    width = max([len(r.name) for r in rows] + [10])
+    head1 = f"{'':{width}s} {'n':>3s}" + "".join(f" | {h:^15s}" for h, _ in HEADERS) + " | EDMP warnings, errors"
+    head2 = f"{'':{width}s} {'':>3s}" + " | " .join([""] + [f"{'EDMP':>7s} {'mp':>7s}"] * len(HEADERS)) + " |"
+    lines = [head1, head2]
+    for row in rows:
+        e, m = row.scores["EDMP"], row.scores.get("mp", Score())
+        cells = "".join(f" | {_cell(e.values[key])} {_cell(m.values[key])}" for _, key in HEADERS)
+        extra = ", ".join(f"{name}×{n}" for name, n in sorted(e.warnings.items())) or "-"
+        if e.errors:
+            extra += f"; {len(e.errors)} error(s)"
+        if m.errors:
+            extra += f"; mp {len(m.errors)} error(s)"
+        lines.append(f"{row.name:{width}s} {e.n_demos:3d}{cells} | {extra}")
+    return "\n".join(lines)
+
+
+def bar_checks(rows: list[Row]) -> list[tuple[str, str, float, float, bool]]:
+    """(row, bar, EDMP value, limit, passed) for every bar that applies to a row."""
+    checks = []
+    for row in rows:
+        e, m = row.scores["EDMP"], row.scores.get("mp", Score())
+        v = e.values
+
+        def add(bar, value, limit):
+            checks.append((row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit)))
+
+        if row.name.startswith(("lasa_s2", "rlasa_uq")):
+            add("repro max orientation error <= 1.0°", v["repro_deg"], 1.0)
+        if row.name.startswith("long_robot"):
+            add("repro orientation <= 0.8x mp's", v["repro_deg"], 0.8 * m.values["repro_deg"])
+        add("at τ <= 0.05°", v["tau_deg"], 0.05)
+        if np.isfinite(v["tau_mm"]) or np.isfinite(m.values["tau_mm"]):
+            add("at τ <= 0.1 mm", v["tau_mm"], 0.1)
+        add("path ratio rot <= 1.2x mp's worst", v["path_rot"], 1.2 * m.values["path_rot"])
+        if np.isfinite(m.values["path_pos"]):
+            add("path ratio pos <= 1.2x mp's worst", v["path_pos"], 1.2 * m.values["path_pos"])
+        add("peak step rot <= 10x demo's", v["peak_rot"], 10.0)
+        if np.isfinite(m.values["peak_pos"]):
+            add("peak step pos <= 10x demo's", v["peak_pos"], 10.0)
+        if e.errors:
+            checks.append((row.name, f"no exception ({e.errors[0][:90]})", float(len(e.errors)), 0.0, False))
+    return checks
+
+
+def format_bars(checks) -> str:
+    failed = [c for c in checks if not c[4]]
+    lines = [f"bars: {len(checks) - len(failed)} of {len(checks)} pass; failing:"]
+    width = max([len(c[0]) for c in failed] + [10])
+    for name, bar, value, limit, _ in failed:
+        lines.append(f"  FAIL {name:{width}s} {bar:40s} EDMP {_cell(value).strip():>9s}  limit {_cell(limit).strip()}")
+    return "\n".join(lines)
+
+
+def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
+    """The held-out table and the count lines; also whether EDMP meets the bar (world and skill frame)."""
+    lines = [f"{'held out':10s} | {'EDMP PCCc x, y, z, θ (world) | θ skill':>42s} | "
+             f"{'mp PCCc x, y, z, θ (world) | θ skill':>40s} | at τ °, mm EDMP | mp"]
+    counts = Counter()
+    for r in rows:
+        if r.error:
+            lines.append(f"{r.name:10s} | EDMP error: {r.error}")
+            continue
+        cells = []
+        for label in ("EDMP", "mp"):
+            world, skill = r.pcc[label]
+            counts[label, "world"] += _passes(world)
+            counts[label, "skill"] += _passes(np.append(world[:3], skill))
+            cells.append("".join(_cell(x, 7) for x in world) + " |" + _cell(skill, 7))
+        tau = "  ".join(f"{r.tau[k][0]:6.2f} {r.tau[k][1]:6.2f}" for k in ("EDMP", "mp"))
+        warn = ", ".join(f"{k}×{n}" for k, n in r.warnings.items())
+        lines.append(f"{r.name:10s} | {cells[0]:>42s} | {cells[1]:>40s} | {tau} {warn}")
+    n = len(rows)
+    need = math.ceil(UE_ADL_FRACTION * n)
+    ok = True
+    for frame in ("world", "skill"):
+        e, m = counts["EDMP", frame], counts["mp", frame]
+        ok &= e >= need
+        lines.append(f"all PCCc >= 0.9 ({frame} frame{'' if frame == 'world' else ' for θ'}): EDMP {e} of {n}, "
+                     f"mp (one demo) {m} of {n}; bar >= {need} of {n}: {'PASS' if e >= need else 'FAIL'}")
+    return "\n".join(lines), ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
+                        "long demo, one UE-ADL group), well under a minute")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
+    args = parser.parse_args(argv)
+    try:
+        MovementPrimitivesMethod()
+    except ImportError:
+        print("movement_primitives is not installed: pip install -e '.[bench]'", file=sys.stderr)
+        return 2
+
+    t0 = time.perf_counter()
+    rows = run_rows(all_cases(args.quick))
+    print(f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
+          "EDMP | movement_primitives CartesianDMP (25 weights)")
+    print("new goals: 20/45/90/150/200° about seeded axes in the world frame (q = R ⊗ q_goal), "
+          "position +2-5 cm where the row has positions")
+    print(format_table(rows))
+    checks = bar_checks(rows)
+    print()
+    print(format_bars(checks))
+    errors = [err for row in rows for err in row.scores["EDMP"].errors]
+    if errors:
+        print("EDMP errors (first of each row):")
+        seen = set()
+        for err in errors:
+            if err.split(":")[0].split("/")[0] not in seen:
+                seen.add(err.split(":")[0].split("/")[0])
+                print(f"  {err[:160]}")
+    print()
+    print("UE-ADL leave-one-trial-out (EDMP: learn_from_demonstrations on 4 trials; mp: the first of the 4)")
+    held = ue_adl_rows(args.quick)
+    ue_ok = True
+    if held:
+        text, ue_ok = format_ue_adl(held)
+        print(text)
+    print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")
+    failed = any(not c[4] for c in checks) or not ue_ok
+    return 1 if (args.check and failed) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
