@@ -8,8 +8,9 @@ Families (one table row each; a row's figures are the worst over its demos):
   the minimal rotation taking a fixed axis a (perpendicular to the shape's
   mean direction) to the S² point v, so q·a = v. ``lasa_s2.axis90``: the S²
   point as the rotation axis at θ = 90°, q = [cos 45°, sin 45° v]. Both keep
-  the position constant at (0.45, -0.10, 0.30) m: no position figures, no
-  position goal offsets (EDMP must fit and generalize with still positions).
+  the position constant at (0.45, -0.10, 0.30) m: no position goal offsets,
+  no position path / peak ratios, but the position errors are measured (EDMP
+  must fit and generalize with still positions, and keep them still).
 - ``rlasa_uq``: every demo of every ``rlasa_uq`` shape, position = ``tsPos``
   (as ``load_rlasa_uq`` gives it, read as m). Every demo ends at the identity,
   where the world-frame axis is undefined, so the EDMP gets
@@ -185,18 +186,19 @@ class Score:
     """Worst figures of one method over the demos of a row (NaN: not measured)."""
 
     values: dict = field(default_factory=lambda: {m: np.nan for m in METRICS})
+    where: dict = field(default_factory=dict)     # metric -> "case, goal" of the worst value
     warnings: Counter = field(default_factory=Counter)
     errors: list = field(default_factory=list)
     n_demos: int = 0
 
-    def worst(self, metric: str, value: float) -> None:
-        if np.isfinite(value):
-            old = self.values[metric]
-            self.values[metric] = value if not np.isfinite(old) else max(old, value)
+    def worst(self, metric: str, value: float, where: str = "") -> None:
+        if np.isfinite(value) and not value <= self.values[metric]:
+            self.values[metric] = value
+            self.where[metric] = where
 
     def merge(self, other: "Score") -> None:
         for metric, value in other.values.items():
-            self.worst(metric, value)
+            self.worst(metric, value, other.where.get(metric, ""))
         self.warnings.update(other.warnings)
         self.errors += other.errors
         self.n_demos += other.n_demos
@@ -235,10 +237,10 @@ def score_case(method, case: gc.Case) -> Score:
             try:
                 out = method.rollout(model, demo.start_pose, goal, tau)
                 p, q = resample(out, out.t[0] + factor * (demo.t - demo.t[0]))
-                score.worst("repro_deg", float(np.degrees(quat.angular_distance(q, demo.quaternion).max())))
-                if case.has_position:
-                    score.worst("repro_mm", float(np.linalg.norm(p - demo.position, axis=-1).max() * 1e3))
-                _score_tau(score, out, tau, goal, case.has_position)
+                where = f"{case.name} reproduction x{factor:g}"
+                score.worst("repro_deg", float(np.degrees(quat.angular_distance(q, demo.quaternion).max())), where)
+                score.worst("repro_mm", float(np.linalg.norm(p - demo.position, axis=-1).max() * 1e3), where)
+                _score_tau(score, out, tau, goal, where)
             except Exception as error:
                 score.errors.append(f"{case.name}: reproduction ×{factor:g}: {type(error).__name__}: {error}")
             for label, p_goal, q_goal in new_goals(case):
@@ -247,22 +249,22 @@ def score_case(method, case: gc.Case) -> Score:
                 except Exception as error:
                     score.errors.append(f"{case.name}: goal {label} ×{factor:g}: {type(error).__name__}: {error}")
                     continue
-                _score_tau(score, out, tau, (p_goal, q_goal), case.has_position)
+                where = f"{case.name} goal {label} x{factor:g}"
+                _score_tau(score, out, tau, (p_goal, q_goal), where)
                 path, peak = path_lengths(out), peak_rates(out)
-                score.worst("path_rot", path[0] / demo_path[0])
-                score.worst("peak_rot", peak[0] / demo_peak[0])
+                score.worst("path_rot", path[0] / demo_path[0], where)
+                score.worst("peak_rot", peak[0] / demo_peak[0], where)
                 if case.has_position and demo_path[1] > 1e-9:
-                    score.worst("path_pos", path[1] / demo_path[1])
-                    score.worst("peak_pos", peak[1] / demo_peak[1])
+                    score.worst("path_pos", path[1] / demo_path[1], where)
+                    score.worst("peak_pos", peak[1] / demo_peak[1], where)
     score.warnings.update(w.category.__name__ for w in caught)
     return score
 
 
-def _score_tau(score: Score, out: PoseTrajectory, tau: float, goal, has_position: bool) -> None:
+def _score_tau(score: Score, out: PoseTrajectory, tau: float, goal, where: str) -> None:
     deg, mm = error_at(out, tau, goal)
-    score.worst("tau_deg", deg)
-    if has_position:
-        score.worst("tau_mm", mm)
+    score.worst("tau_deg", deg, where)
+    score.worst("tau_mm", mm, where)
 
 
 @dataclass
@@ -416,40 +418,40 @@ def format_table(rows: list[Row]) -> str:
     return "\n".join(lines)
 
 
-def bar_checks(rows: list[Row]) -> list[tuple[str, str, float, float, bool]]:
-    """(row, bar, EDMP value, limit, passed) for every bar that applies to a row."""
+def bar_checks(rows: list[Row]) -> list[tuple[str, str, float, float, bool, str]]:
+    """(row, bar, EDMP value, limit, passed, where the worst value is) for every bar that applies to a row."""
     checks = []
     for row in rows:
         e, m = row.scores["EDMP"], row.scores.get("mp", Score())
-        v = e.values
 
-        def add(bar, value, limit):
-            checks.append((row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit)))
+        def add(bar, metric, limit):
+            value = e.values[metric]
+            checks.append((row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit),
+                           e.where.get(metric, "")))
 
         if row.name.startswith(("lasa_s2", "rlasa_uq")):
-            add("repro max orientation error <= 1.0°", v["repro_deg"], 1.0)
+            add("repro max orientation error <= 1.0°", "repro_deg", 1.0)
         if row.name.startswith("long_robot"):
-            add("repro orientation <= 0.8x mp's", v["repro_deg"], 0.8 * m.values["repro_deg"])
-        add("at τ <= 0.05°", v["tau_deg"], 0.05)
-        if np.isfinite(v["tau_mm"]) or np.isfinite(m.values["tau_mm"]):
-            add("at τ <= 0.1 mm", v["tau_mm"], 0.1)
-        add("path ratio rot <= 1.2x mp's worst", v["path_rot"], 1.2 * m.values["path_rot"])
+            add("repro orientation <= 0.8x mp's", "repro_deg", 0.8 * m.values["repro_deg"])
+        add("at τ <= 0.05°", "tau_deg", 0.05)
+        add("at τ <= 0.1 mm", "tau_mm", 0.1)
+        add("path ratio rot <= 1.2x mp's worst", "path_rot", 1.2 * m.values["path_rot"])
         if np.isfinite(m.values["path_pos"]):
-            add("path ratio pos <= 1.2x mp's worst", v["path_pos"], 1.2 * m.values["path_pos"])
-        add("peak step rot <= 10x demo's", v["peak_rot"], 10.0)
+            add("path ratio pos <= 1.2x mp's worst", "path_pos", 1.2 * m.values["path_pos"])
+        add("peak step rot <= 10x demo's", "peak_rot", 10.0)
         if np.isfinite(m.values["peak_pos"]):
-            add("peak step pos <= 10x demo's", v["peak_pos"], 10.0)
+            add("peak step pos <= 10x demo's", "peak_pos", 10.0)
         if e.errors:
-            checks.append((row.name, f"no exception ({e.errors[0][:90]})", float(len(e.errors)), 0.0, False))
+            checks.append((row.name, "no exception", float(len(e.errors)), 0.0, False, e.errors[0][:120]))
     return checks
 
 
 def format_bars(checks) -> str:
     failed = [c for c in checks if not c[4]]
-    lines = [f"bars: {len(checks) - len(failed)} of {len(checks)} pass; failing:"]
+    lines = [f"bars: {len(checks) - len(failed)} of {len(checks)} pass; failing (EDMP value, limit, worst at):"]
     width = max([len(c[0]) for c in failed] + [10])
-    for name, bar, value, limit, _ in failed:
-        lines.append(f"  FAIL {name:{width}s} {bar:40s} EDMP {_cell(value).strip():>9s}  limit {_cell(limit).strip()}")
+    for name, bar, value, limit, _, where in failed:
+        lines.append(f"  FAIL {name:{width}s} {bar:34s} {_cell(value, 8)} {_cell(limit, 8)}  {where}")
     return "\n".join(lines)
 
 
@@ -473,7 +475,11 @@ def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
         lines.append(f"{r.name:10s} | {cells[0]:>42s} | {cells[1]:>40s} | {tau} {warn}")
     n = len(rows)
     need = math.ceil(UE_ADL_FRACTION * n)
-    ok = True
+    measured = [r for r in rows if not r.error]
+    worst = [max([r.tau["EDMP"][j] for r in measured], default=np.nan) for j in (0, 1)]
+    ok = bool(measured) and worst[0] <= 0.05 and worst[1] <= 0.1
+    lines.append(f"EDMP at τ, worst over the held-out goals: {_cell(worst[0]).strip()}° (bar 0.05), "
+                 f"{_cell(worst[1]).strip()} mm (bar 0.1): {'PASS' if ok else 'FAIL'}")
     for frame in ("world", "skill"):
         e, m = counts["EDMP", frame], counts["mp", frame]
         ok &= e >= need
@@ -504,14 +510,6 @@ def main(argv: list[str] | None = None) -> int:
     checks = bar_checks(rows)
     print()
     print(format_bars(checks))
-    errors = [err for row in rows for err in row.scores["EDMP"].errors]
-    if errors:
-        print("EDMP errors (first of each row):")
-        seen = set()
-        for err in errors:
-            if err.split(":")[0].split("/")[0] not in seen:
-                seen.add(err.split(":")[0].split("/")[0])
-                print(f"  {err[:160]}")
     print()
     print("UE-ADL leave-one-trial-out (EDMP: learn_from_demonstrations on 4 trials; mp: the first of the 4)")
     held = ue_adl_rows(args.quick)

@@ -35,7 +35,7 @@ class Case:
         name: ``row/item``: cases sharing ``row`` are one row of the table.
         demo: the demonstration.
         has_position: False when the position is a constant placeholder (no
-            position figures, no position goal offsets).
+            position goal offsets, no position path or peak ratios).
         duration_factors: replay and generalize at these multiples of the
             demo's duration (1.0: as demonstrated).
         extra_goals: case-specific goals ``(label, position (3,), quaternion (4,))``,
