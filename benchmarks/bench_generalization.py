@@ -42,7 +42,9 @@ Figures (EDMP | mp side by side):
   (sum of sample-to-sample rotation angles, resp. distances) / the demo's;
   ``peak×``: the largest step per unit normalized time (step / Δt · τ) /
   the demo's; for equal durations that is the per-unit-time ratio.
-- EDMP warnings raised in fit and rollouts, counted by category name.
+- EDMP warnings, counted by category name and stage: ``(fit)``, ``(repro)``
+  (rollouts to the demo's own goal: a warning there is a false alarm) and
+  ``(goal)`` (rollouts to the new goals).
 
 movement_primitives: ``CartesianDMP(n_weights_per_dim=25)``, default gains and
 ``int_dt = 1 ms``; its output period is the demo's median period (scaled with
@@ -231,6 +233,7 @@ def score_case(method, case: gc.Case) -> Score:
         except Exception as error:  # a benchmark records failures instead of stopping
             score.errors.append(f"{case.name}: fit: {type(error).__name__}: {error}")
             model = None
+        _take_warnings(score, caught, "fit")
         for factor in case.duration_factors if model is not None else ():
             tau = factor * demo.duration
             goal = demo.goal_pose
@@ -243,12 +246,15 @@ def score_case(method, case: gc.Case) -> Score:
                 _score_tau(score, out, tau, goal, where)
             except Exception as error:
                 score.errors.append(f"{case.name}: reproduction ×{factor:g}: {type(error).__name__}: {error}")
+            _take_warnings(score, caught, "repro")
             for label, p_goal, q_goal in new_goals(case):
                 try:
                     out = up_to(method.rollout(model, demo.start_pose, (p_goal, q_goal), tau), tau)
                 except Exception as error:
                     score.errors.append(f"{case.name}: goal {label} ×{factor:g}: {type(error).__name__}: {error}")
                     continue
+                finally:
+                    _take_warnings(score, caught, "goal")
                 where = f"{case.name} goal {label} x{factor:g}"
                 _score_tau(score, out, tau, (p_goal, q_goal), where)
                 path, peak = path_lengths(out), peak_rates(out)
@@ -257,8 +263,13 @@ def score_case(method, case: gc.Case) -> Score:
                 if case.has_position and demo_path[1] > 1e-9:
                     score.worst("path_pos", path[1] / demo_path[1], where)
                     score.worst("peak_pos", peak[1] / demo_peak[1], where)
-    score.warnings.update(w.category.__name__ for w in caught)
     return score
+
+
+def _take_warnings(score: Score, caught: list, stage: str) -> None:
+    """Counts the warnings recorded so far as ``Category(stage)`` and empties the record."""
+    score.warnings.update(f"{w.category.__name__}({stage})" for w in caught)
+    caught.clear()
 
 
 def _score_tau(score: Score, out: PoseTrajectory, tau: float, goal, where: str) -> None:
@@ -451,7 +462,7 @@ def format_bars(checks) -> str:
     lines = [f"bars: {len(checks) - len(failed)} of {len(checks)} pass; failing (EDMP value, limit, worst at):"]
     width = max([len(c[0]) for c in failed] + [10])
     for name, bar, value, limit, _, where in failed:
-        lines.append(f"  FAIL {name:{width}s} {bar:34s} {_cell(value, 8)} {_cell(limit, 8)}  {where}")
+        lines.append(f"  FAIL {name:{width}s} {bar:34s} {value:9.4g} {limit:9.4g}  {where}")
     return "\n".join(lines)
 
 

@@ -75,3 +75,24 @@ class MetricHelperTest(unittest.TestCase):
             np.testing.assert_array_equal(p1, p2)
             np.testing.assert_array_equal(q1, q2)
             self.assertTrue(0.02 - 1e-12 <= np.linalg.norm(p1 - p_goal) <= 0.05 + 1e-12)
+
+
+class _Alarm(UserWarning):
+    pass
+
+
+class WarningCountTest(unittest.TestCase):
+    def test_warnings_counted_by_category_and_stage(self):
+        bg, gc = _bench()
+        import warnings
+
+        class Warning_(bg.EdmpMethod):
+            def rollout(self, model, start, goal, duration):
+                warnings.warn("left the envelope", _Alarm)
+                return super().rollout(model, start, goal, duration)
+
+        case = gc.sparse(0)
+        score = bg.score_case(Warning_(), case)
+        self.assertEqual(score.warnings["_Alarm(repro)"], 1)
+        self.assertEqual(score.warnings["_Alarm(goal)"], len(bg.new_goals(case)))
+        self.assertEqual(score.warnings["_Alarm(fit)"], 0)
