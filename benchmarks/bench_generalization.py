@@ -190,6 +190,7 @@ class Score:
     values: dict = field(default_factory=lambda: {m: np.nan for m in METRICS})
     where: dict = field(default_factory=dict)     # metric -> "case, goal" of the worst value
     warnings: Counter = field(default_factory=Counter)
+    messages: dict = field(default_factory=dict)   # "Category(stage)" -> first message, with its case
     errors: list = field(default_factory=list)
     n_demos: int = 0
 
@@ -202,6 +203,8 @@ class Score:
         for metric, value in other.values.items():
             self.worst(metric, value, other.where.get(metric, ""))
         self.warnings.update(other.warnings)
+        for key, message in other.messages.items():
+            self.messages.setdefault(key, message)
         self.errors += other.errors
         self.n_demos += other.n_demos
 
@@ -233,7 +236,7 @@ def score_case(method, case: gc.Case) -> Score:
         except Exception as error:  # a benchmark records failures instead of stopping
             score.errors.append(f"{case.name}: fit: {type(error).__name__}: {error}")
             model = None
-        _take_warnings(score, caught, "fit")
+        _take_warnings(score, caught, "fit", case.name)
         for factor in case.duration_factors if model is not None else ():
             tau = factor * demo.duration
             goal = demo.goal_pose
@@ -246,7 +249,7 @@ def score_case(method, case: gc.Case) -> Score:
                 _score_tau(score, out, tau, goal, where)
             except Exception as error:
                 score.errors.append(f"{case.name}: reproduction ×{factor:g}: {type(error).__name__}: {error}")
-            _take_warnings(score, caught, "repro")
+            _take_warnings(score, caught, "repro", case.name)
             for label, p_goal, q_goal in new_goals(case):
                 try:
                     out = up_to(method.rollout(model, demo.start_pose, (p_goal, q_goal), tau), tau)
@@ -254,7 +257,7 @@ def score_case(method, case: gc.Case) -> Score:
                     score.errors.append(f"{case.name}: goal {label} ×{factor:g}: {type(error).__name__}: {error}")
                     continue
                 finally:
-                    _take_warnings(score, caught, "goal")
+                    _take_warnings(score, caught, "goal", f"{case.name} goal {label}")
                 where = f"{case.name} goal {label} x{factor:g}"
                 _score_tau(score, out, tau, (p_goal, q_goal), where)
                 path, peak = path_lengths(out), peak_rates(out)
@@ -266,9 +269,12 @@ def score_case(method, case: gc.Case) -> Score:
     return score
 
 
-def _take_warnings(score: Score, caught: list, stage: str) -> None:
-    """Counts the warnings recorded so far as ``Category(stage)`` and empties the record."""
-    score.warnings.update(f"{w.category.__name__}({stage})" for w in caught)
+def _take_warnings(score: Score, caught: list, stage: str, where: str = "") -> None:
+    """Counts the warnings recorded so far as ``Category(stage)`` (keeping the first message) and empties the record."""
+    for w in caught:
+        key = f"{w.category.__name__}({stage})"
+        score.warnings[key] += 1
+        score.messages.setdefault(key, f"{where}: {w.message}")
     caught.clear()
 
 
@@ -351,6 +357,7 @@ class HeldOut:
     tau: dict            # method label -> (deg, mm) at τ
     warnings: Counter
     error: str = ""
+    message: str = ""     # the first warning's text
 
 
 def ue_adl_rows(quick: bool = False) -> list[HeldOut]:
@@ -390,7 +397,8 @@ def ue_adl_rows(quick: bool = False) -> list[HeldOut]:
                 pcc[label] = (evaluate(held, traj).pcc_c,
                               evaluate(held, traj, frame_quaternion=frame).pcc_c[3])
                 tau[label] = error_at(traj, held.duration, goal)
-            rows.append(HeldOut(name, pcc, tau, Counter(w.category.__name__ for w in caught)))
+            first = f"{caught[0].category.__name__}: {caught[0].message}" if caught else ""
+            rows.append(HeldOut(name, pcc, tau, Counter(w.category.__name__ for w in caught), message=first))
     return rows
 
 
@@ -484,6 +492,9 @@ def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
         tau = "  ".join(f"{r.tau[k][0]:6.2f} {r.tau[k][1]:6.2f}" for k in ("EDMP", "mp"))
         warn = ", ".join(f"{k}×{n}" for k, n in r.warnings.items())
         lines.append(f"{r.name:10s} | {cells[0]:>42s} | {cells[1]:>40s} | {tau} {warn}")
+    for r in rows:
+        if r.message:
+            lines.append(f"  {r.name} warned: {' '.join(r.message.split())[:200]}")
     n = len(rows)
     need = math.ceil(UE_ADL_FRACTION * n)
     measured = [r for r in rows if not r.error]
@@ -521,6 +532,11 @@ def main(argv: list[str] | None = None) -> int:
     checks = bar_checks(rows)
     print()
     print(format_bars(checks))
+    messages = [(row.name, key, text) for row in rows for key, text in row.scores["EDMP"].messages.items()]
+    if messages:
+        print("EDMP warnings, the first message per row and kind:")
+        for name, key, text in messages:
+            print(f"  {name}: {key}: {' '.join(text.split())[:200]}")
     print()
     print("UE-ADL leave-one-trial-out (EDMP: learn_from_demonstrations on 4 trials; mp: the first of the 4)")
     held = ue_adl_rows(args.quick)
