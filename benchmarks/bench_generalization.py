@@ -13,9 +13,12 @@ Families (one table row each; a row's figures are the worst over its demos):
   must fit and generalize with still positions, and keep them still).
 - ``rlasa_uq``: every demo of every ``rlasa_uq`` shape, position = ``tsPos``
   (as ``load_rlasa_uq`` gives it, read as m). Every demo ends at the identity,
-  where the world-frame axis is undefined, so the EDMP gets
-  ``reference_quaternion = choose_reference_orientation(demo.quaternion)`` (the
-  choice ``learn_from_demonstrations`` makes); movement_primitives needs none.
+  where the world-frame axis is undefined, so when ``EDMP``'s default
+  reference is the world frame (None) the EDMP gets ``reference_quaternion =
+  choose_reference_orientation(demo.quaternion)`` (the choice
+  ``learn_from_demonstrations`` makes); when the library picks a reference by
+  default, its default is kept. movement_primitives needs none. Every other
+  EDMP parameter is the library's default (25 RBFs).
 - ``long_robot``: six seeded 27-s, 10-Hz robot-like demos with quaternion sign
   flips (``generalization_cases.long_robot``); the other rows are one seeded
   synthetic worst case each (``generalization_cases.GENERATORS``).
@@ -63,6 +66,7 @@ skipped. ``--check`` makes the exit status 1 when a bar fails.
 from __future__ import annotations
 
 import argparse
+import inspect
 import math
 import sys
 import time
@@ -145,12 +149,25 @@ def error_at(trajectory: PoseTrajectory, tau: float, goal: tuple[np.ndarray, np.
 
 
 # -- the two methods -------------------------------------------------------------------------------
+def library_chooses_reference() -> bool:
+    """True when ``EDMP``'s default ``reference_quaternion`` is not None (the library picks one itself)."""
+    return inspect.signature(EDMP).parameters["reference_quaternion"].default is not None
+
+
 class EdmpMethod:
+    """EDMP with its default parameters and 25 RBFs, as a new user would call it.
+
+    A case's ``reference_quaternion`` is passed only when the library's default
+    is the world frame (None); a library that picks its own reference keeps it.
+    """
+
     label = "EDMP"
 
     def fit(self, case: gc.Case):
-        ref = None if case.reference_quaternion is None else np.asarray(case.reference_quaternion, float)
-        return EDMP(n_basis=N_WEIGHTS, reference_quaternion=ref).fit(case.demo)
+        params = {"n_basis": N_WEIGHTS}
+        if case.reference_quaternion is not None and not library_chooses_reference():
+            params["reference_quaternion"] = np.asarray(case.reference_quaternion, float)
+        return EDMP(**params).fit(case.demo)
 
     def rollout(self, model, start, goal, duration: float) -> PoseTrajectory:
         return model.generalize(goal, start, duration=duration)
@@ -528,6 +545,10 @@ def main(argv: list[str] | None = None) -> int:
           "EDMP | movement_primitives CartesianDMP (25 weights)")
     print("new goals: 20/45/90/150/200° about seeded axes in the world frame (q = R ⊗ q_goal), "
           "position +2-5 cm where the row has positions")
+    default_ref = inspect.signature(EDMP).parameters["reference_quaternion"].default
+    print(f"EDMP defaults (reference_quaternion={default_ref!r}): R-LASA gets "
+          f"{'the default' if library_chooses_reference() else 'choose_reference_orientation(demo)'}, "
+          "every other case the default")
     print(format_table(rows))
     checks = bar_checks(rows)
     print()
