@@ -482,12 +482,19 @@ def bar_checks(rows: list[Row]) -> list[tuple[str, str, float, float, bool, str]
     return checks
 
 
-def format_bars(checks) -> str:
+def format_bars(checks, rows: list[Row] | None = None) -> str:
+    """The failing bars; with ``rows``, also reproductions above 1° where the issue sets no bar (notes)."""
     failed = [c for c in checks if not c[4]]
     lines = [f"bars: {len(checks) - len(failed)} of {len(checks)} pass; failing (EDMP value, limit, worst at):"]
     width = max([len(c[0]) for c in failed] + [10])
     for name, bar, value, limit, _, where in failed:
         lines.append(f"  FAIL {name:{width}s} {bar:34s} {value:9.4g} {limit:9.4g}  {where}")
+    barred = {c[0] for c in checks if c[1].startswith("repro")}
+    for row in rows or ():
+        e = row.scores["EDMP"]
+        if row.name not in barred and e.values["repro_deg"] > 1.0:
+            lines.append(f"  note (no issue bar) {row.name}: reproduction {e.values['repro_deg']:.4g}° > 1° "
+                         f"(mp {row.scores['mp'].values['repro_deg']:.4g}°) at {e.where.get('repro_deg', '')}")
     return "\n".join(lines)
 
 
@@ -552,7 +559,7 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows))
     checks = bar_checks(rows)
     print()
-    print(format_bars(checks))
+    print(format_bars(checks, rows))
     messages = [(row.name, key, text) for row in rows for key, text in row.scores["EDMP"].messages.items()]
     if messages:
         print("EDMP warnings, the first message per row and kind:")
