@@ -1,6 +1,6 @@
 """Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
 
-Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--check]
+Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--check] [--goal-frame world|goal]
 
 Families (one table row each; a row's figures are the worst over its demos):
 
@@ -38,9 +38,12 @@ Figures (EDMP | mp side by side):
   (deg) and position (mm); the worst over the reproduction and all new goals.
   For EDMP that is its own sample at τ (its grid ends there); for mp the
   sample of its grid nearest τ (``open_loop(run_t=τ)``).
+- after τ: the reproduction runs on for 0.5 τ past τ (EDMP ``settle_time``, mp
+  ``run_t``); the largest distance from the goal over that time (deg, mm):
+  what a demo that ends moving does after τ (no issue bar).
 - new goals: the demo's goal orientation turned by 20/45/90/150/200° about
-  seeded random axes *in the world frame* (q_new = R ⊗ q_goal), the goal
-  position moved by a seeded random offset of 2-5 cm (where the family has
+  seeded random axes *in the world frame* (q_new = R ⊗ q_goal; ``--goal-frame
+  goal``: about the goal frame's own axes, q_goal ⊗ R), the goal position moved by a seeded random offset of 2-5 cm (where the family has
   positions); plus a case's extra goals. ``path×``: path length up to τ
   (sum of sample-to-sample rotation angles, resp. distances) / the demo's;
   ``peak×``: the largest step per unit normalized time (step / Δt · τ) /
@@ -99,7 +102,10 @@ N_WEIGHTS = 25
 UE_ADL_FRACTION = 11 / 14
 UE_ADL_GROUPS = (("ADL001", "R"), ("ADL001", "L"), ("ADL002", "R"))
 
-METRICS = ("repro_deg", "repro_mm", "tau_deg", "tau_mm", "path_rot", "path_pos", "peak_rot", "peak_pos")
+METRICS = ("repro_deg", "repro_mm", "tau_deg", "tau_mm", "post_deg", "post_mm", "path_rot", "path_pos",
+           "peak_rot", "peak_pos")
+#: The reproduction runs on for this fraction of τ to see what happens after τ.
+SETTLE_FRACTION = 0.5
 
 
 # -- metric helpers (rotation angles from edmps_drake.math.quaternion) ---------------------------
@@ -169,8 +175,8 @@ class EdmpMethod:
             params["reference_quaternion"] = np.asarray(case.reference_quaternion, float)
         return EDMP(**params).fit(case.demo)
 
-    def rollout(self, model, start, goal, duration: float) -> PoseTrajectory:
-        return model.generalize(goal, start, duration=duration)
+    def rollout(self, model, start, goal, duration: float, settle: float = 0.0) -> PoseTrajectory:
+        return model.generalize(goal, start, duration=duration, settle_time=settle)
 
 
 class MovementPrimitivesMethod:
@@ -189,13 +195,13 @@ class MovementPrimitivesMethod:
         dmp.imitate(t, np.hstack([demo.position, demo.quaternion]))
         return dmp, demo.duration, dt
 
-    def rollout(self, model, start, goal, duration: float) -> PoseTrajectory:
+    def rollout(self, model, start, goal, duration: float, settle: float = 0.0) -> PoseTrajectory:
         dmp, tau, dt = model
         dmp.execution_time_ = duration      # the setter keeps the weights
         dmp.dt_ = dt * duration / tau
         dmp.configure(start_y=np.hstack(start), goal_y=np.hstack(goal))
-        t, y = dmp.open_loop(run_t=duration)
-        keep = t <= duration + 0.5 * dmp.dt_
+        t, y = dmp.open_loop(run_t=duration + settle)
+        keep = t <= duration + settle + 0.5 * dmp.dt_
         return PoseTrajectory(t[keep], y[keep, :3], y[keep, 3:])
 
 
@@ -226,21 +232,28 @@ class Score:
         self.n_demos += other.n_demos
 
 
-def new_goals(case: gc.Case) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """The five seeded new goals (module doc) plus the case's extra goals, ``(label, p, q)``."""
+def new_goals(case: gc.Case, frame: str = "world") -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """The five seeded new goals (module doc) plus the case's extra goals, ``(label, p, q)``.
+
+    ``frame="world"`` turns the goal about world axes (R ⊗ q_goal), ``"goal"`` about axes of the
+    goal's own frame (q_goal ⊗ R); the same seeded axes and offsets either way.
+    """
+    if frame not in ("world", "goal"):
+        raise ValueError(f"frame must be 'world' or 'goal'; got {frame!r}")
     rng = np.random.default_rng(zlib.crc32(case.name.encode()))
     p_goal, q_goal = case.demo.goal_pose
     goals = []
     for angle in NEW_GOAL_ANGLES_DEG:
         axis = rng.standard_normal(3)
-        q = quat.multiply(quat.from_rotation_vector(np.radians(angle) * axis / np.linalg.norm(axis)), q_goal)
+        turn = quat.from_rotation_vector(np.radians(angle) * axis / np.linalg.norm(axis))
+        q = quat.multiply(turn, q_goal) if frame == "world" else quat.multiply(q_goal, turn)
         offset = rng.standard_normal(3)
         offset *= rng.uniform(*GOAL_OFFSET_RANGE_M) / np.linalg.norm(offset)
         goals.append((f"{angle:g}°", p_goal + (offset if case.has_position else 0.0), q))
     return goals + list(case.extra_goals)
 
 
-def score_case(method, case: gc.Case) -> Score:
+def score_case(method, case: gc.Case, goal_frame: str = "world") -> Score:
     """Fits ``method`` to the case's demo and scores reproduction and new goals at every duration factor."""
     score = Score(n_demos=1)
     demo = case.demo
@@ -258,7 +271,13 @@ def score_case(method, case: gc.Case) -> Score:
             tau = factor * demo.duration
             goal = demo.goal_pose
             try:
-                out = method.rollout(model, demo.start_pose, goal, tau)
+                whole = method.rollout(model, demo.start_pose, goal, tau, SETTLE_FRACTION * tau)
+                out = up_to(whole, tau)
+                after = whole.t - whole.t[0] > tau + 1e-9
+                score.worst("post_deg", float(np.degrees(quat.angular_distance(whole.quaternion[after], goal[1])).max(
+                    initial=0.0)), f"{case.name} reproduction x{factor:g}")
+                score.worst("post_mm", float(np.linalg.norm(whole.position[after] - goal[0], axis=-1).max(
+                    initial=0.0) * 1e3), f"{case.name} reproduction x{factor:g}")
                 p, q = resample(out, out.t[0] + factor * (demo.t - demo.t[0]))
                 where = f"{case.name} reproduction x{factor:g}"
                 score.worst("repro_deg", float(np.degrees(quat.angular_distance(q, demo.quaternion).max())), where)
@@ -267,7 +286,7 @@ def score_case(method, case: gc.Case) -> Score:
             except Exception as error:
                 score.errors.append(f"{case.name}: reproduction ×{factor:g}: {type(error).__name__}: {error}")
             _take_warnings(score, caught, "repro", case.name)
-            for label, p_goal, q_goal in new_goals(case):
+            for label, p_goal, q_goal in new_goals(case, goal_frame):
                 try:
                     out = up_to(method.rollout(model, demo.start_pose, (p_goal, q_goal), tau), tau)
                 except Exception as error:
@@ -308,14 +327,14 @@ class Row:
     note: str = ""
 
 
-def run_rows(cases: list[gc.Case], methods: list | None = None) -> list[Row]:
+def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str = "world") -> list[Row]:
     """Scores every case with every method and merges the cases of a row (worst figures)."""
     methods = methods if methods is not None else [EdmpMethod(), MovementPrimitivesMethod()]
     rows: dict[str, Row] = {}
     for case in cases:
         row = rows.setdefault(case.row, Row(case.row, {m.label: Score() for m in methods}, case.note))
         for method in methods:
-            row.scores[method.label].merge(score_case(method, case))
+            row.scores[method.label].merge(score_case(method, case, goal_frame))
     return list(rows.values())
 
 
@@ -432,6 +451,7 @@ def _cell(x: float, width: int = 7) -> str:
 
 
 HEADERS = (("repro °", "repro_deg"), ("repro mm", "repro_mm"), ("at τ °", "tau_deg"), ("at τ mm", "tau_mm"),
+           ("after τ °", "post_deg"), ("after τ mm", "post_mm"),
            ("path× rot", "path_rot"), ("path× pos", "path_pos"), ("peak× rot", "peak_rot"),
            ("peak× pos", "peak_pos"))
 
@@ -539,6 +559,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
                         "long demo, one UE-ADL group), well under a minute")
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
+    parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
+                        help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
+                             "frame's own axes (q_goal ⊗ R)")
     args = parser.parse_args(argv)
     try:
         MovementPrimitivesMethod()
@@ -547,10 +570,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     t0 = time.perf_counter()
-    rows = run_rows(all_cases(args.quick))
+    rows = run_rows(all_cases(args.quick), goal_frame=args.goal_frame)
     print(f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
           "EDMP | movement_primitives CartesianDMP (25 weights)")
-    print("new goals: 20/45/90/150/200° about seeded axes in the world frame (q = R ⊗ q_goal), "
+    turned = "in the world frame (q = R ⊗ q_goal)" if args.goal_frame == "world" else \
+        "in the goal's own frame (q = q_goal ⊗ R)"
+    print(f"new goals: 20/45/90/150/200° about seeded axes {turned}, "
           "position +2-5 cm where the row has positions")
     default_ref = inspect.signature(EDMP).parameters["reference_quaternion"].default
     print(f"EDMP defaults (reference_quaternion={default_ref!r}): R-LASA gets "

@@ -87,9 +87,9 @@ class WarningCountTest(unittest.TestCase):
         import warnings
 
         class Warning_(bg.EdmpMethod):
-            def rollout(self, model, start, goal, duration):
+            def rollout(self, model, start, goal, duration, settle=0.0):
                 warnings.warn("left the envelope", _Alarm)
-                return super().rollout(model, start, goal, duration)
+                return super().rollout(model, start, goal, duration, settle)
 
         case = gc.sparse(0)
         score = bg.score_case(Warning_(), case)
