@@ -1,6 +1,6 @@
 """Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
 
-Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--check] [--goal-frame world|goal]
+Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--stress] [--check] [--goal-frame world|goal]
 
 Families (one table row each; a row's figures are the worst over its demos):
 
@@ -76,7 +76,7 @@ import time
 import warnings
 import zlib
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -339,14 +339,23 @@ def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str 
 
 
 # -- the families on the shared data ---------------------------------------------------------------
-def lasa_s2_cases(encoding: str, quick: bool = False) -> list[gc.Case]:
-    """Every (or, quick, the first demo of two) ``lasa_s2`` shape(s) as pose demos (module doc)."""
+def lasa_s2_cases(encoding: str, quick: bool = False, turned: bool = False) -> list[gc.Case]:
+    """Every (or, quick, the first demo of two) ``lasa_s2`` shape(s) as pose demos (module doc).
+
+    ``turned``: each shape first rotated as a whole by a seeded random rotation (the
+    ``--stress`` rows ``lasa_s2.<encoding>.turned``: the same paths placed elsewhere on S²).
+    """
     from edmps_drake.datasets import LASA_S2_SHAPES, load_lasa_s2
 
     cases = []
+    row = f"lasa_s2.{encoding}" + (".turned" if turned else "")
     for shape in (("Angle", "Sine") if quick else LASA_S2_SHAPES):
         t, demos = load_lasa_s2(shape)
         demos = demos[:1] if quick else demos
+        if turned:
+            rng = np.random.default_rng(zlib.crc32(shape.encode()))
+            R = Rotation.from_rotvec(rng.uniform(0.5, 3.0) * _unit(rng.standard_normal(3))).as_matrix()
+            demos = [v @ R.T for v in demos]
         mean = np.concatenate(demos).mean(axis=0)
         fixed = sphere.perpendicular(mean / np.linalg.norm(mean))
         for k, v in enumerate(demos):
@@ -355,7 +364,7 @@ def lasa_s2_cases(encoding: str, quick: bool = False) -> list[gc.Case]:
             else:
                 q = quat.from_angle_axis(np.full(len(v), 0.5 * np.pi), v)
             demo = PoseTrajectory(t, np.broadcast_to(LASA_POSITION, (len(t), 3)), q)
-            cases.append(gc.Case(f"lasa_s2.{encoding}/{shape}#{k}", demo, has_position=False))
+            cases.append(gc.Case(f"{row}/{shape}#{k}", demo, has_position=False))
     return cases
 
 
@@ -381,8 +390,27 @@ def shared_cases(quick: bool) -> list[gc.Case]:
         return []
 
 
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
 def all_cases(quick: bool) -> list[gc.Case]:
     return (shared_cases(quick) + gc.long_robot_cases(1 if quick else 6) + gc.synthetic_cases(0))
+
+
+def stress_cases() -> list[gc.Case]:
+    """Beyond the issue's families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3.
+
+    Rows keep their names with ``.stress`` appended, so they never mix with the default rows.
+    """
+    cases = []
+    try:
+        cases += lasa_s2_cases("minrot", turned=True) + lasa_s2_cases("axis90", turned=True)
+    except FileNotFoundError as error:
+        print(f"shared data skipped: {error}")
+    more = [gc.long_robot(seed) for seed in range(7, 21)]
+    more += [case for seed in (1, 2, 3) for case in gc.synthetic_cases(seed)]
+    return cases + [replace(c, name=c.row + ".stress/" + c.name.split("/", 1)[1]) for c in more]
 
 
 # -- UE-ADL leave-one-trial-out ----------------------------------------------------------------------
@@ -559,6 +587,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
                         "long demo, one UE-ADL group), well under a minute")
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
+    parser.add_argument("--stress", action="store_true", help="also run stress rows beyond the issue's "
+                        "families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3")
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
@@ -570,7 +600,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     t0 = time.perf_counter()
-    rows = run_rows(all_cases(args.quick), goal_frame=args.goal_frame)
+    cases = all_cases(args.quick) + (stress_cases() if args.stress else [])
+    rows = run_rows(cases, goal_frame=args.goal_frame)
     print(f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
           "EDMP | movement_primitives CartesianDMP (25 weights)")
     turned = "in the world frame (q = R ⊗ q_goal)" if args.goal_frame == "world" else \
