@@ -43,19 +43,26 @@ Figures (EDMP | mp side by side):
   what a demo that ends moving does after τ (no issue bar).
 - new goals: the demo's goal orientation turned by 20/45/90/150/200° about
   seeded random axes *in the world frame* (q_new = R ⊗ q_goal; ``--goal-frame
-  goal``: about the goal frame's own axes, q_goal ⊗ R), the goal position moved by a seeded random offset of 2-5 cm (where the family has
+  goal``: about the goal frame's own axes, q_goal ⊗ R), the goal position
+  moved by a seeded random offset of 2-5 cm (where the family has
   positions); plus a case's extra goals. ``path×``: path length up to τ
   (sum of sample-to-sample rotation angles, resp. distances) / the demo's;
   ``peak×``: the largest step per unit normalized time (step / Δt · τ) /
   the demo's; for equal durations that is the per-unit-time ratio.
 - EDMP warnings, counted by category name and stage: ``(fit)``, ``(repro)``
-  (rollouts to the demo's own goal: a warning there is a false alarm) and
-  ``(goal)`` (rollouts to the new goals).
+  (the rollout to the demo's own goal, run on 0.5 τ past τ: before τ a
+  warning there would be a false alarm) and ``(goal)`` (the new goals).
+
+``--stress`` adds rows beyond the issue's families (names ending ``.turned`` or
+``.stress``): every LASA-on-S² shape turned as a whole by a seeded rotation
+(both encodings), long robot-like demos with seeds 7-20, and every synthetic
+generator at seeds 1-3; the bars apply to them as to their base rows.
 
 movement_primitives: ``CartesianDMP(n_weights_per_dim=25)``, default gains and
 ``int_dt = 1 ms``; its output period is the demo's median period (scaled with
 the duration). It runs in pure Python here (no Cython build), about 0.05 s
-per 2-s rollout; nothing is cached, the full run stays near a minute or two.
+per 2-s rollout; nothing is cached: the default run takes about 1.5 min,
+``--quick`` about 20 s, ``--stress`` about 2.5 min (measured under load).
 
 Bars (issue 7) are printed under the table, PASS/FAIL per row, judged on EDMP:
 reproduction ≤ 1.0° on both LASA-on-S² encodings and R-LASA; on the long robot
