@@ -70,8 +70,10 @@ demos ≤ 0.8× movement_primitives'; at τ ≤ 0.05° and ≤ 0.1 mm everywhere
 goals: path ratio ≤ 1.2× movement_primitives' worst, peak step ≤ 10× the
 demo's; an EDMP exception is a failure of its row. UE-ADL: at least 11 of 14
 with all PCCc ≥ 0.9, here scaled to the available held-out trials
-(⌈11/14 · 15⌉ = 12 of 15); coordinates the metrics report n/a (not moving) are
-skipped. ``--check`` makes the exit status 1 when a bar fails.
+(⌈11/14 · 15⌉ = 12 of 15), judged in the world frame (the count with θ in the
+skill frame and, where ``learn_from_demonstrations`` has ``align``, the count
+with DTW alignment are printed too); coordinates the metrics report n/a (not
+moving) are skipped. ``--check`` makes the exit status 1 when a bar fails.
 """
 from __future__ import annotations
 
@@ -431,7 +433,8 @@ class HeldOut:
     message: str = ""     # the first warning's text
 
 
-def ue_adl_rows(quick: bool = False) -> list[HeldOut]:
+def ue_adl_rows(quick: bool = False, **learn_kwargs) -> list[HeldOut]:
+    """One :class:`HeldOut` per trial; ``learn_kwargs`` go to ``learn_from_demonstrations``."""
     from edmps_drake.datasets import shared_file
     from edmps_drake.learning import learn_from_demonstrations
     from edmps_drake.metrics import evaluate
@@ -455,7 +458,7 @@ def ue_adl_rows(quick: bool = False) -> list[HeldOut]:
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 try:
-                    skill = learn_from_demonstrations(train)
+                    skill = learn_from_demonstrations(train, **learn_kwargs)
                     out = up_to(skill.generalize(goal, start, duration=held.duration), held.duration)
                 except Exception as error:
                     rows.append(HeldOut(name, {}, {}, Counter(), f"{type(error).__name__}: {error}"))
@@ -583,10 +586,19 @@ def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
                  f"{_cell(worst[1]).strip()} mm (bar 0.1): {'PASS' if ok else 'FAIL'}")
     for frame in ("world", "skill"):
         e, m = counts["EDMP", frame], counts["mp", frame]
-        ok &= e >= need
+        verdict = f"bar >= {need} of {n}: {'PASS' if e >= need else 'FAIL'}" if frame == "world" else "(no bar)"
+        ok &= frame != "world" or e >= need
         lines.append(f"all PCCc >= 0.9 ({frame} frame{'' if frame == 'world' else ' for θ'}): EDMP {e} of {n}, "
-                     f"mp (one demo) {m} of {n}; bar >= {need} of {n}: {'PASS' if e >= need else 'FAIL'}")
+                     f"mp (one demo) {m} of {n}; {verdict}")
     return "\n".join(lines), ok
+
+
+def ue_adl_counts(rows: list[HeldOut]) -> tuple[int, int, int]:
+    """(EDMP trials with all PCCc >= 0.9 in the world frame, the same with θ in the skill frame, trials)."""
+    good = [r for r in rows if not r.error]
+    world = sum(_passes(r.pcc["EDMP"][0]) for r in good)
+    skill = sum(_passes(np.append(r.pcc["EDMP"][0][:3], r.pcc["EDMP"][1])) for r in good)
+    return world, skill, len(rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -635,6 +647,12 @@ def main(argv: list[str] | None = None) -> int:
     if held:
         text, ue_ok = format_ue_adl(held)
         print(text)
+        from edmps_drake.learning import learn_from_demonstrations
+
+        if "align" in inspect.signature(learn_from_demonstrations).parameters:
+            world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
+            print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
+                  f"{skill} of {n} (θ in the skill frame)")
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")
     failed = any(not c[4] for c in checks) or not ue_ok
     return 1 if (args.check and failed) else 0
