@@ -40,7 +40,9 @@ Figures (EDMP | mp side by side):
   sample of its grid nearest τ (``open_loop(run_t=τ)``).
 - after τ: the reproduction runs on for 0.5 τ past τ (EDMP ``settle_time``, mp
   ``run_t``); the largest distance from the goal over that time (deg, mm):
-  what a demo that ends moving does after τ (no issue bar).
+  what a demo that ends moving does after τ (no issue bar; a row whose demos
+  end at rest by construction gets a note when it leaves the goal after τ by
+  more than 0.05° or 0.1 mm).
 - new goals: the demo's goal orientation turned by 20/45/90/150/200° about
   seeded random axes *in the world frame* (q_new = R ⊗ q_goal; ``--goal-frame
   goal``: about the goal frame's own axes, q_goal ⊗ R), the goal position
@@ -334,6 +336,7 @@ class Row:
     name: str
     scores: dict          # method label -> Score
     note: str = ""
+    ends_at_rest: bool | None = None   # every demo of the row ends at rest by construction
 
 
 def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str = "world") -> list[Row]:
@@ -341,7 +344,9 @@ def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str 
     methods = methods if methods is not None else [EdmpMethod(), MovementPrimitivesMethod()]
     rows: dict[str, Row] = {}
     for case in cases:
-        row = rows.setdefault(case.row, Row(case.row, {m.label: Score() for m in methods}, case.note))
+        row = rows.setdefault(case.row, Row(case.row, {m.label: Score() for m in methods}, case.note,
+                                            case.ends_at_rest))
+        row.ends_at_rest = row.ends_at_rest and case.ends_at_rest
         for method in methods:
             row.scores[method.label].merge(score_case(method, case, goal_frame))
     return list(rows.values())
@@ -373,7 +378,7 @@ def lasa_s2_cases(encoding: str, quick: bool = False, turned: bool = False) -> l
             else:
                 q = quat.from_angle_axis(np.full(len(v), 0.5 * np.pi), v)
             demo = PoseTrajectory(t, np.broadcast_to(LASA_POSITION, (len(t), 3)), q)
-            cases.append(gc.Case(f"{row}/{shape}#{k}", demo, has_position=False))
+            cases.append(gc.Case(f"{row}/{shape}#{k}", demo, has_position=False, ends_at_rest=None))
     return cases
 
 
@@ -385,7 +390,7 @@ def rlasa_cases(quick: bool = False) -> list[gc.Case]:
     for shape in (("Angle", "Sine") if quick else RLASA_UQ_SHAPES):
         demos = load_rlasa_uq(shape)
         for k, demo in enumerate(demos[:1] if quick else demos):
-            cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo,
+            cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo, ends_at_rest=None,
                                  reference_quaternion=choose_reference_orientation(demo.quaternion)))
     return cases
 
@@ -553,6 +558,9 @@ def format_bars(checks, rows: list[Row] | None = None) -> str:
         if row.name not in barred and e.values["repro_deg"] > 1.0:
             lines.append(f"  note (no issue bar) {row.name}: reproduction {e.values['repro_deg']:.4g}° > 1° "
                          f"(mp {row.scores['mp'].values['repro_deg']:.4g}°) at {e.where.get('repro_deg', '')}")
+        if row.ends_at_rest and (e.values["post_deg"] > 0.05 or e.values["post_mm"] > 0.1):
+            lines.append(f"  note (no issue bar) {row.name}: its demos end at rest, yet the reproduction leaves the "
+                         f"goal after τ by {e.values['post_deg']:.3g}° / {e.values['post_mm']:.3g} mm")
     return "\n".join(lines)
 
 

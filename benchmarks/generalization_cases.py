@@ -40,7 +40,9 @@ class Case:
             demo's duration (1.0: as demonstrated).
         extra_goals: case-specific goals ``(label, position (3,), quaternion (4,))``,
             generalized and scored with the five standard new goals.
-        reference_quaternion: q_ref for the EDMP (None: world frame, its default).
+        reference_quaternion: q_ref for the EDMP (None: the library's default).
+        ends_at_rest: True when the demo ends at rest by construction (its
+            rollouts should then stay at the goal after τ), None when unknown.
         note: what the case probes.
     """
 
@@ -50,6 +52,7 @@ class Case:
     duration_factors: tuple[float, ...] = (1.0,)
     extra_goals: tuple = field(default=())
     reference_quaternion: np.ndarray | None = None
+    ends_at_rest: bool | None = True
     note: str = ""
 
     @property
@@ -215,7 +218,8 @@ def ends_moving(seed: int = 0) -> Case:
     rng = np.random.default_rng(seed)
     t = _times(150, 1.5)
     u = minimum_jerk(0.75 * t / t[-1]) / minimum_jerk(0.75)
-    return Case(f"ends_moving/seed{seed}", _smooth_movement(rng, t, u), note="ends with non-zero velocity")
+    return Case(f"ends_moving/seed{seed}", _smooth_movement(rng, t, u), ends_at_rest=False,
+                note="ends with non-zero velocity")
 
 
 def replay(factor: float) -> Callable[[int], Case]:
