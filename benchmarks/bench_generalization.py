@@ -609,6 +609,30 @@ def ue_adl_counts(rows: list[HeldOut]) -> tuple[int, int, int]:
     return world, skill, len(rows)
 
 
+def _finite(x):
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def write_json(path: str, rows: list[Row], checks, held: list[HeldOut]) -> None:
+    """Every figure of the run as JSON (NaN as null), for scripts that compare runs."""
+    import json
+
+    data = {
+        "rows": {row.name: {label: {"values": {k: _finite(v) for k, v in score.values.items()},
+                                    "where": score.where, "warnings": dict(score.warnings),
+                                    "errors": score.errors, "n_demos": score.n_demos}
+                            for label, score in row.scores.items()} for row in rows},
+        "bars": [{"row": c[0], "bar": c[1], "value": _finite(c[2]), "limit": _finite(c[3]), "passed": c[4],
+                  "where": c[5]} for c in checks],
+        "ue_adl": [{"trial": r.name, "error": r.error,
+                    "pcc_c_world": {k: [_finite(x) for x in v[0]] for k, v in r.pcc.items()},
+                    "pcc_theta_skill": {k: _finite(v[1]) for k, v in r.pcc.items()},
+                    "at_tau_deg_mm": {k: [_finite(x) for x in v] for k, v in r.tau.items()}} for r in held],
+    }
+    Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
@@ -616,6 +640,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
     parser.add_argument("--stress", action="store_true", help="also run stress rows beyond the issue's "
                         "families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3")
+    parser.add_argument("--json", metavar="PATH", help="also write every row's figures, the bars and the "
+                        "UE-ADL rows to this JSON file")
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
@@ -661,6 +687,8 @@ def main(argv: list[str] | None = None) -> int:
             world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
             print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
                   f"{skill} of {n} (θ in the skill frame)")
+    if args.json:
+        write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")
     failed = any(not c[4] for c in checks) or not ue_ok
     return 1 if (args.check and failed) else 0

@@ -41,6 +41,19 @@ class QuickFamilyTest(unittest.TestCase):
             # Five new goals turned by up to 200° cannot all keep the demo's rotation path.
             self.assertGreater(values["path_rot"], 1.0)
 
+    def test_json_holds_the_table_figures(self):
+        import json
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "run.json"
+            self.bg.write_json(str(path), self.rows, self.bg.bar_checks(self.rows), [])
+            data = json.loads(path.read_text())
+        for label in ("EDMP", "mp"):
+            stored = data["rows"]["sparse_25"][label]["values"]
+            self.assertAlmostEqual(stored["path_rot"], self.rows[0].scores[label].values["path_rot"])
+        self.assertEqual({bar["row"] for bar in data["bars"]}, {"sparse_25"})
+
     def test_bars_cover_tau_and_new_goals(self):
         bars = {bar for row, bar, *_ in self.bg.bar_checks(self.rows) if row == "sparse_25"}
         self.assertIn("at τ <= 0.05°", bars)
