@@ -180,11 +180,14 @@ class EdmpMethod:
 
     label = "EDMP"
 
+    def __init__(self, **params):
+        self.params = params          # extra EDMP constructor arguments (--edmp-param)
+
     def fit(self, case: gc.Case):
         params = {"n_basis": N_WEIGHTS}
         if case.reference_quaternion is not None and not library_chooses_reference():
             params["reference_quaternion"] = np.asarray(case.reference_quaternion, float)
-        return EDMP(**params).fit(case.demo)
+        return EDMP(**{**params, **self.params}).fit(case.demo)
 
     def rollout(self, model, start, goal, duration: float, settle: float = 0.0) -> PoseTrajectory:
         return model.generalize(goal, start, duration=duration, settle_time=settle)
@@ -633,6 +636,22 @@ def write_json(path: str, rows: list[Row], checks, held: list[HeldOut]) -> None:
     Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False))
 
 
+def _parse_params(items: list[str]) -> dict:
+    """``NAME=VALUE`` strings -> dict, VALUE as JSON where it parses, else the string."""
+    import json
+
+    params = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise SystemExit(f"--edmp-param must be NAME=VALUE; got {item!r}")
+        try:
+            params[name] = json.loads(value)
+        except json.JSONDecodeError:
+            params[name] = value
+    return params
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
@@ -642,6 +661,9 @@ def main(argv: list[str] | None = None) -> int:
                         "families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3")
     parser.add_argument("--json", metavar="PATH", help="also write every row's figures, the bars and the "
                         "UE-ADL rows to this JSON file")
+    parser.add_argument("--edmp-param", action="append", default=[], metavar="NAME=VALUE",
+                        help="an EDMP constructor argument for every fit, VALUE read as JSON where it parses "
+                             "(e.g. axis_system='\"paper\"' or end_velocity=rest); repeatable")
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
@@ -654,7 +676,10 @@ def main(argv: list[str] | None = None) -> int:
 
     t0 = time.perf_counter()
     cases = all_cases(args.quick) + (stress_cases() if args.stress else [])
-    rows = run_rows(cases, goal_frame=args.goal_frame)
+    edmp_params = _parse_params(args.edmp_param)
+    rows = run_rows(cases, [EdmpMethod(**edmp_params), MovementPrimitivesMethod()], goal_frame=args.goal_frame)
+    if edmp_params:
+        print(f"EDMP extra parameters: {edmp_params} (the UE-ADL table uses learn_from_demonstrations' defaults)")
     print(f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
           "EDMP | movement_primitives CartesianDMP (25 weights)")
     turned = "in the world frame (q = R ⊗ q_goal)" if args.goal_frame == "world" else \
