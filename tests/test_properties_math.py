@@ -21,6 +21,8 @@ scales = st.sampled_from([1e-300, 1e-150, 1e-9, 1.0, 1e3, 1e150, 1e300])
 
 
 def unit(v):
+    # Scaled by the largest component first: the squares of 1e-285 underflow to 0.
+    v = v / np.abs(v).max(axis=-1, keepdims=True)
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
