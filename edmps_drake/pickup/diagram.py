@@ -86,9 +86,12 @@ def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], o
         goal = targets[index].pre_grasp_pose
         tau = float(duration)
         if speed_limit is not None:
-            path = skill.generalize(goal, start, duration, dt=0.01).position
-            peak = np.linalg.norm(np.diff(path, axis=0), axis=1).max() / 0.01
-            tau = max(tau, np.ceil(10.0 * duration * peak / speed_limit) / 10.0)
+            # The path at the skill's own duration: its speed scales as 1/τ for any other.
+            own = float(skill.edmp.tau_)
+            dt = own / 200.0
+            path = skill.generalize(goal, start, own, dt=dt).position
+            peak = np.linalg.norm(np.diff(path, axis=0), axis=1).max() / dt
+            tau = max(tau, np.ceil(10.0 * own * peak / speed_limit) / 10.0)
         durations.append(tau)
         start = goal
     return durations
