@@ -15,6 +15,7 @@ from edmps_drake.pickup import (PickupOptions, PickupTarget, ReachabilityChecker
                                 learn_pickup_skill, plan_targets, robot_start_pose, run_pickups)
 from edmps_drake.pickup import diagram, targets as targets_module
 from edmps_drake.pickup.assess import TRACKING_BAR_ORIENTATION, TRACKING_BAR_POSITION
+from edmps_drake.pickup.diagram import plan_reach_durations
 from edmps_drake.pickup.run import PickupReport, planned_reach_windows, synthetic_goal_pose, write_outputs
 from edmps_drake.systems.scene import BOTTLE_NAMES
 
@@ -178,6 +179,20 @@ class TwoContextsTest(unittest.TestCase):
         np.testing.assert_array_equal(runs[0][0], runs[1][0])
         np.testing.assert_array_equal(runs[0][1], runs[1][1])
         self.assertEqual(runs[0][0].shape[1], 101)          # not appended to the first run's log
+
+
+class ReachDurationTest(unittest.TestCase):
+    def test_a_too_short_duration_is_stretched_to_the_speed_limit(self):
+        # `pickup --duration 0.002` used to fail after learning (dt above the duration) or,
+        # before, to run reaches no arm could track.
+        start = robot_start_pose()
+        skill = learn_pickup_skill("synthetic", seed=1, start_pose=start, progress=lambda m: None)
+        targets = plan_targets(synthetic_goal_pose(), seed=0)
+        order = list(range(len(targets)))
+        short = plan_reach_durations(skill, targets, order, start, 0.002)
+        self.assertEqual(short, plan_reach_durations(skill, targets, order, start, 0.01))
+        self.assertGreaterEqual(min(short), 0.5)
+        self.assertEqual(plan_reach_durations(skill, targets, order, start, 30.0), [30.0] * len(targets))
 
 
 class BadTargetTest(unittest.TestCase):
