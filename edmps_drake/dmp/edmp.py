@@ -272,9 +272,12 @@ class EDMP:
             position[chunk] = self.position_.rollout(start_p[chunk], goal_p[chunk], tau, dt, n_steps)[0]
             theta = self.angle_.rollout(theta_0[:, None], theta_g[:, None], tau, dt, n_steps)[0][..., 0]
             quaternion[chunk] = self._compose(theta, axis_0, axis_g, tau, dt, n_steps)
+            # Judged up to τ: after it a rollout rests on its goal, or (for a demonstration that
+            # ends moving) overshoots as fit has already reported.
+            until = min(n_steps, int(np.ceil(tau / dt - 1e-9)) + 1)
             qualities[chunk.start // _CHUNK] = self._assess(
-                dt, tau, position[chunk], quaternion[chunk], theta, goal_p[chunk], start_p[chunk],
-                goal_q[chunk], start_q[chunk], theta_g - theta_0)
+                dt, tau, position[chunk, :until], quaternion[chunk, :until], theta[:, :until], goal_p[chunk],
+                start_p[chunk], goal_q[chunk], start_q[chunk], theta_g - theta_0)
 
         # Chunks keep the temporaries in cache; numpy releases the GIL, so threads use every core.
         chunks = [slice(i, i + _CHUNK) for i in range(0, batch, _CHUNK)]

@@ -247,7 +247,8 @@ class TransformationSystem:
             return np.zeros(y.shape[1])
         width = _END_WINDOW * t[-1]
         last = t >= t[-1] - width
-        if last.sum() < 4:
+        sparse = last.sum() < 4
+        if sparse:
             last[-4:] = True
         # The parabola's end slope follows a decelerating end; the straight line's (its mean
         # over the window) is the robust one to decide whether the end moves at all.
@@ -258,7 +259,11 @@ class TransformationSystem:
         mean = np.linalg.lstsq(np.column_stack([np.ones_like(x), x]), y[last], rcond=None)[0][1]
         lag = max(1, int(last.sum()) - 1)
         peak = (np.linalg.norm(y[lag:] - y[:-lag], axis=1) / (t[lag:] - t[:-lag])).max()
-        return final if np.linalg.norm(mean) > _MOVING_END * peak else np.zeros(y.shape[1])
+        # Sparse samples stretch the window beyond the last 5 %, where even an end at rest still
+        # moves on average (7 % of the peak over the last 12.5 % of a minimum-jerk profile): judge
+        # by the parabola's end slope there.
+        judged = final if sparse else mean
+        return final if np.linalg.norm(judged) > _MOVING_END * peak else np.zeros(y.shape[1])
 
     def _fit_forcing(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Weights ``(N, D)`` regressed on the demonstrated forcing (Eq. 15–16, for LWR).
