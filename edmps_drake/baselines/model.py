@@ -1,0 +1,210 @@
+"""Pose models of the quaternion-DMP baselines, behind the same API as :class:`edmps_drake.dmp.EDMP`.
+
+Positions use the library's own point attractor
+(:class:`edmps_drake.dmp.TransformationSystem`, as in EDMP), so a comparison
+with EDMP differs only in the orientation part: a unit-quaternion DMP of
+:mod:`edmps_drake.baselines.orientation` instead of EDMP's θ and axis systems.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .. import _memory, _validation
+from .._validation import as_float_array, as_pose, as_unit_quaternions, check_positive, check_real
+from ..dmp.canonical import DEFAULT_ALPHA_S
+from ..dmp.transformation import TransformationSystem
+from ..math import quaternion as quat
+from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
+from .orientation import KoutrasOrientation, UdeOrientation, _OrientationSystem
+
+
+class _QuaternionDMP:
+    """Position point attractor + a unit-quaternion orientation DMP (scikit-learn conventions).
+
+    Args:
+        n_basis: RBFs per forcing term (25).
+        alpha_p: α of the position system, β = α/4.
+        alpha_q: α of the orientation system, β = α/4.
+        alpha_s: decay rate of the canonical system.
+        forcing_scale: ``"diagonal"`` (as published) or ``"identity"``
+            (see :mod:`edmps_drake.baselines.orientation`).
+        ridge: ridge term of the least-squares weight fits.
+        start_at_rest: start generalizations with zero velocity instead of
+            the demonstrated start velocity.
+    """
+
+    _orientation_class: type[_OrientationSystem]
+
+    def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_q: float = 25.0,
+                 alpha_s: float = DEFAULT_ALPHA_S, forcing_scale: str = "diagonal", ridge: float = 1e-10,
+                 start_at_rest: bool = False):
+        self.n_basis = n_basis
+        self.alpha_p = alpha_p
+        self.alpha_q = alpha_q
+        self.alpha_s = alpha_s
+        self.forcing_scale = forcing_scale
+        self.ridge = ridge
+        self.start_at_rest = start_at_rest
+
+    def get_params(self) -> dict:
+        return {name: getattr(self, name) for name in (
+            "n_basis", "alpha_p", "alpha_q", "alpha_s", "forcing_scale", "ridge", "start_at_rest")}
+
+    # -- learning -----------------------------------------------------------
+    def fit(self, trajectory: PoseTrajectory) -> "_QuaternionDMP":
+        """Learns from one demonstration; returns self.
+
+        Raises ``ValueError`` for bad parameters, fewer than ``max(10, n_basis)``
+        samples or a demonstration that does not move.
+        """
+        params = self.get_params()
+        _validation.check_dmp_system_params({k: v for k, v in params.items() if k != "forcing_scale"})
+        check_real("alpha_q", self.alpha_q, 0.0, strict_minimum=True)
+        _validation.check_choice("forcing_scale", self.forcing_scale, ("diagonal", "identity"))
+        if not isinstance(trajectory, PoseTrajectory):
+            raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
+        needed = max(10, int(self.n_basis))
+        if trajectory.n_samples < needed:
+            raise ValueError(f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
+                             f"to fit {self.n_basis} basis functions (resample it or lower n_basis)")
+        if (np.ptp(trajectory.position, axis=0).max() < 1e-9
+                and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
+            raise ValueError("trajectory does not move: every pose equals the first; a movement "
+                             "primitive needs a demonstration of a movement")
+        t = trajectory.t - trajectory.t[0]
+        position = TransformationSystem(n_basis=self.n_basis, alpha=self.alpha_p, alpha_s=self.alpha_s,
+                                        ridge=self.ridge, start_at_rest=self.start_at_rest)
+        orientation = self._orientation_class(n_basis=self.n_basis, alpha=self.alpha_q, alpha_s=self.alpha_s,
+                                              ridge=self.ridge, forcing_scale=self.forcing_scale,
+                                              start_at_rest=self.start_at_rest)
+        position.fit(t, trajectory.position)
+        orientation.fit(t, trajectory.quaternion)
+        # Assigned only once both fits succeeded: a failed refit leaves the old model intact.
+        self.position_, self.orientation_ = position, orientation
+        self.tau_ = float(t[-1])
+        self.dt_ = float(np.median(np.diff(t)))
+        return self
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "orientation_"):
+            raise ValueError(f"this {type(self).__name__} is not fitted yet; call fit(trajectory) first")
+
+    # -- generalization -----------------------------------------------------
+    def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
+        """(τ, dt, n_steps) by EDMP's rule: samples k·dt up to the first at or after τ, plus settle_time."""
+        _validation.check_time_grid(duration, dt, settle_time)
+        tau = self.tau_ if duration is None else check_positive("duration", duration)
+        if dt is None:
+            dt = tau / max(1, round(tau / self.dt_))
+        dt = check_positive("dt", dt)
+        if dt > tau:
+            raise ValueError(f"dt ({dt} s) must not exceed the duration ({tau} s)")
+        n_tau = int(np.ceil(tau / dt - 1e-9))
+        return tau, dt, n_tau + 1 + int(round(float(settle_time) / dt))
+
+    @staticmethod
+    def _start(value, default, name, shape, batch):
+        if value is None:
+            return np.broadcast_to(default, (batch,) + shape).copy()
+        value = as_float_array(name, value, shape)
+        if value.ndim == 1:
+            return np.broadcast_to(value, (batch,) + shape).copy()
+        if value.shape != (batch,) + shape:
+            raise ValueError(f"{name} must have shape {shape} or {(batch,) + shape}; got {value.shape}")
+        return value
+
+    def _inputs(self, goal_positions, goal_quaternions, start_position, start_quaternion):
+        self._check_fitted()
+        goal_p = as_float_array("goal_positions", goal_positions, (3,), ndim=2)
+        goal_q = as_unit_quaternions("goal_quaternions", as_float_array("goal_quaternions", goal_quaternions,
+                                                                        (4,), ndim=2))
+        if len(goal_p) != len(goal_q):
+            raise ValueError(f"goal_positions and goal_quaternions must hold the same number of goals; got "
+                             f"{len(goal_p)} and {len(goal_q)}")
+        if len(goal_p) == 0:
+            raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
+        batch = len(goal_p)
+        start_p = self._start(start_position, self.position_.y0_, "start_position", (3,), batch)
+        start_q = as_unit_quaternions("start_quaternion", self._start(
+            start_quaternion, self.orientation_.start_, "start_quaternion", (4,), batch))
+        return goal_p, goal_q, start_p, start_q
+
+    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
+                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
+                         duration: float | None = None, dt: float | None = None,
+                         settle_time: float = 0.0) -> PoseTrajectoryBatch:
+        """Generalizes to B goals at once, vectorized over B (one loop over the time steps).
+
+        Args:
+            goal_positions: ``(B, 3)`` m.
+            goal_quaternions: ``(B, 4)`` unit quaternions [w, x, y, z].
+            start_position: ``(3,)`` or ``(B, 3)`` m, or None for the demonstrated start.
+            start_quaternion: ``(4,)`` or ``(B, 4)``, or None for the demonstrated start.
+            duration: movement duration τ in s (None: as demonstrated).
+            dt: sample period in s (None: the demonstration's median period,
+                adjusted so that τ is a whole number of periods).
+            settle_time: extra time simulated after τ, s.
+
+        Returns:
+            A :class:`PoseTrajectoryBatch` with ``t (M,)``, ``position (B, M, 3)``,
+            ``quaternion (B, M, 4)``; t_k = k·dt up to the first sample at or
+            after τ, plus ``settle_time``. The orientation converges to the goal
+            asymptotically (it is near, not at, the goal at τ).
+        """
+        goal_p, goal_q, start_p, start_q = self._inputs(goal_positions, goal_quaternions, start_position,
+                                                        start_quaternion)
+        tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
+        # Outputs (7 floats a sample) plus the rollouts' temporaries of the same size.
+        _memory.guard_allocation(2 * 7 * 8 * len(goal_p) * n_steps,
+                                 f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
+                                 hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
+        position = self.position_.rollout(start_p, goal_p, tau, dt, n_steps)[0]
+        quaternion = self.orientation_.rollout(start_q, goal_q, tau, dt, n_steps)
+        return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion)
+
+    def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
+                   duration: float | None = None, dt: float | None = None,
+                   settle_time: float = 0.0) -> PoseTrajectory:
+        """Generalizes to one goal pose ``(position (3,), quaternion (4,))``; None means as demonstrated.
+
+        See :meth:`generalize_batch` for the arguments; returns a :class:`PoseTrajectory`.
+        """
+        self._check_fitted()
+        goal_p, goal_q = as_pose("goal_pose", goal_pose, (self.position_.goal_, self.orientation_.goal_))
+        start_p, start_q = as_pose("start_pose", start_pose, (self.position_.y0_, self.orientation_.start_))
+        return self.generalize_batch(goal_p[None], goal_q[None], start_p, start_q, duration, dt, settle_time)[0]
+
+    def orientation_with_goal_switch(self, goal_quaternion: ArrayLike, new_goal_quaternion: ArrayLike,
+                                     switch_time: float, start_quaternion: ArrayLike | None = None,
+                                     duration: float | None = None, dt: float | None = None,
+                                     settle_time: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """(t ``(M,)`` s, quaternions ``(M, 4)``) of a rollout whose goal switches at ``switch_time`` s.
+
+        The orientation state is kept across the switch (pose and angular
+        velocity continuous); the grid is that of :meth:`generalize`.
+        """
+        self._check_fitted()
+        tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
+        switch_time = check_real("switch_time", switch_time, 0.0, hint="seconds from the start of the movement")
+        goal_q = as_unit_quaternions("goal_quaternion", as_float_array("goal_quaternion", goal_quaternion,
+                                                                       (4,), ndim=1))
+        new_q = as_unit_quaternions("new_goal_quaternion", as_float_array(
+            "new_goal_quaternion", new_goal_quaternion, (4,), ndim=1))
+        start_q = self.orientation_.start_ if start_quaternion is None else as_unit_quaternions(
+            "start_quaternion", as_float_array("start_quaternion", start_quaternion, (4,), ndim=1))
+        k_switch = min(n_steps, int(np.ceil(switch_time / dt - 1e-9)))
+        q = self.orientation_.rollout(start_q[None], goal_q[None], tau, dt, n_steps, (k_switch, new_q[None]))
+        return np.arange(n_steps) * dt, q[0]
+
+
+class UdeQuaternionDMP(_QuaternionDMP):
+    """Unit-quaternion DMP of Ude, Nemec, Petrič and Morimoto (ICRA 2014); see :class:`_QuaternionDMP`."""
+
+    _orientation_class = UdeOrientation
+
+
+class KoutrasQuaternionDMP(_QuaternionDMP):
+    """The corrected quaternion DMP of Koutras and Doulgeri (CoRL 2019 / 2020); see :class:`_QuaternionDMP`."""
+
+    _orientation_class = KoutrasOrientation
