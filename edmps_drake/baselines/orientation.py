@@ -150,25 +150,37 @@ class UdeOrientation(_OrientationSystem):
 
     def _integrate(self, start, goal, tau, dt, n_steps, forcing, switch):
         alpha, k = self.alpha, self.alpha * self.beta_
-        q, eta = start.copy(), self.start_eta(len(start))
-        scale = self.scale(start, goal)
-        out = np.empty((len(start), n_steps, 4))
+        # The state is r = g ⊗ q̄ (so 2 log r is the attractor) and η: from τ q̇ = ½ η ⊗ q,
+        # τ ṙ = -½ r ⊗ η, so a step is r ← r ⊗ Exp(-h η_mid) and no product with g is needed.
+        # Both are stored component-first, (4, B) and (3, B) (see _so3's "rows" forms).
+        relative = np.ascontiguousarray(_so3.multiply(goal, _so3.conjugate(start)).T)
+        eta = np.ascontiguousarray(self.start_eta(len(start)).T)
+        scale = self.scale(start, goal).T
+        relatives = np.empty((n_steps, 4, len(start)))
         h = dt / tau
+        k_switch = n_steps if switch is None else switch[0]
+        first_goal = goal
         for step in range(n_steps):
-            if switch is not None and step == switch[0]:
+            if step == k_switch:
                 goal = switch[1]
-                scale = self.scale(start, goal)     # D = diag(2 log(g ⊗ q̄0)) follows the goal
-            out[:, step] = q
+                relative = _so3.multiply(_so3.multiply(goal, _so3.conjugate(first_goal)), relative.T).T.copy()
+                scale = self.scale(start, goal).T     # D = diag(2 log(g ⊗ q̄0)) follows the goal
+            relatives[step] = relative
             if step == n_steps - 1:
                 break
             # Explicit midpoint on S³ × R³: the half step, then the full step with the midpoint slopes.
-            rate = k * _so3.log2(_so3.multiply(goal, _so3.conjugate(q))) - alpha * eta + scale * forcing[0][step]
-            q_mid = _so3.multiply(_so3.exp2(0.5 * h * eta), q)
+            rate = k * _so3.log2_rows(relative) - alpha * eta + scale * forcing[0][step, :, None]
+            relative_mid = _so3.times_exp2_rows(relative, -0.5 * h * eta)
             eta_mid = eta + 0.5 * h * rate
-            attractor = _so3.log2(_so3.multiply(goal, _so3.conjugate(q_mid)))
-            rate_mid = k * attractor - alpha * eta_mid + scale * forcing[1][step]
-            q = _so3.multiply(_so3.exp2(h * eta_mid), q)
+            rate_mid = k * _so3.log2_rows(relative_mid) - alpha * eta_mid + scale * forcing[1][step, :, None]
+            relative = _so3.times_exp2_rows(relative, -h * eta_mid)
             eta = eta + h * rate_mid
+        # q = r̄ ⊗ g with the goal each sample was driven toward: one matrix product per goal.
+        conjugate = np.diag([1.0, -1.0, -1.0, -1.0])
+        relatives = relatives.transpose(2, 0, 1)                                  # (B, n, 4)
+        out = np.empty_like(relatives)
+        out[:, :k_switch] = relatives[:, :k_switch] @ (conjugate @ _so3.right_matrix(first_goal))
+        out[:, k_switch:] = relatives[:, k_switch:] @ (conjugate @ _so3.right_matrix(goal))
         return out
 
 
@@ -210,7 +222,7 @@ class KoutrasOrientation(_OrientationSystem):
             error_mid, z_mid = error + 0.5 * h * z, z + 0.5 * h * rate
             rate_mid = -k * error_mid - alpha * z_mid + scale * forcing[1][step]
             error, z = error + h * z_mid, z + h * rate_mid
-        out = np.empty((len(start), n_steps, 4))
-        out[:, :k_switch] = _so3.multiply(_so3.exp2(errors[:, :k_switch]), first_goal[:, None])
-        out[:, k_switch:] = _so3.multiply(_so3.exp2(errors[:, k_switch:]), goal[:, None])
+        out = _so3.exp2(errors)
+        out[:, :k_switch] = out[:, :k_switch] @ _so3.right_matrix(first_goal)
+        out[:, k_switch:] = out[:, k_switch:] @ _so3.right_matrix(goal)
         return out
