@@ -64,6 +64,22 @@ class TestReproduction(unittest.TestCase):
             self.assertLess(np.abs(np.linalg.norm(batch.quaternion, axis=-1) - 1.0).max(), 1e-12)
 
 
+class TestIntegrator(unittest.TestCase):
+    def test_the_fixed_step_integrator_is_second_order(self):
+        # Explicit midpoint: halving dt divides the error against a fine grid by about 4 (measured 4.1);
+        # a first-order (Euler) step would give 2.
+        goal_q = quat.multiply(quat.from_angle_axis(1.2, np.array([0.0, 0.6, 0.8])), _demo().quaternion[-1])
+        goal = (_demo().position[-1], goal_q)
+        for cls in MODELS:
+            with self.subTest(model=cls.__name__):
+                model = cls(forcing_scale="identity").fit(_demo())
+                fine = model.generalize(goal, dt=2.0 / 4000).quaternion
+                errors = [quat.angular_distance(model.generalize(goal, dt=2.0 / 4000 * k).quaternion,
+                                                fine[::k]).max() for k in (40, 20)]
+                self.assertGreater(errors[0] / errors[1], 3.5)
+                self.assertLess(errors[0] / errors[1], 4.6)
+
+
 class TestNewGoals(unittest.TestCase):
     def test_new_goals_are_reached_near_tau_and_after_settling(self):
         goal_p, goal_q = _goals(200)
