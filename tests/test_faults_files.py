@@ -1,7 +1,6 @@
 """Damaged, truncated and foreign files: every loader answers with a ValueError naming the file (issue 8)."""
 import tempfile
 import unittest
-import zipfile
 from pathlib import Path
 
 import numpy as np

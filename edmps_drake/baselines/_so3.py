@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..math.quaternion import conjugate, multiply  # noqa: F401  (the component forms, re-exported)
+
 
 def exp2(r: np.ndarray) -> np.ndarray:
     """Exp of a rotation vector ``(..., 3)`` -> unit quaternion ``(..., 4)``: exp(r/2) as a quaternion."""
@@ -27,22 +29,6 @@ def log2(q: np.ndarray) -> np.ndarray:
     n = np.sqrt(np.einsum("...i,...i->...", u, u))[..., None]
     # θ/|u| -> 2/w as u -> 0 and atan2 keeps the quotient accurate; u = 0 exactly gives 0·finite.
     return u * (2.0 * np.arctan2(n, q[..., :1]) / np.maximum(n, 1e-300))
-
-
-def multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Hamilton product p ⊗ q ``(..., 4)`` (broadcasting)."""
-    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
-    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(np.broadcast_shapes(p.shape, q.shape))
-    out[..., 0] = pw * qw - px * qx - py * qy - pz * qz
-    out[..., 1] = pw * qx + px * qw + py * qz - pz * qy
-    out[..., 2] = pw * qy - px * qz + py * qw + pz * qx
-    out[..., 3] = pw * qz + px * qy - py * qx + pz * qw
-    return out
-
-
-def conjugate(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def left_jacobian(r: np.ndarray) -> np.ndarray:

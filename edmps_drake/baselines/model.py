@@ -11,8 +11,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _memory, _validation
-from .._validation import as_float_array, as_pose, as_unit_quaternions, check_positive, check_real
+from .._validation import as_float_array, as_pose, as_unit_quaternions, check_real
 from ..dmp.canonical import DEFAULT_ALPHA_S
+from ..dmp.grid import broadcast_start, time_grid
 from ..dmp.transformation import TransformationSystem
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
@@ -92,27 +93,8 @@ class _QuaternionDMP:
 
     # -- generalization -----------------------------------------------------
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
-        """(τ, dt, n_steps) by EDMP's rule: samples k·dt up to the first at or after τ, plus settle_time."""
-        _validation.check_time_grid(duration, dt, settle_time)
-        tau = self.tau_ if duration is None else check_positive("duration", duration)
-        if dt is None:
-            dt = tau / max(1, round(tau / self.dt_))
-        dt = check_positive("dt", dt)
-        if dt > tau:
-            raise ValueError(f"dt ({dt} s) must not exceed the duration ({tau} s)")
-        n_tau = int(np.ceil(tau / dt - 1e-9))
-        return tau, dt, n_tau + 1 + int(round(float(settle_time) / dt))
-
-    @staticmethod
-    def _start(value, default, name, shape, batch):
-        if value is None:
-            return np.broadcast_to(default, (batch,) + shape).copy()
-        value = as_float_array(name, value, shape)
-        if value.ndim == 1:
-            return np.broadcast_to(value, (batch,) + shape).copy()
-        if value.shape != (batch,) + shape:
-            raise ValueError(f"{name} must have shape {shape} or {(batch,) + shape}; got {value.shape}")
-        return value
+        """(τ, dt, n_steps) by EDMP's rule (:func:`edmps_drake.dmp.grid.time_grid`)."""
+        return time_grid(self.tau_, self.dt_, duration, dt, settle_time)
 
     def _inputs(self, goal_positions, goal_quaternions, start_position, start_quaternion):
         self._check_fitted()
@@ -125,8 +107,8 @@ class _QuaternionDMP:
         if len(goal_p) == 0:
             raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
         batch = len(goal_p)
-        start_p = self._start(start_position, self.position_.y0_, "start_position", (3,), batch)
-        start_q = as_unit_quaternions("start_quaternion", self._start(
+        start_p = broadcast_start(start_position, self.position_.y0_, "start_position", (3,), batch)
+        start_q = as_unit_quaternions("start_quaternion", broadcast_start(
             start_quaternion, self.orientation_.start_, "start_quaternion", (4,), batch))
         return goal_p, goal_q, start_p, start_q
 

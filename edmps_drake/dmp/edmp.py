@@ -11,13 +11,14 @@ from numpy.typing import ArrayLike
 
 from .. import _memory, _validation
 from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
-from .._validation import as_float_array, as_pose, as_unit_quaternions, check_positive
+from .._validation import as_float_array, as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .reference_frame import check_frame, choose_edmp_reference
+from .grid import broadcast_start, time_grid
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
+from .reference_frame import check_frame, choose_edmp_reference
 from .stepper import EDMPStepper
 from .transformation import TransformationSystem
 
@@ -210,21 +211,7 @@ class EDMP:
         return quat.to_angle_axis_near(quaternions, self._relative(q_demo), theta_demo, axis_demo)
 
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
-        _validation.check_time_grid(duration, dt, settle_time)
-        tau = self.tau_ if duration is None else check_positive("duration", duration)
-        if dt is None:
-            # As dense as the demonstration, on a grid that ends exactly at τ.
-            dt = tau / max(1, round(tau / self.dt_))
-        dt = check_positive("dt", dt)
-        settle = float(settle_time)
-        if not np.isfinite(settle) or settle < 0.0:
-            raise ValueError(f"settle_time must be a finite non-negative number of seconds; got {settle_time}")
-        if dt > tau:
-            raise ValueError(f"dt ({dt} s) must not exceed the duration ({tau} s)")
-        # Samples k·dt up to the first one at or after τ (a grid that stopped short of τ
-        # would end before the forcing has died out); the tolerance keeps τ = k·dt exact.
-        n_tau = int(np.ceil(tau / dt - 1e-9))
-        return tau, dt, n_tau + 1 + int(round(settle / dt))
+        return time_grid(self.tau_, self.dt_, duration, dt, settle_time)
 
     def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
                          start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
@@ -256,8 +243,8 @@ class EDMP:
         batch = len(goal_p)
         if batch == 0:
             raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
-        start_p = self._start(start_position, self.position_.y0_, "start_position", (3,), batch)
-        start_q = self._start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
+        start_p = broadcast_start(start_position, self.position_.y0_, "start_position", (3,), batch)
+        start_q = broadcast_start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
         start_q = as_unit_quaternions("start_quaternion", start_q)
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         workers = os.cpu_count() or 1
@@ -329,17 +316,6 @@ class EDMP:
     def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
         """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
         return EDMPStepper(self, dt, duration)
-
-    @staticmethod
-    def _start(value, default, name, shape, batch):
-        if value is None:
-            return np.broadcast_to(default, (batch,) + shape).copy()
-        value = as_float_array(name, value, shape)
-        if value.ndim == 1:
-            return np.broadcast_to(value, (batch,) + shape).copy()
-        if value.shape != (batch,) + shape:
-            raise ValueError(f"{name} must have shape {shape} or {(batch,) + shape}; got {value.shape}")
-        return value
 
     def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
                    duration: float | None = None, dt: float | None = None,

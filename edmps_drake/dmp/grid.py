@@ -1,0 +1,39 @@
+"""The time grid and the start poses of a generalization, shared by every model with EDMP's API."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import _validation
+from .._validation import as_float_array, check_positive
+
+
+def time_grid(demo_tau: float, demo_dt: float, duration, dt, settle_time) -> tuple[float, float, int]:
+    """(τ, dt, n_steps) of a rollout: samples t_k = k·dt up to the first at or after τ, plus ``settle_time``.
+
+    ``duration`` None is the demonstrated ``demo_tau``; ``dt`` None is as dense
+    as the demonstration (median period ``demo_dt``) on a grid that ends exactly
+    at τ. ``ValueError`` naming the argument for bad values.
+    """
+    _validation.check_time_grid(duration, dt, settle_time)
+    tau = demo_tau if duration is None else check_positive("duration", duration)
+    if dt is None:
+        dt = tau / max(1, round(tau / demo_dt))
+    dt = check_positive("dt", dt)
+    if dt > tau:
+        raise ValueError(f"dt ({dt} s) must not exceed the duration ({tau} s)")
+    # Samples k·dt up to the first one at or after τ (a grid that stopped short of τ
+    # would end before the forcing has died out); the tolerance keeps τ = k·dt exact.
+    n_tau = int(np.ceil(tau / dt - 1e-9))
+    return tau, dt, n_tau + 1 + int(round(float(settle_time) / dt))
+
+
+def broadcast_start(value, default: np.ndarray, name: str, shape: tuple, batch: int) -> np.ndarray:
+    """``value`` (``shape`` or ``(batch,) + shape``, or None for ``default``) as a ``(batch,) + shape`` array."""
+    if value is None:
+        return np.broadcast_to(default, (batch,) + shape).copy()
+    value = as_float_array(name, value, shape)
+    if value.ndim == 1:
+        return np.broadcast_to(value, (batch,) + shape).copy()
+    if value.shape != (batch,) + shape:
+        raise ValueError(f"{name} must have shape {shape} or {(batch,) + shape}; got {value.shape}")
+    return value
