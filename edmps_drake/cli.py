@@ -174,7 +174,7 @@ def _pickup(args: argparse.Namespace) -> int:
     from .pickup import PickupOptions, run_pickup_scenario
 
     if args.out:
-        check_output_folder(args.out, ("report.json", "meshcat.html"))
+        check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
                             move_target=args.move_target,

@@ -20,9 +20,9 @@ decomposed next to where it was (θ and v stay continuous). With the
 undisturbed phase s_k = exp(-α_s k dt / τ) the states equal
 :meth:`EDMP.generalize` on the grid t_k = k·dt (to ~1e-11).
 
-A step costs tens of microseconds: the per-step geometry (the goal's angle
-and axis, the tangent basis carried to the goal axis) is written out for
-single 3-vectors instead of going through the batched, validating helpers.
+A step costs about a hundred microseconds: the per-step geometry (the goal's
+angle and axis, the tangent basis carried to the goal axis) is written out
+for single 3-vectors instead of going through the batched helpers.
 """
 from __future__ import annotations
 
@@ -285,7 +285,6 @@ class EDMPStepper:
         self._start_near = (self._L_ref.T @ model.start_quaternion_, float(model.angle_.y0_[0]),
                             model.axis_.start_)
         self._demo_axis_goal, self._b1, self._b2 = model.axis_.goal_, model.axis_.b1_, model.axis_.b2_
-        self._memo = (None, None)
 
     # -- phase ----------------------------------------------------------------
     def phase_at(self, t: float) -> float:
@@ -301,17 +300,12 @@ class EDMPStepper:
         """The :class:`GoalGeometry` of a goal pose, on the branch (sign of q, θ mod 4π, sign of v) nearest
         ``near`` = (relative quaternion (4,), θ, axis (3,)) — the demonstrated goal's by default.
 
-        Memoized while the goal and ``near`` stay the same (a pure function of
-        its arguments: one stepper still serves any number of independent runs).
+        Computed afresh at every call (tens of microseconds): the stepper holds no state that
+        changes while it is used, so one stepper serves any number of systems and runs.
         """
-        goal_p = np.asarray(goal_position, dtype=float)
-        goal_q = np.asarray(goal_quaternion, dtype=float)
         near = self._goal_near if near is None else near
-        key = (goal_p.shape, goal_p.tobytes(), goal_q.shape, goal_q.tobytes(),
-               tuple(np.asarray(n, dtype=float).tobytes() for n in near))
-        if self._memo[0] != key:
-            self._memo = (key, self._goal_geometry(goal_p, goal_q, near))
-        return self._memo[1]
+        return self._goal_geometry(np.array(goal_position, dtype=float), np.array(goal_quaternion, dtype=float),
+                                   near)
 
     def _goal_geometry(self, goal_position: np.ndarray, goal_quaternion: np.ndarray, near) -> GoalGeometry:
         goal_p = as_float_array("goal_position", goal_position, (3,), ndim=1)

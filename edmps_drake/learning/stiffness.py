@@ -1,11 +1,12 @@
-"""Variable impedance schedule from the GMR conditional covariance (paper Eq. 27).
+"""Variable impedance schedule from the covariance of the demonstrations (paper Eq. 27).
 
-Where the demonstrations agree (small conditional covariance) the robot
-should track stiffly; where they disagree it may comply.  Given the 6x6
-conditional covariance ``S(s)`` of the pose ``[position (m), rotation vector
-(rad)]`` over a phase grid, this module produces per-axis diagonal stiffness
-and matching critically-damped damping for the translational and rotational
-parts of a Cartesian impedance controller.
+Where the demonstrations agree (small covariance) the robot should track
+stiffly; where they disagree it may comply.  Given the 6x6 covariance ``S(s)``
+of the pose ``[position (m), rotation vector (rad)]`` over a phase grid, this
+module produces per-axis diagonal stiffness for the translational and
+rotational parts of a Cartesian impedance controller, and a nominal damping
+for an assumed point mass (``d`` below). The pick-up's controller does not use
+that damping: it makes its own critical for the arm's task-space inertia Λ(q).
 
 Rule (per block b in {translation: rows 0-2, rotation: rows 3-5})::
 

@@ -19,6 +19,8 @@ TRACKING_BAR_POSITION = 3e-3
 TRACKING_BAR_ORIENTATION = np.radians(1.0)
 #: A perturbed hand has recovered once it stays this close to the commanded path (m).
 RECOVERED_WITHIN = 3e-3
+#: ... and stays there this long (s): a single sample within the band is not a recovery.
+RECOVERED_FOR = 0.2
 
 
 @dataclass(frozen=True)
@@ -87,20 +89,26 @@ def phase_delay(log: Telemetry, reach: np.ndarray, tau: float, alpha_s: float) -
 
 
 def recovery(log: Telemetry, start: float, end: float, until: float) -> tuple[float, float]:
-    """(largest deviation (m) from the commanded path in [start, until], time (s) from ``end`` until it
-    stays within :data:`RECOVERED_WITHIN` up to ``until``; inf if it never does)."""
+    """(largest deviation (m) from the commanded path in [start, until], time (s) from ``end`` until the
+    hand is back within :data:`RECOVERED_WITHIN` and stays there for :data:`RECOVERED_FOR`).
+
+    ``until`` bounds the search (the end of the perturbed target's part of the run, any stage); the
+    recovery time is inf when the hand is not back by then, also when nothing was logged after ``end``.
+    """
     window = (log.t >= start) & (log.t <= until)
     if not np.any(window):
-        return float("nan"), float("nan")
+        return float("nan"), float("inf")
     error = log.position_error
     deviation = float(error[window].max())
     after = np.flatnonzero((log.t >= end) & (log.t <= until))
-    outside = after[error[after] > RECOVERED_WITHIN]
-    if len(outside) == 0:
-        return deviation, 0.0
-    if outside[-1] == after[-1]:
+    if len(after) == 0:
         return deviation, float("inf")
-    return deviation, float(log.t[outside[-1] + 1] - end)
+    inside = error[after] <= RECOVERED_WITHIN
+    span = max(1, int(round(RECOVERED_FOR / max(float(np.median(np.diff(log.t))), 1e-9))))
+    for k in np.flatnonzero(inside):
+        if np.all(inside[k:k + span]):          # shorter at the end of the search: what is left
+            return deviation, float(max(log.t[after[k]] - end, 0.0))
+    return deviation, float("inf")
 
 
 def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alpha_s: float,

@@ -375,6 +375,12 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
                         indicators=indicators)
 
 
+def _span_end(log: Telemetry, target: Optional[int], fallback: float) -> float:
+    """Time (s) of the last sample of ``target``'s part of the run (all its stages), or ``fallback``."""
+    mine = np.flatnonzero(log.target_index == target) if target is not None else np.zeros(0, int)
+    return float(log.t[mine[-1]]) if len(mine) else float(fallback)
+
+
 def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry) -> dict:
     """Deviation from the commanded path, recovery time and phase delay of each perturbation."""
     figures = {}
@@ -383,8 +389,7 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
         end = start + PUSH_DURATION
         during = (log.t >= start) & (log.t < end)
         target = int(log.target_index[np.flatnonzero(log.t >= start)[0]]) if np.any(log.t >= start) else None
-        reach = (log.target_index == target) & (log.stage == 0) if target is not None else np.zeros(len(log.t), bool)
-        until = float(log.t[np.flatnonzero(reach)[-1]]) if np.any(reach) else end
+        until = _span_end(log, target, end)
         deviation, recovered = recovery(log, start, end, until)
         # The controller's pull back: the translational stiffness times the displacement.
         restoring = np.linalg.norm(log.stiffness[during, 3:] * (log.desired_position - log.hand_position)[during],
@@ -395,18 +400,19 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
             "stage": STAGES[int(log.stage[np.flatnonzero(during)[0]])] if np.any(during) else None,
             "max_deviation_m": deviation, "recovery_time_s": recovered, "recovered_within_m": RECOVERED_WITHIN,
             "max_restoring_force_N": float(restoring.max()) if restoring.size else math.nan,
-            "window_s": [float(start), float(end + (recovered if np.isfinite(recovered) else 1e9))]}
+            # Left out of the tracking bars: until the hand is back, or to the end of the pushed
+            # target's part of the run (never beyond it: later bottles are judged on their own).
+            "window_s": [float(start), float(end + recovered) if np.isfinite(recovered) else until]}
     if options.move_target is not None:
         distance, at = options.move_target
         moved = facts.get("move_target") or {}
         entry = {"distance_m": float(distance), "time_s": float(at), "how": "scripted relocation of the bottle "
                  "(SetFreeBodyPose, at rest), directly away from its nearest neighbour", **moved}
         if moved:
-            reach = (log.target_index == moved["target_index"]) & (log.stage == 0)
-            until = float(log.t[np.flatnonzero(reach)[-1]]) if np.any(reach) else at
+            until = _span_end(log, moved["target_index"], at)
             deviation, recovered = recovery(log, at, at, until)
             entry.update(max_deviation_m=deviation, recovery_time_s=recovered,
-                         window_s=[float(at), float(at + (recovered if np.isfinite(recovered) else 1e9))])
+                         window_s=[float(at), float(at + recovered) if np.isfinite(recovered) else until])
         figures["move_target"] = entry
     return figures
 

@@ -52,7 +52,7 @@ class CanonicalSystem(LeafSystem):
 
     - ``movement`` (1): a counter; a value different from the one the current
       phase belongs to starts a new movement: the update steps from s = 1 (the
-      first step without coupling, as :class:`PoseTransformationSystem` assumes).
+      first step without coupling, as the Cartesian and axis transformation systems assume).
       Unconnected: one movement from t = 0.
     - ``desired_pose``, ``measured_pose`` (AbstractValue[RigidTransform]): the
       two poses of the error e.

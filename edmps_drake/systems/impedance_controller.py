@@ -162,7 +162,7 @@ class CartesianImpedanceController(LeafSystem):
       value if unconnected.
     - ``reference_time`` (1): the time (s) the reference (pose, twist,
       acceleration) describes, for references that are updated more slowly
-      than the controller runs (the EDMP systems at 100 Hz): the controller
+      than the controller runs (the EDMP systems at 50 Hz): the controller
       takes them to its own time t by their second-order Taylor expansion
       (:func:`extrapolate_reference`, h = t - reference_time). Unconnected:
       the reference is used as given.

@@ -47,7 +47,7 @@ class TaskSequencer(LeafSystem):
         - sample_time
 
     During ``reach`` it passes the learned movement through (``reach_*``,
-    from a :class:`PoseTransformationSystem`, and the scheduled
+    from the pose assembler of the EDMP systems, and the scheduled
     ``reach_stiffness``) once ``reach_movement`` (the transformation
     system's ``movement``) shows that the movement it asked for has
     started; until then (one update) it holds the last pose. The reach ends when the ``phase`` has decayed to
@@ -256,7 +256,9 @@ class TaskSequencer(LeafSystem):
                              else self._held(context)[3])
 
     def _calc_stiffness(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._reach_stiffness.Eval(context) if self._reaching(context) else self._stiffness)
+        # The schedule only once the reach's own movement has started (the pose's gate): before that
+        # the phase still belongs to the previous movement and the schedule is at its end.
+        output.SetFromVector(self._reach_stiffness.Eval(context) if self._passing(context) else self._stiffness)
 
     def _calc_width(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._open if self._reaching(context)
