@@ -143,17 +143,6 @@ class PolarAxisSystem:
         offset = np.where(rho0 > _RHO_DEFINED, np.angle(np.exp(1j * (phi0 - phi_fit0))), 0.0)
         return rho0, b1, b2, offset
 
-    def axis_at(self, rho: np.ndarray, t: float, tau: float, goal: np.ndarray, frame) -> np.ndarray:
-        """The axis ``(B, 3)`` at time t for distances ``rho (B,)``, via the exp map at the goal.
-
-        ``frame`` is what :meth:`frame` returned for these starts and goals; this
-        is the single-step form of :meth:`rollout`, used by the Drake system.
-        """
-        _, b1, b2, offset = frame
-        phi = self.direction(np.array([t]), tau)[0] + offset
-        tangent = rho[:, None] * (np.cos(phi)[:, None] * b1 + np.sin(phi)[:, None] * b2)
-        return sphere.exp_map(goal, tangent)
-
     def rollout(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int) -> np.ndarray:
         """Axes ``(B, n_steps, 3)`` from start axes ``(B, 3)`` to goal axes ``(B, 3)``."""
         rho0, b1, b2, offset = self.frame(start, goal, tau)

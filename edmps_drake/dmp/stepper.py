@@ -287,10 +287,6 @@ class EDMPStepper:
         self._demo_axis_goal, self._b1, self._b2 = model.axis_.goal_, model.axis_.b1_, model.axis_.b2_
 
     # -- phase ----------------------------------------------------------------
-    def phase_at(self, t: float) -> float:
-        """The undisturbed phase exp(-α_s t / τ) at movement time t (s)."""
-        return float(np.exp(-self.alpha_s * t / self.tau))
-
     def speed(self, phase: float, phase_rate: float) -> float:
         """κ = ṡ / ṡ_undisturbed ≥ 0: 1 for the undisturbed clock, 0 for a stopped phase."""
         return self._clock.speed(phase, phase_rate)

@@ -444,20 +444,6 @@ class TransformationSystem:
         demo_amplitude, _ = self._amplitude_offset(self.y0_[None], self.goal_[None])
         return self.yd0_ * (self.tau_ / tau) / demo_amplitude[0]
 
-    def forcing(self, t: np.ndarray, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float) -> np.ndarray:
-        """Forcing input u(t) ``(..., D)`` at times ``t (...)`` for start/goal ``(D,)`` on the grid (τ, dt).
-
-        The input the rollout holds over the step [t - dt/2, t + dt/2), with
-        the weights projected for that grid (:meth:`grid`).
-        """
-        response = self.grid(tau, dt)
-        t = np.asarray(t, dtype=float)
-        s = phase(t, tau, self.alpha_s)
-        features = gate(s, self.alpha_s)[..., None] * normalized_features(s, self.centres_, self.widths_)
-        amplitude, offset = self._amplitude_offset(np.asarray(y0)[None], np.asarray(goal)[None])
-        return (amplitude[0] * (features @ response.weights)
-                + offset[0] * (self.goal_shift(t, tau) + features @ response.shift_weights)[..., None])
-
     def discrete_step(self, tau: float, dt: float) -> "DiscreteStep":
         """The constants of one step of the rollout on the grid (τ, dt), for step-wise use."""
         response = self.grid(tau, dt)
