@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike
 from .. import _memory, _validation
 from .._validation import as_float_array, as_pose, as_unit_quaternions, check_real
 from ..dmp.canonical import DEFAULT_ALPHA_S
-from ..dmp.grid import broadcast_start, time_grid
+from ..dmp.grid import batch_poses, time_grid
 from ..dmp.transformation import TransformationSystem
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
@@ -98,19 +98,8 @@ class _QuaternionDMP:
 
     def _inputs(self, goal_positions, goal_quaternions, start_position, start_quaternion):
         self._check_fitted()
-        goal_p = as_float_array("goal_positions", goal_positions, (3,), ndim=2)
-        goal_q = as_unit_quaternions("goal_quaternions", as_float_array("goal_quaternions", goal_quaternions,
-                                                                        (4,), ndim=2))
-        if len(goal_p) != len(goal_q):
-            raise ValueError(f"goal_positions and goal_quaternions must hold the same number of goals; got "
-                             f"{len(goal_p)} and {len(goal_q)}")
-        if len(goal_p) == 0:
-            raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
-        batch = len(goal_p)
-        start_p = broadcast_start(start_position, self.position_.y0_, "start_position", (3,), batch)
-        start_q = as_unit_quaternions("start_quaternion", broadcast_start(
-            start_quaternion, self.orientation_.start_, "start_quaternion", (4,), batch))
-        return goal_p, goal_q, start_p, start_q
+        return batch_poses(goal_positions, goal_quaternions, start_position, start_quaternion,
+                           self.position_.y0_, self.orientation_.start_)
 
     def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
                          start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
@@ -118,21 +107,8 @@ class _QuaternionDMP:
                          settle_time: float = 0.0) -> PoseTrajectoryBatch:
         """Generalizes to B goals at once, vectorized over B (one loop over the time steps).
 
-        Args:
-            goal_positions: ``(B, 3)`` m.
-            goal_quaternions: ``(B, 4)`` unit quaternions [w, x, y, z].
-            start_position: ``(3,)`` or ``(B, 3)`` m, or None for the demonstrated start.
-            start_quaternion: ``(4,)`` or ``(B, 4)``, or None for the demonstrated start.
-            duration: movement duration τ in s (None: as demonstrated).
-            dt: sample period in s (None: the demonstration's median period,
-                adjusted so that τ is a whole number of periods).
-            settle_time: extra time simulated after τ, s.
-
-        Returns:
-            A :class:`PoseTrajectoryBatch` with ``t (M,)``, ``position (B, M, 3)``,
-            ``quaternion (B, M, 4)``; t_k = k·dt up to the first sample at or
-            after τ, plus ``settle_time``. The orientation converges to the goal
-            asymptotically (it is near, not at, the goal at τ).
+        Arguments, shapes, units and the time grid as :meth:`edmps_drake.dmp.EDMP.generalize_batch`.
+        The orientation converges to the goal asymptotically (it is near, not at, the goal at τ).
         """
         goal_p, goal_q, start_p, start_q = self._inputs(goal_positions, goal_quaternions, start_position,
                                                         start_quaternion)

@@ -11,12 +11,12 @@ from numpy.typing import ArrayLike
 
 from .. import _memory, _validation
 from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
-from .._validation import as_float_array, as_pose, as_unit_quaternions
+from .._validation import as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .grid import broadcast_start, time_grid
+from .grid import batch_poses, time_grid
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
 from .stepper import EDMPStepper
@@ -235,17 +235,9 @@ class EDMP:
             sample at or after τ (plus ``settle_time``).
         """
         self._check_fitted()
-        goal_p = as_float_array("goal_positions", goal_positions, (3,), ndim=2)
-        goal_q = as_unit_quaternions("goal_quaternions", goal_quaternions)
-        if goal_q.ndim != 2 or len(goal_q) != len(goal_p):
-            raise ValueError(f"goal_quaternions must have shape ({len(goal_p)}, 4) to match goal_positions; "
-                             f"got {goal_q.shape}")
+        goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_position,
+                                                       start_quaternion, self.position_.y0_, self.start_quaternion_)
         batch = len(goal_p)
-        if batch == 0:
-            raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
-        start_p = broadcast_start(start_position, self.position_.y0_, "start_position", (3,), batch)
-        start_q = broadcast_start(start_quaternion, self.start_quaternion_, "start_quaternion", (4,), batch)
-        start_q = as_unit_quaternions("start_quaternion", start_q)
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         workers = os.cpu_count() or 1
         _memory.guard_rollout(batch, n_steps, self.n_basis, dt, concurrent=_CHUNK * workers)

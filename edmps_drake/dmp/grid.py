@@ -1,10 +1,10 @@
-"""The time grid and the start poses of a generalization, shared by every model with EDMP's API."""
+"""The time grid and the goal and start poses of a generalization, shared by every model with EDMP's API."""
 from __future__ import annotations
 
 import numpy as np
 
 from .. import _validation
-from .._validation import as_float_array, check_positive
+from .._validation import as_float_array, as_unit_quaternions, check_positive
 
 
 def time_grid(demo_tau: float, demo_dt: float, duration, dt, settle_time) -> tuple[float, float, int]:
@@ -37,3 +37,23 @@ def broadcast_start(value, default: np.ndarray, name: str, shape: tuple, batch: 
     if value.shape != (batch,) + shape:
         raise ValueError(f"{name} must have shape {shape} or {(batch,) + shape}; got {value.shape}")
     return value
+
+
+def batch_poses(goal_positions, goal_quaternions, start_position, start_quaternion, default_start_position,
+                default_start_quaternion) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Checked goals ``(B, 3)``, ``(B, 4)`` and starts broadcast to ``(B, 3)``, ``(B, 4)`` (None: the defaults).
+
+    ``ValueError`` naming the argument for wrong shapes, non-unit quaternions or no goal at all.
+    """
+    goal_p = as_float_array("goal_positions", goal_positions, (3,), ndim=2)
+    goal_q = as_unit_quaternions("goal_quaternions", goal_quaternions)
+    if goal_q.ndim != 2 or len(goal_q) != len(goal_p):
+        raise ValueError(f"goal_quaternions must have shape ({len(goal_p)}, 4) to match goal_positions; "
+                         f"got {goal_q.shape}")
+    batch = len(goal_p)
+    if batch == 0:
+        raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
+    start_p = broadcast_start(start_position, default_start_position, "start_position", (3,), batch)
+    start_q = as_unit_quaternions("start_quaternion", broadcast_start(
+        start_quaternion, default_start_quaternion, "start_quaternion", (4,), batch))
+    return goal_p, goal_q, start_p, start_q
