@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .demonstrations import interp_columns
+
 __all__ = ["time_warps", "apply_warps", "progress_and_speed"]
 
 DTW_GRID = 100
@@ -88,7 +90,7 @@ def time_warps(u: np.ndarray, positions: np.ndarray, band: float = DEFAULT_BAND,
     if not 0.0 < band <= 1.0:
         raise ValueError(f"alignment band must be in (0, 1]; got {band}")
     grid = np.linspace(0.0, 1.0, DTW_GRID)
-    coarse = np.stack([[np.interp(grid, u, p[:, j]) for j in range(3)] for p in positions]).transpose(0, 2, 1)
+    coarse = np.stack([interp_columns(grid, u, p[:, :3]) for p in positions])
     features = progress_and_speed(grid, coarse)                              # (N, G, 2)
     width = max(1, int(round(band * (DTW_GRID - 1))))
     warps = np.tile(grid, (len(positions), 1))
@@ -104,5 +106,4 @@ def time_warps(u: np.ndarray, positions: np.ndarray, band: float = DEFAULT_BAND,
 
 def apply_warps(u: np.ndarray, values: np.ndarray, warps: np.ndarray) -> np.ndarray:
     """``values (N, M, D)`` on grid ``u`` resampled at the warped times: ``y_i(w_i(u))``."""
-    return np.stack([np.column_stack([np.interp(w, u, v[:, j]) for j in range(v.shape[1])])
-                     for v, w in zip(values, warps)])
+    return np.stack([interp_columns(w, u, v) for v, w in zip(values, warps)])

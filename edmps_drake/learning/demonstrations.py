@@ -58,13 +58,14 @@ def resample_normalized(demos: Sequence[PoseTrajectory], n_samples: int) -> tupl
     positions, quaternions = [], []
     for demo in demos:
         ui = (demo.t - demo.t[0]) / demo.duration
-        positions.append(_interp_columns(u, ui, demo.position))
-        q = _interp_columns(u, ui, demo.quaternion)
+        positions.append(interp_columns(u, ui, demo.position))
+        q = interp_columns(u, ui, demo.quaternion)
         quaternions.append(q / np.linalg.norm(q, axis=1, keepdims=True))
     return u, np.stack(positions), np.stack(quaternions)
 
 
-def _interp_columns(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+def interp_columns(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """``np.interp`` of every column of ``fp (len(xp), C)`` at ``x``: ``(len(x), C)``."""
     return np.column_stack([np.interp(x, xp, fp[:, j]) for j in range(fp.shape[1])])
 
 

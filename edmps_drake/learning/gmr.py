@@ -117,8 +117,8 @@ class GaussianMixtureRegression(BaseEstimator):
         ``-2 (n_eff / N) log L + p log n_eff``; None uses the ``N`` rows.
         Samples along smooth demonstrations are far from independent, and
         with ``N`` the BIC keeps preferring more components (on ADL001DR1-5
-        it falls all the way to K = 17 of 2-20); see
-        :func:`edmps_drake.learning.skill` for the estimate used there.
+        it falls all the way to K = 17 of 2-20). ``learn_from_demonstrations``
+        leaves it at None (measured: no better held-out correlations).
     n_threads : int or None, default=1
         Maximum number of BLAS/OpenMP threads during ``fit`` (set temporarily
         with threadpoolctl, which acts process-wide while ``fit`` runs).  The

@@ -35,6 +35,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .demonstrations import interp_columns
+
 __all__ = ["whittaker", "smooth_columns", "smooth_mean", "match_end_speeds"]
 
 DEFAULT_BOUNDARY_WINDOW = 0.1
@@ -76,7 +78,7 @@ def smooth_columns(u: np.ndarray, columns: np.ndarray) -> np.ndarray:
     if len(u) <= SMOOTHING_GRID:
         return whittaker(columns)
     grid = np.linspace(u[0], u[-1], SMOOTHING_GRID)
-    coarse = np.column_stack([np.interp(grid, u, c) for c in columns.T])
+    coarse = interp_columns(grid, u, columns)
     return CubicSpline(grid, whittaker(coarse), axis=0)(u)
 
 

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._npz import check_format, check_skill_arrays, read_npz, write_npz
-from .._validation import check_positive
+from .._validation import check_choice, check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.reference_frame import choose_reference_orientation
@@ -54,7 +54,8 @@ from ..mocap.hand_frame import HandFrameSpec
 from ..mocap.markers import MarkerTrajectories
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
-from .demonstrations import check_orientation_spread, goal_offsets, resample_normalized, to_goal_frame
+from .demonstrations import (check_orientation_spread, goal_offsets, interp_columns, resample_normalized,
+                             to_goal_frame)
 from .gmr import GaussianMixtureRegression
 from .mean import DEFAULT_BOUNDARY_WINDOW, match_end_speeds, smooth_mean
 from .spread import DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance
@@ -290,10 +291,8 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     if n_samples is not None and (int(n_samples) != n_samples or n_samples < 3):
         raise ValueError(f"n_samples must be an integer of at least 3 (or None for the median demo length); "
                          f"got {n_samples}")
-    if mean_method not in MEAN_METHODS:
-        raise ValueError(f"mean_method must be one of {MEAN_METHODS}; got {mean_method!r}")
-    if merge_frame not in MERGE_FRAMES:
-        raise ValueError(f"merge_frame must be one of {MERGE_FRAMES}; got {merge_frame!r}")
+    check_choice("mean_method", mean_method, MEAN_METHODS)
+    check_choice("merge_frame", merge_frame, MERGE_FRAMES)
     poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
     report(f"{len(poses)} demonstration(s) ready")
     m = int(n_samples if n_samples is not None else np.median([p.n_samples for p in poses]))
@@ -349,8 +348,7 @@ def _fit_gmr(u: np.ndarray, values: np.ndarray, n_components: int | None, covari
              random_state: int, n_components_range: tuple[int, int]) -> GaussianMixtureRegression:
     """GMR of ``[position, θv]`` on ``u``, fitted on all demonstrations thinned to the same grid."""
     grid = np.linspace(0.0, 1.0, min(len(u), GMM_SAMPLES_PER_DEMO))
-    thinned = np.stack([np.column_stack([np.interp(grid, u, v[:, j]) for j in range(v.shape[1])])
-                        for v in values])
+    thinned = np.stack([interp_columns(grid, u, v) for v in values])
     gmr = GaussianMixtureRegression(n_components=n_components, covariance_floor=covariance_floor,
                                     random_state=random_state, n_components_range=n_components_range)
     return gmr.fit(np.tile(grid, len(values))[:, None], thinned.reshape(-1, values.shape[2]))

@@ -258,10 +258,11 @@ def check_reach_consistency(reaches: Sequence[PoseTrajectory], sources: Sequence
     measures = {"duration": np.array([r.duration for r in reaches]),
                 "travel": np.array([reach_travel(r) for r in reaches])}
     units = {"duration": (1.0, "s"), "travel": (1e3, "mm")}
+    medians = {name: float(np.median(values)) for name, values in measures.items()}
     problems = []
     for i, source in enumerate(sources):
         for name, values in measures.items():
-            median = float(np.median(values))
+            median = medians[name]
             ratio = values[i] / median if median > 0 else 1.0
             if not lo <= ratio <= hi:
                 scale, unit = units[name]
