@@ -227,12 +227,7 @@ class TransformationSystem:
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
-        if self.weight_method == "lwr":
-            self.weights_ = self._fit_forcing(t, y)
-        else:
-            self.weights_ = np.zeros((int(self.n_basis), y.shape[1]))    # not used by the unprojected grid
-            self.weights_ = self._fit_path(t, y)
-            self._responses = OrderedDict()                               # cached with the zero weights
+        self.weights_ = self._fit_forcing(t, y) if self.weight_method == "lwr" else self._fit_path(t, y)
         return self
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -295,7 +290,9 @@ class TransformationSystem:
         tau = self.tau_
         t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
-        response = self.grid(tau, dt, n_grid + 1, project_weights=False)
+        z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
+        _, _, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
+                                                    int(self.n_basis), float(tau), float(dt), n_grid)
         position = t / dt
         index = np.clip(np.round(position).astype(int), 0, n_grid)
         if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
@@ -310,26 +307,26 @@ class TransformationSystem:
                 return (1.0 - f) * values[index] + f * values[index + 1]
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
-        free = at_samples(response.free[:, 0, :])                                   # (M, 2)
-        design = at_samples(response.z_basis[:, :-1])                               # (M, N)
-        shift = at_samples(response.z_basis[:, -1] + response.z_basis[:, :-1] @ response.shift_weights)
+        free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
+        design = at_samples(z_basis[:, :-1])                                        # (M, N)
+        shift = at_samples(z_basis[:, -1] + z_basis[:, :-1] @ shift_weights)
         target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
         n = design.shape[1]
-        end = response.n_tau
-        constraint = np.stack([response.z_basis[end, :-1], response.zd_basis[end, :-1]])
+        end = n_grid                                     # τ is the grid's last sample
+        constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
         fit_velocity = not self.start_at_rest
         if fit_velocity:
             # The start velocity is one more unknown of the same least squares: a finite
             # difference at the first sample is at the mercy of its noise.
             design = np.column_stack([design, free[:, 1]])
-            constraint = np.column_stack([constraint, response.free[end, :, 1]])
+            constraint = np.column_stack([constraint, free_basis[end, :, 1]])
         self.yd0_ = np.zeros_like(self.yd0_)             # the terminal terms below without it
         gram = design.T @ design
         # The ridge is relative to the weights' block only (the velocity column has other units).
         gram[:n, :n] += (self.ridge * np.trace(gram[:n, :n]) / n + 1e-300) * np.eye(n)
         # Terminal rows: the same constraints as the projection of grid(), so that
         # grid() leaves these weights unchanged on this grid.
-        rhs = -self._terminal_free(response.free[end], tau)
+        rhs = -self._terminal_free(free_basis[end], tau)
         kkt = np.block([[gram, constraint.T], [constraint, np.zeros((2, 2))]])
         solution = np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))
         if fit_velocity:
@@ -402,25 +399,19 @@ class TransformationSystem:
         return _unit_responses(float(self.alpha), float(self.beta_), float(self.alpha_s), int(self.n_basis),
                                float(tau), float(dt), int(n_steps))
 
-    def grid(self, tau: float, dt: float, n_steps: int | None = None, project_weights: bool = True
-             ) -> GridResponse:
-        """The :class:`GridResponse` of the grid t_k = k·dt (cached; at least up to τ).
-
-        ``project_weights=False`` (while fitting) leaves the weights unprojected.
-        """
+    def grid(self, tau: float, dt: float, n_steps: int | None = None) -> GridResponse:
+        """The :class:`GridResponse` of the grid t_k = k·dt (cached; at least up to τ)."""
         n_tau = int(np.ceil(tau / dt - 1e-9))
         n_steps = n_tau + 1 if n_steps is None else int(n_steps)
-        key = (tau, dt, n_steps, project_weights)
+        key = (tau, dt, n_steps)
         if key not in self._responses:
             n_solve = max(n_steps, n_tau + 1)
             z, zd, free = self._unit_responses(tau, dt, n_solve)
             M, projector, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_),
                                                                 float(self.alpha_s), int(self.n_basis),
                                                                 float(tau), float(dt), n_tau)
-            weights = self.weights_
-            if project_weights:
-                # Terminal state per unit amplitude, to be cancelled by the weight correction.
-                weights = weights - projector @ (M @ weights + self._terminal_free(free[n_tau], tau))
+            # Terminal state per unit amplitude, to be cancelled by the weight correction.
+            weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
             self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
                                                 shift_weights, n_tau)
             while len(self._responses) > 8:
