@@ -13,9 +13,8 @@ from numpy.typing import ArrayLike
 from .. import _memory, _validation
 from .._validation import as_float_array, as_pose, as_unit_quaternions, check_real
 from ..dmp.canonical import DEFAULT_ALPHA_S
-from ..dmp.grid import batch_poses, time_grid
+from ..dmp.grid import batch_poses, check_demonstration, time_grid
 from ..dmp.transformation import TransformationSystem
-from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .orientation import KoutrasOrientation, UdeOrientation, _OrientationSystem
 
@@ -63,16 +62,7 @@ class _QuaternionDMP:
         _validation.check_dmp_system_params({k: v for k, v in params.items() if k != "forcing_scale"})
         check_real("alpha_q", self.alpha_q, 0.0, strict_minimum=True)
         _validation.check_choice("forcing_scale", self.forcing_scale, ("diagonal", "identity"))
-        if not isinstance(trajectory, PoseTrajectory):
-            raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
-        needed = max(10, int(self.n_basis))
-        if trajectory.n_samples < needed:
-            raise ValueError(f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
-                             f"to fit {self.n_basis} basis functions (resample it or lower n_basis)")
-        if (np.ptp(trajectory.position, axis=0).max() < 1e-9
-                and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
-            raise ValueError("trajectory does not move: every pose equals the first; a movement "
-                             "primitive needs a demonstration of a movement")
+        check_demonstration(trajectory, self.n_basis)
         t = trajectory.t - trajectory.t[0]
         position = TransformationSystem(n_basis=self.n_basis, alpha=self.alpha_p, alpha_s=self.alpha_s,
                                         ridge=self.ridge, start_at_rest=self.start_at_rest)

@@ -16,7 +16,7 @@ from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
-from .grid import batch_poses, time_grid
+from .grid import batch_poses, check_demonstration, tau_index, time_grid
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
 from .stepper import EDMPStepper
@@ -124,16 +124,7 @@ class EDMP:
         demonstration that does not move, or where the axis is undefined.
         """
         _validation.check_edmp_params(self.get_params())
-        if not isinstance(trajectory, PoseTrajectory):
-            raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
-        needed = max(10, int(self.n_basis))
-        if trajectory.n_samples < needed:
-            raise ValueError(f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
-                             f"to fit {self.n_basis} basis functions (resample it or lower n_basis)")
-        if (np.ptp(trajectory.position, axis=0).max() < 1e-9
-                and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
-            raise ValueError("trajectory does not move: every pose equals the first; a movement "
-                             "primitive needs a demonstration of a movement")
+        check_demonstration(trajectory, self.n_basis)
         try:
             self._fit(trajectory)
         except BaseException:
@@ -253,7 +244,7 @@ class EDMP:
             quaternion[chunk] = self._compose(theta, axis_0, axis_g, tau, dt, n_steps)
             # Judged up to τ: after it a rollout rests on its goal, or (for a demonstration that
             # ends moving) overshoots as fit has already reported.
-            until = min(n_steps, int(np.ceil(tau / dt - 1e-9)) + 1)
+            until = min(n_steps, tau_index(tau, dt) + 1)
             qualities[chunk.start // _CHUNK] = self._assess(
                 dt, tau, position[chunk, :until], quaternion[chunk, :until], theta[:, :until], goal_p[chunk],
                 start_p[chunk], goal_q[chunk], start_q[chunk], theta_g - theta_0)

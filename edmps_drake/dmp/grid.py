@@ -1,10 +1,27 @@
-"""The time grid and the goal and start poses of a generalization, shared by every model with EDMP's API."""
+"""The demonstration check, the time grid and the goal and start poses, shared by every model with EDMP's API."""
 from __future__ import annotations
 
 import numpy as np
 
 from .. import _validation
 from .._validation import as_float_array, as_unit_quaternions, check_positive
+from ..math import quaternion as quat
+from ..trajectory import PoseTrajectory
+
+
+def check_demonstration(trajectory, n_basis: int) -> None:
+    """``ValueError`` unless ``trajectory`` is a :class:`PoseTrajectory` of at least ``max(10, n_basis)``
+    samples that moves (some pose differs from the first)."""
+    if not isinstance(trajectory, PoseTrajectory):
+        raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
+    needed = max(10, int(n_basis))
+    if trajectory.n_samples < needed:
+        raise ValueError(f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
+                         f"to fit {n_basis} basis functions (resample it or lower n_basis)")
+    if (np.ptp(trajectory.position, axis=0).max() < 1e-9
+            and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
+        raise ValueError("trajectory does not move: every pose equals the first; a movement "
+                         "primitive needs a demonstration of a movement")
 
 
 def time_grid(demo_tau: float, demo_dt: float, duration, dt, settle_time) -> tuple[float, float, int]:
@@ -21,10 +38,13 @@ def time_grid(demo_tau: float, demo_dt: float, duration, dt, settle_time) -> tup
     dt = check_positive("dt", dt)
     if dt > tau:
         raise ValueError(f"dt ({dt} s) must not exceed the duration ({tau} s)")
-    # Samples k·dt up to the first one at or after τ (a grid that stopped short of τ
-    # would end before the forcing has died out); the tolerance keeps τ = k·dt exact.
-    n_tau = int(np.ceil(tau / dt - 1e-9))
-    return tau, dt, n_tau + 1 + int(round(float(settle_time) / dt))
+    return tau, dt, tau_index(tau, dt) + 1 + int(round(float(settle_time) / dt))
+
+
+def tau_index(tau: float, dt: float) -> int:
+    """Index of the first sample k·dt at or after τ: a grid that stopped short of τ would end before
+    the forcing has died out; the tolerance keeps τ = k·dt exact."""
+    return int(np.ceil(tau / dt - 1e-9))
 
 
 def broadcast_start(value, default: np.ndarray, name: str, shape: tuple, batch: int) -> np.ndarray:

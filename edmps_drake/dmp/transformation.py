@@ -53,6 +53,7 @@ from ..reference import minimum_jerk_with_derivatives
 from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
+from .grid import tau_index
 from .spring_damper import SpringDamper
 
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
@@ -401,7 +402,7 @@ class TransformationSystem:
 
     def grid(self, tau: float, dt: float, n_steps: int | None = None) -> GridResponse:
         """The :class:`GridResponse` of the grid t_k = k·dt (cached; at least up to τ)."""
-        n_tau = int(np.ceil(tau / dt - 1e-9))
+        n_tau = tau_index(tau, dt)
         n_steps = n_tau + 1 if n_steps is None else int(n_steps)
         key = (tau, dt, n_steps)
         if key not in self._responses:
