@@ -256,7 +256,7 @@ class EDMP:
         else:
             with ThreadPoolExecutor(max_workers=workers) as pool:
                 list(pool.map(run, chunks))
-        quality = _concatenate([q for q in qualities if q is not None])
+        quality = GeneralizationQuality.concatenate([q for q in qualities if q is not None])
         message = quality.warning_message()
         if message is not None:
             warnings.warn(message, GeneralizationWarning, stacklevel=3)
@@ -355,15 +355,6 @@ def _jsonable(params: dict) -> dict:
 
 
 _EDMP_STATE = ("tau_", "dt_", "start_quaternion_", "goal_quaternion_", "reference_quaternion_", "envelope_")
-
-
-def _concatenate(qualities: list) -> GeneralizationQuality:
-    """One :class:`GeneralizationQuality` of the chunks' in order."""
-    if len(qualities) == 1:
-        return qualities[0]
-    fields = {name: np.concatenate([getattr(q, name) for q in qualities])
-              for name in GeneralizationQuality.__dataclass_fields__ if name not in ("factor", "hint")}
-    return GeneralizationQuality(factor=qualities[0].factor, hint=qualities[0].hint, **fields)
 _SUBSYSTEMS = ("position_", "angle_", "axis_")
 
 

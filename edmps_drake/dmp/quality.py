@@ -125,6 +125,15 @@ class GeneralizationQuality:
                   if name not in ("factor", "hint")}
         return GeneralizationQuality(factor=self.factor, hint=self.hint, **fields)
 
+    @classmethod
+    def concatenate(cls, parts: list) -> "GeneralizationQuality":
+        """One summary of several (chunks of one batch, in order)."""
+        if len(parts) == 1:
+            return parts[0]
+        fields = {name: np.concatenate([getattr(q, name) for q in parts]) for name in cls.__dataclass_fields__
+                  if name not in ("factor", "hint")}
+        return cls(factor=parts[0].factor, hint=parts[0].hint, **fields)
+
     def warning_message(self) -> str | None:
         """One line naming how many results left the envelope and the worst case, or None."""
         outside = ~np.atleast_1d(self.within_envelope)
