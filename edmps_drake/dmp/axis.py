@@ -10,6 +10,8 @@ def make_axis_system(kind: str, **params):
     """The axis system ``"tangent"`` (default), ``"polar"`` or ``"paper"`` with the given parameters."""
     if kind == "tangent":
         return TangentAxisSystem(**params)
+    # Only the tangent system takes the end-velocity choice (the polar one keeps its radial default).
+    params.pop("end_velocity", None)
     if kind == "polar":
         return PolarAxisSystem(**params)
     if kind == "paper":

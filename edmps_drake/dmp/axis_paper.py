@@ -48,8 +48,7 @@ class PaperAxisSystem:
 
     def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
                  weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = True,
-                 end_velocity: str = "rest"):
+                 scale_free_threshold: float = 1e-2, start_at_rest: bool = True):
         self.n_basis = n_basis
         self.alpha = alpha
         self.alpha_s = alpha_s
@@ -57,7 +56,6 @@ class PaperAxisSystem:
         self.ridge = ridge
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
-        self.end_velocity = end_velocity   # unused: the speed λ starts and ends at 0 in this variant
 
     @property
     def beta(self) -> float:

@@ -37,8 +37,7 @@ class PolarAxisSystem:
 
     def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
                  weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
-                 end_velocity: str = "rest"):
+                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False):
         self.n_basis = n_basis
         self.alpha = alpha
         self.alpha_s = alpha_s
@@ -46,7 +45,6 @@ class PolarAxisSystem:
         self.ridge = ridge
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
-        self.end_velocity = end_velocity   # the radial distance arrives at rest (ρ cannot cross 0)
 
     def _radial_system(self) -> TransformationSystem:
         return TransformationSystem(self.n_basis, self.alpha, alpha_s=self.alpha_s,
