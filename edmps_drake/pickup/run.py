@@ -253,7 +253,7 @@ def _relocate(pd: PickupDiagram, context, distance: float) -> dict:
             "stage": pd.sequencer.stage(seq_context)}
 
 
-def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> tuple[dict, Telemetry]:
+def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict, Telemetry]:
     """Runs the one continuous simulation until every bottle is done (or max_time, or an error)."""
     simulator = Simulator(pd.diagram)
     context = simulator.get_mutable_context()
@@ -284,7 +284,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, meshcat, progress) -> t
                 if move_at is not None and abs(t - move_at) < 1e-12:
                     facts["move_target"] = _relocate(pd, context, float(options.move_target[0]))
                     move_at = None
-                slot = int(seq_context.get_discrete_state(0).get_value()[1])
+                slot = pd.sequencer.slot(seq_context)
                 if slot != slot_seen:
                     progress(f"  {pd.targets[pd.order[slot_seen]].name} done at {t:.1f} s simulated")
                     slot_seen = slot
@@ -327,7 +327,7 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
                               drake_models_path=drake_models_path)
-    facts, log = _simulate(pd, options, meshcat, progress)
+    facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
     results = [_target_result(skill, pd, log, index, excluded, options) for index in order]

@@ -163,6 +163,10 @@ class TaskSequencer(LeafSystem):
         """The name of the current stage."""
         return STAGES[self._read(context)[0]]
 
+    def slot(self, context) -> int:
+        """Which target of the order (its position in it) the sequence is at."""
+        return self._read(context)[1]
+
     def _calc_segment(self, context, value) -> None:
         x = context.get_discrete_state(self._mode).get_value().copy()
         # No segment before the first reach (zero duration); during later reaches, the hold before it.
