@@ -13,12 +13,10 @@ Families (one table row each; a row's figures are the worst over its demos):
   must fit and generalize with still positions, and keep them still).
 - ``rlasa_uq``: every demo of every ``rlasa_uq`` shape, position = ``tsPos``
   (as ``load_rlasa_uq`` gives it, read as m). Every demo ends at the identity,
-  where the world-frame axis is undefined, so when ``EDMP``'s default
-  reference is the world frame (None) the EDMP gets ``reference_quaternion =
-  choose_reference_orientation(demo.quaternion)`` (the choice
-  ``learn_from_demonstrations`` makes); when the library picks a reference by
-  default, its default is kept. movement_primitives needs none. Every other
-  EDMP parameter is the library's default (25 RBFs).
+  where the world-frame axis is undefined; the EDMP's default reference
+  (``reference_quaternion="auto"``) chooses another frame then.
+  movement_primitives needs none. Every EDMP parameter is the library's
+  default (25 RBFs).
 - ``long_robot``: six seeded 27-s, 10-Hz robot-like demos with quaternion sign
   flips (``generalization_cases.long_robot``); the other rows are one seeded
   synthetic worst case each (``generalization_cases.GENERATORS``).
@@ -80,7 +78,6 @@ moving) are skipped. ``--check`` makes the exit status 1 when a bar fails.
 from __future__ import annotations
 
 import argparse
-import inspect
 import math
 import sys
 import time
@@ -166,17 +163,8 @@ def error_at(trajectory: PoseTrajectory, tau: float, goal: tuple[np.ndarray, np.
 
 
 # -- the two methods -------------------------------------------------------------------------------
-def library_chooses_reference() -> bool:
-    """True when ``EDMP``'s default ``reference_quaternion`` is not None (the library picks one itself)."""
-    return inspect.signature(EDMP).parameters["reference_quaternion"].default is not None
-
-
 class EdmpMethod:
-    """EDMP with its default parameters and 25 RBFs, as a new user would call it.
-
-    A case's ``reference_quaternion`` is passed only when the library's default
-    is the world frame (None); a library that picks its own reference keeps it.
-    """
+    """EDMP with its default parameters and 25 RBFs, as a new user would call it."""
 
     label = "EDMP"
 
@@ -184,10 +172,7 @@ class EdmpMethod:
         self.params = params          # extra EDMP constructor arguments (--edmp-param)
 
     def fit(self, case: gc.Case):
-        params = {"n_basis": N_WEIGHTS}
-        if case.reference_quaternion is not None and not library_chooses_reference():
-            params["reference_quaternion"] = np.asarray(case.reference_quaternion, float)
-        return EDMP(**{**params, **self.params}).fit(case.demo)
+        return EDMP(**{"n_basis": N_WEIGHTS, **self.params}).fit(case.demo)
 
     def rollout(self, model, start, goal, duration: float, settle: float = 0.0) -> PoseTrajectory:
         return model.generalize(goal, start, duration=duration, settle_time=settle)
@@ -387,14 +372,11 @@ def lasa_s2_cases(encoding: str, quick: bool = False, turned: bool = False) -> l
 
 def rlasa_cases(quick: bool = False) -> list[gc.Case]:
     from edmps_drake.datasets import RLASA_UQ_SHAPES, load_rlasa_uq
-    from edmps_drake.learning import choose_reference_orientation
-
     cases = []
     for shape in (("Angle", "Sine") if quick else RLASA_UQ_SHAPES):
         demos = load_rlasa_uq(shape)
         for k, demo in enumerate(demos[:1] if quick else demos):
-            cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo, ends_at_rest=None,
-                                 reference_quaternion=choose_reference_orientation(demo.quaternion)))
+            cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo, ends_at_rest=None))
     return cases
 
 
@@ -686,10 +668,7 @@ def main(argv: list[str] | None = None) -> int:
         "in the goal's own frame (q = q_goal ⊗ R)"
     print(f"new goals: 20/45/90/150/200° about seeded axes {turned}, "
           "position +2-5 cm where the row has positions")
-    default_ref = inspect.signature(EDMP).parameters["reference_quaternion"].default
-    print(f"EDMP defaults (reference_quaternion={default_ref!r}): R-LASA gets "
-          f"{'the default' if library_chooses_reference() else 'choose_reference_orientation(demo)'}, "
-          "every other case the default")
+    print("EDMP with its defaults (reference_quaternion='auto') on every case")
     print(format_table(rows))
     checks = bar_checks(rows)
     print()
@@ -706,12 +685,9 @@ def main(argv: list[str] | None = None) -> int:
     if held:
         text, ue_ok = format_ue_adl(held)
         print(text)
-        from edmps_drake.learning import learn_from_demonstrations
-
-        if "align" in inspect.signature(learn_from_demonstrations).parameters:
-            world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
-            print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
-                  f"{skill} of {n} (θ in the skill frame)")
+        world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
+        print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
+              f"{skill} of {n} (θ in the skill frame)")
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")

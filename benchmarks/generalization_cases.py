@@ -40,7 +40,6 @@ class Case:
             demo's duration (1.0: as demonstrated).
         extra_goals: case-specific goals ``(label, position (3,), quaternion (4,))``,
             generalized and scored with the five standard new goals.
-        reference_quaternion: q_ref for the EDMP (None: the library's default).
         ends_at_rest: True when the demo ends at rest by construction (its
             rollouts should then stay at the goal after τ), None when unknown.
         note: what the case probes.
@@ -51,7 +50,6 @@ class Case:
     has_position: bool = True
     duration_factors: tuple[float, ...] = (1.0,)
     extra_goals: tuple = field(default=())
-    reference_quaternion: np.ndarray | None = None
     ends_at_rest: bool | None = True
     note: str = ""
 
