@@ -91,7 +91,7 @@ EDMP_ARRAY_SHAPES: dict[str, tuple | list] = {
     "tau_": (), "dt_": (), "r0_": (),
     "start_quaternion_": (4,), "goal_quaternion_": (4,), "reference_quaternion_": (4,),
     "y0_": ("D",), "yd0_": ("D",), "yd_end_": ("D",), "goal_": ("D",), "start_": ("D",), "scale_free_": ("D",),
-    "envelope_": (6,),
+    "envelope_": (6,), "fit_diagnostics_": (15,), "holds_": ("K", 2),
     "b1_": (3,), "b2_": (3,),
     "centres_": ("N",), "widths_": ("N",), "weights_": [("N", "D"), ("N",)], "direction_weights_": ("N",),
     "times_": ("M",), "axes_": ("M", 3),

@@ -116,6 +116,7 @@ MIN_DURATION = 1e-6
 AXIS_SYSTEMS = ("tangent", "polar", "paper")
 FORMULATIONS = ("scale_free", "scaled", "auto")
 END_VELOCITIES = ("auto", "rest", "demonstrated")
+PAUSES = ("keep", "remove")
 
 
 def _is_real_number(value) -> bool:
@@ -213,6 +214,8 @@ def check_edmp_params(params: dict) -> None:
     if "envelope_factor" in params:
         check_real("envelope_factor", params["envelope_factor"], 1.0,
                    hint="the tolerated multiple of what the demonstration plus the change of goal need")
+    if "pauses" in params:
+        check_choice("pauses", params["pauses"], PAUSES)
     if isinstance(params.get("reference_quaternion"), str):
         check_choice("reference_quaternion", params["reference_quaternion"], ("auto",))
     elif params.get("reference_quaternion") is not None:

@@ -15,7 +15,9 @@ from .._validation import as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .axis import make_axis_system
+from . import timing
 from .canonical import DEFAULT_ALPHA_S
+from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
@@ -23,7 +25,7 @@ from .stepper import EDMPStepper
 from .transformation import TransformationSystem
 
 FILE_FORMAT = "edmps_drake.EDMP"
-FILE_VERSION = 2
+FILE_VERSION = 3
 #: Goals generalized together by one thread of generalize_batch.
 _CHUNK = 1024
 
@@ -78,6 +80,21 @@ class EDMP:
             calmer axis path (clear of θ = 0, where the axis is undefined; see
             :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
             as in the paper. Inputs and outputs stay in the world frame.
+        pauses: ``"keep"`` (default: time is data) or ``"remove"``: what to do
+            with the demonstration's holds, stretches inside the movement of
+            at least 0.4 s where the pose stays within 3 mm and 1° (with or
+            without samples during them; :mod:`edmps_drake.dmp.timing`).
+            ``"keep"`` reproduces them (the rollouts hold still there) and
+            warns; ``"remove"`` takes them out of the timeline, so τ is
+            shorter by their duration.
+
+    Irregular samples (jitter, gaps) are interpolated onto a uniform grid of
+    about their median period before the systems are fitted (shape-preserving
+    in time, so that the arm holds still across a gap); ``fit_diagnostics_``
+    (a :class:`~edmps_drake.dmp.fit_diagnostics.FitDiagnostics`) reports the
+    sampling, the holds and how the reproduction follows the samples, and a
+    reproduction that leaves the demonstrated envelope is a
+    :class:`GeneralizationWarning` at ``fit``.
     """
 
     def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_theta: float = 5.0,
@@ -85,7 +102,7 @@ class EDMP:
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
                  reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
-                 envelope_factor: float = 1.5):
+                 envelope_factor: float = 1.5, pauses: str = "keep"):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -100,12 +117,13 @@ class EDMP:
         self.formulation = formulation
         self.end_velocity = end_velocity
         self.envelope_factor = envelope_factor
+        self.pauses = pauses
 
     def get_params(self) -> dict:
         return {name: getattr(self, name) for name in (
             "n_basis", "alpha_p", "alpha_theta", "alpha_v", "axis_system", "alpha_s",
             "weight_method", "ridge", "scale_free_threshold", "start_at_rest", "reference_quaternion",
-            "formulation", "end_velocity", "envelope_factor")}
+            "formulation", "end_velocity", "envelope_factor", "pauses")}
 
     # -- learning -----------------------------------------------------------
     def _systems(self):
@@ -120,19 +138,30 @@ class EDMP:
     def fit(self, trajectory: PoseTrajectory) -> "EDMP":
         """Learns from one demonstration; returns self.
 
-        Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples, for a
-        demonstration that does not move, or where the axis is undefined.
+        Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples (also
+        after ``pauses="remove"``), for a demonstration that does not move, or
+        where the axis is undefined. Warns (:class:`~edmps_drake.dmp.timing.TimingWarning`)
+        about pauses kept and (:class:`GeneralizationWarning`) about a
+        reproduction that leaves the demonstrated envelope.
         """
         _validation.check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
         try:
-            self._fit(trajectory)
+            sampling = timing.inspect(trajectory)
+            prepared, resampled = timing.prepare(trajectory, sampling, self.pauses)
+            if prepared.n_samples < trajectory.n_samples:
+                timing.check_without_holds(prepared, self.n_basis)
+            self._fit(prepared)
+            self._diagnosis_input_ = (trajectory, prepared, sampling, resampled)
+            if resampled or len(sampling.holds):
+                self.fit_diagnostics_     # measured now, so that fit warns (otherwise on first use)
         except BaseException:
             # A failed refit must not leave a model that looks fitted with half-new state.
             for name in [key for key in vars(self) if key.endswith("_")]:
                 delattr(self, name)
             raise
         self._warn_if_ending_in_motion()
+        self._warn_about_timing()
         return self
 
     def _fit(self, trajectory: PoseTrajectory) -> None:
@@ -170,6 +199,51 @@ class EDMP:
                           "at its final speed and overshoot it after τ: " + ", ".join(moving)
                           + "; EDMP(end_velocity='rest') makes them arrive at rest (bending the last part "
                           "of the path instead)", GeneralizationWarning, stacklevel=3)
+
+    @property
+    def fit_diagnostics_(self) -> FitDiagnostics:
+        """What the fit made of the demonstration (:class:`~edmps_drake.dmp.fit_diagnostics.FitDiagnostics`).
+
+        Measured at ``fit`` when the samples are irregular or hold still, where
+        ``fit`` warns from it; for uniform samples without holds (the fast path,
+        where every sample time constrains the path fit) on first use.
+        """
+        if "_fit_diagnostics_" not in vars(self):
+            if "_diagnosis_input_" not in vars(self):
+                raise AttributeError("fit_diagnostics_: this EDMP is not fitted yet")
+            self._fit_diagnostics_ = self._diagnose(*self._diagnosis_input_)
+            del self._diagnosis_input_        # the demonstration is not kept beyond its use
+        return self._fit_diagnostics_
+
+    def _diagnose(self, demo: PoseTrajectory, prepared: PoseTrajectory, sampling: timing.Sampling,
+                  resampled: bool) -> FitDiagnostics:
+        """The :class:`FitDiagnostics` of the reproduction on the path fit's own grid (its cached responses)."""
+        if self.axis_.kind == "paper":
+            # Its rollout is a loop per step (hundreds of ms): the fit does not pay for it.
+            nan = float("nan")
+            return FitDiagnostics(self.pauses, sampling.period, sampling.largest_gap, sampling.largest_gap_at,
+                                  sampling.irregularity, resampled, sampling.holds.copy(),
+                                  sampling.hold_time if self.pauses == "remove" else 0.0, *[nan] * 9)
+        n_grid = self.position_._fit_samples(prepared.t - prepared.t[0], prepared.position)[2]
+        dt = self.tau_ / n_grid
+        position = self.position_.rollout(self.position_.y0_[None], self.position_.goal_[None], self.tau_, dt,
+                                          n_grid + 1)[0][0]
+        theta = self.angle_.rollout(self.angle_.y0_[None], self.angle_.goal_[None], self.tau_, dt, n_grid + 1)[0]
+        quaternion = self._compose(theta[..., 0], self.axis_.start_[None], self.axis_.goal_[None], self.tau_, dt,
+                                   n_grid + 1)[0]
+        return measure(demo, sampling, self.pauses, resampled, np.arange(n_grid + 1) * dt, position, quaternion)
+
+    def _warn_about_timing(self) -> None:
+        """The pauses kept, and a reproduction outside the demonstrated envelope, by name."""
+        if "_fit_diagnostics_" not in vars(self):
+            return
+        diagnostics = self._fit_diagnostics_
+        pause = diagnostics.pause_message(self.tau_, int(self.n_basis))
+        if pause is not None:
+            warnings.warn(pause, timing.TimingWarning, stacklevel=3)
+        envelope = diagnostics.envelope_message(int(self.n_basis))
+        if envelope is not None:
+            warnings.warn(envelope, GeneralizationWarning, stacklevel=3)
 
     def _relative(self, q: np.ndarray) -> np.ndarray:
         """World quaternions ``(..., 4)`` -> rotations relative to the reference, q_ref* ⊗ q."""
@@ -336,7 +410,7 @@ class EDMP:
         return model
 
     def save(self, path) -> None:
-        """Writes a versioned ``.npz`` (format ``edmps_drake.EDMP``, version 2).
+        """Writes a versioned ``.npz`` (format ``edmps_drake.EDMP``, version 3: with the fit diagnostics).
 
         Keys: ``format``, ``version``, ``params`` (JSON of the constructor
         arguments) and the fitted arrays, named ``<system>.<attribute>``.
@@ -360,6 +434,7 @@ _SUBSYSTEMS = ("position_", "angle_", "axis_")
 
 def _fitted_arrays(model: EDMP) -> dict:
     arrays = {f"edmp.{name}": np.asarray(getattr(model, name)) for name in _EDMP_STATE}
+    arrays["edmp.fit_diagnostics_"], arrays["edmp.holds_"] = model.fit_diagnostics_.to_arrays()
     for system in _SUBSYSTEMS:
         arrays.update({f"{system}.{k}": v for k, v in getattr(model, system).state().items()})
     return arrays
@@ -370,6 +445,8 @@ def _restore_fitted(model: EDMP, contents: dict) -> None:
     for name in _EDMP_STATE:
         value = contents[f"edmp.{name}"]
         setattr(model, name, float(value) if value.ndim == 0 else value)
+    model._fit_diagnostics_ = FitDiagnostics.from_arrays(contents["edmp.fit_diagnostics_"],
+                                                        contents["edmp.holds_"], model.pauses)
     for system in _SUBSYSTEMS:
         prefix = f"{system}."
         getattr(model, system).set_state({k[len(prefix):]: v for k, v in contents.items()
