@@ -1,6 +1,7 @@
 """Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
 
 Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--stress] [--check] [--goal-frame world|goal]
+      [--families timing]   (families of their own modules, e.g. ``families_timing.py``, printed after these)
 
 Families (one table row each; a row's figures are the worst over its demos):
 
@@ -649,6 +650,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
+    parser.add_argument("--families", action="append", default=[], choices=("timing",),
+                        help="also run these families: timing (pauses, jitter, long robot demos: "
+                             "families_timing.py); repeatable")
     args = parser.parse_args(argv)
     try:
         MovementPrimitivesMethod()
@@ -688,6 +692,11 @@ def main(argv: list[str] | None = None) -> int:
         world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
         print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
               f"{skill} of {n} (θ in the skill frame)")
+    if "timing" in args.families:
+        import families_timing
+        text, timing_ok, _ = families_timing.report(args.quick)
+        print("\n" + text)
+        ue_ok &= timing_ok          # judged on the default EDMP (pauses='keep'), as every row here
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")

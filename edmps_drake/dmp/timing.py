@@ -16,7 +16,7 @@ the geodesic to second order, and it keeps the same shape preservation.
 A **hold** is a stretch of at least :data:`MIN_PAUSE` s inside the movement
 (not at its start or end, where every demonstration is at rest) in which the
 pose stays within :data:`HOLD_POSITION` m and :data:`HOLD_ROTATION` rad of
-where it stopped (or 2 % of how far the demonstration gets from its start, if smaller),
+the held pose (the one in its middle) (or 2 % of how far the demonstration gets from its start, if smaller),
 with samples during it or without (a dropped stream). ``pauses="remove"``
 takes the holds out of the timeline: a hold [t_a, t_b] becomes the instant
 t_a and every later sample moves t_b - t_a earlier.
@@ -115,12 +115,17 @@ def detect_holds(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray,
     ends = reach[np.concatenate([breaks, [len(still) - 1]])]
     holds = []
     for a, b in zip(starts, ends):
-        # Inside the movement only; long enough; and the whole stretch where it stopped (not a slow drift).
-        if a == 0 or b == m - 1 or t[b] - t[a] < min_duration:
-            continue
-        if (np.linalg.norm(position[a:b + 1] - position[a], axis=1).max() <= tol_p
-                and np.abs(quaternion[a:b + 1] @ quaternion[a]).min() >= cos_half):
-            holds.append((t[a], t[b]))
+        # The held pose is the one at the middle of the run; the hold, the samples around it within the
+        # tolerances of it (a slow approach or departure covered by the run is not part of it).
+        c = a + int(np.argmin(np.abs(t[a:b + 1] - 0.5 * (t[a] + t[b]))))
+        near = ((np.einsum("ij,ij->i", position[a:b + 1] - position[c], position[a:b + 1] - position[c])
+                 <= tol_p ** 2) & (np.abs(quaternion[a:b + 1] @ quaternion[c]) >= cos_half))
+        away = np.flatnonzero(~near) + a
+        first = away[away < c].max(initial=a - 1) + 1
+        last = away[away > c].min(initial=b + 1) - 1
+        # Inside the movement only (every demonstration starts and ends at rest), and long enough.
+        if first > 0 and last < m - 1 and t[last] - t[first] >= min_duration:
+            holds.append((t[first], t[last]))
     return np.array(holds, dtype=float).reshape(-1, 2)
 
 
