@@ -265,6 +265,20 @@ class PausesParameterTest(unittest.TestCase):
         self.assertEqual(EDMP(pauses="remove").get_params()["pauses"], "remove")
 
 
+class RefitTest(unittest.TestCase):
+    def test_a_refit_reports_its_own_demonstration(self):
+        model, _ = fit(two_moves(5.0, samples=False))
+        self.assertEqual(model.fit_diagnostics_.n_holds, 1)
+        model.fit(one_move())
+        self.assertEqual(model.fit_diagnostics_.n_holds, 0)
+        self.assertFalse(model.fit_diagnostics_.resampled)
+        # A refused demonstration leaves the previous fit, diagnostics included, whole.
+        with self.assertRaises(ValueError):
+            model.fit(PoseTrajectory(np.arange(3.0), np.zeros((3, 3)), np.tile([1.0, 0, 0, 0], (3, 1))))
+        self.assertEqual(model.fit_diagnostics_.n_holds, 0)
+        self.assertAlmostEqual(model.tau_, 4.0)
+
+
 class PersistenceTest(unittest.TestCase):
     def test_diagnostics_and_pauses_survive_save_and_load(self):
         model, _ = fit(two_moves(5.0, samples=False), pauses="remove")

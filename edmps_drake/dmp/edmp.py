@@ -14,8 +14,8 @@ from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
 from .._validation import as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
-from .axis import make_axis_system
 from . import timing
+from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
 from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
@@ -146,6 +146,7 @@ class EDMP:
         """
         _validation.check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
+        vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own
         try:
             sampling = timing.inspect(trajectory)
             prepared, resampled = timing.prepare(trajectory, sampling, self.pauses)
