@@ -115,7 +115,7 @@ class FitDiagnostics:
                             f"(limit {BOX_TOLERANCE * 1e3:g} mm)")
         if not problems:
             return None
-        fix = ("; the demonstration holds still for a long time (pauses='remove' takes the holds out)"
+        fix = (", or take the demonstration's holds out (pauses='remove')"
                if self.n_holds and self.pauses == "keep" else "")
         return ("the reproduction of the demonstration leaves the demonstrated envelope: " + "; ".join(problems)
                 + f" (reproduced within {self.reproduction_error_position * 1e3:.1f} mm and "

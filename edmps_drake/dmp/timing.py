@@ -10,14 +10,15 @@ through every sample, and between two samples it never leaves the range they
 span, so the arm that held still across a gap holds still on the grid too
 (a cubic spline would overshoot there, a linear one would put corners into
 every jittered sample). Quaternions are interpolated component-wise on the
-sign-continuous samples and renormalized: on the small steps of a log that is
-the geodesic to second order, and it keeps the same shape preservation.
+sign-continuous samples and renormalized: between the close samples of a log
+that stays next to the geodesic, and a held orientation stays held too.
 
 A **hold** is a stretch of at least :data:`MIN_PAUSE` s inside the movement
 (not at its start or end, where every demonstration is at rest) in which the
-pose stays within :data:`HOLD_POSITION` m and :data:`HOLD_ROTATION` rad of
-the held pose (the one in its middle) (or 2 % of how far the demonstration gets from its start, if smaller),
-with samples during it or without (a dropped stream). ``pauses="remove"``
+pose stays within :data:`HOLD_POSITION` m and :data:`HOLD_ROTATION` rad (or
+2 % of how far the demonstration gets from its start, if smaller) of the held
+pose, the one in its middle; with samples during it or without (a dropped
+stream). ``pauses="remove"``
 takes the holds out of the timeline: a hold [t_a, t_b] becomes the instant
 t_a and every later sample moves t_b - t_a earlier.
 
