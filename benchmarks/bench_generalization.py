@@ -696,7 +696,7 @@ def main(argv: list[str] | None = None) -> int:
         import families_timing
         text, timing_ok, _ = families_timing.report(args.quick)
         print("\n" + text)
-        ue_ok &= timing_ok          # judged on the default EDMP (pauses='keep'), as every row here
+        ue_ok &= timing_ok          # judged on the default EDMP (pauses='remove'), as every row here
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")

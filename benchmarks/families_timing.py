@@ -14,7 +14,7 @@ Families (one row each; a row's figures are the worst over its demos):
 - ``long_robot``: the 27-s, 10-Hz robot-like demos of ``generalization_cases.long_robot``
   (seeds 1-6); ``long_pick``: pick demos with two pauses (samples kept) filling 27 s at 10 Hz.
 
-Methods: EDMP with its defaults (``pauses="keep"``, 25 RBFs), EDMP with ``pauses="remove"``, and
+Methods: EDMP with ``pauses="keep"``, EDMP with its defaults (``pauses="remove"``, 25 RBFs), and
 movement_primitives' ``CartesianDMP`` (25 weights), each fitted to the demo as recorded.
 
 Figures, each EDMP keep | EDMP remove | mp:
@@ -32,8 +32,8 @@ Figures, each EDMP keep | EDMP remove | mp:
 Bars (PASS/FAIL per row and EDMP mode): every demo reproduced within 10 mm and 2° of every sample,
 path ≤ 1.1× the demo's (position and rotation), no swing inside pauses (≤ 10 mm, 2°: the held pose
 is a sample); on ``long_robot`` and ``long_pick`` the reproduction no worse than movement_primitives'
-(mm and °). ``--check``: exit status 1 when a bar fails (for the default EDMP, ``pauses="keep"``,
-unless ``--judge remove``).
+(mm and °). ``--check``: exit status 1 when a bar fails (for the default EDMP, ``pauses="remove"``,
+unless ``--judge keep``).
 """
 from __future__ import annotations
 
@@ -284,26 +284,26 @@ def all_cases(quick: bool = False) -> list[TimingCase]:
 
 
 def report(quick: bool = False) -> tuple[str, bool, bool]:
-    """(the printed table and bars, whether EDMP keep passes every bar, whether EDMP remove does)."""
+    """(the printed table and bars, whether EDMP remove (the default) passes every bar, whether keep does)."""
     t0 = time.perf_counter()
     rows = run(all_cases(quick))
     text = "\n".join([
-        f"timing families{' (quick)' if quick else ''}: worst per row over its demos, EDMP pauses='keep' (default) "
-        "| EDMP pauses='remove' | movement_primitives CartesianDMP (25 weights)",
+        f"timing families{' (quick)' if quick else ''}: worst per row over its demos, EDMP pauses='keep' "
+        "| EDMP pauses='remove' (default) | movement_primitives CartesianDMP (25 weights)",
         format_table(rows), "", format_bars(rows),
         f"(timing families {time.perf_counter() - t0:.0f} s wall, measured under load)"])
     passed = [all(c[4] for c in bar_checks(rows, label)) for label in ("keep", "remove")]
-    return text, passed[0], passed[1]
+    return text, passed[1], passed[0]
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two demos per row, pauses of 0.5, 5 and 20 s")
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
-    parser.add_argument("--judge", choices=("keep", "remove"), default="keep",
-                        help="the EDMP mode --check judges (default: the default, keep)")
+    parser.add_argument("--judge", choices=("keep", "remove"), default="remove",
+                        help="the EDMP mode --check judges (default: the default, remove)")
     args = parser.parse_args(argv)
-    text, keep_ok, remove_ok = report(args.quick)
+    text, remove_ok, keep_ok = report(args.quick)
     print(text)
     ok = keep_ok if args.judge == "keep" else remove_ok
     return 1 if (args.check and not ok) else 0

@@ -63,7 +63,7 @@ class GapTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.demo = two_moves(18.0, samples=False)
-        cls.model, cls.caught = fit(cls.demo)
+        cls.model, cls.caught = fit(cls.demo, pauses="keep")
 
     def test_reproduces_every_sample_and_does_not_swing(self):
         mm, deg = errors_at_samples(self.model, self.demo)
@@ -133,11 +133,13 @@ class RemoveTest(unittest.TestCase):
                 self.assertLess(mm, 10.0)
                 self.assertLess(deg, 2.0)
                 self.assertLess(path(model.generalize()), 1.1 * path(demo))
-                self.assertEqual([w for w in caught if w.category is TimingWarning], [])
+                named = [str(w.message) for w in caught if w.category is TimingWarning]
+                self.assertEqual(len(named), 1)
+                self.assertIn("taken out", named[0])
 
     def test_without_holds_remove_changes_nothing(self):
         demo = one_move()
-        keep, _ = fit(demo)
+        keep, _ = fit(demo, pauses="keep")
         remove, _ = fit(demo, pauses="remove")
         np.testing.assert_array_equal(keep.position_.weights_, remove.position_.weights_)
         self.assertEqual(keep.tau_, remove.tau_)
@@ -241,7 +243,7 @@ class EnvelopeWarningTest(unittest.TestCase):
         x = np.concatenate([0.5 * t1, 0.5 + 0.5 * t1])
         demo = PoseTrajectory(t, np.column_stack([x, 0.1 * np.sin(3 * x), 0 * t]),
                               quat.from_angle_axis(np.radians(30 + 60 * x), np.tile(AXIS, (len(t), 1))))
-        model, caught = fit(demo)
+        model, caught = fit(demo, pauses="keep")
         messages = [str(w.message) for w in caught if w.category is GeneralizationWarning]
         self.assertTrue(any("reproduction of the demonstration leaves the demonstrated envelope" in m
                             for m in messages), messages)
@@ -261,7 +263,7 @@ class PausesParameterTest(unittest.TestCase):
                 EDMP(pauses=bad).fit(one_move())
 
     def test_in_the_params(self):
-        self.assertEqual(EDMP().get_params()["pauses"], "keep")
+        self.assertEqual(EDMP().get_params()["pauses"], "remove")
         self.assertEqual(EDMP(pauses="remove").get_params()["pauses"], "remove")
 
 
@@ -312,6 +314,18 @@ class PersistenceTest(unittest.TestCase):
             path_ = Path(folder) / "m.npz"
             model.save(path_)
             self.assertEqual(EDMP.load(path_).fit_diagnostics_, d)
+
+
+class DefaultRemovesTest(unittest.TestCase):
+    def test_the_default_takes_an_18_s_pause_out_and_names_it(self):
+        demo = two_moves(18.0, samples=False)
+        model, caught = fit(demo)
+        messages = [str(w.message) for w in caught if w.category is TimingWarning]
+        self.assertEqual(len(messages), 1, messages)
+        self.assertIn("taken out", messages[0])
+        self.assertIn("pauses='keep'", messages[0])
+        self.assertLess(model.tau_, demo.duration - 18.0 + 0.5)
+        self.assertLess(path(model.generalize()), 1.1 * path(demo))
 
 
 if __name__ == "__main__":

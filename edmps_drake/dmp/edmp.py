@@ -80,13 +80,17 @@ class EDMP:
             calmer axis path (clear of θ = 0, where the axis is undefined; see
             :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
             as in the paper. Inputs and outputs stay in the world frame.
-        pauses: ``"keep"`` (default: time is data) or ``"remove"``: what to do
-            with the demonstration's holds, stretches inside the movement of
-            at least 0.4 s where the pose stays within 3 mm and 1° (with or
-            without samples during them; :mod:`edmps_drake.dmp.timing`).
-            ``"keep"`` reproduces them (the rollouts hold still there) and
-            warns; ``"remove"`` takes them out of the timeline, so τ is
-            shorter by their duration.
+        pauses: ``"remove"`` (default) or ``"keep"``: what to do with the
+            demonstration's holds, stretches inside the movement of at least
+            0.4 s where the pose stays within 3 mm and 1° (with or without
+            samples during them: an operator thinking, a dropped stream;
+            :mod:`edmps_drake.dmp.timing`). ``"remove"`` takes them out of the
+            timeline (τ is shorter by their duration) and ``fit`` names them
+            in a :class:`~edmps_drake.dmp.timing.TimingWarning`; ``"keep"``
+            reproduces them (the rollouts hold still there, with the basis
+            functions spread over the whole timeline: measured, pauses of 2 s
+            and more then cost 11-39 mm of reproduction at 25 RBFs, where
+            ``"remove"`` stays within 2 mm) and warns too.
 
     Irregular samples (jitter, gaps) are interpolated onto a uniform grid of
     about their median period before the systems are fitted (shape-preserving
@@ -102,7 +106,7 @@ class EDMP:
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
                  reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
-                 envelope_factor: float = 1.5, pauses: str = "keep"):
+                 envelope_factor: float = 1.5, pauses: str = "remove"):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -141,7 +145,7 @@ class EDMP:
         Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples (also
         after ``pauses="remove"``), for a demonstration that does not move, or
         where the axis is undefined. Warns (:class:`~edmps_drake.dmp.timing.TimingWarning`)
-        about pauses kept and (:class:`GeneralizationWarning`) about a
+        about the holds found (removed or kept) and (:class:`GeneralizationWarning`) about a
         reproduction that leaves the demonstrated envelope.
         """
         _validation.check_edmp_params(self.get_params())

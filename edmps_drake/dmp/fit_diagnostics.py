@@ -123,12 +123,23 @@ class FitDiagnostics:
                 f"functions cannot follow the demonstration as sampled: raise n_basis{fix}")
 
     def pause_message(self, tau: float, n_basis: int) -> str | None:
-        """Under ``pauses="keep"``: the holds found and what ``pauses="remove"`` would do, or None."""
-        if not self.n_holds or self.pauses != "keep":
+        """The holds found and what was done with them (``pauses``), or None when there are none.
+
+        ``tau`` is the model's τ (s): the full timeline under ``"keep"``, the
+        shortened one under ``"remove"``.
+        """
+        if not self.n_holds:
             return None
         durations = self.holds[:, 1] - self.holds[:, 0]
         listed = ", ".join(f"{d:.2g} s from t = {a:.3g} s" for (a, _), d in zip(self.holds[:4], durations[:4]))
         more = f" and {self.n_holds - 4} more" if self.n_holds > 4 else ""
+        if self.pauses == "remove":
+            return (f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
+                    f"({listed}{more}); they were taken out of the timeline (pauses='remove', the default: τ "
+                    f"{tau + self.removed_time:.3g} s -> {tau:.3g} s, reproduced within "
+                    f"{self.reproduction_error_position * 1e3:.1f} mm and "
+                    f"{np.degrees(self.reproduction_error_rotation):.2f}° of the moving samples); "
+                    "EDMP(pauses='keep') reproduces the demonstrated timing, holds included")
         return (f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
                 f"({listed}{more}); with pauses='keep' (time is data) the rollouts hold still there too and "
                 f"the {n_basis} basis functions are spread over all {tau:.3g} s (reproduced within "
