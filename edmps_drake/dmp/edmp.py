@@ -140,7 +140,8 @@ class EDMP:
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
         elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
-            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion)
+            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion,
+                                                               refuse=self.axis_system == "tangent")
         else:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
