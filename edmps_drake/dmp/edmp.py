@@ -258,9 +258,8 @@ class EDMP:
             with ThreadPoolExecutor(max_workers=workers) as pool:
                 list(pool.map(run, chunks))
         quality = GeneralizationQuality.concatenate([q for q in qualities if q is not None])
-        message = quality.warning_message()
-        if message is not None:
-            warnings.warn(message, GeneralizationWarning, stacklevel=3)
+        for category, message in quality.warnings():
+            warnings.warn(message, category, stacklevel=3)
         return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion, quality=quality)
 
     def _compose(self, theta: np.ndarray, axis_0: np.ndarray, axis_g: np.ndarray, tau: float, dt: float,
@@ -293,9 +292,13 @@ class EDMP:
         demo_theta_change = self.angle_.goal_[0] - self.angle_.y0_[0]
         hint = "" if self.formulation == "scale_free" else (
             f", or refit with formulation='scale_free' (this model scales the shape: {self.formulation!r})")
+        # Only the paper's axis system is not constrained to end on its goal.
+        goal_hint = "" if self.axis_system != "paper" else (
+            "; axis_system='paper' steers the axis along the demonstrated directions and does not constrain "
+            "it at τ ('tangent', the default, and 'polar' end on the goal by construction)")
         return assess(DemonstrationEnvelope.from_array(self.envelope_), dt, tau, position, quaternion, theta,
                       position_change, rotation_change, np.abs(theta_change - demo_theta_change),
-                      float(self.envelope_factor), hint)
+                      float(self.envelope_factor), hint, goal_p, goal_q, goal_hint)
 
     def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
         """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
