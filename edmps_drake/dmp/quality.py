@@ -16,7 +16,7 @@ naming the quantity. The ratios relative to the demonstration alone
 (``path_length_ratio`` …) are reported as well.
 
 Two checks the envelope cannot make, each with its own warning class (both
-are :class:`GeneralizationWarning`\ s):
+are :class:`GeneralizationWarning` subclasses):
 
 - **speed against the demonstration's own.** The envelope grows with the
   change of goal, so a goal 10⁶ m away passes it while moving at 10⁶ m/s.
