@@ -211,6 +211,47 @@ def jittered_theta_180(seed: int = 0) -> Case:
     return Case(f"jitter_theta180/seed{seed}", demo, note="θ = 180°, axis circling, jittered sample times")
 
 
+def full_turn_any_start(seed: int = 0) -> Case:
+    """The 361° turn about a world axis wobbling 8°, from a random start orientation off that axis.
+
+    Relative to the world frame and to the offset reference θ passes π while
+    the axis flips to its antipode (issue 14); extra goal 100° further about
+    the final motion axis.
+    """
+    rng = np.random.default_rng(seed)
+    t = _times(300, 3.0)
+    u = minimum_jerk(t / t[-1])
+    c = np.column_stack([np.radians(8.0) * np.sin(np.pi * u), np.zeros_like(u)])
+    axis = _axis_from_tangent(_random_unit(rng), c)
+    start = quat.from_rotation_vector(rng.uniform(-2.0, 2.0, 3))
+    q = quat.multiply(quat.from_angle_axis(np.radians(361.0) * u, axis), start)
+    demo = PoseTrajectory(t, _line(u, [0.1, 0.1, 0.0]), q)
+    further = quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis[-1]), q[-1])
+    return Case(f"full_turn_any_start/seed{seed}", demo, extra_goals=(("100° further", demo.position[-1], further),),
+                note="361° turn from a start off its axis; extra goal 100° further about it")
+
+
+def circling_half_turn(seed: int = 0) -> Case:
+    """θ held at 180° while the axis circles 300° on a great circle; times jittered ±30 % of a step.
+
+    In the world frame the axis path passes the antipode of its goal axis
+    (issue 14); extra goals: the goal turned 100° about each world axis.
+    """
+    rng = np.random.default_rng(seed)
+    dt = 0.01
+    t = np.arange(201) * dt
+    t[1:-1] += rng.uniform(-0.3, 0.3, len(t) - 2) * dt
+    u = minimum_jerk(t / t[-1])
+    phi = np.radians(300.0) * u
+    c = np.radians(90.0) * np.column_stack([np.cos(phi), np.sin(phi)])
+    demo = _pose(t, _line(u, [0.2, 0.1, -0.05]), np.full(len(t), np.pi), _axis_from_tangent(_random_unit(rng), c))
+    extra = tuple((f"100° about {name}", demo.position[-1],
+                   quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis), demo.quaternion[-1]))
+                  for name, axis in zip("xyz", np.eye(3)))
+    return Case(f"circling_half_turn/seed{seed}", demo, extra_goals=extra,
+                note="θ = 180°, axis circling a great circle, jittered sample times")
+
+
 def ends_moving(seed: int = 0) -> Case:
     """The smooth movement cut at 75 % of its minimum-jerk profile: it ends at full speed's 56 %."""
     rng = np.random.default_rng(seed)
@@ -233,7 +274,7 @@ def replay(factor: float) -> Callable[[int], Case]:
 #: The generators of single synthetic cases (long_robot is a family of seeds, see ``long_robot_cases``).
 GENERATORS: tuple[Callable[[int], Case], ...] = (
     axis_through_goal, tiny_net_theta, tiny_net_position, full_turn, returns_to_start, sparse,
-    jittered_theta_180, ends_moving, replay(0.1), replay(10.0))
+    jittered_theta_180, ends_moving, replay(0.1), replay(10.0), full_turn_any_start, circling_half_turn)
 
 
 def synthetic_cases(seed: int = 0) -> list[Case]:
