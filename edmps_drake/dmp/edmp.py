@@ -69,15 +69,20 @@ class EDMP:
         envelope_factor: a generalization whose path length, peak speed, θ
             range, rotation path or peak angular speed exceeds this factor
             times what the demonstration plus the change of start and goal
-            need raises a :class:`GeneralizationWarning`.
+            need raises a :class:`GeneralizationWarning` (one faster than 10×
+            the demonstration, or off its goal at τ, warns by its own
+            subclass: :mod:`edmps_drake.dmp.quality`).
         start_at_rest: start generalizations with zero velocity (a robot at
             rest) rather than the demonstrated, scaled start velocity.
         reference_quaternion: orientation q_ref ``(4,)`` relative to which θ
             and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]); ``"auto"``
-            (default) keeps the world frame unless an offset reference gives a
-            calmer axis path (clear of θ = 0, where the axis is undefined; see
-            :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
-            as in the paper. Inputs and outputs stay in the world frame.
+            (default) keeps the world frame or an offset reference where they
+            are clear of the decomposition's singularities, and otherwise
+            searches references built from the motion for the one farthest
+            from them, refusing by name only when none represents the
+            demonstration (:mod:`edmps_drake.dmp.reference_frame`); None for
+            the world frame, as in the paper. Inputs and outputs stay in the
+            world frame.
     """
 
     def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_theta: float = 5.0,
@@ -121,7 +126,9 @@ class EDMP:
         """Learns from one demonstration; returns self.
 
         Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples, for a
-        demonstration that does not move, or where the axis is undefined.
+        demonstration that does not move, where the axis is undefined, or (the
+        tangent axis system) where no reference orientation keeps the axis path
+        clear of the antipode of its goal axis.
         """
         _validation.check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
