@@ -46,8 +46,9 @@ the margins it needs, from its nearest singularity); of those within 2 % of it
 the shortest axis path (the calmest decomposition). Only when no candidate
 keeps the axis path 10° from the antipode of its goal axis does the choice
 refuse, naming what it tried. The scoring is vectorized over the candidates
-on a subsample of the demonstration (at least 100 samples, one per 10° of
-rotation).
+on a subsample of the demonstration (at least 100 samples, none more than
+10° of rotation apart); in rounds 2 and 3 the best few are scored again on
+every sample before one is kept.
 """
 from __future__ import annotations
 
@@ -81,8 +82,8 @@ def choose_reference_orientation(quaternions: np.ndarray) -> np.ndarray:
 _THETA_MARGIN = np.radians(10.0)
 _ANTIPODE_MARGIN = np.radians(30.0)
 _REFUSED_ANTIPODE = np.radians(10.0)
-#: Samples the automatic choice looks at (every k-th, and the last): at least this many, and one per
-#: _CHOICE_STEP of rotation.
+#: Samples the automatic choice looks at (every k-th, and the last): at least this many, and none
+#: further apart than _CHOICE_STEP of rotation.
 _CHOICE_SAMPLES = 100
 _CHOICE_STEP = np.radians(10.0)
 #: How far round 2 turns the start and the goal back, and where along the path it takes orientations.
@@ -90,6 +91,8 @@ _TURN_BACK = np.radians([30.0, 60.0, 90.0, 120.0, 150.0, 180.0])
 _PATH_FRACTIONS = np.arange(1, 8) / 8.0
 #: Round 3: rotations spread over SO(3) (a fixed seed, so the choice is deterministic).
 _SPREAD_ROTATIONS = 128
+#: How many leading candidates of rounds 2 and 3 are scored again on every sample.
+_RESCORED = 8
 #: Candidates whose clearance is within this fraction of the best are ranked by their axis path.
 _CLEARANCE_TIE = 0.02
 
@@ -166,14 +169,15 @@ def _subsampled(quaternions: np.ndarray) -> np.ndarray:
     """Every k-th sign-continuous sample and the last.
 
     A hundred decide the frame as well as a thousand, as long as they resolve
-    the motion: a demonstration that turns further gets one sample per
-    ``_CHOICE_STEP`` of its rotation path (up to all of them).
+    the motion: k is also small enough that k samples turn by at most
+    ``_CHOICE_STEP`` where the demonstration turns fastest (down to every
+    sample), so that a quick swing of the axis is not skipped.
     """
     q = quat.make_sign_continuous(np.asarray(quaternions, dtype=float))
-    # The chord between sign-continuous neighbours is about half their angle: no products needed.
-    path = 2.0 * np.linalg.norm(np.diff(q, axis=0), axis=1).sum()
-    wanted = max(_CHOICE_SAMPLES, int(np.ceil(path / _CHOICE_STEP)))
-    stride = max(1, int(np.ceil(len(q) / wanted)))
+    # The chord between sign-continuous neighbours is half their angle, to first order: no products needed.
+    fastest = 2.0 * np.linalg.norm(np.diff(q, axis=0), axis=1).max()
+    resolving = int(_CHOICE_STEP / fastest) if fastest > 0.0 else len(q)
+    stride = max(1, min(int(np.ceil(len(q) / _CHOICE_SAMPLES)), resolving))
     return np.concatenate([q[:-1:stride], q[-1:]])
 
 
@@ -263,6 +267,7 @@ def search_reference(quaternions: np.ndarray) -> ReferenceChoice:
     labels = ["the world frame", "the offset reference (chordal mean turned 90°)"]
     scores = _score(q, references)
     clear = scores.clearance >= 1.0
+    tried = len(references)
     if clear.any():
         # As before the search: the world frame or the offset, whichever clear one is calmer.
         best = int(np.flatnonzero(clear)[np.argmin(scores.path[clear])])
@@ -276,10 +281,14 @@ def search_reference(quaternions: np.ndarray) -> ReferenceChoice:
             scores = scores.extended(more_scores)
             if more_scores.clearance.max() >= 1.0:
                 break
+        # The subsample may still round off a margin: the leaders are judged again on every sample.
+        leaders = np.argsort(-scores.clearance, kind="stable")[:_RESCORED]
+        references, labels, tried = references[leaders], [labels[i] for i in leaders], len(references)
+        scores = _score(np.asarray(quaternions, dtype=float), references)
         best = _best(scores)
     return ReferenceChoice(references[best].copy(), labels[best], float(scores.theta[best]),
                            float(scores.antipode[best]), float(scores.swing[best]), float(scores.path[best]),
-                           float(scores.clearance[best]), len(references))
+                           float(scores.clearance[best]), tried)
 
 
 def choose_edmp_reference(quaternions: np.ndarray, refuse: bool = False) -> np.ndarray:
