@@ -4,11 +4,12 @@ from .axis_polar import PolarAxisSystem
 from .axis_tangent import TangentAxisSystem
 from .edmp import EDMP
 from .fit_diagnostics import FitDiagnostics
-from .quality import GeneralizationQuality, GeneralizationWarning
-from .timing import TimingWarning
+from .quality import ExcessiveSpeedWarning, GeneralizationQuality, GeneralizationWarning, MissedGoalWarning
 from .stepper import AxisStepper, CartesianStepper, EDMPStepper, GoalGeometry, StepOutput
+from .timing import TimingWarning
 from .transformation import TransformationSystem
 
-__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "EDMP", "EDMPStepper", "FitDiagnostics", "GeneralizationQuality",
-           "GeneralizationWarning", "GoalGeometry", "PolarAxisSystem", "StepOutput", "TangentAxisSystem",
-           "TimingWarning", "TransformationSystem", "make_axis_system"]
+__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "EDMP", "EDMPStepper", "ExcessiveSpeedWarning",
+           "FitDiagnostics", "GeneralizationQuality", "GeneralizationWarning", "GoalGeometry", "MissedGoalWarning",
+           "PolarAxisSystem", "StepOutput", "TangentAxisSystem", "TimingWarning", "TransformationSystem",
+           "make_axis_system"]

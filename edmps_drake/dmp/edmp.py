@@ -71,15 +71,20 @@ class EDMP:
         envelope_factor: a generalization whose path length, peak speed, θ
             range, rotation path or peak angular speed exceeds this factor
             times what the demonstration plus the change of start and goal
-            need raises a :class:`GeneralizationWarning`.
+            need raises a :class:`GeneralizationWarning` (one faster than 10×
+            the demonstration, or off its goal at τ, warns by its own
+            subclass: :mod:`edmps_drake.dmp.quality`).
         start_at_rest: start generalizations with zero velocity (a robot at
             rest) rather than the demonstrated, scaled start velocity.
         reference_quaternion: orientation q_ref ``(4,)`` relative to which θ
             and v are learned (q = q_ref ⊗ [cos θ/2, sin θ/2 v]); ``"auto"``
-            (default) keeps the world frame unless an offset reference gives a
-            calmer axis path (clear of θ = 0, where the axis is undefined; see
-            :mod:`edmps_drake.dmp.reference_frame`); None for the world frame,
-            as in the paper. Inputs and outputs stay in the world frame.
+            (default) keeps the world frame or an offset reference where they
+            are clear of the decomposition's singularities, and otherwise
+            searches references built from the motion for the one farthest
+            from them, refusing by name only when none represents the
+            demonstration (:mod:`edmps_drake.dmp.reference_frame`); None for
+            the world frame, as in the paper. Inputs and outputs stay in the
+            world frame.
         pauses: ``"remove"`` (default) or ``"keep"``: what to do with the
             demonstration's holds, stretches inside the movement of at least
             0.4 s where the pose stays within 3 mm and 1° (with or without
@@ -143,10 +148,12 @@ class EDMP:
         """Learns from one demonstration; returns self.
 
         Raises ``ValueError`` for fewer than ``max(10, n_basis)`` samples (also
-        after ``pauses="remove"``), for a demonstration that does not move, or
-        where the axis is undefined. Warns (:class:`~edmps_drake.dmp.timing.TimingWarning`)
-        about the holds found (removed or kept) and (:class:`GeneralizationWarning`) about a
-        reproduction that leaves the demonstrated envelope.
+        after ``pauses="remove"``), for a demonstration that does not move,
+        where the axis is undefined, or (the tangent axis system) where no
+        reference orientation keeps the axis path clear of the antipode of its
+        goal axis. Warns (:class:`~edmps_drake.dmp.timing.TimingWarning`) about
+        the holds found (removed or kept) and (:class:`GeneralizationWarning`)
+        about a reproduction that leaves the demonstrated envelope.
         """
         _validation.check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
@@ -174,7 +181,8 @@ class EDMP:
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
         elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
-            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion)
+            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion,
+                                                               refuse=self.axis_system == "tangent")
         else:
             self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
                                                              np.asarray(self.reference_quaternion, float))
@@ -336,9 +344,8 @@ class EDMP:
             with ThreadPoolExecutor(max_workers=workers) as pool:
                 list(pool.map(run, chunks))
         quality = GeneralizationQuality.concatenate([q for q in qualities if q is not None])
-        message = quality.warning_message()
-        if message is not None:
-            warnings.warn(message, GeneralizationWarning, stacklevel=3)
+        for category, message in quality.warnings():
+            warnings.warn(message, category, stacklevel=3)
         return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion, quality=quality)
 
     def _compose(self, theta: np.ndarray, axis_0: np.ndarray, axis_g: np.ndarray, tau: float, dt: float,
@@ -371,9 +378,13 @@ class EDMP:
         demo_theta_change = self.angle_.goal_[0] - self.angle_.y0_[0]
         hint = "" if self.formulation == "scale_free" else (
             f", or refit with formulation='scale_free' (this model scales the shape: {self.formulation!r})")
+        # Only the paper's axis system is not constrained to end on its goal.
+        goal_hint = "" if self.axis_system != "paper" else (
+            "; axis_system='paper' steers the axis along the demonstrated directions and does not constrain "
+            "it at τ ('tangent', the default, and 'polar' end on the goal by construction)")
         return assess(DemonstrationEnvelope.from_array(self.envelope_), dt, tau, position, quaternion, theta,
                       position_change, rotation_change, np.abs(theta_change - demo_theta_change),
-                      float(self.envelope_factor), hint)
+                      float(self.envelope_factor), hint, goal_p, goal_q, goal_hint)
 
     def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
         """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
