@@ -1,33 +1,54 @@
-"""Evaluation indicators of a generalized pose trajectory (paper Eq. 28–32).
+"""Evaluation indicators of a generalized pose trajectory (paper Sec. II-C, Eq. 28–32).
 
 The paper groups them as *reachability* (does the movement end at the goal)
-and *similarity* (does it keep the demonstrated shape):
+and *similarity* (does it keep the demonstrated shape). Hats are the
+generalized movement (commanded goal ĝ, produced samples ŷ_i), plain symbols
+the demonstration (reference). By default (``definitions="paper"``) every
+indicator is the paper's, literally:
 
-- APE, absolute position error: |y_j(τ) - ĝ_j| per position axis j and for
-  the angle θ (m, rad), at the end of the movement.
-- RPE, relative position error: the end error as a fraction of the commanded
-  movement, APE_j / |ĝ - ŷ0| for the position axes (the Euclidean
-  displacement) and APE_θ / ∠(q̂0, q̂_g) for θ (the rotation between the start
-  and goal orientations). Dividing by the whole movement rather than by each
-  axis's own displacement keeps it meaningful for axes that hardly move.
-- PCCc, Pearson correlation coefficient per Cartesian axis and for θ between
-  the generalized path and the reference path scaled by
-  η_j = (ĝ_j - ŷ0_j) / (g_j - y0_j), the DMP's own spatial scaling; η < 0
-  mirrors the reference, so a faithful generalization still scores +1.
-- AAE, absolute angular error on the sphere: the geodesic distance
-  d(v(τ), v̂_g) between the final axis and the goal axis (rad).
-- PCCr, Pearson correlation per coordinate between the generalized axis path
-  and the reference axis path rotated by R_o^ô, the rotation that takes the
-  reference's goal axis to the new one (minimal rotation) and then turns
-  about it until the reference's start axis lies in the new start's direction.
+- APE (Eq. 28), absolute position error: |ŷ_j(τ) - ĝ_j| per position axis j
+  and for the angle θ (m, rad), at the end of the movement.
+- RPE (Eq. 29), relative position error: APE_j / max_{i≠k} |ŷ_{i,j} - ŷ_{k,j}|,
+  the end error over the largest distance between two samples of the
+  generalized trajectory, per axis (its extent along that axis; Table 3's
+  RPE differs per axis, so the denominator is per axis). 0/0 (a coordinate
+  that neither moves nor misses) is NaN, x/0 is inf.
+- PCCc (Eq. 31), Pearson correlation per Cartesian axis and for θ between the
+  generalized path and the reference scaled by η = |ĝ - ŷ_0| / |g - y_0| (the
+  paper's η, positive: a generalization that runs opposite to the
+  demonstration correlates negatively). A positive factor leaves a
+  correlation unchanged, so PCCc is the plain correlation of the two paths.
+- AAE (Eq. 30), absolute angular error on the sphere: arccos(v̂_gᵀ v̂(τ)), the
+  geodesic distance between the final axis and the goal axis (rad).
+- PCCr (Eq. 32), **one** coefficient (Table 2 prints one): the correlation of
+  the axis paths as vector series, cov(R{v}, {v̂}) / (σ_R{v} σ_{v̂}) with
+  cov(a, b) = mean_i (a_i - ā)·(b_i - b̄) and σ_a² = cov(a, a), where
+  R = R_o^ô is the paper's rotation (Eq. 10–13): the least rotation taking
+  o = v_g - v_0 (the demonstration's start-to-goal chord) to ô = v̂_g - v̂_0
+  (the commanded one), identity where either chord vanishes. The vector form
+  is the paper's formula read for vectors; unlike a per-coordinate mean it
+  does not depend on the world frame (rotating both paths leaves it unchanged).
+
+``definitions="project"`` keeps the project's earlier variants (labelled
+wherever printed, :data:`DEFINITION_LABELS`):
+
+- RPE over the commanded movement: APE_j / |ĝ - ŷ0| for the position axes
+  (the Euclidean displacement) and APE_θ / ∠(q̂0, q̂_g) for θ;
+- PCCc with the signed η_j = (ĝ_j - ŷ0_j) / (g_j - y0_j): η < 0 mirrors the
+  reference, so a mirrored generalization still scores +1;
+- PCCr per coordinate ``(3,)``, against the reference rotated by
+  :func:`reference_rotation` (the reference's goal axis onto the new one, then
+  turned about it until its start lies in the new start's direction).
 
 The reference is resampled at the generalized trajectory's normalized times,
-so trajectories of different durations compare by phase. A coefficient of a
+so trajectories of different durations compare by phase. A correlation of a
 coordinate that does not move — its range below 1 % of the largest range
 among the coordinates compared with it (position axes; θ on its own; the
-axis coordinates) — is reported as NaN (printed ``n/a``): its correlation
-would only measure rounding noise (θ of a top grasp turning about the
-vertical stays at π, for instance), and no number would be honest.
+axis coordinates of the per-coordinate PCCr) — is reported as NaN (printed
+``n/a``): its correlation would only measure rounding noise (θ of a top grasp
+turning about the vertical stays at π, for instance), and no number would be
+honest. The paper's one PCCr is NaN only when an axis path does not move at
+all (extent below 1e-6 rad).
 
 θ and v are those of the orientation in the world frame unless
 ``frame_quaternion`` q_f is given: then every orientation q is first written
@@ -42,6 +63,7 @@ case B = 1.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,14 +77,35 @@ from .trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 _STILL = 1e-6
 _AXES = ("x", "y", "z")
 
+#: The two sets of definitions (module doc): the paper's Eq. 28–32 (the default) and the project's variants.
+PAPER = "paper"
+PROJECT = "project"
+DEFINITIONS = (PAPER, PROJECT)
+#: How each set is named wherever indicators are printed.
+DEFINITION_LABELS = {
+    PAPER: "the paper's Eq. 28–32: η = |ĝ - ŷ0| / |g - y0|, RPE over the trajectory's extent per axis, one PCCr",
+    PROJECT: "project variants, not the paper's: signed η, RPE over the commanded displacement, PCCr per "
+             "coordinate"}
+
+
+def check_definitions(definitions: str) -> str:
+    """``definitions`` if it is one of :data:`DEFINITIONS`; ValueError naming the choices otherwise."""
+    if definitions not in DEFINITIONS:
+        raise ValueError(f"definitions must be {PAPER!r} (the paper's Eq. 28-32) or {PROJECT!r} (the project's "
+                         f"variants); got {definitions!r}")
+    return definitions
+
 
 @dataclass(frozen=True)
 class Indicators:
-    """One row of the paper's Tables 2 (Cartesian) and 3 (sphere), in SI units.
+    """One generalization's indicators (the paper's Tables 2 and 3), in SI units.
 
-    ``ape`` and ``rpe`` and ``pcc_c`` are ``(4,)``: x, y, z and θ; ``pcc_r`` is
-    ``(3,)``: the axis coordinates x, y, z. ``orientation_error`` is the full
-    rotation angle between the final and the goal orientation (rad).
+    ``ape`` (m, rad), ``rpe`` (ratio) and ``pcc_c`` are ``(4,)``: x, y, z and θ;
+    ``pcc_r`` is ``(1,)``, the paper's one coefficient, or ``(3,)``, one per
+    axis coordinate x, y, z, under ``definitions="project"``; ``aae`` (rad).
+    ``orientation_error`` is the full rotation angle between the final and the
+    goal orientation (rad). ``definitions`` names the set they follow
+    (:data:`DEFINITIONS`).
     """
 
     ape: np.ndarray
@@ -71,23 +114,28 @@ class Indicators:
     aae: float
     pcc_r: np.ndarray
     orientation_error: float
+    definitions: str = PAPER
 
     def as_dict(self) -> dict:
-        """JSON-friendly dict (NaN becomes None)."""
+        """JSON-friendly dict (NaN becomes None; inf stays a float, which JSON writes as Infinity)."""
         def clean(value):
             array = np.atleast_1d(np.asarray(value, dtype=float))
-            items = [None if not np.isfinite(x) else float(x) for x in array]
+            items = [None if np.isnan(x) else float(x) for x in array]
             return items if np.ndim(value) else items[0]
-        return {key: clean(value) for key, value in asdict(self).items()}
+        data = {key: clean(value) for key, value in asdict(self).items() if key != "definitions"}
+        return {**data, "definitions": self.definitions}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Indicators":
-        """Inverse of :meth:`as_dict` (None back to NaN)."""
+        """Inverse of :meth:`as_dict` (None back to NaN). A dict without ``definitions`` predates the
+        option and holds the project's variants."""
         def restore(value):
             if isinstance(value, list):
                 return np.array([np.nan if x is None else x for x in value], dtype=float)
             return np.nan if value is None else float(value)
-        return cls(**{key: restore(value) for key, value in data.items()})
+        data = dict(data)
+        definitions = check_definitions(data.pop("definitions", PROJECT))
+        return cls(**{key: restore(value) for key, value in data.items()}, definitions=definitions)
 
 
 def pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -96,6 +144,22 @@ def pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     b = b - b.mean(axis=0)
     # Sums of products along axis 0 by einsum: no (M, ...) temporaries for the products.
     aa, bb, ab = (np.einsum("i...,i...->...", x, y) for x, y in ((a, a), (b, b), (a, b)))
+    norm = np.sqrt(aa * bb)
+    scale = np.sqrt(np.maximum(aa, bb))
+    constant = norm <= (1e-12 * np.maximum(scale, 1e-300)) ** 2 + 1e-300
+    return np.where(constant, np.nan, ab / np.where(constant, 1.0, norm))
+
+
+def vector_pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Correlation of vector series ``(M, ..., D)`` along axis 0: Σ (a - ā)·(b - b̄) / √(Σ|a - ā|² Σ|b - b̄|²).
+
+    The Pearson coefficient with the covariance of the D-vectors' dot product
+    (one number for D coordinates; :func:`pearson` when D = 1). Returns
+    ``(...)``; NaN where either series is constant.
+    """
+    a = a - a.mean(axis=0)
+    b = b - b.mean(axis=0)
+    aa, bb, ab = (np.einsum("i...k,i...k->...", x, y) for x, y in ((a, a), (b, b), (a, b)))
     norm = np.sqrt(aa * bb)
     scale = np.sqrt(np.maximum(aa, bb))
     constant = norm <= (1e-12 * np.maximum(scale, 1e-300)) ** 2 + 1e-300
@@ -126,6 +190,24 @@ def _resample(reference: PoseTrajectory, fraction: np.ndarray) -> tuple[np.ndarr
     return position, theta, axis / np.linalg.norm(axis, axis=-1, keepdims=True)
 
 
+def chord_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray,
+                   new_goal: np.ndarray) -> np.ndarray:
+    """The paper's R_o^ô ``(..., 3, 3)`` (Eq. 10–13): the least rotation taking o = v_g - v_0 to ô = v̂_g - v̂_0.
+
+    Its angle is that between the chords o and ô, its axis o × ô (Rodrigues).
+    Axes ``(..., 3)`` broadcast. Where a chord vanishes (a start on its goal
+    axis) the direction is undefined and R is the identity.
+    """
+    o = np.asarray(ref_goal, float) - np.asarray(ref_start, float)
+    o_hat = np.asarray(new_goal, float) - np.asarray(new_start, float)
+    o, o_hat = np.broadcast_arrays(o, o_hat)
+    length, length_hat = np.linalg.norm(o, axis=-1), np.linalg.norm(o_hat, axis=-1)
+    degenerate = (length < _STILL) | (length_hat < _STILL)
+    R = sphere.minimal_rotation(o / np.where(degenerate, 1.0, length)[..., None],
+                                o_hat / np.where(degenerate, 1.0, length_hat)[..., None])
+    return np.where(degenerate[..., None, None], np.eye(3), R)
+
+
 def reference_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray,
                        new_goal: np.ndarray) -> np.ndarray:
     """R_o^ô ``(..., 3, 3)``: takes the reference goal axis to the new one, and its start toward the new start.
@@ -153,10 +235,11 @@ def reference_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: n
 
 @dataclass(frozen=True)
 class IndicatorsBatch:
-    """:class:`Indicators` of B trajectories: every field with a leading axis B.
+    """:class:`Indicators` of B trajectories: every array field with a leading axis B.
 
-    ``ape``, ``rpe``, ``pcc_c`` ``(B, 4)``; ``aae`` ``(B,)``; ``pcc_r`` ``(B, 3)``;
-    ``orientation_error`` ``(B,)``. ``batch[i]`` is the :class:`Indicators` of row i.
+    ``ape``, ``rpe``, ``pcc_c`` ``(B, 4)``; ``aae`` ``(B,)``; ``pcc_r`` ``(B, 1)``
+    (``(B, 3)`` under ``definitions="project"``); ``orientation_error`` ``(B,)``.
+    ``batch[i]`` is the :class:`Indicators` of row i.
     """
 
     ape: np.ndarray
@@ -165,18 +248,32 @@ class IndicatorsBatch:
     aae: np.ndarray
     pcc_r: np.ndarray
     orientation_error: np.ndarray
+    definitions: str = PAPER
+
+    #: The per-trajectory array fields (all but ``definitions``).
+    ARRAYS = ("ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error")
 
     def __len__(self) -> int:
         return len(self.aae)
 
     def __getitem__(self, index: int) -> Indicators:
         return Indicators(self.ape[index].copy(), self.rpe[index].copy(), self.pcc_c[index].copy(),
-                          float(self.aae[index]), self.pcc_r[index].copy(), float(self.orientation_error[index]))
+                          float(self.aae[index]), self.pcc_r[index].copy(), float(self.orientation_error[index]),
+                          self.definitions)
+
+    @classmethod
+    def concatenate(cls, parts: "Sequence[IndicatorsBatch]") -> "IndicatorsBatch":
+        """The batches of ``parts`` (one set of definitions) joined in order."""
+        kinds = {part.definitions for part in parts}
+        if len(kinds) != 1:
+            raise ValueError(f"parts must follow one set of definitions; got {sorted(kinds)}")
+        return cls(*(np.concatenate([getattr(part, name) for part in parts]) for name in cls.ARRAYS),
+                   definitions=kinds.pop())
 
 
 def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: PoseLike | None = None,
              start_pose: PoseLike | None = None, duration: float | None = None,
-             frame_quaternion: ArrayLike | None = None) -> Indicators:
+             frame_quaternion: ArrayLike | None = None, definitions: str = PAPER) -> Indicators:
     """Indicators of ``generalized`` against ``reference``.
 
     Args:
@@ -187,6 +284,9 @@ def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: 
         duration: τ of the generalized movement in s; None means its last sample
             (pass it when the trajectory runs on past τ).
         frame_quaternion: q_f ``(4,)``; None means the world frame (module doc).
+        definitions: ``"paper"`` (Eq. 28–32 as written) or ``"project"`` (the
+            project's variants: signed η, RPE over the displacement, PCCr per
+            coordinate); module doc.
     """
     if not isinstance(generalized, PoseTrajectory):
         raise ValueError(f"generalized must be a PoseTrajectory; got {type(generalized).__name__}")
@@ -194,12 +294,13 @@ def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: 
     goal_p, goal_q = as_pose("goal_pose", goal_pose, reference.goal_pose)
     start = as_pose("start_pose", start_pose, reference.start_pose)
     batch = PoseTrajectoryBatch(generalized.t, generalized.position[None], generalized.quaternion[None])
-    return evaluate_batch(reference, batch, goal_p[None], goal_q[None], start, duration, frame_quaternion)[0]
+    return evaluate_batch(reference, batch, goal_p[None], goal_q[None], start, duration, frame_quaternion,
+                          definitions)[0]
 
 
 def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_positions: ArrayLike,
                    goal_quaternions: ArrayLike, start_pose: PoseLike | None = None, duration: float | None = None,
-                   frame_quaternion: ArrayLike | None = None) -> IndicatorsBatch:
+                   frame_quaternion: ArrayLike | None = None, definitions: str = PAPER) -> IndicatorsBatch:
     """:func:`evaluate` of B trajectories on one time grid at once, vectorized over B.
 
     Args:
@@ -209,12 +310,13 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
         goal_positions, goal_quaternions: the commanded goals ``(B, 3)`` m and ``(B, 4)``.
         start_pose: the commanded start ``(position (3,) or (B, 3), quaternion (4,) or (B, 4))``;
             None means the reference's own.
-        duration, frame_quaternion: as for :func:`evaluate`.
+        duration, frame_quaternion, definitions: as for :func:`evaluate`.
 
     Returns:
         :class:`IndicatorsBatch`; row i equals ``evaluate`` of ``batch[i]`` and goal i.
     """
     _check_reference(reference)
+    check_definitions(definitions)
     if not isinstance(batch, PoseTrajectoryBatch):
         raise ValueError(f"batch must be a PoseTrajectoryBatch; got {type(batch).__name__}")
     start_p, start_q = _start_pose(start_pose, reference)
@@ -264,27 +366,47 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
     y_start = np.column_stack([start_p, theta_0])
     ape = np.abs(np.column_stack([y_p[end], y_theta[end]]) - y_goal)
     displacement = y_goal - y_start
-    movement = np.column_stack([np.repeat(np.linalg.norm(displacement[:, :3], axis=-1)[:, None], 3, axis=1),
-                                quat.angular_distance(start_q, goal_q)])
-    rpe = ape / np.maximum(movement, _STILL)
+    if definitions == PAPER:
+        # Eq. 29: max |ŷ_i - ŷ_k| over pairs of samples is each coordinate's range over the movement.
+        extent = np.concatenate([np.ptp(y_p, axis=0), np.ptp(y_theta, axis=0)], axis=-1)
+        rpe = _ratio(ape, extent)
+    else:
+        movement = np.column_stack([np.repeat(np.linalg.norm(displacement[:, :3], axis=-1)[:, None], 3, axis=1),
+                                    quat.angular_distance(start_q, goal_q)])
+        rpe = ape / np.maximum(movement, _STILL)
 
     ref_p, ref_theta, ref_axis = _resample(reference, fraction)
     ref_y = np.column_stack([ref_p, ref_theta])
     ref_disp = ref_y[-1] - ref_y[0]
     moving = np.abs(ref_disp) > _STILL
     eta = np.where(moving, displacement / np.where(moving, ref_disp, 1.0), 1.0)
+    if definitions == PAPER:
+        eta = np.abs(eta)      # η = |ĝ - ŷ0| / |g - y0| (Eq. 31's text)
     shape = (ref_y - ref_y[0])[:, None, :]
     pcc_c = np.concatenate([_moving_pcc(shape[..., :3], y_p, gain=eta[:, :3]),
                             _moving_pcc(shape[..., 3:], y_theta, scale=np.abs(theta_g - theta_0), gain=eta[:, 3:])],
                            axis=-1)
 
-    R = reference_rotation(ref_axis[0], ref_axis[-1], axis_0, axis_g)
+    rotation = chord_rotation if definitions == PAPER else reference_rotation
+    R = rotation(ref_axis[0], ref_axis[-1], axis_0, axis_g)
     # R_b applied to every reference axis as one matrix product: (M, 3) @ (3, 3B) -> (M, B, 3).
     rotated = (ref_axis @ R.reshape(-1, 3).T).reshape(len(fraction), len(batch), 3)
-    pcc_r = _moving_pcc(rotated, gen_axis)
+    if definitions == PAPER:
+        # One coefficient; NaN only for an axis path that does not move (its extent is rotation-invariant).
+        still = (np.linalg.norm(np.ptp(gen_axis, axis=0), axis=-1) < _STILL) | \
+                (np.linalg.norm(np.ptp(ref_axis, axis=0)) < _STILL)
+        pcc_r = np.where(still, np.nan, vector_pearson(rotated, gen_axis))[:, None]
+    else:
+        pcc_r = _moving_pcc(rotated, gen_axis)
     aae = sphere.geodesic_distance(gen_axis[end], axis_g)
     orientation_error = quat.angular_distance(gen_quaternion[:, end], goal_q)
-    return IndicatorsBatch(ape, rpe, pcc_c, aae, pcc_r, orientation_error)
+    return IndicatorsBatch(ape, rpe, pcc_c, aae, pcc_r, orientation_error, definitions)
+
+
+def _ratio(error: np.ndarray, extent: np.ndarray) -> np.ndarray:
+    """``error / extent``; a still coordinate (extent below 1e-6) gives NaN if it also did not miss, else inf."""
+    still = extent < _STILL
+    return np.where(still, np.where(error < _STILL, np.nan, np.inf), error / np.where(still, 1.0, extent))
 
 
 def _check_reference(reference) -> None:
@@ -305,24 +427,39 @@ def _start_pose(start_pose, reference: PoseTrajectory) -> tuple[np.ndarray, np.n
 
 
 def format_tables(rows: dict[str, Indicators]) -> str:
-    """The paper's Tables 2 and 3 for named rows, in mm, degrees and percent."""
-    def cell(x, scale=1.0, width=9, digits=3):
+    """The paper's Tables 2 (orientation) and 3 (positions) for named rows, APE in mm and degrees.
+
+    Table 2: θ APE (deg), RPE, PCCc; AAE (deg), PCCr (one column, or x, y, z
+    under the project's definitions), and the full orientation error (deg, not
+    in the paper). Table 3: APE (mm), RPE and PCCc per position axis. RPE is
+    the dimensionless ratio, as the paper prints it. The first line names the
+    definitions the rows follow; rows following different ones raise ValueError.
+    """
+    kinds = {row.definitions for row in rows.values()}
+    if len(kinds) > 1:
+        raise ValueError(f"rows must follow one set of definitions to share a table; got {sorted(kinds)}")
+    definitions = kinds.pop() if kinds else PAPER
+    per_coordinate = definitions == PROJECT
+
+    def cell(x, scale=1.0, width=10, digits=4):
         return f"{'n/a':>{width}s}" if not np.isfinite(x) else f"{x * scale:{width}.{digits}f}"
 
+    def header(names):
+        return f"{'':{name_width}s}" + "".join(f"{n:>10s}" for n in names)
+
+    deg = np.degrees(1.0)
     name_width = max([len(name) for name in rows] + [8])
-    header = (f"{'':{name_width}s}" + "".join(f"{'APE ' + a:>9s}" for a in ("x", "y", "z")) + f"{'APE θ':>9s}"
-              + "".join(f"{'RPE ' + a:>9s}" for a in ("x", "y", "z", "θ"))
-              + "".join(f"{'PCCc ' + a:>9s}" for a in ("x", "y", "z", "θ")))
-    lines = ["Table 2 - Cartesian space (APE in mm and deg, RPE in %)", header]
+    pcc_r_names = [f"PCCr {a}" for a in _AXES] if per_coordinate else ["PCCr"]
+    lines = [f"Indicators: {DEFINITION_LABELS[definitions]}", "",
+             "Table 2 - orientation: angle θ (APE in deg) and axis v on S² (AAE in deg)",
+             header(["APE θ", "RPE θ", "PCCc θ", "AAE", *pcc_r_names, "orient."])]
     for name, row in rows.items():
-        lines.append(f"{name:{name_width}s}"
-                     + "".join(cell(x, 1e3) for x in row.ape[:3]) + cell(row.ape[3], np.degrees(1.0))
-                     + "".join(cell(x, 100.0) for x in row.rpe)
-                     + "".join(cell(x, digits=4) for x in row.pcc_c))
-    lines += ["", "Table 3 - sphere S^2 (AAE and orientation error in deg)",
-              f"{'':{name_width}s}{'AAE':>9s}" + "".join(f"{'PCCr ' + a:>9s}" for a in _AXES) + f"{'orient.':>9s}"]
+        lines.append(f"{name:{name_width}s}" + cell(row.ape[3], deg) + cell(row.rpe[3]) + cell(row.pcc_c[3])
+                     + cell(row.aae, deg) + "".join(cell(x) for x in np.atleast_1d(row.pcc_r))
+                     + cell(row.orientation_error, deg))
+    lines += ["", "Table 3 - positions (APE in mm)",
+              header([f"{k} {a}" for k in ("APE", "RPE", "PCCc") for a in _AXES])]
     for name, row in rows.items():
-        lines.append(f"{name:{name_width}s}{cell(row.aae, np.degrees(1.0), digits=4)}"
-                     + "".join(cell(x, digits=4) for x in row.pcc_r)
-                     + cell(row.orientation_error, np.degrees(1.0), digits=4))
+        lines.append(f"{name:{name_width}s}" + "".join(cell(x, 1e3) for x in row.ape[:3])
+                     + "".join(cell(x) for x in row.rpe[:3]) + "".join(cell(x) for x in row.pcc_c[:3]))
     return "\n".join(lines)
