@@ -203,9 +203,11 @@ def chord_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.nd
     o, o_hat = np.broadcast_arrays(o, o_hat)
     length, length_hat = np.linalg.norm(o, axis=-1), np.linalg.norm(o_hat, axis=-1)
     degenerate = (length < _STILL) | (length_hat < _STILL)
-    R = sphere.minimal_rotation(o / np.where(degenerate, 1.0, length)[..., None],
-                                o_hat / np.where(degenerate, 1.0, length_hat)[..., None])
-    return np.where(degenerate[..., None, None], np.eye(3), R)
+    # A stand-in unit chord where one vanishes (its R is replaced by I): no 0/0 inside minimal_rotation.
+    unit = np.array([1.0, 0.0, 0.0])
+    o = np.where(degenerate[..., None], unit, o / np.where(degenerate, 1.0, length)[..., None])
+    o_hat = np.where(degenerate[..., None], unit, o_hat / np.where(degenerate, 1.0, length_hat)[..., None])
+    return np.where(degenerate[..., None, None], np.eye(3), sphere.minimal_rotation(o, o_hat))
 
 
 def reference_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray,

@@ -1,4 +1,5 @@
 """evaluate_batch: the indicators of B trajectories at once, row by row those of evaluate."""
+import itertools
 import unittest
 
 import numpy as np
@@ -43,16 +44,31 @@ class EvaluateBatchTest(unittest.TestCase):
         goal_p, goal_q = goals_around(self.demo, frame, np.random.default_rng(seed), n_random)
         return goal_p, goal_q, self.model.generalize_batch(goal_p, goal_q)
 
-    def test_rows_equal_evaluate_in_world_and_frame(self):
-        for frame in (None, self.frame):
-            with self.subTest(frame=frame):
+    def test_rows_equal_evaluate_in_world_and_frame_under_both_definitions(self):
+        for frame, definitions in itertools.product((None, self.frame), ("paper", "project")):
+            with self.subTest(frame=frame, definitions=definitions):
                 goal_p, goal_q, batch = self.generalize(quat.from_rotation_vector(np.zeros(3)) if frame is None
                                                         else frame)
-                rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=frame)
+                rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=frame,
+                                      definitions=definitions)
                 self.assertEqual(len(rows), len(goal_p))
-                single = [evaluate(self.demo, batch[i], (goal_p[i], goal_q[i]), frame_quaternion=frame)
-                          for i in range(len(batch))]
+                self.assertEqual(rows.pcc_r.shape, (len(goal_p), 1 if definitions == "paper" else 3))
+                single = [evaluate(self.demo, batch[i], (goal_p[i], goal_q[i]), frame_quaternion=frame,
+                                   definitions=definitions) for i in range(len(batch))]
                 assert_rows_equal(self, rows, single)
+                self.assertEqual({row.definitions for row in single} | {rows[0].definitions}, {definitions})
+
+    def test_concatenated_parts_equal_the_whole(self):
+        goal_p, goal_q, batch = self.generalize(self.frame, n_random=6, seed=2)
+        rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=self.frame)
+        parts = [evaluate_batch(self.demo, PoseTrajectoryBatch(batch.t, batch.position[s], batch.quaternion[s]),
+                                goal_p[s], goal_q[s], frame_quaternion=self.frame) for s in (slice(0, 4), slice(4, None))]
+        joined = IndicatorsBatch.concatenate(parts)
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(joined, name), getattr(rows, name))
+        other = evaluate_batch(self.demo, batch, goal_p, goal_q, definitions="project")
+        with self.assertRaisesRegex(ValueError, "one set of definitions"):
+            IndicatorsBatch.concatenate([rows, other])
 
     def test_reached_goals_score_zero_axis_error_on_every_branch(self):
         # The opposite goal axis and θ near π put the goal on another branch of (θ, v): a wrong branch
