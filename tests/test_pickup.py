@@ -122,7 +122,10 @@ class ContinuousPickupTest(unittest.TestCase):
         for key in ("name", "success", "lift_height_m", "tracking_rms_position_m", "reach_start_position",
                     "reach_start_quaternion", "phase_delay_s", "indicators"):
             self.assertIn(key, target)
-        self.assertEqual(set(target["indicators"]), {"ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error"})
+        self.assertEqual(set(target["indicators"]), {"ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error",
+                                                     "definitions"})
+        self.assertEqual(target["indicators"]["definitions"], "paper")
+        self.assertEqual(len(target["indicators"]["pcc_r"]), 1, "the paper's one PCCr")
         data = np.load(Path(self.folder.name) / "trajectory.npz")
         n = len(data["t"])
         for key, shape in (("hand_position", (n, 3)), ("hand_quaternion", (n, 4)), ("desired_position", (n, 3)),

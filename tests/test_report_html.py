@@ -202,6 +202,16 @@ class IndexPageTest(unittest.TestCase):
         self.assertIn("21.2", text)                      # the total time
         self.assertNotRegex(text, r"<(script|link)\b", "the page must load nothing")
 
+    def test_the_page_opens_with_the_tables_and_the_paragraphs_follow_them(self):
+        text = write_index(self.out, sections_with_figures(self.out), total_seconds=21.25, quick=True).read_text()
+        body = text[text.index("</nav>"):]
+        # The first table after the navigation is the tables stage's Table 2, not the stage times.
+        first = body.index("<table>")
+        self.assertEqual(body.index("<caption>Table 2</caption>"), body.index("<caption>", first))
+        self.assertLess(body.index("<caption>Table 2</caption>"), body.index("APE of EDMP: 0.125 mm."))
+        self.assertLess(body.index('alt="fig_red.png"'), body.index("Two figures."))
+        self.assertLess(body.index("4 of 4 lifted."), body.index("Stage times"))
+
     def test_paths_given_as_path_objects_or_absolute_inside_the_folder(self):
         draw_figure(self.out / "fig_red.png", "#ff0000")
         (self.out / "rows.csv").write_text("a\n1\n")

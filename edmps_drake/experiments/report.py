@@ -1,4 +1,8 @@
-"""``DIR/index.html``: every section's text, figures, tables and files on one self-contained page.
+"""``DIR/index.html``: every section's tables, figures, text and files on one self-contained page.
+
+The page opens with the first stage's tables (Tables 2 and 3 beside the
+paper's values); in every section the measured tables and figures come first
+and the paragraphs generated from them follow; the stage times close the page.
 
 No network and no absolute paths: the page links its figures and data by
 paths relative to the output folder, so the folder can be moved or served as
@@ -133,13 +137,14 @@ def _section(out: Path, section: Section) -> str:
     if error:
         parts.append(f'<p class="failed">This stage failed after {section.seconds:.1f} s: '
                      f"<code>{html.escape(error)}</code></p>")
-    parts += [f"<p>{html.escape(paragraph)}</p>" for paragraph in section.text]
-    parts += [_figure(out, png) for png in section.figures]
+    # The measured results first (tables, then figures), the paragraphs generated from them after.
     for caption, markdown in section.tables:
         try:
             parts.append(markdown_table_to_html(markdown, caption))
         except MarkdownTableError as problem:  # shown as it came, not lost: the page is the run's record
             parts.append(f'<p class="failed">{html.escape(str(problem))}</p><pre>{html.escape(markdown)}</pre>')
+    parts += [_figure(out, png) for png in section.figures]
+    parts += [f"<p>{html.escape(paragraph)}</p>" for paragraph in section.text]
     if section.files:
         parts.append("<p>Data:</p><ul>" + "".join(_file_link(out, f) for f in section.files) + "</ul>")
     parts.append(f'<p class="meta">{section.seconds:.1f} s</p></section>')
@@ -197,8 +202,8 @@ def write_index(out, sections: Sequence[Section], total_seconds: Optional[float]
 this run; the data files beside this page hold the numbers.</p>
 {''.join(notes)}
 <nav>{nav}</nav>
-{_times(sections, total_seconds)}
 {body}
+{_times(sections, total_seconds)}
 </body></html>
 """
     path = out / INDEX
