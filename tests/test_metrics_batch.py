@@ -62,7 +62,8 @@ class EvaluateBatchTest(unittest.TestCase):
         goal_p, goal_q, batch = self.generalize(self.frame, n_random=6, seed=2)
         rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=self.frame)
         parts = [evaluate_batch(self.demo, PoseTrajectoryBatch(batch.t, batch.position[s], batch.quaternion[s]),
-                                goal_p[s], goal_q[s], frame_quaternion=self.frame) for s in (slice(0, 4), slice(4, None))]
+                                goal_p[s], goal_q[s], frame_quaternion=self.frame)
+                 for s in (slice(0, 4), slice(4, None))]
         joined = IndicatorsBatch.concatenate(parts)
         for name in FIELDS:
             np.testing.assert_array_equal(getattr(joined, name), getattr(rows, name))

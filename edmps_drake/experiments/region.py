@@ -548,12 +548,12 @@ def hemisphere_findings(maps: Sequence[RegionMap], shapes: dict[str, tuple[np.nd
         if m.model in shapes and len(shapes[m.model][0]):
             where, shape = shapes[m.model]
             below = m.project_pcc_r[where] < 0.0
+            others = ~below & np.isfinite(m.project_pcc_r[where])
             if below.any():
                 item += (f"; on the sampled far goals, a coordinate whose per-coordinate PCCr is negative turns "
                          f"back over a median {100.0 * np.median(shape.turn_back[below]):.0f} % of its range, the "
                          f"turned demonstration's over {100.0 * np.median(shape.reference_turn_back[below]):.0f} %, "
-                         f"against {100.0 * np.median(shape.turn_back[~below & np.isfinite(m.project_pcc_r[where])]):.0f}"
-                         " % for the other coordinates")
+                         f"against {100.0 * np.median(shape.turn_back[others]):.0f} % for the other coordinates")
         why.append(item)
     text.append(f"{case}, measured on the far hemisphere, per model: " + "; ".join(why)
                 + f". The demonstration's own axis path is {demonstrated:.3f} times its travel.")

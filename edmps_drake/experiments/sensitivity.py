@@ -13,7 +13,12 @@ error cannot tell grid points apart. What can vary, per system:
 - the reproduction error: RMS distance between the rollout to R and the
   reference, by phase (mm for the position, degrees for θ and for the axis
   on S²) — how well the RBFs represent the demonstration;
-- the similarity: the worst PCCc (x, y, z; θ) or PCCr (axis) over G1-G3;
+- the similarity: the worst PCCc (x, y, z; θ) or PCCr (axis coordinates)
+  over G1-G3, by the project's variants of the indicators
+  (:data:`SIMILARITY_DEFINITIONS`: signed η, PCCr per coordinate), not the
+  paper's: with the paper's positive η a goal that mirrors an axis of the
+  demonstration scores about -1 on that axis at every grid point, which
+  would hide how the fit's shape depends on the grid;
 - the peak rate: the largest speed of the system over R and G1-G3 relative to
   the reference's own (position speed, |dθ/dt|, the axis' angular speed on
   S²) — a fit that rings or smooths the movement away shows here;
@@ -51,7 +56,7 @@ from ..dmp import EDMP
 from ..dmp.quality import GeneralizationWarning
 from ..math import quaternion as quat
 from ..math import sphere
-from ..metrics import evaluate
+from ..metrics import DEFINITION_LABELS, PROJECT, evaluate
 from ..trajectory import PoseTrajectory
 from .cases import ROWS, ExperimentCase
 from .models import EDMP_TANGENT, make_model
@@ -79,6 +84,8 @@ POINTS_PER_TASK = 1
 REPRODUCTION_TOLERANCE = {"position": 1.0, "theta": 0.5, "axis": 0.5}
 #: A good point's worst similarity is at most this much below the best-reproducing point's.
 PCC_MARGIN = 0.01
+#: The indicators' definitions of the similarity columns (module doc): the project's variants.
+SIMILARITY_DEFINITIONS = PROJECT
 #: A good point's peak rate differs from the best-reproducing point's by at most this fraction.
 PEAK_MARGIN = 0.05
 
@@ -220,7 +227,8 @@ def _indicators(case: CaseSpec, reference: PoseTrajectory, batch) -> dict:
         theta, axis = _angle_axis_like(generalized, ref.angle[0], ref.axis[0], ref.quaternion[0])
         peaks.append(_peak_rates(generalized.position, theta, axis, np.diff(generalized.t)) / ref_rates)
         scores = evaluate(reference, batch[k], (case.goal_positions[k], case.goal_quaternions[k]),
-                          reference.start_pose, frame_quaternion=case.frame_quaternion)
+                          reference.start_pose, frame_quaternion=case.frame_quaternion,
+                          definitions=SIMILARITY_DEFINITIONS)
         ends.append([np.linalg.norm(scores.ape[:3]), scores.ape[3], scores.aae])
         if row == "R":
             reproduction = _reproduction_errors(ref, generalized, theta, axis)
@@ -603,7 +611,10 @@ def run(ctx) -> Section:
             f"system, fitted on each case's reference and generalized to R, G1–G3: {len(frame)} fits in "
             f"{swept:.1f} s on {engine.n_running_workers} Dask workers (one task per case, system and RBF count: "
             f"{len(alphas)} grid points).",
-            criteria_text(), *describe_failures(frame)]
+            criteria_text(),
+            f"The similarity columns (worst PCCc, PCCr) follow the {DEFINITION_LABELS[SIMILARITY_DEFINITIONS]}: a "
+            "goal that mirrors an axis of the demonstration would otherwise score about -1 on it at every grid point.",
+            *describe_failures(frame)]
     text += [describe_system(frame, system, tables[system]) for system in SYSTEMS]
     text.append(describe_recommendation(recommended))
     ctx.progress(f"sensitivity: {text[-1]}")

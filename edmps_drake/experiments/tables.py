@@ -369,7 +369,8 @@ def satisfactory_by_sec_2_4(row: dict) -> dict[str, bool]:
     bars = {f"RPE {a}": ok(row[f"rpe_{a}"], lambda v: v < published.SEC2C_RPE_MAX) for a in ("x", "y", "z", "theta")}
     bars["θ APE"] = ok(row["ape_theta_deg"], lambda v: v <= published.SEC2C_APE_MAX_DEG)
     bars["AAE"] = ok(row["aae_deg"], lambda v: v <= published.SEC2C_APE_MAX_DEG)
-    bars.update({f"PCCc {a}": ok(row[f"pccc_{a}"], lambda v: v > published.SEC2C_PCC_MIN) for a in ("x", "y", "z", "theta")})
+    bars.update({f"PCCc {a}": ok(row[f"pccc_{a}"], lambda v: v > published.SEC2C_PCC_MIN)
+                 for a in ("x", "y", "z", "theta")})
     bars["PCCr"] = ok(row["pccr"], lambda v: v > published.SEC2C_PCC_MIN)
     return {name.replace("theta", "θ"): good for name, good in bars.items()}
 
