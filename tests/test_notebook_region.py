@@ -24,7 +24,10 @@ class RegionNotebookTest(unittest.TestCase):
             with self.subTest(goal=name):
                 self.assertLess(row.ape[:3].max(), 1e-3, "position error at τ above 1 mm")
                 self.assertLess(np.degrees(row.orientation_error), 0.1)
-                self.assertGreater(np.nanmin(row.pcc_c), 0.8)
+                # The paper's η is positive: an axis the new goal mirrors (y for G1 and G3) correlates near -1,
+                # the others near +1; either way the demonstrated shape is kept.
+                self.assertGreater(np.nanmin(np.abs(row.pcc_c)), 0.8)
+                self.assertGreater(row.pcc_r[0], 0.8)
 
     def test_region_map_covers_part_of_the_sphere_and_the_demonstrated_axis(self):
         ns = self.ns
@@ -34,7 +37,8 @@ class RegionNotebookTest(unittest.TestCase):
             with self.subTest(model=m.model):
                 self.assertEqual(len(m.verdict), 2000)
                 self.assertTrue(m.verdict[nearest], "the demonstrated goal axis is not satisfactory")
-                self.assertTrue(0.02 < ns["fractions"][m.model] < 0.9, ns["fractions"])
+                self.assertGreater(ns["fractions"][m.model], 0.5, ns["fractions"])
+                self.assertTrue(0.02 < ns["strict"][m.model] < 0.9, ns["strict"])
         self.assertEqual(len(ns["figure"].axes), 2)
 
 
