@@ -443,11 +443,18 @@ def findings(rows: Sequence[dict], case: str) -> list[str]:
         theta_range = (min(r["theta_min_deg"] for r in members), max(r["theta_max_deg"] for r in members))
         sentence = f"{case}: θ PCCc is negative in {len(negative)} of {len(members)} generalizations."
         if opposite:
+            leaning = [-r["pccc_theta"] for r in opposite]
             sentence += (f" In {len(opposite)} of them the goal's θ change runs opposite to the demonstrated one ("
                          + ", ".join(sorted({f"{r['row']} signed η_θ = {r['eta_theta']:.2f}" for r in opposite}))
-                         + "): a DMP scales its forcing by θ_g - θ_0 and so mirrors the demonstrated θ excursion, "
-                         "which the paper's PCCc (η = |·| > 0) scores as a negative correlation, as the paper's "
-                         "Fig. 5 discussion says of goals whose direction is opposite to the demonstration's.")
+                         + f"): their θ path leans toward the mirrored demonstration (correlation with it "
+                         f"{min(leaning):.2f}-{max(leaning):.2f}), which the paper's PCCc (η = |·| > 0) scores as a "
+                         "negative correlation, as the paper's Fig. 5 discussion expects of goals whose direction "
+                         "is opposite to the demonstration's.")
+        kept = [r for r in members if r["eta_theta"] < 0.0 and np.isfinite(r["pccc_theta"]) and r["pccc_theta"] > 0.0]
+        if kept:
+            sentence += (" On such goals " + ", ".join(sorted({f"{r['model']} {r['row']} ({r['pccc_theta']:.2f})"
+                                                                 for r in kept}))
+                         + " keep the demonstrated direction of the θ excursion instead (positive PCCc).")
         if same_way:
             names = ", ".join(f"{r['model']} {r['row']}" for r in same_way)
             sentence += (f" In {len(same_way)} ({names}) the goal's θ change has the demonstrated sign: the θ path "
