@@ -557,25 +557,40 @@ def hemisphere_findings(maps: Sequence[RegionMap], shapes: dict[str, tuple[np.nd
         why.append(item)
     text.append(f"{case}, measured on the far hemisphere, per model: " + "; ".join(why)
                 + f". The demonstration's own axis path is {demonstrated:.3f} times its travel.")
-    edmp = [m for m in maps if m.model in models.EDMP_LABELS or m.model.startswith("EDMP")]
+    edmp = [m for m in maps if (m.model in models.EDMP_LABELS or m.model.startswith("EDMP")) and m.far.any()]
     if edmp:
-        largest = max(np.degrees(np.nanmax(m.indicators.aae[m.far])) for m in edmp if m.far.any())
-        similar_share = min(100.0 * np.mean(PAPER_CRITERIA.similar(m.indicators.pcc_r[m.far])) for m in edmp
-                            if m.far.any())
-        text.append(
-            f"{case}: why. Neither of the paper's bars depends on the hemisphere: a far goal fails only when the "
-            "model misses it (AAE) or its axis path stops correlating with the demonstration turned by R_o^ô "
-            f"(PCCr). The EDMP variants here end on their goal axis wherever it lies (largest AAE on the far "
-            f"hemisphere {largest:.2f}°: the terminal projection puts the end on the goal by construction), and "
-            f"their PCCr stays at {published.FIG5_PCC_R_MIN:g} or more on at least {similar_share:.1f} % of the far "
-            "goals: the turned demonstration moves along ô, the start-to-goal chord, as the generalized path does, "
-            "and the vector correlation measures that common motion (path lengths above). The negative "
-            "correlations the paper reports for the far side appear here only in the per-coordinate reading of "
-            "PCCr (the hemisphere figure): on a long arc an axis coordinate turns back while the turned "
-            "demonstration's goes mostly one way (the shares above). Which reading gives the paper one PCCr "
-            "for a 3-D path it does not say (metrics module doc); the hemisphere claim follows the reading, "
-            "not the criteria.")
+        text.append(f"{case}: why. " + _why(edmp))
     return text
+
+
+def _why(edmp: Sequence[RegionMap]) -> str:
+    """The far-hemisphere explanation for the EDMP variants' maps ``edmp``, from their numbers."""
+    def far_reached(m):
+        return PAPER_CRITERIA.reached(m.indicators.aae[m.far], m.indicators.ape[m.far, 3])
+
+    reaching = [m for m in edmp if far_reached(m).all()]
+    missing = [m for m in edmp if not far_reached(m).all()]
+    text = ("Neither of the paper's bars depends on the hemisphere: a far goal fails only when the model misses it "
+            "(AAE) or its axis path stops correlating with the demonstration turned by R_o^ô (PCCr).")
+    if reaching:
+        largest = max(np.degrees(np.nanmax(m.indicators.aae[m.far])) for m in reaching)
+        share = min(100.0 * np.mean(PAPER_CRITERIA.similar(m.indicators.pcc_r[m.far])) for m in reaching)
+        exact = [m.model for m in reaching if np.degrees(np.nanmax(m.indicators.aae[m.far])) < 0.01]
+        text += (f" {', '.join(m.model for m in reaching)} end on their goal axis wherever it lies (largest AAE on "
+                 f"the far hemisphere {largest:.2f}°"
+                 + (f"; {', '.join(exact)} within 0.01°, as a terminal projection onto the goal makes it" if exact
+                    else "") + f"), and their PCCr stays at {PAPER_CRITERIA.pcc_r_min:g} or more on at least "
+                 f"{share:.1f} % of the far goals: the turned demonstration moves along ô, the start-to-goal "
+                 "chord, as the generalized path does, and the vector correlation measures that common motion "
+                 "(path lengths above).")
+    for m in missing:
+        text += (f" {m.model} misses {100.0 * np.mean(~far_reached(m)):.1f} % of the far goals by more than "
+                 f"{PAPER_CRITERIA.aae_max_deg:g}° AAE.")
+    return text + (" The negative correlations the paper reports for the far side appear here only in the "
+                   "per-coordinate reading of PCCr (the hemisphere figure): on a long arc an axis coordinate turns "
+                   "back while the turned demonstration's goes mostly one way (the shares above). Which reading "
+                   "gives the paper one PCCr for a 3-D path it does not say (metrics module doc); the hemisphere "
+                   "claim follows the reading, not the criteria.")
 
 
 def draw_hemisphere(by_case: dict[str, Sequence[RegionMap]]):
