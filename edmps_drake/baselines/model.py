@@ -16,7 +16,7 @@ from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.grid import batch_poses, check_demonstration, time_grid
 from ..dmp.transformation import TransformationSystem
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
-from .orientation import KoutrasOrientation, UdeOrientation, _OrientationSystem
+from .orientation import FORCING_SCALES, KoutrasOrientation, UdeOrientation, _OrientationSystem
 
 
 class _QuaternionDMP:
@@ -27,8 +27,9 @@ class _QuaternionDMP:
         alpha_p: α of the position system, β = α/4.
         alpha_q: α of the orientation system, β = α/4.
         alpha_s: decay rate of the canonical system.
-        forcing_scale: ``"diagonal"`` (as published) or ``"identity"``
-            (see :mod:`edmps_drake.baselines.orientation`).
+        forcing_scale: ``"diagonal"`` (as published), ``"global"`` (Koutras &
+            Doulgeri's frame-independent rotation and scale, RO-MAN 2020) or
+            ``"identity"`` (see :mod:`edmps_drake.baselines.orientation`).
         ridge: ridge term of the least-squares weight fits.
         start_at_rest: start generalizations with zero velocity instead of
             the demonstrated start velocity.
@@ -61,7 +62,7 @@ class _QuaternionDMP:
         params = self.get_params()
         _validation.check_dmp_system_params({k: v for k, v in params.items() if k != "forcing_scale"})
         check_real("alpha_q", self.alpha_q, 0.0, strict_minimum=True)
-        _validation.check_choice("forcing_scale", self.forcing_scale, ("diagonal", "identity"))
+        _validation.check_choice("forcing_scale", self.forcing_scale, FORCING_SCALES)
         check_demonstration(trajectory, self.n_basis)
         t = trajectory.t - trajectory.t[0]
         position = TransformationSystem(n_basis=self.n_basis, alpha=self.alpha_p, alpha_s=self.alpha_s,

@@ -24,13 +24,28 @@ least squares on the forcing computed from the demonstration. With
   that q and ω stay continuous (e' = 2 log(q ⊗ ḡ'), ė' = J_l(e')⁻¹ ω) and the
   error then obeys the same linear, critically damped dynamics toward the new goal.
 
-**Forcing scale D** (``forcing_scale``): ``"diagonal"`` (default, as published)
-D = diag(2 log(g ⊗ q̄0)) of the new start and goal relative to the demonstrated
-one, so the forcing stretches per world-frame component with the rotation to
-do; ``"identity"`` keeps the demonstrated forcing unchanged, which is frame
-independent and never mirrors the shape. The diagonal form refuses, at fit, a
-demonstration whose start-to-goal rotation vector has a component below
-``1e-3`` rad (a new goal would multiply that component of the shape by a huge factor).
+**Forcing scale D** (``forcing_scale``), with d = 2 log(g ⊗ q̄0) the
+world-frame rotation vector from the start to the goal (d_demo that of the
+demonstration):
+
+- ``"diagonal"`` (default, as published in Ude et al. and Koutras & Doulgeri
+  2019): D = diag(d) / diag(d_demo), so the forcing stretches per world-frame
+  component with the rotation to do. It refuses, at fit, a demonstration
+  whose d_demo has a component below ``1e-3`` rad (a new goal would multiply
+  that component of the shape by a huge factor), and it depends on the world
+  frame: the same task written in a rotated frame generalizes differently.
+- ``"global"`` (Koutras & Doulgeri, "A novel DMP formulation for global and
+  frame independent spatial scaling in the task space", RO-MAN 2020): one
+  rotation and scale of the whole shape, D = (|d| / |d_demo|) R, R the
+  rotation of least angle taking d_demo's direction to d's. The forcing is
+  learned unscaled (D = I for the demonstration). Rotating the demonstration
+  and the goal by any R_w (q -> r_w ⊗ q) rotates d by R_w, hence D to
+  R_w D R_wᵀ and the learned forcing to R_w f, so the generalization is the
+  rotated one: frame independent. A new goal equal to the start (d = 0)
+  gets D = 0 (no shape to scale); refused at fit when |d_demo| < ``1e-3`` rad.
+- ``"identity"`` keeps the demonstrated forcing unchanged, which is frame
+  independent and never mirrors the shape, but does not follow the new
+  rotation's size or direction.
 
 **Integration**: fixed-step explicit midpoint (second-order Runge–Kutta, in the
 Munthe-Kaas form for Ude's q): every orientation update is an exact quaternion
@@ -51,10 +66,12 @@ import numpy as np
 from .._validation import check_choice, check_integer, check_real
 from ..dmp.basis import basis_centres, basis_widths, fit_least_squares, normalized_features
 from ..dmp.canonical import DEFAULT_ALPHA_S, gate, phase
+from ..math.sphere import minimal_rotation
 from . import _so3
 
-FORCING_SCALES = ("diagonal", "identity")
-#: Smallest |component| (rad) of the demonstrated start-to-goal rotation vector the diagonal scale accepts.
+FORCING_SCALES = ("diagonal", "identity", "global")
+#: Smallest |component| (rad) of the demonstrated start-to-goal rotation vector the diagonal scale accepts
+#: (and the smallest norm the global one accepts).
 MIN_DIAGONAL_SCALE = 1e-3
 
 
@@ -86,13 +103,18 @@ class _OrientationSystem:
         if self.forcing_scale == "diagonal" and np.abs(demo_scale).min() < MIN_DIAGONAL_SCALE:
             raise ValueError(f"forcing_scale='diagonal' needs every component of the demonstrated rotation "
                              f"vector 2 log(g ⊗ q̄0) to exceed {MIN_DIAGONAL_SCALE} rad; got "
-                             f"{np.round(demo_scale, 6).tolist()}; use forcing_scale='identity'")
+                             f"{np.round(demo_scale, 6).tolist()}; use forcing_scale='global' or 'identity'")
+        if self.forcing_scale == "global" and np.linalg.norm(demo_scale) < MIN_DIAGONAL_SCALE:
+            raise ValueError(f"forcing_scale='global' needs a demonstrated rotation 2 log(g ⊗ q̄0) of at least "
+                             f"{MIN_DIAGONAL_SCALE} rad from start to goal; got {np.linalg.norm(demo_scale):.3g} "
+                             "rad; use forcing_scale='identity'")
         omega = 2.0 * _so3.multiply(np.gradient(q, t, axis=0, edge_order=2), _so3.conjugate(q))[:, 1:]
         self.omega0_ = omega[0].copy()
         target = self._forcing_target(t, q, omega)
         self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
         self.widths_ = basis_widths(self.centres_)
         s = phase(t, self.tau_, self.alpha_s)
+        # The global scale is I for the demonstration itself: its forcing is learned as is.
         scale = demo_scale if self.forcing_scale == "diagonal" else np.ones(3)
         self.weights_ = fit_least_squares(normalized_features(s, self.centres_, self.widths_),
                                           gate(s, self.alpha_s), target / scale, self.ridge)
@@ -112,10 +134,23 @@ class _OrientationSystem:
         return np.where((relative @ self.relative_)[:, None] < 0.0, -goal, goal)
 
     def scale(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """D ``(B, 3)``: diag(2 log(g ⊗ q̄0)) of the new start and goal, or ones."""
+        """D of the new starts and goals ``(B, 4)`` (module doc): the diagonal ``(B, 3)``, or ``(B, 3, 3)`` for "global".
+
+        ``"diagonal"``: 2 log(g ⊗ q̄0) (the weights were fitted on the forcing
+        divided by the demonstrated one); ``"identity"``: ones.
+        """
         if self.forcing_scale == "identity":
             return np.ones((len(goal), 3))
-        return _so3.log2(_so3.multiply(goal, _so3.conjugate(start)))
+        rotation = _so3.log2(_so3.multiply(goal, _so3.conjugate(start)))
+        if self.forcing_scale == "diagonal":
+            return rotation
+        demo = _so3.log2(self.relative_)
+        size = np.linalg.norm(rotation, axis=-1)
+        # A goal at the start (d = 0) has no direction: any R, times the scale 0.
+        direction = np.where(size[:, None] > 1e-12, rotation / np.maximum(size, 1e-300)[:, None], demo)
+        demo_size = np.linalg.norm(demo)
+        return (size / demo_size)[:, None, None] * minimal_rotation(demo / demo_size, direction / np.linalg.norm(
+            direction, axis=-1, keepdims=True))
 
     def start_eta(self, batch: int) -> np.ndarray:
         """η(0) = τ ω(0) ``(B, 3)``: the demonstrated one (τ_demo ω_demo(0), duration independent) or 0."""
@@ -139,6 +174,11 @@ class _OrientationSystem:
         return self._integrate(start, goal, tau, dt, n_steps, forcing, switch)
 
 
+def scaled(scale: np.ndarray, forcing: np.ndarray) -> np.ndarray:
+    """D f ``(B, 3)`` of a scale ``(B, 3)`` (diagonal) or ``(B, 3, 3)`` (global) and a forcing ``(3,)``."""
+    return scale @ forcing if scale.ndim == 3 else scale * forcing
+
+
 class UdeOrientation(_OrientationSystem):
     """Ude et al. 2014: τ η̇ = α(β 2 log(g ⊗ q̄) − η) + D f(s), τ q̇ = ½ η ⊗ q (module doc)."""
 
@@ -155,7 +195,7 @@ class UdeOrientation(_OrientationSystem):
         # Both are stored component-first, (4, B) and (3, B) (see _so3's "rows" forms).
         relative = np.ascontiguousarray(_so3.multiply(goal, _so3.conjugate(start)).T)
         eta = np.ascontiguousarray(self.start_eta(len(start)).T)
-        scale = self.scale(start, goal).T
+        scale = self.scale(start, goal)
         relatives = np.empty((n_steps, 4, len(start)))
         h = dt / tau
         k_switch = n_steps if switch is None else switch[0]
@@ -164,15 +204,15 @@ class UdeOrientation(_OrientationSystem):
             if step == k_switch:
                 goal = switch[1]
                 relative = _so3.multiply(_so3.multiply(goal, _so3.conjugate(first_goal)), relative.T).T.copy()
-                scale = self.scale(start, goal).T     # D = diag(2 log(g ⊗ q̄0)) follows the goal
+                scale = self.scale(start, goal)     # D follows the goal
             relatives[step] = relative
             if step == n_steps - 1:
                 break
             # Explicit midpoint on S³ × R³: the half step, then the full step with the midpoint slopes.
-            rate = k * _so3.log2_rows(relative) - alpha * eta + scale * forcing[0][step, :, None]
+            rate = k * _so3.log2_rows(relative) - alpha * eta + scaled(scale, forcing[0][step]).T
             relative_mid = _so3.times_exp2_rows(relative, -0.5 * h * eta)
             eta_mid = eta + 0.5 * h * rate
-            rate_mid = k * _so3.log2_rows(relative_mid) - alpha * eta_mid + scale * forcing[1][step, :, None]
+            rate_mid = k * _so3.log2_rows(relative_mid) - alpha * eta_mid + scaled(scale, forcing[1][step]).T
             relative = _so3.times_exp2_rows(relative, -h * eta_mid)
             eta = eta + h * rate_mid
         # q = r̄ ⊗ g with the goal each sample was driven toward: one matrix product per goal.
@@ -185,7 +225,10 @@ class UdeOrientation(_OrientationSystem):
 
 
 class KoutrasOrientation(_OrientationSystem):
-    """Koutras & Doulgeri: e = 2 log(q ⊗ ḡ), τ ė = z, τ ż = −αβ e − α z + D f(s) (module doc)."""
+    """Koutras & Doulgeri: e = 2 log(q ⊗ ḡ), τ ė = z, τ ż = −αβ e − α z + D f(s) (module doc).
+
+    With ``forcing_scale="global"`` this is their frame-independent form (RO-MAN 2020).
+    """
 
     def _forcing_target(self, t, q, omega):
         tau = self.tau_
@@ -218,9 +261,9 @@ class KoutrasOrientation(_OrientationSystem):
             errors[:, step] = error
             if step == n_steps - 1:
                 break
-            rate = -k * error - alpha * z + scale * forcing[0][step]
+            rate = -k * error - alpha * z + scaled(scale, forcing[0][step])
             error_mid, z_mid = error + 0.5 * h * z, z + 0.5 * h * rate
-            rate_mid = -k * error_mid - alpha * z_mid + scale * forcing[1][step]
+            rate_mid = -k * error_mid - alpha * z_mid + scaled(scale, forcing[1][step])
             error, z = error + h * z_mid, z + h * rate_mid
         out = _so3.exp2(errors)
         out[:, :k_switch] = out[:, :k_switch] @ _so3.right_matrix(first_goal)

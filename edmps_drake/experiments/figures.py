@@ -4,13 +4,25 @@
   was fitted in (normalized time u, positions moved to the goal frame, the
   rotation vector θv relative to the skill's q_ref), each GMM component as
   its 2σ ellipse projected onto the (u, coordinate) plane, and the GMR mean
-  ± 2σ (the conditional covariance's diagonal).
+  ± 2σ (the conditional covariance's diagonal). The GMM is the paper's, with
+  N2 = 5 Gaussians (``ExperimentCase.published_skill``: its GMR mean is what
+  EDMP as published learns); the library's skill chooses its number by BIC
+  (printed beside it) and uses the GMM for neither its mean nor its spread.
 - **Fig. 4**, the generalization: position and θ over time, and the axis v
   on the sphere, of the library's default EDMP (tangent axis system, the
   model of the tables) for R and G1-G3, beside the reference; θ and v in the
   skill's frame, as the tables score them.
 - **Fig. 6**, the stiffness schedule over time (the EDMP's phase on the top
-  axis): translational in N/m, rotational in N·m/rad.
+  axis): translational in N/m, rotational in N·m/rad; on top the paper's
+  (Eq. 27 of the GMR covariance Eq. 26 of the N2 = 5 GMM), below the
+  library's, which the pick-up runs (Eq. 27 of the demonstrations' own spread
+  in the goal frame). Both map precision linearly onto [k_min, k_max] as
+  Eq. 27 says. The library's spread vanishes at the grasp to its floor,
+  (0.1 mm)², some 10⁴ times below its value at the start, so the linear map
+  keeps it within 2 % of k_min over most of the reach
+  (:func:`time_at_floor`, printed); the GMR covariance keeps the mixture's
+  approximation error (mm) at the grasp, its precision varies less, and the
+  paper's schedule rises gradually, as the paper describes its Fig. 6.
 """
 from __future__ import annotations
 
@@ -21,6 +33,7 @@ import numpy as np
 
 from ..math import quaternion as quat
 from ..learning.demonstrations import goal_offsets, resample_normalized, to_goal_frame
+from ..learning.stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
 from ..trajectory import PoseTrajectory
 from .cases import ROWS, ExperimentCase
 from .context import ExperimentContext
@@ -71,10 +84,10 @@ def _phase_axis(ax, alpha_s: float, span: float, unit: str) -> None:
 
 
 def figure3(case: ExperimentCase, out: Path) -> str:
-    """Fig. 3 of ``case``: demonstrations, GMM 2σ ellipses and GMR mean ± 2σ per coordinate."""
+    """Fig. 3 of ``case``: demonstrations, the paper's N2 = 5 GMM's 2σ ellipses and GMR mean ± 2σ per coordinate."""
     plt = pyplot()
     u, demos = gmm_coordinates(case)
-    gmr = case.skill.gmr
+    gmr = case.published_skill.gmr
     grid = np.linspace(0.0, 1.0, 200)
     mean, covariance = gmr.predict(grid[:, None], return_cov=True)
     sigma = np.sqrt(np.diagonal(covariance, axis1=1, axis2=2))
@@ -101,8 +114,9 @@ def figure3(case: ExperimentCase, out: Path) -> str:
         _phase_axis(ax, float(case.skill.edmp.alpha_s), 1.0, "u")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=9)
-    figure.suptitle(f"Fig. 3 - {case.name}: {len(demos)} demonstrations, {gmr.n_components_}-component GMM "
-                    "and GMR (positions in the goal frame, θv relative to q_ref)")
+    figure.suptitle(f"Fig. 3 - {case.name}: {len(demos)} demonstrations, {gmr.n_components_}-component GMM (the "
+                    f"paper's N2; BIC picks {case.skill.gmr.n_components_}) and GMR (positions in the goal frame, "
+                    "θv relative to q_ref)")
     return save(figure, out, f"fig3_{slug(case.name)}")
 
 
@@ -189,28 +203,80 @@ def figure4(case: ExperimentCase, out: Path) -> str:
 
 # -- Fig. 6 ------------------------------------------------------------------------------------------
 
+#: A stiffness within this fraction of (k_max - k_min) above k_min counts as at the floor.
+FLOOR_TOLERANCE = 0.02
+
+
+def paper_stiffness(case: ExperimentCase) -> StiffnessSchedule:
+    """The paper's schedule: Eq. 27 of the GMR covariance (Eq. 26) of the N2 = 5 GMM, over the skill's phases."""
+    skill = case.skill
+    _, covariance = case.published_skill.gmr.predict(skill.normalized_time[:, None], return_cov=True)
+    return stiffness_schedule_from_covariance(skill.phase, covariance)
+
+
+def time_at_floor(values: np.ndarray, tolerance: float = FLOOR_TOLERANCE) -> np.ndarray:
+    """Fraction ``(3,)`` of the samples (uniform in time) of each axis's stiffness ``(M, 3)`` within
+    ``tolerance`` of its block's range above the block's minimum."""
+    low, high = float(values.min()), float(values.max())
+    return np.mean(values <= low + tolerance * (high - low), axis=0)
+
+
 def figure6(case: ExperimentCase, out: Path) -> str:
-    """Fig. 6 of ``case``: translational (N/m) and rotational (N·m/rad) stiffness over time and phase."""
+    """Fig. 6 of ``case``: the paper's and the library's stiffness (N/m, N·m/rad) over time and phase."""
     plt = pyplot()
     skill = case.skill
     t = skill.mean.t - skill.mean.t[0]
     tau = skill.mean.duration
     alpha_s = float(skill.edmp.alpha_s)
-    schedule = skill.stiffness
-    figure, axes = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True)
-    blocks = ((axes[0], schedule.translational_stiffness, "translational stiffness (N/m)", "K"),
-              (axes[1], schedule.rotational_stiffness, "rotational stiffness (N·m/rad)", "K_rot"))
-    for ax, values, name, symbol in blocks:
-        for j, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
-            ax.plot(t, values[:, j], color=colour, lw=1.8, label=f"{symbol} {'xyz'[j]}")
+    figure, axes = plt.subplots(2, 2, figsize=(12, 8.4), sharex=True, constrained_layout=True)
+    schedules = ((f"paper: Eq. 27 of the GMR covariance (Eq. 26), N2 = {case.published_skill.gmr.n_components_}",
+                  paper_stiffness(case)),
+                 ("library (the pick-up's): Eq. 27 of the demonstrations' spread in the goal frame", skill.stiffness))
+    for row, (title, schedule) in zip(axes, schedules):
+        blocks = ((row[0], schedule.translational_stiffness, "translational stiffness (N/m)", "K"),
+                  (row[1], schedule.rotational_stiffness, "rotational stiffness (N·m/rad)", "K_rot"))
+        for ax, values, name, symbol in blocks:
+            floor = time_at_floor(values)
+            for j, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
+                ax.plot(t, values[:, j], color=colour, lw=1.8,
+                        label=f"{symbol} {'xyz'[j]} ({100 * floor[j]:.0f} % of the time at k_min)")
+            ax.set_ylabel(name)
+            ax.set_title(title, fontsize=9)
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="best")
+            _phase_axis(ax, alpha_s, tau, "t/τ")
+    for ax in axes[-1]:
         ax.set_xlabel("time (s)")
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="best")
-        _phase_axis(ax, alpha_s, tau, "t/τ")
-    figure.suptitle(f"Fig. 6 - {case.name}: stiffness schedule from the demonstrations' covariance "
-                    f"(τ = {tau:.2f} s)")
+    figure.suptitle(f"Fig. 6 - {case.name}: stiffness schedules (τ = {tau:.2f} s)")
     return save(figure, out, f"fig6_{slug(case.name)}")
+
+
+def stiffness_text(case: ExperimentCase) -> str:
+    """The two schedules' ranges and time at the floor, and why they differ (module doc)."""
+    paper, library = paper_stiffness(case), case.skill.stiffness
+
+    def describe(k: StiffnessSchedule) -> str:
+        floor = ", ".join(f"{'xyz'[j]} {100 * f:.0f} %" for j, f in enumerate(time_at_floor(k.translational_stiffness)))
+        return (f"translational {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m "
+                f"(within {100 * FLOOR_TOLERANCE:.0f} % of k_min for {floor} of the movement), rotational "
+                f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad")
+
+    _, gmr_cov = case.published_skill.gmr.predict(case.skill.normalized_time[:, None], return_cov=True)
+    spreads = {"library": np.diagonal(case.skill.covariance, axis1=1, axis2=2)[:, :3],
+               "paper": np.diagonal(gmr_cov, axis1=1, axis2=2)[:, :3]}
+    # Eq. 27 normalizes over the whole block: the ratio of its largest to its smallest precision.
+    ratio = {name: float(variance.max() / variance.min()) for name, variance in spreads.items()}
+    std = {name: 1e3 * np.sqrt(variance) for name, variance in spreads.items()}
+    return (f"{case.name}, Fig. 6: the library's schedule (what the pick-up runs) {describe(library)}; the paper's "
+            f"(Eq. 27 of the N2 = 5 GMR covariance, Eq. 26) {describe(paper)}. Both are Eq. 27, linear in the "
+            "precision and normalized over the translational block. The library's covariance is the "
+            f"demonstrations' spread in the goal frame: its position std falls from {std['library'][0].max():.1f} mm "
+            f"at the start to {std['library'][-1].min():.2f} mm at the grasp (its floor is 0.1 mm), so the block's "
+            f"precision spans a factor {ratio['library']:,.0f} and the linear map leaves the reach near k_min. The "
+            f"GMR covariance keeps the mixture's approximation error (std {std['paper'][0].max():.1f} mm at the "
+            f"start, {std['paper'][-1].min():.1f} mm at the grasp), its precision spans a factor "
+            f"{ratio['paper']:,.0f}, and its schedule leaves k_min earlier, closer to the gradual rise the paper "
+            "describes for its Fig. 6.")
 
 
 def run(ctx: ExperimentContext) -> Section:
@@ -222,11 +288,14 @@ def run(ctx: ExperimentContext) -> Section:
         for figure in (figure3, figure4, figure6):
             section.figures.append(figure(case, out))
         k = case.skill.stiffness
+        low, high = case.skill.gmr.n_components_range
         section.text.append(
-            f"{case.name}: {len(case.demonstrations)} demonstrations, {case.skill.gmr.n_components_} GMM "
-            f"components; translational stiffness {k.translational_stiffness.min():.0f}-"
-            f"{k.translational_stiffness.max():.0f} N/m, rotational {k.rotational_stiffness.min():.1f}-"
-            f"{k.rotational_stiffness.max():.1f} N·m/rad over the movement.")
+            f"{case.name}: {len(case.demonstrations)} demonstrations; Fig. 3 shows the paper's "
+            f"{case.published_skill.gmr.n_components_}-component GMM (BIC over {low}-{high} picks "
+            f"{case.skill.gmr.n_components_} for the library's skill); translational stiffness "
+            f"{k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m, rotational "
+            f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad over the movement.")
+        section.text.append(stiffness_text(case))
         ctx.progress(f"figures: {case.name} drawn (Figs. 3, 4, 6)")
     section.seconds = time.perf_counter() - start
     return section

@@ -291,12 +291,12 @@ def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float
             rate_text("Scenes with every bottle lifted", sum(scenes_ok.values()), len(scenes_ok)),
             rate_text("Bottles lifted of those simulated (scenes refused before simulating left out)",
                       sum(r["success"] for r in rows), sum(r["reason"] not in (REFUSED, NOT_SET_UP) for r in rows)),
-            rate_text("Bottles lifted, unpushed scenes", sum(r["success"] for r in rows if not r["pushed"]),
+            rate_text("Bottles lifted in unpushed scenes", sum(r["success"] for r in rows if not r["pushed"]),
                       sum(not r["pushed"] for r in rows)),
-            rate_text("Bottles lifted, pushed scenes", sum(r["success"] for r in rows if r["pushed"]),
-                      sum(r["pushed"] for r in rows)),
-            rate_text("Pushed bottles lifted", sum(r["success"] for r in rows if r["pushed_bottle"]),
-                      sum(r["pushed_bottle"] for r in rows)),
+            rate_text("Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed)",
+                      sum(r["success"] for r in rows if r["pushed"]), sum(r["pushed"] for r in rows)),
+            rate_text("Pushed bottles lifted (the bottle whose reach was pushed)",
+                      sum(r["success"] for r in rows if r["pushed_bottle"]), sum(r["pushed_bottle"] for r in rows)),
             rate_text("Pushed scenes with every bottle lifted",
                       sum(ok for s, ok in scenes_ok.items() if pushed_scene[s]), sum(pushed_scene.values())),
             "Failures by cause: " + ("; ".join(f"{reason}: {count}" for reason, count, _ in
@@ -334,6 +334,24 @@ def _push_text(rows: Sequence[dict]) -> str:
             f"{1e3 * RECOVERED_WITHIN:g} mm after "
             + (f"{finite.min():.2f}-{finite.max():.2f} s" if finite.size else "-")
             + f" ({finite.size} of {len(recovery)} recovered before the pushed bottle's part of the run ended).")
+
+
+def rate_bars(rows: Sequence[dict]) -> list[tuple[str, list[bool]]]:
+    """(label, outcomes) of the success-rate bars; each label says what it counts.
+
+    Bottles (blue) and whole scenes (orange), of all scenes, of the unpushed
+    ones and of the pushed ones, then the pushed bottles themselves: in a
+    pushed scene only one of its bottles' reaches is pushed.
+    """
+    scenes_ok = scene_outcomes(rows)
+    pushed_scene = {r["scene"]: r["pushed"] for r in rows}
+    bars = []
+    for group, keep in (("all scenes", lambda p: True), ("unpushed scenes", lambda p: not p),
+                        ("pushed scenes", lambda p: p)):
+        bars += [(f"bottles in\n{group}", [r["success"] for r in rows if keep(r["pushed"])]),
+                 (f"{group}\n(all lifted)", [ok for s, ok in scenes_ok.items() if keep(pushed_scene[s])])]
+    bars.append(("pushed\nbottles", [r["success"] for r in rows if r["pushed_bottle"]]))
+    return bars
 
 
 def _kind(row: dict) -> str:
@@ -376,20 +394,15 @@ def _figure(rows: Sequence[dict], png):
     ax_push.grid(alpha=0.3)
 
     scenes_ok = scene_outcomes(rows)
-    pushed_scene = {r["scene"]: r["pushed"] for r in rows}
-    bars = []
-    for group, keep in (("all", lambda p: True), ("unpushed", lambda p: not p), ("pushed", lambda p: p)):
-        bottles = [r["success"] for r in rows if keep(r["pushed"])]
-        scenes = [ok for s, ok in scenes_ok.items() if keep(pushed_scene[s])]
-        bars += [(f"bottles\n{group}", bottles), (f"scenes\n{group}", scenes)]
+    bars = rate_bars(rows)
     for k, (label, outcomes) in enumerate(bars):
         if not outcomes:
             continue
         rate, low, high = wilson_interval(sum(outcomes), len(outcomes))
-        ax_rate.bar(k, 100 * rate, color="tab:blue" if label.startswith("bottles") else "tab:orange", alpha=0.8)
+        ax_rate.bar(k, 100 * rate, color="tab:orange" if "(all lifted)" in label else "tab:blue", alpha=0.8)
         ax_rate.errorbar(k, 100 * rate, yerr=[[100 * (rate - low)], [100 * (high - rate)]], color="k", capsize=4)
         ax_rate.text(k, 100 * high + 1.5, f"{sum(outcomes)}/{len(outcomes)}", ha="center", fontsize=8)
-    ax_rate.set_xticks(range(len(bars)), [label for label, _ in bars], fontsize=8)
+    ax_rate.set_xticks(range(len(bars)), [label for label, _ in bars], fontsize=7, rotation=35, ha="right")
     ax_rate.set(ylabel="success (%)", ylim=(0, 110), title="Success rate, Wilson 95 % interval")
     ax_rate.grid(axis="y", alpha=0.3)
     fig.suptitle(f"Monte-Carlo pick-ups: {len(scenes_ok)} scenes, {len(rows)} bottles")

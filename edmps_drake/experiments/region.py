@@ -1,6 +1,7 @@
 """Fig. 5, the satisfactory region: which goal axes on the whole sphere each model generalizes to well.
 
 For each case and model: fit on the case's reference (the learned mean;
+EDMP as published: its own GMR mean, ``ExperimentCase.reference_for``;
 ``ExperimentCase.fit_model``: EDMP learns θ and v in the case's frame),
 generalize with one ``generalize_batch`` call to a Fibonacci grid of goal axes
 v_g over S² (:data:`N_GOALS`), each goal keeping the demonstrated goal angle
@@ -154,7 +155,8 @@ def _map_chunk(item: tuple) -> tuple[IndicatorsBatch, np.ndarray, float, dict]:
     """Engine task: fit ``label`` on the case's reference and map one chunk of goal axes."""
     case, label, axes, theta_g = item
     timings = {}
-    return (*map_goals(case.fit_model(label), case.reference, case.frame_quaternion, axes, theta_g, timings),
+    return (*map_goals(case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes, theta_g,
+                       timings),
             timings)
 
 
@@ -162,15 +164,16 @@ def case_maps(case: ExperimentCase, labels: Sequence[str], axes: np.ndarray, mp_
               engine=None, progress=print) -> list[RegionMap]:
     """The region map of each model in ``labels`` on ``case``; the looping models on a random 1/``mp_stride``
     of the goals (:func:`subset_indices`), in chunks on ``engine`` (a :class:`~edmps_drake.experiments.sweep.SweepEngine`)."""
-    theta_g, _, _ = demonstrated_axes(case.reference, case.frame_quaternion)
     maps = []
     for label in labels:
+        # Each model's own reference (EDMP as published: the paper's GMR mean) gives θ_g, the goal and start.
+        theta_g, _, _ = demonstrated_axes(case.reference_for(label), case.frame_quaternion)
         stride = 1 if label in VECTORIZED else mp_stride
         index = subset_indices(len(axes), stride)
         if stride == 1:
             timings = {}
-            rows, verdict, seconds = map_goals(case.fit_model(label), case.reference, case.frame_quaternion,
-                                               axes, theta_g, timings)
+            rows, verdict, seconds = map_goals(case.fit_model(label), case.reference_for(label),
+                                               case.frame_quaternion, axes, theta_g, timings)
             wall = seconds
         else:
             start = time.perf_counter()

@@ -1,7 +1,8 @@
 """The paper's Tables 2 and 3: every model's indicators on R, G1-G3 and their average, per case.
 
 Each model of :data:`~.models.MODEL_LABELS` is fitted on the case's
-reference (the learned mean; EDMP with θ and v relative to the skill's q_ref,
+reference (the learned mean; EDMP as published on its own GMR mean,
+``ExperimentCase.reference_for``; EDMP with θ and v relative to the skill's q_ref,
 the frame they are scored in: :func:`fit_model`) and generalized from the reference's start to
 each row's goal (R: the demonstrated goal; G1-G3: the pick-up scene's other
 bottles) over the demonstrated duration, on the reference's own time step;
@@ -35,13 +36,13 @@ from ..math import sphere
 from ..trajectory import PoseTrajectory
 from .cases import ROWS, ExperimentCase
 from .context import ExperimentContext
-from .models import (EDMP_LABELS, EDMP_TANGENT, KOUTRAS, MODEL_LABELS, MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH,
-                     UDE, make_model)
+from .models import (EDMP_LABELS, EDMP_TANGENT, KOUTRAS, KOUTRAS_GLOBAL, MODEL_LABELS, MOVEMENT_PRIMITIVES,
+                     MOVEMENT_PRIMITIVES_SMOOTH, UDE, make_model)
 from .section import Section
 
 AVG = "Avg"
 KEYS = ("case", "model", "row")
-QUATERNION_DMPS = (UDE, KOUTRAS)
+QUATERNION_DMPS = (UDE, KOUTRAS, KOUTRAS_GLOBAL)
 _DEG = float(np.degrees(1.0))
 
 
@@ -115,13 +116,14 @@ def fit_model(label: str, case: ExperimentCase, edmp_reference: str = "skill"):
 def score_case(case: ExperimentCase, labels: Sequence[str] = MODEL_LABELS, edmp_reference: str = "skill"
                ) -> list[dict]:
     """One dict per model × row (R, G1-G3): the keys, Table 2's and 3's columns and the diagnostics."""
-    reference = case.reference
-    dt = float(np.median(np.diff(reference.t)))
     rows = []
     for label in labels:
+        # EDMP as published has its own reference (the paper's GMR mean): cases.ExperimentCase.reference_for.
+        reference = case.reference_for(label)
+        dt = float(np.median(np.diff(reference.t)))
         model = fit_model(label, case, edmp_reference)
         for row in ROWS:
-            goal = case.goals[row]
+            goal = case.goals_for(label)[row]
             out = model.generalize(goal, reference.start_pose, reference.duration, dt)
             scored = metrics.evaluate(reference, out, goal_pose=goal, frame_quaternion=case.frame_quaternion)
             record = {"case": case.name, "model": label, "row": row}
