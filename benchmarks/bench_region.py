@@ -44,6 +44,9 @@ def bench_case(case, runs: int, mp_goals: int) -> None:
           f"{'covered':>8s}  bar  load before -> after")
     for label in MODEL_LABELS:
         model = case.fit_model(label)
+        # EDMP as published is mapped from its own reference (the paper's GMR mean), as the experiments do.
+        reference = case.reference_for(label)
+        theta_g, _, _ = region.demonstrated_axes(reference, frame)
         before = load()
         if label in VECTORIZED:
             totals, splits, cpu = [], [], []

@@ -230,5 +230,65 @@ class TestBadInputs(unittest.TestCase):
         np.testing.assert_array_equal(model.generalize().quaternion, before)
 
 
+class TestGlobalScaling(unittest.TestCase):
+    """Koutras & Doulgeri's frame-independent scaling (RO-MAN 2020): D = (|d|/|d_demo|) R_min(d_demo -> d)."""
+
+    @staticmethod
+    def _rotated(demo: PoseTrajectory, r: np.ndarray) -> PoseTrajectory:
+        """The demonstration written in a world frame turned by the unit quaternion r (q -> r ⊗ q, p -> R p)."""
+        matrix = quat.to_rotation_matrix(r)
+        return PoseTrajectory(demo.t, demo.position @ matrix.T, quat.multiply(r, demo.quaternion))
+
+    def test_rotating_demonstration_and_goal_rotates_the_result(self):
+        demo = _demo()
+        goal_p, goal_q = _goals(6, 50.0, seed=3)
+        r = quat.from_rotation_vector(np.array([0.4, -1.1, 0.7]))
+        rotated = self._rotated(demo, r)
+        errors = {}
+        for scale in ("global", "diagonal"):
+            base = KoutrasQuaternionDMP(forcing_scale=scale, start_at_rest=True).fit(demo)
+            turned = KoutrasQuaternionDMP(forcing_scale=scale, start_at_rest=True).fit(rotated)
+            q = base.generalize_batch(goal_p, goal_q).quaternion
+            q_turned = turned.generalize_batch(goal_p @ quat.to_rotation_matrix(r).T, quat.multiply(r, goal_q)).quaternion
+            errors[scale] = float(np.degrees(quat.angular_distance(quat.multiply(r, q), q_turned)).max())
+        self.assertLess(errors["global"], 1e-6)
+        # The per-component scale depends on the frame: the same test moves its paths by degrees.
+        self.assertGreater(errors["diagonal"], 0.1)
+
+    def test_a_rotated_and_scaled_start_to_goal_rotation_rotates_and_scales_the_error(self):
+        # Known answer: a goal whose start-to-goal rotation vector is d = c R d_demo (R about an axis
+        # orthogonal to d_demo, so R is the rotation of least angle) gets D = c R, and Koutras's error
+        # e = 2 log(q ⊗ ḡ) obeys a linear system started at rest at e0 = -d = D e0_demo: e(t) = c R e_demo(t).
+        from scipy.spatial.transform import Rotation
+
+        demo = _demo()
+        model = KoutrasQuaternionDMP(forcing_scale="global", start_at_rest=True).fit(demo)
+        start, goal = demo.quaternion[0], demo.quaternion[-1]
+        d_demo = Rotation.from_quat(np.roll(quat.multiply(goal, quat.conjugate(start)), -1)).as_rotvec()
+        axis = np.cross(d_demo, [0.0, 0.0, 1.0])
+        R = Rotation.from_rotvec(np.radians(35.0) * axis / np.linalg.norm(axis)).as_matrix()
+        c = 0.7
+        d_new = c * R @ d_demo
+        new_goal = quat.multiply(np.roll(Rotation.from_rotvec(d_new).as_quat(), 1), start)
+        reproduction = model.generalize().quaternion
+        generalized = model.generalize((demo.position[-1], new_goal)).quaternion
+
+        def error(q, g):
+            relative = quat.multiply(q, quat.conjugate(g))
+            return Rotation.from_quat(np.roll(relative, -1, axis=-1)).as_rotvec()
+
+        np.testing.assert_allclose(error(generalized, new_goal), error(reproduction, goal) @ (c * R).T, atol=1e-9)
+
+    def test_a_single_axis_demonstration_is_learned_where_the_diagonal_scale_refuses(self):
+        demo = single_axis_rotation(np.radians(90.0))
+        with self.assertRaisesRegex(ValueError, "forcing_scale='global'"):
+            KoutrasQuaternionDMP(forcing_scale="diagonal").fit(demo)
+        model = KoutrasQuaternionDMP(forcing_scale="global").fit(demo)
+        out = model.generalize()
+        self.assertLess(np.degrees(quat.angular_distance(out.quaternion, demo.quaternion)).max(), 0.5)
+        with self.assertRaisesRegex(ValueError, "forcing_scale"):
+            KoutrasQuaternionDMP(forcing_scale="global").fit(single_axis_rotation(np.radians(0.01)))
+
+
 if __name__ == "__main__":
     unittest.main()

@@ -5,8 +5,8 @@ import unittest
 
 import numpy as np
 
-from edmps_drake.experiments.cases import BUILT_IN, ROWS, load_cases
-from edmps_drake.experiments.models import MODEL_LABELS, make_model
+from edmps_drake.experiments.cases import BUILT_IN, PUBLISHED_N_COMPONENTS, ROWS, load_cases
+from edmps_drake.experiments.models import EDMP_PUBLISHED, EDMP_TANGENT, MODEL_LABELS, make_model
 from edmps_drake.pickup.run import robot_start_pose
 from edmps_drake.pickup.targets import APPROACH_HEIGHT
 
@@ -36,6 +36,23 @@ class ExperimentCasesTest(unittest.TestCase):
                 self.assertEqual(out.position.shape, reference.position.shape)
                 # movement_primitives' 25 weights per dimension: about 6 mm; the others far below.
                 self.assertLess(np.abs(out.position - reference.position).max(), 1e-2)
+
+    def test_edmp_as_published_learns_the_papers_n2_5_gmr_mean_in_the_scored_frame(self):
+        skill = self.case.published_skill
+        self.assertEqual(skill.gmr.n_components_, PUBLISHED_N_COMPONENTS)
+        self.assertEqual(PUBLISHED_N_COMPONENTS, 5)
+        # Its reference is the raw GMR mean (not the library's smoothed mean) ...
+        u = skill.normalized_time
+        np.testing.assert_allclose(skill.mean.position, skill.gmr.predict(u[:, None])[:, :3], atol=1e-12)
+        self.assertIs(self.case.reference_for(EDMP_PUBLISHED), skill.mean)
+        self.assertIs(self.case.reference_for(EDMP_TANGENT), self.case.reference)
+        self.assertGreater(np.abs(skill.mean.position - self.case.reference.position).max(), 1e-4)
+        # ... its R row is that mean's goal, and it learns θ and v in the frame the indicators score them in.
+        np.testing.assert_array_equal(self.case.goals_for(EDMP_PUBLISHED)["R"][0], skill.mean.position[-1])
+        np.testing.assert_array_equal(self.case.goals_for(EDMP_PUBLISHED)["G2"][0], self.case.goals["G2"][0])
+        np.testing.assert_allclose(skill.reference_quaternion, self.case.frame_quaternion, atol=1e-12)
+        model = self.case.fit_model(EDMP_PUBLISHED)
+        np.testing.assert_allclose(model.reference_quaternion_, self.case.frame_quaternion)
 
     def test_unknown_model_label_names_the_choices(self):
         with self.assertRaisesRegex(ValueError, "EDMP \\(tangent\\)"):

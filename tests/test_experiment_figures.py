@@ -64,6 +64,27 @@ class FiguresRunTest(unittest.TestCase):
         sigma_end = np.sqrt(np.diag(covariance[0]))[:3]
         np.testing.assert_array_less(demos[:, -1, :3].std(axis=0), sigma_end)
 
+    def test_fig6_sets_the_papers_schedule_beside_the_library_floor(self):
+        # Both are Eq. 27 (linear in the precision). The library's covariance, the demonstrations' spread in the
+        # goal frame, vanishes at the grasp, so its schedule sits at k_min over most of the reach; the paper's,
+        # of the N2 = 5 GMR covariance (Eq. 26), leaves it earlier.
+        case = self.ctx.cases[0]
+        paper = self.figures.paper_stiffness(case)
+        library = self.figures.time_at_floor(case.skill.stiffness.translational_stiffness)
+        published = self.figures.time_at_floor(paper.translational_stiffness)
+        self.assertTrue(np.all(library > 0.7), library)
+        self.assertTrue(np.all(published < library - 0.2), (published, library))
+        np.testing.assert_allclose(paper.phase, case.skill.phase)
+        text = " ".join(self.section.text)
+        self.assertIn(f"x {100 * library[0]:.0f} %", text)
+        self.assertIn(f"x {100 * published[0]:.0f} %", text)
+        self.assertIn("5-component GMM", text)
+
+    def test_time_at_floor_counts_samples_near_the_blocks_minimum(self):
+        k = np.array([[200.0, 300.0, 1000.0], [210.0, 200.0, 1000.0], [600.0, 215.0, 1000.0], [1000.0, 201.0, 200.0]])
+        # Range 800 N/m: within 2 % is up to 216 N/m.
+        np.testing.assert_allclose(self.figures.time_at_floor(k), [0.5, 0.75, 0.25])
+
     def test_section_text_reports_the_stiffness_range(self):
         k = self.ctx.cases[0].skill.stiffness
         text = " ".join(self.section.text)

@@ -75,8 +75,26 @@ class TablesRunTest(unittest.TestCase):
         mp = rows[(tables.MOVEMENT_PRIMITIVES, "R")]
         self.assertGreater(max(number(mp[n]) for n in ("ape_x_mm", "ape_y_mm", "ape_z_mm")), 1e-3)
         for r in self.table3:
-            self.assertGreaterEqual(number(r["axis_arc_deg"]) + 1e-6, number(r["axis_travel_deg"]),
+            # Travel is from the start axis to the goal axis: a path that ends AAE short of the goal (EDMP as
+            # published) is at least travel - AAE long (triangle inequality on the sphere).
+            self.assertGreaterEqual(number(r["axis_arc_deg"]) + number(r["aae_deg"]) + 1e-6,
+                                    number(r["axis_travel_deg"]),
                                     "a path on the sphere is at least as long as the geodesic between its ends")
+
+    def test_edmp_as_published_misses_its_goals_by_the_papers_order(self):
+        # No terminal projection: APE is what Eq. 8-9 leave at τ, of the paper's order (0.75-1.9 mm per axis,
+        # AAE 0.16° in its Tables 2-3), where every library EDMP row is on its goal.
+        from edmps_drake.experiments.models import EDMP_PUBLISHED
+
+        table2 = {(r["model"], r["row"]): r for r in self.table2}
+        table3 = {(r["model"], r["row"]): r for r in self.table3}
+        for row in ROWS:
+            ape = [number(table2[(EDMP_PUBLISHED, row)][n]) for n in ("ape_x_mm", "ape_y_mm", "ape_z_mm")]
+            self.assertGreater(max(ape), 0.05, row)
+            self.assertLess(max(ape), 20.0, row)
+            self.assertGreater(number(table3[(EDMP_PUBLISHED, row)]["aae_deg"]), 0.01, row)
+            self.assertLess(number(table3[(EDMP_PUBLISHED, row)]["aae_deg"]), 2.0, row)
+            self.assertLess(number(table2[(tables.EDMP_TANGENT, row)]["ape_x_mm"]), 1e-6, row)
 
     def test_edmp_variants_share_theta_when_learned_in_the_scored_frame(self):
         # θ is one 1-D DMP in every axis system, so scored in the frame EDMP learned it in, the three variants'

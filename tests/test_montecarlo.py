@@ -169,6 +169,15 @@ class BookkeepingTest(unittest.TestCase):
         self.assertEqual(cells[mc.REFUSED], ["4", "4", "0", "33.3 %"])
         self.assertEqual(cells["total"][:3], ["12", "8", "4"])
 
+    def test_rate_bars_say_what_they_count_and_count_the_pushed_bottles(self):
+        bars = {label.replace("\n", " "): (sum(outcomes), len(outcomes)) for label, outcomes in mc.rate_bars(SYNTHETIC)}
+        # Scene 1 was pushed: its four bottles are "in pushed scenes", only bottle b's reach was pushed.
+        self.assertEqual(bars["bottles in pushed scenes"], (3, 4))
+        self.assertEqual(bars["pushed bottles"], (1, 1))
+        self.assertEqual(bars["pushed scenes (all lifted)"], (0, 1))
+        self.assertEqual(bars["bottles in all scenes"], (7, 12))
+        self.assertEqual(bars["unpushed scenes (all lifted)"], (1, 2))
+
     def test_rate_text(self):
         self.assertEqual(mc.rate_text("x", 0, 0), "x: none")
         self.assertIn("7 of 12 (58.3 %, Wilson 95 % [", mc.rate_text("Bottles", 7, 12))
@@ -207,7 +216,9 @@ class SectionTest(unittest.TestCase):
         self.assertIn("Bottles lifted: 7 of 12", text)
         self.assertIn("Scenes with every bottle lifted: 1 of 3", text)
         self.assertIn("(scenes refused before simulating left out): 7 of 8", text)
-        self.assertIn("Pushed bottles lifted: 1 of 1", text)
+        self.assertIn("Pushed bottles lifted (the bottle whose reach was pushed): 1 of 1", text)
+        self.assertIn("Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed): 3 of 4",
+                      text)
         self.assertIn(f"{mc.SLIPPED}: 1", text)
         self.assertIn(f"Scene 2 not simulated ({mc.REFUSED}): target 'yellow_2 (grasp)'", text)
         # Everything the section says was also sent as progress.

@@ -14,7 +14,7 @@ except ImportError:  # the experiments extra
 
 from edmps_drake.experiments import region
 from edmps_drake.experiments.context import ExperimentContext
-from edmps_drake.experiments.models import EDMP_TANGENT, MOVEMENT_PRIMITIVES, UDE
+from edmps_drake.experiments.models import EDMP_PUBLISHED, EDMP_TANGENT, MOVEMENT_PRIMITIVES, UDE
 
 
 class SerialEngine:
@@ -63,7 +63,8 @@ class RegionRunTest(unittest.TestCase):
         cls.ctx = ExperimentContext(cls.out, quick=False, progress=lambda message: None, include_shared=False)
         cls.ctx._engine = SerialEngine()
         cls.n_goals = 400
-        cls.section = region.run(cls.ctx, labels=(EDMP_TANGENT, UDE, MOVEMENT_PRIMITIVES), n_goals=cls.n_goals)
+        cls.section = region.run(cls.ctx, labels=(EDMP_TANGENT, EDMP_PUBLISHED, UDE, MOVEMENT_PRIMITIVES),
+                                 n_goals=cls.n_goals)
         cls.table = pd.read_csv(cls.out / region.CSV)
 
     @classmethod
@@ -96,6 +97,24 @@ class RegionRunTest(unittest.TestCase):
         self.assertTrue(rows[rows.goal == nearest].satisfactory.item())
         self.assertLess(rows.satisfactory.mean(), 0.9, "a grid over the whole sphere cannot all be satisfactory")
         self.assertLess(rows.aae_rad.max(), np.radians(1.0), "EDMP ends on its goal axis wherever it points")
+
+    def test_edmp_as_published_is_mapped_from_its_own_reference_and_misses_its_goals(self):
+        case = self.ctx.cases[0]
+        rows = self.table[self.table.model == EDMP_PUBLISHED]
+        self.assertEqual(len(rows), self.n_goals)
+        # Near the demonstrated goal axis it ends close to, not on, the goal (no terminal projection).
+        _, _, goal_axis = region.demonstrated_axes(case.reference_for(EDMP_PUBLISHED), case.frame_quaternion)
+        near = rows[region.fibonacci_sphere(self.n_goals)[rows.goal] @ goal_axis > np.cos(np.radians(20.0))]
+        self.assertGreater(len(near), 3)
+        self.assertTrue((near.aae_rad > np.radians(0.005)).all())
+        self.assertTrue((near.aae_rad < np.radians(3.0)).all())
+        self.assertGreater(near[["ape_x_m", "ape_y_m", "ape_z_m"]].to_numpy().max(), 1e-5)
+        # The goals keep its reference's θ_g and goal position, so one generalization recomputes a row.
+        theta_g, _, _ = region.demonstrated_axes(case.reference_for(EDMP_PUBLISHED), case.frame_quaternion)
+        axes = region.fibonacci_sphere(self.n_goals)[near.goal.to_numpy()[:2]]
+        again, _, _ = region.map_goals(case.fit_model(EDMP_PUBLISHED), case.reference_for(EDMP_PUBLISHED),
+                                       case.frame_quaternion, axes, theta_g)
+        np.testing.assert_allclose(again.aae, near.aae_rad.to_numpy()[:2], atol=1e-12)
 
     def test_looping_model_maps_its_subset_in_chunks_as_one_call_would(self):
         self.assertEqual(self.ctx._engine.calls[0][1], region.MP_CHUNKS)

@@ -31,12 +31,13 @@ satisfactory region can be set beside the published values:
   the geodesic speed λ driven by the distance to the goal, the step along
   the demonstration's unit step direction γ̂_i = Log_{v_i}(v_{i+1})/|·| at
   the same phase, rotated by R (Eq. 10-13) into the new start-goal geometry.
-  R and the exp-map step are those of
+  R and the step direction are those of
   :class:`~edmps_drake.dmp.axis_paper.PaperAxisSystem`, whose module doc
-  lists what its discretization decides where the equations are silent (a
-  step is never longer than the distance left; after τ the step points at
-  the goal). Only the forcing and its weights differ here: s-gated (Eq. 15),
-  always scaled by d(v̂_g, v̂_0) / d(v_g, v_0), fitted by LWR.
+  lists what it decides where the equations are silent (after τ, where there
+  is no demonstrated step, the step points at the goal). The forcing and its
+  weights differ: s-gated (Eq. 15), always scaled by d(v̂_g, v̂_0) / d(v_g, v_0),
+  fitted by LWR; and a step is not shortened to the distance left
+  (:meth:`PublishedAxisSystem.step`).
 - **No terminal projection**: each rollout ends wherever Eq. 8-9 leave it,
   near the goal but not on it, which is what the paper's APE, RPE and AAE
   measure.
@@ -173,6 +174,25 @@ class PublishedAxisSystem(PaperAxisSystem):
         """d(v̂_g, v̂_0) f_v(s) (Eq. 9, 15) at times ``t`` for start distances ``r0`` broadcasting with t (rad)."""
         s = phase(t, tau, self.alpha_s)
         return r0 * (s * (normalized_features(s, self.centres_, self.widths_) @ self.weights_))
+
+    def step(self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float,
+             tau: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """One explicit step of Eq. 9 and 14 from time t (s): the next (v ``(B, 3)``, λ ``(B,)``).
+
+        Unlike :meth:`PaperAxisSystem.step`, a step longer than the distance
+        left is not shortened: shortened, it lands on the goal, where the step
+        direction is undefined, and the axis would stay there whatever the
+        forcing does next, so the end error would depend on whether some step
+        happened to reach the goal. Unshortened, the axis crosses the goal and
+        the next step, toward it again, brings it back: where the forcing
+        holds λ above zero it steps about the goal by λ dt/τ, and where it
+        drives λ below zero the axis backs off to where β d(v̂_g, v) balances it.
+        """
+        r = sphere.geodesic_distance(goal, v)
+        u = self.direction(v, goal, t, tau)
+        v_next = sphere.exp_map(v, (lam * dt / tau)[:, None] * u)
+        lam_next = lam + dt / tau * (self.alpha * (self.beta * r - lam) + forcing)
+        return v_next, lam_next
 
 
 def _unit_steps(steps: np.ndarray, length: np.ndarray) -> np.ndarray:

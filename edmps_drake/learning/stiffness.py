@@ -48,7 +48,10 @@ towards the start, so the schedule is softest at the start and stiffest at
 the grasp. Being linear in precision, it stays near ``k_min`` until the
 variance approaches its minimum: on the built-in demonstrations it is at
 200-213 N/m over the first 80 % of the reach, 534 N/m on average over the
-last tenth and 532-1000 N/m (per axis) at the grasp. Orientations are not
+last tenth and 532-1000 N/m (per axis) at the grasp (the experiments' Fig. 6
+sets beside it the paper's input to the same rule, the GMR covariance of
+Eq. 26 with 5 components, whose precision varies by a factor ~30 instead of
+~6000 and which leaves k_min over the second half). Orientations are not
 merged at the grasp (see ``edmps_drake.learning.demonstrations``), so the
 rotational schedule still follows their spread in the world.
 
