@@ -29,10 +29,12 @@ class ExperimentCasesTest(unittest.TestCase):
         self.assertGreater(goals[1:, 2].min(), APPROACH_HEIGHT)
 
     def test_every_model_reproduces_the_reference_within_a_centimetre(self):
-        reference = self.case.reference
         for label in MODEL_LABELS:
             with self.subTest(model=label):
-                out = make_model(label).fit(reference).generalize()
+                # As the experiments fit them: EDMP as published on its own reference, in the skill's frame
+                # (in the world frame this case's θ is 179-180°, where its θ ∈ [0, π] refuses to learn).
+                reference = self.case.reference_for(label)
+                out = self.case.fit_model(label).generalize()
                 self.assertEqual(out.position.shape, reference.position.shape)
                 # movement_primitives' 25 weights per dimension: about 6 mm; the others far below.
                 self.assertLess(np.abs(out.position - reference.position).max(), 1e-2)

@@ -151,6 +151,25 @@ class GeneralizationTest(unittest.TestCase):
         with self.assertWarnsRegex(GeneralizationWarning, "z by up to 8x"):
             model.generalize((far, model.goal_quaternion_), dt=DT)
 
+    def test_a_goal_axis_far_from_the_demonstrated_one_keeps_its_angle(self):
+        # θ ∈ [0, π] for every orientation (Eq. 6): a goal q_ref ⊗ [cos θ_g/2, sin θ_g/2 v] with v opposite the
+        # demonstrated goal axis keeps θ_g, so Eq. 8 moves θ as demonstrated; on the branch nearest the
+        # demonstration it would be 2π - θ_g, a change of θ many times the demonstrated one.
+        model = _model()
+        theta_g = model.angle_.goal_[0]
+        goal_q = quat.from_angle_axis(np.array([theta_g]), -model.axis_.goal_[None])[0]
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", GeneralizationWarning)
+            far = model.generalize((model.position_.goal_, goal_q), dt=DT)
+        theta, _ = quat.to_angle_axis(far.quaternion)
+        np.testing.assert_allclose(theta, quat.to_angle_axis(model.generalize(dt=DT).quaternion)[0], atol=1e-9)
+
+    def test_a_demonstrated_angle_near_pi_is_refused(self):
+        from edmps_drake.reference import single_axis_rotation
+
+        with self.assertRaisesRegex(ValueError, "clear of 0 and 180°"):
+            PublishedEDMP().fit(single_axis_rotation(np.radians(200.0)))
+
     def test_bad_inputs_name_the_argument(self):
         demo = _demo()
         still = PoseTrajectory(demo.t, demo.position * np.array([1.0, 0.0, 1.0]), demo.quaternion)

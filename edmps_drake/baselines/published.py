@@ -51,8 +51,13 @@ start at rest (the paper's robot does).
 
 θ and v are the angle and axis of the orientation relative to
 ``reference_quaternion`` (None: the world frame, as in the paper):
-q = q_ref ⊗ [cos θ/2, sin θ/2 v]. A goal's (θ, v) is taken on the branch
-nearest the demonstrated goal's, as EDMP does.
+q = q_ref ⊗ [cos θ/2, sin θ/2 v], with θ ∈ [0, π] (the sign of q with w ≥ 0,
+the log map of Eq. 7) for the demonstration, the starts and the goals alike.
+EDMP instead takes a goal's (θ, v) on the branch nearest the demonstrated
+one, which for a goal axis far from the demonstrated one can be
+(2π - θ, -v); under Eq. 8's (θ_g - θ_0) scaling that would multiply a small
+demonstrated θ change a hundredfold. A demonstration whose θ comes within
+:data:`ANGLE_MARGIN` of 0 or π (where v is undefined or flips) is refused.
 """
 from __future__ import annotations
 
@@ -78,6 +83,20 @@ from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 STRETCH_WARNING = 5.0
 #: Smallest demonstrated |g - y0| (units of y) or d(v_g, v_0) (rad) Eq. 8-9 can be learned from.
 _MIN_CHANGE = 1e-9
+#: The demonstrated θ must keep this far (rad) from 0 and π.
+ANGLE_MARGIN = np.radians(1.0)
+
+
+def angle_axis(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(θ ``(...)`` in [0, π], v ``(..., 3)``) of unit quaternions ``(..., 4)``: q = ±[cos θ/2, sin θ/2 v] (Eq. 6).
+
+    The sign with w ≥ 0; where θ = 0 the axis is undefined and v is NaN.
+    """
+    q = np.where(q[..., :1] < 0.0, -q, q)
+    norm = np.linalg.norm(q[..., 1:], axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = q[..., 1:] / norm[..., None]
+    return 2.0 * np.arctan2(norm, q[..., 0]), np.where(norm[..., None] > 0.0, axis, np.nan)
 
 
 def forcing_targets_eq8(t: np.ndarray, y: np.ndarray, alpha: float) -> np.ndarray:
@@ -239,9 +258,9 @@ class PublishedEDMP:
         """Learns from one demonstration; returns self.
 
         ``ValueError`` for bad parameters, fewer than ``max(10, n_basis)``
-        samples, a demonstration that does not move, or a coordinate (position,
-        θ or the axis) that ends where it starts: Eq. 8-9 scale the forcing by
-        that change.
+        samples, a demonstration that does not move, a coordinate (position,
+        θ or the axis) that ends where it starts (Eq. 8-9 scale the forcing by
+        that change), or a θ within :data:`ANGLE_MARGIN` of 0 or π.
         """
         check_integer("n_basis", self.n_basis, 2)
         for name in ("alpha_p", "alpha_theta", "alpha_v", "alpha_s"):
@@ -250,8 +269,12 @@ class PublishedEDMP:
         reference = (np.array([1.0, 0.0, 0.0, 0.0]) if self.reference_quaternion is None else
                      as_unit_quaternions("reference_quaternion", np.asarray(self.reference_quaternion, float)))
         t = trajectory.t - trajectory.t[0]
-        theta, axis = quat.to_angle_axis(quat.multiply(quat.conjugate(reference), trajectory.quaternion),
-                                         name="trajectory.quaternion")
+        theta, axis = angle_axis(quat.multiply(quat.conjugate(reference), trajectory.quaternion))
+        if theta.min() < ANGLE_MARGIN or theta.max() > np.pi - ANGLE_MARGIN:
+            raise ValueError(f"trajectory.quaternion: the rotation angle θ relative to reference_quaternion spans "
+                             f"{np.degrees(theta.min()):.1f}-{np.degrees(theta.max()):.1f}°; the paper's θ ∈ [0, π] "
+                             f"needs it clear of 0 and 180° (by {np.degrees(ANGLE_MARGIN):g}°): pass a "
+                             "reference_quaternion that keeps it there")
         n, alpha_s = int(self.n_basis), float(self.alpha_s)
         position = PublishedCartesianSystem(n, self.alpha_p, alpha_s).fit(t, trajectory.position, "position")
         angle = PublishedCartesianSystem(n, self.alpha_theta, alpha_s).fit(t, theta[:, None], "θ")
@@ -268,15 +291,16 @@ class PublishedEDMP:
         if not hasattr(self, "axis_"):
             raise ValueError("this PublishedEDMP is not fitted yet; call fit(trajectory) first")
 
-    def _angle_axis(self, quaternions: np.ndarray, near: str) -> tuple[np.ndarray, np.ndarray]:
-        """(θ ``(B,)``, v ``(B, 3)``) relative to q_ref on the branch of the demonstrated ``near`` ("goal"/"start")."""
-        to_reference = quat.conjugate(self.reference_quaternion_)
-        if near == "goal":
-            demo, theta, axis = self.goal_quaternion_, self.angle_.goal_[0], self.axis_.goal_
-        else:
-            demo, theta, axis = self.start_quaternion_, self.angle_.y0_[0], self.axis_.start_
-        return quat.to_angle_axis_near(quat.multiply(to_reference, quaternions), quat.multiply(to_reference, demo),
-                                       theta, axis)
+    def _angle_axis(self, quaternions: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(θ ``(B,)``, v ``(B, 3)``) of world quaternions ``(B, 4)`` relative to q_ref (:func:`angle_axis`).
+
+        ``ValueError`` naming ``name`` for a rotation of θ = 0 relative to q_ref, whose axis is undefined.
+        """
+        theta, axis = angle_axis(quat.multiply(quat.conjugate(self.reference_quaternion_), quaternions))
+        if np.isnan(axis).any():
+            raise ValueError(f"{name}: an orientation equals reference_quaternion (θ = 0), so its axis v is "
+                             "undefined; refit with another reference_quaternion")
+        return theta, axis
 
     # -- generalization -----------------------------------------------------
     def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
@@ -297,8 +321,8 @@ class PublishedEDMP:
         _memory.guard_allocation(3 * 8 * 8 * len(goal_p) * n_steps,
                                  f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
                                  hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
-        theta_g, axis_g = self._angle_axis(goal_q, "goal")
-        theta_0, axis_0 = self._angle_axis(start_q, "start")
+        theta_g, axis_g = self._angle_axis(goal_q, "goal_quaternions")
+        theta_0, axis_0 = self._angle_axis(start_q, "start_quaternion")
         self._warn_if_stretched(goal_p - start_p, theta_g - theta_0)
         position = self.position_.rollout(start_p, goal_p, tau, dt, n_steps)
         theta = self.angle_.rollout(theta_0[:, None], theta_g[:, None], tau, dt, n_steps)[..., 0]
