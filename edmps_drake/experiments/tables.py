@@ -2,8 +2,9 @@
 
 Each model of :data:`~.models.MODEL_LABELS` (read when the stage runs, so a
 model added there is scored too) is fitted on the case's reference (the
-learned mean; EDMP with θ and v relative to the skill's q_ref, the frame they
-are scored in: :func:`fit_model`) and generalized from the reference's start
+learned mean; EDMP as published on its own GMR mean,
+``ExperimentCase.reference_for``; EDMP with θ and v relative to the skill's
+q_ref, the frame they are scored in: :func:`fit_model`) and generalized from the reference's start
 to each row's goal (R: the demonstrated goal; G1-G3: the pick-up scene's
 other bottles) over the demonstrated duration, on the reference's own time
 step; :func:`edmps_drake.metrics.evaluate` scores it against the reference,
@@ -48,14 +49,15 @@ from ..trajectory import PoseTrajectory
 from . import models, published
 from .cases import ROWS, ExperimentCase
 from .context import ExperimentContext
-from .models import EDMP_TANGENT, KOUTRAS, MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH, UDE, make_model
+from .models import (EDMP_TANGENT, KOUTRAS, KOUTRAS_GLOBAL, MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH, UDE,
+                     make_model)
 from .section import Section
 
 AVG = "Avg"
 KEYS = ("case", "model", "row")
 #: The row of each case's tables that carries the paper's published Avg.
 PAPER_MODEL = f"paper ({published.CITATION}, published)"
-QUATERNION_DMPS = (UDE, KOUTRAS)
+QUATERNION_DMPS = (UDE, KOUTRAS, KOUTRAS_GLOBAL)
 _DEG = float(np.degrees(1.0))
 #: Marks a published value whose unit the paper prints oddly (published.UNIT_AS_PRINTED).
 AS_PRINTED = "‡"
@@ -151,13 +153,14 @@ def score_case(case: ExperimentCase, labels: Optional[Sequence[str]] = None, edm
                ) -> list[dict]:
     """One dict per model × row (R, G1-G3): the keys, Table 2's and 3's columns, the project's variants
     (:data:`PROJECT`) and the diagnostics. ``labels`` None: :func:`model_labels`."""
-    reference = case.reference
-    dt = float(np.median(np.diff(reference.t)))
     rows = []
     for label in model_labels() if labels is None else labels:
+        # EDMP as published has its own reference (the paper's GMR mean): cases.ExperimentCase.reference_for.
+        reference = case.reference_for(label)
+        dt = float(np.median(np.diff(reference.t)))
         model = fit_model(label, case, edmp_reference)
         for row in ROWS:
-            goal = case.goals[row]
+            goal = case.goals_for(label)[row]
             out = model.generalize(goal, reference.start_pose, reference.duration, dt)
             paper, project = (metrics.evaluate(reference, out, goal_pose=goal, frame_quaternion=case.frame_quaternion,
                                                definitions=d) for d in (metrics.PAPER, metrics.PROJECT))
