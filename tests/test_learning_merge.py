@@ -1,13 +1,20 @@
-"""Learning from several demonstrations (issue 7): weights, ends at rest, spread, goal frame, BIC, DTW, refusals."""
+"""Learning from several demonstrations (issues 7, 14): weights, ends at rest, spread, goal frame, BIC, DTW,
+refusals at the goal, starts far apart, merge warnings."""
 from __future__ import annotations
 
+import tempfile
 import unittest
+import warnings
+from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from edmps_drake.datasets import shared_file
-from edmps_drake.learning import GaussianMixtureRegression, learn_from_demonstrations
-from edmps_drake.learning.skill import as_pose_demonstrations
+from edmps_drake.learning import GaussianMixtureRegression, LearnedSkill, learn_from_demonstrations
+from edmps_drake.learning.checks import (DurationSpreadWarning, GoalDisagreementWarning, MergeWarning,
+                                         OppositeDemonstrationsWarning)
+from edmps_drake.learning.skill import MERGE_FRAMES, as_pose_demonstrations
 from edmps_drake.math import quaternion as quat
 from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
 from edmps_drake.mocap.pipeline import demonstration_from_markers
@@ -202,16 +209,177 @@ class OrientationSpreadTest(unittest.TestCase):
         q = quat.multiply(quat.from_rotation_vector(np.array([0.0, 0.0, np.radians(degrees)])), demo.quaternion)
         return PoseTrajectory(demo.t, demo.position, q)
 
-    def test_spread_of_120_degrees_is_refused(self) -> None:
+    def test_whole_paths_120_degrees_apart_end_apart_and_are_refused_by_name(self) -> None:
+        # Turned as a whole, the demonstrations also end 120° apart: another grasp, refused with the override named.
         demos = [self.turned(a) for a in (-120.0, 0.0, 120.0)]
-        with self.assertRaisesRegex(ValueError, r"too far apart to be averaged: demos \[.*\].*learn groups"):
+        with self.assertRaisesRegex(ValueError, r"disagree at the goal: demos \[.*\].*learn groups.*"
+                                                r"allow_goal_disagreement=True"):
             learn_from_demonstrations(demos)
+        with self.assertWarns(GoalDisagreementWarning):
+            learn_from_demonstrations(demos, allow_goal_disagreement=True)
 
     def test_spread_of_30_degrees_is_learned(self) -> None:
         demos = [self.turned(a) for a in (-15.0, 0.0, 15.0)]
         skill = learn_from_demonstrations(demos)
         ends = [d.quaternion[-1] for d in demos]
         self.assertLess(np.degrees(quat.angular_distance(skill.mean.quaternion[-1], ends[1])), 3.0)
+
+
+def approach_demo(start_turn: np.ndarray, start_offset=(0.0, 0.0, 0.0), rate: float = 100.0,
+                  goal_turn=(0.0, 0.0, 0.0)) -> PoseTrajectory:
+    """The arc, its orientation slerped from Q0 turned by ``start_turn`` (world rotation vector, rad) to Q0
+    (turned by ``goal_turn``); the start moved by ``start_offset`` m, fading out towards the goal."""
+    base = arc_demo(rate)
+    s = minimum_jerk(base.t / base.duration)
+    goal_q = quat.multiply(quat.from_rotation_vector(np.asarray(goal_turn, float)), Q0)
+    turn = quat.from_rotation_vector(np.outer(1.0 - s, start_turn))
+    position = base.position + np.outer(1.0 - s, start_offset)
+    return PoseTrajectory(base.t, position, quat.multiply(turn, goal_q))
+
+
+class StartsApartGoalTogetherTest(unittest.TestCase):
+    """Demonstrations of one task: starts 120-130° and 0.6 m apart, one goal."""
+
+    @classmethod
+    def setUpClass(cls) -> None:
+        a = np.radians(65.0)
+        cls.turns = [np.array([a, 0.0, 0.0]), np.array([-a, 0.0, 0.0]), np.array([0.0, a, 0.0])]
+        offsets = [(0.0, 0.3, 0.1), (0.0, -0.3, 0.1), (-0.2, 0.0, 0.2)]
+        cls.demos = [approach_demo(r, o) for r, o in zip(cls.turns, offsets)]
+        cls.starts = np.array([d.quaternion[0] for d in cls.demos])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MergeWarning)       # a benign set: no doubt to report
+            cls.skill = learn_from_demonstrations(cls.demos)
+
+    def test_starts_are_as_far_apart_as_intended(self) -> None:
+        pairwise = quat.angular_distance(self.starts[:, None], self.starts[None])
+        self.assertGreater(np.degrees(pairwise.max()), 120.0)
+
+    def test_mean_ends_at_the_goal_and_starts_between_the_starts(self) -> None:
+        mean = self.skill.mean.quaternion
+        self.assertLess(np.degrees(quat.angular_distance(mean[-1], self.demos[0].quaternion[-1])), 0.1)
+        # Between: nearer every start than the starts are to each other, and at their chordal mean (scipy's).
+        pairwise = quat.angular_distance(self.starts[:, None], self.starts[None]).max()
+        self.assertLess(quat.angular_distance(mean[0], self.starts).max(), 0.75 * pairwise)
+        chordal = Rotation.from_quat(self.starts, scalar_first=True).mean().as_quat(scalar_first=True)
+        self.assertLess(np.degrees(quat.angular_distance(mean[0], chordal)), 5.0)
+
+    def test_mean_orientation_is_continuous(self) -> None:
+        step = np.degrees(quat.angular_distance(self.skill.mean.quaternion[1:], self.skill.mean.quaternion[:-1]))
+        self.assertLess(step.max(), 1.5)
+        self.assertGreater(np.min(np.sum(self.skill.mean.quaternion[1:] * self.skill.mean.quaternion[:-1], 1)), 0)
+
+    def test_spread_is_large_at_the_start_and_small_at_the_goal(self) -> None:
+        cov = self.skill.covariance
+        rotation_std = np.degrees(np.sqrt(np.trace(cov[:, 3:, 3:], axis1=1, axis2=2)))
+        position_std = np.sqrt(np.trace(cov[:, :3, :3], axis1=1, axis2=2))
+        self.assertGreater(rotation_std[0], 30.0)
+        self.assertLess(rotation_std[-1], 1.0)
+        self.assertGreater(position_std[0], 0.1)
+        self.assertLess(position_std[-1], 2e-3)
+
+    def test_stiffness_is_soft_at_the_start_and_stiffest_at_the_grasp(self) -> None:
+        k = self.skill.stiffness
+        for stiffness, (low, high) in ((k.rotational_stiffness, (10.0, 50.0)),
+                                       (k.translational_stiffness, (200.0, 1000.0))):
+            with self.subTest(range=(low, high)):
+                self.assertTrue(np.all(stiffness >= low - 1e-9) and np.all(stiffness <= high + 1e-9))
+                # The floor where they start apart; every axis stiffest at the grasp, the block's k_max there.
+                np.testing.assert_allclose(stiffness[0], low, atol=0.01 * (high - low))
+                np.testing.assert_array_equal(np.argmax(stiffness, axis=0), len(stiffness) - 1)
+                self.assertAlmostEqual(stiffness[-1].max(), high)
+
+    def test_generalizes_on_the_goal(self) -> None:
+        goal = (self.demos[0].position[-1], self.demos[0].quaternion[-1])
+        for demo in self.demos:
+            out = self.skill.generalize(goal, demo.start_pose, duration=demo.duration)
+            self.assertLess(np.linalg.norm(out.position[-1] - goal[0]), 1e-4)
+            self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], goal[1])), 0.05)
+
+    def test_save_and_load_keep_the_mixture_chart(self) -> None:
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "skill.npz"
+            self.skill.save(path)
+            loaded = LearnedSkill.load(path)
+        np.testing.assert_array_equal(loaded.gmr_reference, self.skill.chart_quaternion)
+        # The GMR's rotation coordinates are relative to the chart: its mean at u = 1 is the goal.
+        delta = loaded.gmr.predict(np.array([[1.0]]))[0, 3:]
+        goal = quat.multiply(loaded.gmr_reference, quat.from_rotation_vector(delta))
+        self.assertLess(np.degrees(quat.angular_distance(goal, self.demos[0].quaternion[-1])), 2.0)
+
+
+class GoalDisagreementTest(unittest.TestCase):
+    def test_goals_turned_apart_are_refused_and_accepted_with_the_override(self) -> None:
+        demos = [approach_demo(np.zeros(3), goal_turn=(0.0, 0.0, a)) for a in (0.0, np.radians(100.0))]
+        with self.assertRaisesRegex(ValueError, r"demos \[.*\] end 50° from .*tolerance 45°.*"
+                                                r"allow_goal_disagreement=True"):
+            learn_from_demonstrations(demos)
+        with self.assertWarnsRegex(GoalDisagreementWarning, "merged anyway"):
+            skill = learn_from_demonstrations(demos, allow_goal_disagreement=True)
+        # Merged anyway: the mean ends between the two goals.
+        ends = [d.quaternion[-1] for d in demos]
+        np.testing.assert_allclose(np.degrees(quat.angular_distance(skill.mean.quaternion[-1], np.array(ends))),
+                                   50.0, atol=1.0)
+
+    def test_goals_far_apart_in_position_are_refused_in_both_frames(self) -> None:
+        # Each arc travels 0.3 m; ends 0.4 m apart are two objects.
+        demos = [arc_demo(100.0), arc_demo(100.0, offset=(0.0, 0.4, 0.0))]
+        for frame in MERGE_FRAMES:
+            with self.subTest(merge_frame=frame):
+                with self.assertRaisesRegex(ValueError, r"end 200 mm from .*allow_goal_disagreement=True"):
+                    learn_from_demonstrations(demos, merge_frame=frame)
+                with self.assertWarns(GoalDisagreementWarning):
+                    learn_from_demonstrations(demos, merge_frame=frame, allow_goal_disagreement=True)
+
+    def test_the_spread_of_one_grasp_is_accepted(self) -> None:
+        # 20° apart at the goal and 4 cm apart in position (a tenth of the travel): one task.
+        demos = [approach_demo(np.zeros(3), goal_turn=(0.0, 0.0, a)) for a in (-0.17, 0.17)]
+        demos.append(arc_demo(100.0, offset=(0.0, 0.04, 0.0)))
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", MergeWarning)
+            learn_from_demonstrations(demos)
+
+
+class MergeWarningsTest(unittest.TestCase):
+    def test_opposite_directions_warn_by_name(self) -> None:
+        # From opposite sides onto one goal, 0.36 m each: their mean moves by 5 mm.
+        t = np.linspace(0.0, 1.0, 101)
+        s = minimum_jerk(t)[:, None]
+        demos = [PoseTrajectory(t, (1.0 - s) * [d, 0.0, 0.0], np.tile(Q0, (len(t), 1))) for d in (-0.36, 0.35)]
+        for frame in MERGE_FRAMES:
+            with self.subTest(merge_frame=frame), self.assertWarnsRegex(OppositeDemonstrationsWarning,
+                                                                        "position path .* opposite directions"):
+                learn_from_demonstrations(demos, merge_frame=frame)
+
+    def test_opposite_directions_from_one_start_end_apart(self) -> None:
+        # The arc and (nearly) its point reflection from one start end 0.6 m apart: refused; merged anyway,
+        # they also cancel.
+        a = arc_demo(100.0)
+        b = PoseTrajectory(a.t, -0.95 * a.position, a.quaternion)
+        with self.assertRaisesRegex(ValueError, "disagree at the goal"):
+            learn_from_demonstrations([a, b])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            learn_from_demonstrations([a, b], allow_goal_disagreement=True)
+        self.assertEqual({w.category for w in caught}, {GoalDisagreementWarning, OppositeDemonstrationsWarning})
+
+    def test_opposite_turns_warn_by_name(self) -> None:
+        demos = [approach_demo(np.array([0.0, 0.0, a])) for a in (-1.0, 1.0)]
+        with self.assertWarnsRegex(OppositeDemonstrationsWarning, "rotation path"):
+            learn_from_demonstrations(demos)
+
+    def test_durations_far_apart_warn_by_name(self) -> None:
+        demos = [arc_demo(1000.0, 0.01), arc_demo(10.0, 100.0)]
+        with self.assertWarnsRegex(DurationSpreadWarning, r"0.01-100 s.*mean lasts their mean 50 s"):
+            learn_from_demonstrations(demos)
+
+    def test_benign_sets_do_not_warn(self) -> None:
+        sets = {"three times slower": [arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))],
+                "arcs bent apart": [arc_demo(100.0, offset=(0.0, dy, 0.0)) for dy in (-0.02, 0.0, 0.03)]}
+        for name, demos in sets.items():
+            with self.subTest(name), warnings.catch_warnings():
+                warnings.simplefilter("error", MergeWarning)
+                learn_from_demonstrations(demos)
 
 
 class OptionErrorsTest(unittest.TestCase):

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..math import quaternion as quat
-from ..learning.demonstrations import goal_offsets, resample_normalized, to_goal_frame
+from ..learning.demonstrations import merge_coordinates, resample_normalized
 from ..trajectory import PoseTrajectory
 from .cases import ROWS, ExperimentCase
 from .context import ExperimentContext
@@ -38,18 +38,14 @@ ROW_COLOURS = {"R": "tab:blue", "G1": "tab:orange", "G2": "tab:green", "G3": "ta
 # -- Fig. 3 ------------------------------------------------------------------------------------------
 
 def gmm_coordinates(case: ExperimentCase) -> tuple[np.ndarray, np.ndarray]:
-    """u ``(M,)`` and the demonstrations' ``[position (m), θv (rad)]`` ``(N, M, 6)`` as the GMM saw them.
+    """u ``(M,)`` and the demonstrations' ``[position (m), δ (rad)]`` ``(N, M, 6)`` as the GMM saw them.
 
-    The learning's own steps (edmps_drake.learning.skill): one grid of
-    normalized time, positions moved to the goal frame, θv = log(q_ref* ⊗ q)
-    on the w >= 0 branch.
+    The learning's own steps (edmps_drake.learning.demonstrations): one grid
+    of normalized time, positions moved to the goal frame, δ = log(q̄_g* ⊗ q)
+    in the chart at the mean goal orientation.
     """
-    m = case.reference.n_samples
-    u, positions, quaternions = resample_normalized(case.demonstrations, m)
-    positions = to_goal_frame(positions, goal_offsets(u, positions))
-    relative = quat.multiply(quat.conjugate(case.frame_quaternion), quaternions)
-    relative = np.where(relative[..., :1] < 0.0, -relative, relative)
-    return u, np.concatenate([positions, quat.to_rotation_vector(relative)], axis=2)
+    u, positions, quaternions = resample_normalized(case.demonstrations, case.reference.n_samples)
+    return u, merge_coordinates(u, positions, quaternions, "goal")[1]
 
 
 def _ellipse(ax, mean: np.ndarray, covariance: np.ndarray, **style) -> None:
@@ -102,7 +98,7 @@ def figure3(case: ExperimentCase, out: Path) -> str:
     handles, labels = axes.flat[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=9)
     figure.suptitle(f"Fig. 3 - {case.name}: {len(demos)} demonstrations, {gmr.n_components_}-component GMM "
-                    "and GMR (positions in the goal frame, θv relative to q_ref)")
+                    "and GMR (positions in the goal frame, θv relative to the mean goal orientation)")
     return save(figure, out, f"fig3_{slug(case.name)}")
 
 

@@ -5,10 +5,15 @@ The stages, each a function of its own module:
 1. **One grid** (:mod:`.demonstrations`): every demonstration resampled at
    the same M normalized times ``u = (t - t_0) / τ_i ∈ [0, 1]``, so each
    counts once whatever its rate or duration.
-2. **Checks and frame**: orientations must be averageable (within 90° of
-   their mean at every ``u``); positions are moved to the goal frame (each
-   demonstration translated onto the others over its final approach), so the
-   spread left is that of the approach and vanishes at the grasp.
+2. **Checks and frame** (:mod:`.checks`, :mod:`.demonstrations`): the
+   demonstrations must agree at the goal (end orientations within 45° of
+   their mean, end positions within half their travel; anything else may
+   differ, the start above all); positions are moved to the goal frame (each
+   demonstration translated onto the others over its final approach), and
+   orientations are written in the tangent space at their mean goal
+   orientation, so the spread left is that of the approach and vanishes at
+   the grasp, and demonstrations that start 120° apart still have a
+   well-defined, continuous mean.
 3. **Alignment** (optional, :mod:`.alignment`): DTW warps of ``u``.
 4. **GMM-GMR** on ``ξ = [u, position (3), θv (3)]`` (Eq. 18-26), the number
    of Gaussians by BIC when not given. Normalized time rather than the
@@ -26,14 +31,15 @@ The stages, each a function of its own module:
    EDMP's phase ``s = exp(-α_s u)`` so that ``StiffnessSchedule.at(s)`` and
    the Drake scheduler are unchanged.
 
-Rotation vectors are expressed relative to a reference orientation q_ref:
-θv = log(q_ref* ⊗ q). Averaging rotation vectors is only meaningful away
-from θ = π, where the log map jumps between v and -v, and the axis v that
-the EDMP learns is undefined near θ = 0. q_ref is therefore the mean
-orientation of all samples turned by 90° about an axis orthogonal to the
-main direction in which the demonstrated orientations spread; θ then stays
-near 90° (within the spread), clear of both 0 and π (checked: within 10°
-of either is an error).
+Orientations are merged in the goal chart δ = log(q̄_g* ⊗ q) (the GMR's
+rotation coordinates; ``LearnedSkill.chart_quaternion`` is q̄_g). The EDMP
+cannot learn there (its axis is undefined at θ = 0, the goal), so it learns
+θv relative to q_ref, the mean path's chordal mean turned by 90° about an
+axis orthogonal to the main direction in which it turns
+(``edmps_drake.dmp.reference_frame.choose_reference_orientation``): θ then
+stays near 90°, clear of 0 and π. The rotational covariance and stiffness
+are about q_ref's axes (the controller's ``stiffness_frame``), measured as
+angles from the mean (``edmps_drake.learning.spread``).
 """
 from __future__ import annotations
 
@@ -54,17 +60,16 @@ from ..mocap.hand_frame import HandFrameSpec
 from ..mocap.markers import MarkerTrajectories
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
-from .demonstrations import (check_orientation_spread, goal_offsets, interp_columns, resample_normalized,
-                             to_goal_frame)
+from .checks import check_goal_agreement, warn_duration_spread, warn_short_mean
+from .demonstrations import from_goal_chart, interp_columns, merge_coordinates, resample_normalized
 from .gmr import GaussianMixtureRegression
 from .mean import DEFAULT_BOUNDARY_WINDOW, match_end_speeds, smooth_mean
-from .spread import DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance
+from .spread import (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance,
+                     rotation_deviations)
 from .stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
 
 FILE_FORMAT = "edmps_drake.LearnedSkill"
 FILE_VERSION = 2
-#: Relative rotation angles (rad) the reference orientation must keep clear of.
-_ANGLE_MARGIN = np.radians(10.0)
 MERGE_FRAMES = ("goal", "world")
 MEAN_METHODS = ("spline", "gmr")
 
@@ -76,7 +81,8 @@ class LearnedSkill:
     Attributes:
         edmp: the pose primitive fitted to ``mean``.
         gmr: the mixture over ``[gmr_input, position, θv]``.
-        reference_quaternion: q_ref ``(4,)`` of the rotation vectors.
+        reference_quaternion: q_ref ``(4,)``: the EDMP's reference and the
+            frame whose axes the rotational covariance and stiffness are about.
         mean: the mean trajectory (``M`` samples over the mean duration).
         phase: the EDMP's phases ``s = exp(-α_s u)`` ``(M,)`` at the mean's samples.
         covariance: the demonstrations' covariance ``(M, 6, 6)`` about the
@@ -85,6 +91,9 @@ class LearnedSkill:
         n_demonstrations: how many demonstrations were merged.
         gmr_input: what ``gmr`` takes as input: ``"normalized_time"`` u ∈ [0, 1]
             (this version), or ``"phase"`` s (skills saved before it).
+        chart_quaternion: q̄_g ``(4,)``, the demonstrations' mean goal
+            orientation: ``gmr``'s rotation outputs are δ = log(q̄_g* ⊗ q).
+            None (skills saved before it): relative to ``reference_quaternion``.
     """
 
     edmp: EDMP
@@ -96,6 +105,12 @@ class LearnedSkill:
     stiffness: StiffnessSchedule
     n_demonstrations: int
     gmr_input: str = "normalized_time"
+    chart_quaternion: np.ndarray | None = None
+
+    @property
+    def gmr_reference(self) -> np.ndarray:
+        """The orientation ``(4,)`` the GMR's rotation vectors are relative to."""
+        return self.reference_quaternion if self.chart_quaternion is None else self.chart_quaternion
 
     @property
     def normalized_time(self) -> np.ndarray:
@@ -126,6 +141,8 @@ class LearnedSkill:
                   "gmr.input": np.array(self.gmr_input),
                   "mean.t": self.mean.t, "mean.position": self.mean.position,
                   "mean.quaternion": self.mean.quaternion}
+        if self.chart_quaternion is not None:
+            arrays["chart_quaternion"] = self.chart_quaternion
         arrays.update(self.edmp.to_arrays("edmp."))
         arrays.update(self.gmr.to_arrays("gmr."))
         for name in ("phase", "translational_stiffness", "rotational_stiffness",
@@ -143,6 +160,8 @@ class LearnedSkill:
             m = len(c["phase"])
             shapes = {"covariance": (m, 6, 6), "mean.t": (m,), "mean.position": (m, 3), "mean.quaternion": (m, 4),
                       "reference_quaternion": (4,)}
+            if "chart_quaternion" in c:
+                shapes["chart_quaternion"] = (4,)
             wrong = {key: c[key].shape for key, shape in shapes.items() if c[key].shape != shape}
             if wrong:
                 raise ValueError(f"{path} is a corrupt skill file: for {m} phases the shapes {wrong} should be "
@@ -155,7 +174,8 @@ class LearnedSkill:
             return cls(edmp, gmr, c["reference_quaternion"],
                        PoseTrajectory(c["mean.t"], c["mean.position"], c["mean.quaternion"]),
                        c["phase"], c["covariance"], stiffness, int(c["n_demonstrations"]),
-                       str(c["gmr.input"]) if "gmr.input" in c else "phase")
+                       str(c["gmr.input"]) if "gmr.input" in c else "phase",
+                       c["chart_quaternion"] if "chart_quaternion" in c else None)
         except (KeyError, TypeError, json.JSONDecodeError) as error:
             raise ValueError(f"{path} is a corrupt skill file (missing or bad entry: {error})") from error
 
@@ -231,7 +251,8 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
                               covariance_smoothing: float = DEFAULT_SMOOTHING,
                               variance_floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
                               n_components_range: tuple[int, int] = (2, 12),
-                              mean_method: str = "spline", keep_outlier_segments: bool = False) -> LearnedSkill:
+                              mean_method: str = "spline", keep_outlier_segments: bool = False,
+                              allow_goal_disagreement: bool = False) -> LearnedSkill:
     """Merges demonstrations (mean, spread, GMM-GMR) and learns the mean with an EDMP.
 
     The stages (module doc): every demonstration on one grid of normalized
@@ -281,10 +302,21 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
             demonstration whose segmented reach lasts or travels more than
             1.6x or less than 0.6x the median of the others, instead of
             refusing it.
+        allow_goal_disagreement: merge demonstrations that end apart (their
+            end orientations more than 45° from the ends' mean, or their end
+            positions farther apart than half their travel, see
+            ``edmps_drake.learning.checks``) with a ``GoalDisagreementWarning``,
+            instead of refusing them with a ``ValueError``.
 
     Returns:
         A :class:`LearnedSkill`; its ``mean`` lasts the demonstrations' mean
         duration with ``n_samples`` samples.
+
+    Warns:
+        DurationSpreadWarning: durations more than 3x apart.
+        OppositeDemonstrationsWarning: a mean whose position or rotation path
+            is less than a fifth of the demonstrations' (they cancel).
+        (All ``MergeWarning``s of ``edmps_drake.learning.checks``.)
     """
     report = progress or (lambda message: None)
     check_positive("alpha_s", alpha_s)
@@ -295,20 +327,29 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     check_choice("merge_frame", merge_frame, MERGE_FRAMES)
     poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
     report(f"{len(poses)} demonstration(s) ready")
+    durations = np.array([p.duration for p in poses])
+    warn_duration_spread(durations)
     m = int(n_samples if n_samples is not None else np.median([p.n_samples for p in poses]))
-    u, values, q_ref = _common_grid(poses, m, merge_frame)
+    u, positions, quaternions = resample_normalized(poses, m)
+    check_goal_agreement(positions, quaternions, allow_goal_disagreement)
+    chart, values = merge_coordinates(u, positions, quaternions, merge_frame)
     if align and len(poses) > 1:
         values = apply_warps(u, values, time_warps(u, values[:, :, :3], band=alignment_band))
         report("demonstrations time-aligned (DTW)")
     gmr = _fit_gmr(u, values, n_components, covariance_floor, random_state, n_components_range)
     report(f"GMM fitted: {gmr.n_components_} components, {gmr.n_iter_} EM iterations")
 
-    durations = np.array([p.duration for p in poses])
     mean = _mean(u, values, gmr, mean_method, boundary_window, durations)
-    covariance = demonstration_covariance(u, values, covariance_smoothing, variance_floor)
+    q_mean = from_goal_chart(chart, mean[:, 3:])
+    q_demos = from_goal_chart(chart, values[:, :, 3:])
+    warn_short_mean(u, values[:, :, :3], q_demos, mean[:, :3], q_mean)
+    q_ref = choose_reference_orientation(q_mean)
+    # The rotational spread as the controller sees it: angles from the (unsmoothed) mean, in q_ref's axes.
+    deviation = rotation_deviations(q_demos, from_goal_chart(chart, values[:, :, 3:].mean(axis=0)), q_ref)
+    covariance = demonstration_covariance(u, np.concatenate([values[:, :, :3], deviation], axis=2),
+                                          covariance_smoothing, variance_floor)
     t = u * float(durations.mean())
     s = np.exp(-alpha_s * u)                       # the EDMP's phase at the mean's samples
-    q_mean = quat.multiply(q_ref, quat.from_rotation_vector(mean[:, 3:]))
     mean_trajectory = PoseTrajectory(t, mean[:, :3], q_mean)
     # A reach ends at the object: the robot arrives there at rest, whatever speed the mean keeps.
     edmp = EDMP(n_basis=n_basis, alpha_s=alpha_s, reference_quaternion=q_ref.tolist(),
@@ -317,26 +358,8 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     stiffness = stiffness_schedule_from_covariance(
         s, covariance, translational_stiffness_range=translational_stiffness_range,
         rotational_stiffness_range=rotational_stiffness_range)
-    return LearnedSkill(edmp, gmr, q_ref, mean_trajectory, s, covariance, stiffness, len(poses))
-
-
-def _mean(u: np.ndarray, values: np.ndarray, gmr: GaussianMixtureRegression, method: str,
-          boundary_window: float, durations: np.ndarray) -> np.ndarray:
-    """The mean ``[position, θv]`` ``(M, 6)`` on ``u``, its end speeds matched to the demonstrations'."""
-    mean = smooth_mean(u, values) if method == "spline" else gmr.predict(u[:, None])
-    return match_end_speeds(u, mean, values, boundary_window, durations)
-
-
-def _common_grid(poses: Sequence[PoseTrajectory], m: int, merge_frame: str
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``u (M,)``, ``[position, θv]`` ``(N, M, 6)`` of every demonstration on one grid, and q_ref ``(4,)``."""
-    u, positions, quaternions = resample_normalized(poses, m)
-    check_orientation_spread(quaternions)
-    if merge_frame == "goal":
-        positions = to_goal_frame(positions, goal_offsets(u, positions))
-    q_ref = choose_reference_orientation(quaternions.reshape(-1, 4))
-    rotation = _rotation_vectors(q_ref, quaternions.reshape(-1, 4)).reshape(quaternions.shape[:2] + (3,))
-    return u, np.concatenate([positions, rotation], axis=2), q_ref
+    return LearnedSkill(edmp, gmr, q_ref, mean_trajectory, s, covariance, stiffness, len(poses),
+                        chart_quaternion=chart)
 
 
 #: GMM samples per demonstration: the common grid thinned to this many (a reach of about a second needs
@@ -352,16 +375,3 @@ def _fit_gmr(u: np.ndarray, values: np.ndarray, n_components: int | None, covari
     gmr = GaussianMixtureRegression(n_components=n_components, covariance_floor=covariance_floor,
                                     random_state=random_state, n_components_range=n_components_range)
     return gmr.fit(np.tile(grid, len(values))[:, None], thinned.reshape(-1, values.shape[2]))
-
-
-def _rotation_vectors(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """log(q_ref* ⊗ q) ``(M, 3)`` on the w >= 0 branch, checked to stay clear of θ = 0 and π."""
-    relative = quat.multiply(quat.conjugate(q_ref), q)
-    relative *= np.where(relative[:, :1] < 0.0, -1.0, 1.0)
-    r = quat.to_rotation_vector(relative)
-    theta = np.linalg.norm(r, axis=-1)
-    if theta.min() < _ANGLE_MARGIN or theta.max() > np.pi - _ANGLE_MARGIN:
-        raise ValueError("the demonstrated orientations spread over more than about 80° around their mean, "
-                         "so no single reference keeps their rotation vectors clear of 0 and π; learn "
-                         "groups of similar demonstrations separately")
-    return r

@@ -19,12 +19,24 @@ on the time scale of the whole movement, is kept. A floor keeps the
 covariance positive definite; identical demonstrations give exactly the
 floor, whose default, (0.1 mm)² and (0.1°)², is below the resolution of
 motion capture.
+
+What the rotation block measures (:func:`rotation_deviations`): each
+demonstration's deviation from the mean orientation at the same ``u`` as
+the world-frame rotation vector log(q_i ⊗ q̄*), the very error
+``log(R_d Rᵀ)`` the Cartesian impedance controller applies its rotational
+stiffness to, written in the axes of the frame the stiffness is about (the
+skill's reference orientation, the controller's ``stiffness_frame``). Its
+size is the angle between demonstration and mean, whatever chart the mean
+was computed in, so the spread is a true angle also where demonstrations
+start 120° apart.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["demonstration_covariance"]
+from ..math import quaternion as quat
+
+__all__ = ["demonstration_covariance", "rotation_deviations"]
 
 DEFAULT_SMOOTHING = 0.05
 #: Variance floors: (0.1 mm)² for position, (0.1°)² for the rotation vector.
@@ -53,3 +65,16 @@ def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float
     cov[:, :3, :3] += floor[0] * np.eye(3)
     cov[:, 3:, 3:] += floor[1] * np.eye(3)
     return 0.5 * (cov + np.swapaxes(cov, 1, 2))
+
+
+def rotation_deviations(quaternions: np.ndarray, mean: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """Deviations ``(N, M, 3)`` (rad) of ``quaternions (N, M, 4)`` from ``mean (M, 4)``, in ``frame``'s axes.
+
+    R_Fᵀ log(q_i ⊗ q̄*) (module doc), the shorter rotation: the conjugate
+    q_F* ⊗ (q_i ⊗ q̄*) ⊗ q_F is the same rotation about the axis written in F.
+    """
+    frame = np.asarray(frame, dtype=float)
+    relative = quat.multiply(quat.multiply(quat.conjugate(frame), quaternions),
+                             quat.multiply(quat.conjugate(mean), frame)[None])
+    relative *= np.where(relative[..., :1] < 0.0, -1.0, 1.0)
+    return quat.to_rotation_vector(relative)
