@@ -25,6 +25,8 @@ Families (one table row each; a row's figures are the worst over its demos):
   trial's start, goal and duration; movement_primitives imitates the first of
   the 4 (one demo, as the issue does). PCCc per coordinate (``edmps_drake.metrics``)
   in the world frame and, for θ, in the skill's reference frame too.
+- One pick task's demos from starts up to 1 m apart, leave-one-out (its own
+  table and bars, ``families_merge.py``): the skill vs movement_primitives on one demo.
 
 Figures (EDMP | mp side by side):
 
@@ -688,6 +690,10 @@ def main(argv: list[str] | None = None) -> int:
         world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
         print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
               f"{skill} of {n} (θ in the skill frame)")
+    import families_merge   # issue 14: leave-one-out over one task's demos from starts up to 1 m apart
+    merge_folds = families_merge.run(args.quick)
+    print("\n" + families_merge.format_report(merge_folds))
+    ue_ok &= all(ok for _, ok, _ in families_merge.bars(merge_folds))
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")

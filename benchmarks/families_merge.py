@@ -74,7 +74,7 @@ from pick_task import PickTask, pick_demo, task_demos  # noqa: E402
 START_SPREAD = 1.0
 #: (seed, number of demonstrations) of the task sets.
 SETS = ((0, 5), (1, 5), (2, 5), (3, 4), (4, 4), (5, 4))
-QUICK_SETS = ((0, 5), (1, 4))
+QUICK_SETS = ((1, 5),)           # the set whose folds main refused 3 of 5
 N_WEIGHTS = 25
 TAU_BARS = (0.1, 0.05)            # mm, °
 METHODS = ("skill", "edmp1", "mp", "floor", "merge0")

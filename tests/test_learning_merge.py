@@ -322,11 +322,11 @@ class GoalDisagreementTest(unittest.TestCase):
                                    50.0, atol=1.0)
 
     def test_goals_far_apart_in_position_are_refused_in_both_frames(self) -> None:
-        # Each arc travels 0.3 m; ends 0.4 m apart are two objects.
-        demos = [arc_demo(100.0), arc_demo(100.0, offset=(0.0, 0.4, 0.0))]
+        # Each arc travels 0.3 m; ends 0.8 m apart (0.4 m from their mean) are two objects.
+        demos = [arc_demo(100.0), arc_demo(100.0, offset=(0.0, 0.8, 0.0))]
         for frame in MERGE_FRAMES:
             with self.subTest(merge_frame=frame):
-                with self.assertRaisesRegex(ValueError, r"end 200 mm from .*allow_goal_disagreement=True"):
+                with self.assertRaisesRegex(ValueError, r"end 400 mm from .*allow_goal_disagreement=True"):
                     learn_from_demonstrations(demos, merge_frame=frame)
                 with self.assertWarns(GoalDisagreementWarning):
                     learn_from_demonstrations(demos, merge_frame=frame, allow_goal_disagreement=True)
@@ -351,17 +351,15 @@ class MergeWarningsTest(unittest.TestCase):
                                                                         "position path .* opposite directions"):
                 learn_from_demonstrations(demos, merge_frame=frame)
 
-    def test_opposite_directions_from_one_start_end_apart(self) -> None:
-        # The arc and (nearly) its point reflection from one start end 0.6 m apart: refused; merged anyway,
-        # they also cancel.
+    def test_opposite_directions_from_one_start_warn_by_name(self) -> None:
+        # The arc and (nearly) its point reflection from one start: each travels 0.3 m, their mean 10 mm. Their
+        # ends lie as far from their mean as they travel, within the goal tolerance: warned, not refused.
         a = arc_demo(100.0)
         b = PoseTrajectory(a.t, -0.95 * a.position, a.quaternion)
-        with self.assertRaisesRegex(ValueError, "disagree at the goal"):
-            learn_from_demonstrations([a, b])
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            learn_from_demonstrations([a, b], allow_goal_disagreement=True)
-        self.assertEqual({w.category for w in caught}, {GoalDisagreementWarning, OppositeDemonstrationsWarning})
+            learn_from_demonstrations([a, b])
+        self.assertEqual({w.category for w in caught}, {OppositeDemonstrationsWarning})
 
     def test_opposite_turns_warn_by_name(self) -> None:
         demos = [approach_demo(np.array([0.0, 0.0, a])) for a in (-1.0, 1.0)]

@@ -14,11 +14,13 @@ doubt:
   (45°) from the ends' mean. Demonstrations of one grasp end within 5-11° of
   it (UE-ADL and the built-in pick-ups, measured); 45° is four times that and
   half the 90° beyond which an average of rotations stops lying among the
-  data. Position: an end farther from the ends' mean than
-  :data:`GOAL_POSITION_TOLERANCE` (0.5) times the distance the
-  demonstrations travel (median, start to end) and than 1 cm: one object's
-  demonstrations end within 0.08-0.19 of their travel (measured); ends apart
-  by more than half a reach are other objects.
+  data. Position: an end farther from the ends' mean than the distance the
+  demonstrations travel (median, start to end; :data:`GOAL_POSITION_TOLERANCE`
+  = 1 times it) and than 1 cm. Lenient on purpose: the goal frame translates
+  the demonstrations onto each other, so ends apart are merged correctly as
+  long as they are one object's (which end within 0.08-0.19 of their travel,
+  measured; a reach stretched to twice its length, 0.67); ends farther apart
+  than a whole reach are other objects.
 - :func:`warn_duration_spread`: durations more than
   :data:`MAX_DURATION_RATIO` (3) apart. The merge is at normalized time and
   the mean lasts the mean duration: a 0.01 s and a 100 s demonstration make
@@ -48,7 +50,7 @@ __all__ = ["MergeWarning", "GoalDisagreementWarning", "DurationSpreadWarning", "
 #: Largest angle (rad) between a demonstration's end orientation and the ends' mean (module doc).
 GOAL_ORIENTATION_TOLERANCE = np.radians(45.0)
 #: Largest distance of an end position from the ends' mean, as a fraction of the median start-to-end distance.
-GOAL_POSITION_TOLERANCE = 0.5
+GOAL_POSITION_TOLERANCE = 1.0
 #: End positions closer than this (m) to their mean always agree (demonstrations that hardly travel).
 GOAL_POSITION_FLOOR = 0.01
 #: Longest over shortest duration the merge accepts without a warning.

@@ -7,7 +7,7 @@ The stages, each a function of its own module:
    counts once whatever its rate or duration.
 2. **Checks and frame** (:mod:`.checks`, :mod:`.demonstrations`): the
    demonstrations must agree at the goal (end orientations within 45° of
-   their mean, end positions within half their travel; anything else may
+   their mean, end positions within their travel of their mean; anything else may
    differ, the start above all); positions are moved to the goal frame (each
    demonstration translated onto the others over its final approach), and
    orientations are written in the tangent space at their mean goal
@@ -304,7 +304,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
             refusing it.
         allow_goal_disagreement: merge demonstrations that end apart (their
             end orientations more than 45° from the ends' mean, or their end
-            positions farther apart than half their travel, see
+            positions farther from their mean than they travel, see
             ``edmps_drake.learning.checks``) with a ``GoalDisagreementWarning``,
             instead of refusing them with a ``ValueError``.
 
@@ -360,6 +360,13 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
         rotational_stiffness_range=rotational_stiffness_range)
     return LearnedSkill(edmp, gmr, q_ref, mean_trajectory, s, covariance, stiffness, len(poses),
                         chart_quaternion=chart)
+
+
+def _mean(u: np.ndarray, values: np.ndarray, gmr: GaussianMixtureRegression, method: str,
+          boundary_window: float, durations: np.ndarray) -> np.ndarray:
+    """The mean ``[position, δ]`` ``(M, 6)`` on ``u``, its end speeds matched to the demonstrations'."""
+    mean = smooth_mean(u, values) if method == "spline" else gmr.predict(u[:, None])
+    return match_end_speeds(u, mean, values, boundary_window, durations)
 
 
 #: GMM samples per demonstration: the common grid thinned to this many (a reach of about a second needs

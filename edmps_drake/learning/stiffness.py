@@ -49,8 +49,11 @@ the grasp. Being linear in precision, it stays near ``k_min`` until the
 variance approaches its minimum: on the built-in demonstrations it is at
 200-213 N/m over the first 80 % of the reach, 534 N/m on average over the
 last tenth and 532-1000 N/m (per axis) at the grasp. Orientations are not
-merged at the grasp (see ``edmps_drake.learning.demonstrations``), so the
-rotational schedule still follows their spread in the world.
+turned onto a common end orientation (see ``edmps_drake.learning.demonstrations``):
+the rotational schedule follows their spread as angles from the mean
+orientation (``edmps_drake.learning.spread``), so it is stiffest at the grasp
+when the demonstrations agree there and at ``k_min`` where they start
+apart (tens of degrees: a precision hundreds of times below the grasp's).
 
 Degenerate case: if the precision of a block is constant over the schedule
 (relative spread <= 1e-9, e.g. a covariance at its floor everywhere), there
