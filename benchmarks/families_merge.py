@@ -226,7 +226,8 @@ def format_report(folds: list[Fold]) -> str:
         cells = " | ".join(f"{f.rms[m][0][0]:9.1f} {f.rms[m][0][1]:6.2f}" if m in f.rms else f"{'n/a':>16s}"
                            for m in METHODS)
         warned = ", ".join(f"{k}×{n}" for k, n in sorted(f.warnings.items())) or "-"
-        lines.append(f"{f.name:14s} {f.start_distance:5.2f} {f.start_angle:6.1f} | {cells} | {f.tau[0]:8.4f} {f.tau[1]:8.4f} | {warned}")
+        lines.append(f"{f.name:14s} {f.start_distance:5.2f} {f.start_angle:6.1f} | {cells} | "
+                     f"{f.tau[0]:8.4f} {f.tau[1]:8.4f} | {warned}")
     for part, label in ((0, "whole movement"), (1, "first half (u < 0.5)"), (2, "second half (u >= 0.5)")):
         cells = ", ".join(f"{m} {medians(folds, m, part)[0]:.1f} mm {medians(folds, m, part)[1]:.2f}°"
                           for m in METHODS)

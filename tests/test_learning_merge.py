@@ -11,9 +11,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from edmps_drake.datasets import shared_file
-from edmps_drake.learning import GaussianMixtureRegression, LearnedSkill, learn_from_demonstrations
-from edmps_drake.learning.checks import (DurationSpreadWarning, GoalDisagreementWarning, MergeWarning,
-                                         OppositeDemonstrationsWarning)
+from edmps_drake.learning import (DurationSpreadWarning, GaussianMixtureRegression, GoalDisagreementWarning,
+                                  LearnedSkill, MergeWarning, OppositeDemonstrationsWarning,
+                                  learn_from_demonstrations)
 from edmps_drake.learning.skill import MERGE_FRAMES, as_pose_demonstrations
 from edmps_drake.math import quaternion as quat
 from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations

@@ -17,3 +17,12 @@ __all__ = [
 from edmps_drake.learning.skill import LearnedSkill, choose_reference_orientation, learn_from_demonstrations
 
 __all__ += ["LearnedSkill", "choose_reference_orientation", "learn_from_demonstrations"]
+
+from edmps_drake.learning.checks import (
+    DurationSpreadWarning,
+    GoalDisagreementWarning,
+    MergeWarning,
+    OppositeDemonstrationsWarning,
+)
+
+__all__ += ["MergeWarning", "GoalDisagreementWarning", "DurationSpreadWarning", "OppositeDemonstrationsWarning"]

@@ -55,7 +55,6 @@ from .._validation import check_choice, check_positive
 from ..dmp import EDMP
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.reference_frame import choose_reference_orientation
-from ..math import quaternion as quat
 from ..mocap.hand_frame import HandFrameSpec
 from ..mocap.markers import MarkerTrajectories
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
@@ -80,7 +79,8 @@ class LearnedSkill:
 
     Attributes:
         edmp: the pose primitive fitted to ``mean``.
-        gmr: the mixture over ``[gmr_input, position, θv]``.
+        gmr: the mixture over ``[gmr_input, position, δ]`` (δ: rotation vectors
+            relative to ``gmr_reference``).
         reference_quaternion: q_ref ``(4,)``: the EDMP's reference and the
             frame whose axes the rotational covariance and stiffness are about.
         mean: the mean trajectory (``M`` samples over the mean duration).
@@ -344,10 +344,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     q_demos = from_goal_chart(chart, values[:, :, 3:])
     warn_short_mean(u, values[:, :, :3], q_demos, mean[:, :3], q_mean)
     q_ref = choose_reference_orientation(q_mean)
-    # The rotational spread as the controller sees it: angles from the (unsmoothed) mean, in q_ref's axes.
-    deviation = rotation_deviations(q_demos, from_goal_chart(chart, values[:, :, 3:].mean(axis=0)), q_ref)
-    covariance = demonstration_covariance(u, np.concatenate([values[:, :, :3], deviation], axis=2),
-                                          covariance_smoothing, variance_floor)
+    covariance = _spread(u, values, chart, q_demos, q_ref, covariance_smoothing, variance_floor)
     t = u * float(durations.mean())
     s = np.exp(-alpha_s * u)                       # the EDMP's phase at the mean's samples
     mean_trajectory = PoseTrajectory(t, mean[:, :3], q_mean)
@@ -367,6 +364,14 @@ def _mean(u: np.ndarray, values: np.ndarray, gmr: GaussianMixtureRegression, met
     """The mean ``[position, δ]`` ``(M, 6)`` on ``u``, its end speeds matched to the demonstrations'."""
     mean = smooth_mean(u, values) if method == "spline" else gmr.predict(u[:, None])
     return match_end_speeds(u, mean, values, boundary_window, durations)
+
+
+def _spread(u: np.ndarray, values: np.ndarray, chart: np.ndarray, q_demos: np.ndarray, q_ref: np.ndarray,
+            smoothing: float, floor: tuple[float, float]) -> np.ndarray:
+    """The covariance ``(M, 6, 6)``: positions as merged, rotations as angles from the (unsmoothed) mean in
+    q_ref's axes, the rotational spread as the controller sees it (``edmps_drake.learning.spread``)."""
+    deviation = rotation_deviations(q_demos, from_goal_chart(chart, values[:, :, 3:].mean(axis=0)), q_ref)
+    return demonstration_covariance(u, np.concatenate([values[:, :, :3], deviation], axis=2), smoothing, floor)
 
 
 #: GMM samples per demonstration: the common grid thinned to this many (a reach of about a second needs
