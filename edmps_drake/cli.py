@@ -126,7 +126,8 @@ def _learn(args: argparse.Namespace) -> int:
             spec = hand_cluster(args.side) if args.hand_frame == "cluster" else styloids(args.side, static)
     skill = learn_from_demonstrations(demos, n_components=args.n_components, n_basis=args.n_basis,
                                       hand_frame=spec, segment=not args.no_segment, progress=progress,
-                                      keep_outlier_segments=args.keep_outliers)
+                                      keep_outlier_segments=args.keep_outliers,
+                                      allow_goal_disagreement=args.allow_goal_disagreement)
     skill.save(args.out)
     k = skill.stiffness
     print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
@@ -259,6 +260,8 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--no-segment", action="store_true", help="keep the whole recording, not only the reach")
     learn.add_argument("--keep-outliers", action="store_true",
                        help="keep a reach whose duration or travel is an outlier among the trials (with a warning)")
+    learn.add_argument("--allow-goal-disagreement", action="store_true",
+                       help="merge demonstrations that end apart (another task?) with a warning instead of refusing")
     learn.add_argument("--n-synthetic", type=int, default=5, help="demonstrations for 'synthetic'")
     learn.add_argument("--seed", type=int, default=0)
     learn.set_defaults(run=_learn)

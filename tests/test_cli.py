@@ -43,6 +43,28 @@ class CliTest(unittest.TestCase):
         self.assertEqual(code, 2)
         self.assertIn("no demonstration file at no_such_file.csv", err)
 
+    def test_learn_refuses_demos_that_end_apart_unless_allowed(self):
+        import numpy as np
+
+        from edmps_drake.math import quaternion as quat
+
+        t = np.linspace(0.0, 1.0, 51)
+        with tempfile.TemporaryDirectory() as folder:
+            files = []
+            for k, yaw in enumerate((0.0, 1.8)):          # end orientations 103° apart: two grasps
+                q = quat.from_rotation_vector(np.outer(t, [0.0, 0.5, 0.0]) + [0.0, 0.0, yaw])
+                rows = np.column_stack([t, 0.3 * t, 0.1 * np.sin(np.pi * t), 0.05 * t, q])
+                files.append(str(Path(folder) / f"demo{k}.csv"))
+                np.savetxt(files[-1], rows, delimiter=",", header="t,x,y,z,qw,qx,qy,qz", comments="")
+            out = str(Path(folder) / "skill.npz")
+            code, _, err = run("learn", *files, "--out", out)
+            self.assertEqual(code, 2)
+            self.assertIn("disagree at the goal", err)
+            self.assertIn("--allow-goal-disagreement", err)
+            code, _, _ = run("learn", *files, "--out", out, "--allow-goal-disagreement")
+            self.assertEqual(code, 0)
+            self.assertTrue(Path(out).is_file())
+
     def test_pickup_with_a_wrong_drake_models_folder_is_a_clear_error(self):
         with tempfile.TemporaryDirectory() as folder:
             code, out, err = run("pickup", "--drake-models", folder, "--out", folder, "--no-meshcat")

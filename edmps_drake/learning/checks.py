@@ -61,7 +61,7 @@ MIN_MEAN_PATH_RATIO = 0.2
 _PATH_FLOORS = (1e-3, np.radians(1.0))
 #: Samples the paths are measured on (sensor noise adds to a path in proportion to its sample count).
 _PATH_GRID = 50
-_OVERRIDE = "allow_goal_disagreement=True"
+_OVERRIDE = "allow_goal_disagreement=True (edmps-drake learn --allow-goal-disagreement)"
 
 
 class MergeWarning(UserWarning):
@@ -115,7 +115,7 @@ def check_goal_agreement(positions: np.ndarray, quaternions: np.ndarray, allow: 
     if not allow:
         raise ValueError(f"{text}: learn groups of demonstrations of one task separately, or pass "
                          f"{_OVERRIDE} to merge them anyway")
-    warnings.warn(f"{text}; merged anyway ({_OVERRIDE}): the mean ends between their goals",
+    warnings.warn(f"{text}; merged anyway, as allow_goal_disagreement asks: the mean ends between their goals",
                   GoalDisagreementWarning, stacklevel=3)
 
 
