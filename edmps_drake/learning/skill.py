@@ -34,8 +34,8 @@ The stages, each a function of its own module:
 Orientations are merged in the goal chart δ = log(q̄_g* ⊗ q) (the GMR's
 rotation coordinates; ``LearnedSkill.chart_quaternion`` is q̄_g). The EDMP
 cannot learn there (its axis is undefined at θ = 0, the goal), so it learns
-θv relative to q_ref, the mean path's chordal mean turned by 90° about an
-axis orthogonal to the main direction in which it turns
+θv relative to q_ref, the chordal mean of all samples turned by 90° about an
+axis orthogonal to the main direction in which they spread
 (``edmps_drake.dmp.reference_frame.choose_reference_orientation``): θ then
 stays near 90°, clear of 0 and π. The rotational covariance and stiffness
 are about q_ref's axes (the controller's ``stiffness_frame``), measured as
@@ -343,7 +343,11 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     q_mean = from_goal_chart(chart, mean[:, 3:])
     q_demos = from_goal_chart(chart, values[:, :, 3:])
     warn_short_mean(u, values[:, :, :3], q_demos, mean[:, :3], q_mean)
-    q_ref = choose_reference_orientation(q_mean)
+    # Across the demonstrations' spread rather than the mean's own turn: a mean that hardly turns (the built-in
+    # pick-ups: 2°) has no main direction but its noise, while new goals vary the way the demonstrations do.
+    # It keeps the mean path 57-90° from θ = 0 and π on 47 pick-task folds from starts 1 m and 127° apart;
+    # the EDMP checks its own frame.
+    q_ref = choose_reference_orientation(q_demos.reshape(-1, 4))
     covariance = _spread(u, values, chart, q_demos, q_ref, covariance_smoothing, variance_floor)
     t = u * float(durations.mean())
     s = np.exp(-alpha_s * u)                       # the EDMP's phase at the mean's samples
