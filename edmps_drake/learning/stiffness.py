@@ -52,8 +52,11 @@ last tenth and 532-1000 N/m (per axis) at the grasp (the experiments' Fig. 6
 sets beside it the paper's input to the same rule, the GMR covariance of
 Eq. 26 with 5 components, whose precision varies by a factor ~30 instead of
 ~6000 and which leaves k_min over the second half). Orientations are not
-merged at the grasp (see ``edmps_drake.learning.demonstrations``), so the
-rotational schedule still follows their spread in the world.
+turned onto a common end orientation (see ``edmps_drake.learning.demonstrations``):
+the rotational schedule follows their spread as angles from the mean
+orientation (``edmps_drake.learning.spread``), so it is stiffest at the grasp
+when the demonstrations agree there and at ``k_min`` where they start
+apart (tens of degrees: a precision hundreds of times below the grasp's).
 
 Degenerate case: if the precision of a block is constant over the schedule
 (relative spread <= 1e-9, e.g. a covariance at its floor everywhere), there
