@@ -192,6 +192,25 @@ class TablesRunTest(unittest.TestCase):
         self.assertTrue(any("tables: built-in scored" in m for m in self.messages))
 
 
+class WarningsTextTest(unittest.TestCase):
+    def test_the_warnings_of_the_generalizations_are_named_per_model_and_row(self):
+        from edmps_drake.dmp import MissedGoalWarning
+        from edmps_drake.experiments.cases import load_cases
+
+        case = load_cases(progress=lambda message: None, include_shared=False)[0]
+        label = models.EDMP_PAPER
+        rows = tables.score_case(case, [label, models.EDMP_TANGENT])
+        # The paper axis system is not constrained at τ: its rows that miss by more than 0.05° must say so.
+        missed = [r["row"] for r in rows if r["model"] == label and r["aae_deg"] > 0.05]
+        named = [r["row"] for r in rows if r["model"] == label and MissedGoalWarning.__name__ in r["warnings"]]
+        self.assertEqual(named, missed)
+        self.assertTrue(all(r["warnings"] == [] for r in rows if r["model"] == models.EDMP_TANGENT))
+        text = " ".join(tables.warnings_text(tables.with_averages(rows)))
+        if missed:
+            self.assertIn(f"{label}: MissedGoalWarning on {', '.join(missed)}", text)
+        self.assertNotIn(f"{models.EDMP_TANGENT}:", text)
+
+
 class ModelListTest(unittest.TestCase):
     def test_the_tables_score_whatever_the_models_module_lists(self):
         case = ExperimentContext(out=Path("."), include_shared=False, progress=lambda m: None).cases[0]

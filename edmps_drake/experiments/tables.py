@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import csv
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional, Sequence
@@ -55,6 +56,8 @@ from .section import Section
 
 AVG = "Avg"
 KEYS = ("case", "model", "row")
+#: Per-row entries that are not indicators (the warning classes a generalization raised).
+_NOT_INDICATORS = KEYS + ("warnings",)
 #: The row of each case's tables that carries the paper's published Avg.
 PAPER_MODEL = f"paper ({published.CITATION}, published)"
 QUATERNION_DMPS = (UDE, KOUTRAS, KOUTRAS_GLOBAL)
@@ -161,15 +164,36 @@ def score_case(case: ExperimentCase, labels: Optional[Sequence[str]] = None, edm
         model = fit_model(label, case, edmp_reference)
         for row in ROWS:
             goal = case.goals_for(label)[row]
-            out = model.generalize(goal, reference.start_pose, reference.duration, dt)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                out = model.generalize(goal, reference.start_pose, reference.duration, dt)
             paper, project = (metrics.evaluate(reference, out, goal_pose=goal, frame_quaternion=case.frame_quaternion,
                                                definitions=d) for d in (metrics.PAPER, metrics.PROJECT))
             record = {"case": case.name, "model": label, "row": row}
             record.update({c.name: float(c.value(paper)) for c in TABLE2 + TABLE3})
             record.update({c.name: float(c.value(project)) for c in PROJECT})
             record.update(path_diagnostics(reference, out, goal[1], case.frame_quaternion))
+            # The generalization's warnings belong to the table's text, not to the console of the run.
+            record["warnings"] = sorted({w.category.__name__ for w in caught})
             rows.append(record)
     return rows
+
+
+def warnings_text(rows: Sequence[dict]) -> list[str]:
+    """One sentence per case naming the models whose generalizations warned, by warning class and rows."""
+    text = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        named: dict[tuple[str, str], list[str]] = {}
+        for r in rows:
+            if r["case"] == case:
+                for name in r.get("warnings", ()):
+                    named.setdefault((r["model"], name), []).append(r["row"])
+        if named:
+            listed = "; ".join(f"{model}: {name} on {', '.join(where)}" for (model, name), where in named.items())
+            text.append(f"{case}: generalizations that warned (by warning class, rows): {listed}.")
+        else:
+            text.append(f"{case}: no generalization of any model warned.")
+    return text
 
 
 def with_averages(rows: Sequence[dict]) -> list[dict]:
@@ -181,7 +205,7 @@ def with_averages(rows: Sequence[dict]) -> list[dict]:
     for (case, model), members in groups.items():
         avg = {"case": case, "model": model, "row": AVG}
         for name in members[0]:
-            if name not in KEYS:
+            if name not in _NOT_INDICATORS:
                 values = np.array([m[name] for m in members], dtype=float)
                 avg[name] = float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
         out += list(members) + [avg]
@@ -191,7 +215,7 @@ def with_averages(rows: Sequence[dict]) -> list[dict]:
 def with_paper_rows(rows: Sequence[dict]) -> list[dict]:
     """``rows`` with, after each case's rows, the paper's published Avg (:data:`PAPER_MODEL`); NaN where the
     paper has no such column (the diagnostics, the project's variants)."""
-    names = [n for n in rows[0] if n not in KEYS] if rows else []
+    names = [n for n in rows[0] if n not in _NOT_INDICATORS] if rows else []
     out = []
     for case in dict.fromkeys(r["case"] for r in rows):
         out += [r for r in rows if r["case"] == case]
@@ -543,6 +567,7 @@ def run(ctx: ExperimentContext) -> Section:
         f"labelled: {PROJECT_LABEL}.")
     for case in cases:
         section.text += summary(rows, case) + findings(rows, case)
+    section.text += warnings_text(rows)
     for case in ctx.cases:
         section.text.append(frame_diagnostic(case, rows))
     section.seconds = time.perf_counter() - start
