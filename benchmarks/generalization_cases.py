@@ -77,6 +77,13 @@ def _axis_from_tangent(base: np.ndarray, c: np.ndarray) -> np.ndarray:
     return sphere.exp_map(np.broadcast_to(base, (len(c), 3)), c[:, :1] * e1 + c[:, 1:] * e2)
 
 
+def _jittered_times(rng: np.random.Generator, n_samples: int, dt: float, fraction: float) -> np.ndarray:
+    """``n_samples`` times ``dt`` apart, the inner ones jittered by up to ±``fraction`` of a step."""
+    t = np.arange(n_samples) * dt
+    t[1:-1] += rng.uniform(-fraction, fraction, n_samples - 2) * dt
+    return t
+
+
 def _random_unit(rng: np.random.Generator) -> np.ndarray:
     v = rng.standard_normal(3)
     return v / np.linalg.norm(v)
@@ -200,9 +207,7 @@ def long_robot(seed: int = 0) -> Case:
 def jittered_theta_180(seed: int = 0) -> Case:
     """θ held at 180° while the axis circles 300° around a cone of 30°; times jittered ±30 % of a step."""
     rng = np.random.default_rng(seed)
-    dt = 0.01
-    t = np.arange(201) * dt
-    t[1:-1] += rng.uniform(-0.3, 0.3, len(t) - 2) * dt
+    t = _jittered_times(rng, 201, 0.01, 0.3)
     u = minimum_jerk(t / t[-1])
     phi = np.radians(300.0) * u
     c = np.radians(30.0) * np.column_stack([np.cos(phi), np.sin(phi)])
@@ -238,9 +243,7 @@ def circling_half_turn(seed: int = 0) -> Case:
     (issue 14); extra goals: the goal turned 100° about each world axis.
     """
     rng = np.random.default_rng(seed)
-    dt = 0.01
-    t = np.arange(201) * dt
-    t[1:-1] += rng.uniform(-0.3, 0.3, len(t) - 2) * dt
+    t = _jittered_times(rng, 201, 0.01, 0.3)
     u = minimum_jerk(t / t[-1])
     phi = np.radians(300.0) * u
     c = np.radians(90.0) * np.column_stack([np.cos(phi), np.sin(phi)])

@@ -68,7 +68,7 @@ from numpy.typing import ArrayLike
 
 from .. import _memory
 from .._validation import as_pose, as_unit_quaternions, check_integer, check_real
-from ..dmp.axis_paper import PaperAxisSystem
+from ..dmp.axis_paper import PaperAxisSystem, unit_step_directions
 from ..dmp.basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from ..dmp.canonical import DEFAULT_ALPHA_S, phase
 from ..dmp.grid import batch_poses, check_demonstration, time_grid
@@ -76,7 +76,6 @@ from ..dmp.quality import GeneralizationWarning
 from ..dmp.spring_damper import SpringDamper
 from ..math import quaternion as quat
 from ..math import sphere
-from ..math.holding import hold_last_defined
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 
 #: |ĝ - ŷ0| / |g - y0| of a coordinate above which a generalization warns that Eq. 8 stretches its shape.
@@ -176,7 +175,7 @@ class PublishedAxisSystem(PaperAxisSystem):
         steps = sphere.log_map(axis[:-1], axis[1:])                                  # γ_i, (M-1, 3)
         length = np.linalg.norm(steps, axis=-1)
         self.times_, self.axes_ = t.copy(), axis.copy()
-        self.directions_ = _unit_steps(steps, length)
+        self.directions_ = unit_step_directions(steps, length)
         # The demonstrated geodesic speed λ = τ |γ_i| / Δt, centred on the samples (0 at both ends).
         speed = np.concatenate([[0.0], length / np.diff(t)])
         lam = self.tau_ * 0.5 * (speed + np.append(speed[1:], 0.0))
@@ -212,14 +211,6 @@ class PublishedAxisSystem(PaperAxisSystem):
         v_next = sphere.exp_map(v, (lam * dt / tau)[:, None] * u)
         lam_next = lam + dt / tau * (self.alpha * (self.beta * r - lam) + forcing)
         return v_next, lam_next
-
-
-def _unit_steps(steps: np.ndarray, length: np.ndarray) -> np.ndarray:
-    """γ̂_i ``(M-1, 3)``; where the demonstration stands still, the last defined direction."""
-    defined = length > 1e-12
-    unit = np.zeros_like(steps)
-    unit[defined] = steps[defined] / length[defined, None]
-    return unit[hold_last_defined(defined)] if np.any(defined) else unit
 
 
 class PublishedEDMP:

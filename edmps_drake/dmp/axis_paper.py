@@ -70,7 +70,7 @@ class PaperAxisSystem:
         length = np.linalg.norm(steps, axis=-1)
         self.times_ = t.copy()
         self.axes_ = axis.copy()
-        self.directions_ = _hold_undefined(steps, length)
+        self.directions_ = unit_step_directions(steps, length)
         # Demonstrated geodesic speed λ = τ |γ_i| / Δt at the sample times.
         speed = np.concatenate([[0.0], length / np.diff(t)])
         speed = 0.5 * (speed + np.append(speed[1:], 0.0))
@@ -154,7 +154,7 @@ class PaperAxisSystem:
         return v_next, lam_next
 
 
-def _hold_undefined(steps: np.ndarray, length: np.ndarray) -> np.ndarray:
+def unit_step_directions(steps: np.ndarray, length: np.ndarray) -> np.ndarray:
     """Unit step directions; where the demonstration stands still, the last defined one."""
     defined = length > 1e-12
     unit = np.zeros_like(steps)
