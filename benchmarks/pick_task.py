@@ -58,6 +58,10 @@ class PickTask:
     rate: float = 10.0
     position_noise: float = 0.4e-3
     rotation_noise_deg: float = 0.15
+    #: The operator's variation per demo, drawn uniformly from these ranges (see :func:`pick_demo`).
+    power_range: tuple[float, float] = (0.75, 1.35)
+    lift_range: tuple[float, float] = (0.03, 0.12)
+    aligned_range: tuple[float, float] = (0.6, 0.9)
 
     @property
     def goal_quaternion(self) -> np.ndarray:
@@ -95,10 +99,10 @@ def pick_demo(rng: np.random.Generator, start_position: np.ndarray, start_rotati
     t = np.arange(int(np.floor(duration * task.rate)) + 1) / task.rate
     # Operator variation: where the peak speed falls, how high the arc lifts, how far it bends
     # sideways, and when the orientation is aligned.
-    power = rng.uniform(0.75, 1.35)
-    lift = rng.uniform(0.03, 0.12)
+    power = rng.uniform(*task.power_range)
+    lift = rng.uniform(*task.lift_range)
     bend = rng.uniform(-0.15, 0.15)
-    aligned_at = rng.uniform(0.6, 0.9)
+    aligned_at = rng.uniform(*task.aligned_range)
     descent = rng.uniform(0.22, 0.32)           # fraction of the path (by progress) spent descending
     progress = minimum_jerk((t / t[-1]) ** power)
     # The timing profile is along the arc length (a hand does not speed up where the path is long).

@@ -12,6 +12,7 @@ def make_axis_system(kind: str, **params):
         return TangentAxisSystem(**params)
     # Only the tangent system takes the end-velocity choice (the polar one keeps its radial default).
     params.pop("end_velocity", None)
+    params.pop("shift_profile", None)
     if kind == "polar":
         return PolarAxisSystem(**params)
     if kind == "paper":

@@ -44,7 +44,8 @@ class TangentAxisSystem:
 
     def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
                  weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False, end_velocity: str = "auto"):
+                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False, end_velocity: str = "auto",
+                 shift_profile: str = "minimum_jerk"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.alpha_s = alpha_s
@@ -53,6 +54,7 @@ class TangentAxisSystem:
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
         self.end_velocity = end_velocity
+        self.shift_profile = shift_profile
 
     def _plane_system(self) -> TransformationSystem:
         # The goal of x is 0 and x(0) is usually not small: the scaled form would
@@ -60,10 +62,13 @@ class TangentAxisSystem:
         return TransformationSystem(self.n_basis, self.alpha, alpha_s=self.alpha_s,
                                     weight_method=self.weight_method, ridge=self.ridge,
                                     formulation="scale_free", start_at_rest=self.start_at_rest,
-                                    end_velocity=self.end_velocity)
+                                    end_velocity=self.end_velocity, shift_profile=self.shift_profile)
 
-    def fit(self, t: np.ndarray, axis: np.ndarray) -> "TangentAxisSystem":
-        """Learns from unit axes ``(M, 3)`` on S² sampled at ``t (M,)`` s."""
+    def fit(self, t: np.ndarray, axis: np.ndarray, progress: np.ndarray | None = None) -> "TangentAxisSystem":
+        """Learns from unit axes ``(M, 3)`` on S² sampled at ``t (M,)`` s.
+
+        ``progress`` ``(M,)``: the profile of the goal shift (as :meth:`TransformationSystem.fit`).
+        """
         check_system_params(self)
         t = np.asarray(t, dtype=float) - t[0]
         goal = axis[-1]
@@ -75,7 +80,7 @@ class TangentAxisSystem:
         self.goal_, self.start_, self.tau_ = goal.copy(), axis[0].copy(), float(t[-1])
         self.b1_ = self._first_direction(goal, tangent)
         self.b2_ = np.cross(goal, self.b1_)
-        self.plane_ = self._plane_system().fit(t, self.coordinates(tangent, self.b1_, self.b2_))
+        self.plane_ = self._plane_system().fit(t, self.coordinates(tangent, self.b1_, self.b2_), progress)
         return self
 
     @staticmethod

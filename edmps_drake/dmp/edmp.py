@@ -19,6 +19,7 @@ from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
 from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
+from .progress import rotation_progress
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
 from .stepper import EDMPStepper
@@ -111,7 +112,8 @@ class EDMP:
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
                  reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
-                 envelope_factor: float = 1.5, pauses: str = "remove"):
+                 envelope_factor: float = 1.5, pauses: str = "remove", shift_profile: str = "minimum_jerk",
+                 start_branch: str = "nearest"):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -127,18 +129,21 @@ class EDMP:
         self.end_velocity = end_velocity
         self.envelope_factor = envelope_factor
         self.pauses = pauses
+        self.shift_profile = shift_profile
+        self.start_branch = start_branch
 
     def get_params(self) -> dict:
         return {name: getattr(self, name) for name in (
             "n_basis", "alpha_p", "alpha_theta", "alpha_v", "axis_system", "alpha_s",
             "weight_method", "ridge", "scale_free_threshold", "start_at_rest", "reference_quaternion",
-            "formulation", "end_velocity", "envelope_factor", "pauses")}
+            "formulation", "end_velocity", "envelope_factor", "pauses", "shift_profile", "start_branch")}
 
     # -- learning -----------------------------------------------------------
     def _systems(self):
         common = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
                       ridge=self.ridge, scale_free_threshold=self.scale_free_threshold,
-                      start_at_rest=self.start_at_rest, end_velocity=self.end_velocity)
+                      start_at_rest=self.start_at_rest, end_velocity=self.end_velocity,
+                      shift_profile=self.shift_profile)
         position = TransformationSystem(alpha=self.alpha_p, formulation=self.formulation, **common)
         angle = TransformationSystem(alpha=self.alpha_theta, formulation=self.formulation, **common)
         axis = make_axis_system(self.axis_system, alpha=self.alpha_v, **common)
@@ -192,8 +197,11 @@ class EDMP:
             warnings.warn(risk, GeneralizationWarning, stacklevel=2)
         self.position_, self.angle_, self.axis_ = self._systems()
         self.position_.fit(t, trajectory.position)
-        self.angle_.fit(t, theta[:, None])
-        self.axis_.fit(t, axis)
+        # θ and the axis use up a change of start orientation at one rate (the rotation's progress).
+        measure = "chord" if self.shift_profile == "demonstrated" else self.shift_profile
+        turned = None if measure == "minimum_jerk" else rotation_progress(trajectory.quaternion, measure)
+        self.angle_.fit(t, theta[:, None], turned)
+        self.axis_.fit(t, axis, *(() if self.axis_.kind != "tangent" else (turned,)))
         self.tau_ = float(t[-1])
         self.dt_ = float(np.median(np.diff(t)))
         self.start_quaternion_ = trajectory.quaternion[0].copy()
@@ -288,6 +296,18 @@ class EDMP:
             q_demo, theta_demo, axis_demo = self.start_quaternion_, self.angle_.y0_[0], self.axis_.start_
         return quat.to_angle_axis_near(quaternions, self._relative(q_demo), theta_demo, axis_demo)
 
+    def start_angle_axis(self, start: tuple[np.ndarray, np.ndarray], theta_goal: np.ndarray,
+                         axis_goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(θ0 ``(B,)``, v0 ``(B, 3)``) of starts decomposed near the demonstrated start, on the branch
+        ``start_branch`` asks for: ``"nearest"`` as decomposed, ``"least_detour"`` the representation
+        that lies least off the way from the demonstrated start to each goal
+        (:func:`~edmps_drake.math.quaternion.angle_axis_least_detour`)."""
+        theta_0, axis_0 = start
+        if self.start_branch != "least_detour":
+            return theta_0, axis_0
+        return quat.angle_axis_least_detour(theta_0, axis_0, self.angle_.y0_[0], self.axis_.start_,
+                                            theta_goal, axis_goal)
+
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
         return time_grid(self.tau_, self.dt_, duration, dt, settle_time)
 
@@ -325,7 +345,7 @@ class EDMP:
 
         def run(chunk: slice) -> None:
             theta_g, axis_g = self.decompose(goal_q[chunk], "goal")
-            theta_0, axis_0 = self.decompose(start_q[chunk], "start")
+            theta_0, axis_0 = self.start_angle_axis(self.decompose(start_q[chunk], "start"), theta_g, axis_g)
             position[chunk] = self.position_.rollout(start_p[chunk], goal_p[chunk], tau, dt, n_steps)[0]
             theta = self.angle_.rollout(theta_0[:, None], theta_g[:, None], tau, dt, n_steps)[0][..., 0]
             quaternion[chunk] = self._compose(theta, axis_0, axis_g, tau, dt, n_steps)

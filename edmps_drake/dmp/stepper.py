@@ -285,6 +285,7 @@ class EDMPStepper:
         self._start_near = (self._L_ref.T @ model.start_quaternion_, float(model.angle_.y0_[0]),
                             model.axis_.start_)
         self._demo_axis_goal, self._b1, self._b2 = model.axis_.goal_, model.axis_.b1_, model.axis_.b2_
+        self._least_detour = getattr(model, "start_branch", "nearest") == "least_detour"
 
     # -- phase ----------------------------------------------------------------
     def speed(self, phase: float, phase_rate: float) -> float:
@@ -343,10 +344,17 @@ class EDMPStepper:
             raise ValueError(f"phase must be a finite number >= 0 and phase_rate finite; got {phase}, {phase_rate}")
         return state
 
-    def start_angle_axis(self, start_quaternion: ArrayLike) -> tuple[float, np.ndarray]:
-        """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start."""
+    def start_angle_axis(self, start_quaternion: ArrayLike, goal: GoalGeometry | None = None
+                         ) -> tuple[float, np.ndarray]:
+        """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start or, for a
+        model with ``start_branch="least_detour"`` and a ``goal``, on the branch :meth:`EDMP.generalize`
+        takes toward that goal (the one off the way from the demonstrated start least)."""
         q = self._L_ref.T @ as_unit_quaternions("start_quaternion", start_quaternion)
         theta, axis = quat.to_angle_axis_near(q, *self._start_near)
+        if goal is not None and self._least_detour:
+            theta, axis = quat.angle_axis_least_detour(np.array([theta]), axis[None], self._start_near[1],
+                                                       self._start_near[2], np.array([goal.theta]), goal.axis[None])
+            theta, axis = theta[0], axis[0]
         return float(theta), axis
 
     def compose(self, cartesian: CartesianOutput, axis: AxisOutput) -> StepOutput:
@@ -365,8 +373,8 @@ class EDMPStepper:
                       goal_quaternion: ArrayLike) -> np.ndarray:
         """The state ``(n_state,)`` at t = 0: the start pose, at the (scaled) demonstrated start velocity."""
         start_p = as_float_array("start_position", start_position, (3,), ndim=1)
-        theta_0, axis_0 = self.start_angle_axis(start_quaternion)
         goal = self.goal(goal_position, goal_quaternion)
+        theta_0, axis_0 = self.start_angle_axis(start_quaternion, goal)
         return np.concatenate([self.cartesian.initial_state(start_p, theta_0, goal),
                                self.axis.initial_state(axis_0, goal), self._branch(goal_quaternion, goal)])
 

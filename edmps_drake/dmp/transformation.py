@@ -54,6 +54,7 @@ from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .grid import tau_index
+from .progress import PROGRESS_MEASURES, progress
 from .spring_damper import SpringDamper
 
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
@@ -63,6 +64,7 @@ _FIT_STEPS = 250
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
+SHIFT_PROFILES = ("minimum_jerk", "demonstrated") + PROGRESS_MEASURES
 
 
 def check_system_params(system) -> None:
@@ -81,6 +83,9 @@ def check_system_params(system) -> None:
         raise ValueError(f"beta must be a positive number or None (for alpha / 4); got {beta}")
     if not (np.isfinite(system.ridge) and system.ridge >= 0):
         raise ValueError(f"ridge must be a non-negative number; got {system.ridge}")
+    profile = getattr(system, "shift_profile", "minimum_jerk")
+    if profile not in SHIFT_PROFILES:
+        raise ValueError(f"shift_profile must be one of {SHIFT_PROFILES[:2]}; got {profile!r}")
 
 
 class GridResponse(NamedTuple):
@@ -90,8 +95,11 @@ class GridResponse(NamedTuple):
     N gated features and of the goal-shift input; ``free`` ``(n_steps, 2, 2)``:
     Φ_k of the free motion; ``weights`` ``(N, D)``: the fitted weights projected
     onto the terminal constraints of this grid; ``shift_weights`` ``(N,)``: the
-    feature combination added to the goal shift so that it too ends at rest;
-    ``n_tau``: index of the first sample at or after τ.
+    feature combination added to the goal shift so that it too ends at rest
+    (with ``shift_gain`` 0: the whole learned goal shift);
+    ``n_tau``: index of the first sample at or after τ; ``shift_gain``: 1 when
+    the goal shift holds the minimum-jerk input (column N of the responses), 0
+    when it is the demonstrated progress, learned in the features alone.
     """
 
     z_basis: np.ndarray
@@ -100,6 +108,7 @@ class GridResponse(NamedTuple):
     weights: np.ndarray
     shift_weights: np.ndarray
     n_tau: int
+    shift_gain: float = 1.0
 
 
 class DiscreteStep(NamedTuple):
@@ -121,6 +130,7 @@ class DiscreteStep(NamedTuple):
     dt: float
     scale_free: np.ndarray
     unit_velocity: np.ndarray
+    shift_gain: float = 1.0
 
     def input(self, features: np.ndarray, t: float, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """u ``(D,)`` for start and goal ``(D,)``."""
@@ -128,7 +138,8 @@ class DiscreteStep(NamedTuple):
         free = self.scale_free
         amplitude = np.where(free, self.k, delta)
         offset = np.where(free, -self.k * delta, 0.0)
-        shift = goal_shift(float(t), self.tau, self.alpha, self.k)      # a float stays a float (hot path)
+        # A float stays a float (hot path); a learned goal shift lives in the features alone.
+        shift = goal_shift(float(t), self.tau, self.alpha, self.k) if self.shift_gain else 0.0
         return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -178,12 +189,16 @@ class TransformationSystem:
             spring-damper then overshoots the goal after τ and comes back
             (:attr:`overshoot_after_tau_`); ``"auto"`` (default): demonstrated
             when the final speed exceeds 5 % of the peak speed, else rest.
+        shift_profile: the profile ρ(t) along which the scale-free goal shift
+            moves a rollout by the change of start and goal (module doc):
+            ``"demonstrated"`` the demonstration's own progress
+            (:mod:`edmps_drake.dmp.progress`), ``"minimum_jerk"`` m(t/τ).
     """
 
     def __init__(self, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
                  alpha_s: float = DEFAULT_ALPHA_S, weight_method: str = "least_squares",
                  ridge: float = 1e-10, formulation: str = "scale_free", scale_free_threshold: float = 1e-2,
-                 start_at_rest: bool = False, end_velocity: str = "auto"):
+                 start_at_rest: bool = False, end_velocity: str = "auto", shift_profile: str = "minimum_jerk"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.beta = beta
@@ -194,6 +209,7 @@ class TransformationSystem:
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
         self.end_velocity = end_velocity
+        self.shift_profile = shift_profile
 
     # -- learning -----------------------------------------------------------
     def _check_params(self) -> None:
@@ -203,8 +219,14 @@ class TransformationSystem:
     def beta_(self) -> float:
         return self.alpha / 4.0 if self.beta is None else float(self.beta)
 
-    def fit(self, t: np.ndarray, y: np.ndarray) -> "TransformationSystem":
-        """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s."""
+    def fit(self, t: np.ndarray, y: np.ndarray, progress: np.ndarray | None = None) -> "TransformationSystem":
+        """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s.
+
+        ``progress`` ``(M,)``: the demonstration's progress ρ (0 at the start,
+        1 at the goal) for ``shift_profile="demonstrated"``, when it is measured
+        elsewhere (an EDMP measures the orientation's once for θ and the axis);
+        None: measured from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
+        """
         self._check_params()
         t = as_sample_times("t", t, min_samples=3)     # second derivatives need 3 samples
         y = as_float_array("y", y, ndim=2)
@@ -228,8 +250,49 @@ class TransformationSystem:
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
+        rho = self._demonstrated_progress(y, progress)
+        self.learned_shift_ = rho is not None
+        self.shift_weights_ = np.zeros(int(self.n_basis))
+        if self.learned_shift_:
+            self.shift_weights_ = self._fit_shift(t, rho)
         self.weights_ = self._fit_forcing(t, y) if self.weight_method == "lwr" else self._fit_path(t, y)
         return self
+
+    def _demonstrated_progress(self, y: np.ndarray, given: np.ndarray | None) -> np.ndarray | None:
+        """ρ ``(M,)`` the goal shift follows, or None for the minimum-jerk profile.
+
+        Only the scale-free dimensions have a goal shift. A demonstration that
+        does not move (by more than ``scale_free_threshold``) has no progress to
+        follow and keeps the minimum-jerk profile.
+        """
+        if self.shift_profile == "minimum_jerk" or not np.any(self.scale_free_):
+            return None
+        if given is not None:
+            rho = as_float_array("progress", given, ndim=1)
+            if len(rho) != len(y):
+                raise ValueError(f"progress must have one value per sample: shape ({len(y)},); got {rho.shape}")
+            return rho
+        measure = "chord" if self.shift_profile == "demonstrated" else self.shift_profile
+        return progress(y[:, self.scale_free_], measure, float(self.scale_free_threshold))
+
+    def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """Feature weights c ``(N,)`` of the learned goal shift: the unit rollout from 0 to 1 closest to ρ.
+
+        With z = y - g and the goal-proportional part z = -Δ (Φ00(t) + αβ Zc(t)),
+        Zc = (1 - ρ - Φ00)/αβ makes it -Δ (1 - ρ): the offset is used up as the
+        demonstration progresses. Least squares on the path (as the weights),
+        with the shift's own state at τ held at rest on the goal (a KKT solve).
+        """
+        tau = self.tau_
+        t, rho, n_grid = self._fit_samples(t, rho[:, None])
+        z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
+        at_samples = _sampler(t, tau / n_grid, n_grid)
+        k = self.alpha * self.beta_
+        design = at_samples(z_basis[:, :-1])
+        target = (1.0 - rho[:, 0] - at_samples(free_basis[:, 0, 0])) / k
+        constraint = np.stack([z_basis[n_grid, :-1], zd_basis[n_grid, :-1]])
+        rhs = -free_basis[n_grid, :, 0] / k
+        return _constrained_least_squares(design, target[:, None], constraint, rhs[:, None], self.ridge)[:, 0]
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The final velocity ``(D,)`` the rollouts arrive with: the demonstrated one, or 0 (``end_velocity``).
@@ -275,7 +338,12 @@ class TransformationSystem:
         s = phase(t, tau, self.alpha_s)
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
-        target = (target - offset * self.goal_shift(t, tau)[:, None]) / amplitude
+        if self.learned_shift_:
+            shift = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
+            shift = shift @ self.shift_weights_
+        else:
+            shift = self.goal_shift(t, tau)
+        target = (target - offset * shift[:, None]) / amplitude
         return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
                                    target, self.ridge)
 
@@ -292,25 +360,18 @@ class TransformationSystem:
         t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
         z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
-        _, _, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
-                                                    int(self.n_basis), float(tau), float(dt), n_grid)
-        position = t / dt
-        index = np.clip(np.round(position).astype(int), 0, n_grid)
-        if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
-            def at_samples(values: np.ndarray) -> np.ndarray:
-                return values[index]
+        if self.learned_shift_:
+            shift_path = z_basis[:, :-1] @ self.shift_weights_
         else:
-            index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
-            frac = position - index
-
-            def at_samples(values: np.ndarray) -> np.ndarray:
-                f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
-                return (1.0 - f) * values[index] + f * values[index + 1]
+            _, _, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
+                                                        int(self.n_basis), float(tau), float(dt), n_grid)
+            shift_path = z_basis[:, -1] + z_basis[:, :-1] @ shift_weights
+        at_samples = _sampler(t, dt, n_grid)
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
         design = at_samples(z_basis[:, :-1])                                        # (M, N)
-        shift = at_samples(z_basis[:, -1] + z_basis[:, :-1] @ shift_weights)
+        shift = at_samples(shift_path)
         target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
         n = design.shape[1]
         end = n_grid                                     # τ is the grid's last sample
@@ -362,6 +423,8 @@ class TransformationSystem:
         return amplitude, offset
 
     _STATE = ("tau_", "y0_", "yd0_", "yd_end_", "goal_", "centres_", "widths_", "scale_free_", "weights_")
+    #: Saved since the learned goal shift; a model saved before it follows the minimum-jerk profile.
+    _SHIFT_STATE = ("learned_shift_", "shift_weights_")
 
     @property
     def overshoot_after_tau_(self) -> float:
@@ -374,11 +437,13 @@ class TransformationSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
-        return fitted_arrays(self, self._STATE)
+        return fitted_arrays(self, self._STATE + self._SHIFT_STATE)
 
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
         restore_arrays(self, self._STATE, state)
+        self.learned_shift_ = bool(np.asarray(state.get("learned_shift_", False)))
+        self.shift_weights_ = np.asarray(state.get("shift_weights_", np.zeros(len(self.centres_))), dtype=float)
         self._responses = OrderedDict()
         return self
 
@@ -413,8 +478,14 @@ class TransformationSystem:
                                                                 float(tau), float(dt), n_tau)
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
+            gain = 1.0
+            if self.learned_shift_:
+                # The learned shift's own state at τ (free start offset plus features) must vanish too.
+                k = self.alpha * self.beta_
+                c = self.shift_weights_
+                shift_weights, gain = c - projector @ (M @ c + free[n_tau, :, 0] / k), 0.0
             self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
-                                                shift_weights, n_tau)
+                                                shift_weights, n_tau, gain)
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
@@ -441,7 +512,7 @@ class TransformationSystem:
         response = self.grid(tau, dt)
         Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
         return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.alpha, self.alpha * self.beta_,
-                            tau, dt, self.scale_free_, self._unit_start_velocity(tau))
+                            tau, dt, self.scale_free_, self._unit_start_velocity(tau), response.shift_gain)
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
                 with_velocity: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
@@ -458,13 +529,13 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(y0, goal)
         coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
                                 axis=1)                                       # (B, 5, D)
-        shift = z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
+        shift = response.shift_gain * z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
         ones = np.ones(n_steps)
         y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
                                          z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
-        shift_d = zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
+        shift_d = response.shift_gain * zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
         yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
                                           zd_basis[:, :-1] @ response.weights, shift_d])
@@ -505,6 +576,37 @@ def _unit_responses(alpha: float, beta: float, alpha_s: float, n_basis: int, tau
     for array in responses:
         array.flags.writeable = False
     return responses
+
+
+def _sampler(t: np.ndarray, dt: float, n_grid: int):
+    """values ``(n_grid + 1, ...)`` on the grid k·dt -> their values at the sample times ``t (M,)``.
+
+    Samples on the grid are read off; others are interpolated linearly.
+    """
+    position = t / dt
+    index = np.clip(np.round(position).astype(int), 0, n_grid)
+    if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
+        def at_samples(values: np.ndarray) -> np.ndarray:
+            return values[index]
+        return at_samples
+    index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
+    frac = position - index
+
+    def at_samples(values: np.ndarray) -> np.ndarray:
+        f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
+        return (1.0 - f) * values[index] + f * values[index + 1]
+    return at_samples
+
+
+def _constrained_least_squares(design: np.ndarray, target: np.ndarray, constraint: np.ndarray, rhs: np.ndarray,
+                               ridge: float) -> np.ndarray:
+    """argmin |design·x - target|² + ridge·tr/n·|x|² subject to constraint·x = rhs (a KKT solve), ``(n, K)``."""
+    n = design.shape[1]
+    gram = design.T @ design
+    gram += (ridge * np.trace(gram) / n + 1e-300) * np.eye(n)
+    m = len(constraint)
+    kkt = np.block([[gram, constraint.T], [constraint, np.zeros((m, m))]])
+    return np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))[:n]
 
 
 def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -162,6 +162,54 @@ def to_angle_axis_near(q: np.ndarray, q_near: np.ndarray, theta_near: float,
     return np.where(flip, flipped, theta), np.where(flip[..., None], -axis, axis)
 
 
+#: Gauss-Legendre nodes and weights on [0, 1] for the path-length integral below (8 points).
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
+_NODES, _WEIGHTS = 0.5 * (_NODES + 1.0), 0.5 * _WEIGHTS
+
+
+def angle_axis_path_length(theta_0: np.ndarray, axis_0: np.ndarray, theta_1: np.ndarray,
+                           axis_1: np.ndarray) -> np.ndarray:
+    """Rotation angle (rad) swept by [cos θ/2, sin θ/2 v] as θ moves linearly from θ0 to θ1 and v
+    along the great circle from v0 to v1 at a uniform rate; angles ``(...)``, unit axes ``(..., 3)``.
+
+    |ω|² = θ̇² + 4 sin²(θ/2) |v̇|² for this parametrization, integrated by 8-point Gauss-Legendre.
+    """
+    d_theta = np.asarray(theta_1, float) - np.asarray(theta_0, float)
+    turn = np.arccos(np.clip(np.sum(axis_0 * axis_1, axis=-1), -1.0, 1.0))
+    theta = np.asarray(theta_0, float)[..., None] + _NODES * d_theta[..., None]
+    speed = np.sqrt(d_theta[..., None] ** 2 + (2.0 * np.sin(0.5 * theta) * turn[..., None]) ** 2)
+    return speed @ _WEIGHTS
+
+
+def angle_axis_least_detour(theta: np.ndarray, axis: np.ndarray, theta_from, axis_from: np.ndarray,
+                            theta_to: np.ndarray, axis_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of the (θ, v) that describe one rotation, the one that lies least off the way from one (θ, v) to another.
+
+    (θ + 2πk, v) and (-θ + 2πk, -v) (k = -1, 0, 1) are one rotation. The one
+    kept minimizes L(from → it) + L(it → to), L the
+    :func:`angle_axis_path_length`: a new start of a movement from the
+    demonstrated start ``from`` to a goal ``to``, on the branch that makes the
+    smallest detour. The branch nearest ``from`` alone can reach the goal the
+    long way round: near θ = π the axes v and -v describe almost the same
+    rotation, one of them far from the goal axis. The demonstrated start itself
+    keeps its own branch (no detour at all), so a demonstration that turns the
+    long way on purpose is reproduced as it is. On a tie the given (θ, v) stays.
+    Shapes ``(B,)``, ``(B, 3)``; ``theta_from`` a float or ``(B,)``, ``axis_from`` ``(3,)`` or ``(B, 3)``.
+    """
+    shifts = 2.0 * np.pi * np.array([0.0, -1.0, 1.0])
+    thetas = np.concatenate([theta[:, None] + shifts, -theta[:, None] + shifts], axis=1)      # (B, 6)
+    axes = np.repeat(np.stack([axis, -axis], axis=1), 3, axis=1)                              # (B, 6, 3)
+    theta_from = np.broadcast_to(np.asarray(theta_from, float), theta.shape)[:, None]
+    axis_from = np.broadcast_to(axis_from, axis.shape)[:, None, :]
+    lengths = (angle_axis_path_length(theta_from, axis_from, thetas, axes)
+               + angle_axis_path_length(thetas, axes, theta_to[:, None], axis_to[:, None, :]))
+    # Only a clearly shorter way changes the branch (rounding must not flip a tie).
+    lengths[:, 1:] += 1e-9 * (1.0 + lengths[:, :1])
+    best = np.argmin(lengths, axis=1)
+    rows = np.arange(len(theta))
+    return thetas[rows, best], axes[rows, best]
+
+
 def from_angle_axis(theta: np.ndarray, axis: np.ndarray) -> np.ndarray:
     """``[cos(θ/2), sin(θ/2) v]`` for angles ``(...)`` in rad and unit axes ``(..., 3)``."""
     theta = np.asarray(theta, dtype=float)

@@ -50,7 +50,7 @@ class AxisTransformationSystem(EdmpComponentSystem):
         return stepper.axis
 
     def _initial_state(self, stepper, start, goal) -> np.ndarray:
-        _, axis_0 = stepper.start_angle_axis(pose_vectors(start)[1])
+        _, axis_0 = stepper.start_angle_axis(pose_vectors(start)[1], goal)
         return stepper.axis.initial_state(axis_0, goal)
 
     def _calc(self, field: str):

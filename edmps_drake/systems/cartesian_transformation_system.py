@@ -57,7 +57,7 @@ class CartesianTransformationSystem(EdmpComponentSystem):
 
     def _initial_state(self, stepper, start, goal) -> np.ndarray:
         position, quaternion = pose_vectors(start)
-        theta_0, _ = stepper.start_angle_axis(quaternion)
+        theta_0, _ = stepper.start_angle_axis(quaternion, goal)
         return stepper.cartesian.initial_state(position, theta_0, goal)
 
     def _calc(self, field: str):
