@@ -45,7 +45,7 @@ class TangentAxisSystem:
     def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False, end_velocity: str = "auto",
-                 shift_profile: str = "minimum_jerk"):
+                 shift_profile: str = "demonstrated"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.alpha_s = alpha_s

@@ -112,8 +112,8 @@ class EDMP:
                  weight_method: str = "least_squares", ridge: float = 1e-10,
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
                  reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
-                 envelope_factor: float = 1.5, pauses: str = "remove", shift_profile: str = "minimum_jerk",
-                 start_branch: str = "nearest"):
+                 envelope_factor: float = 1.5, pauses: str = "remove", shift_profile: str = "demonstrated",
+                 start_branch: str = "least_detour"):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -198,8 +198,7 @@ class EDMP:
         self.position_, self.angle_, self.axis_ = self._systems()
         self.position_.fit(t, trajectory.position)
         # θ and the axis use up a change of start orientation at one rate (the rotation's progress).
-        measure = "chord" if self.shift_profile == "demonstrated" else self.shift_profile
-        turned = None if measure == "minimum_jerk" else rotation_progress(trajectory.quaternion, measure)
+        turned = rotation_progress(t, trajectory.quaternion) if self.shift_profile == "demonstrated" else None
         self.angle_.fit(t, theta[:, None], turned)
         self.axis_.fit(t, axis, *(() if self.axis_.kind != "tangent" else (turned,)))
         self.tau_ = float(t[-1])

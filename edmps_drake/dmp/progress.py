@@ -2,91 +2,96 @@
 
 The scale-free formulation (:mod:`transformation`) moves a rollout by the
 change of start and goal along a profile ρ(t): (Δg − Δy0)·ρ(t) on top of the
-demonstrated path. ``"minimum_jerk"`` takes a generic ρ = m(t/τ);
-``"demonstrated"`` takes the demonstration's own progress, so that the start
-offset is used up where the demonstration has come close to its goal — a
-demonstration that covers its distance in the first third and then spends
-two thirds of its time on a careful approach has the offset gone after the
-first third, not at τ.
+demonstrated path. ``shift_profile="minimum_jerk"`` takes a generic
+ρ = m(t/τ); ``"demonstrated"`` takes the demonstration's own progress, so
+that a change of start is used up where the demonstration has come close to
+its goal: a demonstration that covers its distance in the first third and
+then spends two thirds of its time on a careful approach has the start
+offset gone after the first third, not at τ. A rollout from a new start then
+runs the demonstrated motion with the demonstrated timing, and converges on
+the demonstrated approach where the demonstration itself arrives.
 
-Measures (``(M,)`` from samples ``(M, D)``), each 0 at the first sample and 1
-at the last:
+The measure (:func:`progress`, ``(M,)`` from samples ``(M, D)``) is the
+projection on the start-to-goal chord, ρ_c = (y − y0)·(g − y0) / |g − y0|²:
+linear in the samples (noise is not accumulated, a pause holds it), 0 at the
+start and 1 at the goal, and the shape left to the forcing is the deviation
+across the chord. The chord says how far a movement has come only as far as
+the movement runs along it: a loop that returns near its start, or a bump
+larger than the net change, has a chord that explains little of it. So ρ
+blends the chord's progress with the minimum-jerk profile by the share of the
+movement the chord spans, σ = |g − y0| / max_t |y − y0| ∈ (0, 1]:
+ρ = σ² ρ_c + (1 − σ²) m(t/τ) — the chord's progress for a movement toward its
+goal, the generic profile for a closed one, and nothing in between jumps
+(ρ_c itself reaches 1/σ where a movement swings out, so σ² keeps its part
+within σ).
+The arc length and the distance to the goal are available for comparison
+(``measure``); the arc length accumulates sensor noise, the distance is not
+monotone where a movement swings out.
 
-- ``"chord"``: the projection on the start-to-goal chord,
-  ρ = (y − y0)·(g − y0) / |g − y0|². Linear in the samples (noise is not
-  accumulated, a pause holds it), and the shape left to the forcing is the
-  deviation perpendicular to the chord.
-- ``"arc"``: the travelled path length over the whole (accumulates noise).
-- ``"distance"``: 1 − |y − g| / |y0 − g|.
-
-:func:`rotation_progress` is the same for a path of orientations (in the log
-space at the goal orientation, angles, and angles to the goal), shared by the
-θ and axis systems so that both use up a change of start orientation at the
-same rate.
+:func:`rotation_progress` measures a path of orientations the same way in
+the log space at its goal orientation; an EDMP uses it for both θ and the
+axis, so that both use up a change of start orientation at the same rate.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..math import quaternion as quat
+from ..reference import minimum_jerk
 
-PROGRESS_MEASURES = ("chord", "arc", "distance", "chord_max")
-#: A demonstration whose start-to-goal distance is below this fraction of its
-#: largest distance from the start has no chord to measure progress along.
-_MIN_CHORD_FRACTION = 0.05
+MEASURES = ("chord", "arc", "distance")
 
 
-def progress(y: np.ndarray, measure: str = "chord", scale: float = 0.0) -> np.ndarray | None:
-    """ρ ``(M,)`` of samples ``y (M, D)``, or None where the demonstration has no progress to measure.
+def progress(t: np.ndarray, y: np.ndarray, measure: str = "chord", scale: float = 0.0) -> np.ndarray | None:
+    """ρ ``(M,)`` of samples ``y (M, D)`` at times ``t (M,)`` (module doc), or None where nothing moves.
 
-    None (the caller falls back to a generic profile) when the path does not
-    move by more than ``scale`` (units of y) or, for ``"chord"`` and
-    ``"distance"``, when its goal is within 5 % of its extent from its start
-    (a closed loop, a coordinate that returns): there the chord is noise.
+    None (the caller keeps the minimum-jerk profile) when no sample is more
+    than ``scale`` (units of y) from the first.
     """
     y = np.asarray(y, dtype=float)
-    chord = y[-1] - y[0]
-    extent = float(np.max(np.linalg.norm(y - y[0], axis=-1)))
-    if extent <= max(scale, 1e-12):
-        return None
-    if measure == "arc":
-        steps = np.linalg.norm(np.diff(y, axis=0), axis=-1)
-        arc = np.concatenate([[0.0], np.cumsum(steps)])
-        return arc / arc[-1]
-    length = float(np.linalg.norm(chord))
-    if length < _MIN_CHORD_FRACTION * extent:
-        return None
-    if measure == "distance":
-        return 1.0 - np.linalg.norm(y - y[-1], axis=-1) / length
-    if measure == "chord_max":
-        return np.maximum.accumulate((y - y[0]) @ chord / length**2)
-    return (y - y[0]) @ chord / length**2
+    return _along(np.asarray(t, dtype=float), y - y[0], measure, scale)
 
 
-def rotation_progress(q: np.ndarray, measure: str = "chord") -> np.ndarray | None:
-    """ρ ``(M,)`` of unit quaternions ``q (M, 4)`` [w, x, y, z] (module doc), or None where it does not turn.
+def rotation_progress(t: np.ndarray, q: np.ndarray, measure: str = "chord") -> np.ndarray | None:
+    """ρ ``(M,)`` of unit quaternions ``q (M, 4)`` [w, x, y, z] at times ``t (M,)``, or None where it does not turn.
 
-    ``"chord"`` and ``"distance"`` are measured in the log space at the goal orientation,
-    e(t) = log(q_g* ⊗ q(t)) (e = 0 at the goal, continuous along the path): ρ = 1 − e·e0/|e0|²
-    and 1 − |e|/|e0|.
+    Measured on e(t) = θ(t) v(t) of q_g* ⊗ q(t), the log at the goal
+    orientation (e = 0 at the goal), continuous along the path with θ not
+    wrapped: a demonstration that turns 361° has |e0| = 361°, not 1°.
     """
     q = np.asarray(q, dtype=float)
     if measure == "arc":
         steps = quat.angular_distance(q[:-1], q[1:])
-        if steps.sum() < 1e-9:
-            return None
-        arc = np.concatenate([[0.0], np.cumsum(steps)])
-        return arc / arc[-1]
+        return _along(np.asarray(t, dtype=float), np.concatenate([[0.0], np.cumsum(steps)])[:, None], "chord")
+    # From the goal backwards, so that the goal sits on the identity's own cover (e(τ) = 0).
     relative = quat.multiply(quat.conjugate(q[-1]), q)[::-1]
-    relative = quat.make_sign_continuous(relative * np.sign(relative[0, 0] + 1e-300))[::-1]
-    e = quat.to_rotation_vector(relative)
-    e0 = e[0]
-    start = float(np.linalg.norm(e0))
-    extent = float(np.max(np.linalg.norm(e - e0, axis=-1)))
-    if extent < 1e-9 or start < _MIN_CHORD_FRACTION * extent:
+    relative = relative * np.where(relative[0, 0] < 0.0, -1.0, 1.0)
+    try:
+        theta, axis = quat.to_angle_axis(relative)
+    except ValueError:                      # never leaves the goal orientation: nothing turns
         return None
+    e = (theta[:, None] * axis)[::-1]
+    return _along(np.asarray(t, dtype=float), e - e[0], measure)
+
+
+def _along(t: np.ndarray, d: np.ndarray, measure: str, scale: float = 0.0) -> np.ndarray | None:
+    """ρ of displacements from the start ``d (M, D)`` (d[0] = 0), see :func:`progress`."""
+    reach = np.linalg.norm(d, axis=-1)
+    extent = float(reach.max())
+    if extent <= max(scale, 1e-12):
+        return None
+    if measure == "arc":
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(d, axis=0), axis=-1))])
+        return arc / arc[-1]
+    chord = d[-1]
+    length = float(np.linalg.norm(chord))
+    if length < 1e-12 * extent:
+        return minimum_jerk((t - t[0]) / (t[-1] - t[0]))
     if measure == "distance":
-        return 1.0 - np.linalg.norm(e, axis=-1) / start
-    if measure == "chord_max":
-        return np.maximum.accumulate(1.0 - e @ e0 / start**2)
-    return 1.0 - e @ e0 / start**2
+        along = 1.0 - np.linalg.norm(d - chord, axis=-1) / length
+    else:
+        along = d @ chord / length**2
+    # ρ_c reaches up to 1/share where the movement swings out: weighted by share² its part stays
+    # within the share itself, and fades out for a closed movement.
+    weight = (length / extent) ** 2
+    return weight * along + (1.0 - weight) * minimum_jerk((t - t[0]) / (t[-1] - t[0]))

@@ -54,7 +54,7 @@ from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .grid import tau_index
-from .progress import PROGRESS_MEASURES, progress
+from .progress import progress
 from .spring_damper import SpringDamper
 
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
@@ -64,7 +64,7 @@ _FIT_STEPS = 250
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
-SHIFT_PROFILES = ("minimum_jerk", "demonstrated") + PROGRESS_MEASURES
+SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
 
 
 def check_system_params(system) -> None:
@@ -85,7 +85,7 @@ def check_system_params(system) -> None:
         raise ValueError(f"ridge must be a non-negative number; got {system.ridge}")
     profile = getattr(system, "shift_profile", "minimum_jerk")
     if profile not in SHIFT_PROFILES:
-        raise ValueError(f"shift_profile must be one of {SHIFT_PROFILES[:2]}; got {profile!r}")
+        raise ValueError(f"shift_profile must be one of {SHIFT_PROFILES}; got {profile!r}")
 
 
 class GridResponse(NamedTuple):
@@ -95,11 +95,9 @@ class GridResponse(NamedTuple):
     N gated features and of the goal-shift input; ``free`` ``(n_steps, 2, 2)``:
     Φ_k of the free motion; ``weights`` ``(N, D)``: the fitted weights projected
     onto the terminal constraints of this grid; ``shift_weights`` ``(N,)``: the
-    feature combination added to the goal shift so that it too ends at rest
-    (with ``shift_gain`` 0: the whole learned goal shift);
-    ``n_tau``: index of the first sample at or after τ; ``shift_gain``: 1 when
-    the goal shift holds the minimum-jerk input (column N of the responses), 0
-    when it is the demonstrated progress, learned in the features alone.
+    feature combination added to the goal shift's minimum-jerk input: the
+    learned correction toward the demonstrated progress, if any, made to end
+    at rest on this grid; ``n_tau``: index of the first sample at or after τ.
     """
 
     z_basis: np.ndarray
@@ -108,7 +106,6 @@ class GridResponse(NamedTuple):
     weights: np.ndarray
     shift_weights: np.ndarray
     n_tau: int
-    shift_gain: float = 1.0
 
 
 class DiscreteStep(NamedTuple):
@@ -130,7 +127,6 @@ class DiscreteStep(NamedTuple):
     dt: float
     scale_free: np.ndarray
     unit_velocity: np.ndarray
-    shift_gain: float = 1.0
 
     def input(self, features: np.ndarray, t: float, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """u ``(D,)`` for start and goal ``(D,)``."""
@@ -138,8 +134,7 @@ class DiscreteStep(NamedTuple):
         free = self.scale_free
         amplitude = np.where(free, self.k, delta)
         offset = np.where(free, -self.k * delta, 0.0)
-        # A float stays a float (hot path); a learned goal shift lives in the features alone.
-        shift = goal_shift(float(t), self.tau, self.alpha, self.k) if self.shift_gain else 0.0
+        shift = goal_shift(float(t), self.tau, self.alpha, self.k)      # a float stays a float (hot path)
         return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -198,7 +193,7 @@ class TransformationSystem:
     def __init__(self, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
                  alpha_s: float = DEFAULT_ALPHA_S, weight_method: str = "least_squares",
                  ridge: float = 1e-10, formulation: str = "scale_free", scale_free_threshold: float = 1e-2,
-                 start_at_rest: bool = False, end_velocity: str = "auto", shift_profile: str = "minimum_jerk"):
+                 start_at_rest: bool = False, end_velocity: str = "auto", shift_profile: str = "demonstrated"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.beta = beta
@@ -250,15 +245,13 @@ class TransformationSystem:
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
-        rho = self._demonstrated_progress(y, progress)
-        self.learned_shift_ = rho is not None
-        self.shift_weights_ = np.zeros(int(self.n_basis))
-        if self.learned_shift_:
-            self.shift_weights_ = self._fit_shift(t, rho)
+        rho = self._demonstrated_progress(t, y, progress)
+        # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
+        self.shift_weights_ = np.zeros(int(self.n_basis)) if rho is None else self._fit_shift(t, rho)
         self.weights_ = self._fit_forcing(t, y) if self.weight_method == "lwr" else self._fit_path(t, y)
         return self
 
-    def _demonstrated_progress(self, y: np.ndarray, given: np.ndarray | None) -> np.ndarray | None:
+    def _demonstrated_progress(self, t: np.ndarray, y: np.ndarray, given: np.ndarray | None) -> np.ndarray | None:
         """ρ ``(M,)`` the goal shift follows, or None for the minimum-jerk profile.
 
         Only the scale-free dimensions have a goal shift. A demonstration that
@@ -272,16 +265,20 @@ class TransformationSystem:
             if len(rho) != len(y):
                 raise ValueError(f"progress must have one value per sample: shape ({len(y)},); got {rho.shape}")
             return rho
-        measure = "chord" if self.shift_profile == "demonstrated" else self.shift_profile
-        return progress(y[:, self.scale_free_], measure, float(self.scale_free_threshold))
+        return progress(t, y[:, self.scale_free_], scale=float(self.scale_free_threshold))
 
     def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
-        """Feature weights c ``(N,)`` of the learned goal shift: the unit rollout from 0 to 1 closest to ρ.
+        """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ.
 
-        With z = y - g and the goal-proportional part z = -Δ (Φ00(t) + αβ Zc(t)),
-        Zc = (1 - ρ - Φ00)/αβ makes it -Δ (1 - ρ): the offset is used up as the
-        demonstration progresses. Least squares on the path (as the weights),
-        with the shift's own state at τ held at rest on the goal (a KKT solve).
+        With z = y - g, the goal-proportional part of a rollout is
+        z = -Δ (Φ00(t) + αβ Z_q(t)), Z_q the response to q; Z_q = (1 - ρ - Φ00)/αβ
+        makes it -Δ (1 - ρ): the offset is used up as the demonstration
+        progresses. The minimum-jerk input q_mj already gives Z_q for ρ = m(t/τ);
+        c is the (ridge-regularized) correction toward the demonstrated ρ, by
+        least squares on the path with the shift's own state at τ held at rest
+        on the goal (a KKT solve). A demonstration that progresses in minimum
+        jerk gets c = 0, and every rollout keeps the minimum-jerk response among
+        its columns, as with the minimum-jerk profile.
         """
         tau = self.tau_
         t, rho, n_grid = self._fit_samples(t, rho[:, None])
@@ -289,9 +286,9 @@ class TransformationSystem:
         at_samples = _sampler(t, tau / n_grid, n_grid)
         k = self.alpha * self.beta_
         design = at_samples(z_basis[:, :-1])
-        target = (1.0 - rho[:, 0] - at_samples(free_basis[:, 0, 0])) / k
+        target = (1.0 - rho[:, 0] - at_samples(free_basis[:, 0, 0])) / k - at_samples(z_basis[:, -1])
         constraint = np.stack([z_basis[n_grid, :-1], zd_basis[n_grid, :-1]])
-        rhs = -free_basis[n_grid, :, 0] / k
+        rhs = -free_basis[n_grid, :, 0] / k - np.array([z_basis[n_grid, -1], zd_basis[n_grid, -1]])
         return _constrained_least_squares(design, target[:, None], constraint, rhs[:, None], self.ridge)[:, 0]
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -338,11 +335,8 @@ class TransformationSystem:
         s = phase(t, tau, self.alpha_s)
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
-        if self.learned_shift_:
-            shift = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
-            shift = shift @ self.shift_weights_
-        else:
-            shift = self.goal_shift(t, tau)
+        features = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
+        shift = self.goal_shift(t, tau) + features @ self.shift_weights_
         target = (target - offset * shift[:, None]) / amplitude
         return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
                                    target, self.ridge)
@@ -360,12 +354,10 @@ class TransformationSystem:
         t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
         z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
-        if self.learned_shift_:
-            shift_path = z_basis[:, :-1] @ self.shift_weights_
-        else:
-            _, _, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
-                                                        int(self.n_basis), float(tau), float(dt), n_grid)
-            shift_path = z_basis[:, -1] + z_basis[:, :-1] @ shift_weights
+        M, projector, _ = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
+                                                int(self.n_basis), float(tau), float(dt), n_grid)
+        shift_path = z_basis[:, -1] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
+                                                                             free_basis, n_grid)
         at_samples = _sampler(t, dt, n_grid)
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
@@ -424,7 +416,7 @@ class TransformationSystem:
 
     _STATE = ("tau_", "y0_", "yd0_", "yd_end_", "goal_", "centres_", "widths_", "scale_free_", "weights_")
     #: Saved since the learned goal shift; a model saved before it follows the minimum-jerk profile.
-    _SHIFT_STATE = ("learned_shift_", "shift_weights_")
+    _SHIFT_STATE = ("shift_weights_",)
 
     @property
     def overshoot_after_tau_(self) -> float:
@@ -442,7 +434,6 @@ class TransformationSystem:
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
         restore_arrays(self, self._STATE, state)
-        self.learned_shift_ = bool(np.asarray(state.get("learned_shift_", False)))
         self.shift_weights_ = np.asarray(state.get("shift_weights_", np.zeros(len(self.centres_))), dtype=float)
         self._responses = OrderedDict()
         return self
@@ -478,17 +469,21 @@ class TransformationSystem:
                                                                 float(tau), float(dt), n_tau)
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
-            gain = 1.0
-            if self.learned_shift_:
-                # The learned shift's own state at τ (free start offset plus features) must vanish too.
-                k = self.alpha * self.beta_
-                c = self.shift_weights_
-                shift_weights, gain = c - projector @ (M @ c + free[n_tau, :, 0] / k), 0.0
+            shift_weights = self._shift_on_grid(M, projector, z, zd, free, n_tau)
             self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
-                                                shift_weights, n_tau, gain)
+                                                shift_weights, n_tau)
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
+
+    def _shift_on_grid(self, M: np.ndarray, projector: np.ndarray, z: np.ndarray, zd: np.ndarray,
+                       free: np.ndarray, n_tau: int) -> np.ndarray:
+        """The goal shift's feature weights ``(N,)`` on one grid: the fitted correction, changed so that
+        the shift's own state at τ (start offset, minimum-jerk input and features) is at rest on the goal.
+        Without a correction (c = 0) these are the minimum-jerk profile's weights of the grid."""
+        terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])
+                    + free[n_tau, :, 0] / (self.alpha * self.beta_))
+        return self.shift_weights_ - projector @ terminal
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
         """(z, ż) at τ ``(2, D)`` per unit amplitude that the weights must cancel: the free motion
@@ -512,7 +507,7 @@ class TransformationSystem:
         response = self.grid(tau, dt)
         Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
         return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.alpha, self.alpha * self.beta_,
-                            tau, dt, self.scale_free_, self._unit_start_velocity(tau), response.shift_gain)
+                            tau, dt, self.scale_free_, self._unit_start_velocity(tau))
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
                 with_velocity: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
@@ -529,13 +524,13 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(y0, goal)
         coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
                                 axis=1)                                       # (B, 5, D)
-        shift = response.shift_gain * z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
+        shift = z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
         ones = np.ones(n_steps)
         y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
                                          z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
-        shift_d = response.shift_gain * zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
+        shift_d = zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
         yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
                                           zd_basis[:, :-1] @ response.weights, shift_d])
