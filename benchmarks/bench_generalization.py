@@ -101,6 +101,7 @@ from edmps_drake.math import quaternion as quat  # noqa: E402
 from edmps_drake.math import sphere  # noqa: E402
 from edmps_drake.trajectory import PoseTrajectory  # noqa: E402
 
+import families_starts  # noqa: E402
 import generalization_cases as gc  # noqa: E402
 
 NEW_GOAL_ANGLES_DEG = (20.0, 45.0, 90.0, 150.0, 200.0)
@@ -683,6 +684,9 @@ def main(argv: list[str] | None = None) -> int:
         for name, key, text in messages:
             print(f"  {name}: {key}: {' '.join(text.split())[:200]}")
     print()
+    starts_text, starts_ok = families_starts.bench_row(seeds=(0, 1) if args.quick else (0, 1, 2))
+    print(starts_text)       # issue 14: one demo generalized to new starts 0.2-1 m away
+    print()
     print("UE-ADL leave-one-trial-out (EDMP: learn_from_demonstrations on 4 trials; mp: the first of the 4)")
     held = ue_adl_rows(args.quick)
     ue_ok = True
@@ -700,7 +704,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")
-    failed = any(not c[4] for c in checks) or not ue_ok
+    failed = any(not c[4] for c in checks) or not ue_ok or not starts_ok
     return 1 if (args.check and failed) else 0
 
 

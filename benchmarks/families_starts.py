@@ -44,7 +44,9 @@ for path in (ROOT, ROOT / "benchmarks"):
         sys.path.insert(0, str(path))
 
 from edmps_drake.dmp import EDMP  # noqa: E402
+from edmps_drake.dmp.progress import rotation_progress  # noqa: E402
 from edmps_drake.math import quaternion as quat  # noqa: E402
+from edmps_drake.math import sphere  # noqa: E402
 from edmps_drake.trajectory import PoseTrajectory  # noqa: E402
 
 import pick_task as pt  # noqa: E402
@@ -196,8 +198,10 @@ def score_cases(methods, cases: list[StartCase]) -> dict[str, np.ndarray]:
     return scores
 
 
-def family_cases(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M) -> list[StartCase]:
-    return [case for seed in seeds for case in start_family(seed, task, distances)]
+def family_cases(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M,
+                 same_operator: bool = False) -> list[StartCase]:
+    """The cases of several seeds (:func:`start_family`)."""
+    return [case for seed in seeds for case in start_family(seed, task, distances, same_operator=same_operator)]
 
 
 def summary(scores: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
@@ -254,6 +258,82 @@ def bench_row(seeds=(0, 1, 2)) -> tuple[str, bool]:
             f"{'PASS' if ok else 'FAIL'}"), ok
 
 
+# -- diagnosis: which term costs ---------------------------------------------------------------
+#: EDMP before issue 14: the minimum-jerk goal shift and the start branch nearest the demonstrated start.
+BEFORE = {"shift_profile": "minimum_jerk", "start_branch": "nearest"}
+
+
+class TurnedDemoMethod(EdmpMethod):
+    """Oracle for the shape's frame: the demo turned about its goal so that its start lies in the
+    direction of the new start (``"yaw"``: about the vertical; ``"full"``: the minimal rotation), then
+    fitted and generalized as EDMP; one fit per case."""
+
+    def __init__(self, label: str, turn: str, **params):
+        super().__init__(label, **params)
+        self.turn = turn
+
+    def fit(self, demo: PoseTrajectory):
+        return demo
+
+    def generalize(self, demo, truth: PoseTrajectory) -> PoseTrajectory:
+        goal = demo.position[-1]
+        a, b = demo.position[0] - goal, truth.position[0] - goal
+        if self.turn == "yaw":
+            angle = np.arctan2(b[1], b[0]) - np.arctan2(a[1], a[0])
+            turn = Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()
+        else:
+            turn = sphere.minimal_rotation(a / np.linalg.norm(a), b / np.linalg.norm(b))
+        turned = PoseTrajectory(demo.t, (demo.position - goal) @ turn.T + goal, demo.quaternion)
+        return EdmpMethod.generalize(super().fit(turned), truth)
+
+
+class LogSpaceOracle:
+    """Oracle for the orientation's space: the demo's own path with the change of start added in the
+    log space at the goal orientation, e(t) = log(q_g* ⊗ q(t)) + (1 - ρ(t)) (e_new(0) - e(0)), ρ the
+    demo's rotation progress; no DMP (positions: the demo's). Exact for a geodesic demo and truth."""
+
+    label = "log-space oracle"
+
+    @staticmethod
+    def fit(demo: PoseTrajectory):
+        return demo
+
+    @staticmethod
+    def generalize(demo: PoseTrajectory, truth: PoseTrajectory) -> PoseTrajectory:
+        goal = demo.quaternion[-1]
+        relative = quat.multiply(quat.conjugate(goal), demo.quaternion)[::-1]
+        theta, axis = quat.to_angle_axis(relative * np.sign(relative[0, 0]))
+        e = (theta[:, None] * axis)[::-1]
+        new = quat.multiply(quat.conjugate(goal), truth.quaternion[0])
+        e_new = quat.to_rotation_vector(new * np.sign(new[0]))
+        rho = rotation_progress(demo.t, demo.quaternion)
+        q = quat.multiply(goal, quat.from_rotation_vector(e + np.outer(1.0 - rho, e_new - e[0])))
+        return PoseTrajectory(demo.t, demo.position, quat.make_sign_continuous(q))
+
+
+def diagnose(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M, with_mp: bool = True) -> str:
+    """The hypotheses of issue 14 item 3, measured: a table of median / p90 / worst RMS per variant,
+    on independent truths and on truths recorded with the demo's own operator draws."""
+    variants = [EdmpMethod("before (min-jerk shift, nearest branch)", **BEFORE),
+                EdmpMethod("before + start at rest", start_at_rest=True, **BEFORE),
+                EdmpMethod("demonstrated shift, nearest branch", start_branch="nearest"),
+                EdmpMethod("demonstrated shift + least detour (default)"),
+                TurnedDemoMethod("default + shape turned (yaw)", "yaw"),
+                TurnedDemoMethod("default + shape turned (3-D)", "full"),
+                LogSpaceOracle()]
+    lines = []
+    for same in (False, True):
+        cases = family_cases(seeds, task, distances, same_operator=same)
+        methods = variants + ([MovementPrimitivesMethod()] if with_mp and not same else [])
+        scores = score_cases(methods, cases)
+        lines.append(f"truths {'with the demo operator draws' if same else 'independent'} ({len(cases)} cases): "
+                     "position mm | orientation °, median / p90 / worst")
+        for label, values in scores.items():
+            cells = [f"{np.nanmedian(v):6.1f} {np.nanpercentile(v, 90):6.1f} {np.nanmax(v):6.1f}" for v in values.T]
+            lines.append(f"  {label:<46} {cells[0]} | {cells[1]}")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (one demo each)")
@@ -261,8 +341,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--edmp", action="append", default=[], metavar="LABEL=JSON",
                         help="an EDMP variant: a label and its constructor arguments as a JSON object; repeatable")
     parser.add_argument("--no-variants", action="store_true", help="the default truth model only")
+    parser.add_argument("--diagnose", action="store_true", help="only the hypotheses table (diagnose)")
     args = parser.parse_args(argv)
-    methods = [EdmpMethod()]
+    if args.diagnose:
+        print(diagnose(range(args.seeds), distances=(0.2, 0.6, 1.0) if args.quick else DISTANCES_M))
+        return 0
+    methods = [EdmpMethod(), EdmpMethod("EDMP before", **BEFORE), EdmpMethod("EDMP scaled", formulation="scaled")]
     for item in args.edmp:
         label, _, params = item.partition("=")
         methods.append(EdmpMethod(label, **json.loads(params)))

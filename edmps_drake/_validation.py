@@ -117,6 +117,8 @@ AXIS_SYSTEMS = ("tangent", "polar", "paper")
 FORMULATIONS = ("scale_free", "scaled", "auto")
 END_VELOCITIES = ("auto", "rest", "demonstrated")
 PAUSES = ("keep", "remove")
+SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
+START_BRANCHES = ("least_detour", "nearest")
 
 
 def _is_real_number(value) -> bool:
@@ -202,6 +204,10 @@ def check_dmp_system_params(params: dict) -> None:
         check_choice("formulation", params["formulation"], FORMULATIONS)
     if "end_velocity" in params:
         check_choice("end_velocity", params["end_velocity"], END_VELOCITIES)
+    if "shift_profile" in params:
+        check_choice("shift_profile", params["shift_profile"], SHIFT_PROFILES)
+    if "start_branch" in params:
+        check_choice("start_branch", params["start_branch"], START_BRANCHES)
 
 
 def check_edmp_params(params: dict) -> None:

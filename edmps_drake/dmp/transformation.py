@@ -64,7 +64,6 @@ _FIT_STEPS = 250
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
-SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
 
 
 def check_system_params(system) -> None:
@@ -83,9 +82,6 @@ def check_system_params(system) -> None:
         raise ValueError(f"beta must be a positive number or None (for alpha / 4); got {beta}")
     if not (np.isfinite(system.ridge) and system.ridge >= 0):
         raise ValueError(f"ridge must be a non-negative number; got {system.ridge}")
-    profile = getattr(system, "shift_profile", "minimum_jerk")
-    if profile not in SHIFT_PROFILES:
-        raise ValueError(f"shift_profile must be one of {SHIFT_PROFILES}; got {profile!r}")
 
 
 class GridResponse(NamedTuple):
