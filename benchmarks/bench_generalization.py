@@ -1,7 +1,8 @@
 """Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
 
 Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--stress] [--check] [--goal-frame world|goal]
-      [--families timing]   (families of their own modules, e.g. ``families_timing.py``, printed after these)
+      [--families timing] [--families starts]   (families of their own modules, e.g. ``families_timing.py``,
+      printed after these)
 
 Families (one table row each; a row's figures are the worst over its demos):
 
@@ -101,7 +102,6 @@ from edmps_drake.math import quaternion as quat  # noqa: E402
 from edmps_drake.math import sphere  # noqa: E402
 from edmps_drake.trajectory import PoseTrajectory  # noqa: E402
 
-import families_starts  # noqa: E402
 import generalization_cases as gc  # noqa: E402
 
 NEW_GOAL_ANGLES_DEG = (20.0, 45.0, 90.0, 150.0, 200.0)
@@ -651,9 +651,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
-    parser.add_argument("--families", action="append", default=[], choices=("timing",),
+    parser.add_argument("--families", action="append", default=[], choices=("timing", "starts"),
                         help="also run these families: timing (pauses, jitter, long robot demos: "
-                             "families_timing.py); repeatable")
+                             "families_timing.py), starts (new starts 0.2-1 m away: families_starts.py); "
+                             "repeatable")
     args = parser.parse_args(argv)
     try:
         MovementPrimitivesMethod()
@@ -684,9 +685,6 @@ def main(argv: list[str] | None = None) -> int:
         for name, key, text in messages:
             print(f"  {name}: {key}: {' '.join(text.split())[:200]}")
     print()
-    starts_text, starts_ok = families_starts.bench_row(seeds=(0, 1) if args.quick else (0, 1, 2))
-    print(starts_text)       # issue 14: one demo generalized to new starts 0.2-1 m away
-    print()
     print("UE-ADL leave-one-trial-out (EDMP: learn_from_demonstrations on 4 trials; mp: the first of the 4)")
     held = ue_adl_rows(args.quick)
     ue_ok = True
@@ -701,10 +699,15 @@ def main(argv: list[str] | None = None) -> int:
         text, timing_ok, _ = families_timing.report(args.quick)
         print("\n" + text)
         ue_ok &= timing_ok          # judged on the default EDMP (pauses='remove'), as every row here
+    if "starts" in args.families:
+        import families_starts      # one demo generalized to new starts 0.2-1 m away (issue 14)
+        text, starts_ok = families_starts.bench_row(seeds=(0, 1) if args.quick else (0, 1, 2))
+        print("\n" + text)
+        ue_ok &= starts_ok
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")
-    failed = any(not c[4] for c in checks) or not ue_ok or not starts_ok
+    failed = any(not c[4] for c in checks) or not ue_ok
     return 1 if (args.check and failed) else 0
 
 
