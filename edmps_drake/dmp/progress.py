@@ -37,7 +37,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..math import quaternion as quat
-from ..reference import minimum_jerk
 
 MEASURES = ("chord", "arc", "distance")
 
@@ -64,19 +63,28 @@ def rotation_progress(t: np.ndarray, q: np.ndarray, measure: str = "chord") -> n
         steps = quat.angular_distance(q[:-1], q[1:])
         return _along(np.asarray(t, dtype=float), np.concatenate([[0.0], np.cumsum(steps)])[:, None], "chord")
     # From the goal backwards, so that the goal sits on the identity's own cover (e(τ) = 0).
-    relative = quat.multiply(quat.conjugate(q[-1]), q)[::-1]
+    relative = quat.make_sign_continuous(quat.multiply(quat.conjugate(q[-1]), q)[::-1])
     relative = relative * np.where(relative[0, 0] < 0.0, -1.0, 1.0)
-    try:
-        theta, axis = quat.to_angle_axis(relative)
-    except ValueError:                      # never leaves the goal orientation: nothing turns
-        return None
-    e = (theta[:, None] * axis)[::-1]
+    if relative[:, 0].min() > -0.5:
+        # Within 240° of the goal all along: the log map θ/|u|·u, θ = 2 atan2(|u|, w), is
+        # continuous on this cover (the fast path; |u| > 0 there except at the goal itself).
+        u = relative[:, 1:]
+        norm = np.sqrt(np.einsum("ij,ij->i", u, u))
+        scale = 2.0 * np.arctan2(norm, relative[:, 0]) / np.where(norm > 1e-300, norm, 1.0)
+        e = (np.where(norm > 1e-300, scale, 2.0)[:, None] * u)[::-1]
+    else:
+        # Beyond (a turn of 361° passes a full turn from its goal): θ continued past 2π.
+        try:
+            theta, axis = quat.to_angle_axis(relative)
+        except ValueError:                  # never leaves the goal orientation: nothing turns
+            return None
+        e = (theta[:, None] * axis)[::-1]
     return _along(np.asarray(t, dtype=float), e - e[0], measure)
 
 
 def _along(t: np.ndarray, d: np.ndarray, measure: str, scale: float = 0.0) -> np.ndarray | None:
     """ρ of displacements from the start ``d (M, D)`` (d[0] = 0), see :func:`progress`."""
-    reach = np.linalg.norm(d, axis=-1)
+    reach = np.sqrt(np.einsum("ij,ij->i", d, d))
     extent = float(reach.max())
     if extent <= max(scale, 1e-12):
         return None
@@ -84,14 +92,16 @@ def _along(t: np.ndarray, d: np.ndarray, measure: str, scale: float = 0.0) -> np
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(d, axis=0), axis=-1))])
         return arc / arc[-1]
     chord = d[-1]
-    length = float(np.linalg.norm(chord))
+    length = float(reach[-1])
+    u = (t - t[0]) / (t[-1] - t[0])
+    generic = u * u * u * (10.0 + u * (-15.0 + 6.0 * u))          # minimum jerk, m(t/τ)
     if length < 1e-12 * extent:
-        return minimum_jerk((t - t[0]) / (t[-1] - t[0]))
+        return generic
     if measure == "distance":
         along = 1.0 - np.linalg.norm(d - chord, axis=-1) / length
     else:
-        along = d @ chord / length**2
+        along = d @ (chord / length**2)
     # ρ_c reaches up to 1/share where the movement swings out: weighted by share² its part stays
     # within the share itself, and fades out for a closed movement.
     weight = (length / extent) ** 2
-    return weight * along + (1.0 - weight) * minimum_jerk((t - t[0]) / (t[-1] - t[0]))
+    return weight * along + (1.0 - weight) * generic

@@ -243,8 +243,13 @@ class TransformationSystem:
         self._responses = OrderedDict()
         rho = self._demonstrated_progress(t, y, progress)
         # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
-        self.shift_weights_ = np.zeros(int(self.n_basis)) if rho is None else self._fit_shift(t, rho)
-        self.weights_ = self._fit_forcing(t, y) if self.weight_method == "lwr" else self._fit_path(t, y)
+        self.shift_weights_ = np.zeros(int(self.n_basis))
+        if self.weight_method == "lwr":
+            if rho is not None:
+                self.shift_weights_ = self._fit_shift(t, rho)
+            self.weights_ = self._fit_forcing(t, y)
+        else:
+            self.weights_ = self._fit_path(t, y, rho)
         return self
 
     def _demonstrated_progress(self, t: np.ndarray, y: np.ndarray, given: np.ndarray | None) -> np.ndarray | None:
@@ -264,28 +269,35 @@ class TransformationSystem:
         return progress(t, y[:, self.scale_free_], scale=float(self.scale_free_threshold))
 
     def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
-        """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ.
+        """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ
+        (:meth:`_solve_shift`), on the grid of the path fit (for the LWR weights, which have none)."""
+        tau = self.tau_
+        t, rho, n_grid = self._fit_samples(t, rho[:, None])
+        z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
+        at_samples = _sampler(t, tau / n_grid, n_grid)
+        design = at_samples(z_basis[:, :-1])
+        return self._solve_shift(rho[:, 0], design, _ridged_gram(design, self.ridge), at_samples, z_basis,
+                                 zd_basis, free_basis, n_grid)
+
+    def _solve_shift(self, rho: np.ndarray, design: np.ndarray, gram: np.ndarray, at_samples, z_basis: np.ndarray,
+                     zd_basis: np.ndarray, free_basis: np.ndarray, end: int) -> np.ndarray:
+        """c ``(N,)``: least squares of the goal shift's unit response on ρ at the samples, at rest on the goal at τ.
 
         With z = y - g, the goal-proportional part of a rollout is
         z = -Δ (Φ00(t) + αβ Z_q(t)), Z_q the response to q; Z_q = (1 - ρ - Φ00)/αβ
         makes it -Δ (1 - ρ): the offset is used up as the demonstration
         progresses. The minimum-jerk input q_mj already gives Z_q for ρ = m(t/τ);
-        c is the (ridge-regularized) correction toward the demonstrated ρ, by
-        least squares on the path with the shift's own state at τ held at rest
-        on the goal (a KKT solve). A demonstration that progresses in minimum
-        jerk gets c = 0, and every rollout keeps the minimum-jerk response among
-        its columns, as with the minimum-jerk profile.
+        c is the (ridge-regularized) correction toward the demonstrated ρ, on
+        the path (``design`` = the features' responses at the samples, ``gram``
+        its ridged Gram matrix) with the shift's own state at τ (sample ``end``)
+        held at rest on the goal (a KKT solve). Every rollout keeps the
+        minimum-jerk response among its columns, as with the minimum-jerk profile.
         """
-        tau = self.tau_
-        t, rho, n_grid = self._fit_samples(t, rho[:, None])
-        z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
-        at_samples = _sampler(t, tau / n_grid, n_grid)
         k = self.alpha * self.beta_
-        design = at_samples(z_basis[:, :-1])
-        target = (1.0 - rho[:, 0] - at_samples(free_basis[:, 0, 0])) / k - at_samples(z_basis[:, -1])
-        constraint = np.stack([z_basis[n_grid, :-1], zd_basis[n_grid, :-1]])
-        rhs = -free_basis[n_grid, :, 0] / k - np.array([z_basis[n_grid, -1], zd_basis[n_grid, -1]])
-        return _constrained_least_squares(design, target[:, None], constraint, rhs[:, None], self.ridge)[:, 0]
+        target = (1.0 - rho - at_samples(free_basis[:, 0, 0])) / k - at_samples(z_basis[:, -1])
+        constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
+        rhs = -free_basis[end, :, 0] / k - np.array([z_basis[end, -1], zd_basis[end, -1]])
+        return _kkt_solve(gram, constraint, design.T @ target, rhs)
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The final velocity ``(D,)`` the rollouts arrive with: the demonstrated one, or 0 (``end_velocity``).
@@ -337,48 +349,60 @@ class TransformationSystem:
         return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
                                    target, self.ridge)
 
-    def _fit_path(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def _fit_path(self, t: np.ndarray, y: np.ndarray, rho: np.ndarray | None = None) -> np.ndarray:
         """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
 
         The rollout is linear in the weights, so this is least squares on the
         path itself, with z(τ) = 0 and ż(τ) = v_end as exact constraints (a KKT solve):
         no second derivatives of noisy samples, any sampling (uneven, sparse),
         and the start velocity fitted with the weights (zero with
-        ``start_at_rest``), on the grid of :meth:`_fit_samples`.
+        ``start_at_rest``), on the grid of :meth:`_fit_samples`. With a
+        progress ρ ``(M,)`` the goal shift's correction (:meth:`_solve_shift`)
+        is fitted first, on the same samples.
         """
         tau = self.tau_
-        t, y, n_grid = self._fit_samples(t, y)
+        if rho is not None:
+            t, y, n_grid = self._fit_samples(t, np.column_stack([y, rho]))
+            y, rho = y[:, :-1], y[:, -1]
+        else:
+            t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
         z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
+        at_samples = _sampler(t, dt, n_grid)
+        design = at_samples(z_basis[:, :-1])                                        # (M, N)
+        n = design.shape[1]
+        weights_gram = _ridged_gram(design, self.ridge)
+        if rho is not None:
+            self.shift_weights_ = self._solve_shift(rho, design, weights_gram, at_samples, z_basis, zd_basis,
+                                                    free_basis, n_grid)
         M, projector, _ = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
                                                 int(self.n_basis), float(tau), float(dt), n_grid)
         shift_path = z_basis[:, -1] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
                                                                              free_basis, n_grid)
-        at_samples = _sampler(t, dt, n_grid)
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
-        design = at_samples(z_basis[:, :-1])                                        # (M, N)
         shift = at_samples(shift_path)
         target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
-        n = design.shape[1]
         end = n_grid                                     # τ is the grid's last sample
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
+        gram = weights_gram
         fit_velocity = not self.start_at_rest
         if fit_velocity:
             # The start velocity is one more unknown of the same least squares: a finite
-            # difference at the first sample is at the mercy of its noise.
-            design = np.column_stack([design, free[:, 1]])
+            # difference at the first sample is at the mercy of its noise. The ridge stays
+            # on the weights' block only (the velocity column has other units).
+            velocity = free[:, 1]
+            cross = design.T @ velocity
+            gram = np.empty((n + 1, n + 1))
+            gram[:n, :n], gram[:n, n], gram[n, :n], gram[n, n] = weights_gram, cross, cross, velocity @ velocity
+            design = np.column_stack([design, velocity])
             constraint = np.column_stack([constraint, free_basis[end, :, 1]])
         self.yd0_ = np.zeros_like(self.yd0_)             # the terminal terms below without it
-        gram = design.T @ design
-        # The ridge is relative to the weights' block only (the velocity column has other units).
-        gram[:n, :n] += (self.ridge * np.trace(gram[:n, :n]) / n + 1e-300) * np.eye(n)
         # Terminal rows: the same constraints as the projection of grid(), so that
         # grid() leaves these weights unchanged on this grid.
         rhs = -self._terminal_free(free_basis[end], tau)
-        kkt = np.block([[gram, constraint.T], [constraint, np.zeros((2, 2))]])
-        solution = np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))
+        solution = _kkt_solve(gram, constraint, design.T @ target, rhs)
         if fit_velocity:
             self.yd0_ = solution[n] * amplitude[0]
         return solution[:n]
@@ -589,15 +613,20 @@ def _sampler(t: np.ndarray, dt: float, n_grid: int):
     return at_samples
 
 
-def _constrained_least_squares(design: np.ndarray, target: np.ndarray, constraint: np.ndarray, rhs: np.ndarray,
-                               ridge: float) -> np.ndarray:
-    """argmin |design·x - target|² + ridge·tr/n·|x|² subject to constraint·x = rhs (a KKT solve), ``(n, K)``."""
-    n = design.shape[1]
+def _ridged_gram(design: np.ndarray, ridge: float) -> np.ndarray:
+    """designᵀ·design plus the ridge relative to its trace, ``(n, n)``."""
     gram = design.T @ design
-    gram += (ridge * np.trace(gram) / n + 1e-300) * np.eye(n)
-    m = len(constraint)
-    kkt = np.block([[gram, constraint.T], [constraint, np.zeros((m, m))]])
-    return np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))[:n]
+    gram[np.diag_indices_from(gram)] += ridge * np.trace(gram) / len(gram) + 1e-300
+    return gram
+
+
+def _kkt_solve(gram: np.ndarray, constraint: np.ndarray, projected: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x ``(n, ...)`` minimizing the quadratic with Gram ``gram`` and linear term ``projected`` = designᵀ·target,
+    subject to constraint·x = rhs (``(m, n)``, ``(m, ...)``): one solve of the KKT system."""
+    n, m = len(gram), len(constraint)
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = gram, constraint.T, constraint
+    return np.linalg.solve(kkt, np.concatenate([projected, rhs]))[:n]
 
 
 def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
