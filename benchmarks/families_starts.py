@@ -317,7 +317,7 @@ def diagnose(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M, with
     variants = [EdmpMethod("before (min-jerk shift, nearest branch)", **BEFORE),
                 EdmpMethod("before + start at rest", start_at_rest=True, **BEFORE),
                 EdmpMethod("demonstrated shift, nearest branch", start_branch="nearest"),
-                EdmpMethod("demonstrated shift + least detour (default)"),
+                EdmpMethod("demonstrated shift + matching branch (default)"),
                 TurnedDemoMethod("default + shape turned (yaw)", "yaw"),
                 TurnedDemoMethod("default + shape turned (3-D)", "full"),
                 LogSpaceOracle()]

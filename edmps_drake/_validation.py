@@ -118,7 +118,7 @@ FORMULATIONS = ("scale_free", "scaled", "auto")
 END_VELOCITIES = ("auto", "rest", "demonstrated")
 PAUSES = ("keep", "remove")
 SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
-START_BRANCHES = ("least_detour", "nearest")
+START_BRANCHES = ("matching", "nearest")
 
 
 def _is_real_number(value) -> bool:

@@ -1,5 +1,5 @@
 """A new start far from the demonstrated one (issue 14, item 3): the goal shift follows the
-demonstration's own progress, and the start orientation takes the branch of least detour."""
+demonstration's own progress, and the start orientation takes the branch that turns as far as the demonstration."""
 import tempfile
 import unittest
 import warnings
@@ -226,7 +226,7 @@ class FarStartTest(unittest.TestCase):
         angle = np.degrees(quat.angular_distance(out.quaternion, self.truth.quaternion))
         self.assertLess(angle[late].max(), 3.0)
 
-    def test_the_start_orientation_takes_the_way_of_least_detour(self):
+    def test_the_start_orientation_turns_the_short_way_as_the_demonstration(self):
         geodesic = float(quat.angular_distance(self.q_b, GRASP))
         _, out = self._generalize()
         _, nearest = self._generalize(start_branch="nearest")
@@ -240,7 +240,7 @@ class FarStartTest(unittest.TestCase):
         t = np.linspace(0.0, 3.0, 400)
         q = quat.from_angle_axis(np.radians(20.0 + 300.0 * minimum_jerk(t / 3.0)), np.tile([0.0, 1.0, 0.0], (400, 1)))
         demo = PoseTrajectory(t, np.outer(minimum_jerk(t / 3.0), [0.2, 0.0, 0.0]), q)
-        for branch in ("least_detour", "nearest"):
+        for branch in ("matching", "nearest"):
             with self.subTest(start_branch=branch):
                 out = _quiet(_quiet(EDMP(start_branch=branch).fit, demo).generalize)
                 self.assertAlmostEqual(np.degrees(_rotation_path(out.quaternion)), 300.0, delta=0.5)

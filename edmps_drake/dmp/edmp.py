@@ -113,7 +113,7 @@ class EDMP:
                  scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
                  reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
                  envelope_factor: float = 1.5, pauses: str = "remove", shift_profile: str = "demonstrated",
-                 start_branch: str = "least_detour"):
+                 start_branch: str = "matching"):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -298,14 +298,14 @@ class EDMP:
     def start_angle_axis(self, start: tuple[np.ndarray, np.ndarray], theta_goal: np.ndarray,
                          axis_goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(θ0 ``(B,)``, v0 ``(B, 3)``) of starts decomposed near the demonstrated start, on the branch
-        ``start_branch`` asks for: ``"nearest"`` as decomposed, ``"least_detour"`` the representation
-        that lies least off the way from the demonstrated start to each goal
-        (:func:`~edmps_drake.math.quaternion.angle_axis_least_detour`)."""
+        ``start_branch`` asks for: ``"nearest"`` as decomposed, ``"matching"`` the representation whose
+        way to each goal is as long as the demonstrated start's way to it
+        (:func:`~edmps_drake.math.quaternion.angle_axis_matching`)."""
         theta_0, axis_0 = start
-        if self.start_branch != "least_detour":
+        if self.start_branch != "matching":
             return theta_0, axis_0
-        return quat.angle_axis_least_detour(theta_0, axis_0, self.angle_.y0_[0], self.axis_.start_,
-                                            theta_goal, axis_goal)
+        return quat.angle_axis_matching(theta_0, axis_0, self.angle_.y0_[0], self.axis_.start_, theta_goal,
+                                        axis_goal)
 
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
         return time_grid(self.tau_, self.dt_, duration, dt, settle_time)

@@ -285,7 +285,7 @@ class EDMPStepper:
         self._start_near = (self._L_ref.T @ model.start_quaternion_, float(model.angle_.y0_[0]),
                             model.axis_.start_)
         self._demo_axis_goal, self._b1, self._b2 = model.axis_.goal_, model.axis_.b1_, model.axis_.b2_
-        self._least_detour = getattr(model, "start_branch", "nearest") == "least_detour"
+        self._matching = getattr(model, "start_branch", "nearest") == "matching"
 
     # -- phase ----------------------------------------------------------------
     def speed(self, phase: float, phase_rate: float) -> float:
@@ -347,13 +347,13 @@ class EDMPStepper:
     def start_angle_axis(self, start_quaternion: ArrayLike, goal: GoalGeometry | None = None
                          ) -> tuple[float, np.ndarray]:
         """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start or, for a
-        model with ``start_branch="least_detour"`` and a ``goal``, on the branch :meth:`EDMP.generalize`
-        takes toward that goal (the one off the way from the demonstrated start least)."""
+        model with ``start_branch="matching"`` and a ``goal``, on the branch :meth:`EDMP.generalize`
+        takes toward that goal (its way there as long as the demonstrated start's)."""
         q = self._L_ref.T @ as_unit_quaternions("start_quaternion", start_quaternion)
         theta, axis = quat.to_angle_axis_near(q, *self._start_near)
-        if goal is not None and self._least_detour:
-            theta, axis = quat.angle_axis_least_detour(np.array([theta]), axis[None], self._start_near[1],
-                                                       self._start_near[2], np.array([goal.theta]), goal.axis[None])
+        if goal is not None and self._matching:
+            theta, axis = quat.angle_axis_matching(np.array([theta]), axis[None], self._start_near[1],
+                                                   self._start_near[2], np.array([goal.theta]), goal.axis[None])
             theta, axis = theta[0], axis[0]
         return float(theta), axis
 

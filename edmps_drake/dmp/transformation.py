@@ -14,6 +14,12 @@ with the learned forcing scaled per dimension in one of two formulations:
   itself follows r. A new start or goal then moves the trajectory by
   (Δg - Δy0)·r(t) on top of the demonstrated shape: the path grows by at most
   the change of goal, never by a factor, and it is the same in every frame.
+  With ``shift_profile="demonstrated"`` (the default) the profile is the
+  demonstration's own progress ρ(t) (:mod:`edmps_drake.dmp.progress`) instead
+  of r: q gets a learned correction γ(s) Σψ_i c_i / Σψ_i, fitted so that the
+  spring-damper follows ρ, and a new start's offset is used up where the
+  demonstration comes close to its goal rather than on a generic schedule
+  (``"minimum_jerk"`` keeps r).
 - ``"scaled"`` (classic, Ijspeert 2013): u = (g - y0) · γ(s) Σψ_i w_i / Σψ_i,
   so a new goal stretches the shape per coordinate. It is kept for
   comparison: when a demonstration barely moves in a coordinate, a new goal

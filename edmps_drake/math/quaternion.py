@@ -181,31 +181,35 @@ def angle_axis_path_length(theta_0: np.ndarray, axis_0: np.ndarray, theta_1: np.
     return speed @ _WEIGHTS
 
 
-def angle_axis_least_detour(theta: np.ndarray, axis: np.ndarray, theta_from, axis_from: np.ndarray,
-                            theta_to: np.ndarray, axis_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Of the (θ, v) that describe one rotation, the one that lies least off the way from one (θ, v) to another.
+def angle_axis_matching(theta: np.ndarray, axis: np.ndarray, theta_from, axis_from: np.ndarray,
+                        theta_to: np.ndarray, axis_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Of the (θ, v) that describe one rotation, the one whose way to a goal is as long as a known start's.
 
-    (θ + 2πk, v) and (-θ + 2πk, -v) (k = -1, 0, 1) are one rotation. The one
-    kept minimizes L(from → it) + L(it → to), L the
-    :func:`angle_axis_path_length`: a new start of a movement from the
-    demonstrated start ``from`` to a goal ``to``, on the branch that makes the
-    smallest detour. The branch nearest ``from`` alone can reach the goal the
-    long way round: near θ = π the axes v and -v describe almost the same
-    rotation, one of them far from the goal axis. The demonstrated start itself
-    keeps its own branch (no detour at all), so a demonstration that turns the
-    long way on purpose is reproduced as it is. On a tie the given (θ, v) stays.
-    Shapes ``(B,)``, ``(B, 3)``; ``theta_from`` a float or ``(B,)``, ``axis_from`` ``(3,)`` or ``(B, 3)``.
+    (θ + 2πk, v) and (-θ + 2πk, -v) (k = -1, 0, 1) are one rotation, but their
+    (θ, v) ways to the goal (``theta_to``, ``axis_to``) differ: near θ = π the
+    axes v and -v describe almost the same rotation, one of them far from the
+    goal axis, so the branch nearest a demonstrated start can reach the goal the
+    long way round where the demonstration went the short way. The one kept
+    makes L(it → to) closest to L(from → to), L the
+    :func:`angle_axis_path_length` and ``from`` (``theta_from``,
+    ``axis_from``) the demonstrated start: a new start turns about as far as
+    the demonstration does, the short way after a demonstration that turns the
+    short way and the long way after one that turns the long way on purpose;
+    the demonstrated start itself (and any start near it) keeps its own
+    branch. On a tie the given (θ, v) stays. Shapes ``(B,)``, ``(B, 3)``;
+    ``theta_from`` a float or ``(B,)``, ``axis_from`` ``(3,)`` or ``(B, 3)``.
     """
     shifts = 2.0 * np.pi * np.array([0.0, -1.0, 1.0])
     thetas = np.concatenate([theta[:, None] + shifts, -theta[:, None] + shifts], axis=1)      # (B, 6)
     axes = np.repeat(np.stack([axis, -axis], axis=1), 3, axis=1)                              # (B, 6, 3)
-    theta_from = np.broadcast_to(np.asarray(theta_from, float), theta.shape)[:, None]
-    axis_from = np.broadcast_to(axis_from, axis.shape)[:, None, :]
-    lengths = (angle_axis_path_length(theta_from, axis_from, thetas, axes)
-               + angle_axis_path_length(thetas, axes, theta_to[:, None], axis_to[:, None, :]))
-    # Only a clearly shorter way changes the branch (rounding must not flip a tie).
-    lengths[:, 1:] += 1e-9 * (1.0 + lengths[:, :1])
-    best = np.argmin(lengths, axis=1)
+    theta_from = np.broadcast_to(np.asarray(theta_from, float), theta.shape)
+    axis_from = np.broadcast_to(axis_from, axis.shape)
+    demonstrated = angle_axis_path_length(theta_from, axis_from, theta_to, axis_to)
+    mismatch = np.abs(angle_axis_path_length(thetas, axes, theta_to[:, None], axis_to[:, None, :])
+                      - demonstrated[:, None])
+    # Only a clearly closer match changes the branch (rounding must not flip a tie).
+    mismatch[:, 1:] += 1e-9 * (1.0 + demonstrated[:, None])
+    best = np.argmin(mismatch, axis=1)
     rows = np.arange(len(theta))
     return thetas[rows, best], axes[rows, best]
 
