@@ -330,6 +330,8 @@ def diagnose(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M, with
                      "position mm | orientation °, median / p90 / worst")
         for label, values in scores.items():
             cells = [f"{np.nanmedian(v):6.1f} {np.nanpercentile(v, 90):6.1f} {np.nanmax(v):6.1f}" for v in values.T]
+            if label == LogSpaceOracle.label:
+                cells[0] = f"{'(the demo positions)':>20}"
             lines.append(f"  {label:<46} {cells[0]} | {cells[1]}")
     return "\n".join(lines)
 

@@ -61,16 +61,32 @@ class ProgressTest(unittest.TestCase):
         y = np.array([0.3, -0.2, 0.5]) + np.outer(self.p, [0.2, 0.4, -0.3])
         np.testing.assert_allclose(progress(self.t, y), self.p, atol=1e-12)
 
-    def test_a_perpendicular_swing_does_not_count_as_progress(self):
+    def test_a_swing_across_the_chord_does_not_count_as_progress(self):
         swing = 0.05 * np.sin(np.pi * self.p)
         y = np.column_stack([0.5 * self.p, swing, np.zeros_like(self.p)])
         np.testing.assert_allclose(progress(self.t, y), self.p, atol=1e-12)
+
+    def test_backing_away_from_the_goal_is_no_progress(self):
+        u = self.t / 2.0
+        x = 0.5 * minimum_jerk(u) - 0.1 * np.sin(2 * np.pi * u) ** 2 * (u < 0.5)      # first 3.5 cm backwards
+        rho = progress(self.t, np.column_stack([x, np.zeros_like(x)]))
+        self.assertEqual(rho[u < 0.3].max(), 0.0)
+        self.assertGreaterEqual(np.diff(rho).min(), 0.0)
+        np.testing.assert_allclose(rho[u > 0.5], x[u > 0.5] / 0.5, atol=1e-12)
+
+    def test_passing_the_goal_is_arrival(self):
+        u = self.t / 2.0
+        x = 0.5 * minimum_jerk(u) + 0.1 * np.sin(2 * np.pi * u) ** 2 * (u >= 0.5)     # 4.8 cm past it, back
+        rho = progress(self.t, x[:, None])
+        self.assertLessEqual(rho.max(), 1.0 + 1e-12)
+        self.assertGreaterEqual(np.diff(rho).min(), -1e-12)
+        self.assertAlmostEqual(rho[-1], 1.0, places=12)
 
     def test_a_pause_holds_the_progress(self):
         hold = (self.t > 0.5) & (self.t < 1.0)
         p = np.where(hold, self.p[np.argmax(hold)], self.p)
         rho = progress(self.t, np.outer(p, [0.2, 0.1, 0.0]))
-        self.assertEqual(np.ptp(rho[hold]), 0.0)
+        self.assertLess(np.ptp(rho[hold]), 1e-12)
 
     def test_a_closed_movement_keeps_the_minimum_jerk_profile(self):
         loop = np.column_stack([np.sin(np.pi * self.p), 1.0 - np.cos(2 * np.pi * self.p), np.zeros_like(self.p)])
@@ -78,9 +94,9 @@ class ProgressTest(unittest.TestCase):
         np.testing.assert_allclose(progress(self.t, loop), minimum_jerk(self.t / 2.0), atol=1e-12)
 
     def test_a_movement_with_little_net_change_stays_near_minimum_jerk(self):
-        # Net 1 cm with a 20 cm bump: the chord explains 5 % of the movement.
+        # Net 1 cm with a 20 cm bump: the chord spans 5 % of the movement.
         y = np.column_stack([0.01 * self.p, 0.2 * np.sin(np.pi * self.p)])
-        self.assertLess(np.abs(progress(self.t, y) - minimum_jerk(self.t / 2.0)).max(), 0.06)
+        self.assertLess(np.abs(progress(self.t, y) - minimum_jerk(self.t / 2.0)).max(), 0.01)
 
     def test_nothing_moves(self):
         self.assertIsNone(progress(self.t, np.ones((301, 2))))
@@ -111,8 +127,8 @@ class ShiftProfileTest(unittest.TestCase):
         self.t = np.linspace(0.0, 2.0, 401)
         self.dt = float(self.t[1])
         self.p = _early(self.t / 2.0)
-        self.delta = np.array([0.4, 0.3, -0.2])
-        swing = 0.05 * np.sin(np.pi * self.p)[:, None] * np.array([0.6, -0.8, 0.0])      # ⊥ delta
+        self.delta = np.array([0.4, 0.3, 0.0])
+        swing = 0.05 * np.sin(np.pi * self.p)[:, None] * np.array([0.0, 0.0, 1.0])       # up and back down
         self.y0 = np.array([0.1, -0.3, 0.5])
         self.swing = swing
         self.y = self.y0 + np.outer(self.p, self.delta) + swing
@@ -125,7 +141,7 @@ class ShiftProfileTest(unittest.TestCase):
     def test_a_new_start_runs_the_demonstrated_motion_from_there(self):
         # Known answer: the same movement from y0' (the same progress and swing) ends at the same goal.
         goal = self.y[-1]
-        new_start = self.y0 + np.array([-0.3, 0.5, 0.2])
+        new_start = self.y0 + np.array([-0.3, 0.5, 0.0])
         expected = new_start + np.outer(self.p, goal - new_start) + self.swing
         shift = np.linalg.norm(new_start - self.y0)
         demonstrated = TransformationSystem().fit(self.t, self.y)
@@ -144,7 +160,7 @@ class ShiftProfileTest(unittest.TestCase):
         self.assertLess(errors["demonstrated"], 1.5 * errors["minimum_jerk"])
 
     def test_a_minimum_jerk_progress_is_the_minimum_jerk_profile(self):
-        y = self.y0 + np.outer(minimum_jerk(self.t / 2.0), self.delta)
+        y = self.y0 + np.outer(minimum_jerk(self.t / 2.0), [0.4, 0.3, -0.2])
         demonstrated = TransformationSystem().fit(self.t, y)
         old = TransformationSystem(shift_profile="minimum_jerk").fit(self.t, y)
         args = (self.y0 + [0.3, -0.2, 0.1], y[-1] + [0.05, 0.0, -0.1])        # moved by 0.38 m, 0.11 m
@@ -186,6 +202,8 @@ class ShiftProfileTest(unittest.TestCase):
         self.assertGreater(np.abs(self._rollout(own, *args)[0] - self._rollout(old, *args)[0]).max(), 0.03)
         with self.assertRaisesRegex(ValueError, "progress"):
             TransformationSystem().fit(self.t, self.y, progress=np.zeros(3))
+        with self.assertRaisesRegex(ValueError, "progress"):
+            TransformationSystem().fit(self.t, self.y, progress=np.full(len(self.t), np.nan))
 
     def test_bad_profile_is_refused_by_name(self):
         with self.assertRaisesRegex(ValueError, "shift_profile"):

@@ -70,6 +70,7 @@ _FIT_STEPS = 250
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
+_SHIFT_RIDGE = 1e-6
 
 
 def check_system_params(system) -> None:
@@ -96,7 +97,8 @@ class GridResponse(NamedTuple):
     ``z_basis``/``zd_basis`` ``(n_steps, N + 1)``: forced responses (z, ż) of the
     N gated features and of the goal-shift input; ``free`` ``(n_steps, 2, 2)``:
     Φ_k of the free motion; ``weights`` ``(N, D)``: the fitted weights projected
-    onto the terminal constraints of this grid; ``shift_weights`` ``(N,)``: the
+    onto the terminal constraints of this grid; ``shift_weights`` ``(N, 1)`` (or
+    ``(N, D)``, one profile per dimension): the
     feature combination added to the goal shift's minimum-jerk input: the
     learned correction toward the demonstrated progress, if any, made to end
     at rest on this grid; ``n_tau``: index of the first sample at or after τ.
@@ -219,10 +221,11 @@ class TransformationSystem:
     def fit(self, t: np.ndarray, y: np.ndarray, progress: np.ndarray | None = None) -> "TransformationSystem":
         """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s.
 
-        ``progress`` ``(M,)``: the demonstration's progress ρ (0 at the start,
-        1 at the goal) for ``shift_profile="demonstrated"``, when it is measured
-        elsewhere (an EDMP measures the orientation's once for θ and the axis);
-        None: measured from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
+        ``progress`` ``(M,)`` (shared) or ``(M, D)`` (per dimension): the
+        demonstration's progress ρ (0 at the start, 1 at the goal) for
+        ``shift_profile="demonstrated"``, when it is measured elsewhere (an EDMP
+        measures the orientation's once for θ and the axis); None: measured
+        from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
         """
         self._check_params()
         t = as_sample_times("t", t, min_samples=3)     # second derivatives need 3 samples
@@ -249,7 +252,7 @@ class TransformationSystem:
         self._responses = OrderedDict()
         rho = self._demonstrated_progress(t, y, progress)
         # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
-        self.shift_weights_ = np.zeros(int(self.n_basis))
+        self.shift_weights_ = np.zeros((int(self.n_basis), 1))
         if self.weight_method == "lwr":
             if rho is not None:
                 self.shift_weights_ = self._fit_shift(t, rho)
@@ -268,26 +271,29 @@ class TransformationSystem:
         if self.shift_profile == "minimum_jerk" or not np.any(self.scale_free_):
             return None
         if given is not None:
-            rho = as_float_array("progress", given, ndim=1)
-            if len(rho) != len(y):
-                raise ValueError(f"progress must have one value per sample: shape ({len(y)},); got {rho.shape}")
+            rho = np.asarray(given, dtype=float)
+            if rho.shape not in ((len(y),), (len(y), y.shape[1])) or not np.all(np.isfinite(rho)):
+                raise ValueError(f"progress must hold finite values, one per sample: shape ({len(y)},) or "
+                                 f"({len(y)}, {y.shape[1]}); got {rho.shape}")
             return rho
+        # Measured on the dimensions that have a goal shift (the scaled ones have none).
         return progress(t, y[:, self.scale_free_], scale=float(self.scale_free_threshold))
 
     def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ
         (:meth:`_solve_shift`), on the grid of the path fit (for the LWR weights, which have none)."""
         tau = self.tau_
-        t, rho, n_grid = self._fit_samples(t, rho[:, None])
+        t, rho, n_grid = self._fit_samples(t, rho.reshape(len(rho), -1))
         z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
         at_samples = _sampler(t, tau / n_grid, n_grid)
         design = at_samples(z_basis[:, :-1])
-        return self._solve_shift(rho[:, 0], design, _ridged_gram(design, self.ridge), at_samples, z_basis,
+        return self._solve_shift(rho, design, _ridged_gram(design, self.ridge), at_samples, z_basis,
                                  zd_basis, free_basis, n_grid)
 
     def _solve_shift(self, rho: np.ndarray, design: np.ndarray, gram: np.ndarray, at_samples, z_basis: np.ndarray,
                      zd_basis: np.ndarray, free_basis: np.ndarray, end: int) -> np.ndarray:
-        """c ``(N,)``: least squares of the goal shift's unit response on ρ at the samples, at rest on the goal at τ.
+        """c ``(N, K)``: least squares of the goal shift's unit response on ρ ``(M, K)`` at the samples (one
+        profile shared by the dimensions, K = 1, or one per dimension), at rest on the goal at τ.
 
         With z = y - g, the goal-proportional part of a rollout is
         z = -Δ (Φ00(t) + αβ Z_q(t)), Z_q the response to q; Z_q = (1 - ρ - Φ00)/αβ
@@ -300,10 +306,11 @@ class TransformationSystem:
         minimum-jerk response among its columns, as with the minimum-jerk profile.
         """
         k = self.alpha * self.beta_
-        target = (1.0 - rho - at_samples(free_basis[:, 0, 0])) / k - at_samples(z_basis[:, -1])
+        gram = gram + (_SHIFT_RIDGE * np.trace(gram) / len(gram)) * np.eye(len(gram))
+        target = (1.0 - rho - at_samples(free_basis[:, 0, 0])[:, None]) / k - at_samples(z_basis[:, -1])[:, None]
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
         rhs = -free_basis[end, :, 0] / k - np.array([z_basis[end, -1], zd_basis[end, -1]])
-        return _kkt_solve(gram, constraint, design.T @ target, rhs)
+        return _kkt_solve(gram, constraint, design.T @ target, np.repeat(rhs[:, None], target.shape[1], axis=1))
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The final velocity ``(D,)`` the rollouts arrive with: the demonstrated one, or 0 (``end_velocity``).
@@ -350,8 +357,8 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
         features = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
-        shift = self.goal_shift(t, tau) + features @ self.shift_weights_
-        target = (target - offset * shift[:, None]) / amplitude
+        shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_             # (M, 1 or D)
+        target = (target - offset * shift) / amplitude
         return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
                                    target, self.ridge)
 
@@ -368,8 +375,9 @@ class TransformationSystem:
         """
         tau = self.tau_
         if rho is not None:
+            rho = rho.reshape(len(rho), -1)
             t, y, n_grid = self._fit_samples(t, np.column_stack([y, rho]))
-            y, rho = y[:, :-1], y[:, -1]
+            y, rho = y[:, :-rho.shape[1]], y[:, -rho.shape[1]:]
         else:
             t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
@@ -383,13 +391,13 @@ class TransformationSystem:
                                                     free_basis, n_grid)
         M, projector, _ = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
                                                 int(self.n_basis), float(tau), float(dt), n_grid)
-        shift_path = z_basis[:, -1] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
-                                                                             free_basis, n_grid)
+        shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
+                                                                              free_basis, n_grid)
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
         shift = at_samples(shift_path)
-        target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
+        target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift) / amplitude
         end = n_grid                                     # τ is the grid's last sample
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
         gram = weights_gram
@@ -460,7 +468,8 @@ class TransformationSystem:
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
         restore_arrays(self, self._STATE, state)
-        self.shift_weights_ = np.asarray(state.get("shift_weights_", np.zeros(len(self.centres_))), dtype=float)
+        weights = np.asarray(state.get("shift_weights_", np.zeros(len(self.centres_))), dtype=float)
+        self.shift_weights_ = weights.reshape(len(weights), -1)
         self._responses = OrderedDict()
         return self
 
@@ -507,8 +516,8 @@ class TransformationSystem:
         """The goal shift's feature weights ``(N,)`` on one grid: the fitted correction, changed so that
         the shift's own state at τ (start offset, minimum-jerk input and features) is at rest on the goal.
         Without a correction (c = 0) these are the minimum-jerk profile's weights of the grid."""
-        terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])
-                    + free[n_tau, :, 0] / (self.alpha * self.beta_))
+        terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])[:, None]
+                    + free[n_tau, :, 0][:, None] / (self.alpha * self.beta_))
         return self.shift_weights_ - projector @ terminal
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
@@ -550,13 +559,13 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(y0, goal)
         coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
                                 axis=1)                                       # (B, 5, D)
-        shift = z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
+        shift = z_basis[:, -1:] + z_basis[:, :-1] @ response.shift_weights                   # (n, 1 or D)
         ones = np.ones(n_steps)
         y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
                                          z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
-        shift_d = zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
+        shift_d = zd_basis[:, -1:] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
         yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
                                           zd_basis[:, :-1] @ response.weights, shift_d])
