@@ -104,6 +104,27 @@ class TestPoseTransformationSystem(unittest.TestCase):
     def test_parity_with_generalize(self):
         self.check_parity(reference=False)
 
+    def test_parity_for_a_far_start_on_another_branch(self):
+        # 30 cm away, turned 126° from the goal: the start's (θ, v) is taken on the branch that turns the
+        # short way, as EDMP.generalize takes it, and the goal shift follows the demonstrated progress.
+        edmp = _edmp()
+        axis = np.array([-0.368, 0.248, 0.896]) / np.linalg.norm([-0.368, 0.248, 0.896])
+        start = (edmp.position_.y0_ + np.array([-0.2, 0.15, 0.15]),
+                 quat.multiply(quat.from_angle_axis(np.radians(125.7), axis), edmp.goal_quaternion_))
+        theta_0, axis_0 = edmp.decompose(start[1][None], "start")
+        theta_g, axis_g = edmp.decompose(edmp.goal_quaternion_[None], "goal")
+        self.assertNotAlmostEqual(float(edmp.start_angle_axis((theta_0, axis_0), theta_g, axis_g)[0][0]),
+                                  float(theta_0[0]))         # the case where the branch changes
+        goal = (edmp.position_.goal_, edmp.goal_quaternion_)
+        expected = edmp.generalize(goal, start, 1.5, DT, settle_time=0.2)
+        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
+                                         start, 1.5)
+        positions, quaternions = _desired_samples(diagram, systems, len(expected.t))
+        np.testing.assert_allclose(positions, expected.position[1:], atol=PARITY_TOLERANCE, rtol=0)
+        relative = quat.multiply(quat.conjugate(expected.quaternion[1:]), quaternions)
+        relative *= np.sign(relative[:, :1])
+        self.assertLess(np.linalg.norm(quat.to_rotation_vector(relative), axis=1).max(), PARITY_TOLERANCE)
+
     def test_parity_with_a_reference_orientation(self):
         self.check_parity(reference=True)
 
