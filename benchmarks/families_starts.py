@@ -1,6 +1,8 @@
 """New starts far from the demonstrated one (issue 14, item 3): one pick demo, the truth recorded elsewhere.
 
-Run:  .venv/bin/python benchmarks/families_starts.py [--seeds 5] [--quick] [--edmp NAME=JSON ...]
+Run:  .venv/bin/python benchmarks/families_starts.py [--seeds 5] [--quick] [--no-variants] [--edmp LABEL=JSON ...]
+      .venv/bin/python benchmarks/families_starts.py --diagnose [--seeds 8]
+      (in bench_generalization.py: ``--families starts``, 2-3 seeds, PASS/FAIL on the issue's bar)
 
 The family (``start_family``): per seed, one demonstration of the pick task
 of :mod:`pick_task` from the nominal start A (its own start orientation,
@@ -20,9 +22,22 @@ The truth model is a model: ``TRUTH_VARIANTS`` changes its timing power,
 lift and alignment ranges (:class:`pick_task.PickTask`) to check that a
 conclusion does not hinge on one of them.
 
-Methods: EDMP with its defaults (and any formulation variants asked for) and
-movement_primitives' ``CartesianDMP`` (25 weights, through
+Methods: EDMP with its defaults, EDMP as before issue 14 (minimum-jerk goal
+shift, start branch nearest the demonstrated start), EDMP with the scaled
+formulation, any variants asked for, and movement_primitives'
+``CartesianDMP`` (25 weights, through
 :class:`edmps_drake.baselines.movement_primitives.MovementPrimitivesCartesianDMP`).
+Medians and worst over the cases; the bar (issue 14): EDMP's median position
+and orientation RMS no worse than movement_primitives'.
+
+``--diagnose`` measures where the error of a far start comes from, on
+independent truths and on truths recorded with the demo's own operator draws
+(what is left there is the formulation's): the goal shift's profile, the
+start velocity, the shape's frame (oracles: the demo turned about its goal
+toward the new start, about the vertical or in 3-D), the start orientation's
+(θ, v) branch, and the orientation's space (an oracle adding the change of
+start in the log space at the goal orientation).
+
 Units SI inside; quaternions scalar first [w, x, y, z].
 """
 from __future__ import annotations

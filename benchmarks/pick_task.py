@@ -58,7 +58,9 @@ class PickTask:
     rate: float = 10.0
     position_noise: float = 0.4e-3
     rotation_noise_deg: float = 0.15
-    #: The operator's variation per demo, drawn uniformly from these ranges (see :func:`pick_demo`).
+    #: The operator's variation per demo, drawn uniformly from these ranges (see :func:`pick_demo`):
+    #: the timing power (< 1: the peak speed early, a long slow approach), the arc's lift (m) and the
+    #: fraction of the progress by which the orientation is aligned.
     power_range: tuple[float, float] = (0.75, 1.35)
     lift_range: tuple[float, float] = (0.03, 0.12)
     aligned_range: tuple[float, float] = (0.6, 0.9)

@@ -58,9 +58,10 @@ def rotation_progress(t: np.ndarray, q: np.ndarray) -> np.ndarray | None:
     """ρ ``(M,)`` of unit quaternions ``q (M, 4)`` [w, x, y, z] at times ``t (M,)``, or None where it does not turn.
 
     Measured on e(t) = θ(t) v(t) of q_g* ⊗ q(t), the log at the goal
-    orientation (e = 0 at the goal), continuous along the path with θ not
-    wrapped: a demonstration that turns 361° has |e0| = 361°, not 1°; the
-    chord is e(τ) - e(0) = -e0 and σ = |e0| / max_t |e(t) - e0| (module doc).
+    orientation (e = 0 at the goal): the chord is e(τ) - e(0) = -e0 and
+    σ = |e0| / max_t |e(t) - e0| (module doc). A path that goes further than
+    240° from its goal (a turn of 361° passes a full turn from it, where the
+    log's axis is undefined) is measured by the angle it has turned so far.
     """
     q = np.asarray(q, dtype=float)
     # From the goal backwards, so that the goal sits on the identity's own cover (e(τ) = 0).
@@ -74,12 +75,10 @@ def rotation_progress(t: np.ndarray, q: np.ndarray) -> np.ndarray | None:
         scale = 2.0 * np.arctan2(norm, relative[:, 0]) / np.where(norm > 1e-300, norm, 1.0)
         e = (np.where(norm > 1e-300, scale, 2.0)[:, None] * u)[::-1]
     else:
-        # Beyond (a turn of 361° passes a full turn from its goal): θ continued past 2π.
-        try:
-            theta, axis = quat.to_angle_axis(relative)
-        except ValueError:                  # never leaves the goal orientation: nothing turns
-            return None
-        e = (theta[:, None] * axis)[::-1]
+        # Beyond (a turn of 361° passes a full turn from its goal, where the log's axis is
+        # undefined and e swings about it): the turned angle so far is the progress.
+        steps = quat.angular_distance(q[:-1], q[1:])
+        return np.concatenate([[0.0], np.cumsum(steps)]) / steps.sum()
     return _along(np.asarray(t, dtype=float), e - e[0], 1e-9)
 
 
