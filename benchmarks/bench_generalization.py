@@ -1,7 +1,8 @@
 """Generalization benchmark (issue 7): EDMP next to movement_primitives' CartesianDMP.
 
 Run:  .venv/bin/python benchmarks/bench_generalization.py [--quick] [--stress] [--check] [--goal-frame world|goal]
-      [--families timing]   (families of their own modules, e.g. ``families_timing.py``, printed after these)
+      [--families timing] [--families starts]   (families of their own modules, e.g. ``families_timing.py``,
+      printed after these)
 
 Families (one table row each; a row's figures are the worst over its demos):
 
@@ -652,9 +653,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
                         help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
                              "frame's own axes (q_goal ⊗ R)")
-    parser.add_argument("--families", action="append", default=[], choices=("timing",),
+    parser.add_argument("--families", action="append", default=[], choices=("timing", "starts"),
                         help="also run these families: timing (pauses, jitter, long robot demos: "
-                             "families_timing.py); repeatable")
+                             "families_timing.py), starts (new starts 0.2-1 m away: families_starts.py); "
+                             "repeatable")
     args = parser.parse_args(argv)
     try:
         MovementPrimitivesMethod()
@@ -703,6 +705,11 @@ def main(argv: list[str] | None = None) -> int:
     merge_folds = families_merge.run(args.quick)
     print("\n" + families_merge.format_report(merge_folds))
     ue_ok &= all(ok for _, ok, _ in families_merge.bars(merge_folds))
+    if "starts" in args.families:
+        import families_starts      # one demo generalized to new starts 0.2-1 m away (issue 14)
+        text, starts_ok = families_starts.bench_row(seeds=(0, 1) if args.quick else (0, 1, 2))
+        print("\n" + text)
+        ue_ok &= starts_ok
     if args.json:
         write_json(args.json, rows, checks, held)
     print(f"\n(total {time.perf_counter() - t0:.0f} s wall, measured under load)")

@@ -14,6 +14,12 @@ with the learned forcing scaled per dimension in one of two formulations:
   itself follows r. A new start or goal then moves the trajectory by
   (Δg - Δy0)·r(t) on top of the demonstrated shape: the path grows by at most
   the change of goal, never by a factor, and it is the same in every frame.
+  With ``shift_profile="demonstrated"`` (the default) the profile is the
+  demonstration's own progress ρ(t) (:mod:`edmps_drake.dmp.progress`) instead
+  of r: q gets a learned correction γ(s) Σψ_i c_i / Σψ_i, fitted so that the
+  spring-damper follows ρ, and a new start's offset is used up where the
+  demonstration comes close to its goal rather than on a generic schedule
+  (``"minimum_jerk"`` keeps r).
 - ``"scaled"`` (classic, Ijspeert 2013): u = (g - y0) · γ(s) Σψ_i w_i / Σψ_i,
   so a new goal stretches the shape per coordinate. It is kept for
   comparison: when a demonstration barely moves in a coordinate, a new goal
@@ -54,6 +60,7 @@ from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from .canonical import DEFAULT_ALPHA_S, gate, phase
 from .grid import tau_index
+from .progress import progress
 from .spring_damper import SpringDamper
 
 #: Rollout steps of the path fit for uniformly sampled demonstrations (at least 10 per basis).
@@ -63,6 +70,7 @@ _FIT_STEPS = 250
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
 _WEIGHT_METHODS = ("lwr", "least_squares")
+_SHIFT_RIDGE = 1e-6
 
 
 def check_system_params(system) -> None:
@@ -89,9 +97,11 @@ class GridResponse(NamedTuple):
     ``z_basis``/``zd_basis`` ``(n_steps, N + 1)``: forced responses (z, ż) of the
     N gated features and of the goal-shift input; ``free`` ``(n_steps, 2, 2)``:
     Φ_k of the free motion; ``weights`` ``(N, D)``: the fitted weights projected
-    onto the terminal constraints of this grid; ``shift_weights`` ``(N,)``: the
-    feature combination added to the goal shift so that it too ends at rest;
-    ``n_tau``: index of the first sample at or after τ.
+    onto the terminal constraints of this grid; ``shift_weights`` ``(N, 1)`` (or
+    ``(N, D)``, one profile per dimension): the
+    feature combination added to the goal shift's minimum-jerk input: the
+    learned correction toward the demonstrated progress, if any, made to end
+    at rest on this grid; ``n_tau``: index of the first sample at or after τ.
     """
 
     z_basis: np.ndarray
@@ -178,12 +188,16 @@ class TransformationSystem:
             spring-damper then overshoots the goal after τ and comes back
             (:attr:`overshoot_after_tau_`); ``"auto"`` (default): demonstrated
             when the final speed exceeds 5 % of the peak speed, else rest.
+        shift_profile: the profile ρ(t) along which the scale-free goal shift
+            moves a rollout by the change of start and goal (module doc):
+            ``"demonstrated"`` the demonstration's own progress
+            (:mod:`edmps_drake.dmp.progress`), ``"minimum_jerk"`` m(t/τ).
     """
 
     def __init__(self, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
                  alpha_s: float = DEFAULT_ALPHA_S, weight_method: str = "least_squares",
                  ridge: float = 1e-10, formulation: str = "scale_free", scale_free_threshold: float = 1e-2,
-                 start_at_rest: bool = False, end_velocity: str = "auto"):
+                 start_at_rest: bool = False, end_velocity: str = "auto", shift_profile: str = "demonstrated"):
         self.n_basis = n_basis
         self.alpha = alpha
         self.beta = beta
@@ -194,6 +208,7 @@ class TransformationSystem:
         self.scale_free_threshold = scale_free_threshold
         self.start_at_rest = start_at_rest
         self.end_velocity = end_velocity
+        self.shift_profile = shift_profile
 
     # -- learning -----------------------------------------------------------
     def _check_params(self) -> None:
@@ -203,8 +218,15 @@ class TransformationSystem:
     def beta_(self) -> float:
         return self.alpha / 4.0 if self.beta is None else float(self.beta)
 
-    def fit(self, t: np.ndarray, y: np.ndarray) -> "TransformationSystem":
-        """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s."""
+    def fit(self, t: np.ndarray, y: np.ndarray, progress: np.ndarray | None = None) -> "TransformationSystem":
+        """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s.
+
+        ``progress`` ``(M,)`` (shared) or ``(M, D)`` (per dimension): the
+        demonstration's progress ρ (0 at the start, 1 at the goal) for
+        ``shift_profile="demonstrated"``, when it is measured elsewhere (an EDMP
+        measures the orientation's once for θ and the axis); None: measured
+        from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
+        """
         self._check_params()
         t = as_sample_times("t", t, min_samples=3)     # second derivatives need 3 samples
         y = as_float_array("y", y, ndim=2)
@@ -228,8 +250,67 @@ class TransformationSystem:
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
         self._responses = OrderedDict()
-        self.weights_ = self._fit_forcing(t, y) if self.weight_method == "lwr" else self._fit_path(t, y)
+        rho = self._demonstrated_progress(t, y, progress)
+        # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
+        self.shift_weights_ = np.zeros((int(self.n_basis), 1))
+        if self.weight_method == "lwr":
+            if rho is not None:
+                self.shift_weights_ = self._fit_shift(t, rho)
+            self.weights_ = self._fit_forcing(t, y)
+        else:
+            self.weights_ = self._fit_path(t, y, rho)
         return self
+
+    def _demonstrated_progress(self, t: np.ndarray, y: np.ndarray, given: np.ndarray | None) -> np.ndarray | None:
+        """ρ ``(M,)`` the goal shift follows, or None for the minimum-jerk profile.
+
+        Only the scale-free dimensions have a goal shift. A demonstration that
+        does not move (by more than ``scale_free_threshold``) has no progress to
+        follow and keeps the minimum-jerk profile.
+        """
+        if self.shift_profile == "minimum_jerk" or not np.any(self.scale_free_):
+            return None
+        if given is not None:
+            rho = np.asarray(given, dtype=float)
+            if rho.shape not in ((len(y),), (len(y), y.shape[1])) or not np.all(np.isfinite(rho)):
+                raise ValueError(f"progress must hold finite values, one per sample: shape ({len(y)},) or "
+                                 f"({len(y)}, {y.shape[1]}); got {rho.shape}")
+            return rho
+        # Measured on the dimensions that have a goal shift (the scaled ones have none).
+        return progress(t, y[:, self.scale_free_], scale=float(self.scale_free_threshold))
+
+    def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ
+        (:meth:`_solve_shift`), on the grid of the path fit (for the LWR weights, which have none)."""
+        tau = self.tau_
+        t, rho, n_grid = self._fit_samples(t, rho.reshape(len(rho), -1))
+        z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
+        at_samples = _sampler(t, tau / n_grid, n_grid)
+        design = at_samples(z_basis[:, :-1])
+        return self._solve_shift(rho, design, _ridged_gram(design, self.ridge), at_samples, z_basis,
+                                 zd_basis, free_basis, n_grid)
+
+    def _solve_shift(self, rho: np.ndarray, design: np.ndarray, gram: np.ndarray, at_samples, z_basis: np.ndarray,
+                     zd_basis: np.ndarray, free_basis: np.ndarray, end: int) -> np.ndarray:
+        """c ``(N, K)``: least squares of the goal shift's unit response on ρ ``(M, K)`` at the samples (one
+        profile shared by the dimensions, K = 1, or one per dimension), at rest on the goal at τ.
+
+        With z = y - g, the goal-proportional part of a rollout is
+        z = -Δ (Φ00(t) + αβ Z_q(t)), Z_q the response to q; Z_q = (1 - ρ - Φ00)/αβ
+        makes it -Δ (1 - ρ): the offset is used up as the demonstration
+        progresses. The minimum-jerk input q_mj already gives Z_q for ρ = m(t/τ);
+        c is the (ridge-regularized) correction toward the demonstrated ρ, on
+        the path (``design`` = the features' responses at the samples, ``gram``
+        its ridged Gram matrix) with the shift's own state at τ (sample ``end``)
+        held at rest on the goal (a KKT solve). Every rollout keeps the
+        minimum-jerk response among its columns, as with the minimum-jerk profile.
+        """
+        k = self.alpha * self.beta_
+        gram = gram + (_SHIFT_RIDGE * np.trace(gram) / len(gram)) * np.eye(len(gram))
+        target = (1.0 - rho - at_samples(free_basis[:, 0, 0])[:, None]) / k - at_samples(z_basis[:, -1])[:, None]
+        constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
+        rhs = -free_basis[end, :, 0] / k - np.array([z_basis[end, -1], zd_basis[end, -1]])
+        return _kkt_solve(gram, constraint, design.T @ target, np.repeat(rhs[:, None], target.shape[1], axis=1))
 
     def _end_velocity(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The final velocity ``(D,)`` the rollouts arrive with: the demonstrated one, or 0 (``end_velocity``).
@@ -275,61 +356,67 @@ class TransformationSystem:
         s = phase(t, tau, self.alpha_s)
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
-        target = (target - offset * self.goal_shift(t, tau)[:, None]) / amplitude
+        features = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
+        shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_             # (M, 1 or D)
+        target = (target - offset * shift) / amplitude
         return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
                                    target, self.ridge)
 
-    def _fit_path(self, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    def _fit_path(self, t: np.ndarray, y: np.ndarray, rho: np.ndarray | None = None) -> np.ndarray:
         """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
 
         The rollout is linear in the weights, so this is least squares on the
         path itself, with z(τ) = 0 and ż(τ) = v_end as exact constraints (a KKT solve):
         no second derivatives of noisy samples, any sampling (uneven, sparse),
         and the start velocity fitted with the weights (zero with
-        ``start_at_rest``), on the grid of :meth:`_fit_samples`.
+        ``start_at_rest``), on the grid of :meth:`_fit_samples`. With a
+        progress ρ ``(M,)`` the goal shift's correction (:meth:`_solve_shift`)
+        is fitted first, on the same samples.
         """
         tau = self.tau_
-        t, y, n_grid = self._fit_samples(t, y)
+        if rho is not None:
+            rho = rho.reshape(len(rho), -1)
+            t, y, n_grid = self._fit_samples(t, np.column_stack([y, rho]))
+            y, rho = y[:, :-rho.shape[1]], y[:, -rho.shape[1]:]
+        else:
+            t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
         z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
-        _, _, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
-                                                    int(self.n_basis), float(tau), float(dt), n_grid)
-        position = t / dt
-        index = np.clip(np.round(position).astype(int), 0, n_grid)
-        if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
-            def at_samples(values: np.ndarray) -> np.ndarray:
-                return values[index]
-        else:
-            index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
-            frac = position - index
-
-            def at_samples(values: np.ndarray) -> np.ndarray:
-                f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
-                return (1.0 - f) * values[index] + f * values[index + 1]
+        at_samples = _sampler(t, dt, n_grid)
+        design = at_samples(z_basis[:, :-1])                                        # (M, N)
+        n = design.shape[1]
+        weights_gram = _ridged_gram(design, self.ridge)
+        if rho is not None:
+            self.shift_weights_ = self._solve_shift(rho, design, weights_gram, at_samples, z_basis, zd_basis,
+                                                    free_basis, n_grid)
+        M, projector, _ = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
+                                                int(self.n_basis), float(tau), float(dt), n_grid)
+        shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
+                                                                              free_basis, n_grid)
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
-        design = at_samples(z_basis[:, :-1])                                        # (M, N)
-        shift = at_samples(z_basis[:, -1] + z_basis[:, :-1] @ shift_weights)
-        target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift[:, None]) / amplitude
-        n = design.shape[1]
+        shift = at_samples(shift_path)
+        target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift) / amplitude
         end = n_grid                                     # τ is the grid's last sample
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
+        gram = weights_gram
         fit_velocity = not self.start_at_rest
         if fit_velocity:
             # The start velocity is one more unknown of the same least squares: a finite
-            # difference at the first sample is at the mercy of its noise.
-            design = np.column_stack([design, free[:, 1]])
+            # difference at the first sample is at the mercy of its noise. The ridge stays
+            # on the weights' block only (the velocity column has other units).
+            velocity = free[:, 1]
+            cross = design.T @ velocity
+            gram = np.empty((n + 1, n + 1))
+            gram[:n, :n], gram[:n, n], gram[n, :n], gram[n, n] = weights_gram, cross, cross, velocity @ velocity
+            design = np.column_stack([design, velocity])
             constraint = np.column_stack([constraint, free_basis[end, :, 1]])
         self.yd0_ = np.zeros_like(self.yd0_)             # the terminal terms below without it
-        gram = design.T @ design
-        # The ridge is relative to the weights' block only (the velocity column has other units).
-        gram[:n, :n] += (self.ridge * np.trace(gram[:n, :n]) / n + 1e-300) * np.eye(n)
         # Terminal rows: the same constraints as the projection of grid(), so that
         # grid() leaves these weights unchanged on this grid.
         rhs = -self._terminal_free(free_basis[end], tau)
-        kkt = np.block([[gram, constraint.T], [constraint, np.zeros((2, 2))]])
-        solution = np.linalg.solve(kkt, np.vstack([design.T @ target, rhs]))
+        solution = _kkt_solve(gram, constraint, design.T @ target, rhs)
         if fit_velocity:
             self.yd0_ = solution[n] * amplitude[0]
         return solution[:n]
@@ -362,6 +449,8 @@ class TransformationSystem:
         return amplitude, offset
 
     _STATE = ("tau_", "y0_", "yd0_", "yd_end_", "goal_", "centres_", "widths_", "scale_free_", "weights_")
+    #: Saved since the learned goal shift; a model saved before it follows the minimum-jerk profile.
+    _SHIFT_STATE = ("shift_weights_",)
 
     @property
     def overshoot_after_tau_(self) -> float:
@@ -374,11 +463,13 @@ class TransformationSystem:
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
-        return fitted_arrays(self, self._STATE)
+        return fitted_arrays(self, self._STATE + self._SHIFT_STATE)
 
     def set_state(self, state: dict[str, np.ndarray]) -> "TransformationSystem":
         """Restores what :meth:`state` returned; raises ``KeyError`` for a missing entry."""
         restore_arrays(self, self._STATE, state)
+        weights = np.asarray(state.get("shift_weights_", np.zeros(len(self.centres_))), dtype=float)
+        self.shift_weights_ = weights.reshape(len(weights), -1)
         self._responses = OrderedDict()
         return self
 
@@ -413,11 +504,21 @@ class TransformationSystem:
                                                                 float(tau), float(dt), n_tau)
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
+            shift_weights = self._shift_on_grid(M, projector, z, zd, free, n_tau)
             self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
                                                 shift_weights, n_tau)
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
+
+    def _shift_on_grid(self, M: np.ndarray, projector: np.ndarray, z: np.ndarray, zd: np.ndarray,
+                       free: np.ndarray, n_tau: int) -> np.ndarray:
+        """The goal shift's feature weights ``(N,)`` on one grid: the fitted correction, changed so that
+        the shift's own state at τ (start offset, minimum-jerk input and features) is at rest on the goal.
+        Without a correction (c = 0) these are the minimum-jerk profile's weights of the grid."""
+        terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])[:, None]
+                    + free[n_tau, :, 0][:, None] / (self.alpha * self.beta_))
+        return self.shift_weights_ - projector @ terminal
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
         """(z, ż) at τ ``(2, D)`` per unit amplitude that the weights must cancel: the free motion
@@ -458,13 +559,13 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(y0, goal)
         coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
                                 axis=1)                                       # (B, 5, D)
-        shift = z_basis[:, -1] + z_basis[:, :-1] @ response.shift_weights
+        shift = z_basis[:, -1:] + z_basis[:, :-1] @ response.shift_weights                   # (n, 1 or D)
         ones = np.ones(n_steps)
         y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
                                          z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
-        shift_d = zd_basis[:, -1] + zd_basis[:, :-1] @ response.shift_weights
+        shift_d = zd_basis[:, -1:] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
         yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
                                           zd_basis[:, :-1] @ response.weights, shift_d])
@@ -505,6 +606,42 @@ def _unit_responses(alpha: float, beta: float, alpha_s: float, n_basis: int, tau
     for array in responses:
         array.flags.writeable = False
     return responses
+
+
+def _sampler(t: np.ndarray, dt: float, n_grid: int):
+    """values ``(n_grid + 1, ...)`` on the grid k·dt -> their values at the sample times ``t (M,)``.
+
+    Samples on the grid are read off; others are interpolated linearly.
+    """
+    position = t / dt
+    index = np.clip(np.round(position).astype(int), 0, n_grid)
+    if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
+        def at_samples(values: np.ndarray) -> np.ndarray:
+            return values[index]
+        return at_samples
+    index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
+    frac = position - index
+
+    def at_samples(values: np.ndarray) -> np.ndarray:
+        f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
+        return (1.0 - f) * values[index] + f * values[index + 1]
+    return at_samples
+
+
+def _ridged_gram(design: np.ndarray, ridge: float) -> np.ndarray:
+    """designᵀ·design plus the ridge relative to its trace, ``(n, n)``."""
+    gram = design.T @ design
+    gram[np.diag_indices_from(gram)] += ridge * np.trace(gram) / len(gram) + 1e-300
+    return gram
+
+
+def _kkt_solve(gram: np.ndarray, constraint: np.ndarray, projected: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """x ``(n, ...)`` minimizing the quadratic with Gram ``gram`` and linear term ``projected`` = designᵀ·target,
+    subject to constraint·x = rhs (``(m, n)``, ``(m, ...)``): one solve of the KKT system."""
+    n, m = len(gram), len(constraint)
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = gram, constraint.T, constraint
+    return np.linalg.solve(kkt, np.concatenate([projected, rhs]))[:n]
 
 
 def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
