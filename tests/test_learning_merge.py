@@ -308,6 +308,36 @@ class StartsApartGoalTogetherTest(unittest.TestCase):
         self.assertLess(np.degrees(quat.angular_distance(goal, self.demos[0].quaternion[-1])), 2.0)
 
 
+class PausedDemonstrationTest(unittest.TestCase):
+    def test_a_pause_in_one_demo_is_taken_out_before_the_merge_and_named(self):
+        from edmps_drake.dmp import TimingWarning
+
+        a, b = arc_demo(50.0, 2.0), arc_demo(50.0, 2.0, offset=(0.0, 0.01, 0.0))
+        # b held still for 8 s halfway, the log keeping its rate (an operator thinking).
+        k = len(b.t) // 2
+        held = b.t[k] + 0.02 * np.arange(1, 401)
+        paused = PoseTrajectory(np.concatenate([b.t[:k + 1], held, b.t[k + 1:] + 8.0]),
+                                np.concatenate([b.position[:k + 1], np.repeat(b.position[k:k + 1], 400, 0),
+                                                b.position[k + 1:]]),
+                                np.concatenate([b.quaternion[:k + 1], np.repeat(b.quaternion[k:k + 1], 400, 0),
+                                                b.quaternion[k + 1:]]))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            merged = learn_from_demonstrations([a, paused], n_components=3)
+        named = [str(w.message) for w in caught if w.category is TimingWarning and "demos[1]" in str(w.message)]
+        self.assertEqual(len(named), 1, [str(w.message) for w in caught])
+        reference = learn_from_demonstrations([a, b], n_components=3)
+        # Without the hold, the paused demo merges as the unpaused one: same duration, same mean path.
+        self.assertAlmostEqual(merged.mean.duration, reference.mean.duration, delta=0.05)
+        error = np.linalg.norm(merged.mean.position - reference.mean.position, axis=1).max()
+        self.assertLess(error, 2e-3)
+        # Kept, the pause drags the mean's movement to other normalized times.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            kept = learn_from_demonstrations([a, paused], n_components=3, edmp_params={"pauses": "keep"})
+        self.assertGreater(kept.mean.duration, reference.mean.duration + 3.0)
+
+
 class GoalDisagreementTest(unittest.TestCase):
     def test_goals_turned_apart_are_refused_and_accepted_with_the_override(self) -> None:
         demos = [approach_demo(np.zeros(3), goal_turn=(0.0, 0.0, a)) for a in (0.0, np.radians(100.0))]
@@ -369,7 +399,8 @@ class MergeWarningsTest(unittest.TestCase):
     def test_durations_far_apart_warn_by_name(self) -> None:
         demos = [arc_demo(1000.0, 0.01), arc_demo(10.0, 100.0)]
         with self.assertWarnsRegex(DurationSpreadWarning, r"0.01-100 s.*mean lasts their mean 50 s"):
-            learn_from_demonstrations(demos)
+            # Kept whole: at 100 s for 30 cm its slowest stretches count as holds, which the default removes.
+            learn_from_demonstrations(demos, edmp_params={"pauses": "keep"})
 
     def test_benign_sets_do_not_warn(self) -> None:
         sets = {"three times slower": [arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))],

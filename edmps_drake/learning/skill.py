@@ -44,6 +44,7 @@ angles from the mean (``edmps_drake.learning.spread``).
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -53,6 +54,7 @@ from numpy.typing import ArrayLike
 from .._npz import check_format, check_skill_arrays, read_npz, write_npz
 from .._validation import check_choice, check_positive
 from ..dmp import EDMP
+from ..dmp import timing
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.reference_frame import choose_reference_orientation
 from ..mocap.hand_frame import HandFrameSpec
@@ -178,6 +180,28 @@ class LearnedSkill:
                        c["chart_quaternion"] if "chart_quaternion" in c else None)
         except (KeyError, TypeError, json.JSONDecodeError) as error:
             raise ValueError(f"{path} is a corrupt skill file (missing or bad entry: {error})") from error
+
+
+def _without_holds(index: int, demo: PoseTrajectory, pauses: str) -> PoseTrajectory:
+    """``demo`` with its holds taken out under ``pauses="remove"`` (the EDMP's default), named in a warning.
+
+    Demonstrations are merged at normalized time: a pause in one of them (an
+    operator thinking) would put its movement at other normalized times than
+    the others' and blur the mean, so holds go before the merge, as they would
+    before a single demonstration's fit (:mod:`edmps_drake.dmp.timing`).
+    """
+    if pauses != "remove":
+        return demo
+    sampling = timing.inspect(demo)
+    if not len(sampling.holds):
+        return demo
+    prepared, _ = timing.prepare(demo, sampling, "remove")
+    held = float(np.sum(sampling.holds[:, 1] - sampling.holds[:, 0]))
+    warnings.warn(f"demos[{index}] holds still in {len(sampling.holds)} pause(s) of {held:.3g} s in all (from "
+                  f"t = {sampling.holds[0, 0]:.3g} s); they were taken out before merging (duration "
+                  f"{demo.duration:.3g} s -> {prepared.duration:.3g} s); edmp_params={{'pauses': 'keep'}} keeps them",
+                  timing.TimingWarning, stacklevel=3)
+    return prepared
 
 
 def _gmr_params(gmr: GaussianMixtureRegression) -> dict:
@@ -326,6 +350,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     check_choice("mean_method", mean_method, MEAN_METHODS)
     check_choice("merge_frame", merge_frame, MERGE_FRAMES)
     poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
+    poses = [_without_holds(i, pose, (edmp_params or {}).get("pauses", "remove")) for i, pose in enumerate(poses)]
     report(f"{len(poses)} demonstration(s) ready")
     durations = np.array([p.duration for p in poses])
     warn_duration_spread(durations)
