@@ -97,6 +97,27 @@ class EDMP:
             functions spread over the whole timeline: measured, pauses of 2 s
             and more then cost 11-39 mm of reproduction at 25 RBFs, where
             ``"remove"`` stays within 2 mm) and warns too.
+        shift_profile: ``"demonstrated"`` (default) or ``"minimum_jerk"``: the
+            profile along which a change of start and goal is used up
+            (:mod:`edmps_drake.dmp.progress`): the demonstration's own progress
+            toward its goal (positions along their start-to-goal chord; the
+            orientation's, in the log at its goal, shared by θ and the axis) or
+            a generic minimum-jerk one. A new start then runs the demonstrated
+            motion with the demonstrated timing and meets the demonstrated
+            approach where the demonstration does. Measured on a pick task
+            (one demo, new starts 0.2-1 m away, truth recorded from there;
+            ``benchmarks/families_starts.py``, 210 cases): median 84 mm / 6.0°
+            from the truth (minimum jerk 82 mm / 8.6°); where the operator
+            covers the distance early and approaches slowly, 71 mm / 5.0°
+            (minimum jerk 192 mm / 33°, movement_primitives 78 mm / 8.7°).
+        start_branch: ``"matching"`` (default) or ``"nearest"``: of the (θ, v)
+            that describe a new start orientation, the one whose way to the goal
+            is as long as the demonstrated start's way to it
+            (:func:`~edmps_drake.math.quaternion.angle_axis_matching`), or the
+            one nearest the demonstrated start in (θ, v), which near θ = π can
+            reach the goal the long way round (on the pick task 4 of 280 far
+            starts turned 2.3× their geodesic, about 70° RMS off). The
+            demonstrated start keeps its own branch either way.
 
     Irregular samples (jitter, gaps) are interpolated onto a uniform grid of
     about their median period before the systems are fitted (shape-preserving
