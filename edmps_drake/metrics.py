@@ -140,14 +140,9 @@ class Indicators:
 
 def pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Pearson correlation along axis 0 of ``(M, ...)`` arrays (broadcast); NaN where either is constant."""
-    a = a - a.mean(axis=0)
-    b = b - b.mean(axis=0)
-    # Sums of products along axis 0 by einsum: no (M, ...) temporaries for the products.
-    aa, bb, ab = (np.einsum("i...,i...->...", x, y) for x, y in ((a, a), (b, b), (a, b)))
-    norm = np.sqrt(aa * bb)
-    scale = np.sqrt(np.maximum(aa, bb))
-    constant = norm <= (1e-12 * np.maximum(scale, 1e-300)) ** 2 + 1e-300
-    return np.where(constant, np.nan, ab / np.where(constant, 1.0, norm))
+    # A scalar series is a vector series of one coordinate.
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    return vector_pearson(a[..., None], b[..., None])
 
 
 def vector_pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -159,6 +154,7 @@ def vector_pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     a = a - a.mean(axis=0)
     b = b - b.mean(axis=0)
+    # Sums of products along axis 0 by einsum: no (M, ...) temporaries for the products.
     aa, bb, ab = (np.einsum("i...k,i...k->...", x, y) for x, y in ((a, a), (b, b), (a, b)))
     norm = np.sqrt(aa * bb)
     scale = np.sqrt(np.maximum(aa, bb))

@@ -350,7 +350,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     check_choice("mean_method", mean_method, MEAN_METHODS)
     check_choice("merge_frame", merge_frame, MERGE_FRAMES)
     poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
-    poses = [_without_holds(i, pose, (edmp_params or {}).get("pauses", "remove")) for i, pose in enumerate(poses)]
+    poses = [_without_holds(i, pose, (edmp_params or {}).get("pauses", EDMP().pauses)) for i, pose in enumerate(poses)]
     report(f"{len(poses)} demonstration(s) ready")
     durations = np.array([p.duration for p in poses])
     warn_duration_spread(durations)
