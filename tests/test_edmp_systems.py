@@ -15,11 +15,11 @@ from edmps_drake.dmp.edmp import EDMP
 from edmps_drake.learning.stiffness import StiffnessSchedule
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import reference_demonstration
-from edmps_drake.systems.canonical_system import CanonicalSystem
-from edmps_drake.systems.edmp_source import add_edmp_systems
-from edmps_drake.systems.impedance_controller import DEFAULT_STIFFNESS
-from edmps_drake.systems.edmp_component import pose_transform, pose_vectors
-from edmps_drake.systems.stiffness_scheduler import StiffnessScheduler
+from edmps_drake.systems.edmp.canonical_system import CanonicalSystem
+from edmps_drake.systems.edmp.edmp_source import add_edmp_systems
+from edmps_drake.systems.robot.impedance_controller import DEFAULT_STIFFNESS
+from edmps_drake.systems.pose import pose_transform, pose_vectors
+from edmps_drake.systems.edmp.stiffness_scheduler import StiffnessScheduler
 
 DT = 0.01
 #: Parity with the numpy core (the issue's bar).

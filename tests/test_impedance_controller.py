@@ -17,14 +17,14 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from edmps_drake.math import quaternion as quat
-from edmps_drake.systems.pose_segment import PoseSegment
-from edmps_drake.systems.impedance_controller import (
+from edmps_drake.pickup.pose_segment import PoseSegment
+from edmps_drake.systems.robot.impedance_controller import (
     CartesianImpedanceController,
     extrapolate_reference,
     rotation_error,
     stiffness_matrix,
 )
-from edmps_drake.systems.panda import (
+from edmps_drake.systems.robot.panda import (
     ARM_TORQUE_LIMITS,
     HOME_Q,
     AddPanda,

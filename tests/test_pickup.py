@@ -17,7 +17,7 @@ from edmps_drake.pickup import diagram, targets as targets_module
 from edmps_drake.pickup.assess import TRACKING_BAR_ORIENTATION, TRACKING_BAR_POSITION
 from edmps_drake.pickup.diagram import plan_reach_durations
 from edmps_drake.pickup.run import PickupReport, planned_reach_windows, synthetic_goal_pose, write_outputs
-from edmps_drake.systems.scene import BOTTLE_NAMES
+from edmps_drake.pickup.scene import BOTTLE_NAMES
 
 from meshcat_browser import chromium_or_skip, scene_object_names
 

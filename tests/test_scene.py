@@ -10,7 +10,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from edmps_drake.systems.scene import (
+from edmps_drake.pickup.scene import (
     BOTTLE_BODY_HEIGHT,
     BOTTLE_CAP_RADIUS,
     BOTTLE_MASS,

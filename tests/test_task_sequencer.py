@@ -7,9 +7,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from edmps_drake.math import quaternion as quat
-from edmps_drake.systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from edmps_drake.systems.pose_segment import PoseSegment
-from edmps_drake.systems.task_sequencer import STAGE_DURATIONS, STAGES, TaskSequencer
+from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
+from edmps_drake.pickup.pose_segment import PoseSegment
+from edmps_drake.pickup.sequencer import STAGE_DURATIONS, STAGES, TaskSequencer
 
 DT = 0.01
 

@@ -13,8 +13,8 @@ import numpy as np
 
 
 from waypoint_pickup import run_pickup
-from edmps_drake.systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN, PandaGripperController
-from edmps_drake.systems.panda import ARM_TORQUE_LIMITS
+from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN, PandaGripperController
+from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS
 
 
 class TestGripperController(unittest.TestCase):

@@ -25,9 +25,9 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 
-from edmps_drake.systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from edmps_drake.systems.scene import (
-    AddPandaControllers,
+from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
+from edmps_drake.systems.robot.controllers import AddPandaControllers
+from edmps_drake.pickup.scene import (
     AddPandaPickupPlant,
     BottlePlacement,
     bottle_pose,

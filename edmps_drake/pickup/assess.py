@@ -7,8 +7,8 @@ from typing import Optional
 import numpy as np
 
 from ..math import quaternion as quat
-from ..systems.scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
-from ..systems.task_sequencer import STAGES
+from .scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
+from .sequencer import STAGES
 
 #: Success: the bottle's bottom at least this high above the table at the end of the hold ...
 SUCCESS_HEIGHT = 0.08
@@ -25,7 +25,7 @@ RECOVERED_FOR = 0.2
 
 @dataclass(frozen=True)
 class Telemetry:
-    """The run's samples (N at 100 Hz): see :func:`edmps_drake.systems.pickup_telemetry.telemetry_layout`."""
+    """The run's samples (N at 100 Hz): see :func:`edmps_drake.pickup.telemetry.telemetry_layout`."""
 
     t: np.ndarray
     hand_position: np.ndarray

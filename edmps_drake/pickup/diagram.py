@@ -12,16 +12,17 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from ..learning import LearnedSkill
-from ..systems.canonical_system import DEFAULT_ERROR_GAIN
-from ..systems.edmp_source import EdmpSystems, add_edmp_systems
-from ..systems.frame_pose import FramePoseSensor
-from ..systems.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from ..systems.grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
-from ..systems.perturbation import BodyPush
-from ..systems.pickup_telemetry import PickupTelemetry, add_telemetry_log
-from ..systems.scene import AddPandaControllers, AddPandaPickupPlant
-from ..systems.stiffness_scheduler import StiffnessScheduler
-from ..systems.task_sequencer import STAGE_DURATIONS, TaskSequencer
+from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
+from ..systems.edmp.edmp_source import EdmpSystems, add_edmp_systems
+from ..systems.robot.frame_pose import FramePoseSensor
+from ..systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
+from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
+from ..systems.robot.perturbation import BodyPush
+from .telemetry import PickupTelemetry, add_telemetry_log
+from ..systems.robot.controllers import AddPandaControllers
+from .scene import AddPandaPickupPlant
+from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
+from .sequencer import STAGE_DURATIONS, TaskSequencer
 from .targets import APPROACH_HEIGHT, LIFT_HEIGHT, PickupTarget
 
 #: The reach hands over this long (s) after τ: the EDMP has converged on the pre-grasp pose.

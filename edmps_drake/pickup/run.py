@@ -21,10 +21,10 @@ from ..learning.skill import as_pose_demonstrations
 from ..metrics import evaluate
 from ..mocap import align_to_robot_start, hand_cluster, synthetic_pickup_demonstrations
 from ..mocap.files import load_demonstration_file
-from ..systems.canonical_system import DEFAULT_ERROR_GAIN
+from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
-from ..systems.panda import MakePandaControllerPlant
-from ..systems.task_sequencer import STAGE_DURATIONS, STAGES
+from ..systems.robot.panda import MakePandaControllerPlant
+from .sequencer import STAGE_DURATIONS, STAGES
 from .assess import RECOVERED_WITHIN, Telemetry, assess_target, recovery
 from .diagram import (PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram, build_pickup_diagram,
                       plan_reach_durations)

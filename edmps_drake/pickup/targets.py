@@ -10,8 +10,8 @@ from pydrake.solvers import Solve
 
 from .._validation import as_pose
 from ..math import quaternion as quat
-from ..systems.panda import MakePandaControllerPlant
-from ..systems.scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_pose,
+from ..systems.robot.panda import MakePandaControllerPlant
+from .scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_pose,
                              bottle_top_grasp_pose)
 
 #: Height of the pre-grasp pose above the grasp pose: the reach ends here, a straight approach follows.

@@ -9,9 +9,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from .impedance_controller import DEFAULT_STIFFNESS, as_gains
+from ..systems.robot.impedance_controller import DEFAULT_STIFFNESS, as_gains
 from .pose_segment import PoseSegment
-from .edmp_component import pose_transform, pose_vectors
+from ..systems.pose import pose_transform, pose_vectors
 
 #: Stage codes of the ``stage`` output port, in order; ``done`` follows the last retreat.
 STAGES = ("reach", "approach", "close", "lift", "hold", "place", "release", "retreat", "done")

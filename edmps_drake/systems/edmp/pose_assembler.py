@@ -11,7 +11,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from edmps_drake.dmp.stepper import AxisOutput, CartesianOutput
-from edmps_drake.systems.edmp_component import pose_transform
+from edmps_drake.systems.pose import pose_transform
 
 
 class _Pose(NamedTuple):

@@ -15,7 +15,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from edmps_drake._validation import as_float_array
 from edmps_drake.math import quaternion as quat
-from edmps_drake.systems.panda import ARM_TORQUE_LIMITS, HOME_Q
+from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS, HOME_Q
 
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
@@ -190,7 +190,7 @@ class CartesianImpedanceController(LeafSystem):
 
     The model used (mass matrix, bias, gravity) is the controller's own copy
     of the Panda: pass a plant that contains the Panda as added by
-    :func:`edmps_drake.systems.panda.AddPanda` (it may be the simulation
+    :func:`edmps_drake.systems.robot.panda.AddPanda` (it may be the simulation
     plant itself, or a robot-only plant; only the arm's and hand's joints are
     read, the fingers are held at ``finger_positions`` in the model). Its
     context lives in a cache entry of this system's Context, not on the system.

@@ -11,7 +11,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from edmps_drake._validation import check_positive
-from edmps_drake.systems.scene import bottle_top_grasp_pose
+from edmps_drake.pickup.scene import bottle_top_grasp_pose
 
 #: Time constant (s) of the goal filter: a bottle that jumps is followed within ~3 T = 0.3 s,
 #: the commanded acceleration stays bounded.

@@ -6,7 +6,8 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector
 
-from edmps_drake.systems.edmp_component import EdmpComponentSystem, pose_vectors
+from edmps_drake.systems.edmp.edmp_component import EdmpComponentSystem
+from edmps_drake.systems.pose import pose_vectors
 
 
 class AxisTransformationSystem(EdmpComponentSystem):

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 
 from pydrake.systems.framework import DiagramBuilder, InputPort, OutputPort
 
-from edmps_drake.systems.axis_transformation_system import AxisTransformationSystem
-from edmps_drake.systems.canonical_system import DEFAULT_ERROR_GAIN, DEFAULT_ROTATION_LENGTH, CanonicalSystem
-from edmps_drake.systems.cartesian_transformation_system import CartesianTransformationSystem
-from edmps_drake.systems.pose_assembler import PoseAssembler
+from edmps_drake.systems.edmp.axis_transformation_system import AxisTransformationSystem
+from edmps_drake.systems.edmp.canonical_system import DEFAULT_ERROR_GAIN, DEFAULT_ROTATION_LENGTH, CanonicalSystem
+from edmps_drake.systems.edmp.cartesian_transformation_system import CartesianTransformationSystem
+from edmps_drake.systems.edmp.pose_assembler import PoseAssembler
 
 _CARTESIAN_PORTS = ("position", "velocity", "acceleration", "angle", "angle_rate", "angle_acceleration")
 _AXIS_PORTS = ("axis", "axis_rate", "axis_acceleration")

@@ -6,7 +6,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from edmps_drake.systems.panda import MAX_FINGER_GAP
+from edmps_drake.systems.robot.panda import MAX_FINGER_GAP
 
 #: Command value that opens the hand fully [m].
 GRIPPER_OPEN = MAX_FINGER_GAP
@@ -46,7 +46,7 @@ class PandaGripperController(LeafSystem):
     object that is slightly off-centre instead of shoving it (an unequal
     stiff coupling is what knocks bottles over).  Damping comes from the
     finger joints' (implicit) viscous damping, see
-    :data:`edmps_drake.systems.panda.FINGER_JOINT_DAMPING`.
+    :data:`edmps_drake.systems.robot.panda.FINGER_JOINT_DAMPING`.
     """
 
     def __init__(

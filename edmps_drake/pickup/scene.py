@@ -28,9 +28,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import DiagramBuilder
 
-from edmps_drake.systems.gripper import PandaGripperController
-from edmps_drake.systems.impedance_controller import CartesianImpedanceController
-from edmps_drake.systems.panda import AddPanda, MakePandaControllerPlant, PandaModel
+from edmps_drake.systems.robot.panda import AddPanda, PandaModel
 
 #: Bottle body radius and height, cap radius and height, mass (m, kg);
 #: mirrors models/bottle_*.sdf.
@@ -213,7 +211,7 @@ def AddPandaPickupPlant(
         time_step: discrete plant period [s] (ignored if ``config`` given);
             1e-3 also works, at half the speed.
         bottle_placements: see :func:`AddPickupScene`.
-        drake_models_path: see :func:`edmps_drake.systems.panda.AddPanda`.
+        drake_models_path: see :func:`edmps_drake.systems.robot.panda.AddPanda`.
         config: a MultibodyPlantConfig; default :func:`DefaultPlantConfig`.
         finalize: call ``plant.Finalize()`` before returning.
 
@@ -228,49 +226,6 @@ def AddPandaPickupPlant(
     if finalize:
         plant.Finalize()
     return plant, scene_graph, panda, scene
-
-
-def AddPandaControllers(
-    builder: DiagramBuilder,
-    plant: MultibodyPlant,
-    panda: PandaModel,
-    *,
-    drake_models_path: Optional[str | Path] = None,
-    controller_kwargs: Optional[dict] = None,
-    gripper_kwargs: Optional[dict] = None,
-) -> tuple[CartesianImpedanceController, PandaGripperController]:
-    """Adds the impedance controller and the gripper controller, wired to
-    the plant's Panda state inputs and actuation outputs.
-
-    Left for the caller to connect: the controller's ``desired_pose``,
-    ``desired_spatial_velocity`` (required), ``desired_spatial_acceleration``,
-    ``stiffness`` (optional) and the gripper's
-    ``width_command`` (required).  The controller's dynamics model is a
-    robot-only plant (:func:`MakePandaControllerPlant`) with the fingers at
-    0.02 m each; it controls that model's ``grasp_frame``, which matches
-    ``panda.grasp_frame`` in ``plant``.
-
-    Returns:
-        (controller, gripper).
-    """
-    control_plant, control_panda = MakePandaControllerPlant(drake_models_path)
-    controller = builder.AddSystem(
-        CartesianImpedanceController(
-            control_plant,
-            control_panda.arm,
-            control_panda.grasp_frame,
-            finger_positions={control_panda.hand: [0.02, 0.02]},
-            **(controller_kwargs or {}),
-        )
-    )
-    controller.set_name("cartesian_impedance_controller")
-    gripper = builder.AddSystem(PandaGripperController(**(gripper_kwargs or {})))
-    gripper.set_name("gripper_controller")
-    builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
-    builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))
-    builder.Connect(plant.get_state_output_port(panda.hand), gripper.GetInputPort("hand_state"))
-    builder.Connect(gripper.GetOutputPort("finger_force"), plant.get_actuation_input_port(panda.hand))
-    return controller, gripper
 
 
 def bottle_top_grasp_pose(X_WBottle: RigidTransform, yaw: float = 0.0) -> RigidTransform:

@@ -9,7 +9,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from edmps_drake.learning.stiffness import StiffnessSchedule
-from edmps_drake.systems.impedance_controller import DEFAULT_STIFFNESS
+from edmps_drake.systems.robot.impedance_controller import DEFAULT_STIFFNESS
 
 
 class StiffnessScheduler(LeafSystem):

@@ -9,7 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from .edmp_component import pose_vectors
+from ..systems.pose import pose_vectors
 
 
 def telemetry_layout(n_bodies: int) -> dict[str, slice]:

@@ -6,23 +6,11 @@ from __future__ import annotations
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from edmps_drake._validation import check_positive
-
-
-def pose_vectors(X: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
-    """(position (3,) m, unit quaternion (4,) [w, x, y, z]) of a RigidTransform."""
-    q = X.rotation().ToQuaternion()
-    return X.translation().copy(), np.array([q.w(), q.x(), q.y(), q.z()])
-
-
-def pose_transform(position: np.ndarray, quaternion: np.ndarray) -> RigidTransform:
-    """The RigidTransform of (position (3,), quaternion (4,) [w, x, y, z])."""
-    q = np.asarray(quaternion, dtype=float)
-    return RigidTransform(RotationMatrix(Quaternion(q / np.linalg.norm(q))), np.asarray(position, dtype=float))
+from edmps_drake.systems.pose import pose_vectors
 
 
 def edmp_steppers(edmp, dt: float, duration) -> tuple:
