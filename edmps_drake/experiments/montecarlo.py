@@ -52,7 +52,7 @@ from .section import Section
 from .sweep import write_parquet
 
 #: Scenes of the full run and of ``--quick``.
-N_SCENES, N_SCENES_QUICK = 40, 4
+N_SCENES, N_SCENES_QUICK = 40, 2
 #: Share of the scenes with a push; the pushed ones are a seeded random subset of that size.
 PUSH_SHARE = 0.5
 #: Push force range, N (along world +y, for 0.2 s).
