@@ -1,0 +1,145 @@
+"""Per-tick cost of the step-wise interface (``EDMP.stepper``), the one a 1 kHz control loop calls.
+
+One tick is what a controller does per period: ``output`` (the desired pose,
+twist and acceleration at the current state) and ``step`` (the next state),
+both at the phase and phase rate of the tick, toward a goal moved from the
+demonstrated one. The reference demonstration is played over τ = ticks·dt
+(10 s for the default 10,000 ticks at dt = 1 ms), so that every tick is
+inside the movement (after τ the forcing is off and a tick is cheaper). Each
+tick is timed on its own (time.perf_counter_ns); the run prints the median,
+p99 and max at κ = 1 (undisturbed phase) and κ = 0.5 (a phase slowed to half
+speed: the spring-damper steps over κ·dt), and, without a bar, at κ = 1 with
+a goal that turns a little at every tick (its geometry is recomputed at every
+call instead of looked up). movement_primitives' ``CartesianDMP.step`` on the
+same demonstration, τ, dt and tick count runs in the same repetition, and the
+ratios of the issue's bars are printed next to the figures:
+
+- ours median / their median (bar ≤ 0.5),
+- ours p99 / ours median (bar ≤ 3).
+
+Run: ``.venv/bin/python benchmarks/bench_stepper.py [--ticks 10000] [--repeats 3]``
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from edmps_drake.dmp import EDMP
+from edmps_drake.math import quaternion as quat
+from edmps_drake.reference import reference_demonstration
+
+DT = 0.001
+
+
+def percentiles(samples_ns: list[int]) -> tuple[float, float, float]:
+    """(median, p99, max) in µs."""
+    us = np.asarray(samples_ns, dtype=float) * 1e-3
+    return float(np.median(us)), float(np.percentile(us, 99)), float(us.max())
+
+
+def goal_of(demo):
+    """The demonstrated goal moved by (5, -3, 2) cm and turned by 20° about x."""
+    turn = quat.from_rotation_vector(np.array([np.radians(20.0), 0.0, 0.0]))
+    return demo.position[-1] + [0.05, -0.03, 0.02], quat.multiply(turn, demo.quaternion[-1])
+
+
+def moving_goals(goal, n_ticks: int) -> list:
+    """``goal`` turning about z by 10° over the run, one pose per tick."""
+    turns = quat.from_rotation_vector(np.outer(np.linspace(0.0, np.radians(10.0), n_ticks), [0.0, 0.0, 1.0]))
+    return [(goal[0], q) for q in quat.multiply(turns, goal[1])]
+
+
+def run_ours(stepper, demo, goals: list, kappa: float, n_ticks: int) -> list[int]:
+    """Per-tick ns of ``output`` + ``step`` at speed κ (phase rate κ times the undisturbed one)."""
+    state = stepper.initial_state(*demo.start_pose, *goals[0])
+    s, samples = 1.0, []
+    clock = time.perf_counter_ns
+    for k in range(n_ticks):
+        goal_p, goal_q = goals[k % len(goals)]
+        rate = -kappa * stepper.alpha_s / stepper.tau * s
+        start = clock()
+        stepper.output(state, s, goal_p, goal_q, rate)
+        state = stepper.step(state, s, rate, goal_p, goal_q)
+        samples.append(clock() - start)
+        s *= np.exp(rate / s * stepper.dt)
+    return samples
+
+
+def movement_primitives_dmp(demo, goal, tau: float):
+    """Their CartesianDMP fitted on the demonstration and configured for ``goal``; None if not installed."""
+    try:
+        from movement_primitives.dmp import CartesianDMP
+    except ImportError:
+        return None
+    Y = np.column_stack([demo.position, demo.quaternion])
+    dmp = CartesianDMP(execution_time=demo.duration, dt=DT, n_weights_per_dim=25, int_dt=DT)
+    dmp.imitate(demo.t, Y)
+    dmp.execution_time_ = tau                                    # keeps the weights, as our duration argument
+    dmp.configure(start_y=Y[0], goal_y=np.concatenate(goal))
+    return dmp
+
+
+def run_theirs(dmp, n_ticks: int) -> list[int]:
+    """Per-tick ns of ``CartesianDMP.step`` (their default integrators) from the start, at rest."""
+    dmp.reset()
+    y, yd = dmp.start_y.copy(), np.zeros(6)
+    samples = []
+    clock = time.perf_counter_ns
+    for _ in range(n_ticks):
+        start = clock()
+        y, yd = dmp.step(y, yd)
+        samples.append(clock() - start)
+    return samples
+
+
+def ratios(figures: tuple[float, float, float], reference) -> str:
+    text = f"p99/median {figures[1] / figures[0]:5.2f} (bar 3)"
+    if reference is not None:
+        text = f"median/theirs {figures[0] / reference[0]:5.2f} (bar 0.5)  " + text
+    return text
+
+
+def row(name: str, figures: tuple[float, float, float], extra: str = "") -> str:
+    median, p99, worst = figures
+    return f"{name:34s}{median:9.1f}{p99:9.1f}{worst:10.1f}  {extra}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ticks", type=int, default=10_000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    demo = reference_demonstration()
+    model = EDMP(axis_system="tangent").fit(demo)
+    goal = goal_of(demo)
+    tau = args.ticks * DT
+    stepper = model.stepper(DT, duration=tau)
+    theirs = movement_primitives_dmp(demo, goal, tau)
+    print(f"step-wise interface, reference demonstration over τ = {tau:g} s, dt = {1e3 * DT:g} ms, {args.ticks} "
+          f"ticks per run; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+    if theirs is None:
+        print("movement_primitives not installed: pip install -e '.[bench]' for the side-by-side figures")
+    else:
+        from movement_primitives.dmp import _cartesian_dmp
+        print(f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION}, "
+              f"orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}")
+    run_ours(stepper, demo, [goal], 1.0, 50)                      # warm caches (and any first-call cost)
+    moving = moving_goals(goal, args.ticks)
+    for repeat in range(args.repeats):
+        print(f"\nrepetition {repeat + 1}/{args.repeats}{'':10s}median [µs]  p99 [µs]  max [µs]")
+        reference = None
+        if theirs is not None:
+            reference = percentiles(run_theirs(theirs, args.ticks))
+            print(row("movement_primitives step", reference))
+        for kappa in (1.0, 0.5):
+            figures = percentiles(run_ours(stepper, demo, [goal], kappa, args.ticks))
+            print(row(f"edmps_drake output + step, κ = {kappa:g}", figures, ratios(figures, reference)))
+        figures = percentiles(run_ours(stepper, demo, moving, 1.0, args.ticks))
+        print(row("  the same, κ = 1, goal turning", figures, ratios(figures, reference) + "  (no bar)"))
+
+
+if __name__ == "__main__":
+    main()
