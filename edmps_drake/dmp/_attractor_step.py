@@ -47,15 +47,6 @@ class Forcing:
         d = s - self._centres
         return self._normalized((np.exp(self._neg_widths * (d * d)) @ self._weights).tolist(), d, gate)
 
-    def pair(self, s: float, s_other: float) -> tuple[list[float] | tuple[float, ...], list[float] | tuple[float, ...]]:
-        """:meth:`at` of two phases in one pass (numpy's per-call cost is most of the price of one)."""
-        gate, gate_other = (s - self._s_end) / (1.0 - self._s_end), (s_other - self._s_end) / (1.0 - self._s_end)
-        if gate <= 0.0 or gate_other <= 0.0:
-            return self.at(s), self.at(s_other)
-        d = np.array(((s,), (s_other,))) - self._centres
-        products = (np.exp(self._neg_widths * (d * d)) @ self._weights).tolist()
-        return self._normalized(products[0], d[0], gate), self._normalized(products[1], d[1], gate_other)
-
     def _normalized(self, products: list[float], d: np.ndarray, gate: float) -> list[float]:
         """The products of the raw activations, divided by Σψ (their last column) and gated."""
         total = products.pop()

@@ -37,7 +37,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._validation import as_float_array, as_unit_quaternions, check_positive
+from .._validation import QUATERNION_NORM_TOLERANCE, as_float_array, as_unit_quaternions, check_positive
 from ..math import quaternion as quat
 from . import _scalar_geometry as geo
 from ._attractor_step import Attractor, Forcing, minimum_jerk_terms
@@ -88,17 +88,27 @@ class GoalGeometry(NamedTuple):
     b2: np.ndarray
 
 
-class _Goal(NamedTuple):
-    """A :class:`GoalGeometry` as floats for the hot path, with the branch memory it leaves in the state."""
+class _Goal:
+    """A goal's geometry as floats for the hot path, with the branch memory it leaves in the state.
 
-    position: tuple
-    theta: float
-    axis: tuple
-    b1: tuple
-    b2: tuple
-    branch: tuple          # the relative goal quaternion on the sign of (θ, v) (4) and θ
-    geometry: GoalGeometry
-    plane_starts: dict     # start axis v0 (3 floats) -> its coordinates in the goal's tangent plane
+    ``branch``: the relative goal quaternion on the sign of (θ, v) (4) and θ; ``plane_starts``: start
+    axes v0 (3 floats) -> their coordinates in the goal's tangent plane, filled as steps ask for them.
+    """
+
+    __slots__ = ("position", "theta", "axis", "b1", "b2", "branch", "plane_starts", "_geometry")
+
+    def __init__(self, position: tuple, theta: float, axis: tuple, b1: tuple, b2: tuple, branch: tuple = (),
+                 geometry: GoalGeometry | None = None):
+        self.position, self.theta, self.axis, self.b1, self.b2 = position, theta, axis, b1, b2
+        self.branch, self.plane_starts, self._geometry = branch, {}, geometry
+
+    @property
+    def geometry(self) -> GoalGeometry:
+        """The public :class:`GoalGeometry` (built on first use: the hot path never needs it)."""
+        if self._geometry is None:
+            self._geometry = GoalGeometry(_read_only(self.position), self.theta, _read_only(self.axis),
+                                          _read_only(self.b1), _read_only(self.b2))
+        return self._geometry
 
 
 def _read_only(values) -> np.ndarray:
@@ -110,7 +120,7 @@ def _read_only(values) -> np.ndarray:
 def _goal_from_geometry(goal: GoalGeometry) -> _Goal:
     """The float form of a geometry that did not come from the memo (no branch memory)."""
     return _Goal(tuple(goal.position.tolist()), float(goal.theta), tuple(goal.axis.tolist()),
-                 tuple(goal.b1.tolist()), tuple(goal.b2.tolist()), (), goal, {})
+                 tuple(goal.b1.tolist()), tuple(goal.b2.tolist()), (), goal)
 
 
 #: Numbers of the branch memory at the end of the state: the last goal's relative quaternion (4) and θ.
@@ -139,8 +149,6 @@ class _Clock:
         self.attractors = {name: Attractor(step) for name, step in zip(_SYSTEMS, discrete)}
         columns = [column for step in discrete for column in Attractor.weight_columns(step)]
         self._forcing = Forcing(model.position_.centres_, model.position_.widths_, self.alpha_s, columns)
-        # (s, ṡ, forcing, jerk) at the midpoint of the step from (s, ṡ), computed by output_and_prefetch.
-        self._prefetched: tuple = (None, None, None, None)
 
     def time(self, s: float) -> float:
         """Movement time (s) whose undisturbed phase is s: the clock of the time-based terms."""
@@ -164,23 +172,8 @@ class _Clock:
 
     def midpoint(self, phase: float, phase_rate: float):
         """:meth:`at` the step's midpoint phase, and κ."""
-        prefetched = self._prefetched                  # one read: another thread may replace it meanwhile
-        if prefetched[0] == phase and prefetched[1] == phase_rate:
-            forcing, jerk = prefetched[2], prefetched[3]
-        else:
-            forcing, jerk = self.at(self._midpoint_phase(phase, phase_rate))
+        forcing, jerk = self.at(self._midpoint_phase(phase, phase_rate))
         return forcing, jerk, self.speed(phase, phase_rate)
-
-    def at_and_prefetch(self, phase: float, phase_rate: float):
-        """:meth:`at` the phase, computing the midpoint's forcing of the step from it in the same pass.
-
-        A control tick asks for the output at (s, ṡ) and then steps from there: the step's
-        :meth:`midpoint` then finds its forcing ready (one feature evaluation per tick, not two).
-        """
-        s_mid = self._midpoint_phase(phase, phase_rate)
-        forcing, forcing_mid = self._forcing.pair(phase, s_mid)
-        self._prefetched = (phase, phase_rate, forcing_mid, minimum_jerk_terms(self.time(s_mid) / self.tau))
-        return forcing, minimum_jerk_terms(self.time(phase) / self.tau)
 
 
 def _phase_arguments(phase, phase_rate) -> tuple[float, float]:
@@ -191,6 +184,20 @@ def _phase_arguments(phase, phase_rate) -> tuple[float, float]:
     if not (isfinite(s) and s >= 0.0 and isfinite(rate)):
         raise ValueError(f"phase must be a finite number >= 0 and phase_rate finite; got {phase}, {phase_rate}")
     return s, rate
+
+
+def _checked_goal(goal_position, goal_quaternion) -> tuple[tuple, tuple]:
+    """The goal position (3 floats) and unit quaternion (4 floats, normalized), or ValueError by name."""
+    p, q = np.asarray(goal_position, dtype=float), np.asarray(goal_quaternion, dtype=float)
+    if p.shape == (3,) and q.shape == (4,):
+        p, q = tuple(p.tolist()), tuple(q.tolist())
+        norm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if all(isfinite(v) for v in p) and isfinite(norm) and abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+            return p, (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+    # Not a valid goal: the shared checks say why, by name.
+    as_float_array("goal_position", goal_position, (3,), ndim=1)
+    q = as_unit_quaternions("goal_quaternion", goal_quaternion)
+    raise ValueError(f"goal_quaternion must have shape (4,); got {q.shape}")
 
 
 def _state_list(state, n: int) -> list[float]:
@@ -388,9 +395,10 @@ class AxisStepper:
         x1, x2, v1, v2 = x[0], x[1], x[2], x[3]
         a1 = (k * (0.0 - x1) - damping * v1 + u1) / tau2
         a2 = (k * (0.0 - x2) - damping * v2 + u2) / tau2
-        b1, b2 = goal.b1, goal.b2
-        return geo.sphere_exp_derivatives(goal.axis, geo.in_basis(b1, b2, x1, x2), geo.in_basis(b1, b2, v1, v2),
-                                          geo.in_basis(b1, b2, a1, a2))
+        (p0, p1, p2), (q0, q1, q2) = goal.b1, goal.b2
+        return geo.sphere_exp_derivatives(goal.axis, (x1 * p0 + x2 * q0, x1 * p1 + x2 * q1, x1 * p2 + x2 * q2),
+                                          (v1 * p0 + v2 * q0, v1 * p1 + v2 * q1, v1 * p2 + v2 * q2),
+                                          (a1 * p0 + a2 * q0, a1 * p1 + a2 * q1, a1 * p2 + a2 * q2))
 
 
 def _hamilton(p, q) -> tuple[float, float, float, float]:
@@ -439,6 +447,7 @@ class EDMPStepper:
         self._q_ref = tuple(q_ref.tolist())
         self._q_ref_conjugate = (self._q_ref[0], -self._q_ref[1], -self._q_ref[2], -self._q_ref[3])
         self._R_ref = tuple(tuple(row) for row in quat.to_rotation_matrix(q_ref).tolist())
+        self._identity_reference = self._q_ref == (1.0, 0.0, 0.0, 0.0)
         # The demonstrated goal and start, on whose branches every goal and start are decomposed.
         self._L_ref_T = _left_product_matrix(q_ref).T
         self._goal_near = tuple(_hamilton(self._q_ref_conjugate, model.goal_quaternion_.tolist())) + \
@@ -465,7 +474,12 @@ class EDMPStepper:
             q_near, theta_near, axis_near = near
             near_key = tuple(np.asarray(q_near, dtype=float).tolist()) + (float(theta_near),) + \
                 tuple(np.asarray(axis_near, dtype=float).tolist())
-        return self._goal(goal_position, goal_quaternion, near_key).geometry
+        goal = self._goal(goal_position, goal_quaternion, near_key)
+        geometry = goal.geometry
+        if len(self._by_geometry) >= _MAX_MEMO:
+            self._by_geometry.clear()
+        self._by_geometry[id(geometry)] = goal     # the memo keeps the geometry alive: its id stays its own
+        return geometry
 
     def _goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike, near: tuple) -> _Goal:
         """The goal as floats on the branch nearest ``near`` = (q (4), θ, axis (3)) as one tuple (memoized)."""
@@ -482,17 +496,12 @@ class EDMPStepper:
         if key is not None:
             if len(self._memo) >= _MAX_MEMO:
                 self._memo.clear()
-                self._by_geometry.clear()
             self._memo[key] = goal
-            self._by_geometry[id(goal.geometry)] = goal
         return goal
 
     def _goal_geometry(self, goal_position: ArrayLike, goal_quaternion: ArrayLike, near: tuple) -> _Goal:
-        goal_p = as_float_array("goal_position", goal_position, (3,), ndim=1)
-        goal_q = as_unit_quaternions("goal_quaternion", goal_quaternion)
-        if goal_q.shape != (4,):
-            raise ValueError(f"goal_quaternion must have shape (4,); got {goal_q.shape}")
-        relative = _hamilton(self._q_ref_conjugate, goal_q.tolist())
+        position, goal_q = _checked_goal(goal_position, goal_quaternion)
+        relative = _hamilton(self._q_ref_conjugate, goal_q)
         theta, axis = geo.angle_axis_near(relative, near[0:4], near[4], near[5:8])
         b1, b2 = self._basis_at(axis)
         # The branch memory: the relative goal quaternion with the sign that goes with (θ, v),
@@ -500,15 +509,12 @@ class EDMPStepper:
         c, s = cos(0.5 * theta), sin(0.5 * theta)
         if relative[0] * c + s * geo.dot(relative[1:], axis) < 0.0:
             relative = (-relative[0], -relative[1], -relative[2], -relative[3])
-        position = tuple(goal_p.tolist())
-        geometry = GoalGeometry(_read_only(position), float(theta), _read_only(axis), _read_only(b1),
-                                _read_only(b2))
-        return _Goal(position, float(theta), axis, b1, b2, relative + (float(theta),), geometry, {})
+        return _Goal(position, float(theta), axis, b1, b2, relative + (float(theta),))
 
     def _goal_of(self, goal: GoalGeometry) -> _Goal:
         """The float form of a :class:`GoalGeometry` (a lookup for one this stepper made)."""
         known = self._by_geometry.get(id(goal))
-        return known if known is not None and known.geometry is goal else _goal_from_geometry(goal)
+        return known if known is not None and known._geometry is goal else _goal_from_geometry(goal)
 
     def _basis_at(self, axis) -> tuple[tuple, tuple]:
         """The demonstrated tangent basis carried to the goal ``axis`` (3 floats) by the minimal rotation."""
@@ -554,10 +560,13 @@ class EDMPStepper:
                  ) -> StepOutput:
         """:meth:`compose` of floats (real-time rates), into one array viewed as the six outputs."""
         s = sin(0.5 * theta)
-        q = _hamilton(self._q_ref, (cos(0.5 * theta), s * axis[0], s * axis[1], s * axis[2]))
+        q = (cos(0.5 * theta), s * axis[0], s * axis[1], s * axis[2])
         omega, omega_rate = geo.angular_velocity_and_acceleration(theta, theta_rate, theta_acceleration, axis,
                                                                   axis_rate, axis_acceleration)
-        out = np.array([*p, *q, *v, *_times(self._R_ref, omega), *a, *_times(self._R_ref, omega_rate)])
+        if not self._identity_reference:        # (the default reference; the products would be exact copies)
+            q = _hamilton(self._q_ref, q)
+            omega, omega_rate = _times(self._R_ref, omega), _times(self._R_ref, omega_rate)
+        out = np.array([*p, *q, *v, *omega, *a, *omega_rate])
         return StepOutput(out[0:3], out[3:7], out[7:10], out[10:13], out[13:16], out[16:19])
 
     # -- both systems on one state vector -----------------------------------------
@@ -601,7 +610,7 @@ class EDMPStepper:
         s, rate = _phase_arguments(phase, 0.0 if phase_rate is None else phase_rate)
         kappa = 1.0 if phase_rate is None else self._clock.speed(s, rate)
         goal = self._state_goal(x, goal_position, goal_quaternion)
-        forcing, jerk = self._clock.at(s) if phase_rate is None else self._clock.at_and_prefetch(s, rate)
+        forcing, jerk = self._clock.at(s)
         n, m = CartesianStepper.n_state, CartesianStepper.n_state + AxisStepper.n_state
         ax, ay, az, a_theta = self.cartesian._output(x[:n], forcing, jerk, goal)
         v, v_rate, v_acceleration = self.axis._output(x[n:m], forcing, jerk, goal)
