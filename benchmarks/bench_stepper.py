@@ -6,8 +6,10 @@ both at the phase and phase rate of the tick, toward a goal moved from the
 demonstrated one. The reference demonstration is played over τ = ticks·dt
 (10 s for the default 10,000 ticks at dt = 1 ms), so that every tick is
 inside the movement (after τ the forcing is off and a tick is cheaper). Each
-tick is timed on its own (time.perf_counter_ns); the run prints the median,
-p99 and max at κ = 1 (undisturbed phase) and κ = 0.5 (a phase slowed to half
+tick is timed on its own, in wall time (time.perf_counter_ns) and in the
+thread's CPU time (time.thread_time_ns: what is left when other processes take
+the core in between — on a loaded machine the wall p99 and max are scheduler
+slices, not the code); the run prints the median, p99 and max at κ = 1 (undisturbed phase) and κ = 0.5 (a phase slowed to half
 speed: the spring-damper steps over κ·dt), and, without a bar, at κ = 1 with
 a goal that turns a little at every tick (its geometry is recomputed at every
 call instead of looked up). movement_primitives' ``CartesianDMP.step`` on the
@@ -40,6 +42,19 @@ def percentiles(samples_ns: list[int]) -> tuple[float, float, float]:
     return float(np.median(us)), float(np.percentile(us, 99)), float(us.max())
 
 
+def timed_ticks(tick, n_ticks: int) -> tuple[list[int], list[int]]:
+    """Wall and CPU ns of ``tick(k)`` for k < n_ticks, each call timed on its own."""
+    wall, cpu = [], []
+    wall_clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
+    for k in range(n_ticks):
+        start, start_cpu = wall_clock(), cpu_clock()
+        tick(k)
+        end_cpu, end = cpu_clock(), wall_clock()
+        wall.append(end - start)
+        cpu.append(end_cpu - start_cpu)
+    return wall, cpu
+
+
 def goal_of(demo):
     """The demonstrated goal moved by (5, -3, 2) cm and turned by 20° about x."""
     turn = quat.from_rotation_vector(np.array([np.radians(20.0), 0.0, 0.0]))
@@ -52,20 +67,23 @@ def moving_goals(goal, n_ticks: int) -> list:
     return [(goal[0], q) for q in quat.multiply(turns, goal[1])]
 
 
-def run_ours(stepper, demo, goals: list, kappa: float, n_ticks: int) -> list[int]:
-    """Per-tick ns of ``output`` + ``step`` at speed κ (phase rate κ times the undisturbed one)."""
+def run_ours(stepper, demo, goals: list, kappa: float, n_ticks: int) -> tuple[list[int], list[int]]:
+    """Per-tick wall and CPU ns of ``output`` + ``step`` at speed κ (phase rate κ times the undisturbed one)."""
     state = stepper.initial_state(*demo.start_pose, *goals[0])
-    s, samples = 1.0, []
-    clock = time.perf_counter_ns
-    for k in range(n_ticks):
+    phases = [1.0]
+    for _ in range(n_ticks):                 # the phase of each tick, integrated as a canonical system would
+        s = phases[-1]
+        phases.append(s * np.exp(-kappa * stepper.alpha_s / stepper.tau * stepper.dt))
+    rate_factor = -kappa * stepper.alpha_s / stepper.tau
+
+    def tick(k: int) -> None:
+        nonlocal state
         goal_p, goal_q = goals[k % len(goals)]
-        rate = -kappa * stepper.alpha_s / stepper.tau * s
-        start = clock()
-        stepper.output(state, s, goal_p, goal_q, rate)
-        state = stepper.step(state, s, rate, goal_p, goal_q)
-        samples.append(clock() - start)
-        s *= np.exp(rate / s * stepper.dt)
-    return samples
+        s = phases[k]
+        stepper.output(state, s, goal_p, goal_q, rate_factor * s)
+        state = stepper.step(state, s, rate_factor * s, goal_p, goal_q)
+
+    return timed_ticks(tick, n_ticks)
 
 
 def movement_primitives_dmp(demo, goal, tau: float):
@@ -82,17 +100,16 @@ def movement_primitives_dmp(demo, goal, tau: float):
     return dmp
 
 
-def run_theirs(dmp, n_ticks: int) -> list[int]:
-    """Per-tick ns of ``CartesianDMP.step`` (their default integrators) from the start, at rest."""
+def run_theirs(dmp, n_ticks: int) -> tuple[list[int], list[int]]:
+    """Per-tick wall and CPU ns of ``CartesianDMP.step`` (their default integrators) from the start, at rest."""
     dmp.reset()
     y, yd = dmp.start_y.copy(), np.zeros(6)
-    samples = []
-    clock = time.perf_counter_ns
-    for _ in range(n_ticks):
-        start = clock()
+
+    def tick(k: int) -> None:
+        nonlocal y, yd
         y, yd = dmp.step(y, yd)
-        samples.append(clock() - start)
-    return samples
+
+    return timed_ticks(tick, n_ticks)
 
 
 def ratios(figures: tuple[float, float, float], reference) -> str:
@@ -102,9 +119,14 @@ def ratios(figures: tuple[float, float, float], reference) -> str:
     return text
 
 
-def row(name: str, figures: tuple[float, float, float], extra: str = "") -> str:
-    median, p99, worst = figures
-    return f"{name:34s}{median:9.1f}{p99:9.1f}{worst:10.1f}  {extra}"
+def report(name: str, samples: tuple[list[int], list[int]], reference=None, note: str = "") -> tuple:
+    """Prints the wall and CPU figures of one run (ratios against ``reference``'s); returns them."""
+    wall, cpu = percentiles(samples[0]), percentiles(samples[1])
+    for clock, figures, ref in (("wall", wall, None if reference is None else reference[0]),
+                                ("cpu", cpu, None if reference is None else reference[1])):
+        extra = ratios(figures, ref) + note if reference is not None or name.startswith("edmps") else ""
+        print(f"{name:34s}{clock:>5s}{figures[0]:9.1f}{figures[1]:9.1f}{figures[2]:10.1f}  {extra}")
+    return wall, cpu
 
 
 def main() -> None:
@@ -129,16 +151,16 @@ def main() -> None:
     run_ours(stepper, demo, [goal], 1.0, 50)                      # warm caches (and any first-call cost)
     moving = moving_goals(goal, args.ticks)
     for repeat in range(args.repeats):
-        print(f"\nrepetition {repeat + 1}/{args.repeats}{'':10s}median [µs]  p99 [µs]  max [µs]")
+        print(f"\nrepetition {repeat + 1}/{args.repeats}{'':16s}clock median [µs]  p99 [µs]  max [µs]")
         reference = None
         if theirs is not None:
-            reference = percentiles(run_theirs(theirs, args.ticks))
-            print(row("movement_primitives step", reference))
+            reference = report("movement_primitives step", run_theirs(theirs, args.ticks))
         for kappa in (1.0, 0.5):
-            figures = percentiles(run_ours(stepper, demo, [goal], kappa, args.ticks))
-            print(row(f"edmps_drake output + step, κ = {kappa:g}", figures, ratios(figures, reference)))
-        figures = percentiles(run_ours(stepper, demo, moving, 1.0, args.ticks))
-        print(row("  the same, κ = 1, goal turning", figures, ratios(figures, reference) + "  (no bar)"))
+            report(f"edmps_drake output + step, κ = {kappa:g}", run_ours(stepper, demo, [goal], kappa, args.ticks),
+                   reference)
+        report("  the same, κ = 1, goal turning", run_ours(stepper, demo, moving, 1.0, args.ticks), reference,
+               "  (no bar)")
+    print(f"\nload average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

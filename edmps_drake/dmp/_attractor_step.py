@@ -45,10 +45,7 @@ class Forcing:
         if gate <= 0.0:
             return self._zeros
         d = s - self._centres
-        return self._normalized((np.exp(self._neg_widths * (d * d)) @ self._weights).tolist(), d, gate)
-
-    def _normalized(self, products: list[float], d: np.ndarray, gate: float) -> list[float]:
-        """The products of the raw activations, divided by Σψ (their last column) and gated."""
+        products = (np.exp(self._neg_widths * (d * d)) @ self._weights).tolist()
         total = products.pop()
         if total < 1e-200:
             # Far outside the centres every ψ underflows: normalize from the log-weights' maximum instead.
@@ -62,7 +59,8 @@ class Forcing:
 def minimum_jerk_terms(x: float) -> tuple[float, float, float]:
     """(m, dm/dx, d²m/dx²) of the minimum-jerk profile at x clipped to [0, 1] (:mod:`edmps_drake.reference`)."""
     x = min(max(x, 0.0), 1.0)
-    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+    x2, y = x * x, 1.0 - x
+    return x2 * x * (10.0 - 15.0 * x + 6.0 * x2), 30.0 * x2 * (y * y), 60.0 * x * y * (1.0 - 2.0 * x)
 
 
 class Attractor:
@@ -79,8 +77,9 @@ class Attractor:
         self.unit_velocity = tuple(float(v) for v in np.broadcast_to(discrete.unit_velocity, (self.dim,)))
         Ad, Bd = discrete.Ad, discrete.Bd
         # κ = 1 takes the rollout's own matrices, so the stepper reproduces generalize to rounding.
-        self._matrices: dict[float, Matrices] = {1.0: (float(Ad[0, 0]), float(Ad[0, 1]), float(Ad[1, 0]),
-                                                       float(Ad[1, 1]), float(Bd[0]), float(Bd[1]))}
+        self.unit: Matrices = (float(Ad[0, 0]), float(Ad[0, 1]), float(Ad[1, 0]), float(Ad[1, 1]), float(Bd[0]),
+                               float(Bd[1]))
+        self._matrices: dict[float, Matrices] = {1.0: self.unit}
 
     @staticmethod
     def weight_columns(discrete: DiscreteStep) -> list[np.ndarray]:
@@ -90,6 +89,8 @@ class Attractor:
 
     def matrices(self, kappa: float) -> Matrices:
         """(A_d, B_d) of a step over κ·dt of movement time, cached per κ value."""
+        if kappa == 1.0:
+            return self.unit
         cached = self._matrices.get(kappa)
         if cached is None:
             cached = self._step_matrices(kappa * self.dt)

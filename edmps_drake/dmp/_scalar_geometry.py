@@ -88,9 +88,11 @@ def sphere_exp(g, X) -> Vector:
 
 def sphere_exp_derivatives(g, X, Xd, Xdd) -> tuple[Vector, Vector, Vector]:
     """(v, v̇, v̈) of v = Exp_g(X(t)) at a fixed g (:func:`rates.sphere_exp_derivatives`)."""
-    c, S, T, U = _exp_coefficients(sqrt(dot(X, X)))
-    a = dot(X, Xd)
-    a_rate = dot(Xd, Xd) + dot(X, Xdd)
+    x0, x1, x2 = X
+    d0, d1, d2 = Xd
+    c, S, T, U = _exp_coefficients(sqrt(x0 * x0 + x1 * x1 + x2 * x2))
+    a = x0 * d0 + x1 * d1 + x2 * d2
+    a_rate = d0 * d0 + d1 * d1 + d2 * d2 + (x0 * Xdd[0] + x1 * Xdd[1] + x2 * Xdd[2])
     v = (c * g[0] + S * X[0], c * g[1] + S * X[1], c * g[2] + S * X[2])
     kg, kx = -S * a, T * a
     vd = (kg * g[0] + kx * X[0] + S * Xd[0], kg * g[1] + kx * X[1] + S * Xd[1], kg * g[2] + kx * X[2] + S * Xd[2])
