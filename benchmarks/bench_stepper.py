@@ -6,11 +6,13 @@ both at the phase and phase rate of the tick, toward a goal moved from the
 demonstrated one. The reference demonstration is played over τ = ticks·dt
 (10 s for the default 10,000 ticks at dt = 1 ms), so that every tick is
 inside the movement (after τ the forcing is off and a tick is cheaper). Each
-tick is timed on its own, in wall time (time.perf_counter_ns) and in the
+tick is timed on its own (the four kinds take turns in blocks of 100 ticks,
+so that they meet the same load), in wall time (time.perf_counter_ns) and in the
 thread's CPU time (time.thread_time_ns: what is left when other processes take
 the core in between — on a loaded machine the wall p99 and max are scheduler
-slices, not the code); the run prints the median, p99 and max at κ = 1 (undisturbed phase) and κ = 0.5 (a phase slowed to half
-speed: the spring-damper steps over κ·dt), and, without a bar, at κ = 1 with
+slices, not the code); the run prints the median, p99 and max at κ = 1
+(undisturbed phase) and κ = 0.5 (a phase slowed to half speed: the
+spring-damper steps over κ·dt), and, without a bar, at κ = 1 with
 a goal that turns a little at every tick (its geometry is recomputed at every
 call instead of looked up). movement_primitives' ``CartesianDMP.step`` on the
 same demonstration, τ, dt and tick count runs in the same repetition, and the
@@ -34,6 +36,8 @@ from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import reference_demonstration
 
 DT = 0.001
+#: Ticks each kind runs before the next takes its turn (module doc).
+BLOCK = 100
 
 
 def percentiles(samples_ns: list[int]) -> tuple[float, float, float]:
@@ -42,17 +46,23 @@ def percentiles(samples_ns: list[int]) -> tuple[float, float, float]:
     return float(np.median(us)), float(np.percentile(us, 99)), float(us.max())
 
 
-def timed_ticks(tick, n_ticks: int) -> tuple[list[int], list[int]]:
-    """Wall and CPU ns of ``tick(k)`` for k < n_ticks, each call timed on its own."""
-    wall, cpu = [], []
+def timed_ticks(ticks: list, n_ticks: int) -> list[tuple[list[int], list[int]]]:
+    """Wall and CPU ns of each ``tick(k)`` in ``ticks`` for k < n_ticks, each call timed on its own.
+
+    The ticks take turns in blocks of ``BLOCK`` ticks, so that all of them meet the same load (on a
+    shared machine it changes within seconds) while each runs on warm caches, as a loop would.
+    """
+    samples = [([], []) for _ in ticks]
     wall_clock, cpu_clock = time.perf_counter_ns, time.thread_time_ns
-    for k in range(n_ticks):
-        start, start_cpu = wall_clock(), cpu_clock()
-        tick(k)
-        end_cpu, end = cpu_clock(), wall_clock()
-        wall.append(end - start)
-        cpu.append(end_cpu - start_cpu)
-    return wall, cpu
+    for first in range(0, n_ticks, BLOCK):
+        for tick, (wall, cpu) in zip(ticks, samples):
+            for k in range(first, min(first + BLOCK, n_ticks)):
+                start, start_cpu = wall_clock(), cpu_clock()
+                tick(k)
+                end_cpu, end = cpu_clock(), wall_clock()
+                wall.append(end - start)
+                cpu.append(end_cpu - start_cpu)
+    return samples
 
 
 def goal_of(demo):
@@ -67,8 +77,8 @@ def moving_goals(goal, n_ticks: int) -> list:
     return [(goal[0], q) for q in quat.multiply(turns, goal[1])]
 
 
-def run_ours(stepper, demo, goals: list, kappa: float, n_ticks: int) -> tuple[list[int], list[int]]:
-    """Per-tick wall and CPU ns of ``output`` + ``step`` at speed κ (phase rate κ times the undisturbed one)."""
+def our_tick(stepper, demo, goals: list, kappa: float, n_ticks: int):
+    """tick(k): ``output`` + ``step`` of tick k at speed κ (phase rate κ times the undisturbed one)."""
     state = stepper.initial_state(*demo.start_pose, *goals[0])
     phases = [1.0]
     for _ in range(n_ticks):                 # the phase of each tick, integrated as a canonical system would
@@ -83,7 +93,7 @@ def run_ours(stepper, demo, goals: list, kappa: float, n_ticks: int) -> tuple[li
         stepper.output(state, s, goal_p, goal_q, rate_factor * s)
         state = stepper.step(state, s, rate_factor * s, goal_p, goal_q)
 
-    return timed_ticks(tick, n_ticks)
+    return tick
 
 
 def movement_primitives_dmp(demo, goal, tau: float):
@@ -100,8 +110,8 @@ def movement_primitives_dmp(demo, goal, tau: float):
     return dmp
 
 
-def run_theirs(dmp, n_ticks: int) -> tuple[list[int], list[int]]:
-    """Per-tick wall and CPU ns of ``CartesianDMP.step`` (their default integrators) from the start, at rest."""
+def their_tick(dmp):
+    """tick(k): ``CartesianDMP.step`` (their default integrators), from the start at rest."""
     dmp.reset()
     y, yd = dmp.start_y.copy(), np.zeros(6)
 
@@ -109,7 +119,7 @@ def run_theirs(dmp, n_ticks: int) -> tuple[list[int], list[int]]:
         nonlocal y, yd
         y, yd = dmp.step(y, yd)
 
-    return timed_ticks(tick, n_ticks)
+    return tick
 
 
 def ratios(figures: tuple[float, float, float], reference) -> str:
@@ -148,18 +158,20 @@ def main() -> None:
         from movement_primitives.dmp import _cartesian_dmp
         print(f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION}, "
               f"orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}")
-    run_ours(stepper, demo, [goal], 1.0, 50)                      # warm caches (and any first-call cost)
+    timed_ticks([our_tick(stepper, demo, [goal], 1.0, 50)], 50)  # warm caches (and any first-call cost)
     moving = moving_goals(goal, args.ticks)
     for repeat in range(args.repeats):
         print(f"\nrepetition {repeat + 1}/{args.repeats}{'':16s}clock median [µs]  p99 [µs]  max [µs]")
-        reference = None
+        names = [f"edmps_drake output + step, κ = {kappa:g}" for kappa in (1.0, 0.5)] + \
+            ["  the same, κ = 1, goal turning"]
+        ticks = [our_tick(stepper, demo, [goal], kappa, args.ticks) for kappa in (1.0, 0.5)] + \
+            [our_tick(stepper, demo, moving, 1.0, args.ticks)]
         if theirs is not None:
-            reference = report("movement_primitives step", run_theirs(theirs, args.ticks))
-        for kappa in (1.0, 0.5):
-            report(f"edmps_drake output + step, κ = {kappa:g}", run_ours(stepper, demo, [goal], kappa, args.ticks),
-                   reference)
-        report("  the same, κ = 1, goal turning", run_ours(stepper, demo, moving, 1.0, args.ticks), reference,
-               "  (no bar)")
+            names, ticks = ["movement_primitives step"] + names, [their_tick(theirs)] + ticks
+        samples = timed_ticks(ticks, args.ticks)
+        reference = report(names[0], samples[0]) if theirs is not None else None
+        for name, run in zip(names[-3:], samples[-3:]):
+            report(name, run, reference, "  (no bar)" if "turning" in name else "")
     print(f"\nload average at the end {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
