@@ -156,8 +156,8 @@ def main() -> None:
         print("movement_primitives not installed: pip install -e '.[bench]' for the side-by-side figures")
     else:
         from movement_primitives.dmp import _cartesian_dmp
-        print(f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION}, "
-              f"orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}")
+        print(f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION},"
+              f" orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}")
     timed_ticks([our_tick(stepper, demo, [goal], 1.0, 50)], 50)  # warm caches (and any first-call cost)
     moving = moving_goals(goal, args.ticks)
     for repeat in range(args.repeats):

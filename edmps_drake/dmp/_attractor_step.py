@@ -40,7 +40,7 @@ class Forcing:
         self._zeros = (0.0,) * (self._weights.shape[1] - 1)
 
     def at(self, s: float) -> list[float] | tuple[float, ...]:
-        """Σᵢ γ(s) φᵢ(s) Wᵢⱼ for every column j (as :func:`canonical.gate` × :func:`basis.normalized_features`)."""
+        """Σᵢ γ(s) φᵢ(s) Wᵢⱼ for every column j (the gate × the normalized features of :mod:`.basis`)."""
         gate = (s - self._s_end) / (1.0 - self._s_end)
         if gate <= 0.0:
             return self._zeros

@@ -114,6 +114,7 @@ def angular_velocity_and_acceleration(theta: float, theta_rate: float, theta_acc
     f0, f1, f2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0              # v × v̈
     omega = (theta_rate * v0 + s * d0 + m * c0, theta_rate * v1 + s * d1 + m * c1, theta_rate * v2 + s * d2 + m * c2)
     k_vd, k_cross, a = (1.0 + c) * theta_rate, s * theta_rate, theta_acceleration
-    omega_rate = (a * v0 + k_vd * d0 + s * e0 + k_cross * c0 + m * f0, a * v1 + k_vd * d1 + s * e1 + k_cross * c1 + m * f1,
+    omega_rate = (a * v0 + k_vd * d0 + s * e0 + k_cross * c0 + m * f0,
+                  a * v1 + k_vd * d1 + s * e1 + k_cross * c1 + m * f1,
                   a * v2 + k_vd * d2 + s * e2 + k_cross * c2 + m * f2)
     return omega, omega_rate

@@ -95,7 +95,7 @@ class _Goal:
     axes v0 (3 floats) -> their coordinates in the goal's tangent plane, filled as steps ask for them.
     """
 
-    __slots__ = ("position", "theta", "axis", "b1", "b2", "branch", "plane_starts", "_geometry")
+    __slots__ = ("_geometry", "axis", "b1", "b2", "branch", "plane_starts", "position", "theta")
 
     def __init__(self, position: tuple, theta: float, axis: tuple, b1: tuple, b2: tuple, branch: tuple = (),
                  geometry: GoalGeometry | None = None):
@@ -126,7 +126,7 @@ def _goal_from_geometry(goal: GoalGeometry) -> _Goal:
 #: Numbers of the branch memory at the end of the state: the last goal's relative quaternion (4) and θ.
 _N_BRANCH = 5
 #: Goals remembered by value; more distinct goals than this (a goal moving every tick) start afresh.
-_MAX_MEMO = 256
+_MAX_MEMO = 32
 
 
 #: Where each system's columns sit in the :class:`Forcing` product (weights, then goal-shift weights):
