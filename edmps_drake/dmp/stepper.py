@@ -149,6 +149,8 @@ class _Clock:
         self.attractors = {name: Attractor(step) for name, step in zip(_SYSTEMS, discrete)}
         columns = [column for step in discrete for column in Attractor.weight_columns(step)]
         self._forcing = Forcing(model.position_.centres_, model.position_.widths_, self.alpha_s, columns)
+        # The last phase asked for and its terms: the component systems (Cartesian, axis) ask for the same one.
+        self._last: tuple = (None, None, None)
 
     def time(self, s: float) -> float:
         """Movement time (s) whose undisturbed phase is s: the clock of the time-based terms."""
@@ -164,7 +166,12 @@ class _Clock:
 
     def at(self, s: float) -> tuple[list[float] | tuple[float, ...], tuple[float, float, float]]:
         """The forcing products (:class:`Forcing`) and the minimum-jerk terms of the goal shift at phase s."""
-        return self._forcing.at(s), minimum_jerk_terms(self.time(s) / self.tau)
+        last = self._last                  # one read: another thread may replace it meanwhile
+        if last[0] == s:
+            return last[1], last[2]
+        forcing, jerk = self._forcing.at(s), minimum_jerk_terms(self.time(s) / self.tau)
+        self._last = (s, forcing, jerk)
+        return forcing, jerk
 
     def _midpoint_phase(self, phase: float, phase_rate: float) -> float:
         """The phase s·exp(ṡ/s · dt/2) halfway through the step, where the input is held."""
