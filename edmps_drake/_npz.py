@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._atomic import atomic_open
 from ._validation import check_edmp_params
 
 #: Everything numpy's and zipfile's readers raise for a damaged archive. KeyError:
@@ -32,9 +33,15 @@ _READ_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, OSError, E
 
 
 def write_npz(path, arrays: dict[str, np.ndarray]) -> None:
-    """Writes ``arrays`` to ``path`` exactly as named (no ``.npz`` suffix is appended)."""
-    with open(path, "wb") as stream:
-        np.savez(stream, **arrays)
+    """Writes ``arrays`` to ``path`` exactly as named (no ``.npz`` suffix is appended), atomically: a
+    write that fails part-way (a full disk, ``ulimit -f``, Ctrl-C) leaves the previous file intact."""
+    with atomic_open(path, binary=True) as stream:
+        write_npz_stream(stream, arrays)
+
+
+def write_npz_stream(stream, arrays: dict[str, np.ndarray]) -> None:
+    """``arrays`` as an ``.npz`` archive into the open binary ``stream`` (for :func:`replace_together`)."""
+    np.savez(stream, **arrays)
 
 
 def read_npz(path, what: str, writer: str) -> dict[str, np.ndarray]:

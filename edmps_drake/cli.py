@@ -9,10 +9,72 @@ import tempfile
 from pathlib import Path
 
 from . import __version__
+from ._atomic import write_text
 
 #: Errors of the operating system that a user's path causes (not bugs): the CLI
 #: reports them like a ValueError.
 _USER_OS_ERRORS = (FileNotFoundError, FileExistsError, IsADirectoryError, NotADirectoryError, PermissionError)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse whose errors are one line naming the option (``prog: error: ...``), exit 2, without the
+    usage banner: the option and what it takes are in the message; ``--help`` shows the rest."""
+
+    def error(self, message: str):
+        import re
+
+        # "argument --seed: --seed must be ..." (our types name their flag): said once.
+        message = re.sub(r"^argument ([^:]+): \1:? ", r"\1 ", _one_line(message))
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# -- numeric options, range-checked as they are parsed ------------------------
+#: Largest --seed: numpy's seeds are unsigned 32-bit for the legacy generators the scene uses.
+MAX_SEED = 2 ** 32 - 1
+#: Longest --duration (s) of a reach: the demonstrated reaches last 1-3 s; four reaches of 60 s already
+#: simulate for about 4 minutes and take far longer than that at this simulation's real-time factor.
+MAX_REACH_DURATION = 60.0
+#: Largest |F| of --push (N): a push that tests the impedance is tens of newtons (the experiments'
+#: recorded pick-up uses 30 N); a larger number is a typo or a unit mistake.
+MAX_PUSH_FORCE = 1000.0
+#: Largest |D| of --move-target (m): the table is 1 m across.
+MAX_MOVE_DISTANCE = 1.0
+#: Latest T of --push / --move-target (s): an hour of simulated time is beyond any pick-up run.
+MAX_EVENT_TIME = 3600.0
+#: Largest --phase-stopping gain (1/m²): at 1e6 a 1 mm tracking error already halves the phase speed.
+MAX_ERROR_GAIN = 1e6
+
+
+def _integer(flag: str, minimum: int, maximum: int, why: str = ""):
+    """argparse type: an integer within [minimum, maximum]; the error names ``flag``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not minimum <= value <= maximum:
+            raise argparse.ArgumentTypeError(f"{flag} must be an integer from {minimum} to {maximum}"
+                                             f"{' (' + why + ')' if why else ''}; got {text!r}")
+        return value
+    return parse
+
+
+def _real(flag: str, minimum: float, maximum: float, strict_minimum: bool = False, why: str = ""):
+    """argparse type: a finite number within (or [) minimum, maximum]; the error names ``flag``."""
+    def parse(text: str) -> float:
+        import math
+
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        low_ok = value > minimum if strict_minimum else value >= minimum
+        if not (math.isfinite(value) and low_ok and value <= maximum):
+            bound = f"{'>' if strict_minimum else '>='} {minimum:g} and <= {maximum:g}"
+            raise argparse.ArgumentTypeError(f"{flag} must be a finite number {bound}"
+                                             f"{' (' + why + ')' if why else ''}; got {text!r}")
+        return value
+    return parse
 
 
 # -- output paths, checked before any work starts -----------------------------
@@ -57,7 +119,21 @@ def check_output_folder(given: str, files: tuple[str, ...] = (), option: str = "
         if (folder / name).is_dir():
             raise ValueError(f"{option} {given}: {folder / name} is a folder, but the file {name} is to be "
                              "written there; remove or rename that folder")
+        _check_replaceable(folder / name, f"{option} {given}")
     return folder
+
+
+def _check_replaceable(path: Path, option: str) -> None:
+    """``ValueError`` if the existing file ``path`` is read-only. Outputs are swapped in by renaming
+    (``_atomic``), which the folder's permission alone would allow, so a file someone protected would
+    be replaced silently; and as root ``os.access`` says yes to any mode. Its mode bits decide."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return
+    if not (mode & 0o222) or not os.access(path, os.W_OK):
+        raise ValueError(f"{option}: the existing file {path} is read-only and would be replaced; make it "
+                         f"writable (chmod u+w {path}) or choose another output")
 
 
 def check_output_file(given: str, option: str = "--out") -> Path:
@@ -70,9 +146,12 @@ def check_output_file(given: str, option: str = "--out") -> Path:
     if path.is_dir() or given.endswith(("/", os.sep)):
         raise ValueError(f"{option} {given} is a folder, but a file is wanted (e.g. {path / 'skill.npz'})")
     check_output_folder(str(path.parent), option=f"{option} {given}: its folder")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ValueError(f"{option} {given}: the existing file cannot be overwritten (no write permission)")
+    _check_replaceable(path, f"{option} {given}")
     return path
+
+
+#: Exit code after Ctrl-C: 128 + SIGINT, what a shell reports for a process SIGINT stopped.
+INTERRUPTED_EXIT = 130
 
 
 def _one_line(error: BaseException) -> str:
@@ -92,7 +171,7 @@ def _demo(args: argparse.Namespace) -> int:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "indicators.json").write_text(json.dumps({k: v.as_dict() for k, v in rows.items()}, indent=2))
+        write_text(out / "indicators.json", json.dumps({k: v.as_dict() for k, v in rows.items()}, indent=2))
         print(f"\nwrote {out / 'indicators.json'}")
     return 0
 
@@ -138,8 +217,9 @@ def _learn(args: argparse.Namespace) -> int:
     return 0
 
 
-def _perturbation(flag: str, what: str, unit: str):
-    """argparse type of ``VALUE@T``: (value, time s), both finite, T >= 0."""
+def _perturbation(flag: str, what: str, unit: str, largest: float, why: str):
+    """argparse type of ``VALUE@T``: (value, time s), both finite, |value| <= ``largest``,
+    0 <= T <= :data:`MAX_EVENT_TIME`."""
     def parse(text: str) -> tuple[float, float]:
         import math
 
@@ -148,23 +228,13 @@ def _perturbation(flag: str, what: str, unit: str):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{flag} takes {what}@T ({unit} at T seconds), e.g. 30@0.8; "
                                              f"got {text!r}") from None
-        if not (math.isfinite(value) and math.isfinite(at) and at >= 0.0):
-            raise argparse.ArgumentTypeError(f"{flag}: {what} and T must be finite numbers, T >= 0; got {text!r}")
+        if not (math.isfinite(value) and math.isfinite(at) and 0.0 <= at <= MAX_EVENT_TIME):
+            raise argparse.ArgumentTypeError(f"{flag}: {what} and T must be finite numbers, "
+                                             f"0 <= T <= {MAX_EVENT_TIME:g} s; got {text!r}")
+        if abs(value) > largest:
+            raise argparse.ArgumentTypeError(f"{flag}: |{what}| must be at most {largest:g} {unit} ({why}); "
+                                             f"got {text!r}")
         return value, at
-    return parse
-
-
-def _non_negative(flag: str):
-    def parse(text: str) -> float:
-        import math
-
-        try:
-            value = float(text)
-        except ValueError:
-            value = math.nan
-        if not (math.isfinite(value) and value >= 0.0):
-            raise argparse.ArgumentTypeError(f"{flag} must be a finite number >= 0; got {text!r}")
-        return value
     return parse
 
 
@@ -173,6 +243,7 @@ def _pickup(args: argparse.Namespace) -> int:
 
     from .metrics import Indicators, format_tables
     from .pickup import PickupOptions, run_pickup_scenario
+    from .pickup.run import was_interrupted
 
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
@@ -183,6 +254,12 @@ def _pickup(args: argparse.Namespace) -> int:
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  options=options, progress=lambda m: print(m, flush=True),
                                  drake_models_path=args.drake_models)
+    if was_interrupted(report):
+        done = sum(t.completed for t in report.targets)
+        print(f"edmps-drake pickup: {report.run['error']}; "
+              + (f"wrote {args.out}/report.json ({done} of {len(report.targets)} bottles done) and "
+                 f"{args.out}/trajectory.npz" if args.out else "nothing written (no --out)"), file=sys.stderr)
+        return INTERRUPTED_EXIT
     rows = {t.name: Indicators.from_dict(t.indicators) for t in report.targets if t.indicators}
     if rows:
         print("\nIndicators of the commanded reaches against the learned mean (goals: the pre-grasp poses, "
@@ -218,8 +295,12 @@ def _pickup(args: argparse.Namespace) -> int:
 def _experiments(args: argparse.Namespace) -> int:
     from .experiments.run import INDEX, SUMMARY, failed_stages, parse_stages, run_experiments
 
-    stages = parse_stages(args.stages)  # a bad --stages and --out are refused before any work
+    stages = parse_stages(args.stages)  # a bad --stages, --out and --scheduler are refused before any work
     out = check_output_folder(args.out, (INDEX, SUMMARY))
+    if args.scheduler is not None:
+        from .experiments.scheduler_check import check_scheduler
+
+        check_scheduler(args.scheduler)
     try:
         sections = run_experiments(out, quick=args.quick, scheduler=args.scheduler, stages=stages,
                                    progress=lambda message: print(message, flush=True))
@@ -233,7 +314,7 @@ def _experiments(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="edmps-drake",
         description="Extended DMPs: learn end-effector poses from demonstrations, generalize them, "
                     "and execute them on a simulated Franka Panda.")
@@ -250,9 +331,10 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("demos", nargs="+", metavar="DEMOS",
                        help="Vicon .csv, .c3d or pose .csv/.npz files, or the word 'synthetic'")
     learn.add_argument("--out", required=True, help="skill file to write (.npz)")
-    learn.add_argument("--n-components", type=int, default=None,
+    learn.add_argument("--n-components", type=_integer("--n-components", 1, 100), default=None,
                        help="Gaussians of the GMM (default: chosen by BIC)")
-    learn.add_argument("--n-basis", type=int, default=25)
+    learn.add_argument("--n-basis", type=_integer("--n-basis", 2, 1000), default=25,
+                       help="radial basis functions of the EDMP (2-1000)")
     learn.add_argument("--hand-frame", choices=("cluster", "styloids"), default="cluster",
                        help="hand frame preset for marker files (default: the HAN1-4 cluster)")
     learn.add_argument("--side", choices=("R", "L"), default="R")
@@ -262,26 +344,37 @@ def build_parser() -> argparse.ArgumentParser:
                        help="keep a reach whose duration or travel is an outlier among the trials (with a warning)")
     learn.add_argument("--allow-goal-disagreement", action="store_true",
                        help="merge demonstrations that end apart (another task?) with a warning instead of refusing")
-    learn.add_argument("--n-synthetic", type=int, default=5, help="demonstrations for 'synthetic'")
-    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--n-synthetic", type=_integer("--n-synthetic", 1, 100), default=5,
+                       help="demonstrations for 'synthetic' (1-100)")
+    learn.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0)
     learn.set_defaults(run=_learn)
 
     pickup = commands.add_parser("pickup", help="learn a reach, generalize it to four bottles and pick "
                                                 "them up with the simulated Panda")
     pickup.add_argument("--demos", nargs="+", default=["synthetic"], metavar="synthetic|FILES",
                         help="the built-in demonstrations (default) or demonstration files")
-    pickup.add_argument("--seed", type=int, default=0, help="seeds the demonstrations and bottle placement")
+    pickup.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0,
+                        help="seeds the demonstrations and bottle placement")
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")
-    pickup.add_argument("--duration", type=float, default=2.0,
+    pickup.add_argument("--duration", default=2.0,
+                        type=_real("--duration", 0.0, MAX_REACH_DURATION, strict_minimum=True,
+                                   why="the reach's duration in s; the demonstrated reaches last 1-3 s, and "
+                                       "four reaches of a minute would simulate for hours"),
                         help="duration of each reach, s (at least: a reach that would pass 0.45 m/s gets longer)")
     pickup.add_argument("--stiffness", choices=("variable", "constant"), default="variable",
                         help="variable: the learned schedule over the phase (default); constant: its mean, fixed")
-    pickup.add_argument("--push", type=_perturbation("--push", "F", "newtons"), metavar="F@T",
+    pickup.add_argument("--push", metavar="F@T",
+                        type=_perturbation("--push", "F", "newtons", MAX_PUSH_FORCE,
+                                           "a push that tests the impedance is tens of newtons; the experiments use 30 N"),
                         help="push the hand with F newtons along world +y for 0.2 s from T s into the run")
-    pickup.add_argument("--move-target", type=_perturbation("--move-target", "D", "metres"), metavar="D@T",
+    pickup.add_argument("--move-target", metavar="D@T",
+                        type=_perturbation("--move-target", "D", "metres", MAX_MOVE_DISTANCE,
+                                           "the table is 1 m across"),
                         help="at T s (during a reach) relocate the current target bottle by D m in the table "
                              "plane, directly away from its nearest neighbour")
-    pickup.add_argument("--phase-stopping", type=_non_negative("--phase-stopping"), default=None, metavar="ALPHA_E",
+    pickup.add_argument("--phase-stopping", default=None, metavar="ALPHA_E",
+                        type=_real("--phase-stopping", 0.0, MAX_ERROR_GAIN,
+                                   why="at 1e6 1/m² a 1 mm tracking error already halves the phase speed"),
                         help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)")
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
     pickup.add_argument("--drake-models", metavar="DIR", default=None,
@@ -315,6 +408,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return args.run(args)
+    except KeyboardInterrupt:
+        # Ctrl-C before a command had anything to keep (the commands that do keep what they did
+        # handle it themselves): one line, the shell's code for SIGINT, earlier outputs untouched
+        # (every output is written atomically).
+        print(f"edmps-drake {args.command}: interrupted (Ctrl-C) before anything was written; earlier "
+              "outputs are unchanged", file=sys.stderr)
+        return INTERRUPTED_EXIT
     except (ValueError, *_USER_OS_ERRORS) as error:
         # User errors (a bad file, parameter or path) as one line; anything else is a bug and keeps its traceback.
         print(f"edmps-drake {args.command}: error: {_one_line(error)}", file=sys.stderr)

@@ -4,6 +4,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from .._atomic import atomic_open
+
 #: Resolution of the PNGs the report shows (the SVG twins are vector).
 DPI = 110
 
@@ -30,7 +32,9 @@ def save(figure, out: Path, stem: str, svg_text: bool = False) -> str:
     """
     plt = pyplot()
     with plt.rc_context({"svg.fonttype": "none"} if svg_text else {}):
-        figure.savefig(Path(out) / f"{stem}.png", dpi=DPI)
-        figure.savefig(Path(out) / f"{stem}.svg")
+        with atomic_open(Path(out) / f"{stem}.png", binary=True) as stream:
+            figure.savefig(stream, format="png", dpi=DPI)
+        with atomic_open(Path(out) / f"{stem}.svg", binary=True) as stream:
+            figure.savefig(stream, format="svg")
     plt.close(figure)
     return f"{stem}.png"

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..pickup import PickupOptions, run_pickup_scenario
 from ..pickup.diagram import PUSH_DURATION
+from ..pickup.run import was_interrupted
 from .context import ExperimentContext
 from .plotting import pyplot, save
 from .section import Section
@@ -37,6 +38,8 @@ def run(ctx: ExperimentContext) -> Section:
     ctx.progress(f"pickup: four bottles, one continuous run, {PUSH[0]:.0f} N push at {PUSH[1]} s (Meshcat recording)")
     report = run_pickup_scenario("synthetic", seed=SEED, out_dir=folder, with_meshcat=True,
                                  options=PickupOptions(push=PUSH), progress=lambda message: None)
+    if was_interrupted(report):   # its files are written; the run stops as after any Ctrl-C
+        raise KeyboardInterrupt
     figures = _telemetry_figure(ctx.out, folder / "trajectory.npz", report)
     files = [f"{FOLDER}/{name}" for name in ("meshcat.html", "report.json", "trajectory.npz")
              if (folder / name).is_file()]

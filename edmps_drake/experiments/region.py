@@ -40,6 +40,7 @@ from typing import Optional, Sequence
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .._atomic import atomic_open
 from .. import metrics
 from ..math import quaternion as quat
 from ..math import sphere
@@ -368,7 +369,8 @@ def write_csv(maps: Sequence[RegionMap], path: Path) -> Path:
         frames.append(pd.DataFrame(columns))
     # Full precision (the shortest repr that reads back exactly): the verdict recomputed from the file
     # must be the printed one, even for indicators on a threshold.
-    pd.concat(frames, ignore_index=True).to_csv(path, index=False)
+    with atomic_open(path) as stream:
+        pd.concat(frames, ignore_index=True).to_csv(stream, index=False)
     return Path(path)
 
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Optional, Sequence
 from urllib.parse import quote
 
+from .._atomic import write_text
 from .section import Section
 
 INDEX = "index.html"
@@ -207,5 +208,5 @@ this run; the data files beside this page hold the numbers.</p>
 </body></html>
 """
     path = out / INDEX
-    path.write_text(page, encoding="utf-8")
+    write_text(path, page)
     return path

@@ -17,6 +17,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
+from .._atomic import write_text
 from .context import ExperimentContext
 from .section import Section
 
@@ -78,7 +79,7 @@ def write_summary(out: Path, sections: Sequence[Section], total_seconds: float, 
                "pending": list(pending), "skipped": list(skipped), "stages": stages}
     path = Path(out) / SUMMARY
     # default=str: a stage's Path in Section.files is written as the path it names.
-    path.write_text(json.dumps(summary, indent=2, default=str))
+    write_text(path, json.dumps(summary, indent=2, default=str))
     return path
 
 

@@ -54,9 +54,13 @@ class SweepEngine:
         from dask.distributed import Client, LocalCluster
 
         if self.scheduler is not None:
+            from .scheduler_check import check_scheduler
+
+            # Client waits for a handshake without a limit: a non-Dask service would hang it.
+            check_scheduler(self.scheduler, self.connect_timeout)
             try:
                 self._client = Client(self.scheduler, timeout=f"{self.connect_timeout}s")
-            except (OSError, TimeoutError, ValueError) as error:
+            except (OSError, TimeoutError, ValueError, MemoryError) as error:
                 raise ValueError(f"--scheduler {self.scheduler!r}: no Dask scheduler answers there ({error}); "
                                  "start one with `dask scheduler` or leave --scheduler out for a local "
                                  "cluster") from None
@@ -126,6 +130,9 @@ def write_parquet(rows: Sequence[dict], path: Path) -> Path:
     """``rows`` (one dict per sweep point, same keys) as a Parquet file at ``path``; returns it."""
     import pandas as pd
 
+    from .._atomic import atomic_open
+
     path = Path(path)
-    pd.DataFrame(list(rows)).to_parquet(path, index=False)
+    with atomic_open(path, binary=True) as stream:
+        pd.DataFrame(list(rows)).to_parquet(stream, index=False)
     return path

@@ -43,6 +43,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from .._atomic import atomic_open, write_text
 from .. import metrics
 from ..math import quaternion as quat
 from ..math import sphere
@@ -239,7 +240,7 @@ def _columns(table: int | str) -> list[tuple[str, str, str]]:
 def write_csv(rows: Sequence[dict], table: int | str, path: Path) -> Path:
     """Tidy CSV: case, model, row, then one column per indicator (unit in the name); NaN as empty."""
     names = [name for name, _, _ in _columns(table)]
-    with open(path, "w", newline="") as handle:
+    with atomic_open(path) as handle:
         writer = csv.writer(handle)
         writer.writerow(list(KEYS) + names)
         for row in rows:
@@ -551,7 +552,7 @@ def run(ctx: ExperimentContext) -> Section:
             body = markdown(kept, table, case, only=AVG if table == "project" else None)
             section.tables.append((caption, body))
             blocks.append(f"## {caption}\n\n{body}\n")
-        (out / f"{stem}.md").write_text("\n".join(blocks))
+        write_text(out / f"{stem}.md", "\n".join(blocks))
         section.files += [f"{stem}.csv", f"{stem}.md"]
     section.text.append(
         "The indicators follow the paper's definitions (Eq. 28-32): APE in mm and degrees, RPE the end error over "

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .._npz import read_npz
+from .._atomic import atomic_open
+from .._npz import read_npz, write_npz
 from ..trajectory import PoseTrajectory
 from .vicon import number_text_ok, read_csv_text, split_csv_rows
 
@@ -47,9 +48,10 @@ def save_pose_file(path: str | Path, trajectory: PoseTrajectory) -> None:
     path = Path(path)
     if _suffix(path) == ".csv":
         table = np.column_stack([trajectory.t, trajectory.position, trajectory.quaternion])
-        np.savetxt(path, table, delimiter=",", header=",".join(CSV_HEADER), comments="", fmt="%.17g")
+        with atomic_open(path) as stream:
+            np.savetxt(stream, table, delimiter=",", header=",".join(CSV_HEADER), comments="", fmt="%.17g")
     else:
-        np.savez(path, t=trajectory.t, position=trajectory.position, quaternion=trajectory.quaternion)
+        write_npz(path, {"t": trajectory.t, "position": trajectory.position, "quaternion": trajectory.quaternion})
 
 
 def _suffix(path: Path) -> str:

@@ -15,7 +15,8 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.analysis import Simulator
 from threadpoolctl import threadpool_limits
 
-from .._npz import write_npz
+from .._atomic import replace_together
+from .._npz import write_npz_stream
 from ..learning import LearnedSkill, learn_from_demonstrations
 from ..learning.skill import as_pose_demonstrations
 from ..metrics import evaluate
@@ -40,6 +41,14 @@ CAMERA_TARGET = np.array([0.45, 0.0, 0.15])
 PICKUP_EDMP_PARAMS = {"start_at_rest": True}
 #: The simulation advances in chunks of this many seconds (progress, perturbations, the stop check).
 CHUNK = 0.5
+#: How ``run["error"]`` of a run stopped by Ctrl-C begins (see :func:`was_interrupted`).
+INTERRUPTED = "interrupted"
+
+
+def was_interrupted(report) -> bool:
+    """Whether ``report`` (a ``PickupReport`` or its ``run`` dict) is of a run stopped by Ctrl-C."""
+    run = report if isinstance(report, dict) else report.run
+    return str(run.get("error") or "").startswith(INTERRUPTED)
 
 
 @dataclass(frozen=True)
@@ -300,8 +309,9 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
             facts["error"] = (f"stopped at {t:.1f} s simulated (max_time) before every bottle was done; "
                               f"stage {pd.sequencer.stage(seq_context)!r}")
     except KeyboardInterrupt:
-        facts["error"] = "interrupted"
-        raise
+        # Ctrl-C: the run stops here, and what was simulated is kept: the report of the bottles
+        # done so far and the trajectory up to now are written as after any other early stop.
+        facts["error"] = f"{INTERRUPTED} at {context.get_time():.1f} s simulated (Ctrl-C)"
     except (RuntimeError, ValueError) as error:
         facts["error"] = f"{type(error).__name__} at {context.get_time():.2f} s simulated: {error}"
     finally:
@@ -453,13 +463,18 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
 
 def write_outputs(report: PickupReport, out_dir, meshcat=None, telemetry: Optional[Telemetry] = None) -> None:
     """``report.json``, ``trajectory.npz`` (the 100 Hz telemetry) and, with a recording Meshcat,
-    the standalone ``meshcat.html``."""
+    the standalone ``meshcat.html``, swapped in together (``edmps_drake._atomic.replace_together``):
+    a write that fails leaves the previous run's files as they were, and a file this run does not
+    produce (no Meshcat, no telemetry) is removed, so it is never taken for this run's."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(report.to_json())
-    if telemetry is not None:
-        write_npz(out / "trajectory.npz", telemetry.arrays())
+    page = None
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-        (out / "meshcat.html").write_text(meshcat.StaticHtml())
+        html = meshcat.StaticHtml()
+        page = lambda stream: stream.write(html)  # noqa: E731
+    replace_together(out, {
+        "report.json": lambda stream: stream.write(report.to_json()),
+        "trajectory.npz": None if telemetry is None else lambda stream: write_npz_stream(stream, telemetry.arrays()),
+        "meshcat.html": page}, binary={"trajectory.npz": True})
