@@ -77,7 +77,7 @@ class InputErrorTest(unittest.TestCase):
             semicolons.write_text("Trajectories\n100\n;;S:A;;\nFrame;Sub Frame;X;Y;Z\n;;mm;mm;mm\n1;0;1;2;3\n")
             cases = [(["learn", str(bad), "--out", f"{folder}/s.npz"], "bad.npz is not a readable pose file"),
                      (["learn", str(semicolons), "--out", f"{folder}/s.npz"], "separated by semicolons"),
-                     (["learn", "synthetic", "--n-basis", "1", "--out", f"{folder}/s.npz"], "n_basis must be")]
+                     (["learn", "synthetic", "--n-basis", "1", "--out", f"{folder}/s.npz"], "--n-basis must be")]
             for argv, message in cases:
                 with self.subTest(argv=argv[1]):
                     code, _, err = run(*argv)

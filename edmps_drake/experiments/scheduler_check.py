@@ -77,12 +77,14 @@ def _is_handshake(message: bytes) -> bool:
     return isinstance(info, dict) and _HANDSHAKE_KEYS <= set(info)
 
 
-def check_scheduler(address: str, timeout: float = DEFAULT_TIMEOUT) -> None:
-    """``ValueError`` naming ``--scheduler`` unless a Dask scheduler answers at ``address`` within ``timeout`` s.
+def check_scheduler(address: str, timeout: float | None = None) -> None:
+    """``ValueError`` naming ``--scheduler`` unless a Dask scheduler answers at ``address`` within ``timeout`` s
+    (None: :data:`DEFAULT_TIMEOUT`).
 
     Connects, reads the handshake the scheduler sends on accepting (module
     doc) and closes; nothing is sent. O(1); at most ``timeout`` seconds.
     """
+    timeout = DEFAULT_TIMEOUT if timeout is None else float(timeout)
     target = _host_port(address)
     if target is None:
         return
