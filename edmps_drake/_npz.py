@@ -106,6 +106,15 @@ EDMP_ARRAY_SHAPES: dict[str, tuple | list] = {
 #: Attributes that must be > 0 (durations and sample periods, divided by).
 _POSITIVE = ("tau_", "dt_", "widths_")
 _UNIT_NORM = ("start_quaternion_", "goal_quaternion_", "reference_quaternion_", "b1_", "b2_")
+#: Longest movement duration τ (s) a model file may hold: a rollout of a longer one asks for
+#: gigabytes at any usable dt (1e308 s loaded, then failed in generalize).
+MAX_MODEL_DURATION = 1e5
+#: Stiffness a skill file may hold: (0, max] N/m and N·m/rad. Learned schedules lie within
+#: translational_stiffness_range / rotational_stiffness_range (default 200-1000 N/m, 10-50 N·m/rad);
+#: these caps are ten (translation) and twenty (rotation) times the default's top.
+MAX_TRANSLATIONAL_STIFFNESS = 1e4
+MAX_ROTATIONAL_STIFFNESS = 1e3
+_SKILL_QUATERNIONS = ("reference_quaternion", "chart_quaternion", "mean.quaternion")
 
 
 def check_finite_arrays(contents: dict, source: str) -> None:
@@ -115,7 +124,10 @@ def check_finite_arrays(contents: dict, source: str) -> None:
         if value.dtype.kind in "fc" and not np.all(np.isfinite(value)):
             raise ValueError(f"{source} is a corrupt model file: array {key!r} holds NaN or infinite values; "
                              "write the file again from a fitted model")
-        if value.dtype.kind not in "fciub" and not (value.dtype.kind == "U" and value.ndim == 0):
+        if value.dtype.kind == "c":
+            raise ValueError(f"{source} is a corrupt model file: array {key!r} has the complex dtype "
+                             f"{value.dtype}; model arrays are real: write the file again from a fitted model")
+        if value.dtype.kind not in "fiub" and not (value.dtype.kind == "U" and value.ndim == 0):
             raise ValueError(f"{source} is a corrupt model file: array {key!r} has dtype {value.dtype}, "
                              "expected numbers")
 
@@ -146,6 +158,10 @@ def check_fitted_arrays(contents: dict, source: str,
         _check_shape(source, key, prefix, value.shape, expected, sizes)
         if name in _POSITIVE and np.any(value <= 0):
             raise ValueError(f"{source} is a corrupt model file: {key!r} must be > 0; got {value.min()}")
+        if name == "tau_" and float(value) > MAX_MODEL_DURATION:
+            raise ValueError(f"{source} is a corrupt model file: {key!r} = {float(value):g} s, longer than any "
+                             f"movement ({MAX_MODEL_DURATION:g} s, about a day, at most); write the file again from a "
+                             "fitted model")
         if name in _UNIT_NORM and abs(float(np.linalg.norm(value)) - 1.0) > 1e-6:
             raise ValueError(f"{source} is a corrupt model file: {key!r} must be a unit vector; "
                              f"its norm is {np.linalg.norm(value):.6g}")
@@ -233,6 +249,40 @@ def check_skill_arrays(contents: dict, source: str) -> None:
         except np.linalg.LinAlgError:
             raise ValueError(f"{source} is a corrupt model file: 'gmr.covariances_' are not all positive "
                              "definite") from None
-    if "n_demonstrations" in contents and int(np.asarray(contents["n_demonstrations"])) < 1:
-        raise ValueError(f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1; got "
-                         f"{contents['n_demonstrations']}")
+    if "n_demonstrations" in contents:
+        count = np.asarray(contents["n_demonstrations"])
+        if count.shape != () or count.dtype.kind not in "iu" or int(count) < 1:
+            raise ValueError(f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1 (one "
+                             f"integer); got {count!r}")
+    _check_skill_meaning(contents, source)
+
+
+def _check_skill_meaning(contents: dict, source: str) -> None:
+    """What a skill's arrays mean, beyond their shapes: a positive definite covariance at every sample,
+    stiffness within (0, max], unit quaternions. ``ValueError`` naming ``source`` and the key. O(M)."""
+    if "covariance" in contents:
+        covariance = np.asarray(contents["covariance"], dtype=float)
+        if covariance.ndim != 3 or covariance.shape[1:] != (6, 6):
+            raise ValueError(f"{source} is a corrupt model file: 'covariance' has shape {covariance.shape}, "
+                             "expected (M, 6, 6)")
+        if not np.allclose(covariance, np.swapaxes(covariance, 1, 2), rtol=1e-9, atol=1e-15):
+            raise ValueError(f"{source} is a corrupt model file: 'covariance' is not symmetric")
+        try:
+            np.linalg.cholesky(covariance)
+        except np.linalg.LinAlgError:
+            raise ValueError(f"{source} is a corrupt model file: 'covariance' is not positive definite at every "
+                             "sample (a covariance is); write the file again from a learned skill") from None
+    for name, largest, unit in (("translational_stiffness", MAX_TRANSLATIONAL_STIFFNESS, "N/m"),
+                                ("rotational_stiffness", MAX_ROTATIONAL_STIFFNESS, "N·m/rad")):
+        key = f"stiffness.{name}"
+        if key in contents:
+            value = np.asarray(contents[key], dtype=float)
+            if value.size and not (np.all(value > 0) and np.all(value <= largest)):
+                raise ValueError(f"{source} is a corrupt model file: {key!r} must lie in (0, {largest:g}] {unit}; "
+                                 f"it holds {value.min():g} to {value.max():g}; learn the skill again")
+    for key in _SKILL_QUATERNIONS:
+        if key in contents:
+            norms = np.linalg.norm(np.asarray(contents[key], dtype=float), axis=-1)
+            if np.any(np.abs(norms - 1.0) > 1e-6):
+                raise ValueError(f"{source} is a corrupt model file: {key!r} must hold unit quaternions; a norm "
+                                 f"of {norms.flat[np.argmax(np.abs(norms - 1.0))]:.6g} was found")

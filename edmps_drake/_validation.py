@@ -15,6 +15,10 @@ QUATERNION_NORM_TOLERANCE = 1e-3
 def as_float_array(name: str, value, trailing_shape: tuple[int, ...] = (),
                    min_ndim: int | None = None, ndim: int | None = None) -> np.ndarray:
     """Converts ``value`` to a finite float array whose last axes are ``trailing_shape``."""
+    if np.iscomplexobj(value):
+        # asarray(dtype=float) would drop the imaginary part with only a ComplexWarning.
+        raise ValueError(f"{name} must hold real numbers; got complex values (dtype "
+                         f"{np.asarray(value).dtype}); pass the real part (np.real) if the imaginary one is noise")
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as error:
@@ -110,6 +114,11 @@ def as_sample_times(name: str, value, min_samples: int = 2) -> np.ndarray:
 #: 0.001 mm at α_s = 4, 0.005 mm at 8, 0.10 mm at 12, 2.1 mm at 16, 12 mm at 20;
 #: from about 400 the basis widths 1/Δc² overflow and the weights are NaN.
 MAX_ALPHA_S = 12.0
+#: Largest spring-damper gain α (alpha, alpha_p, alpha_theta, alpha_v; paper: 25) that is accepted.
+#: Measured on the 1 kHz reference demonstration (position, rollout at the demonstration's dt):
+#: reproduction RMS 0.0007 mm at α = 25, 0.027 mm at 10³, 0.55 mm at 10⁴; the rollout diverges
+#: (10⁸ mm) at 3·10⁴, and from 10⁶ the fit's KKT system is singular (a LinAlgError naming nothing).
+MAX_ALPHA = 1e3
 #: Shortest movement duration accepted, s: τ² appears in denominators.
 MIN_DURATION = 1e-6
 #: Choices of the DMP parameters (edmps_drake.dmp documents them; listed here because it sits below).
@@ -186,7 +195,9 @@ def check_dmp_system_params(params: dict) -> None:
         check_integer("n_basis", params["n_basis"], 2)
     for name in ("alpha", "alpha_p", "alpha_theta", "alpha_v"):
         if name in params:
-            check_real(name, params[name], 0.0, strict_minimum=True)
+            check_real(name, params[name], 0.0, MAX_ALPHA, strict_minimum=True,
+                       hint=f"the spring-damper gain (paper: 25); above {MAX_ALPHA:g} the rollout loses the "
+                            "demonstration and soon diverges")
     if params.get("beta") is not None:
         check_real("beta", params["beta"], 0.0, strict_minimum=True, hint="or None for alpha / 4")
     if "alpha_s" in params:

@@ -51,8 +51,9 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .._npz import check_format, check_skill_arrays, read_npz, write_npz
-from .._validation import check_choice, check_positive
+from .._npz import (MAX_ROTATIONAL_STIFFNESS, MAX_TRANSLATIONAL_STIFFNESS, check_format, check_skill_arrays,
+                    read_npz, write_npz)
+from .._validation import check_choice, check_edmp_params, check_integer, check_positive, check_real
 from ..dmp import EDMP
 from ..dmp import timing
 from ..dmp.canonical import DEFAULT_ALPHA_S
@@ -67,7 +68,7 @@ from .gmr import GaussianMixtureRegression
 from .mean import DEFAULT_BOUNDARY_WINDOW, match_end_speeds, smooth_mean
 from .spread import (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance,
                      rotation_deviations)
-from .stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
+from .stiffness import StiffnessSchedule, _check_range, stiffness_schedule_from_covariance
 
 FILE_FORMAT = "edmps_drake.LearnedSkill"
 FILE_VERSION = 2
@@ -349,6 +350,12 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
                          f"got {n_samples}")
     check_choice("mean_method", mean_method, MEAN_METHODS)
     check_choice("merge_frame", merge_frame, MERGE_FRAMES)
+    _check_learning_params(n_components=n_components, n_basis=n_basis, covariance_floor=covariance_floor,
+                           random_state=random_state, covariance_smoothing=covariance_smoothing,
+                           variance_floor=variance_floor, alignment_band=alignment_band,
+                           boundary_window=boundary_window, edmp_params=edmp_params,
+                           translational_stiffness_range=translational_stiffness_range,
+                           rotational_stiffness_range=rotational_stiffness_range)
     poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
     poses = [_without_holds(i, pose, (edmp_params or {}).get("pauses", EDMP().pauses)) for i, pose in enumerate(poses)]
     report(f"{len(poses)} demonstration(s) ready")
@@ -386,6 +393,69 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
         rotational_stiffness_range=rotational_stiffness_range)
     return LearnedSkill(edmp, gmr, q_ref, mean_trajectory, s, covariance, stiffness, len(poses),
                         chart_quaternion=chart)
+
+
+#: EDMP arguments that learn_from_demonstrations sets itself (its own arguments, or chosen from the data).
+_SET_BY_LEARNING = {"n_basis": "pass n_basis= to learn_from_demonstrations",
+                    "alpha_s": "pass alpha_s= to learn_from_demonstrations",
+                    "reference_quaternion": "it is chosen from the demonstrations' spread"}
+#: Largest numpy seed (sklearn's k-means initialization draws from a legacy RandomState).
+_MAX_SEED = 2 ** 32 - 1
+
+
+def _check_learning_params(*, n_components, n_basis, covariance_floor, random_state, covariance_smoothing,
+                           variance_floor, alignment_band, boundary_window, edmp_params,
+                           translational_stiffness_range, rotational_stiffness_range) -> None:
+    """The arguments of :func:`learn_from_demonstrations`, by name, before any work (``ValueError``)."""
+    if n_components is not None:
+        check_integer("n_components", n_components, 1)
+    check_integer("n_basis", n_basis, 2)
+    check_real("covariance_floor", covariance_floor, 0.0)
+    check_real("covariance_smoothing", covariance_smoothing, 0.0, 1.0,
+               hint="the smoothing kernel's width in normalized time (the movement is 1; default 0.05)")
+    check_real("alignment_band", alignment_band, 0.0, 1.0, hint="a fraction of the duration")
+    if not (check_real("boundary_window", boundary_window, 0.0) < 0.5):
+        raise ValueError(f"boundary_window must be in [0, 0.5) (a fraction of the movement); got {boundary_window}")
+    try:
+        position_floor, rotation_floor = variance_floor
+    except (TypeError, ValueError):
+        raise ValueError(f"variance_floor must be a pair (position m², rotation rad²); got {variance_floor!r}") \
+            from None
+    check_real("variance_floor[0] (position, m²)", position_floor, 0.0)
+    check_real("variance_floor[1] (rotation, rad²)", rotation_floor, 0.0)
+    if not (random_state is None or isinstance(random_state, np.random.RandomState)
+            or (_is_integer(random_state) and 0 <= random_state <= _MAX_SEED)):
+        raise ValueError(f"random_state must be None, an integer from 0 to {_MAX_SEED} or a "
+                         f"numpy.random.RandomState (it seeds the GMM's k-means); got {random_state!r} "
+                         f"({type(random_state).__name__})")
+    for name, value, largest, unit in (
+            ("translational_stiffness_range", translational_stiffness_range, MAX_TRANSLATIONAL_STIFFNESS, "N/m"),
+            ("rotational_stiffness_range", rotational_stiffness_range, MAX_ROTATIONAL_STIFFNESS, "N·m/rad")):
+        low, high = _check_range(value, name)
+        if not (low > 0.0 and high <= largest):
+            raise ValueError(f"{name} must lie in (0, {largest:g}] {unit} (a skill file holds no other "
+                             f"stiffness); got {value!r}")
+    if edmp_params is None:
+        return
+    if not isinstance(edmp_params, dict):
+        raise ValueError(f"edmp_params must be a dict of EDMP constructor arguments; got "
+                         f"{type(edmp_params).__name__}")
+    known = EDMP().get_params()
+    for key in edmp_params:
+        if key in _SET_BY_LEARNING:
+            raise ValueError(f"edmp_params[{key!r}]: learn_from_demonstrations sets {key} itself; "
+                             f"{_SET_BY_LEARNING[key]}")
+        if key not in known:
+            raise ValueError(f"edmp_params has the unknown key {key!r}; EDMP takes "
+                             f"{', '.join(sorted(set(known) - set(_SET_BY_LEARNING)))}")
+    try:
+        check_edmp_params(edmp_params)
+    except ValueError as error:
+        raise ValueError(f"edmp_params: {error}") from None
+
+
+def _is_integer(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def _mean(u: np.ndarray, values: np.ndarray, gmr: GaussianMixtureRegression, method: str,

@@ -51,7 +51,8 @@ def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float
 
     Position (m²) then rotation-vector (rad²) blocks; ``floor`` is added to
     their diagonals. With one demonstration there is no spread to measure
-    and the result is the floor.
+    and the result is the floor. Memory O(N M) (the kernel is built in blocks,
+    :func:`_smooth`), time linear in M for long grids.
     """
     n, m, d = values.shape
     cov = np.zeros((m, d, d))
@@ -59,12 +60,43 @@ def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float
         residual = values - values.mean(axis=0)
         cov = np.einsum("nmi,nmj->mij", residual, residual) / (n - 1)
         if smoothing > 0.0:
-            kernel = np.exp(-0.5 * ((u[:, None] - u[None, :]) / smoothing) ** 2)
-            kernel /= kernel.sum(axis=1, keepdims=True)
-            cov = (kernel @ cov.reshape(m, d * d)).reshape(m, d, d)
+            cov = _smooth(u, cov.reshape(m, d * d), smoothing).reshape(m, d, d)
     cov[:, :3, :3] += floor[0] * np.eye(3)
     cov[:, 3:, 3:] += floor[1] * np.eye(3)
     return 0.5 * (cov + np.swapaxes(cov, 1, 2))
+
+
+#: The kernel is evaluated at most this many times per smoothing width (grid points per σ); a finer grid
+#: u is smoothed on a coarser one and interpolated back (linearly: a convex combination of covariances
+#: stays one). At 50 points per σ the interpolation is within (1/50)²/8 = 5e-5 of the smoothed value's scale.
+POINTS_PER_WIDTH = 50
+#: ... but never on fewer than this many points (below it, u itself is the grid and nothing is interpolated).
+MIN_GRID = 1000
+#: Bytes of one block of kernel rows: the kernel of 25,000 samples would be 4.7 GiB whole.
+KERNEL_BLOCK_BYTES = 32 << 20
+
+
+def _smooth(u: np.ndarray, columns: np.ndarray, width: float) -> np.ndarray:
+    """Row-normalized Gaussian-kernel average of ``columns (M, C)`` over ``u (M,)``, memory-bounded.
+
+    The kernel (G x M) is built a block of rows at a time (:data:`KERNEL_BLOCK_BYTES`); for M above
+    ``max(MIN_GRID, POINTS_PER_WIDTH / width)`` it is evaluated on that many points across ``u`` and
+    interpolated back, so the cost is O(G M), linear in M, and the memory O(M) beyond the block.
+    """
+    m = len(u)
+    n_grid = int(max(MIN_GRID, np.ceil(POINTS_PER_WIDTH * (u[-1] - u[0]) / width)))
+    grid = u if m <= n_grid else np.linspace(u[0], u[-1], n_grid)
+    rows = max(1, KERNEL_BLOCK_BYTES // (8 * m))
+    smoothed = np.empty((len(grid), columns.shape[1]))
+    for start in range(0, len(grid), rows):
+        kernel = np.exp(-0.5 * ((grid[start:start + rows, None] - u[None, :]) / width) ** 2)
+        kernel /= kernel.sum(axis=1, keepdims=True)
+        smoothed[start:start + rows] = kernel @ columns
+    if grid is u:
+        return smoothed
+    index = np.clip(np.searchsorted(grid, u, side="right") - 1, 0, len(grid) - 2)
+    weight = ((u - grid[index]) / (grid[index + 1] - grid[index]))[:, None]
+    return (1.0 - weight) * smoothed[index] + weight * smoothed[index + 1]
 
 
 def rotation_deviations(quaternions: np.ndarray, mean: np.ndarray, frame: np.ndarray) -> np.ndarray:
