@@ -117,3 +117,35 @@ def guard_rollout(batch: int, n_steps: int, n_basis, dt: float, concurrent: int 
     guard_allocation(rollout_bytes(batch, n_steps, int(n_basis), concurrent),
                      f"generalizing {batch} goal(s) over {n_steps} samples (dt = {dt:g} s)",
                      hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
+
+
+def fit_bytes(n_samples: int, n_basis) -> int:
+    """Estimated peak bytes of ``EDMP.fit`` on a demonstration of ``n_samples`` samples.
+
+    Measured with ``tracemalloc`` on the reference demonstration (10⁴ to 3·10⁵
+    samples): 270 B per sample at 5 bases, 310 B at 25, 480 B at 100; rounded
+    up here to 8 B x (40 + n_basis / 2) per sample.
+    """
+    return int(8 * int(n_samples) * (40 + int(n_basis) / 2))
+
+
+def learning_bytes(n_demos: int, n_samples: int, n_basis) -> int:
+    """Estimated peak bytes of ``learn_from_demonstrations`` with ``n_demos`` demonstrations on a common
+    grid of ``n_samples``: the grids, coordinates and spread (measured with ``tracemalloc``: about 1.4 kB
+    per grid sample, fit included, and 260 B per demonstration and sample), rounded up."""
+    return int(8 * int(n_samples) * (200 + 40 * int(n_demos))) + fit_bytes(n_samples, n_basis)
+
+
+def guard_fit(n_samples: int, n_basis) -> None:
+    """:func:`guard_allocation` for ``EDMP.fit`` on ``n_samples`` samples."""
+    guard_allocation(fit_bytes(n_samples, n_basis), f"EDMP.fit on a demonstration of {int(n_samples)} samples",
+                     hint="resample the demonstration to fewer samples (e.g. every 10th sample of a 1 kHz "
+                          "recording: 100 Hz)")
+
+
+def guard_learning(n_demos: int, n_samples: int, n_basis, given: bool) -> None:
+    """:func:`guard_allocation` for ``learn_from_demonstrations`` (``given``: ``n_samples`` was passed)."""
+    guard_allocation(learning_bytes(n_demos, n_samples, n_basis),
+                     f"learn_from_demonstrations with {int(n_demos)} demonstration(s) on a grid of {int(n_samples)} "
+                     f"samples ({'n_samples' if given else 'the median demonstration length'})",
+                     hint="pass a smaller n_samples (e.g. n_samples=2000)")

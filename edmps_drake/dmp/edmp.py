@@ -183,6 +183,7 @@ class EDMP:
         """
         _validation.check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
+        _memory.guard_fit(trajectory.n_samples, self.n_basis)   # before anything grows with the samples
         vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own
         try:
             sampling = timing.inspect(trajectory)

@@ -51,6 +51,7 @@ from typing import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._memory import guard_learning
 from .._npz import (MAX_ROTATIONAL_STIFFNESS, MAX_TRANSLATIONAL_STIFFNESS, check_format, check_skill_arrays,
                     read_npz, write_npz)
 from .._validation import check_choice, check_edmp_params, check_integer, check_positive, check_real
@@ -362,6 +363,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     durations = np.array([p.duration for p in poses])
     warn_duration_spread(durations)
     m = int(n_samples if n_samples is not None else np.median([p.n_samples for p in poses]))
+    guard_learning(len(poses), m, n_basis, given=n_samples is not None)   # before the grids are made
     u, positions, quaternions = resample_normalized(poses, m)
     check_goal_agreement(positions, quaternions, allow_goal_disagreement)
     chart, values = merge_coordinates(u, positions, quaternions, merge_frame)

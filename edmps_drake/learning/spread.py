@@ -51,8 +51,8 @@ def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float
 
     Position (m²) then rotation-vector (rad²) blocks; ``floor`` is added to
     their diagonals. With one demonstration there is no spread to measure
-    and the result is the floor. Memory O(N M) (the kernel is built in blocks,
-    :func:`_smooth`), time linear in M for long grids.
+    and the result is the floor. Memory O(N M), time linear in M for long
+    grids (:func:`_smooth`).
     """
     n, m, d = values.shape
     cov = np.zeros((m, d, d))
@@ -66,37 +66,49 @@ def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float
     return 0.5 * (cov + np.swapaxes(cov, 1, 2))
 
 
-#: The kernel is evaluated at most this many times per smoothing width (grid points per σ); a finer grid
-#: u is smoothed on a coarser one and interpolated back (linearly: a convex combination of covariances
-#: stays one). At 50 points per σ the interpolation is within (1/50)²/8 = 5e-5 of the smoothed value's scale.
-POINTS_PER_WIDTH = 50
-#: ... but never on fewer than this many points (below it, u itself is the grid and nothing is interpolated).
+#: Up to this many samples the M x M kernel is applied as it is (8 MB at most).
 MIN_GRID = 1000
-#: Bytes of one block of kernel rows: the kernel of 25,000 samples would be 4.7 GiB whole.
-KERNEL_BLOCK_BYTES = 32 << 20
+#: A longer grid is smoothed on a uniform one of this many points per smoothing width σ (or MIN_GRID).
+POINTS_PER_WIDTH = 50
+#: The kernel is cut at this many σ: exp(-8²/2) = 1.3e-14 of its peak.
+KERNEL_REACH = 8.0
 
 
 def _smooth(u: np.ndarray, columns: np.ndarray, width: float) -> np.ndarray:
-    """Row-normalized Gaussian-kernel average of ``columns (M, C)`` over ``u (M,)``, memory-bounded.
+    """Row-normalized Gaussian-kernel average of ``columns (M, C)`` over ``u (M,)``; linear in M beyond
+    :data:`MIN_GRID` samples.
 
-    The kernel (G x M) is built a block of rows at a time (:data:`KERNEL_BLOCK_BYTES`); for M above
-    ``max(MIN_GRID, POINTS_PER_WIDTH / width)`` it is evaluated on that many points across ``u`` and
-    interpolated back, so the cost is O(G M), linear in M, and the memory O(M) beyond the block.
+    Up to ``MIN_GRID`` samples the M x M kernel is applied as it is. Beyond, the M x M kernel (4.7 GiB
+    and quadratic time at 25,000 samples) is replaced by linear binning, as in binned kernel density
+    estimation: each sample's value and weight are shared between its two neighbours on a uniform grid
+    of ``G = max(MIN_GRID, POINTS_PER_WIDTH / σ)`` points, the bins are convolved with the kernel (cut
+    at ``KERNEL_REACH`` σ), and the result is interpolated back to u (linearly: a convex combination of
+    covariances stays one). With 50 grid points per σ the binning and interpolation change the smoothed
+    value by about 2e-5 of its range (measured against the full kernel at 3,000 and 12,000 samples).
+    Time O(M C + G C reach), memory O(M C + G C).
     """
+    from scipy.ndimage import convolve1d
+
     m = len(u)
+    if m <= MIN_GRID:
+        kernel = np.exp(-0.5 * ((u[:, None] - u[None, :]) / width) ** 2)
+        return (kernel @ columns) / kernel.sum(axis=1, keepdims=True)
     n_grid = int(max(MIN_GRID, np.ceil(POINTS_PER_WIDTH * (u[-1] - u[0]) / width)))
-    grid = u if m <= n_grid else np.linspace(u[0], u[-1], n_grid)
-    rows = max(1, KERNEL_BLOCK_BYTES // (8 * m))
-    smoothed = np.empty((len(grid), columns.shape[1]))
-    for start in range(0, len(grid), rows):
-        kernel = np.exp(-0.5 * ((grid[start:start + rows, None] - u[None, :]) / width) ** 2)
-        kernel /= kernel.sum(axis=1, keepdims=True)
-        smoothed[start:start + rows] = kernel @ columns
-    if grid is u:
-        return smoothed
-    index = np.clip(np.searchsorted(grid, u, side="right") - 1, 0, len(grid) - 2)
-    weight = ((u - grid[index]) / (grid[index + 1] - grid[index]))[:, None]
-    return (1.0 - weight) * smoothed[index] + weight * smoothed[index + 1]
+    grid = np.linspace(u[0], u[-1], n_grid)
+    step = grid[1] - grid[0]
+    index = np.clip(np.searchsorted(grid, u, side="right") - 1, 0, n_grid - 2)
+    upper = (u - grid[index]) / step                                # (M,) share of the upper neighbour
+    lower = 1.0 - upper
+
+    def bins(values: np.ndarray) -> np.ndarray:
+        return np.bincount(index, lower * values, n_grid) + np.bincount(index + 1, upper * values, n_grid)
+
+    binned = np.column_stack([bins(column) for column in columns.T] + [bins(np.ones(m))])  # last: the weights
+    reach = min(n_grid - 1, int(np.ceil(KERNEL_REACH * width / step)))
+    taps = np.exp(-0.5 * (np.arange(-reach, reach + 1) * step / width) ** 2)
+    smoothed = convolve1d(binned, taps, axis=0, mode="constant", cval=0.0)
+    smoothed = smoothed[:, :-1] / smoothed[:, -1:]
+    return lower[:, None] * smoothed[index] + upper[:, None] * smoothed[index + 1]
 
 
 def rotation_deviations(quaternions: np.ndarray, mean: np.ndarray, frame: np.ndarray) -> np.ndarray:
