@@ -195,11 +195,11 @@ def _learn(args: argparse.Namespace) -> int:
     else:
         demos = []
         for i, name in enumerate(args.demos, 1):
-            demos.append(load_demonstration_file(name))
+            demos.append(load_demonstration_file(name, units=args.units))
             progress(f"[{i}/{len(args.demos)}] read {name}")
         spec = None
         if any(isinstance(d, MarkerTrajectories) for d in demos):
-            static = load_vicon_csv(args.static) if args.static else None
+            static = load_vicon_csv(args.static, units=args.units) if args.static else None
             if args.hand_frame == "styloids" and static is None:
                 raise ValueError("--hand-frame styloids needs --static STATIC.csv (the static calibration trial)")
             spec = hand_cluster(args.side) if args.hand_frame == "cluster" else styloids(args.side, static)
@@ -344,6 +344,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="keep a reach whose duration or travel is an outlier among the trials (with a warning)")
     learn.add_argument("--allow-goal-disagreement", action="store_true",
                        help="merge demonstrations that end apart (another task?) with a warning instead of refusing")
+    learn.add_argument("--units", choices=("m", "cm", "mm"), default=None,
+                       help="length unit of the positions in the files (default: the file's own: a marker "
+                            "file's units line or POINT:UNITS, m for pose files)")
     learn.add_argument("--n-synthetic", type=_integer("--n-synthetic", 1, 100), default=5,
                        help="demonstrations for 'synthetic' (1-100)")
     learn.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0)

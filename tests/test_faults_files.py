@@ -200,20 +200,20 @@ class TruncatedC3dTest(TempDir):
                                      data=rng.normal(size=(770, 3, 3)), first_frame=1)
         path = self.dir / "whole.c3d"
         save_c3d(path, markers)
-        self.assertEqual(load_c3d(path).n_frames, 770)
+        self.assertEqual(load_c3d(path, check_units=False).n_frames, 770)
         data = path.read_bytes()
         for fraction in (0.5, 0.9):
             cut = self.write("cut.c3d", data[:int(len(data) * fraction)])
             with self.subTest(fraction=fraction), self.assertRaisesRegex(
                     ValueError, r"cut.c3d: truncated C3D file: its header announces 770 frames"):
-                load_c3d(cut)
+                load_c3d(cut, check_units=False)
 
     def test_frame_numbers_other_than_one_are_counted_from_the_header(self):
         markers = MarkerTrajectories(t=np.arange(20) / 50.0, labels=["A"], data=np.ones((20, 1, 3)),
                                      first_frame=300)
         path = self.dir / "late.c3d"
         save_c3d(path, markers)
-        self.assertEqual(load_c3d(path).first_frame, 300)
+        self.assertEqual(load_c3d(path, check_units=False).first_frame, 300)
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ class RealViconFilesTest(unittest.TestCase):
 class ViconCsvTest(TempDirTestCase):
     def test_units_are_honoured(self) -> None:
         for unit, scale in (("mm", 1e-3), ("cm", 1e-2), ("m", 1.0)):
-            markers = load_vicon_csv(self.write(f"{unit}.csv", GOOD_CSV.format(unit=unit)))
+            markers = load_vicon_csv(self.write(f"{unit}.csv", GOOD_CSV.format(unit=unit)), check_units=False)
             np.testing.assert_allclose(markers.positions("A")[0], np.array([1.0, 2.0, 3.0]) * scale)
 
     def test_empty_cells_are_gaps(self) -> None:
@@ -192,7 +192,7 @@ class C3dRoundTripTest(TempDirTestCase):
         markers = MarkerTrajectories(np.arange(25) / 200.0, ["S:A", "S:B", "S:C"], data, source="memory")
         path = self.dir / "round.c3d"
         save_c3d(path, markers)
-        loaded = load_c3d(path)
+        loaded = load_c3d(path, check_units=False)
         self.assertEqual(loaded.labels, markers.labels)
         self.assertAlmostEqual(loaded.frame_rate, 200.0, places=3)
         np.testing.assert_array_equal(np.isnan(loaded.data), np.isnan(data))
@@ -211,7 +211,7 @@ class C3dRoundTripTest(TempDirTestCase):
             with self.subTest(name):
                 path = self.dir / f"{name}.c3d"
                 save_c3d(path, markers)
-                loaded = load_c3d(path)
+                loaded = load_c3d(path, check_units=False)
                 self.assertEqual(loaded.first_frame, first_frame)
                 np.testing.assert_allclose(loaded.t, markers.t, rtol=0.0, atol=1e-12)
 

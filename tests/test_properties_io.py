@@ -86,7 +86,7 @@ class LoaderProperties(unittest.TestCase):
     def test_pose_files_round_trip(self, trajectory, suffix):
         path = FOLDER / f"pose{suffix}"
         save_pose_file(path, trajectory)
-        loaded = load_pose_file(path)
+        loaded = load_pose_file(path, check_units=False)
         np.testing.assert_array_equal(loaded.t, trajectory.t)
         np.testing.assert_array_equal(loaded.position, trajectory.position)
         np.testing.assert_allclose(loaded.quaternion, trajectory.quaternion, atol=1e-15)
@@ -106,7 +106,7 @@ class LoaderProperties(unittest.TestCase):
                 + "\n".join(rows) + "\n")
         path = FOLDER / "trial.csv"
         path.write_text(text)
-        markers = load_vicon_csv(path)
+        markers = load_vicon_csv(path, check_units=False)
         expected = np.where(gaps[..., None], np.nan, positions * 1e-3)
         np.testing.assert_allclose(markers.data, expected, rtol=1e-15, atol=0.0)
         np.testing.assert_allclose(markers.t, np.arange(len(positions)) / 100.0)
@@ -122,7 +122,7 @@ class LoaderProperties(unittest.TestCase):
                                      data=data, first_frame=first_frame)
         path = FOLDER / "trial.c3d"
         save_c3d(path, markers)
-        loaded = load_c3d(path)
+        loaded = load_c3d(path, check_units=False)
         self.assertEqual((loaded.n_frames, loaded.first_frame), (n_frames, first_frame))
         np.testing.assert_allclose(loaded.data, data, rtol=1e-6, atol=1e-6)   # C3D stores float32
         whole = path.read_bytes()
@@ -130,7 +130,7 @@ class LoaderProperties(unittest.TestCase):
         cut = FOLDER / "cut.c3d"
         cut.write_bytes(whole[:len(whole) - 512 - frame_bytes])  # past the block padding: a frame is lost
         try:
-            short = load_c3d(cut)
+            short = load_c3d(cut, check_units=False)
         except ValueError as error:
             self.assertIn("cut.c3d", str(error))
         else:
@@ -142,7 +142,7 @@ class LoaderProperties(unittest.TestCase):
         path.write_text("Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n"
                         f"1,0,{cell},2,3\n2,0,1,2,3\n", encoding="utf-8")
         try:
-            markers = load_vicon_csv(path)
+            markers = load_vicon_csv(path, check_units=False)
         except ValueError as error:
             self.assertIn("fuzz.csv", str(error))
             return

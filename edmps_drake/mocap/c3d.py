@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .markers import MarkerTrajectories
+from .units import check_plausible_units, unit_scale
 from .vicon import MAX_FRAME_RATE_HZ, MIN_FRAME_RATE_HZ, UNIT_SCALE
 
 #: Group and name of the parameter holding the time of the first frame, in frames.
@@ -38,8 +39,13 @@ def _ezc3d():
     return ezc3d
 
 
-def load_c3d(path: str | Path) -> MarkerTrajectories:
-    """Loads the 3-D points of a C3D file; positions in m, times in s from the first frame."""
+def load_c3d(path: str | Path, units: str | None = None, check_units: bool = True) -> MarkerTrajectories:
+    """Loads the 3-D points of a C3D file; positions in m, times in s from the first frame.
+
+    ``units`` (``'m'``, ``'cm'``, ``'mm'``) overrides ``POINT:UNITS``; None reads it. Implausible
+    positions or speeds are refused naming the unit that would fit (:mod:`edmps_drake.mocap.units`);
+    ``check_units=False`` skips that check.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no C3D file at {path}")
@@ -57,6 +63,9 @@ def load_c3d(path: str | Path) -> MarkerTrajectories:
         raise ValueError(f"{path}: a C3D file needs the parameters POINT:LABELS and POINT:RATE and 3-D points; "
                          f"missing or malformed: {error!r}") from None
     scale = _unit_scale(path, point)
+    declared = next(name for name, value in UNIT_SCALE.items() if value == scale)
+    if units is not None:
+        scale, declared = unit_scale(units), units
     data = np.transpose(xyz, (2, 1, 0)) * scale
     if data.shape[0] == 0:
         raise ValueError(f"{path}: the file holds no frames")
@@ -65,6 +74,8 @@ def load_c3d(path: str | Path) -> MarkerTrajectories:
                          f"{MAX_FRAME_RATE_HZ:g} Hz; got {rate}")
     _check_not_truncated(path, data.shape[0])
     t = (_t0_in_frames(c3d) + np.arange(data.shape[0])) / rate
+    if check_units:
+        check_plausible_units(str(path), t, data, declared)
     # ezc3d counts from 0; the file header and Nexus (and the CSV reader) from 1.
     return MarkerTrajectories(t=t, labels=labels, data=data, source=str(path),
                               first_frame=int(c3d["header"]["points"]["first_frame"]) + 1)

@@ -15,6 +15,7 @@ import numpy as np
 from .._atomic import atomic_open
 from .._npz import read_npz, write_npz
 from ..trajectory import PoseTrajectory
+from .units import check_plausible_units, unit_scale
 from .vicon import number_text_ok, read_csv_text, split_csv_rows
 
 CSV_HEADER = ("t", "x", "y", "z", "qw", "qx", "qy", "qz")
@@ -22,8 +23,15 @@ NPZ_KEYS = ("t", "position", "quaternion")
 SUFFIXES = (".csv", ".npz")
 
 
-def load_pose_file(path: str | Path) -> PoseTrajectory:
-    """Reads a pose trajectory from ``.csv`` or ``.npz`` (see module doc)."""
+def load_pose_file(path: str | Path, units: str = "m", check_units: bool = True) -> PoseTrajectory:
+    """Reads a pose trajectory from ``.csv`` or ``.npz`` (see module doc).
+
+    ``units``: the length unit of the positions in the file (``'m'``, the
+    format's, or ``'cm'``, ``'mm'``); positions spanning more than a room or
+    moving faster than a hand are refused, naming the unit that would fit
+    (:mod:`edmps_drake.mocap.units`); ``check_units=False`` skips that check.
+    """
+    scale = unit_scale(units)
     path = Path(path)
     suffix = _suffix(path)
     if not path.is_file():
@@ -38,9 +46,14 @@ def load_pose_file(path: str | Path) -> PoseTrajectory:
         if missing:
             raise ValueError(f"missing array(s) {missing}; a pose .npz needs {list(NPZ_KEYS)}, found "
                              f"{list(arrays)}")
-        return PoseTrajectory(arrays["t"], arrays["position"], arrays["quaternion"])
+        trajectory = PoseTrajectory(arrays["t"], arrays["position"], arrays["quaternion"])
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
+    if scale != 1.0:
+        trajectory = PoseTrajectory(trajectory.t, trajectory.position * scale, trajectory.quaternion)
+    if check_units:
+        check_plausible_units(str(path), trajectory.t, trajectory.position, units)
+    return trajectory
 
 
 def save_pose_file(path: str | Path, trajectory: PoseTrajectory) -> None:

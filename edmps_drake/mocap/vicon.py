@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .markers import MarkerTrajectories
+from .units import check_plausible_units, unit_scale
 
 #: Length units understood in the units line, as metres per unit.
 UNIT_SCALE = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
@@ -32,8 +33,14 @@ MIN_FRAME_RATE_HZ, MAX_FRAME_RATE_HZ = 1.0, 100_000.0
 _OTHER_DELIMITERS = {";": "semicolon", "\t": "tab"}
 
 
-def load_vicon_csv(path: str | Path) -> MarkerTrajectories:
+def load_vicon_csv(path: str | Path, units: str | None = None, check_units: bool = True) -> MarkerTrajectories:
     """Loads a Nexus Trajectories CSV export; positions in m, times in s from the first frame.
+
+    ``units`` (``'m'``, ``'cm'``, ``'mm'``) overrides the file's units line
+    (for a file whose line is wrong); None reads it. Positions spanning more
+    than a room or moving faster than a hand are refused, naming the unit
+    that would fit (:mod:`edmps_drake.mocap.units`); ``check_units=False``
+    skips that check (a file that is not a recording of a person).
 
     Raises ``FileNotFoundError`` for a missing file and ``ValueError`` naming
     the file and line for a file that is not UTF-8 text, a wrong header, a
@@ -63,8 +70,13 @@ def load_vicon_csv(path: str | Path) -> MarkerTrajectories:
     labels = _parse_labels(path, rows[2])
     _check_axes(path, rows[3], labels)
     scale = _parse_units(path, rows[4], labels)
+    declared = next(name for name, value in UNIT_SCALE.items() if value == scale)
+    if units is not None:
+        scale, declared = unit_scale(units), units
     frames, positions = _parse_frames(path, rows[_HEADER_LINES:], len(labels))
     t = (frames - frames[0]) / rate
+    if check_units:
+        check_plausible_units(str(path), t, positions * scale, declared)
     return MarkerTrajectories(t=t, labels=labels, data=positions * scale, source=str(path),
                               first_frame=int(frames[0]))
 
