@@ -368,7 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="variable: the learned schedule over the phase (default); constant: its mean, fixed")
     pickup.add_argument("--push", metavar="F@T",
                         type=_perturbation("--push", "F", "newtons", MAX_PUSH_FORCE,
-                                           "a push that tests the impedance is tens of newtons; the experiments use 30 N"),
+                                           "a push that tests the impedance is tens of newtons; the "
+                                           "experiments use 30 N"),
                         help="push the hand with F newtons along world +y for 0.2 s from T s into the run")
     pickup.add_argument("--move-target", metavar="D@T",
                         type=_perturbation("--move-target", "D", "metres", MAX_MOVE_DISTANCE,

@@ -91,13 +91,15 @@ class SkillFileMeaningTest(unittest.TestCase):
 
     def test_edited_files_are_refused_on_load_naming_file_and_key(self):
         a = self.arrays
-        cases = {"complex covariance": ({"covariance": a["covariance"].astype(complex)}, "'covariance' has the complex"),
+        cases = {"complex covariance": ({"covariance": a["covariance"].astype(complex)},
+                                        "'covariance' has the complex"),
                  "complex weights": ({"edmp.position_.weights_": a["edmp.position_.weights_"] + 0j}, "complex dtype"),
                  "tau 1e308": ({"edmp.edmp.tau_": np.array(1e308)}, r"'(edmp\.)?edmp\.tau_' = 1e\+308 s, longer than"),
                  "negated covariance": ({"covariance": -a["covariance"]}, "'covariance' is not positive definite"),
                  "zero stiffness": ({"stiffness.translational_stiffness": 0 * a["stiffness.translational_stiffness"]},
                                     r"'stiffness.translational_stiffness' must lie in \(0, 10000\] N/m"),
-                 "1e308 stiffness": ({"stiffness.rotational_stiffness": a["stiffness.rotational_stiffness"] * 0 + 1e308},
+                 "1e308 stiffness": ({"stiffness.rotational_stiffness":
+                                      a["stiffness.rotational_stiffness"] * 0 + 1e308},
                                      r"'stiffness.rotational_stiffness' must lie in \(0, 1000\]"),
                  "zero reference quaternion": ({"reference_quaternion": np.zeros(4)},
                                                "'reference_quaternion' must hold unit quaternions"),
