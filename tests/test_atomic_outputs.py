@@ -11,7 +11,10 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
 
+import hypothesis_profile  # noqa: F401 - the seeded, bounded profile
 from edmps_drake import _atomic, _npz
 from edmps_drake._npz import read_npz, write_npz
 from edmps_drake.pickup.run import PickupReport, write_outputs
@@ -87,6 +90,29 @@ class AtomicNpzTest(unittest.TestCase):
         finally:
             os.umask(umask)
         self.assertEqual((self.folder / "new.txt").stat().st_mode & 0o777, 0o644)
+
+
+class AtomicProperties(unittest.TestCase):
+    @given(old=st.binary(max_size=4096), new=st.binary(max_size=4096), fail_at=st.integers(0, 4096),
+           error=st.sampled_from([OSError(errno.ENOSPC, "No space left on device"), KeyboardInterrupt(),
+                                  MemoryError()]))
+    def test_a_write_is_all_or_nothing(self, old, new, fail_at, error):
+        """Whatever was written before the failure, the file holds exactly the old bytes, or (no failure)
+        exactly the new ones, and no temporary file stays."""
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "out.bin"
+            path.write_bytes(old)
+            fails = fail_at < len(new)
+            try:
+                with _atomic.atomic_open(path, binary=True) as stream:
+                    stream.write(new[:fail_at])
+                    if fails:
+                        raise error
+                    stream.write(new[fail_at:])
+            except (OSError, KeyboardInterrupt, MemoryError):
+                self.assertTrue(fails)
+            self.assertEqual(path.read_bytes(), old if fails else new)
+            self.assertEqual([p.name for p in Path(folder).iterdir()], ["out.bin"])
 
 
 class ReplaceTogetherTest(unittest.TestCase):

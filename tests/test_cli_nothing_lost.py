@@ -166,6 +166,46 @@ class InterruptInProcessTest(unittest.TestCase):
             self.assertEqual(skill.read_bytes(), b"previous")
 
 
+class LearnSigintTest(unittest.TestCase):
+    """A real SIGINT to ``learn`` while it learns: the child's learning step says so and then waits (on its
+    stdin), so the signal is sure to arrive in the middle of the work, without a sleep."""
+
+    CHILD = """
+import sys
+from unittest import mock
+from edmps_drake.cli import main
+
+def learning(*args, **kwargs):
+    print("learning", flush=True)
+    sys.stdin.readline()          # blocks until the SIGINT arrives
+    raise AssertionError("no SIGINT")
+
+with mock.patch("edmps_drake.learning.learn_from_demonstrations", learning):
+    sys.exit(main(sys.argv[1:]))
+"""
+
+    def test_one_line_130_and_the_old_skill_file_kept(self):
+        with tempfile.TemporaryDirectory() as folder:
+            skill = Path(folder) / "skill.npz"
+            skill.write_bytes(b"the skill of an earlier run")
+            child = subprocess.Popen([sys.executable, "-c", self.CHILD, "learn", "synthetic", "--n-synthetic", "2",
+                                      "--out", str(skill)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+            try:
+                for line in child.stdout:
+                    if line.startswith("learning"):
+                        child.send_signal(signal.SIGINT)
+                        break
+                _, err = child.communicate(timeout=120)
+            finally:
+                if child.poll() is None:
+                    child.kill()
+            self.assertEqual(child.returncode, 130, err)
+            self.assertEqual(len(err.strip().splitlines()), 1, err)
+            self.assertIn("edmps-drake learn: interrupted", err)
+            self.assertEqual(skill.read_bytes(), b"the skill of an earlier run")
+
+
 class PickupSigintTest(unittest.TestCase):
     """A real SIGINT to a pick-up subprocess once the first bottle is done (no sleeps: its progress line)."""
 
