@@ -135,7 +135,8 @@ class SchedulerTest(unittest.TestCase):
     def test_other_bytes_are_not_read_as_a_frame_length(self):
         for greeting in (b"SSH-2.0-OpenSSH_9.6\r\n", b"\xff" * 8 + b"x" * 32, dask_handshake({"hello": 1})):
             with self.subTest(greeting=greeting[:12]), _Server(greeting) as server:
-                with self.assertRaisesRegex(ValueError, "--scheduler .* not a Dask scheduler"):
+                with self.assertRaisesRegex(ValueError, "--scheduler .*: no Dask scheduler answers there: .*not a "
+                                                        "Dask scheduler"):
                     scheduler_check.check_scheduler(server.address, timeout=5.0)
 
     def test_a_closed_port_is_one_line(self):
@@ -149,8 +150,8 @@ class SchedulerTest(unittest.TestCase):
             scheduler_check.check_scheduler(server.address, timeout=5.0)
 
     def test_a_malformed_address_is_refused(self):
-        with self.assertRaisesRegex(ValueError, "--scheduler 'tcp://nohost' is not an address"):
-            scheduler_check.check_scheduler("tcp://nohost")
+        with self.assertRaisesRegex(ValueError, "--scheduler 'tcp://:8786' is not an address"):
+            scheduler_check.check_scheduler("tcp://:8786")
 
 
 class InterruptInProcessTest(unittest.TestCase):

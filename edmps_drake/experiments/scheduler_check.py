@@ -22,11 +22,14 @@ import struct
 import time
 from urllib.parse import urlsplit
 
+#: Port of an address without one (Dask's scheduler default).
+DEFAULT_PORT = 8786
 #: Seconds to wait for the connection and the scheduler's handshake.
 DEFAULT_TIMEOUT = 10.0
 #: A handshake is well under a kilobyte; more than this is some other protocol's bytes.
 MAX_HANDSHAKE_BYTES = 1 << 16
 _HANDSHAKE_KEYS = {"compression", "python", "pickle-protocol"}
+_NONE_THERE = "--scheduler {!r}: no Dask scheduler answers there"
 _FIX = "start one with `dask scheduler` and pass its tcp:// address, or leave --scheduler out for a local cluster"
 
 
@@ -40,9 +43,9 @@ def _host_port(address: str) -> tuple[str, int] | None:
         port = parts.port
     except ValueError:
         port = None
-    if not parts.hostname or port is None:
+    if not parts.hostname:
         raise ValueError(f"--scheduler {address!r} is not an address like tcp://host:8786; {_FIX}")
-    return parts.hostname, port
+    return parts.hostname, DEFAULT_PORT if port is None else port
 
 
 def _receive(connection: socket.socket, n_bytes: int, deadline: float) -> bytes:
@@ -92,21 +95,21 @@ def check_scheduler(address: str, timeout: float | None = None) -> None:
     try:
         connection = socket.create_connection(target, timeout=timeout)
     except OSError as error:
-        raise ValueError(f"--scheduler {address}: cannot connect ({error.strerror or error}); {_FIX}") from None
+        raise ValueError(f"{_NONE_THERE.format(address)}: cannot connect ({error.strerror or error}); {_FIX}") from None
     with connection:
         try:
             (n_bytes,) = struct.unpack("<Q", _receive(connection, 8, deadline))
             if not 16 <= n_bytes <= MAX_HANDSHAKE_BYTES:
-                raise ValueError(f"--scheduler {address}: the service there is not a Dask scheduler (its first "
-                                 f"bytes are not Dask's handshake); {_FIX}")
+                raise ValueError(f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its "
+                                 f"first bytes are not Dask's handshake); {_FIX}")
             message = _receive(connection, n_bytes, deadline)
         except socket.timeout:
-            raise ValueError(f"--scheduler {address}: a service accepts connections there but sent no Dask "
-                             f"handshake within {timeout:g} s (a web server or the dashboard port?); "
+            raise ValueError(f"{_NONE_THERE.format(address)}: a service accepts connections there but sent "
+                             f"no Dask handshake within {timeout:g} s (a web server or the dashboard port?); "
                              f"{_FIX}") from None
         except OSError as error:
-            raise ValueError(f"--scheduler {address}: the connection failed before a Dask handshake "
+            raise ValueError(f"{_NONE_THERE.format(address)}: the connection failed before a Dask handshake "
                              f"({error.strerror or error}); {_FIX}") from None
     if not _is_handshake(message):
-        raise ValueError(f"--scheduler {address}: the service there is not a Dask scheduler (its first message "
-                         f"is not Dask's handshake); {_FIX}")
+        raise ValueError(f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its first "
+                         f"message is not Dask's handshake); {_FIX}")
