@@ -168,6 +168,18 @@ def _non_negative(flag: str):
     return parse
 
 
+def _fraction(flag: str):
+    """argparse type of a fraction in [0, 1)."""
+    def parse(text: str) -> float:
+        from .systems.robot.model_error import check_model_error
+
+        try:
+            return check_model_error(text, flag)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+    return parse
+
+
 def _pickup(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -178,7 +190,7 @@ def _pickup(args: argparse.Namespace) -> int:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
-                            move_target=args.move_target,
+                            move_target=args.move_target, model_error=args.model_error,
                             **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}))
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  options=options, progress=lambda m: print(m, flush=True),
@@ -207,6 +219,12 @@ def _pickup(args: argparse.Namespace) -> int:
           f"{report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s (real-time factor "
           f"{report.realtime_factor:.2f}); largest hand step between 100 Hz samples "
           f"{1e3 * report.run['max_hand_step_m']:.1f} mm")
+    model_error = report.run.get("model_error")
+    if model_error:
+        factors = [f for link in model_error["links"].values() for f in link.values()]
+        print(f"model error {model_error['fraction']:g} (seed {model_error['seed']}): the controller's link masses "
+              f"and inertias scaled by {min(factors):.3f}-{max(factors):.3f}, payload unknown to it, joint "
+              "friction in the simulated arm only (factors and friction in report.json)")
     if report.run.get("error"):
         print(f"the run stopped early: {report.run['error']}")
     if args.out:
@@ -283,6 +301,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "plane, directly away from its nearest neighbour")
     pickup.add_argument("--phase-stopping", type=_non_negative("--phase-stopping"), default=None, metavar="ALPHA_E",
                         help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)")
+    pickup.add_argument("--model-error", type=_fraction("--model-error"), default=0.0, metavar="F",
+                        help="the controller's model of the arm is off: each link's mass and rotational inertia "
+                             "scaled by a random factor in [1-F, 1+F] (seeded by --seed), and the simulated arm "
+                             "gets joint friction the model lacks; F in [0, 1), default 0 (exact model)")
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
     pickup.add_argument("--drake-models", metavar="DIR", default=None,
                         help="use Drake's own Panda from a local drake_models checkout (the folder holding "

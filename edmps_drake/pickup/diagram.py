@@ -20,6 +20,7 @@ from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
 from ..systems.robot.perturbation import BodyPush
 from .telemetry import PickupTelemetry, add_telemetry_log
 from ..systems.robot.controllers import AddPandaControllers
+from ..systems.robot.model_error import ModelError
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
 from .sequencer import STAGE_DURATIONS, TaskSequencer
@@ -104,7 +105,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
                          error_gain: float = DEFAULT_ERROR_GAIN,
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
                          push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
-                         drake_models_path=None) -> PickupDiagram:
+                         drake_models_path=None, model_error: Optional[ModelError] = None) -> PickupDiagram:
     """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
@@ -123,6 +124,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
             for :data:`PUSH_DURATION` from ``time``; None for no push.
         meshcat: record into this Meshcat when given.
         drake_models_path: a local ``drake_models`` checkout for Drake's own Panda; None for the bundled one.
+        model_error: the controller's model off by these seeded inertia factors, and the plant's joints
+            given its friction; None: the controller's model is the plant's Panda.
     """
     if stiffness not in STIFFNESS_MODES:
         raise ValueError(f"stiffness must be one of {STIFFNESS_MODES}; got {stiffness!r}")
@@ -130,11 +133,11 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     builder = DiagramBuilder()
     plant, scene_graph, panda, scene = AddPandaPickupPlant(
         builder, time_step=time_step, bottle_placements=[t.placement for t in targets],
-        drake_models_path=drake_models_path)
+        drake_models_path=drake_models_path, joint_friction=None if model_error is None else model_error.friction)
     constant = constant_stiffness_of(skill) if stiffness == "constant" else None
     controller, gripper = AddPandaControllers(
         builder, plant, panda, drake_models_path=drake_models_path,
-        controller_kwargs={"stiffness_frame": skill.reference_quaternion})
+        controller_kwargs={"stiffness_frame": skill.reference_quaternion}, model_error=model_error)
     connect = builder.Connect
 
     hand_body = panda.grasp_frame.body()

@@ -5,7 +5,7 @@ import json
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -23,6 +23,7 @@ from ..mocap import align_to_robot_start, hand_cluster, synthetic_pickup_demonst
 from ..mocap.files import load_demonstration_file
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
+from ..systems.robot.model_error import ModelError, check_model_error
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
 from .assess import RECOVERED_WITHIN, Telemetry, assess_target, recovery
@@ -58,6 +59,11 @@ class PickupOptions:
             plane, directly away from its nearest neighbour (a scripted relocation).
         max_time: stop (and report what was done) after this much simulated time; None for
             1.5 x the nominal run + 10 s.
+        model_error: F in [0, 1): the controller's model gets each link's mass and rotational inertia
+            scaled by seeded factors in [1 - F, 1 + F] and the simulated arm a joint friction the model
+            lacks (:class:`~edmps_drake.systems.robot.model_error.ModelError`); 0: the model is exact.
+        model_error_seed: seed of those factors; None for the scenario's seed
+            (:func:`run_pickup_scenario`), 0 in :func:`run_pickups` alone.
     """
 
     reach_duration: float = 2.0
@@ -68,6 +74,17 @@ class PickupOptions:
     push: Optional[tuple[float, float]] = None
     move_target: Optional[tuple[float, float]] = None
     max_time: Optional[float] = None
+    model_error: float = 0.0
+    model_error_seed: Optional[int] = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "model_error", check_model_error(self.model_error))
+
+    def model_error_spec(self) -> Optional[ModelError]:
+        """The :class:`ModelError` of these options, or None for an exact model (F = 0)."""
+        if self.model_error == 0.0:
+            return None
+        return ModelError(self.model_error, 0 if self.model_error_seed is None else self.model_error_seed)
 
 
 @dataclass
@@ -330,11 +347,12 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
         durations = plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
                                          options.reach_duration, options.speed_limit)
         _check_move(targets, order, durations, options, checker)
+    model_error = options.model_error_spec()
     pd = build_pickup_diagram(skill, targets, order=order, reach_duration=options.reach_duration,
                               speed_limit=options.speed_limit,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
-                              drake_models_path=drake_models_path)
+                              drake_models_path=drake_models_path, model_error=model_error)
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
@@ -357,7 +375,8 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
            "cpu_time_s": facts["cpu_time_s"],
            "realtime_factor_cpu": facts["sim_time_s"] / facts["cpu_time_s"] if facts["cpu_time_s"] > 0 else 0.0,
            "load_average": list(os.getloadavg()),
-           "max_hand_step_m": log.max_hand_step(), "error": facts["error"]}
+           "max_hand_step_m": log.max_hand_step(), "error": facts["error"],
+           "model_error": None if model_error is None else model_error.as_dict()}
     return PickupRun(results, run, perturbations, log)
 
 
@@ -431,6 +450,8 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
     """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
     ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
     (the report then says where, in ``run.error``)."""
+    if options.model_error_seed is None:
+        options = replace(options, model_error_seed=seed)
     start_pose = robot_start_pose(drake_models_path)
     skill = learn_pickup_skill(demos, seed, start_pose, progress)
     targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed)

@@ -28,7 +28,8 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import ModelInstanceIndex, RigidBody
 from pydrake.systems.framework import DiagramBuilder
 
-from edmps_drake.systems.robot.panda import AddPanda, PandaModel
+from edmps_drake.systems.robot.friction import AddJointCoulombFriction, JointFriction, set_arm_joint_damping
+from edmps_drake.systems.robot.panda import ARM_JOINT_NAMES, AddPanda, PandaModel
 
 #: Bottle body radius and height, cap radius and height, mass (m, kg);
 #: mirrors models/bottle_*.sdf.
@@ -203,6 +204,7 @@ def AddPandaPickupPlant(
     drake_models_path: Optional[str | Path] = None,
     config: Optional[MultibodyPlantConfig] = None,
     finalize: bool = True,
+    joint_friction: Optional[JointFriction] = None,
 ) -> tuple[MultibodyPlant, SceneGraph, PandaModel, PickupScene]:
     """Adds plant + scene graph with the Panda, the table and 4 bottles.
 
@@ -214,17 +216,27 @@ def AddPandaPickupPlant(
         drake_models_path: see :func:`edmps_drake.systems.robot.panda.AddPanda`.
         config: a MultibodyPlantConfig; default :func:`DefaultPlantConfig`.
         finalize: call ``plant.Finalize()`` before returning.
+        joint_friction: friction of the simulated arm's joints (its viscous part
+            replaces the joints' damping, its dry part is applied to the plant's
+            generalized force input); None keeps the Panda's nominal damping.
+            Needs ``finalize``.
 
     Returns:
         (plant, scene_graph, panda, scene).
     """
+    if joint_friction is not None and not finalize:
+        raise ValueError("joint_friction needs finalize=True: its dry part is wired to the finalized plant")
     config = config or DefaultPlantConfig(time_step)
     plant, scene_graph = AddMultibodyPlant(config, builder)
     panda = AddPanda(plant, scene_graph, drake_models_path=drake_models_path)
+    if joint_friction is not None:
+        set_arm_joint_damping(plant, panda.arm, ARM_JOINT_NAMES, joint_friction)
     scene = AddPickupScene(plant, bottle_placements)
     FilterPandaTableCollisions(plant, scene_graph, panda, scene.table_body)
     if finalize:
         plant.Finalize()
+    if joint_friction is not None:
+        AddJointCoulombFriction(builder, plant, panda.arm, joint_friction)
     return plant, scene_graph, panda, scene
 
 

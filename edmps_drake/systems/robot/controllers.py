@@ -9,6 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from edmps_drake.systems.robot.gripper import PandaGripperController
 from edmps_drake.systems.robot.impedance_controller import CartesianImpedanceController
+from edmps_drake.systems.robot.model_error import ModelError
 from edmps_drake.systems.robot.panda import MakePandaControllerPlant, PandaModel
 
 
@@ -20,6 +21,7 @@ def AddPandaControllers(
     drake_models_path: Optional[str | Path] = None,
     controller_kwargs: Optional[dict] = None,
     gripper_kwargs: Optional[dict] = None,
+    model_error: Optional[ModelError] = None,
 ) -> tuple[CartesianImpedanceController, PandaGripperController]:
     """Adds the impedance controller and the gripper controller, wired to
     the plant's Panda state inputs and actuation outputs.
@@ -30,12 +32,15 @@ def AddPandaControllers(
     ``width_command`` (required).  The controller's dynamics model is a
     robot-only plant (:func:`MakePandaControllerPlant`) with the fingers at
     0.02 m each; it controls that model's ``grasp_frame``, which matches
-    ``panda.grasp_frame`` in ``plant``.
+    ``panda.grasp_frame`` in ``plant``. With ``model_error`` the model's link
+    masses and inertias are off by its seeded factors (the plant's friction
+    is the plant's business: see ``AddPandaPickupPlant(joint_friction=...)``).
 
     Returns:
         (controller, gripper).
     """
-    control_plant, control_panda = MakePandaControllerPlant(drake_models_path)
+    control_plant, control_panda = MakePandaControllerPlant(
+        drake_models_path, inertia_factors=None if model_error is None else model_error.inertia_factors)
     controller = builder.AddSystem(
         CartesianImpedanceController(
             control_plant,

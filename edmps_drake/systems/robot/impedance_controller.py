@@ -183,7 +183,8 @@ class CartesianImpedanceController(LeafSystem):
         τ   = Jᵀ F + N (K_n (q_n - q) - D_n v) + C(q, v) v - τ_g(q) + B v
         N   = I - Jᵀ J̄ᵀ,  J̄ = M⁻¹ Jᵀ Λ           dynamically consistent
 
-    (B: the model's viscous joint damping, compensated like gravity.)
+    (B: the model's viscous joint damping, compensated like gravity; the
+    simulated arm's friction may differ, see ``model_error``.)
     With the model exact, the closed loop is Λ ë + D ė + K e = 0: D, recomputed
     at every step from the current Λ(q), damps every mode with the ratio ζ
     (``damping_ratio``, 1 = critical) whatever the stiffness and the arm's pose.
@@ -292,6 +293,11 @@ class CartesianImpedanceController(LeafSystem):
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
         self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_reference_pose)
+
+    @property
+    def model_plant(self) -> MultibodyPlant:
+        """The plant the controller computes its dynamics from (its model of the Panda)."""
+        return self._plant
 
     @property
     def stiffness_frame(self) -> RotationMatrix:

@@ -31,7 +31,7 @@ import dataclasses
 import importlib.metadata
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Optional
+from typing import Mapping, Optional
 
 import numpy as np
 
@@ -134,6 +134,32 @@ def _split_example_robot_data_urdf(urdf_path: Path) -> tuple[str, str]:
     return ET.tostring(arm, encoding="unicode"), ET.tostring(hand, encoding="unicode")
 
 
+def _scale_inertials(urdf: str, factors: Mapping[str, tuple[float, float]], scaled: set) -> str:
+    """``urdf`` with each listed link's mass and central rotational inertia multiplied by its
+    (mass factor, inertia factor); adds the names it found to ``scaled``.
+
+    URDF inertia is about the centre of mass (the ``<inertial>`` origin), which stays where it is: a positive
+    multiple of a valid central inertia is valid, whatever the mass.
+    """
+    root = ET.fromstring(urdf)
+    for link in root.findall("link"):
+        name, inertial = link.get("name"), link.find("inertial")
+        if name not in factors or inertial is None:
+            continue
+        mass_factor, inertia_factor = (float(f) for f in factors[name])
+        if not (mass_factor > 0.0 and inertia_factor > 0.0 and np.isfinite([mass_factor, inertia_factor]).all()):
+            raise ValueError(f"inertia_factors[{name!r}] must be two finite positive factors; "
+                             f"got {factors[name]!r}")
+        mass = inertial.find("mass")
+        mass.set("value", repr(float(mass.get("value")) * mass_factor))
+        inertia = inertial.find("inertia")
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if inertia.get(key) is not None:
+                inertia.set(key, repr(float(inertia.get(key)) * inertia_factor))
+        scaled.add(name)
+    return ET.tostring(root, encoding="unicode")
+
+
 def _add_finger_pads(plant: MultibodyPlant, hand: ModelInstanceIndex) -> None:
     """Adds two small contact spheres on each finger's inner face.
 
@@ -175,6 +201,7 @@ def AddPanda(
     X_WBase: RigidTransform = RigidTransform(),
     drake_models_path: Optional[str | Path] = None,
     add_finger_pads: bool = True,
+    inertia_factors: Optional[Mapping[str, tuple[float, float]]] = None,
 ) -> PandaModel:
     """Adds the Panda arm + hand to ``plant`` (before Finalize).
 
@@ -196,6 +223,11 @@ def AddPanda(
             (``None``) works offline.
         add_finger_pads: add the small contact spheres on the finger faces
             (see ``_add_finger_pads``); recommended for grasping.
+        inertia_factors: optional {link name: (mass factor, inertia factor)}
+            applied to the URDFs' inertials before parsing (mass and the
+            rotational inertia about the centre of mass; a controller's
+            imperfect model, see :mod:`edmps_drake.systems.robot.model_error`).
+            A name that is no link with an inertial of the Panda is refused.
 
     Returns:
         A :class:`PandaModel` with the model instances and the grasp frame.
@@ -206,9 +238,7 @@ def AddPanda(
         root = example_robot_data_root()
         parser.package_map().Add("example-robot-data", str(root))
         urdf = root / "robots" / "panda_description" / "urdf" / "panda_collision.urdf"
-        arm_urdf, hand_urdf = _split_example_robot_data_urdf(urdf)
-        (arm,) = parser.AddModelsFromString(arm_urdf, "urdf")
-        (hand,) = parser.AddModelsFromString(hand_urdf, "urdf")
+        urdfs = _split_example_robot_data_urdf(urdf)
     else:
         models = Path(drake_models_path)
         urdf_dir = models / "franka_description" / "urdf"
@@ -218,8 +248,21 @@ def AddPanda(
                              f"{', '.join(missing)} missing under {urdf_dir}; point it to the folder that "
                              "holds franka_description/, or leave it unset for the bundled Panda")
         parser.package_map().Add("drake_models", str(models))
+        urdfs = None if inertia_factors is None else tuple(
+            (urdf_dir / name).read_text() for name in ("panda_arm.urdf", "hand.urdf"))
+    if urdfs is None:
         (arm,) = parser.AddModels(str(urdf_dir / "panda_arm.urdf"))
         (hand,) = parser.AddModels(str(urdf_dir / "hand.urdf"))
+    else:
+        if inertia_factors is not None:
+            scaled: set = set()
+            urdfs = tuple(_scale_inertials(text, inertia_factors, scaled) for text in urdfs)
+            unknown = sorted(set(inertia_factors) - scaled)
+            if unknown:
+                raise ValueError(f"inertia_factors: {unknown} are not links with an inertial of the Panda; "
+                                 "use link names such as 'panda_link3' or 'panda_hand'")
+        (arm,) = parser.AddModelsFromString(urdfs[0], "urdf")
+        (hand,) = parser.AddModelsFromString(urdfs[1], "urdf")
 
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("panda_link0", arm), X_WBase)
     plant.WeldFrames(
@@ -281,13 +324,19 @@ def _filter_self_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, arm,
 
 def MakePandaControllerPlant(
     drake_models_path: Optional[str | Path] = None,
+    *,
+    inertia_factors: Optional[Mapping[str, tuple[float, float]]] = None,
 ) -> tuple[MultibodyPlant, PandaModel]:
     """A finalized, robot-only, continuous plant for controllers' models.
 
-    Same kinematics and inertias as the simulated Panda, no geometry, so
-    dynamics queries cost only the robot's 9 dofs (not the bottles').
+    Same kinematics as the simulated Panda, no geometry, so dynamics queries
+    cost only the robot's 9 dofs (not the bottles'). Same inertias, unless
+    ``inertia_factors`` ({link: (mass factor, inertia factor)}, see
+    :func:`AddPanda`) makes it an imperfect model; its joints keep the
+    nominal viscous damping whatever friction the simulated arm is given.
     """
     plant = MultibodyPlant(0.0)
-    panda = AddPanda(plant, drake_models_path=drake_models_path, add_finger_pads=False)
+    panda = AddPanda(plant, drake_models_path=drake_models_path, add_finger_pads=False,
+                     inertia_factors=inertia_factors)
     plant.Finalize()
     return plant, panda
