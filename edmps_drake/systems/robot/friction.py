@@ -28,7 +28,7 @@ class JointFriction:
             at 0.2 N·m and a 2 ms step.
     """
 
-    viscous: tuple = (0.5, 0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
+    viscous: tuple = (0.2, 0.2, 0.2, 0.2, 0.2, 0.2, 0.2)
     coulomb: tuple = (0.5, 0.5, 0.5, 0.5, 0.2, 0.2, 0.2)
     coulomb_speed: float = 0.1
 
@@ -50,8 +50,10 @@ class JointFriction:
                 "coulomb_speed_rad_per_s": self.coulomb_speed}
 
 
-#: Friction the simulated arm gets with a model error: of the order of a real Panda's (identified dry
-#: friction of a few tenths of a N·m per joint, more on the big joints), none of it known to the controller.
+#: Friction the simulated arm gets with a model error, of the order of a real Panda's (its identified joint
+#: friction is mostly dry, a few tenths of a N·m per joint, smoothed over ~0.1-0.4 rad/s): 0.5 N·m on the big
+#: joints, 0.2 N·m on the wrist, and twice the model's nominal 0.1 N·m·s/rad of viscous damping. The
+#: controller's model knows only that nominal damping.
 PANDA_JOINT_FRICTION = JointFriction()
 
 
