@@ -85,9 +85,26 @@ class DrawScenesTest(unittest.TestCase):
         self.assertTrue(all(s.push_force_N is None for s in mc.draw_scenes(6, push_share=0.0)))
         self.assertTrue(all(s.push_force_N is not None for s in mc.draw_scenes(6, push_share=1.0)))
 
+    def test_the_model_error_share_and_range(self):
+        scenes = mc.draw_scenes(8, seed=2, model_error_share=0.5, model_error_range=(0.05, 0.2))
+        mismatched = [s for s in scenes if s.model_error > 0.0]
+        self.assertEqual(len(mismatched), 4)
+        self.assertTrue(all(0.05 <= s.model_error <= 0.2 for s in mismatched))
+        self.assertGreater(len({s.model_error_seed for s in mismatched}), 1)
+        self.assertTrue(all(s.model_error == 0.0 for s in mc.draw_scenes(5, model_error_share=0.0)))
+
+    def test_the_model_error_leaves_the_other_draws_as_they_were(self):
+        strip = lambda scenes: [(s.placement_seed, s.demo_seed, s.push_force_N, s.push_slot, s.push_fraction)  # noqa: E731
+                                for s in scenes]
+        self.assertEqual(strip(mc.draw_scenes(6, seed=5, model_error_share=1.0)),
+                         strip(mc.draw_scenes(6, seed=5, model_error_share=0.0)))
+
     def test_bad_sizes_are_value_errors_naming_the_argument(self):
         for kwargs, name in (({"n_scenes": 0}, "n_scenes"), ({"n_scenes": 2.5}, "n_scenes"),
-                             ({"n_scenes": 3, "push_share": 1.5}, "push_share")):
+                             ({"n_scenes": 3, "push_share": 1.5}, "push_share"),
+                             ({"n_scenes": 3, "model_error_share": -0.1}, "model_error_share"),
+                             ({"n_scenes": 3, "model_error_range": (0.1, 1.0)}, "model_error_range"),
+                             ({"n_scenes": 3, "model_error_range": (0.2, 0.1)}, "model_error_range")):
             with self.assertRaises(ValueError) as raised:
                 mc.draw_scenes(**kwargs)
             self.assertIn(name, str(raised.exception))
@@ -178,6 +195,17 @@ class BookkeepingTest(unittest.TestCase):
         self.assertEqual(bars["bottles in all scenes"], (7, 12))
         self.assertEqual(bars["unpushed scenes (all lifted)"], (1, 2))
 
+    def test_model_error_table_and_bars_split_exact_and_mismatched_scenes(self):
+        rows = [{**r, "model_error": 0.1 if r["scene"] == 1 else 0.0} for r in SYNTHETIC]
+        lines = mc.model_error_table(rows).splitlines()
+        cells = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]] for line in lines[2:]}
+        self.assertEqual(cells[mc.SUCCESS], ["4", "3"])
+        self.assertEqual(cells[mc.SLIPPED], ["0", "1"])
+        self.assertEqual(cells["total"], ["8", "4"])
+        bars = {label.replace("\n", " "): (sum(outcomes), len(outcomes)) for label, outcomes in mc.rate_bars(rows)}
+        self.assertEqual(bars["bottles in model-error scenes"], (3, 4))
+        self.assertEqual(bars["bottles in exact-model scenes"], (4, 8))
+
     def test_rate_text(self):
         self.assertEqual(mc.rate_text("x", 0, 0), "x: none")
         self.assertIn("7 of 12 (58.3 %, Wilson 95 % [", mc.rate_text("Bottles", 7, 12))
@@ -221,6 +249,10 @@ class SectionTest(unittest.TestCase):
                       text)
         self.assertIn(f"{mc.SLIPPED}: 1", text)
         self.assertIn(f"Scene 2 not simulated ({mc.REFUSED}): target 'yellow_2 (grasp)'", text)
+        # Rows without a model error column count as the exact model, and the labels say so.
+        self.assertIn("Bottles lifted in exact-model scenes: 7 of 12", text)
+        self.assertIn("Bottles lifted in model-error scenes: none", text)
+        self.assertIn("model error on", text)
         # Everything the section says was also sent as progress.
         self.assertEqual([m.split("montecarlo: ", 1)[1] for m in messages[1:]], section.text)
         self.assertEqual(section.files, ["montecarlo.parquet"])

@@ -12,6 +12,14 @@ Each scene draws, from one seeded generator:
   reach's planned duration. These are pushes the controller is meant to
   reject: the bench's 30 N push moves the hand 8 cm and it is back within
   3 mm 1.5 s later, before the grasp.
+- on :data:`MODEL_ERROR_SHARE` of the scenes (drawn independently of the
+  pushes, from a generator of its own, so the other draws are those of a
+  sweep without it), a **model error** F uniform in
+  :data:`MODEL_ERROR_RANGE` and the seed of its factors: the controller's
+  link masses and inertias are off by factors in [1 - F, 1 + F] and the
+  simulated arm has joint friction the controller does not know
+  (:class:`~edmps_drake.systems.robot.model_error.ModelError`). The other
+  scenes have the exact model.
 
 Every scene is one task on the run's Dask engine (the task learns its own
 skill from the demo seed: 0.5 s, far less than shipping a learned skill) and
@@ -24,12 +32,14 @@ optimistic one, the per-scene interval the honest one.
 
 ``montecarlo.parquet``, one row per bottle: the scene's draws (``scene``,
 ``placement_seed``, ``demo_seed``, ``pushed``, ``push_force_N``,
-``push_fraction``, ``push_onset_s``) and what the run measured of the push
+``push_fraction``, ``push_onset_s``, ``model_error`` (F, 0 for the exact
+model), ``model_error_seed``) and what the run measured of the push
 (``push_target``, ``push_stage``, ``push_max_deviation_m``,
 ``push_recovery_time_s``); the bottle (``bottle``, ``slot`` in the run
 order, ``x_m``, ``y_m``, ``yaw_rad``, ``hand_yaw_rad``, ``pushed_bottle``);
 its outcome (``success``, ``reason``, ``completed``, ``tracked``,
-``in_hand``, ``lift_height_m``, tracking RMS outside the push window,
+``in_hand``, ``lift_height_m``, ``lifted`` (completed, in hand and high
+enough, whatever the tracking), tracking RMS outside the push window,
 ``max_tilt_before_grasp_rad``, ``phase_delay_s``); the run (``run_error``,
 ``message`` of a scene never simulated, ``sim_time_s``, ``wall_time_s``,
 ``cpu_time_s``, ``worker_pid``).
@@ -39,7 +49,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -60,8 +70,13 @@ PUSH_FORCE_N = (10.0, 50.0)
 #: Push onset within the pushed reach, as a fraction of its planned duration: early enough that the
 #: hand is back on its path before the grasp.
 PUSH_REACH_FRACTION = (0.1, 0.6)
+#: Share of the scenes whose controller has a model error, and the range F is drawn from (uniform).
+MODEL_ERROR_SHARE = 0.5
+MODEL_ERROR_RANGE = (0.05, 0.2)
 #: Seed of the generator that draws the scenes.
 SEED = 0
+#: Mixed with the sweep's seed for the model-error draws (their own stream: the other draws stay as they were).
+_MODEL_ERROR_STREAM = 1
 
 #: Names of the scene's bottles by slot (plan_targets' order), for scenes whose targets were never planned.
 TARGET_NAMES = ("blue",) + tuple(f"yellow_{i}" for i in range(1, N_TARGETS))
@@ -92,6 +107,8 @@ class Scene:
         push_slot: which reach of the run (0 = the first bottle picked up) is pushed.
         push_fraction: onset within that reach, as a fraction of its planned duration.
         only: bottles to pick up (indices into the four targets, in order); None for all.
+        model_error: F of the controller's model error, in [0, 1); 0 for the exact model.
+        model_error_seed: seed of its link factors.
     """
 
     index: int
@@ -101,14 +118,25 @@ class Scene:
     push_slot: int = 0
     push_fraction: float = 0.0
     only: Optional[tuple[int, ...]] = None
+    model_error: float = 0.0
+    model_error_seed: int = 0
 
 
-def draw_scenes(n_scenes: int, seed: int = SEED, push_share: float = PUSH_SHARE) -> list[Scene]:
-    """``n_scenes`` scenes from one seeded generator; ``round(push_share * n_scenes)`` of them pushed."""
+def draw_scenes(n_scenes: int, seed: int = SEED, push_share: float = PUSH_SHARE,
+                model_error_share: float = MODEL_ERROR_SHARE,
+                model_error_range: tuple[float, float] = MODEL_ERROR_RANGE) -> list[Scene]:
+    """``n_scenes`` scenes from one seeded generator; ``round(push_share * n_scenes)`` of them pushed, and
+    ``round(model_error_share * n_scenes)`` (chosen independently) with a model error F uniform in
+    ``model_error_range`` (0 <= low <= high < 1)."""
     if isinstance(n_scenes, bool) or not isinstance(n_scenes, (int, np.integer)) or n_scenes < 1:
         raise ValueError(f"n_scenes must be a positive int; got {n_scenes!r}")
     if not 0.0 <= push_share <= 1.0:
         raise ValueError(f"push_share must be in [0, 1]; got {push_share!r}")
+    if not 0.0 <= model_error_share <= 1.0:
+        raise ValueError(f"model_error_share must be in [0, 1]; got {model_error_share!r}")
+    low, high = (float(x) for x in model_error_range)
+    if not 0.0 <= low <= high < 1.0:
+        raise ValueError(f"model_error_range must be (low, high) with 0 <= low <= high < 1; got {model_error_range!r}")
     rng = np.random.default_rng(seed)
     pushed = set(rng.permutation(n_scenes)[:int(round(push_share * n_scenes))].tolist())
     scenes = []
@@ -117,6 +145,12 @@ def draw_scenes(n_scenes: int, seed: int = SEED, push_share: float = PUSH_SHARE)
         force, slot, fraction = rng.uniform(*PUSH_FORCE_N), int(rng.integers(0, 4)), rng.uniform(*PUSH_REACH_FRACTION)
         scenes.append(Scene(index, placement_seed, demo_seed, float(force) if index in pushed else None,
                             slot if index in pushed else 0, float(fraction) if index in pushed else 0.0))
+    rng = np.random.default_rng([seed, _MODEL_ERROR_STREAM])
+    mismatched = set(rng.permutation(n_scenes)[:int(round(model_error_share * n_scenes))].tolist())
+    for index in range(n_scenes):
+        fraction, factor_seed = float(rng.uniform(low, high)), int(rng.integers(0, 2**31))
+        if index in mismatched:
+            scenes[index] = replace(scenes[index], model_error=fraction, model_error_seed=factor_seed)
     return scenes
 
 
@@ -141,7 +175,8 @@ def simulate_scene(scene: Scene) -> list[dict]:
     draws = {"scene": scene.index, "placement_seed": scene.placement_seed, "demo_seed": scene.demo_seed,
              "pushed": scene.push_force_N is not None,
              "push_force_N": np.nan if scene.push_force_N is None else scene.push_force_N,
-             "push_fraction": np.nan if scene.push_force_N is None else scene.push_fraction}
+             "push_fraction": np.nan if scene.push_force_N is None else scene.push_fraction,
+             "model_error": scene.model_error, "model_error_seed": scene.model_error_seed}
     quiet = lambda message: None  # noqa: E731  the parent reports progress, not the workers
     try:
         start_pose = robot_start_pose()
@@ -153,13 +188,14 @@ def simulate_scene(scene: Scene) -> list[dict]:
         return [_unsimulated_row(draws, None, NOT_SET_UP, f"{type(error).__name__}: {error}", start, slot=i)
                 for i in order]
     order = list(range(len(targets))) if scene.only is None else list(scene.only)
-    options, push_target, onset = PickupOptions(), None, np.nan
+    model = {"model_error": scene.model_error, "model_error_seed": scene.model_error_seed}
+    options, push_target, onset = PickupOptions(**model), None, np.nan
     try:
         if scene.push_force_N is not None:
             slot = scene.push_slot % len(order)
             a, b = planned_reach_windows(skill, targets, order)[slot]
             onset, push_target = a + scene.push_fraction * (b - a), targets[order[slot]].name
-            options = PickupOptions(push=(scene.push_force_N, onset))
+            options = PickupOptions(push=(scene.push_force_N, onset), **model)
         outcome = run_pickups(skill, targets, options=options, progress=quiet, only=scene.only)
     except UnreachableTargetError as error:    # the reachability check refuses the scene before simulating
         return [_unsimulated_row(draws, targets[i], REFUSED, str(error), start) for i in order]
@@ -188,6 +224,7 @@ def simulate_scene(scene: Scene) -> list[dict]:
                                               run["error"]),
                      "completed": bool(result.completed), "tracked": bool(result.tracked),
                      "in_hand": bool(result.in_hand), "lift_height_m": result.lift_height_m,
+                     "lifted": bool(result.completed and result.in_hand and result.lift_height_m >= SUCCESS_HEIGHT),
                      "tracking_rms_position_unperturbed_m": result.tracking_rms_position_unperturbed_m,
                      "tracking_rms_orientation_unperturbed_rad": result.tracking_rms_orientation_unperturbed_rad,
                      "max_tilt_before_grasp_rad": result.max_tilt_before_grasp_rad,
@@ -210,7 +247,7 @@ def _unsimulated_row(draws: dict, target, reason: str, message: str, start: floa
             "yaw_rad": nan if target is None else target.placement[2],
             "hand_yaw_rad": nan if target is None else target.hand_yaw, "pushed_bottle": False,
             "success": False, "reason": reason, "completed": False, "tracked": False, "in_hand": False,
-            "lift_height_m": nan, "tracking_rms_position_unperturbed_m": nan,
+            "lift_height_m": nan, "lifted": False, "tracking_rms_position_unperturbed_m": nan,
             "tracking_rms_orientation_unperturbed_rad": nan,
             "max_tilt_before_grasp_rad": nan, "phase_delay_s": nan, "message": message}
 
@@ -272,21 +309,27 @@ def rate_text(label: str, successes: int, trials: int) -> str:
 # --- the experiment --------------------------------------------------------------------------------------
 
 
-def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float = PUSH_SHARE) -> Section:
+def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float = PUSH_SHARE,
+        model_error_share: float = MODEL_ERROR_SHARE,
+        model_error_range: tuple[float, float] = MODEL_ERROR_RANGE) -> Section:
     """The Monte-Carlo pick-up sweep on ``ctx.engine``: ``montecarlo.parquet``, the figure, the breakdown."""
     start = time.perf_counter()
     n = n_scenes if n_scenes is not None else (N_SCENES_QUICK if ctx.quick else N_SCENES)
-    scenes = draw_scenes(n, seed, push_share)
+    scenes = draw_scenes(n, seed, push_share, model_error_share, model_error_range)
     n_pushed = sum(s.push_force_N is not None for s in scenes)
-    ctx.progress(f"montecarlo: {n} scenes ({n_pushed} pushed), one continuous 4-bottle pick-up each")
+    n_mismatched = sum(s.model_error > 0.0 for s in scenes)
+    ctx.progress(f"montecarlo: {n} scenes ({n_pushed} pushed, {n_mismatched} with a model error), one continuous "
+                 "4-bottle pick-up each")
     rows = [row for scene_rows in ctx.engine.map(simulate_scene, scenes, "montecarlo") for row in scene_rows]
     write_parquet(rows, ctx.out / "montecarlo.parquet")
     scenes_ok = scene_outcomes(rows)
     pushed_scene = {r["scene"]: r["pushed"] for r in rows}
     text = [f"{n} randomized scenes (placement seed, demo seed, push on {n_pushed}: "
             f"{PUSH_FORCE_N[0]:.0f}-{PUSH_FORCE_N[1]:.0f} N along +y for 0.2 s, at "
-            f"{PUSH_REACH_FRACTION[0]:.0%}-{PUSH_REACH_FRACTION[1]:.0%} of a random bottle's reach), "
-            f"{len(rows)} bottles, generator seed {seed}.",
+            f"{PUSH_REACH_FRACTION[0]:.0%}-{PUSH_REACH_FRACTION[1]:.0%} of a random bottle's reach; "
+            f"model error on {n_mismatched}: F uniform in [{model_error_range[0]:g}, {model_error_range[1]:g}], "
+            "the controller's link masses and inertias off by factors in [1 - F, 1 + F] and joint friction in "
+            f"the simulated arm only, the others with the exact model), {len(rows)} bottles, generator seed {seed}.",
             rate_text("Bottles lifted", sum(r["success"] for r in rows), len(rows)),
             rate_text("Scenes with every bottle lifted", sum(scenes_ok.values()), len(scenes_ok)),
             rate_text("Bottles lifted of those simulated (scenes refused before simulating left out)",
@@ -299,6 +342,7 @@ def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float
                       sum(r["success"] for r in rows if r["pushed_bottle"]), sum(r["pushed_bottle"] for r in rows)),
             rate_text("Pushed scenes with every bottle lifted",
                       sum(ok for s, ok in scenes_ok.items() if pushed_scene[s]), sum(pushed_scene.values())),
+            *_model_error_text(rows),
             "Failures by cause: " + ("; ".join(f"{reason}: {count}" for reason, count, _ in
                                               breakdown([r["reason"] for r in rows]) if reason != SUCCESS)
                                      or "none") + ".",
@@ -317,8 +361,45 @@ def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float
         ctx.progress(f"montecarlo: {line}")
     figure = _figure(rows, ctx.out / "montecarlo.png")
     return Section("montecarlo", "Monte-Carlo pick-ups", text=text, figures=[figure.name],
-                   tables=[("Outcome of every bottle, by the first thing that went wrong", breakdown_table(rows))],
+                   tables=[("Outcome of every bottle, by the first thing that went wrong", breakdown_table(rows)),
+                           ("Outcome of every bottle, exact model against model error", model_error_table(rows))],
                    files=["montecarlo.parquet"], seconds=seconds)
+
+
+def _mismatched(row: dict) -> bool:
+    """The row's scene had a model error (rows without the column: the exact model)."""
+    return float(row.get("model_error", 0.0)) > 0.0
+
+
+def _model_error_text(rows: Sequence[dict]) -> list[str]:
+    """Success with the exact model against with a model error, and the lifts the tracking bar leaves out."""
+    exact = [r for r in rows if not _mismatched(r)]
+    mismatched = [r for r in rows if _mismatched(r)]
+    lines = [rate_text("Bottles lifted in exact-model scenes", sum(r["success"] for r in exact), len(exact)),
+             rate_text("Bottles lifted in model-error scenes", sum(r["success"] for r in mismatched),
+                       len(mismatched))]
+    if mismatched:
+        levels = [float(r["model_error"]) for r in mismatched]
+        lines.append(rate_text(f"Bottles lifted in model-error scenes (F {min(levels):.3f}-{max(levels):.3f}), "
+                               f"the {1e3 * TRACKING_BAR_POSITION:.0f} mm / "
+                               f"{np.degrees(TRACKING_BAR_ORIENTATION):.0f} deg tracking bar aside",
+                               sum(bool(r.get("lifted", r["success"])) for r in mismatched), len(mismatched)))
+        rms = np.array([r.get("tracking_rms_position_unperturbed_m", np.nan) for r in mismatched], float)
+        rms = rms[np.isfinite(rms)]
+        if rms.size:
+            lines.append(f"Reach tracking RMS (outside pushes) in model-error scenes: median {1e3 * np.median(rms):.1f} "
+                         f"mm, largest {1e3 * rms.max():.1f} mm over {rms.size} reaches.")
+    return lines
+
+
+def model_error_table(rows: Sequence[dict]) -> str:
+    """Markdown: outcome, bottles in exact-model scenes, in model-error scenes."""
+    lines = ["| outcome | in exact-model scenes | in model-error scenes |", "|---|---|---|"]
+    for reason, _, _ in breakdown([r["reason"] for r in rows]):
+        by = [sum(r["reason"] == reason for r in rows if _mismatched(r) == m) for m in (False, True)]
+        lines.append(f"| {reason} | {by[0]} | {by[1]} |")
+    lines.append(f"| total | {sum(not _mismatched(r) for r in rows)} | {sum(_mismatched(r) for r in rows)} |")
+    return "\n".join(lines)
 
 
 def _push_text(rows: Sequence[dict]) -> str:
@@ -341,7 +422,8 @@ def rate_bars(rows: Sequence[dict]) -> list[tuple[str, list[bool]]]:
 
     Bottles (blue) and whole scenes (orange), of all scenes, of the unpushed
     ones and of the pushed ones, then the pushed bottles themselves: in a
-    pushed scene only one of its bottles' reaches is pushed.
+    pushed scene only one of its bottles' reaches is pushed; then the bottles
+    of the scenes with the exact controller model and with a model error.
     """
     scenes_ok = scene_outcomes(rows)
     pushed_scene = {r["scene"]: r["pushed"] for r in rows}
@@ -351,6 +433,8 @@ def rate_bars(rows: Sequence[dict]) -> list[tuple[str, list[bool]]]:
         bars += [(f"bottles in\n{group}", [r["success"] for r in rows if keep(r["pushed"])]),
                  (f"{group}\n(all lifted)", [ok for s, ok in scenes_ok.items() if keep(pushed_scene[s])])]
     bars.append(("pushed\nbottles", [r["success"] for r in rows if r["pushed_bottle"]]))
+    for group, mismatched in (("exact-model", False), ("model-error", True)):
+        bars.append((f"bottles in\n{group} scenes", [r["success"] for r in rows if _mismatched(r) == mismatched]))
     return bars
 
 
@@ -405,7 +489,9 @@ def _figure(rows: Sequence[dict], png):
     ax_rate.set_xticks(range(len(bars)), [label for label, _ in bars], fontsize=7, rotation=35, ha="right")
     ax_rate.set(ylabel="success (%)", ylim=(0, 110), title="Success rate, Wilson 95 % interval")
     ax_rate.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"Monte-Carlo pick-ups: {len(scenes_ok)} scenes, {len(rows)} bottles")
+    n_mismatched = len({r["scene"] for r in rows if _mismatched(r)})
+    fig.suptitle(f"Monte-Carlo pick-ups: {len(scenes_ok)} scenes ({n_mismatched} with a controller model error), "
+                 f"{len(rows)} bottles")
     fig.tight_layout()
     save(fig, png.parent, png.stem)
     return png
