@@ -185,6 +185,10 @@ def _pickup(args: argparse.Namespace) -> int:
 
     from .metrics import Indicators, format_tables
     from .pickup import PickupOptions, run_pickup_scenario
+    from .pickup.assess import SUCCESS_HEIGHT
+
+    def _lifted(t) -> bool:
+        return bool(t.completed and t.in_hand and t.lift_height_m >= SUCCESS_HEIGHT)
 
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
@@ -224,7 +228,9 @@ def _pickup(args: argparse.Namespace) -> int:
         factors = [f for link in model_error["links"].values() for f in link.values()]
         print(f"model error {model_error['fraction']:g} (seed {model_error['seed']}): the controller's link masses "
               f"and inertias scaled by {min(factors):.3f}-{max(factors):.3f}, payload unknown to it, joint "
-              "friction in the simulated arm only (factors and friction in report.json)")
+              "friction in the simulated arm only (factors and friction in report.json); "
+              f"{sum(_lifted(t) for t in report.targets)} of {len(report.targets)} bottles in hand at least "
+              f"{100 * SUCCESS_HEIGHT:.0f} cm up, whatever the tracking (success also needs the tracking bars)")
     if report.run.get("error"):
         print(f"the run stopped early: {report.run['error']}")
     if args.out:
