@@ -387,8 +387,8 @@ def _model_error_text(rows: Sequence[dict]) -> list[str]:
         rms = np.array([r.get("tracking_rms_position_unperturbed_m", np.nan) for r in mismatched], float)
         rms = rms[np.isfinite(rms)]
         if rms.size:
-            lines.append(f"Reach tracking RMS (outside pushes) in model-error scenes: median {1e3 * np.median(rms):.1f} "
-                         f"mm, largest {1e3 * rms.max():.1f} mm over {rms.size} reaches.")
+            lines.append(f"Reach tracking RMS (outside pushes) in model-error scenes: median "
+                         f"{1e3 * np.median(rms):.1f} mm, largest {1e3 * rms.max():.1f} mm over {rms.size} reaches.")
     return lines
 
 
