@@ -1,7 +1,7 @@
 """What a continuous pick-up run did, from its 100 Hz telemetry: per target and per perturbation."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import Optional
 
 import numpy as np
@@ -21,6 +21,8 @@ TRACKING_BAR_ORIENTATION = np.radians(1.0)
 RECOVERED_WITHIN = 3e-3
 #: ... and stays there this long (s): a single sample within the band is not a recovery.
 RECOVERED_FOR = 0.2
+#: A continuous run moves the hand at most this far (m) between consecutive 100 Hz samples.
+MAX_HAND_STEP = 5e-3
 
 
 @dataclass(frozen=True)
@@ -37,6 +39,16 @@ class Telemetry:
     target_index: np.ndarray
     stage: np.ndarray
     body_poses: np.ndarray  # (N, n_bodies, 7): position, quaternion
+    #: Measured forces (None where not logged): left / right finger normal contact force on the bottles
+    #: (N, 2) N, the bottles' normal force on the floor (N,) N, the arm state (N, 14) and the
+    #: controller's actual joint torques (N, 7) N·m.
+    grip_force: Optional[np.ndarray] = None
+    floor_force: Optional[np.ndarray] = None
+    arm_state: Optional[np.ndarray] = None
+    arm_torque: Optional[np.ndarray] = None
+    #: The live goal of the reach (the pre-grasp pose the EDMP is driven to), where logged.
+    goal_position: Optional[np.ndarray] = None
+    goal_quaternion: Optional[np.ndarray] = None
 
     @classmethod
     def from_log(cls, times: np.ndarray, data: np.ndarray, layout: dict) -> "Telemetry":
@@ -44,17 +56,38 @@ class Telemetry:
         # A copy: the log's arrays are views into the Context, which dies with the simulator.
         rows = np.array(data, dtype=float).T
         part = {name: rows[:, sl] for name, sl in layout.items()}
+        floor = part.get("floor_force")
         return cls(np.asarray(times, dtype=float).copy(), part["hand_position"], part["hand_quaternion"],
                    part["desired_position"], part["desired_quaternion"], part["phase"][:, 0],
-                   part["stiffness"], np.rint(part["target_index"][:, 0]).astype(int),
-                   np.rint(part["stage"][:, 0]).astype(int), part["bodies"].reshape(len(rows), -1, 7))
+                   part["stiffness"], _indices(part["target_index"][:, 0]), _indices(part["stage"][:, 0]),
+                   part["bodies"].reshape(len(rows), -1, 7), part.get("grip_force"),
+                   None if floor is None else floor[:, 0], part.get("arm_state"), part.get("arm_torque"),
+                   part.get("goal_position"), part.get("goal_quaternion"))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The trajectory.npz fields."""
-        return {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
-                "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
-                "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
-                "stage": self.stage, "bottle_poses": self.body_poses}
+        """The trajectory.npz fields (the measured forces and the live goal where logged)."""
+        arrays = {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
+                  "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
+                  "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
+                  "stage": self.stage, "bottle_poses": self.body_poses}
+        for name in ("grip_force", "floor_force", "arm_state", "arm_torque", "goal_position", "goal_quaternion"):
+            if getattr(self, name) is not None:
+                arrays[name] = getattr(self, name)
+        return arrays
+
+    def finite_prefix(self) -> "Telemetry":
+        """The samples before the first one holding a non-finite value (all of them if there is none):
+        what a run that blew up did while it was still physical."""
+        bad = np.zeros(len(self.t), dtype=bool)
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is not None and np.issubdtype(np.asarray(value).dtype, np.floating):
+                bad |= ~np.isfinite(np.asarray(value).reshape(len(self.t), -1)).all(axis=1)
+        if not bad.any():
+            return self
+        n = int(np.argmax(bad))
+        return replace(self, **{f.name: getattr(self, f.name)[:n] for f in fields(self)
+                                if getattr(self, f.name) is not None})
 
     @property
     def position_error(self) -> np.ndarray:
@@ -70,6 +103,12 @@ class Telemetry:
     def max_hand_step(self) -> float:
         """Largest hand displacement (m) between consecutive samples over the whole run."""
         return float(np.linalg.norm(np.diff(self.hand_position, axis=0), axis=1).max()) if len(self.t) > 1 else 0.0
+
+
+def _indices(column: np.ndarray) -> np.ndarray:
+    """A logged integer code (target, stage) as ints; -1 where it is not finite (a blown-up sample)."""
+    finite = np.isfinite(column)
+    return np.where(finite, np.rint(np.where(finite, column, -1.0)), -1).astype(int)
 
 
 def _nominal_time(phase: np.ndarray, tau: float, alpha_s: float) -> np.ndarray:
@@ -165,3 +204,100 @@ def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alph
             "reach_duration_s": float(log.t[reach_index[-1]] - log.t[first]),
             "phase_delay_s": phase_delay(log, reach, tau, alpha_s),
             "span_s": [float(log.t[span[0]]), float(log.t[span[-1]])]}
+
+
+def continuity(log: Telemetry, initializations: int, period: float, excluded: list[tuple[float, float]] = (),
+               bar: float = MAX_HAND_STEP) -> dict:
+    """Whether the run was one continuous simulation, measured from its telemetry.
+
+    Continuous: the simulator was initialized once (``initializations``), the samples run from the start
+    every ``period`` s without a gap, and the largest hand step between consecutive samples outside the
+    ``excluded`` windows (pushes, which move the hand themselves) is at most ``bar`` (m). Returns the
+    verdict and the figures it rests on (SI units; the step over the whole run too)."""
+    t = log.t
+    steps = np.linalg.norm(np.diff(log.hand_position, axis=0), axis=1)
+    outside = np.ones(len(steps), dtype=bool)
+    for start, end in excluded:
+        outside &= (t[1:] < start) | (t[:-1] > end)
+    gap = float(np.diff(t).max()) if len(t) > 1 else float("inf")
+    starts = bool(len(t) and t[0] <= period + 1e-9)
+
+    def largest(mask):
+        if not mask.any():
+            return 0.0, float("nan")
+        k = int(np.flatnonzero(mask)[np.argmax(steps[mask])])
+        return float(steps[k]), float(t[k + 1])
+
+    step, step_time = largest(outside)
+    whole, whole_time = largest(np.ones(len(steps), dtype=bool))
+    return {"continuous": bool(initializations == 1 and starts and gap <= period * (1 + 1e-6) and step <= bar),
+            "initializations": int(initializations), "samples": int(len(t)), "max_sample_gap_s": gap,
+            "hand_step_bar_m": float(bar), "max_hand_step_m": whole, "max_hand_step_time_s": whole_time,
+            "max_hand_step_unperturbed_m": step, "max_hand_step_unperturbed_time_s": step_time}
+
+
+def reach_span(log: Telemetry, index: int) -> Optional[tuple[int, int]]:
+    """(first, last) sample of target ``index``'s reach: from where its phase restarted to the hand-over;
+    None if it never started."""
+    reach = np.flatnonzero((log.target_index == index) & (log.stage == STAGES.index("reach")))
+    if len(reach) == 0:
+        return None
+    return int(reach[int(np.argmax(log.phase[reach]))]), int(reach[-1])
+
+
+def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: float, approach_height: float,
+              time_constant: float) -> tuple[np.ndarray, np.ndarray, str]:
+    """The reach's live goal (pre-grasp position (3,), quaternion (4,)) at sample ``at``, and where it came
+    from: the logged goal (``"telemetry"``) or, where the telemetry has none, rebuilt from the logged pose
+    of the bottle in ``bottle_slot`` as :class:`~edmps_drake.pickup.grasp_goal.GraspGoal` builds it — the
+    top grasp at ``hand_yaw``, its position low-pass filtered (``time_constant`` s) from the target's
+    first sample, raised by ``approach_height`` (``"rebuilt from the logged bottle poses"``)."""
+    if log.goal_position is not None and log.goal_quaternion is not None:
+        return log.goal_position[at].copy(), log.goal_quaternion[at].copy(), "telemetry"
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    from .scene import bottle_top_grasp_pose
+
+    def grasp(k):
+        w, x, y, z = log.body_poses[k, bottle_slot, 3:] / np.linalg.norm(log.body_poses[k, bottle_slot, 3:])
+        return bottle_top_grasp_pose(RigidTransform(RotationMatrix(Quaternion(w, x, y, z)),
+                                                    log.body_poses[k, bottle_slot, :3]), hand_yaw)
+
+    mine = np.flatnonzero((log.target_index == index) & (np.arange(len(log.t)) <= at))
+    # The target's samples up to ``at`` since it last became the target (the filter restarts there).
+    start = mine[0]
+    breaks = np.flatnonzero(np.diff(mine) > 1)
+    if len(breaks):
+        start = mine[breaks[-1] + 1]
+    p_f = grasp(start).translation()
+    for k in range(start + 1, at + 1):
+        gain = 1.0 - np.exp(-(log.t[k] - log.t[k - 1]) / time_constant)
+        p_f = p_f + gain * (grasp(k).translation() - p_f)
+    q = grasp(at).rotation().ToQuaternion()
+    return (p_f + np.array([0.0, 0.0, approach_height]), np.array([q.w(), q.x(), q.y(), q.z()]),
+            "rebuilt from the logged bottle poses")
+
+
+def executed_reach(log: Telemetry, span: tuple[int, int]):
+    """The logged hand poses over a reach ``span`` (first, last) as a PoseTrajectory (times from 0)."""
+    from ..trajectory import PoseTrajectory
+
+    first, last = span
+    rows = slice(first, last + 1)
+    return PoseTrajectory(log.t[rows] - log.t[first], log.hand_position[rows], log.hand_quaternion[rows])
+
+
+def grip_figures(log: Telemetry, index: int) -> dict:
+    """The measured finger-bottle normal forces (N) while target ``index`` is held: the mean over the
+    hold of the two fingers' mean, the least finger's minimum over it, and the largest over the whole
+    pick-up; NaN where the hold was never reached or the forces were not logged."""
+    nan = float("nan")
+    if log.grip_force is None:
+        return {"grip_force_hold_mean_N": nan, "grip_force_hold_min_N": nan, "grip_force_max_N": nan}
+    mine = log.target_index == index
+    hold = mine & (log.stage == STAGES.index("hold"))
+    force = log.grip_force
+    return {"grip_force_hold_mean_N": float(force[hold].mean()) if hold.any() else nan,
+            "grip_force_hold_min_N": float(force[hold].min()) if hold.any() else nan,
+            "grip_force_max_N": float(force[mine].max()) if mine.any() else nan}

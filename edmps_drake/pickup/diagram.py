@@ -19,6 +19,7 @@ from ..systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
 from ..systems.robot.perturbation import BodyPush
 from .telemetry import PickupTelemetry, add_telemetry_log
+from .forces import ContactForceSensor
 from ..systems.robot.controllers import AddPandaControllers
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
@@ -193,6 +194,14 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(sequencer.GetOutputPort("target"), telemetry.GetInputPort("target"))
     connect(sequencer.GetOutputPort("stage"), telemetry.GetInputPort("stage"))
     connect(plant.get_body_poses_output_port(), telemetry.GetInputPort("body_poses"))
+    # Measured forces: finger-bottle and bottle-floor contact, and the controller's actual torques.
+    fingers = [plant.GetBodyByName(name, panda.hand).index() for name in ("panda_leftfinger", "panda_rightfinger")]
+    forces = builder.AddNamedSystem("contact_forces", ContactForceSensor(
+        [([fingers[0]], bottles), ([fingers[1]], bottles), (bottles, [scene.floor_body.index()])]))
+    connect(plant.get_contact_results_output_port(), forces.get_contact_results_input_port())
+    connect(forces.get_normal_forces_output_port(), telemetry.GetInputPort("contact_forces"))
+    connect(plant.get_state_output_port(panda.arm), telemetry.GetInputPort("arm_state"))
+    connect(controller.GetOutputPort("arm_torque"), telemetry.GetInputPort("arm_torque"))
     log = add_telemetry_log(builder, telemetry.GetOutputPort("signals"), LOG_PERIOD)
 
     pusher = None

@@ -25,10 +25,15 @@ from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
-from .assess import RECOVERED_WITHIN, Telemetry, assess_target, recovery
-from .diagram import (PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram, build_pickup_diagram,
-                      plan_reach_durations)
-from .targets import PickupTarget, ReachabilityChecker, check_placement, plan_targets
+from .assess import (RECOVERED_WITHIN, Telemetry, assess_target, continuity, executed_reach, grip_figures,
+                     live_goal, reach_span, recovery)
+from .forces import task_space_forces
+from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
+from .scene import FLOOR_HEIGHT
+from .diagram import (LOG_PERIOD, PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram,
+                      build_pickup_diagram, plan_reach_durations)
+from .targets import APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, check_placement, plan_targets
+from .monitor import ArmStateMonitor
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
 SYNTHETIC_BLUE_XY = (0.55, 0.05)
@@ -84,9 +89,11 @@ class TargetResult:
     tracking_max_position_m: float
     #: Largest distance any other bottle moved from where it stood during this pick-up.
     max_neighbour_displacement_m: float
+    #: The planned pre-grasp pose (where the bottle stood when the run was planned).
     goal_position: list
     goal_quaternion: list
     bottle_placement: list
+    #: APE, RPE, PCC, AAE of the executed reach (logged hand poses) against its live goal at hand-over.
     indicators: dict
     #: The reach was tracked within the bars, perturbation windows left out (part of success).
     tracked: bool = False
@@ -104,6 +111,16 @@ class TargetResult:
     #: Handover later than the open-loop phase would have: what phase stopping cost.
     phase_delay_s: float = math.nan
     span_s: list = field(default_factory=list)
+    #: The reach's goal at the hand-over (the live goal the EDMP was driven to; ``indicators`` score the
+    #: executed reach against it), where it came from, and how far the hand was from it then (m).
+    live_goal_position: list = field(default_factory=list)
+    live_goal_quaternion: list = field(default_factory=list)
+    live_goal_source: str = ""
+    handover_position_error_m: float = math.nan
+    #: Measured finger-bottle normal forces (N) during the hold and over the pick-up.
+    grip_force_hold_mean_N: float = math.nan
+    grip_force_hold_min_N: float = math.nan
+    grip_force_max_N: float = math.nan
 
 
 @dataclass
@@ -262,25 +279,33 @@ def _relocate(pd: PickupDiagram, context, distance: float) -> dict:
 
 
 def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict, Telemetry]:
-    """Runs the one continuous simulation until every bottle is done (or max_time, or an error)."""
+    """Runs the one continuous simulation until every bottle is done (or max_time, or an error).
+
+    An :class:`~edmps_drake.pickup.monitor.ArmStateMonitor` checks the plant after every step and stops
+    the run by name (``facts["error"]``) on a non-finite state or an arm beyond its joint limits; the
+    telemetry returned holds only the samples before the first non-finite one."""
     simulator = Simulator(pd.diagram)
+    monitor = ArmStateMonitor(pd.plant, pd.panda.arm)
+    simulator.set_monitor(monitor)
     context = simulator.get_mutable_context()
     seq_context = pd.sequencer.GetMyContextFromRoot(context)
     nominal = sum(nominal_cycle(tau) for tau in pd.reach_durations)
     max_time = options.max_time if options.max_time is not None else 1.5 * nominal + 10.0
     if pd.visualizer is not None:
         pd.visualizer.StartRecording(set_transforms_while_recording=False)
-    facts = {"error": None, "move_target": None}
+    facts = {"error": None, "move_target": None, "initializations": 0}
     wall = cpu = 0.0
     slot_seen = 0
     move_at = None if options.move_target is None else float(options.move_target[1])
     try:
         simulator.Initialize()
-        t = 0.0
+        facts["initializations"] += 1
+        t = context.get_time()
         # A single BLAS thread: the controller's 6x6 / 7x7 algebra runs every step, and thread
         # hand-offs cost far more than the arithmetic (10x on a busy 2-core machine).
         with threadpool_limits(limits=1, user_api="blas"):
-            while pd.sequencer.stage(seq_context) != "done" and t < max_time - 1e-9:
+            while (monitor.failure is None and pd.sequencer.stage(seq_context) != "done"
+                   and t < max_time - 1e-9):
                 stop = min(t + CHUNK, max_time)
                 if move_at is not None and t < move_at <= stop:
                     stop = move_at
@@ -288,7 +313,9 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
                 simulator.AdvanceTo(stop)
                 wall += time.perf_counter() - start
                 cpu += time.process_time() - start_cpu
-                t = stop
+                t = context.get_time()           # earlier than ``stop`` when the monitor stopped the run
+                if monitor.failure is not None:
+                    break
                 if move_at is not None and abs(t - move_at) < 1e-12:
                     facts["move_target"] = _relocate(pd, context, float(options.move_target[0]))
                     move_at = None
@@ -296,7 +323,9 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
                 if slot != slot_seen:
                     progress(f"  {pd.targets[pd.order[slot_seen]].name} done at {t:.1f} s simulated")
                     slot_seen = slot
-        if pd.sequencer.stage(seq_context) != "done":
+        if monitor.failure is not None:
+            facts["error"] = f"{monitor.failure}; stage {pd.sequencer.stage(seq_context)!r}"
+        elif pd.sequencer.stage(seq_context) != "done":
             facts["error"] = (f"stopped at {t:.1f} s simulated (max_time) before every bottle was done; "
                               f"stage {pd.sequencer.stage(seq_context)!r}")
     except KeyboardInterrupt:
@@ -306,8 +335,14 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
         facts["error"] = f"{type(error).__name__} at {context.get_time():.2f} s simulated: {error}"
     finally:
         log = pd.log.FindLog(context)
-        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall, cpu_time_s=cpu)
-        facts["telemetry"] = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
+        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall, cpu_time_s=cpu,
+                     peak_joint_speed_ratio=monitor.peak_speed_ratio.tolist(),
+                     peak_joint_limit_excursion_rad=monitor.peak_limit_excursion.tolist(),
+                     first_over_speed_s=monitor.first_over_speed_s.tolist())
+        full = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
+        finite = full.finite_prefix()
+        facts["non_finite_samples_dropped"] = int(len(full.t) - len(finite.t))
+        facts["telemetry"] = finite
     return facts, facts.pop("telemetry")
 
 
@@ -346,18 +381,26 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     if "move_target" in perturbations:
         moved = next((r for r in results if r.name == perturbations["move_target"]["target"]), None)
         perturbations["move_target"]["lifted"] = bool(moved is not None and moved.success)
-    run = {"continuous": True, "stiffness": options.stiffness,
+    pushes = [tuple(p["window_s"]) for name, p in perturbations.items() if name == "push" and p.get("window_s")]
+    continuity_figures = continuity(log, facts["initializations"], LOG_PERIOD, pushes)
+    run = {**continuity_figures, "stiffness": options.stiffness,
            "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
            "phase_stopping_gain": options.error_gain, "reach_duration_s": options.reach_duration,
            "speed_limit_m_per_s": options.speed_limit, "reach_durations_s": list(pd.reach_durations),
-           "time_step_s": options.time_step, "log_rate_hz": 100.0, "order": [targets[i].name for i in order],
+           "time_step_s": options.time_step, "log_rate_hz": 1.0 / LOG_PERIOD, "order": [targets[i].name for i in order],
            "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
            "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
            # CPU seconds of this process (all its threads): what the wall time would be on an idle machine.
            "cpu_time_s": facts["cpu_time_s"],
            "realtime_factor_cpu": facts["sim_time_s"] / facts["cpu_time_s"] if facts["cpu_time_s"] > 0 else 0.0,
            "load_average": list(os.getloadavg()),
-           "max_hand_step_m": log.max_hand_step(), "error": facts["error"]}
+           # What the monitor saw: the fastest each arm joint moved, as a fraction of its velocity limit.
+           "peak_joint_speed_ratio": facts["peak_joint_speed_ratio"],
+           "peak_joint_limit_excursion_rad": facts["peak_joint_limit_excursion_rad"],
+           # When each joint first passed its rated speed (null: never): recorded, a failure only far beyond.
+           "first_over_speed_s": facts["first_over_speed_s"],
+           "non_finite_samples_dropped": facts["non_finite_samples_dropped"],
+           "bottles_on_floor": _bottles_on_floor(pd, log), "error": facts["error"]}
     return PickupRun(results, run, perturbations, log)
 
 
@@ -366,27 +409,57 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
     goal_p, goal_q = target.pre_grasp_pose
     tau = pd.reach_durations[pd.order.index(index)]
     figures = assess_target(log, index, index, tau, pd.edmp.canonical.alpha_s, excluded)
-    if figures is None:
+    span = reach_span(log, index)
+    if figures is None or span is None:
         nan = math.nan
         return TargetResult(target.name, False, nan, False, nan, nan, nan, nan, nan, goal_p.tolist(),
                             goal_q.tolist(), list(target.placement), {})
-    start = (np.array(figures["reach_start_position"]), np.array(figures["reach_start_quaternion"]))
-    commanded = skill.generalize((goal_p, goal_q), start, duration=tau, dt=0.01)
-    # θ and v relative to the skill's reference orientation: the quantities its EDMP learned
-    # (in the world frame θ of a top grasp stays at π and scores nothing).
-    indicators = evaluate(skill.mean, commanded, goal_pose=(goal_p, goal_q), start_pose=start,
-                          frame_quaternion=skill.reference_quaternion).as_dict()
+    indicators, live = {}, {}
+    first, last = span
+    if last > first:
+        # The executed reach (the hand as logged, from the phase's restart to the hand-over) against the
+        # goal it was driven to at the hand-over; θ and v relative to the skill's reference orientation
+        # (the quantities its EDMP learned: in the world frame θ of a top grasp stays at π).
+        live_p, live_q, source = live_goal(log, index, last, index, target.hand_yaw, APPROACH_HEIGHT,
+                                           DEFAULT_GOAL_TIME_CONSTANT)
+        start = (log.hand_position[first], log.hand_quaternion[first])
+        indicators = evaluate(skill.mean, executed_reach(log, span), goal_pose=(live_p, live_q),
+                              start_pose=start, frame_quaternion=skill.reference_quaternion).as_dict()
+        live = {"live_goal_position": live_p.tolist(), "live_goal_quaternion": live_q.tolist(),
+                "live_goal_source": source,
+                "handover_position_error_m": float(np.linalg.norm(log.hand_position[last] - live_p))}
     success, lift, in_hand, tilt = (figures.pop(k) for k in ("success", "lift_height_m", "in_hand",
                                                               "max_tilt_before_grasp_rad"))
     return TargetResult(target.name, success, lift, in_hand, tilt, **figures, goal_position=goal_p.tolist(),
                         goal_quaternion=goal_q.tolist(), bottle_placement=list(target.placement),
-                        indicators=indicators)
+                        indicators=indicators, **live, **grip_figures(log, index))
+
+
+def _bottles_on_floor(pd: PickupDiagram, log: Telemetry) -> list:
+    """Names of the bottles lying on the floor at the end of the run (their frame within 10 cm of it)."""
+    if not len(log.t):
+        return []
+    z = log.body_poses[-1, :, 2]
+    return [pd.targets[k].name for k in range(len(pd.targets)) if z[k] < FLOOR_HEIGHT + 0.1]
 
 
 def _span_end(log: Telemetry, target: Optional[int], fallback: float) -> float:
     """Time (s) of the last sample of ``target``'s part of the run (all its stages), or ``fallback``."""
     mine = np.flatnonzero(log.target_index == target) if target is not None else np.zeros(0, int)
     return float(log.t[mine[-1]]) if len(mine) else float(fallback)
+
+
+def _restoring_force(log: Telemetry, start: float, end: float) -> tuple[float, float]:
+    """(largest pull back (N) of the controller against the push direction in [start, end], its time (s));
+    NaN where the arm's state and torques were not logged or no sample falls in the window."""
+    window = np.flatnonzero((log.t >= start) & (log.t <= end))
+    if log.arm_state is None or log.arm_torque is None or len(window) == 0:
+        return math.nan, math.nan
+    plant, panda = MakePandaControllerPlant()
+    force = task_space_forces(plant, panda.grasp_frame, log.arm_state[window], log.arm_torque[window], panda.arm)
+    against = -force @ PUSH_DIRECTION
+    k = int(np.argmax(against))
+    return float(against[k]), float(log.t[window[k]])
 
 
 def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry) -> dict:
@@ -399,18 +472,20 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
         target = int(log.target_index[np.flatnonzero(log.t >= start)[0]]) if np.any(log.t >= start) else None
         until = _span_end(log, target, end)
         deviation, recovered = recovery(log, start, end, until)
-        # The controller's pull back: the translational stiffness times the displacement.
-        restoring = np.linalg.norm(log.stiffness[during, 3:] * (log.desired_position - log.hand_position)[during],
-                                   axis=1)
+        window_end = end + recovered if np.isfinite(recovered) else until
+        restoring, restoring_time = _restoring_force(log, start, window_end)
         figures["push"] = {
             "force_N": float(force), "time_s": float(start), "duration_s": PUSH_DURATION,
             "direction": PUSH_DIRECTION.tolist(), "target": None if target is None else pd.targets[target].name,
             "stage": STAGES[int(log.stage[np.flatnonzero(during)[0]])] if np.any(during) else None,
             "max_deviation_m": deviation, "recovery_time_s": recovered, "recovered_within_m": RECOVERED_WITHIN,
-            "max_restoring_force_N": float(restoring.max()) if restoring.size else math.nan,
+            "max_restoring_force_N": restoring, "max_restoring_force_time_s": restoring_time,
+            "restoring_force_how": "largest component against the push of the task-space force "
+                                   "Λ J M⁻¹ (τ + τ_g) of the controller's actual joint torques at the grasp "
+                                   "frame (Drake's model of the Panda), from the push to the recovery",
             # Left out of the tracking bars: until the hand is back, or to the end of the pushed
             # target's part of the run (never beyond it: later bottles are judged on their own).
-            "window_s": [float(start), float(end + recovered) if np.isfinite(recovered) else until]}
+            "window_s": [float(start), float(window_end)]}
     if options.move_target is not None:
         distance, at = options.move_target
         moved = facts.get("move_target") or {}

@@ -1,6 +1,6 @@
 """The pick-up scene: a table, one blue and three yellow bottles, the Panda.
 
-World frame: z up, the table top is the z = 0 plane, the Panda base
+World frame: z up, the table top is the z = 0 plane, the floor the z = -0.75 m plane, the Panda base
 (``panda_link0``) is welded at the origin, +x points away from the robot
 over the table (which spans x in [-0.3, 0.9] m, y in [-0.7, 0.7] m).
 
@@ -49,6 +49,9 @@ BOTTLE_NAMES = ("bottle_blue", "bottle_yellow_1", "bottle_yellow_2", "bottle_yel
 #: mirrors the weld in models/pickup_scene.dmd.yaml and models/table.sdf.
 TABLE_TOP_CENTER_XY = (0.3, 0.0)
 TABLE_TOP_SIZE_XY = (1.2, 1.4)
+#: Height (z, m) of the floor's top surface in world: 0.75 m below the table top; mirrors the
+#: weld in models/pickup_scene.dmd.yaml. A dropped bottle comes to rest there.
+FLOOR_HEIGHT = -0.75
 #: Name of the package that holds models/ (see models/package.xml).
 MODELS_PACKAGE = "edmps_drake_models"
 
@@ -79,11 +82,13 @@ class Bottle:
 
 @dataclasses.dataclass(frozen=True)
 class PickupScene:
-    """Handles returned by :func:`AddPickupScene`; ``bottles[0]`` is blue."""
+    """Handles returned by :func:`AddPickupScene`; ``bottles[0]`` is blue; ``floor_body`` is the
+    world-welded floor (None for a scene without one)."""
 
     table: ModelInstanceIndex
     table_body: RigidBody
     bottles: tuple
+    floor_body: Optional[RigidBody] = None
 
     @property
     def blue_bottle(self) -> Bottle:
@@ -137,7 +142,7 @@ def AddPickupScene(
     plant: MultibodyPlant,
     bottle_placements: Optional[Sequence[BottlePlacement]] = None,
 ) -> PickupScene:
-    """Adds ``models/pickup_scene.dmd.yaml`` (table + 4 bottles) to ``plant``.
+    """Adds ``models/pickup_scene.dmd.yaml`` (table, floor + 4 bottles) to ``plant``.
 
     Args:
         plant: an un-finalized plant.
@@ -161,7 +166,8 @@ def AddPickupScene(
             raise ValueError(f"need {len(bottles)} bottle placements, got {len(bottle_placements)}")
         for bottle, placement in zip(bottles, bottle_placements):
             plant.SetDefaultFloatingBaseBodyPose(bottle.body, bottle_pose(placement))
-    return PickupScene(table, plant.GetBodyByName("table_top", table), tuple(bottles))
+    return PickupScene(table, plant.GetBodyByName("table_top", table), tuple(bottles),
+                       plant.GetBodyByName("floor_top", plant.GetModelInstanceByName("floor")))
 
 
 def DefaultPlantConfig(time_step: float = 2e-3) -> MultibodyPlantConfig:

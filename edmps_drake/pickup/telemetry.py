@@ -14,10 +14,14 @@ from ..systems.pose import pose_vectors
 
 def telemetry_layout(n_bodies: int) -> dict[str, slice]:
     """Slices of the ``signals`` vector: hand / desired pose (p 3, q 4), phase, stiffness (6), target,
-    stage and the poses (p 3, q 4) of ``n_bodies`` watched bodies (``bodies``, flattened)."""
+    stage and the poses (p 3, q 4) of ``n_bodies`` watched bodies (``bodies``, flattened); then the
+    measured forces: the left and right fingers' normal contact force on the bottles (``grip_force``,
+    2, N), the bottles' on the floor (``floor_force``, 1, N), and the arm's state (q, v: 14) and the
+    controller's actual joint torques (``arm_torque``, 7, N·m)."""
     sizes = (("hand_position", 3), ("hand_quaternion", 4), ("desired_position", 3),
              ("desired_quaternion", 4), ("phase", 1), ("stiffness", 6), ("target_index", 1), ("stage", 1),
-             ("bodies", 7 * n_bodies))
+             ("bodies", 7 * n_bodies), ("grip_force", 2), ("floor_force", 1), ("arm_state", 14),
+             ("arm_torque", 7))
     layout, start = {}, 0
     for name, size in sizes:
         layout[name] = slice(start, start + size)
@@ -40,8 +44,15 @@ class PickupTelemetry(LeafSystem):
         - target
         - stage
         - body_poses
+        - contact_forces
+        - arm_state
+        - arm_torque
         output_ports:
         - signals
+
+    ``contact_forces`` (3, N): a :class:`~edmps_drake.pickup.forces.ContactForceSensor`'s left finger,
+    right finger (on the bottles) and bottles-on-floor normal forces; ``arm_state`` (14): the plant's
+    arm state; ``arm_torque`` (7): the controller's output.
 
     Layout: :func:`telemetry_layout`. Quaternions are [w, x, y, z] of
     either sign: compare them up to sign.
@@ -51,7 +62,7 @@ class PickupTelemetry(LeafSystem):
         LeafSystem.__init__(self)
         self._bodies = [int(b) for b in watched_bodies]
         self.layout = telemetry_layout(len(self._bodies))
-        size = self.layout["bodies"].stop
+        size = self.layout["arm_torque"].stop
         self._hand = self.DeclareAbstractInputPort("hand_pose", AbstractValue.Make(RigidTransform()))
         self._desired = self.DeclareAbstractInputPort("desired_pose", AbstractValue.Make(RigidTransform()))
         self._phase = self.DeclareVectorInputPort("phase", 1)
@@ -59,6 +70,9 @@ class PickupTelemetry(LeafSystem):
         self._target = self.DeclareVectorInputPort("target", 1)
         self._stage = self.DeclareVectorInputPort("stage", 1)
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._contact_forces = self.DeclareVectorInputPort("contact_forces", 3)
+        self._arm_state = self.DeclareVectorInputPort("arm_state", 14)
+        self._arm_torque = self.DeclareVectorInputPort("arm_torque", 7)
         self.DeclareVectorOutputPort("signals", size, self._calc)
 
     def _calc(self, context, output: BasicVector) -> None:
@@ -67,6 +81,7 @@ class PickupTelemetry(LeafSystem):
                  self._phase.Eval(context), self._stiffness.Eval(context), self._target.Eval(context),
                  self._stage.Eval(context)]
         parts += [np.concatenate(pose_vectors(poses[b])) for b in self._bodies]
+        parts += [self._contact_forces.Eval(context), self._arm_state.Eval(context), self._arm_torque.Eval(context)]
         output.SetFromVector(np.concatenate(parts))
 
 
