@@ -185,8 +185,9 @@ def _pickup(args: argparse.Namespace) -> int:
                                  drake_models_path=args.drake_models)
     rows = {t.name: Indicators.from_dict(t.indicators) for t in report.targets if t.indicators}
     if rows:
-        print("\nIndicators of the commanded reaches against the learned mean (goals: the pre-grasp poses, "
-              "starts: the measured\nhand poses; θ and v relative to the skill's reference orientation)\n")
+        print("\nIndicators of the executed reaches (the hand as logged) against the learned mean (goals: the live "
+              "pre-grasp goals\nat hand-over, starts: the measured hand poses; θ and v relative to the skill's "
+              "reference orientation)\n")
         print(format_tables(rows))
     print(f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness, reaches of "
           + ", ".join(f"{tau:.1f}" for tau in report.run.get("reach_durations_s", [])) + " s (at least --duration, "
@@ -206,7 +207,8 @@ def _pickup(args: argparse.Namespace) -> int:
     print(f"\n{sum(t.success for t in report.targets)} of {len(report.targets)} bottles lifted; "
           f"{report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s (real-time factor "
           f"{report.realtime_factor:.2f}); largest hand step between 100 Hz samples "
-          f"{1e3 * report.run['max_hand_step_m']:.1f} mm")
+          f"{1e3 * report.run['max_hand_step_m']:.1f} mm ("
+          + ("continuous" if report.run.get("continuous") else "NOT continuous") + ")")
     if report.run.get("error"):
         print(f"the run stopped early: {report.run['error']}")
     if args.out:

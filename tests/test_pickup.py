@@ -74,8 +74,14 @@ class ContinuousPickupTest(unittest.TestCase):
         np.testing.assert_allclose(self.first.reach_start_position, self.home[0], atol=1e-3)
 
     def test_one_continuous_run_without_a_jump(self):
-        log = self.outcome.telemetry
-        self.assertTrue(self.outcome.run["continuous"])
+        log, run = self.outcome.telemetry, self.outcome.run
+        # Measured, not stated: one Initialize, no gap in the samples, no hand step over the bar.
+        self.assertEqual(run["initializations"], 1)
+        self.assertLessEqual(run["max_sample_gap_s"], 0.01 + 1e-9)
+        self.assertLessEqual(run["max_hand_step_unperturbed_m"], run["hand_step_bar_m"])
+        self.assertTrue(run["continuous"])
+        self.assertEqual(run["non_finite_samples_dropped"], 0)
+        self.assertEqual(run["bottles_on_floor"], [])
         self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)           # >= 100 Hz over the whole run
         # Away from the push (which moves the hand itself), no 100 Hz step above 5 mm.
         push = self.outcome.perturbations["push"]["window_s"]
@@ -114,7 +120,9 @@ class ContinuousPickupTest(unittest.TestCase):
 
     def test_report_and_trajectory_files(self):
         report = json.loads((Path(self.folder.name) / "report.json").read_text())
-        self.assertTrue(report["run"]["continuous"])
+        run = report["run"]
+        self.assertIs(run["continuous"], run["initializations"] == 1
+                      and run["max_hand_step_unperturbed_m"] <= run["hand_step_bar_m"])
         self.assertEqual({"push", "move_target"}, set(report["perturbations"]))
         for key in ("max_deviation_m", "recovery_time_s"):
             self.assertIn(key, report["perturbations"]["push"])
@@ -133,6 +141,37 @@ class ContinuousPickupTest(unittest.TestCase):
                            ("target_index", (n,)), ("stage", (n,))):
             self.assertEqual(data[key].shape, shape, key)
         self.assertAlmostEqual(data["t"][-1], report["run"]["sim_time_s"], delta=0.011)
+        for key, shape in (("grip_force", (n, 2)), ("floor_force", (n,)), ("arm_state", (n, 14)),
+                           ("arm_torque", (n, 7))):
+            self.assertEqual(data[key].shape, shape, key)
+
+    def test_indicators_score_the_executed_reach_against_its_live_goal(self):
+        for result in (self.first, self.second):
+            with self.subTest(result.name):
+                ape = np.array(result.indicators["ape"])
+                # The position APE is where the logged hand handed over, measured from the live goal: not 0
+                # by construction, and within the arrival bars of a tracked reach.
+                self.assertAlmostEqual(np.linalg.norm(ape[:3]), result.handover_position_error_m, places=12)
+                self.assertGreater(result.handover_position_error_m, 0.0)
+                self.assertLess(result.handover_position_error_m, 3e-3)
+                self.assertTrue(result.stages["reach"]["phase_advanced"])
+        # The moved bottle's live goal is over where it was moved to; the planned goal where it stood.
+        moved = self.outcome.perturbations["move_target"]
+        self.assertLess(np.linalg.norm(np.array(self.second.live_goal_position[:2]) - moved["to"][:2]), 2e-3)
+        self.assertGreater(np.linalg.norm(np.array(self.second.live_goal_position[:2]) -
+                                          np.array(self.second.goal_position[:2])), 0.045)
+        np.testing.assert_allclose(self.first.live_goal_position, self.first.goal_position, atol=1e-3)
+
+    def test_forces_are_measured(self):
+        # The controller's pull back against a 30 N push, from its actual torques, is of the push's size ...
+        push = self.outcome.perturbations["push"]
+        self.assertGreater(push["max_restoring_force_N"], 15.0)
+        self.assertLess(push["max_restoring_force_N"], 60.0)
+        # ... and both fingers press on the held bottle (contact results) as hard as the gripper squeezes
+        # (its force limit, 40 N a finger, PandaGripperController's default).
+        for result in (self.first, self.second):
+            self.assertGreater(result.grip_force_hold_min_N, 20.0)
+            self.assertAlmostEqual(result.grip_force_hold_mean_N, 40.0, delta=4.0)
 
     def test_meshcat_page_shows_panda_and_bottles(self):
         chromium = chromium_or_skip()

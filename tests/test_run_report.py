@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from edmps_drake.metrics import evaluate
 from edmps_drake.pickup.assess import (MAX_HAND_STEP, Telemetry, continuity, executed_reach, grip_figures,
-                                       live_goal, reach_span)
+                                       live_goal, reach_span, stage_figures)
 from edmps_drake.pickup.forces import ContactForceSensor, task_space_forces
 from edmps_drake.pickup.monitor import POSITION_TOLERANCE, VELOCITY_FACTOR, ArmStateMonitor
 from edmps_drake.pickup.run import PickupReport, TargetResult
@@ -282,6 +282,29 @@ class TaskSpaceForceTest(unittest.TestCase):
         measured = task_space_forces(plant, panda.grasp_frame, np.concatenate([q, np.zeros(7)])[None], tau[None],
                                      panda.arm)
         np.testing.assert_allclose(measured[0], force, atol=1e-8)
+
+
+class StageFiguresTest(unittest.TestCase):
+    def test_the_phase_is_read_in_the_stage_it_belongs_to(self):
+        # The reach's phase decays to 1e-3; a stage after it either sits there (the phase stopped with
+        # the reach) or restarts its own phase one sample in and lets it decay.
+        n = 200
+        stage = np.repeat([STAGES.index("reach"), STAGES.index("approach")], 100)
+        log = telemetry(np.zeros((n, 3)), stage=stage)
+        phase = log.phase
+        phase[:100] = np.exp(np.linspace(0.0, np.log(1e-3), 100))
+        phase[100:] = 1e-3
+        sitting = stage_figures(log, 0)
+        self.assertEqual(list(sitting), ["reach", "approach"])
+        self.assertTrue(sitting["reach"]["phase_advanced"])
+        self.assertAlmostEqual(sitting["reach"]["phase_end"], 1e-3)
+        self.assertFalse(sitting["approach"]["phase_advanced"])
+        self.assertAlmostEqual(sitting["approach"]["duration_s"], 1.0)
+        phase[101:] = np.exp(np.linspace(0.0, -3.0, 99))
+        running = stage_figures(log, 0)["approach"]
+        self.assertTrue(running["phase_advanced"])
+        self.assertAlmostEqual(running["phase_start"], 1.0)
+        self.assertAlmostEqual(running["phase_end"], np.exp(-3.0))
 
 
 class GripFiguresTest(unittest.TestCase):

@@ -301,3 +301,20 @@ def grip_figures(log: Telemetry, index: int) -> dict:
     return {"grip_force_hold_mean_N": float(force[hold].mean()) if hold.any() else nan,
             "grip_force_hold_min_N": float(force[hold].min()) if hold.any() else nan,
             "grip_force_max_N": float(force[mine].max()) if mine.any() else nan}
+
+
+def stage_figures(log: Telemetry, index: int) -> dict:
+    """Per stage of target ``index`` (by name, in the order run): its duration (s) and the logged phase at
+    its start (the highest: a stage opens a step before its phase restarts) and at its end, and whether
+    the phase advanced (fell) in it — the phase is read in the stage it belongs to, not the reach's."""
+    mine = log.target_index == index
+    period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 0.0
+    figures = {}
+    for code in sorted(set(log.stage[mine].tolist())):
+        if not 0 <= code < len(STAGES):
+            continue
+        rows = np.flatnonzero(mine & (log.stage == code))
+        start, end = float(log.phase[rows].max()), float(log.phase[rows[-1]])
+        figures[STAGES[code]] = {"duration_s": float(log.t[rows[-1]] - log.t[rows[0]]) + period,
+                                 "phase_start": start, "phase_end": end, "phase_advanced": bool(end < start)}
+    return figures

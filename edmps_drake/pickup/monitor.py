@@ -2,6 +2,7 @@
 its joint limits (a push that throws the arm), before SceneGraph or the report meet the garbage."""
 from __future__ import annotations
 
+import math
 from typing import Optional, Sequence
 
 import numpy as np
@@ -55,30 +56,50 @@ class ArmStateMonitor:
             by_name = {j.name(): j for j in joints}
             joints = [by_name[n] for n in joint_names]
         self._names = [j.name() for j in joints]
-        self._q = np.array([j.position_start() for j in joints])
-        self._v = plant.num_positions() + np.array([j.velocity_start() for j in joints])
+        n = len(joints)
         self._rated_lower = np.array([j.position_lower_limits()[0] for j in joints])
         self._rated_upper = np.array([j.position_upper_limits()[0] for j in joints])
-        self._lower = self._rated_lower - position_tolerance
-        self._upper = self._rated_upper + position_tolerance
         self._speed = np.array([j.velocity_upper_limits()[0] for j in joints])
         self._factor = float(velocity_factor)
-        self._max_speed = self._factor * self._speed
+        # One vectorized test per step: r = |x[index] - centre| / half, over the arm's positions (centre and
+        # half-width of the rated range) then velocities (0 and the rated speed); r > 1 is beyond a rated
+        # limit, r > stop beyond the stop bar (the position tolerance, the velocity factor).
+        self._index = np.concatenate([[j.position_start() for j in joints],
+                                      plant.num_positions() + np.array([j.velocity_start() for j in joints])])
+        # A joint without a finite limit is not tested on it (r stays 0).
+        limited = np.isfinite(np.concatenate([self._rated_upper - self._rated_lower, self._speed]))
+        half = np.where(limited[:n], 0.5 * (self._rated_upper - self._rated_lower), 1.0)
+        self._centre = np.concatenate([np.where(limited[:n], 0.5 * (self._rated_upper + self._rated_lower), 0.0),
+                                       np.zeros(n)])
+        self._inverse_half = np.where(limited, 1.0 / np.concatenate([half, np.where(limited[n:], self._speed, 1.0)]),
+                                      0.0)
+        self._stop = np.concatenate([(half + position_tolerance) / half, np.full(n, self._factor)])
+        self._n = n
         self._state_names = None
+        self._root = self._plant_context = None
         #: The message of the first failure, None while the run is healthy.
         self.failure: Optional[str] = None
-        #: Largest |v| / velocity limit seen so far, per arm joint.
-        self.peak_speed_ratio = np.zeros(len(joints))
-        #: Farthest (rad) each arm joint went beyond its rated position limit so far (0: never).
-        self.peak_limit_excursion = np.zeros(len(joints))
+        # Largest r seen so far, per arm position and velocity.
+        self._peak = np.zeros(2 * n)
         #: When (s) each arm joint first moved faster than its rated velocity limit (NaN: never);
         #: below the stop bar that is recorded, not a failure.
-        self.first_over_speed_s = np.full(len(joints), np.nan)
+        self.first_over_speed_s = np.full(n, np.nan)
+
+    @property
+    def peak_speed_ratio(self) -> np.ndarray:
+        """Largest |v| / rated velocity limit seen so far, per arm joint."""
+        return self._peak[self._n:].copy()
+
+    @property
+    def peak_limit_excursion(self) -> np.ndarray:
+        """Farthest (rad) each arm joint went beyond its rated position limit so far (0: never)."""
+        half = np.nan_to_num(0.5 * (self._rated_upper - self._rated_lower), posinf=0.0)
+        return np.maximum(self._peak[:self._n] - 1.0, 0.0) * half
 
     def __call__(self, root_context) -> EventStatus:
-        plant_context = self._plant.GetMyContextFromRoot(root_context)
-        x = self._plant.GetPositionsAndVelocities(plant_context)
-        message = self.check(x, root_context.get_time())
+        if root_context is not self._root:          # the simulator passes the same root context every step
+            self._root, self._plant_context = root_context, self._plant.GetMyContextFromRoot(root_context)
+        message = self.check(self._plant.GetPositionsAndVelocities(self._plant_context), root_context.get_time())
         if message is None:
             return EventStatus.Succeeded()
         self.failure = message
@@ -86,31 +107,30 @@ class ArmStateMonitor:
 
     def check(self, x: np.ndarray, time: float) -> Optional[str]:
         """The failure message for plant state ``x`` (positions then velocities) at ``time`` s, or None."""
-        if not np.isfinite(x.sum()):
+        if not math.isfinite(x.sum()):
             bad = np.flatnonzero(~np.isfinite(x))
             names = self._state_name_list()
             listed = ", ".join(names[i] for i in bad[:3]) + (", ..." if len(bad) > 3 else "")
             return f"non-finite plant state ({listed}) at {time:.2f} s"
-        q, v = x[self._q], x[self._v]
-        ratio = np.abs(v) / self._speed
-        np.maximum(self.peak_speed_ratio, ratio, out=self.peak_speed_ratio)
-        np.maximum(self.peak_limit_excursion, np.maximum(self._rated_lower - q, q - self._rated_upper),
-                   out=self.peak_limit_excursion)
-        over = (ratio > 1.0) & np.isnan(self.first_over_speed_s)
-        if over.any():
-            self.first_over_speed_s[over] = time
-        low, high = q < self._lower, q > self._upper
-        if low.any() or high.any():
-            k = int(np.flatnonzero(low | high)[0])
-            rated = self._rated_lower[k] if low[k] else self._rated_upper[k]
-            return (f"arm joint {k + 1} beyond its position limit ({q[k]:.4f} rad, limit {rated:.4f}) "
-                    f"at {time:.2f} s")
-        fast = np.abs(v) > self._max_speed
-        if fast.any():
-            k = int(np.flatnonzero(fast)[0])
-            return (f"arm joint {k + 1} beyond its velocity limit ({v[k]:.2f} rad/s, limit {self._speed[k]:.2f} "
-                    f"x {self._factor:g}) at {time:.2f} s")
-        return None
+        ratio = np.abs(x[self._index] - self._centre)
+        ratio *= self._inverse_half
+        np.maximum(self._peak, ratio, out=self._peak)
+        if ratio.max() <= 1.0:                       # the common case: everything within its rated limits
+            return None
+        n = self._n
+        over = (ratio[n:] > 1.0) & np.isnan(self.first_over_speed_s)
+        self.first_over_speed_s[over] = time
+        beyond = np.flatnonzero(ratio > self._stop)
+        if len(beyond) == 0:
+            return None
+        k = int(beyond[0])
+        value = x[self._index[k]]
+        if k < n:
+            rated = self._rated_lower[k] if value < self._centre[k] else self._rated_upper[k]
+            return f"arm joint {k + 1} beyond its position limit ({value:.4f} rad, limit {rated:.4f}) at {time:.2f} s"
+        k -= n
+        return (f"arm joint {k + 1} beyond its velocity limit ({value:.2f} rad/s, limit {self._speed[k]:.2f} "
+                f"x {self._factor:g}) at {time:.2f} s")
 
     def _state_name_list(self) -> list:
         if self._state_names is None:

@@ -26,7 +26,7 @@ from ..trajectory import PoseTrajectory
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
 from .assess import (RECOVERED_WITHIN, Telemetry, assess_target, continuity, executed_reach, grip_figures,
-                     live_goal, reach_span, recovery)
+                     live_goal, reach_span, recovery, stage_figures)
 from .forces import task_space_forces
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
 from .scene import FLOOR_HEIGHT
@@ -121,6 +121,8 @@ class TargetResult:
     grip_force_hold_mean_N: float = math.nan
     grip_force_hold_min_N: float = math.nan
     grip_force_max_N: float = math.nan
+    #: Per stage (name): duration (s), the logged phase at its start and end, whether it advanced.
+    stages: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -416,7 +418,8 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
                             goal_q.tolist(), list(target.placement), {})
     indicators, live = {}, {}
     first, last = span
-    if last > first:
+    handed_over = bool(np.any((log.target_index == index) & (log.stage > STAGES.index("reach"))))
+    if handed_over and last > first:
         # The executed reach (the hand as logged, from the phase's restart to the hand-over) against the
         # goal it was driven to at the hand-over; θ and v relative to the skill's reference orientation
         # (the quantities its EDMP learned: in the world frame θ of a top grasp stays at π).
@@ -432,7 +435,8 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
                                                               "max_tilt_before_grasp_rad"))
     return TargetResult(target.name, success, lift, in_hand, tilt, **figures, goal_position=goal_p.tolist(),
                         goal_quaternion=goal_q.tolist(), bottle_placement=list(target.placement),
-                        indicators=indicators, **live, **grip_figures(log, index))
+                        indicators=indicators, **live, **grip_figures(log, index),
+                        stages=stage_figures(log, index))
 
 
 def _bottles_on_floor(pd: PickupDiagram, log: Telemetry) -> list:
