@@ -300,6 +300,8 @@ class StageFiguresTest(unittest.TestCase):
         self.assertAlmostEqual(sitting["reach"]["phase_end"], 1e-3)
         self.assertFalse(sitting["approach"]["phase_advanced"])
         self.assertAlmostEqual(sitting["approach"]["duration_s"], 1.0)
+        phase[100:] = np.exp(np.linspace(np.log(9e-3), np.log(4e-3), 100))    # the reach's decay running on
+        self.assertFalse(stage_figures(log, 0)["approach"]["phase_advanced"])
         phase[101:] = np.exp(np.linspace(0.0, -3.0, 99))
         running = stage_figures(log, 0)["approach"]
         self.assertTrue(running["phase_advanced"])

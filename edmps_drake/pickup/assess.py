@@ -21,6 +21,8 @@ TRACKING_BAR_ORIENTATION = np.radians(1.0)
 RECOVERED_WITHIN = 3e-3
 #: ... and stays there this long (s): a single sample within the band is not a recovery.
 RECOVERED_FOR = 0.2
+#: A stage's phase advanced when it fell by at least this much (of its range 1 -> 0) during the stage.
+PHASE_ADVANCE = 0.1
 #: A continuous run moves the hand at most this far (m) between consecutive 100 Hz samples.
 MAX_HAND_STEP = 5e-3
 
@@ -304,9 +306,11 @@ def grip_figures(log: Telemetry, index: int) -> dict:
 
 
 def stage_figures(log: Telemetry, index: int) -> dict:
-    """Per stage of target ``index`` (by name, in the order run): its duration (s) and the logged phase at
+    """Per stage of target ``index`` (by name, in the order run): its duration (s), the logged phase at
     its start (the highest: a stage opens a step before its phase restarts) and at its end, and whether
-    the phase advanced (fell) in it — the phase is read in the stage it belongs to, not the reach's."""
+    the phase advanced in it — fell by at least :data:`PHASE_ADVANCE` of its unit range (the tail of a
+    previous stage's decay, 0.009 -> 0.004, is not a phase running). The phase is read in the stage it
+    belongs to, not the reach's."""
     mine = log.target_index == index
     period = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 0.0
     figures = {}
@@ -316,5 +320,6 @@ def stage_figures(log: Telemetry, index: int) -> dict:
         rows = np.flatnonzero(mine & (log.stage == code))
         start, end = float(log.phase[rows].max()), float(log.phase[rows[-1]])
         figures[STAGES[code]] = {"duration_s": float(log.t[rows[-1]] - log.t[rows[0]]) + period,
-                                 "phase_start": start, "phase_end": end, "phase_advanced": bool(end < start)}
+                                 "phase_start": start, "phase_end": end,
+                                 "phase_advanced": bool(start - end >= PHASE_ADVANCE)}
     return figures

@@ -33,10 +33,17 @@ class ContactForceSensor(LeafSystem):
         LeafSystem.__init__(self)
         if not pairs:
             raise ValueError("pairs must name at least one (bodies_A, bodies_B) pair of body groups")
-        # body index -> the pairs it is in, as side A and as side B.
-        self._sides = [({int(b) for b in a}, {int(b) for b in b_}) for a, b_ in pairs]
+        # (body A, body B) as ints, either order -> the pairs it counts in: one dict look-up per contact.
+        self._pairs: dict[tuple[int, int], list[int]] = {}
+        for k, (side_a, side_b) in enumerate(pairs):
+            for a in {int(b) for b in side_a}:
+                for b in {int(b) for b in side_b}:
+                    for key in ((a, b), (b, a)):
+                        if k not in self._pairs.setdefault(key, []):
+                            self._pairs[key].append(k)
+        self._n = len(pairs)
         self._results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
-        self.DeclareVectorOutputPort("normal_forces", len(self._sides), self._calc,
+        self.DeclareVectorOutputPort("normal_forces", self._n, self._calc,
                                      prerequisites_of_calc={self._results.ticket()})
 
     def get_contact_results_input_port(self):
@@ -47,15 +54,14 @@ class ContactForceSensor(LeafSystem):
 
     def _calc(self, context, output: BasicVector) -> None:
         results = self._results.Eval(context)
-        forces = np.zeros(len(self._sides))
+        forces = np.zeros(self._n)
+        pairs = self._pairs
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            a, b = int(info.bodyA_index()), int(info.bodyB_index())
-            normal = None
-            for k, (side_a, side_b) in enumerate(self._sides):
-                if (a in side_a and b in side_b) or (a in side_b and b in side_a):
-                    if normal is None:
-                        normal = abs(float(np.dot(info.contact_force(), info.point_pair().nhat_BA_W)))
+            counted = pairs.get((int(info.bodyA_index()), int(info.bodyB_index())))
+            if counted:
+                normal = abs(float(np.dot(info.contact_force(), info.point_pair().nhat_BA_W)))
+                for k in counted:
                     forces[k] += normal
         output.SetFromVector(forces)
 
