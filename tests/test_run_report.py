@@ -207,6 +207,39 @@ class MonitorTest(unittest.TestCase):
                 ArmStateMonitor(self.plant, self.panda.arm, **kwargs)
 
 
+class ThrownArmTest(unittest.TestCase):
+    """A 10⁹ N push throws the arm: the run stops by name, the report and the trajectory are still written,
+    nothing non-finite in either, and it is not a success (the CLI exits 1)."""
+
+    def test_a_push_that_throws_the_arm_is_a_named_failure(self):
+        import tempfile
+        from pathlib import Path
+
+        from edmps_drake.pickup import PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickups
+        from edmps_drake.pickup.run import write_outputs
+
+        skill = learn_pickup_skill("synthetic", seed=0, start_pose=robot_start_pose(), progress=lambda m: None)
+        targets = plan_targets(skill.generalize().goal_pose, seed=0)
+        outcome = run_pickups(skill, targets, options=PickupOptions(push=(1e9, 0.3), max_time=1.0),
+                              progress=lambda m: None, only=[1])
+        run = outcome.run
+        self.assertRegex(run["error"], r"^arm joint \d beyond its (position|velocity) limit .* at 0\.3\d s; "
+                                       r"stage 'reach'$")
+        self.assertLess(run["sim_time_s"], 0.35)
+        self.assertFalse(outcome.targets[0].success)
+        report = PickupReport(0, "synthetic", run["realtime_factor"], run["sim_time_s"], run["wall_time_s"],
+                              outcome.targets, run, outcome.perturbations)
+        self.assertFalse(report.all_succeeded)
+        with tempfile.TemporaryDirectory() as folder:
+            write_outputs(report, folder, telemetry=outcome.telemetry)
+            written = json.loads((Path(folder) / "report.json").read_text())      # strict JSON: no NaN, inf
+            self.assertEqual(written["run"]["error"], run["error"])
+            data = np.load(Path(folder) / "trajectory.npz")
+            for key in data.files:
+                self.assertTrue(np.isfinite(data[key]).all(), key)
+            self.assertGreater(len(data["t"]), 25)                              # what it did until then
+
+
 class FiniteReportTest(unittest.TestCase):
     def test_the_telemetry_stops_before_the_first_non_finite_sample(self):
         hand = straight([0.3, 0.0, 0.5], [0.5, 0.1, 0.3], 100)
