@@ -9,11 +9,11 @@ import numpy as np
 from ..math import quaternion as quat
 from .scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
 from .sequencer import STAGES
+from .stages import IN_HAND_DISTANCE
 
 #: Success: the bottle's bottom at least this high above the table at the end of the hold ...
 SUCCESS_HEIGHT = 0.08
-#: ... its cap centre this close to the grasp frame (still in the hand) ...
-IN_HAND_DISTANCE = 0.03
+#: ... its cap centre within IN_HAND_DISTANCE of the grasp frame (still in the hand) ...
 #: ... and the reach tracked within these RMS bars (outside the perturbation windows).
 TRACKING_BAR_POSITION = 3e-3
 TRACKING_BAR_ORIENTATION = np.radians(1.0)
@@ -37,6 +37,9 @@ class Telemetry:
     target_index: np.ndarray
     stage: np.ndarray
     body_poses: np.ndarray  # (N, n_bodies, 7): position, quaternion
+    #: The current stage's goal (N, 3) m and (N, 4): the live goal through the reach and the approach.
+    goal_position: Optional[np.ndarray] = None
+    goal_quaternion: Optional[np.ndarray] = None
 
     @classmethod
     def from_log(cls, times: np.ndarray, data: np.ndarray, layout: dict) -> "Telemetry":
@@ -47,14 +50,18 @@ class Telemetry:
         return cls(np.asarray(times, dtype=float).copy(), part["hand_position"], part["hand_quaternion"],
                    part["desired_position"], part["desired_quaternion"], part["phase"][:, 0],
                    part["stiffness"], np.rint(part["target_index"][:, 0]).astype(int),
-                   np.rint(part["stage"][:, 0]).astype(int), part["bodies"].reshape(len(rows), -1, 7))
+                   np.rint(part["stage"][:, 0]).astype(int), part["bodies"].reshape(len(rows), -1, 7),
+                   part["goal_position"], part["goal_quaternion"])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The trajectory.npz fields."""
-        return {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
-                "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
-                "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
-                "stage": self.stage, "bottle_poses": self.body_poses}
+        """The trajectory.npz fields (``stage`` indexes ``stage_names``)."""
+        fields = {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
+                  "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
+                  "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
+                  "stage": self.stage, "stage_names": np.array(STAGES), "bottle_poses": self.body_poses}
+        if self.goal_position is not None:
+            fields.update(goal_position=self.goal_position, goal_quaternion=self.goal_quaternion)
+        return fields
 
     @property
     def position_error(self) -> np.ndarray:

@@ -22,10 +22,12 @@ from .telemetry import PickupTelemetry, add_telemetry_log
 from ..systems.robot.controllers import AddPandaControllers
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
-from .sequencer import STAGE_DURATIONS, TaskSequencer
+from .scene import BOTTLE_CAP_RADIUS
+from .sequencer import STAGE_DURATIONS, TaskSequencer, phase_plan
 from .targets import APPROACH_HEIGHT, LIFT_HEIGHT, PickupTarget
 
-#: The reach hands over this long (s) after τ: the EDMP has converged on the pre-grasp pose.
+#: About this long (s) after τ the hand has arrived on the pre-grasp pose and the reach hands over
+#: (the nominal plan of a run; the hand-over itself is on arrival).
 SETTLE = 0.3
 #: The bottle is set down this far above where it was grasped, so it lands gently.
 PLACE_CLEARANCE = 0.003
@@ -62,7 +64,6 @@ class PickupDiagram:
     targets: list
     order: list
     reach_durations: list
-    reach_end_phases: list
     time_step: float
     stiffness_mode: str
     constant_stiffness: Optional[np.ndarray]
@@ -141,6 +142,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     X_HG = panda.grasp_frame.GetFixedPoseInBodyFrame()
     hand = builder.AddNamedSystem("hand_pose", FramePoseSensor(hand_body.index(), X_HG))
     connect(plant.get_body_poses_output_port(), hand.GetInputPort("body_poses"))
+    connect(plant.get_body_spatial_velocities_output_port(), hand.GetInputPort("body_spatial_velocities"))
     bottles = [b.body.index() for b in scene.bottles]
     goal = builder.AddNamedSystem("grasp_goal", GraspGoal(
         bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
@@ -153,30 +155,47 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     durations = plan_reach_durations(skill, targets, order, (X_home.translation().copy(), np.array(
         [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
     del home_context
-    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach")
+    # One clock for the whole run: the canonical system's movements are the stages of every target.
+    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach",
+                            phase_durations=phase_plan(durations, STAGE_DURATIONS), external_clock=True)
+    canonical = edmp.canonical
+    sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
+        order, durations, MOVEMENT_PERIOD, alpha_s=canonical.alpha_s, open_width=GRIPPER_OPEN,
+        closed_width=GRIPPER_CLOSED, cap_width=2.0 * BOTTLE_CAP_RADIUS, approach_height=APPROACH_HEIGHT,
+        lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE, durations=STAGE_DURATIONS))
     for port in edmp.goal_pose_input_ports():
         connect(goal.get_pre_grasp_pose_output_port(), port)
     for port in edmp.start_pose_input_ports():
         connect(hand.get_pose_output_port(), port)
     connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
+    # Phase stopping on the pose the controller is commanded, in every stage.
+    connect(sequencer.GetOutputPort("desired_pose"), canonical.GetInputPort("desired_pose"))
+    connect(sequencer.GetOutputPort("phase_movement"), canonical.GetInputPort("movement"))
+    connect(canonical.get_phase_output_port(), sequencer.GetInputPort("phase"))
+    connect(canonical.get_phase_rate_output_port(), sequencer.GetInputPort("phase_rate"))
+    connect(canonical.GetOutputPort("movement"), sequencer.GetInputPort("phase_movement"))
+    # The EDMP runs on the phase of its reach only; it waits (phase at the floor, rate 0) otherwise.
+    for port in edmp.phase_input_ports():
+        connect(sequencer.GetOutputPort("reach_phase"), port)
+    for port in edmp.phase_rate_input_ports():
+        connect(sequencer.GetOutputPort("reach_phase_rate"), port)
     scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
         skill.stiffness if constant is None else None,
         **({} if constant is None else {"stiffness": constant})))
-    connect(edmp.get_phase_output_port(), scheduler.get_phase_input_port())
+    connect(sequencer.GetOutputPort("reach_phase"), scheduler.get_phase_input_port())
 
-    reach_end_phases = [float(np.exp(-edmp.canonical.alpha_s * (tau + SETTLE) / tau)) for tau in durations]
-    sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
-        order, reach_end_phases, MOVEMENT_PERIOD, open_width=GRIPPER_OPEN, closed_width=GRIPPER_CLOSED,
-        approach_height=APPROACH_HEIGHT, lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE,
-        durations=STAGE_DURATIONS))
     connect(edmp.get_desired_pose_output_port(), sequencer.GetInputPort("reach_pose"))
     connect(edmp.get_desired_spatial_velocity_output_port(), sequencer.GetInputPort("reach_velocity"))
     connect(edmp.get_desired_spatial_acceleration_output_port(), sequencer.GetInputPort("reach_acceleration"))
     connect(scheduler.get_stiffness_output_port(), sequencer.GetInputPort("reach_stiffness"))
-    connect(edmp.get_phase_output_port(), sequencer.GetInputPort("phase"))
     connect(goal.get_grasp_pose_output_port(), sequencer.GetInputPort("grasp_pose"))
+    connect(goal.get_pre_grasp_pose_output_port(), sequencer.GetInputPort("pre_grasp_pose"))
+    connect(goal.get_measured_grasp_pose_output_port(), sequencer.GetInputPort("measured_grasp_pose"))
+    connect(hand.get_pose_output_port(), sequencer.GetInputPort("hand_pose"))
+    connect(hand.get_spatial_velocity_output_port(), sequencer.GetInputPort("hand_velocity"))
+    connect(plant.get_state_output_port(panda.hand), sequencer.GetInputPort("finger_state"))
     connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
-    for port in edmp.movement_input_ports():
+    for port in edmp.movement_input_ports()[1:]:
         connect(sequencer.GetOutputPort("movement"), port)
     connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
@@ -189,6 +208,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     # The pose the controller tracks at the sample's time (the sequencer's is at its own sample time).
     connect(controller.GetOutputPort("reference_pose"), telemetry.GetInputPort("desired_pose"))
     connect(edmp.get_phase_output_port(), telemetry.GetInputPort("phase"))
+    connect(sequencer.GetOutputPort("goal_pose"), telemetry.GetInputPort("goal_pose"))
     connect(sequencer.GetOutputPort("stiffness"), telemetry.GetInputPort("stiffness"))
     connect(sequencer.GetOutputPort("target"), telemetry.GetInputPort("target"))
     connect(sequencer.GetOutputPort("stage"), telemetry.GetInputPort("stage"))
@@ -209,5 +229,5 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     diagram = builder.Build()
     diagram.set_name("continuous_pickup")
     return PickupDiagram(diagram, plant, scene, panda, edmp, scheduler, sequencer, goal, telemetry, log,
-                         list(targets), order, durations, reach_end_phases, float(time_step),
+                         list(targets), order, durations, float(time_step),
                          stiffness, constant, pusher, visualizer)

@@ -11,11 +11,20 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
 from edmps_drake._validation import check_positive
+from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.scene import bottle_top_grasp_pose
+from edmps_drake.systems.pose import pose_transform, pose_vectors
 
 #: Time constant (s) of the goal filter: a bottle that jumps is followed within ~3 T = 0.3 s,
 #: the commanded acceleration stays bounded.
 DEFAULT_GOAL_TIME_CONSTANT = 0.1
+
+
+def slerp(q_from: np.ndarray, q_to: np.ndarray, fraction: float) -> np.ndarray:
+    """The unit quaternion ``fraction`` of the way from ``q_from`` to ``q_to`` along the short geodesic."""
+    q_to = q_to if q_from @ q_to >= 0.0 else -q_to
+    step = quat.to_rotation_vector(quat.multiply(q_to, quat.conjugate(q_from)))
+    return quat.multiply(quat.from_rotation_vector(fraction * step), q_from)
 
 
 class GraspGoal(LeafSystem):
@@ -30,20 +39,25 @@ class GraspGoal(LeafSystem):
         output_ports:
         - grasp_pose
         - pre_grasp_pose
+        - measured_grasp_pose
 
     - ``body_poses``: ``plant.get_body_poses_output_port()``.
     - ``target`` (1): index into ``bottle_bodies`` of the bottle to grasp.
     - ``grasp_pose`` (AbstractValue[RigidTransform]): the grasp frame on the
       cap (``bottle_top_grasp_pose`` with the target's hand yaw), its position
-      low-pass filtered.
+      and rotation low-pass filtered.
     - ``pre_grasp_pose``: the grasp pose raised by ``approach_height`` (m),
       the goal of the learned reach.
+    - ``measured_grasp_pose``: the grasp pose of the bottle as measured now,
+      unfiltered (where the cap is: the sequencer's in-hand check).
 
-    The filter is first order with time constant T, stepped every ``dt``:
-    p_f ← p_f + (1 - e^{-dt/T}) (p - p_f); a bottle that is moved gives a
-    smooth goal, and the movement that follows it stays smooth. A new target
-    restarts the filter at the bottle's pose (no drift from the previous one);
-    until that update the outputs report the unfiltered pose.
+    The filter is first order with time constant T, stepped every ``dt``, with
+    gain g = 1 - e^{-dt/T}: p_f ← p_f + g (p - p_f) and q_f ← slerp(q_f, q, g)
+    (the same fraction of the rotation between them); a bottle that is moved
+    or turned gives a smooth goal, and the movement that follows it stays
+    smooth. A new target restarts the filter at the bottle's pose (no drift
+    from the previous one); until that update the outputs report the
+    unfiltered pose.
     """
 
     def __init__(self, bottle_bodies: Sequence, hand_yaws: Sequence[float], approach_height: float,
@@ -65,8 +79,8 @@ class GraspGoal(LeafSystem):
             raise ValueError(f"approach_height must be a non-negative length in m; got {approach_height!r}")
         self._lift = np.array([0.0, 0.0, float(approach_height)])
         self._gain = 1.0 - np.exp(-check_positive("dt", dt) / check_positive("time_constant", time_constant))
-        # [filtered grasp position (3), target it belongs to (-1: none yet)].
-        self._state_index = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, -1.0]))
+        # [filtered grasp position (3), quaternion (4), target it belongs to (-1: none yet)].
+        self._state_index = self.DeclareDiscreteState(np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0]))
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._target = self.DeclareVectorInputPort("target", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
@@ -75,12 +89,18 @@ class GraspGoal(LeafSystem):
                                        self._calc_grasp, prerequisites_of_calc=depends)
         self.DeclareAbstractOutputPort("pre_grasp_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_pre_grasp, prerequisites_of_calc=depends)
+        self.DeclareAbstractOutputPort("measured_grasp_pose", lambda: AbstractValue.Make(RigidTransform()),
+                                       self._calc_measured,
+                                       prerequisites_of_calc={self._poses.ticket(), self._target.ticket()})
 
     def get_grasp_pose_output_port(self):
         return self.GetOutputPort("grasp_pose")
 
     def get_pre_grasp_pose_output_port(self):
         return self.GetOutputPort("pre_grasp_pose")
+
+    def get_measured_grasp_pose_output_port(self):
+        return self.GetOutputPort("measured_grasp_pose")
 
     def _target_index(self, context) -> int:
         index = int(round(self._target.Eval(context)[0]))
@@ -95,19 +115,24 @@ class GraspGoal(LeafSystem):
         index = self._target_index(context)
         measured = self._measured(context, index)
         state = context.get_discrete_state(self._state_index).get_value().copy()
-        if state[3] != index:
+        if state[7] != index:
             return measured
-        return RigidTransform(measured.rotation(), state[:3])
+        return pose_transform(state[:3], state[3:7])
 
     def _update(self, context, discrete_state) -> None:
         index = self._target_index(context)
-        p = self._measured(context, index).translation()
+        p, q = pose_vectors(self._measured(context, index))
         state = context.get_discrete_state(self._state_index).get_value().copy()
-        p_f = state[:3] + self._gain * (p - state[:3]) if state[3] == index else p
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector([*p_f, index])
+        if state[7] == index:
+            p_f, q_f = state[:3], state[3:7]
+            p, q = p_f + self._gain * (p - p_f), slerp(q_f, q, self._gain)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector([*p, *q, index])
 
     def _calc_grasp(self, context, output) -> None:
         output.set_value(self._filtered(context))
+
+    def _calc_measured(self, context, output) -> None:
+        output.set_value(self._measured(context, self._target_index(context)))
 
     def _calc_pre_grasp(self, context, output) -> None:
         X = self._filtered(context)

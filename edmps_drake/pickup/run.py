@@ -104,6 +104,10 @@ class TargetResult:
     #: Handover later than the open-loop phase would have: what phase stopping cost.
     phase_delay_s: float = math.nan
     span_s: list = field(default_factory=list)
+    #: A stage that did not hand over: {"stage", "cause", "time_s"} (None: none failed).
+    failed: Optional[dict] = None
+    #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
+    dropped: Optional[dict] = None
 
 
 @dataclass
@@ -308,6 +312,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
         log = pd.log.FindLog(context)
         facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall, cpu_time_s=cpu)
         facts["telemetry"] = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
+        facts["outcomes"] = pd.sequencer.outcomes(seq_context)
     return facts, facts.pop("telemetry")
 
 
@@ -338,9 +343,13 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
-    results = [_target_result(skill, pd, log, index, excluded, options) for index in order]
+    outcomes = facts.pop("outcomes")
+    results = [_with_outcome(_target_result(skill, pd, log, index, excluded, options), outcome)
+               for index, outcome in zip(order, outcomes)]
     for r in results:
-        progress(f"  {r.name}: {'lifted' if r.success else 'FAILED'} - bottle {100 * r.lift_height_m:.1f} cm "
+        verdict = ("lifted" if r.success else f"DROPPED in {r.dropped['stage']}" if r.dropped
+                   else f"FAILED in {r.failed['stage']} ({r.failed['cause']})" if r.failed else "FAILED")
+        progress(f"  {r.name}: {verdict} - bottle {100 * r.lift_height_m:.1f} cm "
                  f"above the table, reach tracking RMS {1e3 * r.tracking_rms_position_m:.2f} mm / "
                  f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg")
     if "move_target" in perturbations:
@@ -359,6 +368,18 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
            "load_average": list(os.getloadavg()),
            "max_hand_step_m": log.max_hand_step(), "error": facts["error"]}
     return PickupRun(results, run, perturbations, log)
+
+
+def _with_outcome(result: TargetResult, outcome: Optional[dict]) -> TargetResult:
+    """``result`` with the sequencer's verdict on it: a failed stage or a dropped bottle is no success."""
+    if outcome is not None:
+        entry = {key: outcome[key] for key in ("time_s", "stage", "cause")}
+        if outcome["outcome"] == "dropped":
+            result.dropped = entry
+        else:
+            result.failed = entry
+        result.success = False
+    return result
 
 
 def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, excluded, options) -> TargetResult:

@@ -1,24 +1,50 @@
 """The task sequencer of a continuous pick-up of several bottles: reach (learned) -> approach -> close -> lift
--> hold -> place -> release -> retreat -> the next reach, as discrete state in the Context."""
+-> hold -> place -> release -> retreat -> the next reach, every stage on the canonical system's phase, each
+handing over on arrival or failing by name; all of it discrete state in the Context."""
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from typing import Mapping, Optional, Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from ..systems.edmp.canonical_system import PHASE_FLOOR
 from ..systems.robot.impedance_controller import DEFAULT_STIFFNESS, as_gains
-from .pose_segment import PoseSegment
 from ..systems.pose import pose_transform, pose_vectors
+from .stages import (CAP_WIDTH_TOLERANCE, FINGER_STALL_SPEED, IN_HAND_DISTANCE, StagePrimitive, arrived,
+                     nominal_progress, phase_ran_out)
 
 #: Stage codes of the ``stage`` output port, in order; ``done`` follows the last retreat.
 STAGES = ("reach", "approach", "close", "lift", "hold", "place", "release", "retreat", "done")
-#: Default durations (s) of the stages after the reach.
+#: Nominal durations τ (s) of the stages after the reach: the canonical system's τ of each.
 STAGE_DURATIONS = {"approach": 1.0, "close": 0.6, "lift": 1.0, "hold": 1.0, "place": 1.0,
                    "release": 0.5, "retreat": 0.8}
+#: A stage that has not handed over this long (s) after its nominal duration has failed.
+TIMEOUT_MARGIN = 3.0
+#: Why a stage failed (the ``cause`` of a target's outcome).
+CAUSES = ("timeout", "closed on nothing", "dropped")
 _TIMED = STAGES[1:-1]
+_PER_TARGET = len(STAGES) - 1                # canonical movements per target: reach ... retreat
+_MOVING = ("approach", "lift", "place", "retreat")
+_CLOSED = ("close", "lift", "hold", "place")
+#: The in-hand check runs in these stages (from closure to release).
+_CARRYING = ("lift", "hold", "place")
+#: Where a failure goes: open the hand, then retreat up; a failed retreat goes on to the next target.
+_ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "lift": "release",
+               "hold": "release", "place": "release", "release": "retreat", "retreat": None}
+# Discrete state "mode": [stage, slot, stage start (s), reach movement, phase movement, started | p0, q0 |
+# latched grasp p, q]; "outcomes": per target [code (0 none, 1 failed, 2 dropped), stage, time (s), cause].
+_STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
+_P0, _Q0, _GP, _GQ = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20)
+FAILED, DROPPED = 1, 2
+
+
+def phase_plan(reach_durations: Sequence[float], durations: Mapping[str, float] = STAGE_DURATIONS
+               ) -> tuple[float, ...]:
+    """The canonical system's τ (s) per movement of a run: per target its reach τ, then each stage's."""
+    return tuple(float(tau) for reach in reach_durations for tau in (reach, *(durations[s] for s in _TIMED)))
 
 
 class TaskSequencer(LeafSystem):
@@ -34,7 +60,14 @@ class TaskSequencer(LeafSystem):
         - reach_stiffness
         - reach_movement
         - phase
+        - phase_rate
+        - phase_movement
         - grasp_pose
+        - pre_grasp_pose
+        - measured_grasp_pose
+        - hand_pose
+        - hand_velocity
+        - finger_state
         output_ports:
         - desired_pose
         - desired_spatial_velocity
@@ -44,238 +77,380 @@ class TaskSequencer(LeafSystem):
         - stage
         - target
         - movement
+        - phase_movement
+        - reach_phase
+        - reach_phase_rate
+        - goal_pose
         - sample_time
 
-    During ``reach`` it passes the learned movement through (``reach_*``,
-    from the pose assembler of the EDMP systems, and the scheduled
-    ``reach_stiffness``) once ``reach_movement`` (the transformation
-    system's ``movement``) shows that the movement it asked for has
-    started; until then (one update) it holds the last pose. The reach ends when the ``phase`` has decayed to
-    ``reach_end_phase`` — so a movement slowed by phase stopping is given the
-    time it needs. The later stages are straight minimum-jerk segments
-    (:class:`PoseSegment`) at the constant manipulation ``stiffness``: the
-    approach from the commanded pose where the reach handed over to
-    ``grasp_pose`` (the target bottle's grasp pose as measured then), the
-    lift, the hold, the put-down, the release and the retreat to the
-    pre-grasp pose; then the reach to the next target starts, from wherever
-    the hand is (``movement`` counts up, which restarts the EDMP).
+    **One clock.** Every stage is a movement of the one canonical system
+    (``phase``, ``phase_rate``, and ``phase_movement``: the movement the
+    phase belongs to): ``phase_movement`` (output) counts the stages of the
+    flat plan (:meth:`phase_plan`, the canonical system's τ per movement),
+    and its desired-pose input must be this system's ``desired_pose`` — phase
+    stopping acts in every stage. The reach passes the learned movement
+    through (``reach_*``, from the EDMP's pose assembler and the stiffness
+    schedule) once ``reach_movement`` (the transformation systems' counter)
+    shows that the movement it asked for (``movement``) has started;
+    ``reach_phase`` / ``reach_phase_rate`` give the EDMP the phase during its
+    reach only (the floor and 0 otherwise: the EDMP waits). Approach, lift,
+    place and retreat are :class:`StagePrimitive` motions in the phase's
+    nominal progress from the commanded pose at hand-over to the stage's
+    goal; close, hold and release hold the pose while the phase runs on.
+
+    **Hand-over on arrival.** A moving stage (and the reach, and the hold)
+    ends when its phase has run out and the measured hand (``hand_pose``,
+    ``hand_velocity`` [ω; v]) has arrived on the stage's goal (:func:`arrived`);
+    the close when the fingers (``finger_state``: [q_l, q_r, v_l, v_r]) have
+    stopped on the cap; the release when they are open. A stage that does
+    not hand over within its τ + ``timeout_margin`` fails (``timeout``); a
+    close whose fingers stop on nothing fails (``closed on nothing``); from
+    closure to release the cap's grasp frame (``measured_grasp_pose``) must
+    stay within ``in_hand_distance`` of the hand, or the bottle is
+    ``dropped``. A failed or dropped target is recorded (:meth:`outcomes`),
+    and the sequence goes on safely: open, retreat up, the next target.
+
+    **Goals.** The reach goes to ``pre_grasp_pose`` and the approach to
+    ``grasp_pose``, both live (the filtered measured bottle) until the
+    fingers close; then the grasp pose is latched and the lift (by
+    ``lift_height``), the put-down (``place_clearance`` above the grasp) and
+    the retreat (``approach_height`` above it) are relative to it.
+    ``goal_pose`` is the current stage's goal.
 
     - The desired pose, twist and acceleration describe ``sample_time`` (1, s),
-      one period after the last update (as the transformation systems'
-      outputs do): they change at updates only; connect ``sample_time`` to
-      the controller's ``reference_time``, which takes them to its own time.
-    - ``stage`` (1): index in :data:`STAGES`; ``target`` (1): the bottle
-      being picked up (an entry of ``targets``); ``movement`` (1): the
-      reach counter (0 for the first target) for the EDMP systems;
+      one period after the last update: connect it to the controller's
+      ``reference_time``.
+    - ``stage`` (1): index in :data:`STAGES`; ``target`` (1): the bottle being
+      picked up; ``movement`` (1): the reach counter (0 for the first target);
       ``width_command`` (1, m) for the gripper.
 
-    State (all in the Context, discrete, updated every ``dt``): stage, slot
-    in ``targets``, stage start time (s), movement, the current segment
-    (t0, duration, p0, q0, p1, q1, width; a hold between reaches) and the
-    grasp pose (p, q) of the current target.
+    State (all in the Context, discrete, updated every ``dt``): stage, slot in
+    ``targets``, stage start time, both movement counters, the stage's start
+    pose, the latched grasp pose, and per target its outcome.
     """
 
-    def __init__(self, targets: Sequence[int], reach_end_phase: float, dt: float, *, open_width: float,
-                 closed_width: float = 0.0, approach_height: float, lift_height: float, place_clearance: float,
-                 durations: Mapping[str, float] = STAGE_DURATIONS, stiffness=DEFAULT_STIFFNESS):
+    def __init__(self, targets: Sequence[int], reach_durations, dt: float, *, alpha_s: float,
+                 open_width: float, closed_width: float = 0.0, cap_width: float, approach_height: float,
+                 lift_height: float, place_clearance: float, durations: Mapping[str, float] = STAGE_DURATIONS,
+                 timeout_margin: float = TIMEOUT_MARGIN, in_hand_distance: float = IN_HAND_DISTANCE,
+                 stiffness=DEFAULT_STIFFNESS):
         """Args:
             targets: the bottles to pick up, in order (indices for the ``target`` output, e.g. into a
                 :class:`GraspGoal`'s bottles); at least one.
-            reach_end_phase: the phase s at which the reach hands over, in (0, 1); or one per target.
+            reach_durations: τ (s) of each target's reach (one, or one per target).
             dt: update period (s).
+            alpha_s: the canonical system's α_s (the phase's nominal progress).
             open_width, closed_width: gripper commands (m).
+            cap_width: the gap (m) of fingers closed on the cap.
             approach_height: height (m) of the pre-grasp pose over the grasp pose (the retreat's end).
             lift_height: how far (m) the bottle is lifted.
             place_clearance: the bottle is put down this far (m) above where it was grasped.
-            durations: seconds per stage after the reach (every key of ``STAGE_DURATIONS``).
+            durations: nominal τ (s) per stage after the reach (every key of ``STAGE_DURATIONS``).
+            timeout_margin: s beyond a stage's τ after which it has failed.
+            in_hand_distance: m, the in-hand check's bound.
             stiffness: the 6-vector used after the reach.
         """
         LeafSystem.__init__(self)
         self._targets = [int(t) for t in targets]
         if not self._targets:
             raise ValueError("targets must name at least one bottle to pick up")
-        ends = np.atleast_1d(np.asarray(reach_end_phase, dtype=float))
-        if not (ends.size and np.all((ends > 0.0) & (ends < 1.0))):
-            raise ValueError(f"reach_end_phase must be a phase in (0, 1), or one per target; got {reach_end_phase!r}")
+        taus = np.atleast_1d(np.asarray(reach_durations, dtype=float))
+        if not (taus.size and np.all(np.isfinite(taus) & (taus > 0.0))):
+            raise ValueError(f"reach_durations must be positive durations in s, one or one per target; "
+                             f"got {reach_durations!r}")
         missing = [stage for stage in _TIMED if not float(durations.get(stage, 0.0)) > 0.0]
         if missing:
             raise ValueError(f"durations must give every stage after the reach a positive time in s; "
                              f"missing or not positive: {missing}")
         if not (np.isfinite(float(open_width)) and float(open_width) > 0.0):
             raise ValueError(f"open_width must be a positive gripper opening in m; got {open_width!r}")
-        self._reach_ends = tuple(float(e) for e in ends)
+        self._reach_taus = tuple(float(t) for t in taus)
         self._durations = {stage: float(durations[stage]) for stage in _TIMED}
-        self._open, self._closed = float(open_width), float(closed_width)
+        self._alpha_s = float(alpha_s)
+        self._open, self._closed, self._cap = float(open_width), float(closed_width), float(cap_width)
         self._up = {"approach": float(approach_height), "lift": float(lift_height),
                     "place": float(place_clearance)}
+        self._timeout_margin = float(timeout_margin)
+        self._in_hand = float(in_hand_distance)
         self._stiffness = as_gains("stiffness", stiffness, 6)
-        # [stage, slot, stage start (s), movement | segment (17) | grasp p, q (7)]
-        self._mode = self.DeclareDiscreteState(np.concatenate([np.zeros(4), np.zeros(17), np.zeros(7)]))
-        # The time the outputs describe: one period after the last update (the transformation
-        # systems' sample time), so that every output changes at updates only.
-        self._dt = float(dt)
+        mode = np.zeros(20)
+        mode[_Q0.start] = mode[_GQ.start] = 1.0
+        self._mode = self.DeclareDiscreteState(mode)
         self._sample_time_index = self.DeclareDiscreteState(np.array([0.0]))
-        self._reach_pose = self.DeclareAbstractInputPort("reach_pose", AbstractValue.Make(RigidTransform()))
+        self._outcome_index = self.DeclareDiscreteState(np.zeros(4 * len(self._targets)))
+        self._dt = float(dt)
+        pose = lambda: AbstractValue.Make(RigidTransform())  # noqa: E731
+        self._reach_pose = self.DeclareAbstractInputPort("reach_pose", pose())
         self._reach_velocity = self.DeclareVectorInputPort("reach_velocity", 6)
         self._reach_acceleration = self.DeclareVectorInputPort("reach_acceleration", 6)
         self._reach_stiffness = self.DeclareVectorInputPort("reach_stiffness", 6)
         self._reach_movement = self.DeclareVectorInputPort("reach_movement", 1)
         self._phase = self.DeclareVectorInputPort("phase", 1)
-        self._grasp = self.DeclareAbstractInputPort("grasp_pose", AbstractValue.Make(RigidTransform()))
+        self._phase_rate = self.DeclareVectorInputPort("phase_rate", 1)
+        self._phase_movement = self.DeclareVectorInputPort("phase_movement", 1)
+        self._grasp = self.DeclareAbstractInputPort("grasp_pose", pose())
+        self._pre_grasp = self.DeclareAbstractInputPort("pre_grasp_pose", pose())
+        self._measured_grasp = self.DeclareAbstractInputPort("measured_grasp_pose", pose())
+        self._hand = self.DeclareAbstractInputPort("hand_pose", pose())
+        self._hand_velocity = self.DeclareVectorInputPort("hand_velocity", 6)
+        self._fingers = self.DeclareVectorInputPort("finger_state", 4)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
+
         state = {self.xd_ticket()}
-        # The segment and its sample at the context time, once per step for all outputs.
-        self._segment_cache = self.DeclareCacheEntry(
-            "segment", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_segment), state)
-        self._sample_cache = self.DeclareCacheEntry(
-            "segment sample", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_sample),
-            {self._segment_cache.ticket(), self.xd_ticket()})
-        # Whether the outputs pass the reach through: once per step for every output.
+        own = state | {self._phase_movement.ticket()}
+        goals = {self._grasp.ticket(), self._pre_grasp.ticket()}
+        # The current stage's goal and its primitive (pose at the phase), once per step for every output.
+        self._goal_cache = self.DeclareCacheEntry(
+            "stage goal", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_goal),
+            state | goals)
         self._passing_cache = self.DeclareCacheEntry(
             "passing", ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
             state | {self._reach_movement.ticket()})
-        passing = state | {self._passing_cache.ticket(), self._sample_cache.ticket()}
+        self._pose_cache = self.DeclareCacheEntry(
+            "stage pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_stage_pose),
+            own | {self._goal_cache.ticket(), self._phase.ticket()})
+        passing = state | {self._passing_cache.ticket()}
+        # The pose does not read the phase rate: the canonical system's rate reads the pose (no loop).
         self.DeclareAbstractOutputPort(
-            "desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
-            prerequisites_of_calc=passing | {self._reach_pose.ticket()})
+            "desired_pose", pose, self._calc_pose,
+            prerequisites_of_calc=passing | {self._pose_cache.ticket(), self._reach_pose.ticket()})
+        rates = own | {self._goal_cache.ticket(), self._phase.ticket(), self._phase_rate.ticket()}
         self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity,
-                                     prerequisites_of_calc=passing | {self._reach_velocity.ticket()})
+                                     prerequisites_of_calc=passing | rates | {self._reach_velocity.ticket()})
         self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
-                                     prerequisites_of_calc=passing | {self._reach_acceleration.ticket()})
+                                     prerequisites_of_calc=passing | rates | {self._reach_acceleration.ticket()})
         self.DeclareVectorOutputPort("stiffness", 6, self._calc_stiffness,
-                                     prerequisites_of_calc=state | {self._reach_stiffness.ticket()})
+                                     prerequisites_of_calc=passing | {self._reach_stiffness.ticket()})
         self.DeclareVectorOutputPort("width_command", 1, self._calc_width, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("target", 1, self._calc_target, prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("movement", 1, self._state_output(_REACH_MOVEMENT), prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("phase_movement", 1, self._state_output(_PHASE_MOVEMENT),
+                                     prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("reach_phase", 1, self._calc_reach_phase,
+                                     prerequisites_of_calc=own | {self._phase.ticket()})
+        self.DeclareVectorOutputPort("reach_phase_rate", 1, self._calc_reach_phase_rate,
+                                     prerequisites_of_calc=own | {self._phase_rate.ticket()})
+        self.DeclareAbstractOutputPort("goal_pose", pose, self._calc_goal_pose,
+                                       prerequisites_of_calc={self._goal_cache.ticket()})
         self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time, prerequisites_of_calc=state)
 
+    # -- the plan ------------------------------------------------------------
     @property
     def targets(self) -> list[int]:
         return list(self._targets)
 
+    def reach_duration(self, slot: int) -> float:
+        return self._reach_taus[min(slot, len(self._reach_taus) - 1)]
+
+    def phase_plan(self) -> tuple[float, ...]:
+        """τ (s) of every canonical movement, in order: per target its reach, then the stages after it."""
+        return phase_plan([self.reach_duration(slot) for slot in range(len(self._targets))], self._durations)
+
+    @staticmethod
+    def phase_movement_of(slot: int, stage: str) -> int:
+        """The canonical movement of ``stage`` of the ``slot``-th target (an index into :meth:`phase_plan`)."""
+        return slot * _PER_TARGET + STAGES.index(stage)
+
     # -- state -------------------------------------------------------------
-    def _read(self, context) -> tuple[int, int, float, int]:
-        stage, slot, start, movement = context.get_discrete_state(self._mode).get_value()[:4].copy()
-        return int(stage), int(slot), float(start), int(movement)
+    def _x(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._mode).get_value()
 
     def stage(self, context) -> str:
         """The name of the current stage."""
-        return STAGES[self._read(context)[0]]
+        return STAGES[int(self._x(context)[_STAGE])]
 
     def slot(self, context) -> int:
         """Which target of the order (its position in it) the sequence is at."""
-        return self._read(context)[1]
+        return int(self._x(context)[_SLOT])
 
-    def _calc_segment(self, context, value) -> None:
-        x = context.get_discrete_state(self._mode).get_value().copy()
-        # No segment before the first reach (zero duration); during later reaches, the hold before it.
-        value.set_value(None if x[5] <= 0.0 else PoseSegment(x[4], x[5], x[6:9], x[9:13], x[13:16], x[16:20],
-                                                             x[20]))
+    def outcomes(self, context) -> list[Optional[dict]]:
+        """Per target of the order: None (not failed, so far), or {"outcome": "failed" | "dropped",
+        "stage", "cause", "time_s"}."""
+        rows = context.get_discrete_state(self._outcome_index).get_value().reshape(-1, 4)
+        return [None if code == 0 else {"outcome": "dropped" if code == DROPPED else "failed",
+                                        "stage": STAGES[int(stage)], "cause": CAUSES[int(cause)],
+                                        "time_s": float(time)}
+                for code, stage, time, cause in rows]
 
-    def _calc_sample(self, context, value) -> None:
-        segment = self._segment_cache.Eval(context)
-        value.set_value(None if segment is None else segment.sample(self._sample_time(context)))
+    def _own_phase(self, context) -> bool:
+        """Whether the canonical system's phase belongs to the current stage (it restarts one step after)."""
+        return float(self._phase_movement.Eval(context)[0]) == self._x(context)[_PHASE_MOVEMENT]
 
-    def _sample_time(self, context) -> float:
-        return float(context.get_discrete_state(self._sample_time_index).get_value()[0])
+    def _progress(self, context) -> tuple[float, float]:
+        """(u, u̇) of the current stage: 0 until its phase has started."""
+        if not self._own_phase(context):
+            return 0.0, 0.0
+        return nominal_progress(float(self._phase.Eval(context)[0]), float(self._phase_rate.Eval(context)[0]),
+                                self._alpha_s)
 
-    def _update(self, context, discrete_state) -> None:
-        discrete_state.get_mutable_vector(self._sample_time_index).SetAtIndex(0, context.get_time() + self._dt)
-        stage, slot, start, movement = self._read(context)
-        t = context.get_time()
-        x = context.get_discrete_state(self._mode).get_value().copy()
-        segment = self._segment_cache.Eval(context)
-        grasp = (x[21:24], x[24:28])
-        name = STAGES[stage]
-        if name == "reach":
-            end = self._reach_ends[min(slot, len(self._reach_ends) - 1)]
-            if not self._reach_started(context) or float(self._phase.Eval(context)[0]) > end:
-                return
-            grasp = pose_vectors(self._grasp.Eval(context))
-            handover = pose_vectors(self._reach_pose.Eval(context))
-            stage, segment = stage + 1, self._plan_stage("approach", t, handover, grasp)
-        elif name == "done" or t < start + self._durations[name] - 1e-9:
-            return
-        elif name == "retreat":
-            # The hand holds the retreat's end until the next reach has started.
-            segment = PoseSegment(t, 1.0, segment.p1, segment.q1, segment.p1, segment.q1, self._open)
-            if slot + 1 < len(self._targets):
-                stage, slot, movement = 0, slot + 1, movement + 1
-            else:
-                stage = STAGES.index("done")
-        else:
-            stage += 1
-            segment = self._plan_stage(STAGES[stage], t, (segment.p1, segment.q1), grasp)
-        discrete_state.get_mutable_vector(self._mode).SetFromVector(np.concatenate([
-            [stage, slot, t, movement, segment.t0, segment.duration], segment.p0, segment.q0, segment.p1,
-            segment.q1, [segment.width], grasp[0], grasp[1]]))
-
-    def _plan_stage(self, name: str, t: float, start, grasp) -> PoseSegment:
-        """The segment of stage ``name`` from pose ``start`` (p, q), for the target grasped at ``grasp``."""
-        p0, q0 = start
-        p_grasp, q = grasp
+    # -- goals and the stage pose ---------------------------------------------
+    def _calc_goal(self, context, value) -> None:
+        """(goal p, goal q, primitive or None) of the current stage."""
+        x = self._x(context)
+        name = STAGES[int(x[_STAGE])]
+        p0, q0, grasp_p, grasp_q = x[_P0].copy(), x[_Q0].copy(), x[_GP].copy(), x[_GQ].copy()
         up = np.array([0.0, 0.0, 1.0])
-        ends = {"approach": (p_grasp, self._open), "close": (p_grasp, self._closed),
-                "lift": (p_grasp + self._up["lift"] * up, self._closed),
-                "hold": (p0, self._closed), "place": (p_grasp + self._up["place"] * up, self._closed),
-                "release": (p0, self._open), "retreat": (p_grasp + self._up["approach"] * up, self._open)}
-        p1, width = ends[name]
-        return PoseSegment(t, self._durations[name], np.asarray(p0, float), np.asarray(q0, float),
-                           np.asarray(p1, float), q, width)
+        if name == "reach":
+            p1, q1 = pose_vectors(self._pre_grasp.Eval(context))
+        elif name == "approach":
+            p1, q1 = pose_vectors(self._grasp.Eval(context))
+        elif name in ("lift", "place"):
+            p1, q1 = grasp_p + self._up[name] * up, grasp_q
+        elif name == "retreat":
+            p1, q1 = grasp_p + self._up["approach"] * up, grasp_q
+            p1[2] = max(p1[2], p0[2])             # never down: a retreat after a failure goes up or stays
+        else:                                       # close, hold, release, done: hold the start pose
+            p1, q1 = p0, q0
+        value.set_value((p1, q1, StagePrimitive(p0, q0, p1, q1) if name in _MOVING else None))
 
-    # -- outputs -------------------------------------------------------------
+    def _calc_stage_pose(self, context, value) -> None:
+        x = self._x(context)
+        _, _, primitive = self._goal_cache.Eval(context)
+        if primitive is None:
+            value.set_value((x[_P0].copy(), x[_Q0].copy()))
+            return
+        u = nominal_progress(float(self._phase.Eval(context)[0]), 0.0, self._alpha_s)[0] \
+            if self._own_phase(context) else 0.0
+        value.set_value(primitive.pose(u))
+
+    def _rates(self, context) -> tuple[np.ndarray, np.ndarray]:
+        primitive = self._goal_cache.Eval(context)[2]
+        if primitive is None:
+            return np.zeros(6), np.zeros(6)
+        return primitive.rates(*self._progress(context))
+
     def _reach_started(self, context) -> bool:
-        return float(self._reach_movement.Eval(context)[0]) == self._read(context)[3]
+        return float(self._reach_movement.Eval(context)[0]) == self._x(context)[_REACH_MOVEMENT]
 
     def _calc_passing(self, context, value) -> None:
-        """Whether the outputs are the reach's: in the reach stage once the reach has started (the
-        first reach from the start: the transformation system describes the start at rest until then)."""
-        value.set_value(bool(self._read(context)[0] == 0 and (self._reach_started(context)
-                                                              or self._segment_cache.Eval(context) is None)))
+        """Whether the outputs are the reach's: in the reach stage once the reach has started (before
+        the first hand-over always: the transformation system describes the start at rest until then)."""
+        x = self._x(context)
+        value.set_value(bool(x[_STAGE] == 0 and (x[_STARTED] == 0.0 or self._reach_started(context))))
 
-    def _passing(self, context) -> bool:
-        return self._passing_cache.Eval(context)
+    def _commanded(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """The pose the controller is commanded now (p, q)."""
+        if self._passing_cache.Eval(context):
+            return pose_vectors(self._reach_pose.Eval(context))
+        return self._pose_cache.Eval(context)
 
-    def _reaching(self, context) -> bool:
-        return self._read(context)[0] == 0
+    # -- the update: hand-over, failure, the next stage ------------------------
+    def _hand_motion(self, context):
+        p, q = pose_vectors(self._hand.Eval(context))
+        return p, q, float(np.linalg.norm(self._hand_velocity.Eval(context)[3:]))
 
-    def _held(self, context):
-        """(p, q, twist, acceleration) of the segment, or of the hold before a reach starts."""
-        return self._sample_cache.Eval(context)
+    def _handed_over(self, context, name: str) -> bool:
+        if name in ("close", "release"):
+            q_left, q_right, v_left, v_right = self._fingers.Eval(context)
+            gap, stopped = q_left + q_right, abs(v_left + v_right) < FINGER_STALL_SPEED
+            if name == "release":
+                return bool(gap >= self._open - CAP_WIDTH_TOLERANCE)
+            return bool(self._own_phase(context) and stopped and abs(gap - self._cap) <= CAP_WIDTH_TOLERANCE)
+        if name == "reach" and not self._reach_started(context):
+            return False
+        if not (self._own_phase(context) and phase_ran_out(float(self._phase.Eval(context)[0]), self._alpha_s)):
+            return False
+        goal_p, goal_q, _ = self._goal_cache.Eval(context)
+        return arrived(*self._hand_motion(context), goal_p, goal_q)
 
-    def _calc_pose(self, context, output) -> None:
-        if self._passing(context):
-            output.set_value(self._reach_pose.Eval(context))
+    def _failure(self, context, name: str, elapsed: float) -> Optional[tuple[int, str]]:
+        """(outcome code, cause) when the current stage has failed now, else None."""
+        if name in _CARRYING:
+            cap = self._measured_grasp.Eval(context).translation()
+            if np.linalg.norm(cap - self._hand.Eval(context).translation()) > self._in_hand:
+                return DROPPED, "dropped"
+        if name == "close":
+            q_left, q_right, v_left, v_right = self._fingers.Eval(context)
+            if (q_left + q_right < self._cap - CAP_WIDTH_TOLERANCE
+                    and abs(v_left + v_right) < FINGER_STALL_SPEED):
+                return FAILED, "closed on nothing"
+        slot = int(self._x(context)[_SLOT])
+        tau = self.reach_duration(slot) if name == "reach" else self._durations[name]
+        if elapsed > tau + self._timeout_margin:
+            return FAILED, "timeout"
+        return None
+
+    def _update(self, context, discrete_state) -> None:
+        t = context.get_time()
+        discrete_state.get_mutable_vector(self._sample_time_index).SetAtIndex(0, t + self._dt)
+        x = self._x(context).copy()
+        name = STAGES[int(x[_STAGE])]
+        if name == "done":
+            return
+        slot = int(x[_SLOT])
+        failure = self._failure(context, name, t - x[_START])
+        if failure is not None:
+            code, cause = failure
+            outcomes = context.get_discrete_state(self._outcome_index).get_value().copy()
+            outcomes[4 * slot:4 * slot + 4] = [code, STAGES.index(name), t, CAUSES.index(cause)]
+            discrete_state.get_mutable_vector(self._outcome_index).SetFromVector(outcomes)
+            following = _ON_FAILURE[name]
+        elif self._handed_over(context, name):
+            following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
         else:
-            p, q, _, _ = self._held(context)
-            output.set_value(pose_transform(p, q))
+            return
+        p, q = self._commanded(context)
+        if name in ("reach", "approach"):
+            # The fingers close (or the reach gave up) here: the live grasp goal is latched.
+            x[_GP], x[_GQ] = pose_vectors(self._grasp.Eval(context))
+        if following is None:                      # after the retreat: the next target's reach, or done
+            if slot + 1 < len(self._targets):
+                slot, following = slot + 1, "reach"
+                x[_REACH_MOVEMENT] += 1
+            else:
+                following = "done"
+        x[_STAGE], x[_SLOT], x[_START], x[_STARTED] = STAGES.index(following), slot, t, 1.0
+        if following != "done":
+            x[_PHASE_MOVEMENT] = self.phase_movement_of(slot, following)
+        x[_P0], x[_Q0] = p, q
+        discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
+
+    # -- outputs -------------------------------------------------------------
+    def _calc_pose(self, context, output) -> None:
+        output.set_value(pose_transform(*self._commanded(context)) if not self._passing_cache.Eval(context)
+                         else self._reach_pose.Eval(context))
 
     def _calc_velocity(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._reach_velocity.Eval(context) if self._passing(context)
-                             else self._held(context)[2])
+        output.SetFromVector(self._reach_velocity.Eval(context) if self._passing_cache.Eval(context)
+                             else self._rates(context)[0])
 
     def _calc_acceleration(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._reach_acceleration.Eval(context) if self._passing(context)
-                             else self._held(context)[3])
+        output.SetFromVector(self._reach_acceleration.Eval(context) if self._passing_cache.Eval(context)
+                             else self._rates(context)[1])
 
     def _calc_stiffness(self, context, output: BasicVector) -> None:
         # The schedule only once the reach's own movement has started (the pose's gate): before that
         # the phase still belongs to the previous movement and the schedule is at its end.
-        output.SetFromVector(self._reach_stiffness.Eval(context) if self._passing(context) else self._stiffness)
+        output.SetFromVector(self._reach_stiffness.Eval(context) if self._passing_cache.Eval(context)
+                             else self._stiffness)
 
     def _calc_width(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self._open if self._reaching(context)
-                          else context.get_discrete_state(self._mode).get_value()[20])
+        output.SetAtIndex(0, self._closed if self.stage(context) in _CLOSED else self._open)
 
     def _calc_stage(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, float(self._read(context)[0]))
+        output.SetAtIndex(0, self._x(context)[_STAGE])
 
     def _calc_target(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, float(self._targets[self._read(context)[1]]))
+        output.SetAtIndex(0, float(self._targets[int(self._x(context)[_SLOT])]))
 
-    def _calc_movement(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, float(self._read(context)[3]))
+    def _state_output(self, index: int):
+        def calc(context, output: BasicVector) -> None:
+            output.SetAtIndex(0, self._x(context)[index])
+        return calc
+
+    def _reaching(self, context) -> bool:
+        return self._x(context)[_STAGE] == 0 and self._own_phase(context)
+
+    def _calc_reach_phase(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, float(self._phase.Eval(context)[0]) if self._reaching(context) else PHASE_FLOOR)
+
+    def _calc_reach_phase_rate(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, float(self._phase_rate.Eval(context)[0]) if self._reaching(context) else 0.0)
+
+    def _calc_goal_pose(self, context, output) -> None:
+        p, q, _ = self._goal_cache.Eval(context)
+        output.set_value(pose_transform(p, q))
 
     def _calc_sample_time(self, context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self._sample_time(context))
+        output.SetAtIndex(0, float(context.get_discrete_state(self._sample_time_index).get_value()[0]))

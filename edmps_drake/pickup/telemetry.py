@@ -14,10 +14,11 @@ from ..systems.pose import pose_vectors
 
 def telemetry_layout(n_bodies: int) -> dict[str, slice]:
     """Slices of the ``signals`` vector: hand / desired pose (p 3, q 4), phase, stiffness (6), target,
-    stage and the poses (p 3, q 4) of ``n_bodies`` watched bodies (``bodies``, flattened)."""
+    stage, the current stage's goal (p 3, q 4) and the poses (p 3, q 4) of ``n_bodies`` watched bodies
+    (``bodies``, flattened)."""
     sizes = (("hand_position", 3), ("hand_quaternion", 4), ("desired_position", 3),
              ("desired_quaternion", 4), ("phase", 1), ("stiffness", 6), ("target_index", 1), ("stage", 1),
-             ("bodies", 7 * n_bodies))
+             ("goal_position", 3), ("goal_quaternion", 4), ("bodies", 7 * n_bodies))
     layout, start = {}, 0
     for name, size in sizes:
         layout[name] = slice(start, start + size)
@@ -26,8 +27,8 @@ def telemetry_layout(n_bodies: int) -> dict[str, slice]:
 
 
 class PickupTelemetry(LeafSystem):
-    """Packs the measured and commanded hand poses, the phase, the stiffness, the target, the stage and
-    the poses of the watched bodies (the bottles) into one vector.
+    """Packs the measured and commanded hand poses, the phase, the stiffness, the target, the stage, the
+    stage's goal and the poses of the watched bodies (the bottles) into one vector.
 
     .. pydrake_system::
 
@@ -39,6 +40,7 @@ class PickupTelemetry(LeafSystem):
         - stiffness
         - target
         - stage
+        - goal_pose
         - body_poses
         output_ports:
         - signals
@@ -58,6 +60,7 @@ class PickupTelemetry(LeafSystem):
         self._stiffness = self.DeclareVectorInputPort("stiffness", 6)
         self._target = self.DeclareVectorInputPort("target", 1)
         self._stage = self.DeclareVectorInputPort("stage", 1)
+        self._goal = self.DeclareAbstractInputPort("goal_pose", AbstractValue.Make(RigidTransform()))
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareVectorOutputPort("signals", size, self._calc)
 
@@ -65,7 +68,7 @@ class PickupTelemetry(LeafSystem):
         poses = self._poses.Eval(context)
         parts = [*pose_vectors(self._hand.Eval(context)), *pose_vectors(self._desired.Eval(context)),
                  self._phase.Eval(context), self._stiffness.Eval(context), self._target.Eval(context),
-                 self._stage.Eval(context)]
+                 self._stage.Eval(context), *pose_vectors(self._goal.Eval(context))]
         parts += [np.concatenate(pose_vectors(poses[b])) for b in self._bodies]
         output.SetFromVector(np.concatenate(parts))
 

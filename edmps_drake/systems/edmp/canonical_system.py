@@ -40,6 +40,7 @@ class CanonicalSystem(LeafSystem):
         output_ports:
         - phase
         - phase_rate
+        - movement
 
     Phase stopping (temporal coupling, Ijspeert et al. 2013, Eq. 2.12)::
 
@@ -59,6 +60,8 @@ class CanonicalSystem(LeafSystem):
     - ``phase`` (1): s, dimensionless: the state (it changes at updates only).
     - ``phase_rate`` (1): ṡ (1/s) of the step that starts now, including the
       coupling (of the new movement's first step when one starts).
+    - ``movement`` (1): the movement the phase belongs to (-1 before the first update): a
+      consumer that starts a movement knows from it when the phase is its own.
 
     Discrete state: s and the movement it belongs to, updated every ``dt``
     with the exact solution over the step for the rate held at its value at
@@ -100,6 +103,7 @@ class CanonicalSystem(LeafSystem):
         self.DeclareVectorOutputPort("phase_rate", 1, self._calc_rate,
                                      prerequisites_of_calc={self.xd_ticket(), self._movement.ticket(),
                                                             self._desired.ticket(), self._measured.ticket()})
+        self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc={self.xd_ticket()})
 
     @property
     def tau(self) -> float:
@@ -167,6 +171,9 @@ class CanonicalSystem(LeafSystem):
 
     def _calc_phase(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._state_index).get_value()[0])
+
+    def _calc_movement(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, context.get_discrete_state(self._state_index).get_value()[1])
 
     def _calc_rate(self, context, output: BasicVector) -> None:
         s, restarting = self._current(context)

@@ -51,6 +51,14 @@ class EdmpSystems:
         return (self.canonical.GetInputPort("movement"), self.cartesian.GetInputPort("movement"),
                 self.axis.GetInputPort("movement"))
 
+    def phase_input_ports(self) -> tuple[InputPort, InputPort]:
+        """The ``phase`` inputs (cartesian, axis): connected to the canonical system unless the clock is external."""
+        return self.cartesian.GetInputPort("phase"), self.axis.GetInputPort("phase")
+
+    def phase_rate_input_ports(self) -> tuple[InputPort, InputPort]:
+        """The ``phase_rate`` inputs (cartesian, axis)."""
+        return self.cartesian.GetInputPort("phase_rate"), self.axis.GetInputPort("phase_rate")
+
     def get_movement_output_port(self) -> OutputPort:
         """(1): the movement the transformation systems' state belongs to."""
         return self.cartesian.GetOutputPort("movement")
@@ -70,7 +78,7 @@ class EdmpSystems:
 
 def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
                      error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH,
-                     name: str = "edmp") -> EdmpSystems:
+                     name: str = "edmp", phase_durations=None, external_clock: bool = False) -> EdmpSystems:
     """Adds ``{name}_canonical``, ``{name}_cartesian``, ``{name}_axis`` and ``{name}_pose`` to ``builder``
     and connects them: phase and phase rate into both transformation systems, their outputs into the
     assembler, the assembled desired pose back into the canonical system (phase stopping).
@@ -80,20 +88,27 @@ def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
     no phase stopping) and the movement counter (unconnected: one movement from t = 0).
     ``error_gain`` = 0 turns phase stopping off; then the desired pose after ``AdvanceTo(k·dt)``
     (k >= 1) is sample k of ``edmp.generalize(goal, start, duration, dt)``.
+
+    ``external_clock``: the canonical system is the clock of more than this EDMP (e.g. every stage of a
+    task, its movements τ ``phase_durations``): it is added but not connected — connect its phase (or a
+    gate of it) to :meth:`EdmpSystems.phase_input_ports` and ``phase_rate_input_ports``, and its
+    ``desired_pose`` to the pose actually commanded.
     """
     cartesian = builder.AddNamedSystem(f"{name}_cartesian", CartesianTransformationSystem(edmp, dt, duration))
     axis = builder.AddNamedSystem(f"{name}_axis", AxisTransformationSystem(edmp, dt, duration))
     stepper = cartesian.stepper
     canonical = builder.AddNamedSystem(f"{name}_canonical", CanonicalSystem(
-        cartesian.durations, stepper.dt, stepper.alpha_s, error_gain=error_gain, rotation_length=rotation_length))
+        cartesian.durations if phase_durations is None else phase_durations, stepper.dt, stepper.alpha_s,
+        error_gain=error_gain, rotation_length=rotation_length))
     assembler = builder.AddNamedSystem(f"{name}_pose", PoseAssembler(stepper))
     connect = builder.Connect
-    for system in (cartesian, axis):
+    for system in (cartesian, axis) if not external_clock else ():
         connect(canonical.get_phase_output_port(), system.GetInputPort("phase"))
         connect(canonical.get_phase_rate_output_port(), system.GetInputPort("phase_rate"))
     for port in _CARTESIAN_PORTS + ("sample_time",):
         connect(cartesian.GetOutputPort(port), assembler.GetInputPort(port))
     for port in _AXIS_PORTS:
         connect(axis.GetOutputPort(port), assembler.GetInputPort(port))
-    connect(assembler.get_desired_pose_output_port(), canonical.GetInputPort("desired_pose"))
+    if not external_clock:
+        connect(assembler.get_desired_pose_output_port(), canonical.GetInputPort("desired_pose"))
     return EdmpSystems(canonical, cartesian, axis, assembler)
