@@ -23,7 +23,7 @@ from ..systems.robot.controllers import AddPandaControllers
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
 from .scene import BOTTLE_CAP_RADIUS
-from .sequencer import STAGE_DURATIONS, TaskSequencer, phase_plan
+from .sequencer import STAGE_DURATIONS, TaskSequencer, phase_error_gains, phase_plan
 from .targets import APPROACH_HEIGHT, LIFT_HEIGHT, PickupTarget
 
 #: About this long (s) after τ the hand has arrived on the pre-grasp pose and the reach hands over
@@ -118,7 +118,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
             :data:`MOVEMENT_PERIOD`, a multiple of it).
         stiffness: ``"variable"`` (the learned schedule over the phase) or ``"constant"``
             (:func:`constant_stiffness_of`).
-        error_gain: α_e of phase stopping (1/m²); 0 for the open-loop phase.
+        error_gain: α_e of phase stopping in the reach (1/m²; the stages after it use
+            :func:`~edmps_drake.pickup.sequencer.phase_error_gains`); 0 for the open-loop phase.
         goal_time_constant: of the low-pass filter on the measured goal, s.
         push: ``(force N, time s)``: push the hand with ``force`` along :data:`PUSH_DIRECTION`
             for :data:`PUSH_DURATION` from ``time``; None for no push.
@@ -157,7 +158,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     del home_context
     # One clock for the whole run: the canonical system's movements are the stages of every target.
     edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach",
-                            phase_durations=phase_plan(durations, STAGE_DURATIONS), external_clock=True)
+                            phase_durations=phase_plan(durations, STAGE_DURATIONS),
+                            phase_error_gains=phase_error_gains(len(order), error_gain), external_clock=True)
     canonical = edmp.canonical
     sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
         order, durations, MOVEMENT_PERIOD, alpha_s=canonical.alpha_s, open_width=GRIPPER_OPEN,

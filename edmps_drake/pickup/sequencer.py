@@ -21,6 +21,15 @@ STAGES = ("reach", "approach", "close", "lift", "hold", "place", "release", "ret
 #: Nominal durations τ (s) of the stages after the reach: the canonical system's τ of each.
 STAGE_DURATIONS = {"approach": 1.0, "close": 0.6, "lift": 1.0, "hold": 1.0, "place": 1.0,
                    "release": 0.5, "retreat": 0.8}
+#: The stages after the reach are held back this much harder by a tracking error than the reach
+#: (α_e x 16: with the default, a 1 cm error slows a stage to a fifth, the 15 mm of a 30 N push
+#: to a tenth, the 0.65 mm sag of the payload by 2 %): the manipulation stiffness is higher than
+#: the reach's, so the same push deflects the hand less.
+STAGE_ERROR_GAIN_FACTOR = 16.0
+#: The constant stiffness of the stages after the reach ([k_rot (N·m/rad); k_x, k_y, k_z (N/m)]):
+#: stiff vertically, so the unmodelled 0.4 kg bottle sags 0.65 mm (2 mm at 2000 N/m: the whole
+#: arrival tolerance), compliant horizontally, so contacts and pushes stay gentle.
+MANIPULATION_STIFFNESS = np.array([*DEFAULT_STIFFNESS[:3], DEFAULT_STIFFNESS[3], DEFAULT_STIFFNESS[4], 6000.0])
 #: A stage that has not handed over this long (s) after its nominal duration has failed.
 TIMEOUT_MARGIN = 3.0
 #: Why a stage failed (the ``cause`` of a target's outcome).
@@ -45,6 +54,14 @@ def phase_plan(reach_durations: Sequence[float], durations: Mapping[str, float] 
                ) -> tuple[float, ...]:
     """The canonical system's τ (s) per movement of a run: per target its reach τ, then each stage's."""
     return tuple(float(tau) for reach in reach_durations for tau in (reach, *(durations[s] for s in _TIMED)))
+
+
+def phase_error_gains(n_targets: int, error_gain: float, factor: float = STAGE_ERROR_GAIN_FACTOR
+                      ) -> tuple[float, ...]:
+    """The canonical system's α_e (1/m²) per movement of :func:`phase_plan`: ``error_gain`` for each
+    reach, ``factor`` times it for the stages after it (0 turns phase stopping off everywhere)."""
+    return tuple(float(error_gain) * (1.0 if stage == 0 else float(factor))
+                 for _ in range(n_targets) for stage in range(_PER_TARGET))
 
 
 class TaskSequencer(LeafSystem):
@@ -133,7 +150,7 @@ class TaskSequencer(LeafSystem):
                  open_width: float, closed_width: float = 0.0, cap_width: float, approach_height: float,
                  lift_height: float, place_clearance: float, durations: Mapping[str, float] = STAGE_DURATIONS,
                  timeout_margin: float = TIMEOUT_MARGIN, in_hand_distance: float = IN_HAND_DISTANCE,
-                 stiffness=DEFAULT_STIFFNESS):
+                 stiffness=MANIPULATION_STIFFNESS):
         """Args:
             targets: the bottles to pick up, in order (indices for the ``target`` output, e.g. into a
                 :class:`GraspGoal`'s bottles); at least one.

@@ -70,7 +70,7 @@ class CanonicalSystem(LeafSystem):
     """
 
     def __init__(self, tau, dt: float, alpha_s: float = DEFAULT_ALPHA_S, *,
-                 error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH):
+                 error_gain=DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH):
         """Constructs the canonical system.
 
         Args:
@@ -78,7 +78,8 @@ class CanonicalSystem(LeafSystem):
                 the last one after the list ends).
             dt: update period (s), > 0; use the period of the transformation systems.
             alpha_s: decay rate α_s (dimensionless), > 0; s(τ) = exp(-α_s) without coupling.
-            error_gain: α_e of phase stopping (1/m²), >= 0; 0 turns phase stopping off.
+            error_gain: α_e of phase stopping (1/m²), >= 0; 0 turns phase stopping off; or one per
+                movement (as ``tau``: movements of different kinds may be held back differently).
             rotation_length: ℓ (m/rad), >= 0, weighs the orientation error against the position error.
         """
         LeafSystem.__init__(self)
@@ -87,10 +88,12 @@ class CanonicalSystem(LeafSystem):
             raise ValueError("tau must give at least one duration")
         self._dt = check_positive("dt", dt)
         self._alpha_s = check_positive("alpha_s", alpha_s)
-        for name, value in (("error_gain", error_gain), ("rotation_length", rotation_length)):
-            if not (np.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be a finite non-negative number; got {value!r}")
-        self._error_gain = float(error_gain)
+        gains = np.atleast_1d(np.asarray(error_gain, dtype=float))
+        for name, value in (("error_gain", gains), ("rotation_length", np.atleast_1d(rotation_length))):
+            if not (value.size and np.all(np.isfinite(value) & (value >= 0.0))):
+                raise ValueError(f"{name} must be a finite non-negative number (error_gain: or one per "
+                                 f"movement); got {value!r}")
+        self._error_gains = tuple(float(g) for g in gains)
         self._rotation_length = float(rotation_length)
         # [s, movement]; movement -1 means "no movement started yet".
         self._state_index = self.DeclareDiscreteState(np.array([1.0, -1.0]))
@@ -124,7 +127,12 @@ class CanonicalSystem(LeafSystem):
 
     @property
     def error_gain(self) -> float:
-        return self._error_gain
+        """α_e (1/m²) of the first movement."""
+        return self._error_gains[0]
+
+    def error_gain_of(self, movement: int) -> float:
+        """α_e (1/m²) of movement ``movement`` (the last one after the list ends)."""
+        return self._error_gains[min(max(int(movement), 0), len(self._error_gains) - 1)]
 
     def get_phase_output_port(self):
         return self.GetOutputPort("phase")
@@ -157,7 +165,8 @@ class CanonicalSystem(LeafSystem):
     def _decay(self, context, restarting: bool) -> float:
         """ṡ / s (1/s) of the current step."""
         # A restarting movement has no desired pose of its own yet: no coupling on its first step.
-        coupling = 0.0 if (restarting or self._error_gain == 0.0) else self._error_gain * self.squared_error(context)
+        gain = self.error_gain_of(self._movement_id(context))
+        coupling = 0.0 if (restarting or gain == 0.0) else gain * self.squared_error(context)
         return -self._alpha_s / (self.tau_of(self._movement_id(context)) * (1.0 + coupling))
 
     def _rate(self, context, s: float, restarting: bool) -> float:

@@ -78,7 +78,8 @@ class EdmpSystems:
 
 def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
                      error_gain: float = DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH,
-                     name: str = "edmp", phase_durations=None, external_clock: bool = False) -> EdmpSystems:
+                     name: str = "edmp", phase_durations=None, phase_error_gains=None,
+                     external_clock: bool = False) -> EdmpSystems:
     """Adds ``{name}_canonical``, ``{name}_cartesian``, ``{name}_axis`` and ``{name}_pose`` to ``builder``
     and connects them: phase and phase rate into both transformation systems, their outputs into the
     assembler, the assembled desired pose back into the canonical system (phase stopping).
@@ -90,7 +91,7 @@ def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
     (k >= 1) is sample k of ``edmp.generalize(goal, start, duration, dt)``.
 
     ``external_clock``: the canonical system is the clock of more than this EDMP (e.g. every stage of a
-    task, its movements τ ``phase_durations``): it is added but not connected — connect its phase (or a
+    task, its movements τ ``phase_durations`` and α_e ``phase_error_gains``): it is added but not connected — connect its phase (or a
     gate of it) to :meth:`EdmpSystems.phase_input_ports` and ``phase_rate_input_ports``, and its
     ``desired_pose`` to the pose actually commanded.
     """
@@ -99,7 +100,7 @@ def add_edmp_systems(builder: DiagramBuilder, edmp, dt: float, duration=None, *,
     stepper = cartesian.stepper
     canonical = builder.AddNamedSystem(f"{name}_canonical", CanonicalSystem(
         cartesian.durations if phase_durations is None else phase_durations, stepper.dt, stepper.alpha_s,
-        error_gain=error_gain, rotation_length=rotation_length))
+        error_gain=error_gain if phase_error_gains is None else phase_error_gains, rotation_length=rotation_length))
     assembler = builder.AddNamedSystem(f"{name}_pose", PoseAssembler(stepper))
     connect = builder.Connect
     for system in (cartesian, axis) if not external_clock else ():
