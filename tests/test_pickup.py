@@ -130,8 +130,10 @@ class ContinuousPickupTest(unittest.TestCase):
         n = len(data["t"])
         for key, shape in (("hand_position", (n, 3)), ("hand_quaternion", (n, 4)), ("desired_position", (n, 3)),
                            ("desired_quaternion", (n, 4)), ("phase", (n,)), ("stiffness", (n, 6)),
-                           ("target_index", (n,)), ("stage", (n,))):
+                           ("target_index", (n,)), ("stage", (n,)), ("goal_position", (n, 3)),
+                           ("goal_quaternion", (n, 4))):
             self.assertEqual(data[key].shape, shape, key)
+        self.assertEqual(len(data["stage_names"]), data["stage"].max() + 1)
         self.assertAlmostEqual(data["t"][-1], report["run"]["sim_time_s"], delta=0.011)
 
     def test_meshcat_page_shows_panda_and_bottles(self):

@@ -119,10 +119,12 @@ class TaskSequencerTest(unittest.TestCase):
             self.step()
         self.assertEqual(self.stage(), "lift")
         np.testing.assert_allclose(self.desired(), halfway, atol=1e-12)
-        # Its speed is the phase's: a phase running at half speed halves the commanded velocity.
+        # Its speed is the phase's (of the last step): a phase running at half speed halves the velocity.
         self.fix("phase_rate", [-ALPHA_S / STAGE_DURATIONS["lift"] * HALFWAY])
+        self.step()
         v_full = self.output("desired_spatial_velocity")[5]
         self.fix("phase_rate", [-ALPHA_S / STAGE_DURATIONS["lift"] * HALFWAY * 0.5])
+        self.step()
         v_half = self.output("desired_spatial_velocity")[5]
         self.assertGreater(v_full, 0.0)
         self.assertAlmostEqual(v_half, 0.5 * v_full, places=12)
@@ -133,11 +135,15 @@ class TaskSequencerTest(unittest.TestCase):
         self.run_through("approach", phase=SPENT)
         moved = RigidTransform(RotationMatrix.MakeZRotation(0.1) @ self.grasp.rotation(), [0.52, 0.1, 0.2])
         self.fix("grasp_pose", AbstractValue.Make(moved))
+        self.step()                                                      # sampled at the update
         self.assertTrue(self.output("desired_pose").IsNearlyEqualTo(moved, 1e-9))
         self.assertTrue(self.output("goal_pose").IsNearlyEqualTo(moved, 1e-9))
         self.run_through("close")
         # Closed: the goal is latched; the bottle moving on does not move the hand.
         self.fix("grasp_pose", AbstractValue.Make(self.grasp))
+        self.fingers(0.05, rate=-0.1)
+        self.step()
+        self.assertEqual(self.stage(), "close")
         self.assertTrue(self.output("desired_pose").IsNearlyEqualTo(moved, 1e-9))
         self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
 

@@ -44,9 +44,11 @@ _CARRYING = ("lift", "hold", "place")
 _ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "lift": "release",
                "hold": "release", "place": "release", "release": "retreat", "retreat": None}
 # Discrete state "mode": [stage, slot, stage start (s), reach movement, phase movement, started | p0, q0 |
-# latched grasp p, q]; "outcomes": per target [code (0 none, 1 failed, 2 dropped), stage, time (s), cause].
+# latched grasp p, q | the stage's goal p, q as of the last update | u̇ of the last step (1/s)];
+# "outcomes": per target [code (0 none, 1 failed, 2 dropped), stage, time (s), cause].
 _STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
-_P0, _Q0, _GP, _GQ = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20)
+_P0, _Q0, _GP, _GQ, _P1, _Q1 = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20), slice(20, 23), slice(23, 27)
+_U_RATE = 27
 FAILED, DROPPED = 1, 2
 
 
@@ -190,8 +192,8 @@ class TaskSequencer(LeafSystem):
         self._timeout_margin = float(timeout_margin)
         self._in_hand = float(in_hand_distance)
         self._stiffness = as_gains("stiffness", stiffness, 6)
-        mode = np.zeros(20)
-        mode[_Q0.start] = mode[_GQ.start] = 1.0
+        mode = np.zeros(28)
+        mode[_Q0.start] = mode[_GQ.start] = mode[_Q1.start] = 1.0
         self._mode = self.DeclareDiscreteState(mode)
         self._sample_time_index = self.DeclareDiscreteState(np.array([0.0]))
         self._outcome_index = self.DeclareDiscreteState(np.zeros(4 * len(self._targets)))
@@ -213,13 +215,13 @@ class TaskSequencer(LeafSystem):
         self._fingers = self.DeclareVectorInputPort("finger_state", 4)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
 
+        # Every output changes at updates only (state, and the phase: the canonical system's state), so
+        # the controller's steps between updates evaluate nothing here: the goal is sampled at the
+        # update, and the stage moves at the phase rate of the last step (as the EDMP's κ).
         state = {self.xd_ticket()}
         own = state | {self._phase_movement.ticket()}
-        goals = {self._grasp.ticket(), self._pre_grasp.ticket()}
-        # The current stage's goal and its primitive (pose at the phase), once per step for every output.
         self._goal_cache = self.DeclareCacheEntry(
-            "stage goal", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_goal),
-            state | goals)
+            "stage goal", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_goal), state)
         self._passing_cache = self.DeclareCacheEntry(
             "passing", ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
             state | {self._reach_movement.ticket()})
@@ -227,11 +229,10 @@ class TaskSequencer(LeafSystem):
             "stage pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_stage_pose),
             own | {self._goal_cache.ticket(), self._phase.ticket()})
         passing = state | {self._passing_cache.ticket()}
-        # The pose does not read the phase rate: the canonical system's rate reads the pose (no loop).
         self.DeclareAbstractOutputPort(
             "desired_pose", pose, self._calc_pose,
             prerequisites_of_calc=passing | {self._pose_cache.ticket(), self._reach_pose.ticket()})
-        rates = own | {self._goal_cache.ticket(), self._phase.ticket(), self._phase_rate.ticket()}
+        rates = own | {self._goal_cache.ticket(), self._phase.ticket()}
         self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity,
                                      prerequisites_of_calc=passing | rates | {self._reach_velocity.ticket()})
         self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
@@ -295,16 +296,22 @@ class TaskSequencer(LeafSystem):
         return float(self._phase_movement.Eval(context)[0]) == self._x(context)[_PHASE_MOVEMENT]
 
     def _progress(self, context) -> tuple[float, float]:
-        """(u, u̇) of the current stage: 0 until its phase has started."""
+        """(u, u̇) of the current stage at the sample time: 0 until its phase has started; u̇ of the last step."""
         if not self._own_phase(context):
             return 0.0, 0.0
-        return nominal_progress(float(self._phase.Eval(context)[0]), float(self._phase_rate.Eval(context)[0]),
-                                self._alpha_s)
+        u = nominal_progress(float(self._phase.Eval(context)[0]), 0.0, self._alpha_s)[0]
+        return u, (self._x(context)[_U_RATE] if u < 1.0 else 0.0)
 
     # -- goals and the stage pose ---------------------------------------------
     def _calc_goal(self, context, value) -> None:
-        """(goal p, goal q, primitive or None) of the current stage."""
+        """(goal p, goal q, primitive or None) of the current stage, as of the last update."""
         x = self._x(context)
+        p0, q0, p1, q1 = x[_P0].copy(), x[_Q0].copy(), x[_P1].copy(), x[_Q1].copy()
+        moving = STAGES[int(x[_STAGE])] in _MOVING
+        value.set_value((p1, q1, StagePrimitive(p0, q0, p1, q1) if moving else None))
+
+    def _goal_now(self, context, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The goal (p, q) of the stage in ``x`` (a state vector) from the inputs now (the live goals)."""
         name = STAGES[int(x[_STAGE])]
         p0, q0, grasp_p, grasp_q = x[_P0].copy(), x[_Q0].copy(), x[_GP].copy(), x[_GQ].copy()
         up = np.array([0.0, 0.0, 1.0])
@@ -319,7 +326,7 @@ class TaskSequencer(LeafSystem):
             p1[2] = max(p1[2], p0[2])             # never down: a retreat after a failure goes up or stays
         else:                                       # close, hold, release, done: hold the start pose
             p1, q1 = p0, q0
-        value.set_value((p1, q1, StagePrimitive(p0, q0, p1, q1) if name in _MOVING else None))
+        return p1, q1
 
     def _calc_stage_pose(self, context, value) -> None:
         x = self._x(context)
@@ -327,9 +334,7 @@ class TaskSequencer(LeafSystem):
         if primitive is None:
             value.set_value((x[_P0].copy(), x[_Q0].copy()))
             return
-        u = nominal_progress(float(self._phase.Eval(context)[0]), 0.0, self._alpha_s)[0] \
-            if self._own_phase(context) else 0.0
-        value.set_value(primitive.pose(u))
+        value.set_value(primitive.pose(self._progress(context)[0]))
 
     def _rates(self, context) -> tuple[np.ndarray, np.ndarray]:
         primitive = self._goal_cache.Eval(context)[2]
@@ -368,8 +373,7 @@ class TaskSequencer(LeafSystem):
             return False
         if not (self._own_phase(context) and phase_ran_out(float(self._phase.Eval(context)[0]), self._alpha_s)):
             return False
-        goal_p, goal_q, _ = self._goal_cache.Eval(context)
-        return arrived(*self._hand_motion(context), goal_p, goal_q)
+        return arrived(*self._hand_motion(context), *self._goal_now(context, self._x(context)))
 
     def _failure(self, context, name: str, elapsed: float) -> Optional[tuple[int, str]]:
         """(outcome code, cause) when the current stage has failed now, else None."""
@@ -396,6 +400,10 @@ class TaskSequencer(LeafSystem):
         if name == "done":
             return
         slot = int(x[_SLOT])
+        # The phase rate of the step that starts now (the canonical system's own; restarting from s = 1
+        # when its phase is not yet the stage's): the stage's speed until the next update.
+        s_now = float(self._phase.Eval(context)[0]) if self._own_phase(context) else 1.0
+        _, x[_U_RATE] = nominal_progress(s_now, float(self._phase_rate.Eval(context)[0]), self._alpha_s)
         failure = self._failure(context, name, t - x[_START])
         if failure is not None:
             code, cause = failure
@@ -406,6 +414,8 @@ class TaskSequencer(LeafSystem):
         elif self._handed_over(context, name):
             following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
         else:
+            x[_P1], x[_Q1] = self._goal_now(context, x)
+            discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
             return
         p, q = self._commanded(context)
         if name in ("reach", "approach"):
@@ -421,6 +431,7 @@ class TaskSequencer(LeafSystem):
         if following != "done":
             x[_PHASE_MOVEMENT] = self.phase_movement_of(slot, following)
         x[_P0], x[_Q0] = p, q
+        x[_P1], x[_Q1] = self._goal_now(context, x)
         discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
 
     # -- outputs -------------------------------------------------------------
