@@ -408,8 +408,9 @@ class TaskSequencer(LeafSystem):
         if failure is not None:
             code, cause = failure
             outcomes = context.get_discrete_state(self._outcome_index).get_value().copy()
-            outcomes[4 * slot:4 * slot + 4] = [code, STAGES.index(name), t, CAUSES.index(cause)]
-            discrete_state.get_mutable_vector(self._outcome_index).SetFromVector(outcomes)
+            if outcomes[4 * slot] == 0.0:          # the first failure is the target's (a drop, not what follows)
+                outcomes[4 * slot:4 * slot + 4] = [code, STAGES.index(name), t, CAUSES.index(cause)]
+                discrete_state.get_mutable_vector(self._outcome_index).SetFromVector(outcomes)
             following = _ON_FAILURE[name]
         elif self._handed_over(context, name):
             following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
