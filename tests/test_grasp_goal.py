@@ -7,7 +7,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
-from edmps_drake.pickup.grasp_goal import GraspGoal
+from edmps_drake.math import quaternion as quat
+from edmps_drake.pickup.grasp_goal import GraspGoal, slerp
 from edmps_drake.pickup.scene import bottle_top_grasp_pose
 
 DT, T = 0.02, 0.1
@@ -42,10 +43,22 @@ class GraspGoalFilterTest(unittest.TestCase):
             X = self.grasp()
             np.testing.assert_allclose(X.translation(), target.translation()
                                        + left * (before.translation() - target.translation()), atol=1e-12)
-            angle = X.rotation().InvertAndCompose(target.rotation()).ToAngleAxis().angle()
-            self.assertAlmostEqual(angle, left * 0.4, places=9, msg=f"after {k} steps")
+            # The top grasp's rotation is the hand yaw's whatever the bottle's (turning it changes nothing).
+            np.testing.assert_allclose(X.rotation().matrix(), target.rotation().matrix(), atol=1e-9)
         pre = self.goal.get_pre_grasp_pose_output_port().Eval(self.context)
         np.testing.assert_allclose(pre.translation() - X.translation(), [0.0, 0.0, 0.08], atol=1e-12)
+
+
+class SlerpTest(unittest.TestCase):
+    def test_a_fraction_of_the_short_way(self):
+        q0 = quat.from_rotation_vector([0.2, -0.4, 0.1])
+        turn = np.array([0.3, 0.9, -0.6])
+        q1 = quat.multiply(quat.from_rotation_vector(turn), q0)
+        for fraction in (0.0, 0.181, 0.5, 1.0):
+            expected = quat.multiply(quat.from_rotation_vector(fraction * turn), q0)
+            for sign in (1.0, -1.0):                      # either sign of the target: the same rotation
+                with self.subTest(fraction=fraction, sign=sign):
+                    self.assertAlmostEqual(abs(slerp(q0, sign * q1, fraction) @ expected), 1.0, places=12)
 
 
 if __name__ == "__main__":
