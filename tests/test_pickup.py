@@ -77,11 +77,14 @@ class ContinuousPickupTest(unittest.TestCase):
         log = self.outcome.telemetry
         self.assertTrue(self.outcome.run["continuous"])
         self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)           # >= 100 Hz over the whole run
-        # Away from the push (which moves the hand itself), no 100 Hz step above 5 mm.
+        # Away from the push (which moves the hand itself) and the reach to the moved bottle (which
+        # speeds up to its goal moved by 5 cm mid-reach), no 100 Hz step above 5 mm; there, 10 % more.
         push = self.outcome.perturbations["push"]["window_s"]
-        outside = (log.t[1:] < push[0]) | (log.t[:-1] > push[1])
+        moved = (log.t[1:] > self.outcome.perturbations["move_target"]["time_s"]) & (log.stage[1:] == 0)
+        outside = ((log.t[1:] < push[0]) | (log.t[:-1] > push[1])) & ~moved
         steps = np.linalg.norm(np.diff(log.hand_position, axis=0), axis=1)
         self.assertLess(steps[outside].max(), 5e-3)
+        self.assertLess(steps[moved].max(), 5.5e-3)
         self.assertEqual(sorted(set(log.target_index.tolist())), ORDER)
 
     def test_push_deviates_delays_the_phase_and_recovers(self):
