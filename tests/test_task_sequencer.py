@@ -9,7 +9,6 @@ from pydrake.systems.analysis import Simulator
 
 from edmps_drake.math import quaternion as quat
 from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
-from edmps_drake.systems.pose import pose_vectors
 from edmps_drake.pickup.pose_segment import PoseSegment
 from edmps_drake.pickup.sequencer import STAGE_DURATIONS, STAGES, TIMEOUT_MARGIN, TaskSequencer
 from edmps_drake.pickup.stages import StagePrimitive, nominal_progress

@@ -134,7 +134,9 @@ class TaskSequencer(LeafSystem):
     fingers close; then the grasp pose is latched and the lift (by
     ``lift_height``), the put-down (``place_clearance`` above the grasp) and
     the retreat (``approach_height`` above it) are relative to it.
-    ``goal_pose`` is the current stage's goal.
+    ``goal_pose`` is the current stage's goal. Every output changes at
+    updates only: the live goals are sampled at the update, and a stage
+    moves at the phase rate of the step that started there (as the EDMP's κ).
 
     - The desired pose, twist and acceleration describe ``sample_time`` (1, s),
       one period after the last update: connect it to the controller's
@@ -145,7 +147,8 @@ class TaskSequencer(LeafSystem):
 
     State (all in the Context, discrete, updated every ``dt``): stage, slot in
     ``targets``, stage start time, both movement counters, the stage's start
-    pose, the latched grasp pose, and per target its outcome.
+    pose, the latched grasp pose, the stage's goal, the last step's u̇, and
+    per target its outcome.
     """
 
     def __init__(self, targets: Sequence[int], reach_durations, dt: float, *, alpha_s: float,
