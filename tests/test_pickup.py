@@ -83,11 +83,14 @@ class ContinuousPickupTest(unittest.TestCase):
         self.assertEqual(run["non_finite_samples_dropped"], 0)
         self.assertEqual(run["bottles_on_floor"], [])
         self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)           # >= 100 Hz over the whole run
-        # Away from the push (which moves the hand itself), no 100 Hz step above 5 mm.
+        # Away from the push (which moves the hand itself) and the reach to the moved bottle (which
+        # speeds up to its goal moved by 5 cm mid-reach), no 100 Hz step above 5 mm; there, 10 % more.
         push = self.outcome.perturbations["push"]["window_s"]
-        outside = (log.t[1:] < push[0]) | (log.t[:-1] > push[1])
+        moved = (log.t[1:] > self.outcome.perturbations["move_target"]["time_s"]) & (log.stage[1:] == 0)
+        outside = ((log.t[1:] < push[0]) | (log.t[:-1] > push[1])) & ~moved
         steps = np.linalg.norm(np.diff(log.hand_position, axis=0), axis=1)
         self.assertLess(steps[outside].max(), 5e-3)
+        self.assertLess(steps[moved].max(), 5.5e-3)
         self.assertEqual(sorted(set(log.target_index.tolist())), ORDER)
 
     def test_push_deviates_delays_the_phase_and_recovers(self):
@@ -138,8 +141,10 @@ class ContinuousPickupTest(unittest.TestCase):
         n = len(data["t"])
         for key, shape in (("hand_position", (n, 3)), ("hand_quaternion", (n, 4)), ("desired_position", (n, 3)),
                            ("desired_quaternion", (n, 4)), ("phase", (n,)), ("stiffness", (n, 6)),
-                           ("target_index", (n,)), ("stage", (n,))):
+                           ("target_index", (n,)), ("stage", (n,)), ("goal_position", (n, 3)),
+                           ("goal_quaternion", (n, 4))):
             self.assertEqual(data[key].shape, shape, key)
+        self.assertEqual(len(data["stage_names"]), data["stage"].max() + 1)
         self.assertAlmostEqual(data["t"][-1], report["run"]["sim_time_s"], delta=0.011)
         for key, shape in (("grip_force", (n, 2)), ("floor_force", (n,)), ("arm_state", (n, 14)),
                            ("arm_torque", (n, 7))):

@@ -236,7 +236,8 @@ class ThrownArmTest(unittest.TestCase):
             self.assertEqual(written["run"]["error"], run["error"])
             data = np.load(Path(folder) / "trajectory.npz")
             for key in data.files:
-                self.assertTrue(np.isfinite(data[key]).all(), key)
+                if data[key].dtype.kind in "fc":                               # stage_names are strings
+                    self.assertTrue(np.isfinite(data[key]).all(), key)
             self.assertGreater(len(data["t"]), 25)                              # what it did until then
 
 
@@ -249,7 +250,7 @@ class FiniteReportTest(unittest.TestCase):
         cut = log.finite_prefix()
         self.assertEqual(len(cut.t), 60)
         self.assertEqual(cut.grip_force.shape, (60, 2))
-        self.assertTrue(all(np.isfinite(a).all() for a in cut.arrays().values()))
+        self.assertTrue(all(np.isfinite(a).all() for a in cut.arrays().values() if a.dtype.kind in "fc"))
         whole = telemetry(hand)
         self.assertIs(whole.finite_prefix(), whole)
 

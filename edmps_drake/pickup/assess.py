@@ -9,11 +9,11 @@ import numpy as np
 from ..math import quaternion as quat
 from .scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
 from .sequencer import STAGES
+from .stages import IN_HAND_DISTANCE
 
 #: Success: the bottle's bottom at least this high above the table at the end of the hold ...
 SUCCESS_HEIGHT = 0.08
-#: ... its cap centre this close to the grasp frame (still in the hand) ...
-IN_HAND_DISTANCE = 0.03
+#: ... its cap centre within IN_HAND_DISTANCE of the grasp frame (still in the hand) ...
 #: ... and the reach tracked within these RMS bars (outside the perturbation windows).
 TRACKING_BAR_POSITION = 3e-3
 TRACKING_BAR_ORIENTATION = np.radians(1.0)
@@ -48,7 +48,7 @@ class Telemetry:
     floor_force: Optional[np.ndarray] = None
     arm_state: Optional[np.ndarray] = None
     arm_torque: Optional[np.ndarray] = None
-    #: The live goal of the reach (the pre-grasp pose the EDMP is driven to), where logged.
+    #: The current stage's goal (N, 3) m and (N, 4), where logged: the live goal through the reach and the approach.
     goal_position: Optional[np.ndarray] = None
     goal_quaternion: Optional[np.ndarray] = None
 
@@ -67,11 +67,12 @@ class Telemetry:
                    part.get("goal_position"), part.get("goal_quaternion"))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The trajectory.npz fields (the measured forces and the live goal where logged)."""
+        """The trajectory.npz fields (``stage`` indexes ``stage_names``; the measured forces and the live
+        goal where logged)."""
         arrays = {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
                   "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
                   "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
-                  "stage": self.stage, "bottle_poses": self.body_poses}
+                  "stage": self.stage, "stage_names": np.array(STAGES), "bottle_poses": self.body_poses}
         for name in ("grip_force", "floor_force", "arm_state", "arm_torque", "goal_position", "goal_quaternion"):
             if getattr(self, name) is not None:
                 arrays[name] = getattr(self, name)
