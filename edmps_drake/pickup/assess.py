@@ -215,7 +215,7 @@ def continuity(log: Telemetry, initializations: int, period: float, excluded: li
 
     Continuous: the simulator was initialized once (``initializations``), the samples run from the start
     every ``period`` s without a gap, and the largest hand step between consecutive samples outside the
-    ``excluded`` windows (pushes, which move the hand themselves) is at most ``bar`` (m). Returns the
+    ``excluded`` windows (perturbations: a push moves the hand itself, a moved goal speeds the reach up) is at most ``bar`` (m). Returns the
     verdict and the figures it rests on (SI units; the step over the whole run too)."""
     t = log.t
     steps = np.linalg.norm(np.diff(log.hand_position, axis=0), axis=1)

@@ -420,8 +420,11 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     if "move_target" in perturbations:
         moved = next((r for r in results if r.name == perturbations["move_target"]["target"]), None)
         perturbations["move_target"]["lifted"] = bool(moved is not None and moved.success)
-    pushes = [tuple(p["window_s"]) for name, p in perturbations.items() if name == "push" and p.get("window_s")]
-    continuity_figures = continuity(log, facts["initializations"], LOG_PERIOD, pushes)
+    # Every perturbation's window: a push moves the hand itself, a bottle moved mid-reach makes the reach
+    # speed up to its new goal; both are reported on their own (deviation, recovery).
+    windows = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
+    windows += _moved_reach_window(log, perturbations.get("move_target"))
+    continuity_figures = continuity(log, facts["initializations"], LOG_PERIOD, windows)
     run = {**continuity_figures, "stiffness": options.stiffness,
            "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
            "phase_stopping_gain": options.error_gain, "reach_duration_s": options.reach_duration,
@@ -487,6 +490,16 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
                         goal_quaternion=goal_q.tolist(), bottle_placement=list(target.placement),
                         indicators=indicators, **live, **grip_figures(log, index),
                         stages=stage_figures(log, index))
+
+
+def _moved_reach_window(log: Telemetry, moved: Optional[dict]) -> list[tuple[float, float]]:
+    """[(from the relocation to the end of the moved bottle's reach, s)]: the reach re-targeted mid-way,
+    which speeds up to its new goal (empty without a relocation)."""
+    if not moved or "target_index" not in moved:
+        return []
+    at = float(moved["time_s"])
+    reach = (log.target_index == moved["target_index"]) & (log.stage == STAGES.index("reach")) & (log.t >= at)
+    return [(at, float(log.t[np.flatnonzero(reach)[-1]]))] if reach.any() else []
 
 
 def _bottles_on_floor(pd: PickupDiagram, log: Telemetry) -> list:
