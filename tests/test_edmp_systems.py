@@ -16,7 +16,7 @@ from edmps_drake.learning.stiffness import StiffnessSchedule
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import reference_demonstration
 from edmps_drake.systems.edmp.canonical_system import CanonicalSystem
-from edmps_drake.systems.edmp.edmp_source import add_edmp_systems
+from edmps_drake.systems.edmp.edmp_diagram import EdmpDiagram
 from edmps_drake.systems.robot.impedance_controller import DEFAULT_STIFFNESS
 from edmps_drake.systems.pose import pose_transform, pose_vectors
 from edmps_drake.systems.edmp.stiffness_scheduler import StiffnessScheduler
@@ -55,23 +55,23 @@ class _SwitchingPose(LeafSystem):
 
 
 def _edmp_diagram(edmp, goal_source, start, duration, error_gain=0.0):
+    """The EDMP block with its goal and start connected, each once."""
     builder = DiagramBuilder()
-    systems = add_edmp_systems(builder, edmp, DT, duration, error_gain=error_gain)
+    systems = builder.AddSystem(EdmpDiagram(edmp, DT, duration, error_gain=error_gain))
     goal = builder.AddSystem(goal_source)
     start_source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start))))
-    for port in systems.goal_pose_input_ports():
-        builder.Connect(goal.get_output_port(0), port)
-    for port in systems.start_pose_input_ports():
-        builder.Connect(start_source.get_output_port(0), port)
-    return builder.Build(), systems
+    builder.Connect(goal.get_output_port(0), systems.get_goal_pose_input_port())
+    builder.Connect(start_source.get_output_port(0), systems.get_start_pose_input_port())
+    return builder, systems
 
 
-def _desired_samples(diagram, systems, n_steps):
+def _desired_samples(builder_or_diagram, systems, n_steps):
     """Desired (position, quaternion) after AdvanceTo(k·DT), k = 1 .. n_steps - 1 (the first
     AdvanceTo also processes the update at t = 0, so k = 0 is not the start sample)."""
+    diagram = builder_or_diagram.Build() if isinstance(builder_or_diagram, DiagramBuilder) else builder_or_diagram
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    sub = systems.assembler.GetMyContextFromRoot(context)
+    sub = systems.GetMyContextFromRoot(context)
     port = systems.get_desired_pose_output_port()
     positions, quaternions = [], []
     for k in range(1, n_steps):

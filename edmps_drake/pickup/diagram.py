@@ -13,7 +13,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from ..learning import LearnedSkill
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
-from ..systems.edmp.edmp_source import EdmpSystems, add_edmp_systems
+from ..systems.edmp.edmp_diagram import EdmpDiagram
 from ..systems.robot.frame_pose import FramePoseSensor
 from ..systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
@@ -53,7 +53,7 @@ class PickupDiagram:
     plant: object
     scene: object
     panda: object
-    edmp: EdmpSystems
+    edmp: EdmpDiagram
     scheduler: StiffnessScheduler
     sequencer: TaskSequencer
     goal: GraspGoal
@@ -153,11 +153,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     durations = plan_reach_durations(skill, targets, order, (X_home.translation().copy(), np.array(
         [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
     del home_context
-    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach")
-    for port in edmp.goal_pose_input_ports():
-        connect(goal.get_pre_grasp_pose_output_port(), port)
-    for port in edmp.start_pose_input_ports():
-        connect(hand.get_pose_output_port(), port)
+    edmp = builder.AddNamedSystem("reach", EdmpDiagram(skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain))
+    connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
+    connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
     connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
     scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
         skill.stiffness if constant is None else None,
@@ -176,8 +174,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(edmp.get_phase_output_port(), sequencer.GetInputPort("phase"))
     connect(goal.get_grasp_pose_output_port(), sequencer.GetInputPort("grasp_pose"))
     connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
-    for port in edmp.movement_input_ports():
-        connect(sequencer.GetOutputPort("movement"), port)
+    connect(sequencer.GetOutputPort("movement"), edmp.get_movement_input_port())
     connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))

@@ -7,7 +7,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from edmps_drake.systems.edmp.edmp_component import EdmpComponentSystem
-from edmps_drake.systems.pose import pose_vectors
 
 
 class AxisTransformationSystem(EdmpComponentSystem):
@@ -19,8 +18,8 @@ class AxisTransformationSystem(EdmpComponentSystem):
         input_ports:
         - phase
         - phase_rate
-        - goal_pose
-        - start_pose
+        - goal_geometry
+        - start_geometry
         - movement (optional)
         output_ports:
         - axis
@@ -39,9 +38,9 @@ class AxisTransformationSystem(EdmpComponentSystem):
     and timing as :class:`EdmpComponentSystem`.
     """
 
-    def __init__(self, edmp, dt: float, duration=None):
-        """``edmp``: a fitted EDMP; ``dt``: update period (s); ``duration``: τ (s), one per movement, or None."""
-        EdmpComponentSystem.__init__(self, edmp, dt, duration)
+    def __init__(self, steppers):
+        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``)."""
+        EdmpComponentSystem.__init__(self, steppers)
         depends = {self._output_cache.ticket()}
         for name, field in (("axis", "axis"), ("axis_rate", "axis_rate"), ("axis_acceleration", "axis_acceleration")):
             self.DeclareVectorOutputPort(name, 3, self._calc(field), prerequisites_of_calc=depends)
@@ -50,9 +49,8 @@ class AxisTransformationSystem(EdmpComponentSystem):
     def _component(stepper):
         return stepper.axis
 
-    def _initial_state(self, stepper, start, goal) -> np.ndarray:
-        _, axis_0 = stepper.start_angle_axis(pose_vectors(start)[1], goal)
-        return stepper.axis.initial_state(axis_0, goal)
+    def _initial_state(self, stepper, start: np.ndarray, goal) -> np.ndarray:
+        return stepper.axis.initial_state(start[4:7].copy(), goal)
 
     def _calc(self, field: str):
         def calc(context, output: BasicVector) -> None:

@@ -7,7 +7,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector
 
 from edmps_drake.systems.edmp.edmp_component import EdmpComponentSystem
-from edmps_drake.systems.pose import pose_vectors
 
 
 class CartesianTransformationSystem(EdmpComponentSystem):
@@ -19,8 +18,8 @@ class CartesianTransformationSystem(EdmpComponentSystem):
         input_ports:
         - phase
         - phase_rate
-        - goal_pose
-        - start_pose
+        - goal_geometry
+        - start_geometry
         - movement (optional)
         output_ports:
         - position
@@ -43,9 +42,9 @@ class CartesianTransformationSystem(EdmpComponentSystem):
     them to the context time.
     """
 
-    def __init__(self, edmp, dt: float, duration=None):
-        """``edmp``: a fitted EDMP; ``dt``: update period (s); ``duration``: τ (s), one per movement, or None."""
-        EdmpComponentSystem.__init__(self, edmp, dt, duration)
+    def __init__(self, steppers):
+        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``)."""
+        EdmpComponentSystem.__init__(self, steppers)
         depends = {self._output_cache.ticket()}
         for name, size, field in (("position", 3, "position"), ("velocity", 3, "velocity"),
                                   ("acceleration", 3, "acceleration"), ("angle", 1, "theta"),
@@ -56,10 +55,8 @@ class CartesianTransformationSystem(EdmpComponentSystem):
     def _component(stepper):
         return stepper.cartesian
 
-    def _initial_state(self, stepper, start, goal) -> np.ndarray:
-        position, quaternion = pose_vectors(start)
-        theta_0, _ = stepper.start_angle_axis(quaternion, goal)
-        return stepper.cartesian.initial_state(position, theta_0, goal)
+    def _initial_state(self, stepper, start: np.ndarray, goal) -> np.ndarray:
+        return stepper.cartesian.initial_state(start[0:3], float(start[3]), goal)
 
     def _calc(self, field: str):
         def calc(context, output: BasicVector) -> None:
