@@ -38,9 +38,10 @@ class AxisTransformationSystem(EdmpComponentSystem):
     and timing as :class:`EdmpComponentSystem`.
     """
 
-    def __init__(self, steppers):
-        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``)."""
-        EdmpComponentSystem.__init__(self, steppers)
+    def __init__(self, steppers, start, goal):
+        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``); ``start``,
+        ``goal``: the geometry vectors (7), (13) of the default state (see :class:`EdmpComponentSystem`)."""
+        EdmpComponentSystem.__init__(self, steppers, start, goal)
         depends = {self._output_cache.ticket()}
         for name, field in (("axis", "axis"), ("axis_rate", "axis_rate"), ("axis_acceleration", "axis_acceleration")):
             self.DeclareVectorOutputPort(name, 3, self._calc(field), prerequisites_of_calc=depends)

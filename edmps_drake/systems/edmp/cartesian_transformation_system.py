@@ -42,9 +42,10 @@ class CartesianTransformationSystem(EdmpComponentSystem):
     them to the context time.
     """
 
-    def __init__(self, steppers):
-        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``)."""
-        EdmpComponentSystem.__init__(self, steppers)
+    def __init__(self, steppers, start, goal):
+        """``steppers``: one ``EDMPStepper`` per movement (``edmp_steppers(edmp, dt, duration)``); ``start``,
+        ``goal``: the geometry vectors (7), (13) of the default state (see :class:`EdmpComponentSystem`)."""
+        EdmpComponentSystem.__init__(self, steppers, start, goal)
         depends = {self._output_cache.ticket()}
         for name, size, field in (("position", 3, "position"), ("velocity", 3, "velocity"),
                                   ("acceleration", 3, "acceleration"), ("angle", 1, "theta"),

@@ -38,21 +38,34 @@ class EdmpComponentSystem(LeafSystem):
     κ = ṡ/ṡ_undisturbed. The outputs are the component's ``output`` of the
     state at the received phase with rates scaled by κ (real-time rates of a
     movement slowed by phase stopping), computed once per update, plus
-    ``sample_time`` (1, s) and ``movement`` (1). Before the first update they
-    describe the start at rest toward the current goal. Subclasses declare
-    the value ports.
+    ``sample_time`` (1, s) and ``movement`` (1). They read the state and the
+    phase only, so they change at updates only, however often the live goal
+    and the hand pose change in between. At initialization the state is the
+    start at rest toward the goal then (the first update starts the first
+    movement); before it, the ``start`` and ``goal`` given to the
+    constructor. Subclasses declare the value ports.
     """
 
-    def __init__(self, steppers):
-        """``steppers``: one ``EDMPStepper`` per movement (:func:`edmp_steppers`), all with one dt."""
+    def __init__(self, steppers, start, goal):
+        """Args:
+            steppers: one ``EDMPStepper`` per movement (:func:`edmp_steppers`), all with one dt.
+            start, goal: the ``start_geometry`` (7) and ``goal_geometry`` (13) vectors of the default
+                state (a context that was not initialized), e.g. the demonstrated ones.
+        """
         LeafSystem.__init__(self)
         self._steppers = tuple(steppers)
         if not self._steppers or len({s.dt for s in self._steppers}) != 1:
             raise ValueError("steppers must hold at least one EDMPStepper, all with the same dt; "
                              "build them with edmp_steppers(edmp, dt, duration)")
-        n = int(self._component(self._steppers[0]).n_state)
-        self._x_index = self.DeclareDiscreteState(np.zeros(n))
-        self._goal_index = self.DeclareDiscreteState(np.zeros(GOAL_GEOMETRY_SIZE))
+        start = np.asarray(start, dtype=float)
+        goal = np.asarray(goal, dtype=float)
+        if start.shape != (START_GEOMETRY_SIZE,) or goal.shape != (GOAL_GEOMETRY_SIZE,):
+            raise ValueError(f"start and goal must be the ({START_GEOMETRY_SIZE},) and ({GOAL_GEOMETRY_SIZE},) "
+                             f"vectors of goal_geometry.start_geometry_vector and goal_geometry_vector; got "
+                             f"shapes {start.shape} and {goal.shape}")
+        self._x_index = self.DeclareDiscreteState(self._initial_state(self._steppers[0], start,
+                                                                      goal_geometry_of(goal)))
+        self._goal_index = self.DeclareDiscreteState(goal)
         self._movement_index = self.DeclareDiscreteState(np.array([-1.0]))
         self._time_index = self.DeclareDiscreteState(np.array([0.0]))
         self._speed_index = self.DeclareDiscreteState(np.array([1.0]))
@@ -61,13 +74,15 @@ class EdmpComponentSystem(LeafSystem):
         self._goal = self.DeclareVectorInputPort("goal_geometry", GOAL_GEOMETRY_SIZE)
         self._start = self.DeclareVectorInputPort("start_geometry", START_GEOMETRY_SIZE)
         self._movement = self.DeclareVectorInputPort("movement", 1)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._steppers[0].dt, 0.0, self._update)
-        # The phase rate only enters the update (κ is kept in the state): the canonical system's coupling
-        # (its rate depends on the desired pose) stays free of an algebraic loop, and the outputs change at
-        # updates only. The goal and start are read before the first update (the start at rest).
+        # The outputs read the state and the phase: the phase rate only enters the update (κ is kept in the
+        # state), so the canonical system's coupling (its rate depends on the desired pose) stays free of an
+        # algebraic loop; the goal and start only enter the updates, so the live goal and the hand pose,
+        # which change at every plant step, do not invalidate the outputs between updates.
         self._output_cache = self.DeclareCacheEntry(
             "component output", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_output),
-            {self.xd_ticket(), self._phase.ticket(), self._goal.ticket(), self._start.ticket()})
+            {self.xd_ticket(), self._phase.ticket()})
         self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time,
                                      prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc={self.xd_ticket()})
@@ -108,6 +123,16 @@ class EdmpComponentSystem(LeafSystem):
     def _movement_id(self, context) -> float:
         return float(self._movement.Eval(context)[0]) if self._movement.HasValue(context) else 0.0
 
+    def _initialize(self, context, discrete_state) -> None:
+        # The start at rest toward the goal, movement -1 (none yet): the update at t = 0 starts the first one.
+        goal_vector = self._goal.Eval(context)
+        x = self._initial_state(self.stepper_of(-1), self._start.Eval(context), goal_geometry_of(goal_vector))
+        discrete_state.get_mutable_vector(self._x_index).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._goal_index).SetFromVector(goal_vector)
+        discrete_state.get_mutable_vector(self._movement_index).SetAtIndex(0, -1.0)
+        discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time())
+        discrete_state.get_mutable_vector(self._speed_index).SetAtIndex(0, 1.0)
+
     def _update(self, context, discrete_state) -> None:
         goal_vector = self._goal.Eval(context)
         goal = goal_geometry_of(goal_vector)
@@ -127,18 +152,13 @@ class EdmpComponentSystem(LeafSystem):
         discrete_state.get_mutable_vector(self._speed_index).SetAtIndex(0, stepper.speed(s, rate))
 
     def _calc_output(self, context, value) -> None:
-        movement = context.get_discrete_state(self._movement_index).get_value()[0]
-        stepper = self.stepper_of(movement)
-        if movement < 0.0:
-            # Before the first update there is no movement: describe the start at rest.
-            goal = goal_geometry_of(self._goal.Eval(context))
-            x = self._initial_state(stepper, self._start.Eval(context), goal)
-        else:
-            # The goal the state was stepped toward: the outputs change at updates only.
-            goal = goal_geometry_of(context.get_discrete_state(self._goal_index).get_value())
-            x = context.get_discrete_state(self._x_index).get_value().copy()
-        kappa = context.get_discrete_state(self._speed_index).get_value()[0]
-        value.set_value(self._component(stepper).output(x, float(self._phase.Eval(context)[0]), goal, kappa))
+        state = context.get_discrete_state
+        stepper = self.stepper_of(state(self._movement_index).get_value()[0])
+        # The goal the state was stepped toward (or initialized at), not the live one.
+        goal = goal_geometry_of(state(self._goal_index).get_value())
+        kappa = state(self._speed_index).get_value()[0]
+        value.set_value(self._component(stepper).output(state(self._x_index).get_value().copy(),
+                                                        float(self._phase.Eval(context)[0]), goal, kappa))
 
     def _calc_sample_time(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._time_index).get_value()[0])

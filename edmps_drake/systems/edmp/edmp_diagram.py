@@ -9,7 +9,7 @@ from edmps_drake.systems.edmp.axis_transformation_system import AxisTransformati
 from edmps_drake.systems.edmp.canonical_system import DEFAULT_ERROR_GAIN, DEFAULT_ROTATION_LENGTH, CanonicalSystem
 from edmps_drake.systems.edmp.cartesian_transformation_system import CartesianTransformationSystem
 from edmps_drake.systems.edmp.edmp_component import edmp_steppers
-from edmps_drake.systems.edmp.goal_geometry import GoalGeometrySystem
+from edmps_drake.systems.edmp.goal_geometry import GoalGeometrySystem, goal_geometry_vector, start_geometry_vector
 from edmps_drake.systems.edmp.pose_assembler import PoseAssembler
 
 _CARTESIAN_PORTS = ("position", "velocity", "acceleration", "angle", "angle_rate", "angle_acceleration")
@@ -79,8 +79,12 @@ class EdmpDiagram(Diagram):
         steppers = edmp_steppers(edmp, dt, duration)
         stepper = steppers[0]
         self._geometry = builder.AddNamedSystem("goal_geometry", GoalGeometrySystem(stepper, stepper.dt))
-        self._cartesian = builder.AddNamedSystem("cartesian", CartesianTransformationSystem(steppers))
-        self._axis = builder.AddNamedSystem("axis", AxisTransformationSystem(steppers))
+        # A context that was never initialized describes the demonstrated start at rest.
+        goal = stepper.goal(edmp.position_.goal_, edmp.goal_quaternion_)
+        default = (start_geometry_vector(stepper, edmp.position_.y0_, edmp.start_quaternion_, goal),
+                   goal_geometry_vector(goal))
+        self._cartesian = builder.AddNamedSystem("cartesian", CartesianTransformationSystem(steppers, *default))
+        self._axis = builder.AddNamedSystem("axis", AxisTransformationSystem(steppers, *default))
         self._canonical = builder.AddNamedSystem("canonical", CanonicalSystem(
             self._cartesian.durations, stepper.dt, stepper.alpha_s, error_gain=error_gain,
             rotation_length=rotation_length))

@@ -29,6 +29,13 @@ def goal_geometry_of(vector) -> GoalGeometry:
     return GoalGeometry(v[0:3].copy(), float(v[3]), v[4:7].copy(), v[7:10].copy(), v[10:13].copy())
 
 
+def start_geometry_vector(stepper, start_position, start_quaternion, goal: GoalGeometry) -> np.ndarray:
+    """The ``(7,)`` port vector of a start pose toward ``goal``: position (3) m, θ0 (rad), v0 (3), the branch
+    ``EDMPStepper.start_angle_axis`` takes."""
+    theta_0, axis_0 = stepper.start_angle_axis(start_quaternion, goal)
+    return np.concatenate([np.asarray(start_position, dtype=float), [theta_0], axis_0])
+
+
 class GoalGeometrySystem(LeafSystem):
     """Decomposes the goal pose into (position, θ, v, tangent basis) once per tick, on a continuous branch.
 
@@ -109,8 +116,7 @@ class GoalGeometrySystem(LeafSystem):
 
     def _calc_start_output(self, context, output: BasicVector) -> None:
         position, quaternion = pose_vectors(self._start.Eval(context))
-        theta_0, axis_0 = self._stepper.start_angle_axis(quaternion, self._geometry.Eval(context))
-        output.SetFromVector(np.concatenate([position, [theta_0], axis_0]))
+        output.SetFromVector(start_geometry_vector(self._stepper, position, quaternion, self._geometry.Eval(context)))
 
     def _update(self, context, discrete_state) -> None:
         goal = self._geometry.Eval(context)
