@@ -54,32 +54,73 @@ class _SwitchingPose(LeafSystem):
                                            self._poses[context.get_time() >= self._t]))
 
 
-def _edmp_diagram(edmp, goal_source, start, duration, error_gain=0.0):
-    """The EDMP block with its goal and start connected, each once."""
+class _OffsetPose(LeafSystem):
+    """The pose at its input moved by ``offset`` (m, world frame): a hand held a fixed distance off the
+    desired pose, so phase stopping sees a constant error."""
+
+    def __init__(self, offset):
+        LeafSystem.__init__(self)
+        self._offset = RigidTransform(np.asarray(offset, dtype=float))
+        self._input = self.DeclareAbstractInputPort("pose", AbstractValue.Make(RigidTransform()))
+        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()),
+                                       lambda context, out: out.set_value(self._offset @ self._input.Eval(context)))
+
+
+class _SwitchingCounter(LeafSystem):
+    """A movement counter: 0, then 1 from ``t_switch`` on."""
+
+    def __init__(self, t_switch: float):
+        LeafSystem.__init__(self)
+        self.DeclareVectorOutputPort("movement", 1, lambda context, out: out.SetAtIndex(
+            0, float(context.get_time() >= t_switch - 1e-9)), prerequisites_of_calc={self.time_ticket()})
+
+
+def _edmp_diagram(edmp, goal_source, start, duration, error_gain=0.0, measured_offset=None, movement=None):
+    """The EDMP block with each input connected once: the goal, the start, (optionally) a measured pose
+    ``measured_offset`` (m) off its own desired pose, and a movement counter."""
     builder = DiagramBuilder()
     systems = builder.AddSystem(EdmpDiagram(edmp, DT, duration, error_gain=error_gain))
     goal = builder.AddSystem(goal_source)
     start_source = builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start))))
     builder.Connect(goal.get_output_port(0), systems.get_goal_pose_input_port())
     builder.Connect(start_source.get_output_port(0), systems.get_start_pose_input_port())
-    return builder, systems
+    if measured_offset is not None:
+        hand = builder.AddSystem(_OffsetPose(measured_offset))
+        builder.Connect(systems.get_desired_pose_output_port(), hand.get_input_port(0))
+        builder.Connect(hand.get_output_port(0), systems.get_measured_pose_input_port())
+    if movement is not None:
+        builder.Connect(builder.AddSystem(movement).get_output_port(0), systems.get_movement_input_port())
+    return builder.Build(), systems
 
 
-def _desired_samples(builder_or_diagram, systems, n_steps):
+def _desired_samples(diagram, systems, n_steps, with_phase=False):
     """Desired (position, quaternion) after AdvanceTo(k·DT), k = 1 .. n_steps - 1 (the first
-    AdvanceTo also processes the update at t = 0, so k = 0 is not the start sample)."""
-    diagram = builder_or_diagram.Build() if isinstance(builder_or_diagram, DiagramBuilder) else builder_or_diagram
+    AdvanceTo also processes the update at t = 0, so k = 0 is not the start sample); with
+    ``with_phase`` also the spatial velocity (6), the phase and its rate there."""
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     sub = systems.GetMyContextFromRoot(context)
     port = systems.get_desired_pose_output_port()
-    positions, quaternions = [], []
+    positions, quaternions, extra = [], [], []
     for k in range(1, n_steps):
         simulator.AdvanceTo(k * DT)
         p, q = pose_vectors(port.Eval(sub))
         positions.append(p)
         quaternions.append(q)
+        if with_phase:
+            extra.append(np.concatenate([systems.get_desired_spatial_velocity_output_port().Eval(sub),
+                                         systems.get_phase_output_port().Eval(sub),
+                                         systems.get_phase_rate_output_port().Eval(sub)]))
+    if with_phase:
+        return np.array(positions), np.array(quaternions), np.array(extra)
     return np.array(positions), np.array(quaternions)
+
+
+def _max_angle(quaternions, expected) -> float:
+    """Largest rotation angle (rad) between two ``(M, 4)`` quaternion sequences."""
+    relative = quat.multiply(quat.conjugate(expected), quaternions)
+    relative *= np.sign(relative[:, :1])
+    return float(np.linalg.norm(quat.to_rotation_vector(relative), axis=1).max())
 
 
 class TestPoseTransformationSystem(unittest.TestCase):
@@ -154,6 +195,203 @@ class TestPoseTransformationSystem(unittest.TestCase):
         self.assertLess(steps.max(), 2.0 * baseline)
 
 
+class TestEdmpDiagram(unittest.TestCase):
+    """The EDMP as one block: one port per input, and one movement counter restarts everything inside."""
+
+    def test_one_port_per_input(self):
+        systems = EdmpDiagram(_edmp(), DT, [1.5, 1.0])
+        inputs = [systems.get_input_port(i).get_name() for i in range(systems.num_input_ports())]
+        self.assertEqual(inputs, ["goal_pose", "start_pose", "measured_pose", "movement"])
+        outputs = {systems.get_output_port(i).get_name() for i in range(systems.num_output_ports())}
+        self.assertEqual(outputs, {"desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration",
+                                   "sample_time", "phase", "phase_rate", "movement"})
+        self.assertEqual(systems.durations, (1.5, 1.0))
+
+    def test_a_new_movement_replays_generalize_from_the_start_pose(self):
+        # The counter, connected once, restarts the phase (with the second τ), the goal geometry and both
+        # transformation systems on the same tick: the second movement is generalize's from its start.
+        edmp = _edmp(reference=True)
+        goal = _changed_goal(edmp)
+        start = (edmp.position_.y0_ + np.array([0.02, -0.03, 0.01]), edmp.start_quaternion_)
+        k_switch, durations = 120, (1.5, 1.0)
+        expected = edmp.generalize(goal, start, durations[1], DT, settle_time=0.2)
+        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
+                                         start, list(durations), movement=_SwitchingCounter(k_switch * DT))
+        positions, quaternions = _desired_samples(diagram, systems, k_switch + len(expected.t))
+        after = slice(k_switch, None)                    # AdvanceTo((k_switch + j)·DT): sample j of movement 1
+        np.testing.assert_allclose(positions[after], expected.position[1:], atol=PARITY_TOLERANCE, rtol=0)
+        self.assertLess(_max_angle(quaternions[after], expected.quaternion[1:]), PARITY_TOLERANCE)
+        # Movement 0 had nearly arrived at the goal: the restart really went back to the start.
+        self.assertGreater(np.linalg.norm(positions[k_switch - 1] - positions[k_switch]), 0.05)
+
+
+class TestPartlySlowedPhase(unittest.TestCase):
+    """0 < κ < 1: a hand held 2 cm off the desired pose halves the phase speed (α_e = 2500 /m²), and the
+    whole primitive, its spring-dampers included, runs at half speed."""
+
+    OFFSET = np.array([0.0, 0.02, 0.0])
+    ERROR_GAIN = 2500.0
+    TAU = 1.5
+
+    @classmethod
+    def setUpClass(cls):
+        edmp = cls.edmp = _edmp()
+        cls.goal = _changed_goal(edmp)
+        cls.start = (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
+        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*cls.goal))),
+                                         cls.start, cls.TAU, error_gain=cls.ERROR_GAIN, measured_offset=cls.OFFSET)
+        cls.n = int(round(2.0 * cls.TAU / DT)) + 20
+        cls.positions, cls.quaternions, extra = _desired_samples(diagram, systems, cls.n, with_phase=True)
+        cls.velocities, cls.phase, cls.phase_rate = extra[:, :6], extra[:, 6], extra[:, 7]
+        a = edmp.alpha_s
+        # The canonical system's first step of a movement is uncoupled; every later one at κ = 1/(1 + α_e |e|²).
+        cls.expected_phase = np.exp(-a * DT / cls.TAU) * np.exp(-a * DT / (2.0 * cls.TAU)) ** np.arange(cls.n - 1)
+
+    def test_the_phase_runs_at_half_speed(self):
+        np.testing.assert_allclose(self.phase, self.expected_phase, rtol=1e-12, atol=0)
+        kappa = self.phase_rate / (-self.edmp.alpha_s / self.TAU * self.phase)
+        np.testing.assert_allclose(kappa, 0.5, rtol=1e-12)
+
+    def rollout(self, slowed: bool):
+        """The numpy core's step-wise rollout on the slowed phase; ``slowed=False`` steps the spring-dampers
+        at full speed (the rate of an undisturbed clock) under the same, slowed forcing."""
+        stepper, a = self.edmp.stepper(DT, self.TAU), self.edmp.alpha_s
+        phases = np.concatenate([[1.0], self.expected_phase])
+        rates = np.concatenate([[-a / self.TAU], -a / (2.0 * self.TAU) * self.expected_phase])
+        x, out = stepper.initial_state(*self.start, *self.goal), []
+        for k in range(self.n - 1):
+            rate = rates[k] if slowed else -a / self.TAU * phases[k]
+            x = stepper.step(x, phases[k], rate, *self.goal)
+            # The outputs' rates are at the speed of the step that led to them (the first one's: κ = 1).
+            out.append(stepper.output(x, phases[k + 1], *self.goal, rate * phases[k + 1] / phases[k]))
+        return out
+
+    def test_matches_the_core_stepped_on_the_slowed_phase(self):
+        expected = self.rollout(slowed=True)
+        np.testing.assert_allclose(self.positions, [o.position for o in expected], atol=PARITY_TOLERANCE, rtol=0)
+        self.assertLess(_max_angle(self.quaternions, np.array([o.quaternion for o in expected])), PARITY_TOLERANCE)
+        # Real-time rates: half the movement-time ones (ω first, as the controller takes them).
+        twist = np.array([np.concatenate([o.angular_velocity, o.velocity]) for o in expected])
+        np.testing.assert_allclose(self.velocities, twist, atol=PARITY_TOLERANCE, rtol=0)
+
+    def test_is_generalize_at_twice_the_duration(self):
+        # An independent oracle: half speed throughout is the movement of duration 2τ. After the first
+        # (full-speed) step the slowed movement is one half-step ahead: sample k + 1 of the 2τ rollout
+        # after k + 1 steps... plus one. The grids differ (the weights end at rest on their own grid): 1e-5 m.
+        expected = self.edmp.generalize(self.goal, self.start, 2.0 * self.TAU, DT, settle_time=0.3)
+        m = min(len(self.positions), len(expected.t) - 2)
+        error = np.linalg.norm(self.positions[:m] - expected.position[2:m + 2], axis=1).max()
+        self.assertLess(error, 1e-5)
+        self.assertLess(_max_angle(self.quaternions[:m], expected.quaternion[2:m + 2]), 1e-4)
+        # The oracle tells: spring-dampers left at full speed under the slowed forcing miss it by centimetres.
+        unslowed = np.array([o.position for o in self.rollout(slowed=False)])
+        self.assertGreater(np.linalg.norm(unslowed[:m] - expected.position[2:m + 2], axis=1).max(), 1000 * error)
+
+
+def _output_values(system, context) -> list:
+    """Every output of ``system`` at ``context``, as arrays (a RigidTransform as its 4x4 matrix)."""
+    values = []
+    for i in range(system.num_output_ports()):
+        value = system.get_output_port(i).Eval(context)
+        values.append(value.GetAsMatrix4() if isinstance(value, RigidTransform) else np.array(value, dtype=float))
+    return values
+
+
+def _fresh_context(system, context):
+    """A new context with ``context``'s time, state and input values: nothing cached."""
+    fresh = system.CreateDefaultContext()
+    fresh.SetTimeStateAndParametersFrom(context)
+    for i in range(system.num_input_ports()):
+        port = system.get_input_port(i)
+        if port.HasValue(context):
+            port.FixValue(fresh, port.EvalAbstract(context).Clone())
+    return fresh
+
+
+class TestCachesDeclareWhatTheyRead(unittest.TestCase):
+    """Change one input of a system whose outputs were evaluated (cached), at the same state: every output
+    must equal that of a fresh context. A cache that reads an input it does not declare keeps its stale value."""
+
+    def check(self, system, context, changes, changing):
+        """``changes``: input name -> new value; ``changing``: the inputs whose change must change an output."""
+        for name, value in changes.items():
+            with self.subTest(system=system.get_name() or type(system).__name__, input=name):
+                work = context.Clone()
+                before = _output_values(system, work)
+                system.GetInputPort(name).FixValue(work, value)
+                after = _output_values(system, work)
+                for got, expected in zip(after, _output_values(system, _fresh_context(system, work))):
+                    np.testing.assert_array_equal(got, expected)
+                if name in changing:
+                    self.assertTrue(any(not np.array_equal(a, b) for a, b in zip(before, after)))
+
+    @staticmethod
+    def advanced(system, context, until=3 * DT):
+        simulator = Simulator(system, context)
+        simulator.AdvanceTo(until)
+        return simulator.get_context().Clone()
+
+    def poses(self):
+        edmp = _edmp(reference=True)
+        goal, start = _changed_goal(edmp), (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
+        other_goal = (goal[0] + np.array([0.01, 0.02, -0.01]),
+                      quat.multiply(quat.from_angle_axis(0.2, np.array([1.0, 0.0, 0.0])), goal[1]))
+        return edmp, pose_transform(*goal), pose_transform(*start), pose_transform(*other_goal)
+
+    def test_edmp_diagram(self):
+        edmp, goal, start, other = self.poses()
+        systems = EdmpDiagram(edmp, DT, [1.5, 1.0])
+        context = systems.CreateDefaultContext()
+        systems.get_goal_pose_input_port().FixValue(context, goal)
+        systems.get_start_pose_input_port().FixValue(context, start)
+        systems.get_measured_pose_input_port().FixValue(context, start)
+        systems.get_movement_input_port().FixValue(context, [0.0])
+        context = self.advanced(systems, context)
+        # The desired pose changes at updates only; the phase rate follows the measured pose and the counter.
+        self.check(systems, context, {"goal_pose": other, "start_pose": other, "measured_pose": other,
+                                      "movement": [1.0]}, changing={"measured_pose", "movement"})
+
+    def test_each_system_inside(self):
+        edmp, goal, start, other = self.poses()
+        systems = EdmpDiagram(edmp, DT, [1.5, 1.0])
+        root = systems.CreateDefaultContext()
+        systems.get_goal_pose_input_port().FixValue(root, goal)
+        systems.get_start_pose_input_port().FixValue(root, start)
+        systems.get_measured_pose_input_port().FixValue(root, other)
+        root = self.advanced(systems, root)
+        for system, changes, changing in (
+                (systems.goal_geometry, {"goal_pose": other, "start_pose": other, "movement": [1.0]},
+                 {"goal_pose", "start_pose"}),
+                (systems.canonical, {"desired_pose": goal, "measured_pose": goal, "movement": [1.0]},
+                 {"desired_pose", "measured_pose", "movement"}),
+                (systems.cartesian, {"phase": [0.4], "phase_rate": [-0.1], "goal_geometry": np.ones(13),
+                                     "start_geometry": np.ones(7), "movement": [1.0]}, {"phase"}),
+                (systems.axis, {"phase": [0.4], "phase_rate": [-0.1], "goal_geometry": np.ones(13),
+                                "start_geometry": np.ones(7), "movement": [1.0]}, {"phase"}),
+                (systems.assembler, {name: 0.5 * np.ones(size) for name, size in (
+                    ("position", 3), ("velocity", 3), ("acceleration", 3), ("angle", 1), ("angle_rate", 1),
+                    ("angle_acceleration", 1), ("axis", 3), ("axis_rate", 3), ("axis_acceleration", 3),
+                    ("sample_time", 1))}, {"position", "velocity", "acceleration", "angle", "angle_rate",
+                                           "angle_acceleration", "axis", "axis_rate", "axis_acceleration",
+                                           "sample_time"})):
+            sub = system.GetMyContextFromRoot(root)
+            context = system.CreateDefaultContext()
+            context.SetTimeStateAndParametersFrom(sub)
+            for i in range(system.num_input_ports()):
+                port = system.get_input_port(i)
+                if port.HasValue(sub):
+                    port.FixValue(context, port.EvalAbstract(sub).Clone())
+            self.check(system, context, changes, changing)
+
+    def test_stiffness_scheduler(self):
+        s = np.linspace(1.0, 0.0, 5)
+        ramp = np.linspace(0.0, 1.0, 5)[:, None] * np.ones(3)
+        scheduler = StiffnessScheduler(StiffnessSchedule(
+            phase=s, translational_stiffness=200 + 800 * ramp, rotational_stiffness=10 + 40 * ramp,
+            translational_damping=40 + 50 * ramp, rotational_damping=2 + ramp))
+        context = scheduler.CreateDefaultContext()
+        scheduler.get_phase_input_port().FixValue(context, [0.9])
+        self.check(scheduler, context, {"phase": [0.3]}, changing={"phase"})
 
 
 class TestCanonicalSystem(unittest.TestCase):
