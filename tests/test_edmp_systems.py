@@ -1,5 +1,5 @@
-"""The EDMP Drake systems: the canonical system as the clock, the pose transformation system against
-the numpy core, live re-targeting, phase stopping and the stiffness scheduler."""
+"""The EDMP Drake systems: the EDMP block against the numpy core (the undisturbed phase, a partly slowed one, a
+new movement), live re-targeting, phase stopping, caches that declare what they read, the stiffness scheduler."""
 
 import unittest
 
@@ -275,9 +275,10 @@ class TestPartlySlowedPhase(unittest.TestCase):
         np.testing.assert_allclose(self.velocities, twist, atol=PARITY_TOLERANCE, rtol=0)
 
     def test_is_generalize_at_twice_the_duration(self):
-        # An independent oracle: half speed throughout is the movement of duration 2τ. After the first
-        # (full-speed) step the slowed movement is one half-step ahead: sample k + 1 of the 2τ rollout
-        # after k + 1 steps... plus one. The grids differ (the weights end at rest on their own grid): 1e-5 m.
+        # An independent oracle: half speed throughout is the movement of duration 2τ. The first step runs
+        # at full speed, so after k + 1 steps the movement is at (k + 2)·dt/2 of the τ clock: sample k + 2
+        # of the 2τ rollout. The two grids' forcing differ slightly (the weights end at rest on their own
+        # grid; measured 1.5 µm), spring-dampers left at full speed by centimetres.
         expected = self.edmp.generalize(self.goal, self.start, 2.0 * self.TAU, DT, settle_time=0.3)
         m = min(len(self.positions), len(expected.t) - 2)
         error = np.linalg.norm(self.positions[:m] - expected.position[2:m + 2], axis=1).max()
