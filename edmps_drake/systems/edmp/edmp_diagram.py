@@ -42,6 +42,10 @@ class EdmpDiagram(Diagram):
       every update (a moving goal re-targets the movement continuously).
     - ``start_pose`` (AbstractValue[RigidTransform]): where a movement starts,
       read at its first update (connect the measured hand pose).
+
+    Both are also read at initialization (the outputs then describe the start
+    at rest toward the goal), so they must be valid poses in the default
+    context of their sources: Drake applies all initialization events at once.
     - ``measured_pose`` (AbstractValue[RigidTransform]): the hand pose for
       phase stopping against the EDMP's own desired pose; unconnected (or
       ``error_gain`` = 0): the open-loop phase.
