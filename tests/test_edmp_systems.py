@@ -289,6 +289,110 @@ class TestPartlySlowedPhase(unittest.TestCase):
         self.assertGreater(np.linalg.norm(unslowed[:m] - expected.position[2:m + 2], axis=1).max(), 1000 * error)
 
 
+class _ShiftedCounter(LeafSystem):
+    """The counter at its input plus ``shift``: the task clock counts more movements than the EDMP."""
+
+    def __init__(self, shift: float):
+        LeafSystem.__init__(self)
+        self._input = self.DeclareVectorInputPort("movement", 1)
+        self.DeclareVectorOutputPort("movement", 1, lambda context, out: out.SetAtIndex(
+            0, self._input.Eval(context)[0] + shift))
+
+
+def _externally_clocked(edmp, goal, start, durations, error_gain, offset, t_switch):
+    """``EdmpDiagram(clock="external")`` driven by a CanonicalSystem outside it (the counter shifted by 3,
+    as the clock of a task whose earlier movements were not this EDMP's), phase stopping on the EDMP's
+    own desired pose against a hand ``offset`` (m) off it."""
+    builder = DiagramBuilder()
+    systems = builder.AddSystem(EdmpDiagram(edmp, DT, list(durations), clock="external"))
+    clock = builder.AddSystem(CanonicalSystem([9.0, 9.0, 9.0] + list(durations), DT, systems.alpha_s,
+                                              error_gain=error_gain))
+    hand = builder.AddSystem(_OffsetPose(offset))
+    counter = builder.AddSystem(_SwitchingCounter(t_switch))
+    shifted = builder.AddSystem(_ShiftedCounter(3.0))
+    connect = builder.Connect
+    connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*goal)))).get_output_port(0),
+            systems.get_goal_pose_input_port())
+    connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start)))).get_output_port(0),
+            systems.get_start_pose_input_port())
+    connect(clock.get_phase_output_port(), systems.get_phase_input_port())
+    connect(clock.get_phase_rate_output_port(), systems.get_phase_rate_input_port())
+    connect(systems.get_desired_pose_output_port(), clock.GetInputPort("desired_pose"))
+    connect(systems.get_desired_pose_output_port(), hand.get_input_port(0))
+    connect(hand.get_output_port(0), clock.GetInputPort("measured_pose"))
+    connect(counter.get_output_port(0), systems.get_movement_input_port())
+    connect(counter.get_output_port(0), shifted.get_input_port(0))
+    connect(shifted.get_output_port(0), clock.GetInputPort("movement"))
+    return builder.Build(), systems
+
+
+class TestExternalClock(unittest.TestCase):
+    """``clock="external"``: no canonical system inside; one phase and one phase-rate input drive both
+    transformation systems, and a canonical system outside makes it the block with the clock inside."""
+
+    def test_one_port_per_input_and_no_clock_inside(self):
+        edmp = _edmp()
+        systems = EdmpDiagram(edmp, DT, [1.5, 1.0], clock="external")
+        inputs = [systems.get_input_port(i).get_name() for i in range(systems.num_input_ports())]
+        self.assertEqual(inputs, ["goal_pose", "start_pose", "phase", "phase_rate", "movement"])
+        outputs = {systems.get_output_port(i).get_name() for i in range(systems.num_output_ports())}
+        self.assertEqual(outputs, {"desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration",
+                                   "sample_time", "movement"})
+        self.assertIsNone(systems.canonical)
+        self.assertEqual(systems.clock, "external")
+        self.assertEqual(systems.alpha_s, edmp.alpha_s)
+
+    def test_a_clock_outside_drives_it_as_the_one_inside(self):
+        # A partly slowed phase (κ = 0.5 from a hand held 2 cm off) and a new movement half-way: the phase
+        # and its rate reach both transformation systems, the counter all three systems that keep a
+        # movement, exactly as inside.
+        edmp = _edmp(reference=True)
+        goal = _changed_goal(edmp)
+        start = (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
+        durations, offset, gain, k_switch = (1.5, 1.0), np.array([0.0, 0.02, 0.0]), 2500.0, 150
+        inside, inside_systems = _edmp_diagram(
+            edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))), start, list(durations),
+            error_gain=gain, measured_offset=offset, movement=_SwitchingCounter(k_switch * DT))
+        outside, outside_systems = _externally_clocked(edmp, goal, start, durations, gain, offset, k_switch * DT)
+        n = k_switch + 150
+        expected = _desired_samples(inside, inside_systems, n, with_phase=True)
+        got = _desired_samples(outside, outside_systems, n)
+        np.testing.assert_array_equal(got[0], expected[0])
+        np.testing.assert_array_equal(got[1], expected[1])
+        # The run was slowed (κ = 0.5 but on a movement's first step) and restarted.
+        kappa = expected[2][:, 7] / (-edmp.alpha_s / durations[0] * expected[2][:, 6])
+        self.assertTrue(np.allclose(kappa[1:k_switch - 1], 0.5, rtol=1e-9))
+        self.assertGreater(np.linalg.norm(got[0][k_switch - 1] - got[0][k_switch]), 0.02)
+
+    def test_a_held_phase_holds_the_pose(self):
+        # The phase at a value with rate 0 (a gate that waits): both systems stand still, position and
+        # rotation, after the first step of the movement (which runs on its own open-loop rate).
+        edmp = _edmp(reference=True)
+        goal = _changed_goal(edmp)
+        systems = EdmpDiagram(edmp, DT, 1.5, clock="external")
+        context = systems.CreateDefaultContext()
+        systems.get_goal_pose_input_port().FixValue(context, pose_transform(*goal))
+        systems.get_start_pose_input_port().FixValue(context, pose_transform(edmp.position_.y0_,
+                                                                             edmp.start_quaternion_))
+        systems.get_phase_input_port().FixValue(context, [0.6])
+        systems.get_phase_rate_input_port().FixValue(context, [0.0])
+        simulator = Simulator(systems, context)
+        simulator.AdvanceTo(2 * DT)
+        sub = simulator.get_context()
+        before = systems.get_desired_pose_output_port().Eval(sub).GetAsMatrix4()
+        simulator.AdvanceTo(20 * DT)
+        np.testing.assert_allclose(systems.get_desired_pose_output_port().Eval(sub).GetAsMatrix4(), before,
+                                   atol=1e-12, rtol=0)
+        np.testing.assert_allclose(systems.get_desired_spatial_velocity_output_port().Eval(sub), 0.0, atol=1e-12)
+
+    def test_refuses_by_name(self):
+        with self.assertRaisesRegex(ValueError, "clock"):
+            EdmpDiagram(_edmp(), DT, 1.5, clock="outside")
+        for name in ("error_gain", "rotation_length"):
+            with self.subTest(name), self.assertRaisesRegex(ValueError, name):
+                EdmpDiagram(_edmp(), DT, 1.5, clock="external", **{name: 1.0})
+
+
 def _output_values(system, context) -> list:
     """Every output of ``system`` at ``context``, as arrays (a RigidTransform as its 4x4 matrix)."""
     values = []
@@ -351,6 +455,20 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
         # The desired pose changes at updates only; the phase rate follows the measured pose and the counter.
         self.check(systems, context, {"goal_pose": other, "start_pose": other, "measured_pose": other,
                                       "movement": [1.0]}, changing={"measured_pose", "movement"})
+
+    def test_edmp_diagram_with_an_external_clock(self):
+        edmp, goal, start, other = self.poses()
+        systems = EdmpDiagram(edmp, DT, [1.5, 1.0], clock="external")
+        context = systems.CreateDefaultContext()
+        systems.get_goal_pose_input_port().FixValue(context, goal)
+        systems.get_start_pose_input_port().FixValue(context, start)
+        systems.get_phase_input_port().FixValue(context, [0.8])
+        systems.get_phase_rate_input_port().FixValue(context, [-1.0])
+        systems.get_movement_input_port().FixValue(context, [0.0])
+        context = self.advanced(systems, context)
+        # Between updates the outputs follow the received phase only.
+        self.check(systems, context, {"goal_pose": other, "start_pose": other, "phase": [0.4],
+                                      "phase_rate": [-0.1], "movement": [1.0]}, changing={"phase"})
 
     def test_each_system_inside(self):
         edmp, goal, start, other = self.poses()
