@@ -12,8 +12,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from ..learning import LearnedSkill
-from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
-from ..systems.edmp.edmp_source import EdmpSystems, add_edmp_systems
+from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN, CanonicalSystem
+from ..systems.edmp.edmp_diagram import EdmpDiagram
 from ..systems.robot.frame_pose import FramePoseSensor
 from ..systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
@@ -57,7 +57,8 @@ class PickupDiagram:
     plant: object
     scene: object
     panda: object
-    edmp: EdmpSystems
+    edmp: EdmpDiagram
+    canonical: CanonicalSystem
     scheduler: StiffnessScheduler
     sequencer: TaskSequencer
     goal: GraspGoal
@@ -161,19 +162,17 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
     del home_context
     # One clock for the whole run: the canonical system's movements are the stages of every target.
-    edmp = add_edmp_systems(builder, skill.edmp, MOVEMENT_PERIOD, durations, error_gain=error_gain, name="reach",
-                            phase_durations=phase_plan(durations, STAGE_DURATIONS),
-                            phase_error_gains=phase_error_gains(len(order), error_gain), external_clock=True)
-    canonical = edmp.canonical
+    edmp = builder.AddNamedSystem("reach", EdmpDiagram(skill.edmp, MOVEMENT_PERIOD, durations, clock="external"))
+    canonical = builder.AddNamedSystem("canonical", CanonicalSystem(
+        phase_plan(durations, STAGE_DURATIONS), MOVEMENT_PERIOD, edmp.alpha_s,
+        error_gain=phase_error_gains(len(order), error_gain)))
     sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
         order, durations, MOVEMENT_PERIOD, alpha_s=canonical.alpha_s, open_width=GRIPPER_OPEN,
         closed_width=GRIPPER_CLOSED, cap_width=2.0 * BOTTLE_CAP_RADIUS, approach_height=APPROACH_HEIGHT,
         lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE, durations=STAGE_DURATIONS))
-    for port in edmp.goal_pose_input_ports():
-        connect(goal.get_pre_grasp_pose_output_port(), port)
-    for port in edmp.start_pose_input_ports():
-        connect(hand.get_pose_output_port(), port)
-    connect(hand.get_pose_output_port(), edmp.get_measured_pose_input_port())
+    connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
+    connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
+    connect(hand.get_pose_output_port(), canonical.GetInputPort("measured_pose"))
     # Phase stopping on the pose the controller is commanded, in every stage.
     connect(sequencer.GetOutputPort("desired_pose"), canonical.GetInputPort("desired_pose"))
     connect(sequencer.GetOutputPort("phase_movement"), canonical.GetInputPort("movement"))
@@ -181,10 +180,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(canonical.get_phase_rate_output_port(), sequencer.GetInputPort("phase_rate"))
     connect(canonical.GetOutputPort("movement"), sequencer.GetInputPort("phase_movement"))
     # The EDMP runs on the phase of its reach only; it waits (phase at the floor, rate 0) otherwise.
-    for port in edmp.phase_input_ports():
-        connect(sequencer.GetOutputPort("reach_phase"), port)
-    for port in edmp.phase_rate_input_ports():
-        connect(sequencer.GetOutputPort("reach_phase_rate"), port)
+    connect(sequencer.GetOutputPort("reach_phase"), edmp.get_phase_input_port())
+    connect(sequencer.GetOutputPort("reach_phase_rate"), edmp.get_phase_rate_input_port())
     scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
         skill.stiffness if constant is None else None,
         **({} if constant is None else {"stiffness": constant})))
@@ -201,8 +198,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(hand.get_spatial_velocity_output_port(), sequencer.GetInputPort("hand_velocity"))
     connect(plant.get_state_output_port(panda.hand), sequencer.GetInputPort("finger_state"))
     connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
-    for port in edmp.movement_input_ports()[1:]:
-        connect(sequencer.GetOutputPort("movement"), port)
+    connect(sequencer.GetOutputPort("movement"), edmp.get_movement_input_port())
     connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
@@ -213,7 +209,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(hand.get_pose_output_port(), telemetry.GetInputPort("hand_pose"))
     # The pose the controller tracks at the sample's time (the sequencer's is at its own sample time).
     connect(controller.GetOutputPort("reference_pose"), telemetry.GetInputPort("desired_pose"))
-    connect(edmp.get_phase_output_port(), telemetry.GetInputPort("phase"))
+    connect(canonical.get_phase_output_port(), telemetry.GetInputPort("phase"))
     connect(sequencer.GetOutputPort("goal_pose"), telemetry.GetInputPort("goal_pose"))
     connect(sequencer.GetOutputPort("stiffness"), telemetry.GetInputPort("stiffness"))
     connect(sequencer.GetOutputPort("target"), telemetry.GetInputPort("target"))
@@ -242,6 +238,6 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     diagram = builder.Build()
     diagram.set_name("continuous_pickup")
-    return PickupDiagram(diagram, plant, scene, panda, edmp, scheduler, sequencer, goal, telemetry, log,
+    return PickupDiagram(diagram, plant, scene, panda, edmp, canonical, scheduler, sequencer, goal, telemetry, log,
                          list(targets), order, durations, float(time_step),
                          stiffness, constant, pusher, visualizer)

@@ -463,7 +463,7 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
     target = pd.targets[index]
     goal_p, goal_q = target.pre_grasp_pose
     tau = pd.reach_durations[pd.order.index(index)]
-    figures = assess_target(log, index, index, tau, pd.edmp.canonical.alpha_s, excluded)
+    figures = assess_target(log, index, index, tau, pd.canonical.alpha_s, excluded)
     span = reach_span(log, index)
     if figures is None or span is None:
         nan = math.nan
