@@ -15,7 +15,6 @@ from pathlib import Path
 from unittest import mock
 
 import msgpack
-import numpy as np
 
 from cli_runner import run
 from edmps_drake._npz import read_npz
