@@ -11,13 +11,19 @@ largest hand step between 100 Hz samples:
 - ``--push 30@T`` in the first reach, with variable and with constant
   stiffness: deviation from the commanded path, recovery, phase delay, the
   controller's restoring force, tracking near the grasp;
-- ``--move-target 0.05@T`` in the second reach.
+- ``--move-target 0.05@T`` in the second reach;
+- the stage bars (one bottle, yellow_2 of the seed): a 30 N push 0.2 s into its lift (the lift's extra
+  time: its phase stopped), the bottle moved 5 cm at 90 % of its reach (the hand's distance from the moved
+  pre-grasp pose when the approach starts), a 300 N push 0.3 s into the hold of a two-bottle run (dropped
+  by name, the next bottle lifted);
+- ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm).
 
-Bars (issue 9): 28 of 28 bottles lifted over seeds 0-6; no hand step above
-5 mm; reach tracking RMS <= 3 mm and <= 1° on every target; RTF >= 2 with
-Meshcat. The machine is shared: the load average is printed with the figures.
+Bars (issues 9, 16): 28 of 28 bottles lifted over seeds 0-6; no hand step above
+5 mm; reach tracking RMS <= 3 mm and <= 1° on every target (<= 10 mm with ``--model-error 0.1``);
+RTF >= 2 with Meshcat. The machine is shared: the load average is printed with the figures.
 
-Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]``
+Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]
+[--model-error F]``
 """
 from __future__ import annotations
 
@@ -27,8 +33,14 @@ import time
 
 import numpy as np
 
-from edmps_drake.pickup import PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario
+from edmps_drake.pickup import (PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario,
+                                run_pickups)
+from edmps_drake.pickup.assess import SUCCESS_HEIGHT
 from edmps_drake.pickup.run import planned_reach_windows
+from edmps_drake.pickup.sequencer import STAGES
+
+#: The stage bars' bottle (yellow_2) and the one after it in the drop run (yellow_3).
+STAGE_BOTTLE, NEXT_BOTTLE = 2, 3
 
 
 def _load() -> str:
@@ -44,6 +56,11 @@ def _summary(report) -> str:
             f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg, largest hand step "
             f"{1e3 * report.run['max_hand_step_m']:.2f} mm" + (f", ERROR {report.run['error']}"
                                                              if report.run["error"] else ""))
+
+
+def _lifted(t) -> bool:
+    """In hand and at least 8 cm up after the hold, whatever the tracking."""
+    return bool(t.completed and t.in_hand and t.lift_height_m >= SUCCESS_HEIGHT)
 
 
 def run(seed: int, with_meshcat: bool, options: PickupOptions = PickupOptions()):
@@ -87,26 +104,83 @@ def perturbations(seed: int) -> None:
           f"{_summary(report)}")
 
 
+def _spans(log, target: int, stage: str) -> list[tuple[int, int]]:
+    """(first, last) sample of each stretch of ``stage`` of ``target`` in a run's telemetry."""
+    mine = (log.target_index == target) & (log.stage == STAGES.index(stage))
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mine.astype(int), [0]])))
+    return [(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def _stage_time(log, target: int, stage: str) -> tuple[float, float]:
+    """(start, duration) s of ``target``'s first ``stage``."""
+    first, last = _spans(log, target, stage)[0]
+    return float(log.t[first]), float(log.t[last] - log.t[first])
+
+
+def stage_bars(seed: int, options: PickupOptions) -> None:
+    """The issue-16 bars on one bottle: a push in the lift, a late move, a push in the hold."""
+    skill = learn_pickup_skill("synthetic", seed=seed, start_pose=robot_start_pose(), progress=lambda m: None)
+    targets = plan_targets(skill.generalize().goal_pose, seed=seed)
+
+    def pick(order=(STAGE_BOTTLE,), **extra):
+        return run_pickups(skill, targets, options=PickupOptions(model_error=options.model_error, **extra),
+                           progress=lambda m: None, only=list(order))
+
+    print(f"\nstage bars, seed {seed}, {targets[STAGE_BOTTLE].name} alone")
+    base = pick()
+    lift_start, lift = _stage_time(base.telemetry, STAGE_BOTTLE, "lift")
+    pushed = pick(push=(30.0, round(lift_start + 0.2, 2)))
+    print(f"  30 N push 0.2 s into the lift: lift {_stage_time(pushed.telemetry, STAGE_BOTTLE, 'lift')[1]:.2f} s "
+          f"against {lift:.2f} s unpushed (bar: >= 0.2 s longer), "
+          f"{'lifted' if pushed.targets[0].success else 'NOT lifted'}")
+    _, tau = planned_reach_windows(skill, targets, [STAGE_BOTTLE])[0]
+    late = pick(move_target=(0.05, round(0.9 * tau, 2)))
+    log = late.telemetry
+    first = _spans(log, STAGE_BOTTLE, "approach")[0][0]
+    live = np.asarray(late.targets[0].live_goal_position) if late.targets[0].live_goal_position else np.nan
+    print(f"  bottle moved 5 cm at 90 % of its reach ({0.9 * tau:.2f} s): hand "
+          f"{1e3 * np.linalg.norm(log.hand_position[first] - live):.2f} mm from the moved pre-grasp pose when "
+          f"the approach starts (bar 3 mm), {'lifted' if late.targets[0].success else 'NOT lifted'}")
+    hold_start, _ = _stage_time(base.telemetry, STAGE_BOTTLE, "hold")
+    drop = pick(order=(STAGE_BOTTLE, NEXT_BOTTLE), push=(300.0, round(hold_start + 0.3, 2)))
+    first_bottle, second = drop.targets
+    print(f"  300 N push 0.3 s into the hold: {first_bottle.name} "
+          + (f"dropped in {first_bottle.dropped['stage']} at {first_bottle.dropped['time_s']:.2f} s"
+             if first_bottle.dropped else "NOT reported dropped")
+          + f", {second.name} {'lifted' if second.success else 'NOT lifted'}, run error {drop.run['error']}, "
+          f"non-finite samples dropped {drop.run['non_finite_samples_dropped']}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--other-seeds", type=int, default=6, metavar="K",
                         help="also run seeds 1..K without Meshcat (0: none)")
     parser.add_argument("--no-perturbations", action="store_true")
+    parser.add_argument("--model-error", type=float, default=0.0, metavar="F",
+                        help="the controller's model off by F (link masses and inertias), friction in the arm")
     args = parser.parse_args()
-    print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms ({_load()})")
-    reports = [run(args.seed, with_meshcat=True)]
-    run(args.seed, with_meshcat=False)
+    options = PickupOptions(model_error=args.model_error)
+    print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms, model error "
+          f"{args.model_error:g} ({_load()})")
+    reports = [run(args.seed, with_meshcat=True, options=options)]
+    run(args.seed, with_meshcat=False, options=options)
     for seed in range(1, args.other_seeds + 1):
-        reports.append(run(seed, with_meshcat=False))
+        reports.append(run(seed, with_meshcat=False, options=options))
     targets = [t for r in reports for t in r.targets]
     print(f"\nall seeds: {sum(t.success for t in targets)} of {len(targets)} lifted; lift "
           f"{100 * min(t.lift_height_m for t in targets):.1f}-{100 * max(t.lift_height_m for t in targets):.1f} cm; "
           f"worst reach tracking RMS {1e3 * max(t.tracking_rms_position_m for t in targets):.2f} mm / "
           f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg (bars 3 mm / 1 deg); "
           f"largest hand step {1e3 * max(r.run['max_hand_step_m'] for r in reports):.2f} mm (bar 5 mm)")
+    if args.model_error:
+        rms = np.array([t.tracking_rms_position_m for t in targets])
+        print(f"model error {args.model_error:g}: {sum(_lifted(t) for t in targets)} of {len(targets)} in hand "
+              f"and lifted whatever the tracking; reach tracking RMS median {1e3 * np.median(rms):.2f}, max "
+              f"{1e3 * rms.max():.2f} mm; {int(np.sum(rms <= 0.010))} of {len(rms)} reaches within 10 mm")
     if not args.no_perturbations:
         perturbations(args.seed)
+        stage_bars(args.seed, options)
 
 
 if __name__ == "__main__":
