@@ -49,6 +49,13 @@ _ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "l
 _STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
 _P0, _Q0, _GP, _GQ, _P1, _Q1 = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20), slice(20, 23), slice(23, 27)
 _U_RATE = 27
+_RECOVERING = 28                             # 1 from a failure to the next reach: open, brake, go up
+#: After a failure the hand is held where it is (re-anchored to the measured pose at every update,
+#: so only the damping acts) until it moves slower than this (m/s, rad/s) ...
+RECOVERY_REST_SPEED = 0.05
+#: ... and then retreats to the safe pose above the grasp from there; a retreat may take this long (s)
+#: per metre of its path beyond its τ plus margin (a recovery can start far from where it was planned).
+RETREAT_TIME_PER_METRE = 10.0
 FAILED, DROPPED = 1, 2
 
 
@@ -195,7 +202,7 @@ class TaskSequencer(LeafSystem):
         self._timeout_margin = float(timeout_margin)
         self._in_hand = float(in_hand_distance)
         self._stiffness = as_gains("stiffness", stiffness, 6)
-        mode = np.zeros(28)
+        mode = np.zeros(29)
         mode[_Q0.start] = mode[_GQ.start] = mode[_Q1.start] = 1.0
         self._mode = self.DeclareDiscreteState(mode)
         self._sample_time_index = self.DeclareDiscreteState(np.array([0.0]))
@@ -370,13 +377,18 @@ class TaskSequencer(LeafSystem):
             q_left, q_right, v_left, v_right = self._fingers.Eval(context)
             gap, stopped = q_left + q_right, abs(v_left + v_right) < FINGER_STALL_SPEED
             if name == "release":
-                return bool(gap >= self._open - CAP_WIDTH_TOLERANCE)
+                return bool(gap >= self._open - CAP_WIDTH_TOLERANCE
+                            and (not self._x(context)[_RECOVERING] or self._at_rest(context)))
             return bool(self._own_phase(context) and stopped and abs(gap - self._cap) <= CAP_WIDTH_TOLERANCE)
         if name == "reach" and not self._reach_started(context):
             return False
         if not (self._own_phase(context) and phase_ran_out(float(self._phase.Eval(context)[0]), self._alpha_s)):
             return False
         return arrived(*self._hand_motion(context), *self._goal_now(context, self._x(context)))
+
+    def _at_rest(self, context) -> bool:
+        twist = self._hand_velocity.Eval(context)
+        return bool(np.linalg.norm(twist[3:]) < RECOVERY_REST_SPEED and np.linalg.norm(twist[:3]) < RECOVERY_REST_SPEED)
 
     def _failure(self, context, name: str, elapsed: float) -> Optional[tuple[int, str]]:
         """(outcome code, cause) when the current stage has failed now, else None."""
@@ -390,7 +402,10 @@ class TaskSequencer(LeafSystem):
                     and abs(v_left + v_right) < FINGER_STALL_SPEED):
                 return FAILED, "closed on nothing"
         slot = int(self._x(context)[_SLOT])
+        x = self._x(context)
         tau = self.reach_duration(slot) if name == "reach" else self._durations[name]
+        if name == "retreat":
+            tau += RETREAT_TIME_PER_METRE * float(np.linalg.norm(x[_P1] - x[_P0]))
         if elapsed > tau + self._timeout_margin:
             return FAILED, "timeout"
         return None
@@ -418,10 +433,17 @@ class TaskSequencer(LeafSystem):
         elif self._handed_over(context, name):
             following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
         else:
+            if x[_RECOVERING] and name == "release":
+                # Braking: the hold is re-anchored to the measured hand, so no spring pulls the
+                # thrown arm back across its workspace; the damping alone brings it to rest.
+                x[_P0], x[_Q0] = pose_vectors(self._hand.Eval(context))
             x[_P1], x[_Q1] = self._goal_now(context, x)
             discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
             return
-        p, q = self._commanded(context)
+        # A failed stage hands over from where the hand is (it may be far from where it was commanded).
+        p, q = self._commanded(context) if failure is None else pose_vectors(self._hand.Eval(context))
+        if failure is not None:
+            x[_RECOVERING] = 1.0
         if name in ("reach", "approach"):
             # The fingers close (or the reach gave up) here: the live grasp goal is latched.
             x[_GP], x[_GQ] = pose_vectors(self._grasp.Eval(context))
@@ -429,6 +451,7 @@ class TaskSequencer(LeafSystem):
             if slot + 1 < len(self._targets):
                 slot, following = slot + 1, "reach"
                 x[_REACH_MOVEMENT] += 1
+                x[_RECOVERING] = 0.0
             else:
                 following = "done"
         x[_STAGE], x[_SLOT], x[_START], x[_STARTED] = STAGES.index(following), slot, t, 1.0

@@ -17,6 +17,10 @@ from edmps_drake._validation import as_float_array
 from edmps_drake.math import quaternion as quat
 from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS, HOME_Q
 
+#: Smallest eigenvalue (1/kg, 1/(kg·m²)) of the inverse task-space inertia J M⁻¹ Jᵀ the controller uses:
+#: the Panda's is 0.086 at home and above 0.02 over the pick-up's workspace; it reaches 0 only at a
+#: singularity (the arm stretched out), where Λ would be unbounded.
+INVERSE_INERTIA_FLOOR = 0.01
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
 
@@ -344,9 +348,18 @@ class CartesianImpedanceController(LeafSystem):
         Minv_Jt = np.linalg.solve(M, J.T)
         model.J = J
         model.Lambda_inv = J @ Minv_Jt
-        # Λ from the Cholesky factor of Λ⁻¹ = C Cᵀ, which the damping needs too.
-        model.C = np.linalg.cholesky(model.Lambda_inv)
-        model.C_inv = np.linalg.inv(model.C)
+        # Λ from a factor of Λ⁻¹ = C Cᵀ, which the damping needs too. Near a singularity (a stretched
+        # arm, e.g. one thrown by a push) an eigenvalue of Λ⁻¹ goes to 0 and Λ, the damping and the
+        # feed-forward blow up: the eigenvalues are floored (a task-space inertia of at most
+        # 1 / INVERSE_INERTIA_FLOOR), which leaves the arm's usual workspace exactly as it was.
+        eigenvalues, U = np.linalg.eigh(model.Lambda_inv)
+        if eigenvalues[0] >= INVERSE_INERTIA_FLOOR:
+            model.C = np.linalg.cholesky(model.Lambda_inv)
+            model.C_inv = np.linalg.inv(model.C)
+        else:
+            root = np.sqrt(np.maximum(eigenvalues, INVERSE_INERTIA_FLOOR))
+            model.Lambda_inv = (U * root**2) @ U.T
+            model.C, model.C_inv = U * root, (U / root).T
         model.Lambda = model.C_inv.T @ model.C_inv
         model.J_bar = Minv_Jt @ model.Lambda  # 7x6 dynamically consistent inverse
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
