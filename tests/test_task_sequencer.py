@@ -194,6 +194,32 @@ class TaskSequencerTest(unittest.TestCase):
         self.run_through("reach")
         self.assertIsNone(self.sequencer.outcomes(self.context)[1])
 
+    def test_a_thrown_hand_is_braked_where_it_is_and_retreats_from_there(self):
+        self.run_through("hold", phase=HALFWAY)
+        held = self.output("goal_pose").translation().copy()
+        self.hand_at(self.output("goal_pose"))
+        self.fix("measured_grasp_pose", AbstractValue.Make(self.output("goal_pose")))
+        self.step()
+        down = self.grasp.rotation()
+        thrown = RigidTransform(down, held + [0.0, 0.4, -0.05])        # a push threw the hand 40 cm
+        self.hand_at(thrown, speed=2.0)
+        self.fix("measured_grasp_pose", AbstractValue.Make(RigidTransform(down, held)))   # the bottle stayed
+        self.step()
+        self.assertEqual(self.stage(), "release")
+        # Held where the hand is, not pulled back 40 cm across the table by the spring.
+        np.testing.assert_allclose(self.desired(), thrown.translation(), atol=1e-12)
+        self.fingers(GRIPPER_OPEN)
+        further = RigidTransform(down, held + [0.0, 0.45, -0.05])
+        self.hand_at(further, speed=1.0)
+        self.step()
+        self.assertEqual(self.stage(), "release")                        # open, but the hand still moves
+        np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
+        self.hand_at(further, speed=0.0)
+        self.step(1.0)
+        self.assertEqual(self.stage(), "retreat")                        # at rest: up from there
+        np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
+        self.assertGreater(self.output("goal_pose").translation()[2], self.grasp.translation()[2] + 0.079)
+
     def test_a_stage_that_does_not_arrive_times_out(self):
         self.run_through("lift", phase=SPENT)
         self.hand_at(self.grasp)                                         # held down 10 cm below the lift

@@ -440,8 +440,10 @@ class TaskSequencer(LeafSystem):
             x[_P1], x[_Q1] = self._goal_now(context, x)
             discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
             return
-        # A failed stage hands over from where the hand is (it may be far from where it was commanded).
-        p, q = self._commanded(context) if failure is None else pose_vectors(self._hand.Eval(context))
+        # A failed stage, and the braking after it, hand over from where the hand is (it may be far
+        # from where it was commanded).
+        from_hand = failure is not None or (x[_RECOVERING] and name == "release")
+        p, q = pose_vectors(self._hand.Eval(context)) if from_hand else self._commanded(context)
         if failure is not None:
             x[_RECOVERING] = 1.0
         if name in ("reach", "approach"):

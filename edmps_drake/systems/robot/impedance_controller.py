@@ -21,6 +21,9 @@ from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS, HOME_Q
 #: the Panda's is 0.086 at home and above 0.02 over the pick-up's workspace; it reaches 0 only at a
 #: singularity (the arm stretched out), where Λ would be unbounded.
 INVERSE_INERTIA_FLOOR = 0.01
+#: Width (rad) of the buffer inside each joint's position limits where the controller pushes the joint
+#: off its limit (the pick-up keeps every joint 0.66 rad or more from its limits unperturbed).
+JOINT_LIMIT_MARGIN = 0.2
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
 
@@ -70,6 +73,23 @@ def extrapolate_reference(X_d: RigidTransform, V_d: np.ndarray, A_d: np.ndarray,
         R = RotationMatrix(AngleAxis(angle, rotation / angle)) @ R
     p = X_d.translation() + V_d[3:] * h + 0.5 * A_d[3:] * h * h
     return RigidTransform(R, p), V_d + A_d * h
+
+
+def saturate_torque(first: np.ndarray, second: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """first + β·second (7,) [N·m] with the largest β in [0, 1] that keeps every joint within ±limits.
+
+    ``first`` has priority: it is clipped (β = 0) when it alone is beyond a limit. β scales all
+    of ``second`` (not joint by joint), so what it adds keeps its direction.
+    """
+    tau = first + second
+    if np.all(np.abs(tau) <= limits):
+        return tau
+    first = np.clip(first, -limits, limits)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(second > 0.0, limits - first, -limits - first)
+        ratio = np.where(second != 0.0, room / second, np.inf)
+    beta = float(np.clip(ratio.min(), 0.0, 1.0))
+    return np.clip(first + beta * second, -limits, limits)
 
 
 def stiffness_matrix(stiffness: np.ndarray, R_WF: np.ndarray) -> np.ndarray:
@@ -131,6 +151,9 @@ class _ArmModel:
         self.J_bar = np.zeros((7, 6))
         self.Jdot_v = np.zeros(6)
         self.bias = np.zeros(7)
+        self.gravity = np.zeros(7)
+        self.velocity_bias = np.zeros(7)
+        self.M_diag = np.ones(7)
 
 
 class CartesianImpedanceController(LeafSystem):
@@ -186,6 +209,17 @@ class CartesianImpedanceController(LeafSystem):
         F   = K e + D ė + Λ (A_d - J̇ v)           task wrench, [torque; force]
         τ   = Jᵀ F + N (K_n (q_n - q) - D_n v) + C(q, v) v - τ_g(q) + B v
         N   = I - Jᵀ J̄ᵀ,  J̄ = M⁻¹ Jᵀ Λ           dynamically consistent
+        τ  += τ_limit(q, v)                       joint-limit buffer, on top
+
+    τ_limit acts only on a joint within ``joint_limit_margin`` m_0 of a
+    position limit (m its margin): a spring k (m_0 - m) away from the limit,
+    k = τ_max / m_0 (the joint's full torque at the limit), and a damper
+    2 √(k M_ii) on motion towards it. The Panda's elbow limit (-0.07 rad) is
+    next to the stretched-out singularity, where the task-space law loses
+    the direction back: a push that throws the arm there would leave it
+    stuck (Λ is bounded there, see :data:`INVERSE_INERTIA_FLOOR`). The
+    buffer bends it off the limit and brakes a joint before it hits one. It
+    is not projected into the null space: keeping off the limits comes first.
 
     (B: the model's viscous joint damping, compensated like gravity; the
     simulated arm's friction may differ, see ``model_error``.)
@@ -217,6 +251,7 @@ class CartesianImpedanceController(LeafSystem):
         nominal_q: Sequence[float] = HOME_Q,
         torque_limits: Sequence[float] = ARM_TORQUE_LIMITS,
         finger_positions: Optional[dict] = None,
+        joint_limit_margin: float = JOINT_LIMIT_MARGIN,
     ):
         """Constructs the controller.
 
@@ -236,6 +271,7 @@ class CartesianImpedanceController(LeafSystem):
             torque_limits: |τ_i| limits (7) [N·m].
             finger_positions: optional {model_instance: q} of other movable
                 joints in ``plant`` (e.g. the fingers) to set in the model.
+            joint_limit_margin: m_0 [rad] of the joint-limit buffer (0: none).
         """
         LeafSystem.__init__(self)
         if plant.num_positions(arm) != 7 or plant.num_velocities(arm) != 7:
@@ -276,6 +312,11 @@ class CartesianImpedanceController(LeafSystem):
             raise ValueError(f"torque_limits must be positive |τ| bounds [N·m]; got {self._tau_max}")
         # The joints' viscous friction is part of the model: compensated like gravity, so the
         # task-space damping is the one the controller chose (it adds up to ζ ≈ 0.3 at the wrist).
+        self._limit_margin = float(as_gains("joint_limit_margin", [joint_limit_margin], 1)[0])
+        arm_joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_positions() == 1]
+        self._q_lower = np.array([j.position_lower_limits()[0] for j in arm_joints])
+        self._q_upper = np.array([j.position_upper_limits()[0] for j in arm_joints])
+        self._limit_gain = self._tau_max / self._limit_margin if self._limit_margin > 0.0 else np.zeros(7)
         self._joint_damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices(arm)
                                         if plant.get_joint(j).num_velocities() == 1])
         self._zero3 = np.zeros(3)
@@ -365,8 +406,10 @@ class CartesianImpedanceController(LeafSystem):
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         ).get_coeffs()
-        model.bias = (plant.CalcBiasTerm(pc)[idx] - plant.CalcGravityGeneralizedForces(pc)[idx]
-                      + self._joint_damping * x[7:])
+        model.M_diag = np.diag(M).copy()
+        model.gravity = -plant.CalcGravityGeneralizedForces(pc)[idx]
+        model.velocity_bias = plant.CalcBiasTerm(pc)[idx] + self._joint_damping * x[7:]
+        model.bias = model.gravity + model.velocity_bias
 
     def task_space_inertia(self, context) -> np.ndarray:
         """Λ(q) (6, 6) at the context's ``robot_state``, [rotation; translation] blocks."""
@@ -389,6 +432,19 @@ class CartesianImpedanceController(LeafSystem):
     def _calc_reference_pose(self, context, output) -> None:
         output.set_value(self._reference(context)[0])
 
+    def _limit_torque(self, q: np.ndarray, v: np.ndarray, M_diag: np.ndarray) -> np.ndarray:
+        """τ_limit (7,) [N·m]: zero unless a joint is within the margin of a limit (see the class docs)."""
+        if self._limit_margin == 0.0:
+            return np.zeros(7)
+        below, above = q - self._q_lower, self._q_upper - q
+        depth = np.maximum(self._limit_margin - np.minimum(below, above), 0.0)
+        if not depth.any():
+            return np.zeros(7)
+        away = np.where(below < above, 1.0, -1.0)          # the direction off the nearer limit
+        towards = np.minimum(away * v, 0.0)                 # speed towards it (<= 0)
+        damping = 2.0 * np.sqrt(self._limit_gain * M_diag)
+        return np.where(depth > 0.0, away * (self._limit_gain * depth - damping * towards), 0.0)
+
     def _calc_torque(self, context, output: BasicVector) -> None:
         model = self._model.Eval(context)
         x = self._state_port.Eval(context)
@@ -406,11 +462,17 @@ class CartesianImpedanceController(LeafSystem):
         e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())
         e[3:] = X_WGd.translation() - model.X_WG.translation()
         e_dot = V_d - model.J @ v
-        F = K @ e + D @ e_dot + model.Lambda @ (A_d - model.Jdot_v)
+        feedback = K @ e + D @ e_dot
+        feedforward = model.Lambda @ (A_d - model.Jdot_v)
 
         # N τ0 with N = I - Jᵀ J̄ᵀ, as two matrix-vector products.
         tau_0 = self._kn * (self._q_nominal - q) - self._dn * v
         tau_null = tau_0 - model.J.T @ (model.J_bar.T @ tau_0)
 
-        tau = model.J.T @ F + tau_null + model.bias
-        output.SetFromVector(np.clip(tau, -self._tau_max, self._tau_max))
+        # Within the torque limits this is the law of the class docs. Beyond them (an arm thrown
+        # fast, where C(q, v) v and Λ J̇ v reach thousands of N·m that mostly cancel) clipping the sum
+        # per joint would inject energy; the passive part (gravity, the spring-dampers, the buffer)
+        # comes first and the model's feed-forward gets what room is left.
+        passive = (model.gravity + model.J.T @ feedback + tau_null + self._limit_torque(q, v, model.M_diag))
+        active = model.J.T @ feedforward + model.velocity_bias
+        output.SetFromVector(saturate_torque(passive, active, self._tau_max))
