@@ -189,6 +189,7 @@ class TaskSequencerTest(unittest.TestCase):
         dropped = self.sequencer.outcomes(self.context)[0]
         self.assertEqual((dropped["outcome"], dropped["stage"], dropped["cause"]), ("dropped", "hold", "dropped"))
         self.assertAlmostEqual(dropped["time_s"], t + 0.5 * DT, delta=1e-9)
+        self.step()                                 # the hand is at rest: it opens
         self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)
         self.run_through("retreat")
         self.run_through("reach")
@@ -206,17 +207,22 @@ class TaskSequencerTest(unittest.TestCase):
         self.fix("measured_grasp_pose", AbstractValue.Make(RigidTransform(down, held)))   # the bottle stayed
         self.step()
         self.assertEqual(self.stage(), "release")
-        # Held where the hand is, not pulled back 40 cm across the table by the spring.
+        # Held where the hand is, not pulled back 40 cm across the table by the spring, and the
+        # fingers kept closed while it flies (opening them would fling what is still between them).
         np.testing.assert_allclose(self.desired(), thrown.translation(), atol=1e-12)
-        self.fingers(GRIPPER_OPEN)
+        self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
         further = RigidTransform(down, held + [0.0, 0.45, -0.05])
         self.hand_at(further, speed=1.0)
         self.step()
-        self.assertEqual(self.stage(), "release")                        # open, but the hand still moves
+        self.assertEqual(self.stage(), "release")
         np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
+        self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
         self.hand_at(further, speed=0.0)
+        self.step()
+        self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)   # at rest: now the hand opens
+        self.fingers(GRIPPER_OPEN)
         self.step(1.0)
-        self.assertEqual(self.stage(), "retreat")                        # at rest: up from there
+        self.assertEqual(self.stage(), "retreat")                        # open: up from where it is
         np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
         self.assertGreater(self.output("goal_pose").translation()[2], self.grasp.translation()[2] + 0.079)
 

@@ -49,9 +49,12 @@ _ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "l
 _STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
 _P0, _Q0, _GP, _GQ, _P1, _Q1 = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20), slice(20, 23), slice(23, 27)
 _U_RATE = 27
-_RECOVERING = 28                             # 1 from a failure to the next reach: open, brake, go up
+_RECOVERING = 28                             # from a failure to the next reach: 1 braking, 2 at rest (open)
+_HELD_WIDTH = 29                             # the width command while braking: the failed stage's
+BRAKING, AT_REST = 1.0, 2.0
 #: After a failure the hand is held where it is (re-anchored to the measured pose at every update,
-#: so only the damping acts) until it moves slower than this (m/s, rad/s) ...
+#: so only the damping acts), its fingers as they were, until it moves slower than this (m/s, rad/s);
+#: then the fingers open (opening them on a hand in flight flings what is still between them) ...
 RECOVERY_REST_SPEED = 0.05
 #: ... and then retreats to the safe pose above the grasp from there; a retreat may take this long (s)
 #: per metre of its path beyond its τ plus margin (a recovery can start far from where it was planned).
@@ -202,7 +205,7 @@ class TaskSequencer(LeafSystem):
         self._timeout_margin = float(timeout_margin)
         self._in_hand = float(in_hand_distance)
         self._stiffness = as_gains("stiffness", stiffness, 6)
-        mode = np.zeros(29)
+        mode = np.zeros(30)
         mode[_Q0.start] = mode[_GQ.start] = mode[_Q1.start] = 1.0
         self._mode = self.DeclareDiscreteState(mode)
         self._sample_time_index = self.DeclareDiscreteState(np.array([0.0]))
@@ -377,8 +380,7 @@ class TaskSequencer(LeafSystem):
             q_left, q_right, v_left, v_right = self._fingers.Eval(context)
             gap, stopped = q_left + q_right, abs(v_left + v_right) < FINGER_STALL_SPEED
             if name == "release":
-                return bool(gap >= self._open - CAP_WIDTH_TOLERANCE
-                            and (not self._x(context)[_RECOVERING] or self._at_rest(context)))
+                return bool(gap >= self._open - CAP_WIDTH_TOLERANCE and self._x(context)[_RECOVERING] != BRAKING)
             return bool(self._own_phase(context) and stopped and abs(gap - self._cap) <= CAP_WIDTH_TOLERANCE)
         if name == "reach" and not self._reach_started(context):
             return False
@@ -433,10 +435,12 @@ class TaskSequencer(LeafSystem):
         elif self._handed_over(context, name):
             following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
         else:
-            if x[_RECOVERING] and name == "release":
+            if x[_RECOVERING] == BRAKING and name == "release":
                 # Braking: the hold is re-anchored to the measured hand, so no spring pulls the
                 # thrown arm back across its workspace; the damping alone brings it to rest.
                 x[_P0], x[_Q0] = pose_vectors(self._hand.Eval(context))
+                if self._at_rest(context):
+                    x[_RECOVERING] = AT_REST
             x[_P1], x[_Q1] = self._goal_now(context, x)
             discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
             return
@@ -445,7 +449,8 @@ class TaskSequencer(LeafSystem):
         from_hand = failure is not None or (x[_RECOVERING] and name == "release")
         p, q = pose_vectors(self._hand.Eval(context)) if from_hand else self._commanded(context)
         if failure is not None:
-            x[_RECOVERING] = 1.0
+            x[_RECOVERING] = BRAKING
+            x[_HELD_WIDTH] = self._closed if name in _CLOSED else self._open
         if name in ("reach", "approach"):
             # The fingers close (or the reach gave up) here: the live grasp goal is latched.
             x[_GP], x[_GQ] = pose_vectors(self._grasp.Eval(context))
@@ -483,6 +488,10 @@ class TaskSequencer(LeafSystem):
                              else self._stiffness)
 
     def _calc_width(self, context, output: BasicVector) -> None:
+        x = self._x(context)
+        if x[_RECOVERING] == BRAKING and STAGES[int(x[_STAGE])] == "release":
+            output.SetAtIndex(0, x[_HELD_WIDTH])
+            return
         output.SetAtIndex(0, self._closed if self.stage(context) in _CLOSED else self._open)
 
     def _calc_stage(self, context, output: BasicVector) -> None:
