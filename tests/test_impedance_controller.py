@@ -11,6 +11,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
@@ -19,7 +20,10 @@ from pydrake.systems.primitives import ConstantVectorSource
 from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.pose_segment import PoseSegment
 from edmps_drake.systems.robot.impedance_controller import (
+    INVERSE_INERTIA_FLOOR,
+    JOINT_LIMIT_MARGIN,
     CartesianImpedanceController,
+    saturate_torque,
     extrapolate_reference,
     rotation_error,
     stiffness_matrix,
@@ -486,3 +490,81 @@ class TestStiffnessFrame(unittest.TestCase):
         # About the world axes the gains differ from the diagonal (the old, world-frame reading).
         self.assertGreater(np.abs(np.diag(K[:3, :3]) - k[:3]).max(), 5.0)
         np.testing.assert_allclose(K[3:, 3:], np.diag(k[3:]))
+
+
+class TestBeyondTheWorkspace(unittest.TestCase):
+    """What keeps a thrown arm under control: saturation by priority, a bounded Λ at the stretched-out
+    singularity, the joint-limit buffer."""
+
+    def _controller(self, **kwargs):
+        plant, panda = MakePandaControllerPlant()
+        controller = CartesianImpedanceController(plant, panda.arm, panda.grasp_frame, **kwargs)
+        return plant, panda, controller, controller.CreateDefaultContext()
+
+    def _torque(self, controller, context, plant, panda, q, v, offset=np.zeros(3)):
+        plant_context = plant.CreateDefaultContext()
+        plant.SetPositions(plant_context, panda.arm, q)
+        X = panda.grasp_frame.CalcPoseInWorld(plant_context)
+        controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q, v]))
+        controller.GetInputPort("desired_pose").FixValue(
+            context, AbstractValue.Make(RigidTransform(X.rotation(), X.translation() + offset)))
+        controller.GetInputPort("desired_spatial_velocity").FixValue(context, np.zeros(6))
+        return controller.GetOutputPort("arm_torque").Eval(context).copy()
+
+    def test_saturation_keeps_the_first_part_and_the_direction_of_the_second(self):
+        rng = np.random.default_rng(7)
+        for _ in range(200):
+            first = rng.uniform(-0.9, 0.9, 7) * ARM_TORQUE_LIMITS
+            second = rng.normal(0.0, 1.0, 7) * ARM_TORQUE_LIMITS * rng.uniform(0.1, 3.0)
+            tau = saturate_torque(first, second, ARM_TORQUE_LIMITS)
+            self.assertTrue(np.all(np.abs(tau) <= ARM_TORQUE_LIMITS + 1e-12))
+            added = tau - first
+            beta = added @ second / (second @ second)
+            np.testing.assert_allclose(added, beta * second, atol=1e-9)        # its direction, scaled
+            self.assertGreaterEqual(beta, 0.0)
+            self.assertLessEqual(beta, 1.0 + 1e-12)
+            if np.all(np.abs(first + second) <= ARM_TORQUE_LIMITS):
+                np.testing.assert_allclose(tau, first + second, atol=1e-12)   # within the limits: the sum
+            else:                                                            # the largest β: a joint at its limit
+                self.assertAlmostEqual(np.max(np.abs(tau) / ARM_TORQUE_LIMITS), 1.0, places=9)
+
+    def test_task_space_inertia_is_bounded_at_the_stretched_out_singularity(self):
+        plant, panda, controller, context = self._controller()
+        upper_elbow = plant.GetJointByName("panda_joint4").position_upper_limits()[0]
+        stretched = np.array([0.0, 0.0, 0.0, upper_elbow - 0.23, 0.0, 1.5, 0.0])   # elbow almost straight
+        for q in (HOME_Q, stretched):
+            controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q, np.zeros(7)]))
+            plant_context = plant.CreateDefaultContext()
+            plant.SetPositions(plant_context, panda.arm, q)
+            J = plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, panda.grasp_frame,
+                                                  np.zeros(3), plant.world_frame(), plant.world_frame())[:, :7]
+            exact_inverse = J @ np.linalg.solve(plant.CalcMassMatrix(plant_context)[:7, :7], J.T)
+            Lambda = controller.task_space_inertia(context)
+            if np.linalg.eigvalsh(exact_inverse)[0] >= INVERSE_INERTIA_FLOOR:             # home: as it was
+                np.testing.assert_allclose(Lambda, np.linalg.inv(exact_inverse), rtol=1e-9, atol=1e-9)
+            else:
+                self.assertLessEqual(np.linalg.eigvalsh(Lambda)[-1], (1.0 + 1e-9) / INVERSE_INERTIA_FLOOR)
+                v = np.full(7, 2.0)                                                       # moving, 5 cm off
+                tau = self._torque(controller, context, plant, panda, q, v, offset=np.array([0.05, 0.0, -0.05]))
+                self.assertTrue(np.all(np.isfinite(tau)))
+        self.assertLess(np.linalg.eigvalsh(exact_inverse)[0], INVERSE_INERTIA_FLOOR)    # the floor was tested
+
+    def test_the_joint_limit_buffer_pushes_a_joint_off_its_limit(self):
+        plant, panda, buffered, context = self._controller()
+        _, _, bare, bare_context = self._controller(joint_limit_margin=0.0)
+        lower = plant.GetJointByName("panda_joint4").position_lower_limits()[0]
+        q = HOME_Q.copy()
+        q[3] = lower + 0.5 * JOINT_LIMIT_MARGIN                                          # halfway into the buffer
+        spring = ARM_TORQUE_LIMITS[3] / JOINT_LIMIT_MARGIN * 0.5 * JOINT_LIMIT_MARGIN
+        at_rest = None
+        for v4 in (0.0, 1.0, -1.0):                                                      # at rest, away, towards
+            v = np.zeros(7)
+            v[3] = v4
+            tau = self._torque(buffered, context, plant, panda, q, v)
+            extra = tau - self._torque(bare, bare_context, plant, panda, q, v)
+            np.testing.assert_allclose(np.delete(extra, 3), 0.0, atol=1e-9)               # that joint only
+            if v4 >= 0.0:
+                self.assertAlmostEqual(extra[3], spring, delta=1e-6)                     # up, off the lower limit
+                at_rest = tau[3] if v4 == 0.0 else at_rest
+            else:
+                self.assertGreater(tau[3], at_rest + 1.0)                                # and braked towards it

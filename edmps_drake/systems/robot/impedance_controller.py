@@ -18,8 +18,8 @@ from edmps_drake.math import quaternion as quat
 from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS, HOME_Q
 
 #: Smallest eigenvalue (1/kg, 1/(kg·m²)) of the inverse task-space inertia J M⁻¹ Jᵀ the controller uses:
-#: the Panda's is 0.086 at home and above 0.02 over the pick-up's workspace; it reaches 0 only at a
-#: singularity (the arm stretched out), where Λ would be unbounded.
+#: the Panda's is 0.086 at home and 0.082 or more over the whole unperturbed pick-up (seed 0); it goes
+#: to 0 at a singularity (a stretched-out arm, where a hard push throws it), where Λ would be unbounded.
 INVERSE_INERTIA_FLOOR = 0.01
 #: Width (rad) of the buffer inside each joint's position limits where the controller pushes the joint
 #: off its limit (the pick-up keeps every joint 0.66 rad or more from its limits unperturbed).
