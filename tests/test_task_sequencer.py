@@ -195,7 +195,7 @@ class TaskSequencerTest(unittest.TestCase):
         self.run_through("reach")
         self.assertIsNone(self.sequencer.outcomes(self.context)[1])
 
-    def test_a_thrown_hand_keeps_its_fingers_until_at_rest_and_retreats_from_there(self):
+    def test_a_thrown_hand_is_braked_where_it_is_and_retreats_from_there(self):
         self.run_through("hold", phase=HALFWAY)
         held = self.output("goal_pose").translation().copy()
         self.hand_at(self.output("goal_pose"))
@@ -207,22 +207,23 @@ class TaskSequencerTest(unittest.TestCase):
         self.fix("measured_grasp_pose", AbstractValue.Make(RigidTransform(down, held)))   # the bottle stayed
         self.step()
         self.assertEqual(self.stage(), "release")
-        # The fingers stay closed while the hand flies (opening them would fling what is still
-        # between them); the hand is brought back to where it was held.
+        # Held where the hand is, not pulled back 40 cm across the table by the spring, and the
+        # fingers kept closed while it flies (opening them would fling what is still between them).
+        np.testing.assert_allclose(self.desired(), thrown.translation(), atol=1e-12)
         self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
-        np.testing.assert_allclose(self.desired(), held, atol=1e-12)
-        settled = RigidTransform(down, held + [0.0, 0.01, 0.0])          # back, 1 cm off, still moving
-        self.hand_at(settled, speed=0.2)
+        further = RigidTransform(down, held + [0.0, 0.45, -0.05])
+        self.hand_at(further, speed=1.0)
         self.step()
         self.assertEqual(self.stage(), "release")
+        np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
         self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
-        self.hand_at(settled, speed=0.0)
+        self.hand_at(further, speed=0.0)
         self.step()
         self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)   # at rest: now the hand opens
         self.fingers(GRIPPER_OPEN)
         self.step(1.0)
         self.assertEqual(self.stage(), "retreat")                        # open: up from where it is
-        np.testing.assert_allclose(self.desired(), settled.translation(), atol=1e-12)
+        np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
         self.assertGreater(self.output("goal_pose").translation()[2], self.grasp.translation()[2] + 0.079)
 
     def test_a_stage_that_does_not_arrive_times_out(self):

@@ -49,13 +49,12 @@ _ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "l
 _STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
 _P0, _Q0, _GP, _GQ, _P1, _Q1 = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20), slice(20, 23), slice(23, 27)
 _U_RATE = 27
-_RECOVERING = 28                             # from a failure to the next reach: 1 braking, 2 at rest (opening)
+_RECOVERING = 28                             # from a failure to the next reach: 1 braking, 2 at rest (open)
 _HELD_WIDTH = 29                             # the width command while braking: the failed stage's
 BRAKING, AT_REST = 1.0, 2.0
-#: After a failure the hand is held on the pose it was commanded, its fingers as they were, until it
-#: moves slower than this (m/s, rad/s); then the fingers open (opening them on a hand in flight flings
-#: what is still between them). (Holding where the thrown hand is instead, damping alone, lets a hard
-#: push throw the arm twice as far, into its stretched-out singularity: measured, worse.) ...
+#: After a failure the hand is held where it is (re-anchored to the measured pose at every update,
+#: so only the damping acts), its fingers as they were, until it moves slower than this (m/s, rad/s);
+#: then the fingers open (opening them on a hand in flight flings what is still between them) ...
 RECOVERY_REST_SPEED = 0.05
 #: ... and then retreats to the safe pose above the grasp from there; a retreat may take this long (s)
 #: per metre of its path beyond its τ plus margin (a recovery can start far from where it was planned).
@@ -437,14 +436,17 @@ class TaskSequencer(LeafSystem):
             following = STAGES[STAGES.index(name) + 1] if name != "retreat" else None
         else:
             if x[_RECOVERING] == BRAKING and name == "release":
+                # Braking: the hold is re-anchored to the measured hand, so no spring pulls the
+                # thrown arm back across its workspace; the damping alone brings it to rest.
+                x[_P0], x[_Q0] = pose_vectors(self._hand.Eval(context))
                 if self._at_rest(context):
                     x[_RECOVERING] = AT_REST
             x[_P1], x[_Q1] = self._goal_now(context, x)
             discrete_state.get_mutable_vector(self._mode).SetFromVector(x)
             return
-        # The retreat after a failure starts from where the hand came to rest (it may be off the
-        # pose it was commanded: a bottle knocked against, a joint on its limit).
-        from_hand = bool(x[_RECOVERING] and name == "release")
+        # A failed stage, and the braking after it, hand over from where the hand is (it may be far
+        # from where it was commanded).
+        from_hand = failure is not None or (x[_RECOVERING] and name == "release")
         p, q = pose_vectors(self._hand.Eval(context)) if from_hand else self._commanded(context)
         if failure is not None:
             x[_RECOVERING] = BRAKING
