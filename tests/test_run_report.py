@@ -15,7 +15,7 @@ from edmps_drake.metrics import evaluate
 from edmps_drake.pickup.assess import (MAX_HAND_STEP, Telemetry, continuity, executed_reach, grip_figures,
                                        live_goal, reach_span, stage_figures)
 from edmps_drake.pickup.forces import ContactForceSensor, task_space_forces
-from edmps_drake.pickup.monitor import POSITION_TOLERANCE, VELOCITY_FACTOR, ArmStateMonitor
+from edmps_drake.pickup.monitor import MAX_STEP_ANGLE, POSITION_TOLERANCE, ArmStateMonitor
 from edmps_drake.pickup.run import PickupReport, TargetResult
 from edmps_drake.pickup.scene import (BOTTLE_MASS, FLOOR_HEIGHT,
                                       AddPickupScene, DefaultPlantConfig, bottle_top_grasp_pose)
@@ -176,11 +176,23 @@ class MonitorTest(unittest.TestCase):
                                           r"-3\.0718\) at 0\.00 s$")
 
     def test_a_joint_thrown_beyond_its_velocity_limit(self):
+        # Faster than a quarter radian a plant step: stopped by name.
         v = np.zeros(7)
-        v[1] = -(VELOCITY_FACTOR + 1.0) * self.plant.GetJointByName("panda_joint2").velocity_upper_limits()[0]
+        v[1] = -1.2 * MAX_STEP_ANGLE / self.plant.time_step()
         simulator, monitor = self.simulator(v=v)
         simulator.AdvanceTo(1.0)
         self.assertRegex(monitor.failure, r"^arm joint 2 beyond its velocity limit \(-\d+\.\d\d rad/s")
+
+    def test_a_thrown_arm_still_resolved_by_the_step_is_recorded_not_stopped(self):
+        # 30x the rated speed (what a 300 N push gives the elbow), well under a quarter radian a step.
+        v = np.zeros(7)
+        v[1] = -30.0 * self.plant.GetJointByName("panda_joint2").velocity_upper_limits()[0]
+        self.assertLess(abs(v[1]) * self.plant.time_step(), MAX_STEP_ANGLE)
+        simulator, monitor = self.simulator(v=v)
+        simulator.AdvanceTo(0.004)
+        self.assertIsNone(monitor.failure)
+        self.assertGreater(monitor.peak_speed_ratio[1], 1.0)
+        self.assertFalse(np.isnan(monitor.first_over_speed_s[1]))
 
     def test_a_non_finite_state_is_named(self):
         # (Drake refuses to set a NaN position, so the state the monitor reads is given to its check.)

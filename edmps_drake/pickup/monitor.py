@@ -12,12 +12,13 @@ from pydrake.systems.framework import EventStatus
 #: How far (rad) a joint may pass its position limit before the run is stopped: the discrete solver
 #: models a limit as a stiff constraint, which a hard contact presses a little beyond.
 POSITION_TOLERANCE = 0.05
-#: A joint's speed may reach this multiple of its rated limit before the run is stopped. The simulated
-#: arm has no velocity limiter (a real Panda's reflex would stop it at 1x): a 300 N push during a hold
-#: drives the wrist joints to 11x their rated speed and the controller still brings the hand back
-#: (0.6 s, joints within their position limits), while a 10^9 N push reaches 100-1200x in one step.
-#: Passing 1x is recorded (``first_over_speed_s``), not a failure.
-VELOCITY_FACTOR = 20.0
+#: A joint may turn at most this far (rad) in one plant step before the run is stopped: beyond it the
+#: discrete solver no longer resolves the motion (and no motor turns that fast). The simulated arm has no
+#: velocity limiter (a real Panda's reflex would stop it at its rated speed): a 300 N push during a hold
+#: drives joints 3 and 5 to 21-32x their rated speed (about 0.09 rad a 2 ms step) and the controller still
+#: brings the hand back, while a 10^9 N push reaches 100-1200x (0.4-5 rad a step) in one step. Passing the
+#: rated speed is recorded (``first_over_speed_s``, ``peak_speed_ratio``), not a failure.
+MAX_STEP_ANGLE = 0.25
 
 
 class ArmStateMonitor:
@@ -30,8 +31,9 @@ class ArmStateMonitor:
       of bottle_blue_qw, ...) at 12.34 s"``;
     - an arm joint beyond its position limit by more than ``position_tolerance`` (rad): ``"arm joint 4
       beyond its position limit (-3.2000 rad, limit -3.0718) at 12.34 s"``;
-    - an arm joint faster than ``velocity_factor`` times its velocity limit: ``"arm joint 2 beyond its
-      velocity limit (4.10 rad/s, limit 2.17 x 1.5) at 12.34 s"``.
+    - an arm joint faster than ``velocity_factor`` times its velocity limit (default: as fast as
+      :data:`MAX_STEP_ANGLE` per plant step): ``"arm joint 2 beyond its velocity limit (140.10 rad/s,
+      limit 2.17 x 57.5) at 12.34 s"``.
 
     Joints are numbered 1-7 as the Panda's ``panda_joint1..7``. The check reads the plant's state
     once per step (a few microseconds), vectorized.
@@ -39,14 +41,13 @@ class ArmStateMonitor:
 
     def __init__(self, plant: MultibodyPlant, arm_model, *, position_tolerance: Optional[float] = None,
                  velocity_factor: Optional[float] = None, joint_names: Optional[Sequence[str]] = None):
-        """``position_tolerance`` (rad, default :data:`POSITION_TOLERANCE`), ``velocity_factor`` (default
-        :data:`VELOCITY_FACTOR`); ``joint_names``: the arm joints to watch (default: every 1-dof joint
+        """``position_tolerance`` (rad, default :data:`POSITION_TOLERANCE`), ``velocity_factor`` (default:
+        :data:`MAX_STEP_ANGLE` per ``plant.time_step()``, per joint, over its rated speed); ``joint_names``: the arm joints to watch (default: every 1-dof joint
         of ``arm_model``, in order)."""
         position_tolerance = POSITION_TOLERANCE if position_tolerance is None else float(position_tolerance)
-        velocity_factor = VELOCITY_FACTOR if velocity_factor is None else float(velocity_factor)
         if not (np.isfinite(position_tolerance) and position_tolerance >= 0.0):
             raise ValueError(f"position_tolerance must be a non-negative angle in rad; got {position_tolerance!r}")
-        if not (np.isfinite(velocity_factor) and velocity_factor > 0.0):
+        if velocity_factor is not None and not (np.isfinite(velocity_factor) and velocity_factor > 0.0):
             raise ValueError(f"velocity_factor must be a positive multiple of the velocity limits; "
                              f"got {velocity_factor!r}")
         self._plant = plant
@@ -60,7 +61,12 @@ class ArmStateMonitor:
         self._rated_lower = np.array([j.position_lower_limits()[0] for j in joints])
         self._rated_upper = np.array([j.position_upper_limits()[0] for j in joints])
         self._speed = np.array([j.velocity_upper_limits()[0] for j in joints])
-        self._factor = float(velocity_factor)
+        if velocity_factor is None:
+            # The speed at which a joint turns MAX_STEP_ANGLE in one step, over its rated speed.
+            step = plant.time_step() if plant.time_step() > 0.0 else 1e-3
+            self._factor = MAX_STEP_ANGLE / step / np.where(np.isfinite(self._speed), self._speed, np.inf)
+        else:
+            self._factor = np.full(len(joints), float(velocity_factor))
         # One vectorized test per step: r = |x[index] - centre| / half, over the arm's positions (centre and
         # half-width of the rated range) then velocities (0 and the rated speed); r > 1 is beyond a rated
         # limit, r > stop beyond the stop bar (the position tolerance, the velocity factor).
@@ -73,7 +79,7 @@ class ArmStateMonitor:
                                        np.zeros(n)])
         self._inverse_half = np.where(limited, 1.0 / np.concatenate([half, np.where(limited[n:], self._speed, 1.0)]),
                                       0.0)
-        self._stop = np.concatenate([(half + position_tolerance) / half, np.full(n, self._factor)])
+        self._stop = np.concatenate([(half + position_tolerance) / half, self._factor])
         self._n = n
         self._state_names = None
         self._root = self._plant_context = None
@@ -130,7 +136,7 @@ class ArmStateMonitor:
             return f"arm joint {k + 1} beyond its position limit ({value:.4f} rad, limit {rated:.4f}) at {time:.2f} s"
         k -= n
         return (f"arm joint {k + 1} beyond its velocity limit ({value:.2f} rad/s, limit {self._speed[k]:.2f} "
-                f"x {self._factor:g}) at {time:.2f} s")
+                f"x {self._factor[k]:.3g}) at {time:.2f} s")
 
     def _state_name_list(self) -> list:
         if self._state_names is None:
