@@ -10,12 +10,13 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.pose_segment import PoseSegment
@@ -213,6 +214,7 @@ class TestCartesianImpedanceController(unittest.TestCase):
                 "desired_spatial_acceleration",
                 "stiffness",
                 "reference_time",
+                "settle",
             ],
         )
         for name, size in expected_inputs.items():
@@ -568,3 +570,102 @@ class TestBeyondTheWorkspace(unittest.TestCase):
                 at_rest = tau[3] if v4 == 0.0 else at_rest
             else:
                 self.assertGreater(tau[3], at_rest + 1.0)                                # and braked towards it
+
+
+class _Settle(LeafSystem):
+    """settle = 1 from ``t_on`` until ``t_off`` (s), else 0."""
+
+    def __init__(self, t_on, t_off=np.inf):
+        LeafSystem.__init__(self)
+        self._on, self._off = t_on, t_off
+        self.DeclareVectorOutputPort("settle", 1, lambda c, o: o.SetAtIndex(
+            0, 1.0 if self._on <= c.get_time() < self._off else 0.0))
+
+
+class TestSettlingIntegral(unittest.TestCase):
+    """The settling integral against a constant force on the hand the controller does not know of."""
+
+    #: A 5 N push along world x on the grasp frame: a static error of 2.5 mm at 2000 N/m.
+    FORCE = np.array([5.0, 0.0, 0.0])
+
+    def _run(self, settle=None, source=None, duration=2.0, **controller_kwargs):
+        """(errors (n, 3) desired - measured grasp position [m], integral wrenches (n, 6)) every step."""
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder)
+        panda = AddPanda(plant, scene_graph)
+        plant.Finalize()
+        control_plant, control_panda = MakePandaControllerPlant()
+        controller = builder.AddSystem(CartesianImpedanceController(
+            control_plant, control_panda.arm, control_panda.grasp_frame, integral_period=TIME_STEP,
+            **controller_kwargs))
+        X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
+        reference = builder.AddSystem(source(X_home) if source else
+                                      _LinePose(X_home.rotation(), X_home.translation(), np.zeros(3), 0.0, 1.0))
+        builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
+        for i, name in enumerate(("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration")):
+            builder.Connect(reference.get_output_port(i), controller.GetInputPort(name))
+        builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))
+        fingers = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
+        builder.Connect(fingers.get_output_port(), plant.get_actuation_input_port(panda.hand))
+        if settle is not None:
+            builder.Connect(builder.AddSystem(settle).get_output_port(), controller.GetInputPort("settle"))
+        push = ExternallyAppliedSpatialForce()
+        push.body_index = panda.grasp_frame.body().index()
+        push.p_BoBq_B = panda.grasp_frame.GetFixedPoseInBodyFrame().translation()
+        push.F_Bq_W = SpatialForce(np.zeros(3), self.FORCE)
+        forces = builder.AddSystem(ConstantValueSource(AbstractValue.Make([push])))
+        builder.Connect(forces.get_output_port(), plant.get_applied_spatial_force_input_port())
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        root = simulator.get_mutable_context()
+        plant_context, controller_context = plant.GetMyContextFromRoot(root), controller.GetMyContextFromRoot(root)
+        errors, wrenches = [], []
+
+        def monitor(context):
+            X = panda.grasp_frame.CalcPoseInWorld(plant_context)
+            desired = controller.GetOutputPort("reference_pose").Eval(controller_context)
+            errors.append(desired.translation() - X.translation())
+            wrenches.append(controller.integral_wrench(controller_context))
+
+        simulator.set_monitor(lambda c: monitor(c) and None)
+        simulator.AdvanceTo(duration)
+        return np.array(errors), np.array(wrenches)
+
+    def test_a_held_force_is_removed_at_rest_and_not_without_the_integral(self):
+        without, w0 = self._run()
+        errors, wrenches = self._run(settle=_Settle(0.5))
+        # Without it the spring leaves F / k = 2.5 mm; the integral (from 0.5 s) takes it under 0.5 mm
+        # within a second, and its force is then the push's, opposed.
+        self.assertGreater(np.linalg.norm(without[-1]), 2e-3)
+        np.testing.assert_array_equal(w0, 0.0)
+        self.assertLess(np.linalg.norm(errors[-1]), 0.5e-3)
+        np.testing.assert_allclose(wrenches[-1, 3:], -self.FORCE, atol=1.0)
+        # Nothing before the settle input rose: the same as without.
+        n = int(0.5 / TIME_STEP) - 2
+        np.testing.assert_allclose(errors[:n], without[:n], atol=1e-9)
+
+    def test_the_clamp_bounds_the_integral_wrench(self):
+        limit = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
+        errors, wrenches = self._run(settle=_Settle(0.2), integral_limit=limit)
+        self.assertTrue(np.all(np.abs(wrenches) <= limit + 1e-12))
+        self.assertAlmostEqual(wrenches[-1, 3], -2.0, places=9)      # it is at the clamp ...
+        # ... so only 2 of the 5 N are taken off the spring: (5 - 2) N / 2000 N/m.
+        self.assertAlmostEqual(errors[-1][0], -3.0 / 2000.0, delta=0.2e-3)
+
+    def test_it_resets_when_the_settling_ends(self):
+        errors, wrenches = self._run(settle=_Settle(0.2, 1.4), duration=2.0)
+        at_end_of_settle = int(1.4 / TIME_STEP) - 5
+        self.assertGreater(abs(wrenches[at_end_of_settle, 3]), 4.0)
+        # A new motion: the integral is gone, and the spring alone is left with the push again.
+        np.testing.assert_array_equal(wrenches[int(1.41 / TIME_STEP):], 0.0)
+        self.assertGreater(np.linalg.norm(errors[-1]), 2e-3)
+
+    def test_no_integration_while_moving(self):
+        # A 10 cm line from 0.2 s to 1.2 s, settling only once it has ended (at 1.3 s).
+        def line(X_home):
+            return _LinePose(X_home.rotation(), X_home.translation(), [0.0, 0.1, 0.0], 0.2, 1.0)
+
+        errors, wrenches = self._run(settle=_Settle(1.3), source=line, duration=2.0)
+        np.testing.assert_array_equal(wrenches[:int(1.3 / TIME_STEP) - 1], 0.0)
+        self.assertLess(np.linalg.norm(errors[-1]), 0.5e-3)

@@ -141,7 +141,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     constant = constant_stiffness_of(skill) if stiffness == "constant" else None
     controller, gripper = AddPandaControllers(
         builder, plant, panda, drake_models_path=drake_models_path,
-        controller_kwargs={"stiffness_frame": skill.reference_quaternion}, model_error=model_error)
+        controller_kwargs={"stiffness_frame": skill.reference_quaternion, "integral_period": time_step},
+        model_error=model_error)
     connect = builder.Connect
 
     hand_body = panda.grasp_frame.body()
@@ -203,6 +204,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
     connect(sequencer.GetOutputPort("sample_time"), controller.GetInputPort("reference_time"))
+    # The settling integral removes the static error the controller's model leaves, only while a stage
+    # waits for arrival (its reference at rest): never while moving, nor against a push in a motion.
+    connect(sequencer.GetOutputPort("settle"), controller.GetInputPort("settle"))
     connect(sequencer.GetOutputPort("width_command"), gripper.GetInputPort("width_command"))
 
     telemetry = builder.AddNamedSystem("telemetry", PickupTelemetry(bottles))

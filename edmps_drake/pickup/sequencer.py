@@ -38,6 +38,8 @@ _TIMED = STAGES[1:-1]
 _PER_TARGET = len(STAGES) - 1                # canonical movements per target: reach ... retreat
 _MOVING = ("approach", "lift", "place", "retreat")
 _CLOSED = ("close", "lift", "hold", "place")
+#: These stages hand over on arrival (once their phase has run out), the others on the fingers.
+_ARRIVING = ("reach", *_MOVING, "hold")
 #: The in-hand check runs in these stages (from closure to release).
 _CARRYING = ("lift", "hold", "place")
 #: Where a failure goes: open the hand, then retreat up; a failed retreat goes on to the next target.
@@ -111,6 +113,7 @@ class TaskSequencer(LeafSystem):
         - reach_phase_rate
         - goal_pose
         - sample_time
+        - settle
 
     **One clock.** Every stage is a movement of the one canonical system
     (``phase``, ``phase_rate``, and ``phase_movement``: the movement the
@@ -265,6 +268,8 @@ class TaskSequencer(LeafSystem):
         self.DeclareAbstractOutputPort("goal_pose", pose, self._calc_goal_pose,
                                        prerequisites_of_calc={self._goal_cache.ticket()})
         self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("settle", 1, self._calc_settle,
+                                     prerequisites_of_calc=own | {self._phase.ticket(), self._reach_movement.ticket()})
 
     # -- the plan ------------------------------------------------------------
     @property
@@ -517,6 +522,18 @@ class TaskSequencer(LeafSystem):
     def _calc_goal_pose(self, context, output) -> None:
         p, q, _ = self._goal_cache.Eval(context)
         output.set_value(pose_transform(p, q))
+
+    def settling(self, context) -> bool:
+        """Whether the stage is waiting for arrival: one that hands over on arrival (:data:`_ARRIVING`)
+        whose own phase has run out (its reference is at rest on the goal), so what still separates
+        the hand from it is static, for the controller's settling integral to remove."""
+        name = self.stage(context)
+        if name not in _ARRIVING or (name == "reach" and not self._reach_started(context)):
+            return False
+        return bool(self._own_phase(context) and phase_ran_out(float(self._phase.Eval(context)[0]), self._alpha_s))
+
+    def _calc_settle(self, context, output: BasicVector) -> None:
+        output.SetAtIndex(0, 1.0 if self.settling(context) else 0.0)
 
     def _calc_sample_time(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, float(context.get_discrete_state(self._sample_time_index).get_value()[0]))

@@ -26,6 +26,16 @@ INVERSE_INERTIA_FLOOR = 0.01
 JOINT_LIMIT_MARGIN = 0.2
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
+#: Time constant (s) of the settling integral: it grows by K e / T_i per second, so a static error e
+#: left by what the model lacks (its gravity error, the arm's dry friction) decays like exp(-t / T_i)
+#: once the spring-damper has come to rest: a 2 mm / 1° error is down to 5 % in 3 T_i = 0.36 s at
+#: whatever stiffness the reference carries. With critical damping the loop stays stable while
+#: ω > 1 / (2 T_i) = 4.2 rad/s for every mode (the Panda's are 15 rad/s or more at 500 N/m).
+INTEGRAL_TIME = 0.12
+#: Anti-windup: the largest integral wrench per component [torque x, y, z (N·m); force x, y, z (N)]
+#: (world axes). It is a few times what the model error and the friction take (≤ 3 N, ≤ 0.5 N·m at
+#: F = 0.1), so a push while settling meets the spring plus at most this, never an unbounded force.
+INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0])
 
 
 def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -169,6 +179,7 @@ class CartesianImpedanceController(LeafSystem):
         - desired_spatial_acceleration (optional)
         - stiffness (optional)
         - reference_time (optional)
+        - settle (optional)
         output_ports:
         - arm_torque
         - reference_pose
@@ -193,6 +204,10 @@ class CartesianImpedanceController(LeafSystem):
       takes them to its own time t by their second-order Taylor expansion
       (:func:`extrapolate_reference`, h = t - reference_time). Unconnected:
       the reference is used as given.
+    - ``settle`` (1): > 0.5 while the commanded motion is settling (its
+      phase has run out and the hand is expected to come to rest on the
+      reference): the settling integral runs; otherwise (moving, or
+      unconnected) it is held at zero. See *Settling integral* below.
     - ``arm_torque`` (7): joint torques [N·m], saturated to ±torque_limits.
       Connect to ``plant.get_actuation_input_port(panda.arm)``.
     - ``reference_pose`` (AbstractValue[RigidTransform]): the desired pose
@@ -235,6 +250,17 @@ class CartesianImpedanceController(LeafSystem):
     context lives in a cache entry of this system's Context, not on the system.
     The hand's payload (e.g. a grasped bottle) is not modelled: it causes a
     static sag of m g / k (2 mm for 0.4 kg at 2000 N/m).
+
+    *Settling integral.* What the model lacks (a wrong gravity model, the
+    arm's dry joint friction, the payload) leaves a static error e = F/K at
+    rest. While ``settle`` is set, a task-space wrench w (6, world axes,
+    [torque; force]) is added to F: at every ``integral_period``
+    w ← clip(w + period · K e / T_i, ±``integral_limit``) (T_i
+    ``integral_time``; clamping each component is the anti-windup, so a push
+    while settling meets the spring plus a bounded w); w is reset to zero
+    at every update without ``settle``, so each motion starts from none
+    and a moving reference is never integrated. w is discrete state of the
+    Context (:meth:`integral_wrench`).
     """
 
     def __init__(
@@ -252,6 +278,9 @@ class CartesianImpedanceController(LeafSystem):
         torque_limits: Sequence[float] = ARM_TORQUE_LIMITS,
         finger_positions: Optional[dict] = None,
         joint_limit_margin: float = JOINT_LIMIT_MARGIN,
+        integral_time: float = INTEGRAL_TIME,
+        integral_limit: Sequence[float] = INTEGRAL_LIMIT,
+        integral_period: float = 2e-3,
     ):
         """Constructs the controller.
 
@@ -272,6 +301,9 @@ class CartesianImpedanceController(LeafSystem):
             finger_positions: optional {model_instance: q} of other movable
                 joints in ``plant`` (e.g. the fingers) to set in the model.
             joint_limit_margin: m_0 [rad] of the joint-limit buffer (0: none).
+            integral_time: T_i [s] of the settling integral (> 0).
+            integral_limit: its clamp per component (6) [N·m ×3; N ×3] (0: no integral).
+            integral_period: the period [s] it is updated at (the plant's step).
         """
         LeafSystem.__init__(self)
         if plant.num_positions(arm) != 7 or plant.num_velocities(arm) != 7:
@@ -319,6 +351,12 @@ class CartesianImpedanceController(LeafSystem):
         self._limit_gain = self._tau_max / self._limit_margin if self._limit_margin > 0.0 else np.zeros(7)
         self._joint_damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices(arm)
                                         if plant.get_joint(j).num_velocities() == 1])
+        self._integral_time = float(as_gains("integral_time", [integral_time], 1)[0])
+        self._integral_period = float(as_gains("integral_period", [integral_period], 1)[0])
+        if self._integral_time <= 0.0 or self._integral_period <= 0.0:
+            raise ValueError(f"integral_time and integral_period must be positive (s); got {integral_time}, "
+                             f"{integral_period}")
+        self._integral_limit = as_gains("integral_limit", integral_limit, 6)
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
 
@@ -330,6 +368,9 @@ class CartesianImpedanceController(LeafSystem):
         self._acceleration_port = self.DeclareVectorInputPort("desired_spatial_acceleration", 6)
         self._stiffness_port = self.DeclareVectorInputPort("stiffness", 6)
         self._reference_time_port = self.DeclareVectorInputPort("reference_time", 1)
+        self._settle_port = self.DeclareVectorInputPort("settle", 1)
+        self._integral = self.DeclareDiscreteState(np.zeros(6))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._integral_period, 0.0, self._update_integral)
         self._model = self.DeclareCacheEntry(
             "arm model at robot_state",
             ValueProducer(allocate=self._allocate_model, calc=self._calc_model),
@@ -363,6 +404,13 @@ class CartesianImpedanceController(LeafSystem):
 
     def get_stiffness_input_port(self):
         return self._stiffness_port
+
+    def get_settle_input_port(self):
+        return self._settle_port
+
+    def integral_wrench(self, context) -> np.ndarray:
+        """The settling integral w (6,) [N·m ×3; N ×3], world axes, in ``context``."""
+        return context.get_discrete_state(self._integral).get_value().copy()
 
     def get_arm_torque_output_port(self):
         return self.get_output_port(0)
@@ -445,24 +493,46 @@ class CartesianImpedanceController(LeafSystem):
         damping = 2.0 * np.sqrt(self._limit_gain * M_diag)
         return np.where(depth > 0.0, away * (self._limit_gain * depth - damping * towards), 0.0)
 
-    def _calc_torque(self, context, output: BasicVector) -> None:
-        model = self._model.Eval(context)
-        x = self._state_port.Eval(context)
-        q, v = x[:7], x[7:]
-        X_WGd, V_d, A_d = self._reference(context)
+    def _stiffness(self, context) -> np.ndarray:
+        """K (6, 6) from the stiffness input (or the default)."""
         k = (
             self._stiffness_port.Eval(context)
             if self._stiffness_port.HasValue(context)
             else self._K_default
         )
-        K = stiffness_matrix(k, self._R_WF)
+        return stiffness_matrix(k, self._R_WF)
+
+    @staticmethod
+    def _pose_error(X_WGd: RigidTransform, X_WG: RigidTransform) -> np.ndarray:
+        """e (6,) = [log(R_d Rᵀ); p_d - p], world frame."""
+        e = np.empty(6)
+        e[:3] = rotation_error(X_WGd.rotation().matrix(), X_WG.rotation().matrix())
+        e[3:] = X_WGd.translation() - X_WG.translation()
+        return e
+
+    def _update_integral(self, context, discrete_state) -> None:
+        settling = self._settle_port.HasValue(context) and float(self._settle_port.Eval(context)[0]) > 0.5
+        w = discrete_state.get_mutable_vector(self._integral)
+        if not settling:
+            # Reset, not held: the next motion's static error is another (another pose, payload).
+            w.SetFromVector(self._zero6)
+            return
+        e = self._pose_error(self._reference(context)[0], self._model.Eval(context).X_WG)
+        step = (self._integral_period / self._integral_time) * (self._stiffness(context) @ e)
+        limit = self._integral_limit
+        w.SetFromVector(np.clip(w.get_value() + step, -limit, limit))
+
+    def _calc_torque(self, context, output: BasicVector) -> None:
+        model = self._model.Eval(context)
+        x = self._state_port.Eval(context)
+        q, v = x[:7], x[7:]
+        X_WGd, V_d, A_d = self._reference(context)
+        K = self._stiffness(context)
         D = _modal_damping(model.C, model.C_inv, K, self._zeta)
 
-        e = np.empty(6)
-        e[:3] = rotation_error(X_WGd.rotation().matrix(), model.X_WG.rotation().matrix())
-        e[3:] = X_WGd.translation() - model.X_WG.translation()
+        e = self._pose_error(X_WGd, model.X_WG)
         e_dot = V_d - model.J @ v
-        feedback = K @ e + D @ e_dot
+        feedback = K @ e + D @ e_dot + context.get_discrete_state(self._integral).get_value()
         feedforward = model.Lambda @ (A_d - model.Jdot_v)
 
         # N τ0 with N = I - Jᵀ J̄ᵀ, as two matrix-vector products.
