@@ -108,6 +108,25 @@ class TaskSequencerTest(unittest.TestCase):
         np.testing.assert_allclose(self.desired(), self.reach_pose.translation(), atol=1e-12)
         np.testing.assert_array_equal(self.output("desired_spatial_velocity"), np.zeros(6))
 
+    def test_settle_is_set_only_while_a_stage_waits_for_arrival(self):
+        short = RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.283])          # 3 mm short
+        self.hand_at(short)
+        self.assertEqual(self.output("settle")[0], 0.0)      # the reach's phase runs: moving
+        self.step(SPENT)
+        self.step()
+        self.assertEqual(self.stage(), "reach")
+        self.assertEqual(self.output("settle")[0], 1.0)      # run out, not there: settling
+        self.hand_at(self.pre_grasp)
+        self.step(1.0)
+        self.assertEqual(self.stage(), "approach")            # a new motion: no settling
+        self.assertEqual(self.output("settle")[0], 0.0)
+        self.run_through("lift", phase=HALFWAY)
+        self.assertEqual(self.output("settle")[0], 0.0)      # halfway through the lift
+        self.fix("phase", [SPENT])
+        self.assertEqual(self.output("settle")[0], 1.0)
+        self.run_through("release", phase=SPENT)              # on the fingers, not on arrival
+        self.assertEqual(self.output("settle")[0], 0.0)
+
     def test_a_stage_moves_with_its_phase_not_with_time(self):
         self.run_through("lift", phase=HALFWAY)
         lift = self.grasp.translation() + [0.0, 0.0, 0.1]
