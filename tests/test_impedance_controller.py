@@ -25,7 +25,9 @@ from edmps_drake.systems.robot.impedance_controller import (
     JOINT_LIMIT_MARGIN,
     CartesianImpedanceController,
     saturate_torque,
+    critical_damping,
     extrapolate_reference,
+    integral_gain,
     rotation_error,
     stiffness_matrix,
 )
@@ -580,6 +582,33 @@ class _Settle(LeafSystem):
         self._on, self._off = t_on, t_off
         self.DeclareVectorOutputPort("settle", 1, lambda c, o: o.SetAtIndex(
             0, 1.0 if self._on <= c.get_time() < self._off else 0.0))
+
+
+class TestIntegralGain(unittest.TestCase):
+    """The linear closed loop Λ ë + D ė + K e + K_I ∫e = 0 (an independent oracle: its 18 eigenvalues)."""
+
+    @staticmethod
+    def _worst_real_part(Lambda, K, K_I, D):
+        A = np.linalg.inv(Lambda)
+        Z, I = np.zeros((6, 6)), np.eye(6)
+        system = np.block([[Z, I, Z], [-A @ K, -A @ D, -A @ K_I], [I, Z, Z]])   # state [e; ė; ∫e]
+        return float(np.linalg.eigvals(system).real.max())
+
+    def test_every_mode_is_stable_where_a_fixed_time_constant_is_not(self):
+        rng = np.random.default_rng(16)
+        fixed_unstable = 0
+        for _ in range(100):
+            # The Panda's task-space inertia range and the learned schedule's (10-60 N·m/rad, 200-2000 N/m).
+            G = rng.normal(size=(6, 6))
+            Lambda = G @ G.T * rng.uniform(0.02, 1.0) + np.diag([0.02, 0.02, 0.02, 2.0, 2.0, 2.0])
+            k = np.r_[rng.uniform(10.0, 60.0, 3), rng.uniform(200.0, 2000.0, 3)]
+            K = stiffness_matrix(k, RotationMatrix(RollPitchYaw(rng.uniform(-3, 3, 3))).matrix())
+            C = np.linalg.cholesky(np.linalg.inv(Lambda))
+            C_inv = np.linalg.inv(C)
+            D = critical_damping(Lambda, K)
+            self.assertLess(self._worst_real_part(Lambda, K, integral_gain(C, C_inv, K, 1.0), D), -1e-6)
+            fixed_unstable += self._worst_real_part(Lambda, K, K / 0.12, D) > 0.0
+        self.assertGreater(fixed_unstable, 0)       # the test can fail: K / T alone is not always stable
 
 
 class TestSettlingIntegral(unittest.TestCase):

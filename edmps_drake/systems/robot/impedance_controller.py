@@ -26,12 +26,15 @@ INVERSE_INERTIA_FLOOR = 0.01
 JOINT_LIMIT_MARGIN = 0.2
 #: Default diagonal stiffness [rot x, y, z (N·m/rad); trans x, y, z (N/m)].
 DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
-#: Time constant (s) of the settling integral: it grows by K e / T_i per second, so a static error e
-#: left by what the model lacks (its gravity error, the arm's dry friction) decays like exp(-t / T_i)
-#: once the spring-damper has come to rest: a 2 mm / 1° error is down to 5 % in 3 T_i = 0.36 s at
-#: whatever stiffness the reference carries. With critical damping the loop stays stable while
-#: ω > 1 / (2 T_i) = 4.2 rad/s for every mode (the Panda's are 15 rad/s or more at 500 N/m).
-INTEGRAL_TIME = 0.12
+#: The settling integral's time constant in a mode of angular frequency ω is T = max(INTEGRAL_TIME,
+#: INTEGRAL_MODE_RATIO / (ζ ω)): the mode's loop Λ ë + D ė + K e + (K / T) ∫e = 0 has the characteristic
+#: polynomial s³ + 2ζω s² + ω² s + ω² / T, stable for ζ ω T > 1/2; at 3 (six times that) its slowest poles
+#: decay at 0.26 ω with a damping ratio of 0.55. A fixed T would make the learned schedule's softest
+#: modes unstable (10 N·m/rad about an axis, ω ≈ 3.4 rad/s: T must exceed 0.15 s).
+INTEGRAL_MODE_RATIO = 3.0
+#: ... and no faster than this (s), in the stiff modes: a 2 mm / 1° error is down to 5 % in ~0.3-0.5 s
+#: (translations at the learned 500-1000 N/m, ω ≈ 10-20 rad/s: T = 0.15-0.3 s).
+INTEGRAL_TIME = 0.1
 #: Anti-windup: the largest integral wrench per component [torque x, y, z (N·m); force x, y, z (N)]
 #: (world axes). It is a few times what the model error and the friction take (≤ 3 N, ≤ 0.5 N·m at
 #: F = 0.1), so a push while settling meets the spring plus at most this, never an unbounded force.
@@ -132,6 +135,22 @@ def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 
     A = np.linalg.inv(inertia) if inverse_inertia is None else inverse_inertia
     C = np.linalg.cholesky(A)
     return _modal_damping(C, np.linalg.inv(C), stiffness, ratio)
+
+
+def integral_gain(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio: float,
+                  time: float = INTEGRAL_TIME, mode_ratio: float = INTEGRAL_MODE_RATIO) -> np.ndarray:
+    """K_I (6, 6): the settling integral's gain, K / T mode by mode (w' = K_I e).
+
+    In the modes of :func:`critical_damping` (K = B diag(ω²) Bᵀ, D = B diag(2ζω) Bᵀ), each gets
+    ω² / T with T = max(``time``, ``mode_ratio`` / (ζ ω)) (see :data:`INTEGRAL_MODE_RATIO`), so the
+    modes stay decoupled and each is stable. C: Cholesky factor of Λ⁻¹ = C Cᵀ, C_inv its inverse.
+    """
+    omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
+    B = C_inv.T @ psi
+    omega = np.sqrt(np.maximum(omega_sq, 0.0))
+    with np.errstate(divide="ignore"):
+        T = np.maximum(time, mode_ratio / (ratio * omega))
+    return (B * (omega**2 / T)) @ B.T
 
 
 def _modal_damping(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio: float) -> np.ndarray:
@@ -255,9 +274,10 @@ class CartesianImpedanceController(LeafSystem):
     arm's dry joint friction, the payload) leaves a static error e = F/K at
     rest. While ``settle`` is set, a task-space wrench w (6, world axes,
     [torque; force]) is added to F: at every ``integral_period``
-    w ← clip(w + period · K e / T_i, ±``integral_limit``) (T_i
-    ``integral_time``; clamping each component is the anti-windup, so a push
-    while settling meets the spring plus a bounded w); w is reset to zero
+    w ← clip(w + period · K_I e, ±``integral_limit``), K_I = K / T mode by
+    mode (:func:`integral_gain`: T ≥ ``integral_time``, and slow enough for
+    each mode to stay stable); clamping each component is the anti-windup,
+    so a push while settling meets the spring plus a bounded w. w is reset to zero
     at every update without ``settle``, so each motion starts from none
     and a moving reference is never integrated. w is discrete state of the
     Context (:meth:`integral_wrench`).
@@ -301,7 +321,7 @@ class CartesianImpedanceController(LeafSystem):
             finger_positions: optional {model_instance: q} of other movable
                 joints in ``plant`` (e.g. the fingers) to set in the model.
             joint_limit_margin: m_0 [rad] of the joint-limit buffer (0: none).
-            integral_time: T_i [s] of the settling integral (> 0).
+            integral_time: the shortest time constant T [s] of the settling integral (> 0).
             integral_limit: its clamp per component (6) [N·m ×3; N ×3] (0: no integral).
             integral_period: the period [s] it is updated at (the plant's step).
         """
@@ -517,8 +537,10 @@ class CartesianImpedanceController(LeafSystem):
             # Reset, not held: the next motion's static error is another (another pose, payload).
             w.SetFromVector(self._zero6)
             return
-        e = self._pose_error(self._reference(context)[0], self._model.Eval(context).X_WG)
-        step = (self._integral_period / self._integral_time) * (self._stiffness(context) @ e)
+        model = self._model.Eval(context)
+        e = self._pose_error(self._reference(context)[0], model.X_WG)
+        gain = integral_gain(model.C, model.C_inv, self._stiffness(context), self._zeta, self._integral_time)
+        step = self._integral_period * (gain @ e)
         limit = self._integral_limit
         w.SetFromVector(np.clip(w.get_value() + step, -limit, limit))
 
