@@ -32,12 +32,14 @@ DEFAULT_STIFFNESS = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
 #: decay at 0.26 ω with a damping ratio of 0.55. A fixed T would make the learned schedule's softest
 #: modes unstable (10 N·m/rad about an axis, ω ≈ 3.4 rad/s: T must exceed 0.15 s).
 INTEGRAL_MODE_RATIO = 3.0
-#: ... and no faster than this (s), in the stiff modes: a 2 mm / 1° error is down to 5 % in ~0.3-0.5 s
-#: (translations at the learned 500-1000 N/m, ω ≈ 10-20 rad/s: T = 0.15-0.3 s).
+#: ... and no shorter than this (s), in the stiff modes (2000 N/m, ω ≈ 60 rad/s). So an error left at rest
+#: decays with a time constant of about 1 / (0.26 ω): 0.2-0.4 s for the translations at the end of a reach
+#: (500-1000 N/m, ω ≈ 10-20 rad/s), ~1 s in the softest rotational mode, well within a stage's timeout.
 INTEGRAL_TIME = 0.1
 #: Anti-windup: the largest integral wrench per component [torque x, y, z (N·m); force x, y, z (N)]
-#: (world axes). It is a few times what the model error and the friction take (≤ 3 N, ≤ 0.5 N·m at
-#: F = 0.1), so a push while settling meets the spring plus at most this, never an unbounded force.
+#: (world axes). Sized from the errors at F = 0.1 (orientation 1.2-3.8° RMS during the reaches, at the end
+#: of a reach's 10-20 N·m/rad: 0.2-1.3 N·m; a few mm at 500-1000 N/m: a few N), so a push while settling
+#: meets the spring plus at most this, never an unbounded force.
 INTEGRAL_LIMIT = np.array([1.0, 1.0, 1.0, 10.0, 10.0, 10.0])
 
 
