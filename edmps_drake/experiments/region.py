@@ -57,10 +57,10 @@ from .section import Section
 N_GOALS = 10_000
 N_GOALS_QUICK = 10_000
 #: movement_primitives is mapped on a seeded random 1/MP_STRIDE of the grid's goals (1/MP_STRIDE_QUICK with
-#: --quick): 1,000 and 100 goals a case. Random, not every k-th: a Fibonacci lattice's every k-th point can
+#: --quick): 1,000 and 50 goals a case (50 keeps --quick within its 5 minutes). Random, not every k-th: a Fibonacci lattice's every k-th point can
 #: fall on a few meridians (every 250th does), which biased the fraction by 10 points.
 MP_STRIDE = 10
-MP_STRIDE_QUICK = 100
+MP_STRIDE_QUICK = 200
 MP_SUBSET_SEED = 0
 #: Chunks of the movement_primitives subset per case on the engine (a few per worker, for balance).
 MP_CHUNKS = 8
