@@ -35,7 +35,6 @@ import numpy as np
 
 from edmps_drake.pickup import (PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario,
                                 run_pickups)
-from edmps_drake.pickup.assess import SUCCESS_HEIGHT
 from edmps_drake.pickup.run import planned_reach_windows
 from edmps_drake.pickup.sequencer import STAGES
 
@@ -56,11 +55,6 @@ def _summary(report) -> str:
             f"{np.degrees(max(t.tracking_rms_orientation_rad for t in targets)):.2f} deg, largest hand step "
             f"{1e3 * report.run['max_hand_step_m']:.2f} mm" + (f", ERROR {report.run['error']}"
                                                              if report.run["error"] else ""))
-
-
-def _lifted(t) -> bool:
-    """In hand and at least 8 cm up after the hold, whatever the tracking."""
-    return bool(t.completed and t.in_hand and t.lift_height_m >= SUCCESS_HEIGHT)
 
 
 def run(seed: int, with_meshcat: bool, options: PickupOptions = PickupOptions()):
@@ -175,7 +169,7 @@ def main() -> None:
           f"largest hand step {1e3 * max(r.run['max_hand_step_m'] for r in reports):.2f} mm (bar 5 mm)")
     if args.model_error:
         rms = np.array([t.tracking_rms_position_m for t in targets])
-        print(f"model error {args.model_error:g}: {sum(_lifted(t) for t in targets)} of {len(targets)} in hand "
+        print(f"model error {args.model_error:g}: {sum(t.lifted for t in targets)} of {len(targets)} in hand "
               f"and lifted whatever the tracking; reach tracking RMS median {1e3 * np.median(rms):.2f}, max "
               f"{1e3 * rms.max():.2f} mm; {int(np.sum(rms <= 0.010))} of {len(rms)} reaches within 10 mm")
     if not args.no_perturbations:

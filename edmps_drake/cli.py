@@ -258,9 +258,6 @@ def _pickup(args: argparse.Namespace) -> int:
     from .pickup.run import was_interrupted
     from .pickup.assess import SUCCESS_HEIGHT
 
-    def _lifted(t) -> bool:
-        return bool(t.completed and t.in_hand and t.lift_height_m >= SUCCESS_HEIGHT)
-
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
@@ -308,7 +305,7 @@ def _pickup(args: argparse.Namespace) -> int:
         print(f"model error {model_error['fraction']:g} (seed {model_error['seed']}): the controller's link masses "
               f"and inertias scaled by {min(factors):.3f}-{max(factors):.3f}, payload unknown to it, joint "
               "friction in the simulated arm only (factors and friction in report.json); "
-              f"{sum(_lifted(t) for t in report.targets)} of {len(report.targets)} bottles in hand at least "
+              f"{sum(t.lifted for t in report.targets)} of {len(report.targets)} bottles in hand at least "
               f"{100 * SUCCESS_HEIGHT:.0f} cm up, whatever the tracking (success also needs the tracking bars)")
     if report.run.get("error"):
         print(f"the run stopped early: {report.run['error']}")

@@ -224,7 +224,7 @@ def simulate_scene(scene: Scene) -> list[dict]:
                                               run["error"]),
                      "completed": bool(result.completed), "tracked": bool(result.tracked),
                      "in_hand": bool(result.in_hand), "lift_height_m": result.lift_height_m,
-                     "lifted": bool(result.completed and result.in_hand and result.lift_height_m >= SUCCESS_HEIGHT),
+                     "lifted": result.lifted,
                      "tracking_rms_position_unperturbed_m": result.tracking_rms_position_unperturbed_m,
                      "tracking_rms_orientation_unperturbed_rad": result.tracking_rms_orientation_unperturbed_rad,
                      "max_tilt_before_grasp_rad": result.max_tilt_before_grasp_rad,

@@ -27,7 +27,7 @@ from ..trajectory import PoseTrajectory
 from ..systems.robot.model_error import ModelError, check_model_error
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
-from .assess import (RECOVERED_WITHIN, Telemetry, assess_target, continuity, executed_reach, grip_figures,
+from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach, grip_figures,
                      live_goal, reach_span, recovery, stage_figures)
 from .forces import task_space_forces
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
@@ -153,6 +153,12 @@ class TargetResult:
     failed: Optional[dict] = None
     #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
     dropped: Optional[dict] = None
+
+    @property
+    def lifted(self) -> bool:
+        """In the hand and at least ``SUCCESS_HEIGHT`` up after the hold, whatever the tracking (``success``
+        also needs the reach tracked within its bars)."""
+        return bool(self.completed and self.in_hand and self.lift_height_m >= SUCCESS_HEIGHT)
 
 
 @dataclass
