@@ -1,12 +1,12 @@
-"""Straight rest-to-rest pose segments with a minimum-jerk time law (approach, lift, place, retreat)."""
+"""Straight rest-to-rest pose segments on the clock: a :class:`~edmps_drake.pickup.stages.StagePrimitive`
+whose progress is time, u = (t - t0) / duration (for references played by time, e.g. controller tests)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from edmps_drake.math import quaternion as quat
-from edmps_drake.reference import minimum_jerk_with_derivatives
+from .stages import StagePrimitive
 
 
 @dataclass(frozen=True)
@@ -25,11 +25,7 @@ class PoseSegment:
     width: float
 
     def __post_init__(self) -> None:
-        # Sampled at every control step: everything constant is computed once here.
-        q1 = self.q1 if self.q1 @ self.q0 >= 0.0 else -self.q1        # the short way round
-        rotation = quat.to_rotation_vector(quat.multiply(q1, quat.conjugate(self.q0)))   # world frame
-        object.__setattr__(self, "_rotation", rotation)
-        object.__setattr__(self, "_turns", bool(np.linalg.norm(rotation) > 1e-12))
+        object.__setattr__(self, "_primitive", StagePrimitive(self.p0, self.q0, self.p1, self.q1))
 
     @property
     def t1(self) -> float:
@@ -37,11 +33,7 @@ class PoseSegment:
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(position (3,), quaternion (4,), twist [ω; v] (6,), acceleration [ω̇; a] (6,)) at time t."""
-        sigma, sigma_dot, sigma_ddot = minimum_jerk_with_derivatives((t - self.t0) / self.duration)
-        sigma_dot, sigma_ddot = sigma_dot / self.duration, sigma_ddot / self.duration**2
-        rotation = self._rotation
-        dp = self.p1 - self.p0
-        q = quat.multiply(quat.from_rotation_vector(sigma * rotation), self.q0) if self._turns else self.q0
-        twist = np.concatenate([rotation * sigma_dot, dp * sigma_dot])
-        acceleration = np.concatenate([rotation * sigma_ddot, dp * sigma_ddot])
-        return self.p0 + sigma * dp, q, twist, acceleration
+        u = (t - self.t0) / self.duration
+        position, quaternion = self._primitive.pose(u)
+        twist, acceleration = self._primitive.rates(u, 1.0 / self.duration)
+        return position, quaternion, twist, acceleration

@@ -49,14 +49,15 @@ class StagePrimitive:
     p1: np.ndarray
     q1: np.ndarray
 
-    def _rotation(self) -> np.ndarray:
+    def __post_init__(self) -> None:
+        # The rotation is read by pose and rates alike: computed once per primitive.
         q1 = self.q1 if self.q1 @ self.q0 >= 0.0 else -self.q1        # the short way round
-        return quat.to_rotation_vector(quat.multiply(q1, quat.conjugate(self.q0)))   # world frame
+        object.__setattr__(self, "_rotation", quat.to_rotation_vector(quat.multiply(q1, quat.conjugate(self.q0))))
 
     def pose(self, u: float) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,) m, quaternion (4,)) at progress u in [0, 1]."""
         sigma = minimum_jerk_with_derivatives(float(u))[0]
-        q = quat.multiply(quat.from_rotation_vector(sigma * self._rotation()), self.q0)
+        q = quat.multiply(quat.from_rotation_vector(sigma * self._rotation), self.q0)
         return self.p0 + sigma * (self.p1 - self.p0), q
 
     def rates(self, u: float, u_rate: float) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +68,7 @@ class StagePrimitive:
         """
         _, d1, d2 = minimum_jerk_with_derivatives(float(u))
         sigma_dot, sigma_ddot = d1 * u_rate, d2 * u_rate**2
-        rotation, dp = self._rotation(), self.p1 - self.p0
+        rotation, dp = self._rotation, self.p1 - self.p0
         return (np.concatenate([rotation * sigma_dot, dp * sigma_dot]),
                 np.concatenate([rotation * sigma_ddot, dp * sigma_ddot]))
 
