@@ -27,8 +27,8 @@ from ..trajectory import PoseTrajectory
 from ..systems.robot.model_error import ModelError, check_model_error
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
-from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach, grip_figures,
-                     live_goal, reach_span, recovery, stage_figures)
+from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach,
+                     grip_figures, live_goal, reach_span, recovery, stage_figures)
 from .forces import task_space_forces
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
 from .scene import FLOOR_HEIGHT

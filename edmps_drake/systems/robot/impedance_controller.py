@@ -147,9 +147,21 @@ def integral_gain(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio
     ω² / T with T = max(``time``, ``mode_ratio`` / (ζ ω)) (see :data:`INTEGRAL_MODE_RATIO`), so the
     modes stay decoupled and each is stable. C: Cholesky factor of Λ⁻¹ = C Cᵀ, C_inv its inverse.
     """
+    return _integral_of_modes(*_stiffness_modes(C, C_inv, stiffness), ratio, time, mode_ratio)
+
+
+def _stiffness_modes(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(B (6, 6), ω (6,) rad/s): K = B diag(ω²) Bᵀ and Λ⁻¹ = C Cᵀ decoupled (ΛΦ = B), from the Cholesky
+    factor C of Λ⁻¹ and its inverse; what the damping and the integral gain are both made of."""
     omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
-    B = C_inv.T @ psi
-    omega = np.sqrt(np.maximum(omega_sq, 0.0))
+    return C_inv.T @ psi, np.sqrt(np.maximum(omega_sq, 0.0))
+
+
+def _damping_of_modes(B: np.ndarray, omega: np.ndarray, ratio: float) -> np.ndarray:
+    return (B * (2.0 * ratio * omega)) @ B.T
+
+
+def _integral_of_modes(B: np.ndarray, omega: np.ndarray, ratio: float, time: float, mode_ratio: float) -> np.ndarray:
     with np.errstate(divide="ignore"):
         T = np.maximum(time, mode_ratio / (ratio * omega))
     return (B * (omega**2 / T)) @ B.T
@@ -157,10 +169,7 @@ def integral_gain(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio
 
 def _modal_damping(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio: float) -> np.ndarray:
     """:func:`critical_damping` from the Cholesky factor C of Λ⁻¹ = C Cᵀ and its inverse."""
-    omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
-    B = C_inv.T @ psi
-    omega = np.sqrt(np.maximum(omega_sq, 0.0))
-    return (B * (2.0 * ratio * omega)) @ B.T
+    return _damping_of_modes(*_stiffness_modes(C, C_inv, stiffness), ratio)
 
 
 class _ArmModel:
@@ -398,6 +407,13 @@ class CartesianImpedanceController(LeafSystem):
             ValueProducer(allocate=self._allocate_model, calc=self._calc_model),
             {self._state_port.ticket()},
         )
+        # K and its modes against Λ(q): read by the torque (damping) and, while settling, by the integral's
+        # update (its gain) — one eigendecomposition per step for both.
+        self._modes = self.DeclareCacheEntry(
+            "stiffness and its task-space modes",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_modes),
+            {self._model.ticket(), self._stiffness_port.ticket()},
+        )
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
         self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_reference_pose)
@@ -515,6 +531,11 @@ class CartesianImpedanceController(LeafSystem):
         damping = 2.0 * np.sqrt(self._limit_gain * M_diag)
         return np.where(depth > 0.0, away * (self._limit_gain * depth - damping * towards), 0.0)
 
+    def _calc_modes(self, context, value) -> None:
+        model = self._model.Eval(context)
+        K = self._stiffness(context)
+        value.set_value((K, *_stiffness_modes(model.C, model.C_inv, K)))
+
     def _stiffness(self, context) -> np.ndarray:
         """K (6, 6) from the stiffness input (or the default)."""
         k = (
@@ -541,7 +562,8 @@ class CartesianImpedanceController(LeafSystem):
             return
         model = self._model.Eval(context)
         e = self._pose_error(self._reference(context)[0], model.X_WG)
-        gain = integral_gain(model.C, model.C_inv, self._stiffness(context), self._zeta, self._integral_time)
+        _, B, omega = self._modes.Eval(context)
+        gain = _integral_of_modes(B, omega, self._zeta, self._integral_time, INTEGRAL_MODE_RATIO)
         step = self._integral_period * (gain @ e)
         limit = self._integral_limit
         w.SetFromVector(np.clip(w.get_value() + step, -limit, limit))
@@ -551,8 +573,8 @@ class CartesianImpedanceController(LeafSystem):
         x = self._state_port.Eval(context)
         q, v = x[:7], x[7:]
         X_WGd, V_d, A_d = self._reference(context)
-        K = self._stiffness(context)
-        D = _modal_damping(model.C, model.C_inv, K, self._zeta)
+        K, B, omega = self._modes.Eval(context)
+        D = _damping_of_modes(B, omega, self._zeta)
 
         e = self._pose_error(X_WGd, model.X_WG)
         e_dot = V_d - model.J @ v
