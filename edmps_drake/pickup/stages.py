@@ -75,8 +75,8 @@ class StagePrimitive:
 
 def pose_distance(p_a, q_a, p_b, q_b) -> tuple[float, float]:
     """(distance (m), angle (rad)) between two poses (quaternions of either sign)."""
-    dot = abs(float(np.dot(q_a, q_b)))
-    return float(np.linalg.norm(np.asarray(p_a) - np.asarray(p_b))), float(2.0 * np.arccos(min(dot, 1.0)))
+    return (float(np.linalg.norm(np.asarray(p_a) - np.asarray(p_b))),
+            float(quat.angular_distance(np.asarray(q_a, float), np.asarray(q_b, float))))
 
 
 def arrived(hand_p, hand_q, hand_speed: float, goal_p, goal_q) -> bool:
