@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench experiments clean
+.PHONY: demo test bench experiments docs lint clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -32,5 +32,18 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_region.py
 	$(BIN)/python benchmarks/bench_sweep.py
 
+# The API reference and the example gallery (run at build time), warnings as errors.
+docs: $(STAMP)
+	$(BIN)/pip install -e '.[docs]'
+	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
+
+# Lint and format check over the code, type check of the numerical core (configured in pyproject.toml).
+LINT_PATHS := edmps_drake tests benchmarks docs
+lint: $(STAMP)
+	$(BIN)/pip install -e '.[lint]'
+	$(BIN)/ruff check $(LINT_PATHS)
+	$(BIN)/ruff format --check $(LINT_PATHS)
+	$(BIN)/mypy edmps_drake/math edmps_drake/dmp edmps_drake/learning edmps_drake/metrics.py
+
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out docs/_build docs/auto_examples docs/api/generated docs/sg_execution_times.rst

@@ -8,6 +8,6 @@ Panda in Drake.
 from ._memory import MemoryLimitError, set_memory_limit
 from .trajectory import PoseTrajectory, PoseTrajectoryBatch
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = ["PoseTrajectory", "PoseTrajectoryBatch", "MemoryLimitError", "set_memory_limit", "__version__"]
