@@ -230,7 +230,7 @@ class PublishedValuesTest(unittest.TestCase):
             block = text[text.index(title):]
             for row in published.ROWS:
                 label = row.replace("G", "G_") if row.startswith("G") else row
-                line = next(l for l in block.splitlines() if l.split("\t")[0].strip() == label)
+                line = next(ln for ln in block.splitlines() if ln.split("\t")[0].strip() == label)
                 values = [float(v) for v in line.split("\t")[1:] if v.strip()]
                 self.assertEqual(values, [table[row][name] for name, _, _ in names], f"{title} {row}")
 

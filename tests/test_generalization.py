@@ -310,7 +310,10 @@ class StepperTest(unittest.TestCase):
     def test_live_goal_and_paused_phase(self):
         first = (self.demo.position[-1], self.demo.quaternion[-1])
         second = (self.demo.position[-1] + [0.0, 0.1, 0.0], _turned(self.demo.quaternion[-1], 15.0))
-        goal_at = (lambda k: first if k < 300 else second)
+
+        def goal_at(k):
+            return first if k < 300 else second
+
         # The phase stands still for 200 steps: the movement waits, then converges on the new goal
         # (exactly at τ only for a goal that stays put: a switch leaves the α_θ = 5 attractor to finish).
         outputs = self._run(goal_at, lambda k: 0.0 if 100 <= k < 300 else 1.0, n=4000)

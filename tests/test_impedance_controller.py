@@ -590,8 +590,8 @@ class TestIntegralGain(unittest.TestCase):
     @staticmethod
     def _worst_real_part(Lambda, K, K_I, D):
         A = np.linalg.inv(Lambda)
-        Z, I = np.zeros((6, 6)), np.eye(6)
-        system = np.block([[Z, I, Z], [-A @ K, -A @ D, -A @ K_I], [I, Z, Z]])   # state [e; ė; ∫e]
+        Z, E = np.zeros((6, 6)), np.eye(6)
+        system = np.block([[Z, E, Z], [-A @ K, -A @ D, -A @ K_I], [E, Z, Z]])   # state [e; ė; ∫e]
         return float(np.linalg.eigvals(system).real.max())
 
     def test_every_mode_is_stable_where_a_fixed_time_constant_is_not(self):

@@ -6,18 +6,7 @@ from edmps_drake.learning.stiffness import (
     stiffness_schedule_from_covariance,
     stiffness_schedule_from_gmr,
 )
-
-__all__ = [
-    "GaussianMixtureRegression",
-    "StiffnessSchedule",
-    "stiffness_schedule_from_covariance",
-    "stiffness_schedule_from_gmr",
-]
-
 from edmps_drake.learning.skill import LearnedSkill, choose_reference_orientation, learn_from_demonstrations
-
-__all__ += ["LearnedSkill", "choose_reference_orientation", "learn_from_demonstrations"]
-
 from edmps_drake.learning.checks import (
     DurationSpreadWarning,
     GoalDisagreementWarning,
@@ -25,4 +14,16 @@ from edmps_drake.learning.checks import (
     OppositeDemonstrationsWarning,
 )
 
-__all__ += ["MergeWarning", "GoalDisagreementWarning", "DurationSpreadWarning", "OppositeDemonstrationsWarning"]
+__all__ = [
+    "GaussianMixtureRegression",
+    "StiffnessSchedule",
+    "stiffness_schedule_from_covariance",
+    "stiffness_schedule_from_gmr",
+    "LearnedSkill",
+    "choose_reference_orientation",
+    "learn_from_demonstrations",
+    "MergeWarning",
+    "GoalDisagreementWarning",
+    "DurationSpreadWarning",
+    "OppositeDemonstrationsWarning",
+]
