@@ -35,6 +35,7 @@ bench: $(STAMP)
 # The API reference and the example gallery (run at build time), warnings as errors.
 docs: $(STAMP)
 	$(BIN)/pip install -e '.[docs]'
+	rm -rf docs/api/generated   # pages of names that are gone would be orphans (an error with -W)
 	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 # Lint and format check over the code, type check of the numerical core (configured in pyproject.toml).
