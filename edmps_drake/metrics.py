@@ -63,7 +63,7 @@ case B = 1.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -265,8 +265,8 @@ class IndicatorsBatch:
         kinds = {part.definitions for part in parts}
         if len(kinds) != 1:
             raise ValueError(f"parts must follow one set of definitions; got {sorted(kinds)}")
-        return cls(*(np.concatenate([getattr(part, name) for part in parts]) for name in cls.ARRAYS),
-                   definitions=kinds.pop())
+        arrays: dict[str, Any] = {name: np.concatenate([getattr(part, name) for part in parts]) for name in cls.ARRAYS}
+        return cls(**arrays, definitions=kinds.pop())
 
 
 def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: PoseLike | None = None,

@@ -5,6 +5,7 @@ import json
 import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -161,7 +162,7 @@ class EDMP:
 
     # -- learning -----------------------------------------------------------
     def _systems(self):
-        common = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
+        common: dict[str, Any] = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
                       ridge=self.ridge, scale_free_threshold=self.scale_free_threshold,
                       start_at_rest=self.start_at_rest, end_velocity=self.end_velocity,
                       shift_profile=self.shift_profile)

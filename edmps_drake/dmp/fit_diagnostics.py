@@ -99,7 +99,7 @@ class FitDiagnostics:
         return all(np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=f.name != "pauses")
                    for f in fields(self))
 
-    __hash__ = None
+    __hash__ = None  # type: ignore[assignment]  # equal by value, mutable arrays: unhashable
 
     # -- the warnings ----------------------------------------------------------------------------
     def envelope_message(self, n_basis: int) -> str | None:

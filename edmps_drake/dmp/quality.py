@@ -34,6 +34,7 @@ are :class:`GeneralizationWarning` subclasses):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -179,13 +180,13 @@ class GeneralizationQuality:
         """One summary of several (chunks of one batch, in order)."""
         if len(parts) == 1:
             return parts[0]
-        fields = {name: np.concatenate([getattr(q, name) for q in parts]) for name in cls.__dataclass_fields__
-                  if name not in _SCALAR_FIELDS}
+        fields: dict[str, Any] = {name: np.concatenate([getattr(q, name) for q in parts])
+                                  for name in cls.__dataclass_fields__ if name not in _SCALAR_FIELDS}
         return cls(**parts[0]._scalars(), **fields)
 
     def warnings(self) -> list[tuple[type, str]]:
         """(warning class, message) of every check some result fails: the envelope, the speed, the goal at τ."""
-        found = []
+        found: list[tuple[type, str]] = []
         for category, message in ((GeneralizationWarning, self.warning_message()),
                                   (ExcessiveSpeedWarning, self.speed_message()),
                                   (MissedGoalWarning, self.goal_message())):
@@ -279,11 +280,13 @@ def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.
     floor = _MINIMUM_JERK_PEAK / envelope.tau
     speed_factor = peak / (max(envelope.peak_speed, _SPEED_FLOOR_M * floor) * time_scale)
     angular_speed_factor = angular_peak / (max(envelope.peak_angular_speed, _SPEED_FLOOR_RAD * floor) * time_scale)
-    if goal_position is None:
+    if goal_position is None or goal_quaternion is None:
         goal_position_error = goal_orientation_error = np.zeros(len(position))
     else:
         goal_position_error = np.linalg.norm(position[:, -1] - goal_position, axis=-1)
         goal_orientation_error = quat.angular_distance(quaternion[:, -1], goal_quaternion)
-    return GeneralizationQuality(*ratios, envelope_ratio, worst, envelope_ratio <= factor, peak, angular_peak,
+    path_ratio, speed_ratio, rotation_ratio, angular_speed_ratio, theta_ratio = ratios
+    return GeneralizationQuality(path_ratio, speed_ratio, rotation_ratio, angular_speed_ratio, theta_ratio,
+                                 envelope_ratio, worst, envelope_ratio <= factor, peak, angular_peak,
                                  speed_factor, angular_speed_factor, goal_position_error, goal_orientation_error,
                                  float(factor), hint, goal_hint)

@@ -100,7 +100,8 @@ class _Goal:
     def __init__(self, position: tuple, theta: float, axis: tuple, b1: tuple, b2: tuple, branch: tuple = (),
                  geometry: GoalGeometry | None = None):
         self.position, self.theta, self.axis, self.b1, self.b2 = position, theta, axis, b1, b2
-        self.branch, self.plane_starts, self._geometry = branch, {}, geometry
+        self.plane_starts: dict[tuple, tuple] = {}
+        self.branch, self._geometry = branch, geometry
 
     @property
     def geometry(self) -> GoalGeometry:
@@ -195,16 +196,16 @@ def _phase_arguments(phase, phase_rate) -> tuple[float, float]:
 
 def _checked_goal(goal_position, goal_quaternion) -> tuple[tuple, tuple]:
     """The goal position (3 floats) and unit quaternion (4 floats, normalized), or ValueError by name."""
-    p, q = np.asarray(goal_position, dtype=float), np.asarray(goal_quaternion, dtype=float)
-    if p.shape == (3,) and q.shape == (4,):
-        p, q = tuple(p.tolist()), tuple(q.tolist())
+    p_array, q_array = np.asarray(goal_position, dtype=float), np.asarray(goal_quaternion, dtype=float)
+    if p_array.shape == (3,) and q_array.shape == (4,):
+        p, q = tuple(p_array.tolist()), tuple(q_array.tolist())
         norm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
         if all(isfinite(v) for v in p) and isfinite(norm) and abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
             return p, (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
     # Not a valid goal: the shared checks say why, by name.
     as_float_array("goal_position", goal_position, (3,), ndim=1)
-    q = as_unit_quaternions("goal_quaternion", goal_quaternion)
-    raise ValueError(f"goal_quaternion must have shape (4,); got {q.shape}")
+    q_checked = as_unit_quaternions("goal_quaternion", goal_quaternion)
+    raise ValueError(f"goal_quaternion must have shape (4,); got {q_checked.shape}")
 
 
 def _state_list(state, n: int) -> list[float]:

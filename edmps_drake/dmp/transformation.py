@@ -249,7 +249,7 @@ class TransformationSystem:
 
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
-        self._responses = OrderedDict()
+        self._responses: OrderedDict = OrderedDict()
         rho = self._demonstrated_progress(t, y, progress)
         # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
         self.shift_weights_ = np.zeros((int(self.n_basis), 1))
@@ -616,9 +616,9 @@ def _sampler(t: np.ndarray, dt: float, n_grid: int):
     position = t / dt
     index = np.clip(np.round(position).astype(int), 0, n_grid)
     if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
-        def at_samples(values: np.ndarray) -> np.ndarray:
+        def on_grid(values: np.ndarray) -> np.ndarray:
             return values[index]
-        return at_samples
+        return on_grid
     index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
     frac = position - index
 

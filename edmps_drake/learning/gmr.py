@@ -29,7 +29,7 @@ of all demonstrations (e.g. 5 demonstrations x 1000 samples).
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -393,6 +393,7 @@ class GaussianMixtureRegression(BaseEstimator):
                 worse += 1
                 if worse >= 2:
                     break
+        assert best is not None, "n_components_range admits no K"  # checked in _check_params
         if search is not z:
             best = self._fit_em(z, reg_covar, best.n_components)
         return best, bic
@@ -512,6 +513,14 @@ class GaussianMixtureRegression(BaseEstimator):
         h, diff = self._responsibilities(x)
         means = self._mu_out[None] + np.einsum("kij,qkj->qki", self._regression, diff)
         return h, means, self._cond_cov.copy()
+
+    @overload
+    def predict(self, X_in: ArrayLike, return_cov: Literal[False] = False) -> NDArray[np.float64]: ...
+
+    @overload
+    def predict(
+        self, X_in: ArrayLike, return_cov: Literal[True]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
     def predict(
         self, X_in: ArrayLike, return_cov: bool = False

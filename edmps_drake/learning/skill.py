@@ -242,7 +242,8 @@ def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
             raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got "
                              f"{type(demo).__name__}")
     if segment and segmented:
-        check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
+        reaches, sources = zip(*segmented)
+        check_reach_consistency(reaches, sources, keep_outliers=keep_outlier_segments)
     return poses
 
 

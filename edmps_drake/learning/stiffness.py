@@ -70,7 +70,7 @@ Ordering of 6-vectors: rotational first, then translational, like Drake's
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -327,7 +327,7 @@ def stiffness_schedule_from_covariance(
 def stiffness_schedule_from_gmr(
     gmr: "GaussianMixtureRegression",
     phase: ArrayLike,
-    **kwargs: float | tuple[float, float],
+    **kwargs: Any,
 ) -> StiffnessSchedule:
     """Convenience: query a fitted 1-input, 6-output GMR at ``phase`` (M,) and map its covariance.
 
