@@ -48,7 +48,6 @@ napoleon_numpy_docstring = True  # learning/gmr.py is written numpy style
 napoleon_use_rtype = False
 
 # --- README sections as pages.
-myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 # The README's sections keep their own heading levels (### under a page's #); the README is not edited here.
 suppress_warnings = ["myst.header"]
