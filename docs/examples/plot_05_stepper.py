@@ -5,7 +5,8 @@ One step at a time: a live goal and a paused phase
 A controller needs the movement one tick at a time, with the phase coming from outside and a goal that may move.
 :meth:`EDMP.stepper <edmps_drake.dmp.EDMP.stepper>` gives that interface (the one the Drake systems call): the
 caller keeps the state vector and hands in the phase s, its rate ṡ and the current goal at every step. Here the
-phase is held for 0.4 s (as phase stopping would when the robot is pushed) and the goal jumps 10 cm sideways
+phase is held for 0.4 s (the limit of phase stopping, which slows it smoothly while the robot is held back)
+and the goal jumps 10 cm sideways
 half-way; the movement waits, then converges on the new goal.
 """
 
@@ -35,7 +36,7 @@ for k in range(int(3.0 / DT)):
     goal = first if now < 1.2 else second
     s = float(phase(u, stepper.tau, stepper.alpha_s))
     rate = -kappa * stepper.alpha_s / stepper.tau * s
-    out = stepper.output(state, s, *goal)
+    out = stepper.output(state, s, *goal, phase_rate=rate)  # real-time rates: κ times the movement's
     t.append(now)
     position.append(out.position)
     speed.append(np.linalg.norm(out.velocity))
@@ -52,7 +53,7 @@ axes[0].axhline(second[0][1], color="C1", ls=":", lw=1)
 axes[0].set_title("position (m); dotted: the new goal's y")
 axes[0].legend(["x", "y", "z"], fontsize=8)
 axes[1].plot(t, speed, lw=1.5)
-axes[1].set_title("speed (m/s)")
+axes[1].set_title("real-time speed (m/s)")
 axes[2].plot(t, phases, lw=1.5)
 axes[2].set_title("phase s (held from 0.6 to 1.0 s)")
 for ax in axes:
