@@ -6,8 +6,7 @@ A controller needs the movement one tick at a time, with the phase coming from o
 :meth:`EDMP.stepper <edmps_drake.dmp.EDMP.stepper>` gives that interface (the one the Drake systems call): the
 caller keeps the state vector and hands in the phase s, its rate ṡ and the current goal at every step. Here the
 phase is held for 0.4 s (the limit of phase stopping, which slows it smoothly while the robot is held back)
-and the goal jumps 10 cm sideways
-half-way; the movement waits, then converges on the new goal.
+and the goal jumps 10 cm sideways half-way; the movement waits, then converges on the new goal.
 """
 
 import matplotlib.pyplot as plt
