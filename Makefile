@@ -43,8 +43,8 @@ LINT_PATHS := edmps_drake tests benchmarks docs
 lint: $(STAMP)
 	$(BIN)/pip install -e '.[lint]'
 	$(BIN)/ruff check $(LINT_PATHS)
-	$(BIN)/ruff format --check $(LINT_PATHS)
 	$(BIN)/mypy edmps_drake/math edmps_drake/dmp edmps_drake/learning edmps_drake/metrics.py
+	$(BIN)/ruff format --check $(LINT_PATHS)
 
 clean:
 	rm -rf $(VENV) out docs/_build docs/auto_examples docs/api/generated docs/sg_execution_times.rst
