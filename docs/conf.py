@@ -47,7 +47,8 @@ napoleon_google_docstring = True
 napoleon_numpy_docstring = True  # learning/gmr.py is written numpy style
 napoleon_use_rtype = False
 
-# --- README sections as pages.
+# --- README sections as pages: docs/*.md include the README between two of its headings, so a renamed
+# heading stops the build ("text not found") instead of leaving a page empty or stale.
 myst_heading_anchors = 3
 # The README's sections keep their own heading levels (### under a page's #); the README is not edited here.
 suppress_warnings = ["myst.header"]
