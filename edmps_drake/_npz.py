@@ -1,4 +1,4 @@
-"""Versioned ``.npz`` files: how ``EDMP``, ``LearnedSkill`` and pose files are written and read.
+"""Versioned ``.npz`` files: generic writing, reading and checking of named arrays.
 
 Every model file holds a ``format`` tag and a ``version`` next to its arrays,
 so a foreign, corrupt or newer file is rejected with a message instead of
@@ -7,13 +7,14 @@ being half read. No pickles: ``allow_pickle=False`` throughout.
 Reading goes through :func:`read_npz`, which turns every way a damaged zip
 can fail (``BadZipFile``, ``EOFError``, ``NotImplementedError`` for a
 mangled compression field, ``zlib.error``, a bare ``.npy`` renamed ``.npz``,
-...) into one ``ValueError`` naming the file. :func:`check_fitted_arrays`
-then checks the shapes and finiteness of the arrays, so a damaged or
-hand-edited file fails on load, not deep inside numpy later.
+...) into one ``ValueError`` naming the file. :func:`check_array_shapes`
+and :func:`check_finite_arrays` then check the arrays against a schema given
+by the caller (each model keeps its own next to its class: ``dmp/_schema.py``,
+``learning/_schema.py``), so a damaged or hand-edited file fails on load, not
+deep inside numpy later.
 """
 from __future__ import annotations
 
-import json
 import struct
 import zipfile
 import zlib
@@ -22,7 +23,6 @@ from pathlib import Path
 import numpy as np
 
 from ._atomic import atomic_open
-from ._validation import check_edmp_params
 
 #: Everything numpy's and zipfile's readers raise for a damaged archive. KeyError:
 #: a member listed in the directory but missing; RuntimeError: encrypted members;
@@ -90,33 +90,6 @@ def check_format(contents: dict, source: str, tag: str, version: int, what: str)
                          f"({version}); upgrade edmps_drake")
 
 
-#: Expected shapes of the fitted arrays of a DMP system, by attribute name (the
-#: part of the key after the last "."). Letters are sizes that must agree within
-#: one system (the key's prefix): N basis functions, D dimensions; "..." allows
-#: any further axes; a list gives alternatives. Keys not listed are only checked to be finite.
-EDMP_ARRAY_SHAPES: dict[str, tuple | list] = {
-    "tau_": (), "dt_": (), "r0_": (),
-    "start_quaternion_": (4,), "goal_quaternion_": (4,), "reference_quaternion_": (4,),
-    "y0_": ("D",), "yd0_": ("D",), "yd_end_": ("D",), "goal_": ("D",), "start_": ("D",), "scale_free_": ("D",),
-    "envelope_": (6,), "fit_diagnostics_": (15,), "holds_": ("K", 2),
-    "b1_": (3,), "b2_": (3,),
-    "centres_": ("N",), "widths_": ("N",), "weights_": [("N", "D"), ("N",)], "direction_weights_": ("N",),
-    "times_": ("M",), "axes_": ("M", 3),
-}
-#: Attributes that must be > 0 (durations and sample periods, divided by).
-_POSITIVE = ("tau_", "dt_", "widths_")
-_UNIT_NORM = ("start_quaternion_", "goal_quaternion_", "reference_quaternion_", "b1_", "b2_")
-#: Longest movement duration τ (s) a model file may hold: a rollout of a longer one asks for
-#: gigabytes at any usable dt (1e308 s loaded, then failed in generalize).
-MAX_MODEL_DURATION = 1e5
-#: Stiffness a skill file may hold: (0, max] N/m and N·m/rad. Learned schedules lie within
-#: translational_stiffness_range / rotational_stiffness_range (default 200-1000 N/m, 10-50 N·m/rad);
-#: these caps are ten (translation) and twenty (rotation) times the default's top.
-MAX_TRANSLATIONAL_STIFFNESS = 1e4
-MAX_ROTATIONAL_STIFFNESS = 1e3
-_SKILL_QUATERNIONS = ("reference_quaternion", "chart_quaternion", "mean.quaternion")
-
-
 def check_finite_arrays(contents: dict, source: str) -> None:
     """Every numeric array of ``contents`` is finite; ``ValueError`` naming ``source`` and the key otherwise."""
     for key, value in contents.items():
@@ -132,53 +105,34 @@ def check_finite_arrays(contents: dict, source: str) -> None:
                              "expected numbers")
 
 
-def check_fitted_arrays(contents: dict, source: str,
-                        shapes: dict[str, tuple | list] = EDMP_ARRAY_SHAPES) -> None:
-    """Checks the shapes (``shapes``, by attribute name), values and finiteness of saved fitted arrays.
+def check_array_shapes(contents: dict, source: str, shapes: dict[str, tuple | list],
+                       key_name=lambda key: key.rpartition(".")) -> list[tuple[str, str, np.ndarray]]:
+    """Checks the arrays of ``contents`` against ``shapes``, by the attribute name of each key.
 
     Args:
-        contents: the arrays by key, e.g. ``"position_.weights_"``; a key's
-            prefix (up to its last ".") names the system whose sizes must agree.
+        contents: the arrays by key.
         source: file or argument name for the message.
-        shapes: expected shape per attribute name (see ``EDMP_ARRAY_SHAPES``).
+        shapes: expected shape per attribute name: a tuple of ints (fixed sizes)
+            and letters (sizes that must agree within one prefix), ending in
+            ``"..."`` for any further axes; a list gives alternatives.
+        key_name: key -> (prefix, separator, attribute name); by default the
+            prefix is what stands before the last ".".
 
-    Raises ``ValueError`` naming ``source``, the key, its shape and the
-    expected one. O(number of arrays) plus one pass over the data.
+    Returns the ``(key, name, array)`` checked (numeric keys whose name is in
+    ``shapes``), for the caller's checks of their values. ``ValueError``
+    naming ``source``, the key, its shape and the expected one.
     """
-    check_finite_arrays(contents, source)
-    if "params" in contents:
-        _check_params_entry(contents["params"], source)
     sizes: dict[tuple[str, str], tuple[int, str]] = {}
+    checked = []
     for key, value in contents.items():
-        prefix, _, name = key.rpartition(".")
+        prefix, _, name = key_name(key)
         expected = shapes.get(name)
         value = np.asarray(value)
         if expected is None or value.dtype.kind == "U":
             continue
         _check_shape(source, key, prefix, value.shape, expected, sizes)
-        if name in _POSITIVE and np.any(value <= 0):
-            raise ValueError(f"{source} is a corrupt model file: {key!r} must be > 0; got {value.min()}")
-        if name == "tau_" and float(value) > MAX_MODEL_DURATION:
-            raise ValueError(f"{source} is a corrupt model file: {key!r} = {float(value):g} s, longer than any "
-                             f"movement ({MAX_MODEL_DURATION:g} s, about a day, at most); write the file again from a "
-                             "fitted model")
-        if name in _UNIT_NORM and abs(float(np.linalg.norm(value)) - 1.0) > 1e-6:
-            raise ValueError(f"{source} is a corrupt model file: {key!r} must be a unit vector; "
-                             f"its norm is {np.linalg.norm(value):.6g}")
-
-
-def _check_params_entry(entry, source: str) -> None:
-    """The constructor arguments saved as JSON in ``params`` pass the same checks as ``EDMP.fit``'s."""
-    try:
-        params = json.loads(str(entry))
-    except json.JSONDecodeError as error:
-        raise ValueError(f"{source} is a corrupt model file: its 'params' entry is not JSON ({error})") from None
-    if not isinstance(params, dict):
-        raise ValueError(f"{source} is a corrupt model file: its 'params' entry is not a JSON object")
-    try:
-        check_edmp_params(params)
-    except ValueError as error:
-        raise ValueError(f"{source} is a corrupt model file: its parameters are invalid: {error}") from None
+        checked.append((key, name, value))
+    return checked
 
 
 def _check_shape(source: str, key: str, prefix: str, shape: tuple, expected, sizes: dict) -> None:
@@ -217,72 +171,3 @@ def _match(key: str, shape: tuple, expected: tuple, prefix: str, sizes: dict) ->
 
 def _describe(expected: tuple) -> str:
     return "(" + ", ".join(str(e) for e in expected) + ("," if len(expected) == 1 else "") + ")"
-
-
-
-
-#: Shapes of the mixture arrays in a skill file: K components over F = inputs + outputs features.
-GMR_ARRAY_SHAPES: dict[str, tuple | list] = {"weights_": ("K",), "means_": ("K", "F"),
-                                              "covariances_": ("K", "F", "F"), "n_features_in_": ()}
-
-
-def check_skill_arrays(contents: dict, source: str) -> None:
-    """What ``LearnedSkill.load`` reads beyond the EDMP: finite arrays, a consistent, valid mixture.
-
-    The EDMP part (``edmp.`` keys) is checked by ``EDMP.from_arrays``; here:
-    every array finite, the GMM's weights/means/covariances of one size K and
-    feature count F, weights >= 0, covariances positive definite (a Cholesky
-    factor exists), at least one demonstration. ``ValueError`` naming ``source``.
-    """
-    check_finite_arrays(contents, source)
-    mixture = {key: value for key, value in contents.items() if key.startswith("gmr.") and key != "gmr.params"}
-    sizes: dict = {}
-    for key, value in mixture.items():
-        expected = GMR_ARRAY_SHAPES.get(key[len("gmr."):])
-        if expected is not None:
-            _check_shape(source, key, "gmr", np.shape(value), expected, sizes)
-    if "gmr.weights_" in mixture and np.any(np.asarray(mixture["gmr.weights_"]) < 0):
-        raise ValueError(f"{source} is a corrupt model file: 'gmr.weights_' holds negative mixture weights")
-    if "gmr.covariances_" in mixture:
-        try:
-            np.linalg.cholesky(np.asarray(mixture["gmr.covariances_"], dtype=float))
-        except np.linalg.LinAlgError:
-            raise ValueError(f"{source} is a corrupt model file: 'gmr.covariances_' are not all positive "
-                             "definite") from None
-    if "n_demonstrations" in contents:
-        count = np.asarray(contents["n_demonstrations"])
-        if count.shape != () or count.dtype.kind not in "iu" or int(count) < 1:
-            raise ValueError(f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1 (one "
-                             f"integer); got {count!r}")
-    _check_skill_meaning(contents, source)
-
-
-def _check_skill_meaning(contents: dict, source: str) -> None:
-    """What a skill's arrays mean, beyond their shapes: a positive definite covariance at every sample,
-    stiffness within (0, max], unit quaternions. ``ValueError`` naming ``source`` and the key. O(M)."""
-    if "covariance" in contents:
-        covariance = np.asarray(contents["covariance"], dtype=float)
-        if covariance.ndim != 3 or covariance.shape[1:] != (6, 6):
-            raise ValueError(f"{source} is a corrupt model file: 'covariance' has shape {covariance.shape}, "
-                             "expected (M, 6, 6)")
-        if not np.allclose(covariance, np.swapaxes(covariance, 1, 2), rtol=1e-9, atol=1e-15):
-            raise ValueError(f"{source} is a corrupt model file: 'covariance' is not symmetric")
-        try:
-            np.linalg.cholesky(covariance)
-        except np.linalg.LinAlgError:
-            raise ValueError(f"{source} is a corrupt model file: 'covariance' is not positive definite at every "
-                             "sample (a covariance is); write the file again from a learned skill") from None
-    for name, largest, unit in (("translational_stiffness", MAX_TRANSLATIONAL_STIFFNESS, "N/m"),
-                                ("rotational_stiffness", MAX_ROTATIONAL_STIFFNESS, "N·m/rad")):
-        key = f"stiffness.{name}"
-        if key in contents:
-            value = np.asarray(contents[key], dtype=float)
-            if value.size and not (np.all(value > 0) and np.all(value <= largest)):
-                raise ValueError(f"{source} is a corrupt model file: {key!r} must lie in (0, {largest:g}] {unit}; "
-                                 f"it holds {value.min():g} to {value.max():g}; learn the skill again")
-    for key in _SKILL_QUATERNIONS:
-        if key in contents:
-            norms = np.linalg.norm(np.asarray(contents[key], dtype=float), axis=-1)
-            if np.any(np.abs(norms - 1.0) > 1e-6):
-                raise ValueError(f"{source} is a corrupt model file: {key!r} must hold unit quaternions; a norm "
-                                 f"of {norms.flat[np.argmax(np.abs(norms - 1.0))]:.6g} was found")

@@ -106,28 +106,9 @@ def as_sample_times(name: str, value, min_samples: int = 2) -> np.ndarray:
     return t
 
 
-# -- hyper-parameters ---------------------------------------------------------
-#: Largest decay rate of the canonical system that is accepted. The forcing is
-#: gated by the phase s = exp(-α_s t/τ), so with a large α_s it vanishes over
-#: most of the movement and the weights must grow like exp(α_s t/τ). Measured
-#: on the reference demonstration (path fit, 25 bases): reproduction RMS
-#: 0.001 mm at α_s = 4, 0.005 mm at 8, 0.10 mm at 12, 2.1 mm at 16, 12 mm at 20;
-#: from about 400 the basis widths 1/Δc² overflow and the weights are NaN.
-MAX_ALPHA_S = 12.0
-#: Largest spring-damper gain α (alpha, alpha_p, alpha_theta, alpha_v; paper: 25) that is accepted.
-#: Measured on the 1 kHz reference demonstration (position, rollout at the demonstration's dt):
-#: reproduction RMS 0.0007 mm at α = 25, 0.027 mm at 10³, 0.55 mm at 10⁴; the rollout diverges
-#: (10⁸ mm) at 3·10⁴, and from 10⁶ the fit's KKT system is singular (a LinAlgError naming nothing).
-MAX_ALPHA = 1e3
+# -- scalars ------------------------------------------------------------------
 #: Shortest movement duration accepted, s: τ² appears in denominators.
 MIN_DURATION = 1e-6
-#: Choices of the DMP parameters (edmps_drake.dmp documents them; listed here because it sits below).
-AXIS_SYSTEMS = ("tangent", "polar", "paper")
-FORMULATIONS = ("scale_free", "scaled", "auto")
-END_VELOCITIES = ("auto", "rest", "demonstrated")
-PAUSES = ("keep", "remove")
-SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
-START_BRANCHES = ("matching", "nearest")
 
 
 def _is_real_number(value) -> bool:
@@ -182,63 +163,6 @@ def check_choice(name: str, value, choices: tuple) -> str:
     if not isinstance(value, str) or value not in choices:
         raise ValueError(f"{name} must be one of {choices}; got {value!r}")
     return value
-
-
-def check_dmp_system_params(params: dict) -> None:
-    """The hyper-parameters shared by the DMP systems and the EDMP, by name (only those present).
-
-    ``n_basis`` an integer >= 2; ``alpha*`` and ``beta`` finite and > 0;
-    ``alpha_s`` at most :data:`MAX_ALPHA_S`; ``ridge`` and
-    ``scale_free_threshold`` finite and >= 0; ``start_at_rest`` a bool. O(1).
-    """
-    if "n_basis" in params:
-        check_integer("n_basis", params["n_basis"], 2)
-    for name in ("alpha", "alpha_p", "alpha_theta", "alpha_v"):
-        if name in params:
-            check_real(name, params[name], 0.0, MAX_ALPHA, strict_minimum=True,
-                       hint=f"the spring-damper gain (paper: 25); above {MAX_ALPHA:g} the rollout loses the "
-                            "demonstration and soon diverges")
-    if params.get("beta") is not None:
-        check_real("beta", params["beta"], 0.0, strict_minimum=True, hint="or None for alpha / 4")
-    if "alpha_s" in params:
-        check_real("alpha_s", params["alpha_s"], 0.0, MAX_ALPHA_S, strict_minimum=True,
-                   hint=f"above {MAX_ALPHA_S:g} the phase gate leaves the forcing almost no time to act "
-                        "and the fit loses the demonstration (the default 4 gives s(τ) = 1.8 %)")
-    if "ridge" in params:
-        check_real("ridge", params["ridge"], 0.0)
-    if "scale_free_threshold" in params:
-        check_real("scale_free_threshold", params["scale_free_threshold"], 0.0,
-                   hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)")
-    if "start_at_rest" in params:
-        check_bool("start_at_rest", params["start_at_rest"])
-    if "formulation" in params:
-        check_choice("formulation", params["formulation"], FORMULATIONS)
-    if "end_velocity" in params:
-        check_choice("end_velocity", params["end_velocity"], END_VELOCITIES)
-    if "shift_profile" in params:
-        check_choice("shift_profile", params["shift_profile"], SHIFT_PROFILES)
-    if "start_branch" in params:
-        check_choice("start_branch", params["start_branch"], START_BRANCHES)
-
-
-def check_edmp_params(params: dict) -> None:
-    """All ``EDMP`` constructor arguments (``EDMP.get_params()``), by name; ``ValueError`` for the first bad one."""
-    check_dmp_system_params(params)
-    if "axis_system" in params:
-        check_choice("axis_system", params["axis_system"], AXIS_SYSTEMS)
-    if "weight_method" in params:
-        check_choice("weight_method", params["weight_method"], ("least_squares", "lwr"))
-    if "envelope_factor" in params:
-        check_real("envelope_factor", params["envelope_factor"], 1.0,
-                   hint="the tolerated multiple of what the demonstration plus the change of goal need")
-    if "pauses" in params:
-        check_choice("pauses", params["pauses"], PAUSES)
-    if isinstance(params.get("reference_quaternion"), str):
-        check_choice("reference_quaternion", params["reference_quaternion"], ("auto",))
-    elif params.get("reference_quaternion") is not None:
-        q = as_unit_quaternions("reference_quaternion", params["reference_quaternion"])
-        if q.shape != (4,):
-            raise ValueError(f"reference_quaternion must have shape (4,); got {q.shape}")
 
 
 def check_time_grid(duration, dt, settle_time) -> None:

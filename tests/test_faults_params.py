@@ -7,6 +7,7 @@ import numpy as np
 
 from edmps_drake import _memory
 from edmps_drake.dmp import EDMP
+from edmps_drake.dmp.parameters import DMPParameters
 from edmps_drake.dmp.transformation import TransformationSystem
 from edmps_drake.math import gram_schmidt
 from edmps_drake.math import quaternion as quat
@@ -35,7 +36,7 @@ class EDMPParameterTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "alpha_s must be a positive finite number of at most 12"):
             EDMP(alpha_s=500).fit(self.demo)
         with self.assertRaisesRegex(ValueError, "alpha_s must be a positive"):
-            TransformationSystem(alpha_s=500).fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(alpha_s=500)).fit(self.demo.t, self.demo.position)
         # Up to the limit the fit stays finite and reproduces the demonstration to millimetres.
         model = EDMP(alpha_s=12).fit(self.demo)
         out = model.generalize()
@@ -44,7 +45,7 @@ class EDMPParameterTest(unittest.TestCase):
 
     def test_transformation_system_refuses_none_n_basis_by_name(self):
         with self.assertRaisesRegex(ValueError, "n_basis must be an integer"):
-            TransformationSystem(n_basis=None).fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(n_basis=None)).fit(self.demo.t, self.demo.position)
 
     def test_integral_floats_and_numpy_numbers_are_still_accepted(self):
         model = EDMP(n_basis=25.0, alpha_p=np.float32(25), start_at_rest=np.bool_(False)).fit(self.demo)

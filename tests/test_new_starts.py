@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from edmps_drake import PoseTrajectory
-from edmps_drake.dmp import EDMP, GeneralizationWarning, TransformationSystem
+from edmps_drake.dmp import EDMP, DMPParameters, GeneralizationWarning, TransformationSystem
 from edmps_drake.dmp.progress import progress, rotation_progress
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import minimum_jerk
@@ -145,7 +145,7 @@ class ShiftProfileTest(unittest.TestCase):
         expected = new_start + np.outer(self.p, goal - new_start) + self.swing
         shift = np.linalg.norm(new_start - self.y0)
         demonstrated = TransformationSystem().fit(self.t, self.y)
-        old = TransformationSystem(shift_profile="minimum_jerk").fit(self.t, self.y)
+        old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, self.y)
         error = np.abs(self._rollout(demonstrated, new_start, goal)[0][0] - expected).max()
         error_old = np.abs(self._rollout(old, new_start, goal)[0][0] - expected).max()
         self.assertLess(error, 0.01 * shift)
@@ -154,7 +154,7 @@ class ShiftProfileTest(unittest.TestCase):
     def test_the_demonstrated_start_reproduces_as_before(self):
         errors = {}
         for profile in ("demonstrated", "minimum_jerk"):
-            system = TransformationSystem(shift_profile=profile).fit(self.t, self.y)
+            system = TransformationSystem(DMPParameters(shift_profile=profile)).fit(self.t, self.y)
             errors[profile] = np.abs(self._rollout(system, self.y0, self.y[-1])[0][0] - self.y).max()
         self.assertLess(errors["minimum_jerk"], 1e-4)
         self.assertLess(errors["demonstrated"], 1.5 * errors["minimum_jerk"])
@@ -162,7 +162,7 @@ class ShiftProfileTest(unittest.TestCase):
     def test_a_minimum_jerk_progress_is_the_minimum_jerk_profile(self):
         y = self.y0 + np.outer(minimum_jerk(self.t / 2.0), [0.4, 0.3, -0.2])
         demonstrated = TransformationSystem().fit(self.t, y)
-        old = TransformationSystem(shift_profile="minimum_jerk").fit(self.t, y)
+        old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, y)
         args = (self.y0 + [0.3, -0.2, 0.1], y[-1] + [0.05, 0.0, -0.1])        # moved by 0.38 m, 0.11 m
         for tau, dt in ((2.0, self.dt), (3.0, 0.01)):
             with self.subTest(tau=tau):
@@ -171,7 +171,7 @@ class ShiftProfileTest(unittest.TestCase):
 
     def test_on_the_goal_at_rest_at_tau_on_every_grid(self):
         for method in ("least_squares", "lwr"):
-            system = TransformationSystem(weight_method=method).fit(self.t, self.y)
+            system = TransformationSystem(DMPParameters(weight_method=method)).fit(self.t, self.y)
             starts = self.y0 + np.random.default_rng(0).uniform(-0.5, 0.5, (5, 3))
             goals = self.y[-1] + np.random.default_rng(1).uniform(-0.3, 0.3, (5, 3))
             for tau, dt in ((2.0, self.dt), (3.1, 0.007), (0.9, 0.01)):
@@ -187,7 +187,7 @@ class ShiftProfileTest(unittest.TestCase):
         args = (self.y0 + [0.3, 0.0, 0.0], self.y[-1])
         np.testing.assert_array_equal(self._rollout(restored, *args)[0], self._rollout(system, *args)[0])
         # A model saved before the demonstrated shift has no shift weights: it keeps the minimum-jerk one.
-        old = TransformationSystem(shift_profile="minimum_jerk").fit(self.t, self.y)
+        old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, self.y)
         state = {k: v for k, v in old.state().items() if k != "shift_weights_"}
         np.testing.assert_allclose(self._rollout(TransformationSystem().set_state(state), *args)[0],
                                    self._rollout(old, *args)[0], atol=1e-12)
@@ -195,7 +195,7 @@ class ShiftProfileTest(unittest.TestCase):
     def test_progress_given_from_outside(self):
         # The demonstrated x-coordinate, told to follow a minimum-jerk progress, shifts as minimum jerk.
         given = TransformationSystem().fit(self.t, self.y[:, :1], progress=minimum_jerk(self.t / 2.0))
-        old = TransformationSystem(shift_profile="minimum_jerk").fit(self.t, self.y[:, :1])
+        old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, self.y[:, :1])
         own = TransformationSystem().fit(self.t, self.y[:, :1])
         args = (self.y0[:1] - 0.3, self.y[-1, :1])
         np.testing.assert_allclose(self._rollout(given, *args)[0], self._rollout(old, *args)[0], atol=1e-4)
@@ -207,7 +207,7 @@ class ShiftProfileTest(unittest.TestCase):
 
     def test_bad_profile_is_refused_by_name(self):
         with self.assertRaisesRegex(ValueError, "shift_profile"):
-            TransformationSystem(shift_profile="arc").fit(self.t, self.y)
+            TransformationSystem(DMPParameters(shift_profile="arc")).fit(self.t, self.y)
         with self.assertRaisesRegex(ValueError, "shift_profile"):
             EDMP(shift_profile="linear").fit(_pick(np.array([0.3, -0.35, 0.45]), GRASP))
         with self.assertRaisesRegex(ValueError, "start_branch"):

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from edmps_drake import metrics
 from edmps_drake.baselines.published import PublishedCartesianSystem, PublishedEDMP
-from edmps_drake.dmp import EDMP
+from edmps_drake.dmp import EDMP, DMPParameters
 from edmps_drake.dmp.quality import GeneralizationWarning
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import reference_demonstration
@@ -39,7 +39,7 @@ class LwrWeightsTest(unittest.TestCase):
         t = np.linspace(0.0, 1.0, 11)
         y = 0.1 + 0.3 * t**2
         alpha, beta, alpha_s, n = 25.0, 25.0 / 4.0, 4.0, 3
-        system = PublishedCartesianSystem(n_basis=n, alpha=alpha, alpha_s=alpha_s).fit(t, y[:, None])
+        system = PublishedCartesianSystem(DMPParameters(n_basis=n, alpha=alpha, alpha_s=alpha_s)).fit(t, y[:, None])
 
         goal, start = 0.4, 0.1
         f = [(0.6 - alpha * (beta * (goal - (0.1 + 0.3 * tk**2)) - 0.6 * tk)) / (goal - start) for tk in t]
@@ -68,7 +68,7 @@ class LwrWeightsTest(unittest.TestCase):
         y0, goal = system.y0_ + 0.02, system.goal_ + np.array([0.05, -0.03, 0.04])
         n = int(round(tau / dt)) + 1
         rolled = system.rollout(y0[None], goal[None], tau, dt, n)[0]
-        alpha, beta = system.alpha, system.alpha / 4.0
+        alpha, beta = system.params.alpha, system.params.alpha / 4.0
 
         def eq8(time, state):
             y, z = state[:3], state[3:]

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from edmps_drake.dmp import EDMP, FitDiagnostics, GeneralizationWarning, TimingWarning, TransformationSystem
+from edmps_drake.dmp import (EDMP, DMPParameters, FitDiagnostics, GeneralizationWarning, TimingWarning,
+                             TransformationSystem)
 from edmps_drake.dmp import timing
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import minimum_jerk, reference_demonstration
@@ -220,7 +221,7 @@ class SamplingTest(unittest.TestCase):
         # transformation system fitted on the samples directly, bit for bit.
         for demo in (reference_demonstration(), one_move()):
             model, _ = fit(demo)
-            direct = TransformationSystem(alpha=25.0).fit(demo.t, demo.position)
+            direct = TransformationSystem(DMPParameters(alpha=25.0)).fit(demo.t, demo.position)
             np.testing.assert_array_equal(model.position_.weights_, direct.weights_)
             self.assertFalse(model.fit_diagnostics_.resampled)
             self.assertEqual(model.fit_diagnostics_.irregularity, 0.0)

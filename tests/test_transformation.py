@@ -4,7 +4,7 @@ import unittest
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from edmps_drake.dmp import TransformationSystem
+from edmps_drake.dmp import DMPParameters, TransformationSystem
 from edmps_drake.dmp.canonical import gate, phase
 from edmps_drake.dmp.spring_damper import SpringDamper
 from edmps_drake.reference import minimum_jerk, reference_demonstration
@@ -58,14 +58,14 @@ class TransformationSystemTest(unittest.TestCase):
         self.dt = float(self.demo.t[1])
 
     def test_reproduces_demonstration(self):
-        ts = TransformationSystem(alpha=25.0).fit(self.demo.t, self.demo.position)
+        ts = TransformationSystem(DMPParameters(alpha=25.0)).fit(self.demo.t, self.demo.position)
         y, yd = ts.rollout(self.demo.position[:1], self.demo.position[-1:], 2.0, self.dt, 1000, with_velocity=True)
         self.assertLess(np.abs(y[0] - self.demo.position).max(), 2e-5)
         np.testing.assert_allclose(yd[0], self.demo.linear_velocity, atol=1e-3)
 
     def test_lwr_is_available_and_less_accurate(self):
-        ls = TransformationSystem(weight_method="least_squares").fit(self.demo.t, self.demo.position)
-        lwr = TransformationSystem(weight_method="lwr").fit(self.demo.t, self.demo.position)
+        ls = TransformationSystem(DMPParameters(weight_method="least_squares")).fit(self.demo.t, self.demo.position)
+        lwr = TransformationSystem(DMPParameters(weight_method="lwr")).fit(self.demo.t, self.demo.position)
         args = (self.demo.position[:1], self.demo.position[-1:], 2.0, self.dt, 1000)
         err_ls = np.abs(ls.rollout(*args)[0][0] - self.demo.position).max()
         err_lwr = np.abs(lwr.rollout(*args)[0][0] - self.demo.position).max()
@@ -82,9 +82,9 @@ class TransformationSystemTest(unittest.TestCase):
         t = np.linspace(0, 1, 500)
         bump = 0.05 * np.sin(np.pi * t) ** 2
         y = np.column_stack([0.3 * minimum_jerk(t), bump + 1e-4 * minimum_jerk(t)])
-        auto = TransformationSystem(formulation="auto").fit(t, y)
+        auto = TransformationSystem(DMPParameters(formulation="auto")).fit(t, y)
         self.assertEqual(list(auto.scale_free_), [False, True])
-        scaled = TransformationSystem(formulation="scaled").fit(t, y)
+        scaled = TransformationSystem(DMPParameters(formulation="scaled")).fit(t, y)
         y0, goal = y[:1], y[-1:] + np.array([[0.0, 0.1]])
         out_auto = auto.rollout(y0, goal, 1.0, t[1], 500)[0][0]
         out_scaled = scaled.rollout(y0, goal, 1.0, t[1], 500)[0][0]
@@ -98,9 +98,9 @@ class TransformationSystemTest(unittest.TestCase):
 
     def test_bad_parameters_raise(self):
         with self.assertRaisesRegex(ValueError, "formulation"):
-            TransformationSystem(formulation="other").fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(formulation="other")).fit(self.demo.t, self.demo.position)
         with self.assertRaisesRegex(ValueError, "n_basis"):
-            TransformationSystem(n_basis=1).fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(n_basis=1)).fit(self.demo.t, self.demo.position)
 
     def test_bad_samples_and_parameters_are_rejected_by_name(self):
         t, y = self.demo.t, self.demo.position
@@ -113,14 +113,14 @@ class TransformationSystemTest(unittest.TestCase):
                  ((t, y), {"ridge": -1.0}, "ridge must be a non-negative")]
         for args, params, message in cases:
             with self.subTest(message=message), self.assertRaisesRegex(ValueError, message):
-                TransformationSystem(**params).fit(*args)
+                TransformationSystem(DMPParameters(**params)).fit(*args)
 
     def test_scaled_formulation_refuses_a_dimension_that_does_not_move(self):
         y = self.demo.position.copy()
         y[:, 2] = 0.3 + 0.01 * np.sin(np.pi * self.demo.t / self.demo.t[-1])   # ends where it starts
         with self.assertRaisesRegex(ValueError, r"dimension\(s\) \[2\].*formulation='scale_free'"):
-            TransformationSystem(formulation="scaled").fit(self.demo.t, y)
-        out, _ = TransformationSystem(formulation="auto").fit(self.demo.t, y).rollout(y[:1], y[-1:], 2.0, 0.002, 1001)
+            TransformationSystem(DMPParameters(formulation="scaled")).fit(self.demo.t, y)
+        out, _ = TransformationSystem(DMPParameters(formulation="auto")).fit(self.demo.t, y).rollout(y[:1], y[-1:], 2.0, 0.002, 1001)
         self.assertTrue(np.all(np.isfinite(out)))
 
 

@@ -14,6 +14,7 @@ from .. import _memory, _validation
 from .._validation import as_float_array, as_pose, as_unit_quaternions, check_real
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.grid import batch_poses, check_demonstration, time_grid
+from ..dmp.parameters import DMPParameters, check_alpha
 from ..dmp.transformation import TransformationSystem
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .orientation import FORCING_SCALES, KoutrasOrientation, UdeOrientation, _OrientationSystem
@@ -59,17 +60,15 @@ class _QuaternionDMP:
         Raises ``ValueError`` for bad parameters, fewer than ``max(10, n_basis)``
         samples or a demonstration that does not move.
         """
-        params = self.get_params()
-        _validation.check_dmp_system_params({k: v for k, v in params.items() if k != "forcing_scale"})
-        check_real("alpha_q", self.alpha_q, 0.0, strict_minimum=True)
+        alpha_p, alpha_q = check_alpha("alpha_p", self.alpha_p), check_alpha("alpha_q", self.alpha_q)
+        shared = DMPParameters(n_basis=self.n_basis, alpha=alpha_p, alpha_s=self.alpha_s, ridge=self.ridge,
+                               start_at_rest=self.start_at_rest)
+        orientation_params = shared.replace(alpha=alpha_q)
         _validation.check_choice("forcing_scale", self.forcing_scale, FORCING_SCALES)
         check_demonstration(trajectory, self.n_basis)
         t = trajectory.t - trajectory.t[0]
-        position = TransformationSystem(n_basis=self.n_basis, alpha=self.alpha_p, alpha_s=self.alpha_s,
-                                        ridge=self.ridge, start_at_rest=self.start_at_rest)
-        orientation = self._orientation_class(n_basis=self.n_basis, alpha=self.alpha_q, alpha_s=self.alpha_s,
-                                              ridge=self.ridge, forcing_scale=self.forcing_scale,
-                                              start_at_rest=self.start_at_rest)
+        position = TransformationSystem(shared)
+        orientation = self._orientation_class(orientation_params, self.forcing_scale)
         position.fit(t, trajectory.position)
         orientation.fit(t, trajectory.quaternion)
         # Assigned only once both fits succeeded: a failed refit leaves the old model intact.

@@ -63,9 +63,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_choice, check_integer, check_real
+from .._validation import check_choice
 from ..dmp.basis import basis_centres, basis_widths, fit_least_squares, normalized_features
-from ..dmp.canonical import DEFAULT_ALPHA_S, gate, phase
+from ..dmp.canonical import gate, phase
+from ..dmp.parameters import DMPParameters
 from ..math.sphere import minimal_rotation
 from . import _so3
 
@@ -78,23 +79,14 @@ MIN_DIAGONAL_SCALE = 1e-3
 class _OrientationSystem:
     """Shared fit and forcing of the two formulations; subclasses give the target and the integrator."""
 
-    def __init__(self, n_basis: int = 25, alpha: float = 25.0, alpha_s: float = DEFAULT_ALPHA_S,
-                 ridge: float = 1e-10, forcing_scale: str = "diagonal", start_at_rest: bool = False):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.alpha_s = alpha_s
-        self.ridge = ridge
+    def __init__(self, params: DMPParameters | None = None, forcing_scale: str = "diagonal"):
+        """``params``: reads ``n_basis``, ``alpha`` (β = ``beta`` or α/4), ``alpha_s``, ``ridge`` and
+        ``start_at_rest``; ``forcing_scale``: the orientation's own choice (module doc)."""
+        self.params = DMPParameters() if params is None else params
         self.forcing_scale = forcing_scale
-        self.start_at_rest = start_at_rest
-
-    @property
-    def beta_(self) -> float:
-        return self.alpha / 4.0
 
     def fit(self, t: np.ndarray, q: np.ndarray) -> "_OrientationSystem":
         """Learns from sign-continuous unit quaternions ``q (M, 4)`` at times ``t (M,)`` s (t[0] = 0)."""
-        check_integer("n_basis", self.n_basis, 2)
-        check_real("alpha", self.alpha, 0.0, strict_minimum=True)
         check_choice("forcing_scale", self.forcing_scale, FORCING_SCALES)
         self.tau_ = float(t[-1])
         self.start_, self.goal_ = q[0].copy(), q[-1].copy()
@@ -111,13 +103,13 @@ class _OrientationSystem:
         omega = 2.0 * _so3.multiply(np.gradient(q, t, axis=0, edge_order=2), _so3.conjugate(q))[:, 1:]
         self.omega0_ = omega[0].copy()
         target = self._forcing_target(t, q, omega)
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        s = phase(t, self.tau_, self.alpha_s)
+        s = phase(t, self.tau_, self.params.alpha_s)
         # The global scale is I for the demonstration itself: its forcing is learned as is.
         scale = demo_scale if self.forcing_scale == "diagonal" else np.ones(3)
         self.weights_ = fit_least_squares(normalized_features(s, self.centres_, self.widths_),
-                                          gate(s, self.alpha_s), target / scale, self.ridge)
+                                          gate(s, self.params.alpha_s), target / scale, self.params.ridge)
         return self
 
     def _forcing_target(self, t, q, omega) -> np.ndarray:
@@ -125,8 +117,8 @@ class _OrientationSystem:
 
     def forcing(self, t: np.ndarray, tau: float) -> np.ndarray:
         """γ(s) φ(s)·w ``(n, 3)`` at times ``t (n,)`` s of a movement of duration τ, before the scale D."""
-        s = phase(t, tau, self.alpha_s)
-        return gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_) @ self.weights_
+        s = phase(t, tau, self.params.alpha_s)
+        return gate(s, self.params.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_) @ self.weights_
 
     def orient_goal(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Goals ``(B, 4)`` on the sign whose g ⊗ q̄0 is nearest the demonstrated one."""
@@ -154,7 +146,7 @@ class _OrientationSystem:
 
     def start_eta(self, batch: int) -> np.ndarray:
         """η(0) = τ ω(0) ``(B, 3)``: the demonstrated one (τ_demo ω_demo(0), duration independent) or 0."""
-        return np.zeros((batch, 3)) if self.start_at_rest else np.tile(self.tau_ * self.omega0_, (batch, 1))
+        return np.zeros((batch, 3)) if self.params.start_at_rest else np.tile(self.tau_ * self.omega0_, (batch, 1))
 
     def rollout(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
                 switch: tuple[int, np.ndarray] | None = None) -> np.ndarray:
@@ -186,10 +178,10 @@ class UdeOrientation(_OrientationSystem):
         tau = self.tau_
         attractor = _so3.log2(_so3.multiply(self.goal_, _so3.conjugate(q)))
         omega_dot = np.gradient(omega, t, axis=0, edge_order=2)
-        return tau**2 * omega_dot - self.alpha * (self.beta_ * attractor - tau * omega)
+        return tau**2 * omega_dot - self.params.alpha * (self.params.beta_ * attractor - tau * omega)
 
     def _integrate(self, start, goal, tau, dt, n_steps, forcing, switch):
-        alpha, k = self.alpha, self.alpha * self.beta_
+        alpha, k = self.params.alpha, self.params.alpha * self.params.beta_
         # The state is r = g ⊗ q̄ (so 2 log r is the attractor) and η: from τ q̇ = ½ η ⊗ q,
         # τ ṙ = -½ r ⊗ η, so a step is r ← r ⊗ Exp(-h η_mid) and no product with g is needed.
         # Both are stored component-first, (4, B) and (3, B) (see _so3's "rows" forms).
@@ -235,7 +227,7 @@ class KoutrasOrientation(_OrientationSystem):
         error = _so3.log2(_so3.multiply(q, _so3.conjugate(self.goal_)))
         rate = np.gradient(error, t, axis=0, edge_order=2)
         acceleration = np.gradient(rate, t, axis=0, edge_order=2)
-        return tau**2 * acceleration + self.alpha * tau * rate + self.alpha * self.beta_ * error
+        return tau**2 * acceleration + self.params.alpha * tau * rate + self.params.alpha * self.params.beta_ * error
 
     def _state(self, q: np.ndarray, goal: np.ndarray, omega_tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(e, z = τ ė) ``(B, 3)`` each of orientations q, goals and τω ``(B, 3)``."""
@@ -243,7 +235,7 @@ class KoutrasOrientation(_OrientationSystem):
         return error, _so3.rate_from_angular_velocity(error, omega_tau)
 
     def _integrate(self, start, goal, tau, dt, n_steps, forcing, switch):
-        alpha, k = self.alpha, self.alpha * self.beta_
+        alpha, k = self.params.alpha, self.params.alpha * self.params.beta_
         error, z = self._state(start, goal, self.start_eta(len(start)))
         scale = self.scale(start, goal)
         errors = np.empty((len(start), n_steps, 3))

@@ -67,11 +67,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .. import _memory
-from .._validation import as_pose, as_unit_quaternions, check_integer, check_real
+from .._validation import as_pose, as_unit_quaternions
 from ..dmp.axis_paper import PaperAxisSystem, unit_step_directions
 from ..dmp.basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
 from ..dmp.canonical import DEFAULT_ALPHA_S, phase
 from ..dmp.grid import batch_poses, check_demonstration, time_grid
+from ..dmp.parameters import AXIS_DEFAULTS, DMPParameters, check_alpha
 from ..dmp.quality import GeneralizationWarning
 from ..dmp.spring_damper import SpringDamper
 from ..math import quaternion as quat
@@ -119,10 +120,9 @@ def fit_lwr_weights(s: np.ndarray, target: np.ndarray, centres: np.ndarray, widt
 class PublishedCartesianSystem:
     """Eq. 8 for D coordinates (positions, or θ with D = 1), LWR weights, s-gated forcing, no projection."""
 
-    def __init__(self, n_basis: int = 25, alpha: float = 25.0, alpha_s: float = DEFAULT_ALPHA_S):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.alpha_s = alpha_s
+    def __init__(self, params: DMPParameters | None = None):
+        """``params``: reads ``n_basis``, ``alpha`` (β = α/4, as Eq. 8 has it) and ``alpha_s``."""
+        self.params = DMPParameters() if params is None else params
 
     def fit(self, t: np.ndarray, y: np.ndarray, name: str = "y") -> "PublishedCartesianSystem":
         """Learns from ``y (M, D)`` at times ``t (M,)`` s starting at 0; ``name`` names y in errors."""
@@ -133,15 +133,15 @@ class PublishedCartesianSystem:
                              f"{_MIN_CHANGE:g}), so Eq. 8's forcing (g - y0) f cannot learn them; use "
                              "edmps_drake.dmp.EDMP (scale-free forcing) for such a demonstration")
         self.tau_, self.y0_, self.goal_ = float(t[-1]), y[0].copy(), y[-1].copy()
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.alpha_s), forcing_targets_eq8(t, y, self.alpha),
+        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s), forcing_targets_eq8(t, y, self.params.alpha),
                                         self.centres_, self.widths_)
         return self
 
     def forcing(self, t: np.ndarray, tau: float) -> np.ndarray:
         """f ``(n, D)`` (Eq. 15) at times ``t (n,)`` s of a movement of duration τ s."""
-        s = phase(t, tau, self.alpha_s)
+        s = phase(t, tau, self.params.alpha_s)
         return (normalized_features(s, self.centres_, self.widths_) @ self.weights_) * s[:, None]
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int) -> np.ndarray:
@@ -150,7 +150,7 @@ class PublishedCartesianSystem:
         With z = y - g, Eq. 8 reads τ² z̈ + α τ ż + α β z = (g - y0) f(t): the free
         motion from (z0, 0) plus (g - y0) times the response to f, both exact on the grid.
         """
-        system = SpringDamper(self.alpha, self.alpha / 4.0, tau, dt)
+        system = SpringDamper(self.params.alpha, self.params.alpha / 4.0, tau, dt)
         free = system.free_response(n_steps)[:, 0, 0]                               # z_k / z_0 from rest
         response, _ = system.forced_response(self.forcing((np.arange(n_steps) + 0.5) * dt, tau))   # (n, D)
         z0 = y0 - goal
@@ -162,8 +162,10 @@ class PublishedAxisSystem(PaperAxisSystem):
 
     kind = "published"
 
-    def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S):
-        super().__init__(n_basis=n_basis, alpha=alpha, alpha_s=alpha_s, weight_method="lwr", ridge=0.0)
+    def __init__(self, params: DMPParameters | None = None):
+        """``params``: reads ``n_basis``, ``alpha`` (α_v, β = α/4) and ``alpha_s``; the paper's forcing is
+        always LWR without a ridge."""
+        super().__init__((AXIS_DEFAULTS if params is None else params).replace(weight_method="lwr", ridge=0.0))
 
     def fit(self, t: np.ndarray, axis: np.ndarray) -> "PublishedAxisSystem":
         """Learns from unit axes ``(M, 3)`` at times ``t (M,)`` s starting at 0."""
@@ -181,16 +183,16 @@ class PublishedAxisSystem(PaperAxisSystem):
         lam = self.tau_ * 0.5 * (speed + np.append(speed[1:], 0.0))
         r = sphere.geodesic_distance(self.goal_, axis)
         # Eq. 9 solved for f: (τ λ̇ - α (β r - λ)) / d(v_g, v_0).
-        target = (self.tau_ * np.gradient(lam, t, edge_order=2) - self.alpha * (self.beta * r - lam)) / self.r0_
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        target = (self.tau_ * np.gradient(lam, t, edge_order=2) - self.params.alpha * (self.params.beta_ * r - lam)) / self.r0_
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.alpha_s), target[:, None],
+        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s), target[:, None],
                                         self.centres_, self.widths_)[:, 0]
         return self
 
     def forcing(self, t: np.ndarray, tau: float, r0: np.ndarray) -> np.ndarray:
         """d(v̂_g, v̂_0) f_v(s) (Eq. 9, 15) at times ``t`` for start distances ``r0`` broadcasting with t (rad)."""
-        s = phase(t, tau, self.alpha_s)
+        s = phase(t, tau, self.params.alpha_s)
         return r0 * (s * (normalized_features(s, self.centres_, self.widths_) @ self.weights_))
 
     def step(self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float,
@@ -209,7 +211,7 @@ class PublishedAxisSystem(PaperAxisSystem):
         r = sphere.geodesic_distance(goal, v)
         u = self.direction(v, goal, t, tau)
         v_next = sphere.exp_map(v, (lam * dt / tau)[:, None] * u)
-        lam_next = lam + dt / tau * (self.alpha * (self.beta * r - lam) + forcing)
+        lam_next = lam + dt / tau * (self.params.alpha * (self.params.beta_ * r - lam) + forcing)
         return v_next, lam_next
 
 
@@ -253,9 +255,8 @@ class PublishedEDMP:
         θ or the axis) that ends where it starts (Eq. 8-9 scale the forcing by
         that change), or a θ within :data:`ANGLE_MARGIN` of 0 or π.
         """
-        check_integer("n_basis", self.n_basis, 2)
-        for name in ("alpha_p", "alpha_theta", "alpha_v", "alpha_s"):
-            check_real(name, getattr(self, name), 0.0, strict_minimum=True)
+        alphas = {name: check_alpha(name, getattr(self, name)) for name in ("alpha_p", "alpha_theta", "alpha_v")}
+        shared = DMPParameters(n_basis=self.n_basis, alpha=alphas["alpha_p"], alpha_s=self.alpha_s)
         check_demonstration(trajectory, self.n_basis)
         reference = (np.array([1.0, 0.0, 0.0, 0.0]) if self.reference_quaternion is None else
                      as_unit_quaternions("reference_quaternion", np.asarray(self.reference_quaternion, float)))
@@ -266,10 +267,9 @@ class PublishedEDMP:
                              f"{np.degrees(theta.min()):.1f}-{np.degrees(theta.max()):.1f}°; the paper's θ ∈ [0, π] "
                              f"needs it clear of 0 and 180° (by {np.degrees(ANGLE_MARGIN):g}°): pass a "
                              "reference_quaternion that keeps it there")
-        n, alpha_s = int(self.n_basis), float(self.alpha_s)
-        position = PublishedCartesianSystem(n, self.alpha_p, alpha_s).fit(t, trajectory.position, "position")
-        angle = PublishedCartesianSystem(n, self.alpha_theta, alpha_s).fit(t, theta[:, None], "θ")
-        axis_system = PublishedAxisSystem(n, self.alpha_v, alpha_s).fit(t, axis)
+        position = PublishedCartesianSystem(shared).fit(t, trajectory.position, "position")
+        angle = PublishedCartesianSystem(shared.replace(alpha=self.alpha_theta)).fit(t, theta[:, None], "θ")
+        axis_system = PublishedAxisSystem(shared.replace(alpha=self.alpha_v)).fit(t, axis)
         # Assigned once every fit succeeded: a failed refit leaves the previous model intact.
         self.reference_quaternion_ = reference
         self.position_, self.angle_, self.axis_ = position, angle, axis_system

@@ -4,12 +4,13 @@ from .axis_polar import PolarAxisSystem
 from .axis_tangent import TangentAxisSystem
 from .edmp import EDMP
 from .fit_diagnostics import FitDiagnostics
+from .parameters import DMPParameters
 from .quality import ExcessiveSpeedWarning, GeneralizationQuality, GeneralizationWarning, MissedGoalWarning
 from .stepper import AxisStepper, CartesianStepper, EDMPStepper, GoalGeometry, StepOutput
 from .timing import TimingWarning
 from .transformation import TransformationSystem
 
-__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "EDMP", "EDMPStepper", "ExcessiveSpeedWarning",
+__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "DMPParameters", "EDMP", "EDMPStepper", "ExcessiveSpeedWarning",
            "FitDiagnostics", "GeneralizationQuality", "GeneralizationWarning", "GoalGeometry", "MissedGoalWarning",
            "PolarAxisSystem", "StepOutput", "TangentAxisSystem", "TimingWarning", "TransformationSystem",
            "make_axis_system"]

@@ -1,21 +1,21 @@
 """Axis transformation systems on S²: one interface, three variants."""
 from __future__ import annotations
 
-from .._validation import AXIS_SYSTEMS
 from .axis_polar import PolarAxisSystem
 from .axis_tangent import TangentAxisSystem
+from .parameters import AXIS_SYSTEMS, DMPParameters
 
 
-def make_axis_system(kind: str, **params):
-    """The axis system ``"tangent"`` (default), ``"polar"`` or ``"paper"`` with the given parameters."""
+def make_axis_system(kind: str, params: DMPParameters | None = None):
+    """The axis system ``"tangent"`` (default), ``"polar"`` or ``"paper"`` with the hyper-parameters ``params``.
+
+    Each system reads from ``params`` what it uses (its class says which); None gives α_v = 5 and the defaults.
+    """
     if kind == "tangent":
-        return TangentAxisSystem(**params)
-    # Only the tangent system takes the end-velocity choice (the polar one keeps its radial default).
-    params.pop("end_velocity", None)
-    params.pop("shift_profile", None)
+        return TangentAxisSystem(params)
     if kind == "polar":
-        return PolarAxisSystem(**params)
+        return PolarAxisSystem(params)
     if kind == "paper":
         from .axis_paper import PaperAxisSystem
-        return PaperAxisSystem(**params)
+        return PaperAxisSystem(params)
     raise ValueError(f"axis_system must be one of {AXIS_SYSTEMS}; got {kind!r}")

@@ -35,35 +35,28 @@ from ..math import sphere
 from ..math.holding import hold_last_defined
 from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
-from .canonical import DEFAULT_ALPHA_S, gate, phase
-from .transformation import check_system_params
+from .canonical import gate, phase
+from .parameters import AXIS_DEFAULTS, DMPParameters
 
 _AT_GOAL = 1e-9
 
 
 class PaperAxisSystem:
-    """Paper-faithful axis system; same interface as :class:`PolarAxisSystem`."""
+    """Paper-faithful axis system; same interface as :class:`PolarAxisSystem`.
+
+    Args:
+        params: reads ``n_basis``, ``alpha`` (α_v; β = ``beta`` or α/4), ``alpha_s``,
+            ``weight_method``, ``ridge`` and ``scale_free_threshold`` (module doc); the speed
+            starts at 0 whatever ``start_at_rest`` says.
+    """
 
     kind = "paper"
 
-    def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
-                 weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = True):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.alpha_s = alpha_s
-        self.weight_method = weight_method
-        self.ridge = ridge
-        self.scale_free_threshold = scale_free_threshold
-        self.start_at_rest = start_at_rest
-
-    @property
-    def beta(self) -> float:
-        return self.alpha / 4.0
+    def __init__(self, params: DMPParameters | None = None):
+        self.params = AXIS_DEFAULTS if params is None else params
 
     def fit(self, t: np.ndarray, axis: np.ndarray) -> "PaperAxisSystem":
         """Learns from unit axes ``(M, 3)`` on S² sampled at increasing times ``t (M,)`` s."""
-        check_system_params(self)
         t = np.asarray(t, dtype=float) - t[0]
         self.tau_, self.goal_, self.start_ = float(t[-1]), axis[-1].copy(), axis[0].copy()
         steps = sphere.log_map(axis[:-1], axis[1:])                      # γ_i, (M-1, 3)
@@ -76,18 +69,18 @@ class PaperAxisSystem:
         speed = 0.5 * (speed + np.append(speed[1:], 0.0))
         lam = self.tau_ * speed
         r = sphere.geodesic_distance(self.goal_, axis)
-        target = self.tau_ * np.gradient(lam, t, edge_order=2) - self.alpha * (self.beta * r - lam)
+        target = self.tau_ * np.gradient(lam, t, edge_order=2) - self.params.alpha * (self.params.beta_ * r - lam)
         self.r0_ = float(r[0])
         target /= self._amplitude(self.r0_)
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        s = phase(t, self.tau_, self.alpha_s)
-        self.weights_ = fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_,
-                                            gate(s, self.alpha_s), target[:, None], self.ridge)[:, 0]
+        s = phase(t, self.tau_, self.params.alpha_s)
+        self.weights_ = fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_,
+                                            gate(s, self.params.alpha_s), target[:, None], self.params.ridge)[:, 0]
         return self
 
     def _amplitude(self, r0):
-        return np.where(self.r0_ > self.scale_free_threshold, r0, 1.0)
+        return np.where(self.r0_ > self.params.scale_free_threshold, r0, 1.0)
 
     _STATE = ("tau_", "goal_", "start_", "times_", "axes_", "directions_", "r0_", "centres_",
               "widths_", "weights_")
@@ -103,8 +96,8 @@ class PaperAxisSystem:
 
     def forcing(self, t: np.ndarray, tau: float, r0: np.ndarray) -> np.ndarray:
         """f(t) for times ``t (...)`` and start distances ``r0`` broadcasting with t (rad)."""
-        s = phase(t, tau, self.alpha_s)
-        f = gate(s, self.alpha_s) * (normalized_features(s, self.centres_, self.widths_) @ self.weights_)
+        s = phase(t, tau, self.params.alpha_s)
+        f = gate(s, self.params.alpha_s) * (normalized_features(s, self.centres_, self.widths_) @ self.weights_)
         return self._amplitude(r0) * f
 
     def direction(self, v: np.ndarray, goal: np.ndarray, t: float, tau: float) -> np.ndarray:
@@ -150,7 +143,7 @@ class PaperAxisSystem:
         u = self.direction(v, goal, t, tau)
         length = np.minimum(lam * dt / tau, r)
         v_next = sphere.exp_map(v, length[:, None] * u)
-        lam_next = lam + dt / tau * (self.alpha * (self.beta * r - lam) + forcing)
+        lam_next = lam + dt / tau * (self.params.alpha * (self.params.beta_ * r - lam) + forcing)
         return v_next, lam_next
 
 

@@ -20,7 +20,8 @@ from ..math import sphere
 from ._state import fitted_arrays, nested, restore_arrays
 from ..math.holding import hold_last_defined
 from .basis import basis_centres, basis_widths, normalized_features
-from .canonical import DEFAULT_ALPHA_S, phase
+from .canonical import phase
+from .parameters import AXIS_DEFAULTS, DMPParameters
 from .transformation import TransformationSystem
 
 #: Distances (rad) below which a polar direction is undefined.
@@ -30,27 +31,21 @@ _RHO_DEFINED = 1e-9
 class PolarAxisSystem:
     """Learns a path of unit axes ``(M, 3)`` and generalizes it to new start/goal axes.
 
-    Args: as :class:`TransformationSystem` for the distance DMP (``alpha`` is α_v).
+    Args:
+        params: the hyper-parameters of the distance DMP (``alpha`` is α_v) and of the direction's
+            regression (``n_basis``, ``alpha_s``, ``ridge``). The distance ρ keeps the default
+            ``formulation``, ``end_velocity`` and ``shift_profile``: it is learned toward the goal
+            ρ = 0 from wherever it starts, and an estimator's choices for positions do not apply.
     """
 
     kind = "polar"
 
-    def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
-                 weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.alpha_s = alpha_s
-        self.weight_method = weight_method
-        self.ridge = ridge
-        self.scale_free_threshold = scale_free_threshold
-        self.start_at_rest = start_at_rest
+    def __init__(self, params: DMPParameters | None = None):
+        params = AXIS_DEFAULTS if params is None else params
+        self.params = params.with_defaults("formulation", "end_velocity", "shift_profile")
 
     def _radial_system(self) -> TransformationSystem:
-        return TransformationSystem(self.n_basis, self.alpha, alpha_s=self.alpha_s,
-                                    weight_method=self.weight_method, ridge=self.ridge,
-                                    scale_free_threshold=self.scale_free_threshold,
-                                    start_at_rest=self.start_at_rest)
+        return TransformationSystem(self.params)
 
     def fit(self, t: np.ndarray, axis: np.ndarray) -> "PolarAxisSystem":
         """Learns from axes ``(M, 3)`` on S² sampled at ``t (M,)`` s."""
@@ -89,9 +84,9 @@ class PolarAxisSystem:
 
     def _fit_direction(self, t: np.ndarray, phi: np.ndarray, rho: np.ndarray) -> None:
         """Weighted ridge regression of φ(s): weights ρ², the squared angular error φ causes."""
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        features = normalized_features(phase(t, self.tau_, self.alpha_s), self.centres_, self.widths_)
+        features = normalized_features(phase(t, self.tau_, self.params.alpha_s), self.centres_, self.widths_)
         weight = rho**2
         if weight.max() <= _RHO_DEFINED**2:
             self.direction_weights_ = np.zeros(len(self.centres_))
@@ -99,7 +94,7 @@ class PolarAxisSystem:
         weight = weight / weight.max() + 1e-8
         A = features * weight[:, None]
         gram = features.T @ A
-        reg = self.ridge * np.trace(gram) / len(self.centres_) + 1e-12
+        reg = self.params.ridge * np.trace(gram) / len(self.centres_) + 1e-12
         self.direction_weights_ = np.linalg.solve(gram + reg * np.eye(len(self.centres_)), A.T @ phi)
 
     _STATE = ("goal_", "start_", "tau_", "b1_", "b2_", "centres_", "widths_", "direction_weights_")
@@ -118,7 +113,7 @@ class PolarAxisSystem:
 
     def direction(self, t: np.ndarray, tau: float) -> np.ndarray:
         """Learned polar angle φ ``(...)`` (rad) at times ``t`` for duration ``tau``."""
-        s = phase(t, tau, self.alpha_s)
+        s = phase(t, tau, self.params.alpha_s)
         return normalized_features(s, self.centres_, self.widths_) @ self.direction_weights_
 
     def frame(self, start: np.ndarray, goal: np.ndarray, tau: float):

@@ -27,8 +27,8 @@ import numpy as np
 
 from ..math import sphere
 from ._state import fitted_arrays, nested, restore_arrays
-from .canonical import DEFAULT_ALPHA_S
-from .transformation import TransformationSystem, check_system_params
+from .parameters import AXIS_DEFAULTS, DMPParameters
+from .transformation import TransformationSystem
 
 #: Closest a demonstrated or requested axis may come to the antipode of its goal axis (rad).
 _ANTIPODE_MARGIN = 1e-6
@@ -37,39 +37,26 @@ _ANTIPODE_MARGIN = 1e-6
 class TangentAxisSystem:
     """Learns a path of unit axes ``(M, 3)`` and generalizes it to new start/goal axes.
 
-    Args: as :class:`TransformationSystem` for the tangent-plane DMP (``alpha`` is α_v).
+    Args:
+        params: the hyper-parameters of the tangent-plane DMP (``alpha`` is α_v); its formulation is
+            always scale free, the others are read as :class:`TransformationSystem` reads them.
     """
 
     kind = "tangent"
 
-    def __init__(self, n_basis: int = 25, alpha: float = 5.0, alpha_s: float = DEFAULT_ALPHA_S,
-                 weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False, end_velocity: str = "auto",
-                 shift_profile: str = "demonstrated"):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.alpha_s = alpha_s
-        self.weight_method = weight_method
-        self.ridge = ridge
-        self.scale_free_threshold = scale_free_threshold
-        self.start_at_rest = start_at_rest
-        self.end_velocity = end_velocity
-        self.shift_profile = shift_profile
-
-    def _plane_system(self) -> TransformationSystem:
+    def __init__(self, params: DMPParameters | None = None):
         # The goal of x is 0 and x(0) is usually not small: the scaled form would
         # stretch the shape by |x̂0| / |x0| per coordinate, the very failure it has.
-        return TransformationSystem(self.n_basis, self.alpha, alpha_s=self.alpha_s,
-                                    weight_method=self.weight_method, ridge=self.ridge,
-                                    formulation="scale_free", start_at_rest=self.start_at_rest,
-                                    end_velocity=self.end_velocity, shift_profile=self.shift_profile)
+        self.params = (AXIS_DEFAULTS if params is None else params).replace(formulation="scale_free")
+
+    def _plane_system(self) -> TransformationSystem:
+        return TransformationSystem(self.params)
 
     def fit(self, t: np.ndarray, axis: np.ndarray, progress: np.ndarray | None = None) -> "TangentAxisSystem":
         """Learns from unit axes ``(M, 3)`` on S² sampled at ``t (M,)`` s.
 
         ``progress`` ``(M,)``: the profile of the goal shift (as :meth:`TransformationSystem.fit`).
         """
-        check_system_params(self)
         t = np.asarray(t, dtype=float) - t[0]
         goal = axis[-1]
         if np.min(axis @ goal) < np.cos(np.pi - _ANTIPODE_MARGIN):

@@ -9,16 +9,18 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _memory, _validation
-from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
+from .. import _memory
+from .._npz import check_format, read_npz, write_npz
 from .._validation import as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from . import timing
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
+from ._schema import check_fitted_arrays
 from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
+from .parameters import check_edmp_params, edmp_parameters
 from .progress import rotation_progress
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
@@ -161,13 +163,11 @@ class EDMP:
 
     # -- learning -----------------------------------------------------------
     def _systems(self):
-        common = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
-                      ridge=self.ridge, scale_free_threshold=self.scale_free_threshold,
-                      start_at_rest=self.start_at_rest, end_velocity=self.end_velocity,
-                      shift_profile=self.shift_profile)
-        position = TransformationSystem(alpha=self.alpha_p, formulation=self.formulation, **common)
-        angle = TransformationSystem(alpha=self.alpha_theta, formulation=self.formulation, **common)
-        axis = make_axis_system(self.axis_system, alpha=self.alpha_v, **common)
+        """The position, angle and axis systems, each given the estimator's hyper-parameters with its own α."""
+        shared = edmp_parameters(self.get_params())
+        position = TransformationSystem(shared)
+        angle = TransformationSystem(shared.replace(alpha=self.alpha_theta))
+        axis = make_axis_system(self.axis_system, shared.replace(alpha=self.alpha_v))
         return position, angle, axis
 
     def fit(self, trajectory: PoseTrajectory) -> "EDMP":
@@ -181,7 +181,7 @@ class EDMP:
         the holds found (removed or kept) and (:class:`GeneralizationWarning`)
         about a reproduction that leaves the demonstrated envelope.
         """
-        _validation.check_edmp_params(self.get_params())
+        check_edmp_params(self.get_params())
         check_demonstration(trajectory, self.n_basis)
         _memory.guard_fit(trajectory.n_samples, self.n_basis)   # before anything grows with the samples
         vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own

@@ -53,13 +53,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import _validation
 from .._validation import as_float_array, as_sample_times
 from ..reference import minimum_jerk_with_derivatives
 from ._state import fitted_arrays, restore_arrays
 from .basis import basis_centres, basis_widths, fit_forcing_weights, normalized_features
-from .canonical import DEFAULT_ALPHA_S, gate, phase
+from .canonical import gate, phase
 from .grid import tau_index
+from .parameters import DMPParameters
 from .progress import progress
 from .spring_damper import SpringDamper
 
@@ -69,26 +69,7 @@ _FIT_STEPS = 250
 #: both measured over windows of this fraction of the movement.
 _MOVING_END = 0.05
 _END_WINDOW = 0.05
-_WEIGHT_METHODS = ("lwr", "least_squares")
 _SHIFT_RIDGE = 1e-6
-
-
-def check_system_params(system) -> None:
-    """Rejects bad hyper-parameters shared by the transformation and axis systems, by name."""
-    _validation.check_dmp_system_params(vars(system))
-    if int(system.n_basis) != system.n_basis or system.n_basis < 2:
-        raise ValueError(f"n_basis must be an integer of at least 2; got {system.n_basis}")
-    if system.weight_method not in _WEIGHT_METHODS:
-        raise ValueError(f"weight_method must be one of {_WEIGHT_METHODS}; got {system.weight_method!r}")
-    for name in ("alpha", "alpha_s"):
-        value = getattr(system, name)
-        if not (np.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive number; got {value}")
-    beta = getattr(system, "beta", None)
-    if beta is not None and not (np.isfinite(beta) and beta > 0):
-        raise ValueError(f"beta must be a positive number or None (for alpha / 4); got {beta}")
-    if not (np.isfinite(system.ridge) and system.ridge >= 0):
-        raise ValueError(f"ridge must be a non-negative number; got {system.ridge}")
 
 
 class GridResponse(NamedTuple):
@@ -170,53 +151,21 @@ class TransformationSystem:
     """A D-dimensional discrete DMP, learned from one trajectory, rolled out in batches.
 
     Args:
-        n_basis: number of RBFs N (centres evenly spaced in time).
-        alpha: spring-damper gain α; β defaults to α/4 (critical damping).
-        beta: stiffness gain β, or None for α/4.
-        alpha_s: decay rate of the canonical system.
-        weight_method: ``"lwr"`` (locally weighted regression, one fit per
-            basis) or ``"least_squares"`` (global ridge regression).
-        ridge: ridge term of the weight fit.
-        formulation: ``"scale_free"`` (default), ``"scaled"`` or ``"auto"`` (module doc).
-        scale_free_threshold: |g - y0| (units of y) below which ``"auto"``
-            uses the scale-free form for that dimension.
-        start_at_rest: start every rollout with zero velocity instead of the
-            demonstrated start velocity — for a robot that starts at rest.
-        end_velocity: ``"rest"``: every rollout arrives at rest at τ;
-            ``"demonstrated"``: at the demonstrated final velocity (times
-            τ_demo/τ), for demonstrations cut off while still moving — the
-            spring-damper then overshoots the goal after τ and comes back
-            (:attr:`overshoot_after_tau_`); ``"auto"`` (default): demonstrated
-            when the final speed exceeds 5 % of the peak speed, else rest.
-        shift_profile: the profile ρ(t) along which the scale-free goal shift
-            moves a rollout by the change of start and goal (module doc):
-            ``"demonstrated"`` the demonstration's own progress
-            (:mod:`edmps_drake.dmp.progress`), ``"minimum_jerk"`` m(t/τ).
+        params: the hyper-parameters (:class:`~edmps_drake.dmp.parameters.DMPParameters`), all of
+            which this system reads: ``alpha`` and ``beta`` (None: α/4) of the spring-damper,
+            ``formulation`` and ``scale_free_threshold`` of the forcing's scaling (module doc),
+            ``start_at_rest``, and ``end_velocity``: ``"rest"``, every rollout arrives at rest at τ;
+            ``"demonstrated"``, at the demonstrated final velocity (times τ_demo/τ), for
+            demonstrations cut off while still moving — the spring-damper then overshoots the goal
+            after τ and comes back (:attr:`overshoot_after_tau_`); ``"auto"``: demonstrated when
+            the final speed exceeds 5 % of the peak speed, else rest. ``shift_profile``: the profile
+            ρ(t) along which the scale-free goal shift moves a rollout by the change of start and
+            goal (module doc): ``"demonstrated"`` the demonstration's own progress
+            (:mod:`edmps_drake.dmp.progress`), ``"minimum_jerk"`` m(t/τ). None: the defaults.
     """
 
-    def __init__(self, n_basis: int = 25, alpha: float = 25.0, beta: float | None = None,
-                 alpha_s: float = DEFAULT_ALPHA_S, weight_method: str = "least_squares",
-                 ridge: float = 1e-10, formulation: str = "scale_free", scale_free_threshold: float = 1e-2,
-                 start_at_rest: bool = False, end_velocity: str = "auto", shift_profile: str = "demonstrated"):
-        self.n_basis = n_basis
-        self.alpha = alpha
-        self.beta = beta
-        self.alpha_s = alpha_s
-        self.weight_method = weight_method
-        self.ridge = ridge
-        self.formulation = formulation
-        self.scale_free_threshold = scale_free_threshold
-        self.start_at_rest = start_at_rest
-        self.end_velocity = end_velocity
-        self.shift_profile = shift_profile
-
-    # -- learning -----------------------------------------------------------
-    def _check_params(self) -> None:
-        check_system_params(self)      # formulation and end_velocity included
-
-    @property
-    def beta_(self) -> float:
-        return self.alpha / 4.0 if self.beta is None else float(self.beta)
+    def __init__(self, params: DMPParameters | None = None):
+        self.params = DMPParameters() if params is None else _checked(params)
 
     def fit(self, t: np.ndarray, y: np.ndarray, progress: np.ndarray | None = None) -> "TransformationSystem":
         """Learns the forcing weights from a demonstration ``y (M, D)`` sampled at ``t (M,)`` s.
@@ -227,7 +176,6 @@ class TransformationSystem:
         measures the orientation's once for θ and the axis); None: measured
         from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
         """
-        self._check_params()
         t = as_sample_times("t", t, min_samples=3)     # second derivatives need 3 samples
         y = as_float_array("y", y, ndim=2)
         if len(y) != len(t):
@@ -235,12 +183,12 @@ class TransformationSystem:
         t = t - t[0]
         tau = float(t[-1])
         self.tau_, self.y0_, self.goal_ = tau, y[0].copy(), y[-1].copy()
-        self.centres_ = basis_centres(int(self.n_basis), self.alpha_s)
+        self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        if self.formulation == "auto":
-            self.scale_free_ = np.abs(self.goal_ - self.y0_) < self.scale_free_threshold
+        if self.params.formulation == "auto":
+            self.scale_free_ = np.abs(self.goal_ - self.y0_) < self.params.scale_free_threshold
         else:
-            self.scale_free_ = np.full(y.shape[1], self.formulation == "scale_free")
+            self.scale_free_ = np.full(y.shape[1], self.params.formulation == "scale_free")
         tiny = ~self.scale_free_ & (np.abs(self.goal_ - self.y0_) < 1e-9)
         if np.any(tiny):
             raise ValueError(f"dimension(s) {np.flatnonzero(tiny).tolist()} of y end (within 1e-9) where they "
@@ -252,8 +200,8 @@ class TransformationSystem:
         self._responses = OrderedDict()
         rho = self._demonstrated_progress(t, y, progress)
         # The goal shift's correction of the minimum-jerk profile toward ρ (none without one).
-        self.shift_weights_ = np.zeros((int(self.n_basis), 1))
-        if self.weight_method == "lwr":
+        self.shift_weights_ = np.zeros((int(self.params.n_basis), 1))
+        if self.params.weight_method == "lwr":
             if rho is not None:
                 self.shift_weights_ = self._fit_shift(t, rho)
             self.weights_ = self._fit_forcing(t, y)
@@ -268,7 +216,7 @@ class TransformationSystem:
         does not move (by more than ``scale_free_threshold``) has no progress to
         follow and keeps the minimum-jerk profile.
         """
-        if self.shift_profile == "minimum_jerk" or not np.any(self.scale_free_):
+        if self.params.shift_profile == "minimum_jerk" or not np.any(self.scale_free_):
             return None
         if given is not None:
             rho = np.asarray(given, dtype=float)
@@ -277,7 +225,7 @@ class TransformationSystem:
                                  f"({len(y)}, {y.shape[1]}); got {rho.shape}")
             return rho
         # Measured on the dimensions that have a goal shift (the scaled ones have none).
-        return progress(t, y[:, self.scale_free_], scale=float(self.scale_free_threshold))
+        return progress(t, y[:, self.scale_free_], scale=float(self.params.scale_free_threshold))
 
     def _fit_shift(self, t: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """Feature weights c ``(N,)`` of the goal shift q = q_mj + γφ·c whose unit response follows ρ
@@ -287,7 +235,7 @@ class TransformationSystem:
         z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
         at_samples = _sampler(t, tau / n_grid, n_grid)
         design = at_samples(z_basis[:, :-1])
-        return self._solve_shift(rho, design, _ridged_gram(design, self.ridge), at_samples, z_basis,
+        return self._solve_shift(rho, design, _ridged_gram(design, self.params.ridge), at_samples, z_basis,
                                  zd_basis, free_basis, n_grid)
 
     def _solve_shift(self, rho: np.ndarray, design: np.ndarray, gram: np.ndarray, at_samples, z_basis: np.ndarray,
@@ -305,7 +253,7 @@ class TransformationSystem:
         held at rest on the goal (a KKT solve). Every rollout keeps the
         minimum-jerk response among its columns, as with the minimum-jerk profile.
         """
-        k = self.alpha * self.beta_
+        k = self.params.alpha * self.params.beta_
         gram = gram + (_SHIFT_RIDGE * np.trace(gram) / len(gram)) * np.eye(len(gram))
         target = (1.0 - rho - at_samples(free_basis[:, 0, 0])[:, None]) / k - at_samples(z_basis[:, -1])[:, None]
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
@@ -320,7 +268,7 @@ class TransformationSystem:
         the same length: a finite difference at the last sample would let
         sensor noise decide whether a demonstration ends at rest.
         """
-        if self.end_velocity == "rest":
+        if self.params.end_velocity == "rest":
             return np.zeros(y.shape[1])
         width = _END_WINDOW * t[-1]
         last = t >= t[-1] - width
@@ -331,7 +279,7 @@ class TransformationSystem:
         # over the window) is the robust one to decide whether the end moves at all.
         x = t[last] - t[-1]
         final = np.linalg.lstsq(np.column_stack([np.ones_like(x), x, x * x]), y[last], rcond=None)[0][1]
-        if self.end_velocity == "demonstrated":
+        if self.params.end_velocity == "demonstrated":
             return final
         mean = np.linalg.lstsq(np.column_stack([np.ones_like(x), x]), y[last], rcond=None)[0][1]
         lag = max(1, int(last.sum()) - 1)
@@ -352,15 +300,15 @@ class TransformationSystem:
         tau = self.tau_
         yd = np.gradient(y, t, axis=0, edge_order=2)
         ydd = np.gradient(yd, t, axis=0, edge_order=2)
-        target = tau**2 * ydd + self.alpha * tau * yd + self.alpha * self.beta_ * (y - self.goal_)
-        s = phase(t, tau, self.alpha_s)
+        target = tau**2 * ydd + self.params.alpha * tau * yd + self.params.alpha * self.params.beta_ * (y - self.goal_)
+        s = phase(t, tau, self.params.alpha_s)
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
-        features = gate(s, self.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
+        features = gate(s, self.params.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
         shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_             # (M, 1 or D)
         target = (target - offset * shift) / amplitude
-        return fit_forcing_weights(self.weight_method, s, self.centres_, self.widths_, gate(s, self.alpha_s),
-                                   target, self.ridge)
+        return fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_, gate(s, self.params.alpha_s),
+                                   target, self.params.ridge)
 
     def _fit_path(self, t: np.ndarray, y: np.ndarray, rho: np.ndarray | None = None) -> np.ndarray:
         """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
@@ -385,12 +333,12 @@ class TransformationSystem:
         at_samples = _sampler(t, dt, n_grid)
         design = at_samples(z_basis[:, :-1])                                        # (M, N)
         n = design.shape[1]
-        weights_gram = _ridged_gram(design, self.ridge)
+        weights_gram = _ridged_gram(design, self.params.ridge)
         if rho is not None:
             self.shift_weights_ = self._solve_shift(rho, design, weights_gram, at_samples, z_basis, zd_basis,
                                                     free_basis, n_grid)
-        M, projector, _ = _terminal_constraints(float(self.alpha), float(self.beta_), float(self.alpha_s),
-                                                int(self.n_basis), float(tau), float(dt), n_grid)
+        M, projector, _ = _terminal_constraints(float(self.params.alpha), float(self.params.beta_), float(self.params.alpha_s),
+                                                int(self.params.n_basis), float(tau), float(dt), n_grid)
         shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
                                                                               free_basis, n_grid)
 
@@ -401,7 +349,7 @@ class TransformationSystem:
         end = n_grid                                     # τ is the grid's last sample
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
         gram = weights_gram
-        fit_velocity = not self.start_at_rest
+        fit_velocity = not self.params.start_at_rest
         if fit_velocity:
             # The start velocity is one more unknown of the same least squares: a finite
             # difference at the first sample is at the mercy of its noise. The ridge stays
@@ -431,7 +379,7 @@ class TransformationSystem:
         samples are interpolated from a grid of at least 1000 steps.
         """
         steps = len(t) - 1
-        target = max(_FIT_STEPS, 10 * int(self.n_basis))
+        target = max(_FIT_STEPS, 10 * int(self.params.n_basis))
         uniform = np.abs(np.diff(t) - t[-1] / steps).max() < 1e-9 * max(t[-1], 1.0)
         if not uniform:
             return t, y, max(1000, steps)
@@ -442,7 +390,7 @@ class TransformationSystem:
 
     def _amplitude_offset(self, y0: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-dimension factors A, C of the forcing u = A·(γ φ·w) + C·q, shapes ``(B, D)``."""
-        k = self.alpha * self.beta_
+        k = self.params.alpha * self.params.beta_
         delta = goal - y0
         amplitude = np.where(self.scale_free_, k, delta)
         offset = np.where(self.scale_free_, -k * delta, 0.0)
@@ -459,7 +407,7 @@ class TransformationSystem:
         The free, critically damped spring-damper from (0, v) peaks at
         v τ / (√(αβ) e); 0 when the rollouts arrive at rest.
         """
-        return float(np.linalg.norm(self.yd_end_) * self.tau_ / (np.sqrt(self.alpha * self.beta_) * np.e))
+        return float(np.linalg.norm(self.yd_end_) * self.tau_ / (np.sqrt(self.params.alpha * self.params.beta_) * np.e))
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted arrays, by attribute name (for saving)."""
@@ -476,10 +424,10 @@ class TransformationSystem:
     # -- generation ---------------------------------------------------------
     def goal_shift(self, t: np.ndarray, tau: float) -> np.ndarray:
         """q(t) of the scale-free formulation: 1 at t = 0, exactly 0 from τ on (module doc)."""
-        return goal_shift(np.asarray(t, dtype=float), tau, self.alpha, self.alpha * self.beta_)
+        return goal_shift(np.asarray(t, dtype=float), tau, self.params.alpha, self.params.alpha * self.params.beta_)
 
     def spring_damper(self, tau: float, dt: float) -> SpringDamper:
-        return SpringDamper(self.alpha, self.beta_, tau, dt)
+        return SpringDamper(self.params.alpha, self.params.beta_, tau, dt)
 
     def _unit_responses(self, tau: float, dt: float, n_steps: int):
         """Forced responses of the gated features and the goal shift, and the free response, on one grid.
@@ -488,7 +436,7 @@ class TransformationSystem:
         by every system with those parameters: an EDMP's θ and axis systems, and
         refits of demonstrations of the same duration and sampling.
         """
-        return _unit_responses(float(self.alpha), float(self.beta_), float(self.alpha_s), int(self.n_basis),
+        return _unit_responses(float(self.params.alpha), float(self.params.beta_), float(self.params.alpha_s), int(self.params.n_basis),
                                float(tau), float(dt), int(n_steps))
 
     def grid(self, tau: float, dt: float, n_steps: int | None = None) -> GridResponse:
@@ -499,8 +447,8 @@ class TransformationSystem:
         if key not in self._responses:
             n_solve = max(n_steps, n_tau + 1)
             z, zd, free = self._unit_responses(tau, dt, n_solve)
-            M, projector, shift_weights = _terminal_constraints(float(self.alpha), float(self.beta_),
-                                                                float(self.alpha_s), int(self.n_basis),
+            M, projector, shift_weights = _terminal_constraints(float(self.params.alpha), float(self.params.beta_),
+                                                                float(self.params.alpha_s), int(self.params.n_basis),
                                                                 float(tau), float(dt), n_tau)
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
@@ -517,7 +465,7 @@ class TransformationSystem:
         the shift's own state at τ (start offset, minimum-jerk input and features) is at rest on the goal.
         Without a correction (c = 0) these are the minimum-jerk profile's weights of the grid."""
         terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])[:, None]
-                    + free[n_tau, :, 0][:, None] / (self.alpha * self.beta_))
+                    + free[n_tau, :, 0][:, None] / (self.params.alpha * self.params.beta_))
         return self.shift_weights_ - projector @ terminal
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
@@ -532,7 +480,7 @@ class TransformationSystem:
 
     def _unit_start_velocity(self, tau: float) -> np.ndarray:
         """ż0 / A ``(D,)``: the start velocity per unit forcing amplitude (goal independent)."""
-        if self.start_at_rest:
+        if self.params.start_at_rest:
             return np.zeros(len(self.y0_))
         demo_amplitude, _ = self._amplitude_offset(self.y0_[None], self.goal_[None])
         return self.yd0_ * (self.tau_ / tau) / demo_amplitude[0]
@@ -541,7 +489,7 @@ class TransformationSystem:
         """The constants of one step of the rollout on the grid (τ, dt), for step-wise use."""
         response = self.grid(tau, dt)
         Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
-        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.alpha, self.alpha * self.beta_,
+        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.params.alpha, self.params.alpha * self.params.beta_,
                             tau, dt, self.scale_free_, self._unit_start_velocity(tau))
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
@@ -649,6 +597,15 @@ def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     h1, h2 = t[1] - t[0], t[2] - t[1]
     return (-(2 * h1 + h2) / (h1 * (h1 + h2)) * y[0] + (h1 + h2) / (h1 * h2) * y[1]
             - h1 / (h2 * (h1 + h2)) * y[2])
+
+
+def _checked(params) -> DMPParameters:
+    """``params`` after checking it is a :class:`DMPParameters` (the hyper-parameters one by one are the
+    public estimators' arguments)."""
+    if not isinstance(params, DMPParameters):
+        raise ValueError(f"params must be a DMPParameters (edmps_drake.dmp.DMPParameters(n_basis=..., alpha=...)); "
+                         f"got {type(params).__name__}")
+    return params
 
 
 def goal_shift(t, tau: float, alpha: float, k: float):

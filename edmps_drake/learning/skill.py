@@ -52,12 +52,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .._memory import guard_learning
-from .._npz import (MAX_ROTATIONAL_STIFFNESS, MAX_TRANSLATIONAL_STIFFNESS, check_format, check_skill_arrays,
-                    read_npz, write_npz)
-from .._validation import check_choice, check_edmp_params, check_integer, check_positive, check_real
+from .._npz import check_format, read_npz, write_npz
+from .._validation import check_choice, check_integer, check_positive, check_real
 from ..dmp import EDMP
 from ..dmp import timing
 from ..dmp.canonical import DEFAULT_ALPHA_S
+from ..dmp.parameters import check_edmp_params
 from ..dmp.reference_frame import choose_reference_orientation
 from ..mocap.hand_frame import HandFrameSpec
 from ..mocap.markers import MarkerTrajectories
@@ -65,6 +65,7 @@ from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
 from .checks import check_goal_agreement, warn_duration_spread, warn_short_mean
 from .demonstrations import from_goal_chart, interp_columns, merge_coordinates, resample_normalized
+from ._schema import MAX_ROTATIONAL_STIFFNESS, MAX_TRANSLATIONAL_STIFFNESS, check_skill_arrays
 from .gmr import GaussianMixtureRegression
 from .mean import DEFAULT_BOUNDARY_WINDOW, match_end_speeds, smooth_mean
 from .spread import (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR, DEFAULT_SMOOTHING, demonstration_covariance,
