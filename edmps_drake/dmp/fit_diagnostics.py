@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..math import quaternion as quat
 from ..trajectory import PoseTrajectory
 from .timing import Sampling, rotation_steps, time_map
 
@@ -161,7 +162,7 @@ def measure(demo: PoseTrajectory, sampling: Sampling, pauses: str, resampled: bo
     at = time_map(demo.t - demo.t[0], holds) if removed else demo.t - demo.t[0]
     p, q = _interpolate(t, position, quaternion, at)
     error_p = float(np.linalg.norm(p - demo.position, axis=1).max())
-    error_r = float(_angles(q, demo.quaternion).max())
+    error_r = float(quat.angular_distance(q, demo.quaternion).max())
     demo_path = np.linalg.norm(np.diff(demo.position, axis=0), axis=1).sum()
     demo_rotation = rotation_steps(demo.quaternion).sum()
     path = np.linalg.norm(np.diff(position, axis=0), axis=1).sum()
@@ -175,13 +176,6 @@ def measure(demo: PoseTrajectory, sampling: Sampling, pauses: str, resampled: bo
         float(path / demo_path) if demo_path > 0 else float("nan"),
         float(rotation / demo_rotation) if demo_rotation > 0 else float("nan"),
         error_p, error_r, box, swing_p, swing_r)
-
-
-def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angles (rad) between unit quaternions ``a (..., 4)`` and ``b``: 4 atan2(|a - b|, |a + b|)
-    with b on a's side (exact at small angles, unlike an arccos; no quaternion product)."""
-    b = b * np.where(np.sum(a * b, axis=-1) < 0.0, -1.0, 1.0)[..., None]
-    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
 
 
 def _interpolate(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, at: np.ndarray
@@ -208,5 +202,5 @@ def _hold_swing(demo: PoseTrajectory, holds: np.ndarray, removed: bool, t: np.nd
             window = np.concatenate([[start], t[(t > start) & (t < end)], [end]])
         p, q = _interpolate(t, position, quaternion, window)
         swing_p = max(swing_p, float(np.linalg.norm(p - demo.position[held], axis=1).max()))
-        swing_r = max(swing_r, float(_angles(q, demo.quaternion[held]).max()))
+        swing_r = max(swing_r, float(quat.angular_distance(q, demo.quaternion[held]).max()))
     return swing_p, swing_r

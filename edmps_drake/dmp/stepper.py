@@ -31,7 +31,7 @@ activations, and the 3-vector geometry runs on Python floats
 """
 from __future__ import annotations
 
-from math import cos, exp, isfinite, log, sin, sqrt
+from math import cos, exp, isfinite, sin, sqrt
 from typing import NamedTuple
 
 import numpy as np
@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike
 from .._validation import QUATERNION_NORM_TOLERANCE, as_float_array, as_unit_quaternions, check_positive
 from ..math import quaternion as quat
 from . import _scalar_geometry as geo
+from . import canonical
 from ._attractor_step import Attractor, Forcing, minimum_jerk_terms
 
 
@@ -154,7 +155,7 @@ class _Clock:
 
     def time(self, s: float) -> float:
         """Movement time (s) whose undisturbed phase is s: the clock of the time-based terms."""
-        return -self.tau * log(max(s, 1e-300)) / self.alpha_s
+        return canonical.phase_time(s, self.tau, self.alpha_s)
 
     def speed(self, phase: float, phase_rate: float) -> float:
         """κ = ṡ / ṡ_undisturbed ≥ 0: 1 for the undisturbed clock, 0 for a stopped phase."""

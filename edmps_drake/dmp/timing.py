@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from ..math import quaternion as quat
 from ..trajectory import PoseTrajectory
 from .grid import check_demonstration
 
@@ -134,16 +135,14 @@ def _tolerances(position: np.ndarray, quaternion: np.ndarray) -> tuple[float, fl
     """(m, rad) a hold may move: the absolute limits, or 2 % of how far the demonstration gets from its
     start pose (distance, angle) if smaller."""
     reach = np.sqrt(np.einsum("ij,ij->i", position - position[0], position - position[0]).max())
-    turn = 2.0 * np.arccos(min(1.0, float(np.abs(quaternion @ quaternion[0]).min())))
+    turn = float(quat.angular_distance(quaternion[0], quaternion).max())
     # The floor keeps a still coordinate (a constant position) still against rounding.
     return (min(HOLD_POSITION, _HOLD_FRACTION * reach) + 1e-12, min(HOLD_ROTATION, _HOLD_FRACTION * turn) + 1e-12)
 
 
 def rotation_steps(quaternion: np.ndarray) -> np.ndarray:
-    """Angles (rad) between successive sign-continuous unit quaternions ``(M, 4)`` -> ``(M - 1,)``,
-    from the chord (4 arcsin(|Δq| / 2): exact, and no quaternion product per sample)."""
-    chord = np.linalg.norm(np.diff(quaternion, axis=0), axis=1)
-    return 4.0 * np.arcsin(np.minimum(0.5 * chord, 1.0))
+    """Angles (rad) between successive unit quaternions ``(M, 4)`` -> ``(M - 1,)``."""
+    return quat.angular_distance(quaternion[:-1], quaternion[1:])
 
 
 def time_map(t: np.ndarray, holds: np.ndarray) -> np.ndarray:

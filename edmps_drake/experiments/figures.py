@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..dmp import canonical
 from ..math import quaternion as quat
 from ..learning.demonstrations import merge_coordinates, resample_normalized
 from ..learning.stiffness import StiffnessSchedule, stiffness_schedule_from_covariance
@@ -73,8 +74,8 @@ def _ellipse(ax, mean: np.ndarray, covariance: np.ndarray, **style) -> None:
 
 def _phase_axis(ax, alpha_s: float, span: float, unit: str) -> None:
     """A top axis with the canonical phase s = exp(-α_s x/span) over the bottom axis x (time or u)."""
-    top = ax.secondary_xaxis("top", functions=(lambda x: np.exp(-alpha_s * np.asarray(x) / span),
-                                               lambda p: -span * np.log(np.clip(p, 1e-12, None)) / alpha_s))
+    top = ax.secondary_xaxis("top", functions=(lambda x: canonical.phase(x, span, alpha_s),
+                                               lambda p: canonical.phase_time(np.clip(p, 1e-12, None), span, alpha_s)))
     top.set_xticks([p for p in (1.0, 0.5, 0.2, 0.1, 0.05, 0.02) if p >= np.exp(-alpha_s)])
     top.set_xlabel(f"phase s = exp(-{alpha_s:g} {unit})")
 

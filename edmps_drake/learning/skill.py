@@ -56,6 +56,7 @@ from .._npz import check_format, read_npz, write_npz
 from .._validation import check_choice, check_integer, check_positive, check_real
 from ..dmp import EDMP
 from ..dmp import timing
+from ..dmp import canonical
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.parameters import check_edmp_params
 from ..dmp.reference_frame import choose_reference_orientation
@@ -385,7 +386,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     q_ref = choose_reference_orientation(q_demos.reshape(-1, 4))
     covariance = _spread(u, values, chart, q_demos, q_ref, covariance_smoothing, variance_floor)
     t = u * float(durations.mean())
-    s = np.exp(-alpha_s * u)                       # the EDMP's phase at the mean's samples
+    s = canonical.phase(u, 1.0, alpha_s)                  # the EDMP's phase at the mean's samples
     mean_trajectory = PoseTrajectory(t, mean[:, :3], q_mean)
     # A reach ends at the object: the robot arrives there at rest, whatever speed the mean keeps.
     edmp = EDMP(n_basis=n_basis, alpha_s=alpha_s, reference_quaternion=q_ref.tolist(),

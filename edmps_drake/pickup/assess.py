@@ -6,6 +6,7 @@ from typing import Optional
 
 import numpy as np
 
+from ..dmp import canonical
 from ..math import quaternion as quat
 from .scene import BOTTLE_BODY_HEIGHT, BOTTLE_CAP_HEIGHT
 from .sequencer import STAGES
@@ -100,8 +101,7 @@ class Telemetry:
     @property
     def orientation_error(self) -> np.ndarray:
         """Angle (N,) rad between the commanded and the measured hand orientation."""
-        dot = np.abs(np.sum(self.desired_quaternion * self.hand_quaternion, axis=1))
-        return 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
+        return quat.angular_distance(self.desired_quaternion, self.hand_quaternion)
 
     def max_hand_step(self) -> float:
         """Largest hand displacement (m) between consecutive samples over the whole run."""
@@ -115,7 +115,7 @@ def _indices(column: np.ndarray) -> np.ndarray:
 
 
 def _nominal_time(phase: np.ndarray, tau: float, alpha_s: float) -> np.ndarray:
-    return -tau / alpha_s * np.log(np.maximum(phase, 1e-300))
+    return canonical.phase_time(phase, tau, alpha_s)
 
 
 def phase_delay(log: Telemetry, reach: np.ndarray, tau: float, alpha_s: float) -> float:
@@ -190,7 +190,7 @@ def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alph
     moved = np.linalg.norm(bottles[span][:, others, :3] - bottles[span[0]][None, others, :3], axis=-1)
     reach_index = np.flatnonzero(reach)
     # Near the grasp: the last half second of the movement (phase past its value at τ - 0.5 s) and the settling.
-    near = reach & (log.phase <= np.exp(-alpha_s * max(tau - 0.5, 0.0) / tau)) & (log.t > log.t[first])
+    near = reach & (log.phase <= canonical.phase(max(tau - 0.5, 0.0), tau, alpha_s)) & (log.t > log.t[first])
     return {"success": bool(completed and lift >= SUCCESS_HEIGHT and in_hand and tracked),
             "completed": bool(completed), "lift_height_m": lift, "in_hand": in_hand, "tracked": tracked,
             "max_tilt_before_grasp_rad": tilt,
@@ -257,15 +257,12 @@ def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: f
     first sample, raised by ``approach_height`` (``"rebuilt from the logged bottle poses"``)."""
     if log.goal_position is not None and log.goal_quaternion is not None:
         return log.goal_position[at].copy(), log.goal_quaternion[at].copy(), "telemetry"
-    from pydrake.common.eigen_geometry import Quaternion
-    from pydrake.math import RigidTransform, RotationMatrix
-
+    from ..systems.pose import pose_transform, pose_vectors
     from .scene import bottle_top_grasp_pose
 
     def grasp(k):
-        w, x, y, z = log.body_poses[k, bottle_slot, 3:] / np.linalg.norm(log.body_poses[k, bottle_slot, 3:])
-        return bottle_top_grasp_pose(RigidTransform(RotationMatrix(Quaternion(w, x, y, z)),
-                                                    log.body_poses[k, bottle_slot, :3]), hand_yaw)
+        return bottle_top_grasp_pose(pose_transform(log.body_poses[k, bottle_slot, :3],
+                                                    log.body_poses[k, bottle_slot, 3:]), hand_yaw)
 
     mine = np.flatnonzero((log.target_index == index) & (np.arange(len(log.t)) <= at))
     # The target's samples up to ``at`` since it last became the target (the filter restarts there).
@@ -277,8 +274,8 @@ def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: f
     for k in range(start + 1, at + 1):
         gain = 1.0 - np.exp(-(log.t[k] - log.t[k - 1]) / time_constant)
         p_f = p_f + gain * (grasp(k).translation() - p_f)
-    q = grasp(at).rotation().ToQuaternion()
-    return (p_f + np.array([0.0, 0.0, approach_height]), np.array([q.w(), q.x(), q.y(), q.z()]),
+    _, q = pose_vectors(grasp(at))
+    return (p_f + np.array([0.0, 0.0, approach_height]), q,
             "rebuilt from the logged bottle poses")
 
 

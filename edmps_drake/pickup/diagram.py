@@ -14,6 +14,7 @@ from pydrake.systems.primitives import VectorLogSink
 from ..learning import LearnedSkill
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN, CanonicalSystem
 from ..systems.edmp.edmp_diagram import EdmpDiagram
+from ..systems.pose import pose_vectors
 from ..systems.robot.frame_pose import FramePoseSensor
 from ..systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT, GraspGoal
@@ -157,10 +158,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
 
     # The context lives as long as the pose read from it (a temporary one was freed under it).
     home_context = plant.CreateDefaultContext()
-    X_home = RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context))
-    q_home = X_home.rotation().ToQuaternion()
-    durations = plan_reach_durations(skill, targets, order, (X_home.translation().copy(), np.array(
-        [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
+    home = pose_vectors(RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context)))
+    durations = plan_reach_durations(skill, targets, order, home, reach_duration, speed_limit)
     del home_context
     # One clock for the whole run: the canonical system's movements are the stages of every target.
     edmp = builder.AddNamedSystem("reach", EdmpDiagram(skill.edmp, MOVEMENT_PERIOD, durations, clock="external"))

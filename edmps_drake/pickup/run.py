@@ -25,6 +25,7 @@ from ..mocap.files import load_demonstration_file
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
 from ..systems.robot.model_error import ModelError, check_model_error
+from ..systems.pose import pose_vectors
 from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
 from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach,
@@ -207,9 +208,7 @@ class PickupRun:
 def robot_start_pose(drake_models_path=None) -> tuple[np.ndarray, np.ndarray]:
     """The grasp-frame pose of the Panda at its home configuration (position, quaternion)."""
     plant, panda = MakePandaControllerPlant(drake_models_path)
-    X = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
-    q = X.rotation().ToQuaternion()
-    return X.translation().copy(), np.array([q.w(), q.x(), q.y(), q.z()])
+    return pose_vectors(panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext()))
 
 
 def synthetic_goal_pose() -> tuple[np.ndarray, np.ndarray]:

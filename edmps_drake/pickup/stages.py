@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from edmps_drake.dmp import canonical
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import minimum_jerk_with_derivatives
 
@@ -25,7 +26,7 @@ def nominal_progress(phase: float, phase_rate: float, alpha_s: float) -> tuple[f
     rate is 0 (the motion has ended; the phase still decays).
     """
     s = max(float(phase), 1e-300)
-    u = -np.log(s) / alpha_s
+    u = canonical.phase_time(s, 1.0, alpha_s)
     if u >= 1.0:
         return 1.0, 0.0
     return max(u, 0.0), -float(phase_rate) / (alpha_s * s)

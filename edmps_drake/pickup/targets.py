@@ -4,12 +4,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
 from .._validation import as_pose
 from ..math import quaternion as quat
+from ..systems.pose import pose_vectors
 from ..systems.robot.panda import MakePandaControllerPlant
 from .scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_pose,
                              bottle_top_grasp_pose)
@@ -77,7 +78,7 @@ class PickupTarget:
     @property
     def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), quaternion (4,)) of the grasp frame on the cap."""
-        return _pose(bottle_top_grasp_pose(bottle_pose(self.placement), self.hand_yaw))
+        return pose_vectors(bottle_top_grasp_pose(bottle_pose(self.placement), self.hand_yaw))
 
     @property
     def pre_grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -86,9 +87,6 @@ class PickupTarget:
         return p + np.array([0.0, 0.0, APPROACH_HEIGHT]), q
 
 
-def _pose(X: RigidTransform) -> tuple[np.ndarray, np.ndarray]:
-    q = X.rotation().ToQuaternion()
-    return X.translation().copy(), np.array([q.w(), q.x(), q.y(), q.z()])
 
 
 def hand_yaw_of(quaternion: np.ndarray) -> float:

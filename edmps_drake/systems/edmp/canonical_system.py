@@ -9,6 +9,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from edmps_drake._validation import check_positive
+from edmps_drake.dmp import canonical
 from edmps_drake.dmp.canonical import DEFAULT_ALPHA_S
 
 #: Default α_e of phase stopping (1/m²): a 2 cm pose error halves the phase speed,
@@ -142,7 +143,7 @@ class CanonicalSystem(LeafSystem):
 
     def nominal_time(self, s: float, movement: int = 0) -> float:
         """The time (s) since the start of ``movement`` at which the open-loop phase equals s."""
-        return -self.tau_of(movement) / self._alpha_s * float(np.log(s))
+        return canonical.phase_time(float(s), self.tau_of(movement), self._alpha_s)
 
     def _movement_id(self, context) -> float:
         return float(self._movement.Eval(context)[0]) if self._movement.HasValue(context) else 0.0
