@@ -185,7 +185,7 @@ def quality_of_learning() -> None:
     import warnings
 
     from edmps_drake.learning import learn_from_demonstrations
-    from edmps_drake.learning.skill import as_pose_demonstrations
+    from edmps_drake.mocap import demonstrations_as_poses
     from edmps_drake.mocap import synthetic_pickup_demonstrations
     from edmps_drake.pickup.run import learn_pickup_skill
     from edmps_drake.trajectory import PoseTrajectory
@@ -209,7 +209,7 @@ def quality_of_learning() -> None:
         print(f"  five copies + 4 mm noise (seed {seed}): mean {rms * 1e3:.2f} mm RMS (3-D) from the truth; "
               f"variance / noise variance median {np.median(ratio):.2f}, 5-95 % {np.percentile(ratio, 5):.2f}-"
               f"{np.percentile(ratio, 95):.2f}")
-    demos = as_pose_demonstrations(synthetic.markers, synthetic.spec)
+    demos = demonstrations_as_poses(synthetic.markers, synthetic.spec)
     print(_ends_line("built-in demos (markers, seed 0):", demos, learn_from_demonstrations(demos)))
     first, last = _tenths(learn_pickup_skill("synthetic", seed=0, progress=lambda m: None))
     print(f"  {'built-in pick-up skill:':34s} translational stiffness first/last tenth {first:.0f} / {last:.0f} N/m")

@@ -180,7 +180,8 @@ def _learn(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .learning import learn_from_demonstrations
-    from .mocap import MarkerTrajectories, hand_cluster, load_vicon_csv, styloids, synthetic_pickup_demonstrations
+    from .mocap import (MarkerTrajectories, demonstrations_as_poses, hand_cluster, load_vicon_csv, styloids,
+                        synthetic_pickup_demonstrations)
     from .mocap.files import load_demonstration_file
 
     def progress(message: str) -> None:
@@ -203,10 +204,10 @@ def _learn(args: argparse.Namespace) -> int:
             if args.hand_frame == "styloids" and static is None:
                 raise ValueError("--hand-frame styloids needs --static STATIC.csv (the static calibration trial)")
             spec = hand_cluster(args.side) if args.hand_frame == "cluster" else styloids(args.side, static)
-    skill = learn_from_demonstrations(demos, n_components=args.n_components, n_basis=args.n_basis,
-                                      hand_frame=spec, segment=not args.no_segment, progress=progress,
-                                      keep_outlier_segments=args.keep_outliers,
-                                      allow_goal_disagreement=args.allow_goal_disagreement)
+    poses = demonstrations_as_poses(demos, spec, segment=not args.no_segment,
+                                    keep_outlier_segments=args.keep_outliers)
+    skill = learn_from_demonstrations(poses, n_components=args.n_components, n_basis=args.n_basis,
+                                      progress=progress, allow_goal_disagreement=args.allow_goal_disagreement)
     skill.save(args.out)
     k = skill.stiffness
     print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "

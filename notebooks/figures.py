@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from edmps_drake.dmp import EDMP  # noqa: E402
 from edmps_drake.learning import learn_from_demonstrations  # noqa: E402
-from edmps_drake.learning.skill import as_pose_demonstrations  # noqa: E402
+from edmps_drake.mocap import demonstrations_as_poses  # noqa: E402
 from edmps_drake.math import quaternion as quat  # noqa: E402
 from edmps_drake.mocap import synthetic_pickup_demonstrations  # noqa: E402
 from edmps_drake.reference import reference_demonstration  # noqa: E402
@@ -68,11 +68,11 @@ def generalization_figure() -> None:
 
 def gmr_figure() -> None:
     synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0)
-    skill = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+    skill = learn_from_demonstrations(demonstrations_as_poses(synthetic.markers, synthetic.spec))
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
     std = np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2))
     t = skill.mean.t
-    for demo in as_pose_demonstrations(synthetic.markers, synthetic.spec):
+    for demo in demonstrations_as_poses(synthetic.markers, synthetic.spec):
         axes[0].plot(demo.t - demo.t[0], demo.position[:, 2], "0.6", lw=1)
     axes[0].plot(t, skill.mean.position[:, 2], "C0", lw=2, label="mean (smoothed average)")
     axes[0].fill_between(t, skill.mean.position[:, 2] - 2 * std[:, 2], skill.mean.position[:, 2] + 2 * std[:, 2],

@@ -9,7 +9,7 @@ import numpy as np
 
 from edmps_drake.dmp import EDMP
 from edmps_drake.learning import LearnedSkill, learn_from_demonstrations
-from edmps_drake.mocap import synthetic_pickup_demonstrations
+from edmps_drake.mocap import demonstrations_as_poses, synthetic_pickup_demonstrations
 from edmps_drake.reference import reference_demonstration
 from edmps_drake.trajectory import PoseTrajectory
 
@@ -18,13 +18,12 @@ class ParametersTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         synthetic = synthetic_pickup_demonstrations(n_demos=3, seed=0)
-        cls.demos, cls.spec = synthetic.markers, synthetic.spec
+        cls.demos = demonstrations_as_poses(synthetic.markers, synthetic.spec)
 
     def assertRefusedBeforeWork(self, message, **kwargs):
-        with mock.patch("edmps_drake.learning.skill.as_pose_demonstrations",
-                        side_effect=AssertionError("work started")):
+        with mock.patch("edmps_drake.learning.skill._without_holds", side_effect=AssertionError("work started")):
             with self.assertRaisesRegex(ValueError, message):
-                learn_from_demonstrations(self.demos, hand_frame=self.spec, **kwargs)
+                learn_from_demonstrations(self.demos, **kwargs)
 
     def test_learning_arguments_are_named(self):
         cases = [({"edmp_params": {"n_basis": -3}}, r"edmp_params\['n_basis'\].*pass n_basis="),
@@ -48,7 +47,7 @@ class ParametersTest(unittest.TestCase):
     def test_accepted_edmp_params_still_reach_the_edmp(self):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            skill = learn_from_demonstrations(self.demos, hand_frame=self.spec, edmp_params={"alpha_p": 30.0})
+            skill = learn_from_demonstrations(self.demos, edmp_params={"alpha_p": 30.0})
         self.assertEqual(skill.edmp.alpha_p, 30.0)
 
     def test_huge_gains_are_named_not_a_linalg_error(self):
@@ -74,7 +73,7 @@ class SkillFileMeaningTest(unittest.TestCase):
         synthetic = synthetic_pickup_demonstrations(n_demos=3, seed=0)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            skill = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+            skill = learn_from_demonstrations(demonstrations_as_poses(synthetic.markers, synthetic.spec))
         cls.path = cls.dir / "skill.npz"
         skill.save(cls.path)
         with np.load(cls.path) as data:

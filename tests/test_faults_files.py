@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from edmps_drake.dmp import EDMP
-from edmps_drake.mocap import MarkerTrajectories, load_c3d, load_pose_file, load_vicon_csv, save_c3d
+from edmps_drake.mocap import (MarkerTrajectories, demonstrations_as_poses, load_c3d, load_pose_file, load_vicon_csv,
+                               save_c3d)
 from edmps_drake.mocap.files import load_demonstration_file
 from edmps_drake.reference import reference_demonstration
 
@@ -124,7 +125,7 @@ class DamagedSkillArraysTest(TempDir):
         from edmps_drake.learning import learn_from_demonstrations
         from edmps_drake.mocap import synthetic_pickup_demonstrations
         synthetic = synthetic_pickup_demonstrations(n_demos=3)
-        cls.skill = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+        cls.skill = learn_from_demonstrations(demonstrations_as_poses(synthetic.markers, synthetic.spec))
 
     def test_an_inconsistent_or_invalid_mixture_is_named_on_load(self):
         from edmps_drake.learning import LearnedSkill

@@ -123,14 +123,19 @@ class MemoryGuardTest(unittest.TestCase):
 class LearningInputTest(unittest.TestCase):
     def test_none_and_a_hand_frame_name_are_named(self):
         from edmps_drake.learning import learn_from_demonstrations
-        from edmps_drake.mocap import synthetic_pickup_demonstrations
-        with self.assertRaisesRegex(ValueError, "demos must be a list"):
-            learn_from_demonstrations(None)
-        with self.assertRaisesRegex(ValueError, "demos must be a list"):
-            learn_from_demonstrations("demo.csv")
+        from edmps_drake.mocap import demonstrations_as_poses, synthetic_pickup_demonstrations
+        for convert in (learn_from_demonstrations, demonstrations_as_poses):
+            with self.subTest(convert=convert.__name__):
+                with self.assertRaisesRegex(ValueError, "demos must be a list"):
+                    convert(None)
+                with self.assertRaisesRegex(ValueError, "demos must be a list"):
+                    convert("demo.csv")
         markers = synthetic_pickup_demonstrations(n_demos=1).markers
         with self.assertRaisesRegex(ValueError, "hand_frame must be a HandFrameSpec"):
-            learn_from_demonstrations(markers, hand_frame="x")
+            demonstrations_as_poses(markers, hand_frame="x")
+        # Markers are converted where they enter: learning refuses them with the way to do it.
+        with self.assertRaisesRegex(ValueError, r"demos\[0\] holds markers.*demonstrations_as_poses"):
+            learn_from_demonstrations(markers)
 
 
 class QuaternionInputTest(unittest.TestCase):

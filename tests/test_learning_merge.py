@@ -14,7 +14,8 @@ from edmps_drake.datasets import shared_file
 from edmps_drake.learning import (DurationSpreadWarning, GaussianMixtureRegression, GoalDisagreementWarning,
                                   LearnedSkill, MergeWarning, OppositeDemonstrationsWarning,
                                   learn_from_demonstrations)
-from edmps_drake.learning.skill import MERGE_FRAMES, as_pose_demonstrations
+from edmps_drake.learning.skill import MERGE_FRAMES
+from edmps_drake.mocap import demonstrations_as_poses
 from edmps_drake.math import quaternion as quat
 from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
 from edmps_drake.mocap.pipeline import demonstration_from_markers
@@ -88,7 +89,7 @@ class MeanStartsAndEndsAsTheDemosTest(unittest.TestCase):
 
     def test_built_in_demonstrations(self) -> None:
         synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0)
-        self.check(as_pose_demonstrations(synthetic.markers, synthetic.spec))
+        self.check(demonstrations_as_poses(synthetic.markers, synthetic.spec))
 
     def test_adl001_right_hand(self) -> None:
         self.check(adl_demos("ADL001DR", "R"))

@@ -199,9 +199,8 @@ class OutlierTrialTest(unittest.TestCase):
     def test_consistent_trials_pass(self) -> None:
         check_reach_consistency(self.normal + [reach(0.1, 1.3)], self.sources)
 
-    def test_learning_from_markers_checks_the_segments(self) -> None:
-        from edmps_drake.learning import learn_from_demonstrations
-        from edmps_drake.mocap import MarkerTrajectories
+    def test_markers_entering_as_poses_check_the_segments(self) -> None:
+        from edmps_drake.mocap import MarkerTrajectories, demonstrations_as_poses
 
         synthetic = synthetic_pickup_demonstrations(n_demos=4, seed=1)
         first = synthetic.markers[0]
@@ -209,9 +208,9 @@ class OutlierTrialTest(unittest.TestCase):
         stretched = first.data + (first.data - first.data[:1])
         markers = [MarkerTrajectories(first.t, first.labels, stretched, source="far.c3d")] + synthetic.markers[1:]
         with self.assertRaisesRegex(ValueError, r"far.c3d: reach travel .*keep_outlier_segments"):
-            learn_from_demonstrations(markers, hand_frame=synthetic.spec)
+            demonstrations_as_poses(markers, synthetic.spec)
         with self.assertWarnsRegex(SegmentationWarning, "far.c3d"):
-            learn_from_demonstrations(markers, hand_frame=synthetic.spec, keep_outlier_segments=True)
+            demonstrations_as_poses(markers, synthetic.spec, keep_outlier_segments=True)
 
 
 if __name__ == "__main__":

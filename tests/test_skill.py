@@ -9,7 +9,7 @@ from edmps_drake.datasets import shared_file
 from edmps_drake.learning import LearnedSkill, learn_from_demonstrations
 from edmps_drake.math import quaternion as quat
 from edmps_drake.metrics import evaluate
-from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
+from edmps_drake.mocap import demonstrations_as_poses, hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
 from edmps_drake.mocap.pipeline import demonstration_from_markers
 
 
@@ -87,7 +87,7 @@ class SyntheticSkillTest(unittest.TestCase):
 class MarkerPipelineTest(unittest.TestCase):
     def test_markers_with_preset_give_a_skill_close_to_the_ground_truth(self):
         synthetic = synthetic_pickup_demonstrations(n_demos=4, seed=1)
-        from_markers = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+        from_markers = learn_from_demonstrations(demonstrations_as_poses(synthetic.markers, synthetic.spec))
         ends = np.array([p.position[-1] for p in synthetic.poses])
         self.assertLess(np.linalg.norm(from_markers.mean.position[-1] - ends.mean(0)), 0.015)
         goal_q = np.array([p.quaternion[-1] for p in synthetic.poses])
@@ -97,7 +97,7 @@ class MarkerPipelineTest(unittest.TestCase):
     def test_markers_without_hand_frame_raise(self):
         synthetic = synthetic_pickup_demonstrations(n_demos=2, seed=1)
         with self.assertRaisesRegex(ValueError, "pass hand_frame"):
-            learn_from_demonstrations(synthetic.markers)
+            demonstrations_as_poses(synthetic.markers)
 
     def test_bad_sampling_arguments_raise_by_name(self):
         demos = synthetic_pickup_demonstrations(n_demos=2, seed=0).poses

@@ -60,7 +60,6 @@ from ..dmp import canonical
 from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.parameters import check_edmp_params
 from ..dmp.reference_frame import choose_reference_orientation
-from ..mocap.hand_frame import HandFrameSpec
 from ..mocap.markers import MarkerTrajectories
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
@@ -215,72 +214,44 @@ def _gmr_params(gmr: GaussianMixtureRegression) -> dict:
     return params
 
 
-def as_pose_demonstrations(demos, hand_frame=None, segment: bool = True,
-                           keep_outlier_segments: bool = False) -> list[PoseTrajectory]:
-    """``PoseTrajectory`` demonstrations, or marker recordings turned into poses with ``hand_frame``.
+def check_pose_demonstrations(demos) -> list[PoseTrajectory]:
+    """``demos`` as a non-empty list of ``PoseTrajectory`` (one, or an iterable of them).
 
-    Segmented marker recordings are checked against each other
-    (``edmps_drake.mocap.segmentation.check_reach_consistency``): an outlier
-    reach is a ``ValueError`` naming its file, or, with
-    ``keep_outlier_segments``, a ``SegmentationWarning``.
+    ``ValueError`` naming the argument and the fix: ``None``, a number or a
+    string is not a collection of demonstrations, and marker recordings must
+    be turned into hand poses first (:func:`edmps_drake.mocap.demonstrations_as_poses`).
     """
-    from ..mocap.pipeline import demonstration_from_markers
-    from ..mocap.segmentation import check_reach_consistency
-
-    demos = check_demonstration_inputs(demos, hand_frame)
+    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
+        demos = [demos]
+    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise ValueError(f"demos must be a list of PoseTrajectory demonstrations; got {type(demos).__name__}; load "
+                         "files with edmps_drake.mocap.files.load_demonstration_file (and markers through "
+                         "edmps_drake.mocap.demonstrations_as_poses)")
+    demos = list(demos)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
-    poses, segmented = [], []
     for i, demo in enumerate(demos):
-        if isinstance(demo, PoseTrajectory):
-            poses.append(demo)
-        elif isinstance(demo, MarkerTrajectories):
-            if hand_frame is None:
-                raise ValueError(f"demos[{i}] holds markers; pass hand_frame (e.g. "
-                                 "edmps_drake.mocap.hand_cluster('R')) to build hand poses from them")
-            poses.append(demonstration_from_markers(demo, hand_frame, segment=segment))
-            segmented.append((poses[-1], demo.source))
-        else:
-            raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got "
-                             f"{type(demo).__name__}")
-    if segment and segmented:
-        check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
-    return poses
-
-
-def check_demonstration_inputs(demos, hand_frame=None) -> list:
-    """``demos`` as a list (one demonstration or an iterable of them); ``hand_frame`` None or a ``HandFrameSpec``.
-
-    ``ValueError`` naming the argument: ``None``, a number or a string is not
-    a collection of demonstrations, and a hand frame must be a
-    ``HandFrameSpec`` (e.g. ``edmps_drake.mocap.hand_cluster('R')``), not its name.
-    """
-    if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
-        raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
-                         f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
-    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
-        return [demos]
-    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
-                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files."
-                         "load_demonstration_file")
-    return list(demos)
+        if isinstance(demo, MarkerTrajectories):
+            raise ValueError(f"demos[{i}] holds markers; learn_from_demonstrations takes hand poses: turn the "
+                             "recordings into poses first with edmps_drake.mocap.demonstrations_as_poses(demos, "
+                             "hand_frame=edmps_drake.mocap.hand_cluster('R'))")
+        if not isinstance(demo, PoseTrajectory):
+            raise ValueError(f"demos[{i}] must be a PoseTrajectory; got {type(demo).__name__}")
+    return demos
 
 
 def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, n_basis: int = 25,
-                              n_samples: int | None = None, hand_frame=None, segment: bool = True,
-                              alpha_s: float = DEFAULT_ALPHA_S, covariance_floor: float = 1e-6,
+                              n_samples: int | None = None, *, alpha_s: float = DEFAULT_ALPHA_S, covariance_floor: float = 1e-6,
                               random_state: int = 0, translational_stiffness_range=(200.0, 1000.0),
                               rotational_stiffness_range=(10.0, 50.0), edmp_params: dict | None = None,
-                              progress: Callable[[str], None] | None = None, *,
+                              progress: Callable[[str], None] | None = None,
                               merge_frame: str = "goal", align: bool = False,
                               alignment_band: float = DEFAULT_BAND,
                               boundary_window: float = DEFAULT_BOUNDARY_WINDOW,
                               covariance_smoothing: float = DEFAULT_SMOOTHING,
                               variance_floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
                               n_components_range: tuple[int, int] = (2, 12),
-                              mean_method: str = "spline", keep_outlier_segments: bool = False,
-                              allow_goal_disagreement: bool = False) -> LearnedSkill:
+                              mean_method: str = "spline", allow_goal_disagreement: bool = False) -> LearnedSkill:
     """Merges demonstrations (mean, spread, GMM-GMR) and learns the mean with an EDMP.
 
     The stages (module doc): every demonstration on one grid of normalized
@@ -292,18 +263,14 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
     stiffness schedule of the covariance.
 
     Args:
-        demos: ``PoseTrajectory`` objects, or ``MarkerTrajectories`` together
-            with ``hand_frame`` (a ``HandFrameSpec``; then gaps are filled,
-            markers smoothed and, if ``segment``, the reach cut out).
+        demos: ``PoseTrajectory`` objects (hand poses; marker recordings become
+            poses where they enter, :func:`edmps_drake.mocap.demonstrations_as_poses`).
+            The arguments after ``n_samples`` are keyword-only.
         n_components: Gaussians of the GMM; None (default) chooses them by BIC
             within ``n_components_range``.
         n_basis: RBFs of the EDMP.
         n_samples: samples M of the mean trajectory and of the common grid
             (default: median demo length).
-        hand_frame: the ``HandFrameSpec`` for marker demonstrations (e.g.
-            ``edmps_drake.mocap.hand_cluster("R")``); unused for poses.
-        segment: cut marker demonstrations to the reach (onset to the pause
-            before the lift); False keeps them whole.
         alpha_s: canonical decay rate of the EDMP; the stiffness schedule is
             tabulated over its phase ``s = exp(-α_s u)``.
         covariance_floor: GMM covariance floor (relative, see ``GaussianMixtureRegression``).
@@ -326,10 +293,6 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
         n_components_range: BIC search bounds when ``n_components`` is None.
         mean_method: ``"spline"`` (default): the smoothed cross-sectional mean
             (``edmps_drake.learning.mean``); ``"gmr"``: the GMR mean.
-        keep_outlier_segments: keep (with a ``SegmentationWarning``) a marker
-            demonstration whose segmented reach lasts or travels more than
-            1.6x or less than 0.6x the median of the others, instead of
-            refusing it.
         allow_goal_disagreement: merge demonstrations that end apart (their
             end orientations more than 45° from the ends' mean, or their end
             positions farther from their mean than they travel, see
@@ -359,7 +322,7 @@ def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, 
                            boundary_window=boundary_window, edmp_params=edmp_params,
                            translational_stiffness_range=translational_stiffness_range,
                            rotational_stiffness_range=rotational_stiffness_range)
-    poses = as_pose_demonstrations(demos, hand_frame, segment, keep_outlier_segments)
+    poses = check_pose_demonstrations(demos)
     poses = [_without_holds(i, pose, (edmp_params or {}).get("pauses", EDMP().pauses)) for i, pose in enumerate(poses)]
     report(f"{len(poses)} demonstration(s) ready")
     durations = np.array([p.duration for p in poses])

@@ -16,6 +16,7 @@ from .gaps import DEFAULT_MAX_GAP_S, fill_gaps
 from .hand_frame import HandFrameSpec, VirtualMarker, frames_from_markers, hand_cluster, hand_poses, styloids
 from .markers import MarkerTrajectories, strip_subject
 from .outliers import DEFAULT_MAX_SPEED_M_S, remove_outliers
+from .pipeline import demonstration_from_markers, demonstrations_as_poses
 from .posefile import load_pose_file, save_pose_file
 from .segmentation import ReachSegment, hand_speed, segment_reach
 from .synthetic import SyntheticDemos, synthetic_pickup_demonstrations
@@ -28,7 +29,7 @@ __all__ = [
     "fill_gaps", "DEFAULT_MAX_GAP_S", "remove_outliers", "DEFAULT_MAX_SPEED_M_S",
     "lowpass", "lowpass_markers", "lowpass_poses",
     "HandFrameSpec", "VirtualMarker", "frames_from_markers", "hand_cluster", "styloids", "hand_poses",
-    "ReachSegment", "hand_speed", "segment_reach",
+    "ReachSegment", "hand_speed", "segment_reach", "demonstration_from_markers", "demonstrations_as_poses",
     "align_to_robot_start",
     "SyntheticDemos", "synthetic_pickup_demonstrations",
 ]

@@ -18,9 +18,8 @@ from threadpoolctl import threadpool_limits
 from .._atomic import replace_together
 from .._npz import write_npz_stream
 from ..learning import LearnedSkill, learn_from_demonstrations
-from ..learning.skill import as_pose_demonstrations
 from ..metrics import evaluate
-from ..mocap import align_to_robot_start, hand_cluster, synthetic_pickup_demonstrations
+from ..mocap import align_to_robot_start, demonstrations_as_poses, hand_cluster, synthetic_pickup_demonstrations
 from ..mocap.files import load_demonstration_file
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
@@ -229,11 +228,11 @@ def pickup_demonstrations(demos: str | Sequence = "synthetic", seed: int = 0, st
     if isinstance(demos, str) and demos == "synthetic":
         synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=seed, start_pose=start_pose,
                                                     goal_pose=synthetic_goal_pose())
-        poses = as_pose_demonstrations(synthetic.markers, synthetic.spec)
+        poses = demonstrations_as_poses(synthetic.markers, synthetic.spec)
         progress(f"built-in demonstrations: {len(poses)} synthetic marker recordings (seed {seed})")
     else:
         loaded = [load_demonstration_file(d) if isinstance(d, (str, Path)) else d for d in demos]
-        poses = as_pose_demonstrations(loaded, hand_cluster("R"))
+        poses = demonstrations_as_poses(loaded, hand_cluster("R"))
         progress(f"read {len(poses)} demonstrations")
     return align_to_robot_start(poses, *start_pose)
 
