@@ -124,8 +124,9 @@ class ContinuousPickupTest(unittest.TestCase):
     def test_report_and_trajectory_files(self):
         report = json.loads((Path(self.folder.name) / "report.json").read_text())
         run = report["run"]
-        self.assertIs(run["continuous"], run["initializations"] == 1
-                      and run["max_hand_step_unperturbed_m"] <= run["hand_step_bar_m"])
+        # The file holds what the run measured (the verdict and its figures), not a copy of a literal.
+        for key in ("continuous", "initializations", "max_sample_gap_s", "max_hand_step_unperturbed_m"):
+            self.assertEqual(run[key], self.outcome.run[key], key)
         self.assertEqual({"push", "move_target"}, set(report["perturbations"]))
         for key in ("max_deviation_m", "recovery_time_s"):
             self.assertIn(key, report["perturbations"]["push"])
@@ -240,6 +241,44 @@ class ReachDurationTest(unittest.TestCase):
         self.assertEqual(short, plan_reach_durations(skill, targets, order, start, 0.01))
         self.assertGreaterEqual(min(short), 0.5)
         self.assertEqual(plan_reach_durations(skill, targets, order, start, 30.0), [30.0] * len(targets))
+
+
+class PlannedOnceTest(unittest.TestCase):
+    """run_pickups plans the reaches once, from one robot model, and the diagram runs that plan."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.start, cls.skill, cls.targets = _skill_and_targets()
+
+    def test_the_plan_is_made_once_and_handed_to_the_diagram(self):
+        from edmps_drake.pickup import run as run_module
+        from edmps_drake.systems.robot import panda as panda_module
+
+        class Built(Exception):
+            pass
+
+        returned = []
+        plans = mock.Mock(side_effect=lambda *a, **k: returned.append(plan_reach_durations(*a, **k)) or returned[-1])
+        models = mock.Mock(wraps=panda_module.MakePandaControllerPlant)
+        with mock.patch.object(run_module, "plan_reach_durations", plans), \
+                mock.patch.object(targets_module, "MakePandaControllerPlant", models), \
+                mock.patch.object(run_module, "build_pickup_diagram", side_effect=Built) as build, \
+                self.assertRaises(Built):
+            run_module.run_pickups(self.skill, self.targets, options=PickupOptions(move_target=(0.05, 1.0)),
+                                   progress=lambda m: None)
+        self.assertEqual(plans.call_count, 1)
+        self.assertEqual(models.call_count, 1)
+        np.testing.assert_array_equal(plans.call_args.args[3][0], self.start[0])   # from the home pose
+        self.assertEqual(build.call_args.kwargs["reach_durations"], returned[0])
+
+    def test_the_diagram_runs_the_durations_it_is_given(self):
+        pd = build_pickup_diagram(self.skill, self.targets, order=ORDER, reach_durations=[3.0, 2.5])
+        self.assertEqual(pd.reach_durations, [3.0, 2.5])
+        planned = build_pickup_diagram(self.skill, self.targets, order=ORDER)
+        self.assertEqual(planned.reach_durations, plan_reach_durations(self.skill, self.targets, ORDER, self.start,
+                                                                       2.0))
+        with self.assertRaisesRegex(ValueError, "reach_durations must hold one τ per target"):
+            build_pickup_diagram(self.skill, self.targets, order=ORDER, reach_durations=[3.0])
 
 
 class BadTargetTest(unittest.TestCase):

@@ -105,6 +105,7 @@ def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], o
 
 def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *, order: Sequence[int] = None,
                          reach_duration: float = 2.0, speed_limit: Optional[float] = SPEED_LIMIT,
+                         reach_durations: Optional[Sequence[float]] = None,
                          time_step: float = 2e-3, stiffness: str = "variable",
                          error_gain: float = DEFAULT_ERROR_GAIN,
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
@@ -118,6 +119,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         order: which of them are picked up, in this order.
         reach_duration: τ of each reach, s, at least; see :func:`plan_reach_durations`.
         speed_limit: the peak hand speed (m/s) reaches are planned for; None for ``reach_duration`` always.
+        reach_durations: τ (s) of each reach in ``order``, when the caller has planned them already
+            (:func:`plan_reach_durations` from the home pose); then ``reach_duration`` and ``speed_limit``
+            are not read.
         time_step: discrete plant period, s (the controllers run at it; the movement systems at
             :data:`MOVEMENT_PERIOD`, a multiple of it).
         stiffness: ``"variable"`` (the learned schedule over the phase) or ``"constant"``
@@ -156,11 +160,17 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
     connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
 
-    # The context lives as long as the pose read from it (a temporary one was freed under it).
-    home_context = plant.CreateDefaultContext()
-    home = pose_vectors(RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context)))
-    durations = plan_reach_durations(skill, targets, order, home, reach_duration, speed_limit)
-    del home_context
+    if reach_durations is None:
+        # The context lives as long as the pose read from it (a temporary one was freed under it).
+        home_context = plant.CreateDefaultContext()
+        home = pose_vectors(RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context)))
+        durations = plan_reach_durations(skill, targets, order, home, reach_duration, speed_limit)
+        del home_context
+    else:
+        durations = [float(tau) for tau in reach_durations]
+        if len(durations) != len(order):
+            raise ValueError(f"reach_durations must hold one τ per target of order ({len(order)}); got "
+                             f"{len(durations)}")
     # One clock for the whole run: the canonical system's movements are the stages of every target.
     edmp = builder.AddNamedSystem("reach", EdmpDiagram(skill.edmp, MOVEMENT_PERIOD, durations, clock="external"))
     canonical = builder.AddNamedSystem("canonical", CanonicalSystem(

@@ -1,6 +1,7 @@
 """The pick-up scenario: learn a reach, pick up every bottle in one continuous simulation, report."""
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -24,8 +25,6 @@ from ..mocap.files import load_demonstration_file
 from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
 from ..systems.robot.model_error import ModelError, check_model_error
-from ..systems.pose import pose_vectors
-from ..systems.robot.panda import MakePandaControllerPlant
 from .sequencer import STAGE_DURATIONS, STAGES
 from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach,
                      grip_figures, live_goal, reach_span, recovery, stage_figures)
@@ -205,9 +204,15 @@ class PickupRun:
 
 
 def robot_start_pose(drake_models_path=None) -> tuple[np.ndarray, np.ndarray]:
-    """The grasp-frame pose of the Panda at its home configuration (position, quaternion)."""
-    plant, panda = MakePandaControllerPlant(drake_models_path)
-    return pose_vectors(panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext()))
+    """The grasp-frame pose of the Panda at its home configuration (position, quaternion); the robot
+    model is built once per ``drake_models_path`` and process."""
+    position, quaternion = _home_pose(drake_models_path)
+    return position.copy(), quaternion.copy()
+
+
+@functools.lru_cache(maxsize=4)
+def _home_pose(drake_models_path) -> tuple[np.ndarray, np.ndarray]:
+    return ReachabilityChecker(drake_models_path).home_pose()
 
 
 def synthetic_goal_pose() -> tuple[np.ndarray, np.ndarray]:
@@ -396,21 +401,21 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     home; each reach starts from the hand pose measured when it begins, and
     its goal follows the bottle's measured pose.
     """
+    # One robot model for the checks, the home pose and the perturbation figures.
     checker = ReachabilityChecker(drake_models_path)
     checker.check_targets(targets)
     order = list(range(len(targets))) if only is None else [int(i) for i in only]
+    durations = plan_reach_durations(skill, targets, order, checker.home_pose(), options.reach_duration,
+                                     options.speed_limit)
     if options.move_target is not None:
-        durations = plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
-                                         options.reach_duration, options.speed_limit)
         _check_move(targets, order, durations, options, checker)
     model_error = options.model_error_spec()
-    pd = build_pickup_diagram(skill, targets, order=order, reach_duration=options.reach_duration,
-                              speed_limit=options.speed_limit,
+    pd = build_pickup_diagram(skill, targets, order=order, reach_durations=durations,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
                               drake_models_path=drake_models_path, model_error=model_error)
     facts, log = _simulate(pd, options, progress)
-    perturbations = _perturbation_figures(pd, options, facts, log)
+    perturbations = _perturbation_figures(pd, options, facts, log, checker.robot_model)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
     outcomes = facts.pop("outcomes")
     results = [_with_outcome(_target_result(skill, pd, log, index, excluded, options), outcome)
@@ -520,21 +525,24 @@ def _span_end(log: Telemetry, target: Optional[int], fallback: float) -> float:
     return float(log.t[mine[-1]]) if len(mine) else float(fallback)
 
 
-def _restoring_force(log: Telemetry, start: float, end: float) -> tuple[float, float]:
+def _restoring_force(log: Telemetry, start: float, end: float, robot_model) -> tuple[float, float]:
     """(largest pull back (N) of the controller against the push direction in [start, end], its time (s));
-    NaN where the arm's state and torques were not logged or no sample falls in the window."""
+    NaN where the arm's state and torques were not logged or no sample falls in the window.
+    ``robot_model``: (plant, panda) of the nominal robot-only Panda."""
     window = np.flatnonzero((log.t >= start) & (log.t <= end))
     if log.arm_state is None or log.arm_torque is None or len(window) == 0:
         return math.nan, math.nan
-    plant, panda = MakePandaControllerPlant()
+    plant, panda = robot_model
     force = task_space_forces(plant, panda.grasp_frame, log.arm_state[window], log.arm_torque[window], panda.arm)
     against = -force @ PUSH_DIRECTION
     k = int(np.argmax(against))
     return float(against[k]), float(log.t[window[k]])
 
 
-def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry) -> dict:
-    """Deviation from the commanded path, recovery time and phase delay of each perturbation."""
+def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry,
+                          robot_model) -> dict:
+    """Deviation from the commanded path, recovery time and phase delay of each perturbation
+    (``robot_model``: (plant, panda) of the nominal robot-only Panda, for the restoring force)."""
     figures = {}
     if options.push is not None:
         force, start = options.push
@@ -544,7 +552,7 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
         until = _span_end(log, target, end)
         deviation, recovered = recovery(log, start, end, until)
         window_end = end + recovered if np.isfinite(recovered) else until
-        restoring, restoring_time = _restoring_force(log, start, window_end)
+        restoring, restoring_time = _restoring_force(log, start, window_end, robot_model)
         figures["push"] = {
             "force_N": float(force), "time_s": float(start), "duration_s": PUSH_DURATION,
             "direction": PUSH_DIRECTION.tolist(), "target": None if target is None else pd.targets[target].name,

@@ -171,6 +171,16 @@ class ReachabilityChecker:
         self._plant, self._panda = MakePandaControllerPlant(drake_models_path)
         self._context = self._plant.CreateDefaultContext()
 
+    @property
+    def robot_model(self):
+        """(plant, panda) of the robot-only Panda model the checks use (:func:`MakePandaControllerPlant`),
+        for whatever else a run computes on the nominal model."""
+        return self._plant, self._panda
+
+    def home_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grasp-frame pose (position (3,) m, quaternion (4,)) of the Panda at its home configuration."""
+        return pose_vectors(self._panda.grasp_frame.CalcPoseInWorld(self._plant.CreateDefaultContext()))
+
     def check(self, name: str, position, quaternion) -> None:
         """``ValueError`` naming the target when the pose is malformed; :class:`UnreachableTargetError`
         (a ``ValueError``) naming it and the reason when the Panda cannot take it."""
