@@ -565,10 +565,14 @@ class TestStiffnessScheduler(unittest.TestCase):
         self.assertEqual(scheduler.get_phase_input_port().size(), 1)
         self.assertEqual(scheduler.get_stiffness_output_port().size(), 6)
         context = scheduler.CreateDefaultContext()
+        # The table is linear in s (samples evenly spaced in s, ramp evenly spaced in index), so between its
+        # ends the gains are k(s) = k(1) + (k(s_end) - k(1)) (1 - s)/(1 - s_end), clamped outside [s_end, 1].
+        s_end = np.exp(-4.0)
         for query in (1.2, 1.0, 0.73, 0.31, 0.05, 0.0):
+            fraction = (1.0 - np.clip(query, s_end, 1.0)) / (1.0 - s_end)
+            expected = np.concatenate([np.full(3, 10 + 40 * fraction), np.full(3, 200 + 800 * fraction)])
             scheduler.get_phase_input_port().FixValue(context, [query])
-            np.testing.assert_array_equal(scheduler.get_stiffness_output_port().Eval(context),
-                                          schedule.at(query)[0])
+            np.testing.assert_allclose(scheduler.get_stiffness_output_port().Eval(context), expected, rtol=1e-12)
         # Rotation first: at s = 1 the rotational block is 10 N·m/rad, the translational one 200 N/m.
         scheduler.get_phase_input_port().FixValue(context, [1.0])
         np.testing.assert_array_equal(scheduler.get_stiffness_output_port().Eval(context),

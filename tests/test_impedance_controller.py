@@ -460,10 +460,6 @@ class TestCriticalDamping(unittest.TestCase):
                 self.assertGreater(self._step_response(mode)[1], 0.8)
 
 
-if __name__ == "__main__":
-    unittest.main()
-
-
 class TestReferenceExtrapolation(unittest.TestCase):
     def test_a_slow_reference_is_taken_to_the_controller_time(self):
         # A reference sampled every 10 ms, taken 8 ms on, is where the path is then (error O(h³)).
@@ -485,15 +481,16 @@ class TestStiffnessFrame(unittest.TestCase):
     def test_rotational_gains_are_about_the_learned_frame_axes(self):
         # A schedule learned from rotation vectors relative to q_ref is stiff about q_ref's axes,
         # not the world's: an error about F's x axis meets k_rx, about F's z axis k_rz.
-        q_ref = quat.from_rotation_vector(np.array([0.3, -1.1, 0.5]))
-        R_WF = quat.to_rotation_matrix(q_ref)
+        # Known answer: F is the world turned 120° about (1, 1, 1), so F's x, y, z axes are the world's
+        # y, z, x. Then the world y axis meets k_rx, z meets k_ry and x meets k_rz.
+        R_WF = quat.to_rotation_matrix(quat.from_rotation_vector(np.full(3, 2.0 * np.pi / 3.0 / np.sqrt(3.0))))
+        np.testing.assert_allclose(R_WF, [[0, 0, 1], [1, 0, 0], [0, 1, 0]], atol=1e-12)
         k = np.array([10.0, 25.0, 50.0, 200.0, 600.0, 1000.0])
-        K = stiffness_matrix(k, R_WF)
-        for i in range(3):
-            np.testing.assert_allclose(K[:3, :3] @ R_WF[:, i], k[i] * R_WF[:, i], atol=1e-12)
-        # About the world axes the gains differ from the diagonal (the old, world-frame reading).
-        self.assertGreater(np.abs(np.diag(K[:3, :3]) - k[:3]).max(), 5.0)
-        np.testing.assert_allclose(K[3:, 3:], np.diag(k[3:]))
+        np.testing.assert_allclose(stiffness_matrix(k, R_WF),
+                                   np.diag([50.0, 10.0, 25.0, 200.0, 600.0, 1000.0]), atol=1e-12)
+        # A small error about F's z axis (world x) is resisted by k_rz alone: 50 N·m/rad.
+        error = np.array([1e-3, 0.0, 0.0, 0.0, 0.0, 0.0])
+        np.testing.assert_allclose(stiffness_matrix(k, R_WF) @ error, [0.05, 0, 0, 0, 0, 0], atol=1e-12)
 
 
 class TestBeyondTheWorkspace(unittest.TestCase):
@@ -698,3 +695,7 @@ class TestSettlingIntegral(unittest.TestCase):
         errors, wrenches = self._run(settle=_Settle(1.3), source=line, duration=2.0)
         np.testing.assert_array_equal(wrenches[:int(1.3 / TIME_STEP) - 1], 0.0)
         self.assertLess(np.linalg.norm(errors[-1]), 0.5e-3)
+
+
+if __name__ == "__main__":
+    unittest.main()

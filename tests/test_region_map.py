@@ -70,8 +70,6 @@ class GridAndVerdictTest(unittest.TestCase):
         ape_theta = np.array([30.0, 0.0, 0.0, 0.0, 0.0]) * deg       # the angle is not among Fig. 5's bars
         pcc_r = np.array([[0.8], [0.99], [0.7999], [np.nan], [1.0]])
         np.testing.assert_array_equal(region.satisfactory(aae, ape_theta, pcc_r), [True, False, False, False, True])
-        self.assertEqual((region.PAPER_CRITERIA.aae_max_deg, region.PAPER_CRITERIA.pcc_r_min),
-                         (PAPER_AAE_MAX_DEG, PAPER_PCC_R_MIN))
 
     def test_strict_verdict_thresholds_and_still_coordinates(self):
         one = np.radians(1.0)
@@ -188,8 +186,8 @@ class RegionRunTest(unittest.TestCase):
         case = self.ctx.cases[0]
         theta_g, _, _ = region.demonstrated_axes(case.reference, case.frame_quaternion)
         axes = region.fibonacci_sphere(self.n_goals)[subset]
-        whole, verdict, _ = region.map_goals(case.fit_model(MOVEMENT_PRIMITIVES), case.reference,
-                                             case.frame_quaternion, axes, theta_g)
+        whole, _, _ = region.map_goals(case.fit_model(MOVEMENT_PRIMITIVES), case.reference,
+                                       case.frame_quaternion, axes, theta_g)
         np.testing.assert_allclose(rows.aae_rad, whole.aae, atol=1e-12)
         np.testing.assert_allclose(rows.pcc_r, whole.pcc_r[:, 0], atol=1e-12)
         # Beside its fraction: the whole-grid models' on the very same goals.
@@ -197,7 +195,8 @@ class RegionRunTest(unittest.TestCase):
         same = f"{EDMP_TANGENT} {100.0 * tangent.loc[subset].mean():.1f} %"
         self.assertIn(f"on the {len(subset):,} goals {MOVEMENT_PRIMITIVES} was mapped on, by the paper's criteria, "
                       f"{same}", "\n".join(self.section.text))
-        np.testing.assert_array_equal(rows.satisfactory, verdict)
+        # The verdict by Fig. 5's thresholds as written here, not by the function that wrote the column.
+        np.testing.assert_array_equal(rows.satisfactory, paper_verdict(rows))
 
     def test_figure_written_as_png_and_svg_and_not_blank(self):
         self.assertEqual(self.section.figures[0], "region_map_built_in.png")

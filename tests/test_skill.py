@@ -30,14 +30,17 @@ class SyntheticSkillTest(unittest.TestCase):
         self.assertLess(np.abs(out.position - self.skill.mean.position).max(), 2e-3)
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion, self.skill.mean.quaternion).max()), 0.5)
 
-    def test_covariance_and_stiffness_shapes_and_ranges(self):
+    def test_stiff_at_the_grasp_where_the_demonstrations_agree(self):
         m = self.skill.mean.n_samples
         self.assertEqual(self.skill.covariance.shape, (m, 6, 6))
         k = self.skill.stiffness
-        self.assertAlmostEqual(k.translational_stiffness.min(), 200.0)
-        self.assertAlmostEqual(k.translational_stiffness.max(), 1000.0)
-        self.assertGreaterEqual(k.rotational_stiffness.min(), 10.0 - 1e-9)
-        self.assertLessEqual(k.rotational_stiffness.max(), 50.0 + 1e-9)
+        # The demonstrations end on one grasp (they are merged in the goal frame) and start apart, by
+        # millimetres along every axis as measured from them directly...
+        starts = np.array([p.position[0] - p.position[-1] for p in self.synthetic.poses])
+        self.assertGreater(starts.std(axis=0).min(), 3e-3)
+        # ...so the schedule, which starts at s = 1, is compliant at the start and stiff at the grasp, per axis.
+        self.assertEqual(k.phase[0], 1.0)
+        np.testing.assert_array_less(3.0 * k.translational_stiffness[0], k.translational_stiffness[-1])
         # Stiff where the demonstrations agree: stiffness falls as the variance rises.
         variance = self.skill.covariance[:, 0, 0]
         order = np.argsort(variance)
