@@ -20,7 +20,7 @@ from .canonical import DEFAULT_ALPHA_S
 from ._schema import check_fitted_arrays
 from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
-from .parameters import check_edmp_params, edmp_parameters
+from .parameters import DMPParameters, check_edmp_params, edmp_parameters
 from .progress import rotation_progress
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
@@ -162,9 +162,10 @@ class EDMP:
             "formulation", "end_velocity", "envelope_factor", "pauses", "shift_profile", "start_branch")}
 
     # -- learning -----------------------------------------------------------
-    def _systems(self):
-        """The position, angle and axis systems, each given the estimator's hyper-parameters with its own α."""
-        shared = edmp_parameters(self.get_params())
+    def _systems(self, shared: DMPParameters | None = None):
+        """The position, angle and axis systems, each given the estimator's hyper-parameters ``shared``
+        (built from the constructor arguments when None) with its own α."""
+        shared = edmp_parameters(self.get_params()) if shared is None else shared
         position = TransformationSystem(shared)
         angle = TransformationSystem(shared.replace(alpha=self.alpha_theta))
         axis = make_axis_system(self.axis_system, shared.replace(alpha=self.alpha_v))
@@ -181,7 +182,7 @@ class EDMP:
         the holds found (removed or kept) and (:class:`GeneralizationWarning`)
         about a reproduction that leaves the demonstrated envelope.
         """
-        check_edmp_params(self.get_params())
+        shared = check_edmp_params(self.get_params())      # the one check of the hyper-parameters
         check_demonstration(trajectory, self.n_basis)
         _memory.guard_fit(trajectory.n_samples, self.n_basis)   # before anything grows with the samples
         vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own
@@ -190,7 +191,7 @@ class EDMP:
             prepared, resampled = timing.prepare(trajectory, sampling, self.pauses)
             if prepared.n_samples < trajectory.n_samples:
                 timing.check_without_holds(prepared, self.n_basis)
-            self._fit(prepared)
+            self._fit(prepared, shared)
             self._diagnosis_input_ = (trajectory, prepared, sampling, resampled)
             if resampled or len(sampling.holds):
                 self.fit_diagnostics_     # measured now, so that fit warns (otherwise on first use)
@@ -203,7 +204,7 @@ class EDMP:
         self._warn_about_timing()
         return self
 
-    def _fit(self, trajectory: PoseTrajectory) -> None:
+    def _fit(self, trajectory: PoseTrajectory, shared: DMPParameters) -> None:
         t = trajectory.t - trajectory.t[0]
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
@@ -217,7 +218,7 @@ class EDMP:
         risk = check_frame(theta, axis) if self.axis_system == "tangent" else None
         if risk is not None:
             warnings.warn(risk, GeneralizationWarning, stacklevel=2)
-        self.position_, self.angle_, self.axis_ = self._systems()
+        self.position_, self.angle_, self.axis_ = self._systems(shared)
         self.position_.fit(t, trajectory.position)
         # θ and the axis use up a change of start orientation at one rate (the rotation's progress).
         turned = rotation_progress(t, trajectory.quaternion) if self.shift_profile == "demonstrated" else None
