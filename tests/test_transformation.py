@@ -120,7 +120,8 @@ class TransformationSystemTest(unittest.TestCase):
         y[:, 2] = 0.3 + 0.01 * np.sin(np.pi * self.demo.t / self.demo.t[-1])   # ends where it starts
         with self.assertRaisesRegex(ValueError, r"dimension\(s\) \[2\].*formulation='scale_free'"):
             TransformationSystem(DMPParameters(formulation="scaled")).fit(self.demo.t, y)
-        out, _ = TransformationSystem(DMPParameters(formulation="auto")).fit(self.demo.t, y).rollout(y[:1], y[-1:], 2.0, 0.002, 1001)
+        auto = TransformationSystem(DMPParameters(formulation="auto")).fit(self.demo.t, y)
+        out, _ = auto.rollout(y[:1], y[-1:], 2.0, 0.002, 1001)
         self.assertTrue(np.all(np.isfinite(out)))
 
 

@@ -118,7 +118,8 @@ class _OrientationSystem:
     def forcing(self, t: np.ndarray, tau: float) -> np.ndarray:
         """γ(s) φ(s)·w ``(n, 3)`` at times ``t (n,)`` s of a movement of duration τ, before the scale D."""
         s = phase(t, tau, self.params.alpha_s)
-        return gate(s, self.params.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_) @ self.weights_
+        features = normalized_features(s, self.centres_, self.widths_)
+        return gate(s, self.params.alpha_s)[:, None] * features @ self.weights_
 
     def orient_goal(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Goals ``(B, 4)`` on the sign whose g ⊗ q̄0 is nearest the demonstrated one."""

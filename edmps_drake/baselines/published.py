@@ -135,8 +135,8 @@ class PublishedCartesianSystem:
         self.tau_, self.y0_, self.goal_ = float(t[-1]), y[0].copy(), y[-1].copy()
         self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s), forcing_targets_eq8(t, y, self.params.alpha),
-                                        self.centres_, self.widths_)
+        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s),
+                                        forcing_targets_eq8(t, y, self.params.alpha), self.centres_, self.widths_)
         return self
 
     def forcing(self, t: np.ndarray, tau: float) -> np.ndarray:
@@ -183,7 +183,8 @@ class PublishedAxisSystem(PaperAxisSystem):
         lam = self.tau_ * 0.5 * (speed + np.append(speed[1:], 0.0))
         r = sphere.geodesic_distance(self.goal_, axis)
         # Eq. 9 solved for f: (τ λ̇ - α (β r - λ)) / d(v_g, v_0).
-        target = (self.tau_ * np.gradient(lam, t, edge_order=2) - self.params.alpha * (self.params.beta_ * r - lam)) / self.r0_
+        alpha, beta = self.params.alpha, self.params.beta_
+        target = (self.tau_ * np.gradient(lam, t, edge_order=2) - alpha * (beta * r - lam)) / self.r0_
         self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
         self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s), target[:, None],

@@ -10,7 +10,7 @@ from .stepper import AxisStepper, CartesianStepper, EDMPStepper, GoalGeometry, S
 from .timing import TimingWarning
 from .transformation import TransformationSystem
 
-__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "DMPParameters", "EDMP", "EDMPStepper", "ExcessiveSpeedWarning",
-           "FitDiagnostics", "GeneralizationQuality", "GeneralizationWarning", "GoalGeometry", "MissedGoalWarning",
-           "PolarAxisSystem", "StepOutput", "TangentAxisSystem", "TimingWarning", "TransformationSystem",
-           "make_axis_system"]
+__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "DMPParameters", "EDMP", "EDMPStepper",
+           "ExcessiveSpeedWarning", "FitDiagnostics", "GeneralizationQuality", "GeneralizationWarning",
+           "GoalGeometry", "MissedGoalWarning", "PolarAxisSystem", "StepOutput", "TangentAxisSystem",
+           "TimingWarning", "TransformationSystem", "make_axis_system"]

@@ -127,7 +127,8 @@ def edmp_parameters(params: dict) -> DMPParameters:
     """The :class:`DMPParameters` of an EDMP's constructor arguments ``params`` (missing ones at their
     defaults), with ``alpha`` = ``alpha_p``; each of ``alpha_p``, ``alpha_theta`` and ``alpha_v`` is checked."""
     alphas = {name: check_alpha(name, params[name]) for name in ("alpha_p", "alpha_theta", "alpha_v") if name in params}
-    return DMPParameters(alpha=alphas.get("alpha_p", 25.0), **{name: params[name] for name in _SHARED if name in params})
+    shared = {name: params[name] for name in _SHARED if name in params}
+    return DMPParameters(alpha=alphas.get("alpha_p", 25.0), **shared)
 
 
 def check_edmp_params(params: dict) -> DMPParameters:

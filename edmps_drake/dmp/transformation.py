@@ -307,8 +307,8 @@ class TransformationSystem:
         features = gate(s, self.params.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
         shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_             # (M, 1 or D)
         target = (target - offset * shift) / amplitude
-        return fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_, gate(s, self.params.alpha_s),
-                                   target, self.params.ridge)
+        return fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_,
+                                   gate(s, self.params.alpha_s), target, self.params.ridge)
 
     def _fit_path(self, t: np.ndarray, y: np.ndarray, rho: np.ndarray | None = None) -> np.ndarray:
         """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
@@ -337,8 +337,7 @@ class TransformationSystem:
         if rho is not None:
             self.shift_weights_ = self._solve_shift(rho, design, weights_gram, at_samples, z_basis, zd_basis,
                                                     free_basis, n_grid)
-        M, projector, _ = _terminal_constraints(float(self.params.alpha), float(self.params.beta_), float(self.params.alpha_s),
-                                                int(self.params.n_basis), float(tau), float(dt), n_grid)
+        M, projector, _ = _terminal_constraints(*self._grid_key, float(tau), float(dt), n_grid)
         shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
                                                                               free_basis, n_grid)
 
@@ -436,8 +435,13 @@ class TransformationSystem:
         by every system with those parameters: an EDMP's θ and axis systems, and
         refits of demonstrations of the same duration and sampling.
         """
-        return _unit_responses(float(self.params.alpha), float(self.params.beta_), float(self.params.alpha_s), int(self.params.n_basis),
-                               float(tau), float(dt), int(n_steps))
+        return _unit_responses(*self._grid_key, float(tau), float(dt), int(n_steps))
+
+    @property
+    def _grid_key(self) -> tuple[float, float, float, int]:
+        """(α, β, α_s, N): what the cached responses of a grid depend on besides the grid."""
+        p = self.params
+        return p.alpha, p.beta_, p.alpha_s, p.n_basis
 
     def grid(self, tau: float, dt: float, n_steps: int | None = None) -> GridResponse:
         """The :class:`GridResponse` of the grid t_k = k·dt (cached; at least up to τ)."""
@@ -447,9 +451,7 @@ class TransformationSystem:
         if key not in self._responses:
             n_solve = max(n_steps, n_tau + 1)
             z, zd, free = self._unit_responses(tau, dt, n_solve)
-            M, projector, shift_weights = _terminal_constraints(float(self.params.alpha), float(self.params.beta_),
-                                                                float(self.params.alpha_s), int(self.params.n_basis),
-                                                                float(tau), float(dt), n_tau)
+            M, projector, shift_weights = _terminal_constraints(*self._grid_key, float(tau), float(dt), n_tau)
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
             shift_weights = self._shift_on_grid(M, projector, z, zd, free, n_tau)
@@ -489,7 +491,8 @@ class TransformationSystem:
         """The constants of one step of the rollout on the grid (τ, dt), for step-wise use."""
         response = self.grid(tau, dt)
         Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
-        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, self.params.alpha, self.params.alpha * self.params.beta_,
+        alpha = self.params.alpha
+        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, alpha, alpha * self.params.beta_,
                             tau, dt, self.scale_free_, self._unit_start_velocity(tau))
 
     def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,

@@ -61,6 +61,7 @@ from ..dmp.canonical import DEFAULT_ALPHA_S
 from ..dmp.parameters import check_edmp_params
 from ..dmp.reference_frame import choose_reference_orientation
 from ..mocap.markers import MarkerTrajectories
+from ..mocap.pipeline import demonstration_list
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from .alignment import DEFAULT_BAND, apply_warps, time_warps
 from .checks import check_goal_agreement, warn_duration_spread, warn_short_mean
@@ -221,15 +222,7 @@ def check_pose_demonstrations(demos) -> list[PoseTrajectory]:
     string is not a collection of demonstrations, and marker recordings must
     be turned into hand poses first (:func:`edmps_drake.mocap.demonstrations_as_poses`).
     """
-    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
-        demos = [demos]
-    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise ValueError(f"demos must be a list of PoseTrajectory demonstrations; got {type(demos).__name__}; load "
-                         "files with edmps_drake.mocap.files.load_demonstration_file (and markers through "
-                         "edmps_drake.mocap.demonstrations_as_poses)")
-    demos = list(demos)
-    if not demos:
-        raise ValueError("demos is empty; give at least one demonstration")
+    demos = demonstration_list(demos)
     for i, demo in enumerate(demos):
         if isinstance(demo, MarkerTrajectories):
             raise ValueError(f"demos[{i}] holds markers; learn_from_demonstrations takes hand poses: turn the "
@@ -241,8 +234,9 @@ def check_pose_demonstrations(demos) -> list[PoseTrajectory]:
 
 
 def learn_from_demonstrations(demos: Sequence, n_components: int | None = None, n_basis: int = 25,
-                              n_samples: int | None = None, *, alpha_s: float = DEFAULT_ALPHA_S, covariance_floor: float = 1e-6,
-                              random_state: int = 0, translational_stiffness_range=(200.0, 1000.0),
+                              n_samples: int | None = None, *, alpha_s: float = DEFAULT_ALPHA_S,
+                              covariance_floor: float = 1e-6, random_state: int = 0,
+                              translational_stiffness_range=(200.0, 1000.0),
                               rotational_stiffness_range=(10.0, 50.0), edmp_params: dict | None = None,
                               progress: Callable[[str], None] | None = None,
                               merge_frame: str = "goal", align: bool = False,

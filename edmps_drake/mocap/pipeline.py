@@ -44,6 +44,23 @@ def demonstration_from_markers(markers: MarkerTrajectories, spec: HandFrameSpec,
     return segment_reach(poses).trajectory if segment else poses
 
 
+def demonstration_list(demos) -> list:
+    """``demos`` as a non-empty list: one ``PoseTrajectory`` or ``MarkerTrajectories``, or an iterable of them.
+
+    ``ValueError`` naming the argument: ``None``, a number or a string is not a collection of
+    demonstrations (a file name is loaded with :func:`edmps_drake.mocap.files.load_demonstration_file`).
+    """
+    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
+        return [demos]
+    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
+        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
+                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files.load_demonstration_file")
+    demos = list(demos)
+    if not demos:
+        raise ValueError("demos is empty; give at least one demonstration")
+    return demos
+
+
 def demonstrations_as_poses(demos, hand_frame: HandFrameSpec | None = None, segment: bool = True,
                             keep_outlier_segments: bool = False) -> list[PoseTrajectory]:
     """Demonstrations as hand poses, converted once where they enter: ``PoseTrajectory`` kept, marker
@@ -63,13 +80,8 @@ def demonstrations_as_poses(demos, hand_frame: HandFrameSpec | None = None, segm
     if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
         raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
                          f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
-    if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
-        demos = [demos]
-    if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
-                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files.load_demonstration_file")
     poses, segmented = [], []
-    for i, demo in enumerate(demos):
+    for i, demo in enumerate(demonstration_list(demos)):
         if isinstance(demo, PoseTrajectory):
             poses.append(demo)
         elif isinstance(demo, MarkerTrajectories):
@@ -81,8 +93,6 @@ def demonstrations_as_poses(demos, hand_frame: HandFrameSpec | None = None, segm
         else:
             raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got "
                              f"{type(demo).__name__}")
-    if not poses:
-        raise ValueError("demos is empty; give at least one demonstration")
     if segment and segmented:
         check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
     return poses
