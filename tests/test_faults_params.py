@@ -7,6 +7,7 @@ import numpy as np
 
 from edmps_drake import _memory
 from edmps_drake.dmp import EDMP
+from edmps_drake.dmp.parameters import DMPParameters
 from edmps_drake.dmp.transformation import TransformationSystem
 from edmps_drake.math import gram_schmidt
 from edmps_drake.math import quaternion as quat
@@ -35,7 +36,7 @@ class EDMPParameterTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "alpha_s must be a positive finite number of at most 12"):
             EDMP(alpha_s=500).fit(self.demo)
         with self.assertRaisesRegex(ValueError, "alpha_s must be a positive"):
-            TransformationSystem(alpha_s=500).fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(alpha_s=500)).fit(self.demo.t, self.demo.position)
         # Up to the limit the fit stays finite and reproduces the demonstration to millimetres.
         model = EDMP(alpha_s=12).fit(self.demo)
         out = model.generalize()
@@ -44,7 +45,7 @@ class EDMPParameterTest(unittest.TestCase):
 
     def test_transformation_system_refuses_none_n_basis_by_name(self):
         with self.assertRaisesRegex(ValueError, "n_basis must be an integer"):
-            TransformationSystem(n_basis=None).fit(self.demo.t, self.demo.position)
+            TransformationSystem(DMPParameters(n_basis=None)).fit(self.demo.t, self.demo.position)
 
     def test_integral_floats_and_numpy_numbers_are_still_accepted(self):
         model = EDMP(n_basis=25.0, alpha_p=np.float32(25), start_at_rest=np.bool_(False)).fit(self.demo)
@@ -122,14 +123,19 @@ class MemoryGuardTest(unittest.TestCase):
 class LearningInputTest(unittest.TestCase):
     def test_none_and_a_hand_frame_name_are_named(self):
         from edmps_drake.learning import learn_from_demonstrations
-        from edmps_drake.mocap import synthetic_pickup_demonstrations
-        with self.assertRaisesRegex(ValueError, "demos must be a list"):
-            learn_from_demonstrations(None)
-        with self.assertRaisesRegex(ValueError, "demos must be a list"):
-            learn_from_demonstrations("demo.csv")
+        from edmps_drake.mocap import demonstrations_as_poses, synthetic_pickup_demonstrations
+        for convert in (learn_from_demonstrations, demonstrations_as_poses):
+            with self.subTest(convert=convert.__name__):
+                with self.assertRaisesRegex(ValueError, "demos must be a list"):
+                    convert(None)
+                with self.assertRaisesRegex(ValueError, "demos must be a list"):
+                    convert("demo.csv")
         markers = synthetic_pickup_demonstrations(n_demos=1).markers
         with self.assertRaisesRegex(ValueError, "hand_frame must be a HandFrameSpec"):
-            learn_from_demonstrations(markers, hand_frame="x")
+            demonstrations_as_poses(markers, hand_frame="x")
+        # Markers are converted where they enter: learning refuses them with the way to do it.
+        with self.assertRaisesRegex(ValueError, r"demos\[0\] holds markers.*demonstrations_as_poses"):
+            learn_from_demonstrations(markers)
 
 
 class QuaternionInputTest(unittest.TestCase):

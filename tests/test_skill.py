@@ -9,7 +9,7 @@ from edmps_drake.datasets import shared_file
 from edmps_drake.learning import LearnedSkill, learn_from_demonstrations
 from edmps_drake.math import quaternion as quat
 from edmps_drake.metrics import evaluate
-from edmps_drake.mocap import hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
+from edmps_drake.mocap import demonstrations_as_poses, hand_cluster, load_vicon_csv, synthetic_pickup_demonstrations
 from edmps_drake.mocap.pipeline import demonstration_from_markers
 
 
@@ -30,14 +30,17 @@ class SyntheticSkillTest(unittest.TestCase):
         self.assertLess(np.abs(out.position - self.skill.mean.position).max(), 2e-3)
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion, self.skill.mean.quaternion).max()), 0.5)
 
-    def test_covariance_and_stiffness_shapes_and_ranges(self):
+    def test_stiff_at_the_grasp_where_the_demonstrations_agree(self):
         m = self.skill.mean.n_samples
         self.assertEqual(self.skill.covariance.shape, (m, 6, 6))
         k = self.skill.stiffness
-        self.assertAlmostEqual(k.translational_stiffness.min(), 200.0)
-        self.assertAlmostEqual(k.translational_stiffness.max(), 1000.0)
-        self.assertGreaterEqual(k.rotational_stiffness.min(), 10.0 - 1e-9)
-        self.assertLessEqual(k.rotational_stiffness.max(), 50.0 + 1e-9)
+        # The demonstrations end on one grasp (they are merged in the goal frame) and start apart, by
+        # millimetres along every axis as measured from them directly...
+        starts = np.array([p.position[0] - p.position[-1] for p in self.synthetic.poses])
+        self.assertGreater(starts.std(axis=0).min(), 3e-3)
+        # ...so the schedule, which starts at s = 1, is compliant at the start and stiff at the grasp, per axis.
+        self.assertEqual(k.phase[0], 1.0)
+        np.testing.assert_array_less(3.0 * k.translational_stiffness[0], k.translational_stiffness[-1])
         # Stiff where the demonstrations agree: stiffness falls as the variance rises.
         variance = self.skill.covariance[:, 0, 0]
         order = np.argsort(variance)
@@ -87,7 +90,7 @@ class SyntheticSkillTest(unittest.TestCase):
 class MarkerPipelineTest(unittest.TestCase):
     def test_markers_with_preset_give_a_skill_close_to_the_ground_truth(self):
         synthetic = synthetic_pickup_demonstrations(n_demos=4, seed=1)
-        from_markers = learn_from_demonstrations(synthetic.markers, hand_frame=synthetic.spec)
+        from_markers = learn_from_demonstrations(demonstrations_as_poses(synthetic.markers, synthetic.spec))
         ends = np.array([p.position[-1] for p in synthetic.poses])
         self.assertLess(np.linalg.norm(from_markers.mean.position[-1] - ends.mean(0)), 0.015)
         goal_q = np.array([p.quaternion[-1] for p in synthetic.poses])
@@ -97,7 +100,7 @@ class MarkerPipelineTest(unittest.TestCase):
     def test_markers_without_hand_frame_raise(self):
         synthetic = synthetic_pickup_demonstrations(n_demos=2, seed=1)
         with self.assertRaisesRegex(ValueError, "pass hand_frame"):
-            learn_from_demonstrations(synthetic.markers)
+            demonstrations_as_poses(synthetic.markers)
 
     def test_bad_sampling_arguments_raise_by_name(self):
         demos = synthetic_pickup_demonstrations(n_demos=2, seed=0).poses

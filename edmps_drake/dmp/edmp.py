@@ -5,21 +5,22 @@ import json
 import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import _memory, _validation
-from .._npz import check_fitted_arrays, check_format, read_npz, write_npz
+from .. import _memory
+from .._npz import check_format, read_npz, write_npz
 from .._validation import as_pose, as_unit_quaternions
 from ..math import quaternion as quat
 from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 from . import timing
 from .axis import make_axis_system
 from .canonical import DEFAULT_ALPHA_S
+from ._schema import check_fitted_arrays
 from .fit_diagnostics import FitDiagnostics, measure
 from .grid import batch_poses, check_demonstration, tau_index, time_grid
+from .parameters import DMPParameters, check_edmp_params, edmp_parameters
 from .progress import rotation_progress
 from .quality import DemonstrationEnvelope, GeneralizationQuality, GeneralizationWarning, assess
 from .reference_frame import check_frame, choose_edmp_reference
@@ -161,14 +162,13 @@ class EDMP:
             "formulation", "end_velocity", "envelope_factor", "pauses", "shift_profile", "start_branch")}
 
     # -- learning -----------------------------------------------------------
-    def _systems(self):
-        common: dict[str, Any] = dict(n_basis=self.n_basis, alpha_s=self.alpha_s, weight_method=self.weight_method,
-                      ridge=self.ridge, scale_free_threshold=self.scale_free_threshold,
-                      start_at_rest=self.start_at_rest, end_velocity=self.end_velocity,
-                      shift_profile=self.shift_profile)
-        position = TransformationSystem(alpha=self.alpha_p, formulation=self.formulation, **common)
-        angle = TransformationSystem(alpha=self.alpha_theta, formulation=self.formulation, **common)
-        axis = make_axis_system(self.axis_system, alpha=self.alpha_v, **common)
+    def _systems(self, shared: DMPParameters | None = None):
+        """The position, angle and axis systems, each given the estimator's hyper-parameters ``shared``
+        (built from the constructor arguments when None) with its own α."""
+        shared = edmp_parameters(self.get_params()) if shared is None else shared
+        position = TransformationSystem(shared)
+        angle = TransformationSystem(shared.replace(alpha=self.alpha_theta))
+        axis = make_axis_system(self.axis_system, shared.replace(alpha=self.alpha_v))
         return position, angle, axis
 
     def fit(self, trajectory: PoseTrajectory) -> "EDMP":
@@ -182,7 +182,7 @@ class EDMP:
         the holds found (removed or kept) and (:class:`GeneralizationWarning`)
         about a reproduction that leaves the demonstrated envelope.
         """
-        _validation.check_edmp_params(self.get_params())
+        shared = check_edmp_params(self.get_params())      # the one check of the hyper-parameters
         check_demonstration(trajectory, self.n_basis)
         _memory.guard_fit(trajectory.n_samples, self.n_basis)   # before anything grows with the samples
         vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own
@@ -191,7 +191,7 @@ class EDMP:
             prepared, resampled = timing.prepare(trajectory, sampling, self.pauses)
             if prepared.n_samples < trajectory.n_samples:
                 timing.check_without_holds(prepared, self.n_basis)
-            self._fit(prepared)
+            self._fit(prepared, shared)
             self._diagnosis_input_ = (trajectory, prepared, sampling, resampled)
             if resampled or len(sampling.holds):
                 self.fit_diagnostics_     # measured now, so that fit warns (otherwise on first use)
@@ -204,7 +204,7 @@ class EDMP:
         self._warn_about_timing()
         return self
 
-    def _fit(self, trajectory: PoseTrajectory) -> None:
+    def _fit(self, trajectory: PoseTrajectory, shared: DMPParameters) -> None:
         t = trajectory.t - trajectory.t[0]
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
@@ -218,7 +218,7 @@ class EDMP:
         risk = check_frame(theta, axis) if self.axis_system == "tangent" else None
         if risk is not None:
             warnings.warn(risk, GeneralizationWarning, stacklevel=2)
-        self.position_, self.angle_, self.axis_ = self._systems()
+        self.position_, self.angle_, self.axis_ = self._systems(shared)
         self.position_.fit(t, trajectory.position)
         # θ and the axis use up a change of start orientation at one rate (the rotation's progress).
         turned = rotation_progress(t, trajectory.quaternion) if self.shift_profile == "demonstrated" else None
