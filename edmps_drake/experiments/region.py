@@ -44,6 +44,7 @@ from .._atomic import atomic_open
 from .. import metrics
 from ..math import quaternion as quat
 from ..math import sphere
+from ..math.sphere import fibonacci_sphere  # noqa: F401 (the grid, here since the skill library needs it too)
 from ..metrics import IndicatorsBatch, evaluate_batch
 from ..trajectory import PoseTrajectory
 from . import models, published
@@ -188,17 +189,6 @@ class RegionMap:
     def far(self) -> np.ndarray:
         """``(n,)``: the goal lies on the hemisphere opposite the demonstrated goal axis."""
         return self.from_goal > 0.5 * np.pi
-
-
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """``n`` nearly uniform unit vectors ``(n, 3)`` (Fibonacci lattice: equal-area bands in z, golden-angle turns)."""
-    if int(n) < 1:
-        raise ValueError(f"n must be a positive number of goal axes; got {n!r}")
-    k = np.arange(int(n)) + 0.5
-    z = 1.0 - 2.0 * k / n
-    phi = np.pi * (3.0 - np.sqrt(5.0)) * k
-    r = np.sqrt(1.0 - z * z)
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
 def satisfactory(aae: np.ndarray, ape_theta: np.ndarray, pcc_r: np.ndarray,

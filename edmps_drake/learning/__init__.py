@@ -26,3 +26,15 @@ from edmps_drake.learning.checks import (
 )
 
 __all__ += ["MergeWarning", "GoalDisagreementWarning", "DurationSpreadWarning", "OppositeDemonstrationsWarning"]
+
+from edmps_drake.learning.library import (
+    LibraryBatch,
+    LibraryCoverage,
+    SkillChoice,
+    SkillLibrary,
+    UncoveredGoalWarning,
+    group_by_goal,
+)
+
+__all__ += ["SkillLibrary", "SkillChoice", "LibraryBatch", "LibraryCoverage", "UncoveredGoalWarning",
+            "group_by_goal"]

@@ -138,6 +138,10 @@ class LearnedSkill:
     # -- persistence --------------------------------------------------------
     def save(self, path) -> None:
         """One versioned ``.npz`` holding everything (format ``edmps_drake.LearnedSkill``, version 2)."""
+        write_npz(path, self.to_arrays())
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Everything :meth:`save` writes, by key (a library file holds several skills' under prefixes)."""
         arrays = {"format": np.array(FILE_FORMAT), "version": np.array(FILE_VERSION),
                   "gmr.params": np.array(json.dumps(_gmr_params(self.gmr))),
                   "reference_quaternion": self.reference_quaternion, "phase": self.phase,
@@ -152,12 +156,16 @@ class LearnedSkill:
         for name in ("phase", "translational_stiffness", "rotational_stiffness",
                      "translational_damping", "rotational_damping"):
             arrays[f"stiffness.{name}"] = getattr(self.stiffness, name)
-        write_npz(path, arrays)
+        return arrays
 
     @classmethod
     def load(cls, path) -> "LearnedSkill":
         """Reads :meth:`save`'s file; ``ValueError`` for a corrupt or foreign file."""
-        c = read_npz(path, "skill", "LearnedSkill.save")
+        return cls.from_arrays(read_npz(path, "skill", "LearnedSkill.save"), str(path))
+
+    @classmethod
+    def from_arrays(cls, c: dict, path: str) -> "LearnedSkill":
+        """The skill of :meth:`to_arrays`' ``c``, checked; ``ValueError`` naming ``path`` when it is corrupt."""
         check_format(c, str(path), FILE_FORMAT, FILE_VERSION, "a LearnedSkill")
         check_skill_arrays(c, str(path))
         try:

@@ -118,3 +118,14 @@ def _skew(k: np.ndarray) -> np.ndarray:
     K[..., 1, 0], K[..., 1, 2] = k[..., 2], -k[..., 0]
     K[..., 2, 0], K[..., 2, 1] = -k[..., 1], k[..., 0]
     return K
+
+
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """``n`` nearly uniform unit vectors ``(n, 3)`` (Fibonacci lattice: equal-area bands in z, golden-angle turns)."""
+    if int(n) < 1:
+        raise ValueError(f"n must be a positive number of goal axes; got {n!r}")
+    k = np.arange(int(n)) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * k
+    r = np.sqrt(1.0 - z * z)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
