@@ -438,7 +438,9 @@ def skill_map(skill: LearnedSkill, frame: np.ndarray, goal_angle: float, axes: n
     goal_p = np.broadcast_to(reference.position[-1], axes.shape)
     goal_q = quat.multiply(frame, quat.from_angle_axis(np.full(len(axes), goal_angle), axes))
     # One BLAS thread: the map's products are thin; BLAS threads only synchronise there (region.py).
-    with threadpool_limits(limits=1, user_api="blas"):
+    # The map judges every goal by the criteria; the envelope warnings of the far goals are not the user's.
+    with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", GeneralizationWarning)
         batch = skill.generalize_batch(goal_p, goal_q, *reference.start_pose)
         rows = evaluate_batch(reference, batch, goal_p, goal_q, frame_quaternion=skill.reference_quaternion,
                               definitions=CRITERIA[criteria])

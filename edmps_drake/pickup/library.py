@@ -1,0 +1,68 @@
+"""The pick-up's skill library: the built-in reach and synthetic reaches toward the other goal hemispheres.
+
+The built-in demonstrations (:func:`~edmps_drake.pickup.run.pickup_demonstrations`)
+end at the blue bottle's pre-grasp pose; its skill covers about half the
+sphere of goal axes (:mod:`edmps_drake.learning.library`). The other groups are
+made the same way (:func:`~edmps_drake.mocap.synthetic.synthetic_pickup_demonstrations`:
+seeded markers, the same start and goal position, mapped to the robot's
+start) but end at goal orientations q_f ⊗ (θ_g, v_k) whose axes v_k complete
+a regular tetrahedron with the built-in goal axis (in the built-in skill's
+frame q_f, at its goal angle θ_g): four axes 109.5° apart, so every goal axis
+lies within 70.5° of one of them.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..learning import LearnedSkill, SkillLibrary, learn_from_demonstrations
+from ..learning.library import goal_angle_of
+from ..learning.skill import as_pose_demonstrations
+from ..math import quaternion as quat
+from ..math import sphere
+from ..mocap.synthetic import synthetic_pickup_demonstrations
+from ..mocap.transform import align_to_robot_start
+from .run import PICKUP_EDMP_PARAMS, learn_pickup_skill, robot_start_pose, synthetic_goal_pose
+
+#: A regular tetrahedron's vertices, the first on +z.
+_TETRAHEDRON = np.array([[0.0, 0.0, 1.0], [np.sqrt(8.0 / 9.0), 0.0, -1.0 / 3.0],
+                         [-np.sqrt(2.0 / 9.0), np.sqrt(2.0 / 3.0), -1.0 / 3.0],
+                         [-np.sqrt(2.0 / 9.0), -np.sqrt(2.0 / 3.0), -1.0 / 3.0]])
+
+
+def tetrahedron_axes(first: np.ndarray) -> np.ndarray:
+    """Four unit axes ``(4, 3)`` of a regular tetrahedron, the first ``first`` ``(3,)``."""
+    first = np.asarray(first, dtype=float) / np.linalg.norm(first)
+    return _TETRAHEDRON @ sphere.minimal_rotation(np.array([0.0, 0.0, 1.0]), first).T
+
+
+def hemisphere_groups(base: LearnedSkill, n_skills: int = 4, n_demos: int = 5, start_pose=None
+                      ) -> list[list]:
+    """Demonstration groups 1 .. ``n_skills`` - 1 toward the tetrahedron's other axes (module doc)."""
+    if int(n_skills) != n_skills or not 1 <= n_skills <= 4:
+        raise ValueError(f"n_skills must be 1 to 4 (the tetrahedron's vertices); got {n_skills!r}")
+    start_pose = robot_start_pose() if start_pose is None else start_pose
+    frame = base.reference_quaternion
+    theta_g = goal_angle_of(base.mean, frame)
+    goal_axis = quat.to_angle_axis(quat.multiply(quat.conjugate(frame), base.mean.quaternion))[1][-1]
+    groups = []
+    for k, axis in enumerate(tetrahedron_axes(goal_axis)[1:int(n_skills)], start=1):
+        goal = (synthetic_goal_pose()[0], quat.multiply(frame, quat.from_angle_axis(theta_g, axis)))
+        synthetic = synthetic_pickup_demonstrations(n_demos=n_demos, seed=k, start_pose=start_pose, goal_pose=goal)
+        groups.append(align_to_robot_start(as_pose_demonstrations(synthetic.markers, synthetic.spec), *start_pose))
+    return groups
+
+
+def pickup_library(n_skills: int = 4, start_pose=None, criteria: str = "per_coordinate",
+                   progress: Callable[[str], None] = print) -> SkillLibrary:
+    """The built-in skill and ``n_skills`` - 1 hemisphere skills, on the built-in skill's goal sphere."""
+    start_pose = robot_start_pose() if start_pose is None else start_pose
+    base = learn_pickup_skill("synthetic", 0, start_pose, progress=lambda m: None)
+    skills = [base] + [learn_from_demonstrations(group, edmp_params=PICKUP_EDMP_PARAMS)
+                       for group in hemisphere_groups(base, n_skills, start_pose=start_pose)]
+    names = ["built-in"] + [f"hemisphere {k}" for k in range(1, len(skills))]
+    library = SkillLibrary(skills, names, criteria=criteria).fit()
+    progress(f"skill library: {len(skills)} skills, covering {100.0 * library.coverage().fraction:.1f} % of "
+             f"{len(library.axes_):,} goal axes ({library.criteria_} criteria)")
+    return library
