@@ -392,7 +392,8 @@ class SkillLibrary:
                              f"maps of shape {aae.shape} / {pcc_r.shape} for {n_goals} goals; write it again")
         library = cls(skills, names, frame, goal_angle, criteria, n_goals)
         library.skills_, library.names_, library.criteria_ = skills, names, criteria
-        library.frame_quaternion_ = as_unit_quaternions(f"{path}: frame_quaternion", frame).reshape(4)
+        as_unit_quaternions(f"{path}: frame_quaternion", frame)      # checked; kept as saved (exact round trip)
+        library.frame_quaternion_ = np.asarray(frame, dtype=float)
         library.goal_angle_ = goal_angle
         library.axes_ = fibonacci_sphere(n_goals)
         library.map_aae_, library.map_pcc_r_ = aae, pcc_r
