@@ -176,43 +176,102 @@ def _demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_demos(names: list[str], args: argparse.Namespace, progress, side: str | None = None) -> tuple[list, object]:
+    """The demonstrations of ``names`` (files, or the word ``synthetic``) and the hand frame their markers need
+    (of ``side``, default ``--side``)."""
+    side = args.side if side is None else side
+    from .mocap import MarkerTrajectories, hand_cluster, load_vicon_csv, styloids, synthetic_pickup_demonstrations
+    from .mocap.files import load_demonstration_file
+
+    if names == ["synthetic"]:
+        synthetic = synthetic_pickup_demonstrations(n_demos=args.n_synthetic, seed=args.seed)
+        progress(f"generated {len(synthetic.markers)} synthetic demonstrations (seed {args.seed})")
+        return synthetic.markers, synthetic.spec
+    demos = []
+    for i, name in enumerate(names, 1):
+        demos.append(load_demonstration_file(name, units=args.units))
+        progress(f"[{i}/{len(names)}] read {name}")
+    spec = None
+    if any(isinstance(d, MarkerTrajectories) for d in demos):
+        static = load_vicon_csv(args.static, units=args.units) if args.static else None
+        if args.hand_frame == "styloids" and static is None:
+            raise ValueError("--hand-frame styloids needs --static STATIC.csv (the static calibration trial)")
+        spec = hand_cluster(side) if args.hand_frame == "cluster" else styloids(side, static)
+    return demos, spec
+
+
+def group_side(name: str, default: str) -> str:
+    """The hand side of a --library group: its folder name's suffix ``_L`` / ``-L`` (``_R`` / ``-R``), else
+    ``default`` (--side)."""
+    for side in ("L", "R"):
+        if name.upper().endswith((f"_{side}", f"-{side}")):
+            return side
+    return default
+
+
+#: Demonstration files a --library group folder may hold.
+DEMO_SUFFIXES = (".csv", ".c3d", ".npz")
+
+
+def library_groups(given: str) -> list[tuple[str, list[str]]]:
+    """``--library DIR``'s groups: (subfolder name, its demonstration files), sorted; ``ValueError`` naming the
+    folder when it holds no group or a group holds no demonstration."""
+    folder = Path(given)
+    if not folder.is_dir():
+        raise ValueError(f"--library {given} is not a folder; give a folder with one subfolder of demonstration "
+                         "files per skill")
+    groups = []
+    for sub in sorted(p for p in folder.iterdir() if p.is_dir()):
+        files = sorted(str(f) for f in sub.iterdir() if f.is_file() and f.suffix.lower() in DEMO_SUFFIXES
+                       and not f.name.lower().endswith("_static.csv"))
+        if not files:
+            raise ValueError(f"--library {given}: group folder {sub} holds no demonstration file "
+                             f"({', '.join(DEMO_SUFFIXES)}); put each skill's demonstrations in its own subfolder")
+        groups.append((sub.name, files))
+    if not groups:
+        raise ValueError(f"--library {given} holds no subfolder; give one subfolder of demonstration files per skill")
+    return groups
+
+
 def _learn(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .learning import learn_from_demonstrations
-    from .mocap import MarkerTrajectories, hand_cluster, load_vicon_csv, styloids, synthetic_pickup_demonstrations
-    from .mocap.files import load_demonstration_file
+    from .learning import SkillLibrary, learn_from_demonstrations
 
     def progress(message: str) -> None:
         print(f"  {message}", flush=True)
 
+    if args.library is not None and args.demos:
+        raise ValueError("give either DEMOS (one skill) or --library DIR (one skill per subfolder), not both")
+    if args.library is None and not args.demos:
+        raise ValueError("give DEMOS (files or 'synthetic') or --library DIR (one subfolder of files per skill)")
     check_output_file(args.out)
-
-    if args.demos == ["synthetic"]:
-        synthetic = synthetic_pickup_demonstrations(n_demos=args.n_synthetic, seed=args.seed)
-        demos, spec = synthetic.markers, synthetic.spec
-        progress(f"generated {len(demos)} synthetic demonstrations (seed {args.seed})")
+    groups = library_groups(args.library) if args.library is not None else [("skill", args.demos)]
+    learned = []
+    for name, names in groups:
+        if args.library is not None:
+            print(f"group {name}: {len(names)} demonstration file(s)", flush=True)
+        demos, spec = _read_demos(names, args, progress, group_side(name, args.side))
+        skill = learn_from_demonstrations(demos, n_components=args.n_components, n_basis=args.n_basis,
+                                          hand_frame=spec, segment=not args.no_segment, progress=progress,
+                                          keep_outlier_segments=args.keep_outliers,
+                                          allow_goal_disagreement=args.allow_goal_disagreement)
+        learned.append(skill)
+        k = skill.stiffness
+        print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
+              f"translational stiffness {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} "
+              f"N/m, rotational {k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad, "
+              f"largest position std "
+              f"{1e3 * np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2).max()):.1f} mm")
+    if args.library is None:
+        learned[0].save(args.out)
     else:
-        demos = []
-        for i, name in enumerate(args.demos, 1):
-            demos.append(load_demonstration_file(name, units=args.units))
-            progress(f"[{i}/{len(args.demos)}] read {name}")
-        spec = None
-        if any(isinstance(d, MarkerTrajectories) for d in demos):
-            static = load_vicon_csv(args.static, units=args.units) if args.static else None
-            if args.hand_frame == "styloids" and static is None:
-                raise ValueError("--hand-frame styloids needs --static STATIC.csv (the static calibration trial)")
-            spec = hand_cluster(args.side) if args.hand_frame == "cluster" else styloids(args.side, static)
-    skill = learn_from_demonstrations(demos, n_components=args.n_components, n_basis=args.n_basis,
-                                      hand_frame=spec, segment=not args.no_segment, progress=progress,
-                                      keep_outlier_segments=args.keep_outliers,
-                                      allow_goal_disagreement=args.allow_goal_disagreement)
-    skill.save(args.out)
-    k = skill.stiffness
-    print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
-          f"translational stiffness {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m, "
-          f"rotational {k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad, "
-          f"largest position std {1e3 * np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2).max()):.1f} mm")
+        library = SkillLibrary(learned, [name for name, _ in groups]).fit()
+        cover = library.coverage()
+        print(f"library of {len(learned)} skills: covers {100 * cover.fraction:.1f} % of {len(cover.axes):,} goal "
+              f"axes by the paper's bars ({library.criteria_} PCCr; single skills "
+              + ", ".join(f"{n} {100 * f:.1f} %" for n, f in zip(library.names_, cover.per_skill)) + ")")
+        library.save(args.out)
     print(f"wrote {args.out}")
     return 0
 
@@ -351,9 +410,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     learn = commands.add_parser("learn", help="merge demonstrations with GMM-GMR, learn the EDMP and the "
                                               "stiffness schedule, save the skill")
-    learn.add_argument("demos", nargs="+", metavar="DEMOS",
+    learn.add_argument("demos", nargs="*", metavar="DEMOS",
                        help="Vicon .csv, .c3d or pose .csv/.npz files, or the word 'synthetic'")
-    learn.add_argument("--out", required=True, help="skill file to write (.npz)")
+    learn.add_argument("--library", metavar="DIR", default=None,
+                       help="learn one skill per subfolder of DIR (its demonstration files; a name ending in _L "
+                            "or _R sets that group's --side) and write them as one skill library "
+                            "(edmps_drake.learning.SkillLibrary) to --out")
+    learn.add_argument("--out", required=True, help="skill (or, with --library, skill library) file to write (.npz)")
     learn.add_argument("--n-components", type=_integer("--n-components", 1, 100), default=None,
                        help="Gaussians of the GMM (default: chosen by BIC)")
     learn.add_argument("--n-basis", type=_integer("--n-basis", 2, 1000), default=25,
