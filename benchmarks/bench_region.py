@@ -81,31 +81,6 @@ def bench_case(case, runs: int, mp_goals: int) -> None:
 
 
 LIBRARY_BAR = 0.95
-#: The UE-ADL groups of a library: (name, files, hand side).
-UE_ADL_GROUPS = (("ADL001 right", [f"ADL001DR{i}.csv" for i in range(1, 6)], "R"),
-                 ("ADL001 left", [f"ADL001DL{i}.csv" for i in range(1, 6)], "L"),
-                 ("ADL002 right", [f"ADL002DR{i}.csv" for i in range(1, 6)], "R"))
-
-
-def ue_adl_skills():
-    """The UE-ADL groups' skills, each mapped to the robot's start as the pick-up does."""
-    from edmps_drake.datasets import shared_file
-    from edmps_drake.learning import learn_from_demonstrations
-    from edmps_drake.learning.skill import as_pose_demonstrations
-    from edmps_drake.mocap import align_to_robot_start, hand_cluster
-    from edmps_drake.mocap.files import load_demonstration_file
-    from edmps_drake.pickup.run import PICKUP_EDMP_PARAMS, robot_start_pose
-
-    start = robot_start_pose()
-    skills, names = [], []
-    for name, files, side in UE_ADL_GROUPS:
-        loaded = [load_demonstration_file(shared_file("vicon_ue_adl", f)) for f in files]
-        poses = align_to_robot_start(as_pose_demonstrations(loaded, hand_cluster(side)), *start)
-        skills.append(learn_from_demonstrations(poses, edmp_params=PICKUP_EDMP_PARAMS))
-        names.append(name)
-    return skills, names
-
-
 def bench_library(title: str, skills, names, runs: int) -> None:
     from edmps_drake.learning import SkillLibrary
 
@@ -166,7 +141,7 @@ def main(argv=None) -> int:
     if not args.library_only:
         for case in cases:
             bench_case(case, args.runs, args.mp_goals)
-    from edmps_drake.pickup.library import pickup_library
+    from edmps_drake.pickup.library import pickup_library, ue_adl_skills
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -489,7 +489,7 @@ def build_parser() -> argparse.ArgumentParser:
                                   "cluster, one worker per core")
     experiments.add_argument("--stages", metavar="a,b", default=None,
                              help="run only these stages (comma-separated, run in their fixed order): "
-                                  "tables,figures,region,sensitivity,montecarlo,pickup")
+                                  "tables,figures,region,library,sensitivity,montecarlo,pickup")
     experiments.set_defaults(run=_experiments)
     return parser
 

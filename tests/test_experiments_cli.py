@@ -22,7 +22,8 @@ except ImportError:
     dask = None
 
 PACKAGE = "edmps_drake.experiments"
-MODULES = {"tables": "tables", "figures": "figures", "region": "region", "sensitivity": "sensitivity",
+MODULES = {"tables": "tables", "figures": "figures", "region": "region", "library": "library_region",
+           "sensitivity": "sensitivity",
            "montecarlo": "montecarlo", "pickup": "recording"}
 
 
@@ -144,7 +145,7 @@ class OrchestratorTest(unittest.TestCase):
                 if expected is not None:
                     # Ctrl-C stops the run; the page holds what finished before it.
                     self.assertEqual([s["key"] for s in summary["stages"]], ["tables", "figures"])
-                    self.assertEqual(summary["pending"], ["region", "sensitivity", "montecarlo", "pickup"])
+                    self.assertEqual(summary["pending"], ["region", "library", "sensitivity", "montecarlo", "pickup"])
                     self.assertIn("interrupted", (self.out / "index.html").read_text())
 
     def test_ctrl_c_on_the_command_line_is_one_line_and_exit_130(self):
@@ -175,7 +176,7 @@ class UserErrorTest(unittest.TestCase):
         out = str(self.dir / "out")
         self.assertUserError(["experiments", "--out", out, "--stages", "tables,plots"],
                              r"^edmps-drake experiments: error: --stages 'tables,plots': unknown stage 'plots'; "
-                             "choose from tables,figures,region,sensitivity,montecarlo,pickup")
+                             "choose from tables,figures,region,library,sensitivity,montecarlo,pickup")
         self.assertUserError(["experiments", "--out", out, "--stages", ","], "no stage named")
         self.assertFalse((self.dir / "out").exists(), "a bad --stages must be refused before --out is created")
         (self.dir / "file").write_text("x")

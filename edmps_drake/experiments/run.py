@@ -22,9 +22,9 @@ from .context import ExperimentContext
 from .section import Section
 
 #: Stage keys in the order they run, with their modules in this package.
-STAGES = ("tables", "figures", "region", "sensitivity", "montecarlo", "pickup")
-STAGE_MODULES = {"tables": "tables", "figures": "figures", "region": "region", "sensitivity": "sensitivity",
-                 "montecarlo": "montecarlo", "pickup": "recording"}
+STAGES = ("tables", "figures", "region", "library", "sensitivity", "montecarlo", "pickup")
+STAGE_MODULES = {"tables": "tables", "figures": "figures", "region": "region", "library": "library_region",
+                 "sensitivity": "sensitivity", "montecarlo": "montecarlo", "pickup": "recording"}
 SUMMARY = "summary.json"
 INDEX = "index.html"
 

@@ -25,6 +25,11 @@ from ..mocap.synthetic import synthetic_pickup_demonstrations
 from ..mocap.transform import align_to_robot_start
 from .run import PICKUP_EDMP_PARAMS, learn_pickup_skill, robot_start_pose, synthetic_goal_pose
 
+#: The UE-ADL groups of a library: (name, trial files, hand side) — right- and left-hand reaches.
+UE_ADL_GROUPS = (("ADL001 right", tuple(f"ADL001DR{i}.csv" for i in range(1, 6)), "R"),
+                 ("ADL001 left", tuple(f"ADL001DL{i}.csv" for i in range(1, 6)), "L"),
+                 ("ADL002 right", tuple(f"ADL002DR{i}.csv" for i in range(1, 6)), "R"))
+
 #: A regular tetrahedron's vertices, the first on +z.
 _TETRAHEDRON = np.array([[0.0, 0.0, 1.0], [np.sqrt(8.0 / 9.0), 0.0, -1.0 / 3.0],
                          [-np.sqrt(2.0 / 9.0), np.sqrt(2.0 / 3.0), -1.0 / 3.0],
@@ -66,3 +71,19 @@ def pickup_library(n_skills: int = 4, start_pose=None, criteria: str = "per_coor
     progress(f"skill library: {len(skills)} skills, covering {100.0 * library.coverage().fraction:.1f} % of "
              f"{len(library.axes_):,} goal axes ({library.criteria_} criteria)")
     return library
+
+
+def ue_adl_skills(start_pose=None) -> tuple[list[LearnedSkill], list[str]]:
+    """One skill per :data:`UE_ADL_GROUPS` group, mapped to the robot's start as the pick-up does, and their
+    names; ``FileNotFoundError`` when the shared data are absent."""
+    from ..datasets import shared_file
+    from ..mocap import hand_cluster
+    from ..mocap.files import load_demonstration_file
+
+    start_pose = robot_start_pose() if start_pose is None else start_pose
+    skills = []
+    for _, files, side in UE_ADL_GROUPS:
+        loaded = [load_demonstration_file(shared_file("vicon_ue_adl", f)) for f in files]
+        poses = align_to_robot_start(as_pose_demonstrations(loaded, hand_cluster(side)), *start_pose)
+        skills.append(learn_from_demonstrations(poses, edmp_params=PICKUP_EDMP_PARAMS))
+    return skills, [name for name, _, _ in UE_ADL_GROUPS]
