@@ -85,13 +85,16 @@ def bench_library(title: str, skills, names, runs: int) -> None:
     from edmps_drake.learning import SkillLibrary
 
     print(f"\nskill library, {title}: goal sphere of {names[0]}'s frame and goal angle, 10,000 goal axes")
-    libraries = {c: SkillLibrary(skills, names, criteria=c).fit() for c in ("per_coordinate", "vector")}
+    # The vector reading's library on the sphere only (its coverage is the sphere's); the per-coordinate one keeps
+    # the SO(3) grid the choice looks goals up in.
+    libraries = {c: SkillLibrary(skills, names, criteria=c, **({} if c == "per_coordinate" else {"n_orientations": 0})
+                                 ).fit() for c in ("per_coordinate", "vector")}
     print(f"{'':28s} {'per-coordinate PCCr':>20s} {'vector PCCr':>12s}")
     for k, name in enumerate(names):
         print(f"{'single: ' + name:28s} {100 * libraries['per_coordinate'].coverage().per_skill[k]:19.1f}% "
               f"{100 * libraries['vector'].coverage().per_skill[k]:11.1f}%")
     for n in range(2, len(skills) + 1):
-        sub = {c: SkillLibrary(skills[:n], names[:n], lib.frame_quaternion_, lib.goal_angle_, c).fit()
+        sub = {c: SkillLibrary(skills[:n], names[:n], lib.frame_quaternion_, lib.goal_angle_, c, n_orientations=0).fit()
                for c, lib in libraries.items()} if n < len(skills) else libraries
         fractions = {c: lib.coverage().fraction for c, lib in sub.items()}
         best = max(libraries["per_coordinate"].coverage().per_skill[:n])

@@ -18,6 +18,8 @@ from edmps_drake.mocap.synthetic import (DEFAULT_GOAL_POSITION, DEFAULT_START_PO
                                          synthetic_pickup_demonstrations)
 
 N_GOALS = 2000
+#: Off-sphere orientations of the test libraries (the default 20,000 makes the map ten times longer).
+N_ORIENTATIONS = 2000
 TETRAHEDRON = np.array([[0.0, 0.0, 1.0], [np.sqrt(8.0 / 9.0), 0.0, -1.0 / 3.0]])
 
 
@@ -44,7 +46,8 @@ class LibraryCase(unittest.TestCase):
         cls.axes = TETRAHEDRON @ sphere.minimal_rotation(np.array([0.0, 0.0, 1.0]), goal_axis).T
         cls.other_demos = _demos(quat.multiply(cls.frame, quat.from_angle_axis(cls.theta_g, cls.axes[1])), seed=1)
         cls.other = _learn(cls.other_demos)
-        cls.library = SkillLibrary([cls.base, cls.other], ["base", "other"], n_goals=N_GOALS).fit()
+        cls.library = SkillLibrary([cls.base, cls.other], ["base", "other"], n_goals=N_GOALS,
+                                   n_orientations=N_ORIENTATIONS).fit()
 
     def goal(self, axis):
         return DEFAULT_GOAL_POSITION, quat.multiply(self.frame, quat.from_angle_axis(self.theta_g, axis))
@@ -92,7 +95,7 @@ class ChoiceTest(LibraryCase):
         self.assertEqual(sorted(np.concatenate([index for index, _ in out.parts.values()])), list(range(40)))
 
     def test_warns_by_name_when_no_skill_covers(self):
-        single = SkillLibrary([self.base], n_goals=N_GOALS).fit()
+        single = SkillLibrary([self.base], n_goals=N_GOALS, n_orientations=N_ORIENTATIONS).fit()
         cover = single.coverage()
         uncovered = cover.axes[np.argmin(cover.margin)]
         with self.assertWarns(UncoveredGoalWarning):
@@ -116,7 +119,7 @@ class CoverageTest(LibraryCase):
             rows.aae, rows.ape[:, 3], project_pcc_r)
         vector = region.PAPER_CRITERIA.verdict(rows.aae, rows.ape[:, 3], rows.pcc_r)
         for criteria, verdict in ((PER_COORDINATE, per_coordinate), (VECTOR, vector)):
-            library = SkillLibrary([self.base], criteria=criteria, n_goals=N_GOALS).fit()
+            library = SkillLibrary([self.base], criteria=criteria, n_goals=N_GOALS, n_orientations=0).fit()
             np.testing.assert_array_equal(library.coverage().covered, verdict)
             self.assertEqual(library.coverage().fraction, float(verdict.mean()))
         self.assertLess(per_coordinate.mean(), 0.8)     # one skill leaves part of the sphere uncovered
@@ -185,7 +188,7 @@ class GroupingTest(LibraryCase):
         self.assertEqual(groups, [[1, 3, 4], [0, 2]])
 
     def test_fit_from_groups_learns_one_skill_each(self):
-        library = SkillLibrary(n_goals=500, learn_params={"edmp_params": {"start_at_rest": True}})
+        library = SkillLibrary(n_goals=500, n_orientations=0, learn_params={"edmp_params": {"start_at_rest": True}})
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             self.assertIs(library.fit([_demos(), self.other_demos]), library)

@@ -124,7 +124,11 @@ def run(ctx) -> Section:
             "limitation) or as the one vector coefficient (the region section's headline)."]
     figures = []
     for title, skills, names in _libraries(ctx.progress):
-        libraries = {c: SkillLibrary(skills, names, criteria=c).fit() for c in (PER_COORDINATE, VECTOR)}
+        # Coverage is the sphere's; the per-coordinate library keeps its SO(3) grid (what the pick-up uses, and
+        # what the timed choice looks up) unless --quick, the vector one is mapped on the sphere only.
+        libraries = {c: SkillLibrary(skills, names, criteria=c,
+                                     **({} if c == PER_COORDINATE and not ctx.quick else {"n_orientations": 0})).fit()
+                     for c in (PER_COORDINATE, VECTOR)}
         rows, lines = _rows(title, libraries)
         table += rows
         text += lines

@@ -14,12 +14,16 @@ with the goal axis v over S² — the family of the paper's Fig. 5 and of
 skill's: its reference orientation and its demonstrated goal angle there.
 
 **The predictor: each skill's own region map.** At :meth:`SkillLibrary.fit`
-every skill is generalized (one ``generalize_batch`` call) to a Fibonacci grid
-of ``n_goals`` goal axes (its demonstrated goal position and start), scored
-with :func:`~edmps_drake.metrics.evaluate_batch` against its own mean in its
-own frame (as the region map does), and the AAE and the worst PCCr per goal
-are stored. A query is decomposed in q_f and looked up at its nearest grid
-axis (a k-d tree: microseconds a goal); no table is set by hand. The predicted
+every skill is generalized (one ``generalize_batch`` call) to a grid of goal
+orientations (its demonstrated goal position and start) — the sphere's
+``n_goals`` goal axes (a Fibonacci grid) and ``n_orientations`` more spread
+over all of SO(3) (a super-Fibonacci spiral, Alexa 2022), for goals whose
+angle is not θ_g (a side grasp turns the hand 90°) — scored with
+:func:`~edmps_drake.metrics.evaluate_batch` against its own mean in its own
+frame (as the region map does), and the AAE and the worst PCCr per goal are
+stored. A query is looked up at its nearest grid orientation (a k-d tree on
+the grid's quaternions and their negatives: microseconds a goal); no table is
+set by hand. The predicted
 quality of skill k at a goal is its *margin*: min((AAE_max − AAE)/AAE_max,
 (PCCr − PCCr_min)/(1 − PCCr_min)), ≥ 0 exactly when the goal meets the
 criteria; the skill with the largest margin is chosen and the choice recorded
@@ -38,9 +42,9 @@ the paper leaves open:
   ``definitions="paper"``, the region map's headline), in which one EDMP skill
   already covers nearly the whole sphere.
 
-The map is made with the demonstrated start and θ_g: a query's start is not
-in the prediction, and a goal angle off θ_g is looked up by its axis alone
-(the choice records the offset, :attr:`SkillChoice.angle_offset`).
+The map is made with each skill's demonstrated goal position and start: a
+query's position and start are not in the prediction (the choice records how
+far the nearest grid orientation is, :attr:`SkillChoice.grid_distance`).
 """
 from __future__ import annotations
 
@@ -70,8 +74,10 @@ PCC_R_MIN = 0.8
 PER_COORDINATE = "per_coordinate"
 VECTOR = "vector"
 CRITERIA = {PER_COORDINATE: PROJECT, VECTOR: PAPER}
-#: Goal axes of each skill's map (the region map's 10,000).
+#: Goal axes of each skill's map on the sphere (the region map's 10,000).
 N_GOALS = 10_000
+#: Further goal orientations over SO(3) (about 9° apart at 20,000: rotation-angle spacing (π²/n)^(1/3) · 2).
+N_ORIENTATIONS = 20_000
 #: Largest end-orientation distance (deg) inside one goal group: the merge's own agreement bar (45° from the
 #: ends' mean, learning.checks), so a group that the grouping makes is one learn_from_demonstrations merges.
 GROUP_ANGLE_DEG = 45.0
@@ -90,8 +96,10 @@ class SkillChoice:
         covered: the chosen skill meets the criteria at the goal (predicted).
         margins: ``(K,)`` every skill's predicted margin there (≥ 0: covered; module doc).
         aae: ``(K,)`` predicted AAE (rad); ``pcc_r``: ``(K,)`` predicted worst PCCr (NaN: no moving coordinate).
-        goal_axis: ``(3,)`` the goal's axis in the library frame; ``grid_axis``: the map's nearest axis.
-        angle_offset: |θ − θ_g| (rad) of the goal's angle from the map's.
+        goal_axis: ``(3,)`` the goal's axis in the library frame; angle_offset: |θ − θ_g| (rad) of its angle
+            from the sphere's.
+        grid_quaternion: ``(4,)`` the map's nearest goal orientation; ``grid_distance``: the rotation (rad)
+            between it and the goal.
     """
 
     skill: int
@@ -101,8 +109,9 @@ class SkillChoice:
     aae: np.ndarray
     pcc_r: np.ndarray
     goal_axis: np.ndarray
-    grid_axis: np.ndarray
     angle_offset: float
+    grid_quaternion: np.ndarray
+    grid_distance: float
 
     @property
     def reason(self) -> str:
@@ -168,19 +177,22 @@ class SkillLibrary:
         frame_quaternion: q_f ``(4,)`` of the goal sphere; None: the first skill's reference orientation.
         goal_angle: θ_g (rad) of the goal sphere; None: the first skill's demonstrated goal angle in q_f.
         criteria: ``"per_coordinate"`` or ``"vector"`` (module doc).
-        n_goals: goal axes of each skill's map.
+        n_goals: goal axes of each skill's map on the sphere (what :meth:`coverage` measures).
+        n_orientations: further goal orientations of the map over SO(3) (for goals off the sphere).
         learn_params: keyword arguments of :func:`learn_from_demonstrations` for :meth:`fit`'s groups.
     """
 
     def __init__(self, skills: Sequence[LearnedSkill] | None = None, names: Sequence[str] | None = None,
                  frame_quaternion: ArrayLike | None = None, goal_angle: float | None = None,
-                 criteria: str = PER_COORDINATE, n_goals: int = N_GOALS, learn_params: dict | None = None):
+                 criteria: str = PER_COORDINATE, n_goals: int = N_GOALS, n_orientations: int = N_ORIENTATIONS,
+                 learn_params: dict | None = None):
         self.skills = skills
         self.names = names
         self.frame_quaternion = frame_quaternion
         self.goal_angle = goal_angle
         self.criteria = criteria
         self.n_goals = n_goals
+        self.n_orientations = n_orientations
         self.learn_params = learn_params
 
     # -- fitting ------------------------------------------------------------------------------------
@@ -190,6 +202,8 @@ class SkillLibrary:
             raise ValueError(f"criteria must be one of {', '.join(CRITERIA)}; got {self.criteria!r}")
         if int(self.n_goals) != self.n_goals or self.n_goals < 1:
             raise ValueError(f"n_goals must be a positive integer; got {self.n_goals!r}")
+        if int(self.n_orientations) != self.n_orientations or self.n_orientations < 0:
+            raise ValueError(f"n_orientations must be a non-negative integer; got {self.n_orientations!r}")
         skills = self._skills(demo_groups)
         names = [f"skill {k}" for k in range(len(skills))] if self.names is None else [str(n) for n in self.names]
         if len(names) != len(skills):
@@ -201,8 +215,8 @@ class SkillLibrary:
         self.goal_angle_ = (goal_angle_of(skills[0].mean, self.frame_quaternion_) if self.goal_angle is None
                             else float(self.goal_angle))
         self.criteria_ = self.criteria
-        self.axes_ = fibonacci_sphere(int(self.n_goals))
-        maps = [skill_map(s, self.frame_quaternion_, self.goal_angle_, self.axes_, self.criteria_) for s in skills]
+        self._grid(int(self.n_goals), int(self.n_orientations))
+        maps = [skill_map(s, self.orientations_, self.criteria_) for s in skills]
         self.map_aae_ = np.array([m[0] for m in maps])
         self.map_pcc_r_ = np.array([m[1] for m in maps])
         self._tree = None
@@ -225,13 +239,22 @@ class SkillLibrary:
                 raise ValueError(f"skills[{k}] must be a LearnedSkill; got {type(skill).__name__}")
         return skills
 
+    def _grid(self, n_goals: int, n_orientations: int) -> None:
+        """The map's goal orientations: the sphere's axes at θ_g in q_f, then the SO(3) spiral."""
+        self.axes_ = fibonacci_sphere(n_goals)
+        self.orientations_ = np.concatenate([self.goal_orientations(self.axes_),
+                                             super_fibonacci(n_orientations)]) if n_orientations else \
+            self.goal_orientations(self.axes_)
+        self._tree = None
+
     def _check_fitted(self) -> None:
         if not hasattr(self, "skills_"):
             raise ValueError("this SkillLibrary is not fitted; call fit() (or SkillLibrary.load) first")
 
     # -- prediction ---------------------------------------------------------------------------------
     def margins(self) -> np.ndarray:
-        """``(K, n)`` every skill's margin on the grid (≥ 0: covered)."""
+        """``(K, n)`` every skill's margin at the map's goal orientations (≥ 0: covered); the first
+        ``len(axes_)`` are the sphere's."""
         self._check_fitted()
         return criteria_margin(self.map_aae_, self.map_pcc_r_)
 
@@ -250,27 +273,32 @@ class SkillLibrary:
         offset = np.where(near, _angle_gap(theta, target), _angle_gap(2.0 * np.pi - theta, target))
         return np.where(near[:, None], axis, -axis), offset
 
-    def choose(self, goal_quaternions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """For goals ``(B, 4)``: the chosen skill ``(B,)``, covered ``(B,)``, the nearest grid index ``(B,)``
-        and the goals' axes ``(B, 3)`` (library frame)."""
-        axes, _ = self.goal_axes(goal_quaternions)
+    def choose(self, goal_quaternions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For goals ``(B, 4)``: the chosen skill ``(B,)``, covered ``(B,)`` and the nearest grid orientation's
+        index ``(B,)`` into ``orientations_``."""
+        self._check_fitted()
+        q = as_unit_quaternions("goal_quaternions", goal_quaternions).reshape(-1, 4)
         if self._tree is None:
             from scipy.spatial import cKDTree
 
-            self._tree = cKDTree(self.axes_)
-        _, grid = self._tree.query(axes)
+            # q and -q are one rotation: the nearest of both is the nearest rotation (chordal distance).
+            self._tree = cKDTree(np.concatenate([self.orientations_, -self.orientations_]))
+        _, grid = self._tree.query(q)
+        grid = grid % len(self.orientations_)
         margins = self.margins()[:, grid]
         best = np.argmax(margins, axis=0)
-        return best, margins[best, np.arange(len(grid))] >= 0.0, grid, axes
+        return best, margins[best, np.arange(len(grid))] >= 0.0, grid
 
     def explain(self, goal_quaternion: ArrayLike) -> SkillChoice:
         """The :class:`SkillChoice` for one goal orientation ``(4,)``."""
-        best, covered, grid, axes = self.choose(np.reshape(goal_quaternion, (1, 4)))
-        _, offset = self.goal_axes(np.reshape(goal_quaternion, (1, 4)))
+        q = np.reshape(goal_quaternion, (1, 4))
+        best, covered, grid = self.choose(q)
+        axes, offset = self.goal_axes(q)
         k, g = int(best[0]), int(grid[0])
+        nearest = self.orientations_[g].copy()
         return SkillChoice(k, self.names_[k], bool(covered[0]), self.margins()[:, g].copy(),
-                           self.map_aae_[:, g].copy(), self.map_pcc_r_[:, g].copy(), axes[0], self.axes_[g].copy(),
-                           float(offset[0]))
+                           self.map_aae_[:, g].copy(), self.map_pcc_r_[:, g].copy(), axes[0], float(offset[0]),
+                           nearest, float(quat.angular_distance(nearest, as_unit_quaternions("goal", q)[0])))
 
     def generalize(self, goal_pose: PoseLike, start_pose: PoseLike | None = None, duration: float | None = None,
                    dt: float | None = None, return_choice: bool = False):
@@ -305,7 +333,7 @@ class SkillLibrary:
         if len(goal_p) != len(goal_q):
             raise ValueError(f"goal_positions holds {len(goal_p)} goals and goal_quaternions {len(goal_q)}; "
                              "give one position per orientation")
-        best, covered, _, _ = self.choose(goal_q)
+        best, covered, _ = self.choose(goal_q)
         if not covered.all():
             warnings.warn(f"{int((~covered).sum())} of {len(covered)} goals are covered by no skill of the library "
                           f"(by the {self.criteria_} criteria; first: goal {int(np.flatnonzero(~covered)[0])}); "
@@ -322,7 +350,7 @@ class SkillLibrary:
     # -- where to demonstrate next ----------------------------------------------------------------------
     def coverage(self) -> LibraryCoverage:
         """The share of the sphere some skill covers, and the map (:class:`LibraryCoverage`)."""
-        margins = self.margins()
+        margins = self.margins()[:, :len(self.axes_)]
         best = np.argmax(margins, axis=0)
         margin = margins[best, np.arange(margins.shape[1])]
         return LibraryCoverage(float(np.mean(margin >= 0.0)), np.mean(margins >= 0.0, axis=1), self.axes_,
@@ -352,7 +380,6 @@ class SkillLibrary:
 
     def goal_orientations(self, axes: ArrayLike) -> np.ndarray:
         """Goal quaternions ``(B, 4)`` q_f ⊗ (θ_g, v) of goal axes ``(B, 3)`` of the library frame."""
-        self._check_fitted()
         axes = np.asarray(axes, dtype=float).reshape(-1, 3)
         return quat.multiply(self.frame_quaternion_, quat.from_angle_axis(np.full(len(axes), self.goal_angle_), axes))
 
@@ -363,7 +390,8 @@ class SkillLibrary:
         arrays = {"format": np.array(FILE_FORMAT), "version": np.array(FILE_VERSION),
                   "names": np.array(json.dumps(self.names_)), "criteria": np.array(self.criteria_),
                   "frame_quaternion": self.frame_quaternion_, "goal_angle": np.array(self.goal_angle_),
-                  "n_goals": np.array(len(self.axes_)), "map.aae": self.map_aae_, "map.pcc_r": self.map_pcc_r_}
+                  "n_goals": np.array(len(self.axes_)),
+                  "n_orientations": np.array(len(self.orientations_) - len(self.axes_)), "map.aae": self.map_aae_, "map.pcc_r": self.map_pcc_r_}
         for k, skill in enumerate(self.skills_):
             arrays.update({f"skill{k}/{key}": value for key, value in skill.to_arrays().items()})
         write_npz(path, arrays)
@@ -377,6 +405,7 @@ class SkillLibrary:
             names = json.loads(str(contents["names"]))
             criteria = str(contents["criteria"])
             n_goals = int(contents["n_goals"])
+            n_orientations = int(contents["n_orientations"])
             aae, pcc_r = contents["map.aae"], contents["map.pcc_r"]
             skills = [LearnedSkill.from_arrays({key.split("/", 1)[1]: value for key, value in contents.items()
                                                 if key.startswith(f"skill{k}/")}, f"{path} (skill {k})")
@@ -386,18 +415,17 @@ class SkillLibrary:
         except (KeyError, TypeError, json.JSONDecodeError, IndexError) as error:
             raise ValueError(f"{path} is a corrupt skill library file (missing or bad entry: {error}); write it "
                              "again with SkillLibrary.save") from error
-        if (criteria not in CRITERIA or not isinstance(names, list) or aae.shape != (len(names), n_goals)
+        if (criteria not in CRITERIA or not isinstance(names, list) or aae.shape != (len(names), n_goals + n_orientations)
                 or pcc_r.shape != aae.shape or frame.shape != (4,) or not np.all(np.isfinite(aae))):
             raise ValueError(f"{path} is a corrupt skill library file: criteria {criteria!r}, {len(names)} names, "
                              f"maps of shape {aae.shape} / {pcc_r.shape} for {n_goals} goals; write it again")
-        library = cls(skills, names, frame, goal_angle, criteria, n_goals)
+        library = cls(skills, names, frame, goal_angle, criteria, n_goals, n_orientations)
         library.skills_, library.names_, library.criteria_ = skills, names, criteria
         as_unit_quaternions(f"{path}: frame_quaternion", frame)      # checked; kept as saved (exact round trip)
         library.frame_quaternion_ = np.asarray(frame, dtype=float)
         library.goal_angle_ = goal_angle
-        library.axes_ = fibonacci_sphere(n_goals)
+        library._grid(n_goals, n_orientations)
         library.map_aae_, library.map_pcc_r_ = aae, pcc_r
-        library._tree = None
         return library
 
 
@@ -428,16 +456,25 @@ def criteria_margin(aae: ArrayLike, pcc_r: ArrayLike) -> np.ndarray:
     return np.where(np.isfinite(margin), margin, -1.0)
 
 
-def skill_map(skill: LearnedSkill, frame: np.ndarray, goal_angle: float, axes: np.ndarray,
+def super_fibonacci(n: int) -> np.ndarray:
+    """``n`` nearly uniform unit quaternions ``(n, 4)`` over SO(3): Alexa's super-Fibonacci spiral (CVPR 2022)."""
+    s = np.arange(int(n)) + 0.5
+    r, R = np.sqrt(s / n), np.sqrt(1.0 - s / n)
+    alpha, beta = 2.0 * np.pi * s / np.sqrt(2.0), 2.0 * np.pi * s / 1.533751168755204288118041
+    q = np.column_stack([r * np.sin(alpha), r * np.cos(alpha), R * np.sin(beta), R * np.cos(beta)])
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def skill_map(skill: LearnedSkill, goal_quaternions: np.ndarray,
               criteria: str = PER_COORDINATE) -> tuple[np.ndarray, np.ndarray]:
     """AAE ``(n,)`` (rad) and worst moving PCCr ``(n,)`` (NaN: none moves) of ``skill`` generalized to the goal
-    axes ``(n, 3)`` at θ_g = ``goal_angle`` of ``frame`` (its demonstrated goal position and start), scored
-    against its mean in its own frame (as :mod:`edmps_drake.experiments.region` maps a model)."""
+    orientations ``(n, 4)`` (its demonstrated goal position and start), scored against its mean in its own
+    frame (as :mod:`edmps_drake.experiments.region` maps a model)."""
     from threadpoolctl import threadpool_limits
 
     reference = skill.mean
-    goal_p = np.broadcast_to(reference.position[-1], axes.shape)
-    goal_q = quat.multiply(frame, quat.from_angle_axis(np.full(len(axes), goal_angle), axes))
+    goal_q = np.asarray(goal_quaternions, dtype=float)
+    goal_p = np.broadcast_to(reference.position[-1], (len(goal_q), 3))
     # One BLAS thread: the map's products are thin; BLAS threads only synchronise there (region.py).
     # The map judges every goal by the criteria; the envelope warnings of the far goals are not the user's.
     with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
