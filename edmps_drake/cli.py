@@ -246,6 +246,13 @@ def _learn(args: argparse.Namespace) -> int:
     if args.library is None and not args.demos:
         raise ValueError("give DEMOS (files or 'synthetic') or --library DIR (one subfolder of files per skill)")
     check_output_file(args.out)
+    if args.library == "synthetic":
+        from .pickup.library import pickup_library
+
+        library = pickup_library(progress=progress)
+        library.save(args.out)
+        print(f"wrote {args.out}")
+        return 0
     groups = library_groups(args.library) if args.library is not None else [("skill", args.demos)]
     learned = []
     for name, names in groups:
@@ -319,13 +326,24 @@ def _pickup(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
+    library = None
+    if args.library is not None:
+        from .learning import SkillLibrary
+
+        if args.demos != ["synthetic"]:
+            raise ValueError("give either --demos (learn one skill) or --library FILE (its skills), not both")
+        library = SkillLibrary.load(args.library)      # a bad file is one line before anything runs
+    elif args.side_grasps is not None and args.side_grasps > 0:
+        raise ValueError("--side-grasps needs --library FILE: a side grasp is 90° from the demonstrated grasp, "
+                         "outside what one skill covers")
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
                             move_target=args.move_target, model_error=args.model_error,
                             **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}))
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  options=options, progress=lambda m: print(m, flush=True),
-                                 drake_models_path=args.drake_models)
+                                 drake_models_path=args.drake_models, library=library,
+                                 side_grasps=args.side_grasps)
     if was_interrupted(report):
         done = sum(t.completed for t in report.targets)
         print(f"edmps-drake pickup: {report.run['error']}; "
@@ -348,6 +366,10 @@ def _pickup(args: argparse.Namespace) -> int:
               f"{1e3 * t.tracking_rms_position_m:14.2f}{np.degrees(t.tracking_rms_orientation_rad):15.2f}"
               f"{1e3 * t.tracking_max_position_m:14.2f}{t.phase_delay_s:15.3f}"
               f"{1e3 * t.max_neighbour_displacement_m:17.3f}")
+    for t in report.targets:
+        if t.skill_choice:
+            print(f"{t.name}: {'side' if t.skill_choice['grasp_tilt_rad'] else 'top'} grasp, reached with "
+                  f"{t.skill_choice['reason']}")
     for name, p in report.perturbations.items():
         print(f"{name}: {p.get('target')} — largest deviation from the commanded path "
               f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "
@@ -415,7 +437,8 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--library", metavar="DIR", default=None,
                        help="learn one skill per subfolder of DIR (its demonstration files; a name ending in _L "
                             "or _R sets that group's --side) and write them as one skill library "
-                            "(edmps_drake.learning.SkillLibrary) to --out")
+                            "(edmps_drake.learning.SkillLibrary) to --out; 'synthetic': the pick-up's library "
+                            "(the built-in reach and three synthetic reaches toward the other goal hemispheres)")
     learn.add_argument("--out", required=True, help="skill (or, with --library, skill library) file to write (.npz)")
     learn.add_argument("--n-components", type=_integer("--n-components", 1, 100), default=None,
                        help="Gaussians of the GMM (default: chosen by BIC)")
@@ -442,6 +465,12 @@ def build_parser() -> argparse.ArgumentParser:
                                                 "them up with the simulated Panda")
     pickup.add_argument("--demos", nargs="+", default=["synthetic"], metavar="synthetic|FILES",
                         help="the built-in demonstrations (default) or demonstration files")
+    pickup.add_argument("--library", metavar="FILE", default=None,
+                        help="a skill library (edmps-drake learn --library; edmps_drake.learning.SkillLibrary): "
+                             "each reach driven by the skill it chooses for that bottle's grasp, instead of "
+                             "learning one skill from --demos")
+    pickup.add_argument("--side-grasps", type=_integer("--side-grasps", 0, 3), default=None, metavar="N",
+                        help="with --library: grasp the last N yellow bottles from the side (default 1)")
     pickup.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0,
                         help="seeds the demonstrations and bottle placement")
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")

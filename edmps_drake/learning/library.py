@@ -123,7 +123,7 @@ class SkillChoice:
         if len(order) > 1:
             k = int(order[1])
             text += f"; next best skill {k}: margin {self.margins[k]:+.3f}"
-        return text
+        return text + "; every skill's margin: " + ", ".join(f"{m:+.2f}" for m in self.margins)
 
 
 @dataclass(frozen=True)

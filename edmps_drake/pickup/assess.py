@@ -249,23 +249,23 @@ def reach_span(log: Telemetry, index: int) -> Optional[tuple[int, int]]:
 
 
 def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: float, approach_height: float,
-              time_constant: float) -> tuple[np.ndarray, np.ndarray, str]:
+              time_constant: float, grasp_tilt: float = 0.0) -> tuple[np.ndarray, np.ndarray, str]:
     """The reach's live goal (pre-grasp position (3,), quaternion (4,)) at sample ``at``, and where it came
     from: the logged goal (``"telemetry"``) or, where the telemetry has none, rebuilt from the logged pose
     of the bottle in ``bottle_slot`` as :class:`~edmps_drake.pickup.grasp_goal.GraspGoal` builds it — the
-    top grasp at ``hand_yaw``, its position low-pass filtered (``time_constant`` s) from the target's
+    grasp at ``hand_yaw`` and ``grasp_tilt`` (0: the top grasp), its position low-pass filtered (``time_constant`` s) from the target's
     first sample, raised by ``approach_height`` (``"rebuilt from the logged bottle poses"``)."""
     if log.goal_position is not None and log.goal_quaternion is not None:
         return log.goal_position[at].copy(), log.goal_quaternion[at].copy(), "telemetry"
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RigidTransform, RotationMatrix
 
-    from .scene import bottle_top_grasp_pose
+    from .scene import bottle_grasp_pose
 
     def grasp(k):
         w, x, y, z = log.body_poses[k, bottle_slot, 3:] / np.linalg.norm(log.body_poses[k, bottle_slot, 3:])
-        return bottle_top_grasp_pose(RigidTransform(RotationMatrix(Quaternion(w, x, y, z)),
-                                                    log.body_poses[k, bottle_slot, :3]), hand_yaw)
+        return bottle_grasp_pose(RigidTransform(RotationMatrix(Quaternion(w, x, y, z)),
+                                                log.body_poses[k, bottle_slot, :3]), hand_yaw, grasp_tilt)
 
     mine = np.flatnonzero((log.target_index == index) & (np.arange(len(log.t)) <= at))
     # The target's samples up to ``at`` since it last became the target (the filter restarts there).

@@ -25,6 +25,7 @@ from ..systems.robot.model_error import ModelError
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
 from .scene import BOTTLE_CAP_RADIUS
+from .skill_router import SkillRouter
 from .sequencer import STAGE_DURATIONS, TaskSequencer, phase_error_gains, phase_plan
 from .targets import APPROACH_HEIGHT, LIFT_HEIGHT, PickupTarget
 
@@ -72,6 +73,8 @@ class PickupDiagram:
     constant_stiffness: Optional[np.ndarray]
     push: Optional[BodyPush]
     visualizer: Optional[MeshcatVisualizer]
+    #: The skill whose EDMP drives each target's reach (by target index; one skill without a library).
+    reach_skills: Optional[list] = None
 
 
 def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
@@ -81,13 +84,16 @@ def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
 
 
 def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], order: Sequence[int], home_pose,
-                         duration: float, speed_limit: Optional[float] = SPEED_LIMIT) -> list[float]:
+                         duration: float, speed_limit: Optional[float] = SPEED_LIMIT,
+                         reach_skills: Optional[Sequence[LearnedSkill]] = None) -> list[float]:
     """τ (s) of each reach: ``duration``, stretched (to a tenth of a second) where the commanded path
     from the expected start — home for the first reach, the previous bottle's pre-grasp pose after
     it — would be faster than ``speed_limit`` (m/s; None: no limit). A DMP slowed by a factor keeps
-    its path and divides its speed by that factor."""
+    its path and divides its speed by that factor. ``reach_skills``: the skill of each target (a library's
+    choice); None: ``skill`` for all."""
     durations, start = [], home_pose
     for index in order:
+        skill = skill if reach_skills is None else reach_skills[index]
         goal = targets[index].pre_grasp_pose
         tau = float(duration)
         if speed_limit is not None:
@@ -108,7 +114,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
                          error_gain: float = DEFAULT_ERROR_GAIN,
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
                          push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
-                         drake_models_path=None, model_error: Optional[ModelError] = None) -> PickupDiagram:
+                         drake_models_path=None, model_error: Optional[ModelError] = None,
+                         library=None) -> PickupDiagram:
     """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
@@ -130,6 +137,11 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         drake_models_path: a local ``drake_models`` checkout for Drake's own Panda; None for the bundled one.
         model_error: the controller's model off by these seeded inertia factors, and the plant's joints
             given its friction; None: the controller's model is the plant's Panda.
+        library: a fitted :class:`~edmps_drake.learning.SkillLibrary`: each target's reach is driven by the
+            skill it chooses for the target's pre-grasp orientation (one EDMP block a skill, a
+            :class:`~.skill_router.SkillRouter` between them and the sequencer) and its stiffness schedule;
+            ``skill`` still gives the controller's stiffness frame and ``--stiffness constant``'s gains.
+            None: ``skill`` drives every reach.
     """
     if stiffness not in STIFFNESS_MODES:
         raise ValueError(f"stiffness must be one of {STIFFNESS_MODES}; got {stiffness!r}")
@@ -152,18 +164,26 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(plant.get_body_spatial_velocities_output_port(), hand.GetInputPort("body_spatial_velocities"))
     bottles = [b.body.index() for b in scene.bottles]
     goal = builder.AddNamedSystem("grasp_goal", GraspGoal(
-        bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant))
+        bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant,
+        [t.grasp_tilt for t in targets]))
     connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
 
     # The context lives as long as the pose read from it (a temporary one was freed under it).
     home_context = plant.CreateDefaultContext()
     X_home = RigidTransform(panda.grasp_frame.CalcPoseInWorld(home_context))
     q_home = X_home.rotation().ToQuaternion()
+    skills, skill_of = reach_skill_choice(skill, library, targets)
+    reach_skills = [skills[k] for k in skill_of]
     durations = plan_reach_durations(skill, targets, order, (X_home.translation().copy(), np.array(
-        [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit)
+        [q_home.w(), q_home.x(), q_home.y(), q_home.z()])), reach_duration, speed_limit, reach_skills)
     del home_context
     # One clock for the whole run: the canonical system's movements are the stages of every target.
-    edmp = builder.AddNamedSystem("reach", EdmpDiagram(skill.edmp, MOVEMENT_PERIOD, durations, clock="external"))
+    reaches = [builder.AddNamedSystem("reach" if len(skills) == 1 else f"reach_{k}",
+                                      EdmpDiagram(s.edmp, MOVEMENT_PERIOD, durations, clock="external"))
+               for k, s in enumerate(skills)]
+    edmp = reaches[0]
+    if len({r.alpha_s for r in reaches}) != 1:
+        raise ValueError("library: its skills' EDMPs have different α_s; the run's one clock needs one")
     canonical = builder.AddNamedSystem("canonical", CanonicalSystem(
         phase_plan(durations, STAGE_DURATIONS), MOVEMENT_PERIOD, edmp.alpha_s,
         error_gain=phase_error_gains(len(order), error_gain)))
@@ -171,8 +191,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         order, durations, MOVEMENT_PERIOD, alpha_s=canonical.alpha_s, open_width=GRIPPER_OPEN,
         closed_width=GRIPPER_CLOSED, cap_width=2.0 * BOTTLE_CAP_RADIUS, approach_height=APPROACH_HEIGHT,
         lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE, durations=STAGE_DURATIONS))
-    connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
-    connect(hand.get_pose_output_port(), edmp.get_start_pose_input_port())
+    for reach in reaches:
+        connect(hand.get_pose_output_port(), reach.get_start_pose_input_port())
     connect(hand.get_pose_output_port(), canonical.GetInputPort("measured_pose"))
     # Phase stopping on the pose the controller is commanded, in every stage.
     connect(sequencer.GetOutputPort("desired_pose"), canonical.GetInputPort("desired_pose"))
@@ -181,17 +201,36 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(canonical.get_phase_rate_output_port(), sequencer.GetInputPort("phase_rate"))
     connect(canonical.GetOutputPort("movement"), sequencer.GetInputPort("phase_movement"))
     # The EDMP runs on the phase of its reach only; it waits (phase at the floor, rate 0) otherwise.
-    connect(sequencer.GetOutputPort("reach_phase"), edmp.get_phase_input_port())
-    connect(sequencer.GetOutputPort("reach_phase_rate"), edmp.get_phase_rate_input_port())
-    scheduler = builder.AddNamedSystem("stiffness_scheduler", StiffnessScheduler(
-        skill.stiffness if constant is None else None,
-        **({} if constant is None else {"stiffness": constant})))
-    connect(sequencer.GetOutputPort("reach_phase"), scheduler.get_phase_input_port())
-
-    connect(edmp.get_desired_pose_output_port(), sequencer.GetInputPort("reach_pose"))
-    connect(edmp.get_desired_spatial_velocity_output_port(), sequencer.GetInputPort("reach_velocity"))
-    connect(edmp.get_desired_spatial_acceleration_output_port(), sequencer.GetInputPort("reach_acceleration"))
-    connect(scheduler.get_stiffness_output_port(), sequencer.GetInputPort("reach_stiffness"))
+    schedulers = []
+    for k, (reach, s) in enumerate(zip(reaches, skills)):
+        connect(sequencer.GetOutputPort("reach_phase"), reach.get_phase_input_port())
+        connect(sequencer.GetOutputPort("reach_phase_rate"), reach.get_phase_rate_input_port())
+        connect(sequencer.GetOutputPort("movement"), reach.get_movement_input_port())
+        schedulers.append(builder.AddNamedSystem(
+            "stiffness_scheduler" if len(skills) == 1 else f"stiffness_scheduler_{k}",
+            StiffnessScheduler(s.stiffness if constant is None else None,
+                               **({} if constant is None else {"stiffness": constant}))))
+        connect(sequencer.GetOutputPort("reach_phase"), schedulers[-1].get_phase_input_port())
+    scheduler = schedulers[0]
+    if len(skills) == 1:
+        connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
+        reach_ports = (edmp.get_desired_pose_output_port(), edmp.get_desired_spatial_velocity_output_port(),
+                       edmp.get_desired_spatial_acceleration_output_port(), scheduler.get_stiffness_output_port())
+    else:
+        router = builder.AddNamedSystem("skill_router", SkillRouter(skill_of, [s.mean.goal_pose for s in skills]))
+        connect(sequencer.GetOutputPort("target"), router.GetInputPort("target"))
+        connect(goal.get_pre_grasp_pose_output_port(), router.GetInputPort("goal_pose"))
+        for k, (reach, sched) in enumerate(zip(reaches, schedulers)):
+            connect(router.GetOutputPort(f"goal_pose_{k}"), reach.get_goal_pose_input_port())
+            connect(reach.get_desired_pose_output_port(), router.GetInputPort(f"reach_pose_{k}"))
+            connect(reach.get_desired_spatial_velocity_output_port(), router.GetInputPort(f"reach_velocity_{k}"))
+            connect(reach.get_desired_spatial_acceleration_output_port(),
+                    router.GetInputPort(f"reach_acceleration_{k}"))
+            connect(sched.get_stiffness_output_port(), router.GetInputPort(f"reach_stiffness_{k}"))
+        reach_ports = tuple(router.GetOutputPort(f"reach_{name}")
+                            for name in ("pose", "velocity", "acceleration", "stiffness"))
+    for port, name in zip(reach_ports, ("reach_pose", "reach_velocity", "reach_acceleration", "reach_stiffness")):
+        connect(port, sequencer.GetInputPort(name))
     connect(goal.get_grasp_pose_output_port(), sequencer.GetInputPort("grasp_pose"))
     connect(goal.get_pre_grasp_pose_output_port(), sequencer.GetInputPort("pre_grasp_pose"))
     connect(goal.get_measured_grasp_pose_output_port(), sequencer.GetInputPort("measured_grasp_pose"))
@@ -199,7 +238,6 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(hand.get_spatial_velocity_output_port(), sequencer.GetInputPort("hand_velocity"))
     connect(plant.get_state_output_port(panda.hand), sequencer.GetInputPort("finger_state"))
     connect(sequencer.GetOutputPort("target"), goal.GetInputPort("target"))
-    connect(sequencer.GetOutputPort("movement"), edmp.get_movement_input_port())
     connect(edmp.get_movement_output_port(), sequencer.GetInputPort("reach_movement"))
     for name in ("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "stiffness"):
         connect(sequencer.GetOutputPort(name), controller.GetInputPort(name))
@@ -244,4 +282,14 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     diagram.set_name("continuous_pickup")
     return PickupDiagram(diagram, plant, scene, panda, edmp, canonical, scheduler, sequencer, goal, telemetry, log,
                          list(targets), order, durations, float(time_step),
-                         stiffness, constant, pusher, visualizer)
+                         stiffness, constant, pusher, visualizer, reach_skills)
+
+
+def reach_skill_choice(skill: LearnedSkill, library, targets: Sequence[PickupTarget]) -> tuple[list, list[int]]:
+    """The skills that drive reaches and the index of each target's (``library``'s choice for its pre-grasp
+    orientation; without a library, ``skill`` for every target)."""
+    if library is None:
+        return [skill], [0] * len(targets)
+    chosen = [library.explain(t.pre_grasp_pose[1]).skill for t in targets]
+    used = sorted(set(chosen))          # one EDMP block for each skill some target uses
+    return [library.skills_[k] for k in used], [used.index(k) for k in chosen]

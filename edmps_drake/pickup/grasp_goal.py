@@ -12,7 +12,7 @@ from pydrake.systems.framework import LeafSystem
 
 from edmps_drake._validation import check_positive
 from edmps_drake.math import quaternion as quat
-from edmps_drake.pickup.scene import bottle_top_grasp_pose
+from edmps_drake.pickup.scene import bottle_grasp_pose
 from edmps_drake.systems.pose import pose_transform, pose_vectors
 
 #: Time constant (s) of the goal filter: a bottle that jumps is followed within ~3 T = 0.3 s,
@@ -61,17 +61,23 @@ class GraspGoal(LeafSystem):
     """
 
     def __init__(self, bottle_bodies: Sequence, hand_yaws: Sequence[float], approach_height: float,
-                 dt: float, time_constant: float = DEFAULT_GOAL_TIME_CONSTANT):
+                 dt: float, time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
+                 grasp_tilts: Sequence[float] | None = None):
         """Args:
             bottle_bodies: BodyIndex of each bottle that can be a target.
             hand_yaws: hand yaw (rad) of the top grasp of each, about world z.
             approach_height: height (m) of the pre-grasp pose above the grasp pose, >= 0.
             dt: filter period (s), > 0.
             time_constant: T (s), > 0.
+            grasp_tilts: the hand's tilt about its closing axis for each (rad; 0: top grasp, π/2: side grasp,
+                ``bottle_grasp_pose``); None: all top grasps.
         """
         LeafSystem.__init__(self)
         self._bodies = [int(b) for b in bottle_bodies]
         self._yaws = [float(y) for y in hand_yaws]
+        self._tilts = [0.0] * len(self._yaws) if grasp_tilts is None else [float(t) for t in grasp_tilts]
+        if len(self._tilts) != len(self._yaws):
+            raise ValueError(f"grasp_tilts must have one tilt per bottle ({len(self._yaws)}); got {len(self._tilts)}")
         if len(self._bodies) != len(self._yaws) or not self._bodies:
             raise ValueError(f"bottle_bodies and hand_yaws must have the same, non-zero length; got "
                              f"{len(self._bodies)} and {len(self._yaws)}")
@@ -109,7 +115,8 @@ class GraspGoal(LeafSystem):
         return index
 
     def _measured(self, context, index: int) -> RigidTransform:
-        return bottle_top_grasp_pose(self._poses.Eval(context)[self._bodies[index]], self._yaws[index])
+        return bottle_grasp_pose(self._poses.Eval(context)[self._bodies[index]], self._yaws[index],
+                                 self._tilts[index])
 
     def _filtered(self, context) -> RigidTransform:
         index = self._target_index(context)

@@ -153,6 +153,9 @@ class TargetResult:
     failed: Optional[dict] = None
     #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
     dropped: Optional[dict] = None
+    #: With a skill library: the skill that drove the reach and why it was chosen ({"skill", "name", "reason",
+    #: "covered", "grasp_tilt_rad"}); None without one.
+    skill_choice: Optional[dict] = None
 
     @property
     def lifted(self) -> bool:
@@ -292,7 +295,8 @@ def _check_move(targets, order, durations, options: PickupOptions, checker: Reac
                          + ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in windows))
     index = order[slot]
     placement, _ = moved_placement(targets, index, distance)
-    moved = PickupTarget(targets[index].name, targets[index].colour, placement, targets[index].hand_yaw)
+    moved = PickupTarget(targets[index].name, targets[index].colour, placement, targets[index].hand_yaw,
+                         targets[index].grasp_tilt)
     check_placement(f"{moved.name} (moved by --move-target)", placement)
     for stage, (p, q) in (("pre-grasp", moved.pre_grasp_pose), ("grasp", moved.grasp_pose)):
         checker.check(f"{moved.name} moved by --move-target ({stage})", p, q)
@@ -388,7 +392,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
 
 def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=None,
                 options: PickupOptions = PickupOptions(), progress: Callable[[str], None] = print,
-                only: Sequence[int] | None = None, drake_models_path=None) -> PickupRun:
+                only: Sequence[int] | None = None, drake_models_path=None, library=None) -> PickupRun:
     """Picks up ``targets`` (all, or those in ``only``, in order) in one continuous simulation.
 
     Every target is checked first (placement on the table and reachability),
@@ -396,31 +400,42 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     in the scene, so ``targets`` must hold one target per scene bottle
     (``targets.N_TARGETS`` = 4: blue, then three yellow). The robot starts at
     home; each reach starts from the hand pose measured when it begins, and
-    its goal follows the bottle's measured pose.
+    its goal follows the bottle's measured pose. With ``library`` (a fitted
+    :class:`~edmps_drake.learning.SkillLibrary`) each reach is driven by the skill it chooses for that
+    target's pre-grasp orientation (``skill`` keeps the controller's stiffness frame).
     """
     checker = ReachabilityChecker(drake_models_path)
     checker.check_targets(targets)
     order = list(range(len(targets))) if only is None else [int(i) for i in only]
     if options.move_target is not None:
+        from .diagram import reach_skill_choice
+
+        skills, chosen = reach_skill_choice(skill, library, targets)
         durations = plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
-                                         options.reach_duration, options.speed_limit)
+                                         options.reach_duration, options.speed_limit, [skills[k] for k in chosen])
         _check_move(targets, order, durations, options, checker)
     model_error = options.model_error_spec()
     pd = build_pickup_diagram(skill, targets, order=order, reach_duration=options.reach_duration,
                               speed_limit=options.speed_limit,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
-                              drake_models_path=drake_models_path, model_error=model_error)
+                              drake_models_path=drake_models_path, model_error=model_error, library=library)
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
     outcomes = facts.pop("outcomes")
-    results = [_with_outcome(_target_result(skill, pd, log, index, excluded, options), outcome)
+    results = [_with_outcome(_target_result(pd.reach_skills[index], pd, log, index, excluded, options), outcome)
                for index, outcome in zip(order, outcomes)]
+    if library is not None:
+        for index, r in zip(order, results):
+            choice = library.explain(targets[index].pre_grasp_pose[1])
+            r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
+                              "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt}
     for r in results:
         verdict = ("lifted" if r.success else f"DROPPED in {r.dropped['stage']}" if r.dropped
                    else f"FAILED in {r.failed['stage']} ({r.failed['cause']})" if r.failed else "FAILED")
-        progress(f"  {r.name}: {verdict} - bottle {100 * r.lift_height_m:.1f} cm "
+        via = f" (skill {r.skill_choice['name']})" if r.skill_choice else ""
+        progress(f"  {r.name}{via}: {verdict} - bottle {100 * r.lift_height_m:.1f} cm "
                  f"above the table, reach tracking RMS {1e3 * r.tracking_rms_position_m:.2f} mm / "
                  f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg")
     if "move_target" in perturbations:
@@ -483,7 +498,7 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
         # goal it was driven to at the hand-over; θ and v relative to the skill's reference orientation
         # (the quantities its EDMP learned: in the world frame θ of a top grasp stays at π).
         live_p, live_q, source = live_goal(log, index, last, index, target.hand_yaw, APPROACH_HEIGHT,
-                                           DEFAULT_GOAL_TIME_CONSTANT)
+                                           DEFAULT_GOAL_TIME_CONSTANT, target.grasp_tilt)
         start = (log.hand_position[first], log.hand_quaternion[first])
         indicators = evaluate(skill.mean, executed_reach(log, span), goal_pose=(live_p, live_q),
                               start_pose=start, frame_quaternion=skill.reference_quaternion).as_dict()
@@ -575,15 +590,28 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
 
 def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_dir=None,
                         with_meshcat: bool = True, options: PickupOptions = PickupOptions(),
-                        progress: Callable[[str], None] = print, drake_models_path=None) -> PickupReport:
+                        progress: Callable[[str], None] = print, drake_models_path=None,
+                        library=None, side_grasps: int | None = None) -> PickupReport:
     """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
     ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
-    (the report then says where, in ``run.error``)."""
+    (the report then says where, in ``run.error``).
+
+    With ``library`` (a fitted :class:`~edmps_drake.learning.SkillLibrary`, e.g. ``SkillLibrary.load``) nothing
+    is learned: its first skill is the demonstrated one (the blue bottle stands at its goal), ``side_grasps``
+    yellow bottles (default 1 with a library, 0 without) are grasped from the side
+    (:func:`~edmps_drake.pickup.targets.plan_targets`), and each reach is driven by the skill the library
+    chooses for it."""
     if options.model_error_seed is None:
         options = replace(options, model_error_seed=seed)
     start_pose = robot_start_pose(drake_models_path)
-    skill = learn_pickup_skill(demos, seed, start_pose, progress)
-    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed)
+    if library is None:
+        skill = learn_pickup_skill(demos, seed, start_pose, progress)
+    else:
+        skill = library.skills_[0]
+        demos = "library"
+        progress(f"skill library: {len(library.skills_)} skills ({', '.join(library.names_)})")
+    side_grasps = (0 if library is None else 1) if side_grasps is None else side_grasps
+    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat
@@ -591,7 +619,7 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
     # A failure inside the simulation comes back as run["error"] with everything up to it.
     outcome = run_pickups(skill, targets, meshcat=meshcat, options=options, progress=progress,
-                          drake_models_path=drake_models_path)
+                          drake_models_path=drake_models_path, library=library)
     run = outcome.run
     report = PickupReport(seed, demos if isinstance(demos, str) else ",".join(map(str, demos)),
                           run["realtime_factor"], run["sim_time_s"], run["wall_time_s"], outcome.targets, run,

@@ -254,8 +254,28 @@ def bottle_top_grasp_pose(X_WBottle: RigidTransform, yaw: float = 0.0) -> RigidT
     -y.  The origin is 5 mm above the cap centre, which leaves the fingertips
     7.5 mm above the bottle's shoulder and the palm 11 mm above the cap top.
     """
-    p = X_WBottle.translation() + X_WBottle.rotation().col(2) * (
-        BOTTLE_BODY_HEIGHT + 0.5 * BOTTLE_CAP_HEIGHT + 0.005
-    )
-    R = RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(np.pi)
+    return bottle_grasp_pose(X_WBottle, yaw, 0.0)
+
+
+#: A side grasp's origin: below the cap top by this much (the fingers grip the cap's upper part, the hand
+#: body stays clear of the bottle's shoulder) and back from the cap axis toward the palm by SIDE_GRASP_BACK.
+SIDE_GRASP_BELOW_TOP = 0.008
+SIDE_GRASP_BACK = 0.006
+
+
+def bottle_grasp_pose(X_WBottle: RigidTransform, yaw: float = 0.0, tilt: float = 0.0) -> RigidTransform:
+    """The grasp of the bottle's cap with the hand tilted by ``tilt`` [rad] about its closing axis.
+
+    ``tilt`` 0 is :func:`bottle_top_grasp_pose`. ``tilt`` π/2 is a side grasp: the grasp frame's z (the
+    approach axis) horizontal, pointing along world (cos yaw, sin yaw, 0), its y (the closing axis)
+    horizontal, the fingers gripping the cap's upper part from the side (origin :data:`SIDE_GRASP_BELOW_TOP`
+    below the cap top, :data:`SIDE_GRASP_BACK` back from its axis). Other tilts move the origin from the top
+    grasp's to the side grasp's in proportion.
+    """
+    share = float(np.sin(abs(tilt)))
+    top = BOTTLE_BODY_HEIGHT + 0.5 * BOTTLE_CAP_HEIGHT + 0.005
+    side = BOTTLE_HEIGHT - SIDE_GRASP_BELOW_TOP
+    R = RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(np.pi) @ RotationMatrix.MakeYRotation(tilt)
+    p = (X_WBottle.translation() + X_WBottle.rotation().col(2) * ((1.0 - share) * top + share * side)
+         - share * SIDE_GRASP_BACK * R.col(2))
     return RigidTransform(R, p)

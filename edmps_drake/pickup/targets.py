@@ -11,8 +11,8 @@ from pydrake.solvers import Solve
 from .._validation import as_pose
 from ..math import quaternion as quat
 from ..systems.robot.panda import MakePandaControllerPlant
-from .scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_pose,
-                             bottle_top_grasp_pose)
+from .scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_grasp_pose,
+                    bottle_pose)
 
 #: Height of the pre-grasp pose above the grasp pose: the reach ends here, a straight approach follows.
 APPROACH_HEIGHT = 0.08
@@ -45,6 +45,12 @@ TABLE_Y = (TABLE_TOP_CENTER_XY[1] - 0.5 * TABLE_TOP_SIZE_XY[1] + BOTTLE_RADIUS,
            TABLE_TOP_CENTER_XY[1] + 0.5 * TABLE_TOP_SIZE_XY[1] - BOTTLE_RADIUS)
 
 
+#: Tilt (rad) of a side grasp's hand about its closing axis, from the top grasp. 45°: tilted grasps pointing away
+#: from the base are IK-solvable (pre-grasp and grasp) for every yellow bottle of seeds 0-6, a horizontal one
+#: (90°) for 6 of those 21 bottles only (the cap is 0.2 m above the table: the wrist cannot get that low).
+SIDE_GRASP_TILT = np.radians(45.0)
+
+
 class UnreachableTargetError(ValueError):
     """A target pose the Panda cannot take (too low, too far, or no inverse-kinematics solution)."""
 
@@ -58,26 +64,30 @@ class PickupTarget:
         colour: ``"blue"`` (the demonstrated target) or ``"yellow"``.
         placement: (x, y, yaw) of the bottle on the table, m and rad.
         hand_yaw: yaw of the hand's closing axis about world z, rad.
+        grasp_tilt: the hand tilted about its closing axis, rad: 0 a top grasp, π/2 a side grasp
+            (:func:`~edmps_drake.pickup.scene.bottle_grasp_pose`).
     """
 
     name: str
     colour: str
     placement: tuple[float, float, float]
     hand_yaw: float
+    grasp_tilt: float = 0.0
 
     def __post_init__(self) -> None:
         # A NaN reaches Drake's MakeZRotation, which aborts the process (SystemExit), not a ValueError.
         if len(self.placement) != 3:
             raise ValueError(f"PickupTarget {self.name!r}: placement must be (x, y, yaw) in m and rad; "
                              f"got {self.placement!r}")
-        for field, value in (*zip(("x", "y", "yaw"), self.placement), ("hand_yaw", self.hand_yaw)):
+        for field, value in (*zip(("x", "y", "yaw"), self.placement), ("hand_yaw", self.hand_yaw),
+                             ("grasp_tilt", self.grasp_tilt)):
             if not np.isfinite(float(value)):
                 raise ValueError(f"PickupTarget {self.name!r}: {field} must be a finite number; got {value}")
 
     @property
     def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), quaternion (4,)) of the grasp frame on the cap."""
-        return _pose(bottle_top_grasp_pose(bottle_pose(self.placement), self.hand_yaw))
+        return _pose(bottle_grasp_pose(bottle_pose(self.placement), self.hand_yaw, self.grasp_tilt))
 
     @property
     def pre_grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -129,14 +139,17 @@ def check_placements(targets: list[PickupTarget]) -> None:
 
 
 def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0,
-                 n_yellow: int = 3) -> list[PickupTarget]:
+                 n_yellow: int = 3, side_grasps: int = 0) -> list[PickupTarget]:
     """The blue bottle at the demonstrated goal and ``n_yellow`` seeded random yellow ones.
 
     The blue bottle stands under the demonstrated goal position, grasped with
     the top-grasp yaw nearest the demonstrated goal orientation. Yellow bottles
     are drawn uniformly in the workspace (at least ``MIN_SPACING`` from every
     other bottle) with random bottle and hand yaw, hand yaw within ±0.8 rad.
-    A pick-up run needs ``N_TARGETS - 1`` yellow bottles (the default).
+    A pick-up run needs ``N_TARGETS - 1`` yellow bottles (the default). The last ``side_grasps`` yellow
+    bottles are grasped from the side: the hand tilted by :data:`SIDE_GRASP_TILT` about its closing axis,
+    pointing away from the robot base (its yaw the bottle's azimuth) — goals a single skill does not cover,
+    for a skill library.
     """
     goal_p, goal_q = as_pose("demonstrated_goal", demonstrated_goal)
     if isinstance(n_yellow, bool) or not isinstance(n_yellow, (int, np.integer)) or n_yellow < 0:
@@ -158,6 +171,13 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
     if len(targets) < n_yellow + 1:
         raise ValueError(f"n_yellow: only {len(targets) - 1} of {n_yellow} yellow bottles fit {MIN_SPACING} m "
                          "apart in the workspace; ask for fewer")
+    if isinstance(side_grasps, bool) or not isinstance(side_grasps, (int, np.integer)) or not \
+            0 <= side_grasps <= n_yellow:
+        raise ValueError(f"side_grasps must be an int from 0 to n_yellow ({n_yellow}); got {side_grasps!r}")
+    for k in range(len(targets) - int(side_grasps), len(targets)):
+        t = targets[k]
+        targets[k] = PickupTarget(t.name, t.colour, t.placement, float(np.arctan2(t.placement[1], t.placement[0])),
+                                  float(SIDE_GRASP_TILT))
     return targets
 
 
