@@ -14,8 +14,7 @@ from edmps_drake.learning import SkillLibrary, UncoveredGoalWarning, group_by_go
 from edmps_drake.learning.library import PER_COORDINATE, VECTOR, goal_angle_of
 from edmps_drake.math import quaternion as quat
 from edmps_drake.math import sphere
-from edmps_drake.mocap.synthetic import (DEFAULT_GOAL_POSITION, DEFAULT_START_POSITION, DEFAULT_START_QUATERNION,
-                                         synthetic_pickup_demonstrations)
+from edmps_drake.mocap.synthetic import (DEFAULT_GOAL_POSITION, synthetic_pickup_demonstrations)
 
 N_GOALS = 2000
 #: Off-sphere orientations of the test libraries (the default 20,000 makes the map ten times longer).

@@ -19,7 +19,6 @@ import numpy as np
 
 from ..learning import SkillLibrary
 from ..learning.library import PER_COORDINATE, VECTOR
-from ..math import quaternion as quat
 from .plotting import pyplot, save, slug
 from .section import Section
 
@@ -99,16 +98,17 @@ def _libraries(progress) -> list[tuple[str, list, list[str]]]:
 
 
 def _rows(title: str, libraries: dict) -> tuple[list[str], list[str]]:
-    per, vec = libraries[PER_COORDINATE], libraries[VECTOR]
-    rows = [f"| {title} | {name} | {100 * per.coverage().per_skill[k]:.1f} % | {100 * vec.coverage().per_skill[k]:.1f} % |"
-            for k, name in enumerate(per.names_)]
-    rows.append(f"| {title} | **library of {len(per.skills_)}** | **{100 * per.coverage().fraction:.1f} %** | "
-                f"**{100 * vec.coverage().fraction:.1f} %** |")
-    text = [f"{title}: the library of {len(per.skills_)} skills covers {100 * per.coverage().fraction:.1f} % of "
-            f"{len(per.axes_):,} goal axes with the per-coordinate PCCr against {100 * max(per.coverage().per_skill):.1f} % "
-            f"for its best single skill ({', '.join(f'{n} {100 * f:.1f} %' for n, f in zip(per.names_, per.coverage().per_skill))}); "
-            f"with the vector PCCr {100 * vec.coverage().fraction:.1f} % against "
-            f"{100 * max(vec.coverage().per_skill):.1f} %."]
+    per, vec = libraries[PER_COORDINATE].coverage(), libraries[VECTOR].coverage()
+    names = libraries[PER_COORDINATE].names_
+    rows = [f"| {title} | {name} | {100 * per.per_skill[k]:.1f} % | {100 * vec.per_skill[k]:.1f} % |"
+            for k, name in enumerate(names)]
+    rows.append(f"| {title} | **library of {len(names)}** | **{100 * per.fraction:.1f} %** | "
+                f"**{100 * vec.fraction:.1f} %** |")
+    singles = ", ".join(f"{n} {100 * f:.1f} %" for n, f in zip(names, per.per_skill))
+    text = [f"{title}: the library of {len(names)} skills covers {100 * per.fraction:.1f} % of {len(per.axes):,} "
+            f"goal axes with the per-coordinate PCCr against {100 * max(per.per_skill):.1f} % for its best single "
+            f"skill ({singles}); with the vector PCCr {100 * vec.fraction:.1f} % against "
+            f"{100 * max(vec.per_skill):.1f} %."]
     return rows, text
 
 
@@ -153,5 +153,3 @@ def run(ctx) -> Section:
                             "paper's bars in both PCCr readings", "\n".join(table))],
                    seconds=time.perf_counter() - start)
 
-
-__all__ = ["run", "draw_library", "demonstrated_goal_axes", "quat"]

@@ -63,7 +63,7 @@ from ..math import quaternion as quat
 from ..math import sphere
 from ..math.sphere import fibonacci_sphere
 from ..metrics import PAPER, PROJECT, evaluate_batch
-from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
+from ..trajectory import PoseLike, PoseTrajectory
 from .skill import LearnedSkill, learn_from_demonstrations
 
 FILE_FORMAT = "edmps_drake.SkillLibrary"
@@ -391,7 +391,8 @@ class SkillLibrary:
                   "names": np.array(json.dumps(self.names_)), "criteria": np.array(self.criteria_),
                   "frame_quaternion": self.frame_quaternion_, "goal_angle": np.array(self.goal_angle_),
                   "n_goals": np.array(len(self.axes_)),
-                  "n_orientations": np.array(len(self.orientations_) - len(self.axes_)), "map.aae": self.map_aae_, "map.pcc_r": self.map_pcc_r_}
+                  "n_orientations": np.array(len(self.orientations_) - len(self.axes_)),
+                  "map.aae": self.map_aae_, "map.pcc_r": self.map_pcc_r_}
         for k, skill in enumerate(self.skills_):
             arrays.update({f"skill{k}/{key}": value for key, value in skill.to_arrays().items()})
         write_npz(path, arrays)
@@ -415,7 +416,8 @@ class SkillLibrary:
         except (KeyError, TypeError, json.JSONDecodeError, IndexError) as error:
             raise ValueError(f"{path} is a corrupt skill library file (missing or bad entry: {error}); write it "
                              "again with SkillLibrary.save") from error
-        if (criteria not in CRITERIA or not isinstance(names, list) or aae.shape != (len(names), n_goals + n_orientations)
+        if (criteria not in CRITERIA or not isinstance(names, list)
+                or aae.shape != (len(names), n_goals + n_orientations)
                 or pcc_r.shape != aae.shape or frame.shape != (4,) or not np.all(np.isfinite(aae))):
             raise ValueError(f"{path} is a corrupt skill library file: criteria {criteria!r}, {len(names)} names, "
                              f"maps of shape {aae.shape} / {pcc_r.shape} for {n_goals} goals; write it again")

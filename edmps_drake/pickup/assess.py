@@ -253,8 +253,9 @@ def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: f
     """The reach's live goal (pre-grasp position (3,), quaternion (4,)) at sample ``at``, and where it came
     from: the logged goal (``"telemetry"``) or, where the telemetry has none, rebuilt from the logged pose
     of the bottle in ``bottle_slot`` as :class:`~edmps_drake.pickup.grasp_goal.GraspGoal` builds it — the
-    grasp at ``hand_yaw`` and ``grasp_tilt`` (0: the top grasp), its position low-pass filtered (``time_constant`` s) from the target's
-    first sample, raised by ``approach_height`` (``"rebuilt from the logged bottle poses"``)."""
+    grasp at ``hand_yaw`` and ``grasp_tilt`` (0: the top grasp), its position low-pass filtered
+    (``time_constant`` s) from the target's first sample, raised by ``approach_height`` (``"rebuilt from the
+    logged bottle poses"``)."""
     if log.goal_position is not None and log.goal_quaternion is not None:
         return log.goal_position[at].copy(), log.goal_quaternion[at].copy(), "telemetry"
     from pydrake.common.eigen_geometry import Quaternion
