@@ -431,6 +431,13 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
             choice = library.explain(targets[index].pre_grasp_pose[1])
             r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
                               "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt}
+            if not choice.covered:
+                import warnings
+
+                from ..learning import UncoveredGoalWarning
+
+                warnings.warn(f"target {r.name!r}: no skill of the library covers its pre-grasp orientation; it was "
+                              f"reached with the best predicted, {choice.reason}", UncoveredGoalWarning, stacklevel=2)
     for r in results:
         verdict = ("lifted" if r.success else f"DROPPED in {r.dropped['stage']}" if r.dropped
                    else f"FAILED in {r.failed['stage']} ({r.failed['cause']})" if r.failed else "FAILED")
