@@ -28,8 +28,12 @@ class SideGraspTest(unittest.TestCase):
         checker = ReachabilityChecker()
         for seed in range(7):
             targets = plan_targets(synthetic_goal_pose(), seed=seed, side_grasps=1)
-            self.assertEqual([t.grasp_tilt for t in targets[:3]], [0.0, 0.0, 0.0])
-            side = targets[3]
+            tilted = [t for t in targets if t.grasp_tilt]
+            self.assertEqual(len(tilted), 1)
+            side = tilted[0]
+            self.assertEqual(targets[0].grasp_tilt, 0.0)              # the demonstrated bottle stays a top grasp
+            farthest = max(targets[1:], key=lambda t: np.hypot(*t.placement[:2]))
+            self.assertEqual(side.name, farthest.name)
             p, q = side.grasp_pose
             approach = quat.to_rotation_matrix(q)[:, 2]
             # 45° below the horizontal, horizontally along the bottle's azimuth from the base.

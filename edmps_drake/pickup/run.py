@@ -605,9 +605,9 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
 
     With ``library`` (a fitted :class:`~edmps_drake.learning.SkillLibrary`, e.g. ``SkillLibrary.load``) nothing
     is learned: its first skill is the demonstrated one (the blue bottle stands at its goal), ``side_grasps``
-    yellow bottles (default 1 with a library, 0 without) are grasped from the side
-    (:func:`~edmps_drake.pickup.targets.plan_targets`), and each reach is driven by the skill the library
-    chooses for it."""
+    yellow bottles (default 1 with a library, 0 without; those some skill covers, the farthest from the base
+    first) are grasped from the side (:func:`~edmps_drake.pickup.targets.plan_targets`), and each reach is
+    driven by the skill the library chooses for it."""
     if options.model_error_seed is None:
         options = replace(options, model_error_seed=seed)
     start_pose = robot_start_pose(drake_models_path)
@@ -618,7 +618,12 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         demos = "library"
         progress(f"skill library: {len(library.skills_)} skills ({', '.join(library.names_)})")
     side_grasps = (0 if library is None else 1) if side_grasps is None else side_grasps
-    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps)
+    prefer = None
+    if library is not None:
+        # Side-grasp the bottles some skill covers, the farthest from the base first (see plan_targets).
+        def prefer(target):
+            return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
+    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat

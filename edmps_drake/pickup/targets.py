@@ -139,17 +139,19 @@ def check_placements(targets: list[PickupTarget]) -> None:
 
 
 def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0,
-                 n_yellow: int = 3, side_grasps: int = 0) -> list[PickupTarget]:
+                 n_yellow: int = 3, side_grasps: int = 0, prefer=None) -> list[PickupTarget]:
     """The blue bottle at the demonstrated goal and ``n_yellow`` seeded random yellow ones.
 
     The blue bottle stands under the demonstrated goal position, grasped with
     the top-grasp yaw nearest the demonstrated goal orientation. Yellow bottles
     are drawn uniformly in the workspace (at least ``MIN_SPACING`` from every
     other bottle) with random bottle and hand yaw, hand yaw within ±0.8 rad.
-    A pick-up run needs ``N_TARGETS - 1`` yellow bottles (the default). The last ``side_grasps`` yellow
-    bottles are grasped from the side: the hand tilted by :data:`SIDE_GRASP_TILT` about its closing axis,
-    pointing away from the robot base (its yaw the bottle's azimuth) — goals a single skill does not cover,
-    for a skill library.
+    A pick-up run needs ``N_TARGETS - 1`` yellow bottles (the default). ``side_grasps`` yellow bottles
+    are grasped from the side: the hand tilted by :data:`SIDE_GRASP_TILT` about its closing axis, pointing
+    away from the robot base (its yaw the bottle's azimuth) — goals a single skill does not cover, for a
+    skill library. Which: those ``prefer`` (a side-grasp target -> a sortable key, larger first) ranks first;
+    by default the farthest from the base (a near bottle's tilted grasp bends the wrist to its limits: on
+    seeds 2, 4 and 6 the approach to bottles 0.46-0.54 m out stalled with joint 6 at 3.59 of its 3.75 rad).
     """
     goal_p, goal_q = as_pose("demonstrated_goal", demonstrated_goal)
     if isinstance(n_yellow, bool) or not isinstance(n_yellow, (int, np.integer)) or n_yellow < 0:
@@ -174,11 +176,17 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
     if isinstance(side_grasps, bool) or not isinstance(side_grasps, (int, np.integer)) or not \
             0 <= side_grasps <= n_yellow:
         raise ValueError(f"side_grasps must be an int from 0 to n_yellow ({n_yellow}); got {side_grasps!r}")
-    for k in range(len(targets) - int(side_grasps), len(targets)):
-        t = targets[k]
-        targets[k] = PickupTarget(t.name, t.colour, t.placement, float(np.arctan2(t.placement[1], t.placement[0])),
-                                  float(SIDE_GRASP_TILT))
+    sides = {k: side_grasp(targets[k]) for k in range(1, len(targets))}
+    key = prefer or (lambda t: float(np.hypot(t.placement[0], t.placement[1])))
+    for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[:int(side_grasps)]:
+        targets[k] = sides[k]
     return targets
+
+
+def side_grasp(target: PickupTarget) -> PickupTarget:
+    """``target`` grasped from the side: tilted by :data:`SIDE_GRASP_TILT`, pointing away from the base."""
+    return PickupTarget(target.name, target.colour, target.placement,
+                        float(np.arctan2(target.placement[1], target.placement[0])), float(SIDE_GRASP_TILT))
 
 
 class ReachabilityChecker:
