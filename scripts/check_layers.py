@@ -5,11 +5,11 @@ The layers, lowest first (a module may import its own layer and any below it):
     0  _validation, _atomic, _memory, _npz   generic helpers
     1  math
     2  trajectory, reference                 pose data and reference motions
-    3  dmp, mocap                            the numerical core, motion capture
+    3  dmp, mocap, datasets                  the numerical core, motion capture, shared-data paths
     4  learning, baselines, metrics          built on the EDMP
     5  systems                               Drake systems
     6  pickup
-    7  experiments, cli, demo, datasets      applications
+    7  experiments, cli, demo                applications
 
 Every ``import`` and ``from ... import`` is read with ``ast`` (lazy ones inside
 functions too). Prints one line per upward import and exits 1 if there is any.
@@ -25,11 +25,11 @@ LAYERS = {
     0: ("_validation", "_atomic", "_memory", "_npz"),
     1: ("math",),
     2: ("trajectory", "reference"),
-    3: ("dmp", "mocap"),
+    3: ("dmp", "mocap", "datasets"),
     4: ("learning", "baselines", "metrics"),
     5: ("systems",),
     6: ("pickup",),
-    7: ("experiments", "cli", "demo", "datasets", "__main__"),
+    7: ("experiments", "cli", "demo", "__main__"),
 }
 LAYER_OF = {name: level for level, names in LAYERS.items() for name in names}
 

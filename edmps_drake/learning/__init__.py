@@ -14,6 +14,15 @@ from edmps_drake.learning.checks import (
     OppositeDemonstrationsWarning,
 )
 
+from edmps_drake.learning.library import (
+    LibraryBatch,
+    LibraryCoverage,
+    SkillChoice,
+    SkillLibrary,
+    UncoveredGoalWarning,
+    group_by_goal,
+)
+
 __all__ = [
     "GaussianMixtureRegression",
     "StiffnessSchedule",
@@ -26,4 +35,10 @@ __all__ = [
     "GoalDisagreementWarning",
     "DurationSpreadWarning",
     "OppositeDemonstrationsWarning",
+    "SkillLibrary",
+    "SkillChoice",
+    "LibraryBatch",
+    "LibraryCoverage",
+    "UncoveredGoalWarning",
+    "group_by_goal",
 ]
