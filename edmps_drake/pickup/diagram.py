@@ -22,6 +22,7 @@ from .telemetry import PickupTelemetry, add_telemetry_log
 from .forces import ContactForceSensor
 from ..systems.robot.controllers import AddPandaControllers
 from ..systems.robot.model_error import ModelError
+from ..systems.robot.disturbance_observer import AddDisturbanceObserver, DisturbanceObserver
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
 from .scene import BOTTLE_CAP_RADIUS
@@ -72,6 +73,7 @@ class PickupDiagram:
     constant_stiffness: Optional[np.ndarray]
     push: Optional[BodyPush]
     visualizer: Optional[MeshcatVisualizer]
+    observer: Optional[DisturbanceObserver] = None
 
 
 def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
@@ -108,7 +110,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
                          error_gain: float = DEFAULT_ERROR_GAIN,
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
                          push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
-                         drake_models_path=None, model_error: Optional[ModelError] = None) -> PickupDiagram:
+                         drake_models_path=None, model_error: Optional[ModelError] = None,
+                         disturbance_observer: bool = True) -> PickupDiagram:
     """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
@@ -130,6 +133,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         drake_models_path: a local ``drake_models`` checkout for Drake's own Panda; None for the bundled one.
         model_error: the controller's model off by these seeded inertia factors, and the plant's joints
             given its friction; None: the controller's model is the plant's Panda.
+        disturbance_observer: compensate what the controller's model lacks with a
+            :class:`~edmps_drake.systems.robot.disturbance_observer.DisturbanceObserver` (gated against
+            pushes); False: the controller alone.
     """
     if stiffness not in STIFFNESS_MODES:
         raise ValueError(f"stiffness must be one of {STIFFNESS_MODES}; got {stiffness!r}")
@@ -144,6 +150,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         controller_kwargs={"stiffness_frame": skill.reference_quaternion, "integral_period": time_step},
         model_error=model_error)
     connect = builder.Connect
+    observer = (AddDisturbanceObserver(builder, plant, panda.arm, controller, period=time_step)
+                if disturbance_observer else None)
 
     hand_body = panda.grasp_frame.body()
     X_HG = panda.grasp_frame.GetFixedPoseInBodyFrame()
@@ -244,4 +252,4 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     diagram.set_name("continuous_pickup")
     return PickupDiagram(diagram, plant, scene, panda, edmp, canonical, scheduler, sequencer, goal, telemetry, log,
                          list(targets), order, durations, float(time_step),
-                         stiffness, constant, pusher, visualizer)
+                         stiffness, constant, pusher, visualizer, observer)

@@ -78,6 +78,8 @@ class PickupOptions:
             lacks (:class:`~edmps_drake.systems.robot.model_error.ModelError`); 0: the model is exact.
         model_error_seed: seed of those factors; None for the scenario's seed
             (:func:`run_pickup_scenario`), 0 in :func:`run_pickups` alone.
+        disturbance_observer: the controller's model errors compensated by a gated disturbance observer
+            (:mod:`~edmps_drake.systems.robot.disturbance_observer`); False: the controller alone.
     """
 
     reach_duration: float = 2.0
@@ -90,6 +92,7 @@ class PickupOptions:
     max_time: Optional[float] = None
     model_error: float = 0.0
     model_error_seed: Optional[int] = None
+    disturbance_observer: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "model_error", check_model_error(self.model_error))
@@ -410,7 +413,8 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
                               speed_limit=options.speed_limit,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
-                              drake_models_path=drake_models_path, model_error=model_error)
+                              drake_models_path=drake_models_path, model_error=model_error,
+                              disturbance_observer=options.disturbance_observer)
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]

@@ -210,6 +210,7 @@ class CartesianImpedanceController(LeafSystem):
         - stiffness (optional)
         - reference_time (optional)
         - settle (optional)
+        - compensation_torque (optional)
         output_ports:
         - arm_torque
         - reference_pose
@@ -238,6 +239,10 @@ class CartesianImpedanceController(LeafSystem):
       phase has run out and the hand is expected to come to rest on the
       reference): the settling integral runs; otherwise (moving, or
       unconnected) it is held at zero. See *Settling integral* below.
+    - ``compensation_torque`` (7): joint torques [N·m] added to τ with the
+      gravity compensation (e.g. a disturbance observer's estimate of what
+      the model lacks, :mod:`~edmps_drake.systems.robot.disturbance_observer`).
+      Unconnected: zero.
     - ``arm_torque`` (7): joint torques [N·m], saturated to ±torque_limits.
       Connect to ``plant.get_actuation_input_port(panda.arm)``.
     - ``reference_pose`` (AbstractValue[RigidTransform]): the desired pose
@@ -400,6 +405,7 @@ class CartesianImpedanceController(LeafSystem):
         self._stiffness_port = self.DeclareVectorInputPort("stiffness", 6)
         self._reference_time_port = self.DeclareVectorInputPort("reference_time", 1)
         self._settle_port = self.DeclareVectorInputPort("settle", 1)
+        self._compensation_port = self.DeclareVectorInputPort("compensation_torque", 7)
         self._integral = self.DeclareDiscreteState(np.zeros(6))
         self.DeclarePeriodicDiscreteUpdateEvent(self._integral_period, 0.0, self._update_integral)
         self._model = self.DeclareCacheEntry(
@@ -422,6 +428,21 @@ class CartesianImpedanceController(LeafSystem):
     def model_plant(self) -> MultibodyPlant:
         """The plant the controller computes its dynamics from (its model of the Panda)."""
         return self._plant
+
+    @property
+    def model_arm(self) -> ModelInstanceIndex:
+        """The arm's model instance in :attr:`model_plant`."""
+        return self._arm
+
+    @property
+    def controlled_frame(self) -> Frame:
+        """The controlled frame, in :attr:`model_plant`."""
+        return self._frame
+
+    @property
+    def model_finger_positions(self) -> dict:
+        """{model instance: q} the model's other joints are held at."""
+        return {model: q.copy() for model, q in self._finger_positions.items()}
 
     @property
     def stiffness_frame(self) -> RotationMatrix:
@@ -590,5 +611,7 @@ class CartesianImpedanceController(LeafSystem):
         # per joint would inject energy; the passive part (gravity, the spring-dampers, the buffer)
         # comes first and the model's feed-forward gets what room is left.
         passive = (model.gravity + model.J.T @ feedback + tau_null + self._limit_torque(q, v, model.M_diag))
+        if self._compensation_port.HasValue(context):
+            passive = passive + self._compensation_port.Eval(context)  # with gravity: what the model lacks
         active = model.J.T @ feedforward + model.velocity_bias
         output.SetFromVector(saturate_torque(passive, active, self._tau_max))

@@ -1,0 +1,213 @@
+"""A disturbance observer on the controller's model of the arm: what the model lacks (its gravity and inertia
+errors, the joint friction it does not have, a payload), estimated from the joint motion and the torque
+commanded, and compensated while it is slow and small enough to be the model's error and not a push."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex, MultibodyForces
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
+
+from edmps_drake._validation import as_float_array, check_positive
+
+#: L (1/s) of the first-order observer: the estimate follows the residual torque with a time constant of 1/L
+#: = 20 ms. Faster than any of the arm's task-space modes under the learned stiffness (ω ≈ 8-60 rad/s), so a
+#: push shows up in it within a few steps, long before the compensation (:data:`COMPENSATION_TIME`) follows.
+OBSERVER_GAIN = 50.0
+#: T_c (s): the compensation follows the observer's estimate with this time constant while the gate is open.
+#: The model's error changes with the arm's configuration over a 1.3-2.5 s reach (gravity) and with the sign
+#: of a joint's speed (dry friction, within ~0.1 rad/s): 50 ms follows both within a few mm of tracking, and
+#: is 2.5 times slower than the observer, so a step of external force crosses the gate (:data:`GATE_FORCE`)
+#: while the compensation has taken up only a small part of it (about 1 N of a 30 N push).
+COMPENSATION_TIME = 0.05
+#: Gate (N, N·m): the compensation is frozen while the hand wrench that explains the observer's innovation
+#: (estimate minus compensation) has a force above GATE_FORCE or a torque above GATE_TORQUE: a disturbance
+#: that changes that much within T_c is not the model's error (which changes with the slowly moving
+#: configuration) but a contact or a push, which the arm must stay compliant to. The model's errors at
+#: F = 0.1-0.2 are 2-8 N at the hand, the payload (a 0.4 kg bottle) 4 N, both reached gradually; the pushes the
+#: pick-up is tested with are 30 N and 300 N.
+GATE_FORCE = 10.0
+GATE_TORQUE = 2.0
+#: Bound (7,) N·m of the compensation per joint: about twice the largest model-error torque measured at
+#: F = 0.2 in the pick-up plus the payload (shoulder and elbow joints carry the arm's weight, the wrist
+#: little), so a wrong estimate (e.g. one taken up under a slow push below the gate) can never add more.
+COMPENSATION_LIMIT = np.array([12.0, 12.0, 12.0, 12.0, 3.0, 3.0, 3.0])
+
+# Discrete state layout: [v of the last update (7); τ commanded at it (7); estimate d (7); compensation c (7);
+# started (1)].
+_V, _TAU, _D, _C, _STARTED = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 28), 28
+
+
+class DisturbanceObserver(LeafSystem):
+    """First-order disturbance observer on a model of the arm, and the gated compensation it gives.
+
+    .. pydrake_system::
+
+        name: DisturbanceObserver
+        input_ports:
+        - robot_state
+        - arm_torque
+        - hold (optional)
+        output_ports:
+        - compensation_torque
+        - disturbance_torque
+
+    - ``robot_state`` (14): [q (7, rad); v (7, rad/s)] of the arm.
+    - ``arm_torque`` (7, N·m): the torque commanded to the arm (the controller's output; on a real
+      arm the measured joint torque).
+    - ``hold`` (1): > 0.5 freezes the compensation (e.g. while the fingers close on a bottle).
+      Unconnected: not held.
+    - ``disturbance_torque`` (7, N·m): d, the estimate of every generalized force the model lacks.
+    - ``compensation_torque`` (7, N·m): −c, to be added to the commanded torque (the controller's
+      ``compensation_torque`` input).
+
+    *Observer.* With the model's M̂, Ĉ, τ̂_g and nominal joint damping B̂, the arm obeys
+    M̂ v̇ + Ĉ v + B̂ v − τ̂_g = τ + d: d holds the model's errors, the plant's friction, the payload and
+    any contact or push. At every ``period`` h the residual r = ID(q, v, (v − v⁻)/h) + B̂ v − τ⁻ (the
+    model's inverse dynamics of the last step's velocity change, minus the torque that was commanded
+    over it) is filtered, d ← d + L h (r − d): the discrete form of De Luca's first-order
+    generalized-momentum observer, ḋ = L (d_true − d), written on the velocity difference (which the
+    discrete plant gives exactly) instead of on the momentum, so Ṁ and Cᵀ are not needed.
+
+    *Compensation, gated.* Cancelling all of d would cancel a push too: the arm would become stiff to
+    anything that holds it. So only what can be the model's error is compensated: c follows d with the
+    time constant ``compensation_time`` (slower than the observer), bounded per joint by
+    ``compensation_limit``, and is frozen while the innovation d − c, seen as a wrench at the hand
+    (the least-squares w with Jᵀ w = d − c), exceeds ``gate_force`` / ``gate_torque``: a force that
+    changes that fast is a contact or a push. A push therefore meets the compliant controller with
+    the model's error compensated as it was just before. A force that builds up more slowly than
+    T_c and stays under the gate cannot be told from a model error; it is compensated up to the
+    bound, which is why the bound is sized from the model's errors and no larger.
+
+    The compensation is not gated on the phase: the model's error itself slows the phase (phase stopping
+    on the tracking error), so freezing it there would stop compensating where it matters. It is not
+    reset per movement either: the model's error is a function of the arm's state, not of the movement,
+    and a reset would be a step of torque at the start of every motion.
+
+    State (discrete, in the Context, updated every ``period``): the last update's v and commanded τ, d
+    and c. The model's context is a cache entry of this system's Context.
+    """
+
+    def __init__(self, plant: MultibodyPlant, arm: ModelInstanceIndex, frame: Frame, *, period: float,
+                 observer_gain: float = OBSERVER_GAIN, compensation_time: float = COMPENSATION_TIME,
+                 gate_force: float = GATE_FORCE, gate_torque: float = GATE_TORQUE,
+                 compensation_limit=COMPENSATION_LIMIT, finger_positions: Optional[dict] = None):
+        """Args:
+            plant: the controller's model of the arm (e.g. ``controller.model_plant``), finalized.
+            arm: its 7-joint arm model instance.
+            frame: the frame the gate's wrench is taken at (the controlled frame).
+            period: update period h (s), the plant's step (the residual uses the step's velocity change).
+            observer_gain: L (1/s), L h ≤ 1.
+            compensation_time: T_c (s), ≥ h.
+            gate_force, gate_torque: the gate (N, N·m).
+            compensation_limit: |c| per joint (7,) N·m.
+            finger_positions: {model instance: q} of the model's other joints (as the controller's).
+        """
+        LeafSystem.__init__(self)
+        if plant.num_positions(arm) != 7 or plant.num_velocities(arm) != 7:
+            raise ValueError("arm must be the 7-joint arm model instance of plant")
+        self._h = check_positive("period", period)
+        self._L = check_positive("observer_gain", observer_gain)
+        self._T = check_positive("compensation_time", compensation_time)
+        if self._L * self._h > 1.0 or self._T < self._h:
+            raise ValueError(f"observer_gain * period must be <= 1 and compensation_time >= period (a filter "
+                             f"step must not overshoot); got L = {observer_gain}, T_c = {compensation_time}, "
+                             f"h = {period}")
+        self._gate = (check_positive("gate_force", gate_force), check_positive("gate_torque", gate_torque))
+        self._limit = as_float_array("compensation_limit", compensation_limit, (7,), ndim=1).copy()
+        if np.any(self._limit < 0.0):
+            raise ValueError(f"compensation_limit must be >= 0 per joint (N·m); got {self._limit}")
+        self._plant, self._arm, self._frame = plant, arm, frame
+        self._finger_positions = {m: np.asarray(q, float) for m, q in (finger_positions or {}).items()}
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities() == 1]
+        self._v_idx = np.array(sorted(j.velocity_start() for j in joints))
+        self._damping = np.array([j.default_damping() for j in sorted(joints, key=lambda j: j.velocity_start())])
+        self._state_port = self.DeclareVectorInputPort("robot_state", 14)
+        self._torque_port = self.DeclareVectorInputPort("arm_torque", 7)
+        self._hold_port = self.DeclareVectorInputPort("hold", 1)
+        self._x = self.DeclareDiscreteState(np.zeros(29))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        # The model's context (and a forces buffer) per Context of this system, set to the state at each update.
+        self._model = self.DeclareCacheEntry("model context", ValueProducer(
+            allocate=self._allocate, calc=lambda context, value: None), {self.nothing_ticket()})
+        state = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("compensation_torque", 7, self._calc_compensation, prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort("disturbance_torque", 7, self._calc_disturbance, prerequisites_of_calc=state)
+
+    def _allocate(self) -> AbstractValue:
+        pc = self._plant.CreateDefaultContext()
+        for model, q in self._finger_positions.items():
+            self._plant.SetPositions(pc, model, q)
+        return AbstractValue.Make((pc, MultibodyForces(self._plant)))
+
+    def get_compensation_output_port(self):
+        return self.GetOutputPort("compensation_torque")
+
+    def compensation(self, context) -> np.ndarray:
+        """c (7,) N·m: the compensated part of the estimate (the output is −c)."""
+        return context.get_discrete_state(self._x).get_value()[_C].copy()
+
+    def disturbance(self, context) -> np.ndarray:
+        """d (7,) N·m: the observer's estimate."""
+        return context.get_discrete_state(self._x).get_value()[_D].copy()
+
+    def _calc_compensation(self, context, output: BasicVector) -> None:
+        output.SetFromVector(-context.get_discrete_state(self._x).get_value()[_C])
+
+    def _calc_disturbance(self, context, output: BasicVector) -> None:
+        output.SetFromVector(context.get_discrete_state(self._x).get_value()[_D])
+
+    def _residual(self, context, q, v, v_before, tau_before) -> tuple[np.ndarray, np.ndarray]:
+        """(r (7,) N·m, J (6, 7)): the residual of the last step and the frame's Jacobian, at (q, v)."""
+        plant = self._plant
+        pc, forces = self._model.Eval(context)
+        plant.SetPositions(pc, self._arm, q)
+        plant.SetVelocities(pc, self._arm, v)
+        vdot = np.zeros(plant.num_velocities())
+        vdot[self._v_idx] = (v - v_before) / self._h
+        # Gravity (the model's force elements) as applied forces: ID = M̂ v̇ + Ĉ v − τ̂_g.
+        plant.CalcForceElementsContribution(pc, forces)
+        tau_id = plant.CalcInverseDynamics(pc, vdot, forces)[self._v_idx]
+        J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, self._frame, np.zeros(3),
+                                              plant.world_frame(), plant.world_frame())[:, self._v_idx]
+        return tau_id + self._damping * v - tau_before, J
+
+    def _gate_open(self, J: np.ndarray, innovation: np.ndarray) -> bool:
+        """Whether the innovation (7,) N·m is small enough, as a hand wrench, to be the model's error."""
+        wrench = np.linalg.lstsq(J.T, innovation, rcond=None)[0]
+        return bool(np.linalg.norm(wrench[3:]) <= self._gate[0] and np.linalg.norm(wrench[:3]) <= self._gate[1])
+
+    def _update(self, context, discrete_state) -> None:
+        x = context.get_discrete_state(self._x).get_value()
+        new = x.copy()
+        arm_state = self._state_port.Eval(context)
+        q, v = arm_state[:7], arm_state[7:]
+        new[_V], new[_TAU], new[_STARTED] = v, self._torque_port.Eval(context), 1.0
+        if x[_STARTED] > 0.5:
+            residual, J = self._residual(context, q, v, x[_V], x[_TAU])
+            d = x[_D] + self._L * self._h * (residual - x[_D])
+            c = x[_C]
+            held = self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5
+            if not held and np.all(np.isfinite(d)) and self._gate_open(J, d - c):
+                c = np.clip(c + (self._h / self._T) * (d - c), -self._limit, self._limit)
+            new[_D], new[_C] = d, c
+        discrete_state.get_mutable_vector(self._x).SetFromVector(new)
+
+
+def AddDisturbanceObserver(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, controller,
+                           **kwargs) -> DisturbanceObserver:
+    """Adds a :class:`DisturbanceObserver` on ``controller``'s model, wired to the arm's state in ``plant``,
+    the controller's ``arm_torque`` and its ``compensation_torque`` input. ``kwargs`` go to the observer
+    (``period`` is required: the plant's step)."""
+    model = controller.model_plant
+    observer = builder.AddNamedSystem("disturbance_observer", DisturbanceObserver(
+        model, controller.model_arm, controller.controlled_frame,
+        finger_positions=controller.model_finger_positions, **kwargs))
+    builder.Connect(plant.get_state_output_port(arm), observer.GetInputPort("robot_state"))
+    builder.Connect(controller.GetOutputPort("arm_torque"), observer.GetInputPort("arm_torque"))
+    builder.Connect(observer.get_compensation_output_port(), controller.GetInputPort("compensation_torque"))
+    return observer
