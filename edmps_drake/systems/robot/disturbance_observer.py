@@ -37,9 +37,8 @@ GATE_TORQUE = 2.0
 #: little), so a wrong estimate (e.g. one taken up under a slow push below the gate) can never add more.
 COMPENSATION_LIMIT = np.array([12.0, 12.0, 12.0, 12.0, 3.0, 3.0, 3.0])
 
-# Discrete state layout: [v of the last update (7); τ commanded at it (7); estimate d (7); compensation c (7);
-# started (1)].
-_V, _TAU, _D, _C, _STARTED = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 28), 28
+# Discrete state layout: [q, v of the last update (7 + 7); estimate d (7); compensation c (7); started (1)].
+_Q, _V, _D, _C, _STARTED = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 28), 28
 
 
 class DisturbanceObserver(LeafSystem):
@@ -57,8 +56,11 @@ class DisturbanceObserver(LeafSystem):
         - disturbance_torque
 
     - ``robot_state`` (14): [q (7, rad); v (7, rad/s)] of the arm.
-    - ``arm_torque`` (7, N·m): the torque commanded to the arm (the controller's output; on a real
-      arm the measured joint torque).
+    - ``arm_torque`` (7, N·m): the joint torque the arm's last step was driven with: the plant's net
+      actuation output (Drake's discrete plant samples it at its step, so at an update it holds the
+      torque of the step just taken); on a real arm the measured joint torque. (The controller's own
+      output, read at the update, is the torque of the *next* step and does not pair with the last
+      step's velocity change.)
     - ``hold`` (1): > 0.5 freezes the compensation (e.g. while the fingers close on a bottle).
       Unconnected: not held.
     - ``disturbance_torque`` (7, N·m): d, the estimate of every generalized force the model lacks.
@@ -67,9 +69,10 @@ class DisturbanceObserver(LeafSystem):
 
     *Observer.* With the model's M̂, Ĉ, τ̂_g and nominal joint damping B̂, the arm obeys
     M̂ v̇ + Ĉ v + B̂ v − τ̂_g = τ + d: d holds the model's errors, the plant's friction, the payload and
-    any contact or push. At every ``period`` h the residual r = ID(q, v, (v − v⁻)/h) + B̂ v − τ⁻ (the
-    model's inverse dynamics of the last step's velocity change, minus the torque that was commanded
-    over it) is filtered, d ← d + L h (r − d): the discrete form of De Luca's first-order
+    any contact or push. At every ``period`` h the residual r = ID(q⁻, v⁻, (v − v⁻)/h) − τ (the model's
+    inverse dynamics, its gravity and joint damping included, of the last step's velocity change at the
+    state the step started from, as the discrete plant takes it, minus the torque that drove the step)
+    is filtered, d ← d + L h (r − d): the discrete form of De Luca's first-order
     generalized-momentum observer, ḋ = L (d_true − d), written on the velocity difference (which the
     discrete plant gives exactly) instead of on the momentum, so Ṁ and Cᵀ are not needed.
 
@@ -88,8 +91,7 @@ class DisturbanceObserver(LeafSystem):
     reset per movement either: the model's error is a function of the arm's state, not of the movement,
     and a reset would be a step of torque at the start of every motion.
 
-    State (discrete, in the Context, updated every ``period``): the last update's v and commanded τ, d
-    and c. The model's context is a cache entry of this system's Context.
+    State (discrete, in the Context, updated every ``period``): the last update's q and v, d and c. The model's context is a cache entry of this system's Context.
     """
 
     def __init__(self, plant: MultibodyPlant, arm: ModelInstanceIndex, frame: Frame, *, period: float,
@@ -125,7 +127,6 @@ class DisturbanceObserver(LeafSystem):
         self._finger_positions = {m: np.asarray(q, float) for m, q in (finger_positions or {}).items()}
         joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities() == 1]
         self._v_idx = np.array(sorted(j.velocity_start() for j in joints))
-        self._damping = np.array([j.default_damping() for j in sorted(joints, key=lambda j: j.velocity_start())])
         self._state_port = self.DeclareVectorInputPort("robot_state", 14)
         self._torque_port = self.DeclareVectorInputPort("arm_torque", 7)
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
@@ -161,20 +162,22 @@ class DisturbanceObserver(LeafSystem):
     def _calc_disturbance(self, context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._x).get_value()[_D])
 
-    def _residual(self, context, q, v, v_before, tau_before) -> tuple[np.ndarray, np.ndarray]:
-        """(r (7,) N·m, J (6, 7)): the residual of the last step and the frame's Jacobian, at (q, v)."""
+    def _residual(self, context, before: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(r (7,) N·m, J (6, 7)): the residual of the step from the state ``before`` (this system's state
+        vector) to the joint speeds ``v`` driven by ``tau``, and the frame's Jacobian at the step's start."""
         plant = self._plant
         pc, forces = self._model.Eval(context)
-        plant.SetPositions(pc, self._arm, q)
-        plant.SetVelocities(pc, self._arm, v)
+        v_before = before[_V]
+        plant.SetPositions(pc, self._arm, before[_Q])
+        plant.SetVelocities(pc, self._arm, v_before)
         vdot = np.zeros(plant.num_velocities())
         vdot[self._v_idx] = (v - v_before) / self._h
-        # Gravity (the model's force elements) as applied forces: ID = M̂ v̇ + Ĉ v − τ̂_g.
+        # Gravity and the joints' damping (the model's force elements) as applied forces: ID = M̂ v̇ + Ĉ v + B̂ v − τ̂_g.
         plant.CalcForceElementsContribution(pc, forces)
         tau_id = plant.CalcInverseDynamics(pc, vdot, forces)[self._v_idx]
         J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, self._frame, np.zeros(3),
                                               plant.world_frame(), plant.world_frame())[:, self._v_idx]
-        return tau_id + self._damping * v - tau_before, J
+        return tau_id - tau, J
 
     def _gate_open(self, J: np.ndarray, innovation: np.ndarray) -> bool:
         """Whether the innovation (7,) N·m is small enough, as a hand wrench, to be the model's error."""
@@ -186,9 +189,9 @@ class DisturbanceObserver(LeafSystem):
         new = x.copy()
         arm_state = self._state_port.Eval(context)
         q, v = arm_state[:7], arm_state[7:]
-        new[_V], new[_TAU], new[_STARTED] = v, self._torque_port.Eval(context), 1.0
+        new[_Q], new[_V], new[_STARTED] = q, v, 1.0
         if x[_STARTED] > 0.5:
-            residual, J = self._residual(context, q, v, x[_V], x[_TAU])
+            residual, J = self._residual(context, x, v, self._torque_port.Eval(context))
             d = x[_D] + self._L * self._h * (residual - x[_D])
             c = x[_C]
             held = self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5
@@ -200,14 +203,15 @@ class DisturbanceObserver(LeafSystem):
 
 def AddDisturbanceObserver(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, controller,
                            **kwargs) -> DisturbanceObserver:
-    """Adds a :class:`DisturbanceObserver` on ``controller``'s model, wired to the arm's state in ``plant``,
-    the controller's ``arm_torque`` and its ``compensation_torque`` input. ``kwargs`` go to the observer
+    """Adds a :class:`DisturbanceObserver` on ``controller``'s model, wired to the arm's state and net
+    actuation in ``plant`` (discrete, sampled output ports: Drake's default) and the controller's
+    ``compensation_torque`` input. ``kwargs`` go to the observer
     (``period`` is required: the plant's step)."""
     model = controller.model_plant
     observer = builder.AddNamedSystem("disturbance_observer", DisturbanceObserver(
         model, controller.model_arm, controller.controlled_frame,
         finger_positions=controller.model_finger_positions, **kwargs))
     builder.Connect(plant.get_state_output_port(arm), observer.GetInputPort("robot_state"))
-    builder.Connect(controller.GetOutputPort("arm_torque"), observer.GetInputPort("arm_torque"))
+    builder.Connect(plant.get_net_actuation_output_port(arm), observer.GetInputPort("arm_torque"))
     builder.Connect(observer.get_compensation_output_port(), controller.GetInputPort("compensation_torque"))
     return observer
