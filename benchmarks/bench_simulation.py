@@ -16,7 +16,8 @@ largest hand step between 100 Hz samples:
   time: its phase stopped), the bottle moved 5 cm at 90 % of its reach (the hand's distance from the moved
   pre-grasp pose when the approach starts), a 300 N push 0.3 s into the hold of a two-bottle run (dropped
   by name, the next bottle lifted);
-- ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm).
+- ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm),
+  and seed 0 again without the disturbance observer beside it (``--no-disturbance-observer``: all without).
 
 Bars (issues 9, 16): 28 of 28 bottles lifted over seeds 0-6; no hand step above
 5 mm; reach tracking RMS <= 3 mm and <= 1° on every target (<= 10 mm with ``--model-error 0.1``);
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -117,7 +119,8 @@ def stage_bars(seed: int, options: PickupOptions) -> None:
     targets = plan_targets(skill.generalize().goal_pose, seed=seed)
 
     def pick(order=(STAGE_BOTTLE,), **extra):
-        return run_pickups(skill, targets, options=PickupOptions(model_error=options.model_error, **extra),
+        return run_pickups(skill, targets, options=PickupOptions(
+            model_error=options.model_error, disturbance_observer=options.disturbance_observer, **extra),
                            progress=lambda m: None, only=list(order))
 
     print(f"\nstage bars, seed {seed}, {targets[STAGE_BOTTLE].name} alone")
@@ -153,10 +156,12 @@ def main() -> None:
     parser.add_argument("--no-perturbations", action="store_true")
     parser.add_argument("--model-error", type=float, default=0.0, metavar="F",
                         help="the controller's model off by F (link masses and inertias), friction in the arm")
+    parser.add_argument("--no-disturbance-observer", action="store_true",
+                        help="the controller without the disturbance observer's compensation")
     args = parser.parse_args()
-    options = PickupOptions(model_error=args.model_error)
+    options = PickupOptions(model_error=args.model_error, disturbance_observer=not args.no_disturbance_observer)
     print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms, model error "
-          f"{args.model_error:g} ({_load()})")
+          f"{args.model_error:g}, disturbance observer {'on' if options.disturbance_observer else 'off'} ({_load()})")
     reports = [run(args.seed, with_meshcat=True, options=options)]
     run(args.seed, with_meshcat=False, options=options)
     for seed in range(1, args.other_seeds + 1):
@@ -172,6 +177,12 @@ def main() -> None:
         print(f"model error {args.model_error:g}: {sum(t.lifted for t in targets)} of {len(targets)} in hand "
               f"and lifted whatever the tracking; reach tracking RMS median {1e3 * np.median(rms):.2f}, max "
               f"{1e3 * rms.max():.2f} mm; {int(np.sum(rms <= 0.010))} of {len(rms)} reaches within 10 mm")
+        if options.disturbance_observer:
+            print("the peer: seed 0 without the disturbance observer")
+            peer = run(args.seed, with_meshcat=False, options=replace(options, disturbance_observer=False))
+            print(f"  seed {args.seed} reach tracking RMS with / without the observer (mm): " + ", ".join(
+                f"{t.name} {1e3 * t.tracking_rms_position_m:.2f} / {1e3 * p.tracking_rms_position_m:.2f}"
+                for t, p in zip(reports[0].targets, peer.targets)))
     if not args.no_perturbations:
         perturbations(args.seed)
         stage_bars(args.seed, options)

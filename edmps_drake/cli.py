@@ -263,6 +263,7 @@ def _pickup(args: argparse.Namespace) -> int:
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
                             move_target=args.move_target, model_error=args.model_error,
+                            disturbance_observer=not args.no_disturbance_observer,
                             **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}))
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  options=options, progress=lambda m: print(m, flush=True),
@@ -407,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="the controller's model of the arm is off: each link's mass and rotational inertia "
                              "scaled by a random factor in [1-F, 1+F] (seeded by --seed), and the simulated arm "
                              "gets joint friction the model lacks; F in [0, 1), default 0 (exact model)")
+    pickup.add_argument("--no-disturbance-observer", action="store_true",
+                        help="do not compensate what the controller's model lacks with the disturbance observer "
+                             "(gated against pushes; on by default)")
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
     pickup.add_argument("--drake-models", metavar="DIR", default=None,
                         help="use Drake's own Panda from a local drake_models checkout (the folder holding "

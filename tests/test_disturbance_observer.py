@@ -9,13 +9,16 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
+from test_impedance_controller import _LinePose
 
-from edmps_drake.systems.robot.disturbance_observer import (COMPENSATION_LIMIT, AddDisturbanceObserver,
-                                                            DisturbanceObserver)
+from edmps_drake.systems.robot.disturbance_observer import (
+    COMPENSATION_LIMIT,
+    AddDisturbanceObserver,
+    DisturbanceObserver,
+)
 from edmps_drake.systems.robot.impedance_controller import CartesianImpedanceController
 from edmps_drake.systems.robot.panda import AddPanda, MakePandaControllerPlant
 from edmps_drake.systems.robot.perturbation import BodyPush
-from test_impedance_controller import _LinePose
 
 TIME_STEP = 2e-3
 #: The learned schedule's softest translational stiffness mid-reach (N/m), where the model's error showed.
@@ -106,7 +109,7 @@ class TestDisturbanceObserver(unittest.TestCase):
         t, e_without, _, _ = self.without
         _, e_with, _, _ = self.with_
         moving = _during(t, 0.5, 1.6)
-        rms = lambda e: float(np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))))  # noqa: E731
+        rms = lambda e: float(np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))))
         # Without: the spring alone holds the force, ~|F| / k = 22 mm off the moving reference.
         self.assertGreater(rms(e_without), 15e-3)
         # With: the error left is the compensation's lag, under a tenth of that.
@@ -120,23 +123,23 @@ class TestDisturbanceObserver(unittest.TestCase):
         _, e_ungated, _, _ = _run(push, start=0.9, duration=0.2, gate_force=1e6, gate_torque=1e6,
                                   compensation_limit=np.full(7, 1e3), stiffness=STIFF)
         window = _during(t, 0.9, 1.3)
-        peak = lambda e: float(np.abs(e[window, 0]).max())  # noqa: E731
+        peak = lambda e: float(np.abs(e[window, 0]).max())
         self.assertGreater(peak(e_without), 10e-3)      # 30 N on 2000 N/m: ~15 mm
         self.assertLess(abs(peak(e_with) - peak(e_without)), 0.05 * peak(e_without))
         # The gate is what keeps it: compensating everything the observer sees would take the push away.
         self.assertLess(peak(e_ungated), 0.7 * peak(e_without))
-        # ... and the compensation takes up under a tenth of the push (its joint torques Jᵀ f, J the plant's),
-        # then stays frozen through it.
-        pushed = _during(t, 0.9, 1.1)
-        taken = np.abs(c[pushed] - c[_during(t, 0.85, 0.9)][-1]).max(axis=0)
-        self.assertTrue(np.all(taken <= 0.1 * np.abs(J[pushed, 3:, :].transpose(0, 2, 1) @ push).max(axis=0)),
-                        taken)
+        # ... and the compensation takes up under a tenth of the push (as a hand force: the least-squares f
+        # with Jᵀ [0; f] = Δc, J the plant's), then stays frozen through it.
+        pushed = np.flatnonzero(_during(t, 0.9, 1.1))
+        before = c[pushed[0] - 1]
+        taken = max(np.linalg.norm(np.linalg.lstsq(J[i, 3:, :].T, c[i] - before, rcond=None)[0]) for i in pushed)
+        self.assertLess(taken, 0.1 * np.linalg.norm(push))
         late = _during(t, 1.0, 1.1)
         np.testing.assert_allclose(c[late], np.broadcast_to(c[late][0], c[late].shape), atol=1e-12)
 
     def test_the_compensation_is_bounded(self):
         limit = np.full(7, 1.0)
-        t, errors, c, _ = _run(np.array([0.0, 0.0, -20.0]), end=0.6, line=(np.zeros(3), 0.3, 1.0),
+        _, _, c, _ = _run(np.array([0.0, 0.0, -20.0]), end=0.6, line=(np.zeros(3), 0.3, 1.0),
                                gate_force=1e6, compensation_limit=limit)
         self.assertTrue(np.all(np.abs(c) <= limit + 1e-12))
         self.assertAlmostEqual(float(np.abs(c[-1]).max()), 1.0, places=9)

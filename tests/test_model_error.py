@@ -168,6 +168,9 @@ class OneBottleWithModelErrorTest(unittest.TestCase):
         cls.outcome = run_pickups(skill, targets, options=PickupOptions(model_error=F, model_error_seed=0),
                                   progress=lambda m: None, only=[0])
         (cls.result,) = cls.outcome.targets
+        alone = PickupOptions(model_error=F, model_error_seed=0, disturbance_observer=False)
+        (cls.without_observer,) = run_pickups(skill, targets, options=alone, progress=lambda m: None,
+                                              only=[0]).targets
 
     def test_the_bottle_is_lifted(self):
         r = self.result
@@ -182,10 +185,20 @@ class OneBottleWithModelErrorTest(unittest.TestCase):
         self.assertEqual({k: (v["mass_factor"], v["inertia_factor"]) for k, v in facts["links"].items()}, expected)
         self.assertEqual(facts["plant_joint_friction"]["coulomb_N_m"], list(PANDA_JOINT_FRICTION.coulomb))
 
-    def test_the_mismatch_shows_in_the_tracking(self):
-        # The exact model tracks the reach within a millimetre; the mismatched one visibly worse but bounded.
-        self.assertGreater(self.result.tracking_rms_position_m, 1e-3)
-        self.assertLess(self.result.tracking_max_position_m, 0.05)
+    def test_the_mismatch_shows_in_the_tracking_without_the_observer(self):
+        # The exact model tracks the reach within a millimetre; the mismatched one alone visibly worse (the
+        # learned 200 N/m mid-reach against a few N the model lacks) but bounded.
+        alone = self.without_observer
+        self.assertGreater(alone.tracking_rms_position_m, 3e-3)
+        self.assertLess(alone.tracking_max_position_m, 0.05)
+        self.assertTrue(alone.lifted, alone)
+
+    def test_the_disturbance_observer_brings_the_reach_within_the_bar(self):
+        # Issue 16's bar for a model 10 % off: reach tracking RMS <= 10 mm; and well under the controller alone.
+        self.assertLessEqual(self.result.tracking_rms_position_m, 0.010)
+        self.assertLess(self.result.tracking_rms_position_m, 0.5 * self.without_observer.tracking_rms_position_m)
+        facts = self.outcome.run["disturbance_observer"]
+        self.assertEqual(facts["period_s"], PickupOptions().time_step)
 
 
 if __name__ == "__main__":

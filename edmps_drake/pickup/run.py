@@ -453,7 +453,8 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
            "first_over_speed_s": facts["first_over_speed_s"],
            "non_finite_samples_dropped": facts["non_finite_samples_dropped"],
            "bottles_on_floor": _bottles_on_floor(pd, log), "error": facts["error"],
-           "model_error": None if model_error is None else model_error.as_dict()}
+           "model_error": None if model_error is None else model_error.as_dict(),
+           "disturbance_observer": None if pd.observer is None else pd.observer.as_dict()}
     return PickupRun(results, run, perturbations, log)
 
 

@@ -1,16 +1,26 @@
 """A disturbance observer on the controller's model of the arm: what the model lacks (its gravity and inertia
 errors, the joint friction it does not have, a payload), estimated from the joint motion and the torque
-commanded, and compensated while it is slow and small enough to be the model's error and not a push."""
+that drove it, and compensated while it is slow and small enough to be the model's error and not a push."""
 
 from __future__ import annotations
 
 from typing import Optional
 
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex, MultibodyForces
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (
+    Frame,
+    JacobianWrtVariable,
+    ModelInstanceIndex,
+    MultibodyForces,
+)
+from pydrake.systems.framework import (
+    BasicVector,
+    DiagramBuilder,
+    LeafSystem,
+    ValueProducer,
+)
 
 from edmps_drake._validation import as_float_array, check_positive
 
@@ -91,7 +101,8 @@ class DisturbanceObserver(LeafSystem):
     reset per movement either: the model's error is a function of the arm's state, not of the movement,
     and a reset would be a step of torque at the start of every motion.
 
-    State (discrete, in the Context, updated every ``period``): the last update's q and v, d and c. The model's context is a cache entry of this system's Context.
+    State (discrete, in the Context, updated every ``period``): the last update's q and v, d and c. The
+    model's context is a cache entry of this system's Context.
     """
 
     def __init__(self, plant: MultibodyPlant, arm: ModelInstanceIndex, frame: Frame, *, period: float,
@@ -145,6 +156,12 @@ class DisturbanceObserver(LeafSystem):
             self._plant.SetPositions(pc, model, q)
         return AbstractValue.Make((pc, MultibodyForces(self._plant)))
 
+    def as_dict(self) -> dict:
+        """Its parameters, for a run's report (SI units)."""
+        return {"observer_gain_per_s": self._L, "compensation_time_s": self._T, "gate_force_N": self._gate[0],
+                "gate_torque_N_m": self._gate[1], "compensation_limit_N_m": self._limit.tolist(),
+                "period_s": self._h}
+
     def get_compensation_output_port(self):
         return self.GetOutputPort("compensation_torque")
 
@@ -172,7 +189,8 @@ class DisturbanceObserver(LeafSystem):
         plant.SetVelocities(pc, self._arm, v_before)
         vdot = np.zeros(plant.num_velocities())
         vdot[self._v_idx] = (v - v_before) / self._h
-        # Gravity and the joints' damping (the model's force elements) as applied forces: ID = M̂ v̇ + Ĉ v + B̂ v − τ̂_g.
+        # Gravity and the joints' damping (the model's force elements) as applied forces:
+        # ID = M̂ v̇ + Ĉ v + B̂ v − τ̂_g.
         plant.CalcForceElementsContribution(pc, forces)
         tau_id = plant.CalcInverseDynamics(pc, vdot, forces)[self._v_idx]
         J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, self._frame, np.zeros(3),
