@@ -205,6 +205,7 @@ class TestCartesianImpedanceController(unittest.TestCase):
             "desired_spatial_velocity": 6,
             "desired_spatial_acceleration": 6,
             "stiffness": 6,
+            "compensation_torque": 7,
         }
         names = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
         self.assertEqual(
@@ -217,6 +218,7 @@ class TestCartesianImpedanceController(unittest.TestCase):
                 "stiffness",
                 "reference_time",
                 "settle",
+                "compensation_torque",
             ],
         )
         for name, size in expected_inputs.items():
