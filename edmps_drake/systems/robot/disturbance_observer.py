@@ -92,7 +92,9 @@ class DisturbanceObserver(LeafSystem):
     ``compensation_limit``, and is frozen while the innovation d − c, seen as a wrench at the hand
     (the least-squares w with Jᵀ w = d − c), exceeds ``gate_force`` / ``gate_torque``: a force that
     changes that fast is a contact or a push. A push therefore meets the compliant controller with
-    the model's error compensated as it was just before. A force that builds up more slowly than
+    the model's error compensated as it was just before. A contact that stays above the gate keeps the
+    compensation frozen (no leak: what it holds is the model's error at the contact's onset, still
+    the best estimate of it) until the contact ends and the innovation falls back under the gate. A force that builds up more slowly than
     T_c and stays under the gate cannot be told from a model error; it is compensated up to the
     bound, which is why the bound is sized from the model's errors and no larger.
 
