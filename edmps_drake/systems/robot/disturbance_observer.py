@@ -32,20 +32,23 @@ OBSERVER_GAIN = 50.0
 #: The model's error changes with the arm's configuration over a 1.3-2.5 s reach (gravity) and with the sign
 #: of a joint's speed (dry friction, within ~0.1 rad/s): 50 ms follows both within a few mm of tracking, and
 #: is 2.5 times slower than the observer, so a step of external force crosses the gate (:data:`GATE_FORCE`)
-#: while the compensation has taken up only a small part of it (about 1 N of a 30 N push).
+#: while the compensation has taken up only a small part of it (1.0 N of a 30 N push across a reach at
+#: 2000 N/m, measured in the tests' setting).
 COMPENSATION_TIME = 0.05
 #: Gate (N, N·m): the compensation is frozen while the hand wrench that explains the observer's innovation
 #: (estimate minus compensation) has a force above GATE_FORCE or a torque above GATE_TORQUE: a disturbance
 #: that changes that much within T_c is not the model's error (which changes with the slowly moving
-#: configuration) but a contact or a push, which the arm must stay compliant to. The model's errors at
-#: F = 0.1-0.2 are 2-8 N at the hand, the payload (a 0.4 kg bottle) 4 N, both reached gradually; the pushes the
-#: pick-up is tested with are 30 N and 300 N.
+#: configuration) but a contact or a push, which the arm must stay compliant to. In the unperturbed pick-up
+#: at F = 0.2 (seeds 0-6, the payload's 4 N and the grasps' contacts included) the innovation stays under
+#: 3.5 N and 0.8 N·m, so the gate never closes there; the pushes the pick-up is tested with are 30 N and 300 N.
 GATE_FORCE = 10.0
 GATE_TORQUE = 2.0
-#: Bound (7,) N·m of the compensation per joint: about twice the largest model-error torque measured at
-#: F = 0.2 in the pick-up plus the payload (shoulder and elbow joints carry the arm's weight, the wrist
-#: little), so a wrong estimate (e.g. one taken up under a slow push below the gate) can never add more.
-COMPENSATION_LIMIT = np.array([12.0, 12.0, 12.0, 12.0, 3.0, 3.0, 3.0])
+#: Bound (7,) N·m of the compensation per joint, so a wrong estimate (e.g. one taken up under a slow push
+#: below the gate) can never add more. The largest |c| in the unperturbed pick-up at F = 0.2 (seeds 0-6,
+#: payload included) is 6.6 and 4.2 N·m on joints 2 and 4 (the pitch joints that carry the arm's weight) and
+#: under 0.9 N·m on the others (joint 1 turns about the vertical: gravity never loads it): 12 N·m on joints 2
+#: and 4, 3 N·m elsewhere, 1.8 times or more what was needed.
+COMPENSATION_LIMIT = np.array([3.0, 12.0, 3.0, 12.0, 3.0, 3.0, 3.0])
 
 # Discrete state layout: [q, v of the last update (7 + 7); estimate d (7); compensation c (7); started (1)].
 _Q, _V, _D, _C, _STARTED = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 28), 28
@@ -69,8 +72,8 @@ class DisturbanceObserver(LeafSystem):
     - ``arm_torque`` (7, N·m): the joint torque the arm's last step was driven with: the plant's net
       actuation output (Drake's discrete plant samples it at its step, so at an update it holds the
       torque of the step just taken); on a real arm the measured joint torque. (The controller's own
-      output, read at the update, is the torque of the *next* step and does not pair with the last
-      step's velocity change.)
+      output read at the update does not pair with the last step's velocity change: with an exact
+      model it left a residual of 0.3 N·m in a 20 cm reach, the net actuation one under 10⁻³ N·m.)
     - ``hold`` (1): > 0.5 freezes the compensation (e.g. while the fingers close on a bottle).
       Unconnected: not held.
     - ``disturbance_torque`` (7, N·m): d, the estimate of every generalized force the model lacks.
@@ -94,9 +97,10 @@ class DisturbanceObserver(LeafSystem):
     changes that fast is a contact or a push. A push therefore meets the compliant controller with
     the model's error compensated as it was just before. A contact that stays above the gate keeps the
     compensation frozen (no leak: what it holds is the model's error at the contact's onset, still
-    the best estimate of it) until the contact ends and the innovation falls back under the gate. A force that builds up more slowly than
-    T_c and stays under the gate cannot be told from a model error; it is compensated up to the
-    bound, which is why the bound is sized from the model's errors and no larger.
+    the best estimate of it) until the contact ends and the innovation falls back under the gate. A
+    force that builds up more slowly than T_c and stays under the gate cannot be told from a model
+    error; it is compensated up to the bound, which is why the bound is sized from the model's errors
+    and no larger.
 
     The compensation is not gated on the phase: the model's error itself slows the phase (phase stopping
     on the tracking error), so freezing it there would stop compensating where it matters. It is not
