@@ -23,6 +23,7 @@ from .telemetry import PickupTelemetry, add_telemetry_log
 from .forces import ContactForceSensor
 from ..systems.robot.controllers import AddPandaControllers
 from ..systems.robot.model_error import ModelError
+from ..systems.robot.disturbance_observer import AddDisturbanceObserver, DisturbanceObserver
 from .scene import AddPandaPickupPlant
 from ..systems.edmp.stiffness_scheduler import StiffnessScheduler
 from .scene import BOTTLE_CAP_RADIUS
@@ -76,6 +77,7 @@ class PickupDiagram:
     visualizer: Optional[MeshcatVisualizer]
     #: The skill whose EDMP drives each target's reach (by target index; one skill without a library).
     reach_skills: Optional[list] = None
+    observer: Optional[DisturbanceObserver] = None
 
 
 def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
@@ -117,7 +119,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
                          goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
                          push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
                          drake_models_path=None, model_error: Optional[ModelError] = None,
-                         library=None) -> PickupDiagram:
+                         library=None, disturbance_observer: bool = True) -> PickupDiagram:
     """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
@@ -147,6 +149,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
             :class:`~.skill_router.SkillRouter` between them and the sequencer) and its stiffness schedule;
             ``skill`` still gives the controller's stiffness frame and ``--stiffness constant``'s gains.
             None: ``skill`` drives every reach.
+        disturbance_observer: compensate what the controller's model lacks with a
+            :class:`~edmps_drake.systems.robot.disturbance_observer.DisturbanceObserver` (gated against
+            pushes); False: the controller alone.
     """
     if stiffness not in STIFFNESS_MODES:
         raise ValueError(f"stiffness must be one of {STIFFNESS_MODES}; got {stiffness!r}")
@@ -161,6 +166,8 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         controller_kwargs={"stiffness_frame": skill.reference_quaternion, "integral_period": time_step},
         model_error=model_error)
     connect = builder.Connect
+    observer = (AddDisturbanceObserver(builder, plant, panda.arm, controller, period=time_step)
+                if disturbance_observer else None)
 
     hand_body = panda.grasp_frame.body()
     X_HG = panda.grasp_frame.GetFixedPoseInBodyFrame()
@@ -291,7 +298,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     diagram.set_name("continuous_pickup")
     return PickupDiagram(diagram, plant, scene, panda, edmp, canonical, scheduler, sequencer, goal, telemetry, log,
                          list(targets), order, durations, float(time_step),
-                         stiffness, constant, pusher, visualizer, reach_skills)
+                         stiffness, constant, pusher, visualizer, reach_skills, observer)
 
 
 def reach_skill_choice(skill: LearnedSkill, library, targets: Sequence[PickupTarget]) -> tuple[list, list[int]]:

@@ -77,6 +77,8 @@ class PickupOptions:
             lacks (:class:`~edmps_drake.systems.robot.model_error.ModelError`); 0: the model is exact.
         model_error_seed: seed of those factors; None for the scenario's seed
             (:func:`run_pickup_scenario`), 0 in :func:`run_pickups` alone.
+        disturbance_observer: the controller's model errors compensated by a gated disturbance observer
+            (:mod:`~edmps_drake.systems.robot.disturbance_observer`); False: the controller alone.
     """
 
     reach_duration: float = 2.0
@@ -89,6 +91,7 @@ class PickupOptions:
     max_time: Optional[float] = None
     model_error: float = 0.0
     model_error_seed: Optional[int] = None
+    disturbance_observer: bool = True
 
     def __post_init__(self):
         object.__setattr__(self, "model_error", check_model_error(self.model_error))
@@ -420,7 +423,8 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     pd = build_pickup_diagram(skill, targets, order=order, reach_durations=durations,
                               time_step=options.time_step, stiffness=options.stiffness,
                               error_gain=options.error_gain, push=options.push, meshcat=meshcat,
-                              drake_models_path=drake_models_path, model_error=model_error, library=library)
+                              drake_models_path=drake_models_path, model_error=model_error, library=library,
+                              disturbance_observer=options.disturbance_observer)
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log, checker.robot_model)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
@@ -472,7 +476,8 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
            "first_over_speed_s": facts["first_over_speed_s"],
            "non_finite_samples_dropped": facts["non_finite_samples_dropped"],
            "bottles_on_floor": _bottles_on_floor(pd, log), "error": facts["error"],
-           "model_error": None if model_error is None else model_error.as_dict()}
+           "model_error": None if model_error is None else model_error.as_dict(),
+           "disturbance_observer": None if pd.observer is None else pd.observer.as_dict()}
     return PickupRun(results, run, perturbations, log)
 
 
