@@ -109,7 +109,8 @@ class TestDisturbanceObserver(unittest.TestCase):
         t, e_without, _, _ = self.without
         _, e_with, _, _ = self.with_
         moving = _during(t, 0.5, 1.6)
-        rms = lambda e: float(np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))))
+        def rms(e):
+            return float(np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))))
         # Without: the spring alone holds the force, ~|F| / k = 22 mm off the moving reference.
         self.assertGreater(rms(e_without), 15e-3)
         # With: the error left is the compensation's lag, under a tenth of that.
@@ -123,7 +124,8 @@ class TestDisturbanceObserver(unittest.TestCase):
         _, e_ungated, _, _ = _run(push, start=0.9, duration=0.2, gate_force=1e6, gate_torque=1e6,
                                   compensation_limit=np.full(7, 1e3), stiffness=STIFF)
         window = _during(t, 0.9, 1.3)
-        peak = lambda e: float(np.abs(e[window, 0]).max())
+        def peak(e):
+            return float(np.abs(e[window, 0]).max())
         self.assertGreater(peak(e_without), 10e-3)      # 30 N on 2000 N/m: ~15 mm
         self.assertLess(abs(peak(e_with) - peak(e_without)), 0.05 * peak(e_without))
         # The gate is what keeps it: compensating everything the observer sees would take the push away.
