@@ -58,7 +58,8 @@ as q_f* ⊗ q, relative to that frame. Pass a ``LearnedSkill``'s
 
 :func:`evaluate_batch` scores B trajectories on one time grid at once (a
 ``generalize_batch`` result), vectorized over B; :func:`evaluate` is its
-case B = 1.
+case B = 1; :func:`evaluate_batch_each` scores them under both sets of
+definitions from one decomposition.
 """
 from __future__ import annotations
 
@@ -313,8 +314,57 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
     Returns:
         :class:`IndicatorsBatch`; row i equals ``evaluate`` of ``batch[i]`` and goal i.
     """
-    _check_reference(reference)
     check_definitions(definitions)
+    return evaluate_batch_each(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
+                               frame_quaternion, (definitions,))[definitions]
+
+
+def evaluate_batch_each(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_positions: ArrayLike,
+                        goal_quaternions: ArrayLike, start_pose: PoseLike | None = None,
+                        duration: float | None = None, frame_quaternion: ArrayLike | None = None,
+                        definitions: Sequence[str] = DEFINITIONS) -> dict[str, IndicatorsBatch]:
+    """:func:`evaluate_batch` under each set of ``definitions`` (default both), from one decomposition.
+
+    The batch's angle and axis, its sign and branch, and the resampled reference
+    do not depend on the definitions; they are computed once and every set's
+    indicators are read from them (the region map scores 10⁴ rollouts under
+    both). Arguments as for :func:`evaluate_batch`; returns definitions -> its
+    :class:`IndicatorsBatch`, each equal to ``evaluate_batch(..., definitions=d)``.
+    """
+    if isinstance(definitions, str) or not len(definitions):
+        raise ValueError(f"definitions must be a non-empty sequence of {DEFINITIONS}; got {definitions!r}")
+    names = tuple(dict.fromkeys(check_definitions(d) for d in definitions))
+    decomposed = _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
+                            frame_quaternion)
+    return {name: _indicators(decomposed, name) for name in names}
+
+
+@dataclass(frozen=True)
+class _Decomposed:
+    """What every set of definitions reads of one batch (:func:`_decompose`); time first, ``(M, B, D)``."""
+
+    end: int
+    y_p: np.ndarray
+    y_theta: np.ndarray
+    gen_axis: np.ndarray
+    y_goal: np.ndarray
+    y_start: np.ndarray
+    start_q: np.ndarray
+    goal_q: np.ndarray
+    axis_0: np.ndarray
+    axis_g: np.ndarray
+    theta_0: np.ndarray
+    theta_g: np.ndarray
+    ref_p: np.ndarray
+    ref_theta: np.ndarray
+    ref_axis: np.ndarray
+    orientation_error: np.ndarray
+
+
+def _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
+               frame_quaternion) -> _Decomposed:
+    """Checks the arguments and decomposes the batch and the reference (the definitions' common part)."""
+    _check_reference(reference)
     if not isinstance(batch, PoseTrajectoryBatch):
         raise ValueError(f"batch must be a PoseTrajectoryBatch; got {type(batch).__name__}")
     start_p, start_q = _start_pose(start_pose, reference)
@@ -356,25 +406,33 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
     gen_theta *= flip[:, None]
     gen_theta += 4.0 * np.pi * np.round((theta_g - gen_theta[:, -1]) / (4.0 * np.pi))[:, None]
 
+    ref_p, ref_theta, ref_axis = _resample(reference, fraction)
     # Time first from here on, (M, B, D), as pearson correlates along axis 0.
-    y_p = np.ascontiguousarray(np.swapaxes(batch.position[:, inside], 0, 1))
-    y_theta = np.ascontiguousarray(gen_theta.T[..., None])
-    gen_axis = np.multiply(np.swapaxes(gen_axis, 0, 1), flip[:, None])     # (M, B, 3), C order
-    y_goal = np.column_stack([goal_p, theta_g])
-    y_start = np.column_stack([start_p, theta_0])
-    ape = np.abs(np.column_stack([y_p[end], y_theta[end]]) - y_goal)
-    displacement = y_goal - y_start
+    return _Decomposed(
+        end=end, y_p=np.ascontiguousarray(np.swapaxes(batch.position[:, inside], 0, 1)),
+        y_theta=np.ascontiguousarray(gen_theta.T[..., None]),
+        gen_axis=np.multiply(np.swapaxes(gen_axis, 0, 1), flip[:, None]),     # (M, B, 3), C order
+        y_goal=np.column_stack([goal_p, theta_g]), y_start=np.column_stack([start_p, theta_0]),
+        start_q=start_q, goal_q=goal_q, axis_0=axis_0, axis_g=axis_g, theta_0=theta_0, theta_g=theta_g,
+        ref_p=ref_p, ref_theta=ref_theta, ref_axis=ref_axis,
+        orientation_error=quat.angular_distance(gen_quaternion[:, end], goal_q))
+
+
+def _indicators(d: _Decomposed, definitions: str) -> IndicatorsBatch:
+    """The indicators of a decomposed batch under one set of ``definitions`` (module doc)."""
+    y_p, y_theta, gen_axis, end = d.y_p, d.y_theta, d.gen_axis, d.end
+    ape = np.abs(np.column_stack([y_p[end], y_theta[end]]) - d.y_goal)
+    displacement = d.y_goal - d.y_start
     if definitions == PAPER:
         # Eq. 29: max |ŷ_i - ŷ_k| over pairs of samples is each coordinate's range over the movement.
         extent = np.concatenate([np.ptp(y_p, axis=0), np.ptp(y_theta, axis=0)], axis=-1)
         rpe = _ratio(ape, extent)
     else:
         movement = np.column_stack([np.repeat(np.linalg.norm(displacement[:, :3], axis=-1)[:, None], 3, axis=1),
-                                    quat.angular_distance(start_q, goal_q)])
+                                    quat.angular_distance(d.start_q, d.goal_q)])
         rpe = ape / np.maximum(movement, _STILL)
 
-    ref_p, ref_theta, ref_axis = _resample(reference, fraction)
-    ref_y = np.column_stack([ref_p, ref_theta])
+    ref_y = np.column_stack([d.ref_p, d.ref_theta])
     ref_disp = ref_y[-1] - ref_y[0]
     moving = np.abs(ref_disp) > _STILL
     eta = np.where(moving, displacement / np.where(moving, ref_disp, 1.0), 1.0)
@@ -382,13 +440,14 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
         eta = np.abs(eta)      # η = |ĝ - ŷ0| / |g - y0| (Eq. 31's text)
     shape = (ref_y - ref_y[0])[:, None, :]
     pcc_c = np.concatenate([_moving_pcc(shape[..., :3], y_p, gain=eta[:, :3]),
-                            _moving_pcc(shape[..., 3:], y_theta, scale=np.abs(theta_g - theta_0), gain=eta[:, 3:])],
-                           axis=-1)
+                            _moving_pcc(shape[..., 3:], y_theta, scale=np.abs(d.theta_g - d.theta_0),
+                                        gain=eta[:, 3:])], axis=-1)
 
+    ref_axis = d.ref_axis
     rotation = chord_rotation if definitions == PAPER else reference_rotation
-    R = rotation(ref_axis[0], ref_axis[-1], axis_0, axis_g)
+    R = rotation(ref_axis[0], ref_axis[-1], d.axis_0, d.axis_g)
     # R_b applied to every reference axis as one matrix product: (M, 3) @ (3, 3B) -> (M, B, 3).
-    rotated = (ref_axis @ R.reshape(-1, 3).T).reshape(len(fraction), len(batch), 3)
+    rotated = (ref_axis @ R.reshape(-1, 3).T).reshape(len(ref_axis), gen_axis.shape[1], 3)
     if definitions == PAPER:
         # One coefficient; NaN only for an axis path that does not move (its extent is rotation-invariant).
         still = (np.linalg.norm(np.ptp(gen_axis, axis=0), axis=-1) < _STILL) | \
@@ -396,9 +455,8 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
         pcc_r = np.where(still, np.nan, vector_pearson(rotated, gen_axis))[:, None]
     else:
         pcc_r = _moving_pcc(rotated, gen_axis)
-    aae = sphere.geodesic_distance(gen_axis[end], axis_g)
-    orientation_error = quat.angular_distance(gen_quaternion[:, end], goal_q)
-    return IndicatorsBatch(ape, rpe, pcc_c, aae, pcc_r, orientation_error, definitions)
+    aae = sphere.geodesic_distance(gen_axis[end], d.axis_g)
+    return IndicatorsBatch(ape, rpe, pcc_c, aae, pcc_r, d.orientation_error.copy(), definitions)
 
 
 def _ratio(error: np.ndarray, extent: np.ndarray) -> np.ndarray:

@@ -14,8 +14,9 @@ from edmps_drake import PoseTrajectory
 from edmps_drake.dmp import EDMP
 from edmps_drake.math import quaternion as quat
 from edmps_drake.math import sphere
-from edmps_drake.metrics import (Indicators, chord_rotation, evaluate, format_tables, pearson, reference_rotation,
-                                 vector_pearson)
+from edmps_drake.metrics import (Indicators, chord_rotation, evaluate, evaluate_batch_each, format_tables, pearson,
+                                 reference_rotation, vector_pearson)
+from edmps_drake.trajectory import PoseTrajectoryBatch
 from edmps_drake.reference import reference_demonstration
 
 
@@ -298,6 +299,34 @@ class ProjectDefinitionsTest(unittest.TestCase):
             paper = evaluate(demo, out, goal_pose=goal)
             np.testing.assert_allclose(paper.ape, before[0], atol=1e-12)
             self.assertAlmostEqual(paper.aae, before[3], places=12)
+
+    def test_both_sets_from_one_decomposition_give_the_earlier_numbers_and_the_paper_ones(self):
+        # evaluate_batch_each scores a batch under both sets at once: the project's must still be the earlier
+        # code's numbers, and the paper's those of evaluate row by row.
+        u = np.linspace(0.0, 1.0, 301)
+        demo = pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
+                         0.8, 0.6, [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], 0.1)
+        outs = [pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.25, 0.40, 0.10]), np.array([0.0, 0.01, 0.04]),
+                          0.8, 0.5, [0.0, 0.0, 1.0], [0.5, 0.3, 0.81], 0.08),
+                pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([-0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
+                          0.8, -0.6, [0.0, 0.0, 1.0], [-0.6, 0.0, 0.8], 0.1)]
+        goals = [(out.position[-1] + [0.001, -0.002, 0.0005], quat.from_angle_axis(out.angle[-1] + 0.02, out.axis[-1]))
+                 for out in outs]
+        batch = PoseTrajectoryBatch(outs[0].t, np.stack([o.position for o in outs]),
+                                    np.stack([o.quaternion for o in outs]))
+        both = evaluate_batch_each(demo, batch, np.stack([g[0] for g in goals]), np.stack([g[1] for g in goals]))
+        self.assertEqual(list(both), ["paper", "project"])
+        fields = ("ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error")
+        for k, (out, goal, before) in enumerate(zip(outs, goals, self.BEFORE)):
+            paper = evaluate(demo, out, goal_pose=goal)
+            for name, value in zip(fields, before):
+                with self.subTest(row=k, field=name):
+                    np.testing.assert_allclose(getattr(both["project"][k], name), value, rtol=1e-9, atol=1e-12)
+                    np.testing.assert_allclose(getattr(both["paper"][k], name), getattr(paper, name), rtol=1e-12,
+                                               atol=1e-15)
+        with self.assertRaisesRegex(ValueError, "definitions must be"):
+            evaluate_batch_each(demo, batch, np.stack([g[0] for g in goals]), np.stack([g[1] for g in goals]),
+                                definitions="paper")
 
 
 class StillCoordinateTest(unittest.TestCase):

@@ -44,7 +44,7 @@ from .._atomic import atomic_open
 from .. import metrics
 from ..math import quaternion as quat
 from ..math import sphere
-from ..metrics import IndicatorsBatch, evaluate_batch
+from ..metrics import IndicatorsBatch, evaluate_batch_each
 from ..trajectory import PoseTrajectory
 from . import models, published
 from .cases import ExperimentCase
@@ -238,7 +238,8 @@ def map_goals(model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndar
 def score_goals(model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndarray, theta_g: float,
                 timings: dict | None = None) -> tuple[IndicatorsBatch, np.ndarray, float]:
     """:func:`map_goals`' indicators and seconds, with the per-coordinate PCCr ``(n, 3)`` of metrics'
-    ``definitions="project"`` (the stricter set's; its scoring is timed apart, ``timings["project"]``)."""
+    ``definitions="project"`` (the stricter set's), scored from the same decomposition as the paper's
+    (:func:`~edmps_drake.metrics.evaluate_batch_each`: the seconds and ``timings["score"]`` cover both)."""
     rows, _, seconds, project_pcc_r = _map(model, reference, frame, axes, theta_g, True, timings)
     return rows, project_pcc_r, seconds
 
@@ -252,15 +253,15 @@ def _map(model, reference, frame, axes, theta_g, project: bool, timings):
         goal_q = quat.multiply(frame, quat.from_angle_axis(np.full(len(axes), theta_g), axes))
         batch = model.generalize_batch(goal_p, goal_q, *reference.start_pose)
         generalized = time.perf_counter()
-        rows = evaluate_batch(reference, batch, goal_p, goal_q, frame_quaternion=frame)
+        # Both sets of definitions from one decomposition of the batch (its angle and axis are the costly part).
+        scored = evaluate_batch_each(reference, batch, goal_p, goal_q, frame_quaternion=frame,
+                                     definitions=(metrics.PAPER, metrics.PROJECT) if project else (metrics.PAPER,))
+        rows = scored[metrics.PAPER]
         verdict = PAPER_CRITERIA.verdict(rows.aae, rows.ape[:, 3], rows.pcc_r)
         end = time.perf_counter()
-        project_pcc_r = (evaluate_batch(reference, batch, goal_p, goal_q, frame_quaternion=frame,
-                                        definitions=metrics.PROJECT).pcc_r if project else None)
-        diagnostic = time.perf_counter()
+        project_pcc_r = scored[metrics.PROJECT].pcc_r if project else None
     if timings is not None:
-        timings.update(generalize=generalized - start, score=end - generalized, project=diagnostic - end,
-                       dt=float(batch.t[1] - batch.t[0]))
+        timings.update(generalize=generalized - start, score=end - generalized, dt=float(batch.t[1] - batch.t[0]))
     return rows, verdict, end - start, project_pcc_r
 
 
