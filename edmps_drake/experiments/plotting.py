@@ -34,6 +34,10 @@ def save(figure, out: Path, stem: str, svg_text: bool = False) -> str:
     with plt.rc_context({"svg.fonttype": "none"} if svg_text else {}):
         with atomic_open(Path(out) / f"{stem}.png", binary=True) as stream:
             figure.savefig(stream, format="png", dpi=DPI)
+        # The twin keeps the layout the PNG's draw computed (positions are in figure units, the same at any
+        # dpi): a constrained layout would otherwise be solved again, measuring every text once more.
+        if figure.get_layout_engine() is not None:
+            figure.set_layout_engine("none")
         with atomic_open(Path(out) / f"{stem}.svg", binary=True) as stream:
             figure.savefig(stream, format="svg")
     plt.close(figure)
