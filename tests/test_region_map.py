@@ -51,6 +51,11 @@ class SerialEngine:
         self.calls.append((name, len(items)))
         return [function(item) for item in items]
 
+    def submit(self, function, items, name):
+        """SweepEngine.submit's contract (a sweep whose gather() gives the results), run here at once."""
+        results = self.map(function, items, name)
+        return type("Submitted", (), {"gather": lambda _: results})()
+
 
 class GridAndVerdictTest(unittest.TestCase):
     def test_fibonacci_grid_covers_the_sphere_evenly(self):

@@ -49,6 +49,14 @@ class TwoWorkerSweepTest(unittest.TestCase):
         self.assertEqual(self.engine.map(_double, [1, 2], "same"), [2, 4])
         self.assertEqual(self.engine.map(_double, [10, 20], "same"), [20, 40])
 
+    def test_submitted_sweeps_run_side_by_side_and_gather_in_their_items_order(self):
+        # Two sweeps in flight at once (the region map submits movement_primitives' chunks, then works on):
+        # each gathers its own results, in its items' order, whichever finishes first.
+        first = self.engine.submit(_double, [5, 3, 1], "submitted")
+        second = self.engine.submit(_double, [7, 8], "submitted")
+        self.assertEqual(second.gather(), [14, 16])
+        self.assertEqual(first.gather(), [10, 6, 2])
+
     def test_the_progress_bar_names_the_sweep_and_ends_full(self):
         import contextlib
         import io

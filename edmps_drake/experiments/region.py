@@ -27,8 +27,9 @@ PCCr), and :func:`draw_hemisphere` plots it.
 movement_primitives' ``CartesianDMP`` rolls out one goal after the other
 (~25-80 ms a goal), so it is mapped on a seeded random 1/:data:`MP_STRIDE` of
 the same grid (1/:data:`MP_STRIDE_QUICK` with ``--quick``), in chunks on the
-run's Dask engine; its fraction is that subset's, printed beside the other
-models' fractions on the same goals.
+run's Dask engine, submitted before the vectorized models are mapped so that
+the workers roll them out meanwhile; its fraction is that subset's, printed
+beside the other models' fractions on the same goals.
 """
 from __future__ import annotations
 
@@ -268,33 +269,38 @@ def _map(model, reference, frame, axes, theta_g, project: bool, timings):
 def _map_chunk(item: tuple) -> tuple[IndicatorsBatch, np.ndarray, float, dict]:
     """Engine task: fit ``label`` on the case's reference and map one chunk of goal axes."""
     case, label, axes, theta_g = item
-    timings = {}
-    return (*score_goals(case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes,
-                             theta_g, timings),
-            timings)
+    # Wall-clock start and end (time.time: comparable across the workers of one machine) for the map's wall.
+    timings = {"started": time.time()}
+    scored = score_goals(case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes, theta_g,
+                         timings)
+    timings["ended"] = time.time()
+    return (*scored, timings)
 
 
 def case_maps(case: ExperimentCase, labels: Sequence[str], axes: np.ndarray, mp_stride: int,
               engine=None, progress=print) -> list[RegionMap]:
     """The region map of each model in ``labels`` on ``case``; the looping models on a random 1/``mp_stride``
     of the goals (:func:`subset_indices`), in chunks on ``engine`` (a :class:`~edmps_drake.experiments.sweep.SweepEngine`)."""
+    # Each model's own reference (EDMP as published: the paper's GMR mean) gives θ_g, the goal and start.
+    demonstrated = {label: demonstrated_axes(case.reference_for(label), case.frame_quaternion) for label in labels}
+    stride = {label: 1 if label in VECTORIZED else mp_stride for label in labels}
+    index = {label: subset_indices(len(axes), stride[label]) for label in labels}
+    # The looping models' chunks go to the engine first: its workers roll them out while this process maps
+    # the vectorized models, and they are gathered in the order of the labels.
+    sweeps = {label: _submit_chunks(case, label, axes[index[label]], demonstrated[label][0], engine)
+              for label in labels if stride[label] != 1}
     maps = []
     for label in labels:
-        # Each model's own reference (EDMP as published: the paper's GMR mean) gives θ_g, the goal and start.
-        theta_g, start_axis, goal_axis = demonstrated_axes(case.reference_for(label), case.frame_quaternion)
-        stride = 1 if label in VECTORIZED else mp_stride
-        index = subset_indices(len(axes), stride)
-        if stride == 1:
+        theta_g, start_axis, goal_axis = demonstrated[label]
+        if stride[label] == 1:
             timings = {}
             rows, project_pcc_r, seconds = score_goals(case.fit_model(label), case.reference_for(label),
                                                        case.frame_quaternion, axes, theta_g, timings)
             wall = seconds
         else:
-            start = time.perf_counter()
-            rows, project_pcc_r, seconds, timings = _chunked_map(case, label, axes[index], theta_g, engine)
-            wall = time.perf_counter() - start
-        maps.append(RegionMap(case.name, label, index, stride, axes[index], rows, project_pcc_r, seconds, wall,
-                              timings["dt"], start_axis, goal_axis))
+            rows, project_pcc_r, seconds, timings, wall = _gather_chunks(sweeps[label])
+        maps.append(RegionMap(case.name, label, index[label], stride[label], axes[index[label]], rows, project_pcc_r,
+                              seconds, wall, timings["dt"], start_axis, goal_axis))
         progress(f"region {case.name}: {label}: {_coverage(maps[-1])}")
     return maps
 
@@ -318,14 +324,22 @@ def same_goals(maps: Sequence[RegionMap]) -> list[str]:
     return lines
 
 
-def _chunked_map(case: ExperimentCase, label: str, axes: np.ndarray, theta_g: float, engine):
-    """:func:`score_goals` of ``axes`` in :data:`MP_CHUNKS` tasks on ``engine``; the parts joined in order."""
+def _submit_chunks(case: ExperimentCase, label: str, axes: np.ndarray, theta_g: float, engine):
+    """:func:`score_goals` of ``axes`` in :data:`MP_CHUNKS` tasks submitted to ``engine`` (a running sweep)."""
     chunks = np.array_split(axes, min(MP_CHUNKS, len(axes)))
-    parts = engine.map(_map_chunk, [(case, label, chunk, theta_g) for chunk in chunks],
-                       name=f"region {case.name} {label}")
+    return engine.submit(_map_chunk, [(case, label, chunk, theta_g) for chunk in chunks],
+                         name=f"region {case.name} {label}")
+
+
+def _gather_chunks(sweep):
+    """The parts of a :func:`_submit_chunks` sweep joined in order: indicators, per-coordinate PCCr, the
+    workers' summed seconds, the first part's timings and the map's wall time on the engine (its first
+    task's start to its last task's end, so the time the tasks waited behind others is not counted)."""
+    parts = sweep.gather()
     rows = IndicatorsBatch.concatenate([part[0] for part in parts])
     project_pcc_r = np.concatenate([part[1] for part in parts])
-    return rows, project_pcc_r, float(sum(part[2] for part in parts)), parts[0][3]
+    wall = max(part[3]["ended"] for part in parts) - min(part[3]["started"] for part in parts)
+    return rows, project_pcc_r, float(sum(part[2] for part in parts)), parts[0][3], wall
 
 
 def _coverage(m: RegionMap) -> str:

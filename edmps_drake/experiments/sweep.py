@@ -89,16 +89,19 @@ class SweepEngine:
 
     def map(self, function: Callable[[Any], Any], items: Sequence, name: str) -> list:
         """``[function(item) for item in items]`` on the cluster, with a progress bar named ``name``."""
+        return self.submit(function, items, name).gather()
+
+    def submit(self, function: Callable[[Any], Any], items: Sequence, name: str) -> "Sweep":
+        """Starts ``[function(item) for item in items]`` on the cluster and returns at once; the
+        :class:`Sweep`'s ``gather()`` waits for the results (in the items' order, progress bar named ``name``).
+        The caller works on meanwhile: the workers' tasks and its own work share the cores."""
         client = self.start()._client
         # A fresh token per sweep: Dask hands back an existing result for a key it still holds, so
         # two sweeps of the same name would otherwise share results.
         token = uuid.uuid4().hex[:8]
         futures = client.map(function, list(items), pure=False,
                              key=[f"{name}-{token}-{i}" for i in range(len(items))])
-        if self.progress_bar and futures:
-            print(f"{name}: {len(futures)} tasks on {self.n_running_workers} workers", flush=True)
-            _progress(futures, name)
-        return client.gather(futures)
+        return Sweep(self, futures, name)
 
     def close(self) -> None:
         if self._client is not None:
@@ -106,6 +109,20 @@ class SweepEngine:
         if self._cluster is not None:
             self._cluster.close()
         self._client = self._cluster = None
+
+
+class Sweep:
+    """A sweep submitted to a :class:`SweepEngine` (:meth:`SweepEngine.submit`); ``gather()`` its results."""
+
+    def __init__(self, engine: SweepEngine, futures: list, name: str):
+        self._engine, self._futures, self.name = engine, futures, name
+
+    def gather(self) -> list:
+        """The results in the items' order, once every task is done (a progress bar while waiting)."""
+        if self._engine.progress_bar and self._futures:
+            print(f"{self.name}: {len(self._futures)} tasks on {self._engine.n_running_workers} workers", flush=True)
+            _progress(self._futures, self.name)
+        return self._engine.client.gather(self._futures)
 
 
 def _progress(futures: list, name: str, width: int = 40) -> None:
