@@ -19,7 +19,7 @@ The machine is shared: the load average is printed before and after each
 run, and the CPU time is the figure to compare (a loaded machine stretches
 the wall time far more than the CPU time).
 
-Run: ``.venv/bin/python benchmarks/bench_experiments.py [--peer /path/to/other/tree] [--repeat N]``
+Run: ``.venv/bin/python benchmarks/bench_experiments.py [--peer /path/to/other/tree] [--repeat N] [--this-first]``
 """
 from __future__ import annotations
 
@@ -107,6 +107,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--peer", type=Path, help="another source tree to time beside this one (run first)")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each tree, alternating")
+    parser.add_argument("--this-first", action="store_true", help="run this tree before the peer in each round "
+                                                                   "(pairs in both orders even out a load drift)")
     parser.add_argument("--inner", nargs=2, metavar=("OUT", "RESULT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.inner:
@@ -117,7 +119,7 @@ def main() -> None:
           + " and ".join(f"{label} ({tree})" for label, tree in trees) + f"; {os.cpu_count()} cores", flush=True)
     runs: dict[str, list[dict]] = {label: [] for label, _ in trees}
     for k in range(args.repeat):
-        for label, tree in trees:
+        for label, tree in (trees[::-1] if args.this_first else trees):
             runs[label].append(measure(tree))
             _report(f"{label}, run {k + 1}", runs[label][-1])
     keys = list(dict.fromkeys(key for label in runs for data in runs[label] for key in data["stages"]))
