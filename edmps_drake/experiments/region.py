@@ -484,17 +484,19 @@ def _turn_back(path: np.ndarray) -> np.ndarray:
 
 
 def path_shapes(case: ExperimentCase, label: str, axes: np.ndarray) -> PathShapes:
-    """:class:`PathShapes` of ``label``'s generalizations to the goal axes ``(n, 3)`` of ``case``."""
-    theta_g, _, _ = demonstrated_axes(case.reference, case.frame_quaternion)
-    goal_p = np.broadcast_to(case.reference.position[-1], axes.shape)
+    """:class:`PathShapes` of ``label``'s generalizations to the goal axes ``(n, 3)`` of ``case``, against the
+    trajectory the model is fitted on and mapped from (:meth:`ExperimentCase.reference_for`)."""
+    own = case.reference_for(label)
+    theta_g, _, _ = demonstrated_axes(own, case.frame_quaternion)
+    goal_p = np.broadcast_to(own.position[-1], axes.shape)
     goal_q = quat.multiply(case.frame_quaternion, quat.from_angle_axis(np.full(len(axes), theta_g), axes))
-    batch = case.fit_model(label).generalize_batch(goal_p, goal_q, *case.reference.start_pose)
+    batch = case.fit_model(label).generalize_batch(goal_p, goal_q, *own.start_pose)
     _, axis = quat.to_angle_axis(quat.multiply(quat.conjugate(case.frame_quaternion), batch.quaternion))
     # The arc length is the same on either (θ, v) branch; the travel and the coordinates on the goal's.
     axis = axis * np.where(np.einsum("bi,bi->b", axis[:, -1], axes) < 0.0, -1.0, 1.0)[:, None, None]
     arc = np.sum(sphere.geodesic_distance(axis[:, 1:], axis[:, :-1]), axis=1)
     ratio = arc / np.maximum(sphere.geodesic_distance(axis[:, 0], axes), 1e-9)
-    reference = case.reference.relative_to(case.frame_quaternion)
+    reference = own.relative_to(case.frame_quaternion)
     phase = (reference.t - reference.t[0]) / reference.duration
     fraction = (batch.t - batch.t[0]) / (batch.t[-1] - batch.t[0])
     ref_axis = np.column_stack([np.interp(fraction, phase, reference.axis[:, j]) for j in range(3)])
