@@ -16,14 +16,20 @@ largest hand step between 100 Hz samples:
   time: its phase stopped), the bottle moved 5 cm at 90 % of its reach (the hand's distance from the moved
   pre-grasp pose when the approach starts), a 300 N push 0.3 s into the hold of a two-bottle run (dropped
   by name, the next bottle lifted);
-- ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm).
+- ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm);
+- the plant's own speed (issue 17): the seed's run without Meshcat replayed on the same plant (contact
+  model, time step, bottles) by Drake's C++ ``InverseDynamicsController`` along the recorded joint
+  trajectory and the gripper's law as C++ primitives (``edmps_drake.pickup.replay``), no Python inside;
+  **overhead = pick-up wall time / replay wall time** (and the same for process CPU time), pick-up and
+  replay in turn in the same process, ``--overhead-pairs`` times.
 
 Bars (issues 9, 16): 28 of 28 bottles lifted over seeds 0-6; no hand step above
 5 mm; reach tracking RMS <= 3 mm and <= 1° on every target (<= 10 mm with ``--model-error 0.1``);
-RTF >= 2 with Meshcat. The machine is shared: the load average is printed with the figures.
+RTF >= 2 with Meshcat; overhead <= 1.5 (issue 17). The machine is shared: the load average is printed with
+the figures.
 
 Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]
-[--model-error F]``
+[--model-error F] [--overhead-pairs P] [--overhead-only]``
 """
 from __future__ import annotations
 
@@ -35,6 +41,7 @@ import numpy as np
 
 from edmps_drake.pickup import (PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario,
                                 run_pickups)
+from edmps_drake.pickup.replay import build_replay_diagram, run_replay
 from edmps_drake.pickup.run import planned_reach_windows
 from edmps_drake.pickup.sequencer import STAGES
 
@@ -145,6 +152,33 @@ def stage_bars(seed: int, options: PickupOptions) -> None:
           f"non-finite samples dropped {drop.run['non_finite_samples_dropped']}")
 
 
+def overhead(seed: int, options: PickupOptions, pairs: int) -> None:
+    """The pick-up against its replay by C++ systems only, in turn, ``pairs`` times (see the module docs)."""
+    skill = learn_pickup_skill("synthetic", seed=seed, start_pose=robot_start_pose(), progress=lambda m: None)
+    targets = plan_targets(skill.generalize().goal_pose, seed=seed)
+    model_error = options.model_error_spec()
+    print(f"\noverhead, seed {seed}: the pick-up (no Meshcat) against its replay on the same plant by Drake's "
+          f"C++ InverseDynamicsController along the recorded joint trajectory, in turn")
+    wall, cpu = [], []
+    for k in range(pairs):
+        outcome = run_pickups(skill, targets, options=options, progress=lambda m: None)
+        load_pickup = _load()
+        replay = build_replay_diagram(targets, outcome.telemetry, time_step=options.time_step,
+                                      joint_friction=None if model_error is None else model_error.friction)
+        result = run_replay(replay, outcome.telemetry)
+        run_ = outcome.run
+        wall.append(run_["wall_time_s"] / result.wall_time_s)
+        cpu.append(run_["cpu_time_s"] / result.cpu_time_s)
+        print(f"  pair {k + 1}: pick-up {run_['sim_time_s']:.1f} s simulated in {run_['wall_time_s']:.1f} s wall, "
+              f"{run_['cpu_time_s']:.1f} s CPU ({load_pickup}); replay {result.sim_time_s:.1f} s in "
+              f"{result.wall_time_s:.1f} s wall, {result.cpu_time_s:.1f} s CPU ({_load()}); replay tracking: "
+              f"joint error max {np.abs(result.q - result.q_recorded).max():.4f} rad, at the end "
+              f"{result.final_error_rad:.1e} rad")
+        print(f"  pair {k + 1}: overhead = pick-up / replay wall time {wall[-1]:.2f}, CPU time {cpu[-1]:.2f}")
+    print(f"overhead (median of {pairs} pair(s)): wall {np.median(wall):.2f}, CPU {np.median(cpu):.2f} "
+          f"(bar: <= 1.5)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
@@ -153,10 +187,17 @@ def main() -> None:
     parser.add_argument("--no-perturbations", action="store_true")
     parser.add_argument("--model-error", type=float, default=0.0, metavar="F",
                         help="the controller's model off by F (link masses and inertias), friction in the arm")
+    parser.add_argument("--overhead-pairs", type=int, default=1, metavar="P",
+                        help="pick-up and C++ replay pairs for the overhead (0: none)")
+    parser.add_argument("--overhead-only", action="store_true", help="only the overhead pairs")
     args = parser.parse_args()
     options = PickupOptions(model_error=args.model_error)
     print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms, model error "
           f"{args.model_error:g} ({_load()})")
+    if args.overhead_pairs > 0:
+        overhead(args.seed, options, args.overhead_pairs)
+    if args.overhead_only:
+        return
     reports = [run(args.seed, with_meshcat=True, options=options)]
     run(args.seed, with_meshcat=False, options=options)
     for seed in range(1, args.other_seeds + 1):

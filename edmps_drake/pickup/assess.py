@@ -51,6 +51,8 @@ class Telemetry:
     #: The current stage's goal (N, 3) m and (N, 4), where logged: the live goal through the reach and the approach.
     goal_position: Optional[np.ndarray] = None
     goal_quaternion: Optional[np.ndarray] = None
+    #: The gripper's commanded finger gap (N,) m, where logged.
+    width_command: Optional[np.ndarray] = None
 
     @classmethod
     def from_log(cls, times: np.ndarray, data: np.ndarray, layout: dict) -> "Telemetry":
@@ -58,13 +60,13 @@ class Telemetry:
         # A copy: the log's arrays are views into the Context, which dies with the simulator.
         rows = np.array(data, dtype=float).T
         part = {name: rows[:, sl] for name, sl in layout.items()}
-        floor = part.get("floor_force")
+        floor, width = part.get("floor_force"), part.get("width_command")
         return cls(np.asarray(times, dtype=float).copy(), part["hand_position"], part["hand_quaternion"],
                    part["desired_position"], part["desired_quaternion"], part["phase"][:, 0],
                    part["stiffness"], _indices(part["target_index"][:, 0]), _indices(part["stage"][:, 0]),
                    part["bodies"].reshape(len(rows), -1, 7), part.get("grip_force"),
                    None if floor is None else floor[:, 0], part.get("arm_state"), part.get("arm_torque"),
-                   part.get("goal_position"), part.get("goal_quaternion"))
+                   part.get("goal_position"), part.get("goal_quaternion"), None if width is None else width[:, 0])
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The trajectory.npz fields (``stage`` indexes ``stage_names``; the measured forces and the live
@@ -73,7 +75,8 @@ class Telemetry:
                   "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
                   "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
                   "stage": self.stage, "stage_names": np.array(STAGES), "bottle_poses": self.body_poses}
-        for name in ("grip_force", "floor_force", "arm_state", "arm_torque", "goal_position", "goal_quaternion"):
+        for name in ("grip_force", "floor_force", "arm_state", "arm_torque", "goal_position", "goal_quaternion",
+                     "width_command"):
             if getattr(self, name) is not None:
                 arrays[name] = getattr(self, name)
         return arrays

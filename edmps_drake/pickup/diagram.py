@@ -227,6 +227,7 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(forces.get_normal_forces_output_port(), telemetry.GetInputPort("contact_forces"))
     connect(plant.get_state_output_port(panda.arm), telemetry.GetInputPort("arm_state"))
     connect(controller.GetOutputPort("arm_torque"), telemetry.GetInputPort("arm_torque"))
+    connect(sequencer.GetOutputPort("width_command"), telemetry.GetInputPort("width_command"))
     log = add_telemetry_log(builder, telemetry.GetOutputPort("signals"), LOG_PERIOD)
 
     pusher = None

@@ -13,6 +13,11 @@ GRIPPER_OPEN = MAX_FINGER_GAP
 #: Command value that closes the hand; on an object it squeezes with the
 #: controller's force limit.
 GRIPPER_CLOSED = 0.0
+#: The law's defaults: squeeze force limit per finger [N], gap and centring stiffness [N/m]
+#: (see :class:`PandaGripperController`).
+GRIPPER_MAX_FORCE = 40.0
+GRIPPER_K_WIDTH = 2000.0
+GRIPPER_K_CENTER = 100.0
 
 
 class PandaGripperController(LeafSystem):
@@ -52,9 +57,9 @@ class PandaGripperController(LeafSystem):
     def __init__(
         self,
         *,
-        max_force: float = 40.0,
-        k_width: float = 2000.0,
-        k_center: float = 100.0,
+        max_force: float = GRIPPER_MAX_FORCE,
+        k_width: float = GRIPPER_K_WIDTH,
+        k_center: float = GRIPPER_K_CENTER,
     ):
         """Args:
         max_force: squeeze (and opening) force limit per finger [N].  40 N
