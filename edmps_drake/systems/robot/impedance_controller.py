@@ -402,21 +402,43 @@ class CartesianImpedanceController(LeafSystem):
         self._settle_port = self.DeclareVectorInputPort("settle", 1)
         self._integral = self.DeclareDiscreteState(np.zeros(6))
         self.DeclarePeriodicDiscreteUpdateEvent(self._integral_period, 0.0, self._update_integral)
+        # What one tick needs, each computed once and shared by the torque, the reference_pose output
+        # (telemetry) and the integral's update, each recomputed only when what it reads changes:
+        # the arm model (one plant context set, one Jacobian, one mass matrix, one Λ) on robot_state;
+        # the reference taken to the context time on the reference inputs and the time; K on the
+        # stiffness input (it changes at the movement systems' rate, not every tick); K's modes
+        # against Λ(q) and the damping; the pose error.
         self._model = self.DeclareCacheEntry(
             "arm model at robot_state",
             ValueProducer(allocate=self._allocate_model, calc=self._calc_model),
             {self._state_port.ticket()},
+        )
+        self._reference_entry = self.DeclareCacheEntry(
+            "reference at the context time",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_reference),
+            {self._pose_port.ticket(), self._velocity_port.ticket(), self._acceleration_port.ticket(),
+             self._reference_time_port.ticket(), self.time_ticket()},
+        )
+        self._stiffness_entry = self.DeclareCacheEntry(
+            "task-space stiffness K",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_stiffness),
+            {self._stiffness_port.ticket()},
         )
         # K and its modes against Λ(q): read by the torque (damping) and, while settling, by the integral's
         # update (its gain) — one eigendecomposition per step for both.
         self._modes = self.DeclareCacheEntry(
             "stiffness and its task-space modes",
             ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_modes),
-            {self._model.ticket(), self._stiffness_port.ticket()},
+            {self._model.ticket(), self._stiffness_entry.ticket()},
+        )
+        self._error = self.DeclareCacheEntry(
+            "pose error",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_error),
+            {self._model.ticket(), self._reference_entry.ticket()},
         )
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
         self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_reference_pose)
+                                       self._calc_reference_pose, {self._reference_entry.ticket()})
 
     @property
     def model_plant(self) -> MultibodyPlant:
@@ -502,7 +524,10 @@ class CartesianImpedanceController(LeafSystem):
         return self._model.Eval(context).Lambda.copy()
 
     def _reference(self, context):
-        """(X_d, V_d, A_d) at the context time."""
+        """(X_d, V_d, A_d) at the context time (the cache entry's value)."""
+        return self._reference_entry.Eval(context)
+
+    def _calc_reference(self, context, value) -> None:
         X_d = self._pose_port.Eval(context)
         V_d = self._velocity_port.Eval(context)
         A_d = (
@@ -513,7 +538,7 @@ class CartesianImpedanceController(LeafSystem):
         if self._reference_time_port.HasValue(context):
             h = context.get_time() - float(self._reference_time_port.Eval(context)[0])
             X_d, V_d = extrapolate_reference(X_d, V_d, A_d, h)
-        return X_d, V_d, A_d
+        value.set_value((X_d, V_d, A_d))
 
     def _calc_reference_pose(self, context, output) -> None:
         output.set_value(self._reference(context)[0])
@@ -533,17 +558,21 @@ class CartesianImpedanceController(LeafSystem):
 
     def _calc_modes(self, context, value) -> None:
         model = self._model.Eval(context)
-        K = self._stiffness(context)
-        value.set_value((K, *_stiffness_modes(model.C, model.C_inv, K)))
+        K = self._stiffness_entry.Eval(context)
+        B, omega = _stiffness_modes(model.C, model.C_inv, K)
+        value.set_value((K, B, omega, _damping_of_modes(B, omega, self._zeta)))
 
-    def _stiffness(self, context) -> np.ndarray:
+    def _calc_stiffness(self, context, value) -> None:
         """K (6, 6) from the stiffness input (or the default)."""
         k = (
             self._stiffness_port.Eval(context)
             if self._stiffness_port.HasValue(context)
             else self._K_default
         )
-        return stiffness_matrix(k, self._R_WF)
+        value.set_value(stiffness_matrix(k, self._R_WF))
+
+    def _calc_error(self, context, value) -> None:
+        value.set_value(self._pose_error(self._reference(context)[0], self._model.Eval(context).X_WG))
 
     @staticmethod
     def _pose_error(X_WGd: RigidTransform, X_WG: RigidTransform) -> np.ndarray:
@@ -557,12 +586,13 @@ class CartesianImpedanceController(LeafSystem):
         settling = self._settle_port.HasValue(context) and float(self._settle_port.Eval(context)[0]) > 0.5
         w = discrete_state.get_mutable_vector(self._integral)
         if not settling:
-            # Reset, not held: the next motion's static error is another (another pose, payload).
-            w.SetFromVector(self._zero6)
+            # Reset, not held: the next motion's static error is another (another pose, payload). The
+            # update starts from the current state, so a wrench already at zero is left as it is.
+            if np.any(w.get_value()):
+                w.SetFromVector(self._zero6)
             return
-        model = self._model.Eval(context)
-        e = self._pose_error(self._reference(context)[0], model.X_WG)
-        _, B, omega = self._modes.Eval(context)
+        e = self._error.Eval(context)
+        _, B, omega, _ = self._modes.Eval(context)
         gain = _integral_of_modes(B, omega, self._zeta, self._integral_time, INTEGRAL_MODE_RATIO)
         step = self._integral_period * (gain @ e)
         limit = self._integral_limit
@@ -572,11 +602,10 @@ class CartesianImpedanceController(LeafSystem):
         model = self._model.Eval(context)
         x = self._state_port.Eval(context)
         q, v = x[:7], x[7:]
-        X_WGd, V_d, A_d = self._reference(context)
-        K, B, omega = self._modes.Eval(context)
-        D = _damping_of_modes(B, omega, self._zeta)
+        _, V_d, A_d = self._reference(context)
+        K, _, _, D = self._modes.Eval(context)
 
-        e = self._pose_error(X_WGd, model.X_WG)
+        e = self._error.Eval(context)
         e_dot = V_d - model.J @ v
         feedback = K @ e + D @ e_dot + context.get_discrete_state(self._integral).get_value()
         feedforward = model.Lambda @ (A_d - model.Jdot_v)
