@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
-import numpy as np
+import math
 
-from pydrake.common.eigen_geometry import AngleAxis
+import numpy as np
+from scipy.linalg import lapack
+
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
@@ -52,19 +54,21 @@ def rotation_error(R_desired: np.ndarray, R: np.ndarray) -> np.ndarray:
     """
     E = R_desired @ R.T
     # sin θ·k from the skew part, cos θ from the trace; atan2 of the pair is
-    # accurate for all θ except the (ambiguous) θ = π neighbourhood.
-    v = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-    s = np.linalg.norm(v)
-    c = 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0)
+    # accurate for all θ except the (ambiguous) θ = π neighbourhood. Scalar arithmetic: a tick
+    # needs one of these, and numpy's per-call cost on 3-vectors is most of it.
+    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E.tolist()
+    v0, v1, v2 = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
+    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    c = 0.5 * (e00 + e11 + e22 - 1.0)
     if s < 1e-9:
         if c > 0.0:
-            return v  # θ ≈ 0: log ≈ the skew part itself
+            return np.array([v0, v1, v2])  # θ ≈ 0: log ≈ the skew part itself
         # θ ≈ π: the axis from the symmetric part, E + I = 2 k kᵀ.
         S = E + np.eye(3)
         k = S[:, np.argmax(np.diag(S))]
         return np.pi * k / np.linalg.norm(k)
-    theta = np.arctan2(s, c)
-    return theta * v / s
+    scale = math.atan2(s, c) / s
+    return np.array([scale * v0, scale * v1, scale * v2])
 
 
 def as_gains(name: str, value, size: int) -> np.ndarray:
@@ -81,13 +85,23 @@ def extrapolate_reference(X_d: RigidTransform, V_d: np.ndarray, A_d: np.ndarray,
     V + A h."""
     if h == 0.0:
         return X_d, V_d
-    rotation = V_d[:3] * h + 0.5 * A_d[:3] * h * h
-    angle = float(np.sqrt(rotation @ rotation))
-    R = X_d.rotation()
+    R, p, V = _extrapolated(X_d.rotation().matrix(), X_d.translation(), V_d, A_d, h)
+    return RigidTransform(RotationMatrix(R), p), V
+
+
+def _extrapolated(R: np.ndarray, p: np.ndarray, V: np.ndarray, A: np.ndarray, h: float):
+    """:func:`extrapolate_reference` on arrays: (R (3, 3), p (3,), V (6,)) h seconds on (h != 0)."""
+    rotation = V[:3] * h + 0.5 * A[:3] * h * h
+    angle = math.sqrt(float(rotation @ rotation))
     if angle > 0.0:
-        R = RotationMatrix(AngleAxis(angle, rotation / angle)) @ R
-    p = X_d.translation() + V_d[3:] * h + 0.5 * A_d[3:] * h * h
-    return RigidTransform(R, p), V_d + A_d * h
+        # Rodrigues: exp([a k]×) = I + sin a [k]× + (1 - cos a) [k]×², k the unit axis.
+        x, y, z = (rotation / angle).tolist()
+        sa, ca = math.sin(angle), 1.0 - math.cos(angle)
+        turn = np.array([[1.0 - ca * (y * y + z * z), ca * x * y - sa * z, ca * x * z + sa * y],
+                         [ca * x * y + sa * z, 1.0 - ca * (x * x + z * z), ca * y * z - sa * x],
+                         [ca * x * z - sa * y, ca * y * z + sa * x, 1.0 - ca * (x * x + y * y)]])
+        R = turn @ R
+    return R, p + V[3:] * h + 0.5 * A[3:] * h * h, V + A * h
 
 
 def saturate_torque(first: np.ndarray, second: np.ndarray, limits: np.ndarray) -> np.ndarray:
@@ -151,10 +165,20 @@ def integral_gain(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio
 
 
 def _stiffness_modes(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(B (6, 6), ω (6,) rad/s): K = B diag(ω²) Bᵀ and Λ⁻¹ = C Cᵀ decoupled (ΛΦ = B), from the Cholesky
-    factor C of Λ⁻¹ and its inverse; what the damping and the integral gain are both made of."""
-    omega_sq, psi = np.linalg.eigh(C.T @ stiffness @ C)
+    """(B (6, 6), ω (6,) rad/s): K = B diag(ω²) Bᵀ and Λ⁻¹ = C Cᵀ decoupled (ΛΦ = B), from a factor
+    C of Λ⁻¹ (any: B and ω do not depend on which) and its inverse; what the damping and the integral
+    gain are both made of."""
+    omega_sq, psi = _symmetric_eigen(C.T @ stiffness @ C)
     return C_inv.T @ psi, np.sqrt(np.maximum(omega_sq, 0.0))
+
+
+def _symmetric_eigen(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(eigenvalues ascending, eigenvectors as columns) of the symmetric A from its lower triangle, as
+    ``np.linalg.eigh``; LAPACK's dsyevd called directly (numpy's checks cost more than the 6x6 solve)."""
+    w, U, info = lapack.dsyevd(A, compute_v=1, lower=1)
+    if info != 0:
+        return np.linalg.eigh(A)
+    return w, U
 
 
 def _damping_of_modes(B: np.ndarray, omega: np.ndarray, ratio: float) -> np.ndarray:
@@ -183,6 +207,8 @@ class _ArmModel:
     def __init__(self, plant_context):
         self.plant_context = plant_context
         self.X_WG = RigidTransform()
+        self.R_WG = np.eye(3)
+        self.p_WG = np.zeros(3)
         self.J = np.zeros((6, 7))
         self.Lambda = np.eye(6)
         self.Lambda_inv = np.eye(6)
@@ -485,36 +511,37 @@ class CartesianImpedanceController(LeafSystem):
         model = value.get_mutable_value()
         x = self._state_port.Eval(context)
         plant, pc, idx = self._plant, model.plant_context, self._v_idx
-        plant.SetPositions(pc, self._arm, x[:7])
-        plant.SetVelocities(pc, self._arm, x[7:])
+        plant.SetPositionsAndVelocities(pc, self._arm, x)
         model.X_WG = self._frame.CalcPoseInWorld(pc)
+        model.R_WG, model.p_WG = model.X_WG.rotation().matrix(), model.X_WG.translation()
         J = plant.CalcJacobianSpatialVelocity(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         )[:, idx]
         M = plant.CalcMassMatrix(pc)[idx][:, idx]
-        # Operational-space inertia; M is SPD (7x7) and J M⁻¹ Jᵀ is well
-        # conditioned away from singularities (the workspace keeps the arm there).
-        Minv_Jt = np.linalg.solve(M, J.T)
+        # Operational-space inertia; M is SPD (7x7), so M⁻¹ Jᵀ is one Cholesky solve, and J M⁻¹ Jᵀ is
+        # well conditioned away from singularities (the workspace keeps the arm there).
+        _, Minv_Jt, info = lapack.dposv(M, J.T, lower=1)
+        if info != 0:
+            Minv_Jt = np.linalg.solve(M, J.T)
         model.J = J
         model.Lambda_inv = J @ Minv_Jt
-        # Λ from a factor of Λ⁻¹ = C Cᵀ, which the damping needs too. Near a singularity (a stretched
-        # arm, e.g. one thrown by a push) an eigenvalue of Λ⁻¹ goes to 0 and Λ, the damping and the
-        # feed-forward blow up: the eigenvalues are floored (a task-space inertia of at most
-        # 1 / INVERSE_INERTIA_FLOOR), which leaves the arm's usual workspace exactly as it was.
-        eigenvalues, U = np.linalg.eigh(model.Lambda_inv)
-        if eigenvalues[0] >= INVERSE_INERTIA_FLOOR:
-            model.C = np.linalg.cholesky(model.Lambda_inv)
-            model.C_inv = np.linalg.inv(model.C)
-        else:
-            root = np.sqrt(np.maximum(eigenvalues, INVERSE_INERTIA_FLOOR))
-            model.Lambda_inv = (U * root**2) @ U.T
-            model.C, model.C_inv = U * root, (U / root).T
-        model.Lambda = model.C_inv.T @ model.C_inv
+        # Λ from a factor of Λ⁻¹ = C Cᵀ, which the damping needs too: C = U √λ from the eigenvalues,
+        # which are also what is bounded. Near a singularity (a stretched arm, e.g. one thrown by a
+        # push) an eigenvalue of Λ⁻¹ goes to 0 and Λ, the damping and the feed-forward blow up: the
+        # eigenvalues are floored (a task-space inertia of at most 1 / INVERSE_INERTIA_FLOOR), which
+        # leaves the arm's usual workspace exactly as it was.
+        eigenvalues, U = _symmetric_eigen(model.Lambda_inv)
+        if eigenvalues[0] < INVERSE_INERTIA_FLOOR:
+            eigenvalues = np.maximum(eigenvalues, INVERSE_INERTIA_FLOOR)
+            model.Lambda_inv = (U * eigenvalues) @ U.T
+        root = np.sqrt(eigenvalues)
+        model.C, model.C_inv = U * root, (U / root).T
+        model.Lambda = (U / eigenvalues) @ U.T
         model.J_bar = Minv_Jt @ model.Lambda  # 7x6 dynamically consistent inverse
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         ).get_coeffs()
-        model.M_diag = np.diag(M).copy()
+        model.M_diag = M.diagonal().copy()
         model.gravity = -plant.CalcGravityGeneralizedForces(pc)[idx]
         model.velocity_bias = plant.CalcBiasTerm(pc)[idx] + self._joint_damping * x[7:]
         model.bias = model.gravity + model.velocity_bias
@@ -524,11 +551,12 @@ class CartesianImpedanceController(LeafSystem):
         return self._model.Eval(context).Lambda.copy()
 
     def _reference(self, context):
-        """(X_d, V_d, A_d) at the context time (the cache entry's value)."""
+        """(R_d (3, 3), p_d (3,), V_d (6,), A_d (6,)) at the context time (the cache entry's value)."""
         return self._reference_entry.Eval(context)
 
     def _calc_reference(self, context, value) -> None:
         X_d = self._pose_port.Eval(context)
+        R, p = X_d.rotation().matrix(), X_d.translation()
         V_d = self._velocity_port.Eval(context)
         A_d = (
             self._acceleration_port.Eval(context)
@@ -537,11 +565,13 @@ class CartesianImpedanceController(LeafSystem):
         )
         if self._reference_time_port.HasValue(context):
             h = context.get_time() - float(self._reference_time_port.Eval(context)[0])
-            X_d, V_d = extrapolate_reference(X_d, V_d, A_d, h)
-        value.set_value((X_d, V_d, A_d))
+            if h != 0.0:
+                R, p, V_d = _extrapolated(R, p, V_d, A_d, h)
+        value.set_value((R, p, V_d, A_d))
 
     def _calc_reference_pose(self, context, output) -> None:
-        output.set_value(self._reference(context)[0])
+        R, p, _, _ = self._reference(context)
+        output.set_value(RigidTransform(RotationMatrix(R), p))
 
     def _limit_torque(self, q: np.ndarray, v: np.ndarray, M_diag: np.ndarray) -> np.ndarray:
         """τ_limit (7,) [N·m]: zero unless a joint is within the margin of a limit (see the class docs)."""
@@ -572,15 +602,13 @@ class CartesianImpedanceController(LeafSystem):
         value.set_value(stiffness_matrix(k, self._R_WF))
 
     def _calc_error(self, context, value) -> None:
-        value.set_value(self._pose_error(self._reference(context)[0], self._model.Eval(context).X_WG))
-
-    @staticmethod
-    def _pose_error(X_WGd: RigidTransform, X_WG: RigidTransform) -> np.ndarray:
         """e (6,) = [log(R_d Rᵀ); p_d - p], world frame."""
+        R_d, p_d, _, _ = self._reference(context)
+        model = self._model.Eval(context)
         e = np.empty(6)
-        e[:3] = rotation_error(X_WGd.rotation().matrix(), X_WG.rotation().matrix())
-        e[3:] = X_WGd.translation() - X_WG.translation()
-        return e
+        e[:3] = rotation_error(R_d, model.R_WG)
+        e[3:] = p_d - model.p_WG
+        value.set_value(e)
 
     def _update_integral(self, context, discrete_state) -> None:
         settling = self._settle_port.HasValue(context) and float(self._settle_port.Eval(context)[0]) > 0.5
@@ -602,7 +630,7 @@ class CartesianImpedanceController(LeafSystem):
         model = self._model.Eval(context)
         x = self._state_port.Eval(context)
         q, v = x[:7], x[7:]
-        _, V_d, A_d = self._reference(context)
+        _, _, V_d, A_d = self._reference(context)
         K, _, _, D = self._modes.Eval(context)
 
         e = self._error.Eval(context)
