@@ -111,7 +111,7 @@ def saturate_torque(first: np.ndarray, second: np.ndarray, limits: np.ndarray) -
     of ``second`` (not joint by joint), so what it adds keeps its direction.
     """
     tau = first + second
-    if np.all(np.abs(tau) <= limits):
+    if (np.abs(tau) <= limits).all():
         return tau
     first = np.clip(first, -limits, limits)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -209,6 +209,8 @@ class _ArmModel:
         self.X_WG = RigidTransform()
         self.R_WG = np.eye(3)
         self.p_WG = np.zeros(3)
+        self.q = np.zeros(7)
+        self.v = np.zeros(7)
         self.J = np.zeros((6, 7))
         self.Lambda = np.eye(6)
         self.Lambda_inv = np.eye(6)
@@ -512,6 +514,7 @@ class CartesianImpedanceController(LeafSystem):
         x = self._state_port.Eval(context)
         plant, pc, idx = self._plant, model.plant_context, self._v_idx
         plant.SetPositionsAndVelocities(pc, self._arm, x)
+        model.q, model.v = x[:7], x[7:]
         model.X_WG = self._frame.CalcPoseInWorld(pc)
         model.R_WG, model.p_WG = model.X_WG.rotation().matrix(), model.X_WG.translation()
         J = plant.CalcJacobianSpatialVelocity(
@@ -616,7 +619,7 @@ class CartesianImpedanceController(LeafSystem):
         if not settling:
             # Reset, not held: the next motion's static error is another (another pose, payload). The
             # update starts from the current state, so a wrench already at zero is left as it is.
-            if np.any(w.get_value()):
+            if w.get_value().any():
                 w.SetFromVector(self._zero6)
             return
         e = self._error.Eval(context)
@@ -628,8 +631,7 @@ class CartesianImpedanceController(LeafSystem):
 
     def _calc_torque(self, context, output: BasicVector) -> None:
         model = self._model.Eval(context)
-        x = self._state_port.Eval(context)
-        q, v = x[:7], x[7:]
+        q, v = model.q, model.v
         _, _, V_d, A_d = self._reference(context)
         K, _, _, D = self._modes.Eval(context)
 
