@@ -13,7 +13,7 @@ import numpy as np
 
 
 from waypoint_pickup import run_pickup
-from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN, PandaGripperController
+from edmps_drake.systems.robot.gripper import GRIPPER_CLOSED, GRIPPER_OPEN, MakePandaGripperLaw, PandaGripperController
 from edmps_drake.systems.robot.panda import ARM_TORQUE_LIMITS
 
 
@@ -32,6 +32,25 @@ class TestGripperController(unittest.TestCase):
         np.testing.assert_allclose(force.Eval(context), [40.0, 40.0])
         gripper.GetInputPort("width_command").FixValue(context, [0.041])
         np.testing.assert_allclose(force.Eval(context), [2.0, 2.0])  # 1 mm · 2000 N/m
+
+    def test_the_primitive_law_gives_the_controller_s_forces(self):
+        # The pick-up runs the law as C++ primitives; the Python controller is its oracle, over states
+        # that squeeze, open, saturate or not and are off-centre.
+        law, python = MakePandaGripperLaw(max_force=30.0, k_width=1500.0, k_center=80.0), \
+            PandaGripperController(max_force=30.0, k_width=1500.0, k_center=80.0)
+        contexts = law.CreateDefaultContext(), python.CreateDefaultContext()
+        rng = np.random.default_rng(3)
+        saturated = 0
+        for _ in range(200):
+            state, width = rng.uniform([0, 0, -0.1, -0.1], [0.04, 0.04, 0.1, 0.1]), rng.uniform(0.0, 0.08)
+            forces = []
+            for system, context in zip((law, python), contexts):
+                system.GetInputPort("hand_state").FixValue(context, state)
+                system.GetInputPort("width_command").FixValue(context, [width])
+                forces.append(system.GetOutputPort("finger_force").Eval(context).copy())
+            np.testing.assert_allclose(forces[0], forces[1], rtol=0, atol=1e-12)
+            saturated += abs(forces[1].sum()) > 59.0
+        self.assertGreater(saturated, 10)
 
 
 class TestGraspPrototype(unittest.TestCase):

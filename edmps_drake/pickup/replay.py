@@ -5,8 +5,8 @@ table, the floor and the four bottles where the run had them; the same contact m
 The arm is driven by Drake's C++ ``InverseDynamicsController`` along the joint trajectory the run
 recorded (its telemetry's ``arm_state``: q and v at 100 Hz, a cubic Hermite in q with v as its
 derivative, whose second derivative is the desired acceleration); the fingers by the gripper's law
-(:class:`~edmps_drake.systems.robot.gripper.PandaGripperController`) written as C++ primitives
-(gains, a saturation) on the recorded ``width_command``, so the hand closes on the bottles and lifts
+(:func:`~edmps_drake.systems.robot.gripper.MakePandaGripperLaw`, C++ primitives, as in the pick-up)
+on the recorded ``width_command``, so the hand closes on the bottles and lifts
 them as in the run. No Python runs inside the simulation: what the pick-up takes beyond this replay
 is the cost of its own systems (:func:`overhead` in ``benchmarks/bench_simulation.py``).
 """
@@ -20,12 +20,11 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (LogVectorOutput, MatrixGain, Multiplexer, Saturation,
-                                        TrajectorySource, VectorLogSink)
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 from threadpoolctl import threadpool_limits
 
-from ..systems.robot.gripper import GRIPPER_K_CENTER, GRIPPER_K_WIDTH, GRIPPER_MAX_FORCE
+from ..systems.robot.gripper import MakePandaGripperLaw
 from ..systems.robot.panda import MakePandaControllerPlant
 from .assess import Telemetry
 from .scene import AddPandaPickupPlant
@@ -92,26 +91,6 @@ def _selection(rows: int, columns: int, pairs: Sequence[tuple[int, int]]) -> np.
     return S
 
 
-def _add_gripper_law(builder: DiagramBuilder, plant, panda, width_source) -> None:
-    """The gripper's law f = sat(k_w (w_cmd - q_l - q_r)) ∓ k_c (q_l - q_r) as C++ primitives."""
-    # [w_cmd, q_l, q_r, v_l, v_r]
-    inputs = builder.AddSystem(Multiplexer([1, 4]))
-    builder.Connect(width_source.get_output_port(), inputs.get_input_port(0))
-    builder.Connect(plant.get_state_output_port(panda.hand), inputs.get_input_port(1))
-    squeeze = builder.AddSystem(MatrixGain(np.array([[GRIPPER_K_WIDTH, -GRIPPER_K_WIDTH, -GRIPPER_K_WIDTH, 0, 0]])))
-    limit = builder.AddSystem(Saturation([-GRIPPER_MAX_FORCE], [GRIPPER_MAX_FORCE]))
-    builder.Connect(inputs.get_output_port(), squeeze.get_input_port())
-    builder.Connect(squeeze.get_output_port(), limit.get_input_port())
-    # [f_sq, w_cmd, q_l, q_r, v_l, v_r] -> [f_sq - k_c (q_l - q_r), f_sq + k_c (q_l - q_r)]
-    both = builder.AddSystem(Multiplexer([1, 5]))
-    builder.Connect(limit.get_output_port(), both.get_input_port(0))
-    builder.Connect(inputs.get_output_port(), both.get_input_port(1))
-    k = GRIPPER_K_CENTER
-    fingers = builder.AddSystem(MatrixGain(np.array([[1.0, 0.0, -k, k, 0.0, 0.0], [1.0, 0.0, k, -k, 0.0, 0.0]])))
-    builder.Connect(both.get_output_port(), fingers.get_input_port())
-    builder.Connect(fingers.get_output_port(), plant.get_actuation_input_port(panda.hand))
-
-
 def build_replay_diagram(targets: Sequence[PickupTarget], log: Telemetry, *, time_step: float = 2e-3,
                          drake_models_path=None, joint_friction=None,
                          end_time: Optional[float] = None) -> ReplayDiagram:
@@ -167,7 +146,10 @@ def build_replay_diagram(targets: Sequence[PickupTarget], log: Telemetry, *, tim
 
     width = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
         log.t, np.asarray(log.width_command, float)[None, :])))
-    _add_gripper_law(builder, plant, panda, width)
+    gripper = builder.AddSystem(MakePandaGripperLaw())
+    builder.Connect(width.get_output_port(), gripper.GetInputPort("width_command"))
+    builder.Connect(plant.get_state_output_port(panda.hand), gripper.GetInputPort("hand_state"))
+    builder.Connect(gripper.GetOutputPort("finger_force"), plant.get_actuation_input_port(panda.hand))
     arm_log = LogVectorOutput(plant.get_state_output_port(panda.arm), builder, publish_period=LOG_PERIOD)
     diagram = builder.Build()
     diagram.set_name("pickup_replay")

@@ -5,9 +5,9 @@ from pathlib import Path
 from typing import Optional
 
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder
 
-from edmps_drake.systems.robot.gripper import PandaGripperController
+from edmps_drake.systems.robot.gripper import MakePandaGripperLaw
 from edmps_drake.systems.robot.impedance_controller import CartesianImpedanceController
 from edmps_drake.systems.robot.model_error import ModelError
 from edmps_drake.systems.robot.panda import MakePandaControllerPlant, PandaModel
@@ -22,7 +22,7 @@ def AddPandaControllers(
     controller_kwargs: Optional[dict] = None,
     gripper_kwargs: Optional[dict] = None,
     model_error: Optional[ModelError] = None,
-) -> tuple[CartesianImpedanceController, PandaGripperController]:
+) -> tuple[CartesianImpedanceController, Diagram]:
     """Adds the impedance controller and the gripper controller, wired to
     the plant's Panda state inputs and actuation outputs.
 
@@ -51,7 +51,8 @@ def AddPandaControllers(
         )
     )
     controller.set_name("cartesian_impedance_controller")
-    gripper = builder.AddSystem(PandaGripperController(**(gripper_kwargs or {})))
+    # The gripper's law as C++ primitives (MakePandaGripperLaw): it runs at every plant step.
+    gripper = builder.AddSystem(MakePandaGripperLaw(**(gripper_kwargs or {})))
     gripper.set_name("gripper_controller")
     builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))

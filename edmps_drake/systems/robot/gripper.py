@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import MatrixGain, Multiplexer, Saturation
 
 from edmps_drake.systems.robot.panda import MAX_FINGER_GAP
 
@@ -92,3 +93,31 @@ class PandaGripperController(LeafSystem):
         f = min(self._max_force, max(-self._max_force, f))
         f_center = self._k_center * (q_left - q_right)
         output.SetFromVector(np.array([f - f_center, f + f_center]))
+
+
+def MakePandaGripperLaw(*, max_force: float = GRIPPER_MAX_FORCE, k_width: float = GRIPPER_K_WIDTH,
+                        k_center: float = GRIPPER_K_CENTER) -> Diagram:
+    """:class:`PandaGripperController`'s law as a Diagram of Drake's C++ primitives (two gains, a
+    saturation): the same ports (``hand_state``, ``width_command`` in; ``finger_force`` out) and the same
+    forces (to rounding), without a Python call at every plant step.
+    """
+    builder = DiagramBuilder()
+    # [w_cmd, q_l, q_r, v_l, v_r]
+    inputs = builder.AddSystem(Multiplexer([1, 4]))
+    builder.ExportInput(inputs.get_input_port(1), "hand_state")
+    builder.ExportInput(inputs.get_input_port(0), "width_command")
+    squeeze = builder.AddSystem(MatrixGain(np.array([[k_width, -k_width, -k_width, 0.0, 0.0]])))
+    limit = builder.AddSystem(Saturation([-float(max_force)], [float(max_force)]))
+    builder.Connect(inputs.get_output_port(), squeeze.get_input_port())
+    builder.Connect(squeeze.get_output_port(), limit.get_input_port())
+    # [f_sq, w_cmd, q_l, q_r, v_l, v_r] -> [f_sq - k_c (q_l - q_r), f_sq + k_c (q_l - q_r)]
+    both = builder.AddSystem(Multiplexer([1, 5]))
+    builder.Connect(limit.get_output_port(), both.get_input_port(0))
+    builder.Connect(inputs.get_output_port(), both.get_input_port(1))
+    k = float(k_center)
+    fingers = builder.AddSystem(MatrixGain(np.array([[1.0, 0.0, -k, k, 0.0, 0.0], [1.0, 0.0, k, -k, 0.0, 0.0]])))
+    builder.Connect(both.get_output_port(), fingers.get_input_port())
+    builder.ExportOutput(fingers.get_output_port(), "finger_force")
+    diagram = builder.Build()
+    diagram.set_name("gripper_law")
+    return diagram
