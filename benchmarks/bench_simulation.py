@@ -159,7 +159,7 @@ def overhead(seed: int, options: PickupOptions, pairs: int) -> None:
     model_error = options.model_error_spec()
     print(f"\noverhead, seed {seed}: the pick-up (no Meshcat) against its replay on the same plant by Drake's "
           f"C++ InverseDynamicsController along the recorded joint trajectory, in turn")
-    wall, cpu = [], []
+    wall, cpu, times = [], [], []
     for k in range(pairs):
         outcome = run_pickups(skill, targets, options=options, progress=lambda m: None)
         load_pickup = _load()
@@ -169,13 +169,17 @@ def overhead(seed: int, options: PickupOptions, pairs: int) -> None:
         run_ = outcome.run
         wall.append(run_["wall_time_s"] / result.wall_time_s)
         cpu.append(run_["cpu_time_s"] / result.cpu_time_s)
+        times.append((run_["wall_time_s"], run_["cpu_time_s"], result.wall_time_s, result.cpu_time_s))
         print(f"  pair {k + 1}: pick-up {run_['sim_time_s']:.1f} s simulated in {run_['wall_time_s']:.1f} s wall, "
               f"{run_['cpu_time_s']:.1f} s CPU ({load_pickup}); replay {result.sim_time_s:.1f} s in "
               f"{result.wall_time_s:.1f} s wall, {result.cpu_time_s:.1f} s CPU ({_load()}); replay tracking: "
               f"joint error max {np.abs(result.q - result.q_recorded).max():.4f} rad, at the end "
               f"{result.final_error_rad:.1e} rad")
         print(f"  pair {k + 1}: overhead = pick-up / replay wall time {wall[-1]:.2f}, CPU time {cpu[-1]:.2f}")
-    print(f"overhead (median of {pairs} pair(s)): wall {np.median(wall):.2f}, CPU {np.median(cpu):.2f} "
+    fastest = np.min(times, axis=0)
+    # Other processes only ever add time: the fastest of each is the least disturbed.
+    print(f"overhead (median of {pairs} pair(s)): wall {np.median(wall):.2f}, CPU {np.median(cpu):.2f}; fastest "
+          f"pick-up over fastest replay: wall {fastest[0] / fastest[2]:.2f}, CPU {fastest[1] / fastest[3]:.2f} "
           f"(bar: <= 1.5)")
 
 
