@@ -20,8 +20,9 @@ largest hand step between 100 Hz samples:
 - the plant's own speed (issue 17): the seed's run without Meshcat replayed on the same plant (contact
   model, time step, bottles) by Drake's C++ ``InverseDynamicsController`` along the recorded joint
   trajectory and the gripper's law as C++ primitives (``edmps_drake.pickup.replay``), no Python inside;
-  **overhead = pick-up wall time / replay wall time** (and the same for process CPU time), pick-up and
-  replay in turn in the same process, ``--overhead-pairs`` times.
+  **overhead = pick-up wall time / replay wall time** (and the same for process CPU time), the two
+  simulations advanced in turn 0.5 s at a time in the same process (so that both meet the same load),
+  ``--overhead-rounds`` times.
 
 Bars (issues 9, 16): 28 of 28 bottles lifted over seeds 0-6; no hand step above
 5 mm; reach tracking RMS <= 3 mm and <= 1° on every target (<= 10 mm with ``--model-error 0.1``);
@@ -29,7 +30,7 @@ RTF >= 2 with Meshcat; overhead <= 1.5 (issue 17). The machine is shared: the lo
 the figures.
 
 Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]
-[--model-error F] [--overhead-pairs P] [--overhead-only]``
+[--model-error F] [--overhead-rounds R] [--overhead-only]``
 """
 from __future__ import annotations
 
@@ -38,9 +39,13 @@ import os
 import time
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
+from threadpoolctl import threadpool_limits
 
 from edmps_drake.pickup import (PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario,
                                 run_pickups)
+from edmps_drake.pickup.diagram import build_pickup_diagram
+from edmps_drake.pickup.monitor import ArmStateMonitor
 from edmps_drake.pickup.replay import build_replay_diagram, run_replay
 from edmps_drake.pickup.run import planned_reach_windows
 from edmps_drake.pickup.sequencer import STAGES
@@ -152,35 +157,59 @@ def stage_bars(seed: int, options: PickupOptions) -> None:
           f"non-finite samples dropped {drop.run['non_finite_samples_dropped']}")
 
 
-def overhead(seed: int, options: PickupOptions, pairs: int) -> None:
-    """The pick-up against its replay by C++ systems only, in turn, ``pairs`` times (see the module docs)."""
+def _interleaved(pd, replay, chunk: float) -> np.ndarray:
+    """(k, 4): wall and CPU seconds of the pick-up's and of the replay's ``AdvanceTo`` over each ``chunk`` s
+    of simulated time, the two advanced in turn, so that both meet the same load at every moment."""
+    pickup = Simulator(pd.diagram)
+    pickup.set_monitor(ArmStateMonitor(pd.plant, pd.panda.arm))
+    plain = Simulator(replay.diagram)
+    pickup.Initialize()
+    plain.Initialize()
+    rows, t = [], 0.0
+    with threadpool_limits(limits=1, user_api="blas"):
+        while t < replay.end_time - 1e-9:
+            t = min(t + chunk, replay.end_time)
+            row = []
+            for simulator in (pickup, plain):
+                start, start_cpu = time.perf_counter(), time.process_time()
+                simulator.AdvanceTo(t)
+                row += [time.perf_counter() - start, time.process_time() - start_cpu]
+            rows.append([row[0], row[1], row[2], row[3]])
+    return np.array(rows)
+
+
+def overhead(seed: int, options: PickupOptions, rounds: int) -> None:
+    """The pick-up against its replay by C++ systems only (see the module docs), ``rounds`` times."""
     skill = learn_pickup_skill("synthetic", seed=seed, start_pose=robot_start_pose(), progress=lambda m: None)
     targets = plan_targets(skill.generalize().goal_pose, seed=seed)
     model_error = options.model_error_spec()
-    print(f"\noverhead, seed {seed}: the pick-up (no Meshcat) against its replay on the same plant by Drake's "
-          f"C++ InverseDynamicsController along the recorded joint trajectory, in turn")
-    wall, cpu, times = [], [], []
-    for k in range(pairs):
-        outcome = run_pickups(skill, targets, options=options, progress=lambda m: None)
-        load_pickup = _load()
+    # The recording: one pick-up as `pickup` runs it; its arm trajectory and gripper command are replayed.
+    outcome = run_pickups(skill, targets, options=options, progress=lambda m: None)
+    print(f"\noverhead, seed {seed}: the pick-up (no Meshcat) and its replay on the same plant by Drake's C++ "
+          f"InverseDynamicsController along the recorded joint trajectory, advanced in turn 0.5 s at a time")
+    totals = []
+    for k in range(rounds):
         replay = build_replay_diagram(targets, outcome.telemetry, time_step=options.time_step,
                                       joint_friction=None if model_error is None else model_error.friction)
-        result = run_replay(replay, outcome.telemetry)
-        run_ = outcome.run
-        wall.append(run_["wall_time_s"] / result.wall_time_s)
-        cpu.append(run_["cpu_time_s"] / result.cpu_time_s)
-        times.append((run_["wall_time_s"], run_["cpu_time_s"], result.wall_time_s, result.cpu_time_s))
-        print(f"  pair {k + 1}: pick-up {run_['sim_time_s']:.1f} s simulated in {run_['wall_time_s']:.1f} s wall, "
-              f"{run_['cpu_time_s']:.1f} s CPU ({load_pickup}); replay {result.sim_time_s:.1f} s in "
-              f"{result.wall_time_s:.1f} s wall, {result.cpu_time_s:.1f} s CPU ({_load()}); replay tracking: "
-              f"joint error max {np.abs(result.q - result.q_recorded).max():.4f} rad, at the end "
-              f"{result.final_error_rad:.1e} rad")
-        print(f"  pair {k + 1}: overhead = pick-up / replay wall time {wall[-1]:.2f}, CPU time {cpu[-1]:.2f}")
-    fastest = np.min(times, axis=0)
-    # Other processes only ever add time: the fastest of each is the least disturbed.
-    print(f"overhead (median of {pairs} pair(s)): wall {np.median(wall):.2f}, CPU {np.median(cpu):.2f}; fastest "
-          f"pick-up over fastest replay: wall {fastest[0] / fastest[2]:.2f}, CPU {fastest[1] / fastest[3]:.2f} "
-          f"(bar: <= 1.5)")
+        pd = build_pickup_diagram(skill, targets, reach_duration=options.reach_duration,
+                                  speed_limit=options.speed_limit, time_step=options.time_step,
+                                  stiffness=options.stiffness, error_gain=options.error_gain, model_error=model_error)
+        chunks = _interleaved(pd, replay, 0.5)
+        total = chunks.sum(axis=0)
+        totals.append(total)
+        ratio = chunks[:, 1] / chunks[:, 3]
+        print(f"  round {k + 1}: {replay.end_time:.1f} s simulated; pick-up {total[0]:.1f} s wall, {total[1]:.1f} s "
+              f"CPU; replay {total[2]:.1f} s wall, {total[3]:.1f} s CPU ({_load()})")
+        print(f"  round {k + 1}: overhead = pick-up / replay wall time {total[0] / total[2]:.2f}, CPU time "
+              f"{total[1] / total[3]:.2f} (per 0.5 s chunk, CPU: median {np.median(ratio):.2f}, "
+              f"quartiles {np.percentile(ratio, 25):.2f}-{np.percentile(ratio, 75):.2f})")
+    result = run_replay(build_replay_diagram(targets, outcome.telemetry, time_step=options.time_step,
+                                             joint_friction=None if model_error is None else model_error.friction),
+                        outcome.telemetry)
+    total = np.sum(totals, axis=0)
+    print(f"overhead ({rounds} round(s)): wall {total[0] / total[2]:.2f}, CPU {total[1] / total[3]:.2f} (bar: <= 1.5); "
+          f"replay tracking of the recorded arm: joint error max {np.abs(result.q - result.q_recorded).max():.4f} "
+          f"rad, at the end {result.final_error_rad:.1e} rad")
 
 
 def main() -> None:
@@ -191,15 +220,15 @@ def main() -> None:
     parser.add_argument("--no-perturbations", action="store_true")
     parser.add_argument("--model-error", type=float, default=0.0, metavar="F",
                         help="the controller's model off by F (link masses and inertias), friction in the arm")
-    parser.add_argument("--overhead-pairs", type=int, default=1, metavar="P",
-                        help="pick-up and C++ replay pairs for the overhead (0: none)")
-    parser.add_argument("--overhead-only", action="store_true", help="only the overhead pairs")
+    parser.add_argument("--overhead-rounds", type=int, default=1, metavar="R",
+                        help="interleaved pick-up and C++ replay rounds for the overhead (0: none)")
+    parser.add_argument("--overhead-only", action="store_true", help="only the overhead")
     args = parser.parse_args()
     options = PickupOptions(model_error=args.model_error)
     print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms, model error "
           f"{args.model_error:g} ({_load()})")
-    if args.overhead_pairs > 0:
-        overhead(args.seed, options, args.overhead_pairs)
+    if args.overhead_rounds > 0:
+        overhead(args.seed, options, args.overhead_rounds)
     if args.overhead_only:
         return
     reports = [run(args.seed, with_meshcat=True, options=options)]
