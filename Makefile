@@ -39,7 +39,7 @@ docs: $(STAMP)
 	$(BIN)/python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 # Lint and format check over the code, type check of the numerical core (configured in pyproject.toml).
-LINT_PATHS := edmps_drake tests benchmarks docs
+LINT_PATHS := edmps_drake tests benchmarks docs scripts
 lint: $(STAMP)
 	$(BIN)/pip install -e '.[lint]'
 	$(BIN)/ruff check $(LINT_PATHS)
