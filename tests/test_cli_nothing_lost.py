@@ -77,7 +77,9 @@ class ArgumentsTest(unittest.TestCase):
 
     def test_argparse_errors_are_one_line_without_the_banner(self):
         self.assertOneLineError(["pickup", "--stiffness", "soft"], "--stiffness")
-        self.assertOneLineError(["learn"], "DEMOS")
+        self.assertOneLineError(["learn"], "--out")
+        # DEMOS and --library are both optional to argparse; the CLI names the pair when neither is given.
+        self.assertOneLineError(["learn", "--out", "s.npz"], "DEMOS", "--library")
 
     def test_a_read_only_output_is_refused_before_work(self):
         with tempfile.TemporaryDirectory() as folder:
