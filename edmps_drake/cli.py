@@ -337,6 +337,9 @@ def _pickup(args: argparse.Namespace) -> int:
     elif args.side_grasps is not None and args.side_grasps > 0:
         raise ValueError("--side-grasps needs --library FILE: a side grasp is 90° from the demonstrated grasp, "
                          "outside what one skill covers")
+    elif args.flipped_grasps:
+        raise ValueError("--flipped-grasps needs --library FILE: a flipped grasp's goal axis is on the other "
+                         "hemisphere from the demonstrated one, outside what one skill covers")
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
                             move_target=args.move_target, model_error=args.model_error,
@@ -345,7 +348,7 @@ def _pickup(args: argparse.Namespace) -> int:
     report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
                                  options=options, progress=lambda m: print(m, flush=True),
                                  drake_models_path=args.drake_models, library=library,
-                                 side_grasps=args.side_grasps)
+                                 side_grasps=args.side_grasps, flipped_grasps=args.flipped_grasps)
     if was_interrupted(report):
         done = sum(t.completed for t in report.targets)
         print(f"edmps-drake pickup: {report.run['error']}; "
@@ -370,8 +373,10 @@ def _pickup(args: argparse.Namespace) -> int:
               f"{1e3 * t.max_neighbour_displacement_m:17.3f}")
     for t in report.targets:
         if t.skill_choice:
-            print(f"{t.name}: {'side' if t.skill_choice['grasp_tilt_rad'] else 'top'} grasp, reached with "
-                  f"{t.skill_choice['reason']}")
+            kind = ("side" if t.skill_choice["grasp_tilt_rad"] else "flipped top" if t.skill_choice.get("flipped")
+                    else "top")
+            print(f"{t.name}: {kind} grasp, goal axis {t.skill_choice['goal_axis_from_demonstrated_deg']:.1f}° from "
+                  f"the demonstrated one, reached with {t.skill_choice['reason']}")
     for name, p in report.perturbations.items():
         print(f"{name}: {p.get('target')} — largest deviation from the commanded path "
               f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "
@@ -473,6 +478,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "learning one skill from --demos")
     pickup.add_argument("--side-grasps", type=_integer("--side-grasps", 0, 3), default=None, metavar="N",
                         help="with --library: grasp the last N yellow bottles from the side (default 1)")
+    pickup.add_argument("--flipped-grasps", type=_integer("--flipped-grasps", 0, 3), default=0, metavar="N",
+                        help="with --library: grasp N other yellow bottles from the top with the hand turned half a "
+                             "turn about the vertical, a grasp whose goal axis lies on the other hemisphere from the "
+                             "demonstrated one (default 0; N plus the side grasps at most 3)")
     pickup.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0,
                         help="seeds the demonstrations and bottle placement")
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")

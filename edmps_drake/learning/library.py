@@ -273,6 +273,15 @@ class SkillLibrary:
         offset = np.where(near, _angle_gap(theta, target), _angle_gap(2.0 * np.pi - theta, target))
         return np.where(near[:, None], axis, -axis), offset
 
+    def demonstrated_axis_angle(self, goal_quaternions: ArrayLike, skill: int = 0) -> np.ndarray:
+        """The angle ``(B,)`` (rad, 0..π) of goals' ``(B, 4)`` axes from skill ``skill``'s demonstrated goal axis
+        (its mean's end), both by :meth:`goal_axes`: above π/2, the goal is on the other hemisphere."""
+        self._check_fitted()
+        if isinstance(skill, bool) or not isinstance(skill, (int, np.integer)) or not 0 <= skill < len(self.skills_):
+            raise ValueError(f"skill must be an index from 0 to {len(self.skills_) - 1}; got {skill!r}")
+        demonstrated = self.goal_axes(self.skills_[skill].mean.quaternion[-1])[0][0]
+        return np.arccos(np.clip(self.goal_axes(goal_quaternions)[0] @ demonstrated, -1.0, 1.0))
+
     def choose(self, goal_quaternions: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For goals ``(B, 4)``: the chosen skill ``(B,)``, covered ``(B,)`` and the nearest grid orientation's
         index ``(B,)`` into ``orientations_``."""

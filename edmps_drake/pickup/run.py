@@ -33,7 +33,8 @@ from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
 from .scene import FLOOR_HEIGHT
 from .diagram import (LOG_PERIOD, PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram,
                       build_pickup_diagram, plan_reach_durations, reach_skill_choice)
-from .targets import APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, check_placement, plan_targets
+from .targets import (APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, UnreachableTargetError, check_placement,
+                      plan_targets)
 from .monitor import ArmStateMonitor
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
@@ -156,7 +157,8 @@ class TargetResult:
     #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
     dropped: Optional[dict] = None
     #: With a skill library: the skill that drove the reach and why it was chosen ({"skill", "name", "reason",
-    #: "covered", "grasp_tilt_rad"}); None without one.
+    #: "covered", "grasp_tilt_rad", "flipped", "goal_axis_from_demonstrated_deg": the angle of the pre-grasp goal's axis
+    #: from the demonstrated goal axis, above 90 on the other hemisphere}); None without one.
     skill_choice: Optional[dict] = None
 
     @property
@@ -301,8 +303,7 @@ def _check_move(targets, order, durations, options: PickupOptions, checker: Reac
                          + ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in windows))
     index = order[slot]
     placement, _ = moved_placement(targets, index, distance)
-    moved = PickupTarget(targets[index].name, targets[index].colour, placement, targets[index].hand_yaw,
-                         targets[index].grasp_tilt)
+    moved = replace(targets[index], placement=placement)
     check_placement(f"{moved.name} (moved by --move-target)", placement)
     for stage, (p, q) in (("pre-grasp", moved.pre_grasp_pose), ("grasp", moved.grasp_pose)):
         checker.check(f"{moved.name} moved by --move-target ({stage})", p, q)
@@ -434,8 +435,15 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     if library is not None:
         for index, r in zip(order, results):
             choice = library.explain(targets[index].pre_grasp_pose[1])
+            angle = float(np.degrees(library.demonstrated_axis_angle(targets[index].pre_grasp_pose[1])[0]))
             r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
-                              "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt}
+                              "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt,
+                              "flipped": targets[index].flipped, "goal_axis_from_demonstrated_deg": angle}
+            if targets[index].flipped and angle <= 90.0:
+                import warnings
+
+                warnings.warn(f"target {r.name!r}: its flipped grasp's goal axis is {angle:.1f}° from the demonstrated "
+                              "one, not on the other hemisphere (> 90°)", stacklevel=2)
             if not choice.covered:
                 import warnings
 
@@ -604,10 +612,26 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
     return figures
 
 
+def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[PickupTarget], tuple]:
+    """The key ranking flipped-grasp candidates: IK-reachable (pre-grasp, grasp, lift) first, then covered by
+    some skill of ``library``, then on the other hemisphere (goal axis > 90° from the demonstrated one), then the
+    nearest the base (the farthest are the side grasps': near ones' tilted grasps stall, see plan_targets)."""
+    def key(target: PickupTarget) -> tuple:
+        try:
+            checker.check_target_poses(target)
+            reachable = True
+        except UnreachableTargetError:
+            reachable = False
+        q = target.pre_grasp_pose[1]
+        other = bool(library.demonstrated_axis_angle(q)[0] > 0.5 * np.pi)
+        return reachable, library.explain(q).covered, other, -float(np.hypot(*target.placement[:2]))
+    return key
+
+
 def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_dir=None,
                         with_meshcat: bool = True, options: PickupOptions = PickupOptions(),
                         progress: Callable[[str], None] = print, drake_models_path=None,
-                        library=None, side_grasps: int | None = None) -> PickupReport:
+                        library=None, side_grasps: int | None = None, flipped_grasps: int = 0) -> PickupReport:
     """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
     ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
     (the report then says where, in ``run.error``).
@@ -616,7 +640,9 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
     is learned: its first skill is the demonstrated one (the blue bottle stands at its goal), ``side_grasps``
     yellow bottles (default 1 with a library, 0 without; those some skill covers, the farthest from the base
     first) are grasped from the side (:func:`~edmps_drake.pickup.targets.plan_targets`), and each reach is
-    driven by the skill the library chooses for it."""
+    driven by the skill the library chooses for it. ``flipped_grasps`` (with ``library``) other yellow bottles get a
+    flipped grasp (:func:`~edmps_drake.pickup.targets.flipped_grasp`), a grasp whose goal axis lies on the other
+    hemisphere: those IK-reachable first, then covered, then farthest (goal axis) from the demonstrated one."""
     if options.model_error_seed is None:
         options = replace(options, model_error_seed=seed)
     start_pose = robot_start_pose(drake_models_path)
@@ -632,7 +658,12 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         # Side-grasp the bottles some skill covers, the farthest from the base first (see plan_targets).
         def prefer(target):
             return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
-    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer)
+    if flipped_grasps and library is None:
+        raise ValueError("flipped_grasps needs a library: a flipped grasp's goal is on the other hemisphere from the "
+                         "demonstrated one, outside what one skill covers")
+    prefer_flipped = None if library is None else flipped_preference(library, ReachabilityChecker(drake_models_path))
+    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer,
+                           flipped_grasps=flipped_grasps, prefer_flipped=prefer_flipped)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat

@@ -50,6 +50,11 @@ TABLE_Y = (TABLE_TOP_CENTER_XY[1] - 0.5 * TABLE_TOP_SIZE_XY[1] + BOTTLE_RADIUS,
 #: from the base are IK-solvable (pre-grasp and grasp) for every yellow bottle of seeds 0-6, a horizontal one
 #: (90°) for 6 of those 21 bottles only (the cap is 0.2 m above the table: the wrist cannot get that low).
 SIDE_GRASP_TILT = np.radians(45.0)
+#: Turn (rad) of a flipped grasp's hand about the vertical, from the bottle's drawn top grasp: half a turn, the
+#: same grasp for the parallel gripper, but a goal orientation whose axis (in the built-in skill's frame) lies on
+#: the other hemisphere from the demonstrated goal axis when the drawn yaw is near the demonstrated one: measured
+#: 94-110° for drawn yaws -6..46° (demonstrated 29°; :mod:`edmps_drake.pickup.library`).
+FLIP_TURN = np.pi
 
 
 class UnreachableTargetError(ValueError):
@@ -67,6 +72,8 @@ class PickupTarget:
         hand_yaw: yaw of the hand's closing axis about world z, rad.
         grasp_tilt: the hand tilted about its closing axis, rad: 0 a top grasp, π/2 a side grasp
             (:func:`~edmps_drake.pickup.scene.bottle_grasp_pose`).
+        flipped: a flipped grasp (:func:`flipped_grasp`): the drawn top grasp turned by :data:`FLIP_TURN`
+            about the vertical (``hand_yaw`` already holds the turned yaw).
     """
 
     name: str
@@ -74,6 +81,7 @@ class PickupTarget:
     placement: tuple[float, float, float]
     hand_yaw: float
     grasp_tilt: float = 0.0
+    flipped: bool = False
 
     def __post_init__(self) -> None:
         # A NaN reaches Drake's MakeZRotation, which aborts the process (SystemExit), not a ValueError.
@@ -137,7 +145,8 @@ def check_placements(targets: list[PickupTarget]) -> None:
 
 
 def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0,
-                 n_yellow: int = 3, side_grasps: int = 0, prefer=None) -> list[PickupTarget]:
+                 n_yellow: int = 3, side_grasps: int = 0, prefer=None, flipped_grasps: int = 0,
+                 prefer_flipped=None) -> list[PickupTarget]:
     """The blue bottle at the demonstrated goal and ``n_yellow`` seeded random yellow ones.
 
     The blue bottle stands under the demonstrated goal position, grasped with
@@ -150,6 +159,10 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
     skill library. Which: those ``prefer`` (a side-grasp target -> a sortable key, larger first) ranks first;
     by default the farthest from the base (a near bottle's tilted grasp bends the wrist to its limits: on
     seeds 2, 4 and 6 the approach to bottles 0.46-0.54 m out stalled with joint 6 at 3.59 of its 3.75 rad).
+    ``flipped_grasps`` yellow bottles (chosen before the side grasps, which go to the others) get a flipped grasp (:func:`flipped_grasp`): a grasp whose
+    goal axis lies on the other hemisphere. Which: those ``prefer_flipped`` (a flipped target -> a sortable key,
+    larger first) ranks first; by default those whose drawn hand yaw is nearest the demonstrated one (the blue
+    bottle's), whose half turn is then farthest from it.
     """
     goal_p, goal_q = as_pose("demonstrated_goal", demonstrated_goal)
     if isinstance(n_yellow, bool) or not isinstance(n_yellow, (int, np.integer)) or n_yellow < 0:
@@ -174,11 +187,36 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
     if isinstance(side_grasps, bool) or not isinstance(side_grasps, (int, np.integer)) or not \
             0 <= side_grasps <= n_yellow:
         raise ValueError(f"side_grasps must be an int from 0 to n_yellow ({n_yellow}); got {side_grasps!r}")
-    sides = {k: side_grasp(targets[k]) for k in range(1, len(targets))}
+    if isinstance(flipped_grasps, bool) or not isinstance(flipped_grasps, (int, np.integer)) or not \
+            0 <= flipped_grasps <= n_yellow - side_grasps:
+        raise ValueError(f"flipped_grasps must be an int from 0 to n_yellow - side_grasps ({n_yellow - side_grasps})"
+                         f"; got {flipped_grasps!r}")
+    # Flipped grasps first: on seed 6 the only bottle whose flip is reachable and on the other hemisphere is also
+    # the farthest, which the side grasps would otherwise take.
+    flips = {k: flipped_grasp(targets[k]) for k in range(1, len(targets))}
+    key = prefer_flipped or (lambda t: -abs(_wrap(t.hand_yaw - FLIP_TURN - blue.hand_yaw)))
+    for k in sorted(flips, key=lambda k: key(flips[k]), reverse=True)[:int(flipped_grasps)]:
+        targets[k] = flips[k]
+    sides = {k: side_grasp(targets[k]) for k in range(1, len(targets)) if not targets[k].flipped}
     key = prefer or (lambda t: float(np.hypot(t.placement[0], t.placement[1])))
     for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[:int(side_grasps)]:
         targets[k] = sides[k]
     return targets
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` (rad) wrapped to [-π, π)."""
+    return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
+
+
+def flipped_grasp(target: PickupTarget) -> PickupTarget:
+    """``target``'s top grasp with the hand turned by :data:`FLIP_TURN` about the vertical: a grasp whose goal
+    axis lies on the other hemisphere from the demonstrated one when ``target``'s yaw is near it (the measured
+    angle is in :func:`~edmps_drake.pickup.library.demonstrated_axis_angle` and each run's report)."""
+    if target.grasp_tilt or target.flipped:
+        raise ValueError(f"target {target.name!r}: only an unflipped top grasp can be flipped; got grasp_tilt "
+                         f"{target.grasp_tilt}, flipped {target.flipped}")
+    return PickupTarget(target.name, target.colour, target.placement, _wrap(target.hand_yaw + FLIP_TURN), 0.0, True)
 
 
 def side_grasp(target: PickupTarget) -> PickupTarget:
@@ -245,7 +283,11 @@ class ReachabilityChecker:
         apart, clear of the base), then the pre-grasp, grasp and lifted poses of every target."""
         check_placements(targets)
         for target in targets:
-            for stage, (p, q) in (("pre-grasp", target.pre_grasp_pose), ("grasp", target.grasp_pose)):
-                self.check(f"{target.name} ({stage})", p, q)
-            p, q = target.grasp_pose
-            self.check(f"{target.name} (lift)", p + np.array([0.0, 0.0, LIFT_HEIGHT]), q)
+            self.check_target_poses(target)
+
+    def check_target_poses(self, target: PickupTarget) -> None:
+        """Checks ``target``'s pre-grasp, grasp and lifted poses (:meth:`check`)."""
+        for stage, (p, q) in (("pre-grasp", target.pre_grasp_pose), ("grasp", target.grasp_pose)):
+            self.check(f"{target.name} ({stage})", p, q)
+        p, q = target.grasp_pose
+        self.check(f"{target.name} (lift)", p + np.array([0.0, 0.0, LIFT_HEIGHT]), q)
