@@ -3,19 +3,22 @@ from __future__ import annotations
 
 import tempfile
 import unittest
+import warnings
 from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector
+from scipy.spatial.transform import Rotation
 
 from cli_runner import run
 from edmps_drake.math import quaternion as quat
-from edmps_drake.pickup.run import synthetic_goal_pose
+from edmps_drake.pickup.library import pickup_library
+from edmps_drake.pickup.run import library_targets, synthetic_goal_pose
 from edmps_drake.pickup.scene import (BOTTLE_CAP_RADIUS, BOTTLE_HEIGHT, BOTTLE_BODY_HEIGHT, bottle_grasp_pose,
                                       bottle_pose, bottle_top_grasp_pose)
 from edmps_drake.pickup.skill_router import SkillRouter
-from edmps_drake.pickup.targets import SIDE_GRASP_TILT, ReachabilityChecker, plan_targets
+from edmps_drake.pickup.targets import SIDE_GRASP_TILT, ReachabilityChecker, flipped_grasp, plan_targets
 
 
 class SideGraspTest(unittest.TestCase):
@@ -50,6 +53,54 @@ class SideGraspTest(unittest.TestCase):
         for bad in (-1, 4, 1.5, True):
             with self.subTest(bad=bad), self.assertRaisesRegex(ValueError, "side_grasps"):
                 plan_targets(synthetic_goal_pose(), side_grasps=bad)
+
+
+def _rotvec_in(frame: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """scipy's rotation vector of q relative to frame (both [w, x, y, z]): an oracle independent of the library's."""
+    as_scipy = [Rotation.from_quat(np.r_[x[1:], x[0]]) for x in (frame, q)]
+    return (as_scipy[0].inv() * as_scipy[1]).as_rotvec()
+
+
+class FlippedGraspTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cls.library = pickup_library(progress=lambda m: None, n_goals=2000, n_orientations=0)
+        cls.checker = ReachabilityChecker()
+
+    def test_flipped_goal_is_on_the_other_hemisphere_reachable_and_covered_by_a_synthetic_skill(self):
+        skill = self.library.skills_[0]
+        demonstrated = _rotvec_in(skill.reference_quaternion, skill.mean.quaternion[-1])
+        for seed in range(7):
+            with self.subTest(seed=seed):
+                targets = library_targets(self.library, seed, 1, 1, self.checker)
+                flipped = [t for t in targets if t.flipped]
+                self.assertEqual(len(flipped), 1)
+                flip = flipped[0]
+                self.assertEqual(flip.grasp_tilt, 0.0)
+                drawn = next(t for t in plan_targets(synthetic_goal_pose(), seed=seed) if t.name == flip.name)
+                R, R0 = (quat.to_rotation_matrix(t.grasp_pose[1]) for t in (flip, drawn))
+                np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-9)      # still a top grasp
+                self.assertAlmostEqual(R[:, 1] @ R0[:, 1], -1.0, places=9)          # closing axis reversed
+                np.testing.assert_allclose(flip.grasp_pose[0], drawn.grasp_pose[0], atol=1e-12)
+                goal = _rotvec_in(skill.reference_quaternion, flip.pre_grasp_pose[1])
+                angle = np.degrees(np.arccos(goal @ demonstrated / np.linalg.norm(goal) / np.linalg.norm(demonstrated)))
+                self.assertGreater(angle, 90.0)
+                self.assertAlmostEqual(np.degrees(self.library.demonstrated_axis_angle(flip.pre_grasp_pose[1])[0]),
+                                       angle, places=6)
+                self.checker.check_target_poses(flip)         # raises when the Panda cannot take it
+                choice = self.library.explain(flip.pre_grasp_pose[1])
+                self.assertTrue(choice.covered, choice.reason)
+                self.assertNotEqual(choice.skill, 0, choice.reason)          # a synthetic skill, not the built-in
+
+    def test_bad_flipped_grasps_are_refused_by_name(self):
+        for bad in (-1, 3, 1.5, True):
+            with self.subTest(bad=bad), self.assertRaisesRegex(ValueError, "flipped_grasps"):
+                plan_targets(synthetic_goal_pose(), side_grasps=1, flipped_grasps=bad)
+        target = plan_targets(synthetic_goal_pose(), side_grasps=1)
+        with self.assertRaisesRegex(ValueError, "yellow_"):
+            flipped_grasp(next(t for t in target if t.grasp_tilt))
 
 
 class SkillRouterTest(unittest.TestCase):
@@ -95,6 +146,8 @@ class LibraryCliTest(unittest.TestCase):
             self.assertOneLine(code, err, str(damaged))
             code, _, err = run("pickup", "--side-grasps", "1", "--out", str(folder / "out"), "--no-meshcat")
             self.assertOneLine(code, err, "--side-grasps needs --library")
+            code, _, err = run("pickup", "--flipped-grasps", "1", "--out", str(folder / "out"), "--no-meshcat")
+            self.assertOneLine(code, err, "--flipped-grasps needs --library")
             (folder / "groups" / "empty").mkdir(parents=True)
             code, _, err = run("learn", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz"))
             self.assertOneLine(code, err, "holds no demonstration file")

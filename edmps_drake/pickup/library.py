@@ -61,14 +61,15 @@ def hemisphere_groups(base: LearnedSkill, n_skills: int = 4, n_demos: int = 5, s
 
 
 def pickup_library(n_skills: int = 4, start_pose=None, criteria: str = "per_coordinate",
-                   progress: Callable[[str], None] = print) -> SkillLibrary:
-    """The built-in skill and ``n_skills`` - 1 hemisphere skills, on the built-in skill's goal sphere."""
+                   progress: Callable[[str], None] = print, **map_options) -> SkillLibrary:
+    """The built-in skill and ``n_skills`` - 1 hemisphere skills, on the built-in skill's goal sphere;
+    ``map_options``: :class:`SkillLibrary`'s ``n_goals`` and ``n_orientations`` (a coarser map, for tests)."""
     start_pose = robot_start_pose() if start_pose is None else start_pose
     base = learn_pickup_skill("synthetic", 0, start_pose, progress=lambda m: None)
     skills = [base] + [learn_from_demonstrations(group, edmp_params=PICKUP_EDMP_PARAMS)
                        for group in hemisphere_groups(base, n_skills, start_pose=start_pose)]
     names = ["built-in"] + [f"hemisphere {k}" for k in range(1, len(skills))]
-    library = SkillLibrary(skills, names, criteria=criteria).fit()
+    library = SkillLibrary(skills, names, criteria=criteria, **map_options).fit()
     progress(f"skill library: {len(skills)} skills, covering {100.0 * library.coverage().fraction:.1f} % of "
              f"{len(library.axes_):,} goal axes ({library.criteria_} criteria)")
     return library

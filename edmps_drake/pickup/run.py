@@ -34,7 +34,8 @@ from .scene import FLOOR_HEIGHT
 from .diagram import (LOG_PERIOD, PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram,
                       build_pickup_diagram, plan_reach_durations, reach_skill_choice)
 from .targets import (APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, UnreachableTargetError, check_placement,
-                      plan_targets)
+                      flip_offset, pick_order, plan_targets)
+from .wrist import WRIST_MARGIN, wrist_margin
 from .monitor import ArmStateMonitor
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
@@ -157,8 +158,9 @@ class TargetResult:
     #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
     dropped: Optional[dict] = None
     #: With a skill library: the skill that drove the reach and why it was chosen ({"skill", "name", "reason",
-    #: "covered", "grasp_tilt_rad", "flipped", "goal_axis_from_demonstrated_deg": the angle of the pre-grasp goal's axis
-    #: from the demonstrated goal axis, above 90 on the other hemisphere}); None without one.
+    #: "covered", "grasp_tilt_rad", "flipped", "flip_turn_deg" (π + δ of a flipped grasp, else 0), "hand_yaw_deg",
+    #: "goal_axis_from_demonstrated_deg": the angle of the pre-grasp goal's axis from the demonstrated goal axis,
+    #: above 90 on the other hemisphere}); None without one.
     skill_choice: Optional[dict] = None
 
     @property
@@ -438,7 +440,9 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
             angle = float(np.degrees(library.demonstrated_axis_angle(targets[index].pre_grasp_pose[1])[0]))
             r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
                               "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt,
-                              "flipped": targets[index].flipped, "goal_axis_from_demonstrated_deg": angle}
+                              "flipped": targets[index].flipped, "goal_axis_from_demonstrated_deg": angle,
+                              "flip_turn_deg": float(np.degrees(targets[index].flip_turn)),
+                              "hand_yaw_deg": float(np.degrees(targets[index].hand_yaw))}
             if targets[index].flipped and angle <= 90.0:
                 import warnings
 
@@ -612,20 +616,47 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
     return figures
 
 
-def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[PickupTarget], tuple]:
-    """The key ranking flipped-grasp candidates: IK-reachable (pre-grasp, grasp, lift) first, then covered by
-    some skill of ``library``, then on the other hemisphere (goal axis > 90° from the demonstrated one), then the
-    nearest the base (the farthest are the side grasps': near ones' tilted grasps stall, see plan_targets)."""
-    def key(target: PickupTarget) -> tuple:
+#: A flipped grasp's goal-axis angle from the demonstrated one (rad) beyond which plans are not told apart by it:
+#: 100°, 10° past the other hemisphere's edge.
+FLIP_ANGLE_ENOUGH = np.radians(100.0)
+
+
+def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[PickupTarget]], tuple]:
+    """The key ranking flipped-grasp plans (:func:`plan_targets`), larger first: every flipped grasp IK-reachable
+    (pre-grasp, grasp, lift), covered by some skill of ``library`` and on the other hemisphere (goal axis > 90°
+    from the demonstrated one); then the predicted wrist margin up to ``WRIST_MARGIN`` (:mod:`.wrist`: a half
+    turn winds joint 7 to its limit, where seeds 0-2's reaches stalled), the goal axis' angle up to
+    ``FLIP_ANGLE_ENOUGH`` (clear of the hemisphere's edge), the smallest turn offsets |δ|, the nearest the base (the farthest are the side grasps': near ones' tilted grasps stall, see plan_targets)."""
+    @functools.lru_cache(maxsize=None)
+    def judged(target: PickupTarget) -> tuple[bool, bool, float]:
         try:
             checker.check_target_poses(target)
             reachable = True
         except UnreachableTargetError:
             reachable = False
         q = target.pre_grasp_pose[1]
-        other = bool(library.demonstrated_axis_angle(q)[0] > 0.5 * np.pi)
-        return reachable, library.explain(q).covered, other, -float(np.hypot(*target.placement[:2]))
+        return reachable, library.explain(q).covered, float(library.demonstrated_axis_angle(q)[0])
+
+    def key(plan: list[PickupTarget]) -> tuple:
+        flips = [t for t in plan if t.flipped]
+        verdicts = [judged(t) for t in flips]
+        angle = min((v[2] for v in verdicts), default=np.pi)
+        return (all(v[0] for v in verdicts), all(v[1] for v in verdicts), angle > 0.5 * np.pi,
+                min(wrist_margin(plan, pick_order(plan)), WRIST_MARGIN), min(angle, FLIP_ANGLE_ENOUGH),
+                -sum(abs(flip_offset(t)) for t in flips), -sum(float(np.hypot(*t.placement[:2])) for t in flips))
     return key
+
+
+def library_targets(library, seed: int, side_grasps: int, flipped_grasps: int,
+                    checker: ReachabilityChecker) -> list[PickupTarget]:
+    """The pick-up's targets with a skill library (:func:`plan_targets`): the blue bottle at its first skill's
+    goal; side grasps to the bottles some skill covers, the farthest from the base first; flipped grasps ranked by
+    :func:`flipped_preference`."""
+    def prefer(target):
+        return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
+    return plan_targets(library.skills_[0].edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps,
+                        prefer=prefer, flipped_grasps=flipped_grasps,
+                        prefer_flipped=flipped_preference(library, checker))
 
 
 def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_dir=None,
@@ -653,17 +684,13 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         demos = "library"
         progress(f"skill library: {len(library.skills_)} skills ({', '.join(library.names_)})")
     side_grasps = (0 if library is None else 1) if side_grasps is None else side_grasps
-    prefer = None
-    if library is not None:
-        # Side-grasp the bottles some skill covers, the farthest from the base first (see plan_targets).
-        def prefer(target):
-            return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
-    if flipped_grasps and library is None:
-        raise ValueError("flipped_grasps needs a library: a flipped grasp's goal is on the other hemisphere from the "
-                         "demonstrated one, outside what one skill covers")
-    prefer_flipped = None if library is None else flipped_preference(library, ReachabilityChecker(drake_models_path))
-    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer,
-                           flipped_grasps=flipped_grasps, prefer_flipped=prefer_flipped)
+    if library is None:
+        if flipped_grasps:
+            raise ValueError("flipped_grasps needs a library: a flipped grasp's goal is on the other hemisphere "
+                             "from the demonstrated one, outside what one skill covers")
+        targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps)
+    else:
+        targets = library_targets(library, seed, side_grasps, flipped_grasps, ReachabilityChecker(drake_models_path))
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat
@@ -671,7 +698,7 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
     # A failure inside the simulation comes back as run["error"] with everything up to it.
     outcome = run_pickups(skill, targets, meshcat=meshcat, options=options, progress=progress,
-                          drake_models_path=drake_models_path, library=library)
+                          only=pick_order(targets), drake_models_path=drake_models_path, library=library)
     run = outcome.run
     report = PickupReport(seed, demos if isinstance(demos, str) else ",".join(map(str, demos)),
                           run["realtime_factor"], run["sim_time_s"], run["wall_time_s"], outcome.targets, run,

@@ -1,6 +1,7 @@
 """Bottle targets of the pick-up: placement on the table, grasp poses, validation before simulating."""
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,11 +51,10 @@ TABLE_Y = (TABLE_TOP_CENTER_XY[1] - 0.5 * TABLE_TOP_SIZE_XY[1] + BOTTLE_RADIUS,
 #: from the base are IK-solvable (pre-grasp and grasp) for every yellow bottle of seeds 0-6, a horizontal one
 #: (90°) for 6 of those 21 bottles only (the cap is 0.2 m above the table: the wrist cannot get that low).
 SIDE_GRASP_TILT = np.radians(45.0)
-#: Turn (rad) of a flipped grasp's hand about the vertical, from the bottle's drawn top grasp: half a turn, the
-#: same grasp for the parallel gripper, but a goal orientation whose axis (in the built-in skill's frame) lies on
-#: the other hemisphere from the demonstrated goal axis when the drawn yaw is near the demonstrated one: measured
-#: 94-110° for drawn yaws -6..46° (demonstrated 29°; :mod:`edmps_drake.pickup.library`).
-FLIP_TURN = np.pi
+#: Offsets (rad) a flipped grasp's half turn may take, from the bottle's drawn top grasp (:func:`flipped_grasp`):
+#: a top grasp turned by π about the vertical puts joint 7 near one end of its range (:mod:`.wrist`), so the
+#: turn is π + δ with δ the one the reach's wrist and the goal's hemisphere prefer (:func:`plan_targets`).
+FLIP_OFFSETS = np.radians(np.arange(-40.0, 40.1, 5.0))
 
 
 class UnreachableTargetError(ValueError):
@@ -72,8 +72,8 @@ class PickupTarget:
         hand_yaw: yaw of the hand's closing axis about world z, rad.
         grasp_tilt: the hand tilted about its closing axis, rad: 0 a top grasp, π/2 a side grasp
             (:func:`~edmps_drake.pickup.scene.bottle_grasp_pose`).
-        flipped: a flipped grasp (:func:`flipped_grasp`): the drawn top grasp turned by :data:`FLIP_TURN`
-            about the vertical (``hand_yaw`` already holds the turned yaw).
+        flip_turn: a flipped grasp (:func:`flipped_grasp`): the drawn top grasp turned by this (rad, π + δ)
+            about the vertical, ``hand_yaw`` the turned yaw; 0 for any other grasp.
     """
 
     name: str
@@ -81,7 +81,7 @@ class PickupTarget:
     placement: tuple[float, float, float]
     hand_yaw: float
     grasp_tilt: float = 0.0
-    flipped: bool = False
+    flip_turn: float = 0.0
 
     def __post_init__(self) -> None:
         # A NaN reaches Drake's MakeZRotation, which aborts the process (SystemExit), not a ValueError.
@@ -89,9 +89,14 @@ class PickupTarget:
             raise ValueError(f"PickupTarget {self.name!r}: placement must be (x, y, yaw) in m and rad; "
                              f"got {self.placement!r}")
         for field, value in (*zip(("x", "y", "yaw"), self.placement), ("hand_yaw", self.hand_yaw),
-                             ("grasp_tilt", self.grasp_tilt)):
+                             ("grasp_tilt", self.grasp_tilt), ("flip_turn", self.flip_turn)):
             if not np.isfinite(float(value)):
                 raise ValueError(f"PickupTarget {self.name!r}: {field} must be a finite number; got {value}")
+
+    @property
+    def flipped(self) -> bool:
+        """A flipped grasp (:func:`flipped_grasp`)."""
+        return self.flip_turn != 0.0
 
     @property
     def grasp_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -159,10 +164,13 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
     skill library. Which: those ``prefer`` (a side-grasp target -> a sortable key, larger first) ranks first;
     by default the farthest from the base (a near bottle's tilted grasp bends the wrist to its limits: on
     seeds 2, 4 and 6 the approach to bottles 0.46-0.54 m out stalled with joint 6 at 3.59 of its 3.75 rad).
-    ``flipped_grasps`` yellow bottles (chosen before the side grasps, which go to the others) get a flipped grasp (:func:`flipped_grasp`): a grasp whose
-    goal axis lies on the other hemisphere. Which: those ``prefer_flipped`` (a flipped target -> a sortable key,
-    larger first) ranks first; by default those whose drawn hand yaw is nearest the demonstrated one (the blue
-    bottle's), whose half turn is then farthest from it.
+    ``flipped_grasps`` yellow bottles (chosen before the side grasps, which go to the others) get a flipped grasp
+    (:func:`flipped_grasp`): a grasp whose goal axis lies on the other hemisphere, turned by π + δ, δ in
+    :data:`FLIP_OFFSETS`. Which bottles and δ: of every such plan (side grasps applied), the one
+    ``prefer_flipped`` (a plan, list of targets -> a sortable key, larger first) ranks first; by default the one
+    whose predicted wrist margin (:func:`~edmps_drake.pickup.wrist.wrist_margin`, in :func:`pick_order`) reaches
+    :data:`~edmps_drake.pickup.wrist.WRIST_MARGIN`, then the smallest |δ|, then the drawn yaws nearest the
+    demonstrated one (the blue bottle's), whose half turn is then farthest from it.
     """
     goal_p, goal_q = as_pose("demonstrated_goal", demonstrated_goal)
     if isinstance(n_yellow, bool) or not isinstance(n_yellow, (int, np.integer)) or n_yellow < 0:
@@ -193,15 +201,50 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
                          f"; got {flipped_grasps!r}")
     # Flipped grasps first: on seed 6 the only bottle whose flip is reachable and on the other hemisphere is also
     # the farthest, which the side grasps would otherwise take.
-    flips = {k: flipped_grasp(targets[k]) for k in range(1, len(targets))}
-    key = prefer_flipped or (lambda t: -abs(_wrap(t.hand_yaw - FLIP_TURN - blue.hand_yaw)))
-    for k in sorted(flips, key=lambda k: key(flips[k]), reverse=True)[:int(flipped_grasps)]:
-        targets[k] = flips[k]
-    sides = {k: side_grasp(targets[k]) for k in range(1, len(targets)) if not targets[k].flipped}
-    key = prefer or (lambda t: float(np.hypot(t.placement[0], t.placement[1])))
-    for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[:int(side_grasps)]:
-        targets[k] = sides[k]
-    return targets
+    def with_sides(plan: list[PickupTarget]) -> list[PickupTarget]:
+        sides = {k: side_grasp(plan[k]) for k in range(1, len(plan)) if not plan[k].flipped}
+        key = prefer or (lambda t: float(np.hypot(t.placement[0], t.placement[1])))
+        for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[:int(side_grasps)]:
+            plan[k] = sides[k]
+        return plan
+
+    plans = []
+    for chosen in itertools.combinations(range(1, len(targets)), int(flipped_grasps)):
+        for offsets in itertools.product(FLIP_OFFSETS, repeat=len(chosen)):
+            plan = list(targets)
+            for k, offset in zip(chosen, offsets):
+                plan[k] = flipped_grasp(plan[k], float(offset))
+            plans.append(with_sides(plan))
+    return max(plans, key=prefer_flipped or (lambda plan: default_flip_preference(plan, blue.hand_yaw)))
+
+
+def pick_order(targets: list[PickupTarget]) -> list[int]:
+    """The order the pick-up takes ``targets`` in: as listed, unless some are flipped grasps; then, the blue
+    bottle first, the order whose predicted wrist margin (:func:`~edmps_drake.pickup.wrist.wrist_margin`) is
+    largest, up to :data:`~edmps_drake.pickup.wrist.WRIST_MARGIN` (ties: the first in lexicographic order). A half
+    turn winds the wrist toward one limit or the other by which way the reach before it turns (seed 1's flipped
+    bottle after one at yaw 41°: joint 7 to -2.72 rad, and the next reach turned on past the limit and failed)."""
+    from .wrist import WRIST_MARGIN, wrist_margin
+
+    listed = list(range(len(targets)))
+    if not any(t.flipped for t in targets):
+        return listed
+    orders = [[0, *rest] for rest in itertools.permutations(listed[1:])]
+    return max(orders, key=lambda order: min(wrist_margin(targets, order), WRIST_MARGIN))
+
+
+def flip_offset(target: PickupTarget) -> float:
+    """δ (rad) of a flipped grasp's turn π + δ."""
+    return _wrap(target.flip_turn - np.pi) if target.flipped else 0.0
+
+
+def default_flip_preference(plan: list[PickupTarget], demonstrated_yaw: float) -> tuple:
+    """:func:`plan_targets`' default ranking of flipped-grasp plans (larger first)."""
+    from .wrist import WRIST_MARGIN, wrist_margin
+
+    flips = [t for t in plan if t.flipped]
+    return (min(wrist_margin(plan, pick_order(plan)), WRIST_MARGIN), -sum(abs(flip_offset(t)) for t in flips),
+            -sum(abs(_wrap(t.hand_yaw - t.flip_turn - demonstrated_yaw)) for t in flips))
 
 
 def _wrap(angle: float) -> float:
@@ -209,14 +252,16 @@ def _wrap(angle: float) -> float:
     return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
 
 
-def flipped_grasp(target: PickupTarget) -> PickupTarget:
-    """``target``'s top grasp with the hand turned by :data:`FLIP_TURN` about the vertical: a grasp whose goal
-    axis lies on the other hemisphere from the demonstrated one when ``target``'s yaw is near it (the measured
-    angle is in :func:`~edmps_drake.pickup.library.demonstrated_axis_angle` and each run's report)."""
+def flipped_grasp(target: PickupTarget, offset: float = 0.0) -> PickupTarget:
+    """``target``'s top grasp with the hand turned by π + ``offset`` (rad) about the vertical: for the parallel
+    gripper the same grasp turned by ``offset``, but a goal whose axis lies on the other hemisphere from the
+    demonstrated one when ``target``'s yaw is near it (measured per run: ``SkillLibrary.demonstrated_axis_angle``,
+    each target's ``skill_choice`` in the report)."""
     if target.grasp_tilt or target.flipped:
         raise ValueError(f"target {target.name!r}: only an unflipped top grasp can be flipped; got grasp_tilt "
-                         f"{target.grasp_tilt}, flipped {target.flipped}")
-    return PickupTarget(target.name, target.colour, target.placement, _wrap(target.hand_yaw + FLIP_TURN), 0.0, True)
+                         f"{target.grasp_tilt}, flip_turn {target.flip_turn}")
+    turn = np.pi + float(offset)
+    return PickupTarget(target.name, target.colour, target.placement, _wrap(target.hand_yaw + turn), 0.0, turn)
 
 
 def side_grasp(target: PickupTarget) -> PickupTarget:
@@ -236,6 +281,8 @@ class ReachabilityChecker:
     def __init__(self, drake_models_path=None):
         self._plant, self._panda = MakePandaControllerPlant(drake_models_path)
         self._context = self._plant.CreateDefaultContext()
+        # Joint 7's index among the plant's positions.
+        self._wrist = self._plant.GetJointByName("panda_joint7").position_start()
 
     @property
     def robot_model(self):
@@ -270,13 +317,29 @@ class ReachabilityChecker:
                              "bottle position or the grasp yaw")
 
     def _inverse_kinematics(self, p: np.ndarray, q: np.ndarray) -> bool:
+        return self.solve(p, q) is not None
+
+    def solve(self, p: np.ndarray, q: np.ndarray) -> np.ndarray | None:
+        """Joint positions (the plant's) putting the grasp frame at position ``p`` (3,) m within 1 mm and
+        orientation ``q`` (4,) within 1°, inside the joint limits; None when none is found.
+
+        Started from home, then from home with the wrist (joint 7) turned by -π: a local solver from home alone
+        cannot cross the wrist's limit, and found no solution for top grasps turned half a turn (hand yaw
+        -154..-162° at y 0.21-0.24 m) that the turned start solves with joint 7 at -2.3 rad."""
         ik = InverseKinematics(self._plant, with_joint_limits=True)
         frame, world = self._panda.grasp_frame, self._plant.world_frame()
         ik.AddPositionConstraint(frame, np.zeros(3), world, p - 1e-3, p + 1e-3)
         R = RotationMatrix(quat.to_rotation_matrix(q / np.linalg.norm(q)))
         ik.AddOrientationConstraint(frame, RotationMatrix(), world, R, np.radians(1.0))
-        ik.prog().SetInitialGuess(ik.q(), self._plant.GetPositions(self._context))
-        return Solve(ik.prog()).is_success()
+        home = self._plant.GetPositions(self._context)
+        turned = home.copy()
+        turned[self._wrist] -= np.pi
+        for guess in (home, turned):
+            ik.prog().SetInitialGuess(ik.q(), guess)
+            result = Solve(ik.prog())
+            if result.is_success():
+                return result.GetSolution(ik.q())
+        return None
 
     def check_targets(self, targets: list[PickupTarget]) -> None:
         """Checks the placements (:func:`check_placements`: exactly ``N_TARGETS``, on the table,

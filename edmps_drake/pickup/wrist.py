@@ -1,0 +1,56 @@
+"""The wrist (joint 7) angle a pick-up's reaches wind to, predicted before simulating.
+
+A top grasp's hand yaw is, to first order, joint 1 (which turns the arm
+toward the bottle's azimuth) minus joint 7, and every reach turns the hand
+the short way from the yaw it starts at to the goal's. So through the pick
+order, each reach moves joint 7 by (change of azimuth) − (short-way change of
+hand yaw). Measured on seeds 0-2 of the flipped-grasp pick-up: within 0.05 rad
+of the simulated joint 7 at every reach's end until a reach reached the limit.
+
+A flipped grasp turns the hand by about π from the demonstrated grasp, so it
+puts joint 7 near one end of its ±2.90 rad range: on seeds 0-2 the reaches to
+them stalled 2° short of the goal with joint 7 at 2.72-2.75 rad (seeds 0, 2)
+or −2.72 (seed 1, whose next reach, turning on the same way, failed too).
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from ..systems.robot.panda import HOME_Q
+
+#: The Panda's joint 7 range, ±rad (the robot model's limits).
+WRIST_LIMIT = 2.8973
+#: Predicted joint-7 margin from the limit a plan needs, rad: the stalled reaches ended 0.15-0.18 rad from it;
+#: IK finds the flipped grasps at y > 0.2 m 0.6-0.95 rad from it.
+WRIST_MARGIN = 0.5
+#: (joint 7 rad, hand yaw rad, hand azimuth rad) at the home configuration, where every pick-up starts.
+HOME_WRIST = (float(HOME_Q[6]), 0.0, 0.0)
+
+
+def _wrap(angle: float) -> float:
+    return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
+
+
+def predicted_wrist_angles(targets: Sequence, order: Sequence[int] | None = None,
+                           start: tuple[float, float, float] = HOME_WRIST) -> np.ndarray:
+    """Joint 7 (rad) ``(len(order),)`` at the end of each reach, picking ``targets`` (
+    :class:`~edmps_drake.pickup.targets.PickupTarget`) in ``order`` (default: as listed) from ``start``."""
+    from .targets import hand_yaw_of
+
+    q7, yaw, azimuth = start
+    out = []
+    for k in range(len(targets)) if order is None else order:
+        target = targets[int(k)]
+        goal_yaw = hand_yaw_of(target.pre_grasp_pose[1])
+        goal_azimuth = float(np.arctan2(target.placement[1], target.placement[0]))
+        q7 += (goal_azimuth - azimuth) - _wrap(goal_yaw - yaw)
+        yaw, azimuth = goal_yaw, goal_azimuth
+        out.append(q7)
+    return np.array(out)
+
+
+def wrist_margin(targets: Sequence, order: Sequence[int] | None = None) -> float:
+    """The smallest predicted distance (rad) of joint 7 from its limits over the reaches (negative: beyond)."""
+    return float(WRIST_LIMIT - np.max(np.abs(predicted_wrist_angles(targets, order))))
