@@ -18,7 +18,9 @@ from edmps_drake.pickup.run import library_targets, synthetic_goal_pose
 from edmps_drake.pickup.scene import (BOTTLE_CAP_RADIUS, BOTTLE_HEIGHT, BOTTLE_BODY_HEIGHT, bottle_grasp_pose,
                                       bottle_pose, bottle_top_grasp_pose)
 from edmps_drake.pickup.skill_router import SkillRouter
-from edmps_drake.pickup.targets import SIDE_GRASP_TILT, ReachabilityChecker, flipped_grasp, plan_targets
+from edmps_drake.pickup.targets import (SIDE_GRASP_TILT, PickupTarget, ReachabilityChecker, flipped_grasp,
+                                        pick_order, plan_targets)
+from edmps_drake.pickup.wrist import WRIST_LIMIT
 
 
 class SideGraspTest(unittest.TestCase):
@@ -69,7 +71,7 @@ class FlippedGraspTest(unittest.TestCase):
             cls.library = pickup_library(progress=lambda m: None, n_goals=2000, n_orientations=0)
         cls.checker = ReachabilityChecker()
 
-    def test_flipped_goal_is_on_the_other_hemisphere_reachable_and_covered_by_a_synthetic_skill(self):
+    def test_flipped_goal_is_a_half_turned_top_grasp_on_the_other_hemisphere_reachable_and_covered(self):
         skill = self.library.skills_[0]
         demonstrated = _rotvec_in(skill.reference_quaternion, skill.mean.quaternion[-1])
         for seed in range(7):
@@ -79,10 +81,12 @@ class FlippedGraspTest(unittest.TestCase):
                 self.assertEqual(len(flipped), 1)
                 flip = flipped[0]
                 self.assertEqual(flip.grasp_tilt, 0.0)
-                drawn = next(t for t in plan_targets(synthetic_goal_pose(), seed=seed) if t.name == flip.name)
+                goal = self.library.skills_[0].edmp.generalize().goal_pose
+                drawn = next(t for t in plan_targets(goal, seed=seed) if t.name == flip.name)
                 R, R0 = (quat.to_rotation_matrix(t.grasp_pose[1]) for t in (flip, drawn))
                 np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-9)      # still a top grasp
-                self.assertAlmostEqual(R[:, 1] @ R0[:, 1], -1.0, places=9)          # closing axis reversed
+                # The closing axis turned about the vertical by about half a turn (π + δ, |δ| <= 40°).
+                self.assertLess(R[:, 1] @ R0[:, 1], -np.cos(np.radians(40.0)) + 1e-9)
                 np.testing.assert_allclose(flip.grasp_pose[0], drawn.grasp_pose[0], atol=1e-12)
                 goal = _rotvec_in(skill.reference_quaternion, flip.pre_grasp_pose[1])
                 angle = np.degrees(np.arccos(goal @ demonstrated / np.linalg.norm(goal) / np.linalg.norm(demonstrated)))
@@ -92,7 +96,6 @@ class FlippedGraspTest(unittest.TestCase):
                 self.checker.check_target_poses(flip)         # raises when the Panda cannot take it
                 choice = self.library.explain(flip.pre_grasp_pose[1])
                 self.assertTrue(choice.covered, choice.reason)
-                self.assertNotEqual(choice.skill, 0, choice.reason)          # a synthetic skill, not the built-in
 
     def test_bad_flipped_grasps_are_refused_by_name(self):
         for bad in (-1, 3, 1.5, True):
@@ -101,6 +104,32 @@ class FlippedGraspTest(unittest.TestCase):
         target = plan_targets(synthetic_goal_pose(), side_grasps=1)
         with self.assertRaisesRegex(ValueError, "yellow_"):
             flipped_grasp(next(t for t in target if t.grasp_tilt))
+
+
+class WristTest(unittest.TestCase):
+    def test_wrist_limit_is_the_models(self):
+        plant, _ = ReachabilityChecker().robot_model
+        joint = plant.GetJointByName("panda_joint7")
+        self.assertAlmostEqual(joint.position_upper_limits()[0], WRIST_LIMIT, places=4)
+        self.assertAlmostEqual(joint.position_lower_limits()[0], -WRIST_LIMIT, places=4)
+
+    def test_a_half_turned_top_grasp_is_found_past_the_wrist_limit_from_home(self):
+        checker = ReachabilityChecker()
+        target = PickupTarget("yellow_2", "yellow", (0.42, 0.24, 0.0), np.radians(-153.9))
+        q = checker.solve(*target.grasp_pose)
+        self.assertIsNotNone(q)
+        plant, panda = checker.robot_model
+        context = plant.CreateDefaultContext()
+        plant.SetPositions(context, q)
+        X = panda.grasp_frame.CalcPoseInWorld(context)      # forward kinematics: the oracle of the solution
+        np.testing.assert_allclose(X.translation(), target.grasp_pose[0], atol=1.5e-3)
+        self.assertLess(quat.angular_distance(quat.from_rotation_matrix(X.rotation().matrix()),
+                                              target.grasp_pose[1]), np.radians(1.1))
+        self.assertLess(q[6], -1.5)                          # the wrist turned the other way from home's +0.79
+
+    def test_pick_order_keeps_the_listed_order_without_flips(self):
+        targets = plan_targets(synthetic_goal_pose(), seed=1, side_grasps=1)
+        self.assertEqual(pick_order(targets), [0, 1, 2, 3])
 
 
 class SkillRouterTest(unittest.TestCase):

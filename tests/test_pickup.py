@@ -308,8 +308,10 @@ class BadTargetTest(unittest.TestCase):
             self.run_with(self.yellow(0.85, 0.45))         # on the table, 0.98 m from the shoulder
 
     def test_target_the_arm_cannot_orient_to(self):
+        # A side grasp pointing back at the base at the far side of the table, 0.72 m from the shoulder. (A top
+        # grasp behind the robot, at (-0.2, -0.2), is IK-solvable: a start with the wrist turned finds it.)
         with self.assertRaisesRegex(ValueError, "no joint configuration"):
-            self.run_with(self.yellow(-0.2, -0.2))         # behind the robot
+            self.run_with(PickupTarget("yellow_3", "yellow", (0.7, 0.0, 0.0), np.pi, np.pi / 2))
 
     def test_nan_target(self):
         # A NaN yaw used to reach Drake's MakeZRotation, which exits the process.
