@@ -34,8 +34,7 @@ from .scene import FLOOR_HEIGHT
 from .diagram import (LOG_PERIOD, PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram,
                       build_pickup_diagram, plan_reach_durations, reach_skill_choice)
 from .targets import (APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, UnreachableTargetError, check_placement,
-                      flip_offset, pick_order, plan_targets)
-from .wrist import WRIST_MARGIN, wrist_margin
+                      flip_offset, pick_order, plan_targets, wrist_preference)
 from .monitor import ArmStateMonitor
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
@@ -624,8 +623,8 @@ FLIP_ANGLE_ENOUGH = np.radians(100.0)
 def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[PickupTarget]], tuple]:
     """The key ranking flipped-grasp plans (:func:`plan_targets`), larger first: every flipped grasp IK-reachable
     (pre-grasp, grasp, lift), covered by some skill of ``library`` and on the other hemisphere (goal axis > 90°
-    from the demonstrated one); then the predicted wrist margin up to ``WRIST_MARGIN`` (:mod:`.wrist`: a half
-    turn winds joint 7 to its limit, where seeds 0-2's reaches stalled), the goal axis' angle up to
+    from the demonstrated one); then the predicted wrist (:func:`wrist_preference`, :mod:`.wrist`: a half turn
+    winds joint 7 to its limit, where seeds 0-2's reaches stalled), the goal axis' angle up to
     ``FLIP_ANGLE_ENOUGH`` (clear of the hemisphere's edge), the smallest turn offsets |δ|, the nearest the base (the farthest are the side grasps': near ones' tilted grasps stall, see plan_targets)."""
     @functools.lru_cache(maxsize=None)
     def judged(target: PickupTarget) -> tuple[bool, bool, float]:
@@ -642,7 +641,7 @@ def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[
         verdicts = [judged(t) for t in flips]
         angle = min((v[2] for v in verdicts), default=np.pi)
         return (all(v[0] for v in verdicts), all(v[1] for v in verdicts), angle > 0.5 * np.pi,
-                min(wrist_margin(plan, pick_order(plan)), WRIST_MARGIN), min(angle, FLIP_ANGLE_ENOUGH),
+                *wrist_preference(plan, pick_order(plan)), min(angle, FLIP_ANGLE_ENOUGH),
                 -sum(abs(flip_offset(t)) for t in flips), -sum(float(np.hypot(*t.placement[:2])) for t in flips))
     return key
 

@@ -221,16 +221,23 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
 def pick_order(targets: list[PickupTarget]) -> list[int]:
     """The order the pick-up takes ``targets`` in: as listed, unless some are flipped grasps; then, the blue
     bottle first, the order whose predicted wrist margin (:func:`~edmps_drake.pickup.wrist.wrist_margin`) is
-    largest, up to :data:`~edmps_drake.pickup.wrist.WRIST_MARGIN` (ties: the first in lexicographic order). A half
+    largest, up to :data:`~edmps_drake.pickup.wrist.WRIST_MARGIN`, among those whose reaches turn the hand clear of
+    a half turn (:func:`wrist_preference`; ties: the first in lexicographic order). A half
     turn winds the wrist toward one limit or the other by which way the reach before it turns (seed 1's flipped
     bottle after one at yaw 41°: joint 7 to -2.72 rad, and the next reach turned on past the limit and failed)."""
-    from .wrist import WRIST_MARGIN, wrist_margin
-
     listed = list(range(len(targets)))
     if not any(t.flipped for t in targets):
         return listed
     orders = [[0, *rest] for rest in itertools.permutations(listed[1:])]
-    return max(orders, key=lambda order: min(wrist_margin(targets, order), WRIST_MARGIN))
+    return max(orders, key=lambda order: wrist_preference(targets, order))
+
+
+def wrist_preference(targets: list[PickupTarget], order: list[int]) -> tuple[float, float]:
+    """Larger first: every reach's turn clear of a half turn up to ``TURN_CLEARANCE``, then joint 7's margin up to
+    ``WRIST_MARGIN`` (:mod:`~edmps_drake.pickup.wrist`)."""
+    from .wrist import TURN_CLEARANCE, WRIST_MARGIN, turn_clearance, wrist_margin
+
+    return (min(turn_clearance(targets, order), TURN_CLEARANCE), min(wrist_margin(targets, order), WRIST_MARGIN))
 
 
 def flip_offset(target: PickupTarget) -> float:
@@ -240,10 +247,8 @@ def flip_offset(target: PickupTarget) -> float:
 
 def default_flip_preference(plan: list[PickupTarget], demonstrated_yaw: float) -> tuple:
     """:func:`plan_targets`' default ranking of flipped-grasp plans (larger first)."""
-    from .wrist import WRIST_MARGIN, wrist_margin
-
     flips = [t for t in plan if t.flipped]
-    return (min(wrist_margin(plan, pick_order(plan)), WRIST_MARGIN), -sum(abs(flip_offset(t)) for t in flips),
+    return (*wrist_preference(plan, pick_order(plan)), -sum(abs(flip_offset(t)) for t in flips),
             -sum(abs(_wrap(t.hand_yaw - t.flip_turn - demonstrated_yaw)) for t in flips))
 
 

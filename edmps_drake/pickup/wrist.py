@@ -1,5 +1,7 @@
 """The wrist (joint 7) angle a pick-up's reaches wind to, predicted before simulating.
 
+Which way a reach of nearly a half turn goes is not predicted: :func:`turn_clearance` is its distance from π.
+
 A top grasp's hand yaw is, to first order, joint 1 (which turns the arm
 toward the bottle's azimuth) minus joint 7, and every reach turns the hand
 the short way from the yaw it starts at to the goal's. So through the pick
@@ -25,6 +27,8 @@ WRIST_LIMIT = 2.8973
 #: Predicted joint-7 margin from the limit a plan needs, rad: the stalled reaches ended 0.15-0.18 rad from it;
 #: IK finds the flipped grasps at y > 0.2 m 0.6-0.95 rad from it.
 WRIST_MARGIN = 0.5
+#: Turn clearance (rad, :func:`turn_clearance`) a plan needs: 15°.
+TURN_CLEARANCE = np.radians(10.0)
 #: (joint 7 rad, hand yaw rad, hand azimuth rad) at the home configuration, where every pick-up starts.
 HOME_WRIST = (float(HOME_Q[6]), 0.0, 0.0)
 
@@ -51,6 +55,24 @@ def predicted_wrist_angles(targets: Sequence, order: Sequence[int] | None = None
     return np.array(out)
 
 
+def hand_turns(targets: Sequence, order: Sequence[int] | None = None,
+               start: tuple[float, float, float] = HOME_WRIST) -> np.ndarray:
+    """The short-way turn (rad, -π..π) of the hand's yaw in each reach ``(len(order),)``."""
+    from .targets import hand_yaw_of
+
+    yaws = [start[1]] + [hand_yaw_of(targets[int(k)].pre_grasp_pose[1])
+                         for k in (range(len(targets)) if order is None else order)]
+    return np.array([_wrap(b - a) for a, b in zip(yaws[:-1], yaws[1:])])
+
+
 def wrist_margin(targets: Sequence, order: Sequence[int] | None = None) -> float:
     """The smallest predicted distance (rad) of joint 7 from its limits over the reaches (negative: beyond)."""
     return float(WRIST_LIMIT - np.max(np.abs(predicted_wrist_angles(targets, order))))
+
+
+def turn_clearance(targets: Sequence, order: Sequence[int] | None = None) -> float:
+    """The smallest distance (rad) of a reach's hand turn from a half turn, where which way the hand turns is
+    not the short way's for sure: seed 4's reach turning the hand by 177° the short way turned it by -183°,
+    joint 7 to +2.77 rad instead of the predicted -2.21, and stalled at the limit (turns of 176° and 178° on
+    seeds 2, 3 went the short way)."""
+    return float(np.min(np.pi - np.abs(hand_turns(targets, order))))
