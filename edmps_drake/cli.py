@@ -327,6 +327,10 @@ def _pickup(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
+    sides = (0 if args.library is None else 1) if args.side_grasps is None else args.side_grasps
+    if args.flipped_grasps + sides > 3:
+        raise ValueError(f"--flipped-grasps {args.flipped_grasps} plus --side-grasps {sides} (default 1 with "
+                         "--library) is more than the 3 yellow bottles; ask for fewer")
     library = None
     if args.library is not None:
         from .learning import SkillLibrary

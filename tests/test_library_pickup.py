@@ -20,7 +20,7 @@ from edmps_drake.pickup.scene import (BOTTLE_CAP_RADIUS, BOTTLE_HEIGHT, BOTTLE_B
 from edmps_drake.pickup.skill_router import SkillRouter
 from edmps_drake.pickup.targets import (SIDE_GRASP_TILT, PickupTarget, ReachabilityChecker, flipped_grasp,
                                         pick_order, plan_targets)
-from edmps_drake.pickup.wrist import WRIST_LIMIT
+from edmps_drake.pickup.wrist import WRIST_LIMIT, predicted_wrist_angles
 
 
 class SideGraspTest(unittest.TestCase):
@@ -127,6 +127,14 @@ class WristTest(unittest.TestCase):
                                               target.grasp_pose[1]), np.radians(1.1))
         self.assertLess(q[6], -1.5)                          # the wrist turned the other way from home's +0.79
 
+    def test_predicted_wrist_is_the_inverse_kinematics_one_for_a_reach_from_home(self):
+        checker = ReachabilityChecker()
+        for placement, yaw in (((0.55, 0.0, 0.0), 0.0), ((0.45, -0.2, 0.0), 0.5), ((0.6, 0.2, 0.0), -0.7)):
+            with self.subTest(placement=placement, yaw=yaw):
+                target = PickupTarget("yellow_1", "yellow", placement, yaw)
+                q = checker.solve(*target.pre_grasp_pose)          # a local solution from home: the same branch
+                self.assertAlmostEqual(predicted_wrist_angles([target])[0], q[6], delta=0.1)
+
     def test_pick_order_keeps_the_listed_order_without_flips(self):
         targets = plan_targets(synthetic_goal_pose(), seed=1, side_grasps=1)
         self.assertEqual(pick_order(targets), [0, 1, 2, 3])
@@ -177,6 +185,9 @@ class LibraryCliTest(unittest.TestCase):
             self.assertOneLine(code, err, "--side-grasps needs --library")
             code, _, err = run("pickup", "--flipped-grasps", "1", "--out", str(folder / "out"), "--no-meshcat")
             self.assertOneLine(code, err, "--flipped-grasps needs --library")
+            code, _, err = run("pickup", "--library", str(damaged), "--flipped-grasps", "3", "--out",
+                               str(folder / "out"), "--no-meshcat")
+            self.assertOneLine(code, err, "more than the 3 yellow bottles")
             (folder / "groups" / "empty").mkdir(parents=True)
             code, _, err = run("learn", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz"))
             self.assertOneLine(code, err, "holds no demonstration file")
