@@ -379,8 +379,9 @@ def _pickup(args: argparse.Namespace) -> int:
         if t.skill_choice:
             kind = ("side" if t.skill_choice["grasp_tilt_rad"] else "flipped top" if t.skill_choice.get("flipped")
                     else "top")
-            print(f"{t.name}: {kind} grasp, goal axis {t.skill_choice['goal_axis_from_demonstrated_deg']:.1f}° from "
-                  f"the demonstrated one, reached with {t.skill_choice['reason']}")
+            print(f"{t.name}: {kind} grasp, goal axis {t.skill_choice['goal_axis_from_demonstrated_deg']:.1f}° "
+                  f"(EDMP: {t.skill_choice['edmp_goal_axis_from_demonstrated_deg']:.1f}°) from the demonstrated one, "
+                  f"reached with {t.skill_choice['reason']}")
     for name, p in report.perturbations.items():
         print(f"{name}: {p.get('target')} — largest deviation from the commanded path "
               f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "

@@ -158,7 +158,8 @@ class TargetResult:
     dropped: Optional[dict] = None
     #: With a skill library: the skill that drove the reach and why it was chosen ({"skill", "name", "reason",
     #: "covered", "grasp_tilt_rad", "flipped", "flip_turn_deg" (π + δ of a flipped grasp, else 0), "hand_yaw_deg",
-    #: "goal_axis_from_demonstrated_deg": the angle of the pre-grasp goal's axis from the demonstrated goal axis,
+    #: "goal_axis_from_demonstrated_deg" and "edmp_goal_axis_from_demonstrated_deg": the angle of the pre-grasp
+    #: goal's axis from the demonstrated goal axis, as the library and the EDMP decompose it (goal_axis_angles),
     #: above 90 on the other hemisphere}); None without one.
     skill_choice: Optional[dict] = None
 
@@ -436,17 +437,19 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     if library is not None:
         for index, r in zip(order, results):
             choice = library.explain(targets[index].pre_grasp_pose[1])
-            angle = float(np.degrees(library.demonstrated_axis_angle(targets[index].pre_grasp_pose[1])[0]))
+            angle, by_edmp = np.degrees(goal_axis_angles(library, targets[index].pre_grasp_pose[1]))
             r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
                               "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt,
-                              "flipped": targets[index].flipped, "goal_axis_from_demonstrated_deg": angle,
+                              "flipped": targets[index].flipped, "goal_axis_from_demonstrated_deg": float(angle),
+                              "edmp_goal_axis_from_demonstrated_deg": float(by_edmp),
                               "flip_turn_deg": float(np.degrees(targets[index].flip_turn)),
                               "hand_yaw_deg": float(np.degrees(targets[index].hand_yaw))}
-            if targets[index].flipped and angle <= 90.0:
+            if targets[index].flipped and min(angle, by_edmp) <= 90.0:
                 import warnings
 
-                warnings.warn(f"target {r.name!r}: its flipped grasp's goal axis is {angle:.1f}° from the demonstrated "
-                              "one, not on the other hemisphere (> 90°)", stacklevel=2)
+                warnings.warn(f"target {r.name!r}: its flipped grasp's goal axis is {angle:.1f}° (library) and "
+                              f"{by_edmp:.1f}° (EDMP) from the demonstrated one, not on the other hemisphere by "
+                              "both (> 90°)", stacklevel=2)
             if not choice.covered:
                 import warnings
 
@@ -615,6 +618,18 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
     return figures
 
 
+def goal_axis_angles(library, quaternion) -> tuple[float, float]:
+    """The angles (rad) of a goal's ``(4,)`` axis from the demonstrated goal axis as the library decomposes goals
+    (:meth:`SkillLibrary.demonstrated_axis_angle`: the branch nearest its θ_g) and as the demonstrated skill's EDMP
+    does (``edmp.decompose``: the branch nearest the demonstration's). Near a half turn of the hand from the
+    demonstrated grasp they part: hand yaw -177° is 109° by the library's, 71° by the EDMP's; a flipped grasp
+    counts as on the other hemisphere when both are above 90°."""
+    edmp = library.skills_[0].edmp
+    _, axis = edmp.decompose(np.reshape(quaternion, (1, 4)), "goal")
+    by_edmp = float(np.arccos(np.clip(axis[0] @ edmp.axis_.goal_ / np.linalg.norm(edmp.axis_.goal_), -1.0, 1.0)))
+    return float(library.demonstrated_axis_angle(quaternion)[0]), by_edmp
+
+
 #: A flipped grasp's goal-axis angle from the demonstrated one (rad) beyond which plans are not told apart by it:
 #: 100°, 10° past the other hemisphere's edge.
 FLIP_ANGLE_ENOUGH = np.radians(100.0)
@@ -634,7 +649,7 @@ def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[
         except UnreachableTargetError:
             reachable = False
         q = target.pre_grasp_pose[1]
-        return reachable, library.explain(q).covered, float(library.demonstrated_axis_angle(q)[0])
+        return reachable, library.explain(q).covered, min(goal_axis_angles(library, q))
 
     def key(plan: list[PickupTarget]) -> tuple:
         flips = [t for t in plan if t.flipped]
