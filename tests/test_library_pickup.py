@@ -91,6 +91,10 @@ class FlippedGraspTest(unittest.TestCase):
                 goal = _rotvec_in(skill.reference_quaternion, flip.pre_grasp_pose[1])
                 angle = np.degrees(np.arccos(goal @ demonstrated / np.linalg.norm(goal) / np.linalg.norm(demonstrated)))
                 self.assertGreater(angle, 90.0)
+                # ... and as the demonstrated skill's EDMP decomposes it (its own branch choice).
+                _, v = skill.edmp.decompose(flip.pre_grasp_pose[1][None], "goal")
+                self.assertGreater(np.degrees(np.arccos(v[0] @ skill.edmp.axis_.goal_
+                                                        / np.linalg.norm(skill.edmp.axis_.goal_))), 90.0)
                 self.assertAlmostEqual(np.degrees(self.library.demonstrated_axis_angle(flip.pre_grasp_pose[1])[0]),
                                        angle, places=6)
                 self.checker.check_target_poses(flip)         # raises when the Panda cannot take it
