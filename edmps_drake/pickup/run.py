@@ -661,6 +661,27 @@ def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[
     return key
 
 
+def warn_of_wrist(targets: list[PickupTarget]) -> None:
+    """Warns, naming the flipped bottles, when the best plan's predicted wrist is short of the margins the
+    flipped reaches need (:func:`wrist_preference`): such reaches stalled at joint 7's limit (seed 3, with both
+    decompositions past 90°: predicted 2.81 rad, stalled at 2.74)."""
+    from .wrist import STALL_MARGIN, TURN_CLEARANCE, predicted_wrist_angles, turn_clearance, wrist_margin
+
+    if not any(t.flipped for t in targets):
+        return
+    order = pick_order(targets)
+    clearance, margin = turn_clearance(targets, order), wrist_margin(targets, order)
+    if clearance < TURN_CLEARANCE or margin < STALL_MARGIN:
+        import warnings
+
+        flipped = ", ".join(t.name for t in targets if t.flipped)
+        warnings.warn(f"flipped grasps {flipped}: no plan keeps the wrist clear (predicted joint 7 "
+                      f"{np.round(predicted_wrist_angles(targets, order), 2).tolist()} rad in pick order {order}, "
+                      f"{margin:.2f} rad from its limit, hand turns {np.degrees(clearance):.0f}° from a half turn; "
+                      f"wanted {STALL_MARGIN} rad and {np.degrees(TURN_CLEARANCE):.0f}°): the reach may stall at the "
+                      "limit", stacklevel=3)
+
+
 def library_targets(library, seed: int, side_grasps: int, flipped_grasps: int,
                     checker: ReachabilityChecker) -> list[PickupTarget]:
     """The pick-up's targets with a skill library (:func:`plan_targets`): the blue bottle at its first skill's
@@ -705,6 +726,7 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps)
     else:
         targets = library_targets(library, seed, side_grasps, flipped_grasps, ReachabilityChecker(drake_models_path))
+        warn_of_wrist(targets)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat

@@ -27,6 +27,9 @@ WRIST_LIMIT = 2.8973
 #: Predicted joint-7 margin from the limit a plan needs, rad: the stalled reaches ended 0.15-0.18 rad from it;
 #: IK finds the flipped grasps at y > 0.2 m 0.6-0.95 rad from it.
 WRIST_MARGIN = 0.5
+#: Predicted joint-7 margin (rad) below which a run warns (:func:`~edmps_drake.pickup.run.warn_of_wrist`): flipped
+#: reaches stalled at predicted margins 0.09, 0.11 and 0.14 rad and were lifted at 0.13 (once), 0.16 and above.
+STALL_MARGIN = 0.15
 #: Turn clearance (rad, :func:`turn_clearance`) a plan needs: 15°.
 TURN_CLEARANCE = np.radians(10.0)
 #: (joint 7 rad, hand yaw rad, hand azimuth rad) at the home configuration, where every pick-up starts.
