@@ -17,14 +17,21 @@ largest hand step between 100 Hz samples:
   pre-grasp pose when the approach starts), a 300 N push 0.3 s into the hold of a two-bottle run (dropped
   by name, the next bottle lifted);
 - ``--model-error F``: every run with the controller's model off by F (the reach tracking against 10 mm),
-  and seed 0 again without the disturbance observer beside it (``--no-disturbance-observer``: all without).
+  and seed 0 again without the disturbance observer beside it (``--no-disturbance-observer``: all without);
+- the plant's own speed (issue 17): the seed's run without Meshcat replayed on the same plant (contact
+  model, time step, bottles) by Drake's C++ ``InverseDynamicsController`` along the recorded joint
+  trajectory and the gripper's law as C++ primitives (``edmps_drake.pickup.replay``), no Python inside;
+  **overhead = pick-up wall time / replay wall time** (and the same for process CPU time), the two
+  simulations advanced in turn 0.5 s at a time in the same process (so that both meet the same load),
+  ``--overhead-rounds`` times.
 
 Bars (issues 9, 16): 28 of 28 bottles lifted over seeds 0-6; no hand step above
 5 mm; reach tracking RMS <= 3 mm and <= 1° on every target (<= 10 mm with ``--model-error 0.1``);
-RTF >= 2 with Meshcat. The machine is shared: the load average is printed with the figures.
+RTF >= 2 with Meshcat; overhead <= 1.5 (issue 17). The machine is shared: the load average is printed with
+the figures.
 
 Run: ``.venv/bin/python benchmarks/bench_simulation.py [--seed N] [--other-seeds K] [--no-perturbations]
-[--model-error F]``
+[--model-error F] [--overhead-rounds R] [--overhead-only]``
 """
 from __future__ import annotations
 
@@ -34,9 +41,14 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
+from threadpoolctl import threadpool_limits
 
 from edmps_drake.pickup import (PickupOptions, learn_pickup_skill, plan_targets, robot_start_pose, run_pickup_scenario,
                                 run_pickups)
+from edmps_drake.pickup.diagram import build_pickup_diagram
+from edmps_drake.pickup.monitor import ArmStateMonitor
+from edmps_drake.pickup.replay import build_replay_diagram, run_replay
 from edmps_drake.pickup.run import planned_reach_windows
 from edmps_drake.pickup.sequencer import STAGES
 
@@ -148,6 +160,61 @@ def stage_bars(seed: int, options: PickupOptions) -> None:
           f"non-finite samples dropped {drop.run['non_finite_samples_dropped']}")
 
 
+def _interleaved(pd, replay, chunk: float) -> np.ndarray:
+    """(k, 4): wall and CPU seconds of the pick-up's and of the replay's ``AdvanceTo`` over each ``chunk`` s
+    of simulated time, the two advanced in turn, so that both meet the same load at every moment."""
+    pickup = Simulator(pd.diagram)
+    pickup.set_monitor(ArmStateMonitor(pd.plant, pd.panda.arm))
+    plain = Simulator(replay.diagram)
+    pickup.Initialize()
+    plain.Initialize()
+    rows, t = [], 0.0
+    with threadpool_limits(limits=1, user_api="blas"):
+        while t < replay.end_time - 1e-9:
+            t = min(t + chunk, replay.end_time)
+            row = []
+            for simulator in (pickup, plain):
+                start, start_cpu = time.perf_counter(), time.process_time()
+                simulator.AdvanceTo(t)
+                row += [time.perf_counter() - start, time.process_time() - start_cpu]
+            rows.append([row[0], row[1], row[2], row[3]])
+    return np.array(rows)
+
+
+def overhead(seed: int, options: PickupOptions, rounds: int) -> None:
+    """The pick-up against its replay by C++ systems only (see the module docs), ``rounds`` times."""
+    skill = learn_pickup_skill("synthetic", seed=seed, start_pose=robot_start_pose(), progress=lambda m: None)
+    targets = plan_targets(skill.generalize().goal_pose, seed=seed)
+    model_error = options.model_error_spec()
+    # The recording: one pick-up as `pickup` runs it; its arm trajectory and gripper command are replayed.
+    outcome = run_pickups(skill, targets, options=options, progress=lambda m: None)
+    print(f"\noverhead, seed {seed}: the pick-up (no Meshcat) and its replay on the same plant by Drake's C++ "
+          f"InverseDynamicsController along the recorded joint trajectory, advanced in turn 0.5 s at a time")
+    totals = []
+    for k in range(rounds):
+        replay = build_replay_diagram(targets, outcome.telemetry, time_step=options.time_step,
+                                      joint_friction=None if model_error is None else model_error.friction)
+        pd = build_pickup_diagram(skill, targets, reach_duration=options.reach_duration,
+                                  speed_limit=options.speed_limit, time_step=options.time_step,
+                                  stiffness=options.stiffness, error_gain=options.error_gain, model_error=model_error)
+        chunks = _interleaved(pd, replay, 0.5)
+        total = chunks.sum(axis=0)
+        totals.append(total)
+        ratio = chunks[:, 1] / chunks[:, 3]
+        print(f"  round {k + 1}: {replay.end_time:.1f} s simulated; pick-up {total[0]:.1f} s wall, {total[1]:.1f} s "
+              f"CPU; replay {total[2]:.1f} s wall, {total[3]:.1f} s CPU ({_load()})")
+        print(f"  round {k + 1}: overhead = pick-up / replay wall time {total[0] / total[2]:.2f}, CPU time "
+              f"{total[1] / total[3]:.2f} (per 0.5 s chunk, CPU: median {np.median(ratio):.2f}, "
+              f"quartiles {np.percentile(ratio, 25):.2f}-{np.percentile(ratio, 75):.2f})")
+    result = run_replay(build_replay_diagram(targets, outcome.telemetry, time_step=options.time_step,
+                                             joint_friction=None if model_error is None else model_error.friction),
+                        outcome.telemetry)
+    total = np.sum(totals, axis=0)
+    print(f"overhead ({rounds} round(s)): wall {total[0] / total[2]:.2f}, CPU {total[1] / total[3]:.2f} (bar: <= 1.5); "
+          f"replay tracking of the recorded arm: joint error max {np.abs(result.q - result.q_recorded).max():.4f} "
+          f"rad, at the end {result.final_error_rad:.1e} rad")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
@@ -158,10 +225,17 @@ def main() -> None:
                         help="the controller's model off by F (link masses and inertias), friction in the arm")
     parser.add_argument("--no-disturbance-observer", action="store_true",
                         help="the controller without the disturbance observer's compensation")
+    parser.add_argument("--overhead-rounds", type=int, default=1, metavar="R",
+                        help="interleaved pick-up and C++ replay rounds for the overhead (0: none)")
+    parser.add_argument("--overhead-only", action="store_true", help="only the overhead")
     args = parser.parse_args()
     options = PickupOptions(model_error=args.model_error, disturbance_observer=not args.no_disturbance_observer)
     print(f"bench_simulation: continuous pick-up of 4 bottles, seed {args.seed}, plant step 2 ms, model error "
           f"{args.model_error:g}, disturbance observer {'on' if options.disturbance_observer else 'off'} ({_load()})")
+    if args.overhead_rounds > 0:
+        overhead(args.seed, options, args.overhead_rounds)
+    if args.overhead_only:
+        return
     reports = [run(args.seed, with_meshcat=True, options=options)]
     run(args.seed, with_meshcat=False, options=options)
     for seed in range(1, args.other_seeds + 1):
