@@ -1,4 +1,5 @@
 """The pick-up through a skill library: side grasps, the skill router, the CLI's library options (issue 20)."""
+
 from __future__ import annotations
 
 import tempfile
@@ -15,11 +16,23 @@ from cli_runner import run
 from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.library import pickup_library
 from edmps_drake.pickup.run import library_targets, synthetic_goal_pose
-from edmps_drake.pickup.scene import (BOTTLE_CAP_RADIUS, BOTTLE_HEIGHT, BOTTLE_BODY_HEIGHT, bottle_grasp_pose,
-                                      bottle_pose, bottle_top_grasp_pose)
+from edmps_drake.pickup.scene import (
+    BOTTLE_CAP_RADIUS,
+    BOTTLE_HEIGHT,
+    BOTTLE_BODY_HEIGHT,
+    bottle_grasp_pose,
+    bottle_pose,
+    bottle_top_grasp_pose,
+)
 from edmps_drake.pickup.skill_router import SkillRouter
-from edmps_drake.pickup.targets import (SIDE_GRASP_TILT, PickupTarget, ReachabilityChecker, flipped_grasp,
-                                        pick_order, plan_targets)
+from edmps_drake.pickup.targets import (
+    SIDE_GRASP_TILT,
+    PickupTarget,
+    ReachabilityChecker,
+    flipped_grasp,
+    pick_order,
+    plan_targets,
+)
 from edmps_drake.pickup.wrist import WRIST_LIMIT, predicted_wrist_angles
 
 
@@ -36,7 +49,7 @@ class SideGraspTest(unittest.TestCase):
             tilted = [t for t in targets if t.grasp_tilt]
             self.assertEqual(len(tilted), 1)
             side = tilted[0]
-            self.assertEqual(targets[0].grasp_tilt, 0.0)              # the demonstrated bottle stays a top grasp
+            self.assertEqual(targets[0].grasp_tilt, 0.0)  # the demonstrated bottle stays a top grasp
             farthest = max(targets[1:], key=lambda t: np.hypot(*t.placement[:2]))
             self.assertEqual(side.name, farthest.name)
             p, q = side.grasp_pose
@@ -49,7 +62,7 @@ class SideGraspTest(unittest.TestCase):
             self.assertTrue(BOTTLE_BODY_HEIGHT < p[2] < BOTTLE_HEIGHT)
             self.assertLess(np.hypot(p[0] - side.placement[0], p[1] - side.placement[1]), BOTTLE_CAP_RADIUS)
             for pose in (side.pre_grasp_pose, side.grasp_pose):
-                checker.check(side.name, *pose)     # raises when the Panda cannot take it
+                checker.check(side.name, *pose)  # raises when the Panda cannot take it
 
     def test_bad_side_grasps_are_refused_by_name(self):
         for bad in (-1, 4, 1.5, True):
@@ -84,7 +97,7 @@ class FlippedGraspTest(unittest.TestCase):
                 goal = self.library.skills_[0].edmp.generalize().goal_pose
                 drawn = next(t for t in plan_targets(goal, seed=seed) if t.name == flip.name)
                 R, R0 = (quat.to_rotation_matrix(t.grasp_pose[1]) for t in (flip, drawn))
-                np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-9)      # still a top grasp
+                np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-9)  # still a top grasp
                 # The closing axis turned about the vertical by about half a turn (π + δ, |δ| <= 40°).
                 self.assertLess(R[:, 1] @ R0[:, 1], -np.cos(np.radians(40.0)) + 1e-9)
                 np.testing.assert_allclose(flip.grasp_pose[0], drawn.grasp_pose[0], atol=1e-12)
@@ -93,11 +106,13 @@ class FlippedGraspTest(unittest.TestCase):
                 self.assertGreater(angle, 90.0)
                 # ... and as the demonstrated skill's EDMP decomposes it (its own branch choice).
                 _, v = skill.edmp.decompose(flip.pre_grasp_pose[1][None], "goal")
-                self.assertGreater(np.degrees(np.arccos(v[0] @ skill.edmp.axis_.goal_
-                                                        / np.linalg.norm(skill.edmp.axis_.goal_))), 90.0)
-                self.assertAlmostEqual(np.degrees(self.library.demonstrated_axis_angle(flip.pre_grasp_pose[1])[0]),
-                                       angle, places=6)
-                self.checker.check_target_poses(flip)         # raises when the Panda cannot take it
+                self.assertGreater(
+                    np.degrees(np.arccos(v[0] @ skill.edmp.axis_.goal_ / np.linalg.norm(skill.edmp.axis_.goal_))), 90.0
+                )
+                self.assertAlmostEqual(
+                    np.degrees(self.library.demonstrated_axis_angle(flip.pre_grasp_pose[1])[0]), angle, places=6
+                )
+                self.checker.check_target_poses(flip)  # raises when the Panda cannot take it
                 choice = self.library.explain(flip.pre_grasp_pose[1])
                 self.assertTrue(choice.covered, choice.reason)
 
@@ -125,18 +140,20 @@ class WristTest(unittest.TestCase):
         plant, panda = checker.robot_model
         context = plant.CreateDefaultContext()
         plant.SetPositions(context, q)
-        X = panda.grasp_frame.CalcPoseInWorld(context)      # forward kinematics: the oracle of the solution
+        X = panda.grasp_frame.CalcPoseInWorld(context)  # forward kinematics: the oracle of the solution
         np.testing.assert_allclose(X.translation(), target.grasp_pose[0], atol=1.5e-3)
-        self.assertLess(quat.angular_distance(quat.from_rotation_matrix(X.rotation().matrix()),
-                                              target.grasp_pose[1]), np.radians(1.1))
-        self.assertLess(q[6], -1.5)                          # the wrist turned the other way from home's +0.79
+        self.assertLess(
+            quat.angular_distance(quat.from_rotation_matrix(X.rotation().matrix()), target.grasp_pose[1]),
+            np.radians(1.1),
+        )
+        self.assertLess(q[6], -1.5)  # the wrist turned the other way from home's +0.79
 
     def test_predicted_wrist_is_the_inverse_kinematics_one_for_a_reach_from_home(self):
         checker = ReachabilityChecker()
         for placement, yaw in (((0.55, 0.0, 0.0), 0.0), ((0.45, -0.2, 0.0), 0.5), ((0.6, 0.2, 0.0), -0.7)):
             with self.subTest(placement=placement, yaw=yaw):
                 target = PickupTarget("yellow_1", "yellow", placement, yaw)
-                q = checker.solve(*target.pre_grasp_pose)          # a local solution from home: the same branch
+                q = checker.solve(*target.pre_grasp_pose)  # a local solution from home: the same branch
                 self.assertAlmostEqual(predicted_wrist_angles([target])[0], q[6], delta=0.1)
 
     def test_pick_order_keeps_the_listed_order_without_flips(self):
@@ -146,8 +163,10 @@ class WristTest(unittest.TestCase):
 
 class SkillRouterTest(unittest.TestCase):
     def test_routes_the_goal_out_and_the_chosen_reach_in(self):
-        idle = [(np.array([0.1, 0.0, 0.2]), np.array([1.0, 0.0, 0.0, 0.0])),
-                (np.array([0.0, 0.3, 0.2]), np.array([0.0, 1.0, 0.0, 0.0]))]
+        idle = [
+            (np.array([0.1, 0.0, 0.2]), np.array([1.0, 0.0, 0.0, 0.0])),
+            (np.array([0.0, 0.3, 0.2]), np.array([0.0, 1.0, 0.0, 0.0])),
+        ]
         router = SkillRouter([0, 1, 1], idle)
         context = router.CreateDefaultContext()
         live = RigidTransform(RotationMatrix.MakeZRotation(0.3), [0.5, 0.1, 0.3])
@@ -164,8 +183,9 @@ class SkillRouterTest(unittest.TestCase):
             other = router.GetOutputPort(f"goal_pose_{1 - chosen}").Eval(context)
             np.testing.assert_array_equal(other.translation(), idle[1 - chosen][0])
             self.assertEqual(router.GetOutputPort("reach_pose").Eval(context).translation()[0], float(chosen))
-            np.testing.assert_array_equal(router.GetOutputPort("reach_stiffness").Eval(context),
-                                          np.full(6, 10.0 * chosen + 1))
+            np.testing.assert_array_equal(
+                router.GetOutputPort("reach_stiffness").Eval(context), np.full(6, 10.0 * chosen + 1)
+            )
 
     def test_refuses_a_skill_index_it_does_not_have(self):
         with self.assertRaisesRegex(ValueError, "skill_of_target"):
@@ -189,14 +209,23 @@ class LibraryCliTest(unittest.TestCase):
             self.assertOneLine(code, err, "--side-grasps needs --library")
             code, _, err = run("pickup", "--flipped-grasps", "1", "--out", str(folder / "out"), "--no-meshcat")
             self.assertOneLine(code, err, "--flipped-grasps needs --library")
-            code, _, err = run("pickup", "--library", str(damaged), "--flipped-grasps", "3", "--out",
-                               str(folder / "out"), "--no-meshcat")
+            code, _, err = run(
+                "pickup",
+                "--library",
+                str(damaged),
+                "--flipped-grasps",
+                "3",
+                "--out",
+                str(folder / "out"),
+                "--no-meshcat",
+            )
             self.assertOneLine(code, err, "more than the 3 yellow bottles")
             (folder / "groups" / "empty").mkdir(parents=True)
             code, _, err = run("learn", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz"))
             self.assertOneLine(code, err, "holds no demonstration file")
-            code, _, err = run("learn", "synthetic", "--library", str(folder / "groups"), "--out",
-                               str(folder / "lib.npz"))
+            code, _, err = run(
+                "learn", "synthetic", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz")
+            )
             self.assertOneLine(code, err, "not both")
             self.assertFalse((folder / "lib.npz").exists())
 

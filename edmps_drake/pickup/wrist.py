@@ -14,6 +14,7 @@ puts joint 7 near one end of its ±2.90 rad range: on seeds 0-2 the reaches to
 them stalled 2° short of the goal with joint 7 at 2.72-2.75 rad (seeds 0, 2)
 or −2.72 (seed 1, whose next reach, turning on the same way, failed too).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -40,8 +41,9 @@ def _wrap(angle: float) -> float:
     return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
 
 
-def predicted_wrist_angles(targets: Sequence, order: Sequence[int] | None = None,
-                           start: tuple[float, float, float] = HOME_WRIST) -> np.ndarray:
+def predicted_wrist_angles(
+    targets: Sequence, order: Sequence[int] | None = None, start: tuple[float, float, float] = HOME_WRIST
+) -> np.ndarray:
     """Joint 7 (rad) ``(len(order),)`` at the end of each reach, picking ``targets`` (
     :class:`~edmps_drake.pickup.targets.PickupTarget`) in ``order`` (default: as listed) from ``start``."""
     from .targets import hand_yaw_of
@@ -58,13 +60,15 @@ def predicted_wrist_angles(targets: Sequence, order: Sequence[int] | None = None
     return np.array(out)
 
 
-def hand_turns(targets: Sequence, order: Sequence[int] | None = None,
-               start: tuple[float, float, float] = HOME_WRIST) -> np.ndarray:
+def hand_turns(
+    targets: Sequence, order: Sequence[int] | None = None, start: tuple[float, float, float] = HOME_WRIST
+) -> np.ndarray:
     """The short-way turn (rad, -π..π) of the hand's yaw in each reach ``(len(order),)``."""
     from .targets import hand_yaw_of
 
-    yaws = [start[1]] + [hand_yaw_of(targets[int(k)].pre_grasp_pose[1])
-                         for k in (range(len(targets)) if order is None else order)]
+    yaws = [start[1]] + [
+        hand_yaw_of(targets[int(k)].pre_grasp_pose[1]) for k in (range(len(targets)) if order is None else order)
+    ]
     return np.array([_wrap(b - a) for a, b in zip(yaws[:-1], yaws[1:])])
 
 
