@@ -366,6 +366,12 @@ def _pickup(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_folder(args.out, ("report.json", "trajectory.npz", "meshcat.html"))
+    sides = (0 if args.library is None else 1) if args.side_grasps is None else args.side_grasps
+    if args.flipped_grasps + sides > 3:
+        raise ValueError(
+            f"--flipped-grasps {args.flipped_grasps} plus --side-grasps {sides} (default 1 with "
+            "--library) is more than the 3 yellow bottles; ask for fewer"
+        )
     library = None
     if args.library is not None:
         from .learning import SkillLibrary
@@ -377,6 +383,11 @@ def _pickup(args: argparse.Namespace) -> int:
         raise ValueError(
             "--side-grasps needs --library FILE: a side grasp is 90° from the demonstrated grasp, "
             "outside what one skill covers"
+        )
+    elif args.flipped_grasps:
+        raise ValueError(
+            "--flipped-grasps needs --library FILE: a flipped grasp's goal axis is on the other "
+            "hemisphere from the demonstrated one, outside what one skill covers"
         )
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
     options = PickupOptions(
@@ -398,6 +409,7 @@ def _pickup(args: argparse.Namespace) -> int:
         drake_models_path=args.drake_models,
         library=library,
         side_grasps=args.side_grasps,
+        flipped_grasps=args.flipped_grasps,
     )
     if was_interrupted(report):
         done = sum(t.completed for t in report.targets)
@@ -439,9 +451,17 @@ def _pickup(args: argparse.Namespace) -> int:
         )
     for t in report.targets:
         if t.skill_choice:
+            kind = (
+                "side"
+                if t.skill_choice["grasp_tilt_rad"]
+                else "flipped top"
+                if t.skill_choice.get("flipped")
+                else "top"
+            )
             print(
-                f"{t.name}: {'side' if t.skill_choice['grasp_tilt_rad'] else 'top'} grasp, reached with "
-                f"{t.skill_choice['reason']}"
+                f"{t.name}: {kind} grasp, goal axis {t.skill_choice['goal_axis_from_demonstrated_deg']:.1f}° "
+                f"(EDMP: {t.skill_choice['edmp_goal_axis_from_demonstrated_deg']:.1f}°) from the demonstrated one, "
+                f"reached with {t.skill_choice['reason']}"
             )
     for name, p in report.perturbations.items():
         print(
@@ -605,6 +625,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="N",
         help="with --library: grasp the last N yellow bottles from the side (default 1)",
+    )
+    pickup.add_argument(
+        "--flipped-grasps",
+        type=_integer("--flipped-grasps", 0, 3),
+        default=0,
+        metavar="N",
+        help="with --library: grasp N other yellow bottles from the top with the hand turned half a "
+        "turn about the vertical, a grasp whose goal axis lies on the other hemisphere from the "
+        "demonstrated one (default 0; N plus the side grasps at most 3)",
     )
     pickup.add_argument(
         "--seed", type=_integer("--seed", 0, MAX_SEED), default=0, help="seeds the demonstrations and bottle placement"

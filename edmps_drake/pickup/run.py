@@ -54,7 +54,17 @@ from .diagram import (
     plan_reach_durations,
     reach_skill_choice,
 )
-from .targets import APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, check_placement, plan_targets
+from .targets import (
+    APPROACH_HEIGHT,
+    PickupTarget,
+    ReachabilityChecker,
+    UnreachableTargetError,
+    check_placement,
+    flip_offset,
+    pick_order,
+    plan_targets,
+    wrist_preference,
+)
 from .monitor import ArmStateMonitor
 
 #: The demonstrated goal of the built-in demonstrations: above the blue bottle, hand turned 0.6 rad.
@@ -177,7 +187,10 @@ class TargetResult:
     #: The bottle left the hand between closure and release: {"time_s", "stage", "cause"}.
     dropped: Optional[dict] = None
     #: With a skill library: the skill that drove the reach and why it was chosen ({"skill", "name", "reason",
-    #: "covered", "grasp_tilt_rad"}); None without one.
+    #: "covered", "grasp_tilt_rad", "flipped", "flip_turn_deg" (π + δ of a flipped grasp, else 0), "hand_yaw_deg",
+    #: "goal_axis_from_demonstrated_deg" and "edmp_goal_axis_from_demonstrated_deg": the angle of the pre-grasp
+    #: goal's axis from the demonstrated goal axis, as the library and the EDMP decompose it (goal_axis_angles),
+    #: above 90 on the other hemisphere}); None without one.
     skill_choice: Optional[dict] = None
 
     @property
@@ -336,9 +349,7 @@ def _check_move(targets, order, durations, options: PickupOptions, checker: Reac
         )
     index = order[slot]
     placement, _ = moved_placement(targets, index, distance)
-    moved = PickupTarget(
-        targets[index].name, targets[index].colour, placement, targets[index].hand_yaw, targets[index].grasp_tilt
-    )
+    moved = replace(targets[index], placement=placement)
     check_placement(f"{moved.name} (moved by --move-target)", placement)
     for stage, (p, q) in (("pre-grasp", moved.pre_grasp_pose), ("grasp", moved.grasp_pose)):
         checker.check(f"{moved.name} moved by --move-target ({stage})", p, q)
@@ -507,13 +518,28 @@ def run_pickups(
     if library is not None:
         for index, r in zip(order, results):
             choice = library.explain(targets[index].pre_grasp_pose[1])
+            angle, by_edmp = np.degrees(goal_axis_angles(library, targets[index].pre_grasp_pose[1]))
             r.skill_choice = {
                 "skill": choice.skill,
                 "name": choice.name,
                 "covered": choice.covered,
                 "reason": choice.reason,
                 "grasp_tilt_rad": targets[index].grasp_tilt,
+                "flipped": targets[index].flipped,
+                "goal_axis_from_demonstrated_deg": float(angle),
+                "edmp_goal_axis_from_demonstrated_deg": float(by_edmp),
+                "flip_turn_deg": float(np.degrees(targets[index].flip_turn)),
+                "hand_yaw_deg": float(np.degrees(targets[index].hand_yaw)),
             }
+            if targets[index].flipped and min(angle, by_edmp) <= 90.0:
+                import warnings
+
+                warnings.warn(
+                    f"target {r.name!r}: its flipped grasp's goal axis is {angle:.1f}° (library) and "
+                    f"{by_edmp:.1f}° (EDMP) from the demonstrated one, not on the other hemisphere by "
+                    "both (> 90°)",
+                    stacklevel=2,
+                )
             if not choice.covered:
                 import warnings
 
@@ -752,6 +778,101 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
     return figures
 
 
+def goal_axis_angles(library, quaternion) -> tuple[float, float]:
+    """The angles (rad) of a goal's ``(4,)`` axis from the demonstrated goal axis as the library decomposes goals
+    (:meth:`SkillLibrary.demonstrated_axis_angle`: the branch nearest its θ_g) and as the demonstrated skill's EDMP
+    does (``edmp.decompose``: the branch nearest the demonstration's). Near a half turn of the hand from the
+    demonstrated grasp they part: hand yaw -177° is 109° by the library's, 71° by the EDMP's; a flipped grasp
+    counts as on the other hemisphere when both are above 90°."""
+    edmp = library.skills_[0].edmp
+    _, axis = edmp.decompose(np.reshape(quaternion, (1, 4)), "goal")
+    by_edmp = float(np.arccos(np.clip(axis[0] @ edmp.axis_.goal_ / np.linalg.norm(edmp.axis_.goal_), -1.0, 1.0)))
+    return float(library.demonstrated_axis_angle(quaternion)[0]), by_edmp
+
+
+#: A flipped grasp's goal-axis angle from the demonstrated one (rad) beyond which plans are not told apart by it:
+#: 100°, 10° past the other hemisphere's edge.
+FLIP_ANGLE_ENOUGH = np.radians(100.0)
+
+
+def flipped_preference(library, checker: ReachabilityChecker) -> Callable[[list[PickupTarget]], tuple]:
+    """The key ranking flipped-grasp plans (:func:`plan_targets`), larger first: every flipped grasp IK-reachable
+    (pre-grasp, grasp, lift), covered by some skill of ``library`` and on the other hemisphere (goal axis > 90°
+    from the demonstrated one); then the predicted wrist (:func:`wrist_preference`, :mod:`.wrist`: a half turn
+    winds joint 7 to its limit, where seeds 0-2's reaches stalled), the goal axis' angle up to
+    ``FLIP_ANGLE_ENOUGH`` (clear of the hemisphere's edge), the smallest turn offsets |δ|, the nearest the base (the farthest are the side grasps': near ones' tilted grasps stall, see plan_targets)."""
+
+    @functools.lru_cache(maxsize=None)
+    def judged(target: PickupTarget) -> tuple[bool, bool, float]:
+        try:
+            checker.check_target_poses(target)
+            reachable = True
+        except UnreachableTargetError:
+            reachable = False
+        q = target.pre_grasp_pose[1]
+        return reachable, library.explain(q).covered, min(goal_axis_angles(library, q))
+
+    def key(plan: list[PickupTarget]) -> tuple:
+        flips = [t for t in plan if t.flipped]
+        verdicts = [judged(t) for t in flips]
+        angle = min((v[2] for v in verdicts), default=np.pi)
+        return (
+            all(v[0] for v in verdicts),
+            all(v[1] for v in verdicts),
+            angle > 0.5 * np.pi,
+            *wrist_preference(plan, pick_order(plan)),
+            min(angle, FLIP_ANGLE_ENOUGH),
+            -sum(abs(flip_offset(t)) for t in flips),
+            -sum(float(np.hypot(*t.placement[:2])) for t in flips),
+        )
+
+    return key
+
+
+def warn_of_wrist(targets: list[PickupTarget]) -> None:
+    """Warns, naming the flipped bottles, when the best plan's predicted wrist is short of the margins the
+    flipped reaches need (:func:`wrist_preference`): such reaches stalled at joint 7's limit (seed 3, with both
+    decompositions past 90°: predicted 2.81 rad, stalled at 2.74)."""
+    from .wrist import STALL_MARGIN, TURN_CLEARANCE, predicted_wrist_angles, turn_clearance, wrist_margin
+
+    if not any(t.flipped for t in targets):
+        return
+    order = pick_order(targets)
+    clearance, margin = turn_clearance(targets, order), wrist_margin(targets, order)
+    if clearance < TURN_CLEARANCE or margin < STALL_MARGIN:
+        import warnings
+
+        flipped = ", ".join(t.name for t in targets if t.flipped)
+        warnings.warn(
+            f"flipped grasps {flipped}: no plan keeps the wrist clear (predicted joint 7 "
+            f"{np.round(predicted_wrist_angles(targets, order), 2).tolist()} rad in pick order {order}, "
+            f"{margin:.2f} rad from its limit, hand turns {np.degrees(clearance):.0f}° from a half turn; "
+            f"wanted {STALL_MARGIN} rad and {np.degrees(TURN_CLEARANCE):.0f}°): the reach may stall at the "
+            "limit",
+            stacklevel=3,
+        )
+
+
+def library_targets(
+    library, seed: int, side_grasps: int, flipped_grasps: int, checker: ReachabilityChecker
+) -> list[PickupTarget]:
+    """The pick-up's targets with a skill library (:func:`plan_targets`): the blue bottle at its first skill's
+    goal; side grasps to the bottles some skill covers, the farthest from the base first; flipped grasps ranked by
+    :func:`flipped_preference`."""
+
+    def prefer(target):
+        return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
+
+    return plan_targets(
+        library.skills_[0].edmp.generalize().goal_pose,
+        seed=seed,
+        side_grasps=side_grasps,
+        prefer=prefer,
+        flipped_grasps=flipped_grasps,
+        prefer_flipped=flipped_preference(library, checker),
+    )
+
+
 def run_pickup_scenario(
     demos: str | Sequence = "synthetic",
     seed: int = 0,
@@ -762,6 +883,7 @@ def run_pickup_scenario(
     drake_models_path=None,
     library=None,
     side_grasps: int | None = None,
+    flipped_grasps: int = 0,
 ) -> PickupReport:
     """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
     ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
@@ -771,7 +893,9 @@ def run_pickup_scenario(
     is learned: its first skill is the demonstrated one (the blue bottle stands at its goal), ``side_grasps``
     yellow bottles (default 1 with a library, 0 without; those some skill covers, the farthest from the base
     first) are grasped from the side (:func:`~edmps_drake.pickup.targets.plan_targets`), and each reach is
-    driven by the skill the library chooses for it."""
+    driven by the skill the library chooses for it. ``flipped_grasps`` (with ``library``) other yellow bottles get a
+    flipped grasp (:func:`~edmps_drake.pickup.targets.flipped_grasp`), a grasp whose goal axis lies on the other
+    hemisphere: those IK-reachable first, then covered, then farthest (goal axis) from the demonstrated one."""
     if options.model_error_seed is None:
         options = replace(options, model_error_seed=seed)
     start_pose = robot_start_pose(drake_models_path)
@@ -782,13 +906,16 @@ def run_pickup_scenario(
         demos = "library"
         progress(f"skill library: {len(library.skills_)} skills ({', '.join(library.names_)})")
     side_grasps = (0 if library is None else 1) if side_grasps is None else side_grasps
-    prefer = None
-    if library is not None:
-        # Side-grasp the bottles some skill covers, the farthest from the base first (see plan_targets).
-        def prefer(target):
-            return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
-
-    targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer)
+    if library is None:
+        if flipped_grasps:
+            raise ValueError(
+                "flipped_grasps needs a library: a flipped grasp's goal is on the other hemisphere "
+                "from the demonstrated one, outside what one skill covers"
+            )
+        targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps)
+    else:
+        targets = library_targets(library, seed, side_grasps, flipped_grasps, ReachabilityChecker(drake_models_path))
+        warn_of_wrist(targets)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat
@@ -802,6 +929,7 @@ def run_pickup_scenario(
         meshcat=meshcat,
         options=options,
         progress=progress,
+        only=pick_order(targets),
         drake_models_path=drake_models_path,
         library=library,
     )
