@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Optional
 
 import numpy as np
+from scipy.linalg import lapack
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (
@@ -50,8 +51,12 @@ GATE_TORQUE = 2.0
 #: and 4, 3 N·m elsewhere, 1.8 times or more what was needed.
 COMPENSATION_LIMIT = np.array([3.0, 12.0, 3.0, 12.0, 3.0, 3.0, 3.0])
 
-# Discrete state layout: [q, v of the last update (7 + 7); estimate d (7); compensation c (7); started (1)].
+# Discrete state layout: [q, v of the last update (7 + 7); estimate d (7); compensation c (7); started (1);
+# the model's M (49, row-major), bias C v + B v - τ_g (7) and J (42, row-major) at that update's state, as
+# read from the ``model_dynamics`` input (unused when it is unconnected)].
 _Q, _V, _D, _C, _STARTED = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 28), 28
+_DYNAMICS = slice(29, 29 + 98)
+_M, _BIAS, _J = slice(29, 78), slice(78, 85), slice(85, 127)
 
 
 class DisturbanceObserver(LeafSystem):
@@ -64,6 +69,7 @@ class DisturbanceObserver(LeafSystem):
         - robot_state
         - arm_torque
         - hold (optional)
+        - model_dynamics (optional)
         output_ports:
         - compensation_torque
         - disturbance_torque
@@ -76,6 +82,11 @@ class DisturbanceObserver(LeafSystem):
       model it left a residual of 0.3 N·m in a 20 cm reach, the net actuation one under 10⁻³ N·m.)
     - ``hold`` (1): > 0.5 freezes the compensation (e.g. while the fingers close on a bottle).
       Unconnected: not held.
+    - ``model_dynamics`` (98): the model's [M (49); C v + B v − τ̂_g (7); J (42)] at ``robot_state``, as the
+      controller computes them for its torque (its ``model_dynamics`` output, wired so by
+      :func:`AddDisturbanceObserver`): the observer keeps them to the next update, where they are the
+      step's start. Unconnected: the observer computes them itself on its own context of the model
+      (the same figures, at the cost of the model's inverse dynamics and a Jacobian every update).
     - ``disturbance_torque`` (7, N·m): d, the estimate of every generalized force the model lacks.
     - ``compensation_torque`` (7, N·m): −c, to be added to the commanded torque (the controller's
       ``compensation_torque`` input).
@@ -107,8 +118,9 @@ class DisturbanceObserver(LeafSystem):
     reset per movement either: the model's error is a function of the arm's state, not of the movement,
     and a reset would be a step of torque at the start of every motion.
 
-    State (discrete, in the Context, updated every ``period``): the last update's q and v, d and c. The
-    model's context is a cache entry of this system's Context.
+    State (discrete, in the Context, updated every ``period``): the last update's q and v (and the model's
+    dynamics there, when ``model_dynamics`` is connected), d and c. The model's own context (used when
+    ``model_dynamics`` is unconnected) is a cache entry of this system's Context.
     """
 
     def __init__(self, plant: MultibodyPlant, arm: ModelInstanceIndex, frame: Frame, *, period: float,
@@ -147,7 +159,8 @@ class DisturbanceObserver(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("robot_state", 14)
         self._torque_port = self.DeclareVectorInputPort("arm_torque", 7)
         self._hold_port = self.DeclareVectorInputPort("hold", 1)
-        self._x = self.DeclareDiscreteState(np.zeros(29))
+        self._dynamics_port = self.DeclareVectorInputPort("model_dynamics", 98)
+        self._x = self.DeclareDiscreteState(np.zeros(29 + 98))
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         # The model's context (and a forces buffer) per Context of this system, set to the state at each update.
         self._model = self.DeclareCacheEntry("model context", ValueProducer(
@@ -185,6 +198,13 @@ class DisturbanceObserver(LeafSystem):
     def _calc_disturbance(self, context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._x).get_value()[_D])
 
+    def _residual_from_dynamics(self, before: np.ndarray, v: np.ndarray,
+                                tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_residual` from the model's dynamics kept in ``before`` (read from ``model_dynamics`` at the
+        step's start): ID = M̂ v̇ + (Ĉ v + B̂ v − τ̂_g), the same inverse dynamics without recomputing it."""
+        vdot = (v - before[_V]) / self._h
+        return before[_M].reshape(7, 7) @ vdot + before[_BIAS] - tau, before[_J].reshape(6, 7)
+
     def _residual(self, context, before: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(r (7,) N·m, J (6, 7)): the residual of the step from the state ``before`` (this system's state
         vector) to the joint speeds ``v`` driven by ``tau``, and the frame's Jacobian at the step's start."""
@@ -205,7 +225,10 @@ class DisturbanceObserver(LeafSystem):
 
     def _gate_open(self, J: np.ndarray, innovation: np.ndarray) -> bool:
         """Whether the innovation (7,) N·m is small enough, as a hand wrench, to be the model's error."""
-        wrench = np.linalg.lstsq(J.T, innovation, rcond=None)[0]
+        # Least squares by QR (LAPACK's dgels, what lstsq's SVD gives for a J of full rank, at a fraction of
+        # numpy's per-call cost); lstsq for a rank-deficient J (an exact singularity).
+        _, solution, info = lapack.dgels(J.T, innovation)
+        wrench = solution[:6] if info == 0 else np.linalg.lstsq(J.T, innovation, rcond=None)[0]
         return bool(np.linalg.norm(wrench[3:]) <= self._gate[0] and np.linalg.norm(wrench[:3]) <= self._gate[1])
 
     def _update(self, context, discrete_state) -> None:
@@ -214,8 +237,13 @@ class DisturbanceObserver(LeafSystem):
         arm_state = self._state_port.Eval(context)
         q, v = arm_state[:7], arm_state[7:]
         new[_Q], new[_V], new[_STARTED] = q, v, 1.0
+        shared = self._dynamics_port.HasValue(context)
+        if shared:
+            new[_DYNAMICS] = self._dynamics_port.Eval(context)
         if x[_STARTED] > 0.5:
-            residual, J = self._residual(context, x, v, self._torque_port.Eval(context))
+            tau = self._torque_port.Eval(context)
+            residual, J = (self._residual_from_dynamics(x, v, tau) if shared else
+                           self._residual(context, x, v, tau))
             d = x[_D] + self._L * self._h * (residual - x[_D])
             c = x[_C]
             held = self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5
@@ -229,7 +257,8 @@ def AddDisturbanceObserver(builder: DiagramBuilder, plant: MultibodyPlant, arm: 
                            **kwargs) -> DisturbanceObserver:
     """Adds a :class:`DisturbanceObserver` on ``controller``'s model, wired to the arm's state and net
     actuation in ``plant`` (discrete, sampled output ports: Drake's default) and the controller's
-    ``compensation_torque`` input. ``kwargs`` go to the observer
+    ``compensation_torque`` input, and reading the controller's ``model_dynamics`` (the model's M, bias and J
+    it computes anyway) instead of recomputing them. ``kwargs`` go to the observer
     (``period`` is required: the plant's step)."""
     model = controller.model_plant
     observer = builder.AddNamedSystem("disturbance_observer", DisturbanceObserver(
@@ -238,4 +267,5 @@ def AddDisturbanceObserver(builder: DiagramBuilder, plant: MultibodyPlant, arm: 
     builder.Connect(plant.get_state_output_port(arm), observer.GetInputPort("robot_state"))
     builder.Connect(plant.get_net_actuation_output_port(arm), observer.GetInputPort("arm_torque"))
     builder.Connect(observer.get_compensation_output_port(), controller.GetInputPort("compensation_torque"))
+    builder.Connect(controller.GetOutputPort("model_dynamics"), observer.GetInputPort("model_dynamics"))
     return observer

@@ -221,6 +221,11 @@ class _ArmModel:
         self.gravity = np.zeros(7)
         self.velocity_bias = np.zeros(7)
         self.M_diag = np.ones(7)
+        self.M = np.eye(7)
+
+
+#: Layout of the ``model_dynamics`` output: [M (7x7, row-major); bias (7); J (6x7, row-major)].
+MODEL_DYNAMICS_SIZE = 49 + 7 + 42
 
 
 class CartesianImpedanceController(LeafSystem):
@@ -241,6 +246,7 @@ class CartesianImpedanceController(LeafSystem):
         output_ports:
         - arm_torque
         - reference_pose
+        - model_dynamics
 
     Ports (all world-frame quantities, SI units):
 
@@ -274,6 +280,9 @@ class CartesianImpedanceController(LeafSystem):
       Connect to ``plant.get_actuation_input_port(panda.arm)``.
     - ``reference_pose`` (AbstractValue[RigidTransform]): the desired pose
       the controller tracks at the context time (after the extrapolation).
+    - ``model_dynamics`` (98): the model's dynamics at ``robot_state``, as the torque uses them:
+      [M (7x7 mass matrix, kg·m², row-major); C(q, v) v + B v - τ_g(q) (7, N·m); J (6x7, row-major)],
+      for a disturbance observer on this model (copied from the cache entry, not recomputed).
 
     Control law, with J the 6x7 world-frame spatial-velocity Jacobian of the
     controlled frame, M the arm mass matrix, Λ = (J M⁻¹ Jᵀ)⁻¹ the task-space
@@ -472,6 +481,10 @@ class CartesianImpedanceController(LeafSystem):
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
         self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
                                        self._calc_reference_pose, {self._reference_entry.ticket()})
+        # The arm model's dynamics at robot_state, copied from the model cache entry (no recomputation), for
+        # a disturbance observer on the same model (it would otherwise redo them on a plant context of its own).
+        self.DeclareVectorOutputPort("model_dynamics", MODEL_DYNAMICS_SIZE, self._calc_model_dynamics,
+                                     prerequisites_of_calc={self._model.ticket()})
 
     @property
     def model_plant(self) -> MultibodyPlant:
@@ -564,10 +577,18 @@ class CartesianImpedanceController(LeafSystem):
         model.Jdot_v = plant.CalcBiasSpatialAcceleration(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         ).get_coeffs()
+        model.M = M
         model.M_diag = M.diagonal().copy()
         model.gravity = -plant.CalcGravityGeneralizedForces(pc)[idx]
         model.velocity_bias = plant.CalcBiasTerm(pc)[idx] + self._joint_damping * x[7:]
         model.bias = model.gravity + model.velocity_bias
+
+    def _calc_model_dynamics(self, context, output: BasicVector) -> None:
+        model = self._model.Eval(context)
+        out = output.get_mutable_value()
+        out[:49] = model.M.ravel()
+        out[49:56] = model.bias
+        out[56:] = model.J.ravel()
 
     def task_space_inertia(self, context) -> np.ndarray:
         """Λ(q) (6, 6) at the context's ``robot_state``, [rotation; translation] blocks."""
