@@ -30,10 +30,11 @@ LINE = (np.array([0.0, 0.2, 0.0]), 0.3, 1.5)
 
 
 def _run(force, start=0.0, duration=1e9, observer=True, line=LINE, end=2.4, stiffness=SOFT, hold=None,
-         **observer_kwargs):
+         own_model=False, **observer_kwargs):
     """Simulates the Panda tracking ``line`` with ``force`` (3,) N on the grasp frame during
     [start, start + duration). Returns (t (n,), position errors desired - measured (n, 3) m, the observer's
-    compensation c (n, 7) or None, the grasp frame's Jacobian (n, 6, 7))."""
+    compensation c (n, 7) or None, the grasp frame's Jacobian (n, 6, 7)). ``own_model``: the observer's
+    ``model_dynamics`` left unconnected (it computes the model's dynamics on its own context)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder)
@@ -58,6 +59,8 @@ def _run(force, start=0.0, duration=1e9, observer=True, line=LINE, end=2.4, stif
     obs = None
     if observer:
         obs = AddDisturbanceObserver(builder, plant, panda.arm, controller, period=TIME_STEP, **observer_kwargs)
+        if own_model:
+            builder.Disconnect(controller.GetOutputPort("model_dynamics"), obs.GetInputPort("model_dynamics"))
         if hold is not None:
             builder.Connect(builder.AddSystem(ConstantVectorSource([hold])).get_output_port(),
                             obs.GetInputPort("hold"))
@@ -115,6 +118,14 @@ class TestDisturbanceObserver(unittest.TestCase):
         self.assertGreater(rms(e_without), 15e-3)
         # With: the error left is the compensation's lag, under a tenth of that.
         self.assertLess(rms(e_with), 1.5e-3)
+
+    def test_the_controllers_dynamics_are_the_observers_own(self):
+        # The model's dynamics read from the controller (M v̇ + bias kept from the step's start) against the
+        # observer's own inverse dynamics (Drake's, with the model's force elements) on its own context.
+        _, _, shared, _ = self.with_
+        _, _, own, _ = _run(self.FORCE, own_model=True)
+        self.assertGreater(np.abs(own).max(), 0.5)
+        np.testing.assert_allclose(shared, own, rtol=0.0, atol=1e-9)
 
     def test_a_push_is_not_compensated_away(self):
         # 30 N across the line for 0.2 s mid-motion, no other disturbance: the arm must give as without it.

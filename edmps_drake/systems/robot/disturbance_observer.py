@@ -4,6 +4,7 @@ that drove it, and compensated while it is slow and small enough to be the model
 
 from __future__ import annotations
 
+import math
 from typing import Optional
 
 import numpy as np
@@ -152,6 +153,7 @@ class DisturbanceObserver(LeafSystem):
         self._limit = as_float_array("compensation_limit", compensation_limit, (7,), ndim=1).copy()
         if np.any(self._limit < 0.0):
             raise ValueError(f"compensation_limit must be >= 0 per joint (N·m); got {self._limit}")
+        self._lower = -self._limit
         self._plant, self._arm, self._frame = plant, arm, frame
         self._finger_positions = {m: np.asarray(q, float) for m, q in (finger_positions or {}).items()}
         joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm) if plant.get_joint(j).num_velocities() == 1]
@@ -229,7 +231,9 @@ class DisturbanceObserver(LeafSystem):
         # numpy's per-call cost); lstsq for a rank-deficient J (an exact singularity).
         _, solution, info = lapack.dgels(J.T, innovation)
         wrench = solution[:6] if info == 0 else np.linalg.lstsq(J.T, innovation, rcond=None)[0]
-        return bool(np.linalg.norm(wrench[3:]) <= self._gate[0] and np.linalg.norm(wrench[:3]) <= self._gate[1])
+        # √(w·w): what np.linalg.norm computes for a vector, without its per-call overhead.
+        force, torque = wrench[3:], wrench[:3]
+        return math.sqrt(force @ force) <= self._gate[0] and math.sqrt(torque @ torque) <= self._gate[1]
 
     def _update(self, context, discrete_state) -> None:
         x = context.get_discrete_state(self._x).get_value()
@@ -248,7 +252,7 @@ class DisturbanceObserver(LeafSystem):
             c = x[_C]
             held = self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5
             if not held and np.all(np.isfinite(d)) and self._gate_open(J, d - c):
-                c = np.clip(c + (self._h / self._T) * (d - c), -self._limit, self._limit)
+                c = np.minimum(np.maximum(c + (self._h / self._T) * (d - c), self._lower), self._limit)
             new[_D], new[_C] = d, c
         discrete_state.get_mutable_vector(self._x).SetFromVector(new)
 
