@@ -12,7 +12,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import AddMultibodyPlant, ExternallyAppliedSpatialForce, MultibodyPlantConfig
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 from pydrake.solvers import Solve
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
@@ -223,12 +223,45 @@ class TestCartesianImpedanceController(unittest.TestCase):
         )
         for name, size in expected_inputs.items():
             self.assertEqual(controller.GetInputPort(name).size(), size, name)
-        self.assertEqual(controller.num_output_ports(), 2)
+        self.assertEqual(controller.num_output_ports(), 3)
         self.assertEqual(controller.GetOutputPort("arm_torque").size(), 7)
+        self.assertEqual(controller.GetOutputPort("model_dynamics").size(), 98)
         self.assertIsInstance(
             controller.GetInputPort("desired_pose").Allocate().get_value(), RigidTransform
         )
         self.assertTrue(controller.HasDirectFeedthrough(0, 0))
+
+    def test_model_dynamics_are_the_models_inverse_dynamics(self):
+        # Oracle: Drake's inverse dynamics (with the model's force elements: gravity, joint damping) on a
+        # context of the model of our own: ID(q, v, 0) is the bias, ID(q, v, e_i) - bias M's i-th column.
+        plant, panda = MakePandaControllerPlant()
+        controller = CartesianImpedanceController(plant, panda.arm, panda.grasp_frame)
+        context = controller.CreateDefaultContext()
+        rng = np.random.default_rng(5)
+        q, v = HOME_Q + rng.uniform(-0.3, 0.3, 7), rng.uniform(-1.0, 1.0, 7)
+        controller.GetInputPort("robot_state").FixValue(context, np.r_[q, v])
+        out = controller.GetOutputPort("model_dynamics").Eval(context)
+        pc = plant.CreateDefaultContext()
+        for model, qf in controller.model_finger_positions.items():
+            plant.SetPositions(pc, model, qf)
+        plant.SetPositions(pc, panda.arm, q)
+        plant.SetVelocities(pc, panda.arm, v)
+        forces = MultibodyForces(plant)
+        plant.CalcForceElementsContribution(pc, forces)
+        idx = [plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(panda.arm)
+               if plant.get_joint(j).num_velocities() == 1]
+        def inverse_dynamics(vdot_arm):
+            vdot = np.zeros(plant.num_velocities())
+            vdot[idx] = vdot_arm
+            return plant.CalcInverseDynamics(pc, vdot, forces)[idx]
+        bias = inverse_dynamics(np.zeros(7))
+        M = np.column_stack([inverse_dynamics(np.eye(7)[i]) - bias for i in range(7)])
+        J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, panda.grasp_frame, np.zeros(3),
+                                              plant.world_frame(), plant.world_frame())[:, idx]
+        self.assertGreater(np.abs(bias).max(), 1.0)       # gravity: the output is not zero by accident
+        np.testing.assert_allclose(out[:49].reshape(7, 7), M, atol=1e-9)
+        np.testing.assert_allclose(out[49:56], bias, atol=1e-9)
+        np.testing.assert_allclose(out[56:].reshape(6, 7), J, atol=1e-12)
 
     def test_holds_pose_under_gravity(self):
         # A target 5 cm and 10° away from home: the arm must get there and
