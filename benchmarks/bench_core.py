@@ -7,6 +7,7 @@ its CartesianDMP runs on the same demonstration, side by side.
 
 Run: ``.venv/bin/python benchmarks/bench_core.py``
 """
+
 from __future__ import annotations
 
 import time
@@ -47,29 +48,39 @@ def accuracy(model, demo) -> None:
     reproduction = model.generalize(settle_time=1.0)
     e_p = np.linalg.norm(reproduction.position[:n] - demo.position, axis=1)
     e_q = quat.angular_distance(reproduction.quaternion[:n], demo.quaternion)
-    print(f"reproduction RMS          {1e3 * np.sqrt(np.mean(e_p**2)):8.4f} mm   "
-          f"{np.degrees(np.sqrt(np.mean(e_q**2))):8.5f} deg   (bar 0.5 mm, 0.1 deg)")
+    print(
+        f"reproduction RMS          {1e3 * np.sqrt(np.mean(e_p**2)):8.4f} mm   "
+        f"{np.degrees(np.sqrt(np.mean(e_q**2))):8.5f} deg   (bar 0.5 mm, 0.1 deg)"
+    )
     worst = np.zeros(4)
     for goal in [demo.goal_pose] + changed_goals(demo):
         g = model.generalize(goal, settle_time=1.0)
-        d_p = np.linalg.norm(g.position[n - 1:] - goal[0], axis=1)
-        d_q = quat.angular_distance(g.quaternion[n - 1:], goal[1])
+        d_p = np.linalg.norm(g.position[n - 1 :] - goal[0], axis=1)
+        d_q = quat.angular_distance(g.quaternion[n - 1 :], goal[1])
         worst = np.maximum(worst, [d_p[0], d_q[0], d_p.max(), d_q.max()])
-    print(f"goal error at t = tau     {1e3 * worst[0]:8.4f} mm   {np.degrees(worst[1]):8.5f} deg   "
-          "(worst of 13 goals; bar 0.1 mm, 0.05 deg)")
-    print(f"max excursion after tau   {1e3 * worst[2]:8.4f} mm   {np.degrees(worst[3]):8.5f} deg   "
-          "(1 s after tau; bar 0.05 mm, 0.02 deg)")
+    print(
+        f"goal error at t = tau     {1e3 * worst[0]:8.4f} mm   {np.degrees(worst[1]):8.5f} deg   "
+        "(worst of 13 goals; bar 0.1 mm, 0.05 deg)"
+    )
+    print(
+        f"max excursion after tau   {1e3 * worst[2]:8.4f} mm   {np.degrees(worst[3]):8.5f} deg   "
+        "(1 s after tau; bar 0.05 mm, 0.02 deg)"
+    )
     for degrees in (181, 240, 300):
         big = single_axis_rotation(np.radians(degrees))
         g = EDMP().fit(big).generalize()
-        print(f"{degrees} deg single-axis rotation: max orientation error "
-              f"{np.degrees(quat.angular_distance(g.quaternion, big.quaternion).max()):.5f} deg (bar 0.1 deg)")
+        print(
+            f"{degrees} deg single-axis rotation: max orientation error "
+            f"{np.degrees(quat.angular_distance(g.quaternion, big.quaternion).max()):.5f} deg (bar 0.1 deg)"
+        )
 
 
 def speed(model, demo) -> None:
     median, best = timed(lambda: EDMP().fit(demo), 50)
-    print(f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 3 ms; "
-          "grid responses shared with the previous fit)")
+    print(
+        f"fit, 1000 samples          median {1e3 * median:6.2f} ms  best {1e3 * best:6.2f} ms  (bar 3 ms; "
+        "grid responses shared with the previous fit)"
+    )
 
     def cold_fit():
         # Forget the shared grid responses: a demonstration of a new duration or sampling.
@@ -133,8 +144,10 @@ def movement_primitives_comparison(model, demo) -> None:
     print(f"{'fit [ms]':24s}{1e3 * ours_fit:14.2f}{1e3 * fit_m:16.2f}{fit_m / ours_fit:8.1f}")
     print(f"{'reproduce [ms]':24s}{1e3 * ours_gen:14.2f}{1e3 * gen_m:16.2f}{gen_m / ours_gen:8.1f}")
     print(f"{'position RMS [mm]':24s}{1e3 * np.sqrt(np.mean(o_p**2)):14.4f}{1e3 * np.sqrt(np.mean(e_p**2)):16.4f}")
-    print(f"{'orientation RMS [deg]':24s}{np.degrees(np.sqrt(np.mean(o_q**2))):14.5f}"
-          f"{np.degrees(np.sqrt(np.mean(e_q**2))):16.5f}")
+    print(
+        f"{'orientation RMS [deg]':24s}{np.degrees(np.sqrt(np.mean(o_q**2))):14.5f}"
+        f"{np.degrees(np.sqrt(np.mean(e_q**2))):16.5f}"
+    )
     big = single_axis_rotation(np.radians(300.0))
     Yb = np.column_stack([big.position, big.quaternion])
     dmp = CartesianDMP(execution_time=big.duration, dt=dt, n_weights_per_dim=25)
@@ -143,9 +156,11 @@ def movement_primitives_comparison(model, demo) -> None:
     _, Yb_theirs = dmp.open_loop()
     n = min(len(Yb_theirs), big.n_samples)
     ours_big = EDMP().fit(big).generalize()
-    print(f"{'300 deg max error [deg]':24s}"
-          f"{np.degrees(quat.angular_distance(ours_big.quaternion, big.quaternion).max()):14.4f}"
-          f"{np.degrees(quat.angular_distance(Yb_theirs[:n, 3:], big.quaternion[:n]).max()):16.4f}")
+    print(
+        f"{'300 deg max error [deg]':24s}"
+        f"{np.degrees(quat.angular_distance(ours_big.quaternion, big.quaternion).max()):14.4f}"
+        f"{np.degrees(quat.angular_distance(Yb_theirs[:n, 3:], big.quaternion[:n]).max()):16.4f}"
+    )
 
 
 def main() -> None:

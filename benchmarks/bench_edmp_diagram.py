@@ -10,6 +10,7 @@ the goal pose was decomposed per tick.
 
 Run: ``.venv/bin/python benchmarks/bench_edmp_diagram.py [repeats]``
 """
+
 from __future__ import annotations
 
 import sys
@@ -43,16 +44,25 @@ class _LiveGoal(LeafSystem):
         self._p, self._q = position, quaternion
         self._state = self.DeclareDiscreteState(np.concatenate([position, quaternion]))
         self.DeclarePeriodicDiscreteUpdateEvent(PERIOD, 0.0, self._update)
-        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
-                                       prerequisites_of_calc={self.xd_ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("movement", 1, lambda context, out: out.SetAtIndex(
-            0, float(int(context.get_time() / (SIMULATED / MOVEMENTS)))), prerequisites_of_calc={self.time_ticket()})
+        self.DeclareAbstractOutputPort(
+            "pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_pose,
+            prerequisites_of_calc={self.xd_ticket(), self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "movement",
+            1,
+            lambda context, out: out.SetAtIndex(0, float(int(context.get_time() / (SIMULATED / MOVEMENTS)))),
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
     def _update(self, context, discrete_state) -> None:
         t = context.get_time()
         turn = quat.from_angle_axis(0.05 * np.sin(t), np.array([0.0, 0.6, 0.8]))
-        discrete_state.get_mutable_vector(self._state).SetFromVector(np.concatenate(
-            [self._p + 0.02 * np.array([np.sin(t), np.cos(t), 0.0]), quat.multiply(turn, self._q)]))
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            np.concatenate([self._p + 0.02 * np.array([np.sin(t), np.cos(t), 0.0]), quat.multiply(turn, self._q)])
+        )
 
     def _calc_pose(self, context, out) -> None:
         x = context.get_discrete_state(self._state).get_value() + 1e-6 * np.sin(1e3 * context.get_time())
@@ -65,8 +75,11 @@ class _Hand(LeafSystem):
     def __init__(self):
         LeafSystem.__init__(self)
         self._desired = self.DeclareAbstractInputPort("desired_pose", AbstractValue.Make(RigidTransform()))
-        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()), lambda context, out:
-                                       out.set_value(RigidTransform([0.0, 0.01, 0.0]) @ self._desired.Eval(context)))
+        self.DeclareAbstractOutputPort(
+            "pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            lambda context, out: out.set_value(RigidTransform([0.0, 0.01, 0.0]) @ self._desired.Eval(context)),
+        )
 
 
 class _Reader(LeafSystem):
@@ -74,8 +87,11 @@ class _Reader(LeafSystem):
 
     def __init__(self):
         LeafSystem.__init__(self)
-        self._ports = (self.DeclareAbstractInputPort("pose", AbstractValue.Make(RigidTransform())),
-                       self.DeclareVectorInputPort("velocity", 6), self.DeclareVectorInputPort("acceleration", 6))
+        self._ports = (
+            self.DeclareAbstractInputPort("pose", AbstractValue.Make(RigidTransform())),
+            self.DeclareVectorInputPort("velocity", 6),
+            self.DeclareVectorInputPort("acceleration", 6),
+        )
         self.DeclarePeriodicPublishEvent(CONTROL_PERIOD, 0.0, self._read)
 
     def _read(self, context) -> None:
@@ -87,8 +103,9 @@ def build(edmp):
     builder = DiagramBuilder()
     block = builder.AddNamedSystem("reach", EdmpDiagram(edmp, PERIOD, [TAU] * MOVEMENTS))
     goal = builder.AddSystem(_LiveGoal(edmp.position_.goal_, edmp.goal_quaternion_))
-    start = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
-        pose_transform(edmp.position_.y0_, edmp.start_quaternion_))))
+    start = builder.AddSystem(
+        ConstantValueSource(AbstractValue.Make(pose_transform(edmp.position_.y0_, edmp.start_quaternion_)))
+    )
     hand, reader = builder.AddSystem(_Hand()), builder.AddSystem(_Reader())
     builder.Connect(goal.GetOutputPort("pose"), block.get_goal_pose_input_port())
     builder.Connect(goal.GetOutputPort("movement"), block.get_movement_input_port())
@@ -102,7 +119,8 @@ def build(edmp):
 
 def main(repeats: int = 3) -> None:
     edmp = EDMP(reference_quaternion=quat.from_rotation_vector(np.array([0.4, -1.1, 0.7])).tolist()).fit(
-        reference_demonstration())
+        reference_demonstration()
+    )
     decompositions = [0]
     goal = EDMPStepper.goal
 
@@ -121,8 +139,10 @@ def main(repeats: int = 3) -> None:
         cpu.append(time.process_time() - start_cpu)
         EDMPStepper.goal = goal
     ticks = round(SIMULATED / PERIOD)
-    print(f"EdmpDiagram, {MOVEMENTS} movements, {SIMULATED:.0f} s simulated at {1 / PERIOD:.0f} Hz, "
-          f"outputs read at {1 / CONTROL_PERIOD:.0f} Hz ({repeats} runs)")
+    print(
+        f"EdmpDiagram, {MOVEMENTS} movements, {SIMULATED:.0f} s simulated at {1 / PERIOD:.0f} Hz, "
+        f"outputs read at {1 / CONTROL_PERIOD:.0f} Hz ({repeats} runs)"
+    )
     print(f"wall {np.median(wall):7.3f} s   CPU {np.median(cpu):7.3f} s   (median per {SIMULATED:.0f} s simulated)")
     print(f"goal decompositions per tick  {decompositions[0] / ticks:.2f}")
 

@@ -21,6 +21,7 @@ the wall time far more than the CPU time).
 
 Run: ``.venv/bin/python benchmarks/bench_experiments.py [--peer /path/to/other/tree] [--repeat N] [--this-first]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -49,7 +50,7 @@ def _cpu_seconds() -> float:
     for process in [me] + me.children(recursive=True):
         try:
             times = process.cpu_times()
-        except psutil.Error:      # a process that ended between the listing and the reading
+        except psutil.Error:  # a process that ended between the listing and the reading
             continue
         total += times.user + times.system + times.children_user + times.children_system
     return total
@@ -69,8 +70,11 @@ def inner(out: str, result: str) -> None:
             current[:] = [message.split("] ", 1)[1].split()[0], time.perf_counter(), _cpu_seconds()]
         elif current and (message.startswith((f"{current[0]} done in", f"{current[0]} FAILED"))):
             key, wall, cpu = current
-            stages[key] = {"wall": time.perf_counter() - wall, "cpu": _cpu_seconds() - cpu,
-                           "failed": "FAILED" in message}
+            stages[key] = {
+                "wall": time.perf_counter() - wall,
+                "cpu": _cpu_seconds() - cpu,
+                "failed": "FAILED" in message,
+            }
             current.clear()
 
     start = time.perf_counter()
@@ -84,42 +88,61 @@ def measure(tree: Path) -> dict:
         result = Path(folder) / "result.json"
         env = {**os.environ, "PYTHONPATH": str(tree)}
         before, load_before, start = resource.getrusage(resource.RUSAGE_CHILDREN), _load(), time.perf_counter()
-        completed = subprocess.run([sys.executable, __file__, "--inner", str(Path(folder) / "out"), str(result)],
-                                   env=env, cwd=tree, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        completed = subprocess.run(
+            [sys.executable, __file__, "--inner", str(Path(folder) / "out"), str(result)],
+            env=env,
+            cwd=tree,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         if completed.returncode != 0 or not result.is_file():
             raise SystemExit(f"the run of {tree} failed (exit {completed.returncode}):\n{completed.stdout[-3000:]}")
         data = json.loads(result.read_text())
-    data.update(command_wall=wall, load=f"{load_before} -> {_load()}",
-                command_cpu=(after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
+    data.update(
+        command_wall=wall,
+        load=f"{load_before} -> {_load()}",
+        command_cpu=(after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime),
+    )
     return data
 
 
 def _report(label: str, data: dict) -> None:
     stages = data["stages"]
-    print(f"  {label}: command {data['command_wall']:.1f} s wall, {data['command_cpu']:.1f} s CPU (user+sys of "
-          f"every process); stages {sum(s['wall'] for s in stages.values()):.1f} s wall, "
-          f"{sum(s['cpu'] for s in stages.values()):.1f} s CPU; load average {data['load']}", flush=True)
+    print(
+        f"  {label}: command {data['command_wall']:.1f} s wall, {data['command_cpu']:.1f} s CPU (user+sys of "
+        f"every process); stages {sum(s['wall'] for s in stages.values()):.1f} s wall, "
+        f"{sum(s['cpu'] for s in stages.values()):.1f} s CPU; load average {data['load']}",
+        flush=True,
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--peer", type=Path, help="another source tree to time beside this one (run first)")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each tree, alternating")
-    parser.add_argument("--this-first", action="store_true", help="run this tree before the peer in each round "
-                                                                   "(pairs in both orders even out a load drift)")
+    parser.add_argument(
+        "--this-first",
+        action="store_true",
+        help="run this tree before the peer in each round (pairs in both orders even out a load drift)",
+    )
     parser.add_argument("--inner", nargs=2, metavar=("OUT", "RESULT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.inner:
         inner(*args.inner)
         return
     trees = ([("peer", args.peer.resolve())] if args.peer else []) + [("this tree", HERE)]
-    print(f"bench_experiments: `experiments --quick`, {args.repeat} run(s) of "
-          + " and ".join(f"{label} ({tree})" for label, tree in trees) + f"; {os.cpu_count()} cores", flush=True)
+    print(
+        f"bench_experiments: `experiments --quick`, {args.repeat} run(s) of "
+        + " and ".join(f"{label} ({tree})" for label, tree in trees)
+        + f"; {os.cpu_count()} cores",
+        flush=True,
+    )
     runs: dict[str, list[dict]] = {label: [] for label, _ in trees}
     for k in range(args.repeat):
-        for label, tree in (trees[::-1] if args.this_first else trees):
+        for label, tree in trees[::-1] if args.this_first else trees:
             runs[label].append(measure(tree))
             _report(f"{label}, run {k + 1}", runs[label][-1])
     keys = list(dict.fromkeys(key for label in runs for data in runs[label] for key in data["stages"]))
@@ -142,8 +165,10 @@ def main() -> None:
         print(f"| {key}{cells} |{ratio}")
     if len(runs) == 2:
         peer, mine = (sum(medians[key][i] for key in keys) for i in (0, 1))
-        print(f"\nsum of the stages' CPU: peer {peer:.1f} s, this tree {mine:.1f} s ({100 * (1 - mine / peer):.0f} % "
-              f"less); load average now {_load()}")
+        print(
+            f"\nsum of the stages' CPU: peer {peer:.1f} s, this tree {mine:.1f} s ({100 * (1 - mine / peer):.0f} % "
+            f"less); load average now {_load()}"
+        )
 
 
 if __name__ == "__main__":

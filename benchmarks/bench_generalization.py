@@ -79,6 +79,7 @@ skill frame and, where ``learn_from_demonstrations`` has ``align``, the count
 with DTW alignment are printed too); coordinates the metrics report n/a (not
 moving) are skipped. ``--check`` makes the exit status 1 when a bar fails.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -114,8 +115,18 @@ N_WEIGHTS = 25
 UE_ADL_FRACTION = 11 / 14
 UE_ADL_GROUPS = (("ADL001", "R"), ("ADL001", "L"), ("ADL002", "R"))
 
-METRICS = ("repro_deg", "repro_mm", "tau_deg", "tau_mm", "post_deg", "post_mm", "path_rot", "path_pos",
-           "peak_rot", "peak_pos")
+METRICS = (
+    "repro_deg",
+    "repro_mm",
+    "tau_deg",
+    "tau_mm",
+    "post_deg",
+    "post_mm",
+    "path_rot",
+    "path_pos",
+    "peak_rot",
+    "peak_pos",
+)
 #: The reproduction runs on for this fraction of τ to see what happens after τ.
 SETTLE_FRACTION = 0.5
 
@@ -140,8 +151,10 @@ def peak_rates(trajectory: PoseTrajectory) -> tuple[float, float]:
     """Largest step per unit normalized time, (rad, m) per duration: max(step / Δt) · duration."""
     dt = np.diff(trajectory.t)
     scale = trajectory.duration
-    return (float(np.max(rotation_steps(trajectory.quaternion) / dt)) * scale,
-            float(np.max(position_steps(trajectory.position) / dt)) * scale)
+    return (
+        float(np.max(rotation_steps(trajectory.quaternion) / dt)) * scale,
+        float(np.max(position_steps(trajectory.position) / dt)) * scale,
+    )
 
 
 def resample(trajectory: PoseTrajectory, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -162,8 +175,10 @@ def up_to(trajectory: PoseTrajectory, tau: float) -> PoseTrajectory:
 def error_at(trajectory: PoseTrajectory, tau: float, goal: tuple[np.ndarray, np.ndarray]) -> tuple[float, float]:
     """(orientation deg, position mm) of the sample nearest t = τ against ``goal``."""
     k = int(np.argmin(np.abs(trajectory.t - trajectory.t[0] - tau)))
-    return (float(np.degrees(quat.angular_distance(trajectory.quaternion[k], goal[1]))),
-            float(np.linalg.norm(trajectory.position[k] - goal[0]) * 1e3))
+    return (
+        float(np.degrees(quat.angular_distance(trajectory.quaternion[k], goal[1]))),
+        float(np.linalg.norm(trajectory.position[k] - goal[0]) * 1e3),
+    )
 
 
 # -- the two methods -------------------------------------------------------------------------------
@@ -173,7 +188,7 @@ class EdmpMethod:
     label = "EDMP"
 
     def __init__(self, **params):
-        self.params = params          # extra EDMP constructor arguments (--edmp-param)
+        self.params = params  # extra EDMP constructor arguments (--edmp-param)
 
     def fit(self, case: gc.Case):
         return EDMP(**{"n_basis": N_WEIGHTS, **self.params}).fit(case.demo)
@@ -200,7 +215,7 @@ class MovementPrimitivesMethod:
 
     def rollout(self, model, start, goal, duration: float, settle: float = 0.0) -> PoseTrajectory:
         dmp, tau, dt = model
-        dmp.execution_time_ = duration      # the setter keeps the weights
+        dmp.execution_time_ = duration  # the setter keeps the weights
         dmp.dt_ = dt * duration / tau
         dmp.configure(start_y=np.hstack(start), goal_y=np.hstack(goal))
         t, y = dmp.open_loop(run_t=duration + settle)
@@ -214,9 +229,9 @@ class Score:
     """Worst figures of one method over the demos of a row (NaN: not measured)."""
 
     values: dict = field(default_factory=lambda: {m: np.nan for m in METRICS})
-    where: dict = field(default_factory=dict)     # metric -> "case, goal" of the worst value
+    where: dict = field(default_factory=dict)  # metric -> "case, goal" of the worst value
     warnings: Counter = field(default_factory=Counter)
-    messages: dict = field(default_factory=dict)   # "Category(stage)" -> first message, with its case
+    messages: dict = field(default_factory=dict)  # "Category(stage)" -> first message, with its case
     errors: list = field(default_factory=list)
     n_demos: int = 0
 
@@ -277,10 +292,16 @@ def score_case(method, case: gc.Case, goal_frame: str = "world") -> Score:
                 whole = method.rollout(model, demo.start_pose, goal, tau, SETTLE_FRACTION * tau)
                 out = up_to(whole, tau)
                 after = whole.t - whole.t[0] > tau + 1e-9
-                score.worst("post_deg", float(np.degrees(quat.angular_distance(whole.quaternion[after], goal[1])).max(
-                    initial=0.0)), f"{case.name} reproduction x{factor:g}")
-                score.worst("post_mm", float(np.linalg.norm(whole.position[after] - goal[0], axis=-1).max(
-                    initial=0.0) * 1e3), f"{case.name} reproduction x{factor:g}")
+                score.worst(
+                    "post_deg",
+                    float(np.degrees(quat.angular_distance(whole.quaternion[after], goal[1])).max(initial=0.0)),
+                    f"{case.name} reproduction x{factor:g}",
+                )
+                score.worst(
+                    "post_mm",
+                    float(np.linalg.norm(whole.position[after] - goal[0], axis=-1).max(initial=0.0) * 1e3),
+                    f"{case.name} reproduction x{factor:g}",
+                )
                 p, q = resample(out, out.t[0] + factor * (demo.t - demo.t[0]))
                 where = f"{case.name} reproduction x{factor:g}"
                 score.worst("repro_deg", float(np.degrees(quat.angular_distance(q, demo.quaternion).max())), where)
@@ -326,9 +347,9 @@ def _score_tau(score: Score, out: PoseTrajectory, tau: float, goal, where: str) 
 @dataclass
 class Row:
     name: str
-    scores: dict          # method label -> Score
+    scores: dict  # method label -> Score
     note: str = ""
-    ends_at_rest: bool | None = None   # every demo of the row ends at rest by construction
+    ends_at_rest: bool | None = None  # every demo of the row ends at rest by construction
 
 
 def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str = "world") -> list[Row]:
@@ -336,8 +357,9 @@ def run_rows(cases: list[gc.Case], methods: list | None = None, goal_frame: str 
     methods = methods if methods is not None else [EdmpMethod(), MovementPrimitivesMethod()]
     rows: dict[str, Row] = {}
     for case in cases:
-        row = rows.setdefault(case.row, Row(case.row, {m.label: Score() for m in methods}, case.note,
-                                            case.ends_at_rest))
+        row = rows.setdefault(
+            case.row, Row(case.row, {m.label: Score() for m in methods}, case.note, case.ends_at_rest)
+        )
         row.ends_at_rest = row.ends_at_rest and case.ends_at_rest
         for method in methods:
             row.scores[method.label].merge(score_case(method, case, goal_frame))
@@ -355,7 +377,7 @@ def lasa_s2_cases(encoding: str, quick: bool = False, turned: bool = False) -> l
 
     cases = []
     row = f"lasa_s2.{encoding}" + (".turned" if turned else "")
-    for shape in (("Angle", "Sine") if quick else LASA_S2_SHAPES):
+    for shape in ("Angle", "Sine") if quick else LASA_S2_SHAPES:
         t, demos = load_lasa_s2(shape)
         demos = demos[:1] if quick else demos
         if turned:
@@ -376,8 +398,9 @@ def lasa_s2_cases(encoding: str, quick: bool = False, turned: bool = False) -> l
 
 def rlasa_cases(quick: bool = False) -> list[gc.Case]:
     from edmps_drake.datasets import RLASA_UQ_SHAPES, load_rlasa_uq
+
     cases = []
-    for shape in (("Angle", "Sine") if quick else RLASA_UQ_SHAPES):
+    for shape in ("Angle", "Sine") if quick else RLASA_UQ_SHAPES:
         demos = load_rlasa_uq(shape)
         for k, demo in enumerate(demos[:1] if quick else demos):
             cases.append(gc.Case(f"rlasa_uq/{shape}#{k}", demo, ends_at_rest=None))
@@ -398,7 +421,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def all_cases(quick: bool) -> list[gc.Case]:
-    return (shared_cases(quick) + gc.long_robot_cases(1 if quick else 6) + gc.synthetic_cases(0))
+    return shared_cases(quick) + gc.long_robot_cases(1 if quick else 6) + gc.synthetic_cases(0)
 
 
 def stress_cases() -> list[gc.Case]:
@@ -420,11 +443,11 @@ def stress_cases() -> list[gc.Case]:
 @dataclass
 class HeldOut:
     name: str
-    pcc: dict            # method label -> (world PCCc (4,), θ PCCc in the skill frame)
-    tau: dict            # method label -> (deg, mm) at τ
+    pcc: dict  # method label -> (world PCCc (4,), θ PCCc in the skill frame)
+    tau: dict  # method label -> (deg, mm) at τ
     warnings: Counter
     error: str = ""
-    message: str = ""     # the first warning's text
+    message: str = ""  # the first warning's text
 
 
 def ue_adl_rows(quick: bool = False, **learn_kwargs) -> list[HeldOut]:
@@ -462,8 +485,7 @@ def ue_adl_rows(quick: bool = False, **learn_kwargs) -> list[HeldOut]:
             demo0 = PoseTrajectory(demo0.t - demo0.t[0], demo0.position, demo0.quaternion)
             mp_out = mp.rollout(mp.fit(gc.Case(name, demo0)), start, goal, held.duration)
             for label, traj in (("EDMP", out), ("mp", mp_out)):
-                pcc[label] = (evaluate(held, traj).pcc_c,
-                              evaluate(held, traj, frame_quaternion=frame).pcc_c[3])
+                pcc[label] = (evaluate(held, traj).pcc_c, evaluate(held, traj, frame_quaternion=frame).pcc_c[3])
                 tau[label] = error_at(traj, held.duration, goal)
             first = f"{caught[0].category.__name__}: {caught[0].message}" if caught else ""
             rows.append(HeldOut(name, pcc, tau, Counter(w.category.__name__ for w in caught), message=first))
@@ -482,17 +504,25 @@ def _cell(x: float, width: int = 7) -> str:
     return f"{x:{width}.3f}" if abs(x) < 1e3 else f"{x:{width}.3g}"
 
 
-HEADERS = (("repro °", "repro_deg"), ("repro mm", "repro_mm"), ("at τ °", "tau_deg"), ("at τ mm", "tau_mm"),
-           ("after τ °", "post_deg"), ("after τ mm", "post_mm"),
-           ("path× rot", "path_rot"), ("path× pos", "path_pos"), ("peak× rot", "peak_rot"),
-           ("peak× pos", "peak_pos"))
+HEADERS = (
+    ("repro °", "repro_deg"),
+    ("repro mm", "repro_mm"),
+    ("at τ °", "tau_deg"),
+    ("at τ mm", "tau_mm"),
+    ("after τ °", "post_deg"),
+    ("after τ mm", "post_mm"),
+    ("path× rot", "path_rot"),
+    ("path× pos", "path_pos"),
+    ("peak× rot", "peak_rot"),
+    ("peak× pos", "peak_pos"),
+)
 
 
 def format_table(rows: list[Row]) -> str:
     """One line per row: every figure as EDMP | mp, then EDMP's warnings and errors."""
     width = max([len(r.name) for r in rows] + [10])
     head1 = f"{'':{width}s} {'n':>3s}" + "".join(f" | {h:^15s}" for h, _ in HEADERS) + " | EDMP warnings, errors"
-    head2 = f"{'':{width}s} {'':>3s}" + " | " .join([""] + [f"{'EDMP':>7s} {'mp':>7s}"] * len(HEADERS)) + " |"
+    head2 = f"{'':{width}s} {'':>3s}" + " | ".join([""] + [f"{'EDMP':>7s} {'mp':>7s}"] * len(HEADERS)) + " |"
     lines = [head1, head2]
     for row in rows:
         e, m = row.scores["EDMP"], row.scores.get("mp", Score())
@@ -514,8 +544,9 @@ def bar_checks(rows: list[Row]) -> list[tuple[str, str, float, float, bool, str]
 
         def add(bar, metric, limit):
             value = e.values[metric]
-            checks.append((row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit),
-                           e.where.get(metric, "")))
+            checks.append(
+                (row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit), e.where.get(metric, ""))
+            )
 
         if row.name.startswith(("lasa_s2", "rlasa_uq")):
             add("repro max orientation error <= 1.0°", "repro_deg", 1.0)
@@ -545,18 +576,24 @@ def format_bars(checks, rows: list[Row] | None = None) -> str:
     for row in rows or ():
         e = row.scores["EDMP"]
         if row.name not in barred and e.values["repro_deg"] > 1.0:
-            lines.append(f"  note (no issue bar) {row.name}: reproduction {e.values['repro_deg']:.4g}° > 1° "
-                         f"(mp {row.scores['mp'].values['repro_deg']:.4g}°) at {e.where.get('repro_deg', '')}")
+            lines.append(
+                f"  note (no issue bar) {row.name}: reproduction {e.values['repro_deg']:.4g}° > 1° "
+                f"(mp {row.scores['mp'].values['repro_deg']:.4g}°) at {e.where.get('repro_deg', '')}"
+            )
         if row.ends_at_rest and (e.values["post_deg"] > 0.05 or e.values["post_mm"] > 0.1):
-            lines.append(f"  note (no issue bar) {row.name}: its demos end at rest, yet the reproduction leaves the "
-                         f"goal after τ by {e.values['post_deg']:.3g}° / {e.values['post_mm']:.3g} mm")
+            lines.append(
+                f"  note (no issue bar) {row.name}: its demos end at rest, yet the reproduction leaves the "
+                f"goal after τ by {e.values['post_deg']:.3g}° / {e.values['post_mm']:.3g} mm"
+            )
     return "\n".join(lines)
 
 
 def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
     """The held-out table and the count lines; also whether EDMP meets the bar (world and skill frame)."""
-    lines = [f"{'held out':10s} | {'EDMP PCCc x, y, z, θ (world) | θ skill':>42s} | "
-             f"{'mp PCCc x, y, z, θ (world) | θ skill':>40s} | at τ °, mm EDMP | mp"]
+    lines = [
+        f"{'held out':10s} | {'EDMP PCCc x, y, z, θ (world) | θ skill':>42s} | "
+        f"{'mp PCCc x, y, z, θ (world) | θ skill':>40s} | at τ °, mm EDMP | mp"
+    ]
     counts = Counter()
     for r in rows:
         if r.error:
@@ -579,14 +616,18 @@ def format_ue_adl(rows: list[HeldOut]) -> tuple[str, bool]:
     measured = [r for r in rows if not r.error]
     worst = [max([r.tau["EDMP"][j] for r in measured], default=np.nan) for j in (0, 1)]
     ok = bool(measured) and worst[0] <= 0.05 and worst[1] <= 0.1
-    lines.append(f"EDMP at τ, worst over the held-out goals: {_cell(worst[0]).strip()}° (bar 0.05), "
-                 f"{_cell(worst[1]).strip()} mm (bar 0.1): {'PASS' if ok else 'FAIL'}")
+    lines.append(
+        f"EDMP at τ, worst over the held-out goals: {_cell(worst[0]).strip()}° (bar 0.05), "
+        f"{_cell(worst[1]).strip()} mm (bar 0.1): {'PASS' if ok else 'FAIL'}"
+    )
     for frame in ("world", "skill"):
         e, m = counts["EDMP", frame], counts["mp", frame]
         verdict = f"bar >= {need} of {n}: {'PASS' if e >= need else 'FAIL'}" if frame == "world" else "(no bar)"
         ok &= frame != "world" or e >= need
-        lines.append(f"all PCCc >= 0.9 ({frame} frame{'' if frame == 'world' else ' for θ'}): EDMP {e} of {n}, "
-                     f"mp (one demo) {m} of {n}; {verdict}")
+        lines.append(
+            f"all PCCc >= 0.9 ({frame} frame{'' if frame == 'world' else ' for θ'}): EDMP {e} of {n}, "
+            f"mp (one demo) {m} of {n}; {verdict}"
+        )
     return "\n".join(lines), ok
 
 
@@ -608,16 +649,33 @@ def write_json(path: str, rows: list[Row], checks, held: list[HeldOut]) -> None:
     import json
 
     data = {
-        "rows": {row.name: {label: {"values": {k: _finite(v) for k, v in score.values.items()},
-                                    "where": score.where, "warnings": dict(score.warnings),
-                                    "errors": score.errors, "n_demos": score.n_demos}
-                            for label, score in row.scores.items()} for row in rows},
-        "bars": [{"row": c[0], "bar": c[1], "value": _finite(c[2]), "limit": _finite(c[3]), "passed": c[4],
-                  "where": c[5]} for c in checks],
-        "ue_adl": [{"trial": r.name, "error": r.error,
-                    "pcc_c_world": {k: [_finite(x) for x in v[0]] for k, v in r.pcc.items()},
-                    "pcc_theta_skill": {k: _finite(v[1]) for k, v in r.pcc.items()},
-                    "at_tau_deg_mm": {k: [_finite(x) for x in v] for k, v in r.tau.items()}} for r in held],
+        "rows": {
+            row.name: {
+                label: {
+                    "values": {k: _finite(v) for k, v in score.values.items()},
+                    "where": score.where,
+                    "warnings": dict(score.warnings),
+                    "errors": score.errors,
+                    "n_demos": score.n_demos,
+                }
+                for label, score in row.scores.items()
+            }
+            for row in rows
+        },
+        "bars": [
+            {"row": c[0], "bar": c[1], "value": _finite(c[2]), "limit": _finite(c[3]), "passed": c[4], "where": c[5]}
+            for c in checks
+        ],
+        "ue_adl": [
+            {
+                "trial": r.name,
+                "error": r.error,
+                "pcc_c_world": {k: [_finite(x) for x in v[0]] for k, v in r.pcc.items()},
+                "pcc_theta_skill": {k: _finite(v[1]) for k, v in r.pcc.items()},
+                "at_tau_deg_mm": {k: [_finite(x) for x in v] for k, v in r.tau.items()},
+            }
+            for r in held
+        ],
     }
     Path(path).write_text(json.dumps(data, indent=1, ensure_ascii=False))
 
@@ -640,23 +698,45 @@ def _parse_params(items: list[str]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="a subset (two shapes per shared family, one "
-                        "long demo, one UE-ADL group), well under a minute")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a subset (two shapes per shared family, one long demo, one UE-ADL group), well under a minute",
+    )
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
-    parser.add_argument("--stress", action="store_true", help="also run stress rows beyond the issue's "
-                        "families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3")
-    parser.add_argument("--json", metavar="PATH", help="also write every row's figures, the bars and the "
-                        "UE-ADL rows to this JSON file")
-    parser.add_argument("--edmp-param", action="append", default=[], metavar="NAME=VALUE",
-                        help="an EDMP constructor argument for every fit, VALUE read as JSON where it parses "
-                             "(e.g. axis_system='\"paper\"' or end_velocity=rest); repeatable")
-    parser.add_argument("--goal-frame", choices=("world", "goal"), default="world",
-                        help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
-                             "frame's own axes (q_goal ⊗ R)")
-    parser.add_argument("--families", action="append", default=[], choices=("timing", "starts"),
-                        help="also run these families: timing (pauses, jitter, long robot demos: "
-                             "families_timing.py), starts (new starts 0.2-1 m away: families_starts.py); "
-                             "repeatable")
+    parser.add_argument(
+        "--stress",
+        action="store_true",
+        help="also run stress rows beyond the issue's "
+        "families: turned LASA shapes, 14 more long demos, every generator at seeds 1-3",
+    )
+    parser.add_argument(
+        "--json", metavar="PATH", help="also write every row's figures, the bars and the UE-ADL rows to this JSON file"
+    )
+    parser.add_argument(
+        "--edmp-param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an EDMP constructor argument for every fit, VALUE read as JSON where it parses "
+        "(e.g. axis_system='\"paper\"' or end_velocity=rest); repeatable",
+    )
+    parser.add_argument(
+        "--goal-frame",
+        choices=("world", "goal"),
+        default="world",
+        help="turn the new goals about world axes (R ⊗ q_goal, default) or about the goal "
+        "frame's own axes (q_goal ⊗ R)",
+    )
+    parser.add_argument(
+        "--families",
+        action="append",
+        default=[],
+        choices=("timing", "starts"),
+        help="also run these families: timing (pauses, jitter, long robot demos: "
+        "families_timing.py), starts (new starts 0.2-1 m away: families_starts.py); "
+        "repeatable",
+    )
     args = parser.parse_args(argv)
     try:
         MovementPrimitivesMethod()
@@ -670,12 +750,16 @@ def main(argv: list[str] | None = None) -> int:
     rows = run_rows(cases, [EdmpMethod(**edmp_params), MovementPrimitivesMethod()], goal_frame=args.goal_frame)
     if edmp_params:
         print(f"EDMP extra parameters: {edmp_params} (the UE-ADL table uses learn_from_demonstrations' defaults)")
-    print(f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
-          "EDMP | movement_primitives CartesianDMP (25 weights)")
-    turned = "in the world frame (q = R ⊗ q_goal)" if args.goal_frame == "world" else \
-        "in the goal's own frame (q = q_goal ⊗ R)"
-    print(f"new goals: 20/45/90/150/200° about seeded axes {turned}, "
-          "position +2-5 cm where the row has positions")
+    print(
+        f"bench_generalization{' --quick' if args.quick else ''}: worst figure per row over its demos, "
+        "EDMP | movement_primitives CartesianDMP (25 weights)"
+    )
+    turned = (
+        "in the world frame (q = R ⊗ q_goal)"
+        if args.goal_frame == "world"
+        else "in the goal's own frame (q = q_goal ⊗ R)"
+    )
+    print(f"new goals: 20/45/90/150/200° about seeded axes {turned}, position +2-5 cm where the row has positions")
     print("EDMP with its defaults (reference_quaternion='auto') on every case")
     print(format_table(rows))
     checks = bar_checks(rows)
@@ -694,19 +778,24 @@ def main(argv: list[str] | None = None) -> int:
         text, ue_ok = format_ue_adl(held)
         print(text)
         world, skill, n = ue_adl_counts(ue_adl_rows(args.quick, align=True))
-        print(f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
-              f"{skill} of {n} (θ in the skill frame)")
+        print(
+            f"with DTW alignment (learn_from_demonstrations(align=True)): EDMP {world} of {n} (world frame), "
+            f"{skill} of {n} (θ in the skill frame)"
+        )
     if "timing" in args.families:
         import families_timing
+
         text, timing_ok, _ = families_timing.report(args.quick)
         print("\n" + text)
-        ue_ok &= timing_ok          # judged on the default EDMP (pauses='remove'), as every row here
-    import families_merge   # issue 14: leave-one-out over one task's demos from starts up to 1 m apart
+        ue_ok &= timing_ok  # judged on the default EDMP (pauses='remove'), as every row here
+    import families_merge  # issue 14: leave-one-out over one task's demos from starts up to 1 m apart
+
     merge_folds = families_merge.run(args.quick)
     print("\n" + families_merge.format_report(merge_folds))
     ue_ok &= all(ok for _, ok, _ in families_merge.bars(merge_folds))
     if "starts" in args.families:
-        import families_starts      # one demo generalized to new starts 0.2-1 m away (issue 14)
+        import families_starts  # one demo generalized to new starts 0.2-1 m away (issue 14)
+
         text, starts_ok = families_starts.bench_row(seeds=(0, 1) if args.quick else (0, 1, 2))
         print("\n" + text)
         ue_ok &= starts_ok

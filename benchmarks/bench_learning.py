@@ -87,8 +87,15 @@ def cases(repeat: int) -> list[Case]:
     model = GaussianMixtureRegression(n_components=N_COMPONENTS).fit(x_in, x_out)
     query = s[:, None]
     out = [
-        Case("GMR fit (5x1000 samples, 7-D, K=5)", lambda: GaussianMixtureRegression(n_components=N_COMPONENTS).fit(x_in, x_out), 0.150),
-        Case("GMR fit, n_threads=None (library threading)", lambda: GaussianMixtureRegression(n_components=N_COMPONENTS, n_threads=None).fit(x_in, x_out)),
+        Case(
+            "GMR fit (5x1000 samples, 7-D, K=5)",
+            lambda: GaussianMixtureRegression(n_components=N_COMPONENTS).fit(x_in, x_out),
+            0.150,
+        ),
+        Case(
+            "GMR fit, n_threads=None (library threading)",
+            lambda: GaussianMixtureRegression(n_components=N_COMPONENTS, n_threads=None).fit(x_in, x_out),
+        ),
         Case("GMR query 1000 phases, mean + full cov", lambda: model.predict(query, return_cov=True), 0.005),
         Case("GMR query 1000 phases, mean only", lambda: model.predict(query)),
         Case("stiffness schedule from GMR (1000 phases)", lambda: stiffness_schedule_from_gmr(model, s)),
@@ -101,7 +108,10 @@ def cases(repeat: int) -> list[Case]:
         joint = np.hstack([x_in, x_out])
         ref = GMM(n_components=N_COMPONENTS, random_state=0).from_samples(joint, init_params="kmeans++")
         out += [
-            Case("[gmr pkg] fit (kmeans++ init, 100 EM iters)", lambda: GMM(n_components=N_COMPONENTS, random_state=0).from_samples(joint, init_params="kmeans++")),
+            Case(
+                "[gmr pkg] fit (kmeans++ init, 100 EM iters)",
+                lambda: GMM(n_components=N_COMPONENTS, random_state=0).from_samples(joint, init_params="kmeans++"),
+            ),
             Case("[gmr pkg] query 1000 phases, mean only", lambda: ref.predict(np.array([0]), query)),
         ]
     return out
@@ -115,10 +125,14 @@ def learning_stage_cases() -> list[Case]:
     synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=0, frame_rate=600.0)
     poses = synthetic.poses
     samples = int(np.mean([p.n_samples for p in poses]))
-    return [Case(f"learn_from_demonstrations (5 demos x ~{samples} poses, BIC)",
-                 lambda: learn_from_demonstrations(poses), 0.500),
-            Case("learn_from_demonstrations, n_components=5",
-                 lambda: learn_from_demonstrations(poses, n_components=5))]
+    return [
+        Case(
+            f"learn_from_demonstrations (5 demos x ~{samples} poses, BIC)",
+            lambda: learn_from_demonstrations(poses),
+            0.500,
+        ),
+        Case("learn_from_demonstrations, n_components=5", lambda: learn_from_demonstrations(poses, n_components=5)),
+    ]
 
 
 def real_data_report() -> None:
@@ -140,12 +154,19 @@ def real_data_report() -> None:
     elapsed = time.perf_counter() - t0
     held_out = demos[4]
     generalized = skill.generalize(held_out.goal_pose, held_out.start_pose, duration=held_out.duration)
-    print(f"real data: learned from ADL001DR1-4 (hand cluster, reach segments of "
-          f"{', '.join(f'{d.duration:.2f}' for d in demos[:4])} s) in {elapsed * 1e3:.0f} ms; "
-          f"generalized to the start and goal of ADL001DR5 ({held_out.duration:.2f} s)")
-    print(format_tables({
-        "ADL001DR5, world frame": evaluate(held_out, generalized),
-        "ADL001DR5, skill frame": evaluate(held_out, generalized, frame_quaternion=skill.reference_quaternion)}))
+    print(
+        f"real data: learned from ADL001DR1-4 (hand cluster, reach segments of "
+        f"{', '.join(f'{d.duration:.2f}' for d in demos[:4])} s) in {elapsed * 1e3:.0f} ms; "
+        f"generalized to the start and goal of ADL001DR5 ({held_out.duration:.2f} s)"
+    )
+    print(
+        format_tables(
+            {
+                "ADL001DR5, world frame": evaluate(held_out, generalized),
+                "ADL001DR5, skill frame": evaluate(held_out, generalized, frame_quaternion=skill.reference_quaternion),
+            }
+        )
+    )
 
 
 def quality_report() -> None:
@@ -176,8 +197,10 @@ def _ends_line(label: str, demos, skill) -> str:
     mean_speed = _speed(skill.mean)
     ratios = [mean_speed[e] / np.median([_speed(d)[e] for d in demos]) for e in (0, -1)]
     first, last = _tenths(skill)
-    return (f"  {label:34s} start/end speed over the demos' median {ratios[0]:.2f} / {ratios[1]:.2f};  "
-            f"translational stiffness first/last tenth {first:.0f} / {last:.0f} N/m")
+    return (
+        f"  {label:34s} start/end speed over the demos' median {ratios[0]:.2f} / {ratios[1]:.2f};  "
+        f"translational stiffness first/last tenth {first:.0f} / {last:.0f} N/m"
+    )
 
 
 def quality_of_learning() -> None:
@@ -199,16 +222,20 @@ def quality_of_learning() -> None:
     print(f"  five identical demonstrations:     largest position std {std.max() * 1e3:.2f} mm")
     for seed in range(3):
         rng = np.random.default_rng(seed)
-        noisy = [PoseTrajectory(reach.t, reach.position + rng.normal(0.0, 0.004, reach.position.shape),
-                                reach.quaternion) for _ in range(5)]
+        noisy = [
+            PoseTrajectory(reach.t, reach.position + rng.normal(0.0, 0.004, reach.position.shape), reach.quaternion)
+            for _ in range(5)
+        ]
         skill = learn_from_demonstrations(noisy)
         u = skill.mean.t / skill.mean.duration
         truth = np.column_stack([np.interp(u, reach.t / reach.duration, reach.position[:, j]) for j in range(3)])
         rms = np.sqrt(np.mean(np.sum((skill.mean.position - truth) ** 2, axis=1)))
         ratio = np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2) / 0.004**2
-        print(f"  five copies + 4 mm noise (seed {seed}): mean {rms * 1e3:.2f} mm RMS (3-D) from the truth; "
-              f"variance / noise variance median {np.median(ratio):.2f}, 5-95 % {np.percentile(ratio, 5):.2f}-"
-              f"{np.percentile(ratio, 95):.2f}")
+        print(
+            f"  five copies + 4 mm noise (seed {seed}): mean {rms * 1e3:.2f} mm RMS (3-D) from the truth; "
+            f"variance / noise variance median {np.median(ratio):.2f}, 5-95 % {np.percentile(ratio, 5):.2f}-"
+            f"{np.percentile(ratio, 95):.2f}"
+        )
     demos = demonstrations_as_poses(synthetic.markers, synthetic.spec)
     print(_ends_line("built-in demos (markers, seed 0):", demos, learn_from_demonstrations(demos)))
     first, last = _tenths(learn_pickup_skill("synthetic", seed=0, progress=lambda m: None))
@@ -220,6 +247,7 @@ def quality_of_learning() -> None:
         print(_ends_line(f"{name}1-5:", trials, learn_from_demonstrations(trials)))
     print("  leave-one-trial-out, PCCc x, y, z, θ (world frame); * marks a trial with all >= 0.9:")
     from edmps_drake.metrics import evaluate
+
     for align in (False, True):
         for name, trials in groups.items():
             cells, good = [], 0

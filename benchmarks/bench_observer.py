@@ -8,6 +8,7 @@ difference between the two. The machine is shared: the load average is printed w
 
 Run: ``.venv/bin/python benchmarks/bench_observer.py [--rounds R] [--updates N]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -65,20 +66,24 @@ def main() -> None:
         results[name] = values.get_vector(0).get_value()[14:21].copy()  # d after one residual
     times = {name: [] for name in systems}
     for r in range(args.rounds):
-        for name in (list(systems) if r % 2 == 0 else list(reversed(list(systems)))):
+        for name in list(systems) if r % 2 == 0 else list(reversed(list(systems))):
             observer, context, values = systems[name]
             start = time.process_time()
             for _ in range(args.updates):
                 observer._update(context, values)  # the periodic event's callback, as the simulator calls it
             times[name].append((time.process_time() - start) / args.updates * 1e6)
-    print(f"DisturbanceObserver update, {args.rounds} rounds x {args.updates} (load average "
-          + " ".join(f"{x:.2f}" for x in os.getloadavg()) + ")")
+    print(
+        f"DisturbanceObserver update, {args.rounds} rounds x {args.updates} (load average "
+        + " ".join(f"{x:.2f}" for x in os.getloadavg())
+        + ")"
+    )
     for name, t in times.items():
-        print(f"  {name:28s} CPU µs per update: min {min(t):6.1f}, median {np.median(t):6.1f}"
-              f"  ({500 * min(t) / 1e3:.1f} ms per simulated second at 2 ms steps)")
+        print(
+            f"  {name:28s} CPU µs per update: min {min(t):6.1f}, median {np.median(t):6.1f}"
+            f"  ({500 * min(t) / 1e3:.1f} ms per simulated second at 2 ms steps)"
+        )
     a, b = results.values()
-    print(f"  estimates' largest difference after one update: {np.abs(a - b).max():.2e} N·m "
-          f"(of {np.abs(b).max():.2f})")
+    print(f"  estimates' largest difference after one update: {np.abs(a - b).max():.2e} N·m (of {np.abs(b).max():.2f})")
 
 
 if __name__ == "__main__":

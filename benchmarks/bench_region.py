@@ -22,6 +22,7 @@ paper's bars (AAE <= 5°, PCCr >= 0.8) in both readings of PCCr (per coordinate;
 vector coefficient), and the time to choose the skill for 10,000 goals and generalize them
 (median of ``--runs``; wall and CPU). Bars: <= 4 skills cover >= 95 %; <= 2 s.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -47,10 +48,14 @@ def bench_case(case, runs: int, mp_goals: int) -> None:
     reference, frame = case.reference, case.frame_quaternion
     theta_g, _, _ = region.demonstrated_axes(reference, frame)
     axes = region.fibonacci_sphere(region.N_GOALS)
-    print(f"\n{case.name}: {len(axes):,} goal axes, {reference.n_samples} reference samples, "
-          f"dt = {1e3 / reference.sample_rate:.2f} ms (the models' own grid)")
-    print(f"{'model':34s} {'median s':>9s} {'min s':>7s} {'cpu s':>6s} {'generalize':>10s} {'score':>7s} "
-          f"{'covered':>8s}  bar  load before -> after")
+    print(
+        f"\n{case.name}: {len(axes):,} goal axes, {reference.n_samples} reference samples, "
+        f"dt = {1e3 / reference.sample_rate:.2f} ms (the models' own grid)"
+    )
+    print(
+        f"{'model':34s} {'median s':>9s} {'min s':>7s} {'cpu s':>6s} {'generalize':>10s} {'score':>7s} "
+        f"{'covered':>8s}  bar  load before -> after"
+    )
     for label in MODEL_LABELS:
         model = case.fit_model(label)
         # EDMP as published is mapped from its own reference (the paper's GMR mean), as the experiments do.
@@ -68,39 +73,59 @@ def bench_case(case, runs: int, mp_goals: int) -> None:
                 splits.append((timing["generalize"], timing["score"]))
             median = float(np.median(totals))
             generalize, score = np.median(splits, axis=0)
-            print(f"{label:34s} {median:9.2f} {min(totals):7.2f} {np.median(cpu):6.2f} {generalize:10.2f} {score:7.2f} "
-                  f"{100 * verdict.mean():7.1f}%  {'met' if median <= BAR_SECONDS else 'MISSED'}"
-                  f"  {before} -> {load()}")
+            print(
+                f"{label:34s} {median:9.2f} {min(totals):7.2f} {np.median(cpu):6.2f} {generalize:10.2f} {score:7.2f} "
+                f"{100 * verdict.mean():7.1f}%  {'met' if median <= BAR_SECONDS else 'MISSED'}"
+                f"  {before} -> {load()}"
+            )
         else:
             subset = axes[np.linspace(0, len(axes) - 1, mp_goals).astype(int)]
             _, verdict, seconds = region.map_goals(model, reference, frame, subset, theta_g)
             per_goal = seconds / mp_goals
-            print(f"{label:34s} {per_goal * len(axes):9.0f} (extrapolated: {1e3 * per_goal:.1f} ms a goal x "
-                  f"{len(axes):,}, measured on {mp_goals} goals; covered {100 * verdict.mean():.0f}% of them)"
-                  f"  {before} -> {load()}")
+            print(
+                f"{label:34s} {per_goal * len(axes):9.0f} (extrapolated: {1e3 * per_goal:.1f} ms a goal x "
+                f"{len(axes):,}, measured on {mp_goals} goals; covered {100 * verdict.mean():.0f}% of them)"
+                f"  {before} -> {load()}"
+            )
 
 
 LIBRARY_BAR = 0.95
+
+
 def bench_library(title: str, skills, names, runs: int) -> None:
     from edmps_drake.learning import SkillLibrary
 
     print(f"\nskill library, {title}: goal sphere of {names[0]}'s frame and goal angle, 10,000 goal axes")
     # The vector reading's library on the sphere only (its coverage is the sphere's); the per-coordinate one keeps
     # the SO(3) grid the choice looks goals up in.
-    libraries = {c: SkillLibrary(skills, names, criteria=c, **({} if c == "per_coordinate" else {"n_orientations": 0})
-                                 ).fit() for c in ("per_coordinate", "vector")}
+    libraries = {
+        c: SkillLibrary(skills, names, criteria=c, **({} if c == "per_coordinate" else {"n_orientations": 0})).fit()
+        for c in ("per_coordinate", "vector")
+    }
     print(f"{'':28s} {'per-coordinate PCCr':>20s} {'vector PCCr':>12s}")
     for k, name in enumerate(names):
-        print(f"{'single: ' + name:28s} {100 * libraries['per_coordinate'].coverage().per_skill[k]:19.1f}% "
-              f"{100 * libraries['vector'].coverage().per_skill[k]:11.1f}%")
+        print(
+            f"{'single: ' + name:28s} {100 * libraries['per_coordinate'].coverage().per_skill[k]:19.1f}% "
+            f"{100 * libraries['vector'].coverage().per_skill[k]:11.1f}%"
+        )
     for n in range(2, len(skills) + 1):
-        sub = {c: SkillLibrary(skills[:n], names[:n], lib.frame_quaternion_, lib.goal_angle_, c, n_orientations=0).fit()
-               for c, lib in libraries.items()} if n < len(skills) else libraries
+        sub = (
+            {
+                c: SkillLibrary(
+                    skills[:n], names[:n], lib.frame_quaternion_, lib.goal_angle_, c, n_orientations=0
+                ).fit()
+                for c, lib in libraries.items()
+            }
+            if n < len(skills)
+            else libraries
+        )
         fractions = {c: lib.coverage().fraction for c, lib in sub.items()}
         best = max(libraries["per_coordinate"].coverage().per_skill[:n])
-        print(f"{f'library of the first {n}':28s} {100 * fractions['per_coordinate']:19.1f}% "
-              f"{100 * fractions['vector']:11.1f}%   (best single of them {100 * best:.1f} %; bar >= "
-              f"{100 * LIBRARY_BAR:g} %: {'met' if fractions['per_coordinate'] >= LIBRARY_BAR else 'missed'})")
+        print(
+            f"{f'library of the first {n}':28s} {100 * fractions['per_coordinate']:19.1f}% "
+            f"{100 * fractions['vector']:11.1f}%   (best single of them {100 * best:.1f} %; bar >= "
+            f"{100 * LIBRARY_BAR:g} %: {'met' if fractions['per_coordinate'] >= LIBRARY_BAR else 'missed'})"
+        )
     library = libraries["per_coordinate"]
     rng = np.random.default_rng(0)
     axes = rng.normal(size=(region.N_GOALS, 3))
@@ -121,10 +146,12 @@ def bench_library(title: str, skills, names, runs: int) -> None:
             cpus.append(time.process_time() - cpu)
     counts = ", ".join(f"{names[k]} {len(index):,}" for k, (index, _) in sorted(out.parts.items()))
     median = float(np.median(walls))
-    print(f"choose + generalize 10,000 random goals: median {median:.2f} s wall (min {min(walls):.2f}, cpu "
-          f"{np.median(cpus):.2f} s; choosing alone {1e3 * np.median(chooses):.0f} ms), "
-          f"{100 * out.covered.mean():.1f} % predicted covered; goals per skill: {counts}; bar <= "
-          f"{BAR_SECONDS:g} s: {'met' if median <= BAR_SECONDS else 'MISSED'}; load {before} -> {load()}")
+    print(
+        f"choose + generalize 10,000 random goals: median {median:.2f} s wall (min {min(walls):.2f}, cpu "
+        f"{np.median(cpus):.2f} s; choosing alone {1e3 * np.median(chooses):.0f} ms), "
+        f"{100 * out.covered.mean():.1f} % predicted covered; goals per skill: {counts}; bar <= "
+        f"{BAR_SECONDS:g} s: {'met' if median <= BAR_SECONDS else 'MISSED'}; load {before} -> {load()}"
+    )
 
 
 def main(argv=None) -> int:

@@ -23,6 +23,7 @@ ratios of the issue's bars are printed next to the figures:
 
 Run: ``.venv/bin/python benchmarks/bench_stepper.py [--ticks 10000] [--repeats 3]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -81,7 +82,7 @@ def our_tick(stepper, demo, goals: list, kappa: float, n_ticks: int):
     """tick(k): ``output`` + ``step`` of tick k at speed κ (phase rate κ times the undisturbed one)."""
     state = stepper.initial_state(*demo.start_pose, *goals[0])
     phases = [1.0]
-    for _ in range(n_ticks):                 # the phase of each tick, integrated as a canonical system would
+    for _ in range(n_ticks):  # the phase of each tick, integrated as a canonical system would
         s = phases[-1]
         phases.append(s * np.exp(-kappa * stepper.alpha_s / stepper.tau * stepper.dt))
     rate_factor = -kappa * stepper.alpha_s / stepper.tau
@@ -105,7 +106,7 @@ def movement_primitives_dmp(demo, goal, tau: float):
     Y = np.column_stack([demo.position, demo.quaternion])
     dmp = CartesianDMP(execution_time=demo.duration, dt=DT, n_weights_per_dim=25, int_dt=DT)
     dmp.imitate(demo.t, Y)
-    dmp.execution_time_ = tau                                    # keeps the weights, as our duration argument
+    dmp.execution_time_ = tau  # keeps the weights, as our duration argument
     dmp.configure(start_y=Y[0], goal_y=np.concatenate(goal))
     return dmp
 
@@ -132,8 +133,10 @@ def ratios(figures: tuple[float, float, float], reference) -> str:
 def report(name: str, samples: tuple[list[int], list[int]], reference=None, note: str = "") -> tuple:
     """Prints the wall and CPU figures of one run (ratios against ``reference``'s); returns them."""
     wall, cpu = percentiles(samples[0]), percentiles(samples[1])
-    for clock, figures, ref in (("wall", wall, None if reference is None else reference[0]),
-                                ("cpu", cpu, None if reference is None else reference[1])):
+    for clock, figures, ref in (
+        ("wall", wall, None if reference is None else reference[0]),
+        ("cpu", cpu, None if reference is None else reference[1]),
+    ):
         extra = ratios(figures, ref) + note if reference is not None or name.startswith("edmps") else ""
         print(f"{name:34s}{clock:>5s}{figures[0]:9.1f}{figures[1]:9.1f}{figures[2]:10.1f}  {extra}")
     return wall, cpu
@@ -150,22 +153,29 @@ def main() -> None:
     tau = args.ticks * DT
     stepper = model.stepper(DT, duration=tau)
     theirs = movement_primitives_dmp(demo, goal, tau)
-    print(f"step-wise interface, reference demonstration over τ = {tau:g} s, dt = {1e3 * DT:g} ms, {args.ticks} "
-          f"ticks per run; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+    print(
+        f"step-wise interface, reference demonstration over τ = {tau:g} s, dt = {1e3 * DT:g} ms, {args.ticks} "
+        f"ticks per run; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores"
+    )
     if theirs is None:
         print("movement_primitives not installed: pip install -e '.[bench]' for the side-by-side figures")
     else:
         from movement_primitives.dmp import _cartesian_dmp
-        print(f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION},"
-              f" orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}")
+
+        print(
+            f"movement_primitives CartesianDMP.step integrators: position {_cartesian_dmp.DEFAULT_DMP_STEP_FUNCTION},"
+            f" orientation {_cartesian_dmp.DEFAULT_CARTESIAN_DMP_STEP_FUNCTION}"
+        )
     timed_ticks([our_tick(stepper, demo, [goal], 1.0, 50)], 50)  # warm caches (and any first-call cost)
     moving = moving_goals(goal, args.ticks)
     for repeat in range(args.repeats):
         print(f"\nrepetition {repeat + 1}/{args.repeats}{'':16s}clock median [µs]  p99 [µs]  max [µs]")
-        names = [f"edmps_drake output + step, κ = {kappa:g}" for kappa in (1.0, 0.5)] + \
-            ["  the same, κ = 1, goal turning"]
-        ticks = [our_tick(stepper, demo, [goal], kappa, args.ticks) for kappa in (1.0, 0.5)] + \
-            [our_tick(stepper, demo, moving, 1.0, args.ticks)]
+        names = [f"edmps_drake output + step, κ = {kappa:g}" for kappa in (1.0, 0.5)] + [
+            "  the same, κ = 1, goal turning"
+        ]
+        ticks = [our_tick(stepper, demo, [goal], kappa, args.ticks) for kappa in (1.0, 0.5)] + [
+            our_tick(stepper, demo, moving, 1.0, args.ticks)
+        ]
         if theirs is not None:
             names, ticks = ["movement_primitives step"] + names, [their_tick(theirs)] + ticks
         samples = timed_ticks(ticks, args.ticks)

@@ -14,6 +14,7 @@ shared, and a speed-up measured while other work holds a core says little.
 
 Run: ``.venv/bin/python benchmarks/bench_sweep.py [--scenes N] [--seed S]``
 """
+
 from __future__ import annotations
 
 import argparse
@@ -51,9 +52,12 @@ def sweep(scenes, n_workers: int) -> tuple[float, list]:
     busy = sum(scene[0]["wall_time_s"] for scene in rows)
     cpu = sum(scene[0]["cpu_time_s"] for scene in rows)
     # CPU over wall of the tasks: the share of a core each worker got (1.0 on an otherwise idle machine).
-    print(f"  {len(scenes)} scenes in {wall:.1f} s wall on {len(workers)} worker process(es); tasks' own wall "
-          f"times add up to {busy:.1f} s, their CPU times to {cpu:.1f} s (each worker had {cpu / busy:.2f} of a "
-          f"core); {_load()}", flush=True)
+    print(
+        f"  {len(scenes)} scenes in {wall:.1f} s wall on {len(workers)} worker process(es); tasks' own wall "
+        f"times add up to {busy:.1f} s, their CPU times to {cpu:.1f} s (each worker had {cpu / busy:.2f} of a "
+        f"core); {_load()}",
+        flush=True,
+    )
     return wall, rows
 
 
@@ -63,20 +67,25 @@ def _outcomes(rows) -> list:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", type=int, default=6, help="scenes in the sweep (even: both workers finish "
-                                                              "together)")
+    parser.add_argument(
+        "--scenes", type=int, default=6, help="scenes in the sweep (even: both workers finish together)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the scene draws")
     args = parser.parse_args()
     scenes = draw_scenes(args.scenes, seed=args.seed)
-    print(f"bench_sweep: Monte-Carlo sweep of {len(scenes)} scenes "
-          f"({sum(s.push_force_N is not None for s in scenes)} pushed), {os.cpu_count()} cores; {_load()}")
+    print(
+        f"bench_sweep: Monte-Carlo sweep of {len(scenes)} scenes "
+        f"({sum(s.push_force_N is not None for s in scenes)} pushed), {os.cpu_count()} cores; {_load()}"
+    )
     one, rows_one = sweep(scenes, 1)
     two, rows_two = sweep(scenes, 2)
     lifted = sum(r["success"] for scene in rows_two for r in scene)
     bottles = sum(len(scene) for scene in rows_two)
-    print(f"\none worker {one:.1f} s, two workers {two:.1f} s: speed-up {one / two:.2f}x (bar >= {BAR}x: "
-          f"{'met' if one / two >= BAR else 'NOT met'}); {lifted} of {bottles} bottles lifted; same outcomes on "
-          f"one and two workers: {'yes' if _outcomes(rows_one) == _outcomes(rows_two) else 'NO'}; {_load()}")
+    print(
+        f"\none worker {one:.1f} s, two workers {two:.1f} s: speed-up {one / two:.2f}x (bar >= {BAR}x: "
+        f"{'met' if one / two >= BAR else 'NOT met'}); {lifted} of {bottles} bottles lifted; same outcomes on "
+        f"one and two workers: {'yes' if _outcomes(rows_one) == _outcomes(rows_two) else 'NO'}; {_load()}"
+    )
 
 
 if __name__ == "__main__":

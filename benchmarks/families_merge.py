@@ -46,6 +46,7 @@ Bars (issue 14): the skill learns in every fold, is on the goal at τ
 (0.1 mm, 0.05°), and its median position and orientation RMS are no worse
 than mp's.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -74,9 +75,9 @@ from pick_task import PickTask, pick_demo, task_demos  # noqa: E402
 START_SPREAD = 1.0
 #: (seed, number of demonstrations) of the task sets.
 SETS = ((0, 5), (1, 5), (2, 5), (3, 4), (4, 4), (5, 4))
-QUICK_SETS = ((1, 5),)           # the set whose folds main refused 3 of 5
+QUICK_SETS = ((1, 5),)  # the set whose folds main refused 3 of 5
 N_WEIGHTS = 25
-TAU_BARS = (0.1, 0.05)            # mm, °
+TAU_BARS = (0.1, 0.05)  # mm, °
 METHODS = ("skill", "edmp1", "mp", "floor", "merge0")
 N_TWINS = 4
 
@@ -86,10 +87,10 @@ class Fold:
     """One held-out demonstration: figures per method (``rms``: whole, first half, second half)."""
 
     name: str
-    start_distance: float                       # m, held-out start from the training starts' mean
-    start_angle: float = np.nan                 # °, the same for the start orientation
-    rms: dict = field(default_factory=dict)     # method -> ((mm, °) whole, (mm, °) u<0.5, (mm, °) u>=0.5)
-    tau: tuple = (np.nan, np.nan)               # skill at τ: (mm, °)
+    start_distance: float  # m, held-out start from the training starts' mean
+    start_angle: float = np.nan  # °, the same for the start orientation
+    rms: dict = field(default_factory=dict)  # method -> ((mm, °) whole, (mm, °) u<0.5, (mm, °) u>=0.5)
+    tau: tuple = (np.nan, np.nan)  # skill at τ: (mm, °)
     warnings: Counter = field(default_factory=Counter)
     error: str = ""
 
@@ -146,8 +147,11 @@ def run_fold(name: str, train: list[PoseTrajectory], held: PoseTrajectory, seed:
     """Every method on one fold (module doc); ``seed`` draws the twins."""
     goal, start, tau = held.goal_pose, held.start_pose, held.duration
     mean_p, mean_q = _mean_start(train)
-    fold = Fold(name, float(np.linalg.norm(held.position[0] - mean_p)),
-                float(np.degrees(quat.angular_distance(held.quaternion[0], mean_q))))
+    fold = Fold(
+        name,
+        float(np.linalg.norm(held.position[0] - mean_p)),
+        float(np.degrees(quat.angular_distance(held.quaternion[0], mean_q))),
+    )
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -155,8 +159,10 @@ def run_fold(name: str, train: list[PoseTrajectory], held: PoseTrajectory, seed:
             out = skill.generalize(goal, start, duration=tau)
             fold.rms["skill"] = rms_from(held, out)
             k = int(np.argmin(np.abs(out.t - out.t[0] - tau)))
-            fold.tau = (float(np.linalg.norm(out.position[k] - goal[0]) * 1e3),
-                        float(np.degrees(quat.angular_distance(out.quaternion[k], goal[1]))))
+            fold.tau = (
+                float(np.linalg.norm(out.position[k] - goal[0]) * 1e3),
+                float(np.degrees(quat.angular_distance(out.quaternion[k], goal[1]))),
+            )
         except Exception as error:  # a benchmark records failures instead of stopping
             fold.error = f"{type(error).__name__}: {error}"
         fold.warnings.update(w.category.__name__ for w in caught)
@@ -204,8 +210,11 @@ def bars(folds: list[Fold]) -> list[tuple[str, bool, str]]:
     skill, mp = medians(folds, "skill"), medians(folds, "mp")
     return [
         ("learns in every fold", learned == len(folds), f"{learned} of {len(folds)}"),
-        (f"at τ <= {TAU_BARS[0]} mm, {TAU_BARS[1]}°", bool(np.all(worst <= TAU_BARS)),
-         f"worst {worst[0]:.3g} mm, {worst[1]:.3g}°"),
+        (
+            f"at τ <= {TAU_BARS[0]} mm, {TAU_BARS[1]}°",
+            bool(np.all(worst <= TAU_BARS)),
+            f"worst {worst[0]:.3g} mm, {worst[1]:.3g}°",
+        ),
         ("median position RMS <= mp's", bool(skill[0] <= mp[0]), f"{skill[0]:.1f} vs {mp[0]:.1f} mm"),
         ("median orientation RMS <= mp's", bool(skill[1] <= mp[1]), f"{skill[1]:.2f} vs {mp[1]:.2f}°"),
     ]
@@ -213,24 +222,29 @@ def bars(folds: list[Fold]) -> list[tuple[str, bool, str]]:
 
 def format_report(folds: list[Fold]) -> str:
     """The per-fold table, the medians (whole and per half), the warnings and the bars."""
-    lines = [f"leave-one-out, one pick task from starts up to {START_SPREAD:g} m apart (benchmarks/pick_task.py): "
-             "skill = learn_from_demonstrations on the others; edmp1 / mp = EDMP / movement_primitives "
-             "CartesianDMP (25 weights) on one of the others (median over which one); floor / merge0 = the "
-             f"skill from {N_TWINS} twins from the held-out / the others' mean start (module doc)",
-             f"{'fold':14s} {'start Δ m, °':>12s} | " + " | ".join(f"{m:>6s} mm {'°':>6s}" for m in METHODS)
-             + f" | {'skill at τ mm, °':>17s} | warnings"]
+    lines = [
+        f"leave-one-out, one pick task from starts up to {START_SPREAD:g} m apart (benchmarks/pick_task.py): "
+        "skill = learn_from_demonstrations on the others; edmp1 / mp = EDMP / movement_primitives "
+        "CartesianDMP (25 weights) on one of the others (median over which one); floor / merge0 = the "
+        f"skill from {N_TWINS} twins from the held-out / the others' mean start (module doc)",
+        f"{'fold':14s} {'start Δ m, °':>12s} | "
+        + " | ".join(f"{m:>6s} mm {'°':>6s}" for m in METHODS)
+        + f" | {'skill at τ mm, °':>17s} | warnings",
+    ]
     for f in folds:
         if f.error:
             lines.append(f"{f.name:14s} {f.start_distance:5.2f} {f.start_angle:6.1f} | skill error: {f.error[:160]}")
             continue
-        cells = " | ".join(f"{f.rms[m][0][0]:9.1f} {f.rms[m][0][1]:6.2f}" if m in f.rms else f"{'n/a':>16s}"
-                           for m in METHODS)
+        cells = " | ".join(
+            f"{f.rms[m][0][0]:9.1f} {f.rms[m][0][1]:6.2f}" if m in f.rms else f"{'n/a':>16s}" for m in METHODS
+        )
         warned = ", ".join(f"{k}×{n}" for k, n in sorted(f.warnings.items())) or "-"
-        lines.append(f"{f.name:14s} {f.start_distance:5.2f} {f.start_angle:6.1f} | {cells} | "
-                     f"{f.tau[0]:8.4f} {f.tau[1]:8.4f} | {warned}")
+        lines.append(
+            f"{f.name:14s} {f.start_distance:5.2f} {f.start_angle:6.1f} | {cells} | "
+            f"{f.tau[0]:8.4f} {f.tau[1]:8.4f} | {warned}"
+        )
     for part, label in ((0, "whole movement"), (1, "first half (u < 0.5)"), (2, "second half (u >= 0.5)")):
-        cells = ", ".join(f"{m} {medians(folds, m, part)[0]:.1f} mm {medians(folds, m, part)[1]:.2f}°"
-                          for m in METHODS)
+        cells = ", ".join(f"{m} {medians(folds, m, part)[0]:.1f} mm {medians(folds, m, part)[1]:.2f}°" for m in METHODS)
         lines.append(f"median over {len(folds)} folds, {label}: {cells}")
     lines += [f"  {'PASS' if ok else 'FAIL'} {bar}: {text}" for bar, ok, text in bars(folds)]
     return "\n".join(lines)

@@ -40,6 +40,7 @@ start in the log space at the goal orientation).
 
 Units SI inside; quaternions scalar first [w, x, y, z].
 """
+
 from __future__ import annotations
 
 import argparse
@@ -105,8 +106,10 @@ def directions(task: pt.PickTask | None = None) -> dict[str, np.ndarray]:
     task = task or pt.PickTask()
     toward = task.goal_position[:2] - pt.NOMINAL_START[:2]
     heading = np.arctan2(toward[1], toward[0])
-    out = {f"az{int(a)}": np.array([np.cos(heading + np.radians(a)), np.sin(heading + np.radians(a)), 0.0])
-           for a in AZIMUTHS_DEG}
+    out = {
+        f"az{int(a)}": np.array([np.cos(heading + np.radians(a)), np.sin(heading + np.radians(a)), 0.0])
+        for a in AZIMUTHS_DEG
+    }
     out["up"] = np.array([0.0, 0.0, 1.0])
     return out
 
@@ -118,9 +121,13 @@ def _start_rotation(rng: np.random.Generator, task: pt.PickTask, max_deg: float)
     return Rotation.from_rotvec(angle * axis) * task.goal_rotation
 
 
-def start_family(seed: int, task: pt.PickTask | None = None, distances=DISTANCES_M,
-                 max_start_rotation_deg: float = MAX_START_ROTATION_DEG,
-                 same_operator: bool = False) -> list[StartCase]:
+def start_family(
+    seed: int,
+    task: pt.PickTask | None = None,
+    distances=DISTANCES_M,
+    max_start_rotation_deg: float = MAX_START_ROTATION_DEG,
+    same_operator: bool = False,
+) -> list[StartCase]:
     """The cases of one seed (module doc): one demo from A, one truth per direction and distance.
 
     ``same_operator=True`` records every truth with the demo's own operator draws (arc, timing,
@@ -132,8 +139,9 @@ def start_family(seed: int, task: pt.PickTask | None = None, distances=DISTANCES
     # Each recording's operator draws come from a generator of its own, so that a truth can
     # repeat the demo's (same_operator) without changing the rest of the family.
     demo_operator = int(rng.integers(2**32))
-    demo = pt.pick_demo(np.random.default_rng(demo_operator), pt.NOMINAL_START,
-                        _start_rotation(rng, task, max_start_rotation_deg), task)
+    demo = pt.pick_demo(
+        np.random.default_rng(demo_operator), pt.NOMINAL_START, _start_rotation(rng, task, max_start_rotation_deg), task
+    )
     cases = []
     for name, direction in directions(task).items():
         for distance in distances:
@@ -202,7 +210,7 @@ def score_cases(methods, cases: list[StartCase]) -> dict[str, np.ndarray]:
         for method in methods:
             key = (method.label, id(case.demo))
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore")        # the far starts warn by design; scored, not counted
+                warnings.simplefilter("ignore")  # the far starts warn by design; scored, not counted
                 try:
                     if key not in fitted:
                         fitted[key] = method.fit(case.demo)
@@ -213,8 +221,9 @@ def score_cases(methods, cases: list[StartCase]) -> dict[str, np.ndarray]:
     return scores
 
 
-def family_cases(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M,
-                 same_operator: bool = False) -> list[StartCase]:
+def family_cases(
+    seeds, task: pt.PickTask | None = None, distances=DISTANCES_M, same_operator: bool = False
+) -> list[StartCase]:
     """The cases of several seeds (:func:`start_family`)."""
     return [case for seed in seeds for case in start_family(seed, task, distances, same_operator=same_operator)]
 
@@ -225,25 +234,32 @@ def summary(scores: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
     for label, values in scores.items():
         failed = np.isnan(values[:, 0])
         worst = np.where(failed[:, None], np.inf, values)
-        out[label] = {"median_mm": float(np.nanmedian(values[:, 0])), "median_deg": float(np.nanmedian(values[:, 1])),
-                      "worst_mm": float(worst[:, 0].max()), "worst_deg": float(worst[:, 1].max()),
-                      "failed": int(failed.sum())}
+        out[label] = {
+            "median_mm": float(np.nanmedian(values[:, 0])),
+            "median_deg": float(np.nanmedian(values[:, 1])),
+            "worst_mm": float(worst[:, 0].max()),
+            "worst_deg": float(worst[:, 1].max()),
+            "failed": int(failed.sum()),
+        }
     return out
 
 
 def passes(figures: dict[str, dict[str, float]], label: str = "EDMP", baseline: str = "mp") -> bool:
     """The issue's bar: median position and orientation RMS no worse than the baseline's."""
     ours, theirs = figures[label], figures[baseline]
-    return (ours["failed"] == 0 and ours["median_mm"] <= theirs["median_mm"]
-            and ours["median_deg"] <= theirs["median_deg"])
+    return (
+        ours["failed"] == 0 and ours["median_mm"] <= theirs["median_mm"] and ours["median_deg"] <= theirs["median_deg"]
+    )
 
 
 def format_summary(figures: dict[str, dict[str, float]], title: str) -> str:
     lines = [f"{title}", f"  {'method':<28} {'median mm':>10} {'median °':>9} {'worst mm':>9} {'worst °':>8}"]
     for label, f in figures.items():
         failed = f" ({f['failed']} raised)" if f["failed"] else ""
-        lines.append(f"  {label:<28} {f['median_mm']:>10.1f} {f['median_deg']:>9.1f} {f['worst_mm']:>9.1f} "
-                     f"{f['worst_deg']:>8.1f}{failed}")
+        lines.append(
+            f"  {label:<28} {f['median_mm']:>10.1f} {f['median_deg']:>9.1f} {f['worst_mm']:>9.1f} "
+            f"{f['worst_deg']:>8.1f}{failed}"
+        )
     return "\n".join(lines)
 
 
@@ -254,8 +270,9 @@ def by_group(scores: dict[str, np.ndarray], cases: list[StartCase], attribute: s
     lines = [f"  median by {attribute}: " + "  ".join(f"{label}" for label in scores)]
     for key in keys:
         mask = np.array([v == key for v in values])
-        cells = "  ".join(f"{np.nanmedian(s[mask, 0]):6.0f} mm {np.nanmedian(s[mask, 1]):5.1f}°"
-                          for s in scores.values())
+        cells = "  ".join(
+            f"{np.nanmedian(s[mask, 0]):6.0f} mm {np.nanmedian(s[mask, 1]):5.1f}°" for s in scores.values()
+        )
         lines.append(f"    {str(key):>6}: {cells}")
     return "\n".join(lines)
 
@@ -266,11 +283,13 @@ def bench_row(seeds=(0, 1, 2)) -> tuple[str, bool]:
     figures = summary(score_cases(methods, family_cases(seeds, distances=(0.2, 0.6, 1.0))))
     ok = passes(figures)
     e, m = figures["EDMP"], figures["mp"]
-    return (f"starts 0.2-1 m from the demo's (pick task, {len(seeds)} seeds x 7 directions x 3 distances), "
-            f"median RMS from the truth: EDMP {e['median_mm']:.0f} mm {e['median_deg']:.1f}° | "
-            f"mp {m['median_mm']:.0f} mm {m['median_deg']:.1f}° (worst EDMP {e['worst_mm']:.0f} mm "
-            f"{e['worst_deg']:.1f}° | mp {m['worst_mm']:.0f} mm {m['worst_deg']:.1f}°), bar median <= mp's: "
-            f"{'PASS' if ok else 'FAIL'}"), ok
+    return (
+        f"starts 0.2-1 m from the demo's (pick task, {len(seeds)} seeds x 7 directions x 3 distances), "
+        f"median RMS from the truth: EDMP {e['median_mm']:.0f} mm {e['median_deg']:.1f}° | "
+        f"mp {m['median_mm']:.0f} mm {m['median_deg']:.1f}° (worst EDMP {e['worst_mm']:.0f} mm "
+        f"{e['worst_deg']:.1f}° | mp {m['worst_mm']:.0f} mm {m['worst_deg']:.1f}°), bar median <= mp's: "
+        f"{'PASS' if ok else 'FAIL'}"
+    ), ok
 
 
 # -- diagnosis: which term costs ---------------------------------------------------------------
@@ -329,20 +348,24 @@ class LogSpaceOracle:
 def diagnose(seeds, task: pt.PickTask | None = None, distances=DISTANCES_M, with_mp: bool = True) -> str:
     """The hypotheses of issue 14 item 3, measured: a table of median / p90 / worst RMS per variant,
     on independent truths and on truths recorded with the demo's own operator draws."""
-    variants = [EdmpMethod("before (min-jerk shift, nearest branch)", **BEFORE),
-                EdmpMethod("before + start at rest", start_at_rest=True, **BEFORE),
-                EdmpMethod("demonstrated shift, nearest branch", start_branch="nearest"),
-                EdmpMethod("demonstrated shift + matching branch (default)"),
-                TurnedDemoMethod("default + shape turned (yaw)", "yaw"),
-                TurnedDemoMethod("default + shape turned (3-D)", "full"),
-                LogSpaceOracle()]
+    variants = [
+        EdmpMethod("before (min-jerk shift, nearest branch)", **BEFORE),
+        EdmpMethod("before + start at rest", start_at_rest=True, **BEFORE),
+        EdmpMethod("demonstrated shift, nearest branch", start_branch="nearest"),
+        EdmpMethod("demonstrated shift + matching branch (default)"),
+        TurnedDemoMethod("default + shape turned (yaw)", "yaw"),
+        TurnedDemoMethod("default + shape turned (3-D)", "full"),
+        LogSpaceOracle(),
+    ]
     lines = []
     for same in (False, True):
         cases = family_cases(seeds, task, distances, same_operator=same)
         methods = variants + ([MovementPrimitivesMethod()] if with_mp and not same else [])
         scores = score_cases(methods, cases)
-        lines.append(f"truths {'with the demo operator draws' if same else 'independent'} ({len(cases)} cases): "
-                     "position mm | orientation °, median / p90 / worst")
+        lines.append(
+            f"truths {'with the demo operator draws' if same else 'independent'} ({len(cases)} cases): "
+            "position mm | orientation °, median / p90 / worst"
+        )
         for label, values in scores.items():
             cells = [f"{np.nanmedian(v):6.1f} {np.nanpercentile(v, 90):6.1f} {np.nanmax(v):6.1f}" for v in values.T]
             if label == LogSpaceOracle.label:
@@ -355,8 +378,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (one demo each)")
     parser.add_argument("--quick", action="store_true", help="distances 0.2/0.6/1.0 m only, default truth only")
-    parser.add_argument("--edmp", action="append", default=[], metavar="LABEL=JSON",
-                        help="an EDMP variant: a label and its constructor arguments as a JSON object; repeatable")
+    parser.add_argument(
+        "--edmp",
+        action="append",
+        default=[],
+        metavar="LABEL=JSON",
+        help="an EDMP variant: a label and its constructor arguments as a JSON object; repeatable",
+    )
     parser.add_argument("--no-variants", action="store_true", help="the default truth model only")
     parser.add_argument("--diagnose", action="store_true", help="only the hypotheses table (diagnose)")
     args = parser.parse_args(argv)

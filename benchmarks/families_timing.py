@@ -35,6 +35,7 @@ is a sample); on ``long_robot`` and ``long_pick`` the reproduction no worse than
 (mm and °). ``--check``: exit status 1 when a bar fails (for the default EDMP, ``pauses="remove"``,
 unless ``--judge keep``).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -66,9 +67,16 @@ LONG_DURATION = 27.0
 N_WEIGHTS = 25
 REPRO_MM, REPRO_DEG, PATH_FACTOR = 10.0, 2.0, 1.1
 METRICS = ("repro_mm", "repro_deg", "path_pos", "path_rot", "peak_pos", "peak_rot", "swing_mm", "swing_deg")
-HEADERS = (("repro mm", "repro_mm"), ("repro °", "repro_deg"), ("path× pos", "path_pos"),
-           ("path× rot", "path_rot"), ("peak× pos", "peak_pos"), ("peak× rot", "peak_rot"),
-           ("swing mm", "swing_mm"), ("swing °", "swing_deg"))
+HEADERS = (
+    ("repro mm", "repro_mm"),
+    ("repro °", "repro_deg"),
+    ("path× pos", "path_pos"),
+    ("path× rot", "path_rot"),
+    ("peak× pos", "peak_pos"),
+    ("peak× rot", "peak_rot"),
+    ("swing mm", "swing_mm"),
+    ("swing °", "swing_deg"),
+)
 LABELS = ("keep", "remove", "mp")
 
 
@@ -104,8 +112,10 @@ def pause_cases(n_demos: int, pauses=PAUSES_S) -> list[TimingCase]:
 
 
 def jitter_cases(n_demos: int) -> list[TimingCase]:
-    return [TimingCase(f"jitter ±{JITTER:.0%}", f"seed{seed}",
-                       pt.with_jitter(pt.task_demos(seed, 1, 0.9)[0], JITTER, seed)) for seed in range(n_demos)]
+    return [
+        TimingCase(f"jitter ±{JITTER:.0%}", f"seed{seed}", pt.with_jitter(pt.task_demos(seed, 1, 0.9)[0], JITTER, seed))
+        for seed in range(n_demos)
+    ]
 
 
 def long_cases(n_demos: int) -> list[TimingCase]:
@@ -148,8 +158,10 @@ def reproduce_mp(fitted, demo: PoseTrajectory) -> tuple[PoseTrajectory, np.ndarr
 
 # -- scoring ---------------------------------------------------------------------------------------
 def _steps(trajectory: PoseTrajectory) -> tuple[np.ndarray, np.ndarray]:
-    return (np.linalg.norm(np.diff(trajectory.position, axis=0), axis=1),
-            quat.angular_distance(trajectory.quaternion[1:], trajectory.quaternion[:-1]))
+    return (
+        np.linalg.norm(np.diff(trajectory.position, axis=0), axis=1),
+        quat.angular_distance(trajectory.quaternion[1:], trajectory.quaternion[:-1]),
+    )
 
 
 def score(out: PoseTrajectory, at: np.ndarray, removed: np.ndarray, case: TimingCase) -> dict:
@@ -159,8 +171,10 @@ def score(out: PoseTrajectory, at: np.ndarray, removed: np.ndarray, case: Timing
     demo = case.demo
     t0 = out.t[0]
     p, q = resample(out, t0 + at)
-    figures = {"repro_mm": float(np.linalg.norm(p - demo.position, axis=1).max() * 1e3),
-               "repro_deg": float(np.degrees(quat.angular_distance(q, demo.quaternion).max()))}
+    figures = {
+        "repro_mm": float(np.linalg.norm(p - demo.position, axis=1).max() * 1e3),
+        "repro_deg": float(np.degrees(quat.angular_distance(q, demo.quaternion).max())),
+    }
     (d_out, r_out), (d_demo, r_demo) = _steps(out), _steps(demo)
     figures["path_pos"] = float(d_out.sum() / d_demo.sum())
     figures["path_rot"] = float(r_out.sum() / r_demo.sum())
@@ -199,9 +213,11 @@ class Row:
 
 def run(cases: list[TimingCase]) -> list[Row]:
     rows: dict[str, Row] = {}
-    methods = {"keep": (lambda d: fit_edmp(d, "keep"), reproduce_edmp),
-               "remove": (lambda d: fit_edmp(d, "remove"), reproduce_edmp),
-               "mp": (fit_mp, reproduce_mp)}
+    methods = {
+        "keep": (lambda d: fit_edmp(d, "keep"), reproduce_edmp),
+        "remove": (lambda d: fit_edmp(d, "remove"), reproduce_edmp),
+        "mp": (fit_mp, reproduce_mp),
+    }
     for case in cases:
         row = rows.setdefault(case.row, Row(case.row))
         row.n += 1
@@ -227,8 +243,16 @@ def bar_checks(rows: list[Row], label: str) -> list[tuple[str, str, float, float
 
         def add(bar, metric, limit):
             value = e[metric]
-            checks.append((row.name, bar, value, limit, bool(np.isfinite(value) and value <= limit),
-                           row.where.get((label, metric), "")))
+            checks.append(
+                (
+                    row.name,
+                    bar,
+                    value,
+                    limit,
+                    bool(np.isfinite(value) and value <= limit),
+                    row.where.get((label, metric), ""),
+                )
+            )
 
         if row.name.startswith("long"):
             add("repro mm <= mp's", "repro_mm", m["repro_mm"])
@@ -270,8 +294,10 @@ def format_bars(rows: list[Row]) -> str:
     for label in ("keep", "remove"):
         checks = bar_checks(rows, label)
         failed = [c for c in checks if not c[4]]
-        lines.append(f"EDMP pauses={label!r}: bars {len(checks) - len(failed)} of {len(checks)} PASS"
-                     + ("" if failed else " (all)"))
+        lines.append(
+            f"EDMP pauses={label!r}: bars {len(checks) - len(failed)} of {len(checks)} PASS"
+            + ("" if failed else " (all)")
+        )
         for name, bar, value, limit, _, where in failed:
             lines.append(f"  FAIL {name:18s} {bar:20s} {value:9.4g} {limit:9.4g}  {where}")
     return "\n".join(lines)
@@ -287,11 +313,16 @@ def report(quick: bool = False) -> tuple[str, bool, bool]:
     """(the printed table and bars, whether EDMP remove (the default) passes every bar, whether keep does)."""
     t0 = time.perf_counter()
     rows = run(all_cases(quick))
-    text = "\n".join([
-        f"timing families{' (quick)' if quick else ''}: worst per row over its demos, EDMP pauses='keep' "
-        "| EDMP pauses='remove' (default) | movement_primitives CartesianDMP (25 weights)",
-        format_table(rows), "", format_bars(rows),
-        f"(timing families {time.perf_counter() - t0:.0f} s wall, measured under load)"])
+    text = "\n".join(
+        [
+            f"timing families{' (quick)' if quick else ''}: worst per row over its demos, EDMP pauses='keep' "
+            "| EDMP pauses='remove' (default) | movement_primitives CartesianDMP (25 weights)",
+            format_table(rows),
+            "",
+            format_bars(rows),
+            f"(timing families {time.perf_counter() - t0:.0f} s wall, measured under load)",
+        ]
+    )
     passed = [all(c[4] for c in bar_checks(rows, label)) for label in ("keep", "remove")]
     return text, passed[1], passed[0]
 
@@ -300,8 +331,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two demos per row, pauses of 0.5, 5 and 20 s")
     parser.add_argument("--check", action="store_true", help="exit 1 if a bar fails")
-    parser.add_argument("--judge", choices=("keep", "remove"), default="remove",
-                        help="the EDMP mode --check judges (default: the default, remove)")
+    parser.add_argument(
+        "--judge",
+        choices=("keep", "remove"),
+        default="remove",
+        help="the EDMP mode --check judges (default: the default, remove)",
+    )
     args = parser.parse_args(argv)
     text, remove_ok, keep_ok = report(args.quick)
     print(text)

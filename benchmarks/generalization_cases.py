@@ -11,6 +11,7 @@ both ends) unless the case is about the ends (``ends_moving``).
 
 To extend: write a ``def my_case(seed) -> Case`` and append it to ``GENERATORS``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -102,8 +103,7 @@ def axis_through_goal(seed: int = 0) -> Case:
     a = np.radians(55.0) * np.array([np.cos(angle), np.sin(angle)])
     b = np.radians(12.0) * np.array([-np.sin(angle), np.cos(angle)])
     e = np.radians(0.3) * np.array([-np.sin(angle), np.cos(angle)])
-    c = (a * ((1 - u) * (1 - 2 * u))[:, None] + b * np.sin(2 * np.pi * u)[:, None]
-         + e * np.sin(np.pi * u)[:, None])
+    c = a * ((1 - u) * (1 - 2 * u))[:, None] + b * np.sin(2 * np.pi * u)[:, None] + e * np.sin(np.pi * u)[:, None]
     goal_axis = _random_unit(rng)
     theta = np.radians(70.0 + 40.0 * u)
     demo = _pose(t, _line(u, [0.2, 0.1, -0.05]), theta, _axis_from_tangent(goal_axis, c))
@@ -145,8 +145,12 @@ def full_turn(seed: int = 0) -> Case:
     axis = _axis_from_tangent(base, c)
     demo = _pose(t, _line(u, [0.1, 0.1, 0.0]), np.radians(20.0 + 361.0 * u), axis)
     further = quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis[-1]), demo.quaternion[-1])
-    return Case(f"full_turn_361/seed{seed}", demo, extra_goals=(("100° further", demo.position[-1], further),),
-                note="361° demo; extra goal 100° further about the demo's axis")
+    return Case(
+        f"full_turn_361/seed{seed}",
+        demo,
+        extra_goals=(("100° further", demo.position[-1], further),),
+        note="361° demo; extra goal 100° further about the demo's axis",
+    )
 
 
 def returns_to_start(seed: int = 0) -> Case:
@@ -168,7 +172,8 @@ def _smooth_movement(rng: np.random.Generator, t: np.ndarray, u: np.ndarray) -> 
     base = _random_unit(rng)
     c = np.column_stack([np.radians(50.0) * u, np.radians(10.0) * np.sin(np.pi * u)])
     position = _line(u, [0.25, 0.15, -0.05]) + np.column_stack(
-        [np.zeros_like(u), np.zeros_like(u), 0.06 * np.sin(np.pi * u)])
+        [np.zeros_like(u), np.zeros_like(u), 0.06 * np.sin(np.pi * u)]
+    )
     return _pose(t, position, np.radians(40.0 + 80.0 * u), _axis_from_tangent(base, c))
 
 
@@ -200,8 +205,7 @@ def long_robot(seed: int = 0) -> Case:
     down = np.array([0.0, 1.0, 0.0, 0.0])
     q = quat.multiply(down, quat.from_rotation_vector(rotvec))
     q *= np.where(rng.random(len(t)) < 0.3, -1.0, 1.0)[:, None]
-    return Case(f"long_robot/seed{seed}", PoseTrajectory(t, position, q),
-                note="27 s at 10 Hz, quaternion sign flips")
+    return Case(f"long_robot/seed{seed}", PoseTrajectory(t, position, q), note="27 s at 10 Hz, quaternion sign flips")
 
 
 def jittered_theta_180(seed: int = 0) -> Case:
@@ -232,8 +236,12 @@ def full_turn_any_start(seed: int = 0) -> Case:
     q = quat.multiply(quat.from_angle_axis(np.radians(361.0) * u, axis), start)
     demo = PoseTrajectory(t, _line(u, [0.1, 0.1, 0.0]), q)
     further = quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis[-1]), q[-1])
-    return Case(f"full_turn_any_start/seed{seed}", demo, extra_goals=(("100° further", demo.position[-1], further),),
-                note="361° turn from a start off its axis; extra goal 100° further about it")
+    return Case(
+        f"full_turn_any_start/seed{seed}",
+        demo,
+        extra_goals=(("100° further", demo.position[-1], further),),
+        note="361° turn from a start off its axis; extra goal 100° further about it",
+    )
 
 
 def circling_half_turn(seed: int = 0) -> Case:
@@ -248,11 +256,20 @@ def circling_half_turn(seed: int = 0) -> Case:
     phi = np.radians(300.0) * u
     c = np.radians(90.0) * np.column_stack([np.cos(phi), np.sin(phi)])
     demo = _pose(t, _line(u, [0.2, 0.1, -0.05]), np.full(len(t), np.pi), _axis_from_tangent(_random_unit(rng), c))
-    extra = tuple((f"100° about {name}", demo.position[-1],
-                   quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis), demo.quaternion[-1]))
-                  for name, axis in zip("xyz", np.eye(3)))
-    return Case(f"circling_half_turn/seed{seed}", demo, extra_goals=extra,
-                note="θ = 180°, axis circling a great circle, jittered sample times")
+    extra = tuple(
+        (
+            f"100° about {name}",
+            demo.position[-1],
+            quat.multiply(quat.from_rotation_vector(np.radians(100.0) * axis), demo.quaternion[-1]),
+        )
+        for name, axis in zip("xyz", np.eye(3))
+    )
+    return Case(
+        f"circling_half_turn/seed{seed}",
+        demo,
+        extra_goals=extra,
+        note="θ = 180°, axis circling a great circle, jittered sample times",
+    )
 
 
 def ends_moving(seed: int = 0) -> Case:
@@ -260,24 +277,41 @@ def ends_moving(seed: int = 0) -> Case:
     rng = np.random.default_rng(seed)
     t = _times(150, 1.5)
     u = minimum_jerk(0.75 * t / t[-1]) / minimum_jerk(0.75)
-    return Case(f"ends_moving/seed{seed}", _smooth_movement(rng, t, u), ends_at_rest=False,
-                note="ends with non-zero velocity")
+    return Case(
+        f"ends_moving/seed{seed}", _smooth_movement(rng, t, u), ends_at_rest=False, note="ends with non-zero velocity"
+    )
 
 
 def replay(factor: float) -> Callable[[int], Case]:
     def make(seed: int = 0) -> Case:
         rng = np.random.default_rng(seed)
         t = _times(200, 2.0)
-        return Case(f"replay_{factor:g}x/seed{seed}", _smooth_movement(rng, t, minimum_jerk(t / t[-1])),
-                    duration_factors=(factor,), note=f"replayed and generalized at {factor:g}x the demo's duration")
+        return Case(
+            f"replay_{factor:g}x/seed{seed}",
+            _smooth_movement(rng, t, minimum_jerk(t / t[-1])),
+            duration_factors=(factor,),
+            note=f"replayed and generalized at {factor:g}x the demo's duration",
+        )
+
     make.__name__ = f"replay_{factor:g}x"
     return make
 
 
 #: The generators of single synthetic cases (long_robot is a family of seeds, see ``long_robot_cases``).
 GENERATORS: tuple[Callable[[int], Case], ...] = (
-    axis_through_goal, tiny_net_theta, tiny_net_position, full_turn, returns_to_start, sparse,
-    jittered_theta_180, ends_moving, replay(0.1), replay(10.0), full_turn_any_start, circling_half_turn)
+    axis_through_goal,
+    tiny_net_theta,
+    tiny_net_position,
+    full_turn,
+    returns_to_start,
+    sparse,
+    jittered_theta_180,
+    ends_moving,
+    replay(0.1),
+    replay(10.0),
+    full_turn_any_start,
+    circling_half_turn,
+)
 
 
 def synthetic_cases(seed: int = 0) -> list[Case]:

@@ -31,6 +31,7 @@ share (the approach) and let go of what they do not.
 
 Units SI (m, rad, s), quaternions scalar first [w, x, y, z].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -74,8 +75,9 @@ def _wxyz(xyzw: np.ndarray) -> np.ndarray:
     return np.roll(np.asarray(xyzw, float), 1, axis=-1)
 
 
-def random_start(rng: np.random.Generator, spread: float, max_rotation_deg: float,
-                 task: PickTask | None = None) -> tuple[np.ndarray, Rotation]:
+def random_start(
+    rng: np.random.Generator, spread: float, max_rotation_deg: float, task: PickTask | None = None
+) -> tuple[np.ndarray, Rotation]:
     """A start within ``spread`` m of the nominal start (above the table) turned up to ``max_rotation_deg``
     from the grasp orientation about a random axis (at least 12°)."""
     task = task or PickTask()
@@ -89,8 +91,13 @@ def random_start(rng: np.random.Generator, spread: float, max_rotation_deg: floa
     return position, Rotation.from_rotvec(angle * axis) * task.goal_rotation
 
 
-def pick_demo(rng: np.random.Generator, start_position: np.ndarray, start_rotation: Rotation,
-              task: PickTask | None = None, noise: bool = True) -> PoseTrajectory:
+def pick_demo(
+    rng: np.random.Generator,
+    start_position: np.ndarray,
+    start_rotation: Rotation,
+    task: PickTask | None = None,
+    noise: bool = True,
+) -> PoseTrajectory:
     """One demonstration of ``task`` from the given start (module doc); the draws of the operator's
     variation (arc, timing, orientation profile) come from ``rng``."""
     task = task or PickTask()
@@ -105,7 +112,7 @@ def pick_demo(rng: np.random.Generator, start_position: np.ndarray, start_rotati
     lift = rng.uniform(*task.lift_range)
     bend = rng.uniform(-0.15, 0.15)
     aligned_at = rng.uniform(*task.aligned_range)
-    descent = rng.uniform(0.22, 0.32)           # fraction of the path (by progress) spent descending
+    descent = rng.uniform(0.22, 0.32)  # fraction of the path (by progress) spent descending
     progress = minimum_jerk((t / t[-1]) ** power)
     # The timing profile is along the arc length (a hand does not speed up where the path is long).
     grid = np.linspace(0.0, 1.0, 2001)
@@ -123,8 +130,15 @@ def pick_demo(rng: np.random.Generator, start_position: np.ndarray, start_rotati
     return PoseTrajectory(t, position, _wxyz(rotation.as_quat()))
 
 
-def _path(progress: np.ndarray, start: np.ndarray, pre_grasp: np.ndarray, goal: np.ndarray, lift: float,
-          bend: float, descent: float) -> np.ndarray:
+def _path(
+    progress: np.ndarray,
+    start: np.ndarray,
+    pre_grasp: np.ndarray,
+    goal: np.ndarray,
+    lift: float,
+    bend: float,
+    descent: float,
+) -> np.ndarray:
     """Positions at path progress ``(M,)`` in [0, 1]: an arc to the pre-grasp point, then straight down.
 
     The transit's arc rises by ``lift`` m and bends sideways by ``bend`` times its length; the two
@@ -141,18 +155,21 @@ def _path(progress: np.ndarray, start: np.ndarray, pre_grasp: np.ndarray, goal: 
     # Round the corner at the pre-grasp point: the last 15 % of the transit already sinks a little.
     sink = 0.3 * (pre_grasp[2] - goal[2]) * np.clip((transit - 0.85) / 0.15, 0.0, 1.0) ** 2
     arc[:, 2] -= sink * (down == 0.0)
-    descend = pre_grasp - (0.3 * (pre_grasp[2] - goal[2]) + (0.7 * (pre_grasp[2] - goal[2])) * down)[:, None] \
-        * np.array([0.0, 0.0, 1.0])
+    descend = pre_grasp - (0.3 * (pre_grasp[2] - goal[2]) + (0.7 * (pre_grasp[2] - goal[2])) * down)[
+        :, None
+    ] * np.array([0.0, 0.0, 1.0])
     return np.where((progress <= 1.0 - descent)[:, None], arc, descend)
 
 
-def task_demos(seed: int, n: int, start_spread: float, max_start_rotation_deg: float = 127.0,
-               task: PickTask | None = None) -> list[PoseTrajectory]:
+def task_demos(
+    seed: int, n: int, start_spread: float, max_start_rotation_deg: float = 127.0, task: PickTask | None = None
+) -> list[PoseTrajectory]:
     """``n`` demonstrations of one task from starts up to ``start_spread`` m apart (seeded)."""
     task = task or PickTask()
     rng = np.random.default_rng(seed)
-    return [pick_demo(rng, *random_start(rng, start_spread / 2.0, max_start_rotation_deg, task), task)
-            for _ in range(n)]
+    return [
+        pick_demo(rng, *random_start(rng, start_spread / 2.0, max_start_rotation_deg, task), task) for _ in range(n)
+    ]
 
 
 def with_pause(demo: PoseTrajectory, at: float, pause: float, samples: bool = True) -> PoseTrajectory:
@@ -168,11 +185,13 @@ def with_pause(demo: PoseTrajectory, at: float, pause: float, samples: bool = Tr
     else:
         held = np.array([demo.t[k] + pause])
     shift = held[-1] - demo.t[k]
-    t = np.concatenate([demo.t[:k + 1], held, demo.t[k + 1:] + shift])
-    position = np.concatenate([demo.position[:k + 1], np.repeat(demo.position[k:k + 1], len(held), 0),
-                               demo.position[k + 1:]])
-    quaternion = np.concatenate([demo.quaternion[:k + 1], np.repeat(demo.quaternion[k:k + 1], len(held), 0),
-                                 demo.quaternion[k + 1:]])
+    t = np.concatenate([demo.t[: k + 1], held, demo.t[k + 1 :] + shift])
+    position = np.concatenate(
+        [demo.position[: k + 1], np.repeat(demo.position[k : k + 1], len(held), 0), demo.position[k + 1 :]]
+    )
+    quaternion = np.concatenate(
+        [demo.quaternion[: k + 1], np.repeat(demo.quaternion[k : k + 1], len(held), 0), demo.quaternion[k + 1 :]]
+    )
     return PoseTrajectory(t, position, quaternion)
 
 

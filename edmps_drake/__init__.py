@@ -5,6 +5,7 @@ demonstrations, generalizes to new start and goal poses, scores the result
 with the APE/RPE/PCC/AAE indicators, and executes it on a simulated Franka
 Panda in Drake.
 """
+
 from ._memory import MemoryLimitError, set_memory_limit
 from .trajectory import PoseTrajectory, PoseTrajectoryBatch
 

@@ -17,6 +17,7 @@ new report. The set's first file (its index, ``report.json``) is removed
 before and renamed last, so even a process killed between two renames leaves
 no index beside another run's files.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -86,8 +87,9 @@ def write_bytes(path, data: bytes) -> None:
         stream.write(data)
 
 
-def replace_together(folder, writers: Mapping[str, Callable[[IO], None] | None], binary: Mapping[str, bool] = {}
-                     ) -> list[Path]:
+def replace_together(
+    folder, writers: Mapping[str, Callable[[IO], None] | None], binary: Mapping[str, bool] = {}
+) -> list[Path]:
     """Writes the files of one set into ``folder``: all of them, or (on a failure) none.
 
     Args:

@@ -11,6 +11,7 @@ environment variable ``EDMPS_MEMORY_LIMIT`` (bytes, or with a unit:
 ``512M``, ``2G``, ``4GiB``; ``0`` or ``none`` switches the guard off), and
 :data:`DEFAULT_MEMORY_LIMIT` (1 GiB).
 """
+
 from __future__ import annotations
 
 import os
@@ -21,9 +22,22 @@ DEFAULT_MEMORY_LIMIT = 1 << 30
 #: Environment variable holding the limit.
 ENVIRONMENT_VARIABLE = "EDMPS_MEMORY_LIMIT"
 
-_UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "kib": 1 << 10, "m": 1 << 20, "mb": 1 << 20,
-          "mib": 1 << 20, "g": 1 << 30, "gb": 1 << 30, "gib": 1 << 30, "t": 1 << 40, "tb": 1 << 40,
-          "tib": 1 << 40}
+_UNITS = {
+    "": 1,
+    "b": 1,
+    "k": 1 << 10,
+    "kb": 1 << 10,
+    "kib": 1 << 10,
+    "m": 1 << 20,
+    "mb": 1 << 20,
+    "mib": 1 << 20,
+    "g": 1 << 30,
+    "gb": 1 << 30,
+    "gib": 1 << 30,
+    "t": 1 << 40,
+    "tb": 1 << 40,
+    "tib": 1 << 40,
+}
 _OFF = ("0", "none", "off", "unlimited")
 _set_limit: int | None = None
 
@@ -42,8 +56,9 @@ def parse_size(text: str, name: str = ENVIRONMENT_VARIABLE) -> int | None:
         return None
     match = re.fullmatch(r"([0-9]+(?:\.[0-9]+)?)\s*([a-z]*)", cleaned, flags=re.ASCII)
     if not match or match.group(2) not in _UNITS:
-        raise ValueError(f"{name} must be a size in bytes, e.g. 1073741824, 512M or 2GiB (or 0/none for no "
-                         f"limit); got {text!r}")
+        raise ValueError(
+            f"{name} must be a size in bytes, e.g. 1073741824, 512M or 2GiB (or 0/none for no limit); got {text!r}"
+        )
     return int(float(match.group(1)) * _UNITS[match.group(2)])
 
 
@@ -95,7 +110,8 @@ def guard_allocation(n_bytes: float, what: str, limit: int | None = None, hint: 
         f"{what} would allocate about {format_bytes(n_bytes)}, more than the memory limit of "
         f"{format_bytes(limit)}; {hint + '; ' if hint else ''}or raise the limit with the environment "
         f"variable {ENVIRONMENT_VARIABLE} (e.g. {ENVIRONMENT_VARIABLE}=8G) or "
-        "edmps_drake.set_memory_limit(n_bytes)")
+        "edmps_drake.set_memory_limit(n_bytes)"
+    )
 
 
 def rollout_bytes(batch: int, n_steps: int, n_basis: int, concurrent: int | None = None) -> int:
@@ -114,9 +130,11 @@ def rollout_bytes(batch: int, n_steps: int, n_basis: int, concurrent: int | None
 def guard_rollout(batch: int, n_steps: int, n_basis, dt: float, concurrent: int | None = None) -> None:
     """:func:`guard_allocation` for ``EDMP.generalize_batch`` of ``batch`` goals over ``n_steps`` samples,
     ``concurrent`` of them computed at a time."""
-    guard_allocation(rollout_bytes(batch, n_steps, int(n_basis), concurrent),
-                     f"generalizing {batch} goal(s) over {n_steps} samples (dt = {dt:g} s)",
-                     hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
+    guard_allocation(
+        rollout_bytes(batch, n_steps, int(n_basis), concurrent),
+        f"generalizing {batch} goal(s) over {n_steps} samples (dt = {dt:g} s)",
+        hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call",
+    )
 
 
 def fit_bytes(n_samples: int, n_basis) -> int:
@@ -138,14 +156,18 @@ def learning_bytes(n_demos: int, n_samples: int, n_basis) -> int:
 
 def guard_fit(n_samples: int, n_basis) -> None:
     """:func:`guard_allocation` for ``EDMP.fit`` on ``n_samples`` samples."""
-    guard_allocation(fit_bytes(n_samples, n_basis), f"EDMP.fit on a demonstration of {int(n_samples)} samples",
-                     hint="resample the demonstration to fewer samples (e.g. every 10th sample of a 1 kHz "
-                          "recording: 100 Hz)")
+    guard_allocation(
+        fit_bytes(n_samples, n_basis),
+        f"EDMP.fit on a demonstration of {int(n_samples)} samples",
+        hint="resample the demonstration to fewer samples (e.g. every 10th sample of a 1 kHz recording: 100 Hz)",
+    )
 
 
 def guard_learning(n_demos: int, n_samples: int, n_basis, given: bool) -> None:
     """:func:`guard_allocation` for ``learn_from_demonstrations`` (``given``: ``n_samples`` was passed)."""
-    guard_allocation(learning_bytes(n_demos, n_samples, n_basis),
-                     f"learn_from_demonstrations with {int(n_demos)} demonstration(s) on a grid of {int(n_samples)} "
-                     f"samples ({'n_samples' if given else 'the median demonstration length'})",
-                     hint="pass a smaller n_samples (e.g. n_samples=2000)")
+    guard_allocation(
+        learning_bytes(n_demos, n_samples, n_basis),
+        f"learn_from_demonstrations with {int(n_demos)} demonstration(s) on a grid of {int(n_samples)} "
+        f"samples ({'n_samples' if given else 'the median demonstration length'})",
+        hint="pass a smaller n_samples (e.g. n_samples=2000)",
+    )

@@ -13,6 +13,7 @@ by the caller (each model keeps its own next to its class: ``dmp/_schema.py``,
 ``learning/_schema.py``), so a damaged or hand-edited file fails on load, not
 deep inside numpy later.
 """
+
 from __future__ import annotations
 
 import struct
@@ -28,8 +29,19 @@ from ._atomic import atomic_open
 #: a member listed in the directory but missing; RuntimeError: encrypted members;
 #: NotImplementedError: an unknown compression method; struct.error / zlib.error:
 #: truncated headers or compressed data.
-_READ_ERRORS = (zipfile.BadZipFile, zipfile.LargeZipFile, ValueError, OSError, EOFError, KeyError,
-                RuntimeError, NotImplementedError, struct.error, zlib.error, TypeError)
+_READ_ERRORS = (
+    zipfile.BadZipFile,
+    zipfile.LargeZipFile,
+    ValueError,
+    OSError,
+    EOFError,
+    KeyError,
+    RuntimeError,
+    NotImplementedError,
+    struct.error,
+    zlib.error,
+    TypeError,
+)
 
 
 def write_npz(path, arrays: dict[str, np.ndarray]) -> None:
@@ -55,16 +67,19 @@ def read_npz(path, what: str, writer: str) -> dict[str, np.ndarray]:
         raise FileNotFoundError(f"no {what} file at {path}")
 
     def damaged(error: BaseException) -> ValueError:
-        return ValueError(f"{path} is not a readable {what} file ({type(error).__name__}: {error}); it is "
-                          f"damaged or truncated, or was not written by {writer}; write it again")
+        return ValueError(
+            f"{path} is not a readable {what} file ({type(error).__name__}: {error}); it is "
+            f"damaged or truncated, or was not written by {writer}; write it again"
+        )
 
     try:
         data = np.load(path, allow_pickle=False)
     except _READ_ERRORS as error:
         raise damaged(error) from error
-    if not isinstance(data, np.lib.npyio.NpzFile):   # a bare .npy array
-        raise ValueError(f"{path} holds a single array, not a readable {what} file (an .npz archive); "
-                         f"was it written by {writer}?")
+    if not isinstance(data, np.lib.npyio.NpzFile):  # a bare .npy array
+        raise ValueError(
+            f"{path} holds a single array, not a readable {what} file (an .npz archive); was it written by {writer}?"
+        )
     try:
         with data:
             # Reading every member checks each one's CRC-32 too.
@@ -82,12 +97,16 @@ def check_format(contents: dict, source: str, tag: str, version: int, what: str)
     except (TypeError, ValueError):
         raise ValueError(f"{source} has an unreadable file version {contents.get('version')!r}") from None
     if found < version:
-        raise ValueError(f"{source} was written by an older edmps_drake (file version {found} of {tag!r}; this "
-                         f"one reads version {version}, whose models differ): fit the model again from its "
-                         "demonstrations and save it")
+        raise ValueError(
+            f"{source} was written by an older edmps_drake (file version {found} of {tag!r}; this "
+            f"one reads version {version}, whose models differ): fit the model again from its "
+            "demonstrations and save it"
+        )
     if found != version:
-        raise ValueError(f"{source} has file version {found} of {tag!r}, newer than this edmps_drake reads "
-                         f"({version}); upgrade edmps_drake")
+        raise ValueError(
+            f"{source} has file version {found} of {tag!r}, newer than this edmps_drake reads "
+            f"({version}); upgrade edmps_drake"
+        )
 
 
 def check_finite_arrays(contents: dict, source: str) -> None:
@@ -95,18 +114,24 @@ def check_finite_arrays(contents: dict, source: str) -> None:
     for key, value in contents.items():
         value = np.asarray(value)
         if value.dtype.kind in "fc" and not np.all(np.isfinite(value)):
-            raise ValueError(f"{source} is a corrupt model file: array {key!r} holds NaN or infinite values; "
-                             "write the file again from a fitted model")
+            raise ValueError(
+                f"{source} is a corrupt model file: array {key!r} holds NaN or infinite values; "
+                "write the file again from a fitted model"
+            )
         if value.dtype.kind == "c":
-            raise ValueError(f"{source} is a corrupt model file: array {key!r} has the complex dtype "
-                             f"{value.dtype}; model arrays are real: write the file again from a fitted model")
+            raise ValueError(
+                f"{source} is a corrupt model file: array {key!r} has the complex dtype "
+                f"{value.dtype}; model arrays are real: write the file again from a fitted model"
+            )
         if value.dtype.kind not in "fiub" and not (value.dtype.kind == "U" and value.ndim == 0):
-            raise ValueError(f"{source} is a corrupt model file: array {key!r} has dtype {value.dtype}, "
-                             "expected numbers")
+            raise ValueError(
+                f"{source} is a corrupt model file: array {key!r} has dtype {value.dtype}, expected numbers"
+            )
 
 
-def check_array_shapes(contents: dict, source: str, shapes: dict[str, tuple | list],
-                       key_name=lambda key: key.rpartition(".")) -> list[tuple[str, str, np.ndarray]]:
+def check_array_shapes(
+    contents: dict, source: str, shapes: dict[str, tuple | list], key_name=lambda key: key.rpartition(".")
+) -> list[tuple[str, str, np.ndarray]]:
     """Checks the arrays of ``contents`` against ``shapes``, by the attribute name of each key.
 
     Args:
@@ -145,8 +170,10 @@ def _check_shape(source: str, key: str, prefix: str, shape: tuple, expected, siz
             sizes.update(bound)
             return
         problems.append(bound)
-    raise ValueError(f"{source} is a corrupt model file: {key!r} has shape {shape}, expected "
-                     f"{' or '.join(_describe(a) for a in alternatives)}; {problems[0]}")
+    raise ValueError(
+        f"{source} is a corrupt model file: {key!r} has shape {shape}, expected "
+        f"{' or '.join(_describe(a) for a in alternatives)}; {problems[0]}"
+    )
 
 
 def _match(key: str, shape: tuple, expected: tuple, prefix: str, sizes: dict) -> dict | str:

@@ -1,4 +1,5 @@
 """Command line: ``edmps-drake <command>``."""
+
 from __future__ import annotations
 
 import argparse
@@ -30,7 +31,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 # -- numeric options, range-checked as they are parsed ------------------------
 #: Largest --seed: numpy's seeds are unsigned 32-bit for the legacy generators the scene uses.
-MAX_SEED = 2 ** 32 - 1
+MAX_SEED = 2**32 - 1
 #: Longest --duration (s) of a reach: the demonstrated reaches last 1-3 s; four reaches of 60 s already
 #: simulate for about 4 minutes and take far longer than that at this simulation's real-time factor.
 MAX_REACH_DURATION = 60.0
@@ -47,20 +48,24 @@ MAX_ERROR_GAIN = 1e6
 
 def _integer(flag: str, minimum: int, maximum: int, why: str = ""):
     """argparse type: an integer within [minimum, maximum]; the error names ``flag``."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             value = None
         if value is None or not minimum <= value <= maximum:
-            raise argparse.ArgumentTypeError(f"{flag} must be an integer from {minimum} to {maximum}"
-                                             f"{' (' + why + ')' if why else ''}; got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{flag} must be an integer from {minimum} to {maximum}{' (' + why + ')' if why else ''}; got {text!r}"
+            )
         return value
+
     return parse
 
 
 def _real(flag: str, minimum: float, maximum: float, strict_minimum: bool = False, why: str = ""):
     """argparse type: a finite number within (or [) minimum, maximum]; the error names ``flag``."""
+
     def parse(text: str) -> float:
         import math
 
@@ -71,9 +76,11 @@ def _real(flag: str, minimum: float, maximum: float, strict_minimum: bool = Fals
         low_ok = value > minimum if strict_minimum else value >= minimum
         if not (math.isfinite(value) and low_ok and value <= maximum):
             bound = f"{'>' if strict_minimum else '>='} {minimum:g} and <= {maximum:g}"
-            raise argparse.ArgumentTypeError(f"{flag} must be a finite number {bound}"
-                                             f"{' (' + why + ')' if why else ''}; got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{flag} must be a finite number {bound}{' (' + why + ')' if why else ''}; got {text!r}"
+            )
         return value
+
     return parse
 
 
@@ -85,8 +92,10 @@ def _probe_writable(folder: Path, option: str, given: str) -> None:
         with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as error:
-        raise ValueError(f"{option} {given}: cannot write in the folder {folder} ({error.strerror or error}); "
-                         "choose a folder you can write to") from None
+        raise ValueError(
+            f"{option} {given}: cannot write in the folder {folder} ({error.strerror or error}); "
+            "choose a folder you can write to"
+        ) from None
 
 
 def _nearest_existing(path: Path) -> Path:
@@ -103,22 +112,26 @@ def check_output_folder(given: str, files: tuple[str, ...] = (), option: str = "
     """
     folder = Path(given)
     if folder.exists() and not folder.is_dir():
-        raise ValueError(f"{option} {given} is an existing file, but a folder is wanted (for "
-                         f"{', '.join(files) or 'the outputs'}); choose another path or remove the file")
+        raise ValueError(
+            f"{option} {given} is an existing file, but a folder is wanted (for "
+            f"{', '.join(files) or 'the outputs'}); choose another path or remove the file"
+        )
     existing = _nearest_existing(folder)
     if not existing.is_dir():
-        raise ValueError(f"{option} {given} lies under {existing}, which is a file, not a folder; choose "
-                         "another path")
+        raise ValueError(f"{option} {given} lies under {existing}, which is a file, not a folder; choose another path")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as error:
-        raise ValueError(f"{option} {given}: cannot create the folder ({error.strerror or error}); choose a "
-                         "folder you can write to") from None
+        raise ValueError(
+            f"{option} {given}: cannot create the folder ({error.strerror or error}); choose a folder you can write to"
+        ) from None
     _probe_writable(folder, option, given)
     for name in files:
         if (folder / name).is_dir():
-            raise ValueError(f"{option} {given}: {folder / name} is a folder, but the file {name} is to be "
-                             "written there; remove or rename that folder")
+            raise ValueError(
+                f"{option} {given}: {folder / name} is a folder, but the file {name} is to be "
+                "written there; remove or rename that folder"
+            )
         _check_replaceable(folder / name, f"{option} {given}")
     return folder
 
@@ -132,8 +145,10 @@ def _check_replaceable(path: Path, option: str) -> None:
     except FileNotFoundError:
         return
     if not (mode & 0o222) or not os.access(path, os.W_OK):
-        raise ValueError(f"{option}: the existing file {path} is read-only and would be replaced; make it "
-                         f"writable (chmod u+w {path}) or choose another output")
+        raise ValueError(
+            f"{option}: the existing file {path} is read-only and would be replaced; make it "
+            f"writable (chmod u+w {path}) or choose another output"
+        )
 
 
 def check_output_file(given: str, option: str = "--out") -> Path:
@@ -218,15 +233,21 @@ def library_groups(given: str) -> list[tuple[str, list[str]]]:
     folder when it holds no group or a group holds no demonstration."""
     folder = Path(given)
     if not folder.is_dir():
-        raise ValueError(f"--library {given} is not a folder; give a folder with one subfolder of demonstration "
-                         "files per skill")
+        raise ValueError(
+            f"--library {given} is not a folder; give a folder with one subfolder of demonstration files per skill"
+        )
     groups = []
     for sub in sorted(p for p in folder.iterdir() if p.is_dir()):
-        files = sorted(str(f) for f in sub.iterdir() if f.is_file() and f.suffix.lower() in DEMO_SUFFIXES
-                       and not f.name.lower().endswith("_static.csv"))
+        files = sorted(
+            str(f)
+            for f in sub.iterdir()
+            if f.is_file() and f.suffix.lower() in DEMO_SUFFIXES and not f.name.lower().endswith("_static.csv")
+        )
         if not files:
-            raise ValueError(f"--library {given}: group folder {sub} holds no demonstration file "
-                             f"({', '.join(DEMO_SUFFIXES)}); put each skill's demonstrations in its own subfolder")
+            raise ValueError(
+                f"--library {given}: group folder {sub} holds no demonstration file "
+                f"({', '.join(DEMO_SUFFIXES)}); put each skill's demonstrations in its own subfolder"
+            )
         groups.append((sub.name, files))
     if not groups:
         raise ValueError(f"--library {given} holds no subfolder; give one subfolder of demonstration files per skill")
@@ -260,25 +281,36 @@ def _learn(args: argparse.Namespace) -> int:
         if args.library is not None:
             print(f"group {name}: {len(names)} demonstration file(s)", flush=True)
         demos, spec = _read_demos(names, args, progress, group_side(name, args.side))
-        poses = demonstrations_as_poses(demos, spec, segment=not args.no_segment,
-                                        keep_outlier_segments=args.keep_outliers)
-        skill = learn_from_demonstrations(poses, n_components=args.n_components, n_basis=args.n_basis,
-                                          progress=progress, allow_goal_disagreement=args.allow_goal_disagreement)
+        poses = demonstrations_as_poses(
+            demos, spec, segment=not args.no_segment, keep_outlier_segments=args.keep_outliers
+        )
+        skill = learn_from_demonstrations(
+            poses,
+            n_components=args.n_components,
+            n_basis=args.n_basis,
+            progress=progress,
+            allow_goal_disagreement=args.allow_goal_disagreement,
+        )
         learned.append(skill)
         k = skill.stiffness
-        print(f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
-              f"translational stiffness {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} "
-              f"N/m, rotational {k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad, "
-              f"largest position std "
-              f"{1e3 * np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2).max()):.1f} mm")
+        print(
+            f"learned from {skill.n_demonstrations} demonstrations: mean duration {skill.mean.duration:.2f} s, "
+            f"translational stiffness {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} "
+            f"N/m, rotational {k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad, "
+            f"largest position std "
+            f"{1e3 * np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2).max()):.1f} mm"
+        )
     if args.library is None:
         learned[0].save(args.out)
     else:
         library = SkillLibrary(learned, [name for name, _ in groups]).fit()
         cover = library.coverage()
-        print(f"library of {len(learned)} skills: covers {100 * cover.fraction:.1f} % of {len(cover.axes):,} goal "
-              f"axes by the paper's bars ({library.criteria_} PCCr; single skills "
-              + ", ".join(f"{n} {100 * f:.1f} %" for n, f in zip(library.names_, cover.per_skill)) + ")")
+        print(
+            f"library of {len(learned)} skills: covers {100 * cover.fraction:.1f} % of {len(cover.axes):,} goal "
+            f"axes by the paper's bars ({library.criteria_} PCCr; single skills "
+            + ", ".join(f"{n} {100 * f:.1f} %" for n, f in zip(library.names_, cover.per_skill))
+            + ")"
+        )
         library.save(args.out)
     print(f"wrote {args.out}")
     return 0
@@ -287,26 +319,32 @@ def _learn(args: argparse.Namespace) -> int:
 def _perturbation(flag: str, what: str, unit: str, largest: float, why: str):
     """argparse type of ``VALUE@T``: (value, time s), both finite, |value| <= ``largest``,
     0 <= T <= :data:`MAX_EVENT_TIME`."""
+
     def parse(text: str) -> tuple[float, float]:
         import math
 
         try:
             value, at = (float(part) for part in text.split("@"))
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} takes {what}@T ({unit} at T seconds), e.g. 30@0.8; "
-                                             f"got {text!r}") from None
+            raise argparse.ArgumentTypeError(
+                f"{flag} takes {what}@T ({unit} at T seconds), e.g. 30@0.8; got {text!r}"
+            ) from None
         if not (math.isfinite(value) and math.isfinite(at) and 0.0 <= at <= MAX_EVENT_TIME):
-            raise argparse.ArgumentTypeError(f"{flag}: {what} and T must be finite numbers, "
-                                             f"0 <= T <= {MAX_EVENT_TIME:g} s; got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{flag}: {what} and T must be finite numbers, 0 <= T <= {MAX_EVENT_TIME:g} s; got {text!r}"
+            )
         if abs(value) > largest:
-            raise argparse.ArgumentTypeError(f"{flag}: |{what}| must be at most {largest:g} {unit} ({why}); "
-                                             f"got {text!r}")
+            raise argparse.ArgumentTypeError(
+                f"{flag}: |{what}| must be at most {largest:g} {unit} ({why}); got {text!r}"
+            )
         return value, at
+
     return parse
 
 
 def _fraction(flag: str):
     """argparse type of a fraction in [0, 1)."""
+
     def parse(text: str) -> float:
         from .systems.robot.model_error import check_model_error
 
@@ -314,6 +352,7 @@ def _fraction(flag: str):
             return check_model_error(text, flag)
         except ValueError as error:
             raise argparse.ArgumentTypeError(str(error)) from None
+
     return parse
 
 
@@ -333,68 +372,109 @@ def _pickup(args: argparse.Namespace) -> int:
 
         if args.demos != ["synthetic"]:
             raise ValueError("give either --demos (learn one skill) or --library FILE (its skills), not both")
-        library = SkillLibrary.load(args.library)      # a bad file is one line before anything runs
+        library = SkillLibrary.load(args.library)  # a bad file is one line before anything runs
     elif args.side_grasps is not None and args.side_grasps > 0:
-        raise ValueError("--side-grasps needs --library FILE: a side grasp is 90° from the demonstrated grasp, "
-                         "outside what one skill covers")
+        raise ValueError(
+            "--side-grasps needs --library FILE: a side grasp is 90° from the demonstrated grasp, "
+            "outside what one skill covers"
+        )
     demos = "synthetic" if args.demos == ["synthetic"] else args.demos
-    options = PickupOptions(reach_duration=args.duration, stiffness=args.stiffness, push=args.push,
-                            move_target=args.move_target, model_error=args.model_error,
-                            disturbance_observer=not args.no_disturbance_observer,
-                            **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}))
-    report = run_pickup_scenario(demos, seed=args.seed, out_dir=args.out, with_meshcat=not args.no_meshcat,
-                                 options=options, progress=lambda m: print(m, flush=True),
-                                 drake_models_path=args.drake_models, library=library,
-                                 side_grasps=args.side_grasps)
+    options = PickupOptions(
+        reach_duration=args.duration,
+        stiffness=args.stiffness,
+        push=args.push,
+        move_target=args.move_target,
+        model_error=args.model_error,
+        disturbance_observer=not args.no_disturbance_observer,
+        **({} if args.phase_stopping is None else {"error_gain": args.phase_stopping}),
+    )
+    report = run_pickup_scenario(
+        demos,
+        seed=args.seed,
+        out_dir=args.out,
+        with_meshcat=not args.no_meshcat,
+        options=options,
+        progress=lambda m: print(m, flush=True),
+        drake_models_path=args.drake_models,
+        library=library,
+        side_grasps=args.side_grasps,
+    )
     if was_interrupted(report):
         done = sum(t.completed for t in report.targets)
-        print(f"edmps-drake pickup: {report.run['error']}; "
-              + (f"wrote {args.out}/report.json ({done} of {len(report.targets)} bottles done) and "
-                 f"{args.out}/trajectory.npz" if args.out else "nothing written (no --out)"), file=sys.stderr)
+        print(
+            f"edmps-drake pickup: {report.run['error']}; "
+            + (
+                f"wrote {args.out}/report.json ({done} of {len(report.targets)} bottles done) and "
+                f"{args.out}/trajectory.npz"
+                if args.out
+                else "nothing written (no --out)"
+            ),
+            file=sys.stderr,
+        )
         return INTERRUPTED_EXIT
     rows = {t.name: Indicators.from_dict(t.indicators) for t in report.targets if t.indicators}
     if rows:
-        print("\nIndicators of the executed reaches (the hand as logged) against the learned mean (goals: the live "
-              "pre-grasp goals\nat hand-over, starts: the measured hand poses; θ and v relative to the skill's "
-              "reference orientation)\n")
+        print(
+            "\nIndicators of the executed reaches (the hand as logged) against the learned mean (goals: the live "
+            "pre-grasp goals\nat hand-over, starts: the measured hand poses; θ and v relative to the skill's "
+            "reference orientation)\n"
+        )
         print(format_tables(rows))
-    print(f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness, reaches of "
-          + ", ".join(f"{tau:.1f}" for tau in report.run.get("reach_durations_s", [])) + " s (at least --duration, "
-          f"longer where the path would pass {report.run.get('speed_limit_m_per_s')} m/s)")
-    print(f"{'target':10s}{'lifted':>8s}{'height cm':>11s}{'track RMS mm':>14s}{'track RMS deg':>15s}"
-          f"{'track max mm':>14s}{'phase delay s':>15s}{'others moved mm':>17s}")
+    print(
+        f"\nExecution on the simulated Panda: one continuous run, {report.run['stiffness']} stiffness, reaches of "
+        + ", ".join(f"{tau:.1f}" for tau in report.run.get("reach_durations_s", []))
+        + " s (at least --duration, "
+        f"longer where the path would pass {report.run.get('speed_limit_m_per_s')} m/s)"
+    )
+    print(
+        f"{'target':10s}{'lifted':>8s}{'height cm':>11s}{'track RMS mm':>14s}{'track RMS deg':>15s}"
+        f"{'track max mm':>14s}{'phase delay s':>15s}{'others moved mm':>17s}"
+    )
     for t in report.targets:
-        print(f"{t.name:10s}{'yes' if t.success else 'NO':>8s}{100 * t.lift_height_m:11.1f}"
-              f"{1e3 * t.tracking_rms_position_m:14.2f}{np.degrees(t.tracking_rms_orientation_rad):15.2f}"
-              f"{1e3 * t.tracking_max_position_m:14.2f}{t.phase_delay_s:15.3f}"
-              f"{1e3 * t.max_neighbour_displacement_m:17.3f}")
+        print(
+            f"{t.name:10s}{'yes' if t.success else 'NO':>8s}{100 * t.lift_height_m:11.1f}"
+            f"{1e3 * t.tracking_rms_position_m:14.2f}{np.degrees(t.tracking_rms_orientation_rad):15.2f}"
+            f"{1e3 * t.tracking_max_position_m:14.2f}{t.phase_delay_s:15.3f}"
+            f"{1e3 * t.max_neighbour_displacement_m:17.3f}"
+        )
     for t in report.targets:
         if t.skill_choice:
-            print(f"{t.name}: {'side' if t.skill_choice['grasp_tilt_rad'] else 'top'} grasp, reached with "
-                  f"{t.skill_choice['reason']}")
+            print(
+                f"{t.name}: {'side' if t.skill_choice['grasp_tilt_rad'] else 'top'} grasp, reached with "
+                f"{t.skill_choice['reason']}"
+            )
     for name, p in report.perturbations.items():
-        print(f"{name}: {p.get('target')} — largest deviation from the commanded path "
-              f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "
-              f"{1e3 * p.get('recovered_within_m', 3e-3):.0f} mm) {p.get('recovery_time_s', float('nan')):.2f} s "
-              "after it ended")
-    print(f"\n{sum(t.success for t in report.targets)} of {len(report.targets)} bottles lifted; "
-          f"{report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s (real-time factor "
-          f"{report.realtime_factor:.2f}); largest hand step between 100 Hz samples "
-          f"{1e3 * report.run['max_hand_step_m']:.1f} mm ("
-          + ("continuous" if report.run.get("continuous") else "NOT continuous") + ")")
+        print(
+            f"{name}: {p.get('target')} — largest deviation from the commanded path "
+            f"{1e3 * p.get('max_deviation_m', float('nan')):.1f} mm, recovered (within "
+            f"{1e3 * p.get('recovered_within_m', 3e-3):.0f} mm) {p.get('recovery_time_s', float('nan')):.2f} s "
+            "after it ended"
+        )
+    print(
+        f"\n{sum(t.success for t in report.targets)} of {len(report.targets)} bottles lifted; "
+        f"{report.sim_time_s:.1f} s simulated in {report.wall_time_s:.1f} s (real-time factor "
+        f"{report.realtime_factor:.2f}); largest hand step between 100 Hz samples "
+        f"{1e3 * report.run['max_hand_step_m']:.1f} mm ("
+        + ("continuous" if report.run.get("continuous") else "NOT continuous")
+        + ")"
+    )
     model_error = report.run.get("model_error")
     if model_error:
         factors = [f for link in model_error["links"].values() for f in link.values()]
-        print(f"model error {model_error['fraction']:g} (seed {model_error['seed']}): the controller's link masses "
-              f"and inertias scaled by {min(factors):.3f}-{max(factors):.3f}, payload unknown to it, joint "
-              "friction in the simulated arm only (factors and friction in report.json); "
-              f"{sum(t.lifted for t in report.targets)} of {len(report.targets)} bottles in hand at least "
-              f"{100 * SUCCESS_HEIGHT:.0f} cm up, whatever the tracking (success also needs the tracking bars)")
+        print(
+            f"model error {model_error['fraction']:g} (seed {model_error['seed']}): the controller's link masses "
+            f"and inertias scaled by {min(factors):.3f}-{max(factors):.3f}, payload unknown to it, joint "
+            "friction in the simulated arm only (factors and friction in report.json); "
+            f"{sum(t.lifted for t in report.targets)} of {len(report.targets)} bottles in hand at least "
+            f"{100 * SUCCESS_HEIGHT:.0f} cm up, whatever the tracking (success also needs the tracking bars)"
+        )
     if report.run.get("error"):
         print(f"the run stopped early: {report.run['error']}")
     if args.out:
-        print(f"wrote {args.out}/report.json, {args.out}/trajectory.npz"
-              + ("" if args.no_meshcat else f" and {args.out}/meshcat.html"))
+        print(
+            f"wrote {args.out}/report.json, {args.out}/trajectory.npz"
+            + ("" if args.no_meshcat else f" and {args.out}/meshcat.html")
+        )
     return 0 if report.all_succeeded else 1
 
 
@@ -408,8 +488,13 @@ def _experiments(args: argparse.Namespace) -> int:
 
         check_scheduler(args.scheduler)
     try:
-        sections = run_experiments(out, quick=args.quick, scheduler=args.scheduler, stages=stages,
-                                   progress=lambda message: print(message, flush=True))
+        sections = run_experiments(
+            out,
+            quick=args.quick,
+            scheduler=args.scheduler,
+            stages=stages,
+            progress=lambda message: print(message, flush=True),
+        )
     except KeyboardInterrupt:
         print(f"edmps-drake experiments: interrupted; the stages done so far are in {out / INDEX}", file=sys.stderr)
         return 130
@@ -423,107 +508,209 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="edmps-drake",
         description="Extended DMPs: learn end-effector poses from demonstrations, generalize them, "
-                    "and execute them on a simulated Franka Panda.")
+        "and execute them on a simulated Franka Panda.",
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
-    demo = commands.add_parser("demo", help="learn the built-in reference demonstration, generalize it "
-                                            "to changed goals and print the indicator tables")
+    demo = commands.add_parser(
+        "demo",
+        help="learn the built-in reference demonstration, generalize it "
+        "to changed goals and print the indicator tables",
+    )
     demo.add_argument("--axis-system", choices=("polar", "paper"), default="polar")
     demo.add_argument("--out", help="folder for indicators.json")
     demo.set_defaults(run=_demo)
 
-    learn = commands.add_parser("learn", help="merge demonstrations with GMM-GMR, learn the EDMP and the "
-                                              "stiffness schedule, save the skill")
-    learn.add_argument("demos", nargs="*", metavar="DEMOS",
-                       help="Vicon .csv, .c3d or pose .csv/.npz files, or the word 'synthetic'")
-    learn.add_argument("--library", metavar="DIR", default=None,
-                       help="learn one skill per subfolder of DIR (its demonstration files; a name ending in _L "
-                            "or _R sets that group's --side) and write them as one skill library "
-                            "(edmps_drake.learning.SkillLibrary) to --out; 'synthetic': the pick-up's library "
-                            "(the built-in reach and three synthetic reaches toward the other goal hemispheres)")
+    learn = commands.add_parser(
+        "learn", help="merge demonstrations with GMM-GMR, learn the EDMP and the stiffness schedule, save the skill"
+    )
+    learn.add_argument(
+        "demos", nargs="*", metavar="DEMOS", help="Vicon .csv, .c3d or pose .csv/.npz files, or the word 'synthetic'"
+    )
+    learn.add_argument(
+        "--library",
+        metavar="DIR",
+        default=None,
+        help="learn one skill per subfolder of DIR (its demonstration files; a name ending in _L "
+        "or _R sets that group's --side) and write them as one skill library "
+        "(edmps_drake.learning.SkillLibrary) to --out; 'synthetic': the pick-up's library "
+        "(the built-in reach and three synthetic reaches toward the other goal hemispheres)",
+    )
     learn.add_argument("--out", required=True, help="skill (or, with --library, skill library) file to write (.npz)")
-    learn.add_argument("--n-components", type=_integer("--n-components", 1, 100), default=None,
-                       help="Gaussians of the GMM (default: chosen by BIC)")
-    learn.add_argument("--n-basis", type=_integer("--n-basis", 2, 1000), default=25,
-                       help="radial basis functions of the EDMP (2-1000)")
-    learn.add_argument("--hand-frame", choices=("cluster", "styloids"), default="cluster",
-                       help="hand frame preset for marker files (default: the HAN1-4 cluster)")
+    learn.add_argument(
+        "--n-components",
+        type=_integer("--n-components", 1, 100),
+        default=None,
+        help="Gaussians of the GMM (default: chosen by BIC)",
+    )
+    learn.add_argument(
+        "--n-basis", type=_integer("--n-basis", 2, 1000), default=25, help="radial basis functions of the EDMP (2-1000)"
+    )
+    learn.add_argument(
+        "--hand-frame",
+        choices=("cluster", "styloids"),
+        default="cluster",
+        help="hand frame preset for marker files (default: the HAN1-4 cluster)",
+    )
     learn.add_argument("--side", choices=("R", "L"), default="R")
     learn.add_argument("--static", help="static calibration trial (for --hand-frame styloids)")
     learn.add_argument("--no-segment", action="store_true", help="keep the whole recording, not only the reach")
-    learn.add_argument("--keep-outliers", action="store_true",
-                       help="keep a reach whose duration or travel is an outlier among the trials (with a warning)")
-    learn.add_argument("--allow-goal-disagreement", action="store_true",
-                       help="merge demonstrations that end apart (another task?) with a warning instead of refusing")
-    learn.add_argument("--units", choices=("m", "cm", "mm"), default=None,
-                       help="length unit of the positions in the files (default: the file's own: a marker "
-                            "file's units line or POINT:UNITS, m for pose files)")
-    learn.add_argument("--n-synthetic", type=_integer("--n-synthetic", 1, 100), default=5,
-                       help="demonstrations for 'synthetic' (1-100)")
+    learn.add_argument(
+        "--keep-outliers",
+        action="store_true",
+        help="keep a reach whose duration or travel is an outlier among the trials (with a warning)",
+    )
+    learn.add_argument(
+        "--allow-goal-disagreement",
+        action="store_true",
+        help="merge demonstrations that end apart (another task?) with a warning instead of refusing",
+    )
+    learn.add_argument(
+        "--units",
+        choices=("m", "cm", "mm"),
+        default=None,
+        help="length unit of the positions in the files (default: the file's own: a marker "
+        "file's units line or POINT:UNITS, m for pose files)",
+    )
+    learn.add_argument(
+        "--n-synthetic",
+        type=_integer("--n-synthetic", 1, 100),
+        default=5,
+        help="demonstrations for 'synthetic' (1-100)",
+    )
     learn.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0)
     learn.set_defaults(run=_learn)
 
-    pickup = commands.add_parser("pickup", help="learn a reach, generalize it to four bottles and pick "
-                                                "them up with the simulated Panda")
-    pickup.add_argument("--demos", nargs="+", default=["synthetic"], metavar="synthetic|FILES",
-                        help="the built-in demonstrations (default) or demonstration files")
-    pickup.add_argument("--library", metavar="FILE", default=None,
-                        help="a skill library (edmps-drake learn --library; edmps_drake.learning.SkillLibrary): "
-                             "each reach driven by the skill it chooses for that bottle's grasp, instead of "
-                             "learning one skill from --demos")
-    pickup.add_argument("--side-grasps", type=_integer("--side-grasps", 0, 3), default=None, metavar="N",
-                        help="with --library: grasp the last N yellow bottles from the side (default 1)")
-    pickup.add_argument("--seed", type=_integer("--seed", 0, MAX_SEED), default=0,
-                        help="seeds the demonstrations and bottle placement")
+    pickup = commands.add_parser(
+        "pickup", help="learn a reach, generalize it to four bottles and pick them up with the simulated Panda"
+    )
+    pickup.add_argument(
+        "--demos",
+        nargs="+",
+        default=["synthetic"],
+        metavar="synthetic|FILES",
+        help="the built-in demonstrations (default) or demonstration files",
+    )
+    pickup.add_argument(
+        "--library",
+        metavar="FILE",
+        default=None,
+        help="a skill library (edmps-drake learn --library; edmps_drake.learning.SkillLibrary): "
+        "each reach driven by the skill it chooses for that bottle's grasp, instead of "
+        "learning one skill from --demos",
+    )
+    pickup.add_argument(
+        "--side-grasps",
+        type=_integer("--side-grasps", 0, 3),
+        default=None,
+        metavar="N",
+        help="with --library: grasp the last N yellow bottles from the side (default 1)",
+    )
+    pickup.add_argument(
+        "--seed", type=_integer("--seed", 0, MAX_SEED), default=0, help="seeds the demonstrations and bottle placement"
+    )
     pickup.add_argument("--out", default="out", help="folder for report.json and meshcat.html")
-    pickup.add_argument("--duration", default=2.0,
-                        type=_real("--duration", 0.0, MAX_REACH_DURATION, strict_minimum=True,
-                                   why="the reach's duration in s; the demonstrated reaches last 1-3 s, and "
-                                       "four reaches of a minute would simulate for hours"),
-                        help="duration of each reach, s (at least: a reach that would pass 0.45 m/s gets longer)")
-    pickup.add_argument("--stiffness", choices=("variable", "constant"), default="variable",
-                        help="variable: the learned schedule over the phase (default); constant: its mean, fixed")
-    pickup.add_argument("--push", metavar="F@T",
-                        type=_perturbation("--push", "F", "newtons", MAX_PUSH_FORCE,
-                                           "a push that tests the impedance is tens of newtons; the "
-                                           "experiments use 30 N"),
-                        help="push the hand with F newtons along world +y for 0.2 s from T s into the run")
-    pickup.add_argument("--move-target", metavar="D@T",
-                        type=_perturbation("--move-target", "D", "metres", MAX_MOVE_DISTANCE,
-                                           "the table is 1 m across"),
-                        help="at T s (during a reach) relocate the current target bottle by D m in the table "
-                             "plane, directly away from its nearest neighbour")
-    pickup.add_argument("--phase-stopping", default=None, metavar="ALPHA_E",
-                        type=_real("--phase-stopping", 0.0, MAX_ERROR_GAIN,
-                                   why="at 1e6 1/m² a 1 mm tracking error already halves the phase speed"),
-                        help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)")
-    pickup.add_argument("--model-error", type=_fraction("--model-error"), default=0.0, metavar="F",
-                        help="the controller's model of the arm is off: each link's mass and rotational inertia "
-                             "scaled by a random factor in [1-F, 1+F] (seeded by --seed), and the simulated arm "
-                             "gets joint friction the model lacks; F in [0, 1), default 0 (exact model)")
-    pickup.add_argument("--no-disturbance-observer", action="store_true",
-                        help="do not compensate what the controller's model lacks with the disturbance observer "
-                             "(gated against pushes; on by default)")
+    pickup.add_argument(
+        "--duration",
+        default=2.0,
+        type=_real(
+            "--duration",
+            0.0,
+            MAX_REACH_DURATION,
+            strict_minimum=True,
+            why="the reach's duration in s; the demonstrated reaches last 1-3 s, and "
+            "four reaches of a minute would simulate for hours",
+        ),
+        help="duration of each reach, s (at least: a reach that would pass 0.45 m/s gets longer)",
+    )
+    pickup.add_argument(
+        "--stiffness",
+        choices=("variable", "constant"),
+        default="variable",
+        help="variable: the learned schedule over the phase (default); constant: its mean, fixed",
+    )
+    pickup.add_argument(
+        "--push",
+        metavar="F@T",
+        type=_perturbation(
+            "--push",
+            "F",
+            "newtons",
+            MAX_PUSH_FORCE,
+            "a push that tests the impedance is tens of newtons; the experiments use 30 N",
+        ),
+        help="push the hand with F newtons along world +y for 0.2 s from T s into the run",
+    )
+    pickup.add_argument(
+        "--move-target",
+        metavar="D@T",
+        type=_perturbation("--move-target", "D", "metres", MAX_MOVE_DISTANCE, "the table is 1 m across"),
+        help="at T s (during a reach) relocate the current target bottle by D m in the table "
+        "plane, directly away from its nearest neighbour",
+    )
+    pickup.add_argument(
+        "--phase-stopping",
+        default=None,
+        metavar="ALPHA_E",
+        type=_real(
+            "--phase-stopping",
+            0.0,
+            MAX_ERROR_GAIN,
+            why="at 1e6 1/m² a 1 mm tracking error already halves the phase speed",
+        ),
+        help="phase-stopping gain α_e in 1/m² (default 2500; 0: open-loop phase)",
+    )
+    pickup.add_argument(
+        "--model-error",
+        type=_fraction("--model-error"),
+        default=0.0,
+        metavar="F",
+        help="the controller's model of the arm is off: each link's mass and rotational inertia "
+        "scaled by a random factor in [1-F, 1+F] (seeded by --seed), and the simulated arm "
+        "gets joint friction the model lacks; F in [0, 1), default 0 (exact model)",
+    )
+    pickup.add_argument(
+        "--no-disturbance-observer",
+        action="store_true",
+        help="do not compensate what the controller's model lacks with the disturbance observer "
+        "(gated against pushes; on by default)",
+    )
     pickup.add_argument("--no-meshcat", action="store_true", help="do not record a Meshcat animation")
-    pickup.add_argument("--drake-models", metavar="DIR", default=None,
-                        help="use Drake's own Panda from a local drake_models checkout (the folder holding "
-                             "franka_description/); default: the bundled example-robot-data Panda")
+    pickup.add_argument(
+        "--drake-models",
+        metavar="DIR",
+        default=None,
+        help="use Drake's own Panda from a local drake_models checkout (the folder holding "
+        "franka_description/); default: the bundled example-robot-data Panda",
+    )
     pickup.set_defaults(run=_pickup)
 
-    experiments = commands.add_parser("experiments", help="reproduce the paper's tables and figures with the "
-                                                          "baselines, the region map, the sensitivity study, "
-                                                          "Monte-Carlo pick-ups and a recorded pick-up; "
-                                                          "writes DIR/index.html")
-    experiments.add_argument("--out", required=True, metavar="DIR", help="folder for index.html, summary.json, "
-                                                                         "the figures, tables and data")
-    experiments.add_argument("--quick", action="store_true",
-                             help="the reduced run (fewer goals, grid points and scenes; same code paths)")
-    experiments.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                             help="address of a running Dask scheduler (tcp://host:8786); default: a local "
-                                  "cluster, one worker per core")
-    experiments.add_argument("--stages", metavar="a,b", default=None,
-                             help="run only these stages (comma-separated, run in their fixed order): "
-                                  "tables,figures,region,library,sensitivity,montecarlo,pickup")
+    experiments = commands.add_parser(
+        "experiments",
+        help="reproduce the paper's tables and figures with the "
+        "baselines, the region map, the sensitivity study, "
+        "Monte-Carlo pick-ups and a recorded pick-up; "
+        "writes DIR/index.html",
+    )
+    experiments.add_argument(
+        "--out", required=True, metavar="DIR", help="folder for index.html, summary.json, the figures, tables and data"
+    )
+    experiments.add_argument(
+        "--quick", action="store_true", help="the reduced run (fewer goals, grid points and scenes; same code paths)"
+    )
+    experiments.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="address of a running Dask scheduler (tcp://host:8786); default: a local cluster, one worker per core",
+    )
+    experiments.add_argument(
+        "--stages",
+        metavar="a,b",
+        default=None,
+        help="run only these stages (comma-separated, run in their fixed order): "
+        "tables,figures,region,library,sensitivity,montecarlo,pickup",
+    )
     experiments.set_defaults(run=_experiments)
     return parser
 
@@ -540,8 +727,11 @@ def main(argv: list[str] | None = None) -> int:
         # Ctrl-C before a command had anything to keep (the commands that do keep what they did
         # handle it themselves): one line, the shell's code for SIGINT, earlier outputs untouched
         # (every output is written atomically).
-        print(f"edmps-drake {args.command}: interrupted (Ctrl-C) before anything was written; earlier "
-              "outputs are unchanged", file=sys.stderr)
+        print(
+            f"edmps-drake {args.command}: interrupted (Ctrl-C) before anything was written; earlier "
+            "outputs are unchanged",
+            file=sys.stderr,
+        )
         return INTERRUPTED_EXIT
     except (ValueError, *_USER_OS_ERRORS) as error:
         # User errors (a bad file, parameter or path) as one line; anything else is a bug and keeps its traceback.

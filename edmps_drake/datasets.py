@@ -4,6 +4,7 @@ The data is not shipped: by default it is looked up in ``../shared/data``
 from the project root, or wherever the ``EDMPS_SHARED_DATA`` environment
 variable points.
 """
+
 from __future__ import annotations
 
 import json
@@ -31,8 +32,10 @@ def shared_file(*parts: str) -> Path:
     """Path of a file of the shared data; ``FileNotFoundError`` saying how to point to it."""
     path = shared_data_dir().joinpath(*parts)
     if not path.is_file():
-        raise FileNotFoundError(f"shared data file {path} not found; set EDMPS_SHARED_DATA to the folder "
-                                "that holds vicon_ue_adl/, lasa_s2/ and rlasa_uq/")
+        raise FileNotFoundError(
+            f"shared data file {path} not found; set EDMPS_SHARED_DATA to the folder "
+            "that holds vicon_ue_adl/, lasa_s2/ and rlasa_uq/"
+        )
     return path
 
 

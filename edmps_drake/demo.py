@@ -1,4 +1,5 @@
 """The learning-and-generalization demo on the built-in reference demonstration."""
+
 from __future__ import annotations
 
 import numpy as np

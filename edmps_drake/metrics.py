@@ -61,6 +61,7 @@ as q_f* ⊗ q, relative to that frame. Pass a ``LearnedSkill``'s
 case B = 1; :func:`evaluate_batch_each` scores them under both sets of
 definitions from one decomposition.
 """
+
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
@@ -85,15 +86,17 @@ DEFINITIONS = (PAPER, PROJECT)
 #: How each set is named wherever indicators are printed.
 DEFINITION_LABELS = {
     PAPER: "the paper's Eq. 28–32: η = |ĝ - ŷ0| / |g - y0|, RPE over the trajectory's extent per axis, one PCCr",
-    PROJECT: "project variants, not the paper's: signed η, RPE over the commanded displacement, PCCr per "
-             "coordinate"}
+    PROJECT: "project variants, not the paper's: signed η, RPE over the commanded displacement, PCCr per coordinate",
+}
 
 
 def check_definitions(definitions: str) -> str:
     """``definitions`` if it is one of :data:`DEFINITIONS`; ValueError naming the choices otherwise."""
     if definitions not in DEFINITIONS:
-        raise ValueError(f"definitions must be {PAPER!r} (the paper's Eq. 28-32) or {PROJECT!r} (the project's "
-                         f"variants); got {definitions!r}")
+        raise ValueError(
+            f"definitions must be {PAPER!r} (the paper's Eq. 28-32) or {PROJECT!r} (the project's "
+            f"variants); got {definitions!r}"
+        )
     return definitions
 
 
@@ -119,10 +122,12 @@ class Indicators:
 
     def as_dict(self) -> dict:
         """JSON-friendly dict (NaN becomes None; inf stays a float, which JSON writes as Infinity)."""
+
         def clean(value):
             array = np.atleast_1d(np.asarray(value, dtype=float))
             items = [None if np.isnan(x) else float(x) for x in array]
             return items if np.ndim(value) else items[0]
+
         data = {key: clean(value) for key, value in asdict(self).items() if key != "definitions"}
         return {**data, "definitions": self.definitions}
 
@@ -130,10 +135,12 @@ class Indicators:
     def from_dict(cls, data: dict) -> "Indicators":
         """Inverse of :meth:`as_dict` (None back to NaN). A dict without ``definitions`` predates the
         option and holds the project's variants."""
+
         def restore(value):
             if isinstance(value, list):
                 return np.array([np.nan if x is None else x for x in value], dtype=float)
             return np.nan if value is None else float(value)
+
         data = dict(data)
         definitions = check_definitions(data.pop("definitions", PROJECT))
         return cls(**{key: restore(value) for key, value in data.items()}, definitions=definitions)
@@ -163,8 +170,9 @@ def vector_pearson(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.where(constant, np.nan, ab / np.where(constant, 1.0, norm))
 
 
-def _moving_pcc(reference: np.ndarray, generalized: np.ndarray, scale: ArrayLike = 0.0,
-                gain: ArrayLike = 1.0) -> np.ndarray:
+def _moving_pcc(
+    reference: np.ndarray, generalized: np.ndarray, scale: ArrayLike = 0.0, gain: ArrayLike = 1.0
+) -> np.ndarray:
     """Pearson over time of ``gain · reference`` and ``generalized`` -> ``(B, D)``; NaN for coordinates that
     move less than 1 % of the largest range of their row (or of ``scale`` ``(B,)``).
 
@@ -187,8 +195,9 @@ def _resample(reference: PoseTrajectory, fraction: np.ndarray) -> tuple[np.ndarr
     return position, theta, axis / np.linalg.norm(axis, axis=-1, keepdims=True)
 
 
-def chord_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray,
-                   new_goal: np.ndarray) -> np.ndarray:
+def chord_rotation(
+    ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray, new_goal: np.ndarray
+) -> np.ndarray:
     """The paper's R_o^ô ``(..., 3, 3)`` (Eq. 10–13): the least rotation taking o = v_g - v_0 to ô = v̂_g - v̂_0.
 
     Its angle is that between the chords o and ô, its axis o × ô (Rodrigues).
@@ -207,8 +216,9 @@ def chord_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.nd
     return np.where(degenerate[..., None, None], np.eye(3), sphere.minimal_rotation(o, o_hat))
 
 
-def reference_rotation(ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray,
-                       new_goal: np.ndarray) -> np.ndarray:
+def reference_rotation(
+    ref_start: np.ndarray, ref_goal: np.ndarray, new_start: np.ndarray, new_goal: np.ndarray
+) -> np.ndarray:
     """R_o^ô ``(..., 3, 3)``: takes the reference goal axis to the new one, and its start toward the new start.
 
     Axes ``(..., 3)`` broadcast. Where a start lies on its goal axis or on its
@@ -256,9 +266,15 @@ class IndicatorsBatch:
         return len(self.aae)
 
     def __getitem__(self, index: int) -> Indicators:
-        return Indicators(self.ape[index].copy(), self.rpe[index].copy(), self.pcc_c[index].copy(),
-                          float(self.aae[index]), self.pcc_r[index].copy(), float(self.orientation_error[index]),
-                          self.definitions)
+        return Indicators(
+            self.ape[index].copy(),
+            self.rpe[index].copy(),
+            self.pcc_c[index].copy(),
+            float(self.aae[index]),
+            self.pcc_r[index].copy(),
+            float(self.orientation_error[index]),
+            self.definitions,
+        )
 
     @classmethod
     def concatenate(cls, parts: "Sequence[IndicatorsBatch]") -> "IndicatorsBatch":
@@ -270,9 +286,15 @@ class IndicatorsBatch:
         return cls(**arrays, definitions=kinds.pop())
 
 
-def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: PoseLike | None = None,
-             start_pose: PoseLike | None = None, duration: float | None = None,
-             frame_quaternion: ArrayLike | None = None, definitions: str = PAPER) -> Indicators:
+def evaluate(
+    reference: PoseTrajectory,
+    generalized: PoseTrajectory,
+    goal_pose: PoseLike | None = None,
+    start_pose: PoseLike | None = None,
+    duration: float | None = None,
+    frame_quaternion: ArrayLike | None = None,
+    definitions: str = PAPER,
+) -> Indicators:
     """Indicators of ``generalized`` against ``reference``.
 
     Args:
@@ -293,13 +315,21 @@ def evaluate(reference: PoseTrajectory, generalized: PoseTrajectory, goal_pose: 
     goal_p, goal_q = as_pose("goal_pose", goal_pose, reference.goal_pose)
     start = as_pose("start_pose", start_pose, reference.start_pose)
     batch = PoseTrajectoryBatch(generalized.t, generalized.position[None], generalized.quaternion[None])
-    return evaluate_batch(reference, batch, goal_p[None], goal_q[None], start, duration, frame_quaternion,
-                          definitions)[0]
+    return evaluate_batch(reference, batch, goal_p[None], goal_q[None], start, duration, frame_quaternion, definitions)[
+        0
+    ]
 
 
-def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_positions: ArrayLike,
-                   goal_quaternions: ArrayLike, start_pose: PoseLike | None = None, duration: float | None = None,
-                   frame_quaternion: ArrayLike | None = None, definitions: str = PAPER) -> IndicatorsBatch:
+def evaluate_batch(
+    reference: PoseTrajectory,
+    batch: PoseTrajectoryBatch,
+    goal_positions: ArrayLike,
+    goal_quaternions: ArrayLike,
+    start_pose: PoseLike | None = None,
+    duration: float | None = None,
+    frame_quaternion: ArrayLike | None = None,
+    definitions: str = PAPER,
+) -> IndicatorsBatch:
     """:func:`evaluate` of B trajectories on one time grid at once, vectorized over B.
 
     Args:
@@ -315,14 +345,21 @@ def evaluate_batch(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_p
         :class:`IndicatorsBatch`; row i equals ``evaluate`` of ``batch[i]`` and goal i.
     """
     check_definitions(definitions)
-    return evaluate_batch_each(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
-                               frame_quaternion, (definitions,))[definitions]
+    return evaluate_batch_each(
+        reference, batch, goal_positions, goal_quaternions, start_pose, duration, frame_quaternion, (definitions,)
+    )[definitions]
 
 
-def evaluate_batch_each(reference: PoseTrajectory, batch: PoseTrajectoryBatch, goal_positions: ArrayLike,
-                        goal_quaternions: ArrayLike, start_pose: PoseLike | None = None,
-                        duration: float | None = None, frame_quaternion: ArrayLike | None = None,
-                        definitions: Sequence[str] = DEFINITIONS) -> dict[str, IndicatorsBatch]:
+def evaluate_batch_each(
+    reference: PoseTrajectory,
+    batch: PoseTrajectoryBatch,
+    goal_positions: ArrayLike,
+    goal_quaternions: ArrayLike,
+    start_pose: PoseLike | None = None,
+    duration: float | None = None,
+    frame_quaternion: ArrayLike | None = None,
+    definitions: Sequence[str] = DEFINITIONS,
+) -> dict[str, IndicatorsBatch]:
     """:func:`evaluate_batch` under each set of ``definitions`` (default both), from one decomposition.
 
     The batch's angle and axis, its sign and branch, and the resampled reference
@@ -334,8 +371,7 @@ def evaluate_batch_each(reference: PoseTrajectory, batch: PoseTrajectoryBatch, g
     if isinstance(definitions, str) or not len(definitions):
         raise ValueError(f"definitions must be a non-empty sequence of {DEFINITIONS}; got {definitions!r}")
     names = tuple(dict.fromkeys(check_definitions(d) for d in definitions))
-    decomposed = _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
-                            frame_quaternion)
+    decomposed = _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, duration, frame_quaternion)
     return {name: _indicators(decomposed, name) for name in names}
 
 
@@ -361,18 +397,20 @@ class _Decomposed:
     orientation_error: np.ndarray
 
 
-def _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, duration,
-               frame_quaternion) -> _Decomposed:
+def _decompose(
+    reference, batch, goal_positions, goal_quaternions, start_pose, duration, frame_quaternion
+) -> _Decomposed:
     """Checks the arguments and decomposes the batch and the reference (the definitions' common part)."""
     _check_reference(reference)
     if not isinstance(batch, PoseTrajectoryBatch):
         raise ValueError(f"batch must be a PoseTrajectoryBatch; got {type(batch).__name__}")
     start_p, start_q = _start_pose(start_pose, reference)
-    goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_p, start_q,
-                                                   None, None)
+    goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_p, start_q, None, None)
     if len(goal_p) != len(batch) or batch.position.shape[:2] != (len(batch), len(batch.t)):
-        raise ValueError(f"batch holds {len(batch)} trajectories of position shape {batch.position.shape} on "
-                         f"{len(batch.t)} times; pass one goal per trajectory (got {len(goal_p)})")
+        raise ValueError(
+            f"batch holds {len(batch)} trajectories of position shape {batch.position.shape} on "
+            f"{len(batch.t)} times; pass one goal per trajectory (got {len(goal_p)})"
+        )
     gen_quaternion = batch.quaternion
     if frame_quaternion is not None:
         frame = as_unit_quaternions("frame_quaternion", frame_quaternion)
@@ -386,13 +424,11 @@ def _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, d
     t = batch.t - batch.t[0]
     tau = t[-1] if duration is None else check_positive("duration", duration)
     end = int(np.flatnonzero(t <= tau + 1e-9)[-1])
-    inside = slice(0, end + 1)        # t increases: the samples up to τ are a prefix (views, no copies)
+    inside = slice(0, end + 1)  # t increases: the samples up to τ are a prefix (views, no copies)
     fraction = t[inside] / tau
 
-    theta_g, axis_g = quat.to_angle_axis_near(goal_q, reference.quaternion[-1], reference.angle[-1],
-                                              reference.axis[-1])
-    theta_0, axis_0 = quat.to_angle_axis_near(start_q, reference.quaternion[0], reference.angle[0],
-                                              reference.axis[0])
+    theta_g, axis_g = quat.to_angle_axis_near(goal_q, reference.quaternion[-1], reference.angle[-1], reference.axis[-1])
+    theta_0, axis_0 = quat.to_angle_axis_near(start_q, reference.quaternion[0], reference.angle[0], reference.axis[0])
     # Same cover as the goal (q and -q are one rotation, their θ differ by 2π): the sign-continuous
     # trajectory must end on the goal's side. to_angle_axis makes it continuous from its first sample,
     # so the sign of the whole is set by that of the start, found from the end's sign relative to it.
@@ -409,13 +445,23 @@ def _decompose(reference, batch, goal_positions, goal_quaternions, start_pose, d
     ref_p, ref_theta, ref_axis = _resample(reference, fraction)
     # Time first from here on, (M, B, D), as pearson correlates along axis 0.
     return _Decomposed(
-        end=end, y_p=np.ascontiguousarray(np.swapaxes(batch.position[:, inside], 0, 1)),
+        end=end,
+        y_p=np.ascontiguousarray(np.swapaxes(batch.position[:, inside], 0, 1)),
         y_theta=np.ascontiguousarray(gen_theta.T[..., None]),
-        gen_axis=np.multiply(np.swapaxes(gen_axis, 0, 1), flip[:, None]),     # (M, B, 3), C order
-        y_goal=np.column_stack([goal_p, theta_g]), y_start=np.column_stack([start_p, theta_0]),
-        start_q=start_q, goal_q=goal_q, axis_0=axis_0, axis_g=axis_g, theta_0=theta_0, theta_g=theta_g,
-        ref_p=ref_p, ref_theta=ref_theta, ref_axis=ref_axis,
-        orientation_error=quat.angular_distance(gen_quaternion[:, end], goal_q))
+        gen_axis=np.multiply(np.swapaxes(gen_axis, 0, 1), flip[:, None]),  # (M, B, 3), C order
+        y_goal=np.column_stack([goal_p, theta_g]),
+        y_start=np.column_stack([start_p, theta_0]),
+        start_q=start_q,
+        goal_q=goal_q,
+        axis_0=axis_0,
+        axis_g=axis_g,
+        theta_0=theta_0,
+        theta_g=theta_g,
+        ref_p=ref_p,
+        ref_theta=ref_theta,
+        ref_axis=ref_axis,
+        orientation_error=quat.angular_distance(gen_quaternion[:, end], goal_q),
+    )
 
 
 def _indicators(d: _Decomposed, definitions: str) -> IndicatorsBatch:
@@ -428,8 +474,12 @@ def _indicators(d: _Decomposed, definitions: str) -> IndicatorsBatch:
         extent = np.concatenate([np.ptp(y_p, axis=0), np.ptp(y_theta, axis=0)], axis=-1)
         rpe = _ratio(ape, extent)
     else:
-        movement = np.column_stack([np.repeat(np.linalg.norm(displacement[:, :3], axis=-1)[:, None], 3, axis=1),
-                                    quat.angular_distance(d.start_q, d.goal_q)])
+        movement = np.column_stack(
+            [
+                np.repeat(np.linalg.norm(displacement[:, :3], axis=-1)[:, None], 3, axis=1),
+                quat.angular_distance(d.start_q, d.goal_q),
+            ]
+        )
         rpe = ape / np.maximum(movement, _STILL)
 
     ref_y = np.column_stack([d.ref_p, d.ref_theta])
@@ -437,11 +487,15 @@ def _indicators(d: _Decomposed, definitions: str) -> IndicatorsBatch:
     moving = np.abs(ref_disp) > _STILL
     eta = np.where(moving, displacement / np.where(moving, ref_disp, 1.0), 1.0)
     if definitions == PAPER:
-        eta = np.abs(eta)      # η = |ĝ - ŷ0| / |g - y0| (Eq. 31's text)
+        eta = np.abs(eta)  # η = |ĝ - ŷ0| / |g - y0| (Eq. 31's text)
     shape = (ref_y - ref_y[0])[:, None, :]
-    pcc_c = np.concatenate([_moving_pcc(shape[..., :3], y_p, gain=eta[:, :3]),
-                            _moving_pcc(shape[..., 3:], y_theta, scale=np.abs(d.theta_g - d.theta_0),
-                                        gain=eta[:, 3:])], axis=-1)
+    pcc_c = np.concatenate(
+        [
+            _moving_pcc(shape[..., :3], y_p, gain=eta[:, :3]),
+            _moving_pcc(shape[..., 3:], y_theta, scale=np.abs(d.theta_g - d.theta_0), gain=eta[:, 3:]),
+        ],
+        axis=-1,
+    )
 
     ref_axis = d.ref_axis
     rotation = chord_rotation if definitions == PAPER else reference_rotation
@@ -450,8 +504,9 @@ def _indicators(d: _Decomposed, definitions: str) -> IndicatorsBatch:
     rotated = (ref_axis @ R.reshape(-1, 3).T).reshape(len(ref_axis), gen_axis.shape[1], 3)
     if definitions == PAPER:
         # One coefficient; NaN only for an axis path that does not move (its extent is rotation-invariant).
-        still = (np.linalg.norm(np.ptp(gen_axis, axis=0), axis=-1) < _STILL) | \
-                (np.linalg.norm(np.ptp(ref_axis, axis=0)) < _STILL)
+        still = (np.linalg.norm(np.ptp(gen_axis, axis=0), axis=-1) < _STILL) | (
+            np.linalg.norm(np.ptp(ref_axis, axis=0)) < _STILL
+        )
         pcc_r = np.where(still, np.nan, vector_pearson(rotated, gen_axis))[:, None]
     else:
         pcc_r = _moving_pcc(rotated, gen_axis)
@@ -477,8 +532,7 @@ def _start_pose(start_pose, reference: PoseTrajectory) -> tuple[np.ndarray, np.n
     try:
         position, quaternion = start_pose
     except (TypeError, ValueError) as error:
-        raise ValueError(f"start_pose must be a pair (position (3,), quaternion (4,)); got {start_pose!r}") \
-            from error
+        raise ValueError(f"start_pose must be a pair (position (3,), quaternion (4,)); got {start_pose!r}") from error
     return position, quaternion
 
 
@@ -506,16 +560,32 @@ def format_tables(rows: dict[str, Indicators]) -> str:
     deg = np.degrees(1.0)
     name_width = max([len(name) for name in rows] + [8])
     pcc_r_names = [f"PCCr {a}" for a in _AXES] if per_coordinate else ["PCCr"]
-    lines = [f"Indicators: {DEFINITION_LABELS[definitions]}", "",
-             "Table 2 - orientation: angle θ (APE in deg) and axis v on S² (AAE in deg)",
-             header(["APE θ", "RPE θ", "PCCc θ", "AAE", *pcc_r_names, "orient."])]
+    lines = [
+        f"Indicators: {DEFINITION_LABELS[definitions]}",
+        "",
+        "Table 2 - orientation: angle θ (APE in deg) and axis v on S² (AAE in deg)",
+        header(["APE θ", "RPE θ", "PCCc θ", "AAE", *pcc_r_names, "orient."]),
+    ]
     for name, row in rows.items():
-        lines.append(f"{name:{name_width}s}" + cell(row.ape[3], deg) + cell(row.rpe[3]) + cell(row.pcc_c[3])
-                     + cell(row.aae, deg) + "".join(cell(x) for x in np.atleast_1d(row.pcc_r))
-                     + cell(row.orientation_error, deg))
-    lines += ["", "Table 3 - positions (APE in mm)",
-              header([f"{k} {a}" for k in ("APE", "RPE", "PCCc") for a in _AXES])]
+        lines.append(
+            f"{name:{name_width}s}"
+            + cell(row.ape[3], deg)
+            + cell(row.rpe[3])
+            + cell(row.pcc_c[3])
+            + cell(row.aae, deg)
+            + "".join(cell(x) for x in np.atleast_1d(row.pcc_r))
+            + cell(row.orientation_error, deg)
+        )
+    lines += [
+        "",
+        "Table 3 - positions (APE in mm)",
+        header([f"{k} {a}" for k in ("APE", "RPE", "PCCc") for a in _AXES]),
+    ]
     for name, row in rows.items():
-        lines.append(f"{name:{name_width}s}" + "".join(cell(x, 1e3) for x in row.ape[:3])
-                     + "".join(cell(x) for x in row.rpe[:3]) + "".join(cell(x) for x in row.pcc_c[:3]))
+        lines.append(
+            f"{name:{name_width}s}"
+            + "".join(cell(x, 1e3) for x in row.ape[:3])
+            + "".join(cell(x) for x in row.rpe[:3])
+            + "".join(cell(x) for x in row.pcc_c[:3])
+        )
     return "\n".join(lines)

@@ -1,4 +1,5 @@
 """Built-in reference demonstrations (analytic, noise free, start and end at rest)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -48,8 +49,9 @@ def reference_demonstration(n_samples: int = 1000, duration: float = 2.0) -> Pos
     return PoseTrajectory(t, position, quat.multiply(turn, tilt))
 
 
-def single_axis_rotation(angle: float, n_samples: int = 1000, duration: float = 2.0,
-                         axis=(0.0, 0.6, 0.8)) -> PoseTrajectory:
+def single_axis_rotation(
+    angle: float, n_samples: int = 1000, duration: float = 2.0, axis=(0.0, 0.6, 0.8)
+) -> PoseTrajectory:
     """A demonstration rotating by ``angle`` rad (e.g. 181°–300°) about one fixed axis.
 
     The position follows the reference's minimum-jerk path; the rotation starts

@@ -1,4 +1,5 @@
 """Pose trajectories: time, position and orientation of an end effector."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -42,8 +43,10 @@ class PoseTrajectory:
         if q.ndim != 2:
             raise ValueError(f"quaternion must have shape (M, 4); got {q.shape}")
         if position.shape[0] != len(t) or q.shape[0] != len(t):
-            raise ValueError(f"t, position and quaternion must have the same number of samples; got "
-                             f"{len(t)}, {position.shape[0]} and {q.shape[0]}")
+            raise ValueError(
+                f"t, position and quaternion must have the same number of samples; got "
+                f"{len(t)}, {position.shape[0]} and {q.shape[0]}"
+            )
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "position", position)
         object.__setattr__(self, "quaternion", quat.make_sign_continuous(q))
@@ -55,8 +58,10 @@ class PoseTrajectory:
         rotation = as_float_array("rotation", rotation, (3, 3), ndim=3)
         orthogonality = np.abs(np.swapaxes(rotation, -1, -2) @ rotation - np.eye(3)).max()
         if orthogonality > 1e-6 or np.any(np.linalg.det(rotation) < 0):
-            raise ValueError("rotation must hold rotation matrices (orthonormal, det = +1); "
-                             "orthonormalize them, e.g. with edmps_drake.math.gram_schmidt")
+            raise ValueError(
+                "rotation must hold rotation matrices (orthonormal, det = +1); "
+                "orthonormalize them, e.g. with edmps_drake.math.gram_schmidt"
+            )
         return cls(t, position, quat.from_rotation_matrix(rotation))
 
     def relative_to(self, frame_quaternion: ArrayLike) -> "PoseTrajectory":

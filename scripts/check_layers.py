@@ -15,6 +15,7 @@ Every ``import`` and ``from ... import`` is read with ``ast`` (lazy ones inside
 functions too). Prints one line per upward import and exits 1 if there is any.
 Usage: ``python scripts/check_layers.py [PACKAGE_DIR]``.
 """
+
 from __future__ import annotations
 
 import ast
@@ -46,14 +47,14 @@ def imported_modules(path: Path, package_root: Path) -> list[tuple[int, str]]:
     if here[-1] == "__init__":
         here = here[:-1]
     else:
-        here = here[:-1]                     # the package the module is in
+        here = here[:-1]  # the package the module is in
     found = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
         if isinstance(node, ast.Import):
             found += [(node.lineno, alias.name) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = here[:len(here) - (node.level - 1)]
+                base = here[: len(here) - (node.level - 1)]
                 module = ".".join(base + ([node.module] if node.module else []))
             else:
                 module = node.module or ""
@@ -77,8 +78,10 @@ def upward_imports(package_root: Path) -> list[str]:
             if target is None or target not in LAYER_OF or target == source_part:
                 continue
             if LAYER_OF[target] > LAYER_OF[source_part]:
-                problems.append(f"{path.relative_to(package_root.parent)}:{line}: {source_part} (layer "
-                                f"{LAYER_OF[source_part]}) imports {module} (layer {LAYER_OF[target]})")
+                problems.append(
+                    f"{path.relative_to(package_root.parent)}:{line}: {source_part} (layer "
+                    f"{LAYER_OF[source_part]}) imports {module} (layer {LAYER_OF[target]})"
+                )
     return problems
 
 

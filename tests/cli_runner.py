@@ -1,4 +1,5 @@
 """Runs ``edmps-drake`` in-process for the CLI tests: (exit code, stdout, stderr)."""
+
 import contextlib
 import io
 

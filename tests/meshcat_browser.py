@@ -1,4 +1,5 @@
 """Opens an exported Meshcat page in headless Chromium and lists the objects in its scene."""
+
 from __future__ import annotations
 
 import os
@@ -23,8 +24,16 @@ window.setTimeout(function () {
 </script>
 """
 
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 def chromium_or_skip() -> str:
@@ -45,7 +54,17 @@ def scene_object_names(html: Path, chromium: str, timeout: float = 240.0) -> lis
         end = text.rfind("</body>")
         page.write_text(text[:end] + _PROBE + text[end:])
         result = subprocess.run(
-            [chromium, *FLAGS, f"--user-data-dir={folder}/profile", "--virtual-time-budget=10000",
-             "--dump-dom", page.as_uri()], capture_output=True, text=True, timeout=timeout)
+            [
+                chromium,
+                *FLAGS,
+                f"--user-data-dir={folder}/profile",
+                "--virtual-time-budget=10000",
+                "--dump-dom",
+                page.as_uri(),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
     match = re.search(r'<pre id="edmps-scene-names">(.*?)</pre>', result.stdout, re.S)
     return match.group(1).split("\n") if match else []

@@ -1,4 +1,5 @@
 """The shared VICON files for the mocap tests, or a skip with a message when they are absent."""
+
 from __future__ import annotations
 
 import unittest

@@ -1,5 +1,6 @@
 """Atomic outputs (issue 18, item 1): a write that fails part-way leaves the previous file readable and
 unchanged, and a run folder's files are swapped in together."""
+
 import errno
 import os
 import subprocess
@@ -24,9 +25,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _disk_full_after(n_bytes):
     """A stand-in for np.savez that writes ``n_bytes`` of an archive, then fails as a full disk does."""
+
     def savez(stream, **arrays):
         stream.write(b"PK\x03\x04" + b"\0" * n_bytes)
         raise OSError(errno.ENOSPC, "No space left on device")
+
     return savez
 
 
@@ -56,6 +59,7 @@ class AtomicNpzTest(unittest.TestCase):
         def interrupted(stream, **arrays):
             stream.write(b"PK partial")
             raise KeyboardInterrupt
+
         with mock.patch.object(_npz.np, "savez", interrupted):
             with self.assertRaises(KeyboardInterrupt):
                 write_npz(self.path, {"a": np.zeros(10)})
@@ -71,8 +75,9 @@ class AtomicNpzTest(unittest.TestCase):
             resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
             write_npz({str(self.path)!r}, {{"a": np.random.default_rng(0).random(100_000)}})
         """)
-        result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                                env={**os.environ, "PYTHONPATH": str(ROOT)})
+        result = subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)}
+        )
         self.assertNotEqual(result.returncode, 0, "the write past the limit should have failed")
         self.assertIn("File too large", result.stderr)
         self.assertPreviousIntact()
@@ -93,9 +98,12 @@ class AtomicNpzTest(unittest.TestCase):
 
 
 class AtomicProperties(unittest.TestCase):
-    @given(old=st.binary(max_size=4096), new=st.binary(max_size=4096), fail_at=st.integers(0, 4096),
-           error=st.sampled_from([OSError(errno.ENOSPC, "No space left on device"), KeyboardInterrupt(),
-                                  MemoryError()]))
+    @given(
+        old=st.binary(max_size=4096),
+        new=st.binary(max_size=4096),
+        fail_at=st.integers(0, 4096),
+        error=st.sampled_from([OSError(errno.ENOSPC, "No space left on device"), KeyboardInterrupt(), MemoryError()]),
+    )
     def test_a_write_is_all_or_nothing(self, old, new, fail_at, error):
         """Whatever was written before the failure, the file holds exactly the old bytes, or (no failure)
         exactly the new ones, and no temporary file stays."""
@@ -132,15 +140,23 @@ class ReplaceTogetherTest(unittest.TestCase):
         def fails(stream):
             stream.write("half a page")
             raise OSError(errno.ENOSPC, "No space left on device")
+
         with self.assertRaises(OSError):
-            _atomic.replace_together(self.folder, {"report.json": lambda s: s.write("new"),
-                                                   "trajectory.npz": lambda s: s.write("new"),
-                                                   "meshcat.html": fails})
+            _atomic.replace_together(
+                self.folder,
+                {
+                    "report.json": lambda s: s.write("new"),
+                    "trajectory.npz": lambda s: s.write("new"),
+                    "meshcat.html": fails,
+                },
+            )
         self.assertEqual(self.contents(), {n: f"old {n}" for n in ("report.json", "trajectory.npz", "meshcat.html")})
 
     def test_a_member_not_produced_is_removed_so_no_old_page_stays(self):
-        _atomic.replace_together(self.folder, {"report.json": lambda s: s.write("new"),
-                                               "trajectory.npz": lambda s: s.write("new"), "meshcat.html": None})
+        _atomic.replace_together(
+            self.folder,
+            {"report.json": lambda s: s.write("new"), "trajectory.npz": lambda s: s.write("new"), "meshcat.html": None},
+        )
         self.assertEqual(self.contents(), {"report.json": "new", "trajectory.npz": "new"})
 
 
@@ -166,8 +182,9 @@ class PickupOutputsTest(unittest.TestCase):
     def setUp(self):
         self._tmp = tempfile.TemporaryDirectory()
         self.folder = Path(self._tmp.name)
-        self.report = PickupReport(seed=0, demos="synthetic", realtime_factor=1.0, sim_time_s=1.0, wall_time_s=1.0,
-                                   run={"error": None})
+        self.report = PickupReport(
+            seed=0, demos="synthetic", realtime_factor=1.0, sim_time_s=1.0, wall_time_s=1.0, run={"error": None}
+        )
 
     def tearDown(self):
         self._tmp.cleanup()

@@ -1,4 +1,5 @@
 """movement_primitives' CartesianDMP behind the EDMP API (the experiments' third baseline)."""
+
 from __future__ import annotations
 
 import unittest
@@ -32,7 +33,7 @@ class MovementPrimitivesAdapterTest(unittest.TestCase):
         direct = CartesianDMP(execution_time=t[-1], dt=t[1] - t[0], n_weights_per_dim=25)
         direct.imitate(t, np.hstack([self.demo.position, self.demo.quaternion]))
         direct.configure(start_y=np.hstack(self.demo.start_pose), goal_y=np.hstack(self.demo.goal_pose))
-        y = direct.open_loop()[1][:len(t)]
+        y = direct.open_loop()[1][: len(t)]
         np.testing.assert_allclose(out.position, y[:, :3], atol=1e-9)
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion, y[:, 3:])).max(), 1e-6)
         # 25 weights on 300 samples: the package's own accuracy, a few mm.

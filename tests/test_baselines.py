@@ -1,4 +1,5 @@
 """The quaternion-DMP baselines (Ude et al. 2014, Koutras & Doulgeri) behind the EDMP API."""
+
 from __future__ import annotations
 
 import unittest
@@ -74,8 +75,10 @@ class TestIntegrator(unittest.TestCase):
             with self.subTest(model=cls.__name__):
                 model = cls(forcing_scale="identity").fit(_demo())
                 fine = model.generalize(goal, dt=2.0 / 4000).quaternion
-                errors = [quat.angular_distance(model.generalize(goal, dt=2.0 / 4000 * k).quaternion,
-                                                fine[::k]).max() for k in (40, 20)]
+                errors = [
+                    quat.angular_distance(model.generalize(goal, dt=2.0 / 4000 * k).quaternion, fine[::k]).max()
+                    for k in (40, 20)
+                ]
                 self.assertGreater(errors[0] / errors[1], 3.5)
                 self.assertLess(errors[0] / errors[1], 4.6)
 
@@ -86,8 +89,12 @@ class TestNewGoals(unittest.TestCase):
         n_tau = _demo().n_samples - 1
         # Bounds at τ from the measured worst cases over these goals (Ude diagonal 0.90°, identity 0.11°,
         # Koutras 0.0025°); after 1 s of settling every model is within 0.004°.
-        at_tau = {(UdeQuaternionDMP, "diagonal"): 1.5, (UdeQuaternionDMP, "identity"): 0.2,
-                  (KoutrasQuaternionDMP, "diagonal"): 0.01, (KoutrasQuaternionDMP, "identity"): 0.01}
+        at_tau = {
+            (UdeQuaternionDMP, "diagonal"): 1.5,
+            (UdeQuaternionDMP, "identity"): 0.2,
+            (KoutrasQuaternionDMP, "diagonal"): 0.01,
+            (KoutrasQuaternionDMP, "identity"): 0.01,
+        }
         for cls in MODELS:
             for scale in SCALES:
                 with self.subTest(model=cls.__name__, forcing_scale=scale):
@@ -97,7 +104,7 @@ class TestNewGoals(unittest.TestCase):
                     error_end = np.degrees(quat.angular_distance(batch.quaternion[:, -1], goal_q))
                     self.assertLess(error_tau.max(), at_tau[cls, scale])
                     self.assertLess(error_end.max(), 0.01)
-                    self.assertLess(error_end.max(), error_tau.max())   # still converging after τ
+                    self.assertLess(error_end.max(), error_tau.max())  # still converging after τ
                     # Positions: the library's point attractor, at the goal at τ.
                     self.assertLess(np.abs(batch.position[:, n_tau] - goal_p).max(), 1e-9)
 
@@ -126,14 +133,14 @@ class TestBatchAndGrid(unittest.TestCase):
     def test_batch_equals_single_calls(self):
         goal_p, goal_q = _goals(3, 50.0, seed=4)
         start_p, start_q = _goals(3, 20.0, seed=5)
-        start_q = quat.multiply(start_q, quat.multiply(quat.conjugate(_demo().quaternion[-1]),
-                                                       _demo().quaternion[0]))
+        start_q = quat.multiply(start_q, quat.multiply(quat.conjugate(_demo().quaternion[-1]), _demo().quaternion[0]))
         for cls in MODELS:
             model = cls().fit(_demo())
             batch = model.generalize_batch(goal_p, goal_q, start_p, start_q, duration=1.5, settle_time=0.3)
             for b in range(3):
-                single = model.generalize((goal_p[b], goal_q[b]), (start_p[b], start_q[b]), duration=1.5,
-                                          settle_time=0.3)
+                single = model.generalize(
+                    (goal_p[b], goal_q[b]), (start_p[b], start_q[b]), duration=1.5, settle_time=0.3
+                )
                 np.testing.assert_allclose(single.position, batch.position[b], atol=1e-12)
                 np.testing.assert_allclose(single.quaternion, batch[b].quaternion, atol=1e-12)
                 self.assertLess(quat.angular_distance(single.quaternion[0], start_q[b]), 1e-12)
@@ -143,7 +150,7 @@ class TestBatchAndGrid(unittest.TestCase):
             model = cls().fit(_demo())
             rollout = model.generalize(duration=1.0, dt=0.003, settle_time=0.1)
             np.testing.assert_allclose(rollout.t, np.arange(len(rollout.t)) * 0.003, atol=1e-12)
-            self.assertEqual(len(rollout.t), 334 + 1 + 33)      # first sample at or after τ, then 0.1 s
+            self.assertEqual(len(rollout.t), 334 + 1 + 33)  # first sample at or after τ, then 0.1 s
             default = model.generalize(duration=1.0)
             # dt: the demonstration's period (2/999 s) adjusted to a whole number of periods in τ.
             self.assertAlmostEqual(default.t[1], 1.0 / 500, places=12)
@@ -170,7 +177,7 @@ class TestGoalSwitch(unittest.TestCase):
         after = t >= 0.5
         k = int(np.argmax(after))
         direction = error[k] / np.linalg.norm(error[k])
-        self.assertLess(quat.angular_distance(q[-1], new_goal), np.radians(1e-3))     # converges
+        self.assertLess(quat.angular_distance(q[-1], new_goal), np.radians(1e-3))  # converges
         # ω is carried over: across the switch it changes by no more than over the next step, where
         # the jumped attractor accelerates it (measured 0.13 and 0.25 rad/s; 0.52 at the switch when
         # Koutras's state keeps the old goal's error rate instead of J_l(e')⁻¹ ω).
@@ -199,23 +206,26 @@ class TestSo3(unittest.TestCase):
 class TestBadInputs(unittest.TestCase):
     def test_bad_parameters_and_inputs_name_the_argument(self):
         demo = _demo()
-        cases = [(lambda: UdeQuaternionDMP(forcing_scale="full").fit(demo), "forcing_scale"),
-                 (lambda: KoutrasQuaternionDMP(alpha_q=-1.0).fit(demo), "alpha_q"),
-                 (lambda: UdeQuaternionDMP(n_basis=1).fit(demo), "n_basis"),
-                 (lambda: UdeQuaternionDMP().fit(demo.position), "trajectory"),
-                 (lambda: KoutrasQuaternionDMP().generalize(), "not fitted"),
-                 # A demonstrated rotation vector with a zero component: the diagonal scale cannot learn it.
-                 (lambda: UdeQuaternionDMP().fit(single_axis_rotation(np.radians(90.0))), "forcing_scale")]
+        cases = [
+            (lambda: UdeQuaternionDMP(forcing_scale="full").fit(demo), "forcing_scale"),
+            (lambda: KoutrasQuaternionDMP(alpha_q=-1.0).fit(demo), "alpha_q"),
+            (lambda: UdeQuaternionDMP(n_basis=1).fit(demo), "n_basis"),
+            (lambda: UdeQuaternionDMP().fit(demo.position), "trajectory"),
+            (lambda: KoutrasQuaternionDMP().generalize(), "not fitted"),
+            # A demonstrated rotation vector with a zero component: the diagonal scale cannot learn it.
+            (lambda: UdeQuaternionDMP().fit(single_axis_rotation(np.radians(90.0))), "forcing_scale"),
+        ]
         model = KoutrasQuaternionDMP().fit(demo)
         goal_p, goal_q = _goals(2)
-        cases += [(lambda: model.generalize_batch(goal_p, goal_q * 2.0), "goal_quaternions"),
-                  (lambda: model.generalize_batch(goal_p[:1], goal_q), "goal_positions"),
-                  (lambda: model.generalize_batch(goal_p, goal_q, start_position=np.zeros((3, 3))),
-                   "start_position"),
-                  (lambda: model.generalize(duration=1.0, dt=2.0), "dt"),
-                  (lambda: model.generalize(settle_time=-1.0), "settle_time"),
-                  (lambda: model.generalize(goal_pose=(np.zeros(3), np.ones(3))), "goal_pose"),
-                  (lambda: model.orientation_with_goal_switch(goal_q[0], goal_q[1], -0.1), "switch_time")]
+        cases += [
+            (lambda: model.generalize_batch(goal_p, goal_q * 2.0), "goal_quaternions"),
+            (lambda: model.generalize_batch(goal_p[:1], goal_q), "goal_positions"),
+            (lambda: model.generalize_batch(goal_p, goal_q, start_position=np.zeros((3, 3))), "start_position"),
+            (lambda: model.generalize(duration=1.0, dt=2.0), "dt"),
+            (lambda: model.generalize(settle_time=-1.0), "settle_time"),
+            (lambda: model.generalize(goal_pose=(np.zeros(3), np.ones(3))), "goal_pose"),
+            (lambda: model.orientation_with_goal_switch(goal_q[0], goal_q[1], -0.1), "switch_time"),
+        ]
         for call, name in cases:
             with self.subTest(name=name):
                 with self.assertRaisesRegex(ValueError, name):
@@ -249,7 +259,9 @@ class TestGlobalScaling(unittest.TestCase):
             base = KoutrasQuaternionDMP(forcing_scale=scale, start_at_rest=True).fit(demo)
             turned = KoutrasQuaternionDMP(forcing_scale=scale, start_at_rest=True).fit(rotated)
             q = base.generalize_batch(goal_p, goal_q).quaternion
-            q_turned = turned.generalize_batch(goal_p @ quat.to_rotation_matrix(r).T, quat.multiply(r, goal_q)).quaternion
+            q_turned = turned.generalize_batch(
+                goal_p @ quat.to_rotation_matrix(r).T, quat.multiply(r, goal_q)
+            ).quaternion
             errors[scale] = float(np.degrees(quat.angular_distance(quat.multiply(r, q), q_turned)).max())
         self.assertLess(errors["global"], 1e-6)
         # The per-component scale depends on the frame: the same test moves its paths by degrees.

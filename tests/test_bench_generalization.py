@@ -1,4 +1,5 @@
 """The generalization benchmark's harness on one cheap synthetic case (skipped without movement_primitives)."""
+
 import importlib.util
 import sys
 import unittest
@@ -15,6 +16,7 @@ def _bench():
         sys.path.insert(0, str(BENCH))
     import bench_generalization
     import generalization_cases
+
     return bench_generalization, generalization_cases
 
 
@@ -59,7 +61,7 @@ class QuickFamilyTest(unittest.TestCase):
         self.assertIn("at τ <= 0.05°", bars)
         self.assertIn("at τ <= 0.1 mm", bars)
         self.assertIn("peak step rot <= 10x demo's", bars)
-        self.assertNotIn("repro max orientation error <= 1.0°", bars)   # a LASA / R-LASA bar only
+        self.assertNotIn("repro max orientation error <= 1.0°", bars)  # a LASA / R-LASA bar only
 
 
 class MetricHelperTest(unittest.TestCase):
@@ -69,13 +71,14 @@ class MetricHelperTest(unittest.TestCase):
         from edmps_drake.trajectory import PoseTrajectory
 
         t = np.linspace(0.0, 2.0, 101)
-        angle = np.radians(90.0) * t / 2.0       # 45°/s about z, 0.1 m/s along x
-        demo = PoseTrajectory(t, np.column_stack([0.1 * t, 0 * t, 0 * t]),
-                              quat.from_rotation_vector(angle[:, None] * [0.0, 0.0, 1.0]))
+        angle = np.radians(90.0) * t / 2.0  # 45°/s about z, 0.1 m/s along x
+        demo = PoseTrajectory(
+            t, np.column_stack([0.1 * t, 0 * t, 0 * t]), quat.from_rotation_vector(angle[:, None] * [0.0, 0.0, 1.0])
+        )
         rotation, position = bg.path_lengths(demo)
         self.assertAlmostEqual(rotation, np.pi / 2, places=9)
         self.assertAlmostEqual(position, 0.2, places=9)
-        peak_rot, peak_pos = bg.peak_rates(demo)           # per unit normalized time: rate x duration
+        peak_rot, peak_pos = bg.peak_rates(demo)  # per unit normalized time: rate x duration
         self.assertAlmostEqual(peak_rot, np.pi / 2, places=6)
         self.assertAlmostEqual(peak_pos, 0.2, places=9)
 

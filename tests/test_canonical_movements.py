@@ -1,5 +1,6 @@
 """The canonical system as the clock of a sequence of movements (the pick-up's stages): one τ and one α_e per
 movement, and the movement its phase belongs to."""
+
 import unittest
 
 import numpy as np
@@ -20,7 +21,7 @@ class CanonicalMovementsTest(unittest.TestCase):
         self.context = self.simulator.get_mutable_context()
         self.fix("movement", [0.0])
         self.fix("desired_pose", AbstractValue.Make(RigidTransform([0.5, 0.0, 0.3])))
-        self.fix("measured_pose", AbstractValue.Make(RigidTransform([0.5, 0.02, 0.3])))     # 2 cm off
+        self.fix("measured_pose", AbstractValue.Make(RigidTransform([0.5, 0.02, 0.3])))  # 2 cm off
 
     def fix(self, name, value):
         self.canonical.GetInputPort(name).FixValue(self.context, value)
@@ -30,7 +31,7 @@ class CanonicalMovementsTest(unittest.TestCase):
 
     def test_each_movement_runs_on_its_own_tau_and_gain(self):
         self.assertEqual(self.canonical.GetOutputPort("movement").Eval(self.context)[0], -1.0)
-        self.simulator.AdvanceTo(0.5 + 0.5 * DT)       # updates at 0, ..., 0.5: the phase of t = 0.51
+        self.simulator.AdvanceTo(0.5 + 0.5 * DT)  # updates at 0, ..., 0.5: the phase of t = 0.51
         self.assertEqual(self.canonical.GetOutputPort("movement").Eval(self.context)[0], 0.0)
         # Movement 0 ignores the 2 cm error (α_e = 0).
         self.assertAlmostEqual(self.phase(), np.exp(-4.0 * 0.51 / 2.0), places=12)
@@ -44,7 +45,7 @@ class CanonicalMovementsTest(unittest.TestCase):
         expected = np.exp(-4.0 / 0.5 * DT * (1 + (steps - 1) / 2.0))
         self.assertAlmostEqual(self.phase(), expected, places=9)
         self.assertEqual(self.canonical.error_gain_of(1), 2500.0)
-        self.assertEqual(self.canonical.tau_of(5), 0.5)                 # the last one after the list
+        self.assertEqual(self.canonical.tau_of(5), 0.5)  # the last one after the list
 
     def test_rejects_a_negative_gain_in_the_list(self):
         with self.assertRaisesRegex(ValueError, "error_gain"):

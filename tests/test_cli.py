@@ -1,4 +1,5 @@
 """The command line entry point."""
+
 import json
 import tempfile
 import unittest
@@ -51,7 +52,7 @@ class CliTest(unittest.TestCase):
         t = np.linspace(0.0, 1.0, 51)
         with tempfile.TemporaryDirectory() as folder:
             files = []
-            for k, yaw in enumerate((0.0, 1.8)):          # end orientations 103° apart: two grasps
+            for k, yaw in enumerate((0.0, 1.8)):  # end orientations 103° apart: two grasps
                 q = quat.from_rotation_vector(np.outer(t, [0.0, 0.5, 0.0]) + [0.0, 0.0, yaw])
                 rows = np.column_stack([t, 0.3 * t, 0.1 * np.sin(np.pi * t), 0.05 * t, q])
                 files.append(str(Path(folder) / f"demo{k}.csv"))

@@ -1,4 +1,5 @@
 """The CLI checks every argument before work and keeps what was done on Ctrl-C (issue 18, items 2, 4, 5)."""
+
 import json
 import os
 import signal
@@ -21,8 +22,12 @@ from edmps_drake._npz import read_npz
 from edmps_drake.experiments import scheduler_check
 
 ROOT = Path(__file__).resolve().parents[1]
-NO_WORK = ("edmps_drake.demo.run_reference_demo", "edmps_drake.pickup.run_pickup_scenario",
-           "edmps_drake.learning.learn_from_demonstrations", "edmps_drake.experiments.run.run_experiments")
+NO_WORK = (
+    "edmps_drake.demo.run_reference_demo",
+    "edmps_drake.pickup.run_pickup_scenario",
+    "edmps_drake.learning.learn_from_demonstrations",
+    "edmps_drake.experiments.run.run_experiments",
+)
 
 
 def run_without_work(*argv):
@@ -50,18 +55,22 @@ class ArgumentsTest(unittest.TestCase):
         for value in ("0", "-1", "nan", "inf", "1e4", "abc"):
             with self.subTest(value=value):
                 self.assertOneLineError(["pickup", "--duration", value], "--duration", repr(value))
-        with self.assertRaisesRegex(AssertionError, "work started"):   # accepted: the work is reached
+        with self.assertRaisesRegex(AssertionError, "work started"):  # accepted: the work is reached
             run_without_work("pickup", "--duration", "2.5", "--no-meshcat", "--out", tempfile.mkdtemp())
 
     def test_every_numeric_option_names_itself(self):
-        cases = [(["pickup", "--seed", "-1"], "--seed"), (["learn", "synthetic", "--out", "s.npz", "--seed", "-1"],
-                                                          "--seed"),
-                 (["pickup", "--push", "abc"], "--push"), (["pickup", "--push", "5000@1"], "--push"),
-                 (["pickup", "--push", "30@-1"], "--push"), (["pickup", "--move-target", "3@1"], "--move-target"),
-                 (["pickup", "--phase-stopping", "-1"], "--phase-stopping"),
-                 (["learn", "synthetic", "--out", "s.npz", "--n-basis", "1"], "--n-basis"),
-                 (["learn", "synthetic", "--out", "s.npz", "--n-components", "0"], "--n-components"),
-                 (["learn", "synthetic", "--out", "s.npz", "--n-synthetic", "1.5"], "--n-synthetic")]
+        cases = [
+            (["pickup", "--seed", "-1"], "--seed"),
+            (["learn", "synthetic", "--out", "s.npz", "--seed", "-1"], "--seed"),
+            (["pickup", "--push", "abc"], "--push"),
+            (["pickup", "--push", "5000@1"], "--push"),
+            (["pickup", "--push", "30@-1"], "--push"),
+            (["pickup", "--move-target", "3@1"], "--move-target"),
+            (["pickup", "--phase-stopping", "-1"], "--phase-stopping"),
+            (["learn", "synthetic", "--out", "s.npz", "--n-basis", "1"], "--n-basis"),
+            (["learn", "synthetic", "--out", "s.npz", "--n-components", "0"], "--n-components"),
+            (["learn", "synthetic", "--out", "s.npz", "--n-synthetic", "1.5"], "--n-synthetic"),
+        ]
         for argv, flag in cases:
             with self.subTest(argv=argv):
                 self.assertOneLineError(argv, flag)
@@ -95,11 +104,13 @@ class _Server:
         if http:
             self.server = ThreadingHTTPServer(("127.0.0.1", 0), SimpleHTTPRequestHandler)
         else:
+
             class Greeter(socketserver.BaseRequestHandler):
                 def handle(self):
                     if greeting is not None:
                         self.request.sendall(greeting)
-                    self.request.recv(1)   # hold the connection until the client closes it
+                    self.request.recv(1)  # hold the connection until the client closes it
+
             self.server = socketserver.ThreadingTCPServer(("127.0.0.1", 0), Greeter)
         self.server.daemon_threads = True
         self.address = f"tcp://127.0.0.1:{self.server.server_address[1]}"
@@ -134,13 +145,15 @@ class SchedulerTest(unittest.TestCase):
     def test_other_bytes_are_not_read_as_a_frame_length(self):
         for greeting in (b"SSH-2.0-OpenSSH_9.6\r\n", b"\xff" * 8 + b"x" * 32, dask_handshake({"hello": 1})):
             with self.subTest(greeting=greeting[:12]), _Server(greeting) as server:
-                with self.assertRaisesRegex(ValueError, "--scheduler .*: no Dask scheduler answers there: .*not a "
-                                                        "Dask scheduler"):
+                with self.assertRaisesRegex(
+                    ValueError, "--scheduler .*: no Dask scheduler answers there: .*not a Dask scheduler"
+                ):
                     scheduler_check.check_scheduler(server.address, timeout=5.0)
 
     def test_a_closed_port_is_one_line(self):
-        code, _, err = run_without_work("experiments", "--out", tempfile.mkdtemp(), "--scheduler",
-                                        f"tcp://127.0.0.1:{_free_port()}")
+        code, _, err = run_without_work(
+            "experiments", "--out", tempfile.mkdtemp(), "--scheduler", f"tcp://127.0.0.1:{_free_port()}"
+        )
         self.assertEqual(code, 2, err)
         self.assertIn("cannot connect", err)
 
@@ -188,9 +201,14 @@ with mock.patch("edmps_drake.learning.learn_from_demonstrations", learning):
         with tempfile.TemporaryDirectory() as folder:
             skill = Path(folder) / "skill.npz"
             skill.write_bytes(b"the skill of an earlier run")
-            child = subprocess.Popen([sys.executable, "-c", self.CHILD, "learn", "synthetic", "--n-synthetic", "2",
-                                      "--out", str(skill)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                     stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+            child = subprocess.Popen(
+                [sys.executable, "-c", self.CHILD, "learn", "synthetic", "--n-synthetic", "2", "--out", str(skill)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                env={**os.environ, "PYTHONPATH": str(ROOT)},
+            )
             try:
                 for line in child.stdout:
                     if line.startswith("learning"):
@@ -212,9 +230,13 @@ class PickupSigintTest(unittest.TestCase):
     def test_report_and_trajectory_are_kept(self):
         with tempfile.TemporaryDirectory() as folder:
             (Path(folder) / "meshcat.html").write_text("a page of an earlier run")
-            child = subprocess.Popen([sys.executable, "-m", "edmps_drake.cli", "pickup", "--no-meshcat", "--out",
-                                      folder], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     env={**os.environ, "PYTHONPATH": str(ROOT)})
+            child = subprocess.Popen(
+                [sys.executable, "-m", "edmps_drake.cli", "pickup", "--no-meshcat", "--out", folder],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                env={**os.environ, "PYTHONPATH": str(ROOT)},
+            )
             try:
                 for line in child.stdout:
                     if " done at " in line:

@@ -29,32 +29,53 @@ STIFF = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
 LINE = (np.array([0.0, 0.2, 0.0]), 0.3, 1.5)
 
 
-def _run(force, start=0.0, duration=1e9, observer=True, line=LINE, end=2.4, stiffness=SOFT, hold=None,
-         own_model=False, **observer_kwargs):
+def _run(
+    force,
+    start=0.0,
+    duration=1e9,
+    observer=True,
+    line=LINE,
+    end=2.4,
+    stiffness=SOFT,
+    hold=None,
+    own_model=False,
+    **observer_kwargs,
+):
     """Simulates the Panda tracking ``line`` with ``force`` (3,) N on the grasp frame during
     [start, start + duration). Returns (t (n,), position errors desired - measured (n, 3) m, the observer's
     compensation c (n, 7) or None, the grasp frame's Jacobian (n, 6, 7)). ``own_model``: the observer's
     ``model_dynamics`` left unconnected (it computes the model's dynamics on its own context)."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder
+    )
     panda = AddPanda(plant, scene_graph)
     plant.Finalize()
     control_plant, control_panda = MakePandaControllerPlant()
-    controller = builder.AddSystem(CartesianImpedanceController(
-        control_plant, control_panda.arm, control_panda.grasp_frame, stiffness=stiffness,
-        integral_period=TIME_STEP))
+    controller = builder.AddSystem(
+        CartesianImpedanceController(
+            control_plant, control_panda.arm, control_panda.grasp_frame, stiffness=stiffness, integral_period=TIME_STEP
+        )
+    )
     X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
     reference = builder.AddSystem(_LinePose(X_home.rotation(), X_home.translation(), line[0], line[1], line[2]))
     builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
     for i, name in enumerate(("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration")):
         builder.Connect(reference.get_output_port(i), controller.GetInputPort(name))
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))
-    builder.Connect(builder.AddSystem(ConstantVectorSource(np.zeros(2))).get_output_port(),
-                    plant.get_actuation_input_port(panda.hand))
-    push = builder.AddSystem(BodyPush(panda.grasp_frame.body().index(),
-                                      panda.grasp_frame.GetFixedPoseInBodyFrame().translation(),
-                                      force, start, duration))
+    builder.Connect(
+        builder.AddSystem(ConstantVectorSource(np.zeros(2))).get_output_port(),
+        plant.get_actuation_input_port(panda.hand),
+    )
+    push = builder.AddSystem(
+        BodyPush(
+            panda.grasp_frame.body().index(),
+            panda.grasp_frame.GetFixedPoseInBodyFrame().translation(),
+            force,
+            start,
+            duration,
+        )
+    )
     builder.Connect(push.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
     obs = None
     if observer:
@@ -62,8 +83,7 @@ def _run(force, start=0.0, duration=1e9, observer=True, line=LINE, end=2.4, stif
         if own_model:
             builder.Disconnect(controller.GetOutputPort("model_dynamics"), obs.GetInputPort("model_dynamics"))
         if hold is not None:
-            builder.Connect(builder.AddSystem(ConstantVectorSource([hold])).get_output_port(),
-                            obs.GetInputPort("hold"))
+            builder.Connect(builder.AddSystem(ConstantVectorSource([hold])).get_output_port(), obs.GetInputPort("hold"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
@@ -75,16 +95,22 @@ def _run(force, start=0.0, duration=1e9, observer=True, line=LINE, end=2.4, stif
         X = panda.grasp_frame.CalcPoseInWorld(plant_context)
         times.append(t)
         errors.append(reference.pose(t).translation() - X.translation())
-        jacobians.append(plant.CalcJacobianSpatialVelocity(
-            plant_context, JacobianWrtVariable.kV, panda.grasp_frame, np.zeros(3), plant.world_frame(),
-            plant.world_frame())[:, :7])
+        jacobians.append(
+            plant.CalcJacobianSpatialVelocity(
+                plant_context,
+                JacobianWrtVariable.kV,
+                panda.grasp_frame,
+                np.zeros(3),
+                plant.world_frame(),
+                plant.world_frame(),
+            )[:, :7]
+        )
         if obs is not None:
             compensation.append(obs.compensation(obs.GetMyContextFromRoot(context)))
 
     simulator.set_monitor(lambda c: monitor(c) and None)
     simulator.AdvanceTo(end)
-    return (np.array(times), np.array(errors), np.array(compensation) if obs is not None else None,
-            np.array(jacobians))
+    return (np.array(times), np.array(errors), np.array(compensation) if obs is not None else None, np.array(jacobians))
 
 
 def _during(t, a, b):
@@ -104,7 +130,7 @@ class TestDisturbanceObserver(unittest.TestCase):
     def test_the_estimate_is_the_unknown_force_at_rest(self):
         # An independent oracle: the generalized force of a hand force f is Jᵀ [0; f], J the plant's own.
         t, _, c, J = self.with_
-        rest = _during(t, 0.2, 0.3)             # before the line starts, after the estimate has settled
+        rest = _during(t, 0.2, 0.3)  # before the line starts, after the estimate has settled
         expected = np.einsum("nij,j->ni", J[rest].transpose(0, 2, 1), np.r_[np.zeros(3), self.FORCE])
         np.testing.assert_allclose(c[rest], expected, atol=0.05 * np.abs(expected).max())
 
@@ -112,8 +138,10 @@ class TestDisturbanceObserver(unittest.TestCase):
         t, e_without, _, _ = self.without
         _, e_with, _, _ = self.with_
         moving = _during(t, 0.5, 1.6)
+
         def rms(e):
             return float(np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))))
+
         # Without: the spring alone holds the force, ~|F| / k = 22 mm off the moving reference.
         self.assertGreater(rms(e_without), 15e-3)
         # With: the error left is the compensation's lag, under a tenth of that.
@@ -132,12 +160,21 @@ class TestDisturbanceObserver(unittest.TestCase):
         push = np.array([30.0, 0.0, 0.0])
         t, e_without, _, _ = _run(push, start=0.9, duration=0.2, observer=False, stiffness=STIFF)
         _, e_with, c, J = _run(push, start=0.9, duration=0.2, stiffness=STIFF)
-        _, e_ungated, _, _ = _run(push, start=0.9, duration=0.2, gate_force=1e6, gate_torque=1e6,
-                                  compensation_limit=np.full(7, 1e3), stiffness=STIFF)
+        _, e_ungated, _, _ = _run(
+            push,
+            start=0.9,
+            duration=0.2,
+            gate_force=1e6,
+            gate_torque=1e6,
+            compensation_limit=np.full(7, 1e3),
+            stiffness=STIFF,
+        )
         window = _during(t, 0.9, 1.3)
+
         def peak(e):
             return float(np.abs(e[window, 0]).max())
-        self.assertGreater(peak(e_without), 10e-3)      # 30 N on 2000 N/m: ~15 mm
+
+        self.assertGreater(peak(e_without), 10e-3)  # 30 N on 2000 N/m: ~15 mm
         self.assertLess(abs(peak(e_with) - peak(e_without)), 0.05 * peak(e_without))
         # The gate is what keeps it: compensating everything the observer sees would take the push away.
         self.assertLess(peak(e_ungated), 0.7 * peak(e_without))
@@ -152,8 +189,9 @@ class TestDisturbanceObserver(unittest.TestCase):
 
     def test_the_compensation_is_bounded(self):
         limit = np.full(7, 1.0)
-        _, _, c, _ = _run(np.array([0.0, 0.0, -20.0]), end=0.6, line=(np.zeros(3), 0.3, 1.0),
-                               gate_force=1e6, compensation_limit=limit)
+        _, _, c, _ = _run(
+            np.array([0.0, 0.0, -20.0]), end=0.6, line=(np.zeros(3), 0.3, 1.0), gate_force=1e6, compensation_limit=limit
+        )
         self.assertTrue(np.all(np.abs(c) <= limit + 1e-12))
         self.assertAlmostEqual(float(np.abs(c[-1]).max()), 1.0, places=9)
 
@@ -163,9 +201,12 @@ class TestDisturbanceObserver(unittest.TestCase):
 
     def test_rejects_bad_parameters(self):
         plant, panda = MakePandaControllerPlant()
-        for kwargs in ({"period": 0.0}, {"period": 2e-3, "observer_gain": 1e3},
-                       {"period": 2e-3, "compensation_time": 1e-3},
-                       {"period": 2e-3, "compensation_limit": -COMPENSATION_LIMIT}):
+        for kwargs in (
+            {"period": 0.0},
+            {"period": 2e-3, "observer_gain": 1e3},
+            {"period": 2e-3, "compensation_time": 1e-3},
+            {"period": 2e-3, "compensation_limit": -COMPENSATION_LIMIT},
+        ):
             with self.subTest(**{k: str(v) for k, v in kwargs.items()}), self.assertRaises(ValueError):
                 DisturbanceObserver(plant, panda.arm, panda.grasp_frame, **kwargs)
 

@@ -1,4 +1,5 @@
 """phase_time: the one phase -> time conversion, the inverse of the canonical system's phase."""
+
 import unittest
 
 import numpy as np

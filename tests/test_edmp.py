@@ -1,4 +1,5 @@
 """EDMP: reproduction, generalization, batch, branches, persistence and bad input."""
+
 import tempfile
 import unittest
 from pathlib import Path
@@ -23,8 +24,10 @@ class EDMPTestCase(unittest.TestCase):
 
     def errors(self, trajectory, n=None):
         n = n or self.demo.n_samples
-        return (np.linalg.norm(trajectory.position[:n] - self.demo.position[:n], axis=1),
-                quat.angular_distance(trajectory.quaternion[:n], self.demo.quaternion[:n]))
+        return (
+            np.linalg.norm(trajectory.position[:n] - self.demo.position[:n], axis=1),
+            quat.angular_distance(trajectory.quaternion[:n], self.demo.quaternion[:n]),
+        )
 
 
 class ReproductionTest(EDMPTestCase):
@@ -46,8 +49,11 @@ class ReproductionTest(EDMPTestCase):
         # Dense samples early, sparse late: the demonstrated step must be looked up by time.
         t = 2.0 * np.linspace(0.0, 1.0, 1000) ** 1.6
         demo = self.demo
-        warped = PoseTrajectory(t, np.column_stack([np.interp(t, demo.t, demo.position[:, j]) for j in range(3)]),
-                                self.demo_quaternions_at(t))
+        warped = PoseTrajectory(
+            t,
+            np.column_stack([np.interp(t, demo.t, demo.position[:, j]) for j in range(3)]),
+            self.demo_quaternions_at(t),
+        )
         model = EDMP(axis_system="paper").fit(warped)
         out = model.generalize(dt=0.002)
         # Compare the axis with the demonstration at the same times.
@@ -57,6 +63,7 @@ class ReproductionTest(EDMPTestCase):
 
     def demo_quaternions_at(self, t):
         from scipy.spatial.transform import Rotation, Slerp
+
         q = self.demo.quaternion
         slerp = Slerp(self.demo.t, Rotation.from_quat(q[:, [1, 2, 3, 0]]))
         return slerp(t).as_quat()[:, [3, 0, 1, 2]]
@@ -82,8 +89,8 @@ class GeneralizationTest(EDMPTestCase):
         n = self.demo.n_samples
         for goal in self.goals():
             out = self.model.generalize(goal, settle_time=1.0)
-            d_p = np.linalg.norm(out.position[n - 1:] - goal[0], axis=1)
-            d_q = quat.angular_distance(out.quaternion[n - 1:], goal[1])
+            d_p = np.linalg.norm(out.position[n - 1 :] - goal[0], axis=1)
+            d_q = quat.angular_distance(out.quaternion[n - 1 :], goal[1])
             self.assertLess(d_p[0], 0.1e-3)
             self.assertLess(np.degrees(d_q[0]), 0.05)
             self.assertLess(d_p.max(), 0.05e-3)
@@ -110,13 +117,15 @@ class GeneralizationTest(EDMPTestCase):
     def test_small_goal_change_gives_small_motion_change(self):
         goal_p, goal_q = self.demo.goal_pose
         out = self.model.generalize((goal_p, rotated(goal_q, [0.0, 0.0, np.radians(0.5)])))
-        self.assertLess(np.degrees(quat.angular_distance(out.quaternion, self.model.generalize().quaternion).max()), 1.0)
+        self.assertLess(
+            np.degrees(quat.angular_distance(out.quaternion, self.model.generalize().quaternion).max()), 1.0
+        )
 
     def test_goal_on_canonical_branch_of_large_rotation(self):
         demo = single_axis_rotation(np.radians(300.0))
         model = EDMP().fit(demo)
         goal_p, goal_q = demo.goal_pose
-        canonical = goal_q if goal_q[0] >= 0 else -goal_q    # how a user would write it
+        canonical = goal_q if goal_q[0] >= 0 else -goal_q  # how a user would write it
         out = model.generalize((goal_p, canonical))
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion, demo.quaternion).max()), 0.1)
 
@@ -127,13 +136,13 @@ class GeneralizationTest(EDMPTestCase):
         self.assertLess(np.linalg.norm(out.position[-1] - self.demo.position[-1]), 1e-4)
 
     def test_grid_reaches_tau_when_dt_does_not_divide_it(self):
-        out = self.model.generalize(duration=1.0, dt=0.003)      # 1 / 0.003 = 333.3
+        out = self.model.generalize(duration=1.0, dt=0.003)  # 1 / 0.003 = 333.3
         self.assertGreaterEqual(out.t[-1], 1.0)
         self.assertLess(out.t[-1], 1.003)
         self.assertLess(np.linalg.norm(out.position[-1] - self.demo.position[-1]), 1e-4)
 
     def test_default_grid_ends_exactly_at_tau(self):
-        out = self.model.generalize(duration=1.2345)         # not a multiple of the demo's 2 ms
+        out = self.model.generalize(duration=1.2345)  # not a multiple of the demo's 2 ms
         self.assertAlmostEqual(out.t[-1], 1.2345, places=12)
         self.assertLess(abs(np.diff(out.t).mean() - 0.002), 1e-5)
         self.assertLess(np.linalg.norm(out.position[-1] - self.demo.position[-1]), 1e-6)
@@ -228,8 +237,11 @@ class BadInputTest(EDMPTestCase):
         self.assertGreater(np.linalg.norm(out.position - start_p, axis=1).max(), 0.05)
 
     def test_demonstration_that_does_not_move(self):
-        still = PoseTrajectory(np.linspace(0, 1, 50), np.zeros((50, 3)), np.tile([0.9, 0.1, 0.3, 0.0] /
-                               np.linalg.norm([0.9, 0.1, 0.3, 0.0]), (50, 1)))
+        still = PoseTrajectory(
+            np.linspace(0, 1, 50),
+            np.zeros((50, 3)),
+            np.tile([0.9, 0.1, 0.3, 0.0] / np.linalg.norm([0.9, 0.1, 0.3, 0.0]), (50, 1)),
+        )
         with self.assertRaisesRegex(ValueError, "does not move"):
             EDMP().fit(still)
 

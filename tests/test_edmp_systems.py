@@ -33,7 +33,8 @@ _REFERENCE = quat.from_rotation_vector(np.array([0.4, -1.1, 0.7]))
 def _edmp(reference: bool = False) -> EDMP:
     if reference not in _FITTED:
         _FITTED[reference] = EDMP(reference_quaternion=_REFERENCE.tolist() if reference else None).fit(
-            reference_demonstration())
+            reference_demonstration()
+        )
     return _FITTED[reference]
 
 
@@ -49,9 +50,11 @@ class _SwitchingPose(LeafSystem):
     def __init__(self, first: RigidTransform, second: RigidTransform, t_switch: float):
         LeafSystem.__init__(self)
         self._poses, self._t = (first, second), t_switch
-        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       lambda context, out: out.set_value(
-                                           self._poses[context.get_time() >= self._t]))
+        self.DeclareAbstractOutputPort(
+            "pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            lambda context, out: out.set_value(self._poses[context.get_time() >= self._t]),
+        )
 
 
 class _OffsetPose(LeafSystem):
@@ -62,8 +65,11 @@ class _OffsetPose(LeafSystem):
         LeafSystem.__init__(self)
         self._offset = RigidTransform(np.asarray(offset, dtype=float))
         self._input = self.DeclareAbstractInputPort("pose", AbstractValue.Make(RigidTransform()))
-        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       lambda context, out: out.set_value(self._offset @ self._input.Eval(context)))
+        self.DeclareAbstractOutputPort(
+            "pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            lambda context, out: out.set_value(self._offset @ self._input.Eval(context)),
+        )
 
 
 class _SwitchingCounter(LeafSystem):
@@ -71,8 +77,12 @@ class _SwitchingCounter(LeafSystem):
 
     def __init__(self, t_switch: float):
         LeafSystem.__init__(self)
-        self.DeclareVectorOutputPort("movement", 1, lambda context, out: out.SetAtIndex(
-            0, float(context.get_time() >= t_switch - 1e-9)), prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "movement",
+            1,
+            lambda context, out: out.SetAtIndex(0, float(context.get_time() >= t_switch - 1e-9)),
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
 
 def _edmp_diagram(edmp, goal_source, start, duration, error_gain=0.0, measured_offset=None, movement=None):
@@ -108,9 +118,15 @@ def _desired_samples(diagram, systems, n_steps, with_phase=False):
         positions.append(p)
         quaternions.append(q)
         if with_phase:
-            extra.append(np.concatenate([systems.get_desired_spatial_velocity_output_port().Eval(sub),
-                                         systems.get_phase_output_port().Eval(sub),
-                                         systems.get_phase_rate_output_port().Eval(sub)]))
+            extra.append(
+                np.concatenate(
+                    [
+                        systems.get_desired_spatial_velocity_output_port().Eval(sub),
+                        systems.get_phase_output_port().Eval(sub),
+                        systems.get_phase_rate_output_port().Eval(sub),
+                    ]
+                )
+            )
     if with_phase:
         return np.array(positions), np.array(quaternions), np.array(extra)
     return np.array(positions), np.array(quaternions)
@@ -132,8 +148,9 @@ class TestPoseTransformationSystem(unittest.TestCase):
         start = (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
         duration = 1.5
         expected = edmp.generalize(goal, start, duration, DT, settle_time=0.2)
-        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
-                                         start, duration)
+        diagram, systems = _edmp_diagram(
+            edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))), start, duration
+        )
         positions, quaternions = _desired_samples(diagram, systems, len(expected.t))
         np.testing.assert_allclose(positions, expected.position[1:], atol=PARITY_TOLERANCE, rtol=0)
         relative = quat.multiply(quat.conjugate(expected.quaternion[1:]), quaternions)
@@ -150,16 +167,20 @@ class TestPoseTransformationSystem(unittest.TestCase):
         # short way, as EDMP.generalize takes it, and the goal shift follows the demonstrated progress.
         edmp = _edmp()
         axis = np.array([-0.368, 0.248, 0.896]) / np.linalg.norm([-0.368, 0.248, 0.896])
-        start = (edmp.position_.y0_ + np.array([-0.2, 0.15, 0.15]),
-                 quat.multiply(quat.from_angle_axis(np.radians(125.7), axis), edmp.goal_quaternion_))
+        start = (
+            edmp.position_.y0_ + np.array([-0.2, 0.15, 0.15]),
+            quat.multiply(quat.from_angle_axis(np.radians(125.7), axis), edmp.goal_quaternion_),
+        )
         theta_0, axis_0 = edmp.decompose(start[1][None], "start")
         theta_g, axis_g = edmp.decompose(edmp.goal_quaternion_[None], "goal")
-        self.assertNotAlmostEqual(float(edmp.start_angle_axis((theta_0, axis_0), theta_g, axis_g)[0][0]),
-                                  float(theta_0[0]))         # the case where the branch changes
+        self.assertNotAlmostEqual(
+            float(edmp.start_angle_axis((theta_0, axis_0), theta_g, axis_g)[0][0]), float(theta_0[0])
+        )  # the case where the branch changes
         goal = (edmp.position_.goal_, edmp.goal_quaternion_)
         expected = edmp.generalize(goal, start, 1.5, DT, settle_time=0.2)
-        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
-                                         start, 1.5)
+        diagram, systems = _edmp_diagram(
+            edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))), start, 1.5
+        )
         positions, quaternions = _desired_samples(diagram, systems, len(expected.t))
         np.testing.assert_allclose(positions, expected.position[1:], atol=PARITY_TOLERANCE, rtol=0)
         relative = quat.multiply(quat.conjugate(expected.quaternion[1:]), quaternions)
@@ -185,8 +206,9 @@ class TestPoseTransformationSystem(unittest.TestCase):
         # The orientation is on its way (the angle system's α = 5 converges slowly after a goal that
         # turned 0.3 rad mid-movement: measured 1.1° left 1.5 s after τ).
         self.assertLess(quat.angular_distance(quaternions[-1], second[1]), np.radians(2.0))
-        self.assertLess(quat.angular_distance(quaternions[-1], second[1]),
-                        0.2 * quat.angular_distance(quaternions[-1], first[1]))
+        self.assertLess(
+            quat.angular_distance(quaternions[-1], second[1]), 0.2 * quat.angular_distance(quaternions[-1], first[1])
+        )
         # The goal jumped by 10 cm; the commanded path did not: its steps stay those of a smooth path.
         unswitched = edmp.generalize(first, start, duration, DT)
         positions = np.vstack([start[0], positions])
@@ -203,8 +225,18 @@ class TestEdmpDiagram(unittest.TestCase):
         inputs = [systems.get_input_port(i).get_name() for i in range(systems.num_input_ports())]
         self.assertEqual(inputs, ["goal_pose", "start_pose", "measured_pose", "movement"])
         outputs = {systems.get_output_port(i).get_name() for i in range(systems.num_output_ports())}
-        self.assertEqual(outputs, {"desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration",
-                                   "sample_time", "phase", "phase_rate", "movement"})
+        self.assertEqual(
+            outputs,
+            {
+                "desired_pose",
+                "desired_spatial_velocity",
+                "desired_spatial_acceleration",
+                "sample_time",
+                "phase",
+                "phase_rate",
+                "movement",
+            },
+        )
         self.assertEqual(systems.durations, (1.5, 1.0))
 
     def test_a_new_movement_replays_generalize_from_the_start_pose(self):
@@ -215,10 +247,15 @@ class TestEdmpDiagram(unittest.TestCase):
         start = (edmp.position_.y0_ + np.array([0.02, -0.03, 0.01]), edmp.start_quaternion_)
         k_switch, durations = 120, (1.5, 1.0)
         expected = edmp.generalize(goal, start, durations[1], DT, settle_time=0.2)
-        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
-                                         start, list(durations), movement=_SwitchingCounter(k_switch * DT))
+        diagram, systems = _edmp_diagram(
+            edmp,
+            ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
+            start,
+            list(durations),
+            movement=_SwitchingCounter(k_switch * DT),
+        )
         positions, quaternions = _desired_samples(diagram, systems, k_switch + len(expected.t))
-        after = slice(k_switch, None)                    # AdvanceTo((k_switch + j)·DT): sample j of movement 1
+        after = slice(k_switch, None)  # AdvanceTo((k_switch + j)·DT): sample j of movement 1
         np.testing.assert_allclose(positions[after], expected.position[1:], atol=PARITY_TOLERANCE, rtol=0)
         self.assertLess(_max_angle(quaternions[after], expected.quaternion[1:]), PARITY_TOLERANCE)
         # Movement 0 had nearly arrived at the goal: the restart really went back to the start.
@@ -238,8 +275,14 @@ class TestPartlySlowedPhase(unittest.TestCase):
         edmp = cls.edmp = _edmp()
         cls.goal = _changed_goal(edmp)
         cls.start = (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
-        diagram, systems = _edmp_diagram(edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*cls.goal))),
-                                         cls.start, cls.TAU, error_gain=cls.ERROR_GAIN, measured_offset=cls.OFFSET)
+        diagram, systems = _edmp_diagram(
+            edmp,
+            ConstantValueSource(AbstractValue.Make(pose_transform(*cls.goal))),
+            cls.start,
+            cls.TAU,
+            error_gain=cls.ERROR_GAIN,
+            measured_offset=cls.OFFSET,
+        )
         cls.n = int(round(2.0 * cls.TAU / DT)) + 20
         cls.positions, cls.quaternions, extra = _desired_samples(diagram, systems, cls.n, with_phase=True)
         cls.velocities, cls.phase, cls.phase_rate = extra[:, :6], extra[:, 6], extra[:, 7]
@@ -281,12 +324,12 @@ class TestPartlySlowedPhase(unittest.TestCase):
         # grid; measured 1.5 µm), spring-dampers left at full speed by centimetres.
         expected = self.edmp.generalize(self.goal, self.start, 2.0 * self.TAU, DT, settle_time=0.3)
         m = min(len(self.positions), len(expected.t) - 2)
-        error = np.linalg.norm(self.positions[:m] - expected.position[2:m + 2], axis=1).max()
+        error = np.linalg.norm(self.positions[:m] - expected.position[2 : m + 2], axis=1).max()
         self.assertLess(error, 1e-5)
-        self.assertLess(_max_angle(self.quaternions[:m], expected.quaternion[2:m + 2]), 1e-4)
+        self.assertLess(_max_angle(self.quaternions[:m], expected.quaternion[2 : m + 2]), 1e-4)
         # The oracle tells: spring-dampers left at full speed under the slowed forcing miss it by centimetres.
         unslowed = np.array([o.position for o in self.rollout(slowed=False)])
-        self.assertGreater(np.linalg.norm(unslowed[:m] - expected.position[2:m + 2], axis=1).max(), 1000 * error)
+        self.assertGreater(np.linalg.norm(unslowed[:m] - expected.position[2 : m + 2], axis=1).max(), 1000 * error)
 
 
 class _ShiftedCounter(LeafSystem):
@@ -295,8 +338,9 @@ class _ShiftedCounter(LeafSystem):
     def __init__(self, shift: float):
         LeafSystem.__init__(self)
         self._input = self.DeclareVectorInputPort("movement", 1)
-        self.DeclareVectorOutputPort("movement", 1, lambda context, out: out.SetAtIndex(
-            0, self._input.Eval(context)[0] + shift))
+        self.DeclareVectorOutputPort(
+            "movement", 1, lambda context, out: out.SetAtIndex(0, self._input.Eval(context)[0] + shift)
+        )
 
 
 def _externally_clocked(edmp, goal, start, durations, error_gain, offset, t_switch):
@@ -305,16 +349,21 @@ def _externally_clocked(edmp, goal, start, durations, error_gain, offset, t_swit
     own desired pose against a hand ``offset`` (m) off it."""
     builder = DiagramBuilder()
     systems = builder.AddSystem(EdmpDiagram(edmp, DT, list(durations), clock="external"))
-    clock = builder.AddSystem(CanonicalSystem([9.0, 9.0, 9.0] + list(durations), DT, systems.alpha_s,
-                                              error_gain=error_gain))
+    clock = builder.AddSystem(
+        CanonicalSystem([9.0, 9.0, 9.0] + list(durations), DT, systems.alpha_s, error_gain=error_gain)
+    )
     hand = builder.AddSystem(_OffsetPose(offset))
     counter = builder.AddSystem(_SwitchingCounter(t_switch))
     shifted = builder.AddSystem(_ShiftedCounter(3.0))
     connect = builder.Connect
-    connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*goal)))).get_output_port(0),
-            systems.get_goal_pose_input_port())
-    connect(builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start)))).get_output_port(0),
-            systems.get_start_pose_input_port())
+    connect(
+        builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*goal)))).get_output_port(0),
+        systems.get_goal_pose_input_port(),
+    )
+    connect(
+        builder.AddSystem(ConstantValueSource(AbstractValue.Make(pose_transform(*start)))).get_output_port(0),
+        systems.get_start_pose_input_port(),
+    )
     connect(clock.get_phase_output_port(), systems.get_phase_input_port())
     connect(clock.get_phase_rate_output_port(), systems.get_phase_rate_input_port())
     connect(systems.get_desired_pose_output_port(), clock.GetInputPort("desired_pose"))
@@ -336,8 +385,10 @@ class TestExternalClock(unittest.TestCase):
         inputs = [systems.get_input_port(i).get_name() for i in range(systems.num_input_ports())]
         self.assertEqual(inputs, ["goal_pose", "start_pose", "phase", "phase_rate", "movement"])
         outputs = {systems.get_output_port(i).get_name() for i in range(systems.num_output_ports())}
-        self.assertEqual(outputs, {"desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration",
-                                   "sample_time", "movement"})
+        self.assertEqual(
+            outputs,
+            {"desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration", "sample_time", "movement"},
+        )
         self.assertIsNone(systems.canonical)
         self.assertEqual(systems.clock, "external")
         self.assertEqual(systems.alpha_s, edmp.alpha_s)
@@ -351,8 +402,14 @@ class TestExternalClock(unittest.TestCase):
         start = (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
         durations, offset, gain, k_switch = (1.5, 1.0), np.array([0.0, 0.02, 0.0]), 2500.0, 150
         inside, inside_systems = _edmp_diagram(
-            edmp, ConstantValueSource(AbstractValue.Make(pose_transform(*goal))), start, list(durations),
-            error_gain=gain, measured_offset=offset, movement=_SwitchingCounter(k_switch * DT))
+            edmp,
+            ConstantValueSource(AbstractValue.Make(pose_transform(*goal))),
+            start,
+            list(durations),
+            error_gain=gain,
+            measured_offset=offset,
+            movement=_SwitchingCounter(k_switch * DT),
+        )
         outside, outside_systems = _externally_clocked(edmp, goal, start, durations, gain, offset, k_switch * DT)
         n = k_switch + 150
         expected = _desired_samples(inside, inside_systems, n, with_phase=True)
@@ -361,7 +418,7 @@ class TestExternalClock(unittest.TestCase):
         np.testing.assert_array_equal(got[1], expected[1])
         # The run was slowed (κ = 0.5 but on a movement's first step) and restarted.
         kappa = expected[2][:, 7] / (-edmp.alpha_s / durations[0] * expected[2][:, 6])
-        self.assertTrue(np.allclose(kappa[1:k_switch - 1], 0.5, rtol=1e-9))
+        self.assertTrue(np.allclose(kappa[1 : k_switch - 1], 0.5, rtol=1e-9))
         self.assertGreater(np.linalg.norm(got[0][k_switch - 1] - got[0][k_switch]), 0.02)
 
     def test_a_held_phase_holds_the_pose(self):
@@ -372,8 +429,9 @@ class TestExternalClock(unittest.TestCase):
         systems = EdmpDiagram(edmp, DT, 1.5, clock="external")
         context = systems.CreateDefaultContext()
         systems.get_goal_pose_input_port().FixValue(context, pose_transform(*goal))
-        systems.get_start_pose_input_port().FixValue(context, pose_transform(edmp.position_.y0_,
-                                                                             edmp.start_quaternion_))
+        systems.get_start_pose_input_port().FixValue(
+            context, pose_transform(edmp.position_.y0_, edmp.start_quaternion_)
+        )
         systems.get_phase_input_port().FixValue(context, [0.6])
         systems.get_phase_rate_input_port().FixValue(context, [0.0])
         simulator = Simulator(systems, context)
@@ -381,8 +439,9 @@ class TestExternalClock(unittest.TestCase):
         sub = simulator.get_context()
         before = systems.get_desired_pose_output_port().Eval(sub).GetAsMatrix4()
         simulator.AdvanceTo(20 * DT)
-        np.testing.assert_allclose(systems.get_desired_pose_output_port().Eval(sub).GetAsMatrix4(), before,
-                                   atol=1e-12, rtol=0)
+        np.testing.assert_allclose(
+            systems.get_desired_pose_output_port().Eval(sub).GetAsMatrix4(), before, atol=1e-12, rtol=0
+        )
         np.testing.assert_allclose(systems.get_desired_spatial_velocity_output_port().Eval(sub), 0.0, atol=1e-12)
 
     def test_refuses_by_name(self):
@@ -439,8 +498,10 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
     def poses(self):
         edmp = _edmp(reference=True)
         goal, start = _changed_goal(edmp), (edmp.position_.y0_ + np.array([-0.03, 0.02, 0.0]), edmp.start_quaternion_)
-        other_goal = (goal[0] + np.array([0.01, 0.02, -0.01]),
-                      quat.multiply(quat.from_angle_axis(0.2, np.array([1.0, 0.0, 0.0])), goal[1]))
+        other_goal = (
+            goal[0] + np.array([0.01, 0.02, -0.01]),
+            quat.multiply(quat.from_angle_axis(0.2, np.array([1.0, 0.0, 0.0])), goal[1]),
+        )
         return edmp, pose_transform(*goal), pose_transform(*start), pose_transform(*other_goal)
 
     def test_edmp_diagram(self):
@@ -453,8 +514,12 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
         systems.get_movement_input_port().FixValue(context, [0.0])
         context = self.advanced(systems, context)
         # The desired pose changes at updates only; the phase rate follows the measured pose and the counter.
-        self.check(systems, context, {"goal_pose": other, "start_pose": other, "measured_pose": other,
-                                      "movement": [1.0]}, changing={"measured_pose", "movement"})
+        self.check(
+            systems,
+            context,
+            {"goal_pose": other, "start_pose": other, "measured_pose": other, "movement": [1.0]},
+            changing={"measured_pose", "movement"},
+        )
 
     def test_edmp_diagram_with_an_external_clock(self):
         edmp, goal, start, other = self.poses()
@@ -467,8 +532,12 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
         systems.get_movement_input_port().FixValue(context, [0.0])
         context = self.advanced(systems, context)
         # Between updates the outputs follow the received phase only.
-        self.check(systems, context, {"goal_pose": other, "start_pose": other, "phase": [0.4],
-                                      "phase_rate": [-0.1], "movement": [1.0]}, changing={"phase"})
+        self.check(
+            systems,
+            context,
+            {"goal_pose": other, "start_pose": other, "phase": [0.4], "phase_rate": [-0.1], "movement": [1.0]},
+            changing={"phase"},
+        )
 
     def test_each_system_inside(self):
         edmp, goal, start, other = self.poses()
@@ -479,20 +548,69 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
         systems.get_measured_pose_input_port().FixValue(root, other)
         root = self.advanced(systems, root)
         for system, changes, changing in (
-                (systems.goal_geometry, {"goal_pose": other, "start_pose": other, "movement": [1.0]},
-                 {"goal_pose", "start_pose"}),
-                (systems.canonical, {"desired_pose": goal, "measured_pose": goal, "movement": [1.0]},
-                 {"desired_pose", "measured_pose", "movement"}),
-                (systems.cartesian, {"phase": [0.4], "phase_rate": [-0.1], "goal_geometry": np.ones(13),
-                                     "start_geometry": np.ones(7), "movement": [1.0]}, {"phase"}),
-                (systems.axis, {"phase": [0.4], "phase_rate": [-0.1], "goal_geometry": np.ones(13),
-                                "start_geometry": np.ones(7), "movement": [1.0]}, {"phase"}),
-                (systems.assembler, {name: 0.5 * np.ones(size) for name, size in (
-                    ("position", 3), ("velocity", 3), ("acceleration", 3), ("angle", 1), ("angle_rate", 1),
-                    ("angle_acceleration", 1), ("axis", 3), ("axis_rate", 3), ("axis_acceleration", 3),
-                    ("sample_time", 1))}, {"position", "velocity", "acceleration", "angle", "angle_rate",
-                                           "angle_acceleration", "axis", "axis_rate", "axis_acceleration",
-                                           "sample_time"})):
+            (
+                systems.goal_geometry,
+                {"goal_pose": other, "start_pose": other, "movement": [1.0]},
+                {"goal_pose", "start_pose"},
+            ),
+            (
+                systems.canonical,
+                {"desired_pose": goal, "measured_pose": goal, "movement": [1.0]},
+                {"desired_pose", "measured_pose", "movement"},
+            ),
+            (
+                systems.cartesian,
+                {
+                    "phase": [0.4],
+                    "phase_rate": [-0.1],
+                    "goal_geometry": np.ones(13),
+                    "start_geometry": np.ones(7),
+                    "movement": [1.0],
+                },
+                {"phase"},
+            ),
+            (
+                systems.axis,
+                {
+                    "phase": [0.4],
+                    "phase_rate": [-0.1],
+                    "goal_geometry": np.ones(13),
+                    "start_geometry": np.ones(7),
+                    "movement": [1.0],
+                },
+                {"phase"},
+            ),
+            (
+                systems.assembler,
+                {
+                    name: 0.5 * np.ones(size)
+                    for name, size in (
+                        ("position", 3),
+                        ("velocity", 3),
+                        ("acceleration", 3),
+                        ("angle", 1),
+                        ("angle_rate", 1),
+                        ("angle_acceleration", 1),
+                        ("axis", 3),
+                        ("axis_rate", 3),
+                        ("axis_acceleration", 3),
+                        ("sample_time", 1),
+                    )
+                },
+                {
+                    "position",
+                    "velocity",
+                    "acceleration",
+                    "angle",
+                    "angle_rate",
+                    "angle_acceleration",
+                    "axis",
+                    "axis_rate",
+                    "axis_acceleration",
+                    "sample_time",
+                },
+            ),
+        ):
             sub = system.GetMyContextFromRoot(root)
             context = system.CreateDefaultContext()
             context.SetTimeStateAndParametersFrom(sub)
@@ -505,9 +623,15 @@ class TestCachesDeclareWhatTheyRead(unittest.TestCase):
     def test_stiffness_scheduler(self):
         s = np.linspace(1.0, 0.0, 5)
         ramp = np.linspace(0.0, 1.0, 5)[:, None] * np.ones(3)
-        scheduler = StiffnessScheduler(StiffnessSchedule(
-            phase=s, translational_stiffness=200 + 800 * ramp, rotational_stiffness=10 + 40 * ramp,
-            translational_damping=40 + 50 * ramp, rotational_damping=2 + ramp))
+        scheduler = StiffnessScheduler(
+            StiffnessSchedule(
+                phase=s,
+                translational_stiffness=200 + 800 * ramp,
+                rotational_stiffness=10 + 40 * ramp,
+                translational_damping=40 + 50 * ramp,
+                rotational_damping=2 + ramp,
+            )
+        )
         context = scheduler.CreateDefaultContext()
         scheduler.get_phase_input_port().FixValue(context, [0.9])
         self.check(scheduler, context, {"phase": [0.3]}, changing={"phase"})
@@ -520,8 +644,7 @@ class TestCanonicalSystem(unittest.TestCase):
         builder = DiagramBuilder()
         canonical = builder.AddSystem(CanonicalSystem(self.TAU, DT, error_gain=error_gain))
         desired = builder.AddSystem(ConstantValueSource(AbstractValue.Make(RigidTransform([0.5, 0.0, 0.3]))))
-        measured = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
-            RigidTransform([0.5, offset, 0.3]))))
+        measured = builder.AddSystem(ConstantValueSource(AbstractValue.Make(RigidTransform([0.5, offset, 0.3]))))
         builder.Connect(desired.get_output_port(0), canonical.GetInputPort("desired_pose"))
         builder.Connect(measured.get_output_port(0), canonical.GetInputPort("measured_pose"))
         diagram = builder.Build()
@@ -534,8 +657,7 @@ class TestCanonicalSystem(unittest.TestCase):
         canonical, context = self.simulate(0.02, error_gain=0.0)
         s = canonical.get_phase_output_port().Eval(context)[0]
         self.assertAlmostEqual(s, np.exp(-4.0 * 1.0 / self.TAU), places=12)
-        self.assertAlmostEqual(canonical.get_phase_rate_output_port().Eval(context)[0], -4.0 / self.TAU * s,
-                               places=12)
+        self.assertAlmostEqual(canonical.get_phase_rate_output_port().Eval(context)[0], -4.0 / self.TAU * s, places=12)
 
     def test_phase_stopping_slows_the_phase_with_the_error(self):
         # 2 cm of error at α_e = 2500 /m² halves the speed: after 1 s the phase is where it was at 0.5 s.
@@ -548,8 +670,12 @@ class TestCanonicalSystem(unittest.TestCase):
         self.assertAlmostEqual(canonical.get_phase_output_port().Eval(context)[0], np.exp(-2.0), places=12)
 
     def test_rejects_bad_parameters(self):
-        for kwargs in ({"tau": 0.0, "dt": DT}, {"tau": 1.0, "dt": -1.0}, {"tau": 1.0, "dt": DT, "error_gain": -1.0},
-                       {"tau": 1.0, "dt": DT, "rotation_length": np.nan}):
+        for kwargs in (
+            {"tau": 0.0, "dt": DT},
+            {"tau": 1.0, "dt": -1.0},
+            {"tau": 1.0, "dt": DT, "error_gain": -1.0},
+            {"tau": 1.0, "dt": DT, "rotation_length": np.nan},
+        ):
             with self.subTest(**kwargs), self.assertRaises(ValueError):
                 CanonicalSystem(**kwargs)
 
@@ -558,9 +684,13 @@ class TestStiffnessScheduler(unittest.TestCase):
     def test_against_schedule(self):
         s = np.linspace(1.0, np.exp(-4.0), 7)
         ramp = np.linspace(0.0, 1.0, 7)[:, None] * np.ones(3)
-        schedule = StiffnessSchedule(phase=s, translational_stiffness=200 + 800 * ramp,
-                                     rotational_stiffness=10 + 40 * ramp,
-                                     translational_damping=40 + 50 * ramp, rotational_damping=2 + ramp)
+        schedule = StiffnessSchedule(
+            phase=s,
+            translational_stiffness=200 + 800 * ramp,
+            rotational_stiffness=10 + 40 * ramp,
+            translational_damping=40 + 50 * ramp,
+            rotational_damping=2 + ramp,
+        )
         scheduler = StiffnessScheduler(schedule)
         self.assertEqual(scheduler.get_phase_input_port().size(), 1)
         self.assertEqual(scheduler.get_stiffness_output_port().size(), 6)
@@ -575,8 +705,7 @@ class TestStiffnessScheduler(unittest.TestCase):
             np.testing.assert_allclose(scheduler.get_stiffness_output_port().Eval(context), expected, rtol=1e-12)
         # Rotation first: at s = 1 the rotational block is 10 N·m/rad, the translational one 200 N/m.
         scheduler.get_phase_input_port().FixValue(context, [1.0])
-        np.testing.assert_array_equal(scheduler.get_stiffness_output_port().Eval(context),
-                                      [10, 10, 10, 200, 200, 200])
+        np.testing.assert_array_equal(scheduler.get_stiffness_output_port().Eval(context), [10, 10, 10, 200, 200, 200])
 
     def test_constant_without_schedule(self):
         scheduler = StiffnessScheduler()

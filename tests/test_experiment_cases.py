@@ -1,4 +1,5 @@
 """The experiments' cases and model registry: what every table, map and sweep is built on."""
+
 from __future__ import annotations
 
 import unittest
@@ -59,8 +60,6 @@ class ExperimentCasesTest(unittest.TestCase):
     def test_unknown_model_label_names_the_choices(self):
         with self.assertRaisesRegex(ValueError, "EDMP \\(tangent\\)"):
             make_model("EDMP (spherical)")
-
-
 
 
 class SkippedCaseIsReportedTest(unittest.TestCase):

@@ -1,4 +1,5 @@
 """Figs. 3, 4 and 6 of the experiments (edmps_drake.experiments.figures), on the built-in case only."""
+
 from __future__ import annotations
 
 import importlib.util

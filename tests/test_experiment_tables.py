@@ -1,4 +1,5 @@
 """Tables 2 and 3 of the experiments (edmps_drake.experiments.tables), on the built-in case only."""
+
 from __future__ import annotations
 
 import csv
@@ -20,10 +21,24 @@ HAS_MP = importlib.util.find_spec("movement_primitives") is not None
 PAPER_TEXT = Path("/work/shared/paper/000_40f6da40b4670b6b.txt")
 
 #: The paper's Avg rows (Liao et al. 2022, Table 2 and Table 3), typed from the paper.
-PAPER_TABLE2_AVG = {"ape_theta_deg": 0.0402, "rpe_theta": 0.0035, "pccc_theta": 0.9979, "aae_deg": 0.1570,
-                    "pccr": 0.9944}
-PAPER_TABLE3_AVG = {"ape_x_mm": 1.3155, "ape_y_mm": 1.8865, "ape_z_mm": 0.7528, "rpe_x": 0.0032, "rpe_y": 0.1393,
-                    "rpe_z": 0.0034, "pccc_x": 0.9976, "pccc_y": 0.9289, "pccc_z": 0.9999}
+PAPER_TABLE2_AVG = {
+    "ape_theta_deg": 0.0402,
+    "rpe_theta": 0.0035,
+    "pccc_theta": 0.9979,
+    "aae_deg": 0.1570,
+    "pccr": 0.9944,
+}
+PAPER_TABLE3_AVG = {
+    "ape_x_mm": 1.3155,
+    "ape_y_mm": 1.8865,
+    "ape_z_mm": 0.7528,
+    "rpe_x": 0.0032,
+    "rpe_y": 0.1393,
+    "rpe_z": 0.0034,
+    "pccc_x": 0.9976,
+    "pccc_y": 0.9289,
+    "pccc_z": 0.9999,
+}
 
 
 def read_csv(path: Path) -> list[dict]:
@@ -65,8 +80,10 @@ class TablesRunTest(unittest.TestCase):
         # The paper's Table 2 (orientation): angle-quaternion APE, RPE, PCCc and axis-quaternion AAE, PCCr (one
         # column); its Table 3 (positions): APE, RPE, PCCc, each per x-, y-, z-axis.
         self.assertEqual(list(self.table2[0])[3:8], ["ape_theta_deg", "rpe_theta", "pccc_theta", "aae_deg", "pccr"])
-        self.assertEqual(list(self.table3[0])[3:], ["ape_x_mm", "ape_y_mm", "ape_z_mm", "rpe_x", "rpe_y", "rpe_z",
-                                                   "pccc_x", "pccc_y", "pccc_z"])
+        self.assertEqual(
+            list(self.table3[0])[3:],
+            ["ape_x_mm", "ape_y_mm", "ape_z_mm", "rpe_x", "rpe_y", "rpe_z", "pccc_x", "pccc_y", "pccc_z"],
+        )
         text = (self.out / "table2.md").read_text()
         self.assertRegex(text, r"\| APE θ \(deg\) \| RPE θ \| PCCc θ \| AAE \(deg\) \| PCCr \|")
         self.assertNotIn("PCCr x", text)
@@ -78,15 +95,18 @@ class TablesRunTest(unittest.TestCase):
             for name, value in expected.items():
                 self.assertEqual(number(paper[name]), value, name)
         self.assertIn("| 0.0402‡ | 0.0035 | 0.9979 | 0.1570 | 0.9944 |", (self.out / "table2.md").read_text())
-        self.assertIn("| 1.3155 | 1.8865 | 0.7528 | 0.0032 | 0.1393 | 0.0034 | 0.9976 | 0.9289 | 0.9999 |",
-                      (self.out / "table3.md").read_text())
+        self.assertIn(
+            "| 1.3155 | 1.8865 | 0.7528 | 0.0032 | 0.1393 | 0.0034 | 0.9976 | 0.9289 | 0.9999 |",
+            (self.out / "table3.md").read_text(),
+        )
 
     def test_rpe_is_the_end_error_over_the_generalized_extent(self):
         # Eq. 29 on a row with a measurable end error: regenerate movement_primitives' G2 and divide by hand.
         case = ExperimentContext(out=self.out, include_shared=False, progress=lambda m: None).cases[0]
         reference, goal = case.reference, case.goals["G2"]
         out = tables.fit_model(tables.MOVEMENT_PRIMITIVES, case).generalize(
-            goal, reference.start_pose, reference.duration, float(np.median(np.diff(reference.t))))
+            goal, reference.start_pose, reference.duration, float(np.median(np.diff(reference.t)))
+        )
         row = next(r for r in self.table3 if r["model"] == tables.MOVEMENT_PRIMITIVES and r["row"] == "G2")
         inside = out.t - out.t[0] <= reference.duration + 1e-9
         for j, a in enumerate("xyz"):
@@ -103,8 +123,9 @@ class TablesRunTest(unittest.TestCase):
                 for name in names:
                     values = np.array([number(r[name]) for r in members])
                     expected = np.nanmean(values) if np.isfinite(values).any() else np.nan
-                    np.testing.assert_allclose(number(avg[name]), expected, rtol=1e-12, atol=1e-15,
-                                               err_msg=f"{model} {name}")
+                    np.testing.assert_allclose(
+                        number(avg[name]), expected, rtol=1e-12, atol=1e-15, err_msg=f"{model} {name}"
+                    )
 
     def test_units_follow_the_column_names(self):
         # The same APE in m (metrics) shows as mm here: EDMP reproduces within 0.1 mm and 0.1°; movement_primitives
@@ -120,9 +141,11 @@ class TablesRunTest(unittest.TestCase):
         for r in self.table2[:-1]:
             # Travel is from the start axis to the goal axis: a path that ends AAE short of the goal (EDMP as
             # published) is at least travel - AAE long (triangle inequality on the sphere).
-            self.assertGreaterEqual(number(r["axis_arc_deg"]) + number(r["aae_deg"]) + 1e-6,
-                                    number(r["axis_travel_deg"]),
-                                    "a path on the sphere is at least as long as the geodesic between its ends")
+            self.assertGreaterEqual(
+                number(r["axis_arc_deg"]) + number(r["aae_deg"]) + 1e-6,
+                number(r["axis_travel_deg"]),
+                "a path on the sphere is at least as long as the geodesic between its ends",
+            )
 
     def test_edmp_as_published_misses_its_goals_by_the_papers_order(self):
         # No terminal projection: APE is what Eq. 8-9 leave at τ, of the paper's order (0.75-1.9 mm per axis,
@@ -176,8 +199,10 @@ class TablesRunTest(unittest.TestCase):
         self.assertTrue(captions[0].startswith("Table 2") and "beside the paper's published Avg" in captions[0])
         self.assertTrue(captions[2].startswith("Table 3") and "beside the paper's published Avg" in captions[2])
         self.assertIn("not the paper's", captions[4])
-        self.assertEqual(set(self.section.files), {f"{stem}.{ext}" for stem in ("table2", "table3", "table_project")
-                                                   for ext in ("csv", "md")})
+        self.assertEqual(
+            set(self.section.files),
+            {f"{stem}.{ext}" for stem in ("table2", "table3", "table_project") for ext in ("csv", "md")},
+        )
         text = " ".join(self.section.text)
         for label in EDMP_LABELS:
             self.assertIn(f"{BUILT_IN}: {label} against", text)
@@ -185,8 +210,11 @@ class TablesRunTest(unittest.TestCase):
         self.assertIn("AAE 0.0000° vs 0.1570°", text)
         self.assertIn("the paper's own Avg misses RPE y", text, "its y RPE 0.1393 is above its own bar 0.005")
         # The printed worst position APE is the largest Avg of the CSV, and names its model.
-        averages = {r["model"]: np.mean([number(r[n]) for n in ("ape_x_mm", "ape_y_mm", "ape_z_mm")])
-                    for r in self.table3 if r["row"] == tables.AVG and r["model"] != tables.PAPER_MODEL}
+        averages = {
+            r["model"]: np.mean([number(r[n]) for n in ("ape_x_mm", "ape_y_mm", "ape_z_mm")])
+            for r in self.table3
+            if r["row"] == tables.AVG and r["model"] != tables.PAPER_MODEL
+        }
         model = max(averages, key=averages.get)
         self.assertRegex(text, re.escape(f"worst {model} ({averages[model]:.3f} mm)"))
         self.assertTrue(any("tables: built-in scored" in m for m in self.messages))
@@ -225,9 +253,11 @@ class PublishedValuesTest(unittest.TestCase):
     def test_published_constants_are_the_papers_tables(self):
         # Read Tables 2 and 3 from the paper's text (tab-separated rows R, G_1-G_3, Avg) and compare.
         text = PAPER_TEXT.read_text()
-        for title, table, names in (("Table 2 Reachability", published.TABLE2, tables._columns(2)[:5]),
-                                    ("Table 3 Reachability", published.TABLE3, tables._columns(3))):
-            block = text[text.index(title):]
+        for title, table, names in (
+            ("Table 2 Reachability", published.TABLE2, tables._columns(2)[:5]),
+            ("Table 3 Reachability", published.TABLE3, tables._columns(3)),
+        ):
+            block = text[text.index(title) :]
             for row in published.ROWS:
                 label = row.replace("G", "G_") if row.startswith("G") else row
                 line = next(ln for ln in block.splitlines() if ln.split("\t")[0].strip() == label)
@@ -237,8 +267,9 @@ class PublishedValuesTest(unittest.TestCase):
     def test_the_criteria_are_the_papers(self):
         # Fig. 5: "-5° - 5° AAE and 0.8-1 PCCr"; Sec. 2.4: RPE below 0.005, APE within ±5°, PCCs above 0.8.
         self.assertEqual((published.FIG5_AAE_MAX_DEG, published.FIG5_PCC_R_MIN), (5.0, 0.8))
-        self.assertEqual((published.SEC2C_RPE_MAX, published.SEC2C_APE_MAX_DEG, published.SEC2C_PCC_MIN),
-                         (0.005, 5.0, 0.8))
+        self.assertEqual(
+            (published.SEC2C_RPE_MAX, published.SEC2C_APE_MAX_DEG, published.SEC2C_PCC_MIN), (0.005, 5.0, 0.8)
+        )
 
 
 class CompareTest(unittest.TestCase):
@@ -250,8 +281,9 @@ class CompareTest(unittest.TestCase):
 
     def test_avg_skips_nan_cells(self):
         blank = {name: 1.0 for name, _, _ in tables._columns(2)}
-        rows = [{**blank, "case": "c", "model": "m", "row": r, "pccr": v}
-                for r, v in zip(ROWS, (1.0, np.nan, 0.5, 0.0))]
+        rows = [
+            {**blank, "case": "c", "model": "m", "row": r, "pccr": v} for r, v in zip(ROWS, (1.0, np.nan, 0.5, 0.0))
+        ]
         rows += [{**blank, "case": "c", "model": "n", "row": r, "pccr": np.nan} for r in ROWS]
         averaged = tables.with_averages(rows)
         avg = {r["model"]: r["pccr"] for r in averaged if r["row"] == tables.AVG}
@@ -264,8 +296,13 @@ class CompareTest(unittest.TestCase):
         # Literal from the paper: RPE below 0.005, angle errors within ±5°, PCCc and PCCr above 0.8.
         good = {**PAPER_TABLE2_AVG, **PAPER_TABLE3_AVG, "rpe_y": 0.0049}
         self.assertTrue(all(tables.satisfactory_by_sec_2_4(good).values()))
-        for name, value, bar in (("rpe_x", 0.005, "RPE x"), ("ape_theta_deg", 5.01, "θ APE"), ("aae_deg", 5.01, "AAE"),
-                                 ("pccc_theta", 0.8, "PCCc θ"), ("pccr", 0.8, "PCCr")):
+        for name, value, bar in (
+            ("rpe_x", 0.005, "RPE x"),
+            ("ape_theta_deg", 5.01, "θ APE"),
+            ("aae_deg", 5.01, "AAE"),
+            ("pccc_theta", 0.8, "PCCc θ"),
+            ("pccr", 0.8, "PCCr"),
+        ):
             verdict = tables.satisfactory_by_sec_2_4({**good, name: value})
             self.assertEqual([k for k, v in verdict.items() if not v], [bar])
 

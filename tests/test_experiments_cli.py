@@ -1,4 +1,5 @@
 """``edmps-drake experiments``: stages in order, failures recorded and reported, user errors before any work."""
+
 from __future__ import annotations
 
 import json
@@ -22,9 +23,15 @@ except ImportError:
     dask = None
 
 PACKAGE = "edmps_drake.experiments"
-MODULES = {"tables": "tables", "figures": "figures", "region": "region", "library": "library_region",
-           "sensitivity": "sensitivity",
-           "montecarlo": "montecarlo", "pickup": "recording"}
+MODULES = {
+    "tables": "tables",
+    "figures": "figures",
+    "region": "region",
+    "library": "library_region",
+    "sensitivity": "sensitivity",
+    "montecarlo": "montecarlo",
+    "pickup": "recording",
+}
 
 
 class FakeEngine:
@@ -36,12 +43,14 @@ class FakeEngine:
 
 def fake_stage(key, calls, behaviour=None):
     """A stage module whose run(ctx) writes KEY.csv, records the call and returns a Section (or misbehaves)."""
+
     def run_stage(ctx):
         calls.append(key)
         if behaviour is not None:
             behaviour(ctx)
         (Path(ctx.out) / f"{key}.csv").write_text("x\n1\n")
         return Section(key, key.title(), text=[f"{key} measured {len(calls)}"], files=[f"{key}.csv"])
+
     return types.SimpleNamespace(__name__=f"{PACKAGE}.{MODULES[key]}", run=run_stage)
 
 
@@ -52,6 +61,7 @@ def fake_modules(calls, **behaviours):
 def raise_(error):
     def behaviour(ctx):
         raise error
+
     return behaviour
 
 
@@ -93,7 +103,7 @@ class OrchestratorTest(unittest.TestCase):
         with mock.patch.dict(sys.modules, fake_modules(calls, figures=raise_(RuntimeError("no\nGMM fitted")))):
             code, out, err = run("experiments", "--out", str(self.out))
         self.assertEqual(code, 1, err)
-        self.assertEqual(calls, list(STAGES))            # the stages after the failure still ran
+        self.assertEqual(calls, list(STAGES))  # the stages after the failure still ran
         self.assertEqual(err.strip(), "edmps-drake experiments: stage figures failed: RuntimeError: no GMM fitted")
         self.assertTrue((self.out / "tables.csv").is_file())
         failed = [s for s in self.summary()["stages"] if s["failed"]]
@@ -106,6 +116,7 @@ class OrchestratorTest(unittest.TestCase):
         def read_page(ctx):
             seen["page"] = (Path(ctx.out) / "index.html").read_text()
             seen["summary"] = json.loads((Path(ctx.out) / "summary.json").read_text())
+
         with mock.patch.dict(sys.modules, fake_modules([], figures=read_page)):
             run_experiments(self.out, stages=["tables", "figures", "pickup"], progress=lambda m: None)
         self.assertIn("tables measured 1", seen["page"])
@@ -132,6 +143,7 @@ class OrchestratorTest(unittest.TestCase):
                 def start_then_fail(ctx, error=error, engine=engine):
                     ctx._engine = engine  # what ctx.engine would hold after a sweep started
                     raise error
+
                 with mock.patch.dict(sys.modules, fake_modules(calls, region=start_then_fail)):
                     if expected is None:
                         sections = run_experiments(self.out, progress=lambda m: None)
@@ -174,9 +186,11 @@ class UserErrorTest(unittest.TestCase):
 
     def test_bad_stages_and_out(self):
         out = str(self.dir / "out")
-        self.assertUserError(["experiments", "--out", out, "--stages", "tables,plots"],
-                             r"^edmps-drake experiments: error: --stages 'tables,plots': unknown stage 'plots'; "
-                             "choose from tables,figures,region,library,sensitivity,montecarlo,pickup")
+        self.assertUserError(
+            ["experiments", "--out", out, "--stages", "tables,plots"],
+            r"^edmps-drake experiments: error: --stages 'tables,plots': unknown stage 'plots'; "
+            "choose from tables,figures,region,library,sensitivity,montecarlo,pickup",
+        )
         self.assertUserError(["experiments", "--out", out, "--stages", ","], "no stage named")
         self.assertFalse((self.dir / "out").exists(), "a bad --stages must be refused before --out is created")
         (self.dir / "file").write_text("x")
@@ -187,10 +201,14 @@ class UserErrorTest(unittest.TestCase):
     @unittest.skipIf(dask is None, "dask.distributed is not installed (pip install -e '.[experiments]')")
     def test_a_scheduler_that_does_not_answer(self):
         address = refused_address()
-        self.assertUserError(["experiments", "--out", str(self.dir / "out"), "--scheduler", address],
-                             f"--scheduler '{address}': no Dask scheduler answers there")
-        self.assertUserError(["experiments", "--out", str(self.dir / "out"), "--scheduler", "localhost"],
-                             "no Dask scheduler answers there")
+        self.assertUserError(
+            ["experiments", "--out", str(self.dir / "out"), "--scheduler", address],
+            f"--scheduler '{address}': no Dask scheduler answers there",
+        )
+        self.assertUserError(
+            ["experiments", "--out", str(self.dir / "out"), "--scheduler", "localhost"],
+            "no Dask scheduler answers there",
+        )
 
 
 class PickupStageTest(unittest.TestCase):

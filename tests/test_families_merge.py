@@ -1,4 +1,5 @@
 """The leave-one-out benchmark's scoring (benchmarks/families_merge.py), on hand-made trajectories and folds."""
+
 import sys
 import unittest
 from pathlib import Path
@@ -15,14 +16,17 @@ def _families_merge():
     if str(BENCH) not in sys.path:
         sys.path.insert(0, str(BENCH))
     import families_merge
+
     return families_merge
 
 
 def line(n: int = 41, duration: float = 2.0, shift=(0.0, 0.0, 0.0), turn: float = 0.0) -> PoseTrajectory:
     t = np.linspace(0.0, duration, n)
     position = np.column_stack([t / duration, np.zeros(n), np.zeros(n)]) + shift
-    q = quat.multiply(quat.from_rotation_vector(np.array([turn, 0.0, 0.0])),
-                      quat.from_rotation_vector(np.outer(np.linspace(0.0, 1.0, n), [0.0, 0.0, 1.0])))
+    q = quat.multiply(
+        quat.from_rotation_vector(np.array([turn, 0.0, 0.0])),
+        quat.from_rotation_vector(np.outer(np.linspace(0.0, 1.0, n), [0.0, 0.0, 1.0])),
+    )
     return PoseTrajectory(t, position, q)
 
 
@@ -54,12 +58,17 @@ class BarsTest(unittest.TestCase):
 
     def test_bars_judge_medians_tau_and_failures(self):
         fm = _families_merge()
-        good = [self.fold((50.0, 5.0), (100.0, 20.0)), self.fold((60.0, 6.0), (40.0, 30.0)),
-                self.fold((70.0, 7.0), (90.0, 10.0))]
+        good = [
+            self.fold((50.0, 5.0), (100.0, 20.0)),
+            self.fold((60.0, 6.0), (40.0, 30.0)),
+            self.fold((70.0, 7.0), (90.0, 10.0)),
+        ]
         self.assertTrue(all(ok for _, ok, _ in fm.bars(good)))
         # One fold that did not learn, one off the goal at τ, and position medians the other way round.
-        bad = good[:2] + [self.fold(None, None, error="ValueError: refused"),
-                          self.fold((200.0, 7.0), (10.0, 10.0), tau=(0.5, 0.0))]
+        bad = good[:2] + [
+            self.fold(None, None, error="ValueError: refused"),
+            self.fold((200.0, 7.0), (10.0, 10.0), tau=(0.5, 0.0)),
+        ]
         verdict = {bar: ok for bar, ok, _ in fm.bars(bad)}
         self.assertFalse(verdict["learns in every fold"])
         self.assertFalse(verdict["at τ <= 0.1 mm, 0.05°"])

@@ -1,4 +1,5 @@
 """The timing families' harness (benchmarks/families_timing.py) on cheap cases."""
+
 import importlib.util
 import sys
 import unittest
@@ -14,13 +15,14 @@ def _families():
     if str(BENCH) not in sys.path:
         sys.path.insert(0, str(BENCH))
     import families_timing
+
     return families_timing
 
 
 class ScoreTest(unittest.TestCase):
     def test_the_demo_scored_against_itself_is_perfect(self):
         ft = _families()
-        case = ft.pause_cases(1, (2.0,))[1]                # the gap variant
+        case = ft.pause_cases(1, (2.0,))[1]  # the gap variant
         self.assertEqual(case.row, "pause.gap 2 s")
         demo = case.demo
         figures = ft.score(demo, demo.t - demo.t[0], np.zeros((0, 2)), case)

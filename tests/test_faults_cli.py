@@ -1,4 +1,5 @@
 """Command lines with user errors: one line on stderr, exit code 2, checked before any work (issue 8)."""
+
 import tempfile
 import unittest
 from pathlib import Path
@@ -30,10 +31,11 @@ class OutPathTest(unittest.TestCase):
 
     def assertUserError(self, argv, message):
         # The work must not start: patch it to fail loudly if it does.
-        with mock.patch("edmps_drake.demo.run_reference_demo", side_effect=AssertionError("work started")), \
-                mock.patch("edmps_drake.pickup.run_pickup_scenario", side_effect=AssertionError("work started")), \
-                mock.patch("edmps_drake.learning.learn_from_demonstrations",
-                           side_effect=AssertionError("work started")):
+        with (
+            mock.patch("edmps_drake.demo.run_reference_demo", side_effect=AssertionError("work started")),
+            mock.patch("edmps_drake.pickup.run_pickup_scenario", side_effect=AssertionError("work started")),
+            mock.patch("edmps_drake.learning.learn_from_demonstrations", side_effect=AssertionError("work started")),
+        ):
             code, out, err = run(*argv)
         self.assertEqual(code, 2, err)
         self.assertRegex(err, message)
@@ -51,8 +53,9 @@ class OutPathTest(unittest.TestCase):
 
     def test_file_output_of_learn(self):
         self.assertUserError(["learn", "synthetic", "--out", str(self.dir)], "is a folder, but a file is wanted")
-        self.assertUserError(["learn", "synthetic", "--out", str(self.file / "skill.npz")],
-                             "is an existing file, but a folder is wanted")
+        self.assertUserError(
+            ["learn", "synthetic", "--out", str(self.file / "skill.npz")], "is an existing file, but a folder is wanted"
+        )
 
     def test_unwritable_folder(self):
         folder = unwritable_folder()
@@ -75,9 +78,11 @@ class InputErrorTest(unittest.TestCase):
             bad.write_bytes(b"PK\x03\x04 truncated")
             semicolons = Path(folder) / "semi.csv"
             semicolons.write_text("Trajectories\n100\n;;S:A;;\nFrame;Sub Frame;X;Y;Z\n;;mm;mm;mm\n1;0;1;2;3\n")
-            cases = [(["learn", str(bad), "--out", f"{folder}/s.npz"], "bad.npz is not a readable pose file"),
-                     (["learn", str(semicolons), "--out", f"{folder}/s.npz"], "separated by semicolons"),
-                     (["learn", "synthetic", "--n-basis", "1", "--out", f"{folder}/s.npz"], "--n-basis must be")]
+            cases = [
+                (["learn", str(bad), "--out", f"{folder}/s.npz"], "bad.npz is not a readable pose file"),
+                (["learn", str(semicolons), "--out", f"{folder}/s.npz"], "separated by semicolons"),
+                (["learn", "synthetic", "--n-basis", "1", "--out", f"{folder}/s.npz"], "--n-basis must be"),
+            ]
             for argv, message in cases:
                 with self.subTest(argv=argv[1]):
                     code, _, err = run(*argv)
@@ -91,7 +96,9 @@ class InputErrorTest(unittest.TestCase):
         self.assertEqual((code, err.strip()), (2, "edmps-drake demo: error: first second"))
 
     def test_path_errors_of_the_operating_system_are_user_errors(self):
-        with mock.patch("edmps_drake.demo.run_reference_demo", side_effect=IsADirectoryError(21, "Is a directory", "x")):
+        with mock.patch(
+            "edmps_drake.demo.run_reference_demo", side_effect=IsADirectoryError(21, "Is a directory", "x")
+        ):
             code, _, err = run("demo")
         self.assertEqual(code, 2)
         self.assertIn("Is a directory", err)

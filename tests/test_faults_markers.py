@@ -1,4 +1,5 @@
 """Marker samples beyond any hand speed are gaps: filled or refused, with the frames named (issue 8)."""
+
 import unittest
 import warnings
 
@@ -17,7 +18,7 @@ class OutlierTest(unittest.TestCase):
         synthetic = synthetic_pickup_demonstrations(n_demos=1, seed=0)
         cls.markers, cls.spec = synthetic.markers[0], synthetic.spec
         with warnings.catch_warnings():
-            warnings.simplefilter("error", MarkerOutlierWarning)   # the clean recording has none
+            warnings.simplefilter("error", MarkerOutlierWarning)  # the clean recording has none
             cls.clean = demonstration_from_markers(cls.markers, cls.spec)
 
     def spiked(self, frames, offset=(1000.0, 0.0, 0.0), marker=0):
@@ -29,9 +30,11 @@ class OutlierTest(unittest.TestCase):
     def test_a_one_kilometre_spike_does_not_change_the_reach(self):
         k = self.markers.n_frames // 2
         spiked, _ = self.spiked([k])
-        with self.assertWarnsRegex(MarkerOutlierWarning,
-                                   rf"hand speed above 10 m/s were treated as gaps: 'SYN:RHAN1' at frame\(s\) "
-                                   rf"{self.markers.frame_number(k)}; they were filled"):
+        with self.assertWarnsRegex(
+            MarkerOutlierWarning,
+            rf"hand speed above 10 m/s were treated as gaps: 'SYN:RHAN1' at frame\(s\) "
+            rf"{self.markers.frame_number(k)}; they were filled",
+        ):
             reach = demonstration_from_markers(spiked, self.spec)
         self.assertEqual(reach.n_samples, self.clean.n_samples)
         self.assertLess(np.abs(reach.position - self.clean.position).max(), 1e-3)
@@ -40,8 +43,11 @@ class OutlierTest(unittest.TestCase):
     def test_a_spike_longer_than_a_fillable_gap_is_refused_naming_the_frames(self):
         k = self.markers.n_frames // 2
         spiked, _ = self.spiked(slice(k, k + 3))
-        with self.assertRaisesRegex(ValueError, r"gap of 3 frames.*treated as gaps: 'SYN:RHAN1' at frame\(s\) "
-                                                rf"{self.markers.frame_number(k)}-{self.markers.frame_number(k + 2)}"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"gap of 3 frames.*treated as gaps: 'SYN:RHAN1' at frame\(s\) "
+            rf"{self.markers.frame_number(k)}-{self.markers.frame_number(k + 2)}",
+        ):
             demonstration_from_markers(spiked, self.spec, max_gap_s=0.02)
 
     def test_spikes_at_the_ends_are_found(self):
@@ -54,7 +60,7 @@ class OutlierTest(unittest.TestCase):
 
     def test_fast_but_human_movement_is_kept(self):
         t = np.arange(200) / 100.0
-        x = 0.5 * np.sin(2 * np.pi * 1.5 * t)                      # peaks at 4.7 m/s
+        x = 0.5 * np.sin(2 * np.pi * 1.5 * t)  # peaks at 4.7 m/s
         positions = np.column_stack([x, 0.0 * t, 0.0 * t])
         positions[50] = np.nan
         self.assertFalse(outlier_mask(t, positions).any())

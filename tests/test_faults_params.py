@@ -1,4 +1,5 @@
 """Bad parameters and arguments: a ValueError naming the argument, never a TypeError or a NaN (issue 8)."""
+
 import os
 import unittest
 from unittest import mock
@@ -21,11 +22,15 @@ class EDMPParameterTest(unittest.TestCase):
         cls.model = EDMP().fit(cls.demo)
 
     def test_constructor_arguments_of_the_wrong_kind_are_named(self):
-        cases = {"n_basis": (None, "n_basis must be an integer"), "alpha_p": ("5", "alpha_p must be a positive"),
-                 "alpha_theta": (True, "alpha_theta must be a positive"),
-                 "scale_free_threshold": (np.nan, "scale_free_threshold must be a non-negative"),
-                 "start_at_rest": ("no", "start_at_rest must be True or False"),
-                 "ridge": (-1e-3, "ridge must be a non-negative"), "axis_system": ("polr", "axis_system must be one of")}
+        cases = {
+            "n_basis": (None, "n_basis must be an integer"),
+            "alpha_p": ("5", "alpha_p must be a positive"),
+            "alpha_theta": (True, "alpha_theta must be a positive"),
+            "scale_free_threshold": (np.nan, "scale_free_threshold must be a non-negative"),
+            "start_at_rest": ("no", "start_at_rest must be True or False"),
+            "ridge": (-1e-3, "ridge must be a non-negative"),
+            "axis_system": ("polr", "axis_system must be one of"),
+        }
         for name, (value, message) in cases.items():
             with self.subTest(name=name), self.assertRaisesRegex(ValueError, message):
                 EDMP(**{name: value}).fit(self.demo)
@@ -41,7 +46,7 @@ class EDMPParameterTest(unittest.TestCase):
         model = EDMP(alpha_s=12).fit(self.demo)
         out = model.generalize()
         self.assertTrue(np.all(np.isfinite(model.position_.weights_)))
-        self.assertLess(np.abs(out.position[:self.demo.n_samples] - self.demo.position).max(), 0.002)
+        self.assertLess(np.abs(out.position[: self.demo.n_samples] - self.demo.position).max(), 0.002)
 
     def test_transformation_system_refuses_none_n_basis_by_name(self):
         with self.assertRaisesRegex(ValueError, "n_basis must be an integer"):
@@ -53,11 +58,14 @@ class EDMPParameterTest(unittest.TestCase):
         self.assertAlmostEqual(model.generalize(duration=np.array(1.0) * 2, settle_time=np.int64(0)).t[-1], 2.0)
 
     def test_generalize_arguments_are_named(self):
-        cases = [({"settle_time": None}, "settle_time must be a non-negative"),
-                 ({"settle_time": -1.0}, "settle_time must be a non-negative"),
-                 ({"duration": 1e-300}, r"duration must be a finite number >= 1e-06"),
-                 ({"duration": "2"}, "duration must be"), ({"dt": 0.0}, "dt must be a positive"),
-                 ({"dt": float("inf")}, "dt must be a positive")]
+        cases = [
+            ({"settle_time": None}, "settle_time must be a non-negative"),
+            ({"settle_time": -1.0}, "settle_time must be a non-negative"),
+            ({"duration": 1e-300}, r"duration must be a finite number >= 1e-06"),
+            ({"duration": "2"}, "duration must be"),
+            ({"dt": 0.0}, "dt must be a positive"),
+            ({"dt": float("inf")}, "dt must be a positive"),
+        ]
         for kwargs, message in cases:
             with self.subTest(**{k: repr(v) for k, v in kwargs.items()}), self.assertRaisesRegex(ValueError, message):
                 self.model.generalize(**kwargs)
@@ -81,9 +89,11 @@ class MemoryGuardTest(unittest.TestCase):
         for kwargs in ({"dt": 1e-6}, {"settle_time": 1e6}):
             with self.subTest(**kwargs), mock.patch.dict(os.environ, {}, clear=False):
                 os.environ.pop(_memory.ENVIRONMENT_VARIABLE, None)
-                with self.assertRaisesRegex(_memory.MemoryLimitError,
-                                            r"would allocate about [0-9.]+ GiB, more than the memory limit of "
-                                            r"1\.0 GiB.*EDMPS_MEMORY_LIMIT"):
+                with self.assertRaisesRegex(
+                    _memory.MemoryLimitError,
+                    r"would allocate about [0-9.]+ GiB, more than the memory limit of "
+                    r"1\.0 GiB.*EDMPS_MEMORY_LIMIT",
+                ):
                     self.model.generalize(**kwargs)
 
     def test_the_limit_is_a_value_error_and_configurable(self):
@@ -99,6 +109,7 @@ class MemoryGuardTest(unittest.TestCase):
 
     def test_the_estimate_is_an_upper_bound_of_what_is_allocated(self):
         import tracemalloc
+
         model = EDMP().fit(reference_demonstration(200))
         goals = np.tile(model.position_.goal_ + [0.01, 0.0, 0.0], (20, 1))
         tracemalloc.start()
@@ -124,6 +135,7 @@ class LearningInputTest(unittest.TestCase):
     def test_none_and_a_hand_frame_name_are_named(self):
         from edmps_drake.learning import learn_from_demonstrations
         from edmps_drake.mocap import demonstrations_as_poses, synthetic_pickup_demonstrations
+
         for convert in (learn_from_demonstrations, demonstrations_as_poses):
             with self.subTest(convert=convert.__name__):
                 with self.assertRaisesRegex(ValueError, "demos must be a list"):
@@ -177,7 +189,7 @@ class GramSchmidtInputTest(unittest.TestCase):
 
     def test_slightly_non_parallel_inputs_are_orthonormal_to_rounding(self):
         x = np.array([1.0, 2.0, 3.0])
-        y = 1000.0 * x + np.array([1e-2, 0.0, 0.0])                 # 1e-5 rad from x
+        y = 1000.0 * x + np.array([1e-2, 0.0, 0.0])  # 1e-5 rad from x
         R = gram_schmidt(x, y)
         self.assertLess(np.abs(R.T @ R - np.eye(3)).max(), 1e-12)
 

@@ -1,4 +1,5 @@
 """Gap filling and smoothing of marker trajectories."""
+
 from __future__ import annotations
 
 import unittest
@@ -11,8 +12,7 @@ from edmps_drake.mocap import MarkerTrajectories, fill_gaps, lowpass, lowpass_ma
 def smooth_markers(n: int = 100, rate: float = 100.0) -> MarkerTrajectories:
     t = np.arange(n) / rate
     a = np.column_stack([np.sin(2 * t), np.cos(3 * t), 0.1 * t**2])
-    return MarkerTrajectories(t, ["S:A", "S:B"], np.stack([a, a + 0.05], axis=1), source="test.csv",
-                              first_frame=1)
+    return MarkerTrajectories(t, ["S:A", "S:B"], np.stack([a, a + 0.05], axis=1), source="test.csv", first_frame=1)
 
 
 def with_gap(markers: MarkerTrajectories, column: int, start: int, stop: int) -> MarkerTrajectories:
@@ -42,8 +42,11 @@ class FillGapsTest(unittest.TestCase):
 
     def test_long_gap_in_required_marker_names_marker_file_and_frames(self) -> None:
         markers = with_gap(smooth_markers(), 0, 30, 45)
-        with self.assertRaisesRegex(ValueError, r"'S:A' in test.csv has a gap of 15 frames \(interior.*"
-                                                r"frames 31-45"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"'S:A' in test.csv has a gap of 15 frames \(interior.*"
+            r"frames 31-45",
+        ):
             fill_gaps(markers, max_gap_s=0.1, labels=["A"])
 
     def test_long_gap_in_other_marker_is_kept_not_invented(self) -> None:

@@ -1,5 +1,6 @@
 """Generalization on synthetic worst cases: each one failed silently before the scale-free,
 terminal-constrained formulation and the tangent-plane axis system."""
+
 import unittest
 import warnings
 
@@ -83,8 +84,7 @@ class GoalScalingTest(unittest.TestCase):
         demo_path = np.linalg.norm(np.diff(self.demo.position, axis=0), axis=1).sum()
         demo_theta = np.ptp(self.demo.angle)
         for degrees in (20.0, 90.0, 150.0):
-            goal_q = quat.multiply(quat.from_rotation_vector([0.0, 0.0, np.radians(degrees)]),
-                                   self.demo.quaternion[-1])
+            goal_q = quat.multiply(quat.from_rotation_vector([0.0, 0.0, np.radians(degrees)]), self.demo.quaternion[-1])
             goal_p = self.demo.position[-1] + np.array([0.05, 0.1, 0.0])
             with self.subTest(degrees=degrees):
                 out = model.generalize((goal_p, goal_q))
@@ -117,8 +117,12 @@ class ReferenceFrameTest(unittest.TestCase):
         u = minimum_jerk(t / 2.0)
         axis = np.column_stack([0.1 * np.sin(np.pi * u), np.zeros(len(t)), np.ones(len(t))])
         # Ends at the identity: θ = 0, where the world-frame axis is undefined.
-        self.demo = _angle_axis_demo(t, np.radians(60.0) * (1.0 - u), axis / np.linalg.norm(axis, axis=1)[:, None],
-                                     np.column_stack([0.2 * u, np.zeros(len(t)), np.zeros(len(t))]))
+        self.demo = _angle_axis_demo(
+            t,
+            np.radians(60.0) * (1.0 - u),
+            axis / np.linalg.norm(axis, axis=1)[:, None],
+            np.column_stack([0.2 * u, np.zeros(len(t)), np.zeros(len(t))]),
+        )
 
     def test_auto_reference_keeps_goals_near_the_identity_well_defined(self):
         model = _fit(self.demo)
@@ -185,10 +189,12 @@ class AtGoalAtTauTest(unittest.TestCase):
         t = np.arange(271) * 0.1
         u = minimum_jerk(t / t[-1])
         theta = np.radians(30.0 + 120.0 * u + 20.0 * np.sin(6.0 * np.pi * u))
-        axis = sphere.exp_map(np.tile([0.0, 0.0, 1.0], (len(t), 1)),
-                              np.column_stack([0.4 * np.sin(4 * np.pi * u), 0.3 * u, np.zeros(len(t))]))
+        axis = sphere.exp_map(
+            np.tile([0.0, 0.0, 1.0], (len(t), 1)),
+            np.column_stack([0.4 * np.sin(4 * np.pi * u), 0.3 * u, np.zeros(len(t))]),
+        )
         q = quat.from_angle_axis(theta, axis)
-        q[::7] *= -1.0                                        # recorded without sign continuity
+        q[::7] *= -1.0  # recorded without sign continuity
         position = np.column_stack([0.3 * u, 0.1 * np.sin(3 * np.pi * u), 0.05 * u])
         self._check(PoseTrajectory(t, position, q))
 
@@ -199,8 +205,9 @@ class AtGoalAtTauTest(unittest.TestCase):
         u = minimum_jerk(t / t[-1])
         circle = np.column_stack([0.5 * np.cos(2 * np.pi * u), 0.5 * np.sin(2 * np.pi * u), np.ones(len(t))])
         axis = circle / np.linalg.norm(circle, axis=1, keepdims=True)
-        self._check(_angle_axis_demo(t, np.full(len(t), np.pi), axis,
-                                     np.column_stack([0.2 * u, np.zeros(len(t)), 0.1 * u])))
+        self._check(
+            _angle_axis_demo(t, np.full(len(t), np.pi), axis, np.column_stack([0.2 * u, np.zeros(len(t)), 0.1 * u]))
+        )
 
 
 class EndVelocityTest(unittest.TestCase):
@@ -208,8 +215,12 @@ class EndVelocityTest(unittest.TestCase):
         t = np.linspace(0.0, 1.0, 300)
         # Cut off at 80 % of a minimum-jerk move: it ends fast.
         u = minimum_jerk(0.8 * t) / minimum_jerk(0.8)
-        self.demo = _angle_axis_demo(t, np.radians(40.0 + 60.0 * u), np.tile([1.0, 0.0, 0.0], (len(t), 1)),
-                                     np.column_stack([0.3 * u, 0.0 * u, 0.1 * u]))
+        self.demo = _angle_axis_demo(
+            t,
+            np.radians(40.0 + 60.0 * u),
+            np.tile([1.0, 0.0, 0.0], (len(t), 1)),
+            np.column_stack([0.3 * u, 0.0 * u, 0.1 * u]),
+        )
 
     def test_a_demo_that_ends_moving_is_reported_and_kept(self):
         with self.assertWarnsRegex(GeneralizationWarning, "still moving.*position by up to"):
@@ -217,7 +228,7 @@ class EndVelocityTest(unittest.TestCase):
         out = _generalize(model, settle_time=1.0)
         k = int(np.argmin(np.abs(out.t - 1.0)))
         self.assertLess(np.abs(out.position[k] - self.demo.position[-1]).max(), 1e-4)
-        self.assertLess(np.abs(out.position[:k + 1] - self.demo.position).max(), 2e-3)
+        self.assertLess(np.abs(out.position[: k + 1] - self.demo.position).max(), 2e-3)
         speed = np.linalg.norm(np.diff(out.position, axis=0), axis=1)[k] / (out.t[1] - out.t[0])
         demo_speed = np.linalg.norm(self.demo.linear_velocity[-1])
         self.assertAlmostEqual(speed, demo_speed, delta=0.1 * demo_speed)
@@ -246,12 +257,15 @@ class StepperTest(unittest.TestCase):
     def test_a_goal_moving_across_the_branch_boundary_stays_continuous(self):
         # A goal axis crossing 90° from the demonstrated one flips the nearest-to-demonstration
         # branch (θ → -θ, v → -v); decomposed next to the previous goal the command stays smooth.
-        demo = _angle_axis_demo(np.linspace(0, 2, 400), np.radians(np.linspace(20, 60, 400)),
-                                np.tile([0.0, 0.0, 1.0], (400, 1)))
+        demo = _angle_axis_demo(
+            np.linspace(0, 2, 400), np.radians(np.linspace(20, 60, 400)), np.tile([0.0, 0.0, 1.0], (400, 1))
+        )
         model = _fit(demo, reference_quaternion=None)
         stepper = model.stepper(0.004)
-        goal_at = [quat.from_angle_axis(np.radians([60.0]), np.array([[np.sin(a), 0.0, np.cos(a)]]))[0]
-                   for a in np.radians(np.linspace(89.0, 91.0, 600))]
+        goal_at = [
+            quat.from_angle_axis(np.radians([60.0]), np.array([[np.sin(a), 0.0, np.cos(a)]]))[0]
+            for a in np.radians(np.linspace(89.0, 91.0, 600))
+        ]
         state = stepper.initial_state(*demo.start_pose, demo.position[-1], goal_at[0])
         s, previous, largest = 1.0, None, 0.0
         for k in range(600):

@@ -90,17 +90,15 @@ class TestSingleComponentLinearGaussian(unittest.TestCase):
         emp = np.cov(data.T, bias=True)
         floor = 1e-3
         gmr = GaussianMixtureRegression(n_components=1, covariance_floor=floor).fit(self.x, self.y)
-        np.testing.assert_allclose(
-            gmr.covariances_[0], emp + floor * np.diag(np.diag(emp)), rtol=1e-9, atol=1e-14
-        )
+        np.testing.assert_allclose(gmr.covariances_[0], emp + floor * np.diag(np.diag(emp)), rtol=1e-9, atol=1e-14)
 
     def test_absolute_floor_is_added_as_is(self):
         data = np.hstack([self.x, self.y])
         emp = np.cov(data.T, bias=True)
         floor = 1e-3
-        gmr = GaussianMixtureRegression(
-            n_components=1, covariance_floor=floor, covariance_floor_mode="absolute"
-        ).fit(self.x, self.y)
+        gmr = GaussianMixtureRegression(n_components=1, covariance_floor=floor, covariance_floor_mode="absolute").fit(
+            self.x, self.y
+        )
         np.testing.assert_allclose(gmr.covariances_[0], emp + floor * np.eye(3), rtol=1e-9, atol=1e-14)
 
 
@@ -121,9 +119,7 @@ class TestTwoComponentAgainstReference(unittest.TestCase):
 
     def test_mean_and_covariance_match_reference(self):
         mean, cov = self.gmr.predict(self.xq, return_cov=True)
-        ref_mean, ref_cov = reference_gmr(
-            self.gmr.weights_, self.gmr.means_, self.gmr.covariances_, 2, self.xq
-        )
+        ref_mean, ref_cov = reference_gmr(self.gmr.weights_, self.gmr.means_, self.gmr.covariances_, 2, self.xq)
         np.testing.assert_allclose(mean, ref_mean, rtol=1e-9, atol=1e-10)
         np.testing.assert_allclose(cov, ref_cov, rtol=1e-8, atol=1e-10)
         # Both components must actually contribute somewhere, or the test is trivial.
@@ -220,10 +216,7 @@ class TestCovarianceShrinksWhereDemosAgree(unittest.TestCase):
         s = np.linspace(1.0, 1e-3, 1000)
         base = smooth_pose_curve(s)
         bump = np.sin(np.pi * s)[:, None] * np.array([1.0, -0.5, 0.8, 0.6, 0.3, -0.4])
-        demos = [
-            base + c * bump + 0.001 * rng.standard_normal(base.shape)
-            for c in np.linspace(-0.04, 0.04, 5)
-        ]
+        demos = [base + c * bump + 0.001 * rng.standard_normal(base.shape) for c in np.linspace(-0.04, 0.04, 5)]
         gmr = GaussianMixtureRegression(n_components=10).fit(np.tile(s, 5), np.vstack(demos))
         _, cov = gmr.predict(np.array([0.02, 0.5, 0.98]), return_cov=True)
         trace = np.trace(cov, axis1=1, axis2=2)

@@ -1,4 +1,5 @@
 """Hand frames from markers: SO(3), presets on real data, recovery on synthetic data."""
+
 from __future__ import annotations
 
 import unittest
@@ -6,9 +7,19 @@ import unittest
 import numpy as np
 
 from edmps_drake.math import quaternion as quat
-from edmps_drake.mocap import (HandFrameSpec, MarkerTrajectories, align_to_robot_start, fill_gaps,
-                               frames_from_markers, hand_cluster, hand_poses, load_vicon_csv, lowpass_markers,
-                               styloids, synthetic_pickup_demonstrations)
+from edmps_drake.mocap import (
+    HandFrameSpec,
+    MarkerTrajectories,
+    align_to_robot_start,
+    fill_gaps,
+    frames_from_markers,
+    hand_cluster,
+    hand_poses,
+    load_vicon_csv,
+    lowpass_markers,
+    styloids,
+    synthetic_pickup_demonstrations,
+)
 from mocap_shared_data import vicon_file
 
 
@@ -58,8 +69,9 @@ class RealDataPresetsTest(unittest.TestCase):
 class SpecTest(unittest.TestCase):
     def markers(self) -> MarkerTrajectories:
         points = np.array([[0.0, 0, 0], [1, 0, 0], [0.3, 1, 0], [0, 0, 1]])
-        return MarkerTrajectories(np.arange(3) / 100.0, ["O", "X", "Y", "Z"], np.repeat(points[None], 3, 0),
-                                  source="spec.csv")
+        return MarkerTrajectories(
+            np.arange(3) / 100.0, ["O", "X", "Y", "Z"], np.repeat(points[None], 3, 0), source="spec.csv"
+        )
 
     def test_non_orthogonal_axes_are_orthonormalized(self) -> None:
         spec = HandFrameSpec(origin="O", x_from="O", x_to="X", y_from="O", y_to="Y")
@@ -117,8 +129,9 @@ class AlignToRobotTest(unittest.TestCase):
 
     def test_tool_mode_keeps_world_motion_directions(self) -> None:
         aligned = align_to_robot_start(self.demos, self.p, self.q, mode="tool")
-        np.testing.assert_allclose(np.diff(aligned[1].position, axis=0), np.diff(self.demos[1].position, axis=0),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            np.diff(aligned[1].position, axis=0), np.diff(self.demos[1].position, axis=0), atol=1e-12
+        )
 
     def test_bad_start_pose(self) -> None:
         with self.assertRaisesRegex(ValueError, "start_quaternion"):

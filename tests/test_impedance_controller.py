@@ -49,9 +49,7 @@ class _LinePose(LeafSystem):
         LeafSystem.__init__(self)
         self._R, self._p0, self._d = R, np.asarray(p0), np.asarray(d)
         self._t0, self._T = t_start, T
-        self.DeclareAbstractOutputPort(
-            "pose", lambda: AbstractValue.Make(RigidTransform()), self._pose
-        )
+        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()), self._pose)
         self.DeclareVectorOutputPort("velocity", 6, self._velocity)
         self.DeclareVectorOutputPort("acceleration", 6, self._acceleration)
 
@@ -83,9 +81,7 @@ class _SegmentPose(LeafSystem):
     def __init__(self, segment):
         LeafSystem.__init__(self)
         self.segment = segment
-        self.DeclareAbstractOutputPort(
-            "pose", lambda: AbstractValue.Make(RigidTransform()), self._pose
-        )
+        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()), self._pose)
         self.DeclareVectorOutputPort("velocity", 6, self._velocity)
         self.DeclareVectorOutputPort("acceleration", 6, self._acceleration)
 
@@ -132,9 +128,7 @@ def _build(target_source_factory, **controller_kwargs):
     plant.Finalize()
     control_plant, control_panda = MakePandaControllerPlant()
     controller = builder.AddSystem(
-        CartesianImpedanceController(
-            control_plant, control_panda.arm, control_panda.grasp_frame, **controller_kwargs
-        )
+        CartesianImpedanceController(control_plant, control_panda.arm, control_panda.grasp_frame, **controller_kwargs)
     )
     X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
     source = builder.AddSystem(target_source_factory(X_home))
@@ -142,9 +136,7 @@ def _build(target_source_factory, **controller_kwargs):
     builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
     builder.Connect(source.get_output_port(0), controller.GetInputPort("desired_pose"))
     builder.Connect(source.get_output_port(1), controller.GetInputPort("desired_spatial_velocity"))
-    builder.Connect(
-        source.get_output_port(2), controller.GetInputPort("desired_spatial_acceleration")
-    )
+    builder.Connect(source.get_output_port(2), controller.GetInputPort("desired_spatial_acceleration"))
     builder.Connect(controller.GetOutputPort("arm_torque"), plant.get_actuation_input_port(panda.arm))
     builder.Connect(fingers.get_output_port(), plant.get_actuation_input_port(panda.hand))
     diagram = builder.Build()
@@ -164,12 +156,8 @@ class _Recorder:
         X = self._frame.CalcPoseInWorld(self._plant_context)
         Xd = self._desired(root_context.get_time())
         self.position_errors.append(np.linalg.norm(Xd.translation() - X.translation()))
-        self.angle_errors.append(
-            np.linalg.norm(rotation_error(Xd.rotation().matrix(), X.rotation().matrix()))
-        )
-        self.torques.append(
-            self._controller.GetOutputPort("arm_torque").Eval(self._controller_context).copy()
-        )
+        self.angle_errors.append(np.linalg.norm(rotation_error(Xd.rotation().matrix(), X.rotation().matrix())))
+        self.torques.append(self._controller.GetOutputPort("arm_torque").Eval(self._controller_context).copy())
 
 
 def _simulate(diagram, plant, panda, controller, source, desired, duration):
@@ -187,9 +175,7 @@ class TestRotationError(unittest.TestCase):
             R1 = RotationMatrix(RollPitchYaw(rng.uniform(-3, 3, 3)))
             R2 = RotationMatrix(RollPitchYaw(rng.uniform(-3, 3, 3)))
             aa = (R1 @ R2.inverse()).ToAngleAxis()
-            np.testing.assert_allclose(
-                rotation_error(R1.matrix(), R2.matrix()), aa.angle() * aa.axis(), atol=1e-9
-            )
+            np.testing.assert_allclose(rotation_error(R1.matrix(), R2.matrix()), aa.angle() * aa.axis(), atol=1e-9)
         np.testing.assert_allclose(rotation_error(np.eye(3), np.eye(3)), np.zeros(3))
         # θ = π exactly: any sign of the axis is a valid log.
         e = rotation_error(RotationMatrix.MakeZRotation(np.pi).matrix(), np.eye(3))
@@ -226,9 +212,7 @@ class TestCartesianImpedanceController(unittest.TestCase):
         self.assertEqual(controller.num_output_ports(), 3)
         self.assertEqual(controller.GetOutputPort("arm_torque").size(), 7)
         self.assertEqual(controller.GetOutputPort("model_dynamics").size(), 98)
-        self.assertIsInstance(
-            controller.GetInputPort("desired_pose").Allocate().get_value(), RigidTransform
-        )
+        self.assertIsInstance(controller.GetInputPort("desired_pose").Allocate().get_value(), RigidTransform)
         self.assertTrue(controller.HasDirectFeedthrough(0, 0))
 
     def test_model_dynamics_are_the_models_inverse_dynamics(self):
@@ -248,17 +232,23 @@ class TestCartesianImpedanceController(unittest.TestCase):
         plant.SetVelocities(pc, panda.arm, v)
         forces = MultibodyForces(plant)
         plant.CalcForceElementsContribution(pc, forces)
-        idx = [plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(panda.arm)
-               if plant.get_joint(j).num_velocities() == 1]
+        idx = [
+            plant.get_joint(j).velocity_start()
+            for j in plant.GetJointIndices(panda.arm)
+            if plant.get_joint(j).num_velocities() == 1
+        ]
+
         def inverse_dynamics(vdot_arm):
             vdot = np.zeros(plant.num_velocities())
             vdot[idx] = vdot_arm
             return plant.CalcInverseDynamics(pc, vdot, forces)[idx]
+
         bias = inverse_dynamics(np.zeros(7))
         M = np.column_stack([inverse_dynamics(np.eye(7)[i]) - bias for i in range(7)])
-        J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, panda.grasp_frame, np.zeros(3),
-                                              plant.world_frame(), plant.world_frame())[:, idx]
-        self.assertGreater(np.abs(bias).max(), 1.0)       # gravity: the output is not zero by accident
+        J = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, panda.grasp_frame, np.zeros(3), plant.world_frame(), plant.world_frame()
+        )[:, idx]
+        self.assertGreater(np.abs(bias).max(), 1.0)  # gravity: the output is not zero by accident
         np.testing.assert_allclose(out[:49].reshape(7, 7), M, atol=1e-9)
         np.testing.assert_allclose(out[49:56], bias, atol=1e-9)
         np.testing.assert_allclose(out[56:].reshape(6, 7), J, atol=1e-12)
@@ -367,9 +357,7 @@ class TestCartesianImpedanceController(unittest.TestCase):
         # A target 40 cm away with very stiff gains demands far more than the
         # Panda's joints can give: the output must be clipped, not exceed.
         def factory(X_home):
-            return _LinePose(
-                X_home.rotation(), X_home.translation() + [0.3, 0.2, -0.15], np.zeros(3), 0.0, 1.0
-            )
+            return _LinePose(X_home.rotation(), X_home.translation() + [0.3, 0.2, -0.15], np.zeros(3), 0.0, 1.0)
 
         system = _build(
             factory,
@@ -393,8 +381,9 @@ def _homogeneous_response(t, omega, zeta):
 
 def _fit_second_order(t, y):
     """(ω, ζ) of the second-order step response that fits y(t) (normalized, y(0) = 1) best."""
-    fit = least_squares(lambda p: _homogeneous_response(t, p[0], p[1]) - y, x0=[20.0, 0.7],
-                        bounds=([0.5, 0.05], [2000.0, 10.0]))
+    fit = least_squares(
+        lambda p: _homogeneous_response(t, p[0], p[1]) - y, x0=[20.0, 0.7], bounds=([0.5, 0.05], [2000.0, 10.0])
+    )
     return fit.x
 
 
@@ -408,7 +397,7 @@ class TestCriticalDamping(unittest.TestCase):
     and 0.44-3.8 in rotation.
     """
 
-    STEP_TIME = 2e-3          # the pick-up's plant step
+    STEP_TIME = 2e-3  # the pick-up's plant step
     DURATION = 0.5
 
     @classmethod
@@ -416,13 +405,20 @@ class TestCriticalDamping(unittest.TestCase):
         cls.stiffness = np.array([60.0, 60.0, 60.0, 2000.0, 2000.0, 2000.0])
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(
-            MultibodyPlantConfig(time_step=cls.STEP_TIME, discrete_contact_approximation="sap"), builder)
+            MultibodyPlantConfig(time_step=cls.STEP_TIME, discrete_contact_approximation="sap"), builder
+        )
         panda = AddPanda(plant, scene_graph)
         plant.Finalize()
         control_plant, control_panda = MakePandaControllerPlant()
-        controller = builder.AddSystem(CartesianImpedanceController(
-            control_plant, control_panda.arm, control_panda.grasp_frame, stiffness=cls.stiffness,
-            finger_positions={control_panda.hand: [0.04, 0.04]}))
+        controller = builder.AddSystem(
+            CartesianImpedanceController(
+                control_plant,
+                control_panda.arm,
+                control_panda.grasp_frame,
+                stiffness=cls.stiffness,
+                finger_positions={control_panda.hand: [0.04, 0.04]},
+            )
+        )
         cls.X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
         zero = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
         fingers = builder.AddSystem(ConstantVectorSource(np.zeros(2)))
@@ -445,20 +441,22 @@ class TestCriticalDamping(unittest.TestCase):
         # Small enough to stay linear: at most 3 mm and 1.5°.
         scale = min(3e-3 / max(np.linalg.norm(mode[3:]), 1e-12), np.radians(1.5) / max(np.linalg.norm(mode[:3]), 1e-12))
         step = scale * mode
-        X_d = RigidTransform(RotationMatrix(quat.to_rotation_matrix(quat.from_rotation_vector(step[:3])))
-                             @ cls.X_home.rotation(), cls.X_home.translation() + step[3:])
+        X_d = RigidTransform(
+            RotationMatrix(quat.to_rotation_matrix(quat.from_rotation_vector(step[:3]))) @ cls.X_home.rotation(),
+            cls.X_home.translation() + step[3:],
+        )
         simulator = Simulator(cls.diagram)
         context = simulator.get_mutable_context()
-        cls.controller.GetInputPort("desired_pose").FixValue(
-            cls.controller.GetMyMutableContextFromRoot(context), X_d)
+        cls.controller.GetInputPort("desired_pose").FixValue(cls.controller.GetMyMutableContextFromRoot(context), X_d)
         plant_context = cls.plant.GetMyContextFromRoot(context)
-        projector = cls.modes.T @ cls.Lambda          # modal coordinates of an error: Φᵀ Λ e
+        projector = cls.modes.T @ cls.Lambda  # modal coordinates of an error: Φᵀ Λ e
         times, coordinate = [], []
 
         def record(root):
             X = cls.panda.grasp_frame.CalcPoseInWorld(plant_context)
-            e = np.concatenate([rotation_error(X_d.rotation().matrix(), X.rotation().matrix()),
-                                X_d.translation() - X.translation()])
+            e = np.concatenate(
+                [rotation_error(X_d.rotation().matrix(), X.rotation().matrix()), X_d.translation() - X.translation()]
+            )
             times.append(root.get_time())
             coordinate.append(projector @ e)
 
@@ -507,7 +505,7 @@ class TestReferenceExtrapolation(unittest.TestCase):
         self.assertLess(np.linalg.norm(X.translation() - p_true), 1e-6)
         q_X = X.rotation().ToQuaternion()
         self.assertLess(quat.angular_distance(np.array([q_X.w(), q_X.x(), q_X.y(), q_X.z()]), q_true), 2e-6)
-        np.testing.assert_allclose(V_h, V_true, atol=1e-3)      # jerk h² / 2
+        np.testing.assert_allclose(V_h, V_true, atol=1e-3)  # jerk h² / 2
         # Held instead, the pose would be off by the 8 ms of motion.
         self.assertGreater(np.linalg.norm(p - p_true), 1e-3)
 
@@ -521,8 +519,9 @@ class TestStiffnessFrame(unittest.TestCase):
         R_WF = quat.to_rotation_matrix(quat.from_rotation_vector(np.full(3, 2.0 * np.pi / 3.0 / np.sqrt(3.0))))
         np.testing.assert_allclose(R_WF, [[0, 0, 1], [1, 0, 0], [0, 1, 0]], atol=1e-12)
         k = np.array([10.0, 25.0, 50.0, 200.0, 600.0, 1000.0])
-        np.testing.assert_allclose(stiffness_matrix(k, R_WF),
-                                   np.diag([50.0, 10.0, 25.0, 200.0, 600.0, 1000.0]), atol=1e-12)
+        np.testing.assert_allclose(
+            stiffness_matrix(k, R_WF), np.diag([50.0, 10.0, 25.0, 200.0, 600.0, 1000.0]), atol=1e-12
+        )
         # A small error about F's z axis (world x) is resisted by k_rz alone: 50 N·m/rad.
         error = np.array([1e-3, 0.0, 0.0, 0.0, 0.0, 0.0])
         np.testing.assert_allclose(stiffness_matrix(k, R_WF) @ error, [0.05, 0, 0, 0, 0, 0], atol=1e-12)
@@ -543,7 +542,8 @@ class TestBeyondTheWorkspace(unittest.TestCase):
         X = panda.grasp_frame.CalcPoseInWorld(plant_context)
         controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q, v]))
         controller.GetInputPort("desired_pose").FixValue(
-            context, AbstractValue.Make(RigidTransform(X.rotation(), X.translation() + offset)))
+            context, AbstractValue.Make(RigidTransform(X.rotation(), X.translation() + offset))
+        )
         controller.GetInputPort("desired_spatial_velocity").FixValue(context, np.zeros(6))
         return controller.GetOutputPort("arm_torque").Eval(context).copy()
 
@@ -556,54 +556,60 @@ class TestBeyondTheWorkspace(unittest.TestCase):
             self.assertTrue(np.all(np.abs(tau) <= ARM_TORQUE_LIMITS + 1e-12))
             added = tau - first
             beta = added @ second / (second @ second)
-            np.testing.assert_allclose(added, beta * second, atol=1e-9)        # its direction, scaled
+            np.testing.assert_allclose(added, beta * second, atol=1e-9)  # its direction, scaled
             self.assertGreaterEqual(beta, 0.0)
             self.assertLessEqual(beta, 1.0 + 1e-12)
             if np.all(np.abs(first + second) <= ARM_TORQUE_LIMITS):
-                np.testing.assert_allclose(tau, first + second, atol=1e-12)   # within the limits: the sum
-            else:                                                            # the largest β: a joint at its limit
+                np.testing.assert_allclose(tau, first + second, atol=1e-12)  # within the limits: the sum
+            else:  # the largest β: a joint at its limit
                 self.assertAlmostEqual(np.max(np.abs(tau) / ARM_TORQUE_LIMITS), 1.0, places=9)
 
     def test_task_space_inertia_is_bounded_at_the_stretched_out_singularity(self):
         plant, panda, controller, context = self._controller()
         upper_elbow = plant.GetJointByName("panda_joint4").position_upper_limits()[0]
-        stretched = np.array([0.0, 0.0, 0.0, upper_elbow - 0.23, 0.0, 1.5, 0.0])   # elbow almost straight
+        stretched = np.array([0.0, 0.0, 0.0, upper_elbow - 0.23, 0.0, 1.5, 0.0])  # elbow almost straight
         for q in (HOME_Q, stretched):
             controller.GetInputPort("robot_state").FixValue(context, np.concatenate([q, np.zeros(7)]))
             plant_context = plant.CreateDefaultContext()
             plant.SetPositions(plant_context, panda.arm, q)
-            J = plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, panda.grasp_frame,
-                                                  np.zeros(3), plant.world_frame(), plant.world_frame())[:, :7]
+            J = plant.CalcJacobianSpatialVelocity(
+                plant_context,
+                JacobianWrtVariable.kV,
+                panda.grasp_frame,
+                np.zeros(3),
+                plant.world_frame(),
+                plant.world_frame(),
+            )[:, :7]
             exact_inverse = J @ np.linalg.solve(plant.CalcMassMatrix(plant_context)[:7, :7], J.T)
             Lambda = controller.task_space_inertia(context)
-            if np.linalg.eigvalsh(exact_inverse)[0] >= INVERSE_INERTIA_FLOOR:             # home: as it was
+            if np.linalg.eigvalsh(exact_inverse)[0] >= INVERSE_INERTIA_FLOOR:  # home: as it was
                 np.testing.assert_allclose(Lambda, np.linalg.inv(exact_inverse), rtol=1e-9, atol=1e-9)
             else:
                 self.assertLessEqual(np.linalg.eigvalsh(Lambda)[-1], (1.0 + 1e-9) / INVERSE_INERTIA_FLOOR)
-                v = np.full(7, 2.0)                                                       # moving, 5 cm off
+                v = np.full(7, 2.0)  # moving, 5 cm off
                 tau = self._torque(controller, context, plant, panda, q, v, offset=np.array([0.05, 0.0, -0.05]))
                 self.assertTrue(np.all(np.isfinite(tau)))
-        self.assertLess(np.linalg.eigvalsh(exact_inverse)[0], INVERSE_INERTIA_FLOOR)    # the floor was tested
+        self.assertLess(np.linalg.eigvalsh(exact_inverse)[0], INVERSE_INERTIA_FLOOR)  # the floor was tested
 
     def test_the_joint_limit_buffer_pushes_a_joint_off_its_limit(self):
         plant, panda, buffered, context = self._controller()
         _, _, bare, bare_context = self._controller(joint_limit_margin=0.0)
         lower = plant.GetJointByName("panda_joint4").position_lower_limits()[0]
         q = HOME_Q.copy()
-        q[3] = lower + 0.5 * JOINT_LIMIT_MARGIN                                          # halfway into the buffer
+        q[3] = lower + 0.5 * JOINT_LIMIT_MARGIN  # halfway into the buffer
         spring = ARM_TORQUE_LIMITS[3] / JOINT_LIMIT_MARGIN * 0.5 * JOINT_LIMIT_MARGIN
         at_rest = None
-        for v4 in (0.0, 1.0, -1.0):                                                      # at rest, away, towards
+        for v4 in (0.0, 1.0, -1.0):  # at rest, away, towards
             v = np.zeros(7)
             v[3] = v4
             tau = self._torque(buffered, context, plant, panda, q, v)
             extra = tau - self._torque(bare, bare_context, plant, panda, q, v)
-            np.testing.assert_allclose(np.delete(extra, 3), 0.0, atol=1e-9)               # that joint only
+            np.testing.assert_allclose(np.delete(extra, 3), 0.0, atol=1e-9)  # that joint only
             if v4 >= 0.0:
-                self.assertAlmostEqual(extra[3], spring, delta=1e-6)                     # up, off the lower limit
+                self.assertAlmostEqual(extra[3], spring, delta=1e-6)  # up, off the lower limit
                 at_rest = tau[3] if v4 == 0.0 else at_rest
             else:
-                self.assertGreater(tau[3], at_rest + 1.0)                                # and braked towards it
+                self.assertGreater(tau[3], at_rest + 1.0)  # and braked towards it
 
 
 class _Settle(LeafSystem):
@@ -612,8 +618,9 @@ class _Settle(LeafSystem):
     def __init__(self, t_on, t_off=np.inf):
         LeafSystem.__init__(self)
         self._on, self._off = t_on, t_off
-        self.DeclareVectorOutputPort("settle", 1, lambda c, o: o.SetAtIndex(
-            0, 1.0 if self._on <= c.get_time() < self._off else 0.0))
+        self.DeclareVectorOutputPort(
+            "settle", 1, lambda c, o: o.SetAtIndex(0, 1.0 if self._on <= c.get_time() < self._off else 0.0)
+        )
 
 
 class TestIntegralGain(unittest.TestCase):
@@ -623,7 +630,7 @@ class TestIntegralGain(unittest.TestCase):
     def _worst_real_part(Lambda, K, K_I, D):
         A = np.linalg.inv(Lambda)
         Z, E = np.zeros((6, 6)), np.eye(6)
-        system = np.block([[Z, E, Z], [-A @ K, -A @ D, -A @ K_I], [E, Z, Z]])   # state [e; ė; ∫e]
+        system = np.block([[Z, E, Z], [-A @ K, -A @ D, -A @ K_I], [E, Z, Z]])  # state [e; ė; ∫e]
         return float(np.linalg.eigvals(system).real.max())
 
     def test_every_mode_is_stable_where_a_fixed_time_constant_is_not(self):
@@ -640,7 +647,7 @@ class TestIntegralGain(unittest.TestCase):
             D = critical_damping(Lambda, K)
             self.assertLess(self._worst_real_part(Lambda, K, integral_gain(C, C_inv, K, 1.0), D), -1e-6)
             fixed_unstable += self._worst_real_part(Lambda, K, K / 0.12, D) > 0.0
-        self.assertGreater(fixed_unstable, 0)       # the test can fail: K / T alone is not always stable
+        self.assertGreater(fixed_unstable, 0)  # the test can fail: K / T alone is not always stable
 
 
 class TestSettlingIntegral(unittest.TestCase):
@@ -653,16 +660,24 @@ class TestSettlingIntegral(unittest.TestCase):
         """(errors (n, 3) desired - measured grasp position [m], integral wrenches (n, 6)) every step."""
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(
-            MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder)
+            MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder
+        )
         panda = AddPanda(plant, scene_graph)
         plant.Finalize()
         control_plant, control_panda = MakePandaControllerPlant()
-        controller = builder.AddSystem(CartesianImpedanceController(
-            control_plant, control_panda.arm, control_panda.grasp_frame, integral_period=TIME_STEP,
-            **controller_kwargs))
+        controller = builder.AddSystem(
+            CartesianImpedanceController(
+                control_plant,
+                control_panda.arm,
+                control_panda.grasp_frame,
+                integral_period=TIME_STEP,
+                **controller_kwargs,
+            )
+        )
         X_home = panda.grasp_frame.CalcPoseInWorld(plant.CreateDefaultContext())
-        reference = builder.AddSystem(source(X_home) if source else
-                                      _LinePose(X_home.rotation(), X_home.translation(), np.zeros(3), 0.0, 1.0))
+        reference = builder.AddSystem(
+            source(X_home) if source else _LinePose(X_home.rotation(), X_home.translation(), np.zeros(3), 0.0, 1.0)
+        )
         builder.Connect(plant.get_state_output_port(panda.arm), controller.GetInputPort("robot_state"))
         for i, name in enumerate(("desired_pose", "desired_spatial_velocity", "desired_spatial_acceleration")):
             builder.Connect(reference.get_output_port(i), controller.GetInputPort(name))
@@ -710,7 +725,7 @@ class TestSettlingIntegral(unittest.TestCase):
         limit = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])
         errors, wrenches = self._run(settle=_Settle(0.2), integral_limit=limit)
         self.assertTrue(np.all(np.abs(wrenches) <= limit + 1e-12))
-        self.assertAlmostEqual(wrenches[-1, 3], -2.0, places=9)      # it is at the clamp ...
+        self.assertAlmostEqual(wrenches[-1, 3], -2.0, places=9)  # it is at the clamp ...
         # ... so only 2 of the 5 N are taken off the spring: (5 - 2) N / 2000 N/m.
         self.assertAlmostEqual(errors[-1][0], -3.0 / 2000.0, delta=0.2e-3)
 
@@ -719,7 +734,7 @@ class TestSettlingIntegral(unittest.TestCase):
         at_end_of_settle = int(1.4 / TIME_STEP) - 5
         self.assertGreater(abs(wrenches[at_end_of_settle, 3]), 4.0)
         # A new motion: the integral is gone, and the spring alone is left with the push again.
-        np.testing.assert_array_equal(wrenches[int(1.41 / TIME_STEP):], 0.0)
+        np.testing.assert_array_equal(wrenches[int(1.41 / TIME_STEP) :], 0.0)
         self.assertGreater(np.linalg.norm(errors[-1]), 2e-3)
 
     def test_no_integration_while_moving(self):
@@ -728,7 +743,7 @@ class TestSettlingIntegral(unittest.TestCase):
             return _LinePose(X_home.rotation(), X_home.translation(), [0.0, 0.1, 0.0], 0.2, 1.0)
 
         errors, wrenches = self._run(settle=_Settle(1.3), source=line, duration=2.0)
-        np.testing.assert_array_equal(wrenches[:int(1.3 / TIME_STEP) - 1], 0.0)
+        np.testing.assert_array_equal(wrenches[: int(1.3 / TIME_STEP) - 1], 0.0)
         self.assertLess(np.linalg.norm(errors[-1]), 0.5e-3)
 
 

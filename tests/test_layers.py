@@ -1,4 +1,5 @@
 """No import runs back up the package tree (scripts/check_layers.py)."""
+
 import importlib.util
 import tempfile
 import unittest

@@ -1,5 +1,6 @@
 """Learning from several demonstrations (issues 7, 14): weights, ends at rest, spread, goal frame, BIC, DTW,
 refusals at the goal, starts far apart, merge warnings."""
+
 from __future__ import annotations
 
 import tempfile
@@ -11,9 +12,15 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from edmps_drake.datasets import shared_file
-from edmps_drake.learning import (DurationSpreadWarning, GaussianMixtureRegression, GoalDisagreementWarning,
-                                  LearnedSkill, MergeWarning, OppositeDemonstrationsWarning,
-                                  learn_from_demonstrations)
+from edmps_drake.learning import (
+    DurationSpreadWarning,
+    GaussianMixtureRegression,
+    GoalDisagreementWarning,
+    LearnedSkill,
+    MergeWarning,
+    OppositeDemonstrationsWarning,
+    learn_from_demonstrations,
+)
 from edmps_drake.learning.skill import MERGE_FRAMES
 from edmps_drake.mocap import demonstrations_as_poses
 from edmps_drake.math import quaternion as quat
@@ -73,8 +80,9 @@ class EveryDemonstrationCountsOnceTest(unittest.TestCase):
         # Same rate, one three times slower (three times the samples): still half way.
         a, b = arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))
         skill = learn_from_demonstrations([a, b])
-        offset = skill.mean.position[:, 1] - np.interp(skill.mean.t / skill.mean.duration, a.t / a.duration,
-                                                       a.position[:, 1])
+        offset = skill.mean.position[:, 1] - np.interp(
+            skill.mean.t / skill.mean.duration, a.t / a.duration, a.position[:, 1]
+        )
         self.assertLess(np.abs(offset - 0.02).max(), 2e-3)
 
 
@@ -104,19 +112,22 @@ class SpreadNotApproximationErrorTest(unittest.TestCase):
         skill = learn_from_demonstrations([self.reach] * 5)
         std = np.sqrt(np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2))
         self.assertLess(std.max(), 0.5e-3)
-        self.assertLess(np.abs(skill.mean.position - self.reach.position[:skill.mean.n_samples]).max(), 0.5e-3)
+        self.assertLess(np.abs(skill.mean.position - self.reach.position[: skill.mean.n_samples]).max(), 0.5e-3)
 
     def test_noisy_copies_give_the_path_and_the_noise(self) -> None:
         noise = 0.004
         for seed in range(3):
             rng = np.random.default_rng(seed)
             shape = (self.reach.n_samples, 3)
-            demos = [PoseTrajectory(self.reach.t, self.reach.position + rng.normal(0.0, noise, shape),
-                                    self.reach.quaternion) for _ in range(5)]
+            demos = [
+                PoseTrajectory(self.reach.t, self.reach.position + rng.normal(0.0, noise, shape), self.reach.quaternion)
+                for _ in range(5)
+            ]
             skill = learn_from_demonstrations(demos)
             u = skill.mean.t / skill.mean.duration
-            truth = np.column_stack([np.interp(u, self.reach.t / self.reach.duration, self.reach.position[:, j])
-                                     for j in range(3)])
+            truth = np.column_stack(
+                [np.interp(u, self.reach.t / self.reach.duration, self.reach.position[:, j]) for j in range(3)]
+            )
             error = np.linalg.norm(skill.mean.position - truth, axis=1)
             variance = np.diagonal(skill.covariance[:, :3, :3], axis1=1, axis2=2) / noise**2
             with self.subTest(seed=seed):
@@ -179,8 +190,9 @@ class ComponentsByBICTest(unittest.TestCase):
 
     def test_bad_range(self) -> None:
         with self.assertRaisesRegex(ValueError, "n_components_range"):
-            GaussianMixtureRegression(n_components=None, n_components_range=(5, 2)).fit(np.arange(10.0),
-                                                                                        np.arange(10.0))
+            GaussianMixtureRegression(n_components=None, n_components_range=(5, 2)).fit(
+                np.arange(10.0), np.arange(10.0)
+            )
 
 
 class TemporalAlignmentTest(unittest.TestCase):
@@ -213,8 +225,11 @@ class OrientationSpreadTest(unittest.TestCase):
     def test_whole_paths_120_degrees_apart_end_apart_and_are_refused_by_name(self) -> None:
         # Turned as a whole, the demonstrations also end 120° apart: another grasp, refused with the override named.
         demos = [self.turned(a) for a in (-120.0, 0.0, 120.0)]
-        with self.assertRaisesRegex(ValueError, r"disagree at the goal: demos \[.*\].*learn groups.*"
-                                                r"allow_goal_disagreement=True"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"disagree at the goal: demos \[.*\].*learn groups.*"
+            r"allow_goal_disagreement=True",
+        ):
             learn_from_demonstrations(demos)
         with self.assertWarns(GoalDisagreementWarning):
             learn_from_demonstrations(demos, allow_goal_disagreement=True)
@@ -226,8 +241,9 @@ class OrientationSpreadTest(unittest.TestCase):
         self.assertLess(np.degrees(quat.angular_distance(skill.mean.quaternion[-1], ends[1])), 3.0)
 
 
-def approach_demo(start_turn: np.ndarray, start_offset=(0.0, 0.0, 0.0), rate: float = 100.0,
-                  goal_turn=(0.0, 0.0, 0.0)) -> PoseTrajectory:
+def approach_demo(
+    start_turn: np.ndarray, start_offset=(0.0, 0.0, 0.0), rate: float = 100.0, goal_turn=(0.0, 0.0, 0.0)
+) -> PoseTrajectory:
     """The arc, its orientation slerped from Q0 turned by ``start_turn`` (world rotation vector, rad) to Q0
     (turned by ``goal_turn``); the start moved by ``start_offset`` m, fading out towards the goal."""
     base = arc_demo(rate)
@@ -249,7 +265,7 @@ class StartsApartGoalTogetherTest(unittest.TestCase):
         cls.demos = [approach_demo(r, o) for r, o in zip(cls.turns, offsets)]
         cls.starts = np.array([d.quaternion[0] for d in cls.demos])
         with warnings.catch_warnings():
-            warnings.simplefilter("error", MergeWarning)       # a benign set: no doubt to report
+            warnings.simplefilter("error", MergeWarning)  # a benign set: no doubt to report
             cls.skill = learn_from_demonstrations(cls.demos)
 
     def test_starts_are_as_far_apart_as_intended(self) -> None:
@@ -281,8 +297,10 @@ class StartsApartGoalTogetherTest(unittest.TestCase):
 
     def test_stiffness_is_soft_at_the_start_and_stiffest_at_the_grasp(self) -> None:
         k = self.skill.stiffness
-        for stiffness, (low, high) in ((k.rotational_stiffness, (10.0, 50.0)),
-                                       (k.translational_stiffness, (200.0, 1000.0))):
+        for stiffness, (low, high) in (
+            (k.rotational_stiffness, (10.0, 50.0)),
+            (k.translational_stiffness, (200.0, 1000.0)),
+        ):
             with self.subTest(range=(low, high)):
                 self.assertTrue(np.all(stiffness >= low - 1e-9) and np.all(stiffness <= high + 1e-9))
                 # The floor where they start apart; every axis stiffest at the grasp, the block's k_max there.
@@ -317,11 +335,11 @@ class PausedDemonstrationTest(unittest.TestCase):
         # b held still for 8 s halfway, the log keeping its rate (an operator thinking).
         k = len(b.t) // 2
         held = b.t[k] + 0.02 * np.arange(1, 401)
-        paused = PoseTrajectory(np.concatenate([b.t[:k + 1], held, b.t[k + 1:] + 8.0]),
-                                np.concatenate([b.position[:k + 1], np.repeat(b.position[k:k + 1], 400, 0),
-                                                b.position[k + 1:]]),
-                                np.concatenate([b.quaternion[:k + 1], np.repeat(b.quaternion[k:k + 1], 400, 0),
-                                                b.quaternion[k + 1:]]))
+        paused = PoseTrajectory(
+            np.concatenate([b.t[: k + 1], held, b.t[k + 1 :] + 8.0]),
+            np.concatenate([b.position[: k + 1], np.repeat(b.position[k : k + 1], 400, 0), b.position[k + 1 :]]),
+            np.concatenate([b.quaternion[: k + 1], np.repeat(b.quaternion[k : k + 1], 400, 0), b.quaternion[k + 1 :]]),
+        )
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             merged = learn_from_demonstrations([a, paused], n_components=3)
@@ -342,15 +360,19 @@ class PausedDemonstrationTest(unittest.TestCase):
 class GoalDisagreementTest(unittest.TestCase):
     def test_goals_turned_apart_are_refused_and_accepted_with_the_override(self) -> None:
         demos = [approach_demo(np.zeros(3), goal_turn=(0.0, 0.0, a)) for a in (0.0, np.radians(100.0))]
-        with self.assertRaisesRegex(ValueError, r"demos \[.*\] end 50° from .*tolerance 45°.*"
-                                                r"allow_goal_disagreement=True"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"demos \[.*\] end 50° from .*tolerance 45°.*"
+            r"allow_goal_disagreement=True",
+        ):
             learn_from_demonstrations(demos)
         with self.assertWarnsRegex(GoalDisagreementWarning, "merged anyway"):
             skill = learn_from_demonstrations(demos, allow_goal_disagreement=True)
         # Merged anyway: the mean ends between the two goals.
         ends = [d.quaternion[-1] for d in demos]
-        np.testing.assert_allclose(np.degrees(quat.angular_distance(skill.mean.quaternion[-1], np.array(ends))),
-                                   50.0, atol=1.0)
+        np.testing.assert_allclose(
+            np.degrees(quat.angular_distance(skill.mean.quaternion[-1], np.array(ends))), 50.0, atol=1.0
+        )
 
     def test_goals_far_apart_in_position_are_refused_in_both_frames(self) -> None:
         # Each arc travels 0.3 m; ends 0.8 m apart (0.4 m from their mean) are two objects.
@@ -378,8 +400,10 @@ class MergeWarningsTest(unittest.TestCase):
         s = minimum_jerk(t)[:, None]
         demos = [PoseTrajectory(t, (1.0 - s) * [d, 0.0, 0.0], np.tile(Q0, (len(t), 1))) for d in (-0.36, 0.35)]
         for frame in MERGE_FRAMES:
-            with self.subTest(merge_frame=frame), self.assertWarnsRegex(OppositeDemonstrationsWarning,
-                                                                        "position path .* opposite directions"):
+            with (
+                self.subTest(merge_frame=frame),
+                self.assertWarnsRegex(OppositeDemonstrationsWarning, "position path .* opposite directions"),
+            ):
                 learn_from_demonstrations(demos, merge_frame=frame)
 
     def test_opposite_directions_from_one_start_warn_by_name(self) -> None:
@@ -404,8 +428,10 @@ class MergeWarningsTest(unittest.TestCase):
             learn_from_demonstrations(demos, edmp_params={"pauses": "keep"})
 
     def test_benign_sets_do_not_warn(self) -> None:
-        sets = {"three times slower": [arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))],
-                "arcs bent apart": [arc_demo(100.0, offset=(0.0, dy, 0.0)) for dy in (-0.02, 0.0, 0.03)]}
+        sets = {
+            "three times slower": [arc_demo(100.0, 0.8), arc_demo(100.0, 2.4, offset=(0.0, 0.04, 0.0))],
+            "arcs bent apart": [arc_demo(100.0, offset=(0.0, dy, 0.0)) for dy in (-0.02, 0.0, 0.03)],
+        }
         for name, demos in sets.items():
             with self.subTest(name), warnings.catch_warnings():
                 warnings.simplefilter("error", MergeWarning)
@@ -415,9 +441,11 @@ class MergeWarningsTest(unittest.TestCase):
 class OptionErrorsTest(unittest.TestCase):
     def test_bad_options_name_themselves(self) -> None:
         demos = [arc_demo(100.0), arc_demo(80.0)]
-        for kwargs, message in (({"merge_frame": "room"}, "merge_frame must be one of"),
-                                ({"mean_method": "median"}, "mean_method must be one of"),
-                                ({"boundary_window": 0.7}, "boundary_window must be in")):
+        for kwargs, message in (
+            ({"merge_frame": "room"}, "merge_frame must be one of"),
+            ({"mean_method": "median"}, "mean_method must be one of"),
+            ({"boundary_window": 0.7}, "boundary_window must be in"),
+        ):
             with self.subTest(**kwargs), self.assertRaisesRegex(ValueError, message):
                 learn_from_demonstrations(demos, **kwargs)
 

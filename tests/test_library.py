@@ -1,4 +1,5 @@
 """SkillLibrary: choosing by each skill's region map, coverage, persistence, warnings (issue 20)."""
+
 from __future__ import annotations
 
 import tempfile
@@ -14,7 +15,7 @@ from edmps_drake.learning import SkillLibrary, UncoveredGoalWarning, group_by_go
 from edmps_drake.learning.library import PER_COORDINATE, VECTOR, goal_angle_of
 from edmps_drake.math import quaternion as quat
 from edmps_drake.math import sphere
-from edmps_drake.mocap.synthetic import (DEFAULT_GOAL_POSITION, synthetic_pickup_demonstrations)
+from edmps_drake.mocap.synthetic import DEFAULT_GOAL_POSITION, synthetic_pickup_demonstrations
 
 N_GOALS = 2000
 #: Off-sphere orientations of the test libraries (the default 20,000 makes the map ten times longer).
@@ -45,8 +46,9 @@ class LibraryCase(unittest.TestCase):
         cls.axes = TETRAHEDRON @ sphere.minimal_rotation(np.array([0.0, 0.0, 1.0]), goal_axis).T
         cls.other_demos = _demos(quat.multiply(cls.frame, quat.from_angle_axis(cls.theta_g, cls.axes[1])), seed=1)
         cls.other = _learn(cls.other_demos)
-        cls.library = SkillLibrary([cls.base, cls.other], ["base", "other"], n_goals=N_GOALS,
-                                   n_orientations=N_ORIENTATIONS).fit()
+        cls.library = SkillLibrary(
+            [cls.base, cls.other], ["base", "other"], n_goals=N_GOALS, n_orientations=N_ORIENTATIONS
+        ).fit()
 
     def goal(self, axis):
         return DEFAULT_GOAL_POSITION, quat.multiply(self.frame, quat.from_angle_axis(self.theta_g, axis))
@@ -56,8 +58,9 @@ class LibraryCase(unittest.TestCase):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             out = skill.generalize(goal, skill.mean.start_pose)
-        row = metrics.evaluate(skill.mean, out, goal_pose=goal, frame_quaternion=skill.reference_quaternion,
-                               definitions=metrics.PROJECT)
+        row = metrics.evaluate(
+            skill.mean, out, goal_pose=goal, frame_quaternion=skill.reference_quaternion, definitions=metrics.PROJECT
+        )
         pcc = np.asarray(row.pcc_r, dtype=float)
         worst = np.min(pcc[np.isfinite(pcc)])
         return min((np.radians(5.0) - row.aae) / np.radians(5.0), (worst - 0.8) / 0.2)
@@ -102,10 +105,11 @@ class ChoiceTest(LibraryCase):
         self.assertFalse(choice.covered)
         with warnings.catch_warnings():
             warnings.simplefilter("error", UncoveredGoalWarning)
-            single.generalize(self.goal(self.axes[0]))          # the demonstrated goal: covered, silent
+            single.generalize(self.goal(self.axes[0]))  # the demonstrated goal: covered, silent
         with self.assertWarns(UncoveredGoalWarning):
-            single.generalize_batch(np.tile(DEFAULT_GOAL_POSITION, (2, 1)),
-                                    single.goal_orientations(np.array([self.axes[0], uncovered])))
+            single.generalize_batch(
+                np.tile(DEFAULT_GOAL_POSITION, (2, 1)), single.goal_orientations(np.array([self.axes[0], uncovered]))
+            )
 
 
 class CoverageTest(LibraryCase):
@@ -115,13 +119,14 @@ class CoverageTest(LibraryCase):
         grid = region.fibonacci_sphere(N_GOALS)
         rows, project_pcc_r, _ = region.score_goals(self.base.edmp, self.base.mean, self.frame, grid, self.theta_g)
         per_coordinate = region.Criteria("", "", 5.0, None, 0.8, metrics.PROJECT).verdict(
-            rows.aae, rows.ape[:, 3], project_pcc_r)
+            rows.aae, rows.ape[:, 3], project_pcc_r
+        )
         vector = region.PAPER_CRITERIA.verdict(rows.aae, rows.ape[:, 3], rows.pcc_r)
         for criteria, verdict in ((PER_COORDINATE, per_coordinate), (VECTOR, vector)):
             library = SkillLibrary([self.base], criteria=criteria, n_goals=N_GOALS, n_orientations=0).fit()
             np.testing.assert_array_equal(library.coverage().covered, verdict)
             self.assertEqual(library.coverage().fraction, float(verdict.mean()))
-        self.assertLess(per_coordinate.mean(), 0.8)     # one skill leaves part of the sphere uncovered
+        self.assertLess(per_coordinate.mean(), 0.8)  # one skill leaves part of the sphere uncovered
 
     def test_two_skills_cover_more_and_suggestions_are_weak_and_spread(self):
         cover = self.library.coverage()
@@ -143,8 +148,10 @@ class PersistenceTest(LibraryCase):
         np.testing.assert_array_equal(loaded.map_aae_, self.library.map_aae_)
         np.testing.assert_array_equal(loaded.map_pcc_r_, self.library.map_pcc_r_)
         np.testing.assert_array_equal(loaded.frame_quaternion_, self.library.frame_quaternion_)
-        self.assertEqual((loaded.names_, loaded.goal_angle_, loaded.criteria_),
-                         (self.library.names_, self.library.goal_angle_, self.library.criteria_))
+        self.assertEqual(
+            (loaded.names_, loaded.goal_angle_, loaded.criteria_),
+            (self.library.names_, self.library.goal_angle_, self.library.criteria_),
+        )
         goal = self.goal(self.axes[1])
         a, choice_a = self.library.generalize(goal, return_choice=True)
         b, choice_b = loaded.generalize(goal, return_choice=True)
@@ -163,7 +170,7 @@ class PersistenceTest(LibraryCase):
             truncated.write_bytes(data[: len(data) // 2])
             flipped = Path(folder) / "flipped.npz"
             middle = len(data) // 2
-            flipped.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1:])
+            flipped.write_bytes(data[:middle] + bytes([data[middle] ^ 0xFF]) + data[middle + 1 :])
             with np.load(path) as contents:
                 arrays = {key: contents[key] for key in contents.files}
             newer = Path(folder) / "newer.npz"

@@ -1,4 +1,5 @@
 """The pick-up through a skill library: side grasps, the skill router, the CLI's library options (issue 20)."""
+
 from __future__ import annotations
 
 import tempfile
@@ -12,8 +13,14 @@ from pydrake.systems.framework import BasicVector
 from cli_runner import run
 from edmps_drake.math import quaternion as quat
 from edmps_drake.pickup.run import synthetic_goal_pose
-from edmps_drake.pickup.scene import (BOTTLE_CAP_RADIUS, BOTTLE_HEIGHT, BOTTLE_BODY_HEIGHT, bottle_grasp_pose,
-                                      bottle_pose, bottle_top_grasp_pose)
+from edmps_drake.pickup.scene import (
+    BOTTLE_CAP_RADIUS,
+    BOTTLE_HEIGHT,
+    BOTTLE_BODY_HEIGHT,
+    bottle_grasp_pose,
+    bottle_pose,
+    bottle_top_grasp_pose,
+)
 from edmps_drake.pickup.skill_router import SkillRouter
 from edmps_drake.pickup.targets import SIDE_GRASP_TILT, ReachabilityChecker, plan_targets
 
@@ -31,7 +38,7 @@ class SideGraspTest(unittest.TestCase):
             tilted = [t for t in targets if t.grasp_tilt]
             self.assertEqual(len(tilted), 1)
             side = tilted[0]
-            self.assertEqual(targets[0].grasp_tilt, 0.0)              # the demonstrated bottle stays a top grasp
+            self.assertEqual(targets[0].grasp_tilt, 0.0)  # the demonstrated bottle stays a top grasp
             farthest = max(targets[1:], key=lambda t: np.hypot(*t.placement[:2]))
             self.assertEqual(side.name, farthest.name)
             p, q = side.grasp_pose
@@ -44,7 +51,7 @@ class SideGraspTest(unittest.TestCase):
             self.assertTrue(BOTTLE_BODY_HEIGHT < p[2] < BOTTLE_HEIGHT)
             self.assertLess(np.hypot(p[0] - side.placement[0], p[1] - side.placement[1]), BOTTLE_CAP_RADIUS)
             for pose in (side.pre_grasp_pose, side.grasp_pose):
-                checker.check(side.name, *pose)     # raises when the Panda cannot take it
+                checker.check(side.name, *pose)  # raises when the Panda cannot take it
 
     def test_bad_side_grasps_are_refused_by_name(self):
         for bad in (-1, 4, 1.5, True):
@@ -54,8 +61,10 @@ class SideGraspTest(unittest.TestCase):
 
 class SkillRouterTest(unittest.TestCase):
     def test_routes_the_goal_out_and_the_chosen_reach_in(self):
-        idle = [(np.array([0.1, 0.0, 0.2]), np.array([1.0, 0.0, 0.0, 0.0])),
-                (np.array([0.0, 0.3, 0.2]), np.array([0.0, 1.0, 0.0, 0.0]))]
+        idle = [
+            (np.array([0.1, 0.0, 0.2]), np.array([1.0, 0.0, 0.0, 0.0])),
+            (np.array([0.0, 0.3, 0.2]), np.array([0.0, 1.0, 0.0, 0.0])),
+        ]
         router = SkillRouter([0, 1, 1], idle)
         context = router.CreateDefaultContext()
         live = RigidTransform(RotationMatrix.MakeZRotation(0.3), [0.5, 0.1, 0.3])
@@ -72,8 +81,9 @@ class SkillRouterTest(unittest.TestCase):
             other = router.GetOutputPort(f"goal_pose_{1 - chosen}").Eval(context)
             np.testing.assert_array_equal(other.translation(), idle[1 - chosen][0])
             self.assertEqual(router.GetOutputPort("reach_pose").Eval(context).translation()[0], float(chosen))
-            np.testing.assert_array_equal(router.GetOutputPort("reach_stiffness").Eval(context),
-                                          np.full(6, 10.0 * chosen + 1))
+            np.testing.assert_array_equal(
+                router.GetOutputPort("reach_stiffness").Eval(context), np.full(6, 10.0 * chosen + 1)
+            )
 
     def test_refuses_a_skill_index_it_does_not_have(self):
         with self.assertRaisesRegex(ValueError, "skill_of_target"):
@@ -98,8 +108,9 @@ class LibraryCliTest(unittest.TestCase):
             (folder / "groups" / "empty").mkdir(parents=True)
             code, _, err = run("learn", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz"))
             self.assertOneLine(code, err, "holds no demonstration file")
-            code, _, err = run("learn", "synthetic", "--library", str(folder / "groups"), "--out",
-                               str(folder / "lib.npz"))
+            code, _, err = run(
+                "learn", "synthetic", "--library", str(folder / "groups"), "--out", str(folder / "lib.npz")
+            )
             self.assertOneLine(code, err, "not both")
             self.assertFalse((folder / "lib.npz").exists())
 

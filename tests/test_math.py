@@ -1,4 +1,5 @@
 """Identities of the manifold math: quaternions, S², Gram-Schmidt."""
+
 import unittest
 
 import numpy as np
@@ -18,8 +19,11 @@ class QuaternionTest(unittest.TestCase):
     def test_product_matches_rotation_matrices(self):
         p = quat.from_rotation_vector(self.rng.normal(size=(20, 3)))
         q = quat.from_rotation_vector(self.rng.normal(size=(20, 3)))
-        np.testing.assert_allclose(quat.to_rotation_matrix(quat.multiply(p, q)),
-                                   quat.to_rotation_matrix(p) @ quat.to_rotation_matrix(q), atol=1e-12)
+        np.testing.assert_allclose(
+            quat.to_rotation_matrix(quat.multiply(p, q)),
+            quat.to_rotation_matrix(p) @ quat.to_rotation_matrix(q),
+            atol=1e-12,
+        )
 
     def test_conjugate_is_inverse(self):
         q = quat.from_rotation_vector(self.rng.normal(size=(10, 3)))
@@ -50,7 +54,7 @@ class QuaternionTest(unittest.TestCase):
         np.testing.assert_allclose(fixed * np.sign(fixed[0] @ q[0]), q, atol=1e-15)
 
     def test_angle_axis_round_trip_through_zero_and_past_pi(self):
-        theta = np.linspace(0.0, np.radians(400.0), 500)   # starts at 0, crosses π and 2π
+        theta = np.linspace(0.0, np.radians(400.0), 500)  # starts at 0, crosses π and 2π
         axis = np.tile([0.0, 0.6, 0.8], (500, 1))
         q = quat.from_angle_axis(theta, axis) * self.rng.choice([-1.0, 1.0], size=(500, 1))
         got_theta, got_axis = quat.to_angle_axis(q)
@@ -60,12 +64,15 @@ class QuaternionTest(unittest.TestCase):
     def test_angle_axis_keeps_axis_continuous_with_a_turning_axis(self):
         t = np.linspace(0, 1, 400)
         axis = np.column_stack([np.sin(t), np.zeros_like(t), np.cos(t)])
-        theta = 0.5 + 4.0 * t                     # runs from 0.5 rad past 2π... to 4.5 rad
+        theta = 0.5 + 4.0 * t  # runs from 0.5 rad past 2π... to 4.5 rad
         theta_got, axis_got = quat.to_angle_axis(quat.from_angle_axis(theta, axis))
         self.assertLess(np.abs(np.diff(axis_got, axis=0)).max(), 0.01)
         self.assertLess(np.abs(np.diff(theta_got)).max(), 0.02)
-        np.testing.assert_allclose(quat.from_angle_axis(theta_got, axis_got),
-                                   quat.make_sign_continuous(quat.from_angle_axis(theta, axis)), atol=1e-9)
+        np.testing.assert_allclose(
+            quat.from_angle_axis(theta_got, axis_got),
+            quat.make_sign_continuous(quat.from_angle_axis(theta, axis)),
+            atol=1e-9,
+        )
 
     def test_axis_held_where_angle_is_zero(self):
         theta = np.concatenate([np.zeros(5), np.linspace(0.1, 1.0, 10)])
@@ -131,8 +138,9 @@ class SphereTest(unittest.TestCase):
 
     def test_transport_of_log_gives_minus_log_back(self):
         a, b = random_unit(self.rng, 20), random_unit(self.rng, 20)
-        np.testing.assert_allclose(sphere.parallel_transport(a, b, sphere.log_map(a, b)),
-                                   -sphere.log_map(b, a), atol=1e-10)
+        np.testing.assert_allclose(
+            sphere.parallel_transport(a, b, sphere.log_map(a, b)), -sphere.log_map(b, a), atol=1e-10
+        )
 
     def test_minimal_rotation_including_antipodal(self):
         a = random_unit(self.rng, 30)
@@ -150,8 +158,9 @@ class SphereTest(unittest.TestCase):
             np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-14)
             np.testing.assert_allclose(R @ a, b, atol=1e-14)
             # The transported x axis keeps pointing the same way right up to the tolerance.
-            np.testing.assert_allclose(sphere.parallel_transport(a, b, np.array([1.0, 0.0, 0.0]))[0], -np.cos(gap),
-                                       atol=1e-12)
+            np.testing.assert_allclose(
+                sphere.parallel_transport(a, b, np.array([1.0, 0.0, 0.0]))[0], -np.cos(gap), atol=1e-12
+            )
 
     def test_log_of_antipodal_points_raises(self):
         with self.assertRaisesRegex(ValueError, "antipodal"):

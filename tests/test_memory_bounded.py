@@ -1,5 +1,6 @@
 """Learning stays within memory (issue 18, item 3): the spread is linear in the samples; fit and learning
 estimate their peak and refuse by name under EDMPS_MEMORY_LIMIT before allocating."""
+
 import os
 import tracemalloc
 import unittest
@@ -33,8 +34,9 @@ class SpreadSmoothingTest(unittest.TestCase):
         self.rng = np.random.default_rng(0)
 
     def columns(self, u):
-        return np.column_stack([np.sin(3 * u) ** 2 + 0.3 * self.rng.random(len(u)), self.rng.random(len(u)),
-                                (u > 0.5) * 1.0])
+        return np.column_stack(
+            [np.sin(3 * u) ** 2 + 0.3 * self.rng.random(len(u)), self.rng.random(len(u)), (u > 0.5) * 1.0]
+        )
 
     def test_short_grids_use_the_full_kernel(self):
         u = np.linspace(0.0, 1.0, 400)
@@ -42,8 +44,11 @@ class SpreadSmoothingTest(unittest.TestCase):
         np.testing.assert_allclose(spread._smooth(u, c, 0.05), full_kernel(u, c, 0.05), rtol=1e-12, atol=1e-15)
 
     def test_long_grids_match_the_full_kernel(self):
-        for u, width in ((np.linspace(0.0, 1.0, 3000), 0.05), (np.linspace(0.0, 1.0, 5000), 0.3),
-                         (np.sort(np.r_[0.0, self.rng.random(2998), 1.0]), 0.01)):
+        for u, width in (
+            (np.linspace(0.0, 1.0, 3000), 0.05),
+            (np.linspace(0.0, 1.0, 5000), 0.3),
+            (np.sort(np.r_[0.0, self.rng.random(2998), 1.0]), 0.01),
+        ):
             with self.subTest(m=len(u), width=width):
                 c = self.columns(u)
                 exact = full_kernel(u, c, width)
@@ -67,10 +72,15 @@ class SpreadSmoothingTest(unittest.TestCase):
 class MemoryGuardTest(unittest.TestCase):
     def test_fit_refuses_by_name_under_a_small_limit(self):
         demo = reference_demonstration(n_samples=20_000, duration=20.0)
-        with mock.patch.dict(os.environ, {"EDMPS_MEMORY_LIMIT": "1M"}), \
-                mock.patch("edmps_drake.dmp.edmp.timing.inspect", side_effect=AssertionError("work started")):
-            with self.assertRaisesRegex(MemoryLimitError, r"EDMP\.fit on a demonstration of 20000 samples .*"
-                                                          r"1\.0 MiB.*resample the demonstration"):
+        with (
+            mock.patch.dict(os.environ, {"EDMPS_MEMORY_LIMIT": "1M"}),
+            mock.patch("edmps_drake.dmp.edmp.timing.inspect", side_effect=AssertionError("work started")),
+        ):
+            with self.assertRaisesRegex(
+                MemoryLimitError,
+                r"EDMP\.fit on a demonstration of 20000 samples .*"
+                r"1\.0 MiB.*resample the demonstration",
+            ):
                 EDMP().fit(demo)
 
     def test_the_same_fit_passes_the_default_limit(self):
@@ -87,7 +97,7 @@ class MemoryGuardTest(unittest.TestCase):
                     learn_from_demonstrations(demos)
             with mock.patch.dict(os.environ, {"EDMPS_MEMORY_LIMIT": ""}):
                 with self.assertRaisesRegex(MemoryLimitError, r"grid of 1000000 samples \(n_samples\)"):
-                    learn_from_demonstrations(demos, n_samples=10 ** 6)
+                    learn_from_demonstrations(demos, n_samples=10**6)
 
 
 if __name__ == "__main__":

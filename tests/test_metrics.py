@@ -5,6 +5,7 @@ around them, with answers worked out by hand below. The project's variants
 (``definitions="project"``) are checked against the numbers the code gave
 before the paper's definitions became the default.
 """
+
 import itertools
 import unittest
 
@@ -14,8 +15,16 @@ from edmps_drake import PoseTrajectory
 from edmps_drake.dmp import EDMP
 from edmps_drake.math import quaternion as quat
 from edmps_drake.math import sphere
-from edmps_drake.metrics import (Indicators, chord_rotation, evaluate, evaluate_batch_each, format_tables, pearson,
-                                 reference_rotation, vector_pearson)
+from edmps_drake.metrics import (
+    Indicators,
+    chord_rotation,
+    evaluate,
+    evaluate_batch_each,
+    format_tables,
+    pearson,
+    reference_rotation,
+    vector_pearson,
+)
 from edmps_drake.trajectory import PoseTrajectoryBatch
 from edmps_drake.reference import reference_demonstration
 
@@ -48,7 +57,7 @@ class MetricsTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.demo = reference_demonstration()
-        cls.model = EDMP(reference_quaternion=None).fit(cls.demo)   # θ and v in the world frame, as evaluate()
+        cls.model = EDMP(reference_quaternion=None).fit(cls.demo)  # θ and v in the world frame, as evaluate()
 
     def test_perfect_reproduction_scores_zero_error_and_unit_correlation(self):
         for definitions in ("paper", "project"):
@@ -59,8 +68,11 @@ class MetricsTest(unittest.TestCase):
             self.assertLess(row.aae, 1e-12)
 
     def test_known_end_offset_gives_ape_and_rpe(self):
-        shifted = PoseTrajectory(self.demo.t, self.demo.position + np.array([0.002, 0.0, 0.0]) *
-                                 np.linspace(0, 1, self.demo.n_samples)[:, None], self.demo.quaternion)
+        shifted = PoseTrajectory(
+            self.demo.t,
+            self.demo.position + np.array([0.002, 0.0, 0.0]) * np.linspace(0, 1, self.demo.n_samples)[:, None],
+            self.demo.quaternion,
+        )
         row = evaluate(self.demo, shifted, definitions="project")
         np.testing.assert_allclose(row.ape, [0.002, 0, 0, 0], atol=1e-12)
         # The project's RPE: the end error over the commanded start-goal displacement (0.2, 0.45, 0.15) m.
@@ -81,7 +93,7 @@ class MetricsTest(unittest.TestCase):
     def test_axis_error_measured_on_sphere(self):
         p_g, q_g = self.demo.goal_pose
         goal = (p_g, quat.multiply(quat.from_rotation_vector([0.4, 0.0, 0.0]), q_g))
-        wrong = self.model.generalize()            # ends at the demonstrated goal, not the new one
+        wrong = self.model.generalize()  # ends at the demonstrated goal, not the new one
         row = evaluate(self.demo, wrong, goal_pose=goal)
         _, axis_new = self.model.decompose(goal[1][None])
         self.assertAlmostEqual(row.aae, float(sphere.geodesic_distance(self.demo.axis[-1], axis_new[0])), delta=1e-5)
@@ -98,7 +110,6 @@ class MetricsTest(unittest.TestCase):
     def test_pearson_of_constant_series_is_nan(self):
         self.assertTrue(np.isnan(pearson(np.ones(10), np.arange(10.0))))
         self.assertAlmostEqual(float(pearson(np.arange(10.0), 3 * np.arange(10.0) + 1)), 1.0)
-
 
     def test_tables_follow_the_paper_layout_and_name_the_definitions(self):
         out = self.model.generalize()
@@ -125,8 +136,11 @@ class MetricsTest(unittest.TestCase):
             self.assertEqual(back.definitions, definitions)
             self.assertEqual(len(row.as_dict()["ape"]), 4)
             np.testing.assert_array_equal(back.pcc_r, row.pcc_r)
-        old = {k: v for k, v in evaluate(self.demo, self.demo, definitions="project").as_dict().items()
-               if k != "definitions"}
+        old = {
+            k: v
+            for k, v in evaluate(self.demo, self.demo, definitions="project").as_dict().items()
+            if k != "definitions"
+        }
         self.assertEqual(Indicators.from_dict(old).definitions, "project", "a dict from before the option")
         with self.assertRaisesRegex(ValueError, "definitions must be 'paper'"):
             evaluate(self.demo, self.demo, definitions="signed")
@@ -153,8 +167,9 @@ class PaperDefinitionsTest(unittest.TestCase):
         self.assertAlmostEqual(row.pcc_c[3], -1.0, places=9)
         self.assertLess(row.ape[3], 1e-9)
         # The project's signed η = -1 mirrors the reference instead.
-        self.assertAlmostEqual(evaluate(demo, opposite, goal_pose=opposite.goal_pose,
-                                        definitions="project").pcc_c[3], 1.0, places=9)
+        self.assertAlmostEqual(
+            evaluate(demo, opposite, goal_pose=opposite.goal_pose, definitions="project").pcc_c[3], 1.0, places=9
+        )
 
     def test_rpe_of_a_known_path_is_the_end_error_over_its_extent(self):
         # x rises 0 -> 0.30 m, falls back to 0.25 m (extent 0.30 m) and is commanded to 0.26 m:
@@ -165,8 +180,7 @@ class PaperDefinitionsTest(unittest.TestCase):
         x = 0.30 * smooth(up) - 0.05 * smooth(down)
         y = -0.10 + 0.20 * smooth(up) - 0.10 * smooth(down)
         theta = 0.5 + 0.5 * smooth(up) - 0.1 * smooth(down)
-        path = PoseTrajectory(t, np.column_stack([x, y, np.full_like(t, 0.4)]),
-                              quat.from_angle_axis(theta, self.axis))
+        path = PoseTrajectory(t, np.column_stack([x, y, np.full_like(t, 0.4)]), quat.from_angle_axis(theta, self.axis))
         goal = (np.array([0.26, 0.02, 0.4]), quat.from_angle_axis(0.95, np.array([0.0, 0.6, 0.8])))
         row = evaluate(path, path, goal_pose=goal)
         np.testing.assert_allclose(row.ape, [0.01, 0.02, 0.0, 0.05], atol=1e-12)
@@ -184,14 +198,18 @@ class PaperDefinitionsTest(unittest.TestCase):
         goal_p = position[-1] + [0.003, -0.001, 0.002]
         row = evaluate(path, path, goal_pose=(goal_p, quat.from_angle_axis(theta[-1] + 0.01, axis[-1])))
         values = np.column_stack([position, theta])
-        largest = [max(abs(values[i, j] - values[k, j]) for i, k in itertools.combinations(range(len(t)), 2))
-                   for j in range(4)]
+        largest = [
+            max(abs(values[i, j] - values[k, j]) for i, k in itertools.combinations(range(len(t)), 2)) for j in range(4)
+        ]
         np.testing.assert_allclose(row.rpe, np.abs(values[-1] - [*goal_p, theta[-1] + 0.01]) / largest, rtol=1e-9)
 
     def test_eta_is_positive_so_a_scaled_copy_correlates_fully_and_a_mirrored_one_negatively(self):
         # x excursion scaled by 2.5 (η = 2.5) or mirrored (η = |-1| = 1 by the paper's absolute value).
-        demo = PoseTrajectory(self.t, np.column_stack([0.1 * smooth(self.t) + 0.02 * np.sin(np.pi * self.t),
-                                                       0.2 * self.t, 0.3 * smooth(self.t)]), self.q)
+        demo = PoseTrajectory(
+            self.t,
+            np.column_stack([0.1 * smooth(self.t) + 0.02 * np.sin(np.pi * self.t), 0.2 * self.t, 0.3 * smooth(self.t)]),
+            self.q,
+        )
         for scale, expected in ((2.5, 1.0), (-1.0, -1.0)):
             position = demo.position.copy()
             position[:, 0] *= scale
@@ -214,20 +232,44 @@ class PaperDefinitionsTest(unittest.TestCase):
         row = evaluate(demo, moved, goal_pose=moved.goal_pose, start_pose=moved.start_pose)
         self.assertEqual(row.pcc_r.shape, (1,))
         self.assertAlmostEqual(row.pcc_r[0], 1.0, places=9)
-        self.assertEqual(evaluate(demo, moved, goal_pose=moved.goal_pose, start_pose=moved.start_pose,
-                                  definitions="project").pcc_r.shape, (3,))
+        self.assertEqual(
+            evaluate(
+                demo, moved, goal_pose=moved.goal_pose, start_pose=moved.start_pose, definitions="project"
+            ).pcc_r.shape,
+            (3,),
+        )
 
     def test_pcc_r_does_not_depend_on_the_world_frame(self):
         # Turning the whole scene (demonstration, generalization, goal) leaves the paper's PCCr unchanged:
         # the vector covariance is rotation-invariant; the per-coordinate PCCr of the project is not.
-        demo = pose_path(self.t, np.zeros(3), np.array([0.2, 0.1, 0.0]), np.zeros(3), 0.8, 0.4,
-                         [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], 0.15)
-        out = pose_path(self.t, np.zeros(3), np.array([0.2, 0.1, 0.0]), np.zeros(3), 0.8, 0.4,
-                        [0.0, 0.0, 1.0], [0.3, 0.5, 0.81], -0.05)
+        demo = pose_path(
+            self.t,
+            np.zeros(3),
+            np.array([0.2, 0.1, 0.0]),
+            np.zeros(3),
+            0.8,
+            0.4,
+            [0.0, 0.0, 1.0],
+            [0.6, 0.0, 0.8],
+            0.15,
+        )
+        out = pose_path(
+            self.t,
+            np.zeros(3),
+            np.array([0.2, 0.1, 0.0]),
+            np.zeros(3),
+            0.8,
+            0.4,
+            [0.0, 0.0, 1.0],
+            [0.3, 0.5, 0.81],
+            -0.05,
+        )
         turn = quat.from_rotation_vector(np.array([0.9, -0.4, 1.3]))
         # Conjugating by the turn rotates every axis by it and keeps every θ.
-        turned = [PoseTrajectory(p.t, p.position, quat.multiply(quat.multiply(turn, p.quaternion),
-                                                                quat.conjugate(turn))) for p in (demo, out)]
+        turned = [
+            PoseTrajectory(p.t, p.position, quat.multiply(quat.multiply(turn, p.quaternion), quat.conjugate(turn)))
+            for p in (demo, out)
+        ]
         np.testing.assert_allclose(turned[0].angle, demo.angle, atol=1e-12)
         scores = {}
         for definitions in ("paper", "project"):
@@ -243,8 +285,8 @@ class PaperDefinitionsTest(unittest.TestCase):
         R = chord_rotation(a0, ag, b0, bg)
         o, o_hat = ag - a0, bg - b0
         np.testing.assert_allclose(R @ (o / np.linalg.norm(o)), o_hat / np.linalg.norm(o_hat), atol=1e-12)
-        np.testing.assert_allclose(R @ np.cross(o, o_hat), np.cross(o, o_hat), atol=1e-12)   # its axis o × ô
-        np.testing.assert_allclose(chord_rotation(a0, a0, b0, bg), np.eye(3))                # no chord: identity
+        np.testing.assert_allclose(R @ np.cross(o, o_hat), np.cross(o, o_hat), atol=1e-12)  # its axis o × ô
+        np.testing.assert_allclose(chord_rotation(a0, a0, b0, bg), np.eye(3))  # no chord: identity
 
     def test_vector_pearson_is_pearson_for_one_coordinate_and_pools_several(self):
         rng = np.random.default_rng(3)
@@ -265,32 +307,85 @@ class ProjectDefinitionsTest(unittest.TestCase):
 
     #: (APE, RPE, PCCc, AAE, PCCr, orientation error) of the three generalizations, from that code.
     BEFORE = [
-        [[0.0010000000000000009, 0.0020000000000000018, 0.0005000000000000004, 0.020000000000000018],
-         [0.002078354269113396, 0.004156708538226792, 0.001039177134556698, 0.024994349859932007],
-         [0.9999999999999996, 0.9997895484655418, 0.9987419549909603, 0.9982610752470966], 0.0,
-         [0.9998881543443368, 0.9993204815909208, 0.9999870446381875], 0.02000000000000004],
-        [[0.0010000000000000009, 0.0020000000000000018, 0.0005000000000000004, 0.020000000000000046],
-         [0.0019501098546105336, 0.003900219709221067, 0.0009750549273052668, 0.031393315113099535],
-         [1.0, 1.0, 1.0000000000000002, 0.9469749332684315], 0.0,
-         [0.9999999999999999, 1.0000000000000004, 0.9999999999999998], 0.020000000000000025],
-        [[0.0010000000000000009, 0.0020000000000000018, 0.0004999999999999449, 0.020000000000000018],
-         [0.0026600519527850072, 0.0053201039055700144, 0.001330025976392356, 0.013829565105017056],
-         [0.9867931639215713, 1.0, 0.9645525641185431, 0.9965368691454116], 0.0,
-         [0.9999071687166091, 0.022780384220631382, 0.891385456601386], 0.02000000000000013]]
+        [
+            [0.0010000000000000009, 0.0020000000000000018, 0.0005000000000000004, 0.020000000000000018],
+            [0.002078354269113396, 0.004156708538226792, 0.001039177134556698, 0.024994349859932007],
+            [0.9999999999999996, 0.9997895484655418, 0.9987419549909603, 0.9982610752470966],
+            0.0,
+            [0.9998881543443368, 0.9993204815909208, 0.9999870446381875],
+            0.02000000000000004,
+        ],
+        [
+            [0.0010000000000000009, 0.0020000000000000018, 0.0005000000000000004, 0.020000000000000046],
+            [0.0019501098546105336, 0.003900219709221067, 0.0009750549273052668, 0.031393315113099535],
+            [1.0, 1.0, 1.0000000000000002, 0.9469749332684315],
+            0.0,
+            [0.9999999999999999, 1.0000000000000004, 0.9999999999999998],
+            0.020000000000000025,
+        ],
+        [
+            [0.0010000000000000009, 0.0020000000000000018, 0.0004999999999999449, 0.020000000000000018],
+            [0.0026600519527850072, 0.0053201039055700144, 0.001330025976392356, 0.013829565105017056],
+            [0.9867931639215713, 1.0, 0.9645525641185431, 0.9965368691454116],
+            0.0,
+            [0.9999071687166091, 0.022780384220631382, 0.891385456601386],
+            0.02000000000000013,
+        ],
+    ]
 
     def test_the_variants_reproduce_the_earlier_numbers(self):
         u = np.linspace(0.0, 1.0, 301)
-        demo = pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
-                         0.8, 0.6, [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], 0.1)
-        outs = [pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.25, 0.40, 0.10]), np.array([0.0, 0.01, 0.04]),
-                          0.8, 0.5, [0.0, 0.0, 1.0], [0.5, 0.3, 0.81], 0.08),
-                pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([-0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
-                          0.8, -0.6, [0.0, 0.0, 1.0], [-0.6, 0.0, 0.8], 0.1),
-                pose_path(u, np.array([0.41, 0.0, 0.3]), np.array([0.1, 0.3, 0.2]), np.array([0.02, 0.0, 0.0]),
-                          0.9, 0.9, [0.0, 0.6, 0.8], [0.8, 0.0, 0.6], -0.05)]
+        demo = pose_path(
+            u,
+            np.array([0.4, 0.0, 0.3]),
+            np.array([0.2, 0.45, 0.15]),
+            np.array([0.0, 0.0, 0.05]),
+            0.8,
+            0.6,
+            [0.0, 0.0, 1.0],
+            [0.6, 0.0, 0.8],
+            0.1,
+        )
+        outs = [
+            pose_path(
+                u,
+                np.array([0.4, 0.0, 0.3]),
+                np.array([0.25, 0.40, 0.10]),
+                np.array([0.0, 0.01, 0.04]),
+                0.8,
+                0.5,
+                [0.0, 0.0, 1.0],
+                [0.5, 0.3, 0.81],
+                0.08,
+            ),
+            pose_path(
+                u,
+                np.array([0.4, 0.0, 0.3]),
+                np.array([-0.2, 0.45, 0.15]),
+                np.array([0.0, 0.0, 0.05]),
+                0.8,
+                -0.6,
+                [0.0, 0.0, 1.0],
+                [-0.6, 0.0, 0.8],
+                0.1,
+            ),
+            pose_path(
+                u,
+                np.array([0.41, 0.0, 0.3]),
+                np.array([0.1, 0.3, 0.2]),
+                np.array([0.02, 0.0, 0.0]),
+                0.9,
+                0.9,
+                [0.0, 0.6, 0.8],
+                [0.8, 0.0, 0.6],
+                -0.05,
+            ),
+        ]
         for k, (out, before) in enumerate(zip(outs, self.BEFORE)):
-            goal = (out.position[-1] + [0.001, -0.002, 0.0005],
-                    quat.from_angle_axis(out.angle[-1] + 0.02, out.axis[-1]))
+            goal = (
+                out.position[-1] + [0.001, -0.002, 0.0005],
+                quat.from_angle_axis(out.angle[-1] + 0.02, out.axis[-1]),
+            )
             row = evaluate(demo, out, goal_pose=goal, definitions="project")
             for name, value in zip(("ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error"), before):
                 with self.subTest(row=k, field=name):
@@ -304,16 +399,48 @@ class ProjectDefinitionsTest(unittest.TestCase):
         # evaluate_batch_each scores a batch under both sets at once: the project's must still be the earlier
         # code's numbers, and the paper's those of evaluate row by row.
         u = np.linspace(0.0, 1.0, 301)
-        demo = pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
-                         0.8, 0.6, [0.0, 0.0, 1.0], [0.6, 0.0, 0.8], 0.1)
-        outs = [pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([0.25, 0.40, 0.10]), np.array([0.0, 0.01, 0.04]),
-                          0.8, 0.5, [0.0, 0.0, 1.0], [0.5, 0.3, 0.81], 0.08),
-                pose_path(u, np.array([0.4, 0.0, 0.3]), np.array([-0.2, 0.45, 0.15]), np.array([0.0, 0.0, 0.05]),
-                          0.8, -0.6, [0.0, 0.0, 1.0], [-0.6, 0.0, 0.8], 0.1)]
-        goals = [(out.position[-1] + [0.001, -0.002, 0.0005], quat.from_angle_axis(out.angle[-1] + 0.02, out.axis[-1]))
-                 for out in outs]
-        batch = PoseTrajectoryBatch(outs[0].t, np.stack([o.position for o in outs]),
-                                    np.stack([o.quaternion for o in outs]))
+        demo = pose_path(
+            u,
+            np.array([0.4, 0.0, 0.3]),
+            np.array([0.2, 0.45, 0.15]),
+            np.array([0.0, 0.0, 0.05]),
+            0.8,
+            0.6,
+            [0.0, 0.0, 1.0],
+            [0.6, 0.0, 0.8],
+            0.1,
+        )
+        outs = [
+            pose_path(
+                u,
+                np.array([0.4, 0.0, 0.3]),
+                np.array([0.25, 0.40, 0.10]),
+                np.array([0.0, 0.01, 0.04]),
+                0.8,
+                0.5,
+                [0.0, 0.0, 1.0],
+                [0.5, 0.3, 0.81],
+                0.08,
+            ),
+            pose_path(
+                u,
+                np.array([0.4, 0.0, 0.3]),
+                np.array([-0.2, 0.45, 0.15]),
+                np.array([0.0, 0.0, 0.05]),
+                0.8,
+                -0.6,
+                [0.0, 0.0, 1.0],
+                [-0.6, 0.0, 0.8],
+                0.1,
+            ),
+        ]
+        goals = [
+            (out.position[-1] + [0.001, -0.002, 0.0005], quat.from_angle_axis(out.angle[-1] + 0.02, out.axis[-1]))
+            for out in outs
+        ]
+        batch = PoseTrajectoryBatch(
+            outs[0].t, np.stack([o.position for o in outs]), np.stack([o.quaternion for o in outs])
+        )
         both = evaluate_batch_each(demo, batch, np.stack([g[0] for g in goals]), np.stack([g[1] for g in goals]))
         self.assertEqual(list(both), ["paper", "project"])
         fields = ("ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error")
@@ -322,18 +449,20 @@ class ProjectDefinitionsTest(unittest.TestCase):
             for name, value in zip(fields, before):
                 with self.subTest(row=k, field=name):
                     np.testing.assert_allclose(getattr(both["project"][k], name), value, rtol=1e-9, atol=1e-12)
-                    np.testing.assert_allclose(getattr(both["paper"][k], name), getattr(paper, name), rtol=1e-12,
-                                               atol=1e-15)
+                    np.testing.assert_allclose(
+                        getattr(both["paper"][k], name), getattr(paper, name), rtol=1e-12, atol=1e-15
+                    )
         with self.assertRaisesRegex(ValueError, "definitions must be"):
-            evaluate_batch_each(demo, batch, np.stack([g[0] for g in goals]), np.stack([g[1] for g in goals]),
-                                definitions="paper")
+            evaluate_batch_each(
+                demo, batch, np.stack([g[0] for g in goals]), np.stack([g[1] for g in goals]), definitions="paper"
+            )
 
 
 class StillCoordinateTest(unittest.TestCase):
     def test_coordinate_that_does_not_move_has_no_correlation(self):
         demo = reference_demonstration()
         flat = demo.position.copy()
-        flat[:, 2] = 0.3 + 1e-7 * np.sin(np.linspace(0, 20, demo.n_samples))   # z still, up to noise
+        flat[:, 2] = 0.3 + 1e-7 * np.sin(np.linspace(0, 20, demo.n_samples))  # z still, up to noise
         still = PoseTrajectory(demo.t, flat, demo.quaternion)
         row = evaluate(still, still)
         self.assertTrue(np.isnan(row.pcc_c[2]))
@@ -344,12 +473,14 @@ class BadArgumentTest(unittest.TestCase):
     def test_bad_arguments_are_rejected_by_name(self):
         demo = reference_demonstration()
         goal_p, goal_q = demo.goal_pose
-        cases = [({"duration": 0.0}, "duration must be a finite positive"),
-                 ({"duration": "long"}, "duration must be a finite positive"),
-                 ({"goal_pose": (goal_p * np.nan, goal_q)}, "goal_pose position contains NaN"),
-                 ({"goal_pose": (goal_p[:2], goal_q)}, r"goal_pose position must have trailing shape \(3,\)"),
-                 ({"goal_pose": (goal_p, 2.0 * goal_q)}, "goal_pose quaternion must hold unit quaternions"),
-                 ({"start_pose": goal_p}, "start_pose must be a pair")]
+        cases = [
+            ({"duration": 0.0}, "duration must be a finite positive"),
+            ({"duration": "long"}, "duration must be a finite positive"),
+            ({"goal_pose": (goal_p * np.nan, goal_q)}, "goal_pose position contains NaN"),
+            ({"goal_pose": (goal_p[:2], goal_q)}, r"goal_pose position must have trailing shape \(3,\)"),
+            ({"goal_pose": (goal_p, 2.0 * goal_q)}, "goal_pose quaternion must hold unit quaternions"),
+            ({"start_pose": goal_p}, "start_pose must be a pair"),
+        ]
         for kwargs, message in cases:
             with self.subTest(message=message), self.assertRaisesRegex(ValueError, message):
                 evaluate(demo, demo, **kwargs)
@@ -379,9 +510,11 @@ class FrameQuaternionTest(unittest.TestCase):
         np.testing.assert_allclose(framed.pcc_r, 1.0, atol=1e-9)
 
     def test_frame_leaves_position_and_orientation_errors_unchanged(self):
-        perturbed = PoseTrajectory(self.top_grasp.t, self.top_grasp.position + 0.001,
-                                   quat.multiply(quat.from_rotation_vector(np.array([0.0, 0.01, 0.0])),
-                                                 self.top_grasp.quaternion))
+        perturbed = PoseTrajectory(
+            self.top_grasp.t,
+            self.top_grasp.position + 0.001,
+            quat.multiply(quat.from_rotation_vector(np.array([0.0, 0.01, 0.0])), self.top_grasp.quaternion),
+        )
         world = evaluate(self.top_grasp, perturbed)
         framed = evaluate(self.top_grasp, perturbed, frame_quaternion=self.frame)
         np.testing.assert_allclose(framed.ape[:3], world.ape[:3])

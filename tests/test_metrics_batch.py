@@ -1,4 +1,5 @@
 """evaluate_batch: the indicators of B trajectories at once, row by row those of evaluate."""
+
 import itertools
 import unittest
 
@@ -47,23 +48,34 @@ class EvaluateBatchTest(unittest.TestCase):
     def test_rows_equal_evaluate_in_world_and_frame_under_both_definitions(self):
         for frame, definitions in itertools.product((None, self.frame), ("paper", "project")):
             with self.subTest(frame=frame, definitions=definitions):
-                goal_p, goal_q, batch = self.generalize(quat.from_rotation_vector(np.zeros(3)) if frame is None
-                                                        else frame)
-                rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=frame,
-                                      definitions=definitions)
+                goal_p, goal_q, batch = self.generalize(
+                    quat.from_rotation_vector(np.zeros(3)) if frame is None else frame
+                )
+                rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=frame, definitions=definitions)
                 self.assertEqual(len(rows), len(goal_p))
                 self.assertEqual(rows.pcc_r.shape, (len(goal_p), 1 if definitions == "paper" else 3))
-                single = [evaluate(self.demo, batch[i], (goal_p[i], goal_q[i]), frame_quaternion=frame,
-                                   definitions=definitions) for i in range(len(batch))]
+                single = [
+                    evaluate(
+                        self.demo, batch[i], (goal_p[i], goal_q[i]), frame_quaternion=frame, definitions=definitions
+                    )
+                    for i in range(len(batch))
+                ]
                 assert_rows_equal(self, rows, single)
                 self.assertEqual({row.definitions for row in single} | {rows[0].definitions}, {definitions})
 
     def test_concatenated_parts_equal_the_whole(self):
         goal_p, goal_q, batch = self.generalize(self.frame, n_random=6, seed=2)
         rows = evaluate_batch(self.demo, batch, goal_p, goal_q, frame_quaternion=self.frame)
-        parts = [evaluate_batch(self.demo, PoseTrajectoryBatch(batch.t, batch.position[s], batch.quaternion[s]),
-                                goal_p[s], goal_q[s], frame_quaternion=self.frame)
-                 for s in (slice(0, 4), slice(4, None))]
+        parts = [
+            evaluate_batch(
+                self.demo,
+                PoseTrajectoryBatch(batch.t, batch.position[s], batch.quaternion[s]),
+                goal_p[s],
+                goal_q[s],
+                frame_quaternion=self.frame,
+            )
+            for s in (slice(0, 4), slice(4, None))
+        ]
         joined = IndicatorsBatch.concatenate(parts)
         for name in FIELDS:
             np.testing.assert_array_equal(getattr(joined, name), getattr(rows, name))
@@ -92,10 +104,20 @@ class EvaluateBatchTest(unittest.TestCase):
         goal_p, goal_q, _ = self.generalize(self.frame, n_random=4)
         start = (self.demo.position[0] + 0.01, self.demo.quaternion[0])
         batch = self.model.generalize_batch(goal_p, goal_q, *start, settle_time=0.3)
-        rows = evaluate_batch(self.demo, batch, goal_p, goal_q, start_pose=start, duration=self.demo.duration,
-                              frame_quaternion=self.frame)
-        single = [evaluate(self.demo, batch[i], (goal_p[i], goal_q[i]), start_pose=start,
-                           duration=self.demo.duration, frame_quaternion=self.frame) for i in range(len(batch))]
+        rows = evaluate_batch(
+            self.demo, batch, goal_p, goal_q, start_pose=start, duration=self.demo.duration, frame_quaternion=self.frame
+        )
+        single = [
+            evaluate(
+                self.demo,
+                batch[i],
+                (goal_p[i], goal_q[i]),
+                start_pose=start,
+                duration=self.demo.duration,
+                frame_quaternion=self.frame,
+            )
+            for i in range(len(batch))
+        ]
         assert_rows_equal(self, rows, single)
 
     def test_still_coordinate_is_nan_and_the_others_are_not(self):
@@ -132,9 +154,9 @@ class BatchedAngleAxisTest(unittest.TestCase):
         rows = []
         for k in range(5):
             axis = rng.normal(size=3)
-            theta = (0.5 + 7.0 * k / 4.0) * t          # from 0 (undefined axis) up to past 2π
+            theta = (0.5 + 7.0 * k / 4.0) * t  # from 0 (undefined axis) up to past 2π
             rows.append(quat.from_angle_axis(theta, np.broadcast_to(axis / np.linalg.norm(axis), (60, 3))))
-        q = np.stack(rows) * rng.choice([-1.0, 1.0], size=(5, 60, 1))   # sign jumps between covers
+        q = np.stack(rows) * rng.choice([-1.0, 1.0], size=(5, 60, 1))  # sign jumps between covers
         theta, axis = quat.to_angle_axis(q)
         for k in range(5):
             alone = quat.to_angle_axis(q[k])

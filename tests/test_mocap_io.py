@@ -1,4 +1,5 @@
 """Marker and pose file I/O: real VICON files, C3D and pose round trips, bad files."""
+
 from __future__ import annotations
 
 import tempfile
@@ -9,8 +10,7 @@ import numpy as np
 
 from edmps_drake import PoseTrajectory
 from edmps_drake.math import quaternion as quat
-from edmps_drake.mocap import (MarkerTrajectories, load_c3d, load_pose_file, load_vicon_csv, save_c3d,
-                               save_pose_file)
+from edmps_drake.mocap import MarkerTrajectories, load_c3d, load_pose_file, load_vicon_csv, save_c3d, save_pose_file
 from edmps_drake.mocap.files import load_demonstration_file
 from mocap_shared_data import vicon_file
 
@@ -62,9 +62,10 @@ class RealViconFilesTest(unittest.TestCase):
         self.assertTrue(lines[5 + 99].startswith("100,0,"))
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "dropped.csv"
-            path.write_text("".join(lines[:5 + 99] + lines[5 + 101:]))
-            with self.assertRaisesRegex(ValueError, "dropped.csv: frame numbers must be consecutive.*line 105 has "
-                                                    "frame 102 after frame 99"):
+            path.write_text("".join(lines[: 5 + 99] + lines[5 + 101 :]))
+            with self.assertRaisesRegex(
+                ValueError, "dropped.csv: frame numbers must be consecutive.*line 105 has frame 102 after frame 99"
+            ):
                 load_vicon_csv(path)
 
     def test_landmark_absent_from_moving_trial_is_a_clear_error(self) -> None:
@@ -103,19 +104,25 @@ class ViconCsvTest(TempDirTestCase):
     def test_file_cut_inside_last_cell(self) -> None:
         # "6" may be what is left of "6.25": without the final newline it cannot be trusted.
         path = self.write("cut.csv", GOOD_CSV.format(unit="mm").rstrip("\n"))
-        with self.assertRaisesRegex(ValueError, "cut.csv: the last line \\(line 8\\) does not end with a newline.*"
-                                                "looks truncated.*add a final newline"):
+        with self.assertRaisesRegex(
+            ValueError,
+            "cut.csv: the last line \\(line 8\\) does not end with a newline.*looks truncated.*add a final newline",
+        ):
             load_vicon_csv(path)
 
     def test_skipped_frame_number(self) -> None:
         path = self.write("s.csv", GOOD_CSV.format(unit="mm").replace("\n3,0,", "\n5,0,"))
-        with self.assertRaisesRegex(ValueError, "s.csv: frame numbers must be consecutive.*line 8 has frame 5 "
-                                                "after frame 2"):
+        with self.assertRaisesRegex(
+            ValueError, "s.csv: frame numbers must be consecutive.*line 8 has frame 5 after frame 2"
+        ):
             load_vicon_csv(path)
 
     def test_wrong_column_header_line(self) -> None:
-        for name, line4 in (("short", "Frame,Sub Frame,X,Y,Z,X,Y"), ("renamed", "Frame,SubFrame,X,Y,Z,X,Y,Z"),
-                            ("missing", None)):
+        for name, line4 in (
+            ("short", "Frame,Sub Frame,X,Y,Z,X,Y"),
+            ("renamed", "Frame,SubFrame,X,Y,Z,X,Y,Z"),
+            ("missing", None),
+        ):
             with self.subTest(name):
                 lines = GOOD_CSV.format(unit="mm").splitlines()
                 if line4 is None:
@@ -135,9 +142,12 @@ class ViconCsvTest(TempDirTestCase):
     def test_non_utf8_file_names_the_file(self) -> None:
         vicon = GOOD_CSV.format(unit="mm").replace("S:A", "S:\u00b5").encode("latin-1")  # a Latin-1 'µ'
         pose = "t,x,y,z,qw,qx,qy,qz\n0,0,0,0,1,0,0,0\n# \u00b5\n".encode("latin-1")
-        for name, data, load in (("v.csv", vicon, load_vicon_csv), ("p.csv", pose, load_pose_file),
-                                 ("v.csv", vicon, load_demonstration_file),
-                                 ("p.csv", pose, load_demonstration_file)):
+        for name, data, load in (
+            ("v.csv", vicon, load_vicon_csv),
+            ("p.csv", pose, load_pose_file),
+            ("v.csv", vicon, load_demonstration_file),
+            ("p.csv", pose, load_demonstration_file),
+        ):
             with self.subTest(file=name, loader=load.__name__):
                 path = self.dir / name
                 path.write_bytes(data)

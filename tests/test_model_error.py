@@ -1,5 +1,6 @@
 """Model mismatch: the controller's Panda model off by seeded link-inertia factors, friction in the plant only,
 the option refused out of range, and one pick-up at F = 0.1."""
+
 import math
 import unittest
 from unittest import mock
@@ -54,11 +55,13 @@ class InertiaFactorsTest(unittest.TestCase):
                 ratio = model.default_mass() / nominal.default_mass()
                 self.assertAlmostEqual(ratio, mass_factor, places=12)
                 self.assertTrue(1.0 - F <= ratio <= 1.0 + F)
-                np.testing.assert_allclose(_central_inertia(model), inertia_factor * _central_inertia(nominal),
-                                           rtol=1e-9, atol=1e-15)
+                np.testing.assert_allclose(
+                    _central_inertia(model), inertia_factor * _central_inertia(nominal), rtol=1e-9, atol=1e-15
+                )
                 # The centre of mass stays where it is.
-                np.testing.assert_allclose(model.default_spatial_inertia().get_com(),
-                                           nominal.default_spatial_inertia().get_com(), atol=1e-15)
+                np.testing.assert_allclose(
+                    model.default_spatial_inertia().get_com(), nominal.default_spatial_inertia().get_com(), atol=1e-15
+                )
 
     def test_the_model_stays_physical(self):
         for name in MODEL_ERROR_LINKS:
@@ -68,7 +71,7 @@ class InertiaFactorsTest(unittest.TestCase):
     def test_the_model_dynamics_differ_from_the_plant(self):
         contexts = [plant.CreateDefaultContext() for plant in (self.nominal, self.model)]
         g = [plant.CalcGravityGeneralizedForces(c)[:7] for plant, c in zip((self.nominal, self.model), contexts)]
-        self.assertGreater(np.abs(g[1] - g[0]).max(), 0.1)   # N·m: a visible gravity-compensation error
+        self.assertGreater(np.abs(g[1] - g[0]).max(), 0.1)  # N·m: a visible gravity-compensation error
 
     def test_unknown_link_and_bad_factor_are_refused_by_name(self):
         with self.assertRaisesRegex(ValueError, "inertia_factors.*panda_link42"):
@@ -104,8 +107,9 @@ class OutOfRangeTest(unittest.TestCase):
             raise KeyboardInterrupt  # stop before anything is simulated
 
         with mock.patch.object(run_module, "run_pickups", capture), self.assertRaises(KeyboardInterrupt):
-            run_module.run_pickup_scenario(seed=4, with_meshcat=False, options=PickupOptions(model_error=F),
-                                           progress=lambda m: None)
+            run_module.run_pickup_scenario(
+                seed=4, with_meshcat=False, options=PickupOptions(model_error=F), progress=lambda m: None
+            )
         self.assertEqual(seen["options"].model_error_spec(), ModelError(F, 4))
 
 
@@ -141,8 +145,8 @@ class FrictionInThePlantOnlyTest(unittest.TestCase):
         arm = np.zeros(self.plant.num_velocities(), dtype=bool)
         arm[[self.plant.GetJointByName(n).velocity_start() for n in ARM_JOINT_NAMES]] = True
         tau = applied[arm]
-        self.assertTrue(np.all(tau * v <= 0.0))           # opposes the motion ...
-        self.assertTrue(np.all(np.abs(tau) <= np.asarray(self.friction.coulomb) + 1e-15))   # ... bounded
+        self.assertTrue(np.all(tau * v <= 0.0))  # opposes the motion ...
+        self.assertTrue(np.all(np.abs(tau) <= np.asarray(self.friction.coulomb) + 1e-15))  # ... bounded
         # Past a few v_s it is the full dry level; at rest none.
         self.assertAlmostEqual(tau[3], -self.friction.coulomb[3], places=6)
         self.assertEqual(tau[2], 0.0)
@@ -165,12 +169,12 @@ class OneBottleWithModelErrorTest(unittest.TestCase):
         start = robot_start_pose()
         skill = learn_pickup_skill("synthetic", seed=0, start_pose=start, progress=lambda m: None)
         targets = plan_targets(skill.generalize().goal_pose, seed=0)
-        cls.outcome = run_pickups(skill, targets, options=PickupOptions(model_error=F, model_error_seed=0),
-                                  progress=lambda m: None, only=[0])
+        cls.outcome = run_pickups(
+            skill, targets, options=PickupOptions(model_error=F, model_error_seed=0), progress=lambda m: None, only=[0]
+        )
         (cls.result,) = cls.outcome.targets
         alone = PickupOptions(model_error=F, model_error_seed=0, disturbance_observer=False)
-        (cls.without_observer,) = run_pickups(skill, targets, options=alone, progress=lambda m: None,
-                                              only=[0]).targets
+        (cls.without_observer,) = run_pickups(skill, targets, options=alone, progress=lambda m: None, only=[0]).targets
 
     def test_the_bottle_is_lifted(self):
         r = self.result

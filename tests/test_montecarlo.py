@@ -1,4 +1,5 @@
 """Monte-Carlo pick-ups: one short simulated scene, and the bookkeeping on synthetic outcomes."""
+
 import importlib.util
 import math
 import tempfile
@@ -17,8 +18,9 @@ class OneShortSceneTest(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.scene = mc.Scene(index=3, placement_seed=5, demo_seed=2, push_force_N=30.0, push_slot=0,
-                             push_fraction=0.3, only=(0,))
+        cls.scene = mc.Scene(
+            index=3, placement_seed=5, demo_seed=2, push_force_N=30.0, push_slot=0, push_fraction=0.3, only=(0,)
+        )
         cls.rows = mc.simulate_scene(cls.scene)
 
     def test_one_row_for_the_one_bottle_with_the_scene_draws(self):
@@ -56,8 +58,10 @@ class UnsimulatedScenesTest(unittest.TestCase):
         self.assertIn("too short", rows[0]["message"])
 
     def test_only_an_unreachable_target_is_a_refusal(self):
-        for error, reason in ((UnreachableTargetError("target 'yellow_1 (grasp)': no joint configuration"),
-                               mc.REFUSED), (ValueError("options: a bug, not the target"), mc.NOT_SET_UP)):
+        for error, reason in (
+            (UnreachableTargetError("target 'yellow_1 (grasp)': no joint configuration"), mc.REFUSED),
+            (ValueError("options: a bug, not the target"), mc.NOT_SET_UP),
+        ):
             with self.subTest(reason=reason), mock.patch.object(mc, "run_pickups", side_effect=error):
                 rows = mc.simulate_scene(self.scene)
                 self.assertEqual(len(rows), 4)
@@ -68,7 +72,7 @@ class DrawScenesTest(unittest.TestCase):
     def test_the_pushed_share_and_the_ranges(self):
         scenes = mc.draw_scenes(7, seed=1, push_share=0.5)
         pushed = [s for s in scenes if s.push_force_N is not None]
-        self.assertEqual(len(pushed), 4)                  # round(3.5) = 4 (banker's rounding: 4)
+        self.assertEqual(len(pushed), 4)  # round(3.5) = 4 (banker's rounding: 4)
         self.assertEqual([s.index for s in scenes], list(range(7)))
         for s in pushed:
             self.assertTrue(mc.PUSH_FORCE_N[0] <= s.push_force_N <= mc.PUSH_FORCE_N[1])
@@ -94,17 +98,24 @@ class DrawScenesTest(unittest.TestCase):
         self.assertTrue(all(s.model_error == 0.0 for s in mc.draw_scenes(5, model_error_share=0.0)))
 
     def test_the_model_error_leaves_the_other_draws_as_they_were(self):
-        strip = lambda scenes: [(s.placement_seed, s.demo_seed, s.push_force_N, s.push_slot, s.push_fraction)  # noqa: E731
-                                for s in scenes]
-        self.assertEqual(strip(mc.draw_scenes(6, seed=5, model_error_share=1.0)),
-                         strip(mc.draw_scenes(6, seed=5, model_error_share=0.0)))
+        strip = lambda scenes: [
+            (s.placement_seed, s.demo_seed, s.push_force_N, s.push_slot, s.push_fraction)  # noqa: E731
+            for s in scenes
+        ]
+        self.assertEqual(
+            strip(mc.draw_scenes(6, seed=5, model_error_share=1.0)),
+            strip(mc.draw_scenes(6, seed=5, model_error_share=0.0)),
+        )
 
     def test_bad_sizes_are_value_errors_naming_the_argument(self):
-        for kwargs, name in (({"n_scenes": 0}, "n_scenes"), ({"n_scenes": 2.5}, "n_scenes"),
-                             ({"n_scenes": 3, "push_share": 1.5}, "push_share"),
-                             ({"n_scenes": 3, "model_error_share": -0.1}, "model_error_share"),
-                             ({"n_scenes": 3, "model_error_range": (0.1, 1.0)}, "model_error_range"),
-                             ({"n_scenes": 3, "model_error_range": (0.2, 0.1)}, "model_error_range")):
+        for kwargs, name in (
+            ({"n_scenes": 0}, "n_scenes"),
+            ({"n_scenes": 2.5}, "n_scenes"),
+            ({"n_scenes": 3, "push_share": 1.5}, "push_share"),
+            ({"n_scenes": 3, "model_error_share": -0.1}, "model_error_share"),
+            ({"n_scenes": 3, "model_error_range": (0.1, 1.0)}, "model_error_range"),
+            ({"n_scenes": 3, "model_error_range": (0.2, 0.1)}, "model_error_range"),
+        ):
             with self.assertRaises(ValueError) as raised:
                 mc.draw_scenes(**kwargs)
             self.assertIn(name, str(raised.exception))
@@ -135,19 +146,35 @@ class WilsonTest(unittest.TestCase):
 
 
 def _row(scene, success, reason, pushed=False, pushed_bottle=False, bottle="blue", x=0.5, y=0.0):
-    return {"scene": scene, "success": success, "reason": reason, "pushed": pushed, "pushed_bottle": pushed_bottle,
-            "bottle": bottle, "x_m": x, "y_m": y, "push_force_N": 25.0 if pushed else math.nan,
-            "push_max_deviation_m": 0.05 if pushed else math.nan, "push_recovery_time_s": 1.1 if pushed else math.nan,
-            "run_error": "", "message": "", "sim_time_s": 30.0}
+    return {
+        "scene": scene,
+        "success": success,
+        "reason": reason,
+        "pushed": pushed,
+        "pushed_bottle": pushed_bottle,
+        "bottle": bottle,
+        "x_m": x,
+        "y_m": y,
+        "push_force_N": 25.0 if pushed else math.nan,
+        "push_max_deviation_m": 0.05 if pushed else math.nan,
+        "push_recovery_time_s": 1.1 if pushed else math.nan,
+        "run_error": "",
+        "message": "",
+        "sim_time_s": 30.0,
+    }
 
 
 #: Three scenes of four bottles: scene 0 all lifted; scene 1 (pushed) loses one bottle from its grasp;
 #: scene 2 refused before simulating.
-SYNTHETIC = ([_row(0, True, mc.SUCCESS, bottle=b, y=0.1 * k) for k, b in enumerate("abcd")]
-             + [_row(1, True, mc.SUCCESS, True, k == 1, bottle=b) for k, b in enumerate("abc")]
-             + [_row(1, False, mc.SLIPPED, True, False, bottle="d")]
-             + [{**_row(2, False, mc.REFUSED, bottle=b), "message": "target 'yellow_2 (grasp)': no joint configuration"}
-                for b in "abcd"])
+SYNTHETIC = (
+    [_row(0, True, mc.SUCCESS, bottle=b, y=0.1 * k) for k, b in enumerate("abcd")]
+    + [_row(1, True, mc.SUCCESS, True, k == 1, bottle=b) for k, b in enumerate("abc")]
+    + [_row(1, False, mc.SLIPPED, True, False, bottle="d")]
+    + [
+        {**_row(2, False, mc.REFUSED, bottle=b), "message": "target 'yellow_2 (grasp)': no joint configuration"}
+        for b in "abcd"
+    ]
+)
 
 
 class BookkeepingTest(unittest.TestCase):
@@ -157,11 +184,14 @@ class BookkeepingTest(unittest.TestCase):
         self.assertEqual(mc.failure_reason(**{**ok, "in_hand": False}), mc.SLIPPED)
         self.assertEqual(mc.failure_reason(**{**ok, "in_hand": False, "tracked": False}), mc.NOT_TRACKED)
         self.assertEqual(mc.failure_reason(**{**ok, "completed": False}), mc.NOT_REACHED)
-        self.assertEqual(mc.failure_reason(**{**ok, "completed": False,
-                                              "run_error": "RuntimeError at 3.10 s simulated: ..."}), mc.SIM_ERROR)
-        self.assertEqual(mc.failure_reason(**{**ok, "completed": False,
-                                              "run_error": "stopped at 60.0 s simulated (max_time) ..."}),
-                         mc.TIME_LIMIT)
+        self.assertEqual(
+            mc.failure_reason(**{**ok, "completed": False, "run_error": "RuntimeError at 3.10 s simulated: ..."}),
+            mc.SIM_ERROR,
+        )
+        self.assertEqual(
+            mc.failure_reason(**{**ok, "completed": False, "run_error": "stopped at 60.0 s simulated (max_time) ..."}),
+            mc.TIME_LIMIT,
+        )
         self.assertEqual(mc.failure_reason(**{**ok, "success": True}), mc.SUCCESS)
 
     def test_a_scene_fails_with_any_of_its_bottles(self):
@@ -170,8 +200,9 @@ class BookkeepingTest(unittest.TestCase):
 
     def test_breakdown_counts_and_shares(self):
         table = mc.breakdown([r["reason"] for r in SYNTHETIC])
-        self.assertEqual([(reason, count) for reason, count, _ in table],
-                         [(mc.SUCCESS, 7), (mc.REFUSED, 4), (mc.SLIPPED, 1)])
+        self.assertEqual(
+            [(reason, count) for reason, count, _ in table], [(mc.SUCCESS, 7), (mc.REFUSED, 4), (mc.SLIPPED, 1)]
+        )
         self.assertAlmostEqual(sum(share for *_, share in table), 1.0)
         with self.assertRaises(ValueError):
             mc.breakdown(["lost in space"])
@@ -231,8 +262,9 @@ class SectionTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp)
             messages = []
-            ctx = type("Ctx", (), {"out": out, "quick": True, "engine": _SerialEngine(SYNTHETIC),
-                                   "progress": messages.append})()
+            ctx = type(
+                "Ctx", (), {"out": out, "quick": True, "engine": _SerialEngine(SYNTHETIC), "progress": messages.append}
+            )()
             section = mc.run(ctx, n_scenes=3)
             frame = pd.read_parquet(out / "montecarlo.parquet")
             self.assertTrue((out / "montecarlo.png").stat().st_size > 10_000)
@@ -245,8 +277,9 @@ class SectionTest(unittest.TestCase):
         self.assertIn("Scenes with every bottle lifted: 1 of 3", text)
         self.assertIn("(scenes refused before simulating left out): 7 of 8", text)
         self.assertIn("Pushed bottles lifted (the bottle whose reach was pushed): 1 of 1", text)
-        self.assertIn("Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed): 3 of 4",
-                      text)
+        self.assertIn(
+            "Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed): 3 of 4", text
+        )
         self.assertIn(f"{mc.SLIPPED}: 1", text)
         self.assertIn(f"Scene 2 not simulated ({mc.REFUSED}): target 'yellow_2 (grasp)'", text)
         # Rows without a model error column count as the exact model, and the labels say so.

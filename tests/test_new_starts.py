@@ -1,5 +1,6 @@
 """A new start far from the demonstrated one (issue 14, item 3): the goal shift follows the
 demonstration's own progress, and the start orientation takes the branch that turns as far as the demonstration."""
+
 import tempfile
 import unittest
 import warnings
@@ -68,7 +69,7 @@ class ProgressTest(unittest.TestCase):
 
     def test_backing_away_from_the_goal_is_no_progress(self):
         u = self.t / 2.0
-        x = 0.5 * minimum_jerk(u) - 0.1 * np.sin(2 * np.pi * u) ** 2 * (u < 0.5)      # first 3.5 cm backwards
+        x = 0.5 * minimum_jerk(u) - 0.1 * np.sin(2 * np.pi * u) ** 2 * (u < 0.5)  # first 3.5 cm backwards
         rho = progress(self.t, np.column_stack([x, np.zeros_like(x)]))
         self.assertEqual(rho[u < 0.3].max(), 0.0)
         self.assertGreaterEqual(np.diff(rho).min(), 0.0)
@@ -76,7 +77,7 @@ class ProgressTest(unittest.TestCase):
 
     def test_passing_the_goal_is_arrival(self):
         u = self.t / 2.0
-        x = 0.5 * minimum_jerk(u) + 0.1 * np.sin(2 * np.pi * u) ** 2 * (u >= 0.5)     # 4.8 cm past it, back
+        x = 0.5 * minimum_jerk(u) + 0.1 * np.sin(2 * np.pi * u) ** 2 * (u >= 0.5)  # 4.8 cm past it, back
         rho = progress(self.t, x[:, None])
         self.assertLessEqual(rho.max(), 1.0 + 1e-12)
         self.assertGreaterEqual(np.diff(rho).min(), -1e-12)
@@ -128,7 +129,7 @@ class ShiftProfileTest(unittest.TestCase):
         self.dt = float(self.t[1])
         self.p = _early(self.t / 2.0)
         self.delta = np.array([0.4, 0.3, 0.0])
-        swing = 0.05 * np.sin(np.pi * self.p)[:, None] * np.array([0.0, 0.0, 1.0])       # up and back down
+        swing = 0.05 * np.sin(np.pi * self.p)[:, None] * np.array([0.0, 0.0, 1.0])  # up and back down
         self.y0 = np.array([0.1, -0.3, 0.5])
         self.swing = swing
         self.y = self.y0 + np.outer(self.p, self.delta) + swing
@@ -149,7 +150,7 @@ class ShiftProfileTest(unittest.TestCase):
         error = np.abs(self._rollout(demonstrated, new_start, goal)[0][0] - expected).max()
         error_old = np.abs(self._rollout(old, new_start, goal)[0][0] - expected).max()
         self.assertLess(error, 0.01 * shift)
-        self.assertGreater(error_old, 0.2 * shift)        # the generic profile lags the demonstration
+        self.assertGreater(error_old, 0.2 * shift)  # the generic profile lags the demonstration
 
     def test_the_demonstrated_start_reproduces_as_before(self):
         errors = {}
@@ -163,11 +164,12 @@ class ShiftProfileTest(unittest.TestCase):
         y = self.y0 + np.outer(minimum_jerk(self.t / 2.0), [0.4, 0.3, -0.2])
         demonstrated = TransformationSystem().fit(self.t, y)
         old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, y)
-        args = (self.y0 + [0.3, -0.2, 0.1], y[-1] + [0.05, 0.0, -0.1])        # moved by 0.38 m, 0.11 m
+        args = (self.y0 + [0.3, -0.2, 0.1], y[-1] + [0.05, 0.0, -0.1])  # moved by 0.38 m, 0.11 m
         for tau, dt in ((2.0, self.dt), (3.0, 0.01)):
             with self.subTest(tau=tau):
-                np.testing.assert_allclose(self._rollout(demonstrated, *args, tau, dt)[0],
-                                           self._rollout(old, *args, tau, dt)[0], atol=1e-4)
+                np.testing.assert_allclose(
+                    self._rollout(demonstrated, *args, tau, dt)[0], self._rollout(old, *args, tau, dt)[0], atol=1e-4
+                )
 
     def test_on_the_goal_at_rest_at_tau_on_every_grid(self):
         for method in ("least_squares", "lwr"):
@@ -189,8 +191,9 @@ class ShiftProfileTest(unittest.TestCase):
         # A model saved before the demonstrated shift has no shift weights: it keeps the minimum-jerk one.
         old = TransformationSystem(DMPParameters(shift_profile="minimum_jerk")).fit(self.t, self.y)
         state = {k: v for k, v in old.state().items() if k != "shift_weights_"}
-        np.testing.assert_allclose(self._rollout(TransformationSystem().set_state(state), *args)[0],
-                                   self._rollout(old, *args)[0], atol=1e-12)
+        np.testing.assert_allclose(
+            self._rollout(TransformationSystem().set_state(state), *args)[0], self._rollout(old, *args)[0], atol=1e-12
+        )
 
     def test_progress_given_from_outside(self):
         # The demonstrated x-coordinate, told to follow a minimum-jerk progress, shifts as minimum jerk.
@@ -235,7 +238,7 @@ class FarStartTest(unittest.TestCase):
     def test_converges_onto_the_demonstrated_approach(self):
         _, out = self._generalize()
         _, old = self._generalize(shift_profile="minimum_jerk")
-        late = self.truth.t >= 0.5 * self.truth.duration          # the hand is over the object by then
+        late = self.truth.t >= 0.5 * self.truth.duration  # the hand is over the object by then
         error = np.linalg.norm(out.position[late] - self.truth.position[late], axis=1).max()
         error_old = np.linalg.norm(old.position[late] - self.truth.position[late], axis=1).max()
         # What is left is the chord's: it cannot tell the transit from the descent (0.6 m shift).
@@ -249,7 +252,7 @@ class FarStartTest(unittest.TestCase):
         _, out = self._generalize()
         _, nearest = self._generalize(start_branch="nearest")
         self.assertLess(_rotation_path(out.quaternion), 1.2 * geodesic)
-        self.assertGreater(_rotation_path(nearest.quaternion), 1.8 * geodesic)      # the long way round
+        self.assertGreater(_rotation_path(nearest.quaternion), 1.8 * geodesic)  # the long way round
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion[-1], GRASP)), 0.05)
         self.assertLess(np.degrees(quat.angular_distance(out.quaternion[0], self.q_b)), 1e-9)
 

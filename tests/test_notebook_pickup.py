@@ -1,4 +1,5 @@
 """notebooks/03_closed_loop_pickup.ipynb runs and shows what phase stopping does under a push."""
+
 from __future__ import annotations
 
 import unittest

@@ -1,4 +1,5 @@
 """Notebook 02 (generalization and the region map) runs, in order, and reaches its results."""
+
 from __future__ import annotations
 
 import unittest

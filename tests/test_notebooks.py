@@ -1,4 +1,5 @@
 """The quick-start notebook's code cells run, in order, and reach their results."""
+
 from __future__ import annotations
 
 import json

@@ -1,4 +1,5 @@
 """Recovery figures of a perturbation, on telemetry built by hand (no simulation)."""
+
 import unittest
 
 import numpy as np
@@ -12,8 +13,18 @@ def telemetry(error: np.ndarray, target_index: np.ndarray, rate: float = 100.0) 
     desired = np.zeros((n, 3))
     hand = np.column_stack([error, np.zeros(n), np.zeros(n)])
     q = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-    return Telemetry(np.arange(n) / rate, hand, q, desired, q.copy(), np.ones(n), np.zeros((n, 6)),
-                     np.asarray(target_index), np.zeros(n, int), np.zeros((n, 1, 7)))
+    return Telemetry(
+        np.arange(n) / rate,
+        hand,
+        q,
+        desired,
+        q.copy(),
+        np.ones(n),
+        np.zeros((n, 6)),
+        np.asarray(target_index),
+        np.zeros(n, int),
+        np.zeros((n, 1, 7)),
+    )
 
 
 class RecoveryTest(unittest.TestCase):
@@ -31,7 +42,7 @@ class RecoveryTest(unittest.TestCase):
         error = np.full(300, 2 * RECOVERED_WITHIN)
         log = telemetry(error, np.zeros(300, int))
         self.assertEqual(recovery(log, 1.0, 1.2, 2.99)[1], float("inf"))
-        self.assertEqual(recovery(log, 2.9, 3.5, 2.99)[1], float("inf"))     # nothing logged after the push
+        self.assertEqual(recovery(log, 2.9, 3.5, 2.99)[1], float("inf"))  # nothing logged after the push
 
     def test_the_window_of_an_unrecovered_push_ends_with_its_target(self):
         # A push that is never recovered is left out of the tracking bars only up to the end of the

@@ -1,6 +1,7 @@
 """System tests of the pick-up: one continuous run over two bottles away from the demonstrated goal with a
 push and a moved target, phase stopping against the open-loop phase, two contexts of one diagram, bad
 targets, the page."""
+
 import json
 import tempfile
 import unittest
@@ -11,8 +12,16 @@ from unittest import mock
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from edmps_drake.pickup import (PickupOptions, PickupTarget, ReachabilityChecker, build_pickup_diagram,
-                                learn_pickup_skill, plan_targets, robot_start_pose, run_pickups)
+from edmps_drake.pickup import (
+    PickupOptions,
+    PickupTarget,
+    ReachabilityChecker,
+    build_pickup_diagram,
+    learn_pickup_skill,
+    plan_targets,
+    robot_start_pose,
+    run_pickups,
+)
 from edmps_drake.pickup import diagram, targets as targets_module
 from edmps_drake.pickup.assess import TRACKING_BAR_ORIENTATION, TRACKING_BAR_POSITION
 from edmps_drake.pickup.diagram import plan_reach_durations
@@ -23,8 +32,8 @@ from meshcat_browser import chromium_or_skip, scene_object_names
 
 #: The two yellow bottles of seed 0: neither stands at the demonstrated goal.
 ORDER = [1, 2]
-PUSH = (30.0, 0.8)                 # 30 N, in the first reach
-MOVE = 0.05                        # 5 cm, 1 s into the second reach
+PUSH = (30.0, 0.8)  # 30 N, in the first reach
+MOVE = 0.05  # 5 cm, 1 s into the second reach
 
 
 def _skill_and_targets(seed=0):
@@ -45,12 +54,21 @@ class ContinuousPickupTest(unittest.TestCase):
         second_reach = planned_reach_windows(cls.skill, cls.targets, ORDER)[1]
         cls.options = PickupOptions(push=PUSH, move_target=(MOVE, second_reach[0] + 1.0))
         cls.meshcat = Meshcat()
-        cls.outcome = run_pickups(cls.skill, cls.targets, meshcat=cls.meshcat, options=cls.options,
-                                  progress=lambda m: None, only=ORDER)
+        cls.outcome = run_pickups(
+            cls.skill, cls.targets, meshcat=cls.meshcat, options=cls.options, progress=lambda m: None, only=ORDER
+        )
         cls.first, cls.second = cls.outcome.targets
         run = cls.outcome.run
-        report = PickupReport(0, "synthetic", run["realtime_factor"], run["sim_time_s"], run["wall_time_s"],
-                              cls.outcome.targets, run, cls.outcome.perturbations)
+        report = PickupReport(
+            0,
+            "synthetic",
+            run["realtime_factor"],
+            run["sim_time_s"],
+            run["wall_time_s"],
+            cls.outcome.targets,
+            run,
+            cls.outcome.perturbations,
+        )
         write_outputs(report, cls.folder.name, cls.meshcat, cls.outcome.telemetry)
 
     @classmethod
@@ -82,7 +100,7 @@ class ContinuousPickupTest(unittest.TestCase):
         self.assertTrue(run["continuous"])
         self.assertEqual(run["non_finite_samples_dropped"], 0)
         self.assertEqual(run["bottles_on_floor"], [])
-        self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)           # >= 100 Hz over the whole run
+        self.assertLessEqual(np.diff(log.t).max(), 0.01 + 1e-9)  # >= 100 Hz over the whole run
         # Away from the push (which moves the hand itself) and the reach to the moved bottle (which
         # speeds up to its goal moved by 5 cm mid-reach), no 100 Hz step above 5 mm; there, 10 % more.
         push = self.outcome.perturbations["push"]["window_s"]
@@ -97,10 +115,10 @@ class ContinuousPickupTest(unittest.TestCase):
         push = self.outcome.perturbations["push"]
         self.assertEqual(push["target"], self.targets[ORDER[0]].name)
         self.assertEqual(push["stage"], "reach")
-        self.assertGreater(push["max_deviation_m"], 0.01)                  # 30 N moved the hand
+        self.assertGreater(push["max_deviation_m"], 0.01)  # 30 N moved the hand
         self.assertTrue(np.isfinite(push["recovery_time_s"]))
-        self.assertGreater(self.first.phase_delay_s, 0.1)                  # phase stopping waited for it
-        self.assertLess(abs(self.second.phase_delay_s), 0.05)              # an unpushed reach does not wait
+        self.assertGreater(self.first.phase_delay_s, 0.1)  # phase stopping waited for it
+        self.assertLess(abs(self.second.phase_delay_s), 0.05)  # an unpushed reach does not wait
         # Outside the push the reach is tracked within the bars.
         self.assertLessEqual(self.first.tracking_rms_position_unperturbed_m, TRACKING_BAR_POSITION)
 
@@ -131,24 +149,45 @@ class ContinuousPickupTest(unittest.TestCase):
         for key in ("max_deviation_m", "recovery_time_s"):
             self.assertIn(key, report["perturbations"]["push"])
         target = report["targets"][1]
-        for key in ("name", "success", "lift_height_m", "tracking_rms_position_m", "reach_start_position",
-                    "reach_start_quaternion", "phase_delay_s", "indicators"):
+        for key in (
+            "name",
+            "success",
+            "lift_height_m",
+            "tracking_rms_position_m",
+            "reach_start_position",
+            "reach_start_quaternion",
+            "phase_delay_s",
+            "indicators",
+        ):
             self.assertIn(key, target)
-        self.assertEqual(set(target["indicators"]), {"ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error",
-                                                     "definitions"})
+        self.assertEqual(
+            set(target["indicators"]), {"ape", "rpe", "pcc_c", "aae", "pcc_r", "orientation_error", "definitions"}
+        )
         self.assertEqual(target["indicators"]["definitions"], "paper")
         self.assertEqual(len(target["indicators"]["pcc_r"]), 1, "the paper's one PCCr")
         data = np.load(Path(self.folder.name) / "trajectory.npz")
         n = len(data["t"])
-        for key, shape in (("hand_position", (n, 3)), ("hand_quaternion", (n, 4)), ("desired_position", (n, 3)),
-                           ("desired_quaternion", (n, 4)), ("phase", (n,)), ("stiffness", (n, 6)),
-                           ("target_index", (n,)), ("stage", (n,)), ("goal_position", (n, 3)),
-                           ("goal_quaternion", (n, 4))):
+        for key, shape in (
+            ("hand_position", (n, 3)),
+            ("hand_quaternion", (n, 4)),
+            ("desired_position", (n, 3)),
+            ("desired_quaternion", (n, 4)),
+            ("phase", (n,)),
+            ("stiffness", (n, 6)),
+            ("target_index", (n,)),
+            ("stage", (n,)),
+            ("goal_position", (n, 3)),
+            ("goal_quaternion", (n, 4)),
+        ):
             self.assertEqual(data[key].shape, shape, key)
         self.assertEqual(len(data["stage_names"]), data["stage"].max() + 1)
         self.assertAlmostEqual(data["t"][-1], report["run"]["sim_time_s"], delta=0.011)
-        for key, shape in (("grip_force", (n, 2)), ("floor_force", (n,)), ("arm_state", (n, 14)),
-                           ("arm_torque", (n, 7))):
+        for key, shape in (
+            ("grip_force", (n, 2)),
+            ("floor_force", (n,)),
+            ("arm_state", (n, 14)),
+            ("arm_torque", (n, 7)),
+        ):
             self.assertEqual(data[key].shape, shape, key)
 
     def test_indicators_score_the_executed_reach_against_its_live_goal(self):
@@ -164,8 +203,10 @@ class ContinuousPickupTest(unittest.TestCase):
         # The moved bottle's live goal is over where it was moved to; the planned goal where it stood.
         moved = self.outcome.perturbations["move_target"]
         self.assertLess(np.linalg.norm(np.array(self.second.live_goal_position[:2]) - moved["to"][:2]), 2e-3)
-        self.assertGreater(np.linalg.norm(np.array(self.second.live_goal_position[:2]) -
-                                          np.array(self.second.goal_position[:2])), 0.045)
+        self.assertGreater(
+            np.linalg.norm(np.array(self.second.live_goal_position[:2]) - np.array(self.second.goal_position[:2])),
+            0.045,
+        )
         np.testing.assert_allclose(self.first.live_goal_position, self.first.goal_position, atol=1e-3)
 
     def test_forces_are_measured(self):
@@ -195,8 +236,7 @@ class PhaseStoppingTest(unittest.TestCase):
     def setUpClass(cls):
         cls.home, cls.skill, cls.targets = _skill_and_targets()
         options = PickupOptions(push=PUSH, error_gain=0.0, max_time=2.6)
-        cls.outcome = run_pickups(cls.skill, cls.targets, options=options, progress=lambda m: None,
-                                  only=ORDER[:1])
+        cls.outcome = run_pickups(cls.skill, cls.targets, options=options, progress=lambda m: None, only=ORDER[:1])
 
     def test_open_loop_phase_is_not_delayed(self):
         self.assertLess(abs(self.outcome.targets[0].phase_delay_s), 0.02)
@@ -222,11 +262,15 @@ class TwoContextsTest(unittest.TestCase):
             context = simulator.get_context()
             log = pd.log.FindLog(context)
             state = context.get_discrete_state()
-            runs.append((log.data().copy(), np.concatenate([state.get_vector(i).CopyToVector()
-                                                            for i in range(state.num_groups())])))
+            runs.append(
+                (
+                    log.data().copy(),
+                    np.concatenate([state.get_vector(i).CopyToVector() for i in range(state.num_groups())]),
+                )
+            )
         np.testing.assert_array_equal(runs[0][0], runs[1][0])
         np.testing.assert_array_equal(runs[0][1], runs[1][1])
-        self.assertEqual(runs[0][0].shape[1], 101)          # not appended to the first run's log
+        self.assertEqual(runs[0][0].shape[1], 101)  # not appended to the first run's log
 
 
 class ReachDurationTest(unittest.TestCase):
@@ -260,23 +304,27 @@ class PlannedOnceTest(unittest.TestCase):
         returned = []
         plans = mock.Mock(side_effect=lambda *a, **k: returned.append(plan_reach_durations(*a, **k)) or returned[-1])
         models = mock.Mock(wraps=panda_module.MakePandaControllerPlant)
-        with mock.patch.object(run_module, "plan_reach_durations", plans), \
-                mock.patch.object(targets_module, "MakePandaControllerPlant", models), \
-                mock.patch.object(run_module, "build_pickup_diagram", side_effect=Built) as build, \
-                self.assertRaises(Built):
-            run_module.run_pickups(self.skill, self.targets, options=PickupOptions(move_target=(0.05, 1.0)),
-                                   progress=lambda m: None)
+        with (
+            mock.patch.object(run_module, "plan_reach_durations", plans),
+            mock.patch.object(targets_module, "MakePandaControllerPlant", models),
+            mock.patch.object(run_module, "build_pickup_diagram", side_effect=Built) as build,
+            self.assertRaises(Built),
+        ):
+            run_module.run_pickups(
+                self.skill, self.targets, options=PickupOptions(move_target=(0.05, 1.0)), progress=lambda m: None
+            )
         self.assertEqual(plans.call_count, 1)
         self.assertEqual(models.call_count, 1)
-        np.testing.assert_array_equal(plans.call_args.args[3][0], self.start[0])   # from the home pose
+        np.testing.assert_array_equal(plans.call_args.args[3][0], self.start[0])  # from the home pose
         self.assertEqual(build.call_args.kwargs["reach_durations"], returned[0])
 
     def test_the_diagram_runs_the_durations_it_is_given(self):
         pd = build_pickup_diagram(self.skill, self.targets, order=ORDER, reach_durations=[3.0, 2.5])
         self.assertEqual(pd.reach_durations, [3.0, 2.5])
         planned = build_pickup_diagram(self.skill, self.targets, order=ORDER)
-        self.assertEqual(planned.reach_durations, plan_reach_durations(self.skill, self.targets, ORDER, self.start,
-                                                                       2.0))
+        self.assertEqual(
+            planned.reach_durations, plan_reach_durations(self.skill, self.targets, ORDER, self.start, 2.0)
+        )
         with self.assertRaisesRegex(ValueError, "reach_durations must hold one τ per target"):
             build_pickup_diagram(self.skill, self.targets, order=ORDER, reach_durations=[3.0])
 
@@ -305,16 +353,20 @@ class BadTargetTest(unittest.TestCase):
 
     def test_unreachable_target(self):
         with self.assertRaisesRegex(ValueError, "outside the Panda's reach"):
-            self.run_with(self.yellow(0.85, 0.45))         # on the table, 0.98 m from the shoulder
+            self.run_with(self.yellow(0.85, 0.45))  # on the table, 0.98 m from the shoulder
 
     def test_target_the_arm_cannot_orient_to(self):
         with self.assertRaisesRegex(ValueError, "no joint configuration"):
-            self.run_with(self.yellow(-0.2, -0.2))         # behind the robot
+            self.run_with(self.yellow(-0.2, -0.2))  # behind the robot
 
     def test_nan_target(self):
         # A NaN yaw used to reach Drake's MakeZRotation, which exits the process.
-        for field, placement, hand_yaw in (("x", (np.nan, 0.0, 0.0), 0.0), ("y", (0.5, np.inf, 0.0), 0.0),
-                                           ("yaw", (0.5, 0.0, np.nan), 0.0), ("hand_yaw", (0.5, 0.0, 0.0), np.nan)):
+        for field, placement, hand_yaw in (
+            ("x", (np.nan, 0.0, 0.0), 0.0),
+            ("y", (0.5, np.inf, 0.0), 0.0),
+            ("yaw", (0.5, 0.0, np.nan), 0.0),
+            ("hand_yaw", (0.5, 0.0, 0.0), np.nan),
+        ):
             with self.subTest(field), self.assertRaisesRegex(ValueError, f"{field} must be a finite number"):
                 PickupTarget("nan", "yellow", placement, hand_yaw)
 
@@ -346,13 +398,19 @@ class BadTargetTest(unittest.TestCase):
     def test_move_target_must_fall_in_a_reach(self):
         first_reach_end = planned_reach_windows(self.skill, self.valid)[0][1]
         with self.assertRaisesRegex(ValueError, "--move-target .*T must fall in a reach"):
-            run_pickups(self.skill, self.valid, options=PickupOptions(move_target=(0.05, first_reach_end + 0.5)),
-                        progress=self.fail_if_simulating)
+            run_pickups(
+                self.skill,
+                self.valid,
+                options=PickupOptions(move_target=(0.05, first_reach_end + 0.5)),
+                progress=self.fail_if_simulating,
+            )
 
     def test_lifted_pose_uses_the_diagram_lift_height(self):
         self.assertEqual(diagram.LIFT_HEIGHT, targets_module.LIFT_HEIGHT)
-        with mock.patch.object(targets_module, "LIFT_HEIGHT", 2.0), \
-                self.assertRaisesRegex(ValueError, r"'blue \(lift\)'.*outside the Panda's reach"):
+        with (
+            mock.patch.object(targets_module, "LIFT_HEIGHT", 2.0),
+            self.assertRaisesRegex(ValueError, r"'blue \(lift\)'.*outside the Panda's reach"),
+        ):
             ReachabilityChecker().check_targets(self.valid)
 
 
@@ -365,7 +423,7 @@ class TargetPlanTest(unittest.TestCase):
         xy = np.array([t.placement[:2] for t in targets])
         distances = np.linalg.norm(xy[:, None] - xy[None], axis=-1)[np.triu_indices(4, 1)]
         self.assertGreaterEqual(distances.min(), 0.15)
-        self.assertEqual(plan_targets(goal, seed=4), targets)          # seeded
+        self.assertEqual(plan_targets(goal, seed=4), targets)  # seeded
         self.assertNotEqual(plan_targets(goal, seed=5), targets)
 
     def test_target_names_are_the_scene_bottle_names(self):
@@ -399,8 +457,8 @@ class SuccessNeedsTrackingTest(unittest.TestCase):
         desired[stage == 0, 0] += reach_error
         q = np.tile([0.0, 1.0, 0.0, 0.0], (n, 1))
         bottle = np.tile([0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (n, 2, 1))
-        bottle[stage == 4, 0, 2] = 0.1                     # lifted 10 cm during the hold ...
-        hand[stage == 4, 2] = 0.1 + 0.2 - 0.0175           # ... with the cap in the hand
+        bottle[stage == 4, 0, 2] = 0.1  # lifted 10 cm during the hold ...
+        hand[stage == 4, 2] = 0.1 + 0.2 - 0.0175  # ... with the cap in the hand
         phase = np.exp(-2.0 * t)
         return Telemetry(t, hand, q, desired, q, phase, np.full((n, 6), 500.0), np.zeros(n, int), stage, bottle)
 

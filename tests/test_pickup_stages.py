@@ -1,6 +1,7 @@
 """Every stage of the pick-up on the phase, in the plant: a push during the lift holds the lift back, a bottle
 moved late in its reach is reached before the approach starts, a dropped bottle is reported and the run goes
 on. One bottle per run (yellow_2 of seed 0) but for the drop (yellow_2, then yellow_3)."""
+
 import functools
 import unittest
 
@@ -14,8 +15,8 @@ from edmps_drake.pickup.stages import ARRIVAL_POSITION
 from edmps_drake.pickup.targets import APPROACH_HEIGHT
 from edmps_drake.systems.pose import pose_transform
 
-BOTTLE = 2                 # yellow_2 of seed 0: a push along +y sends the hand off the table, past no bottle
-NEXT = 3                   # yellow_3, the drop test's second bottle: not on the thrown hand's way
+BOTTLE = 2  # yellow_2 of seed 0: a push along +y sends the hand off the table, past no bottle
+NEXT = 3  # yellow_3, the drop test's second bottle: not on the thrown hand's way
 #: Knocks the bottle out of the hand and throws the hand some 30 cm, still over the table (the issue's
 #: 300 N throws it 60 cm, beyond the table's edge, where the arm does not come back from: see the report).
 DROP_PUSH = 220.0
@@ -58,19 +59,19 @@ class UnperturbedStagesTest(unittest.TestCase):
     def test_the_phase_advances_in_every_stage(self):
         for stage in STAGES[:-1]:
             with self.subTest(stage):
-                (first, last), = _spans(self.log, BOTTLE, stage)
+                ((first, last),) = _spans(self.log, BOTTLE, stage)
                 # The first samples still show the previous movement's phase (it restarts a step later);
                 # then it decays from near 1 at every 50 Hz update (two 100 Hz samples each).
-                phase = self.log.phase[first:last + 1]
-                phase = phase[int(np.argmax(phase)):]
+                phase = self.log.phase[first : last + 1]
+                phase = phase[int(np.argmax(phase)) :]
                 self.assertGreater(len(phase), 4)
-                self.assertGreater(phase[0], 0.5)                         # its own movement, from s = 1
+                self.assertGreater(phase[0], 0.5)  # its own movement, from s = 1
                 self.assertTrue(np.all(np.diff(phase[::2]) < 0.0), msg=f"phase in {stage}: {phase}")
 
     def test_every_motion_hands_over_on_arrival_at_its_goal(self):
         for stage in ("reach", "approach", "lift", "hold", "place", "retreat"):
             with self.subTest(stage):
-                (_, last), = _spans(self.log, BOTTLE, stage)
+                ((_, last),) = _spans(self.log, BOTTLE, stage)
                 miss = np.linalg.norm(self.log.hand_position[last] - self.log.goal_position[last])
                 self.assertLess(miss, ARRIVAL_POSITION + 5e-4)
 
@@ -82,10 +83,13 @@ class UnperturbedStagesTest(unittest.TestCase):
         self.assertEqual(tuple(data["stage_names"]), STAGES)
         self.assertTrue(np.issubdtype(data["stage"].dtype, np.integer))
         # The reach's goal is the live pre-grasp pose; the approach's is the grasp, 8 cm below it.
-        (_, reach_end), = _spans(self.log, BOTTLE, "reach")
-        (_, approach_end), = _spans(self.log, BOTTLE, "approach")
-        np.testing.assert_allclose(data["goal_position"][reach_end] - data["goal_position"][approach_end],
-                                   [0.0, 0.0, APPROACH_HEIGHT], atol=1e-3)
+        ((_, reach_end),) = _spans(self.log, BOTTLE, "reach")
+        ((_, approach_end),) = _spans(self.log, BOTTLE, "approach")
+        np.testing.assert_allclose(
+            data["goal_position"][reach_end] - data["goal_position"][approach_end],
+            [0.0, 0.0, APPROACH_HEIGHT],
+            atol=1e-3,
+        )
 
 
 class PushDuringTheLiftTest(unittest.TestCase):
@@ -98,7 +102,7 @@ class PushDuringTheLiftTest(unittest.TestCase):
         cls.pushed = _run(push=(30.0, round(cls.lift_start + 0.2, 2)))
 
     def lift_duration(self, outcome) -> float:
-        (first, last), = _spans(outcome.telemetry, BOTTLE, "lift")
+        ((first, last),) = _spans(outcome.telemetry, BOTTLE, "lift")
         return float(outcome.telemetry.t[last] - outcome.telemetry.t[first])
 
     def test_the_lift_waits_for_the_pushed_hand_and_the_bottle_is_lifted(self):
@@ -127,7 +131,7 @@ class LateMoveTest(unittest.TestCase):
         _, targets = _scenario()
         grasp = bottle_top_grasp_pose(pose_transform(bottle[:3], bottle[3:]), targets[BOTTLE].hand_yaw)
         pre_grasp = grasp.translation() + [0.0, 0.0, APPROACH_HEIGHT]
-        self.assertLess(np.linalg.norm(bottle[:2] - moved["to"][:2]), 1e-3)          # the bottle stood still
+        self.assertLess(np.linalg.norm(bottle[:2] - moved["to"][:2]), 1e-3)  # the bottle stood still
         self.assertLess(np.linalg.norm(self.log.hand_position[first] - pre_grasp), 3e-3)
         self.assertTrue(self.outcome.targets[0].success)
         self.assertTrue(moved["lifted"])

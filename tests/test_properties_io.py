@@ -1,4 +1,5 @@
 """Property-based tests (hypothesis, seeded profile) of the EDMP save/load round trip and of the loaders."""
+
 import tempfile
 import unittest
 from pathlib import Path
@@ -19,14 +20,21 @@ DEMO = reference_demonstration(150)
 _FOLDER = tempfile.TemporaryDirectory()
 FOLDER = Path(_FOLDER.name)
 
-edmp_params = st.fixed_dictionaries({
-    "n_basis": st.integers(2, 40), "alpha_p": st.floats(1.0, 60.0), "alpha_theta": st.floats(1.0, 30.0),
-    "alpha_v": st.floats(1.0, 30.0), "alpha_s": st.floats(0.5, 12.0),
-    "axis_system": st.sampled_from(["tangent", "polar", "paper"]),
-    "formulation": st.sampled_from(["scale_free", "scaled", "auto"]),
-    "end_velocity": st.sampled_from(["auto", "rest", "demonstrated"]),
-    "weight_method": st.sampled_from(["least_squares", "lwr"]),
-    "scale_free_threshold": st.floats(0.0, 0.5), "start_at_rest": st.booleans()})
+edmp_params = st.fixed_dictionaries(
+    {
+        "n_basis": st.integers(2, 40),
+        "alpha_p": st.floats(1.0, 60.0),
+        "alpha_theta": st.floats(1.0, 30.0),
+        "alpha_v": st.floats(1.0, 30.0),
+        "alpha_s": st.floats(0.5, 12.0),
+        "axis_system": st.sampled_from(["tangent", "polar", "paper"]),
+        "formulation": st.sampled_from(["scale_free", "scaled", "auto"]),
+        "end_velocity": st.sampled_from(["auto", "rest", "demonstrated"]),
+        "weight_method": st.sampled_from(["least_squares", "lwr"]),
+        "scale_free_threshold": st.floats(0.0, 0.5),
+        "start_at_rest": st.booleans(),
+    }
+)
 
 
 def random_trajectory(draw_values):
@@ -36,9 +44,11 @@ def random_trajectory(draw_values):
     return PoseTrajectory(t, position[:n], q)
 
 
-trajectories = st.tuples(st.integers(2, 30),
-                         hnp.arrays(np.float64, (30, 3), elements=st.floats(-2.0, 2.0)),
-                         hnp.arrays(np.float64, (30, 3), elements=st.floats(-3.0, 3.0))).map(random_trajectory)
+trajectories = st.tuples(
+    st.integers(2, 30),
+    hnp.arrays(np.float64, (30, 3), elements=st.floats(-2.0, 2.0)),
+    hnp.arrays(np.float64, (30, 3), elements=st.floats(-3.0, 3.0)),
+).map(random_trajectory)
 
 
 class EDMPRoundTripProperties(unittest.TestCase):
@@ -65,7 +75,7 @@ class EDMPRoundTripProperties(unittest.TestCase):
         good = path.read_bytes()
         damaged = bytearray(good)
         if data.draw(st.booleans(), label="truncate"):
-            damaged = damaged[:data.draw(st.integers(0, len(good) - 1), label="length")]
+            damaged = damaged[: data.draw(st.integers(0, len(good) - 1), label="length")]
         else:
             for _ in range(data.draw(st.integers(1, 4), label="flips")):
                 damaged[data.draw(st.integers(0, len(good) - 1))] ^= data.draw(st.integers(1, 255))
@@ -91,9 +101,14 @@ class LoaderProperties(unittest.TestCase):
         np.testing.assert_array_equal(loaded.position, trajectory.position)
         np.testing.assert_allclose(loaded.quaternion, trajectory.quaternion, atol=1e-15)
 
-    @given(st.integers(1, 40).flatmap(lambda n: st.tuples(
-        hnp.arrays(np.float64, (n, 2, 3), elements=st.floats(-5000.0, 5000.0).map(lambda v: round(v, 3))),
-        hnp.arrays(np.bool_, (n, 2)))))
+    @given(
+        st.integers(1, 40).flatmap(
+            lambda n: st.tuples(
+                hnp.arrays(np.float64, (n, 2, 3), elements=st.floats(-5000.0, 5000.0).map(lambda v: round(v, 3))),
+                hnp.arrays(np.bool_, (n, 2)),
+            )
+        )
+    )
     def test_vicon_text_round_trips_with_gaps(self, drawn):
         positions, gaps = drawn
         rows = []
@@ -102,8 +117,11 @@ class LoaderProperties(unittest.TestCase):
             for marker, xyz in enumerate(frame):
                 cells += [""] * 3 if gaps[k, marker] else [repr(float(v)) for v in xyz]
             rows.append(",".join([str(k + 1), "0"] + cells))
-        text = ("Trajectories\n100\n,,S:A,,,S:B,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n,,mm,mm,mm,mm,mm,mm\n"
-                + "\n".join(rows) + "\n")
+        text = (
+            "Trajectories\n100\n,,S:A,,,S:B,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n,,mm,mm,mm,mm,mm,mm\n"
+            + "\n".join(rows)
+            + "\n"
+        )
         path = FOLDER / "trial.csv"
         path.write_text(text)
         markers = load_vicon_csv(path, check_units=False)
@@ -115,20 +133,22 @@ class LoaderProperties(unittest.TestCase):
     @given(st.integers(2, 300), st.integers(1, 5), st.integers(1, 5000), st.sampled_from([50.0, 100.0, 250.0]))
     def test_c3d_round_trip_and_a_cut_copy_is_refused(self, n_frames, n_markers, first_frame, rate):
         from edmps_drake.mocap import MarkerTrajectories, load_c3d, save_c3d
+
         rng = np.random.default_rng(n_frames * 7 + n_markers)
         data = rng.normal(size=(n_frames, n_markers, 3))
         data[rng.random((n_frames, n_markers)) < 0.1] = np.nan
-        markers = MarkerTrajectories(t=np.arange(n_frames) / rate, labels=[f"M{i}" for i in range(n_markers)],
-                                     data=data, first_frame=first_frame)
+        markers = MarkerTrajectories(
+            t=np.arange(n_frames) / rate, labels=[f"M{i}" for i in range(n_markers)], data=data, first_frame=first_frame
+        )
         path = FOLDER / "trial.c3d"
         save_c3d(path, markers)
         loaded = load_c3d(path, check_units=False)
         self.assertEqual((loaded.n_frames, loaded.first_frame), (n_frames, first_frame))
-        np.testing.assert_allclose(loaded.data, data, rtol=1e-6, atol=1e-6)   # C3D stores float32
+        np.testing.assert_allclose(loaded.data, data, rtol=1e-6, atol=1e-6)  # C3D stores float32
         whole = path.read_bytes()
         frame_bytes = 16 * n_markers
         cut = FOLDER / "cut.c3d"
-        cut.write_bytes(whole[:len(whole) - 512 - frame_bytes])  # past the block padding: a frame is lost
+        cut.write_bytes(whole[: len(whole) - 512 - frame_bytes])  # past the block padding: a frame is lost
         try:
             short = load_c3d(cut, check_units=False)
         except ValueError as error:
@@ -139,8 +159,10 @@ class LoaderProperties(unittest.TestCase):
     @given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=["Cs"]), max_size=12))
     def test_any_cell_text_loads_or_is_a_value_error_naming_the_file(self, cell):
         path = FOLDER / "fuzz.csv"
-        path.write_text("Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n"
-                        f"1,0,{cell},2,3\n2,0,1,2,3\n", encoding="utf-8")
+        path.write_text(
+            f"Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n1,0,{cell},2,3\n2,0,1,2,3\n",
+            encoding="utf-8",
+        )
         try:
             markers = load_vicon_csv(path, check_units=False)
         except ValueError as error:

@@ -1,4 +1,5 @@
 """Property-based tests (hypothesis, seeded profile in hypothesis_profile.py) of the manifold math."""
+
 import unittest
 
 import numpy as np
@@ -13,8 +14,11 @@ from edmps_drake.math import sphere
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 vectors = hnp.arrays(np.float64, (3,), elements=finite)
-pairs = st.integers(1, 6).flatmap(lambda n: st.tuples(hnp.arrays(np.float64, (n, 3), elements=finite),
-                                                      hnp.arrays(np.float64, (n, 3), elements=finite)))
+pairs = st.integers(1, 6).flatmap(
+    lambda n: st.tuples(
+        hnp.arrays(np.float64, (n, 3), elements=finite), hnp.arrays(np.float64, (n, 3), elements=finite)
+    )
+)
 small_angles = hnp.arrays(np.float64, (3,), elements=st.floats(-3.6, 3.6, allow_nan=False))
 #: Scales from tiny to near the float limit: the frame must not depend on units.
 scales = st.sampled_from([1e-300, 1e-150, 1e-9, 1.0, 1e3, 1e150, 1e300])
@@ -31,8 +35,11 @@ def quaternions_from(v):
     return unit(v)
 
 
-quaternion_arrays = hnp.arrays(np.float64, (4,), elements=st.floats(-1, 1, allow_nan=False)).filter(
-    lambda q: np.linalg.norm(q) > 1e-3).map(quaternions_from)
+quaternion_arrays = (
+    hnp.arrays(np.float64, (4,), elements=st.floats(-1, 1, allow_nan=False))
+    .filter(lambda q: np.linalg.norm(q) > 1e-3)
+    .map(quaternions_from)
+)
 
 
 class QuaternionProperties(unittest.TestCase):
@@ -96,7 +103,7 @@ class GramSchmidtProperties(unittest.TestCase):
     @given(pairs, scales, scales)
     def test_a_frame_or_a_clear_error(self, xy, scale_x, scale_y):
         x, y = xy
-        for v, scale in ((x, scale_x), (y, scale_y)):   # no underflow to subnormal coordinates
+        for v, scale in ((x, scale_x), (y, scale_y)):  # no underflow to subnormal coordinates
             assume(np.all((v == 0) | (np.abs(scale * v) > 1e-290)))
         try:
             R = gram_schmidt(scale_x * x, scale_y * y)
@@ -112,7 +119,7 @@ class GramSchmidtProperties(unittest.TestCase):
     @given(pairs, scales)
     def test_does_not_depend_on_units(self, xy, scale):
         x, y = xy
-        for v in (x, y):   # units, not underflow: the scaled coordinates must stay normal floats
+        for v in (x, y):  # units, not underflow: the scaled coordinates must stay normal floats
             assume(np.all((v == 0) | (np.abs(scale * v) > 1e-290)))
         try:
             R = gram_schmidt(x, y)

@@ -1,4 +1,5 @@
 """EDMP as published (edmps_drake.baselines.published): the paper's Eq. 8-17 as written, no terminal projection."""
+
 from __future__ import annotations
 
 import math
@@ -44,13 +45,15 @@ class LwrWeightsTest(unittest.TestCase):
         goal, start = 0.4, 0.1
         f = [(0.6 - alpha * (beta * (goal - (0.1 + 0.3 * tk**2)) - 0.6 * tk)) / (goal - start) for tk in t]
         s = [math.exp(-alpha_s * tk) for tk in t]
-        c = [math.exp(-alpha_s * i / (n - 1)) for i in range(n)]          # centres evenly spaced in time
+        c = [math.exp(-alpha_s * i / (n - 1)) for i in range(n)]  # centres evenly spaced in time
         h = [1.0 / (c[i + 1] - c[i]) ** 2 for i in range(n - 1)]
-        h.append(h[-1])                                                   # h_N = h_{N-1}
+        h.append(h[-1])  # h_N = h_{N-1}
         psi = [[math.exp(-h[i] * (sk - c[i]) ** 2) for i in range(n)] for sk in s]
         # LWR: each basis its own weighted least squares of f on the regressor s.
-        w = [sum(psi[k][i] * s[k] * f[k] for k in range(len(t))) / sum(psi[k][i] * s[k] ** 2 for k in range(len(t)))
-             for i in range(n)]
+        w = [
+            sum(psi[k][i] * s[k] * f[k] for k in range(len(t))) / sum(psi[k][i] * s[k] ** 2 for k in range(len(t)))
+            for i in range(n)
+        ]
         np.testing.assert_allclose(system.weights_[:, 0], w, rtol=1e-10)
 
         # Eq. 15 at one time: Σ ω_i ψ_i / Σ ψ_i · s.
@@ -75,8 +78,19 @@ class LwrWeightsTest(unittest.TestCase):
             f = system.forcing(np.array([time]), tau)[0]
             return np.concatenate([z / tau, (alpha * (beta * (goal - y) - z) + (goal - y0) * f) / tau])
 
-        exact = solve_ivp(eq8, (0.0, tau), np.concatenate([y0, np.zeros(3)]), t_eval=np.arange(n) * dt,
-                          rtol=1e-11, atol=1e-13, method="DOP853").y[:3].T
+        exact = (
+            solve_ivp(
+                eq8,
+                (0.0, tau),
+                np.concatenate([y0, np.zeros(3)]),
+                t_eval=np.arange(n) * dt,
+                rtol=1e-11,
+                atol=1e-13,
+                method="DOP853",
+            )
+            .y[:3]
+            .T
+        )
         # The forcing held at mid-step over 1 ms: second order, tens of nanometres here.
         self.assertLess(np.abs(rolled - exact).max(), 1e-6)
 
@@ -113,8 +127,9 @@ class ReproductionTest(unittest.TestCase):
         demo = _demo()
         model = _model()
         at_tau = np.abs(model.generalize(dt=DT).position[-1] - demo.position[-1]).max()
-        settled = np.abs(model.generalize(dt=DT, settle_time=2.0 * demo.duration).position[-1]
-                         - demo.position[-1]).max()
+        settled = np.abs(
+            model.generalize(dt=DT, settle_time=2.0 * demo.duration).position[-1] - demo.position[-1]
+        ).max()
         self.assertLess(settled, 0.02 * at_tau)
 
 
@@ -135,8 +150,7 @@ class GeneralizationTest(unittest.TestCase):
         model = _model()
         rng = np.random.default_rng(0)
         goal_p = model.position_.goal_ + rng.uniform(-0.05, 0.05, size=(3, 3))
-        goal_q = quat.multiply(quat.from_rotation_vector(rng.normal(scale=0.2, size=(3, 3))),
-                               model.goal_quaternion_)
+        goal_q = quat.multiply(quat.from_rotation_vector(rng.normal(scale=0.2, size=(3, 3))), model.goal_quaternion_)
         batch = model.generalize_batch(goal_p, goal_q, dt=DT)
         for b in range(3):
             single = model.generalize((goal_p[b], goal_q[b]), dt=DT)
@@ -173,11 +187,13 @@ class GeneralizationTest(unittest.TestCase):
     def test_bad_inputs_name_the_argument(self):
         demo = _demo()
         still = PoseTrajectory(demo.t, demo.position * np.array([1.0, 0.0, 1.0]), demo.quaternion)
-        cases = [(lambda: PublishedEDMP().fit(still), "position: coordinate\\(s\\) \\[1\\]"),
-                 (lambda: PublishedEDMP(alpha_p=-1.0).fit(demo), "alpha_p"),
-                 (lambda: PublishedEDMP(n_basis=1).fit(demo), "n_basis"),
-                 (lambda: PublishedEDMP().generalize(), "not fitted"),
-                 (lambda: _model().generalize(dt=2.0 * demo.duration), "dt")]
+        cases = [
+            (lambda: PublishedEDMP().fit(still), "position: coordinate\\(s\\) \\[1\\]"),
+            (lambda: PublishedEDMP(alpha_p=-1.0).fit(demo), "alpha_p"),
+            (lambda: PublishedEDMP(n_basis=1).fit(demo), "n_basis"),
+            (lambda: PublishedEDMP().generalize(), "not fitted"),
+            (lambda: _model().generalize(dt=2.0 * demo.duration), "dt"),
+        ]
         for call, pattern in cases:
             with self.subTest(pattern=pattern), self.assertRaisesRegex(ValueError, pattern):
                 call()

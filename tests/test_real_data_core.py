@@ -1,4 +1,5 @@
 """The core on real data: LASA shapes on S² and Riemannian-LASA unit quaternions."""
+
 import unittest
 import warnings
 
@@ -60,7 +61,7 @@ class RiemannianLasaTest(unittest.TestCase):
 class DatasetArgumentTest(unittest.TestCase):
     def test_unknown_shapes_and_bad_durations_raise_before_reading(self):
         with self.assertRaisesRegex(ValueError, "shape must be one of"):
-            load_rlasa_uq("Line")            # on S² only, no quaternion file
+            load_rlasa_uq("Line")  # on S² only, no quaternion file
         with self.assertRaisesRegex(ValueError, "shape must be one of"):
             load_lasa_s2("Nope")
         with self.assertRaisesRegex(ValueError, "duration must be a finite positive"):

@@ -1,6 +1,7 @@
 """The automatic reference choice (``EDMP(reference_quaternion="auto")``): demonstrations that the world
 frame and the offset reference both put on a singularity, which a reference built from the motion
 represents; and the refusal, by name, when no reference does."""
+
 import unittest
 import warnings
 
@@ -37,8 +38,10 @@ def full_turn(seed: int, wobble_deg: float = 8.0, degrees: float = 361.0) -> tup
     t = np.linspace(0.0, 3.0, 300)
     u = minimum_jerk(t / 3.0)
     base = _unit(rng.standard_normal(3))
-    axis = sphere.exp_map(np.broadcast_to(base, (len(t), 3)),
-                          np.radians(wobble_deg) * np.sin(np.pi * u)[:, None] * sphere.perpendicular(base))
+    axis = sphere.exp_map(
+        np.broadcast_to(base, (len(t), 3)),
+        np.radians(wobble_deg) * np.sin(np.pi * u)[:, None] * sphere.perpendicular(base),
+    )
     start = quat.from_rotation_vector(rng.uniform(-2.0, 2.0, 3))
     q = quat.multiply(quat.from_angle_axis(np.radians(degrees) * u, axis), start)
     position = np.array([0.45, -0.1, 0.3]) + u[:, None] * np.array([0.1, 0.1, 0.0])
@@ -89,6 +92,7 @@ def _reproduction_error(model: EDMP, demo: PoseTrajectory) -> float:
 
 def _margins_in(demo: PoseTrajectory, reference: np.ndarray) -> tuple[float, float]:
     from edmps_drake.dmp.reference_frame import frame_margins
+
     theta, axis = quat.to_angle_axis(quat.multiply(quat.conjugate(reference), demo.quaternion))
     return frame_margins(theta, axis)
 
@@ -115,6 +119,7 @@ class FullTurnFromAnyStartTest(BarsMixin, unittest.TestCase):
         demo, _ = full_turn(0)
         self.assertLess(_margins_in(demo, WORLD)[1], np.radians(10.0))
         from edmps_drake.dmp.reference_frame import choose_reference_orientation
+
         self.assertLess(_margins_in(demo, choose_reference_orientation(demo.quaternion))[1], np.radians(10.0))
 
     def test_fits_with_the_defaults_clear_of_every_singularity(self):
@@ -170,8 +175,9 @@ class SearchTest(unittest.TestCase):
         # A 361° turn about one world axis from 20°: the world frame keeps the axis standing still.
         t = np.linspace(0.0, 3.0, 300)
         theta = np.radians(20.0 + 361.0 * minimum_jerk(t / 3.0))
-        demo = PoseTrajectory(t, np.zeros((len(t), 3)), quat.from_angle_axis(theta, np.tile(_unit([1, 2, 3]),
-                                                                                           (len(t), 1))))
+        demo = PoseTrajectory(
+            t, np.zeros((len(t), 3)), quat.from_angle_axis(theta, np.tile(_unit([1, 2, 3]), (len(t), 1)))
+        )
         choice = search_reference(demo.quaternion)
         self.assertEqual(choice.label, "the world frame")
         self.assertEqual(choice.tried, 2)
@@ -195,8 +201,11 @@ class SearchTest(unittest.TestCase):
 
     def test_no_reference_for_a_tumbling_orientation_is_refused_by_name(self):
         demo = tumbling()
-        with self.assertRaisesRegex(ValueError, r"no reference orientation represents this demonstration.*"
-                                                r"references tried.*antipode of its goal axis"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"no reference orientation represents this demonstration.*"
+            r"references tried.*antipode of its goal axis",
+        ):
             EDMP().fit(demo)
         # The other axis systems have no antipode to keep clear of: they get the best candidate.
         reference = choose_edmp_reference(demo.quaternion, refuse=False)

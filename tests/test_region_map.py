@@ -3,6 +3,7 @@
 The thresholds are written here from the paper (Fig. 5's caption: "-5° - 5° AAE and 0.8-1 PCCr") and
 from the project's earlier stricter set, not imported from the module under test.
 """
+
 import re
 import tempfile
 import unittest
@@ -29,16 +30,18 @@ STRICT_AAE_MAX_DEG, STRICT_APE_THETA_MAX_DEG, STRICT_PCC_R_MIN = 1.0, 1.0, 0.9
 
 def paper_verdict(rows) -> np.ndarray:
     """The paper's Fig. 5 criteria on region_map.csv's columns (rows of one case × model)."""
-    return ((rows["aae_rad"].to_numpy() <= np.radians(PAPER_AAE_MAX_DEG))
-            & (rows["pcc_r"].to_numpy() >= PAPER_PCC_R_MIN))
+    return (rows["aae_rad"].to_numpy() <= np.radians(PAPER_AAE_MAX_DEG)) & (rows["pcc_r"].to_numpy() >= PAPER_PCC_R_MIN)
 
 
 def strict_verdict(rows) -> np.ndarray:
     pcc = rows[["pcc_r_x_project", "pcc_r_y_project", "pcc_r_z_project"]].to_numpy()
     moving = np.isfinite(pcc)
-    return ((rows["aae_rad"].to_numpy() <= np.radians(STRICT_AAE_MAX_DEG))
-            & (rows["ape_theta_rad"].to_numpy() <= np.radians(STRICT_APE_THETA_MAX_DEG))
-            & np.all(~moving | (pcc >= STRICT_PCC_R_MIN), axis=1) & moving.any(axis=1))
+    return (
+        (rows["aae_rad"].to_numpy() <= np.radians(STRICT_AAE_MAX_DEG))
+        & (rows["ape_theta_rad"].to_numpy() <= np.radians(STRICT_APE_THETA_MAX_DEG))
+        & np.all(~moving | (pcc >= STRICT_PCC_R_MIN), axis=1)
+        & moving.any(axis=1)
+    )
 
 
 class SerialEngine:
@@ -72,7 +75,7 @@ class GridAndVerdictTest(unittest.TestCase):
     def test_paper_verdict_is_aae_within_5_degrees_and_pcc_r_at_least_0_8(self):
         deg = np.radians(1.0)
         aae = np.array([4.99, 5.01, 0.0, 0.0, 0.0]) * deg
-        ape_theta = np.array([30.0, 0.0, 0.0, 0.0, 0.0]) * deg       # the angle is not among Fig. 5's bars
+        ape_theta = np.array([30.0, 0.0, 0.0, 0.0, 0.0]) * deg  # the angle is not among Fig. 5's bars
         pcc_r = np.array([[0.8], [0.99], [0.7999], [np.nan], [1.0]])
         np.testing.assert_array_equal(region.satisfactory(aae, ape_theta, pcc_r), [True, False, False, False, True])
 
@@ -80,10 +83,19 @@ class GridAndVerdictTest(unittest.TestCase):
         one = np.radians(1.0)
         aae = np.array([0.5, 1.01, 0.5, 0.5, 0.5, 0.5]) * one
         ape_theta = np.array([0.5, 0.5, 1.01, 0.5, 0.5, 0.5]) * one
-        pcc_r = np.array([[0.95, 0.99, 0.9], [1, 1, 1], [1, 1, 1], [np.nan, 0.92, 0.99],
-                          [np.nan, 0.89, 0.99], [np.nan, np.nan, np.nan]])
-        np.testing.assert_array_equal(region.satisfactory(aae, ape_theta, pcc_r, region.STRICT_CRITERIA),
-                                      [True, False, False, True, False, False])
+        pcc_r = np.array(
+            [
+                [0.95, 0.99, 0.9],
+                [1, 1, 1],
+                [1, 1, 1],
+                [np.nan, 0.92, 0.99],
+                [np.nan, 0.89, 0.99],
+                [np.nan, np.nan, np.nan],
+            ]
+        )
+        np.testing.assert_array_equal(
+            region.satisfactory(aae, ape_theta, pcc_r, region.STRICT_CRITERIA), [True, False, False, True, False, False]
+        )
 
     def test_no_goals_is_rejected_by_name(self):
         with self.assertRaisesRegex(ValueError, "n must be a positive"):
@@ -121,15 +133,20 @@ class RegionRunTest(unittest.TestCase):
             with self.subTest(case=case, model=model):
                 verdict = paper_verdict(rows)
                 np.testing.assert_array_equal(verdict, rows["satisfactory"].to_numpy())
-                printed = re.search(re.escape(f"{case}, {model}: ") + r"([\d,]+) of ([\d,]+) goal axes satisfactory "
-                                    r"by the paper's criteria \(([\d.]+) %", text)
+                printed = re.search(
+                    re.escape(f"{case}, {model}: ") + r"([\d,]+) of ([\d,]+) goal axes satisfactory "
+                    r"by the paper's criteria \(([\d.]+) %",
+                    text,
+                )
                 self.assertIsNotNone(printed, text)
                 self.assertEqual(int(printed.group(1).replace(",", "")), int(verdict.sum()))
                 self.assertEqual(int(printed.group(2).replace(",", "")), len(rows))
                 self.assertEqual(printed.group(3), f"{100.0 * verdict.mean():.1f}")
                 self.assertIn(f"| {case} | {model} |", table)
-                self.assertRegex(table, re.escape(f"| {case} | {model} |") + r"[^\n]*\| "
-                                 + re.escape(f"{100.0 * verdict.mean():.1f} %"))
+                self.assertRegex(
+                    table,
+                    re.escape(f"| {case} | {model} |") + r"[^\n]*\| " + re.escape(f"{100.0 * verdict.mean():.1f} %"),
+                )
 
     def test_stricter_set_recomputed_from_the_csv(self):
         text = "\n".join(self.section.text)
@@ -138,8 +155,12 @@ class RegionRunTest(unittest.TestCase):
                 verdict = strict_verdict(rows)
                 np.testing.assert_array_equal(verdict, rows["satisfactory_strict"].to_numpy())
                 self.assertIn(f"{case}, {model}: ", text)
-                self.assertRegex(text, re.escape(f"{case}, {model}: ") + r".*by the project's stricter set "
-                                 + re.escape(f"{int(verdict.sum()):,} ({100.0 * verdict.mean():.1f} %"))
+                self.assertRegex(
+                    text,
+                    re.escape(f"{case}, {model}: ")
+                    + r".*by the project's stricter set "
+                    + re.escape(f"{int(verdict.sum()):,} ({100.0 * verdict.mean():.1f} %"),
+                )
 
     def test_where_each_goal_lies_and_the_far_hemisphere_count(self):
         case = self.ctx.cases[0]
@@ -150,8 +171,10 @@ class RegionRunTest(unittest.TestCase):
         np.testing.assert_allclose(rows.travel_rad, np.arccos(np.clip(axes @ start_axis, -1, 1)), atol=1e-6)
         np.testing.assert_array_equal(rows.far_hemisphere, axes @ goal_axis < 0.0)
         far = int((rows.satisfactory & rows.far_hemisphere).sum())
-        self.assertIn(f"{EDMP_TANGENT} {far:,} of its {int(rows.satisfactory.sum()):,} satisfactory goals",
-                      "\n".join(self.section.text))
+        self.assertIn(
+            f"{EDMP_TANGENT} {far:,} of its {int(rows.satisfactory.sum()):,} satisfactory goals",
+            "\n".join(self.section.text),
+        )
 
     def test_the_demonstrated_goal_axis_is_satisfactory_and_the_map_is_not_everything(self):
         case = self.ctx.cases[0]
@@ -179,8 +202,9 @@ class RegionRunTest(unittest.TestCase):
         # The goals keep its reference's θ_g and goal position, so one generalization recomputes a row.
         theta_g, _, _ = region.demonstrated_axes(case.reference_for(EDMP_PUBLISHED), case.frame_quaternion)
         axes = region.fibonacci_sphere(self.n_goals)[near.goal.to_numpy()[:2]]
-        again, _, _ = region.map_goals(case.fit_model(EDMP_PUBLISHED), case.reference_for(EDMP_PUBLISHED),
-                                       case.frame_quaternion, axes, theta_g)
+        again, _, _ = region.map_goals(
+            case.fit_model(EDMP_PUBLISHED), case.reference_for(EDMP_PUBLISHED), case.frame_quaternion, axes, theta_g
+        )
         np.testing.assert_allclose(again.aae, near.aae_rad.to_numpy()[:2], atol=1e-12)
 
     def test_looping_model_maps_its_subset_in_chunks_as_one_call_would(self):
@@ -191,15 +215,18 @@ class RegionRunTest(unittest.TestCase):
         case = self.ctx.cases[0]
         theta_g, _, _ = region.demonstrated_axes(case.reference, case.frame_quaternion)
         axes = region.fibonacci_sphere(self.n_goals)[subset]
-        whole, _, _ = region.map_goals(case.fit_model(MOVEMENT_PRIMITIVES), case.reference,
-                                       case.frame_quaternion, axes, theta_g)
+        whole, _, _ = region.map_goals(
+            case.fit_model(MOVEMENT_PRIMITIVES), case.reference, case.frame_quaternion, axes, theta_g
+        )
         np.testing.assert_allclose(rows.aae_rad, whole.aae, atol=1e-12)
         np.testing.assert_allclose(rows.pcc_r, whole.pcc_r[:, 0], atol=1e-12)
         # Beside its fraction: the whole-grid models' on the very same goals.
         tangent = self.built_in(EDMP_TANGENT).set_index("goal").satisfactory
         same = f"{EDMP_TANGENT} {100.0 * tangent.loc[subset].mean():.1f} %"
-        self.assertIn(f"on the {len(subset):,} goals {MOVEMENT_PRIMITIVES} was mapped on, by the paper's criteria, "
-                      f"{same}", "\n".join(self.section.text))
+        self.assertIn(
+            f"on the {len(subset):,} goals {MOVEMENT_PRIMITIVES} was mapped on, by the paper's criteria, {same}",
+            "\n".join(self.section.text),
+        )
         # The verdict by Fig. 5's thresholds as written here, not by the function that wrote the column.
         np.testing.assert_array_equal(rows.satisfactory, paper_verdict(rows))
 
@@ -213,8 +240,8 @@ class RegionRunTest(unittest.TestCase):
         self.assertGreater(image[..., :3].std(), 0.05)
         # Both verdict colours are drawn (green of the satisfied goals, grey of the others).
         pixels = image[..., :3].reshape(-1, 3)
-        green = np.all(np.abs(pixels - np.array([0x2a, 0x9d, 0x3a]) / 255.0) < 0.05, axis=1)
-        grey = np.all(np.abs(pixels - 0xc8 / 255.0) < 0.05, axis=1)
+        green = np.all(np.abs(pixels - np.array([0x2A, 0x9D, 0x3A]) / 255.0) < 0.05, axis=1)
+        grey = np.all(np.abs(pixels - 0xC8 / 255.0) < 0.05, axis=1)
         self.assertGreater(green.sum(), 500)
         self.assertGreater(grey.sum(), 500)
 

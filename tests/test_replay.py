@@ -1,4 +1,5 @@
 """The plant-speed baseline: a recorded pick-up replayed by Drake's C++ systems follows the recorded arm."""
+
 import dataclasses
 import unittest
 
@@ -21,7 +22,7 @@ class ReplayTest(unittest.TestCase):
 
     def test_the_run_was_a_pick_up(self):
         self.assertTrue(self.outcome.targets[0].lifted)
-        self.assertGreater(np.ptp(self.outcome.telemetry.width_command), 0.05)   # the hand opened and closed
+        self.assertGreater(np.ptp(self.outcome.telemetry.width_command), 0.05)  # the hand opened and closed
 
     def test_replay_follows_the_recorded_arm(self):
         r = self.result
@@ -35,8 +36,9 @@ class ReplayTest(unittest.TestCase):
         self.assertLess(r.rms_error_rad, 3e-3)
 
     def test_no_python_system_runs_in_the_replay(self):
-        python = [s.get_name() for s in self.replay.diagram.GetSystems()
-                  if not type(s).__module__.startswith("pydrake")]
+        python = [
+            s.get_name() for s in self.replay.diagram.GetSystems() if not type(s).__module__.startswith("pydrake")
+        ]
         self.assertEqual(python, [])
 
     def test_a_log_without_the_gripper_command_is_refused_by_name(self):

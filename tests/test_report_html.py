@@ -1,4 +1,5 @@
 """DIR/index.html: self-contained, every figure renders in headless Chromium, tables are real tables."""
+
 from __future__ import annotations
 
 import html.parser
@@ -74,9 +75,21 @@ def probe_images(page: Path, chromium: str) -> dict:
     try:
         with tempfile.TemporaryDirectory() as profile:
             # Laid out at the screenshot's width, so the image positions are those of the screenshot.
-            result = subprocess.run([chromium, *FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=5000",
-                                     "--hide-scrollbars", f"--window-size={WIDTH},{WINDOW_HEIGHT}", "--dump-dom",
-                                     probed.as_uri()], capture_output=True, text=True, timeout=120)
+            result = subprocess.run(
+                [
+                    chromium,
+                    *FLAGS,
+                    f"--user-data-dir={profile}",
+                    "--virtual-time-budget=5000",
+                    "--hide-scrollbars",
+                    f"--window-size={WIDTH},{WINDOW_HEIGHT}",
+                    "--dump-dom",
+                    probed.as_uri(),
+                ],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
     finally:
         probed.unlink()
     match = re.search(r'<pre id="edmps-images">(.*?)</pre>', result.stdout, re.S)
@@ -91,9 +104,20 @@ def screenshot(page: Path, chromium: str, height: int) -> np.ndarray:
 
     with tempfile.TemporaryDirectory() as folder:
         shot = Path(folder) / "shot.png"
-        subprocess.run([chromium, *FLAGS, f"--user-data-dir={folder}/profile", "--virtual-time-budget=5000",
-                        "--hide-scrollbars", f"--window-size={WIDTH},{height}", f"--screenshot={shot}",
-                        page.as_uri()], capture_output=True, timeout=120)
+        subprocess.run(
+            [
+                chromium,
+                *FLAGS,
+                f"--user-data-dir={folder}/profile",
+                "--virtual-time-budget=5000",
+                "--hide-scrollbars",
+                f"--window-size={WIDTH},{height}",
+                f"--screenshot={shot}",
+                page.as_uri(),
+            ],
+            capture_output=True,
+            timeout=120,
+        )
         if not shot.is_file():
             raise AssertionError(f"Chromium wrote no screenshot of {page}")
         return np.asarray(Image.open(shot).convert("RGB"), dtype=float) / 255.0
@@ -120,7 +144,7 @@ def check_figures_render(page: Path, chromium: str) -> np.ndarray:
         if y + image["height"] > shot.shape[0]:
             problems.append(f"{image['src']} lies below the {shot.shape[0]} px the screenshot covers")
             continue
-        region = shot[y:y + int(image["height"]), x:x + int(image["width"])]
+        region = shot[y : y + int(image["height"]), x : x + int(image["width"])]
         if region.size == 0 or region.std() < 0.05:
             problems.append(f"{image['src']}: its region of the screenshot is blank")
     if problems:
@@ -155,12 +179,19 @@ def sections_with_figures(out: Path) -> list[Section]:
     (out / "rows.csv").write_text("a,b\n1,2\n")
     (out / "pickup").mkdir()
     (out / "pickup" / "meshcat.html").write_text("<html><body>recording</body></html>")
-    return [Section("tables", "Tables 2 and 3", text=["APE of EDMP: 0.125 mm."], tables=[("Table 2", TABLE)],
-                    files=["rows.csv"], seconds=1.5),
-            Section("figures", "Figures", text=["Two figures."], figures=["fig_red.png", "fig_blue.png"],
-                    seconds=2.25),
-            Section("pickup", "Pick-up", text=["4 of 4 lifted."], files=["pickup/meshcat.html"], seconds=17.0),
-            FailedStage("region", "region (failed)", error="RuntimeError: grid too small", seconds=0.5)]
+    return [
+        Section(
+            "tables",
+            "Tables 2 and 3",
+            text=["APE of EDMP: 0.125 mm."],
+            tables=[("Table 2", TABLE)],
+            files=["rows.csv"],
+            seconds=1.5,
+        ),
+        Section("figures", "Figures", text=["Two figures."], figures=["fig_red.png", "fig_blue.png"], seconds=2.25),
+        Section("pickup", "Pick-up", text=["4 of 4 lifted."], files=["pickup/meshcat.html"], seconds=17.0),
+        FailedStage("region", "region (failed)", error="RuntimeError: grid too small", seconds=0.5),
+    ]
 
 
 class MarkdownTableTest(unittest.TestCase):
@@ -169,8 +200,8 @@ class MarkdownTableTest(unittest.TestCase):
         self.assertEqual(table.count("<tr>"), 3)
         self.assertIn('<th style="text-align:right">APE x (mm)</th>', table)
         self.assertIn('<td style="text-align:center"><strong>best</strong></td>', table)
-        self.assertIn("Ude &lt;2014&gt;", table)        # escaped, not markup
-        self.assertIn(">a | b<", table)                  # an escaped pipe stays in its cell
+        self.assertIn("Ude &lt;2014&gt;", table)  # escaped, not markup
+        self.assertIn(">a | b<", table)  # an escaped pipe stays in its cell
         self.assertNotIn("<2014>", table)
 
     def test_a_table_without_a_rule_is_refused(self):
@@ -199,12 +230,12 @@ class IndexPageTest(unittest.TestCase):
             self.assertTrue((self.out / link).is_file(), f"{link} does not resolve inside the output folder")
         text = page.read_text()
         self.assertIn("RuntimeError: grid too small", text)
-        self.assertIn("21.2", text)                      # the total time
+        self.assertIn("21.2", text)  # the total time
         self.assertNotRegex(text, r"<(script|link)\b", "the page must load nothing")
 
     def test_the_page_opens_with_the_tables_and_the_paragraphs_follow_them(self):
         text = write_index(self.out, sections_with_figures(self.out), total_seconds=21.25, quick=True).read_text()
-        body = text[text.index("</nav>"):]
+        body = text[text.index("</nav>") :]
         # The first table after the navigation is the tables stage's Table 2, not the stage times.
         first = body.index("<table>")
         self.assertEqual(body.index("<caption>Table 2</caption>"), body.index("<caption>", first))
@@ -215,15 +246,19 @@ class IndexPageTest(unittest.TestCase):
     def test_paths_given_as_path_objects_or_absolute_inside_the_folder(self):
         draw_figure(self.out / "fig_red.png", "#ff0000")
         (self.out / "rows.csv").write_text("a\n1\n")
-        text = write_index(self.out, [Section("a", "A", figures=[self.out / "fig_red.png"],
-                                              files=[Path("rows.csv")])]).read_text()
+        text = write_index(
+            self.out, [Section("a", "A", figures=[self.out / "fig_red.png"], files=[Path("rows.csv")])]
+        ).read_text()
         self.assertIn('src="fig_red.png"', text)
         self.assertIn('href="fig_red.svg"', text)
         self.assertIn('href="rows.csv"', text)
 
     def test_a_malformed_table_or_an_outside_link_does_not_lose_the_page(self):
-        sections = [Section("a", "A", tables=[("broken", "| x |\n| 1 |")]),
-                    Section("b", "B", files=["/etc/passwd"]), Section("c", "C", text=["still here"])]
+        sections = [
+            Section("a", "A", tables=[("broken", "| x |\n| 1 |")]),
+            Section("b", "B", files=["/etc/passwd"]),
+            Section("c", "C", text=["still here"]),
+        ]
         text = write_index(self.out, sections).read_text()
         self.assertIn("<pre>| x |", text)
         self.assertIn("relative to the output folder", text)

@@ -1,6 +1,7 @@
 """What a pick-up report measures, on telemetry built by hand and on small simulations: continuity from
 the data, indicators of the executed reach against its live goal, the run monitor, a floor that stops a
 dropped bottle, contact forces, nothing non-finite in the report."""
+
 import json
 import math
 import unittest
@@ -12,19 +13,32 @@ from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import DiagramBuilder
 
 from edmps_drake.metrics import evaluate
-from edmps_drake.pickup.assess import (MAX_HAND_STEP, Telemetry, continuity, executed_reach, grip_figures,
-                                       live_goal, reach_span, stage_figures)
+from edmps_drake.pickup.assess import (
+    MAX_HAND_STEP,
+    Telemetry,
+    continuity,
+    executed_reach,
+    grip_figures,
+    live_goal,
+    reach_span,
+    stage_figures,
+)
 from edmps_drake.pickup.forces import ContactForceSensor, task_space_forces
 from edmps_drake.pickup.monitor import MAX_STEP_ANGLE, POSITION_TOLERANCE, ArmStateMonitor
 from edmps_drake.pickup.run import PickupReport, TargetResult
-from edmps_drake.pickup.scene import (BOTTLE_MASS, FLOOR_HEIGHT,
-                                      AddPickupScene, DefaultPlantConfig, bottle_top_grasp_pose)
+from edmps_drake.pickup.scene import (
+    BOTTLE_MASS,
+    FLOOR_HEIGHT,
+    AddPickupScene,
+    DefaultPlantConfig,
+    bottle_top_grasp_pose,
+)
 from edmps_drake.pickup.sequencer import STAGES
 from edmps_drake.pickup.targets import APPROACH_HEIGHT
 from edmps_drake.systems.robot.panda import AddPanda, MakePandaControllerPlant
 from edmps_drake.trajectory import PoseTrajectory
 
-DOWN = np.array([0.0, 1.0, 0.0, 0.0])       # a top grasp: the grasp frame's z along world -z
+DOWN = np.array([0.0, 1.0, 0.0, 0.0])  # a top grasp: the grasp frame's z along world -z
 PERIOD = 0.01
 
 
@@ -37,8 +51,19 @@ def telemetry(hand: np.ndarray, stage=None, target=None, bottle=None, **extra) -
     stage = np.zeros(n, int) if stage is None else np.asarray(stage)
     target = np.zeros(n, int) if target is None else np.asarray(target)
     bottle = np.tile([0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], (n, 1)) if bottle is None else bottle
-    return Telemetry(t, hand, q, hand.copy(), q.copy(), np.exp(-4.0 * t / max(t[-1], PERIOD)), np.zeros((n, 6)),
-                     target, stage, bottle[:, None, :], **extra)
+    return Telemetry(
+        t,
+        hand,
+        q,
+        hand.copy(),
+        q.copy(),
+        np.exp(-4.0 * t / max(t[-1], PERIOD)),
+        np.zeros((n, 6)),
+        target,
+        stage,
+        bottle[:, None, :],
+        **extra,
+    )
 
 
 def straight(start, end, n) -> np.ndarray:
@@ -49,7 +74,7 @@ def straight(start, end, n) -> np.ndarray:
 
 class ContinuityTest(unittest.TestCase):
     def setUp(self):
-        self.hand = straight([0.3, 0.0, 0.5], [0.5, 0.1, 0.3], 300)      # ≤ 2 mm per sample
+        self.hand = straight([0.3, 0.0, 0.5], [0.5, 0.1, 0.3], 300)  # ≤ 2 mm per sample
 
     def test_a_smooth_run_from_one_initialize_is_continuous(self):
         figures = continuity(telemetry(self.hand), 1, PERIOD)
@@ -59,7 +84,7 @@ class ContinuityTest(unittest.TestCase):
 
     def test_a_jump_of_the_hand_is_not_continuous_and_is_located(self):
         hand = self.hand.copy()
-        hand[150:] += [0.0, 0.02, 0.0]                 # the hand teleports 2 cm at 1.5 s
+        hand[150:] += [0.0, 0.02, 0.0]  # the hand teleports 2 cm at 1.5 s
         figures = continuity(telemetry(hand), 1, PERIOD)
         self.assertFalse(figures["continuous"])
         self.assertGreater(figures["max_hand_step_m"], 0.02)
@@ -76,9 +101,23 @@ class ContinuityTest(unittest.TestCase):
     def test_two_initializes_or_a_gap_in_the_samples_is_not_continuous(self):
         self.assertFalse(continuity(telemetry(self.hand), 2, PERIOD)["continuous"])
         log = telemetry(self.hand)
-        gapped = Telemetry(np.where(log.t > 1.0, log.t + 0.5, log.t), *[getattr(log, f) for f in (
-            "hand_position", "hand_quaternion", "desired_position", "desired_quaternion", "phase", "stiffness",
-            "target_index", "stage", "body_poses")])
+        gapped = Telemetry(
+            np.where(log.t > 1.0, log.t + 0.5, log.t),
+            *[
+                getattr(log, f)
+                for f in (
+                    "hand_position",
+                    "hand_quaternion",
+                    "desired_position",
+                    "desired_quaternion",
+                    "phase",
+                    "stiffness",
+                    "target_index",
+                    "stage",
+                    "body_poses",
+                )
+            ],
+        )
         figures = continuity(gapped, 1, PERIOD)
         self.assertFalse(figures["continuous"])
         self.assertAlmostEqual(figures["max_sample_gap_s"], 0.51)
@@ -91,8 +130,9 @@ class ExecutedReachTest(unittest.TestCase):
     def setUpClass(cls):
         n = 201
         cls.start = np.array([0.3, 0.0, 0.5])
-        cls.reference = PoseTrajectory(np.linspace(0.0, 2.0, n), straight(cls.start, [0.55, 0.05, 0.3], n),
-                                       np.tile(DOWN, (n, 1)))
+        cls.reference = PoseTrajectory(
+            np.linspace(0.0, 2.0, n), straight(cls.start, [0.55, 0.05, 0.3], n), np.tile(DOWN, (n, 1))
+        )
 
     def run_log(self, goal: np.ndarray, miss: np.ndarray, logged_goal: bool):
         """A reach of 200 samples to ``goal`` that ends ``miss`` off it, then 100 approach samples."""
@@ -105,8 +145,12 @@ class ExecutedReachTest(unittest.TestCase):
 
     def indicators(self, log, goal_p, goal_q):
         span = reach_span(log, 0)
-        return evaluate(self.reference, executed_reach(log, span), goal_pose=(goal_p, goal_q),
-                        start_pose=(log.hand_position[span[0]], log.hand_quaternion[span[0]]))
+        return evaluate(
+            self.reference,
+            executed_reach(log, span),
+            goal_pose=(goal_p, goal_q),
+            start_pose=(log.hand_position[span[0]], log.hand_quaternion[span[0]]),
+        )
 
     def test_a_reach_that_ends_5_mm_off_its_logged_goal_has_an_ape_of_5_mm(self):
         goal = np.array([0.6, 0.1, 0.3])
@@ -172,8 +216,11 @@ class MonitorTest(unittest.TestCase):
         status = simulator.AdvanceTo(1.0)
         self.assertEqual(status.reason(), SimulatorStatus.ReturnReason.kReachedTerminationCondition)
         self.assertLess(simulator.get_context().get_time(), 0.01)
-        self.assertRegex(monitor.failure, r"^arm joint 4 beyond its position limit \(-3\.\d+ rad, limit "
-                                          r"-3\.0718\) at 0\.00 s$")
+        self.assertRegex(
+            monitor.failure,
+            r"^arm joint 4 beyond its position limit \(-3\.\d+ rad, limit "
+            r"-3\.0718\) at 0\.00 s$",
+        )
 
     def test_a_joint_thrown_beyond_its_velocity_limit(self):
         # Faster than a quarter radian a plant step: stopped by name.
@@ -200,8 +247,10 @@ class MonitorTest(unittest.TestCase):
         x = self.plant.GetPositionsAndVelocities(self.plant.CreateDefaultContext())
         x[2] = np.nan
         x[-1] = np.inf
-        self.assertEqual(monitor.check(x, 12.345), "non-finite plant state (panda_panda_joint3_q, "
-                                                   "panda_hand_panda_finger_joint2_v) at 12.35 s")
+        self.assertEqual(
+            monitor.check(x, 12.345),
+            "non-finite plant state (panda_panda_joint3_q, panda_hand_panda_finger_joint2_v) at 12.35 s",
+        )
         self.assertIsNone(monitor.check(np.nan_to_num(x, nan=0.0, posinf=0.0), 12.345))
 
     def test_a_healthy_state_runs_to_the_end_and_records_the_peak_speed(self):
@@ -232,25 +281,37 @@ class ThrownArmTest(unittest.TestCase):
 
         skill = learn_pickup_skill("synthetic", seed=0, start_pose=robot_start_pose(), progress=lambda m: None)
         targets = plan_targets(skill.generalize().goal_pose, seed=0)
-        outcome = run_pickups(skill, targets, options=PickupOptions(push=(1e9, 0.3), max_time=1.0),
-                              progress=lambda m: None, only=[1])
+        outcome = run_pickups(
+            skill, targets, options=PickupOptions(push=(1e9, 0.3), max_time=1.0), progress=lambda m: None, only=[1]
+        )
         run = outcome.run
-        self.assertRegex(run["error"], r"^arm joint \d beyond its (position|velocity) limit .* at 0\.3\d s; "
-                                       r"stage 'reach'$")
+        self.assertRegex(
+            run["error"],
+            r"^arm joint \d beyond its (position|velocity) limit .* at 0\.3\d s; "
+            r"stage 'reach'$",
+        )
         self.assertLess(run["sim_time_s"], 0.35)
         self.assertFalse(outcome.targets[0].success)
-        report = PickupReport(0, "synthetic", run["realtime_factor"], run["sim_time_s"], run["wall_time_s"],
-                              outcome.targets, run, outcome.perturbations)
+        report = PickupReport(
+            0,
+            "synthetic",
+            run["realtime_factor"],
+            run["sim_time_s"],
+            run["wall_time_s"],
+            outcome.targets,
+            run,
+            outcome.perturbations,
+        )
         self.assertFalse(report.all_succeeded)
         with tempfile.TemporaryDirectory() as folder:
             write_outputs(report, folder, telemetry=outcome.telemetry)
-            written = json.loads((Path(folder) / "report.json").read_text())      # strict JSON: no NaN, inf
+            written = json.loads((Path(folder) / "report.json").read_text())  # strict JSON: no NaN, inf
             self.assertEqual(written["run"]["error"], run["error"])
             data = np.load(Path(folder) / "trajectory.npz")
             for key in data.files:
-                if data[key].dtype.kind in "fc":                               # stage_names are strings
+                if data[key].dtype.kind in "fc":  # stage_names are strings
                     self.assertTrue(np.isfinite(data[key]).all(), key)
-            self.assertGreater(len(data["t"]), 25)                              # what it did until then
+            self.assertGreater(len(data["t"]), 25)  # what it did until then
 
 
 class FiniteReportTest(unittest.TestCase):
@@ -267,13 +328,26 @@ class FiniteReportTest(unittest.TestCase):
         self.assertIs(whole.finite_prefix(), whole)
 
     def test_a_run_with_an_error_is_not_a_success_and_its_report_is_strict_json(self):
-        lifted = TargetResult("blue", True, 0.1, True, 0.0, 1e-3, 1e-3, 1e-3, 0.0, [0.0] * 3, [1.0, 0, 0, 0],
-                              [0.5, 0.0, 0.0], {"ape": [math.nan, 0.0]})
+        lifted = TargetResult(
+            "blue",
+            True,
+            0.1,
+            True,
+            0.0,
+            1e-3,
+            1e-3,
+            1e-3,
+            0.0,
+            [0.0] * 3,
+            [1.0, 0, 0, 0],
+            [0.5, 0.0, 0.0],
+            {"ape": [math.nan, 0.0]},
+        )
         report = PickupReport(0, "synthetic", 1.0, 1.0, 1.0, [lifted], {"error": None, "x": math.inf})
         self.assertTrue(report.all_succeeded)
         self.assertIsNone(json.loads(report.to_json())["run"]["x"])
         report.run["error"] = "arm joint 4 beyond its position limit (-3.2 rad, limit -3.0718) at 1.00 s"
-        self.assertFalse(report.all_succeeded)          # the CLI exits 1
+        self.assertFalse(report.all_succeeded)  # the CLI exits 1
 
 
 def _scene_simulator(placements):
@@ -282,8 +356,9 @@ def _scene_simulator(placements):
     scene = AddPickupScene(plant, placements)
     plant.Finalize()
     bottles = [b.body.index() for b in scene.bottles]
-    sensor = builder.AddSystem(ContactForceSensor([(bottles, [scene.floor_body.index()]),
-                                                   (bottles, [scene.table_body.index()])]))
+    sensor = builder.AddSystem(
+        ContactForceSensor([(bottles, [scene.floor_body.index()]), (bottles, [scene.table_body.index()])])
+    )
     builder.Connect(plant.get_contact_results_output_port(), sensor.get_contact_results_input_port())
     diagram = builder.Build()
     return Simulator(diagram), plant, scene, sensor
@@ -298,14 +373,15 @@ class FloorTest(unittest.TestCase):
         context = plant.GetMyContextFromRoot(simulator.get_context())
         X = plant.EvalBodyPoseInWorld(context, scene.blue_bottle.body)
         V = plant.EvalBodySpatialVelocityInWorld(context, scene.blue_bottle.body)
-        self.assertAlmostEqual(X.translation()[2], FLOOR_HEIGHT, delta=2e-3)        # standing on it
+        self.assertAlmostEqual(X.translation()[2], FLOOR_HEIGHT, delta=2e-3)  # standing on it
         self.assertLess(np.linalg.norm(V.translational()), 1e-2)
         np.testing.assert_allclose(X.translation()[:2], [1.2, 0.0], atol=0.02)
         table = plant.EvalBodyPoseInWorld(context, scene.table_body)
-        np.testing.assert_allclose(table.translation(), [0.3, 0.0, 0.0], atol=1e-12)   # the table stays
+        np.testing.assert_allclose(table.translation(), [0.3, 0.0, 0.0], atol=1e-12)  # the table stays
         # The contact forces measured: the floor carries the dropped bottle, the table the other three.
-        floor, on_table = sensor.get_normal_forces_output_port().Eval(sensor.GetMyContextFromRoot(
-            simulator.get_context()))
+        floor, on_table = sensor.get_normal_forces_output_port().Eval(
+            sensor.GetMyContextFromRoot(simulator.get_context())
+        )
         weight = BOTTLE_MASS * 9.81
         self.assertAlmostEqual(floor, weight, delta=0.02 * weight)
         self.assertAlmostEqual(on_table, 3 * weight, delta=0.02 * 3 * weight)
@@ -321,12 +397,14 @@ class TaskSpaceForceTest(unittest.TestCase):
         q = plant.GetPositions(context, panda.arm) + [0.1, 0.2, -0.1, 0.3, 0.0, -0.2, 0.1]
         plant.SetPositions(context, panda.arm, q)
         arm_v = plant.GetVelocitiesFromArray(panda.arm, np.arange(plant.num_velocities(), dtype=float)).astype(int)
-        J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, panda.grasp_frame, [0, 0, 0],
-                                              plant.world_frame(), plant.world_frame())[:, arm_v]
+        J = plant.CalcJacobianSpatialVelocity(
+            context, JacobianWrtVariable.kV, panda.grasp_frame, [0, 0, 0], plant.world_frame(), plant.world_frame()
+        )[:, arm_v]
         force = np.array([3.0, -30.0, 12.0])
         tau = -plant.CalcGravityGeneralizedForces(context)[arm_v] + J.T @ np.concatenate([[0, 0, 0], force])
-        measured = task_space_forces(plant, panda.grasp_frame, np.concatenate([q, np.zeros(7)])[None], tau[None],
-                                     panda.arm)
+        measured = task_space_forces(
+            plant, panda.grasp_frame, np.concatenate([q, np.zeros(7)])[None], tau[None], panda.arm
+        )
         np.testing.assert_allclose(measured[0], force, atol=1e-8)
 
 
@@ -346,7 +424,7 @@ class StageFiguresTest(unittest.TestCase):
         self.assertAlmostEqual(sitting["reach"]["phase_end"], 1e-3)
         self.assertFalse(sitting["approach"]["phase_advanced"])
         self.assertAlmostEqual(sitting["approach"]["duration_s"], 1.0)
-        phase[100:] = np.exp(np.linspace(np.log(9e-3), np.log(4e-3), 100))    # the reach's decay running on
+        phase[100:] = np.exp(np.linspace(np.log(9e-3), np.log(4e-3), 100))  # the reach's decay running on
         self.assertFalse(stage_figures(log, 0)["approach"]["phase_advanced"])
         phase[101:] = np.exp(np.linspace(0.0, -3.0, 99))
         running = stage_figures(log, 0)["approach"]

@@ -96,9 +96,7 @@ class TestPickupScene(unittest.TestCase):
             self.assertIn(table, frames)
             self.assertLess(pair.depth, 1e-4)
         # The robot actually has collision geometry and starts clear of it.
-        self.assertGreater(
-            len(self.plant.GetCollisionGeometriesForBody(self.plant.GetBodyByName("panda_hand"))), 0
-        )
+        self.assertGreater(len(self.plant.GetCollisionGeometriesForBody(self.plant.GetBodyByName("panda_hand"))), 0)
 
     def test_table_extent_matches_the_constants(self):
         # The placement checks of the pick-up use these constants: they must be the model's.

@@ -1,4 +1,5 @@
 """Reach-to-grasp segmentation on the real drinking trials and on synthetic reaches."""
+
 from __future__ import annotations
 
 import unittest
@@ -8,8 +9,16 @@ import numpy as np
 from edmps_drake import PoseTrajectory
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import minimum_jerk
-from edmps_drake.mocap import (fill_gaps, hand_cluster, hand_poses, hand_speed, load_vicon_csv, lowpass_markers,
-                               segment_reach, synthetic_pickup_demonstrations)
+from edmps_drake.mocap import (
+    fill_gaps,
+    hand_cluster,
+    hand_poses,
+    hand_speed,
+    load_vicon_csv,
+    lowpass_markers,
+    segment_reach,
+    synthetic_pickup_demonstrations,
+)
 from edmps_drake.mocap.segmentation import SegmentationWarning, check_reach_consistency, reach_travel
 from mocap_shared_data import vicon_file
 
@@ -32,12 +41,12 @@ class RealDrinkingTrialsTest(unittest.TestCase):
                 self.assertGreater(reach_rotation_deg(reach.trajectory), 30.0)
                 self.assertLess(reach_rotation_deg(reach.trajectory), 90.0)
                 self.assertEqual(reach.trajectory.t[0], 0.0)
-                np.testing.assert_array_equal(reach.trajectory.position, poses.position[reach.start:reach.stop])
+                np.testing.assert_array_equal(reach.trajectory.position, poses.position[reach.start : reach.stop])
                 # The reach starts at rest and ends slow, before the faster lift to the mouth.
                 speed = hand_speed(poses)  # the speed the segmentation sees
                 self.assertLess(speed[reach.start], 0.05 * speed[reach.peak] + 1e-9)
                 self.assertLess(speed[reach.stop - 1], 0.2 * speed[reach.peak])
-                self.assertGreater(speed[reach.stop:].max(), 1.5 * speed[reach.peak])
+                self.assertGreater(speed[reach.stop :].max(), 1.5 * speed[reach.peak])
 
     def test_still_hand_of_a_left_hand_trial_is_no_reach(self) -> None:
         # The right hand rests on the table while the left hand drinks: its cluster
@@ -79,8 +88,11 @@ class SyntheticReachTest(unittest.TestCase):
     def test_slow_tremor_is_no_reach(self) -> None:
         # 0.5 mm in 1 s: peak speed 0.94 mm/s, far below the 0.05 m/s floor.
         slow = rest_move_rest(0.0005, 1.0)
-        with self.assertRaisesRegex(ValueError, r"no reach found: .*peak is 0.000\d+ m/s, below min_peak_speed "
-                                                r"0.05 m/s.*0.5 mm"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"no reach found: .*peak is 0.000\d+ m/s, below min_peak_speed "
+            r"0.05 m/s.*0.5 mm",
+        ):
             segment_reach(slow)
         # The floor is a parameter: turned off, the bout is segmented.
         reach = segment_reach(slow, min_peak_speed=0.0, min_travel=0.0)
@@ -101,8 +113,9 @@ class SyntheticReachTest(unittest.TestCase):
 
     def test_recording_that_starts_moving_is_an_error(self) -> None:
         t = np.arange(100) / 100.0
-        moving = PoseTrajectory(t, np.column_stack([t - 0.1 * np.cos(2 * np.pi * t), 0 * t, 0 * t]),
-                                np.tile([1.0, 0, 0, 0], (100, 1)))
+        moving = PoseTrajectory(
+            t, np.column_stack([t - 0.1 * np.cos(2 * np.pi * t), 0 * t, 0 * t]), np.tile([1.0, 0, 0, 0], (100, 1))
+        )
         with self.assertRaisesRegex(ValueError, "already moving"):
             segment_reach(moving)
 
@@ -128,8 +141,14 @@ def reach_into_lift() -> PoseTrajectory:
 
 def two_hump_reach() -> PoseTrajectory:
     """A reach in two submovements (60 mm in 0.45 s, a near stop, 45 mm in 0.5 s), a pause, then the lift."""
-    return drinking_trial([(0.5, 0.45, np.array([0.06, 0.0, 0.0])), (1.0, 0.5, np.array([0.045, 0.01, -0.005])),
-                           (2.0, 1.0, LIFT_UP), (3.8, 1.0, -LIFT_UP)])
+    return drinking_trial(
+        [
+            (0.5, 0.45, np.array([0.06, 0.0, 0.0])),
+            (1.0, 0.5, np.array([0.045, 0.01, -0.005])),
+            (2.0, 1.0, LIFT_UP),
+            (3.8, 1.0, -LIFT_UP),
+        ]
+    )
 
 
 class AcrossPeopleTest(unittest.TestCase):
@@ -139,17 +158,17 @@ class AcrossPeopleTest(unittest.TestCase):
         trial = reach_into_lift()
         speed = hand_speed(trial)
         reach = segment_reach(trial)
-        self.assertGreater(speed[reach.stop - 1:int(1.9 * 100)].min(), 0.2 * speed[reach.peak])  # no 20 % pause
+        self.assertGreater(speed[reach.stop - 1 : int(1.9 * 100)].min(), 0.2 * speed[reach.peak])  # no 20 % pause
         self.assertLess(reach.trajectory.duration, 1.5)
         self.assertAlmostEqual(reach_travel(reach.trajectory), 0.095, delta=0.015)
-        self.assertLess(np.ptp(reach.trajectory.position[:, 2]), 0.03)       # none of the lift's rise
+        self.assertLess(np.ptp(reach.trajectory.position[:, 2]), 0.03)  # none of the lift's rise
 
     def test_two_hump_reach_is_kept_whole(self) -> None:
         trial = two_hump_reach()
         reach = segment_reach(trial)
         self.assertGreater(reach.trajectory.duration, 0.9)
         self.assertAlmostEqual(reach_travel(reach.trajectory), 0.105, delta=0.01)
-        self.assertLess(trial.t[reach.stop - 1], 2.05)                        # before the lift
+        self.assertLess(trial.t[reach.stop - 1], 2.05)  # before the lift
 
     def test_lift_test_can_be_turned_off(self) -> None:
         # Without the lift test a two-hump reach ends at its first stop, as before.
@@ -185,12 +204,15 @@ class OutlierTrialTest(unittest.TestCase):
 
     def test_long_reach_is_refused_by_name(self) -> None:
         absorbed = reach(0.565, 3.1)  # a reach that absorbed the lift
-        with self.assertRaisesRegex(ValueError, r"S01R5.csv: reach duration [\d.]+ s is 2\.\d+x the median.*"
-                                                r"S01R5.csv: reach travel 56\d mm.*keep_outlier_segments=True"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"S01R5.csv: reach duration [\d.]+ s is 2\.\d+x the median.*"
+            r"S01R5.csv: reach travel 56\d mm.*keep_outlier_segments=True",
+        ):
             check_reach_consistency(self.normal + [absorbed], self.sources)
 
     def test_short_reach_is_refused_and_can_be_kept(self) -> None:
-        cut = reach(0.045, 0.36)      # a reach cut after its first hump
+        cut = reach(0.045, 0.36)  # a reach cut after its first hump
         with self.assertRaisesRegex(ValueError, r"S01R5.csv: reach duration .* is 0\.\d+x"):
             check_reach_consistency(self.normal + [cut], self.sources)
         with self.assertWarnsRegex(SegmentationWarning, "S01R5.csv"):

@@ -1,4 +1,5 @@
 """The sensitivity study: its indicators, its verdicts, its recommendation and the stage on a two-worker cluster."""
+
 from __future__ import annotations
 
 import tempfile
@@ -11,10 +12,11 @@ import numpy as np
 try:
     import dask.distributed
     import pandas as pd
-except ImportError:         # the experiments extra is not installed
+except ImportError:  # the experiments extra is not installed
     dask = pd = None
 try:
     import matplotlib
+
     matplotlib.use("Agg")
 except ImportError:
     matplotlib = None
@@ -61,31 +63,32 @@ class IndicatorsTest(unittest.TestCase):
         row = self.point("theta", n_basis)
         self.assertFalse(row["fit_ok"])
         self.assertIn(f"{n_basis} basis functions", row["error"])
-        self.assertNotIn("rep_rms_theta_deg", row)       # no numbers for a model that does not exist
+        self.assertNotIn("rep_rms_theta_deg", row)  # no numbers for a model that does not exist
 
     def test_every_rollout_ends_on_its_goal_so_the_end_error_cannot_rank_grid_points(self):
         rows = [self.point("position", n, a) for n in (5, 50) for a in (1.0, 50.0)]
         ends = np.array([[r["ape_max_position_mm"], r["ape_max_theta_deg"], r["aae_max_deg"]] for r in rows])
         errors = np.array([r["rep_rms_position_mm"] for r in rows])
         self.assertLess(ends.max(), 1e-6)
-        self.assertGreater(errors.max() / errors.min(), 10.0)   # while the reproduction error does rank them
+        self.assertGreater(errors.max() / errors.min(), 10.0)  # while the reproduction error does rank them
 
     def test_reproduction_errors_measure_a_known_offset_per_system(self):
         ref = self.reference.relative_to(self.case.frame_quaternion)
         # 2 mm along x and 0.5° more θ about the same axis: 2 mm, 0.5°, 0° exactly.
-        moved = PoseTrajectory(ref.t, ref.position + [2e-3, 0.0, 0.0],
-                               quat.from_angle_axis(ref.angle + np.radians(0.5), ref.axis))
+        moved = PoseTrajectory(
+            ref.t, ref.position + [2e-3, 0.0, 0.0], quat.from_angle_axis(ref.angle + np.radians(0.5), ref.axis)
+        )
         theta, axis = S._angle_axis_like(moved, ref.angle[0], ref.axis[0], ref.quaternion[0])
         errors = S._reproduction_errors(ref, moved, theta, axis)
         self.assertAlmostEqual(errors["rep_rms_position_mm"], 2.0, places=6)
         self.assertAlmostEqual(errors["rep_rms_theta_deg"], 0.5, places=6)
         self.assertLess(errors["rep_rms_axis_deg"], 1e-5)
         # The same rotations written as -q (here via (-θ, -v)) are the same reproduction.
-        flipped = PoseTrajectory(ref.t, moved.position, -quat.from_angle_axis(-(ref.angle + np.radians(0.5)),
-                                                                               -ref.axis))
+        flipped = PoseTrajectory(
+            ref.t, moved.position, -quat.from_angle_axis(-(ref.angle + np.radians(0.5)), -ref.axis)
+        )
         theta, axis = S._angle_axis_like(flipped, ref.angle[0], ref.axis[0], ref.quaternion[0])
-        self.assertAlmostEqual(S._reproduction_errors(ref, flipped, theta, axis)["rep_rms_theta_deg"], 0.5,
-                               places=6)
+        self.assertAlmostEqual(S._reproduction_errors(ref, flipped, theta, axis)["rep_rms_theta_deg"], 0.5, places=6)
 
 
 @unittest.skipIf(pd is None, _NEEDS)
@@ -95,23 +98,38 @@ class VerdictsTest(unittest.TestCase):
         """Five position points of one case; the first reproduces best."""
         rows = []
         for k, n in enumerate((50, 25, 15, 10, 5)):
-            rows.append({"case": "c", "system": "position", "n_basis": n, "alpha": 25.0, "fit_ok": True,
-                         "warnings": 0, "rep_rms_position_mm": 0.01 * (k + 1), "pcc_position_min": 0.9,
-                         "peak_position_ratio": 1.3, "is_default": n == S.DEFAULT_N_BASIS})
+            rows.append(
+                {
+                    "case": "c",
+                    "system": "position",
+                    "n_basis": n,
+                    "alpha": 25.0,
+                    "fit_ok": True,
+                    "warnings": 0,
+                    "rep_rms_position_mm": 0.01 * (k + 1),
+                    "pcc_position_min": 0.9,
+                    "peak_position_ratio": 1.3,
+                    "is_default": n == S.DEFAULT_N_BASIS,
+                }
+            )
         frame = pd.DataFrame(rows)
         for (index, column), value in changes.items():
             frame.loc[index, column] = value
         return frame
 
     def test_each_criterion_names_the_point_that_fails_it(self):
-        frame = self.frame({(1, "warnings"): 2, (2, "rep_rms_position_mm"): 1.5,
-                              (3, "pcc_position_min"): 0.9 - 2 * S.PCC_MARGIN,
-                              (4, "peak_position_ratio"): 1.3 * (1 - 2 * S.PEAK_MARGIN)})
+        frame = self.frame(
+            {
+                (1, "warnings"): 2,
+                (2, "rep_rms_position_mm"): 1.5,
+                (3, "pcc_position_min"): 0.9 - 2 * S.PCC_MARGIN,
+                (4, "peak_position_ratio"): 1.3 * (1 - 2 * S.PEAK_MARGIN),
+            }
+        )
         self.assertEqual(list(S.verdicts(frame)), ["good", "warning", "reproduction", "similarity", "peak rate"])
 
     def test_failed_fits_are_judged_failures_and_do_not_become_the_reference(self):
-        frame = self.frame({(0, "fit_ok"): False, (0, "rep_rms_position_mm"): np.nan,
-                              (2, "peak_position_ratio"): 2.0})
+        frame = self.frame({(0, "fit_ok"): False, (0, "rep_rms_position_mm"): np.nan, (2, "peak_position_ratio"): 2.0})
         verdicts = list(S.verdicts(frame))
         self.assertEqual(verdicts[0], "fit fails")
         # The reference is now the 25-RBF point: 2.0 is 54 % above its peak ratio.
@@ -120,8 +138,9 @@ class VerdictsTest(unittest.TestCase):
     def test_recommendation_follows_the_data_not_the_defaults(self):
         def table(good_n):
             return pd.DataFrame([[n in good_n] * 2 for n in (10, 25, 50)], index=[10, 25, 50], columns=[5.0, 25.0])
+
         tables = {"position": table({50}), "theta": table({25, 50}), "axis": table({10, 50})}
-        tables["theta"].loc[50, 5.0] = False     # at 50 RBFs only α_θ = 25 is good for θ
+        tables["theta"].loc[50, 5.0] = False  # at 50 RBFs only α_θ = 25 is good for θ
         n_basis, alphas = S.recommend(tables)
         self.assertEqual((n_basis, alphas["theta"]), (50, 25.0))
         self.assertIn("not the library's defaults", S.describe_recommendation((n_basis, alphas)))
@@ -140,14 +159,14 @@ class HeatMapTest(unittest.TestCase):
         S._grid_axes(axes, table, "theta", "θ")
         outlines = [p for p in axes.patches if isinstance(p, Rectangle)]
         plt.close(figure)
-        self.assertEqual([(p.get_x(), p.get_y()) for p in outlines], [(0.5, 0.5)])   # column 1, row 1
+        self.assertEqual([(p.get_x(), p.get_y()) for p in outlines], [(0.5, 0.5)])  # column 1, row 1
 
 
 @unittest.skipIf(pd is None or matplotlib is None, _NEEDS + " and matplotlib")
 class SensitivityStageTest(unittest.TestCase):
     """The stage on the built-in case, a tiny grid and a two-worker LocalCluster."""
 
-    N_BASIS = (5, S.DEFAULT_N_BASIS, 100)          # 100 > the built-in reference's 95 samples: fails
+    N_BASIS = (5, S.DEFAULT_N_BASIS, 100)  # 100 > the built-in reference's 95 samples: fails
     ALPHA = (1.0, 5.0, 25.0)
 
     @classmethod
@@ -157,8 +176,9 @@ class SensitivityStageTest(unittest.TestCase):
         cls.tmp = tempfile.TemporaryDirectory()
         cls.out = Path(cls.tmp.name)
         cls.messages = []
-        ctx = ExperimentContext(out=cls.out, quick=True, include_shared=False, n_workers=2,
-                                progress=cls.messages.append)
+        ctx = ExperimentContext(
+            out=cls.out, quick=True, include_shared=False, n_workers=2, progress=cls.messages.append
+        )
         try:
             with mock.patch.object(S, "QUICK_N_BASIS", cls.N_BASIS), mock.patch.object(S, "QUICK_ALPHA", cls.ALPHA):
                 cls.section = S.run(ctx)
@@ -199,7 +219,7 @@ class SensitivityStageTest(unittest.TestCase):
 
     def test_every_figure_has_a_png_and_an_svg_twin(self):
         self.assertEqual(self.section.key, "sensitivity")
-        self.assertEqual(len(self.section.figures), 2)      # the region over the cases, one per case
+        self.assertEqual(len(self.section.figures), 2)  # the region over the cases, one per case
         for name in self.section.figures:
             png = self.out / name
             self.assertGreater(png.stat().st_size, 20_000)

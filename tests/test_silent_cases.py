@@ -1,6 +1,7 @@
 """Generalizations that used to come back without a word: the paper axis system off its goal at τ, and
 goals so far away that the rollout moves many times faster than the demonstration, which the change-of-goal
 envelope lets through. Each warns by name, and not on a benign case."""
+
 import unittest
 import warnings
 
@@ -60,7 +61,7 @@ class MissedGoalTest(unittest.TestCase):
         model = EDMP(axis_system="paper").fit(self.demo)
         out, caught = _caught(lambda: model.generalize(self.goal))
         miss = self._miss(out)
-        self.assertGreater(miss, GOAL_TOLERANCE_RAD)                     # the silent case exists
+        self.assertGreater(miss, GOAL_TOLERANCE_RAD)  # the silent case exists
         messages = [str(w.message) for w in _of(caught, MissedGoalWarning)]
         self.assertEqual(len(messages), 1, [str(w.message) for w in caught])
         self.assertIn("miss their goal at τ", messages[0])
@@ -114,11 +115,14 @@ class ExcessiveSpeedTest(unittest.TestCase):
         t = np.linspace(0.0, 2.0, 400)
         u = minimum_jerk(t / 2.0)
         axis = np.tile([0.0, 0.0, 1.0], (len(t), 1))
-        demo = PoseTrajectory(t, np.column_stack([0.3 * u, 0.1 * u, 0.0 * u]),
-                              quat.from_angle_axis(np.radians(60.0 + 5.0 * u), axis))
+        demo = PoseTrajectory(
+            t, np.column_stack([0.3 * u, 0.1 * u, 0.0 * u]), quat.from_angle_axis(np.radians(60.0 + 5.0 * u), axis)
+        )
         model = EDMP().fit(demo)
-        goal = (demo.position[-1], quat.multiply(quat.from_rotation_vector([0.0, 0.0, np.radians(170.0)]),
-                                                 demo.quaternion[-1]))
+        goal = (
+            demo.position[-1],
+            quat.multiply(quat.from_rotation_vector([0.0, 0.0, np.radians(170.0)]), demo.quaternion[-1]),
+        )
         out, caught = _caught(lambda: model.generalize(goal))
         (warning,) = _of(caught, ExcessiveSpeedWarning)
         self.assertIn("x the demonstrated peak angular speed", str(warning.message))
@@ -138,9 +142,13 @@ class ExcessiveSpeedTest(unittest.TestCase):
     def test_a_still_demonstration_may_be_moved_a_few_centimetres(self):
         # The position never moves in the demonstration: the floor keeps a 3 cm goal from alarming.
         t = np.linspace(0.0, 2.0, 200)
-        demo = PoseTrajectory(t, np.tile([0.4, 0.0, 0.3], (len(t), 1)),
-                              quat.from_angle_axis(np.radians(40.0 + 80.0 * minimum_jerk(t / 2.0)),
-                                                   np.tile([0.0, 1.0, 0.0], (len(t), 1))))
+        demo = PoseTrajectory(
+            t,
+            np.tile([0.4, 0.0, 0.3], (len(t), 1)),
+            quat.from_angle_axis(
+                np.radians(40.0 + 80.0 * minimum_jerk(t / 2.0)), np.tile([0.0, 1.0, 0.0], (len(t), 1))
+            ),
+        )
         model = EDMP().fit(demo)
         _, caught = _caught(lambda: model.generalize((demo.position[-1] + [0.03, 0.0, 0.0], demo.quaternion[-1])))
         self.assertEqual(_of(caught, ExcessiveSpeedWarning), [])

@@ -1,4 +1,5 @@
 """learn_from_demonstrations and LearnedSkill: the whole learning stage."""
+
 import tempfile
 import unittest
 from pathlib import Path
@@ -53,8 +54,10 @@ class SyntheticSkillTest(unittest.TestCase):
         self.assertLess(angle.max(), np.radians(150))
 
     def test_generalizes_to_a_new_goal(self):
-        goal = (self.skill.mean.position[-1] + [0.05, -0.05, 0.0],
-                quat.multiply(quat.from_rotation_vector([0, 0, 0.4]), self.skill.mean.quaternion[-1]))
+        goal = (
+            self.skill.mean.position[-1] + [0.05, -0.05, 0.0],
+            quat.multiply(quat.from_rotation_vector([0, 0, 0.4]), self.skill.mean.quaternion[-1]),
+        )
         out = self.skill.generalize(goal)
         row = evaluate(self.skill.mean, out, goal_pose=goal)
         self.assertLess(row.ape[:3].max(), 1e-4)
@@ -104,10 +107,12 @@ class MarkerPipelineTest(unittest.TestCase):
 
     def test_bad_sampling_arguments_raise_by_name(self):
         demos = synthetic_pickup_demonstrations(n_demos=2, seed=0).poses
-        for kwargs, message in (({"n_samples": 0}, "n_samples must be an integer of at least 3"),
-                                ({"n_samples": 2.5}, "n_samples must be an integer"),
-                                ({"alpha_s": 0.0}, "alpha_s must be a finite positive"),
-                                ({"alpha_s": -1.0}, "alpha_s must be a finite positive")):
+        for kwargs, message in (
+            ({"n_samples": 0}, "n_samples must be an integer of at least 3"),
+            ({"n_samples": 2.5}, "n_samples must be an integer"),
+            ({"alpha_s": 0.0}, "alpha_s must be a finite positive"),
+            ({"alpha_s": -1.0}, "alpha_s must be a finite positive"),
+        ):
             with self.subTest(**kwargs), self.assertRaisesRegex(ValueError, message):
                 learn_from_demonstrations(demos, **kwargs)
 

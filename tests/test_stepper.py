@@ -1,5 +1,6 @@
 """The step-wise interface's float kernels against the numpy forms they replace, at a slowed phase (κ = 0.5),
 and its boundary checks (the hot path trusts what passed them)."""
+
 import unittest
 
 import numpy as np
@@ -80,13 +81,18 @@ class HalfSpeedTest(unittest.TestCase):
         tau, dt = 2.0, 0.002
         for alpha, beta in [(25.0, 6.25), (25.0, 12.0), (25.0, 2.0), (5.0, 1.25)]:
             Ad, Bd = SpringDamper(alpha, beta, tau, dt).discrete_matrices
-            step = DiscreteStep(Ad, Bd, np.zeros((3, 1)), np.zeros((3, 1)), alpha, alpha * beta, tau, dt,
-                                np.array([True]), np.zeros(1))
+            step = DiscreteStep(
+                Ad, Bd, np.zeros((3, 1)), np.zeros((3, 1)), alpha, alpha * beta, tau, dt, np.array([True]), np.zeros(1)
+            )
             for kappa in (0.5, 0.137, 1.0, 2.0):
                 expected_A, expected_B = SpringDamper(alpha, beta, tau, kappa * dt).discrete_matrices
-                np.testing.assert_allclose(Attractor(step).matrices(kappa),
-                                           np.concatenate([expected_A.ravel(), expected_B]), rtol=1e-12,
-                                           atol=1e-15, err_msg=f"alpha={alpha}, beta={beta}, kappa={kappa}")
+                np.testing.assert_allclose(
+                    Attractor(step).matrices(kappa),
+                    np.concatenate([expected_A.ravel(), expected_B]),
+                    rtol=1e-12,
+                    atol=1e-15,
+                    err_msg=f"alpha={alpha}, beta={beta}, kappa={kappa}",
+                )
 
 
 class BoundaryTest(unittest.TestCase):

@@ -22,17 +22,23 @@ def diagonal_covariance(variances: np.ndarray) -> np.ndarray:
     return cov
 
 
-
 def _release(k: float, d: float, m: float) -> tuple[float, float]:
     """(overshoot past rest as a fraction of the release offset, offset left after 3 undamped periods)
     of m ẍ + d ẋ + k x = 0 released at rest from x = 1, integrated by scipy to 1e-10."""
     from scipy.integrate import solve_ivp
 
     period = 2.0 * np.pi * np.sqrt(m / k)
-    solution = solve_ivp(lambda t, y: [y[1], -(d * y[1] + k * y[0]) / m], (0.0, 3.0 * period), [1.0, 0.0],
-                         rtol=1e-10, atol=1e-12, dense_output=True)
+    solution = solve_ivp(
+        lambda t, y: [y[1], -(d * y[1] + k * y[0]) / m],
+        (0.0, 3.0 * period),
+        [1.0, 0.0],
+        rtol=1e-10,
+        atol=1e-12,
+        dense_output=True,
+    )
     x = solution.sol(np.linspace(0.0, 3.0 * period, 20001))[0]
     return float(max(0.0, -x.min())), float(abs(x[-1]))
+
 
 class TestStiffnessMapping(unittest.TestCase):
     def setUp(self):
@@ -79,8 +85,10 @@ class TestStiffnessMapping(unittest.TestCase):
     def test_critical_damping_with_default_mass_and_inertia(self):
         # Behaviour, not the formula: a 2 kg mass (0.1 kg·m² inertia) on the scheduled spring and damper,
         # released from 1 cm, comes back without crossing (critical damping) and is not sluggish either.
-        for k, d, m in ((self.sched.translational_stiffness, self.sched.translational_damping, 2.0),
-                        (self.sched.rotational_stiffness, self.sched.rotational_damping, 0.1)):
+        for k, d, m in (
+            (self.sched.translational_stiffness, self.sched.translational_damping, 2.0),
+            (self.sched.rotational_stiffness, self.sched.rotational_damping, 0.1),
+        ):
             for k_i, d_i in zip(k.flat[::37], d.flat[::37]):
                 overshoot, settled = _release(k_i, d_i, m)
                 # ζ = 0.95 would overshoot by 7e-5; ζ = 1.05 would still be 2e-6 off after three periods,
@@ -102,8 +110,10 @@ class TestStiffnessMapping(unittest.TestCase):
         self.assertAlmostEqual(sched.rotational_stiffness.min(), 1.0)
         # ζ = 0.7: the classical overshoot of a released mass, exp(-π ζ / √(1 - ζ²)) = 4.6 %.
         expected = np.exp(-np.pi * 0.7 / np.sqrt(1.0 - 0.49))
-        for k, d, m in ((sched.translational_stiffness, sched.translational_damping, 3.0),
-                        (sched.rotational_stiffness, sched.rotational_damping, 0.5)):
+        for k, d, m in (
+            (sched.translational_stiffness, sched.translational_damping, 3.0),
+            (sched.rotational_stiffness, sched.rotational_damping, 0.5),
+        ):
             overshoot, _ = _release(k.flat[0], d.flat[0], m)
             self.assertAlmostEqual(overshoot, expected, delta=1e-4)
 
@@ -169,9 +179,7 @@ class TestScheduleInterpolation(unittest.TestCase):
         np.testing.assert_allclose(d[0], np.r_[self.dr[2], self.dt[2]])
 
     def test_increasing_phase_gives_same_interpolant(self):
-        flipped = StiffnessSchedule(
-            self.phase[::-1], self.kt[::-1], self.kr[::-1], self.dt[::-1], self.dr[::-1]
-        )
+        flipped = StiffnessSchedule(self.phase[::-1], self.kt[::-1], self.kr[::-1], self.dt[::-1], self.dr[::-1])
         q = np.linspace(-0.2, 1.2, 31)
         np.testing.assert_allclose(flipped.at(q)[0], self.sched.at(q)[0])
         np.testing.assert_allclose(flipped.at(q)[1], self.sched.at(q)[1])

@@ -1,4 +1,5 @@
 """The Dask sweep engine: a tiny sweep on a two-worker LocalCluster, Parquet, a bad scheduler address."""
+
 import importlib.util
 import math
 import tempfile
@@ -83,8 +84,10 @@ class ParquetTest(unittest.TestCase):
 
         from edmps_drake.experiments.sweep import write_parquet
 
-        rows = [{"scene": 0, "bottle": "blue", "success": True, "force_N": math.nan, "target": None},
-                {"scene": 1, "bottle": "yellow_1", "success": False, "force_N": 32.5, "target": "blue"}]
+        rows = [
+            {"scene": 0, "bottle": "blue", "success": True, "force_N": math.nan, "target": None},
+            {"scene": 1, "bottle": "yellow_1", "success": False, "force_N": 32.5, "target": "blue"},
+        ]
         with tempfile.TemporaryDirectory() as tmp:
             path = write_parquet(rows, Path(tmp) / "rows.parquet")
             frame = pd.read_parquet(path)

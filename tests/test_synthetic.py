@@ -1,4 +1,5 @@
 """The synthetic demonstration generator: seeding and ranges of variation."""
+
 from __future__ import annotations
 
 import unittest
@@ -49,7 +50,7 @@ class VariationTest(unittest.TestCase):
     def test_rests_then_moves_smoothly_and_lifts(self) -> None:
         for pose, (start, stop) in zip(self.demos.poses, self.demos.motion):
             speed = np.linalg.norm(pose.linear_velocity, axis=1)
-            self.assertLess(speed[: start].max(initial=0.0), 1e-9)
+            self.assertLess(speed[:start].max(initial=0.0), 1e-9)
             self.assertLess(speed[stop:].max(initial=0.0), 1e-9)
             self.assertGreater(speed.max(), 0.3)
             chord_height = np.linspace(pose.position[start, 2], pose.position[stop - 1, 2], stop - start)
@@ -68,8 +69,9 @@ class VariationTest(unittest.TestCase):
     def test_marker_noise_is_about_1_mm(self) -> None:
         clean = synthetic_pickup_demonstrations(n_demos=1, seed=3, noise_m=0.0, gaps_per_demo=0)
         noisy = synthetic_pickup_demonstrations(n_demos=1, seed=3, gaps_per_demo=0)
-        np.testing.assert_allclose(hand_poses(clean.markers[0], clean.spec).position, clean.poses[0].position,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            hand_poses(clean.markers[0], clean.spec).position, clean.poses[0].position, atol=1e-12
+        )
         self.assertAlmostEqual(float(np.std(noisy.markers[0].data - clean.markers[0].data)), 0.001, delta=2e-4)
 
     def test_cluster_axes_are_not_orthogonal(self) -> None:

@@ -1,5 +1,6 @@
 """TaskSequencer of the continuous pick-up, its stage primitive and the pose segments, on their own (no plant):
 the stages run on the phase, hand over on arrival, and fail (or drop) by name."""
+
 import unittest
 
 import numpy as np
@@ -24,9 +25,18 @@ class TaskSequencerTest(unittest.TestCase):
     """Two targets; the inputs the plant and the canonical system would give are fixed by hand."""
 
     def setUp(self):
-        self.sequencer = TaskSequencer([2, 0], [2.0, 2.5], DT, alpha_s=ALPHA_S, open_width=GRIPPER_OPEN,
-                                       closed_width=GRIPPER_CLOSED, cap_width=CAP, approach_height=0.08,
-                                       lift_height=0.1, place_clearance=0.003)
+        self.sequencer = TaskSequencer(
+            [2, 0],
+            [2.0, 2.5],
+            DT,
+            alpha_s=ALPHA_S,
+            open_width=GRIPPER_OPEN,
+            closed_width=GRIPPER_CLOSED,
+            cap_width=CAP,
+            approach_height=0.08,
+            lift_height=0.1,
+            place_clearance=0.003,
+        )
         self.simulator = Simulator(self.sequencer)
         self.context = self.simulator.get_mutable_context()
         down = RotationMatrix.MakeXRotation(np.pi)
@@ -91,16 +101,16 @@ class TaskSequencerTest(unittest.TestCase):
 
     # -- tests ---------------------------------------------------------------------------
     def test_reach_hands_over_on_arrival_not_when_its_phase_ends(self):
-        self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.31]))     # 3 cm short
+        self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.31]))  # 3 cm short
         self.step(SPENT)
         self.step()
-        self.assertEqual(self.stage(), "reach")              # the phase has run out, the hand is not there
+        self.assertEqual(self.stage(), "reach")  # the phase has run out, the hand is not there
         self.assertTrue(self.output("desired_pose").IsExactlyEqualTo(self.reach_pose))
         np.testing.assert_array_equal(self.output("stiffness"), np.full(6, 300.0))
-        self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.2815]))   # 1.5 mm: there ...
+        self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.2815]))  # 1.5 mm: there ...
         self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.2815]), speed=0.02)
         self.step()
-        self.assertEqual(self.stage(), "reach")              # ... but still moving at 2 cm/s
+        self.assertEqual(self.stage(), "reach")  # ... but still moving at 2 cm/s
         self.hand_at(RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.2815]), speed=0.005)
         self.step(1.0)
         self.assertEqual(self.stage(), "approach")
@@ -109,22 +119,22 @@ class TaskSequencerTest(unittest.TestCase):
         np.testing.assert_array_equal(self.output("desired_spatial_velocity"), np.zeros(6))
 
     def test_settle_is_set_only_while_a_stage_waits_for_arrival(self):
-        short = RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.283])          # 3 mm short
+        short = RigidTransform(self.pre_grasp.rotation(), [0.5, 0.1, 0.283])  # 3 mm short
         self.hand_at(short)
-        self.assertEqual(self.output("settle")[0], 0.0)      # the reach's phase runs: moving
+        self.assertEqual(self.output("settle")[0], 0.0)  # the reach's phase runs: moving
         self.step(SPENT)
         self.step()
         self.assertEqual(self.stage(), "reach")
-        self.assertEqual(self.output("settle")[0], 1.0)      # run out, not there: settling
+        self.assertEqual(self.output("settle")[0], 1.0)  # run out, not there: settling
         self.hand_at(self.pre_grasp)
         self.step(1.0)
-        self.assertEqual(self.stage(), "approach")            # a new motion: no settling
+        self.assertEqual(self.stage(), "approach")  # a new motion: no settling
         self.assertEqual(self.output("settle")[0], 0.0)
         self.run_through("lift", phase=HALFWAY)
-        self.assertEqual(self.output("settle")[0], 0.0)      # halfway through the lift
+        self.assertEqual(self.output("settle")[0], 0.0)  # halfway through the lift
         self.fix("phase", [SPENT])
         self.assertEqual(self.output("settle")[0], 1.0)
-        self.run_through("release", phase=SPENT)              # on the fingers, not on arrival
+        self.run_through("release", phase=SPENT)  # on the fingers, not on arrival
         self.assertEqual(self.output("settle")[0], 0.0)
 
     def test_a_stage_moves_with_its_phase_not_with_time(self):
@@ -153,7 +163,7 @@ class TaskSequencerTest(unittest.TestCase):
         self.run_through("approach", phase=SPENT)
         moved = RigidTransform(RotationMatrix.MakeZRotation(0.1) @ self.grasp.rotation(), [0.52, 0.1, 0.2])
         self.fix("grasp_pose", AbstractValue.Make(moved))
-        self.step()                                                      # sampled at the update
+        self.step()  # sampled at the update
         self.assertTrue(self.output("desired_pose").IsNearlyEqualTo(moved, 1e-9))
         self.assertTrue(self.output("goal_pose").IsNearlyEqualTo(moved, 1e-9))
         self.run_through("close")
@@ -167,9 +177,9 @@ class TaskSequencerTest(unittest.TestCase):
 
     def test_close_hands_over_when_the_fingers_stop_on_the_cap(self):
         self.run_through("close")
-        self.fingers(0.05, rate=-0.1)            # still closing
+        self.fingers(0.05, rate=-0.1)  # still closing
         self.step()
-        self.fingers(CAP + 0.002, rate=-0.05)    # on the cap, still squeezing in
+        self.fingers(CAP + 0.002, rate=-0.05)  # on the cap, still squeezing in
         self.step()
         self.assertEqual(self.stage(), "close")
         self.fingers(CAP + 0.002, rate=-0.001)
@@ -184,8 +194,9 @@ class TaskSequencerTest(unittest.TestCase):
         self.step()
         self.assertEqual(self.stage(), "release")
         outcome = self.sequencer.outcomes(self.context)[0]
-        self.assertEqual((outcome["outcome"], outcome["stage"], outcome["cause"]),
-                         ("failed", "close", "closed on nothing"))
+        self.assertEqual(
+            (outcome["outcome"], outcome["stage"], outcome["cause"]), ("failed", "close", "closed on nothing")
+        )
         self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)
         self.run_through("retreat")
         # The retreat goes up from where the hand was, to the pre-grasp height, then to the next target.
@@ -201,14 +212,14 @@ class TaskSequencerTest(unittest.TestCase):
         self.step()
         self.assertEqual(self.stage(), "hold")
         fallen = RigidTransform(self.grasp.rotation(), self.output("goal_pose").translation() - [0.0, 0.0, 0.05])
-        self.fix("measured_grasp_pose", AbstractValue.Make(fallen))     # the cap left the hand: 5 cm
+        self.fix("measured_grasp_pose", AbstractValue.Make(fallen))  # the cap left the hand: 5 cm
         t = self.context.get_time()
         self.step()
         self.assertEqual(self.stage(), "release")
         dropped = self.sequencer.outcomes(self.context)[0]
         self.assertEqual((dropped["outcome"], dropped["stage"], dropped["cause"]), ("dropped", "hold", "dropped"))
         self.assertAlmostEqual(dropped["time_s"], t + 0.5 * DT, delta=1e-9)
-        self.step()                                 # the hand is at rest: it opens
+        self.step()  # the hand is at rest: it opens
         self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)
         self.run_through("retreat")
         self.run_through("reach")
@@ -221,9 +232,9 @@ class TaskSequencerTest(unittest.TestCase):
         self.fix("measured_grasp_pose", AbstractValue.Make(self.output("goal_pose")))
         self.step()
         down = self.grasp.rotation()
-        thrown = RigidTransform(down, held + [0.0, 0.4, -0.05])        # a push threw the hand 40 cm
+        thrown = RigidTransform(down, held + [0.0, 0.4, -0.05])  # a push threw the hand 40 cm
         self.hand_at(thrown, speed=2.0)
-        self.fix("measured_grasp_pose", AbstractValue.Make(RigidTransform(down, held)))   # the bottle stayed
+        self.fix("measured_grasp_pose", AbstractValue.Make(RigidTransform(down, held)))  # the bottle stayed
         self.step()
         self.assertEqual(self.stage(), "release")
         # Held where the hand is, not pulled back 40 cm across the table by the spring, and the
@@ -238,16 +249,16 @@ class TaskSequencerTest(unittest.TestCase):
         self.assertEqual(self.output("width_command")[0], GRIPPER_CLOSED)
         self.hand_at(further, speed=0.0)
         self.step()
-        self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)   # at rest: now the hand opens
+        self.assertEqual(self.output("width_command")[0], GRIPPER_OPEN)  # at rest: now the hand opens
         self.fingers(GRIPPER_OPEN)
         self.step(1.0)
-        self.assertEqual(self.stage(), "retreat")                        # open: up from where it is
+        self.assertEqual(self.stage(), "retreat")  # open: up from where it is
         np.testing.assert_allclose(self.desired(), further.translation(), atol=1e-12)
         self.assertGreater(self.output("goal_pose").translation()[2], self.grasp.translation()[2] + 0.079)
 
     def test_a_stage_that_does_not_arrive_times_out(self):
         self.run_through("lift", phase=SPENT)
-        self.hand_at(self.grasp)                                         # held down 10 cm below the lift
+        self.hand_at(self.grasp)  # held down 10 cm below the lift
         self.fix("measured_grasp_pose", AbstractValue.Make(self.grasp))  # with the bottle in it
         start = self.context.get_time()
         while self.stage() == "lift" and self.context.get_time() < start + 10.0:
@@ -260,12 +271,12 @@ class TaskSequencerTest(unittest.TestCase):
         plan = self.sequencer.phase_plan()
         self.assertEqual(len(plan), 2 * (len(STAGES) - 1))
         self.assertEqual(plan[0], 2.0)
-        self.assertEqual(plan[len(STAGES) - 1], 2.5)                     # the second target's reach
+        self.assertEqual(plan[len(STAGES) - 1], 2.5)  # the second target's reach
         seen = [self.output("phase_movement")[0]]
         for stage in (*STAGES[1:-1], "reach"):
             self.run_through(stage)
             seen.append(self.output("phase_movement")[0])
-        self.assertEqual(seen, list(range(len(STAGES))))                 # the next reach: movement 8
+        self.assertEqual(seen, list(range(len(STAGES))))  # the next reach: movement 8
 
     def test_the_edmp_gets_the_phase_of_its_reach_only(self):
         self.fix("phase", [0.3])
@@ -280,12 +291,19 @@ class TaskSequencerTest(unittest.TestCase):
         self.assertEqual(self.sequencer.GetOutputPort("stage").Eval(fresh)[0], 0.0)
 
     def test_rejects_bad_parameters(self):
-        common = dict(alpha_s=ALPHA_S, open_width=GRIPPER_OPEN, cap_width=CAP, approach_height=0.08,
-                      lift_height=0.1, place_clearance=0.003)
-        for kwargs, message in (({"targets": [], "reach_durations": 2.0}, "targets"),
-                                ({"targets": [0], "reach_durations": -1.0}, "reach_durations"),
-                                ({"targets": [0], "reach_durations": 2.0, "durations": {"lift": 1.0}},
-                                 "durations")):
+        common = dict(
+            alpha_s=ALPHA_S,
+            open_width=GRIPPER_OPEN,
+            cap_width=CAP,
+            approach_height=0.08,
+            lift_height=0.1,
+            place_clearance=0.003,
+        )
+        for kwargs, message in (
+            ({"targets": [], "reach_durations": 2.0}, "targets"),
+            ({"targets": [0], "reach_durations": -1.0}, "reach_durations"),
+            ({"targets": [0], "reach_durations": 2.0, "durations": {"lift": 1.0}}, "durations"),
+        ):
             with self.subTest(message), self.assertRaisesRegex(ValueError, message):
                 TaskSequencer(dt=DT, **kwargs, **common)
 
@@ -304,7 +322,7 @@ class StagePrimitiveTest(unittest.TestCase):
         p0, q0, p1, q1 = _generic_turn()
         primitive, tau, kappa = StagePrimitive(p0, q0, p1, q1), 1.2, 0.6
         phase = lambda t: np.exp(-ALPHA_S * kappa * t / tau)  # noqa: E731
-        rate = lambda t: -ALPHA_S * kappa / tau * phase(t)     # noqa: E731
+        rate = lambda t: -ALPHA_S * kappa / tau * phase(t)  # noqa: E731
         pose = lambda t: primitive.pose(nominal_progress(phase(t), rate(t), ALPHA_S)[0])  # noqa: E731
         twist = lambda t: primitive.rates(*nominal_progress(phase(t), rate(t), ALPHA_S))  # noqa: E731
         h = 1e-5
@@ -314,8 +332,9 @@ class StagePrimitiveTest(unittest.TestCase):
             omega = quat.to_rotation_vector(quat.multiply(q_plus, quat.conjugate(q_minus))) / (2 * h)
             np.testing.assert_allclose(V[:3], omega, atol=1e-6, err_msg=f"ω at t = {t}")
             np.testing.assert_allclose(V[3:], (p_plus - p_minus) / (2 * h), atol=1e-6, err_msg=f"v at t = {t}")
-            np.testing.assert_allclose(A, (twist(t + h)[0] - twist(t - h)[0]) / (2 * h), atol=1e-5,
-                                       err_msg=f"A at t = {t}")
+            np.testing.assert_allclose(
+                A, (twist(t + h)[0] - twist(t - h)[0]) / (2 * h), atol=1e-5, err_msg=f"A at t = {t}"
+            )
             self.assertGreater(np.linalg.norm(V[:3]), 0.1)
         # The slowed stage ends at τ / κ, on the goal, at rest.
         p_end, q_end = pose(tau / kappa + 1e-9)

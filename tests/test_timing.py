@@ -1,4 +1,5 @@
 """Timing is data: irregular samples, gaps and holds in a demonstration (EDMP.fit, dmp.timing, fit diagnostics)."""
+
 from __future__ import annotations
 
 import tempfile
@@ -8,8 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
-from edmps_drake.dmp import (EDMP, DMPParameters, FitDiagnostics, GeneralizationWarning, TimingWarning,
-                             TransformationSystem)
+from edmps_drake.dmp import (
+    EDMP,
+    DMPParameters,
+    FitDiagnostics,
+    GeneralizationWarning,
+    TimingWarning,
+    TransformationSystem,
+)
 from edmps_drake.dmp import timing
 from edmps_drake.math import quaternion as quat
 from edmps_drake.reference import minimum_jerk, reference_demonstration
@@ -34,8 +41,9 @@ def two_moves(pause: float, samples: bool, rate: float = 10.0, move: float = 2.0
 def one_move(rate: float = 10.0, duration: float = 4.0) -> PoseTrajectory:
     t = np.arange(int(round(duration * rate)) + 1) / rate
     u = minimum_jerk(t / duration)[:, None]
-    return PoseTrajectory(t, A + u * (C - A), quat.from_angle_axis(np.radians(20 + 70 * u[:, 0]),
-                                                                    np.tile(AXIS, (len(t), 1))))
+    return PoseTrajectory(
+        t, A + u * (C - A), quat.from_angle_axis(np.radians(20 + 70 * u[:, 0]), np.tile(AXIS, (len(t), 1)))
+    )
 
 
 def fit(demo: PoseTrajectory, **params) -> tuple[EDMP, list]:
@@ -52,8 +60,10 @@ def errors_at_samples(model: EDMP, demo: PoseTrajectory, at: np.ndarray | None =
     position = np.column_stack([np.interp(at, out.t, out.position[:, k]) for k in range(3)])
     q = np.column_stack([np.interp(at, out.t, out.quaternion[:, k]) for k in range(4)])
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    return (float(np.linalg.norm(position - demo.position, axis=1).max() * 1e3),
-            float(np.degrees(quat.angular_distance(q, demo.quaternion).max())))
+    return (
+        float(np.linalg.norm(position - demo.position, axis=1).max() * 1e3),
+        float(np.degrees(quat.angular_distance(q, demo.quaternion).max())),
+    )
 
 
 def path(trajectory: PoseTrajectory) -> float:
@@ -96,7 +106,7 @@ class GapTest(unittest.TestCase):
         self.assertGreater(start, 1.5)
         self.assertGreaterEqual(end, 20.0)
         self.assertLess(end, 20.5)
-        self.assertEqual(d.removed_time, 0.0)              # kept
+        self.assertEqual(d.removed_time, 0.0)  # kept
 
     def test_diagnostics_measure_the_reproduction_independently(self):
         d = self.model.fit_diagnostics_
@@ -146,7 +156,7 @@ class RemoveTest(unittest.TestCase):
         self.assertEqual(keep.tau_, remove.tau_)
 
     def test_too_few_samples_without_the_holds_is_refused_by_name(self):
-        demo = two_moves(5.0, samples=True, rate=5.0, move=1.0)     # 5 + 5 moving samples, 25 held
+        demo = two_moves(5.0, samples=True, rate=5.0, move=1.0)  # 5 + 5 moving samples, 25 held
         with self.assertRaisesRegex(ValueError, "pauses='remove'.*pauses='keep'"):
             EDMP(pauses="remove").fit(demo)
         self.assertFalse(hasattr(EDMP(pauses="remove"), "fit_diagnostics_"))
@@ -170,8 +180,11 @@ class HoldDetectionTest(unittest.TestCase):
         # 12 mm/s for 3 s in the middle: never within 3 mm of one pose for 0.4 s.
         t = np.arange(0, 7.0001, 0.05)
         x = np.interp(t, [0, 2, 5, 7], [0.0, 0.3, 0.336, 0.6])
-        demo = PoseTrajectory(t, np.column_stack([x, 0 * t, 0 * t]),
-                              quat.from_angle_axis(np.radians(30 + 10 * t), np.tile(AXIS, (len(t), 1))))
+        demo = PoseTrajectory(
+            t,
+            np.column_stack([x, 0 * t, 0 * t]),
+            quat.from_angle_axis(np.radians(30 + 10 * t), np.tile(AXIS, (len(t), 1))),
+        )
         self.assertEqual(timing.inspect(demo).holds.shape, (0, 2))
 
     def test_turning_in_place_is_no_hold(self):
@@ -183,8 +196,9 @@ class HoldDetectionTest(unittest.TestCase):
 
     def test_time_map_known_answers(self):
         holds = np.array([[1.0, 3.0], [5.0, 6.0]])
-        np.testing.assert_allclose(timing.time_map(np.array([0.5, 1.0, 2.0, 3.0, 4.0, 5.5, 7.0]), holds),
-                                   [0.5, 1.0, 1.0, 1.0, 2.0, 3.0, 4.0])
+        np.testing.assert_allclose(
+            timing.time_map(np.array([0.5, 1.0, 2.0, 3.0, 4.0, 5.5, 7.0]), holds), [0.5, 1.0, 1.0, 1.0, 2.0, 3.0, 4.0]
+        )
 
 
 class SamplingTest(unittest.TestCase):
@@ -194,8 +208,9 @@ class SamplingTest(unittest.TestCase):
         t = demo.t.copy()
         t[1:-1] += rng.uniform(-0.5, 0.5, len(t) - 2) * 0.1
         u = minimum_jerk(t / t[-1])[:, None]
-        jittered = PoseTrajectory(t, A + u * (C - A), quat.from_angle_axis(np.radians(20 + 70 * u[:, 0]),
-                                                                             np.tile(AXIS, (len(t), 1))))
+        jittered = PoseTrajectory(
+            t, A + u * (C - A), quat.from_angle_axis(np.radians(20 + 70 * u[:, 0]), np.tile(AXIS, (len(t), 1)))
+        )
         model, caught = fit(jittered)
         d = model.fit_diagnostics_
         self.assertTrue(d.resampled)
@@ -242,12 +257,16 @@ class EnvelopeWarningTest(unittest.TestCase):
         t1 = np.arange(21) / 20.0
         t = np.concatenate([t1, 19.0 + t1])
         x = np.concatenate([0.5 * t1, 0.5 + 0.5 * t1])
-        demo = PoseTrajectory(t, np.column_stack([x, 0.1 * np.sin(3 * x), 0 * t]),
-                              quat.from_angle_axis(np.radians(30 + 60 * x), np.tile(AXIS, (len(t), 1))))
+        demo = PoseTrajectory(
+            t,
+            np.column_stack([x, 0.1 * np.sin(3 * x), 0 * t]),
+            quat.from_angle_axis(np.radians(30 + 60 * x), np.tile(AXIS, (len(t), 1))),
+        )
         model, caught = fit(demo, pauses="keep")
         messages = [str(w.message) for w in caught if w.category is GeneralizationWarning]
-        self.assertTrue(any("reproduction of the demonstration leaves the demonstrated envelope" in m
-                            for m in messages), messages)
+        self.assertTrue(
+            any("reproduction of the demonstration leaves the demonstrated envelope" in m for m in messages), messages
+        )
         named = [m for m in messages if "envelope" in m][0]
         self.assertRegex(named, "position path is [0-9.]+x|bounding box by")
         d = model.fit_diagnostics_

@@ -1,4 +1,5 @@
 """PoseTrajectory.relative_to: orientations written in another frame, as the indicators score them."""
+
 from __future__ import annotations
 
 import unittest

@@ -1,4 +1,5 @@
 """Canonical system, spring-damper discretization and the point-attractor transformation system."""
+
 import unittest
 
 import numpy as np
@@ -31,14 +32,15 @@ class SpringDamperTest(unittest.TestCase):
         system = SpringDamper(alpha=25.0, beta=6.25, tau=2.0, dt=0.002)
         n = 1000
         t = np.arange(n) * system.dt
-        u = np.sin(3 * (t + 0.5 * system.dt))   # held at the midpoint of each step
+        u = np.sin(3 * (t + 0.5 * system.dt))  # held at the midpoint of each step
         x = np.array([0.3, -0.1])
         A, B = system.continuous_matrices
         free = system.free_response(n)
         z, zd = system.forced_response(u[:, None])
         predicted = free[:, 0, :] @ x + z[:, 0]
-        exact = solve_ivp(lambda tt, xx: A @ xx + B * np.sin(3 * tt), (0, t[-1]), x, t_eval=t,
-                          rtol=1e-11, atol=1e-13).y[0]
+        exact = solve_ivp(
+            lambda tt, xx: A @ xx + B * np.sin(3 * tt), (0, t[-1]), x, t_eval=t, rtol=1e-11, atol=1e-13
+        ).y[0]
         self.assertLess(np.abs(predicted - exact).max(), 1e-6)
 
     def test_step_equals_filtered_response(self):
@@ -69,7 +71,7 @@ class TransformationSystemTest(unittest.TestCase):
         args = (self.demo.position[:1], self.demo.position[-1:], 2.0, self.dt, 1000)
         err_ls = np.abs(ls.rollout(*args)[0][0] - self.demo.position).max()
         err_lwr = np.abs(lwr.rollout(*args)[0][0] - self.demo.position).max()
-        self.assertLess(err_lwr, 0.01)        # still a faithful fit at 1 cm
+        self.assertLess(err_lwr, 0.01)  # still a faithful fit at 1 cm
         self.assertLess(err_ls, err_lwr)
 
     def test_batch_of_goals_converges_without_overshoot_after_tau(self):
@@ -104,20 +106,22 @@ class TransformationSystemTest(unittest.TestCase):
 
     def test_bad_samples_and_parameters_are_rejected_by_name(self):
         t, y = self.demo.t, self.demo.position
-        cases = [((t, y[:, 0]), {}, "y must have 2 dimension"),
-                 ((t[:-1], y), {}, "one row per sample time"),
-                 ((t[::-1], y), {}, "t must be strictly increasing"),
-                 ((t[:2], y[:2]), {}, "at least 3 samples"),
-                 ((t, y), {"beta": 0.0}, "beta must be a positive"),
-                 ((t, y), {"alpha": float("nan")}, "alpha must be a positive"),
-                 ((t, y), {"ridge": -1.0}, "ridge must be a non-negative")]
+        cases = [
+            ((t, y[:, 0]), {}, "y must have 2 dimension"),
+            ((t[:-1], y), {}, "one row per sample time"),
+            ((t[::-1], y), {}, "t must be strictly increasing"),
+            ((t[:2], y[:2]), {}, "at least 3 samples"),
+            ((t, y), {"beta": 0.0}, "beta must be a positive"),
+            ((t, y), {"alpha": float("nan")}, "alpha must be a positive"),
+            ((t, y), {"ridge": -1.0}, "ridge must be a non-negative"),
+        ]
         for args, params, message in cases:
             with self.subTest(message=message), self.assertRaisesRegex(ValueError, message):
                 TransformationSystem(DMPParameters(**params)).fit(*args)
 
     def test_scaled_formulation_refuses_a_dimension_that_does_not_move(self):
         y = self.demo.position.copy()
-        y[:, 2] = 0.3 + 0.01 * np.sin(np.pi * self.demo.t / self.demo.t[-1])   # ends where it starts
+        y[:, 2] = 0.3 + 0.01 * np.sin(np.pi * self.demo.t / self.demo.t[-1])  # ends where it starts
         with self.assertRaisesRegex(ValueError, r"dimension\(s\) \[2\].*formulation='scale_free'"):
             TransformationSystem(DMPParameters(formulation="scaled")).fit(self.demo.t, y)
         auto = TransformationSystem(DMPParameters(formulation="auto")).fit(self.demo.t, y)

@@ -1,4 +1,5 @@
 """Millimetres labelled as metres are caught on load, with the unit that fits (issue 18, item 7)."""
+
 import tempfile
 import unittest
 from pathlib import Path
@@ -24,19 +25,24 @@ class PoseFileUnitsTest(unittest.TestCase):
 
     def saved(self, name, factor=1.0, time_factor=1.0):
         path = self.dir / name
-        save_pose_file(path, PoseTrajectory(self.demo.t * time_factor, self.demo.position * factor,
-                                            self.demo.quaternion))
+        save_pose_file(
+            path, PoseTrajectory(self.demo.t * time_factor, self.demo.position * factor, self.demo.quaternion)
+        )
         return path
 
     def test_millimetres_labelled_as_metres_are_named(self):
         for suffix in (".csv", ".npz"):
             with self.subTest(suffix=suffix):
                 path = self.saved(f"mm{suffix}", 1000.0)
-                with self.assertRaisesRegex(ValueError, rf"mm{suffix}: the positions span 450 m .*look like "
-                                                        r"millimetres; pass units='mm'"):
+                with self.assertRaisesRegex(
+                    ValueError,
+                    rf"mm{suffix}: the positions span 450 m .*look like "
+                    r"millimetres; pass units='mm'",
+                ):
                     load_pose_file(path)
-                np.testing.assert_allclose(load_pose_file(path, units="mm").position, self.demo.position,
-                                           rtol=1e-12, atol=1e-15)
+                np.testing.assert_allclose(
+                    load_pose_file(path, units="mm").position, self.demo.position, rtol=1e-12, atol=1e-15
+                )
 
     def test_centimetres_are_told_apart_from_millimetres(self):
         with self.assertRaisesRegex(ValueError, "look like centimetres; pass units='cm'"):
@@ -73,15 +79,18 @@ class MarkerFileUnitsTest(unittest.TestCase):
         lines[4] = lines[4].replace("mm", "m")
         edited = self.dir / "ADL001DR1_m.csv"
         edited.write_text("\n".join(lines))
-        with self.assertRaisesRegex(ValueError, r"ADL001DR1_m.csv: the positions span .* m when read as 'm'.*"
-                                                r"millimetres; pass units='mm'"):
+        with self.assertRaisesRegex(
+            ValueError,
+            r"ADL001DR1_m.csv: the positions span .* m when read as 'm'.*"
+            r"millimetres; pass units='mm'",
+        ):
             load_demonstration_file(edited)
         original = load_vicon_csv(source)
         np.testing.assert_array_equal(load_demonstration_file(edited, units="mm").data, original.data)
 
     def test_a_c3d_in_millimetres_labelled_m(self):
         t = np.arange(200) / 100.0
-        path_m = np.stack([0.3 * np.sin(t), 0.2 * t, 0.1 + 0 * t], axis=1)[:, None, :]   # a plausible reach, m
+        path_m = np.stack([0.3 * np.sin(t), 0.2 * t, 0.1 + 0 * t], axis=1)[:, None, :]  # a plausible reach, m
         markers = MarkerTrajectories(t, ["S:A"], path_m * 1000.0, first_frame=1)
         save_c3d(self.dir / "mm.c3d", markers)
         with self.assertRaisesRegex(ValueError, "mm.c3d: .*millimetres; pass units='mm'"):

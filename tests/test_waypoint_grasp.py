@@ -36,8 +36,10 @@ class TestGripperController(unittest.TestCase):
     def test_the_primitive_law_gives_the_controller_s_forces(self):
         # The pick-up runs the law as C++ primitives; the Python controller is its oracle, over states
         # that squeeze, open, saturate or not and are off-centre.
-        law, python = MakePandaGripperLaw(max_force=30.0, k_width=1500.0, k_center=80.0), \
-            PandaGripperController(max_force=30.0, k_width=1500.0, k_center=80.0)
+        law, python = (
+            MakePandaGripperLaw(max_force=30.0, k_width=1500.0, k_center=80.0),
+            PandaGripperController(max_force=30.0, k_width=1500.0, k_center=80.0),
+        )
         contexts = law.CreateDefaultContext(), python.CreateDefaultContext()
         rng = np.random.default_rng(3)
         saturated = 0

@@ -66,15 +66,11 @@ class WaypointPoseSource(LeafSystem):
         for duration, X1, width in segments:
             R_rel = X1.rotation() @ X0.rotation().inverse()
             aa = R_rel.ToAngleAxis()
-            self._segments.append(
-                (t0, float(duration), X0, X1, aa.axis() * aa.angle(), float(width))
-            )
+            self._segments.append((t0, float(duration), X0, X1, aa.axis() * aa.angle(), float(width)))
             t0, X0 = t0 + duration, X1
         self.end_time = t0
         self._cache_time, self._cache = None, None
-        self.DeclareAbstractOutputPort(
-            "desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
-        )
+        self.DeclareAbstractOutputPort("desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose)
         self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity)
         self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration)
         self.DeclareVectorOutputPort("width_command", 1, self._calc_width)
@@ -134,9 +130,7 @@ class PickupResult:
     @property
     def success(self) -> bool:
         return (
-            self.lifted_height >= 0.08
-            and self.distance_to_hand < 0.03
-            and self.max_tilt_before_grasp < np.radians(5)
+            self.lifted_height >= 0.08 and self.distance_to_hand < 0.03 and self.max_tilt_before_grasp < np.radians(5)
         )
 
 

@@ -6,6 +6,7 @@ rollout itself produced. Rotation vectors r = θu (rad) map to quaternions
 ``[cos θ/2, sin θ/2 u]`` (scalar first, Hamilton); ``log2`` is the inverse on
 the quaternion as given (no sign flip), so θ ∈ [0, 2π).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -71,5 +72,11 @@ def times_exp2_rows(p: np.ndarray, r: np.ndarray) -> np.ndarray:
     qw = np.cos(0.5 * theta)
     qx, qy, qz = r * (0.5 * np.sinc(theta / (2.0 * np.pi)))
     pw, px, py, pz = p
-    return np.stack([pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw])
+    return np.stack(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ]
+    )

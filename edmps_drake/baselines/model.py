@@ -5,6 +5,7 @@ Positions use the library's own point attractor
 with EDMP differs only in the orientation part: a unit-quaternion DMP of
 :mod:`edmps_drake.baselines.orientation` instead of EDMP's θ and axis systems.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,9 +39,16 @@ class _QuaternionDMP:
 
     _orientation_class: type[_OrientationSystem]
 
-    def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_q: float = 25.0,
-                 alpha_s: float = DEFAULT_ALPHA_S, forcing_scale: str = "diagonal", ridge: float = 1e-10,
-                 start_at_rest: bool = False):
+    def __init__(
+        self,
+        n_basis: int = 25,
+        alpha_p: float = 25.0,
+        alpha_q: float = 25.0,
+        alpha_s: float = DEFAULT_ALPHA_S,
+        forcing_scale: str = "diagonal",
+        ridge: float = 1e-10,
+        start_at_rest: bool = False,
+    ):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_q = alpha_q
@@ -50,8 +58,10 @@ class _QuaternionDMP:
         self.start_at_rest = start_at_rest
 
     def get_params(self) -> dict:
-        return {name: getattr(self, name) for name in (
-            "n_basis", "alpha_p", "alpha_q", "alpha_s", "forcing_scale", "ridge", "start_at_rest")}
+        return {
+            name: getattr(self, name)
+            for name in ("n_basis", "alpha_p", "alpha_q", "alpha_s", "forcing_scale", "ridge", "start_at_rest")
+        }
 
     # -- learning -----------------------------------------------------------
     def fit(self, trajectory: PoseTrajectory) -> "_QuaternionDMP":
@@ -61,8 +71,13 @@ class _QuaternionDMP:
         samples or a demonstration that does not move.
         """
         alpha_p, alpha_q = check_alpha("alpha_p", self.alpha_p), check_alpha("alpha_q", self.alpha_q)
-        shared = DMPParameters(n_basis=self.n_basis, alpha=alpha_p, alpha_s=self.alpha_s, ridge=self.ridge,
-                               start_at_rest=self.start_at_rest)
+        shared = DMPParameters(
+            n_basis=self.n_basis,
+            alpha=alpha_p,
+            alpha_s=self.alpha_s,
+            ridge=self.ridge,
+            start_at_rest=self.start_at_rest,
+        )
         orientation_params = shared.replace(alpha=alpha_q)
         _validation.check_choice("forcing_scale", self.forcing_scale, FORCING_SCALES)
         check_demonstration(trajectory, self.n_basis)
@@ -88,32 +103,52 @@ class _QuaternionDMP:
 
     def _inputs(self, goal_positions, goal_quaternions, start_position, start_quaternion):
         self._check_fitted()
-        return batch_poses(goal_positions, goal_quaternions, start_position, start_quaternion,
-                           self.position_.y0_, self.orientation_.start_)
+        return batch_poses(
+            goal_positions,
+            goal_quaternions,
+            start_position,
+            start_quaternion,
+            self.position_.y0_,
+            self.orientation_.start_,
+        )
 
-    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
-                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
-                         duration: float | None = None, dt: float | None = None,
-                         settle_time: float = 0.0) -> PoseTrajectoryBatch:
+    def generalize_batch(
+        self,
+        goal_positions: ArrayLike,
+        goal_quaternions: ArrayLike,
+        start_position: ArrayLike | None = None,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectoryBatch:
         """Generalizes to B goals at once, vectorized over B (one loop over the time steps).
 
         Arguments, shapes, units and the time grid as :meth:`edmps_drake.dmp.EDMP.generalize_batch`.
         The orientation converges to the goal asymptotically (it is near, not at, the goal at τ).
         """
-        goal_p, goal_q, start_p, start_q = self._inputs(goal_positions, goal_quaternions, start_position,
-                                                        start_quaternion)
+        goal_p, goal_q, start_p, start_q = self._inputs(
+            goal_positions, goal_quaternions, start_position, start_quaternion
+        )
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         # Outputs (7 floats a sample) plus the rollouts' temporaries of the same size.
-        _memory.guard_allocation(2 * 7 * 8 * len(goal_p) * n_steps,
-                                 f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
-                                 hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
+        _memory.guard_allocation(
+            2 * 7 * 8 * len(goal_p) * n_steps,
+            f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
+            hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call",
+        )
         position = self.position_.rollout(start_p, goal_p, tau, dt, n_steps)[0]
         quaternion = self.orientation_.rollout(start_q, goal_q, tau, dt, n_steps)
         return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion)
 
-    def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
-                   duration: float | None = None, dt: float | None = None,
-                   settle_time: float = 0.0) -> PoseTrajectory:
+    def generalize(
+        self,
+        goal_pose: PoseLike | None = None,
+        start_pose: PoseLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectory:
         """Generalizes to one goal pose ``(position (3,), quaternion (4,))``; None means as demonstrated.
 
         See :meth:`generalize_batch` for the arguments; returns a :class:`PoseTrajectory`.
@@ -123,10 +158,16 @@ class _QuaternionDMP:
         start_p, start_q = as_pose("start_pose", start_pose, (self.position_.y0_, self.orientation_.start_))
         return self.generalize_batch(goal_p[None], goal_q[None], start_p, start_q, duration, dt, settle_time)[0]
 
-    def orientation_with_goal_switch(self, goal_quaternion: ArrayLike, new_goal_quaternion: ArrayLike,
-                                     switch_time: float, start_quaternion: ArrayLike | None = None,
-                                     duration: float | None = None, dt: float | None = None,
-                                     settle_time: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    def orientation_with_goal_switch(
+        self,
+        goal_quaternion: ArrayLike,
+        new_goal_quaternion: ArrayLike,
+        switch_time: float,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(t ``(M,)`` s, quaternions ``(M, 4)``) of a rollout whose goal switches at ``switch_time`` s.
 
         The orientation state is kept across the switch (pose and angular
@@ -135,12 +176,19 @@ class _QuaternionDMP:
         self._check_fitted()
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         switch_time = check_real("switch_time", switch_time, 0.0, hint="seconds from the start of the movement")
-        goal_q = as_unit_quaternions("goal_quaternion", as_float_array("goal_quaternion", goal_quaternion,
-                                                                       (4,), ndim=1))
-        new_q = as_unit_quaternions("new_goal_quaternion", as_float_array(
-            "new_goal_quaternion", new_goal_quaternion, (4,), ndim=1))
-        start_q = self.orientation_.start_ if start_quaternion is None else as_unit_quaternions(
-            "start_quaternion", as_float_array("start_quaternion", start_quaternion, (4,), ndim=1))
+        goal_q = as_unit_quaternions(
+            "goal_quaternion", as_float_array("goal_quaternion", goal_quaternion, (4,), ndim=1)
+        )
+        new_q = as_unit_quaternions(
+            "new_goal_quaternion", as_float_array("new_goal_quaternion", new_goal_quaternion, (4,), ndim=1)
+        )
+        start_q = (
+            self.orientation_.start_
+            if start_quaternion is None
+            else as_unit_quaternions(
+                "start_quaternion", as_float_array("start_quaternion", start_quaternion, (4,), ndim=1)
+            )
+        )
         k_switch = min(n_steps, int(np.ceil(switch_time / dt - 1e-9)))
         q = self.orientation_.rollout(start_q[None], goal_q[None], tau, dt, n_steps, (k_switch, new_q[None]))
         return np.arange(n_steps) * dt, q[0]

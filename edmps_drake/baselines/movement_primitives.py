@@ -7,6 +7,7 @@ quaternion DMP. It is an optional dependency (the ``experiments`` and
 :meth:`MovementPrimitivesCartesianDMP.generalize_batch` loops over the goals
 (about 50 ms a goal on 1000 samples): it keeps the EDMP API, not its speed.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -21,9 +22,10 @@ from ..trajectory import PoseLike, PoseTrajectory, PoseTrajectoryBatch
 def _cartesian_dmp_class():
     try:
         from movement_primitives.dmp import CartesianDMP
-    except ImportError as error:      # optional dependency: say how to get it
-        raise ImportError("MovementPrimitivesCartesianDMP needs the movement_primitives package: "
-                          "pip install -e '.[experiments]'") from error
+    except ImportError as error:  # optional dependency: say how to get it
+        raise ImportError(
+            "MovementPrimitivesCartesianDMP needs the movement_primitives package: pip install -e '.[experiments]'"
+        ) from error
     return CartesianDMP
 
 
@@ -61,21 +63,34 @@ class MovementPrimitivesCartesianDMP:
 
     def _new_dmp(self, tau: float, dt: float):
         cls = _cartesian_dmp_class()
-        return cls(execution_time=tau, dt=dt, n_weights_per_dim=self.n_basis, smooth_scaling=self.smooth_scaling,
-                   alpha_y=float(self.alpha_y), beta_y=float(self.alpha_y) / 4.0)
+        return cls(
+            execution_time=tau,
+            dt=dt,
+            n_weights_per_dim=self.n_basis,
+            smooth_scaling=self.smooth_scaling,
+            alpha_y=float(self.alpha_y),
+            beta_y=float(self.alpha_y) / 4.0,
+        )
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "weights_"):
             raise ValueError("this MovementPrimitivesCartesianDMP is not fitted yet; call fit(trajectory) first")
 
-    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
-                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
-                         duration: float | None = None, dt: float | None = None,
-                         settle_time: float = 0.0) -> PoseTrajectoryBatch:
+    def generalize_batch(
+        self,
+        goal_positions: ArrayLike,
+        goal_quaternions: ArrayLike,
+        start_position: ArrayLike | None = None,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectoryBatch:
         """B rollouts, one after the other; arguments, shapes and grid as :meth:`edmps_drake.dmp.EDMP.generalize_batch`."""
         self._check_fitted()
-        goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_position,
-                                                       start_quaternion, self.start_pose_[0], self.start_pose_[1])
+        goal_p, goal_q, start_p, start_q = batch_poses(
+            goal_positions, goal_quaternions, start_position, start_quaternion, self.start_pose_[0], self.start_pose_[1]
+        )
         tau, dt, n_steps = time_grid(self.tau_, self.dt_, duration, dt, settle_time)
         dmp = self._new_dmp(tau, dt)
         # Weights are per phase, so they carry over to another duration and step unchanged.
@@ -90,9 +105,14 @@ class MovementPrimitivesCartesianDMP:
             position[b], quaternion[b] = y[:, :3], y[:, 3:] / np.linalg.norm(y[:, 3:], axis=-1, keepdims=True)
         return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion)
 
-    def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
-                   duration: float | None = None, dt: float | None = None,
-                   settle_time: float = 0.0) -> PoseTrajectory:
+    def generalize(
+        self,
+        goal_pose: PoseLike | None = None,
+        start_pose: PoseLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectory:
         """One goal pose; see :meth:`generalize_batch`."""
         self._check_fitted()
         goal_p, goal_q = as_pose("goal_pose", goal_pose, self.goal_pose_)

@@ -59,6 +59,7 @@ demonstrated one (a small change of goal gives a small change of motion); the
 logarithms are then taken on the quaternions as given, so demonstrated
 rotations beyond π are reproduced.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -93,13 +94,17 @@ class _OrientationSystem:
         self.relative_ = _so3.multiply(self.goal_, _so3.conjugate(self.start_))
         demo_scale = _so3.log2(self.relative_)
         if self.forcing_scale == "diagonal" and np.abs(demo_scale).min() < MIN_DIAGONAL_SCALE:
-            raise ValueError(f"forcing_scale='diagonal' needs every component of the demonstrated rotation "
-                             f"vector 2 log(g ⊗ q̄0) to exceed {MIN_DIAGONAL_SCALE} rad; got "
-                             f"{np.round(demo_scale, 6).tolist()}; use forcing_scale='global' or 'identity'")
+            raise ValueError(
+                f"forcing_scale='diagonal' needs every component of the demonstrated rotation "
+                f"vector 2 log(g ⊗ q̄0) to exceed {MIN_DIAGONAL_SCALE} rad; got "
+                f"{np.round(demo_scale, 6).tolist()}; use forcing_scale='global' or 'identity'"
+            )
         if self.forcing_scale == "global" and np.linalg.norm(demo_scale) < MIN_DIAGONAL_SCALE:
-            raise ValueError(f"forcing_scale='global' needs a demonstrated rotation 2 log(g ⊗ q̄0) of at least "
-                             f"{MIN_DIAGONAL_SCALE} rad from start to goal; got {np.linalg.norm(demo_scale):.3g} "
-                             "rad; use forcing_scale='identity'")
+            raise ValueError(
+                f"forcing_scale='global' needs a demonstrated rotation 2 log(g ⊗ q̄0) of at least "
+                f"{MIN_DIAGONAL_SCALE} rad from start to goal; got {np.linalg.norm(demo_scale):.3g} "
+                "rad; use forcing_scale='identity'"
+            )
         omega = 2.0 * _so3.multiply(np.gradient(q, t, axis=0, edge_order=2), _so3.conjugate(q))[:, 1:]
         self.omega0_ = omega[0].copy()
         target = self._forcing_target(t, q, omega)
@@ -108,8 +113,12 @@ class _OrientationSystem:
         s = phase(t, self.tau_, self.params.alpha_s)
         # The global scale is I for the demonstration itself: its forcing is learned as is.
         scale = demo_scale if self.forcing_scale == "diagonal" else np.ones(3)
-        self.weights_ = fit_least_squares(normalized_features(s, self.centres_, self.widths_),
-                                          gate(s, self.params.alpha_s), target / scale, self.params.ridge)
+        self.weights_ = fit_least_squares(
+            normalized_features(s, self.centres_, self.widths_),
+            gate(s, self.params.alpha_s),
+            target / scale,
+            self.params.ridge,
+        )
         return self
 
     def _forcing_target(self, t, q, omega) -> np.ndarray:
@@ -142,15 +151,23 @@ class _OrientationSystem:
         # A goal at the start (d = 0) has no direction: any R, times the scale 0.
         direction = np.where(size[:, None] > 1e-12, rotation / np.maximum(size, 1e-300)[:, None], demo)
         demo_size = np.linalg.norm(demo)
-        return (size / demo_size)[:, None, None] * minimal_rotation(demo / demo_size, direction / np.linalg.norm(
-            direction, axis=-1, keepdims=True))
+        return (size / demo_size)[:, None, None] * minimal_rotation(
+            demo / demo_size, direction / np.linalg.norm(direction, axis=-1, keepdims=True)
+        )
 
     def start_eta(self, batch: int) -> np.ndarray:
         """η(0) = τ ω(0) ``(B, 3)``: the demonstrated one (τ_demo ω_demo(0), duration independent) or 0."""
         return np.zeros((batch, 3)) if self.params.start_at_rest else np.tile(self.tau_ * self.omega0_, (batch, 1))
 
-    def rollout(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
-                switch: tuple[int, np.ndarray] | None = None) -> np.ndarray:
+    def rollout(
+        self,
+        start: np.ndarray,
+        goal: np.ndarray,
+        tau: float,
+        dt: float,
+        n_steps: int,
+        switch: tuple[int, np.ndarray] | None = None,
+    ) -> np.ndarray:
         """Quaternions ``(B, n_steps, 4)`` at t_k = k·dt from starts toward goals ``(B, 4)``.
 
         ``switch`` = (k, new goals ``(B, 4)``) replaces the goal from sample k on
@@ -197,7 +214,7 @@ class UdeOrientation(_OrientationSystem):
             if step == k_switch:
                 goal = switch[1]
                 relative = _so3.multiply(_so3.multiply(goal, _so3.conjugate(first_goal)), relative.T).T.copy()
-                scale = self.scale(start, goal)     # D follows the goal
+                scale = self.scale(start, goal)  # D follows the goal
             relatives[step] = relative
             if step == n_steps - 1:
                 break
@@ -210,7 +227,7 @@ class UdeOrientation(_OrientationSystem):
             eta = eta + h * rate_mid
         # q = r̄ ⊗ g with the goal each sample was driven toward: one matrix product per goal.
         conjugate = np.diag([1.0, -1.0, -1.0, -1.0])
-        relatives = relatives.transpose(2, 0, 1)                                  # (B, n, 4)
+        relatives = relatives.transpose(2, 0, 1)  # (B, n, 4)
         out = np.empty_like(relatives)
         out[:, :k_switch] = relatives[:, :k_switch] @ (conjugate @ _so3.right_matrix(first_goal))
         out[:, k_switch:] = relatives[:, k_switch:] @ (conjugate @ _so3.right_matrix(goal))

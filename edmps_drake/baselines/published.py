@@ -59,6 +59,7 @@ one, which for a goal axis far from the demonstrated one can be
 demonstrated θ change a hundredfold. A demonstration whose θ comes within
 :data:`ANGLE_MARGIN` of 0 or π (where v is undefined or flips) is refused.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -129,14 +130,20 @@ class PublishedCartesianSystem:
         change = y[-1] - y[0]
         still = np.flatnonzero(np.abs(change) < _MIN_CHANGE)
         if still.size:
-            raise ValueError(f"{name}: coordinate(s) {still.tolist()} end where they start (|g - y0| < "
-                             f"{_MIN_CHANGE:g}), so Eq. 8's forcing (g - y0) f cannot learn them; use "
-                             "edmps_drake.dmp.EDMP (scale-free forcing) for such a demonstration")
+            raise ValueError(
+                f"{name}: coordinate(s) {still.tolist()} end where they start (|g - y0| < "
+                f"{_MIN_CHANGE:g}), so Eq. 8's forcing (g - y0) f cannot learn them; use "
+                "edmps_drake.dmp.EDMP (scale-free forcing) for such a demonstration"
+            )
         self.tau_, self.y0_, self.goal_ = float(t[-1]), y[0].copy(), y[-1].copy()
         self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s),
-                                        forcing_targets_eq8(t, y, self.params.alpha), self.centres_, self.widths_)
+        self.weights_ = fit_lwr_weights(
+            phase(t, self.tau_, self.params.alpha_s),
+            forcing_targets_eq8(t, y, self.params.alpha),
+            self.centres_,
+            self.widths_,
+        )
         return self
 
     def forcing(self, t: np.ndarray, tau: float) -> np.ndarray:
@@ -151,8 +158,8 @@ class PublishedCartesianSystem:
         motion from (z0, 0) plus (g - y0) times the response to f, both exact on the grid.
         """
         system = SpringDamper(self.params.alpha, self.params.alpha / 4.0, tau, dt)
-        free = system.free_response(n_steps)[:, 0, 0]                               # z_k / z_0 from rest
-        response, _ = system.forced_response(self.forcing((np.arange(n_steps) + 0.5) * dt, tau))   # (n, D)
+        free = system.free_response(n_steps)[:, 0, 0]  # z_k / z_0 from rest
+        response, _ = system.forced_response(self.forcing((np.arange(n_steps) + 0.5) * dt, tau))  # (n, D)
         z0 = y0 - goal
         return goal[:, None] + free[None, :, None] * z0[:, None] - z0[:, None] * response[None]
 
@@ -172,9 +179,11 @@ class PublishedAxisSystem(PaperAxisSystem):
         self.tau_, self.goal_, self.start_ = float(t[-1]), axis[-1].copy(), axis[0].copy()
         self.r0_ = float(sphere.geodesic_distance(self.goal_, self.start_))
         if self.r0_ < _MIN_CHANGE:
-            raise ValueError("the demonstrated axis ends where it starts, so Eq. 9's forcing d(v_g, v_0) f "
-                             "cannot learn it; use edmps_drake.dmp.EDMP for such a demonstration")
-        steps = sphere.log_map(axis[:-1], axis[1:])                                  # γ_i, (M-1, 3)
+            raise ValueError(
+                "the demonstrated axis ends where it starts, so Eq. 9's forcing d(v_g, v_0) f "
+                "cannot learn it; use edmps_drake.dmp.EDMP for such a demonstration"
+            )
+        steps = sphere.log_map(axis[:-1], axis[1:])  # γ_i, (M-1, 3)
         length = np.linalg.norm(steps, axis=-1)
         self.times_, self.axes_ = t.copy(), axis.copy()
         self.directions_ = unit_step_directions(steps, length)
@@ -187,8 +196,9 @@ class PublishedAxisSystem(PaperAxisSystem):
         target = (self.tau_ * np.gradient(lam, t, edge_order=2) - alpha * (beta * r - lam)) / self.r0_
         self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
-        self.weights_ = fit_lwr_weights(phase(t, self.tau_, self.params.alpha_s), target[:, None],
-                                        self.centres_, self.widths_)[:, 0]
+        self.weights_ = fit_lwr_weights(
+            phase(t, self.tau_, self.params.alpha_s), target[:, None], self.centres_, self.widths_
+        )[:, 0]
         return self
 
     def forcing(self, t: np.ndarray, tau: float, r0: np.ndarray) -> np.ndarray:
@@ -196,8 +206,9 @@ class PublishedAxisSystem(PaperAxisSystem):
         s = phase(t, tau, self.params.alpha_s)
         return r0 * (s * (normalized_features(s, self.centres_, self.widths_) @ self.weights_))
 
-    def step(self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float,
-             tau: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float, tau: float, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One explicit step of Eq. 9 and 14 from time t (s): the next (v ``(B, 3)``, λ ``(B,)``).
 
         Unlike :meth:`PaperAxisSystem.step`, a step longer than the distance
@@ -234,8 +245,15 @@ class PublishedEDMP:
             learned, or None for the world frame (the paper's).
     """
 
-    def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_theta: float = 5.0, alpha_v: float = 5.0,
-                 alpha_s: float = DEFAULT_ALPHA_S, reference_quaternion=None):
+    def __init__(
+        self,
+        n_basis: int = 25,
+        alpha_p: float = 25.0,
+        alpha_theta: float = 5.0,
+        alpha_v: float = 5.0,
+        alpha_s: float = DEFAULT_ALPHA_S,
+        reference_quaternion=None,
+    ):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -244,8 +262,10 @@ class PublishedEDMP:
         self.reference_quaternion = reference_quaternion
 
     def get_params(self) -> dict:
-        return {name: getattr(self, name) for name in
-                ("n_basis", "alpha_p", "alpha_theta", "alpha_v", "alpha_s", "reference_quaternion")}
+        return {
+            name: getattr(self, name)
+            for name in ("n_basis", "alpha_p", "alpha_theta", "alpha_v", "alpha_s", "reference_quaternion")
+        }
 
     # -- learning -----------------------------------------------------------
     def fit(self, trajectory: PoseTrajectory) -> "PublishedEDMP":
@@ -259,15 +279,20 @@ class PublishedEDMP:
         alphas = {name: check_alpha(name, getattr(self, name)) for name in ("alpha_p", "alpha_theta", "alpha_v")}
         shared = DMPParameters(n_basis=self.n_basis, alpha=alphas["alpha_p"], alpha_s=self.alpha_s)
         check_demonstration(trajectory, self.n_basis)
-        reference = (np.array([1.0, 0.0, 0.0, 0.0]) if self.reference_quaternion is None else
-                     as_unit_quaternions("reference_quaternion", np.asarray(self.reference_quaternion, float)))
+        reference = (
+            np.array([1.0, 0.0, 0.0, 0.0])
+            if self.reference_quaternion is None
+            else as_unit_quaternions("reference_quaternion", np.asarray(self.reference_quaternion, float))
+        )
         t = trajectory.t - trajectory.t[0]
         theta, axis = angle_axis(quat.multiply(quat.conjugate(reference), trajectory.quaternion))
         if theta.min() < ANGLE_MARGIN or theta.max() > np.pi - ANGLE_MARGIN:
-            raise ValueError(f"trajectory.quaternion: the rotation angle θ relative to reference_quaternion spans "
-                             f"{np.degrees(theta.min()):.1f}-{np.degrees(theta.max()):.1f}°; the paper's θ ∈ [0, π] "
-                             f"needs it clear of 0 and 180° (by {np.degrees(ANGLE_MARGIN):g}°): pass a "
-                             "reference_quaternion that keeps it there")
+            raise ValueError(
+                f"trajectory.quaternion: the rotation angle θ relative to reference_quaternion spans "
+                f"{np.degrees(theta.min()):.1f}-{np.degrees(theta.max()):.1f}°; the paper's θ ∈ [0, π] "
+                f"needs it clear of 0 and 180° (by {np.degrees(ANGLE_MARGIN):g}°): pass a "
+                "reference_quaternion that keeps it there"
+            )
         position = PublishedCartesianSystem(shared).fit(t, trajectory.position, "position")
         angle = PublishedCartesianSystem(shared.replace(alpha=self.alpha_theta)).fit(t, theta[:, None], "θ")
         axis_system = PublishedAxisSystem(shared.replace(alpha=self.alpha_v)).fit(t, axis)
@@ -290,15 +315,23 @@ class PublishedEDMP:
         """
         theta, axis = angle_axis(quat.multiply(quat.conjugate(self.reference_quaternion_), quaternions))
         if np.isnan(axis).any():
-            raise ValueError(f"{name}: an orientation equals reference_quaternion (θ = 0), so its axis v is "
-                             "undefined; refit with another reference_quaternion")
+            raise ValueError(
+                f"{name}: an orientation equals reference_quaternion (θ = 0), so its axis v is "
+                "undefined; refit with another reference_quaternion"
+            )
         return theta, axis
 
     # -- generalization -----------------------------------------------------
-    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
-                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
-                         duration: float | None = None, dt: float | None = None,
-                         settle_time: float = 0.0) -> PoseTrajectoryBatch:
+    def generalize_batch(
+        self,
+        goal_positions: ArrayLike,
+        goal_quaternions: ArrayLike,
+        start_position: ArrayLike | None = None,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectoryBatch:
         """Generalizes to B goals at once (vectorized over B; Eq. 9 is one loop over the time steps).
 
         Arguments, shapes, units and the time grid as :meth:`edmps_drake.dmp.EDMP.generalize_batch`.
@@ -307,12 +340,20 @@ class PublishedEDMP:
         when Eq. 8 stretches a coordinate's shape by more than :data:`STRETCH_WARNING`.
         """
         self._check_fitted()
-        goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_position,
-                                                       start_quaternion, self.position_.y0_, self.start_quaternion_)
+        goal_p, goal_q, start_p, start_q = batch_poses(
+            goal_positions,
+            goal_quaternions,
+            start_position,
+            start_quaternion,
+            self.position_.y0_,
+            self.start_quaternion_,
+        )
         tau, dt, n_steps = time_grid(self.tau_, self.dt_, duration, dt, settle_time)
-        _memory.guard_allocation(3 * 8 * 8 * len(goal_p) * n_steps,
-                                 f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
-                                 hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call")
+        _memory.guard_allocation(
+            3 * 8 * 8 * len(goal_p) * n_steps,
+            f"generalizing {len(goal_p)} goal(s) over {n_steps} samples (dt = {dt:g} s)",
+            hint="use a larger dt, a shorter settle_time or duration, or fewer goals per call",
+        )
         theta_g, axis_g = self._angle_axis(goal_q, "goal_quaternions")
         theta_0, axis_0 = self._angle_axis(start_q, "start_quaternion")
         self._warn_if_stretched(goal_p - start_p, theta_g - theta_0)
@@ -327,16 +368,26 @@ class PublishedEDMP:
     def _warn_if_stretched(self, position_change: np.ndarray, theta_change: np.ndarray) -> None:
         demo = np.append(self.position_.goal_ - self.position_.y0_, self.angle_.goal_ - self.angle_.y0_)
         factor = np.abs(np.column_stack([position_change, theta_change]) / demo).max(axis=0)
-        stretched = [f"{name} by up to {f:.3g}x" for name, f in zip(("x", "y", "z", "θ"), factor)
-                     if f > STRETCH_WARNING]
+        stretched = [
+            f"{name} by up to {f:.3g}x" for name, f in zip(("x", "y", "z", "θ"), factor) if f > STRETCH_WARNING
+        ]
         if stretched:
-            warnings.warn("Eq. 8 scales each coordinate's forcing by its own change g - y0, so these goals "
-                          "stretch the demonstrated shape: " + ", ".join(stretched) + "; the library's EDMP "
-                          "(scale-free forcing) keeps it", GeneralizationWarning, stacklevel=3)
+            warnings.warn(
+                "Eq. 8 scales each coordinate's forcing by its own change g - y0, so these goals "
+                "stretch the demonstrated shape: " + ", ".join(stretched) + "; the library's EDMP "
+                "(scale-free forcing) keeps it",
+                GeneralizationWarning,
+                stacklevel=3,
+            )
 
-    def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
-                   duration: float | None = None, dt: float | None = None,
-                   settle_time: float = 0.0) -> PoseTrajectory:
+    def generalize(
+        self,
+        goal_pose: PoseLike | None = None,
+        start_pose: PoseLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectory:
         """Generalizes to one goal pose ``(position (3,), quaternion (4,))``; None means as demonstrated.
 
         See :meth:`generalize_batch`; returns a :class:`PoseTrajectory`.

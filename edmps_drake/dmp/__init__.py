@@ -1,4 +1,5 @@
 """Dynamic movement primitives: canonical system, transformation systems, EDMP."""
+
 from .axis import AXIS_SYSTEMS, make_axis_system
 from .axis_polar import PolarAxisSystem
 from .axis_tangent import TangentAxisSystem
@@ -10,7 +11,23 @@ from .stepper import AxisStepper, CartesianStepper, EDMPStepper, GoalGeometry, S
 from .timing import TimingWarning
 from .transformation import TransformationSystem
 
-__all__ = ["AXIS_SYSTEMS", "AxisStepper", "CartesianStepper", "DMPParameters", "EDMP", "EDMPStepper",
-           "ExcessiveSpeedWarning", "FitDiagnostics", "GeneralizationQuality", "GeneralizationWarning",
-           "GoalGeometry", "MissedGoalWarning", "PolarAxisSystem", "StepOutput", "TangentAxisSystem",
-           "TimingWarning", "TransformationSystem", "make_axis_system"]
+__all__ = [
+    "AXIS_SYSTEMS",
+    "AxisStepper",
+    "CartesianStepper",
+    "DMPParameters",
+    "EDMP",
+    "EDMPStepper",
+    "ExcessiveSpeedWarning",
+    "FitDiagnostics",
+    "GeneralizationQuality",
+    "GeneralizationWarning",
+    "GoalGeometry",
+    "MissedGoalWarning",
+    "PolarAxisSystem",
+    "StepOutput",
+    "TangentAxisSystem",
+    "TimingWarning",
+    "TransformationSystem",
+    "make_axis_system",
+]

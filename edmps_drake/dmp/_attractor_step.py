@@ -10,6 +10,7 @@ the model and the grid is precomputed once: the spring-damper step at κ = 1
 weights of all systems side by side so that one product with the features
 gives every forcing term (:class:`Forcing`), and the goal-shift constants.
 """
+
 from __future__ import annotations
 
 from math import cos, cosh, exp, sin, sinh, sqrt
@@ -77,8 +78,14 @@ class Attractor:
         self.unit_velocity = tuple(float(v) for v in np.broadcast_to(discrete.unit_velocity, (self.dim,)))
         Ad, Bd = discrete.Ad, discrete.Bd
         # κ = 1 takes the rollout's own matrices, so the stepper reproduces generalize to rounding.
-        self.unit: Matrices = (float(Ad[0, 0]), float(Ad[0, 1]), float(Ad[1, 0]), float(Ad[1, 1]), float(Bd[0]),
-                               float(Bd[1]))
+        self.unit: Matrices = (
+            float(Ad[0, 0]),
+            float(Ad[0, 1]),
+            float(Ad[1, 0]),
+            float(Ad[1, 1]),
+            float(Bd[0]),
+            float(Bd[1]),
+        )
         self._matrices: dict[float, Matrices] = {1.0: self.unit}
 
     @staticmethod
@@ -122,5 +129,4 @@ class Attractor:
 
     def start_velocity(self, y0, goal) -> list[float]:
         """ẏ(0) (:meth:`DiscreteStep.start_velocity`)."""
-        return [(self.k if free else g - y) * v for free, v, y, g in zip(self.scale_free, self.unit_velocity,
-                                                                         y0, goal)]
+        return [(self.k if free else g - y) * v for free, v, y, g in zip(self.scale_free, self.unit_velocity, y0, goal)]

@@ -8,6 +8,7 @@ nanoseconds per operation. Vectors are tuples ``(x, y, z)``, quaternions
 validates at its boundary. Each function mirrors a batched one, named in its
 docstring, and agrees with it to rounding.
 """
+
 from __future__ import annotations
 
 from math import acos, atan2, cos, pi, sin, sqrt
@@ -56,8 +57,10 @@ def tangent_coordinates(g, b1, b2, v) -> tuple[float, float]:
     cos_d = dot(g, v)
     sin_d = sqrt(max(0.0, 1.0 - cos_d * cos_d))
     if sin_d < 1e-6 and cos_d < 0:
-        raise ValueError("the axis is antipodal to the goal axis: the geodesic between them is not unique; "
-                         "change the start or goal orientation")
+        raise ValueError(
+            "the axis is antipodal to the goal axis: the geodesic between them is not unique; "
+            "change the start or goal orientation"
+        )
     d = atan2(sin_d, cos_d)
     factor = 1.0 + d * d / 6.0 if d < 1e-6 else d / sin_d
     t = (factor * (v[0] - cos_d * g[0]), factor * (v[1] - cos_d * g[1]), factor * (v[2] - cos_d * g[2]))
@@ -73,8 +76,12 @@ def _exp_coefficients(r: float) -> tuple[float, float, float, float]:
     """cos r, S = sin r / r, T = (cos r - S) / r², U = -(S + 3T) / r² (:func:`rates._exp_coefficients`)."""
     if r < 1e-2:
         r2 = r * r
-        return cos(r), 1.0 - r2 / 6.0 + r2 * r2 / 120.0, -1.0 / 3.0 + r2 / 30.0 - r2 * r2 / 840.0, \
-            1.0 / 15.0 - r2 / 210.0
+        return (
+            cos(r),
+            1.0 - r2 / 6.0 + r2 * r2 / 120.0,
+            -1.0 / 3.0 + r2 / 30.0 - r2 * r2 / 840.0,
+            1.0 / 15.0 - r2 / 210.0,
+        )
     c, S = cos(r), sin(r) / r
     T = (c - S) / (r * r)
     return c, S, T, -(S + 3.0 * T) / (r * r)
@@ -97,24 +104,30 @@ def sphere_exp_derivatives(g, X, Xd, Xdd) -> tuple[Vector, Vector, Vector]:
     kg, kx = -S * a, T * a
     vd = (kg * g[0] + kx * X[0] + S * Xd[0], kg * g[1] + kx * X[1] + S * Xd[1], kg * g[2] + kx * X[2] + S * Xd[2])
     kg, kx, kxd = -(T * a * a + S * a_rate), U * a * a + T * a_rate, 2.0 * T * a
-    vdd = (kg * g[0] + kx * X[0] + kxd * Xd[0] + S * Xdd[0], kg * g[1] + kx * X[1] + kxd * Xd[1] + S * Xdd[1],
-           kg * g[2] + kx * X[2] + kxd * Xd[2] + S * Xdd[2])
+    vdd = (
+        kg * g[0] + kx * X[0] + kxd * Xd[0] + S * Xdd[0],
+        kg * g[1] + kx * X[1] + kxd * Xd[1] + S * Xdd[1],
+        kg * g[2] + kx * X[2] + kxd * Xd[2] + S * Xdd[2],
+    )
     return v, vd, vdd
 
 
-def angular_velocity_and_acceleration(theta: float, theta_rate: float, theta_acceleration: float, v, vd, vdd
-                                      ) -> tuple[Vector, Vector]:
+def angular_velocity_and_acceleration(
+    theta: float, theta_rate: float, theta_acceleration: float, v, vd, vdd
+) -> tuple[Vector, Vector]:
     """ω and ω̇ of R = exp(θ [v]×) (:func:`rates.angular_velocity`, :func:`rates.angular_acceleration`)."""
     s, c = sin(theta), cos(theta)
     m = 1.0 - c
     v0, v1, v2 = v
     d0, d1, d2 = vd
     e0, e1, e2 = vdd
-    c0, c1, c2 = v1 * d2 - v2 * d1, v2 * d0 - v0 * d2, v0 * d1 - v1 * d0              # v × v̇
-    f0, f1, f2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0              # v × v̈
+    c0, c1, c2 = v1 * d2 - v2 * d1, v2 * d0 - v0 * d2, v0 * d1 - v1 * d0  # v × v̇
+    f0, f1, f2 = v1 * e2 - v2 * e1, v2 * e0 - v0 * e2, v0 * e1 - v1 * e0  # v × v̈
     omega = (theta_rate * v0 + s * d0 + m * c0, theta_rate * v1 + s * d1 + m * c1, theta_rate * v2 + s * d2 + m * c2)
     k_vd, k_cross, a = (1.0 + c) * theta_rate, s * theta_rate, theta_acceleration
-    omega_rate = (a * v0 + k_vd * d0 + s * e0 + k_cross * c0 + m * f0,
-                  a * v1 + k_vd * d1 + s * e1 + k_cross * c1 + m * f1,
-                  a * v2 + k_vd * d2 + s * e2 + k_cross * c2 + m * f2)
+    omega_rate = (
+        a * v0 + k_vd * d0 + s * e0 + k_cross * c0 + m * f0,
+        a * v1 + k_vd * d1 + s * e1 + k_cross * c1 + m * f1,
+        a * v2 + k_vd * d2 + s * e2 + k_cross * c2 + m * f2,
+    )
     return omega, omega_rate

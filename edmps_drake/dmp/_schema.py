@@ -3,6 +3,7 @@
 The on-disk format (``edmps_drake.EDMP``, version 3) is unchanged; the generic
 reading and shape matching are :mod:`edmps_drake._npz`'s.
 """
+
 from __future__ import annotations
 
 import json
@@ -17,13 +18,29 @@ from .parameters import check_edmp_params
 #: one system (the key's prefix): N basis functions, D dimensions; "..." allows
 #: any further axes; a list gives alternatives. Keys not listed are only checked to be finite.
 EDMP_ARRAY_SHAPES: dict[str, tuple | list] = {
-    "tau_": (), "dt_": (), "r0_": (),
-    "start_quaternion_": (4,), "goal_quaternion_": (4,), "reference_quaternion_": (4,),
-    "y0_": ("D",), "yd0_": ("D",), "yd_end_": ("D",), "goal_": ("D",), "start_": ("D",), "scale_free_": ("D",),
-    "envelope_": (6,), "fit_diagnostics_": (15,), "holds_": ("K", 2),
-    "b1_": (3,), "b2_": (3,),
-    "centres_": ("N",), "widths_": ("N",), "weights_": [("N", "D"), ("N",)], "direction_weights_": ("N",),
-    "times_": ("M",), "axes_": ("M", 3),
+    "tau_": (),
+    "dt_": (),
+    "r0_": (),
+    "start_quaternion_": (4,),
+    "goal_quaternion_": (4,),
+    "reference_quaternion_": (4,),
+    "y0_": ("D",),
+    "yd0_": ("D",),
+    "yd_end_": ("D",),
+    "goal_": ("D",),
+    "start_": ("D",),
+    "scale_free_": ("D",),
+    "envelope_": (6,),
+    "fit_diagnostics_": (15,),
+    "holds_": ("K", 2),
+    "b1_": (3,),
+    "b2_": (3,),
+    "centres_": ("N",),
+    "widths_": ("N",),
+    "weights_": [("N", "D"), ("N",)],
+    "direction_weights_": ("N",),
+    "times_": ("M",),
+    "axes_": ("M", 3),
 }
 #: Attributes that must be > 0 (durations and sample periods, divided by).
 _POSITIVE = ("tau_", "dt_", "widths_")
@@ -51,12 +68,16 @@ def check_fitted_arrays(contents: dict, source: str) -> None:
         if name in _POSITIVE and np.any(value <= 0):
             raise ValueError(f"{source} is a corrupt model file: {key!r} must be > 0; got {value.min()}")
         if name == "tau_" and float(value) > MAX_MODEL_DURATION:
-            raise ValueError(f"{source} is a corrupt model file: {key!r} = {float(value):g} s, longer than any "
-                             f"movement ({MAX_MODEL_DURATION:g} s, about a day, at most); write the file again from a "
-                             "fitted model")
+            raise ValueError(
+                f"{source} is a corrupt model file: {key!r} = {float(value):g} s, longer than any "
+                f"movement ({MAX_MODEL_DURATION:g} s, about a day, at most); write the file again from a "
+                "fitted model"
+            )
         if name in _UNIT_NORM and abs(float(np.linalg.norm(value)) - 1.0) > 1e-6:
-            raise ValueError(f"{source} is a corrupt model file: {key!r} must be a unit vector; "
-                             f"its norm is {np.linalg.norm(value):.6g}")
+            raise ValueError(
+                f"{source} is a corrupt model file: {key!r} must be a unit vector; "
+                f"its norm is {np.linalg.norm(value):.6g}"
+            )
 
 
 def _check_params_entry(entry, source: str) -> None:

@@ -1,4 +1,5 @@
 """Saving and restoring the fitted arrays of the DMP systems (what ``EDMP.save`` writes)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,4 +20,4 @@ def restore_arrays(system, names: tuple[str, ...], state: dict) -> None:
 def nested(state: dict, prefix: str) -> dict:
     """The entries of ``state`` under ``prefix.``, with the prefix removed."""
     prefix = prefix + "."
-    return {key[len(prefix):]: value for key, value in state.items() if key.startswith(prefix)}
+    return {key[len(prefix) :]: value for key, value in state.items() if key.startswith(prefix)}

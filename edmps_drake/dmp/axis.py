@@ -1,4 +1,5 @@
 """Axis transformation systems on S²: one interface, three variants."""
+
 from __future__ import annotations
 
 from .axis_polar import PolarAxisSystem
@@ -17,5 +18,6 @@ def make_axis_system(kind: str, params: DMPParameters | None = None):
         return PolarAxisSystem(params)
     if kind == "paper":
         from .axis_paper import PaperAxisSystem
+
         return PaperAxisSystem(params)
     raise ValueError(f"axis_system must be one of {AXIS_SYSTEMS}; got {kind!r}")

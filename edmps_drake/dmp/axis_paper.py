@@ -27,6 +27,7 @@ The forcing is scaled by r̂0 / r0 when the demonstration's start distance r0 is
 above ``scale_free_threshold``, and unscaled otherwise. The speed λ always
 starts at 0: this variant starts at rest whatever ``start_at_rest`` says.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -59,7 +60,7 @@ class PaperAxisSystem:
         """Learns from unit axes ``(M, 3)`` on S² sampled at increasing times ``t (M,)`` s."""
         t = np.asarray(t, dtype=float) - t[0]
         self.tau_, self.goal_, self.start_ = float(t[-1]), axis[-1].copy(), axis[0].copy()
-        steps = sphere.log_map(axis[:-1], axis[1:])                      # γ_i, (M-1, 3)
+        steps = sphere.log_map(axis[:-1], axis[1:])  # γ_i, (M-1, 3)
         length = np.linalg.norm(steps, axis=-1)
         self.times_ = t.copy()
         self.axes_ = axis.copy()
@@ -75,15 +76,21 @@ class PaperAxisSystem:
         self.centres_ = basis_centres(int(self.params.n_basis), self.params.alpha_s)
         self.widths_ = basis_widths(self.centres_)
         s = phase(t, self.tau_, self.params.alpha_s)
-        self.weights_ = fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_,
-                                            gate(s, self.params.alpha_s), target[:, None], self.params.ridge)[:, 0]
+        self.weights_ = fit_forcing_weights(
+            self.params.weight_method,
+            s,
+            self.centres_,
+            self.widths_,
+            gate(s, self.params.alpha_s),
+            target[:, None],
+            self.params.ridge,
+        )[:, 0]
         return self
 
     def _amplitude(self, r0):
         return np.where(self.r0_ > self.params.scale_free_threshold, r0, 1.0)
 
-    _STATE = ("tau_", "goal_", "start_", "times_", "axes_", "directions_", "r0_", "centres_",
-              "widths_", "weights_")
+    _STATE = ("tau_", "goal_", "start_", "times_", "axes_", "directions_", "r0_", "centres_", "widths_", "weights_")
 
     def state(self) -> dict[str, np.ndarray]:
         """The fitted attributes by name (what ``EDMP.save`` stores)."""
@@ -108,8 +115,9 @@ class PaperAxisSystem:
         if t >= tau:
             return o_hat
         # The demonstration's step at the same fraction of the movement (its samples may be uneven).
-        i = int(np.clip(np.searchsorted(self.times_, t / tau * self.tau_, side="right") - 1,
-                        0, len(self.directions_) - 1))
+        i = int(
+            np.clip(np.searchsorted(self.times_, t / tau * self.tau_, side="right") - 1, 0, len(self.directions_) - 1)
+        )
         v_demo = self.axes_[i]
         o = sphere.log_map(v_demo, self.goal_)
         o_norm = np.linalg.norm(o)
@@ -133,8 +141,9 @@ class PaperAxisSystem:
             v, lam = self.step(v, lam, goal, forcing[:, k], k * dt, tau, dt)
         return out
 
-    def step(self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float,
-             tau: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, v: np.ndarray, lam: np.ndarray, goal: np.ndarray, forcing: np.ndarray, t: float, tau: float, dt: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One step from time t (s) with the forcing f(t + dt/2) ``(B,)``: the next (v ``(B, 3)``, λ ``(B,)``).
 
         ``v`` and ``goal`` are unit axes ``(B, 3)``, ``lam`` the speeds ``(B,)`` (rad, scaled by τ).

@@ -12,6 +12,7 @@ matched exactly; then
 which reaches v̂_g when ρ reaches 0, by construction, and reproduces the
 demonstration when start and goal are unchanged.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -52,8 +53,10 @@ class PolarAxisSystem:
         t = np.asarray(t, dtype=float) - t[0]
         goal = axis[-1]
         if np.any(sphere.geodesic_distance(goal, axis) > np.pi - 1e-6):
-            raise ValueError("axis: a demonstrated axis is antipodal to the goal axis, where its polar "
-                             "direction is undefined; express the rotations relative to another reference")
+            raise ValueError(
+                "axis: a demonstrated axis is antipodal to the goal axis, where its polar "
+                "direction is undefined; express the rotations relative to another reference"
+            )
         tangent = sphere.log_map(goal, axis)
         rho = np.linalg.norm(tangent, axis=-1)
         self.goal_, self.start_, self.tau_ = goal.copy(), axis[0].copy(), float(t[-1])
@@ -78,7 +81,7 @@ class PolarAxisSystem:
         phi = np.arctan2(tangent @ self.b2_, tangent @ self.b1_)
         # At ρ ≈ 0 the angle is noise: hold the last defined value.
         defined = rho > _RHO_DEFINED
-        if not np.any(defined):   # the axis never leaves the goal: φ plays no part
+        if not np.any(defined):  # the axis never leaves the goal: φ plays no part
             return np.zeros_like(phi)
         return np.unwrap(phi[hold_last_defined(defined)])
 
@@ -120,14 +123,18 @@ class PolarAxisSystem:
         """Per-goal constants: start distance ``(B,)``, transported basis ``(B, 3)`` ×2, offset Δφ ``(B,)``."""
         rotation = sphere.minimal_rotation(self.goal_, goal)
         if np.any(sphere.geodesic_distance(self.goal_, goal) > np.pi - 1e-6):
-            raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
-                             "cannot be transported uniquely; choose the goal quaternion's branch with "
-                             "the axis on the demonstrated side (negate θ and v)")
+            raise ValueError(
+                "goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
+                "cannot be transported uniquely; choose the goal quaternion's branch with "
+                "the axis on the demonstrated side (negate θ and v)"
+            )
         b1 = rotation @ self.b1_
         b2 = rotation @ self.b2_
         if np.any(sphere.geodesic_distance(goal, start) > np.pi - 1e-6):
-            raise ValueError("start axis is antipodal to the goal axis: the geodesic between them is not "
-                             "unique; change the start or goal orientation")
+            raise ValueError(
+                "start axis is antipodal to the goal axis: the geodesic between them is not "
+                "unique; change the start or goal orientation"
+            )
         tangent = sphere.log_map(goal, start)
         rho0 = np.linalg.norm(tangent, axis=-1)
         phi0 = np.arctan2(np.sum(tangent * b2, -1), np.sum(tangent * b1, -1))
@@ -147,8 +154,13 @@ class PolarAxisSystem:
         sin_rho = np.sin(rho)
         cos_phi, sin_phi = np.cos(phi), np.sin(phi)
         cos_off, sin_off = np.cos(offset)[:, None], np.sin(offset)[:, None]
-        coefficients = np.stack([np.cos(rho),
-                                 sin_rho * (cos_phi * cos_off - sin_phi * sin_off),
-                                 sin_rho * (sin_phi * cos_off + cos_phi * sin_off)], axis=-1)
-        frames = np.stack([goal, b1, b2], axis=1)                                   # (B, 3, 3)
+        coefficients = np.stack(
+            [
+                np.cos(rho),
+                sin_rho * (cos_phi * cos_off - sin_phi * sin_off),
+                sin_rho * (sin_phi * cos_off + cos_phi * sin_off),
+            ],
+            axis=-1,
+        )
+        frames = np.stack([goal, b1, b2], axis=1)  # (B, 3, 3)
         return coefficients @ frames

@@ -21,6 +21,7 @@ can follow the jump. Cartesian coordinates of the tangent plane are smooth
 everywhere except at the antipode of the goal axis, which the demonstration
 must keep clear of (refused, by name, when it does not).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -60,9 +61,11 @@ class TangentAxisSystem:
         t = np.asarray(t, dtype=float) - t[0]
         goal = axis[-1]
         if np.min(axis @ goal) < np.cos(np.pi - _ANTIPODE_MARGIN):
-            raise ValueError("axis: a demonstrated axis is antipodal to the goal axis, where the tangent plane "
-                             "at the goal cannot describe it; express the rotations relative to another "
-                             "reference (EDMP(reference_quaternion=...))")
+            raise ValueError(
+                "axis: a demonstrated axis is antipodal to the goal axis, where the tangent plane "
+                "at the goal cannot describe it; express the rotations relative to another "
+                "reference (EDMP(reference_quaternion=...))"
+            )
         tangent = sphere.log_map(goal, axis)
         self.goal_, self.start_, self.tau_ = goal.copy(), axis[0].copy(), float(t[-1])
         self.b1_ = self._first_direction(goal, tangent)
@@ -101,12 +104,16 @@ class TangentAxisSystem:
     def frame(self, start: np.ndarray, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-goal constants for unit starts and goals ``(B, 3)``: start coordinates ``(B, 2)``, b1', b2' ``(B, 3)``."""
         if np.any(sphere.geodesic_distance(self.goal_, goal) > np.pi - _ANTIPODE_MARGIN):
-            raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
-                             "cannot be carried to it uniquely; choose the goal quaternion's branch with "
-                             "the axis on the demonstrated side (negate θ and v)")
+            raise ValueError(
+                "goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
+                "cannot be carried to it uniquely; choose the goal quaternion's branch with "
+                "the axis on the demonstrated side (negate θ and v)"
+            )
         if np.any(sphere.geodesic_distance(goal, start) > np.pi - _ANTIPODE_MARGIN):
-            raise ValueError("start axis is antipodal to the goal axis: the geodesic between them is not "
-                             "unique; change the start or goal orientation")
+            raise ValueError(
+                "start axis is antipodal to the goal axis: the geodesic between them is not "
+                "unique; change the start or goal orientation"
+            )
         rotation = sphere.minimal_rotation(self.goal_, goal)
         b1, b2 = rotation @ self.b1_, rotation @ self.b2_
         return self.coordinates(sphere.log_map(goal, start), b1, b2), b1, b2
@@ -130,8 +137,9 @@ class TangentAxisSystem:
         np.multiply(sinc, x2, out=out[..., 2])
         return out
 
-    def rollout_in_frame(self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
-                         out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def rollout_in_frame(
+        self, start: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int, out: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(c ``(B, n_steps, 3)``, frame ``(B, 3, 3)``) with the axes = c @ frame (rows goal, b1', b2').
 
         The factored form of :meth:`rollout`: a caller that maps the axes on

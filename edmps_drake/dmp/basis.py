@@ -1,4 +1,5 @@
 """Radial basis functions over the phase (paper Eq. 15–16) and their weight fits."""
+
 from __future__ import annotations
 
 from functools import lru_cache
@@ -53,8 +54,7 @@ def raw_features(s: np.ndarray, centres: np.ndarray, widths: np.ndarray) -> np.n
     return np.exp(-widths * (s - centres) ** 2)
 
 
-def fit_locally_weighted(psi: np.ndarray, gate: np.ndarray, target: np.ndarray,
-                         ridge: float = 0.0) -> np.ndarray:
+def fit_locally_weighted(psi: np.ndarray, gate: np.ndarray, target: np.ndarray, ridge: float = 0.0) -> np.ndarray:
     """Locally weighted regression of forcing weights, one independent fit per basis.
 
     Model: target ≈ γ Σ_i ψ_i w_i / Σ_i ψ_i (per output column). Each basis
@@ -74,8 +74,7 @@ def fit_locally_weighted(psi: np.ndarray, gate: np.ndarray, target: np.ndarray,
     return numerator / np.where(denominator > 0.0, denominator, 1.0)[:, None]
 
 
-def fit_least_squares(features: np.ndarray, gate: np.ndarray, target: np.ndarray,
-                      ridge: float = 1e-10) -> np.ndarray:
+def fit_least_squares(features: np.ndarray, gate: np.ndarray, target: np.ndarray, ridge: float = 1e-10) -> np.ndarray:
     """Global ridge regression for the same model, all bases (and all dimensions) at once.
 
     Solves min_w Σ_t (γ_t φ(s_t)·w - f_t)² + λ|w|² with normalized features
@@ -90,8 +89,15 @@ def fit_least_squares(features: np.ndarray, gate: np.ndarray, target: np.ndarray
     return np.linalg.solve(gram + ridge * scale * np.eye(n), design.T @ target)
 
 
-def fit_forcing_weights(method: str, s: np.ndarray, centres: np.ndarray, widths: np.ndarray,
-                        gate: np.ndarray, target: np.ndarray, ridge: float) -> np.ndarray:
+def fit_forcing_weights(
+    method: str,
+    s: np.ndarray,
+    centres: np.ndarray,
+    widths: np.ndarray,
+    gate: np.ndarray,
+    target: np.ndarray,
+    ridge: float,
+) -> np.ndarray:
     """Weights ``(N, D)`` of forcing targets ``(M, D)`` at phases ``s (M,)`` by ``method``.
 
     ``"lwr"``: :func:`fit_locally_weighted` on the raw activations; anything
@@ -100,4 +106,3 @@ def fit_forcing_weights(method: str, s: np.ndarray, centres: np.ndarray, widths:
     if method == "lwr":
         return fit_locally_weighted(raw_features(s, centres, widths), gate, target, ridge)
     return fit_least_squares(normalized_features(s, centres, widths), gate, target, ridge)
-

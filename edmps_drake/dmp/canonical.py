@@ -1,4 +1,5 @@
 """Canonical system (paper Eq. 17), its inverse (phase -> time) and the gate that ends the forcing at t = τ."""
+
 from __future__ import annotations
 
 import math

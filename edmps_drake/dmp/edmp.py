@@ -1,4 +1,5 @@
 """EDMP: the pose primitive combining position, angle θ and axis v ∈ S² systems."""
+
 from __future__ import annotations
 
 import json
@@ -130,13 +131,26 @@ class EDMP:
     :class:`GeneralizationWarning` at ``fit``.
     """
 
-    def __init__(self, n_basis: int = 25, alpha_p: float = 25.0, alpha_theta: float = 5.0,
-                 alpha_v: float = 5.0, axis_system: str = "tangent", alpha_s: float = DEFAULT_ALPHA_S,
-                 weight_method: str = "least_squares", ridge: float = 1e-10,
-                 scale_free_threshold: float = 1e-2, start_at_rest: bool = False,
-                 reference_quaternion="auto", formulation: str = "scale_free", end_velocity: str = "auto",
-                 envelope_factor: float = 1.5, pauses: str = "remove", shift_profile: str = "demonstrated",
-                 start_branch: str = "matching"):
+    def __init__(
+        self,
+        n_basis: int = 25,
+        alpha_p: float = 25.0,
+        alpha_theta: float = 5.0,
+        alpha_v: float = 5.0,
+        axis_system: str = "tangent",
+        alpha_s: float = DEFAULT_ALPHA_S,
+        weight_method: str = "least_squares",
+        ridge: float = 1e-10,
+        scale_free_threshold: float = 1e-2,
+        start_at_rest: bool = False,
+        reference_quaternion="auto",
+        formulation: str = "scale_free",
+        end_velocity: str = "auto",
+        envelope_factor: float = 1.5,
+        pauses: str = "remove",
+        shift_profile: str = "demonstrated",
+        start_branch: str = "matching",
+    ):
         self.n_basis = n_basis
         self.alpha_p = alpha_p
         self.alpha_theta = alpha_theta
@@ -156,10 +170,28 @@ class EDMP:
         self.start_branch = start_branch
 
     def get_params(self) -> dict:
-        return {name: getattr(self, name) for name in (
-            "n_basis", "alpha_p", "alpha_theta", "alpha_v", "axis_system", "alpha_s",
-            "weight_method", "ridge", "scale_free_threshold", "start_at_rest", "reference_quaternion",
-            "formulation", "end_velocity", "envelope_factor", "pauses", "shift_profile", "start_branch")}
+        return {
+            name: getattr(self, name)
+            for name in (
+                "n_basis",
+                "alpha_p",
+                "alpha_theta",
+                "alpha_v",
+                "axis_system",
+                "alpha_s",
+                "weight_method",
+                "ridge",
+                "scale_free_threshold",
+                "start_at_rest",
+                "reference_quaternion",
+                "formulation",
+                "end_velocity",
+                "envelope_factor",
+                "pauses",
+                "shift_profile",
+                "start_branch",
+            )
+        }
 
     # -- learning -----------------------------------------------------------
     def _systems(self, shared: DMPParameters | None = None):
@@ -182,10 +214,10 @@ class EDMP:
         the holds found (removed or kept) and (:class:`GeneralizationWarning`)
         about a reproduction that leaves the demonstrated envelope.
         """
-        shared = check_edmp_params(self.get_params())      # the one check of the hyper-parameters
+        shared = check_edmp_params(self.get_params())  # the one check of the hyper-parameters
         check_demonstration(trajectory, self.n_basis)
-        _memory.guard_fit(trajectory.n_samples, self.n_basis)   # before anything grows with the samples
-        vars(self).pop("_fit_diagnostics_", None)        # a refit measures its own
+        _memory.guard_fit(trajectory.n_samples, self.n_basis)  # before anything grows with the samples
+        vars(self).pop("_fit_diagnostics_", None)  # a refit measures its own
         try:
             sampling = timing.inspect(trajectory)
             prepared, resampled = timing.prepare(trajectory, sampling, self.pauses)
@@ -194,7 +226,7 @@ class EDMP:
             self._fit(prepared, shared)
             self._diagnosis_input_ = (trajectory, prepared, sampling, resampled)
             if resampled or len(sampling.holds):
-                self.fit_diagnostics_     # measured now, so that fit warns (otherwise on first use)
+                self.fit_diagnostics_  # measured now, so that fit warns (otherwise on first use)
         except BaseException:
             # A failed refit must not leave a model that looks fitted with half-new state.
             for name in [key for key in vars(self) if key.endswith("_")]:
@@ -209,11 +241,13 @@ class EDMP:
         if self.reference_quaternion is None:
             self.reference_quaternion_ = np.array([1.0, 0.0, 0.0, 0.0])
         elif isinstance(self.reference_quaternion, str) and self.reference_quaternion == "auto":
-            self.reference_quaternion_ = choose_edmp_reference(trajectory.quaternion,
-                                                               refuse=self.axis_system == "tangent")
+            self.reference_quaternion_ = choose_edmp_reference(
+                trajectory.quaternion, refuse=self.axis_system == "tangent"
+            )
         else:
-            self.reference_quaternion_ = as_unit_quaternions("reference_quaternion",
-                                                             np.asarray(self.reference_quaternion, float))
+            self.reference_quaternion_ = as_unit_quaternions(
+                "reference_quaternion", np.asarray(self.reference_quaternion, float)
+            )
         theta, axis = quat.to_angle_axis(self._relative(trajectory.quaternion), name="trajectory.quaternion")
         risk = check_frame(theta, axis) if self.axis_system == "tangent" else None
         if risk is not None:
@@ -235,13 +269,21 @@ class EDMP:
         systems = [("position", self.position_, 1e3, "mm"), ("θ", self.angle_, np.degrees(1.0), "°")]
         if self.axis_.kind == "tangent":
             systems.append(("axis", self.axis_.plane_, np.degrees(1.0), "°"))
-        moving = [f"{name} by up to {system.overshoot_after_tau_ * scale:.2g} {unit}"
-                  for name, system, scale, unit in systems if system.overshoot_after_tau_ * scale > 0.5]
+        moving = [
+            f"{name} by up to {system.overshoot_after_tau_ * scale:.2g} {unit}"
+            for name, system, scale, unit in systems
+            if system.overshoot_after_tau_ * scale > 0.5
+        ]
         if moving:
-            warnings.warn("the demonstration ends while still moving, so generalizations reach the goal at τ "
-                          "at its final speed and overshoot it after τ: " + ", ".join(moving)
-                          + "; EDMP(end_velocity='rest') makes them arrive at rest (bending the last part "
-                          "of the path instead)", GeneralizationWarning, stacklevel=3)
+            warnings.warn(
+                "the demonstration ends while still moving, so generalizations reach the goal at τ "
+                "at its final speed and overshoot it after τ: "
+                + ", ".join(moving)
+                + "; EDMP(end_velocity='rest') makes them arrive at rest (bending the last part "
+                "of the path instead)",
+                GeneralizationWarning,
+                stacklevel=3,
+            )
 
     @property
     def fit_diagnostics_(self) -> FitDiagnostics:
@@ -255,25 +297,36 @@ class EDMP:
             if "_diagnosis_input_" not in vars(self):
                 raise AttributeError("fit_diagnostics_: this EDMP is not fitted yet")
             self._fit_diagnostics_ = self._diagnose(*self._diagnosis_input_)
-            del self._diagnosis_input_        # the demonstration is not kept beyond its use
+            del self._diagnosis_input_  # the demonstration is not kept beyond its use
         return self._fit_diagnostics_
 
-    def _diagnose(self, demo: PoseTrajectory, prepared: PoseTrajectory, sampling: timing.Sampling,
-                  resampled: bool) -> FitDiagnostics:
+    def _diagnose(
+        self, demo: PoseTrajectory, prepared: PoseTrajectory, sampling: timing.Sampling, resampled: bool
+    ) -> FitDiagnostics:
         """The :class:`FitDiagnostics` of the reproduction on the path fit's own grid (its cached responses)."""
         if self.axis_.kind == "paper":
             # Its rollout is a loop per step (hundreds of ms): the fit does not pay for it.
             nan = float("nan")
-            return FitDiagnostics(self.pauses, sampling.period, sampling.largest_gap, sampling.largest_gap_at,
-                                  sampling.irregularity, resampled, sampling.holds.copy(),
-                                  sampling.hold_time if self.pauses == "remove" else 0.0, *[nan] * 9)
+            return FitDiagnostics(
+                self.pauses,
+                sampling.period,
+                sampling.largest_gap,
+                sampling.largest_gap_at,
+                sampling.irregularity,
+                resampled,
+                sampling.holds.copy(),
+                sampling.hold_time if self.pauses == "remove" else 0.0,
+                *[nan] * 9,
+            )
         n_grid = self.position_._fit_samples(prepared.t - prepared.t[0], prepared.position)[2]
         dt = self.tau_ / n_grid
-        position = self.position_.rollout(self.position_.y0_[None], self.position_.goal_[None], self.tau_, dt,
-                                          n_grid + 1)[0][0]
+        position = self.position_.rollout(
+            self.position_.y0_[None], self.position_.goal_[None], self.tau_, dt, n_grid + 1
+        )[0][0]
         theta = self.angle_.rollout(self.angle_.y0_[None], self.angle_.goal_[None], self.tau_, dt, n_grid + 1)[0]
-        quaternion = self._compose(theta[..., 0], self.axis_.start_[None], self.axis_.goal_[None], self.tau_, dt,
-                                   n_grid + 1)[0]
+        quaternion = self._compose(
+            theta[..., 0], self.axis_.start_[None], self.axis_.goal_[None], self.tau_, dt, n_grid + 1
+        )[0]
         return measure(demo, sampling, self.pauses, resampled, np.arange(n_grid + 1) * dt, position, quaternion)
 
     def _warn_about_timing(self) -> None:
@@ -318,8 +371,9 @@ class EDMP:
             q_demo, theta_demo, axis_demo = self.start_quaternion_, self.angle_.y0_[0], self.axis_.start_
         return quat.to_angle_axis_near(quaternions, self._relative(q_demo), theta_demo, axis_demo)
 
-    def start_angle_axis(self, start: tuple[np.ndarray, np.ndarray], theta_goal: np.ndarray,
-                         axis_goal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def start_angle_axis(
+        self, start: tuple[np.ndarray, np.ndarray], theta_goal: np.ndarray, axis_goal: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(θ0 ``(B,)``, v0 ``(B, 3)``) of starts decomposed near the demonstrated start, on the branch
         ``start_branch`` asks for: ``"nearest"`` as decomposed, ``"matching"`` the representation whose
         way to each goal is as long as the demonstrated start's way to it
@@ -327,16 +381,21 @@ class EDMP:
         theta_0, axis_0 = start
         if self.start_branch != "matching":
             return theta_0, axis_0
-        return quat.angle_axis_matching(theta_0, axis_0, self.angle_.y0_[0], self.axis_.start_, theta_goal,
-                                        axis_goal)
+        return quat.angle_axis_matching(theta_0, axis_0, self.angle_.y0_[0], self.axis_.start_, theta_goal, axis_goal)
 
     def _time_grid(self, duration, dt, settle_time) -> tuple[float, float, int]:
         return time_grid(self.tau_, self.dt_, duration, dt, settle_time)
 
-    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
-                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
-                         duration: float | None = None, dt: float | None = None,
-                         settle_time: float = 0.0) -> PoseTrajectoryBatch:
+    def generalize_batch(
+        self,
+        goal_positions: ArrayLike,
+        goal_quaternions: ArrayLike,
+        start_position: ArrayLike | None = None,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectoryBatch:
         """Generalizes to B goals at once, vectorized over B (no loop per goal).
 
         Args:
@@ -355,8 +414,14 @@ class EDMP:
             sample at or after τ (plus ``settle_time``).
         """
         self._check_fitted()
-        goal_p, goal_q, start_p, start_q = batch_poses(goal_positions, goal_quaternions, start_position,
-                                                       start_quaternion, self.position_.y0_, self.start_quaternion_)
+        goal_p, goal_q, start_p, start_q = batch_poses(
+            goal_positions,
+            goal_quaternions,
+            start_position,
+            start_quaternion,
+            self.position_.y0_,
+            self.start_quaternion_,
+        )
         batch = len(goal_p)
         tau, dt, n_steps = self._time_grid(duration, dt, settle_time)
         workers = os.cpu_count() or 1
@@ -375,8 +440,17 @@ class EDMP:
             # ends moving) overshoots as fit has already reported.
             until = min(n_steps, tau_index(tau, dt) + 1)
             qualities[chunk.start // _CHUNK] = self._assess(
-                dt, tau, position[chunk, :until], quaternion[chunk, :until], theta[:, :until], goal_p[chunk],
-                start_p[chunk], goal_q[chunk], start_q[chunk], theta_g - theta_0)
+                dt,
+                tau,
+                position[chunk, :until],
+                quaternion[chunk, :until],
+                theta[:, :until],
+                goal_p[chunk],
+                start_p[chunk],
+                goal_q[chunk],
+                start_q[chunk],
+                theta_g - theta_0,
+            )
 
         # Chunks keep the temporaries in cache; numpy releases the GIL, so threads use every core.
         chunks = [slice(i, i + _CHUNK) for i in range(0, batch, _CHUNK)]
@@ -390,8 +464,9 @@ class EDMP:
             warnings.warn(message, category, stacklevel=3)
         return PoseTrajectoryBatch(np.arange(n_steps) * dt, position, quaternion, quality=quality)
 
-    def _compose(self, theta: np.ndarray, axis_0: np.ndarray, axis_g: np.ndarray, tau: float, dt: float,
-                 n_steps: int) -> np.ndarray:
+    def _compose(
+        self, theta: np.ndarray, axis_0: np.ndarray, axis_g: np.ndarray, tau: float, dt: float, n_steps: int
+    ) -> np.ndarray:
         """World quaternions ``(B, n, 4)`` = q_ref ⊗ [cos θ/2, sin θ/2 v] from θ ``(B, n)`` and the axis rollout.
 
         q_ref ⊗ [0, v] is linear in v (a 4×3 matrix), and the axis is c @ frame,
@@ -405,7 +480,7 @@ class EDMP:
             weights[..., 1:] = self.axis_.rollout(axis_0, axis_g, tau, dt, n_steps)
             frame = np.broadcast_to(np.eye(3), (len(theta), 3, 3))
         q_ref = self.reference_quaternion_
-        pure = quat.multiply(q_ref, np.concatenate([np.zeros((3, 1)), np.eye(3)], axis=1))     # (3, 4)
+        pure = quat.multiply(q_ref, np.concatenate([np.zeros((3, 1)), np.eye(3)], axis=1))  # (3, 4)
         kernel = np.concatenate([np.broadcast_to(q_ref, (len(theta), 1, 4)), frame @ pure], axis=1)
         half = 0.5 * theta
         weights[..., 1:] *= np.sin(half)[..., None]
@@ -415,26 +490,53 @@ class EDMP:
     def _assess(self, dt, tau, position, quaternion, theta, goal_p, start_p, goal_q, start_q, theta_change):
         """The :class:`GeneralizationQuality` of one chunk of generalizations."""
         position_change = np.linalg.norm((goal_p - self.position_.goal_) - (start_p - self.position_.y0_), axis=-1)
-        rotation_change = (quat.angular_distance(goal_q, self.goal_quaternion_)
-                           + quat.angular_distance(start_q, self.start_quaternion_))
+        rotation_change = quat.angular_distance(goal_q, self.goal_quaternion_) + quat.angular_distance(
+            start_q, self.start_quaternion_
+        )
         demo_theta_change = self.angle_.goal_[0] - self.angle_.y0_[0]
-        hint = "" if self.formulation == "scale_free" else (
-            f", or refit with formulation='scale_free' (this model scales the shape: {self.formulation!r})")
+        hint = (
+            ""
+            if self.formulation == "scale_free"
+            else (f", or refit with formulation='scale_free' (this model scales the shape: {self.formulation!r})")
+        )
         # Only the paper's axis system is not constrained to end on its goal.
-        goal_hint = "" if self.axis_system != "paper" else (
-            "; axis_system='paper' steers the axis along the demonstrated directions and does not constrain "
-            "it at τ ('tangent', the default, and 'polar' end on the goal by construction)")
-        return assess(DemonstrationEnvelope.from_array(self.envelope_), dt, tau, position, quaternion, theta,
-                      position_change, rotation_change, np.abs(theta_change - demo_theta_change),
-                      float(self.envelope_factor), hint, goal_p, goal_q, goal_hint)
+        goal_hint = (
+            ""
+            if self.axis_system != "paper"
+            else (
+                "; axis_system='paper' steers the axis along the demonstrated directions and does not constrain "
+                "it at τ ('tangent', the default, and 'polar' end on the goal by construction)"
+            )
+        )
+        return assess(
+            DemonstrationEnvelope.from_array(self.envelope_),
+            dt,
+            tau,
+            position,
+            quaternion,
+            theta,
+            position_change,
+            rotation_change,
+            np.abs(theta_change - demo_theta_change),
+            float(self.envelope_factor),
+            hint,
+            goal_p,
+            goal_q,
+            goal_hint,
+        )
 
     def stepper(self, dt: float, duration: float | None = None) -> EDMPStepper:
         """The step-wise interface on a step of ``dt`` s (see :class:`~edmps_drake.dmp.stepper.EDMPStepper`)."""
         return EDMPStepper(self, dt, duration)
 
-    def generalize(self, goal_pose: PoseLike | None = None, start_pose: PoseLike | None = None,
-                   duration: float | None = None, dt: float | None = None,
-                   settle_time: float = 0.0) -> PoseTrajectory:
+    def generalize(
+        self,
+        goal_pose: PoseLike | None = None,
+        start_pose: PoseLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        settle_time: float = 0.0,
+    ) -> PoseTrajectory:
         """Generalizes to one goal pose ``(position (3,), quaternion (4,))``; None means as demonstrated.
 
         See :meth:`generalize_batch` for the arguments; returns a :class:`PoseTrajectory`.
@@ -449,15 +551,18 @@ class EDMP:
     def to_arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
         """The fitted model as named arrays (the contents of :meth:`save`), keys prefixed."""
         self._check_fitted()
-        arrays = {"format": np.array(FILE_FORMAT), "version": np.array(FILE_VERSION),
-                  "params": np.array(json.dumps(_jsonable(self.get_params())))}
+        arrays = {
+            "format": np.array(FILE_FORMAT),
+            "version": np.array(FILE_VERSION),
+            "params": np.array(json.dumps(_jsonable(self.get_params()))),
+        }
         arrays.update(_fitted_arrays(self))
         return {prefix + key: value for key, value in arrays.items()}
 
     @classmethod
     def from_arrays(cls, arrays: dict, prefix: str = "", source: str = "arrays") -> "EDMP":
         """Inverse of :meth:`to_arrays`; ``ValueError`` naming ``source`` for foreign or corrupt contents."""
-        contents = {key[len(prefix):]: value for key, value in arrays.items() if key.startswith(prefix)}
+        contents = {key[len(prefix) :]: value for key, value in arrays.items() if key.startswith(prefix)}
         check_format(contents, source, FILE_FORMAT, FILE_VERSION, "an EDMP")
         check_fitted_arrays(contents, source)
         try:
@@ -482,8 +587,10 @@ class EDMP:
 
 
 def _jsonable(params: dict) -> dict:
-    return {key: (np.asarray(value, float).tolist() if isinstance(value, (np.ndarray, list, tuple)) else value)
-            for key, value in params.items()}
+    return {
+        key: (np.asarray(value, float).tolist() if isinstance(value, (np.ndarray, list, tuple)) else value)
+        for key, value in params.items()
+    }
 
 
 _EDMP_STATE = ("tau_", "dt_", "start_quaternion_", "goal_quaternion_", "reference_quaternion_", "envelope_")
@@ -503,9 +610,9 @@ def _restore_fitted(model: EDMP, contents: dict) -> None:
     for name in _EDMP_STATE:
         value = contents[f"edmp.{name}"]
         setattr(model, name, float(value) if value.ndim == 0 else value)
-    model._fit_diagnostics_ = FitDiagnostics.from_arrays(contents["edmp.fit_diagnostics_"],
-                                                        contents["edmp.holds_"], model.pauses)
+    model._fit_diagnostics_ = FitDiagnostics.from_arrays(
+        contents["edmp.fit_diagnostics_"], contents["edmp.holds_"], model.pauses
+    )
     for system in _SUBSYSTEMS:
         prefix = f"{system}."
-        getattr(model, system).set_state({k[len(prefix):]: v for k, v in contents.items()
-                                          if k.startswith(prefix)})
+        getattr(model, system).set_state({k[len(prefix) :]: v for k, v in contents.items() if k.startswith(prefix)})

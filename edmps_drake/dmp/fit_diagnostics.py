@@ -15,6 +15,7 @@ demonstration's (and by more than 5 mm or 2°), or that leaves the samples'
 bounding box by more than :data:`BOX_TOLERANCE`, has left the demonstrated
 envelope: ``fit`` raises a :class:`GeneralizationWarning` naming the quantity.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
@@ -77,9 +78,23 @@ class FitDiagnostics:
     def n_holds(self) -> int:
         return len(self.holds)
 
-    _SCALARS = ("period", "largest_gap", "largest_gap_at", "irregularity", "resampled", "removed_time",
-                "demo_path_position", "demo_path_rotation", "path_ratio_position", "path_ratio_rotation", "reproduction_error_position",
-                "reproduction_error_rotation", "box_excess", "hold_swing_position", "hold_swing_rotation")
+    _SCALARS = (
+        "period",
+        "largest_gap",
+        "largest_gap_at",
+        "irregularity",
+        "resampled",
+        "removed_time",
+        "demo_path_position",
+        "demo_path_rotation",
+        "path_ratio_position",
+        "path_ratio_rotation",
+        "reproduction_error_position",
+        "reproduction_error_rotation",
+        "box_excess",
+        "hold_swing_position",
+        "hold_swing_rotation",
+    )
 
     def to_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """(the scalar fields ``(15,)`` in ``_SCALARS`` order, NaN kept as -1; ``holds (K, 2)``), for saving."""
@@ -97,8 +112,10 @@ class FitDiagnostics:
     def __eq__(self, other) -> bool:
         if not isinstance(other, FitDiagnostics):
             return NotImplemented
-        return all(np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=f.name != "pauses")
-                   for f in fields(self))
+        return all(
+            np.array_equal(getattr(self, f.name), getattr(other, f.name), equal_nan=f.name != "pauses")
+            for f in fields(self)
+        )
 
     __hash__ = None  # type: ignore[assignment]  # equal by value, mutable arrays: unhashable
 
@@ -107,21 +124,30 @@ class FitDiagnostics:
         """Why the reproduction leaves the demonstrated envelope, or None (module doc)."""
         problems = []
         for name, ratio, demo, floor in (
-                ("position path", self.path_ratio_position, self.demo_path_position, _PATH_FLOOR_M),
-                ("rotation path", self.path_ratio_rotation, self.demo_path_rotation, _PATH_FLOOR_RAD)):
+            ("position path", self.path_ratio_position, self.demo_path_position, _PATH_FLOOR_M),
+            ("rotation path", self.path_ratio_rotation, self.demo_path_rotation, _PATH_FLOOR_RAD),
+        ):
             if ratio > PATH_FACTOR and (ratio - PATH_FACTOR) * demo > floor:
                 problems.append(f"its {name} is {ratio:.2f}x the demonstration's (limit {PATH_FACTOR}x)")
         if self.box_excess > BOX_TOLERANCE:
-            problems.append(f"it leaves the demonstrated positions' bounding box by {self.box_excess * 1e3:.1f} mm "
-                            f"(limit {BOX_TOLERANCE * 1e3:g} mm)")
+            problems.append(
+                f"it leaves the demonstrated positions' bounding box by {self.box_excess * 1e3:.1f} mm "
+                f"(limit {BOX_TOLERANCE * 1e3:g} mm)"
+            )
         if not problems:
             return None
-        fix = (", or take the demonstration's holds out (pauses='remove')"
-               if self.n_holds and self.pauses == "keep" else "")
-        return ("the reproduction of the demonstration leaves the demonstrated envelope: " + "; ".join(problems)
-                + f" (reproduced within {self.reproduction_error_position * 1e3:.1f} mm and "
-                f"{np.degrees(self.reproduction_error_rotation):.2f}° of the samples); the {n_basis} basis "
-                f"functions cannot follow the demonstration as sampled: raise n_basis{fix}")
+        fix = (
+            ", or take the demonstration's holds out (pauses='remove')"
+            if self.n_holds and self.pauses == "keep"
+            else ""
+        )
+        return (
+            "the reproduction of the demonstration leaves the demonstrated envelope: "
+            + "; ".join(problems)
+            + f" (reproduced within {self.reproduction_error_position * 1e3:.1f} mm and "
+            f"{np.degrees(self.reproduction_error_rotation):.2f}° of the samples); the {n_basis} basis "
+            f"functions cannot follow the demonstration as sampled: raise n_basis{fix}"
+        )
 
     def pause_message(self, tau: float, n_basis: int) -> str | None:
         """The holds found and what was done with them (``pauses``), or None when there are none.
@@ -135,22 +161,33 @@ class FitDiagnostics:
         listed = ", ".join(f"{d:.2g} s from t = {a:.3g} s" for (a, _), d in zip(self.holds[:4], durations[:4]))
         more = f" and {self.n_holds - 4} more" if self.n_holds > 4 else ""
         if self.pauses == "remove":
-            return (f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
-                    f"({listed}{more}); they were taken out of the timeline (pauses='remove', the default: τ "
-                    f"{tau + self.removed_time:.3g} s -> {tau:.3g} s, reproduced within "
-                    f"{self.reproduction_error_position * 1e3:.1f} mm and "
-                    f"{np.degrees(self.reproduction_error_rotation):.2f}° of the moving samples); "
-                    "EDMP(pauses='keep') reproduces the demonstrated timing, holds included")
-        return (f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
-                f"({listed}{more}); with pauses='keep' (time is data) the rollouts hold still there too and "
-                f"the {n_basis} basis functions are spread over all {tau:.3g} s (reproduced within "
+            return (
+                f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
+                f"({listed}{more}); they were taken out of the timeline (pauses='remove', the default: τ "
+                f"{tau + self.removed_time:.3g} s -> {tau:.3g} s, reproduced within "
                 f"{self.reproduction_error_position * 1e3:.1f} mm and "
-                f"{np.degrees(self.reproduction_error_rotation):.2f}° of the samples); "
-                f"EDMP(pauses='remove') takes the holds out (τ {tau:.3g} s -> {tau - durations.sum():.3g} s)")
+                f"{np.degrees(self.reproduction_error_rotation):.2f}° of the moving samples); "
+                "EDMP(pauses='keep') reproduces the demonstrated timing, holds included"
+            )
+        return (
+            f"the demonstration holds still in {self.n_holds} pause(s) of {durations.sum():.3g} s in all "
+            f"({listed}{more}); with pauses='keep' (time is data) the rollouts hold still there too and "
+            f"the {n_basis} basis functions are spread over all {tau:.3g} s (reproduced within "
+            f"{self.reproduction_error_position * 1e3:.1f} mm and "
+            f"{np.degrees(self.reproduction_error_rotation):.2f}° of the samples); "
+            f"EDMP(pauses='remove') takes the holds out (τ {tau:.3g} s -> {tau - durations.sum():.3g} s)"
+        )
 
 
-def measure(demo: PoseTrajectory, sampling: Sampling, pauses: str, resampled: bool, t: np.ndarray,
-            position: np.ndarray, quaternion: np.ndarray) -> FitDiagnostics:
+def measure(
+    demo: PoseTrajectory,
+    sampling: Sampling,
+    pauses: str,
+    resampled: bool,
+    t: np.ndarray,
+    position: np.ndarray,
+    quaternion: np.ndarray,
+) -> FitDiagnostics:
     """The :class:`FitDiagnostics` of a reproduction on the grid ``t (n,)`` (s, from 0 to τ) with
     ``position (n, 3)``, ``quaternion (n, 4)``, against the (original) demonstration ``demo``.
 
@@ -171,15 +208,29 @@ def measure(demo: PoseTrajectory, sampling: Sampling, pauses: str, resampled: bo
     box = float(np.linalg.norm(np.maximum(position - high, 0.0) + np.maximum(low - position, 0.0), axis=1).max())
     swing_p, swing_r = _hold_swing(demo, holds, removed, t, position, quaternion)
     return FitDiagnostics(
-        pauses, sampling.period, sampling.largest_gap, sampling.largest_gap_at, sampling.irregularity,
-        resampled, holds.copy(), sampling.hold_time if removed else 0.0, float(demo_path), float(demo_rotation),
+        pauses,
+        sampling.period,
+        sampling.largest_gap,
+        sampling.largest_gap_at,
+        sampling.irregularity,
+        resampled,
+        holds.copy(),
+        sampling.hold_time if removed else 0.0,
+        float(demo_path),
+        float(demo_rotation),
         float(path / demo_path) if demo_path > 0 else float("nan"),
         float(rotation / demo_rotation) if demo_rotation > 0 else float("nan"),
-        error_p, error_r, box, swing_p, swing_r)
+        error_p,
+        error_r,
+        box,
+        swing_p,
+        swing_r,
+    )
 
 
-def _interpolate(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, at: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _interpolate(
+    t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, at: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Positions and (normalized linear) quaternions of the grid ``t`` at the times ``at``."""
     k = np.clip(np.searchsorted(t, at, side="right") - 1, 0, len(t) - 2)
     f = np.clip((at - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0)[:, None]
@@ -188,8 +239,9 @@ def _interpolate(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, at
     return p, q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-def _hold_swing(demo: PoseTrajectory, holds: np.ndarray, removed: bool, t: np.ndarray, position: np.ndarray,
-                quaternion: np.ndarray) -> tuple[float, float]:
+def _hold_swing(
+    demo: PoseTrajectory, holds: np.ndarray, removed: bool, t: np.ndarray, position: np.ndarray, quaternion: np.ndarray
+) -> tuple[float, float]:
     """Largest distance and angle of the reproduction from the held pose during the holds (at a removed
     hold's instant)."""
     swing_p = swing_r = 0.0

@@ -1,4 +1,5 @@
 """The demonstration check, the time grid and the goal and start poses, shared by every model with EDMP's API."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,12 +17,18 @@ def check_demonstration(trajectory, n_basis: int) -> None:
         raise ValueError(f"trajectory must be a PoseTrajectory; got {type(trajectory).__name__}")
     needed = max(10, int(n_basis))
     if trajectory.n_samples < needed:
-        raise ValueError(f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
-                         f"to fit {n_basis} basis functions (resample it or lower n_basis)")
-    if (np.ptp(trajectory.position, axis=0).max() < 1e-9
-            and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9):
-        raise ValueError("trajectory does not move: every pose equals the first; a movement "
-                         "primitive needs a demonstration of a movement")
+        raise ValueError(
+            f"trajectory has {trajectory.n_samples} samples; at least {needed} are needed "
+            f"to fit {n_basis} basis functions (resample it or lower n_basis)"
+        )
+    if (
+        np.ptp(trajectory.position, axis=0).max() < 1e-9
+        and quat.angular_distance(trajectory.quaternion[0], trajectory.quaternion).max() < 1e-9
+    ):
+        raise ValueError(
+            "trajectory does not move: every pose equals the first; a movement "
+            "primitive needs a demonstration of a movement"
+        )
 
 
 def time_grid(demo_tau: float, demo_dt: float, duration, dt, settle_time) -> tuple[float, float, int]:
@@ -59,8 +66,9 @@ def broadcast_start(value, default: np.ndarray, name: str, shape: tuple, batch: 
     return value
 
 
-def batch_poses(goal_positions, goal_quaternions, start_position, start_quaternion, default_start_position,
-                default_start_quaternion) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def batch_poses(
+    goal_positions, goal_quaternions, start_position, start_quaternion, default_start_position, default_start_quaternion
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Checked goals ``(B, 3)``, ``(B, 4)`` and starts broadcast to ``(B, 3)``, ``(B, 4)`` (None: the defaults).
 
     ``ValueError`` naming the argument for wrong shapes, non-unit quaternions or no goal at all.
@@ -68,12 +76,14 @@ def batch_poses(goal_positions, goal_quaternions, start_position, start_quaterni
     goal_p = as_float_array("goal_positions", goal_positions, (3,), ndim=2)
     goal_q = as_unit_quaternions("goal_quaternions", goal_quaternions)
     if goal_q.ndim != 2 or len(goal_q) != len(goal_p):
-        raise ValueError(f"goal_quaternions must have shape ({len(goal_p)}, 4) to match goal_positions; "
-                         f"got {goal_q.shape}")
+        raise ValueError(
+            f"goal_quaternions must have shape ({len(goal_p)}, 4) to match goal_positions; got {goal_q.shape}"
+        )
     batch = len(goal_p)
     if batch == 0:
         raise ValueError("goal_positions holds no goal: pass an array of shape (B, 3) with B >= 1")
     start_p = broadcast_start(start_position, default_start_position, "start_position", (3,), batch)
-    start_q = as_unit_quaternions("start_quaternion", broadcast_start(
-        start_quaternion, default_start_quaternion, "start_quaternion", (4,), batch))
+    start_q = as_unit_quaternions(
+        "start_quaternion", broadcast_start(start_quaternion, default_start_quaternion, "start_quaternion", (4,), batch)
+    )
     return goal_p, goal_q, start_p, start_q

@@ -7,6 +7,7 @@ build one :class:`DMPParameters` and hand it to every internal system
 baselines' orientation systems), which read what they use from it. The
 checks run once, in :meth:`DMPParameters.__post_init__`.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -36,8 +37,9 @@ PAUSES = ("keep", "remove")
 SHIFT_PROFILES = ("demonstrated", "minimum_jerk")
 START_BRANCHES = ("matching", "nearest")
 
-_ALPHA_HINT = (f"the spring-damper gain (paper: 25); above {MAX_ALPHA:g} the rollout loses the demonstration "
-               "and soon diverges")
+_ALPHA_HINT = (
+    f"the spring-damper gain (paper: 25); above {MAX_ALPHA:g} the rollout loses the demonstration and soon diverges"
+)
 
 
 @dataclass(frozen=True)
@@ -79,22 +81,33 @@ class DMPParameters:
         checked = {
             "n_basis": check_integer("n_basis", self.n_basis, 2),
             "alpha": check_real("alpha", self.alpha, 0.0, MAX_ALPHA, strict_minimum=True, hint=_ALPHA_HINT),
-            "beta": None if self.beta is None else check_real("beta", self.beta, 0.0, strict_minimum=True,
-                                                              hint="or None for alpha / 4"),
-            "alpha_s": check_real("alpha_s", self.alpha_s, 0.0, MAX_ALPHA_S, strict_minimum=True,
-                                  hint=f"above {MAX_ALPHA_S:g} the phase gate leaves the forcing almost no time "
-                                       "to act and the fit loses the demonstration (the default 4 gives "
-                                       "s(τ) = 1.8 %)"),
+            "beta": None
+            if self.beta is None
+            else check_real("beta", self.beta, 0.0, strict_minimum=True, hint="or None for alpha / 4"),
+            "alpha_s": check_real(
+                "alpha_s",
+                self.alpha_s,
+                0.0,
+                MAX_ALPHA_S,
+                strict_minimum=True,
+                hint=f"above {MAX_ALPHA_S:g} the phase gate leaves the forcing almost no time "
+                "to act and the fit loses the demonstration (the default 4 gives "
+                "s(τ) = 1.8 %)",
+            ),
             "weight_method": check_choice("weight_method", self.weight_method, WEIGHT_METHODS),
             "ridge": check_real("ridge", self.ridge, 0.0),
             "formulation": check_choice("formulation", self.formulation, FORMULATIONS),
-            "scale_free_threshold": check_real("scale_free_threshold", self.scale_free_threshold, 0.0,
-                                               hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)"),
+            "scale_free_threshold": check_real(
+                "scale_free_threshold",
+                self.scale_free_threshold,
+                0.0,
+                hint="it is a distance |g - y0| in m (positions) or rad (θ, axis)",
+            ),
             "start_at_rest": check_bool("start_at_rest", self.start_at_rest),
             "end_velocity": check_choice("end_velocity", self.end_velocity, END_VELOCITIES),
             "shift_profile": check_choice("shift_profile", self.shift_profile, SHIFT_PROFILES),
         }
-        for name, value in checked.items():       # plain Python numbers from here on (no numpy scalars)
+        for name, value in checked.items():  # plain Python numbers from here on (no numpy scalars)
             object.__setattr__(self, name, value)
 
     @property
@@ -119,8 +132,17 @@ def check_alpha(name: str, value) -> float:
 
 
 #: EDMP constructor arguments shared with :class:`DMPParameters` (the α's are per system).
-_SHARED = ("n_basis", "alpha_s", "weight_method", "ridge", "formulation", "scale_free_threshold", "start_at_rest",
-           "end_velocity", "shift_profile")
+_SHARED = (
+    "n_basis",
+    "alpha_s",
+    "weight_method",
+    "ridge",
+    "formulation",
+    "scale_free_threshold",
+    "start_at_rest",
+    "end_velocity",
+    "shift_profile",
+)
 
 
 def edmp_parameters(params: dict) -> DMPParameters:
@@ -140,8 +162,12 @@ def check_edmp_params(params: dict) -> DMPParameters:
     if "axis_system" in params:
         check_choice("axis_system", params["axis_system"], AXIS_SYSTEMS)
     if "envelope_factor" in params:
-        check_real("envelope_factor", params["envelope_factor"], 1.0,
-                   hint="the tolerated multiple of what the demonstration plus the change of goal need")
+        check_real(
+            "envelope_factor",
+            params["envelope_factor"],
+            1.0,
+            hint="the tolerated multiple of what the demonstration plus the change of goal need",
+        )
     if "pauses" in params:
         check_choice("pauses", params["pauses"], PAUSES)
     if "start_branch" in params:

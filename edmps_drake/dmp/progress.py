@@ -37,6 +37,7 @@ steadily toward its goal reduces to the classic per-coordinate scaling, and
 collapses a demonstration sent back to its own start), see
 ``benchmarks/families_starts.py``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -94,7 +95,7 @@ def _along(t: np.ndarray, d: np.ndarray, scale: float) -> np.ndarray | None:
     if length2 <= (1e-12 * extent) ** 2:
         return generic
     along = np.maximum.accumulate(np.minimum(d @ (chord / length2), 1.0))
-    weight = length2 / extent**2                      # σ²
+    weight = length2 / extent**2  # σ²
     return weight * along + (1.0 - weight) * generic
 
 

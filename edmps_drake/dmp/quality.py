@@ -31,6 +31,7 @@ are :class:`GeneralizationWarning` subclasses):
   by construction; above :data:`GOAL_TOLERANCE_M` (0.1 mm) or
   :data:`GOAL_TOLERANCE_RAD` (0.05°) :class:`MissedGoalWarning`.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -111,18 +112,26 @@ class DemonstrationEnvelope:
     tau: float
 
     @classmethod
-    def of(cls, t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, theta: np.ndarray
-           ) -> "DemonstrationEnvelope":
+    def of(
+        cls, t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, theta: np.ndarray
+    ) -> "DemonstrationEnvelope":
         """From a demonstration's times ``(M,)``, positions ``(M, 3)``, quaternions ``(M, 4)`` and θ ``(M,)``."""
         dt = np.diff(t)
         steps = np.linalg.norm(np.diff(position, axis=0), axis=-1)
-        turns = quat.angular_distance(quaternion[1:], quaternion[:-1])   # any signs: demonstrations
-        return cls(float(steps.sum()), float((steps / dt).max()), float(turns.sum()), float((turns / dt).max()),
-                   float(np.ptp(theta)), float(t[-1] - t[0]))
+        turns = quat.angular_distance(quaternion[1:], quaternion[:-1])  # any signs: demonstrations
+        return cls(
+            float(steps.sum()),
+            float((steps / dt).max()),
+            float(turns.sum()),
+            float((turns / dt).max()),
+            float(np.ptp(theta)),
+            float(t[-1] - t[0]),
+        )
 
     def to_array(self) -> np.ndarray:
-        return np.array([self.path_length, self.peak_speed, self.rotation_path, self.peak_angular_speed,
-                         self.theta_range, self.tau])
+        return np.array(
+            [self.path_length, self.peak_speed, self.rotation_path, self.peak_angular_speed, self.theta_range, self.tau]
+        )
 
     @classmethod
     def from_array(cls, values: np.ndarray) -> "DemonstrationEnvelope":
@@ -171,8 +180,7 @@ class GeneralizationQuality:
         return {"factor": self.factor, "hint": self.hint, "goal_hint": self.goal_hint}
 
     def __getitem__(self, index) -> "GeneralizationQuality":
-        fields = {name: getattr(self, name)[index] for name in self.__dataclass_fields__
-                  if name not in _SCALAR_FIELDS}
+        fields = {name: getattr(self, name)[index] for name in self.__dataclass_fields__ if name not in _SCALAR_FIELDS}
         return GeneralizationQuality(**self._scalars(), **fields)
 
     @classmethod
@@ -180,16 +188,21 @@ class GeneralizationQuality:
         """One summary of several (chunks of one batch, in order)."""
         if len(parts) == 1:
             return parts[0]
-        fields: dict[str, Any] = {name: np.concatenate([getattr(q, name) for q in parts])
-                                  for name in cls.__dataclass_fields__ if name not in _SCALAR_FIELDS}
+        fields: dict[str, Any] = {
+            name: np.concatenate([getattr(q, name) for q in parts])
+            for name in cls.__dataclass_fields__
+            if name not in _SCALAR_FIELDS
+        }
         return cls(**parts[0]._scalars(), **fields)
 
     def warnings(self) -> list[tuple[type, str]]:
         """(warning class, message) of every check some result fails: the envelope, the speed, the goal at τ."""
         found: list[tuple[type, str]] = []
-        for category, message in ((GeneralizationWarning, self.warning_message()),
-                                  (ExcessiveSpeedWarning, self.speed_message()),
-                                  (MissedGoalWarning, self.goal_message())):
+        for category, message in (
+            (GeneralizationWarning, self.warning_message()),
+            (ExcessiveSpeedWarning, self.speed_message()),
+            (MissedGoalWarning, self.goal_message()),
+        ):
             if message is not None:
                 found.append((category, message))
         return found
@@ -202,15 +215,21 @@ class GeneralizationQuality:
             return None
         worst = int(np.argmax(np.maximum(linear, angular)))
         if linear[worst] >= angular[worst]:
-            what = (f"move at {np.atleast_1d(self.peak_speed)[worst]:.3g} m/s, {linear[worst]:.3g}x the "
-                    "demonstrated peak speed")
+            what = (
+                f"move at {np.atleast_1d(self.peak_speed)[worst]:.3g} m/s, {linear[worst]:.3g}x the "
+                "demonstrated peak speed"
+            )
         else:
-            what = (f"turn at {np.degrees(np.atleast_1d(self.peak_angular_speed)[worst]):.3g}°/s, "
-                    f"{angular[worst]:.3g}x the demonstrated peak angular speed")
-        return (f"{int(fast.sum())} of {fast.size} generalization(s) move faster than {SPEED_FACTOR:g}x the "
-                f"demonstration: goal {worst} would {what} (at the requested duration); the goal is far outside "
-                "what the demonstration supports: check its units and its orientation branch, or give the "
-                "movement a longer duration")
+            what = (
+                f"turn at {np.degrees(np.atleast_1d(self.peak_angular_speed)[worst]):.3g}°/s, "
+                f"{angular[worst]:.3g}x the demonstrated peak angular speed"
+            )
+        return (
+            f"{int(fast.sum())} of {fast.size} generalization(s) move faster than {SPEED_FACTOR:g}x the "
+            f"demonstration: goal {worst} would {what} (at the requested duration); the goal is far outside "
+            "what the demonstration supports: check its units and its orientation branch, or give the "
+            "movement a longer duration"
+        )
 
     def goal_message(self) -> str | None:
         """One line naming how many results are off their goal at τ (module doc), or None."""
@@ -219,9 +238,11 @@ class GeneralizationQuality:
         if not np.any(missed):
             return None
         worst = int(np.argmax(np.maximum(position / GOAL_TOLERANCE_M, rotation / GOAL_TOLERANCE_RAD)))
-        return (f"{int(missed.sum())} of {missed.size} generalization(s) miss their goal at τ: goal {worst} by "
-                f"{np.degrees(rotation[worst]):.3g}° and {1e3 * position[worst]:.3g} mm (tolerance "
-                f"{np.degrees(GOAL_TOLERANCE_RAD):g}°, {1e3 * GOAL_TOLERANCE_M:g} mm){self.goal_hint}")
+        return (
+            f"{int(missed.sum())} of {missed.size} generalization(s) miss their goal at τ: goal {worst} by "
+            f"{np.degrees(rotation[worst]):.3g}° and {1e3 * position[worst]:.3g} mm (tolerance "
+            f"{np.degrees(GOAL_TOLERANCE_RAD):g}°, {1e3 * GOAL_TOLERANCE_M:g} mm){self.goal_hint}"
+        )
 
     def warning_message(self) -> str | None:
         """One line naming how many results left the envelope and the worst case, or None."""
@@ -230,18 +251,31 @@ class GeneralizationQuality:
             return None
         ratio = np.atleast_1d(self.envelope_ratio)
         worst = int(np.argmax(ratio))
-        return (f"{int(outside.sum())} of {outside.size} generalization(s) leave the demonstrated envelope: "
-                f"the {np.atleast_1d(self.worst)[worst]} of goal {worst} is {ratio[worst]:.1f}x what the "
-                f"demonstration plus the change of start and goal need (limit {self.factor}x); the goal is "
-                f"outside what the demonstration supports: check the goal and its orientation branch"
-                f"{self.hint}")
+        return (
+            f"{int(outside.sum())} of {outside.size} generalization(s) leave the demonstrated envelope: "
+            f"the {np.atleast_1d(self.worst)[worst]} of goal {worst} is {ratio[worst]:.1f}x what the "
+            f"demonstration plus the change of start and goal need (limit {self.factor}x); the goal is "
+            f"outside what the demonstration supports: check the goal and its orientation branch"
+            f"{self.hint}"
+        )
 
 
-def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.ndarray,
-           quaternion: np.ndarray, theta: np.ndarray, position_change: np.ndarray,
-           rotation_change: np.ndarray, theta_change: np.ndarray, factor: float, hint: str = "",
-           goal_position: np.ndarray | None = None, goal_quaternion: np.ndarray | None = None,
-           goal_hint: str = "") -> GeneralizationQuality:
+def assess(
+    envelope: DemonstrationEnvelope,
+    dt: float,
+    tau: float,
+    position: np.ndarray,
+    quaternion: np.ndarray,
+    theta: np.ndarray,
+    position_change: np.ndarray,
+    rotation_change: np.ndarray,
+    theta_change: np.ndarray,
+    factor: float,
+    hint: str = "",
+    goal_position: np.ndarray | None = None,
+    goal_quaternion: np.ndarray | None = None,
+    goal_hint: str = "",
+) -> GeneralizationQuality:
     """The :class:`GeneralizationQuality` of generalizations on one grid.
 
     Args:
@@ -260,17 +294,27 @@ def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.
     rotation, angular_peak = _rotation_path_and_peak(quaternion, dt)
     theta_range = np.ptp(theta, axis=1)
     measured = np.stack([path, peak, rotation, angular_peak, theta_range])
-    demo = np.array([envelope.path_length, envelope.peak_speed, envelope.rotation_path,
-                     envelope.peak_angular_speed, envelope.theta_range])[:, None]
+    demo = np.array(
+        [
+            envelope.path_length,
+            envelope.peak_speed,
+            envelope.rotation_path,
+            envelope.peak_angular_speed,
+            envelope.theta_range,
+        ]
+    )[:, None]
     time_scale = envelope.tau / tau
-    allowed = np.stack([
-        np.maximum(envelope.path_length + position_change, _FLOOR_M),
-        np.maximum(envelope.peak_speed * time_scale + _MINIMUM_JERK_PEAK * position_change / tau, _FLOOR_M / tau),
-        np.maximum(envelope.rotation_path + rotation_change, _FLOOR_RAD),
-        np.maximum(envelope.peak_angular_speed * time_scale + _MINIMUM_JERK_PEAK * rotation_change / tau,
-                   _FLOOR_RAD / tau),
-        np.maximum(envelope.theta_range + theta_change, _FLOOR_RAD),
-    ])
+    allowed = np.stack(
+        [
+            np.maximum(envelope.path_length + position_change, _FLOOR_M),
+            np.maximum(envelope.peak_speed * time_scale + _MINIMUM_JERK_PEAK * position_change / tau, _FLOOR_M / tau),
+            np.maximum(envelope.rotation_path + rotation_change, _FLOOR_RAD),
+            np.maximum(
+                envelope.peak_angular_speed * time_scale + _MINIMUM_JERK_PEAK * rotation_change / tau, _FLOOR_RAD / tau
+            ),
+            np.maximum(envelope.theta_range + theta_change, _FLOOR_RAD),
+        ]
+    )
     # Relative to a demonstration that does not move in a quantity the ratio is undefined (NaN).
     ratios = np.where(demo > 0, measured / np.where(demo > 0, demo, 1.0), np.nan)
     envelope_ratios = measured / allowed
@@ -286,7 +330,22 @@ def assess(envelope: DemonstrationEnvelope, dt: float, tau: float, position: np.
         goal_position_error = np.linalg.norm(position[:, -1] - goal_position, axis=-1)
         goal_orientation_error = quat.angular_distance(quaternion[:, -1], goal_quaternion)
     path_ratio, speed_ratio, rotation_ratio, angular_speed_ratio, theta_ratio = ratios
-    return GeneralizationQuality(path_ratio, speed_ratio, rotation_ratio, angular_speed_ratio, theta_ratio,
-                                 envelope_ratio, worst, envelope_ratio <= factor, peak, angular_peak,
-                                 speed_factor, angular_speed_factor, goal_position_error, goal_orientation_error,
-                                 float(factor), hint, goal_hint)
+    return GeneralizationQuality(
+        path_ratio,
+        speed_ratio,
+        rotation_ratio,
+        angular_speed_ratio,
+        theta_ratio,
+        envelope_ratio,
+        worst,
+        envelope_ratio <= factor,
+        peak,
+        angular_peak,
+        speed_factor,
+        angular_speed_factor,
+        goal_position_error,
+        goal_orientation_error,
+        float(factor),
+        hint,
+        goal_hint,
+    )

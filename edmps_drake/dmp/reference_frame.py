@@ -50,6 +50,7 @@ on a subsample of the demonstration (at least 100 samples, none more than
 10° of rotation apart); in rounds 2 and 3 the best few are scored again on
 every sample before one is kept.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -64,7 +65,7 @@ from ..math import sphere
 def choose_reference_orientation(quaternions: np.ndarray) -> np.ndarray:
     """q_ref ``(4,)`` for sample orientations ``(N, 4)``: their chordal mean turned by 90° across the spread."""
     q = np.asarray(quaternions, dtype=float)
-    mean = np.linalg.eigh(q.T @ q)[1][:, -1]              # chordal mean: principal eigenvector
+    mean = np.linalg.eigh(q.T @ q)[1][:, -1]  # chordal mean: principal eigenvector
     relative = quat.multiply(quat.conjugate(mean), q)
     relative *= np.where(relative[:, :1] < 0.0, -1.0, 1.0)
     spread = quat.to_rotation_vector(relative)
@@ -105,7 +106,7 @@ def frame_margins(theta: np.ndarray, axis: np.ndarray) -> tuple[float, float]:
 
 def _margins(theta: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(θ margin, antipode margin, axis path) ``(K,)`` each, rad, of K decompositions ``(K, M)``, ``(K, M, 3)``."""
-    ends = np.abs(np.angle(np.exp(1j * theta[:, [0, -1]])))           # |θ| mod 2π, in [0, π]
+    ends = np.abs(np.angle(np.exp(1j * theta[:, [0, -1]])))  # |θ| mod 2π, in [0, π]
     antipode = np.pi - sphere.geodesic_distance(axis[:, -1:], axis).max(axis=1)
     path = sphere.geodesic_distance(axis[:, 1:], axis[:, :-1]).sum(axis=1)
     return ends.min(axis=1), antipode, path
@@ -120,14 +121,20 @@ def check_frame(theta: np.ndarray, axis: np.ndarray) -> str | None:
     theta_margin, antipode_margin = frame_margins(theta, axis)
     fix = "choose another reference_quaternion (or 'auto')"
     if antipode_margin < _REFUSED_ANTIPODE:
-        raise ValueError(f"the demonstrated axis comes {np.degrees(antipode_margin):.1f}° close to the antipode of "
-                         f"its goal axis, where the tangent-plane axis system cannot follow it; {fix}")
+        raise ValueError(
+            f"the demonstrated axis comes {np.degrees(antipode_margin):.1f}° close to the antipode of "
+            f"its goal axis, where the tangent-plane axis system cannot follow it; {fix}"
+        )
     if antipode_margin < _ANTIPODE_MARGIN:
-        return (f"the demonstrated axis comes {np.degrees(antipode_margin):.0f}° close to the antipode of its goal "
-                f"axis: reproduction and generalization lose accuracy there; {fix}")
+        return (
+            f"the demonstrated axis comes {np.degrees(antipode_margin):.0f}° close to the antipode of its goal "
+            f"axis: reproduction and generalization lose accuracy there; {fix}"
+        )
     if theta_margin < _THETA_MARGIN:
-        return (f"θ at the start or goal is {np.degrees(theta_margin):.1f}° from 0 (mod 360°), where the rotation "
-                f"axis is undefined: goals and starts near the demonstrated ones can turn the axis anywhere; {fix}")
+        return (
+            f"θ at the start or goal is {np.degrees(theta_margin):.1f}° from 0 (mod 360°), where the rotation "
+            f"axis is undefined: goals and starts near the demonstrated ones can turn the axis anywhere; {fix}"
+        )
     return None
 
 
@@ -187,7 +194,7 @@ def _score(q: np.ndarray, references: np.ndarray) -> _Scores:
     A candidate relative to which every sample is the identity (no axis
     anywhere) scores -inf.
     """
-    relative = quat.multiply(quat.conjugate(references)[:, None], q[None])          # (K, M, 4)
+    relative = quat.multiply(quat.conjugate(references)[:, None], q[None])  # (K, M, 4)
     vector = relative[..., 1:]
     defined = np.einsum("kmi,kmi->km", vector, vector) > np.sin(0.5 * quat.DEFAULT_MIN_AXIS_ANGLE) ** 2
     usable = defined.any(axis=1)
@@ -230,13 +237,17 @@ def _motion_axes(q: np.ndarray) -> np.ndarray:
 def _motion_candidates(q: np.ndarray) -> tuple[np.ndarray, list[str]]:
     """Round 2 (module doc): references ``(K, 4)`` made from the start, the goal and the path, with labels."""
     axes = _motion_axes(q)
-    turns = np.concatenate([axes, -axes])[:, None, :] * _TURN_BACK[None, :, None]      # (6, T, 3)
-    back = quat.from_rotation_vector(-turns.reshape(-1, 3))                            # (6 T, 4)
+    turns = np.concatenate([axes, -axes])[:, None, :] * _TURN_BACK[None, :, None]  # (6, T, 3)
+    back = quat.from_rotation_vector(-turns.reshape(-1, 3))  # (6 T, 4)
     ends = quat.multiply(np.stack([q[0], q[-1]])[:, None], back[None]).reshape(-1, 4)
     path_index = np.unique(np.round(_PATH_FRACTIONS * (len(q) - 1)).astype(int))
-    labels = [f"the {end} turned back {degrees:.0f}° about {sign}motion axis {i}"
-              for end in ("start", "goal") for sign in ("", "-") for i in range(3)
-              for degrees in np.degrees(_TURN_BACK)]
+    labels = [
+        f"the {end} turned back {degrees:.0f}° about {sign}motion axis {i}"
+        for end in ("start", "goal")
+        for sign in ("", "-")
+        for i in range(3)
+        for degrees in np.degrees(_TURN_BACK)
+    ]
     labels += [f"the demonstrated orientation at {index / (len(q) - 1):.0%} of the path" for index in path_index]
     return np.concatenate([ends, q[path_index]]), labels
 
@@ -286,9 +297,16 @@ def search_reference(quaternions: np.ndarray) -> ReferenceChoice:
         references, labels, tried = references[leaders], [labels[i] for i in leaders], len(references)
         scores = _score(np.asarray(quaternions, dtype=float), references)
         best = _best(scores)
-    return ReferenceChoice(references[best].copy(), labels[best], float(scores.theta[best]),
-                           float(scores.antipode[best]), float(scores.swing[best]), float(scores.path[best]),
-                           float(scores.clearance[best]), tried)
+    return ReferenceChoice(
+        references[best].copy(),
+        labels[best],
+        float(scores.theta[best]),
+        float(scores.antipode[best]),
+        float(scores.swing[best]),
+        float(scores.path[best]),
+        float(scores.clearance[best]),
+        tried,
+    )
 
 
 def choose_edmp_reference(quaternions: np.ndarray, refuse: bool = False) -> np.ndarray:
@@ -309,5 +327,6 @@ def choose_edmp_reference(quaternions: np.ndarray, refuse: bool = False) -> np.n
             f"axis only {np.degrees(max(choice.antipode_margin, 0.0)):.1f}° from the antipode of its goal axis "
             f"({np.degrees(_REFUSED_ANTIPODE):.0f}° needed): the orientation wanders through nearly every "
             f"rotation axis; split the demonstration into shorter movements, or fit it with "
-            f"axis_system='polar' or 'paper'")
+            f"axis_system='polar' or 'paper'"
+        )
     return choice.quaternion

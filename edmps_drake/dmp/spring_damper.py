@@ -9,6 +9,7 @@ closed form and the forced motion by an IIR filter (``scipy.signal.lfilter``)
 over all input columns. The Drake systems step the same recurrence, which is
 why they produce the same numbers.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -90,6 +91,7 @@ def _expm_2x2(A: np.ndarray, t: np.ndarray) -> np.ndarray:
     delta = np.sqrt(complex(mu**2 - np.linalg.det(A)))
     x = delta * t
     sinhc = t if abs(delta) < 1e-12 else np.sinh(x) / delta
-    E = np.exp(mu * t)[:, None, None] * (np.cosh(x)[:, None, None] * np.eye(2)
-                                         + np.asarray(sinhc)[:, None, None] * (A - mu * np.eye(2)))
+    E = np.exp(mu * t)[:, None, None] * (
+        np.cosh(x)[:, None, None] * np.eye(2) + np.asarray(sinhc)[:, None, None] * (A - mu * np.eye(2))
+    )
     return E.real

@@ -29,6 +29,7 @@ dictionary lookup), the forcing of all systems is one product with the basis
 activations, and the 3-vector geometry runs on Python floats
 (:mod:`._scalar_geometry`), where numpy's per-call cost would dominate.
 """
+
 from __future__ import annotations
 
 from math import cos, exp, isfinite, sin, sqrt
@@ -98,8 +99,16 @@ class _Goal:
 
     __slots__ = ("_geometry", "axis", "b1", "b2", "branch", "plane_starts", "position", "theta")
 
-    def __init__(self, position: tuple, theta: float, axis: tuple, b1: tuple, b2: tuple, branch: tuple = (),
-                 geometry: GoalGeometry | None = None):
+    def __init__(
+        self,
+        position: tuple,
+        theta: float,
+        axis: tuple,
+        b1: tuple,
+        b2: tuple,
+        branch: tuple = (),
+        geometry: GoalGeometry | None = None,
+    ):
         self.position, self.theta, self.axis, self.b1, self.b2 = position, theta, axis, b1, b2
         self.plane_starts: dict[tuple, tuple] = {}
         self.branch, self._geometry = branch, geometry
@@ -108,8 +117,9 @@ class _Goal:
     def geometry(self) -> GoalGeometry:
         """The public :class:`GoalGeometry` (built on first use: the hot path never needs it)."""
         if self._geometry is None:
-            self._geometry = GoalGeometry(_read_only(self.position), self.theta, _read_only(self.axis),
-                                          _read_only(self.b1), _read_only(self.b2))
+            self._geometry = GoalGeometry(
+                _read_only(self.position), self.theta, _read_only(self.axis), _read_only(self.b1), _read_only(self.b2)
+            )
         return self._geometry
 
 
@@ -121,8 +131,15 @@ def _read_only(values) -> np.ndarray:
 
 def _goal_from_geometry(goal: GoalGeometry) -> _Goal:
     """The float form of a geometry that did not come from the memo (no branch memory)."""
-    return _Goal(tuple(goal.position.tolist()), float(goal.theta), tuple(goal.axis.tolist()),
-                 tuple(goal.b1.tolist()), tuple(goal.b2.tolist()), (), goal)
+    return _Goal(
+        tuple(goal.position.tolist()),
+        float(goal.theta),
+        tuple(goal.axis.tolist()),
+        tuple(goal.b1.tolist()),
+        tuple(goal.b2.tolist()),
+        (),
+        goal,
+    )
 
 
 #: Numbers of the branch memory at the end of the state: the last goal's relative quaternion (4) and θ.
@@ -146,8 +163,11 @@ class _Clock:
             raise ValueError(f"dt ({self.dt} s) must not exceed the duration ({self.tau} s)")
         self.alpha_s = float(model.alpha_s)
         self._nominal_rate = -self.alpha_s / self.tau
-        discrete = [model.position_.discrete_step(self.tau, self.dt), model.angle_.discrete_step(self.tau, self.dt),
-                    model.axis_.plane_.discrete_step(self.tau, self.dt)]
+        discrete = [
+            model.position_.discrete_step(self.tau, self.dt),
+            model.angle_.discrete_step(self.tau, self.dt),
+            model.axis_.plane_.discrete_step(self.tau, self.dt),
+        ]
         self.attractors = {name: Attractor(step) for name, step in zip(_SYSTEMS, discrete)}
         columns = [column for step in discrete for column in Attractor.weight_columns(step)]
         self._forcing = Forcing(model.position_.centres_, model.position_.widths_, self.alpha_s, columns)
@@ -168,7 +188,7 @@ class _Clock:
 
     def at(self, s: float) -> tuple[list[float] | tuple[float, ...], tuple[float, float, float]]:
         """The forcing products (:class:`Forcing`) and the minimum-jerk terms of the goal shift at phase s."""
-        last = self._last                  # one read: another thread may replace it meanwhile
+        last = self._last  # one read: another thread may replace it meanwhile
         if last[0] == s:
             return last[1], last[2]
         forcing, jerk = self._forcing.at(s), minimum_jerk_terms(self.time(s) / self.tau)
@@ -229,7 +249,7 @@ class CartesianStepper:
     def __init__(self, model, clock: _Clock, goal_of=_goal_from_geometry):
         self._clock = clock
         self._position, self._angle = clock.attractors["position"], clock.attractors["angle"]
-        self._goal_of = goal_of            # GoalGeometry -> its float form (a lookup for memoized ones)
+        self._goal_of = goal_of  # GoalGeometry -> its float form (a lookup for memoized ones)
 
     def initial_state(self, start_position: np.ndarray, theta_0: float, goal: GoalGeometry) -> np.ndarray:
         """p = p0 and θ = θ0 at the (scaled) demonstrated start velocities."""
@@ -271,9 +291,14 @@ class CartesianStepper:
         gx, gy, gz = goal.position
         zx, zy, zz = x[0] - gx, x[1] - gy, x[2] - gz
         vx, vy, vz = x[3], x[4], x[5]
-        out = [a00 * zx + a01 * vx + b0 * ux + gx, a00 * zy + a01 * vy + b0 * uy + gy,
-               a00 * zz + a01 * vz + b0 * uz + gz,
-               a10 * zx + a11 * vx + b1 * ux, a10 * zy + a11 * vy + b1 * uy, a10 * zz + a11 * vz + b1 * uz]
+        out = [
+            a00 * zx + a01 * vx + b0 * ux + gx,
+            a00 * zy + a01 * vy + b0 * uy + gy,
+            a00 * zz + a01 * vz + b0 * uz + gz,
+            a10 * zx + a11 * vx + b1 * ux,
+            a10 * zy + a11 * vy + b1 * uy,
+            a10 * zz + a11 * vz + b1 * uz,
+        ]
         a00, a01, a10, a11, b0, b1 = self._angle.matrices(kappa)
         g = goal.theta
         z, v = x[6] - g, x[7]
@@ -282,13 +307,19 @@ class CartesianStepper:
 
     def output(self, state: np.ndarray, phase: float, goal: GoalGeometry, kappa: float = 1.0) -> CartesianOutput:
         """Position, θ and their real-time rates (κ, κ² times the movement-time ones)."""
-        s, kappa = _phase_arguments(phase, kappa)      # κ: finite like a phase rate
+        s, kappa = _phase_arguments(phase, kappa)  # κ: finite like a phase rate
         forcing, jerk = self._clock.at(s)
         x = _state_list(state, self.n_state)
         ax, ay, az, a_theta = self._output(x, forcing, jerk, self._goal_of(goal))
         k2 = kappa * kappa
-        return CartesianOutput(np.array(x[0:3]), np.array([kappa * x[3], kappa * x[4], kappa * x[5]]),
-                               np.array([k2 * ax, k2 * ay, k2 * az]), x[6], kappa * x[7], k2 * a_theta)
+        return CartesianOutput(
+            np.array(x[0:3]),
+            np.array([kappa * x[3], kappa * x[4], kappa * x[5]]),
+            np.array([k2 * ax, k2 * ay, k2 * az]),
+            x[6],
+            kappa * x[7],
+            k2 * a_theta,
+        )
 
     def _output(self, x: list, forcing, jerk, goal: _Goal) -> tuple[float, float, float, float]:
         """Movement-time accelerations of the position (3) and of θ at the state ``x``
@@ -297,9 +328,12 @@ class CartesianStepper:
         P, A = self._position, self._angle
         k, damping, tau2 = P.k, P.alpha * P.tau, P.tau * P.tau
         gx, gy, gz = goal.position
-        return ((k * (gx - x[0]) - damping * x[3] + ux) / tau2, (k * (gy - x[1]) - damping * x[4] + uy) / tau2,
-                (k * (gz - x[2]) - damping * x[5] + uz) / tau2,
-                (A.k * (goal.theta - x[6]) - A.alpha * A.tau * x[7] + u_theta) / (A.tau * A.tau))
+        return (
+            (k * (gx - x[0]) - damping * x[3] + ux) / tau2,
+            (k * (gy - x[1]) - damping * x[4] + uy) / tau2,
+            (k * (gz - x[2]) - damping * x[5] + uz) / tau2,
+            (A.k * (goal.theta - x[6]) - A.alpha * A.tau * x[7] + u_theta) / (A.tau * A.tau),
+        )
 
 
 class AxisStepper:
@@ -317,20 +351,27 @@ class AxisStepper:
     def __init__(self, model, clock: _Clock, basis_at, goal_of=_goal_from_geometry):
         self._clock = clock
         self._plane = clock.attractors["plane"]
-        self._basis_at = basis_at          # goal axis (3 floats) -> (b1, b2) carried from the demonstrated goal axis
+        self._basis_at = basis_at  # goal axis (3 floats) -> (b1, b2) carried from the demonstrated goal axis
         self._goal_of = goal_of
 
     @staticmethod
     def plane_start(goal: GoalGeometry, start_axis: np.ndarray) -> np.ndarray:
         """Coordinates ``(2,)`` of Log_goal(start axis) in the goal's tangent basis."""
-        return np.array(geo.tangent_coordinates(goal.axis.tolist(), goal.b1.tolist(), goal.b2.tolist(),
-                                                np.asarray(start_axis, dtype=float).tolist()))
+        return np.array(
+            geo.tangent_coordinates(
+                goal.axis.tolist(), goal.b1.tolist(), goal.b2.tolist(), np.asarray(start_axis, dtype=float).tolist()
+            )
+        )
 
     def initial_state(self, start_axis: np.ndarray, goal: GoalGeometry) -> np.ndarray:
         """x = the start axis in the goal's tangent plane, at the demonstrated start velocity."""
         x0 = self.plane_start(goal, start_axis).tolist()
-        return np.array(x0 + self._plane.start_velocity(x0, (0.0, 0.0))
-                        + np.asarray(start_axis, dtype=float).tolist() + goal.axis.tolist())
+        return np.array(
+            x0
+            + self._plane.start_velocity(x0, (0.0, 0.0))
+            + np.asarray(start_axis, dtype=float).tolist()
+            + goal.axis.tolist()
+        )
 
     def expressed_at(self, state: np.ndarray, goal: GoalGeometry) -> np.ndarray:
         """``state`` re-expressed in the tangent plane of ``goal``'s axis (a copy; the same if it has not moved)."""
@@ -341,8 +382,9 @@ class AxisStepper:
         if old[0] == axis[0] and old[1] == axis[1] and old[2] == axis[2]:
             return x
         b1, b2 = self._basis_at(old)
-        v, v_rate, _ = geo.sphere_exp_derivatives(old, geo.in_basis(b1, b2, x[0], x[1]),
-                                                  geo.in_basis(b1, b2, x[2], x[3]), (0.0, 0.0, 0.0))
+        v, v_rate, _ = geo.sphere_exp_derivatives(
+            old, geo.in_basis(b1, b2, x[0], x[1]), geo.in_basis(b1, b2, x[2], x[3]), (0.0, 0.0, 0.0)
+        )
         x1, x2 = geo.tangent_coordinates(axis, goal.b1, goal.b2, v)
         # The rate through the differential of the log map, by a forward difference along v̇.
         h = 1e-7
@@ -372,8 +414,10 @@ class AxisStepper:
         x01, x02 = start
         d1, d2 = 0.0 - x01, 0.0 - x02
         f1, f2 = P.scale_free
-        return (k * F[8] - k * d1 * (q + F[10]) if f1 else d1 * F[8],
-                k * F[9] - k * d2 * (q + F[11]) if f2 else d2 * F[9])
+        return (
+            k * F[8] - k * d1 * (q + F[10]) if f1 else d1 * F[8],
+            k * F[9] - k * d2 * (q + F[11]) if f2 else d2 * F[9],
+        )
 
     def _step(self, x: list, forcing, jerk, kappa: float, goal: _Goal) -> list:
         x = self._expressed_at(x, goal)
@@ -382,18 +426,22 @@ class AxisStepper:
         u1, u2 = self._inputs(x, forcing, jerk, goal)
         a00, a01, a10, a11, b0, b1 = self._plane.matrices(kappa)
         z1, z2, v1, v2 = x[0], x[1], x[2], x[3]
-        return [a00 * z1 + a01 * v1 + b0 * u1, a00 * z2 + a01 * v2 + b0 * u2,
-                a10 * z1 + a11 * v1 + b1 * u1, a10 * z2 + a11 * v2 + b1 * u2] + x[4:10]
+        return [
+            a00 * z1 + a01 * v1 + b0 * u1,
+            a00 * z2 + a01 * v2 + b0 * u2,
+            a10 * z1 + a11 * v1 + b1 * u1,
+            a10 * z2 + a11 * v2 + b1 * u2,
+        ] + x[4:10]
 
     def output(self, state: np.ndarray, phase: float, goal: GoalGeometry, kappa: float = 1.0) -> AxisOutput:
         """v = Exp_goal(x1 b1 + x2 b2) and its real-time rates."""
         s, kappa = _phase_arguments(phase, kappa)
         forcing, jerk = self._clock.at(s)
-        v, v_rate, v_acceleration = self._output(_state_list(state, self.n_state), forcing, jerk,
-                                                 self._goal_of(goal))
+        v, v_rate, v_acceleration = self._output(_state_list(state, self.n_state), forcing, jerk, self._goal_of(goal))
         k2 = kappa * kappa
-        return AxisOutput(np.array(v), np.array([kappa * r for r in v_rate]),
-                          np.array([k2 * a for a in v_acceleration]))
+        return AxisOutput(
+            np.array(v), np.array([kappa * r for r in v_rate]), np.array([k2 * a for a in v_acceleration])
+        )
 
     def _output(self, x: list, forcing, jerk, goal: _Goal):
         """(v, v̇, v̈) in movement time at the state ``x``."""
@@ -405,22 +453,32 @@ class AxisStepper:
         a1 = (k * (0.0 - x1) - damping * v1 + u1) / tau2
         a2 = (k * (0.0 - x2) - damping * v2 + u2) / tau2
         (p0, p1, p2), (q0, q1, q2) = goal.b1, goal.b2
-        return geo.sphere_exp_derivatives(goal.axis, (x1 * p0 + x2 * q0, x1 * p1 + x2 * q1, x1 * p2 + x2 * q2),
-                                          (v1 * p0 + v2 * q0, v1 * p1 + v2 * q1, v1 * p2 + v2 * q2),
-                                          (a1 * p0 + a2 * q0, a1 * p1 + a2 * q1, a1 * p2 + a2 * q2))
+        return geo.sphere_exp_derivatives(
+            goal.axis,
+            (x1 * p0 + x2 * q0, x1 * p1 + x2 * q1, x1 * p2 + x2 * q2),
+            (v1 * p0 + v2 * q0, v1 * p1 + v2 * q1, v1 * p2 + v2 * q2),
+            (a1 * p0 + a2 * q0, a1 * p1 + a2 * q1, a1 * p2 + a2 * q2),
+        )
 
 
 def _hamilton(p, q) -> tuple[float, float, float, float]:
     pw, px, py, pz = p
     qw, qx, qy, qz = q
-    return (pw * qw - px * qx - py * qy - pz * qz, pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx, pw * qz + px * qy - py * qx + pz * qw)
+    return (
+        pw * qw - px * qx - py * qy - pz * qz,
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
+    )
 
 
 def _times(R, v) -> tuple[float, float, float]:
     r0, r1, r2 = R
-    return (r0[0] * v[0] + r0[1] * v[1] + r0[2] * v[2], r1[0] * v[0] + r1[1] * v[1] + r1[2] * v[2],
-            r2[0] * v[0] + r2[1] * v[1] + r2[2] * v[2])
+    return (
+        r0[0] * v[0] + r0[1] * v[1] + r0[2] * v[2],
+        r1[0] * v[0] + r1[1] * v[1] + r1[2] * v[2],
+        r2[0] * v[0] + r2[1] * v[1] + r2[2] * v[2],
+    )
 
 
 class EDMPStepper:
@@ -440,8 +498,10 @@ class EDMPStepper:
     def __init__(self, model, dt: float, duration: float | None = None):
         model._check_fitted()
         if model.axis_.kind != "tangent":
-            raise ValueError(f"the step-wise interface needs axis_system='tangent'; this model uses "
-                             f"{model.axis_.kind!r}: refit it with EDMP(axis_system='tangent')")
+            raise ValueError(
+                f"the step-wise interface needs axis_system='tangent'; this model uses "
+                f"{model.axis_.kind!r}: refit it with EDMP(axis_system='tangent')"
+            )
         self._clock = _Clock(model, dt, duration)
         self.tau, self.dt, self.alpha_s = self._clock.tau, self._clock.dt, self._clock.alpha_s
         self._demo_axis_goal = tuple(model.axis_.goal_.tolist())
@@ -459,8 +519,11 @@ class EDMPStepper:
         self._identity_reference = self._q_ref == (1.0, 0.0, 0.0, 0.0)
         # The demonstrated goal and start, on whose branches every goal and start are decomposed.
         self._L_ref_T = _left_product_matrix(q_ref).T
-        self._goal_near = tuple(_hamilton(self._q_ref_conjugate, model.goal_quaternion_.tolist())) + \
-            (float(model.angle_.goal_[0]),) + self._demo_axis_goal
+        self._goal_near = (
+            tuple(_hamilton(self._q_ref_conjugate, model.goal_quaternion_.tolist()))
+            + (float(model.angle_.goal_[0]),)
+            + self._demo_axis_goal
+        )
         self._start_near = (self._L_ref_T @ model.start_quaternion_, float(model.angle_.y0_[0]), model.axis_.start_)
         self._matching = getattr(model, "start_branch", "nearest") == "matching"
 
@@ -481,13 +544,16 @@ class EDMPStepper:
             near_key = self._goal_near
         else:
             q_near, theta_near, axis_near = near
-            near_key = tuple(np.asarray(q_near, dtype=float).tolist()) + (float(theta_near),) + \
-                tuple(np.asarray(axis_near, dtype=float).tolist())
+            near_key = (
+                tuple(np.asarray(q_near, dtype=float).tolist())
+                + (float(theta_near),)
+                + tuple(np.asarray(axis_near, dtype=float).tolist())
+            )
         goal = self._goal(goal_position, goal_quaternion, near_key)
         geometry = goal.geometry
         if len(self._by_geometry) >= _MAX_MEMO:
             self._by_geometry.clear()
-        self._by_geometry[id(geometry)] = goal     # the memo keeps the geometry alive: its id stays its own
+        self._by_geometry[id(geometry)] = goal  # the memo keeps the geometry alive: its id stays its own
         return geometry
 
     def _goal(self, goal_position: ArrayLike, goal_quaternion: ArrayLike, near: tuple) -> _Goal:
@@ -530,8 +596,10 @@ class EDMPStepper:
         a = self._demo_axis_goal
         half = sqrt(max(0.0, 2.0 + 2.0 * geo.dot(a, axis)))
         if half < 1e-6:
-            raise ValueError("goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
-                             "cannot be carried to it uniquely; choose another goal orientation")
+            raise ValueError(
+                "goal axis is antipodal to the demonstrated goal axis, so the tangent basis "
+                "cannot be carried to it uniquely; choose another goal orientation"
+            )
         # The rotation as a half-angle quaternion (w, x), applied to the two basis vectors.
         w, x = 0.5 * half, geo.cross(a, axis)
         x = (x[0] / half, x[1] / half, x[2] / half)
@@ -540,56 +608,82 @@ class EDMPStepper:
     def _state_goal(self, x: list, goal_position: ArrayLike, goal_quaternion: ArrayLike) -> _Goal:
         """The goal on the branch nearest the one the state last moved toward (continuous re-targeting)."""
         n = CartesianStepper.n_state
-        return self._goal(goal_position, goal_quaternion, tuple(x[n + AxisStepper.n_state:]) + tuple(x[n + 7:n + 10]))
+        return self._goal(
+            goal_position, goal_quaternion, tuple(x[n + AxisStepper.n_state :]) + tuple(x[n + 7 : n + 10])
+        )
 
-    def start_angle_axis(self, start_quaternion: ArrayLike, goal: GoalGeometry | None = None
-                         ) -> tuple[float, np.ndarray]:
+    def start_angle_axis(
+        self, start_quaternion: ArrayLike, goal: GoalGeometry | None = None
+    ) -> tuple[float, np.ndarray]:
         """(θ0, v0 (3,)) of a start orientation on the branch nearest the demonstrated start or, for a
         model with ``start_branch="matching"`` and a ``goal``, on the branch :meth:`EDMP.generalize`
         takes toward that goal (its way there as long as the demonstrated start's)."""
         q = self._L_ref_T @ as_unit_quaternions("start_quaternion", start_quaternion)
         theta, axis = quat.to_angle_axis_near(q, *self._start_near)
         if goal is not None and self._matching:
-            theta, axis = quat.angle_axis_matching(np.array([theta]), axis[None], self._start_near[1],
-                                                   self._start_near[2], np.array([goal.theta]), goal.axis[None])
+            theta, axis = quat.angle_axis_matching(
+                np.array([theta]),
+                axis[None],
+                self._start_near[1],
+                self._start_near[2],
+                np.array([goal.theta]),
+                goal.axis[None],
+            )
             theta, axis = theta[0], axis[0]
         return float(theta), axis
 
     def compose(self, cartesian: CartesianOutput, axis: AxisOutput) -> StepOutput:
         """The world pose, twist and acceleration of q = q_ref ⊗ [cos θ/2, sin θ/2 v] and the position."""
-        return self._compose(np.asarray(cartesian.position, dtype=float).tolist(),
-                             np.asarray(cartesian.velocity, dtype=float).tolist(),
-                             np.asarray(cartesian.acceleration, dtype=float).tolist(),
-                             float(cartesian.theta), float(cartesian.theta_rate), float(cartesian.theta_acceleration),
-                             np.asarray(axis.axis, dtype=float).tolist(),
-                             np.asarray(axis.axis_rate, dtype=float).tolist(),
-                             np.asarray(axis.axis_acceleration, dtype=float).tolist())
+        return self._compose(
+            np.asarray(cartesian.position, dtype=float).tolist(),
+            np.asarray(cartesian.velocity, dtype=float).tolist(),
+            np.asarray(cartesian.acceleration, dtype=float).tolist(),
+            float(cartesian.theta),
+            float(cartesian.theta_rate),
+            float(cartesian.theta_acceleration),
+            np.asarray(axis.axis, dtype=float).tolist(),
+            np.asarray(axis.axis_rate, dtype=float).tolist(),
+            np.asarray(axis.axis_acceleration, dtype=float).tolist(),
+        )
 
-    def _compose(self, p, v, a, theta, theta_rate, theta_acceleration, axis, axis_rate, axis_acceleration
-                 ) -> StepOutput:
+    def _compose(
+        self, p, v, a, theta, theta_rate, theta_acceleration, axis, axis_rate, axis_acceleration
+    ) -> StepOutput:
         """:meth:`compose` of floats (real-time rates), into one array viewed as the six outputs."""
         s = sin(0.5 * theta)
         q = (cos(0.5 * theta), s * axis[0], s * axis[1], s * axis[2])
-        omega, omega_rate = geo.angular_velocity_and_acceleration(theta, theta_rate, theta_acceleration, axis,
-                                                                  axis_rate, axis_acceleration)
-        if not self._identity_reference:        # (the default reference; the products would be exact copies)
+        omega, omega_rate = geo.angular_velocity_and_acceleration(
+            theta, theta_rate, theta_acceleration, axis, axis_rate, axis_acceleration
+        )
+        if not self._identity_reference:  # (the default reference; the products would be exact copies)
             q = _hamilton(self._q_ref, q)
             omega, omega_rate = _times(self._R_ref, omega), _times(self._R_ref, omega_rate)
         out = np.array([*p, *q, *v, *omega, *a, *omega_rate])
         return StepOutput(out[0:3], out[3:7], out[7:10], out[10:13], out[13:16], out[16:19])
 
     # -- both systems on one state vector -----------------------------------------
-    def initial_state(self, start_position: ArrayLike, start_quaternion: ArrayLike, goal_position: ArrayLike,
-                      goal_quaternion: ArrayLike) -> np.ndarray:
+    def initial_state(
+        self,
+        start_position: ArrayLike,
+        start_quaternion: ArrayLike,
+        goal_position: ArrayLike,
+        goal_quaternion: ArrayLike,
+    ) -> np.ndarray:
         """The state ``(n_state,)`` at t = 0: the start pose, at the (scaled) demonstrated start velocity."""
         start_p = as_float_array("start_position", start_position, (3,), ndim=1)
         goal = self._goal(goal_position, goal_quaternion, self._goal_near)
         theta_0, axis_0 = self.start_angle_axis(start_quaternion, goal.geometry)
-        return np.concatenate([self.cartesian.initial_state(start_p, theta_0, goal.geometry),
-                               self.axis.initial_state(axis_0, goal.geometry), goal.branch])
+        return np.concatenate(
+            [
+                self.cartesian.initial_state(start_p, theta_0, goal.geometry),
+                self.axis.initial_state(axis_0, goal.geometry),
+                goal.branch,
+            ]
+        )
 
-    def step(self, state: ArrayLike, phase: float, phase_rate: float, goal_position: ArrayLike,
-             goal_quaternion: ArrayLike) -> np.ndarray:
+    def step(
+        self, state: ArrayLike, phase: float, phase_rate: float, goal_position: ArrayLike, goal_quaternion: ArrayLike
+    ) -> np.ndarray:
         """The state after one step of ``dt`` from ``state`` at phase s with rate ṡ (1/s).
 
         The input is held at the step's midpoint phase s·exp(ṡ/s · dt/2): the
@@ -605,11 +699,20 @@ class EDMPStepper:
         goal = self._state_goal(x, goal_position, goal_quaternion)
         forcing, jerk, kappa = self._clock.midpoint(s, rate)
         n, m = CartesianStepper.n_state, CartesianStepper.n_state + AxisStepper.n_state
-        return np.array(self.cartesian._step(x[:n], forcing, jerk, kappa, goal)
-                        + self.axis._step(x[n:m], forcing, jerk, kappa, goal) + list(goal.branch))
+        return np.array(
+            self.cartesian._step(x[:n], forcing, jerk, kappa, goal)
+            + self.axis._step(x[n:m], forcing, jerk, kappa, goal)
+            + list(goal.branch)
+        )
 
-    def output(self, state: ArrayLike, phase: float, goal_position: ArrayLike,
-               goal_quaternion: ArrayLike, phase_rate: float | None = None) -> StepOutput:
+    def output(
+        self,
+        state: ArrayLike,
+        phase: float,
+        goal_position: ArrayLike,
+        goal_quaternion: ArrayLike,
+        phase_rate: float | None = None,
+    ) -> StepOutput:
         """The desired pose, twist and acceleration at ``state`` and phase s (see :class:`StepOutput`).
 
         With ``phase_rate`` the rates are real-time rates of the slowed
@@ -624,9 +727,17 @@ class EDMPStepper:
         ax, ay, az, a_theta = self.cartesian._output(x[:n], forcing, jerk, goal)
         v, v_rate, v_acceleration = self.axis._output(x[n:m], forcing, jerk, goal)
         k2 = kappa * kappa
-        return self._compose(x[0:3], (kappa * x[3], kappa * x[4], kappa * x[5]), (k2 * ax, k2 * ay, k2 * az), x[6],
-                             kappa * x[7], k2 * a_theta, v, (kappa * v_rate[0], kappa * v_rate[1], kappa * v_rate[2]),
-                             (k2 * v_acceleration[0], k2 * v_acceleration[1], k2 * v_acceleration[2]))
+        return self._compose(
+            x[0:3],
+            (kappa * x[3], kappa * x[4], kappa * x[5]),
+            (k2 * ax, k2 * ay, k2 * az),
+            x[6],
+            kappa * x[7],
+            k2 * a_theta,
+            v,
+            (kappa * v_rate[0], kappa * v_rate[1], kappa * v_rate[2]),
+            (k2 * v_acceleration[0], k2 * v_acceleration[1], k2 * v_acceleration[2]),
+        )
 
 
 def _left_product_matrix(p: np.ndarray) -> np.ndarray:

@@ -24,6 +24,7 @@ t_a and every later sample moves t_b - t_a earlier.
 
 Units SI (s, m, rad); quaternions [w, x, y, z].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -87,12 +88,14 @@ def inspect(trajectory: PoseTrajectory) -> Sampling:
     period = t[-1] / len(steps) if uniform else float(np.median(steps))
     irregularity = 0.0 if uniform else float(np.abs(steps / period - 1.0).max())
     k = int(np.argmax(steps))
-    return Sampling(period, float(steps[k]), float(t[k]), irregularity,
-                    detect_holds(t, trajectory.position, trajectory.quaternion))
+    return Sampling(
+        period, float(steps[k]), float(t[k]), irregularity, detect_holds(t, trajectory.position, trajectory.quaternion)
+    )
 
 
-def detect_holds(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray,
-                 min_duration: float = MIN_PAUSE) -> np.ndarray:
+def detect_holds(
+    t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, min_duration: float = MIN_PAUSE
+) -> np.ndarray:
     """Holds ``(K, 2)`` (start, end in the units of ``t``) of samples ``t (M,)``, ``position (M, 3)``,
     sign-continuous ``quaternion (M, 4)`` (module doc). Vectorized; a loop only over candidate stretches."""
     tol_p, tol_r = _tolerances(position, quaternion)
@@ -105,7 +108,7 @@ def detect_holds(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray,
     # Rotations within tol_r of each other: |q_j · q_k| >= cos(tol_r / 2) (no quaternion product).
     cos_half = np.cos(0.5 * tol_r)
     moved = position[j] - position
-    still = np.flatnonzero(inside & (np.einsum("ij,ij->i", moved, moved) <= tol_p ** 2))
+    still = np.flatnonzero(inside & (np.einsum("ij,ij->i", moved, moved) <= tol_p**2))
     # Few samples are still while the arm moves: the rotations only there.
     still = still[np.abs(np.einsum("ij,ij->i", quaternion[j[still]], quaternion[still])) >= cos_half]
     if not len(still):
@@ -119,9 +122,10 @@ def detect_holds(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray,
     for a, b in zip(starts, ends):
         # The held pose is the one at the middle of the run; the hold, the samples around it within the
         # tolerances of it (a slow approach or departure covered by the run is not part of it).
-        c = a + int(np.argmin(np.abs(t[a:b + 1] - 0.5 * (t[a] + t[b]))))
-        near = ((np.einsum("ij,ij->i", position[a:b + 1] - position[c], position[a:b + 1] - position[c])
-                 <= tol_p ** 2) & (np.abs(quaternion[a:b + 1] @ quaternion[c]) >= cos_half))
+        c = a + int(np.argmin(np.abs(t[a : b + 1] - 0.5 * (t[a] + t[b]))))
+        near = (
+            np.einsum("ij,ij->i", position[a : b + 1] - position[c], position[a : b + 1] - position[c]) <= tol_p**2
+        ) & (np.abs(quaternion[a : b + 1] @ quaternion[c]) >= cos_half)
         away = np.flatnonzero(~near) + a
         first = away[away < c].max(initial=a - 1) + 1
         last = away[away > c].min(initial=b + 1) - 1
@@ -198,6 +202,6 @@ def _uniform(t: np.ndarray, position: np.ndarray, quaternion: np.ndarray, period
     grid = np.linspace(0.0, t[-1], n + 1)
     grid[-1] = t[-1]
     values = PchipInterpolator(t, np.hstack([position, quaternion]), axis=0)(grid)
-    values[-1] = np.concatenate([position[-1], quaternion[-1]])     # the goal exactly
+    values[-1] = np.concatenate([position[-1], quaternion[-1]])  # the goal exactly
     q = values[:, 3:]
     return PoseTrajectory(grid, values[:, :3], q / np.linalg.norm(q, axis=1, keepdims=True))

@@ -45,6 +45,7 @@ final velocity, and the spring-damper brings it back after τ, overshooting by
 (``end_velocity="rest"``) bends the last few percent of the path: stopping
 from speed v within the last δt moves it by about v·δt/2.
 """
+
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -119,7 +120,7 @@ class DiscreteStep(NamedTuple):
         free = self.scale_free
         amplitude = np.where(free, self.k, delta)
         offset = np.where(free, -self.k * delta, 0.0)
-        shift = goal_shift(float(t), self.tau, self.alpha, self.k)      # a float stays a float (hot path)
+        shift = goal_shift(float(t), self.tau, self.alpha, self.k)  # a float stays a float (hot path)
         return amplitude * (features @ self.weights) + offset * (shift + features @ self.shift_weights)
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -176,7 +177,7 @@ class TransformationSystem:
         measures the orientation's once for θ and the axis); None: measured
         from ``y`` (:func:`~edmps_drake.dmp.progress.progress`).
         """
-        t = as_sample_times("t", t, min_samples=3)     # second derivatives need 3 samples
+        t = as_sample_times("t", t, min_samples=3)  # second derivatives need 3 samples
         y = as_float_array("y", y, ndim=2)
         if len(y) != len(t):
             raise ValueError(f"y must have one row per sample time: shape ({len(t)}, D); got {y.shape}")
@@ -191,9 +192,11 @@ class TransformationSystem:
             self.scale_free_ = np.full(y.shape[1], self.params.formulation == "scale_free")
         tiny = ~self.scale_free_ & (np.abs(self.goal_ - self.y0_) < 1e-9)
         if np.any(tiny):
-            raise ValueError(f"dimension(s) {np.flatnonzero(tiny).tolist()} of y end (within 1e-9) where they "
-                             "start, so the scaled formulation (forcing times g - y0) cannot learn them; use "
-                             "formulation='scale_free'")
+            raise ValueError(
+                f"dimension(s) {np.flatnonzero(tiny).tolist()} of y end (within 1e-9) where they "
+                "start, so the scaled formulation (forcing times g - y0) cannot learn them; use "
+                "formulation='scale_free'"
+            )
 
         self.yd0_ = _first_derivative(t, y)
         self.yd_end_ = self._end_velocity(t, y)
@@ -221,8 +224,10 @@ class TransformationSystem:
         if given is not None:
             rho = np.asarray(given, dtype=float)
             if rho.shape not in ((len(y),), (len(y), y.shape[1])) or not np.all(np.isfinite(rho)):
-                raise ValueError(f"progress must hold finite values, one per sample: shape ({len(y)},) or "
-                                 f"({len(y)}, {y.shape[1]}); got {rho.shape}")
+                raise ValueError(
+                    f"progress must hold finite values, one per sample: shape ({len(y)},) or "
+                    f"({len(y)}, {y.shape[1]}); got {rho.shape}"
+                )
             return rho
         # Measured on the dimensions that have a goal shift (the scaled ones have none).
         return progress(t, y[:, self.scale_free_], scale=float(self.params.scale_free_threshold))
@@ -235,11 +240,21 @@ class TransformationSystem:
         z_basis, zd_basis, free_basis = self._unit_responses(tau, tau / n_grid, n_grid + 1)
         at_samples = _sampler(t, tau / n_grid, n_grid)
         design = at_samples(z_basis[:, :-1])
-        return self._solve_shift(rho, design, _ridged_gram(design, self.params.ridge), at_samples, z_basis,
-                                 zd_basis, free_basis, n_grid)
+        return self._solve_shift(
+            rho, design, _ridged_gram(design, self.params.ridge), at_samples, z_basis, zd_basis, free_basis, n_grid
+        )
 
-    def _solve_shift(self, rho: np.ndarray, design: np.ndarray, gram: np.ndarray, at_samples, z_basis: np.ndarray,
-                     zd_basis: np.ndarray, free_basis: np.ndarray, end: int) -> np.ndarray:
+    def _solve_shift(
+        self,
+        rho: np.ndarray,
+        design: np.ndarray,
+        gram: np.ndarray,
+        at_samples,
+        z_basis: np.ndarray,
+        zd_basis: np.ndarray,
+        free_basis: np.ndarray,
+        end: int,
+    ) -> np.ndarray:
         """c ``(N, K)``: least squares of the goal shift's unit response on ρ ``(M, K)`` at the samples (one
         profile shared by the dimensions, K = 1, or one per dimension), at rest on the goal at τ.
 
@@ -305,10 +320,17 @@ class TransformationSystem:
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
         # u = A (γ φ·w) + C q, so (u - C q) / A is the same regression for every dimension.
         features = gate(s, self.params.alpha_s)[:, None] * normalized_features(s, self.centres_, self.widths_)
-        shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_             # (M, 1 or D)
+        shift = self.goal_shift(t, tau)[:, None] + features @ self.shift_weights_  # (M, 1 or D)
         target = (target - offset * shift) / amplitude
-        return fit_forcing_weights(self.params.weight_method, s, self.centres_, self.widths_,
-                                   gate(s, self.params.alpha_s), target, self.params.ridge)
+        return fit_forcing_weights(
+            self.params.weight_method,
+            s,
+            self.centres_,
+            self.widths_,
+            gate(s, self.params.alpha_s),
+            target,
+            self.params.ridge,
+        )
 
     def _fit_path(self, t: np.ndarray, y: np.ndarray, rho: np.ndarray | None = None) -> np.ndarray:
         """Weights ``(N, D)`` whose rollout is closest to the demonstrated samples, ending on the goal at τ.
@@ -325,27 +347,29 @@ class TransformationSystem:
         if rho is not None:
             rho = rho.reshape(len(rho), -1)
             t, y, n_grid = self._fit_samples(t, np.column_stack([y, rho]))
-            y, rho = y[:, :-rho.shape[1]], y[:, -rho.shape[1]:]
+            y, rho = y[:, : -rho.shape[1]], y[:, -rho.shape[1] :]
         else:
             t, y, n_grid = self._fit_samples(t, y)
         dt = tau / n_grid
         z_basis, zd_basis, free_basis = self._unit_responses(tau, dt, n_grid + 1)
         at_samples = _sampler(t, dt, n_grid)
-        design = at_samples(z_basis[:, :-1])                                        # (M, N)
+        design = at_samples(z_basis[:, :-1])  # (M, N)
         n = design.shape[1]
         weights_gram = _ridged_gram(design, self.params.ridge)
         if rho is not None:
-            self.shift_weights_ = self._solve_shift(rho, design, weights_gram, at_samples, z_basis, zd_basis,
-                                                    free_basis, n_grid)
+            self.shift_weights_ = self._solve_shift(
+                rho, design, weights_gram, at_samples, z_basis, zd_basis, free_basis, n_grid
+            )
         M, projector, _ = _terminal_constraints(*self._grid_key, float(tau), float(dt), n_grid)
-        shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(M, projector, z_basis, zd_basis,
-                                                                              free_basis, n_grid)
+        shift_path = z_basis[:, -1:] + z_basis[:, :-1] @ self._shift_on_grid(
+            M, projector, z_basis, zd_basis, free_basis, n_grid
+        )
 
         amplitude, offset = self._amplitude_offset(self.y0_[None], self.goal_[None])
-        free = at_samples(free_basis[:, 0, :])                                      # (M, 2)
+        free = at_samples(free_basis[:, 0, :])  # (M, 2)
         shift = at_samples(shift_path)
         target = (y - self.goal_ - free[:, :1] * (self.y0_ - self.goal_) - offset * shift) / amplitude
-        end = n_grid                                     # τ is the grid's last sample
+        end = n_grid  # τ is the grid's last sample
         constraint = np.stack([z_basis[end, :-1], zd_basis[end, :-1]])
         gram = weights_gram
         fit_velocity = not self.params.start_at_rest
@@ -359,7 +383,7 @@ class TransformationSystem:
             gram[:n, :n], gram[:n, n], gram[n, :n], gram[n, n] = weights_gram, cross, cross, velocity @ velocity
             design = np.column_stack([design, velocity])
             constraint = np.column_stack([constraint, free_basis[end, :, 1]])
-        self.yd0_ = np.zeros_like(self.yd0_)             # the terminal terms below without it
+        self.yd0_ = np.zeros_like(self.yd0_)  # the terminal terms below without it
         # Terminal rows: the same constraints as the projection of grid(), so that
         # grid() leaves these weights unchanged on this grid.
         rhs = -self._terminal_free(free_basis[end], tau)
@@ -455,19 +479,24 @@ class TransformationSystem:
             # Terminal state per unit amplitude, to be cancelled by the weight correction.
             weights = self.weights_ - projector @ (M @ self.weights_ + self._terminal_free(free[n_tau], tau))
             shift_weights = self._shift_on_grid(M, projector, z, zd, free, n_tau)
-            self._responses[key] = GridResponse(z[:n_steps], zd[:n_steps], free[:n_steps], weights,
-                                                shift_weights, n_tau)
+            self._responses[key] = GridResponse(
+                z[:n_steps], zd[:n_steps], free[:n_steps], weights, shift_weights, n_tau
+            )
             while len(self._responses) > 8:
                 self._responses.popitem(last=False)
         return self._responses[key]
 
-    def _shift_on_grid(self, M: np.ndarray, projector: np.ndarray, z: np.ndarray, zd: np.ndarray,
-                       free: np.ndarray, n_tau: int) -> np.ndarray:
+    def _shift_on_grid(
+        self, M: np.ndarray, projector: np.ndarray, z: np.ndarray, zd: np.ndarray, free: np.ndarray, n_tau: int
+    ) -> np.ndarray:
         """The goal shift's feature weights ``(N,)`` on one grid: the fitted correction, changed so that
         the shift's own state at τ (start offset, minimum-jerk input and features) is at rest on the goal.
         Without a correction (c = 0) these are the minimum-jerk profile's weights of the grid."""
-        terminal = (M @ self.shift_weights_ + np.array([z[n_tau, -1], zd[n_tau, -1]])[:, None]
-                    + free[n_tau, :, 0][:, None] / (self.params.alpha * self.params.beta_))
+        terminal = (
+            M @ self.shift_weights_
+            + np.array([z[n_tau, -1], zd[n_tau, -1]])[:, None]
+            + free[n_tau, :, 0][:, None] / (self.params.alpha * self.params.beta_)
+        )
         return self.shift_weights_ - projector @ terminal
 
     def _terminal_free(self, free_end: np.ndarray, tau: float) -> np.ndarray:
@@ -492,11 +521,22 @@ class TransformationSystem:
         response = self.grid(tau, dt)
         Ad, Bd = self.spring_damper(tau, dt).discrete_matrices
         alpha = self.params.alpha
-        return DiscreteStep(Ad, Bd, response.weights, response.shift_weights, alpha, alpha * self.params.beta_,
-                            tau, dt, self.scale_free_, self._unit_start_velocity(tau))
+        return DiscreteStep(
+            Ad,
+            Bd,
+            response.weights,
+            response.shift_weights,
+            alpha,
+            alpha * self.params.beta_,
+            tau,
+            dt,
+            self.scale_free_,
+            self._unit_start_velocity(tau),
+        )
 
-    def rollout(self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int,
-                with_velocity: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    def rollout(
+        self, y0: np.ndarray, goal: np.ndarray, tau: float, dt: float, n_steps: int, with_velocity: bool = False
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Positions (and velocities if asked) ``(B, n_steps, D)`` for starts and goals ``(B, D)``.
 
         Samples t_k = k·dt. The start velocity is the demonstrated one (scaled
@@ -508,18 +548,19 @@ class TransformationSystem:
         response = self.grid(tau, dt, n_steps)
         z_basis, zd_basis, free = response.z_basis, response.zd_basis, response.free
         amplitude, offset = self._amplitude_offset(y0, goal)
-        coefficients = np.stack([goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset],
-                                axis=1)                                       # (B, 5, D)
-        shift = z_basis[:, -1:] + z_basis[:, :-1] @ response.shift_weights                   # (n, 1 or D)
+        coefficients = np.stack(
+            [goal, y0 - goal, self.start_velocity(y0, goal, tau), amplitude, offset], axis=1
+        )  # (B, 5, D)
+        shift = z_basis[:, -1:] + z_basis[:, :-1] @ response.shift_weights  # (n, 1 or D)
         ones = np.ones(n_steps)
-        y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1],
-                                         z_basis[:, :-1] @ response.weights, shift])
+        y = self._combine(coefficients, [ones, free[:, 0, 0], free[:, 0, 1], z_basis[:, :-1] @ response.weights, shift])
         if not with_velocity:
             return y, None
         shift_d = zd_basis[:, -1:] + zd_basis[:, :-1] @ response.shift_weights
         zeros = np.zeros(n_steps)
-        yd = self._combine(coefficients, [zeros, free[:, 1, 0], free[:, 1, 1],
-                                          zd_basis[:, :-1] @ response.weights, shift_d])
+        yd = self._combine(
+            coefficients, [zeros, free[:, 1, 0], free[:, 1, 1], zd_basis[:, :-1] @ response.weights, shift_d]
+        )
         return y, yd
 
     def start_velocity(self, y0: np.ndarray, goal: np.ndarray, tau: float) -> np.ndarray:
@@ -543,15 +584,20 @@ class TransformationSystem:
 
 
 @lru_cache(maxsize=16)
-def _unit_responses(alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float,
-                    n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _unit_responses(
+    alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float, n_steps: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(z, ż) ``(n_steps, N + 1)`` of the gated features and the goal shift, Φ ``(n_steps, 2, 2)`` (read-only)."""
     system = SpringDamper(alpha, beta, tau, dt)
     centres = basis_centres(n_basis, alpha_s)
     t_mid = (np.arange(n_steps) + 0.5) * dt
     s = phase(t_mid, tau, alpha_s)
-    columns = np.column_stack([gate(s, alpha_s)[:, None] * normalized_features(s, centres, basis_widths(centres)),
-                               goal_shift(t_mid, tau, alpha, alpha * beta)])
+    columns = np.column_stack(
+        [
+            gate(s, alpha_s)[:, None] * normalized_features(s, centres, basis_widths(centres)),
+            goal_shift(t_mid, tau, alpha, alpha * beta),
+        ]
+    )
     z, zd = system.forced_response(columns)
     responses = (z, zd, system.free_response(n_steps))
     for array in responses:
@@ -566,9 +612,11 @@ def _sampler(t: np.ndarray, dt: float, n_grid: int):
     """
     position = t / dt
     index = np.clip(np.round(position).astype(int), 0, n_grid)
-    if np.abs(position - index).max() < 1e-6:          # uniform samples: on the grid
+    if np.abs(position - index).max() < 1e-6:  # uniform samples: on the grid
+
         def on_grid(values: np.ndarray) -> np.ndarray:
             return values[index]
+
         return on_grid
     index = np.clip(np.floor(position).astype(int), 0, n_grid - 1)
     frac = position - index
@@ -576,6 +624,7 @@ def _sampler(t: np.ndarray, dt: float, n_grid: int):
     def at_samples(values: np.ndarray) -> np.ndarray:
         f = frac.reshape((-1,) + (1,) * (values.ndim - 1))
         return (1.0 - f) * values[index] + f * values[index + 1]
+
     return at_samples
 
 
@@ -598,16 +647,17 @@ def _kkt_solve(gram: np.ndarray, constraint: np.ndarray, projected: np.ndarray, 
 def _first_derivative(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     """dy/dt ``(D,)`` at the first sample, second order on uneven samples (``np.gradient``'s edge formula)."""
     h1, h2 = t[1] - t[0], t[2] - t[1]
-    return (-(2 * h1 + h2) / (h1 * (h1 + h2)) * y[0] + (h1 + h2) / (h1 * h2) * y[1]
-            - h1 / (h2 * (h1 + h2)) * y[2])
+    return -(2 * h1 + h2) / (h1 * (h1 + h2)) * y[0] + (h1 + h2) / (h1 * h2) * y[1] - h1 / (h2 * (h1 + h2)) * y[2]
 
 
 def _checked(params) -> DMPParameters:
     """``params`` after checking it is a :class:`DMPParameters` (the hyper-parameters one by one are the
     public estimators' arguments)."""
     if not isinstance(params, DMPParameters):
-        raise ValueError(f"params must be a DMPParameters (edmps_drake.dmp.DMPParameters(n_basis=..., alpha=...)); "
-                         f"got {type(params).__name__}")
+        raise ValueError(
+            f"params must be a DMPParameters (edmps_drake.dmp.DMPParameters(n_basis=..., alpha=...)); "
+            f"got {type(params).__name__}"
+        )
     return params
 
 
@@ -616,13 +666,14 @@ def goal_shift(t, tau: float, alpha: float, k: float):
 
     ``t`` a float or an array (s).
     """
-    r, r_dot, r_ddot = minimum_jerk_with_derivatives(t / tau)      # derivatives in t/τ: τ cancels
+    r, r_dot, r_ddot = minimum_jerk_with_derivatives(t / tau)  # derivatives in t/τ: τ cancels
     return 1.0 - (r_ddot + alpha * r_dot + k * r) / k
 
 
 @lru_cache(maxsize=16)
-def _terminal_constraints(alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float,
-                          n_tau: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _terminal_constraints(
+    alpha: float, beta: float, alpha_s: float, n_basis: int, tau: float, dt: float, n_tau: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """M ``(2, N)``, the projector ``(N, 2)`` and the shift weights ``(N,)`` of one grid (read-only).
 
     With z = y - g, the state at τ (sample ``n_tau``) is Φ·(z0, ż0) + A·M·w +

@@ -14,6 +14,7 @@ mean) except EDMP as published, which follows the paper's pipeline
 its GMR mean as the single trajectory (:attr:`~ExperimentCase.published_skill`);
 it is fitted on, scored against and reproduces (row R) that mean.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -75,8 +76,13 @@ class ExperimentCase:
 
         Its q_ref is the skill's (both are chosen from the same demonstrations' orientations).
         """
-        return learn_from_demonstrations(self.demonstrations, n_components=PUBLISHED_N_COMPONENTS,
-                                         mean_method="gmr", boundary_window=0.0, edmp_params=PICKUP_EDMP_PARAMS)
+        return learn_from_demonstrations(
+            self.demonstrations,
+            n_components=PUBLISHED_N_COMPONENTS,
+            mean_method="gmr",
+            boundary_window=0.0,
+            edmp_params=PICKUP_EDMP_PARAMS,
+        )
 
     def reference_for(self, label: str) -> PoseTrajectory:
         """The trajectory model ``label`` is fitted on and scored against: :attr:`reference`, or for EDMP as
@@ -110,8 +116,9 @@ def scene_goals(reference: PoseTrajectory) -> dict[str, tuple[np.ndarray, np.nda
     return goals
 
 
-def load_cases(progress: Callable[[str], None] = print, include_shared: bool = True,
-               skipped: list[str] | None = None) -> list[ExperimentCase]:
+def load_cases(
+    progress: Callable[[str], None] = print, include_shared: bool = True, skipped: list[str] | None = None
+) -> list[ExperimentCase]:
     """The built-in case and, when the shared data are present, the UE-ADL case.
 
     Why a case was skipped goes to ``progress`` and is appended to ``skipped`` (the report shows it).
@@ -130,8 +137,10 @@ def load_cases(progress: Callable[[str], None] = print, include_shared: bool = T
         mapped = pickup_demonstrations(demos, 0, start_pose, progress=lambda m: None)
         skill = learn_from_demonstrations(mapped, edmp_params=PICKUP_EDMP_PARAMS)
         low, high = skill.gmr.n_components_range
-        progress(f"{name}: {len(mapped)} demonstrations, mean {skill.mean.duration:.2f} s, "
-                 f"{skill.gmr.n_components_} GMM components (BIC over {low}-{high}; EDMP as published: the "
-                 f"paper's {PUBLISHED_N_COMPONENTS})")
+        progress(
+            f"{name}: {len(mapped)} demonstrations, mean {skill.mean.duration:.2f} s, "
+            f"{skill.gmr.n_components_} GMM components (BIC over {low}-{high}; EDMP as published: the "
+            f"paper's {PUBLISHED_N_COMPONENTS})"
+        )
         cases.append(ExperimentCase(name, mapped, skill))
     return cases

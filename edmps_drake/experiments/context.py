@@ -1,4 +1,5 @@
 """What every experiment shares in one run: the output folder, the mode, the cases and the sweep engine."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -24,6 +24,7 @@
   approximation error (mm) at the grasp, its precision varies less, and the
   paper's schedule rises gradually, as the paper describes its Fig. 6.
 """
+
 from __future__ import annotations
 
 import time
@@ -44,12 +45,19 @@ from .section import Section
 
 _DEG = float(np.degrees(1.0))
 #: (label, unit, scale from SI) of the GMM's six output coordinates.
-GMM_COORDINATES = (("x", "mm", 1e3), ("y", "mm", 1e3), ("z", "mm", 1e3),
-                   ("θv x", "deg", _DEG), ("θv y", "deg", _DEG), ("θv z", "deg", _DEG))
+GMM_COORDINATES = (
+    ("x", "mm", 1e3),
+    ("y", "mm", 1e3),
+    ("z", "mm", 1e3),
+    ("θv x", "deg", _DEG),
+    ("θv y", "deg", _DEG),
+    ("θv z", "deg", _DEG),
+)
 ROW_COLOURS = {"R": "tab:blue", "G1": "tab:orange", "G2": "tab:green", "G3": "tab:red"}
 
 
 # -- Fig. 3 ------------------------------------------------------------------------------------------
+
 
 def gmm_coordinates(case: ExperimentCase) -> tuple[np.ndarray, np.ndarray]:
     """u ``(M,)`` and the demonstrations' ``[position (m), δ (rad)]`` ``(N, M, 6)`` as the GMM saw them.
@@ -74,8 +82,13 @@ def _ellipse(ax, mean: np.ndarray, covariance: np.ndarray, **style) -> None:
 
 def _phase_axis(ax, alpha_s: float, span: float, unit: str) -> None:
     """A top axis with the canonical phase s = exp(-α_s x/span) over the bottom axis x (time or u)."""
-    top = ax.secondary_xaxis("top", functions=(lambda x: canonical.phase(x, span, alpha_s),
-                                               lambda p: canonical.phase_time(np.clip(p, 1e-12, None), span, alpha_s)))
+    top = ax.secondary_xaxis(
+        "top",
+        functions=(
+            lambda x: canonical.phase(x, span, alpha_s),
+            lambda p: canonical.phase_time(np.clip(p, 1e-12, None), span, alpha_s),
+        ),
+    )
     top.set_xticks([p for p in (1.0, 0.5, 0.2, 0.1, 0.05, 0.02) if p >= np.exp(-alpha_s)])
     top.set_xlabel(f"phase s = exp(-{alpha_s:g} {unit})")
 
@@ -91,15 +104,30 @@ def figure3(case: ExperimentCase, out: Path) -> str:
     figure, axes = plt.subplots(2, 3, figsize=(13, 7.5), sharex=True, constrained_layout=True)
     for j, (ax, (label, unit, scale)) in enumerate(zip(axes.flat, GMM_COORDINATES)):
         for k, demo in enumerate(demos):
-            ax.plot(u, demo[:, j] * scale, color="0.35", lw=0.9, zorder=3,
-                    label="demonstrations" if k == 0 else None)
+            ax.plot(u, demo[:, j] * scale, color="0.35", lw=0.9, zorder=3, label="demonstrations" if k == 0 else None)
         for k in range(gmr.n_components_):
             pair = [0, j + 1]
             cov = gmr.covariances_[k][np.ix_(pair, pair)] * np.array([1.0, scale])[:, None] * np.array([1.0, scale])
-            _ellipse(ax, gmr.means_[k, pair] * np.array([1.0, scale]), cov, facecolor=(0.58, 0.40, 0.74, 0.10),
-                     edgecolor=(0.58, 0.40, 0.74, 0.9), lw=1.0, zorder=2, label="GMM components (2σ)" if k == 0 else None)
-        ax.fill_between(grid, (mean[:, j] - 2 * sigma[:, j]) * scale, (mean[:, j] + 2 * sigma[:, j]) * scale,
-                        color="tab:cyan", alpha=0.25, lw=0, zorder=1, label="GMR mean ± 2σ")
+            _ellipse(
+                ax,
+                gmr.means_[k, pair] * np.array([1.0, scale]),
+                cov,
+                facecolor=(0.58, 0.40, 0.74, 0.10),
+                edgecolor=(0.58, 0.40, 0.74, 0.9),
+                lw=1.0,
+                zorder=2,
+                label="GMM components (2σ)" if k == 0 else None,
+            )
+        ax.fill_between(
+            grid,
+            (mean[:, j] - 2 * sigma[:, j]) * scale,
+            (mean[:, j] + 2 * sigma[:, j]) * scale,
+            color="tab:cyan",
+            alpha=0.25,
+            lw=0,
+            zorder=1,
+            label="GMR mean ± 2σ",
+        )
         ax.plot(grid, mean[:, j] * scale, color="tab:blue", lw=2.2, zorder=4, label="GMR mean")
         ax.set_title(label)
         ax.set_ylabel(f"{label} ({unit})")
@@ -111,13 +139,16 @@ def figure3(case: ExperimentCase, out: Path) -> str:
         _phase_axis(ax, float(case.skill.edmp.alpha_s), 1.0, "u")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     figure.legend(handles, labels, loc="outside lower center", ncol=4, fontsize=9)
-    figure.suptitle(f"Fig. 3 - {case.name}: {len(demos)} demonstrations, {gmr.n_components_}-component GMM (the "
-                    f"paper's N2; BIC picks {case.skill.gmr.n_components_}) and GMR (positions in the goal frame, "
-                    "θv relative to the mean goal orientation)")
+    figure.suptitle(
+        f"Fig. 3 - {case.name}: {len(demos)} demonstrations, {gmr.n_components_}-component GMM (the "
+        f"paper's N2; BIC picks {case.skill.gmr.n_components_}) and GMR (positions in the goal frame, "
+        "θv relative to the mean goal orientation)"
+    )
     return save(figure, out, f"fig3_{slug(case.name)}")
 
 
 # -- Fig. 4 ------------------------------------------------------------------------------------------
+
 
 def generalizations(case: ExperimentCase, label: str = EDMP_TANGENT) -> dict[str, PoseTrajectory]:
     """Model ``label`` fitted on the reference as the tables fit it, generalized to R, G1-G3 as they do."""
@@ -147,8 +178,9 @@ def _sphere(ax, centre: np.ndarray) -> None:
         tip = np.eye(3)[j] * 1.15
         ax.plot(*np.stack([np.zeros(3), tip]).T, color="0.3", lw=1.0)
         ax.text(*(tip * 1.08), name, color="0.2", fontsize=11)
-    ax.view_init(elev=np.degrees(np.arcsin(np.clip(centre[2], -1, 1))),
-                 azim=np.degrees(np.arctan2(centre[1], centre[0])))
+    ax.view_init(
+        elev=np.degrees(np.arcsin(np.clip(centre[2], -1, 1))), azim=np.degrees(np.arctan2(centre[1], centre[0]))
+    )
     lim = 1.0
     ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(-lim, lim))
     ax.set_box_aspect((1, 1, 1), zoom=1.2)
@@ -168,7 +200,8 @@ def figure4(case: ExperimentCase, out: Path) -> str:
     # Decreasing widths so that coinciding paths (G1-G3 share their goal height) show as nested stripes.
     series = [("reference", reference, "black", "--", 2.2)] + [
         (f"{row} (EDMP tangent)", paths[row], ROW_COLOURS[row], "-", width)
-        for row, width in zip(ROWS, (1.4, 3.2, 2.3, 1.4))]
+        for row, width in zip(ROWS, (1.4, 3.2, 2.3, 1.4))
+    ]
     centre = np.zeros(3)
     for label, trajectory, colour, style, width in series:
         t = trajectory.t - trajectory.t[0]
@@ -192,8 +225,9 @@ def figure4(case: ExperimentCase, out: Path) -> str:
         panels[j].grid(alpha=0.3)
     panels[0].legend(fontsize=8, loc="best")
     _sphere(sphere_ax, centre / np.linalg.norm(centre))
-    sphere_ax.set_title("axis v on S² relative to q_ref (o start, * goal)\n"
-                        "solid: EDMP (tangent); dotted: Koutras 2020 quaternion DMP")
+    sphere_ax.set_title(
+        "axis v on S² relative to q_ref (o start, * goal)\nsolid: EDMP (tangent); dotted: Koutras 2020 quaternion DMP"
+    )
     figure.suptitle(f"Fig. 4 - {case.name}: reproduction R and generalizations G1-G3 of EDMP (tangent)")
     return save(figure, out, f"fig4_{slug(case.name)}")
 
@@ -226,17 +260,28 @@ def figure6(case: ExperimentCase, out: Path) -> str:
     tau = skill.mean.duration
     alpha_s = float(skill.edmp.alpha_s)
     figure, axes = plt.subplots(2, 2, figsize=(12, 8.4), sharex=True, constrained_layout=True)
-    schedules = ((f"paper: Eq. 27 of the GMR covariance (Eq. 26), N2 = {case.published_skill.gmr.n_components_}",
-                  paper_stiffness(case)),
-                 ("library (the pick-up's): Eq. 27 of the demonstrations' spread in the goal frame", skill.stiffness))
+    schedules = (
+        (
+            f"paper: Eq. 27 of the GMR covariance (Eq. 26), N2 = {case.published_skill.gmr.n_components_}",
+            paper_stiffness(case),
+        ),
+        ("library (the pick-up's): Eq. 27 of the demonstrations' spread in the goal frame", skill.stiffness),
+    )
     for row, (title, schedule) in zip(axes, schedules):
-        blocks = ((row[0], schedule.translational_stiffness, "translational stiffness (N/m)", "K"),
-                  (row[1], schedule.rotational_stiffness, "rotational stiffness (N·m/rad)", "K_rot"))
+        blocks = (
+            (row[0], schedule.translational_stiffness, "translational stiffness (N/m)", "K"),
+            (row[1], schedule.rotational_stiffness, "rotational stiffness (N·m/rad)", "K_rot"),
+        )
         for ax, values, name, symbol in blocks:
             floor = time_at_floor(values)
             for j, colour in enumerate(("tab:red", "tab:green", "tab:blue")):
-                ax.plot(t, values[:, j], color=colour, lw=1.8,
-                        label=f"{symbol} {'xyz'[j]} ({100 * floor[j]:.0f} % of the time at k_min)")
+                ax.plot(
+                    t,
+                    values[:, j],
+                    color=colour,
+                    lw=1.8,
+                    label=f"{symbol} {'xyz'[j]} ({100 * floor[j]:.0f} % of the time at k_min)",
+                )
             ax.set_ylabel(name)
             ax.set_title(title, fontsize=9)
             ax.grid(alpha=0.3)
@@ -254,26 +299,32 @@ def stiffness_text(case: ExperimentCase) -> str:
 
     def describe(k: StiffnessSchedule) -> str:
         floor = ", ".join(f"{'xyz'[j]} {100 * f:.0f} %" for j, f in enumerate(time_at_floor(k.translational_stiffness)))
-        return (f"translational {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m "
-                f"(within {100 * FLOOR_TOLERANCE:.0f} % of k_min for {floor} of the movement), rotational "
-                f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad")
+        return (
+            f"translational {k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m "
+            f"(within {100 * FLOOR_TOLERANCE:.0f} % of k_min for {floor} of the movement), rotational "
+            f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad"
+        )
 
     _, gmr_cov = case.published_skill.gmr.predict(case.skill.normalized_time[:, None], return_cov=True)
-    spreads = {"library": np.diagonal(case.skill.covariance, axis1=1, axis2=2)[:, :3],
-               "paper": np.diagonal(gmr_cov, axis1=1, axis2=2)[:, :3]}
+    spreads = {
+        "library": np.diagonal(case.skill.covariance, axis1=1, axis2=2)[:, :3],
+        "paper": np.diagonal(gmr_cov, axis1=1, axis2=2)[:, :3],
+    }
     # Eq. 27 normalizes over the whole block: the ratio of its largest to its smallest precision.
     ratio = {name: float(variance.max() / variance.min()) for name, variance in spreads.items()}
     std = {name: 1e3 * np.sqrt(variance) for name, variance in spreads.items()}
-    return (f"{case.name}, Fig. 6: the library's schedule (what the pick-up runs) {describe(library)}; the paper's "
-            f"(Eq. 27 of the N2 = 5 GMR covariance, Eq. 26) {describe(paper)}. Both are Eq. 27, linear in the "
-            "precision and normalized over the translational block. The library's covariance is the "
-            f"demonstrations' spread in the goal frame: its position std falls from {std['library'][0].max():.1f} mm "
-            f"at the start to {std['library'][-1].min():.2f} mm at the grasp (its floor is 0.1 mm), so the block's "
-            f"precision spans a factor {ratio['library']:,.0f} and the linear map leaves the reach near k_min. The "
-            f"GMR covariance keeps the mixture's approximation error (std {std['paper'][0].max():.1f} mm at the "
-            f"start, {std['paper'][-1].min():.1f} mm at the grasp), its precision spans a factor "
-            f"{ratio['paper']:,.0f}, and its schedule leaves k_min earlier, closer to the gradual rise the paper "
-            "describes for its Fig. 6.")
+    return (
+        f"{case.name}, Fig. 6: the library's schedule (what the pick-up runs) {describe(library)}; the paper's "
+        f"(Eq. 27 of the N2 = 5 GMR covariance, Eq. 26) {describe(paper)}. Both are Eq. 27, linear in the "
+        "precision and normalized over the translational block. The library's covariance is the "
+        f"demonstrations' spread in the goal frame: its position std falls from {std['library'][0].max():.1f} mm "
+        f"at the start to {std['library'][-1].min():.2f} mm at the grasp (its floor is 0.1 mm), so the block's "
+        f"precision spans a factor {ratio['library']:,.0f} and the linear map leaves the reach near k_min. The "
+        f"GMR covariance keeps the mixture's approximation error (std {std['paper'][0].max():.1f} mm at the "
+        f"start, {std['paper'][-1].min():.1f} mm at the grasp), its precision spans a factor "
+        f"{ratio['paper']:,.0f}, and its schedule leaves k_min earlier, closer to the gradual rise the paper "
+        "describes for its Fig. 6."
+    )
 
 
 def run(ctx: ExperimentContext) -> Section:
@@ -291,7 +342,8 @@ def run(ctx: ExperimentContext) -> Section:
             f"{case.published_skill.gmr.n_components_}-component GMM (BIC over {low}-{high} picks "
             f"{case.skill.gmr.n_components_} for the library's skill); translational stiffness "
             f"{k.translational_stiffness.min():.0f}-{k.translational_stiffness.max():.0f} N/m, rotational "
-            f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad over the movement.")
+            f"{k.rotational_stiffness.min():.1f}-{k.rotational_stiffness.max():.1f} N·m/rad over the movement."
+        )
         section.text.append(stiffness_text(case))
         ctx.progress(f"figures: {case.name} drawn (Figs. 3, 4, 6)")
     section.seconds = time.perf_counter() - start

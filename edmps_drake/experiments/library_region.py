@@ -10,6 +10,7 @@ the library's sphere (the first skill's frame and goal angle), judged by the
 paper's bars (AAE ≤ 5°, PCCr ≥ 0.8) in both readings of PCCr. The maps are
 made at ``fit`` (about a second a skill), so ``--quick`` keeps all 10,000 goals.
 """
+
 from __future__ import annotations
 
 import time
@@ -55,28 +56,40 @@ def draw_library(library: SkillLibrary, title: str):
         if k < len(library.skills_):
             covered = margins[k] >= 0.0
             ax.scatter(lon[~covered], lat[~covered], s=size, c=UNCOVERED, linewidths=0, rasterized=True)
-            ax.scatter(lon[covered], lat[covered], s=size, c=SKILL_COLOURS[k % len(SKILL_COLOURS)], linewidths=0,
-                       rasterized=True)
-            ax.set_title(f"single skill: {library.names_[k]}\n{100.0 * cover.per_skill[k]:.1f} % covered",
-                         fontsize=9.5)
-            g_lon, g_lat = _lon_lat(goals[k:k + 1])
+            ax.scatter(
+                lon[covered],
+                lat[covered],
+                s=size,
+                c=SKILL_COLOURS[k % len(SKILL_COLOURS)],
+                linewidths=0,
+                rasterized=True,
+            )
+            ax.set_title(f"single skill: {library.names_[k]}\n{100.0 * cover.per_skill[k]:.1f} % covered", fontsize=9.5)
+            g_lon, g_lat = _lon_lat(goals[k : k + 1])
             ax.scatter(g_lon, g_lat, s=140, marker="*", c="#d62728", edgecolors="black", linewidths=0.8, zorder=3)
         else:
             ax.scatter(lon[~cover.covered], lat[~cover.covered], s=size, c=UNCOVERED, linewidths=0, rasterized=True)
             for j in range(len(library.skills_)):
                 mask = cover.covered & (cover.best_skill == j)
-                ax.scatter(lon[mask], lat[mask], s=size, c=SKILL_COLOURS[j % len(SKILL_COLOURS)], linewidths=0,
-                           rasterized=True)
+                ax.scatter(
+                    lon[mask], lat[mask], s=size, c=SKILL_COLOURS[j % len(SKILL_COLOURS)], linewidths=0, rasterized=True
+                )
             g_lon, g_lat = _lon_lat(goals)
             ax.scatter(g_lon, g_lat, s=140, marker="*", c="#d62728", edgecolors="black", linewidths=0.8, zorder=3)
             s_lon, s_lat = _lon_lat(library.suggest_goals(N_SUGGESTIONS))
             ax.scatter(s_lon, s_lat, s=90, marker="X", c="black", zorder=3)
-            ax.set_title(f"library of {len(library.skills_)}: {100.0 * cover.fraction:.1f} % covered\n(colour: "
-                         f"the chosen skill; X: suggest_goals({N_SUGGESTIONS}))", fontsize=9.5)
+            ax.set_title(
+                f"library of {len(library.skills_)}: {100.0 * cover.fraction:.1f} % covered\n(colour: "
+                f"the chosen skill; X: suggest_goals({N_SUGGESTIONS}))",
+                fontsize=9.5,
+            )
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.4)
-    figure.suptitle(f"{title}: goal axes in the library frame, the paper's bars (AAE ≤ 5°, PCCr ≥ 0.8) on the "
-                    f"{library.criteria_.replace('_', '-')} PCCr; ★ demonstrated goal axes", fontsize=10)
+    figure.suptitle(
+        f"{title}: goal axes in the library frame, the paper's bars (AAE ≤ 5°, PCCr ≥ 0.8) on the "
+        f"{library.criteria_.replace('_', '-')} PCCr; ★ demonstrated goal axes",
+        fontsize=10,
+    )
     figure.tight_layout(rect=(0.0, 0.0, 1.0, 0.93))
     return figure
 
@@ -100,15 +113,20 @@ def _libraries(progress) -> list[tuple[str, list, list[str]]]:
 def _rows(title: str, libraries: dict) -> tuple[list[str], list[str]]:
     per, vec = libraries[PER_COORDINATE].coverage(), libraries[VECTOR].coverage()
     names = libraries[PER_COORDINATE].names_
-    rows = [f"| {title} | {name} | {100 * per.per_skill[k]:.1f} % | {100 * vec.per_skill[k]:.1f} % |"
-            for k, name in enumerate(names)]
-    rows.append(f"| {title} | **library of {len(names)}** | **{100 * per.fraction:.1f} %** | "
-                f"**{100 * vec.fraction:.1f} %** |")
+    rows = [
+        f"| {title} | {name} | {100 * per.per_skill[k]:.1f} % | {100 * vec.per_skill[k]:.1f} % |"
+        for k, name in enumerate(names)
+    ]
+    rows.append(
+        f"| {title} | **library of {len(names)}** | **{100 * per.fraction:.1f} %** | **{100 * vec.fraction:.1f} %** |"
+    )
     singles = ", ".join(f"{n} {100 * f:.1f} %" for n, f in zip(names, per.per_skill))
-    text = [f"{title}: the library of {len(names)} skills covers {100 * per.fraction:.1f} % of {len(per.axes):,} "
-            f"goal axes with the per-coordinate PCCr against {100 * max(per.per_skill):.1f} % for its best single "
-            f"skill ({singles}); with the vector PCCr {100 * vec.fraction:.1f} % against "
-            f"{100 * max(vec.per_skill):.1f} %."]
+    text = [
+        f"{title}: the library of {len(names)} skills covers {100 * per.fraction:.1f} % of {len(per.axes):,} "
+        f"goal axes with the per-coordinate PCCr against {100 * max(per.per_skill):.1f} % for its best single "
+        f"skill ({singles}); with the vector PCCr {100 * vec.fraction:.1f} % against "
+        f"{100 * max(vec.per_skill):.1f} %."
+    ]
     return rows, text
 
 
@@ -116,19 +134,24 @@ def run(ctx) -> Section:
     """The libraries' maps and fractions, and the time to choose and generalize 10,000 goals."""
     start = time.perf_counter()
     table = ["| library | skill | per-coordinate PCCr | vector PCCr |", "|---|---|---:|---:|"]
-    text = ["Each skill's map: one generalize_batch call to the library sphere's 10,000 goal axes (the first "
-            "skill's frame and goal angle; the skill's own goal position and start), scored against its own mean "
-            "in its own frame as the region map scores a model. A goal is covered by the library when some skill "
-            "meets the paper's bars there (AAE ≤ 5°, PCCr ≥ 0.8), read per coordinate (every moving coordinate "
-            "of the per-coordinate PCCr, the reading in which one skill covers about half the sphere, the paper's "
-            "limitation) or as the one vector coefficient (the region section's headline)."]
+    text = [
+        "Each skill's map: one generalize_batch call to the library sphere's 10,000 goal axes (the first "
+        "skill's frame and goal angle; the skill's own goal position and start), scored against its own mean "
+        "in its own frame as the region map scores a model. A goal is covered by the library when some skill "
+        "meets the paper's bars there (AAE ≤ 5°, PCCr ≥ 0.8), read per coordinate (every moving coordinate "
+        "of the per-coordinate PCCr, the reading in which one skill covers about half the sphere, the paper's "
+        "limitation) or as the one vector coefficient (the region section's headline)."
+    ]
     figures = []
     for title, skills, names in _libraries(ctx.progress):
         # Coverage is the sphere's; the per-coordinate library keeps its SO(3) grid (what the pick-up uses, and
         # what the timed choice looks up) unless --quick, the vector one is mapped on the sphere only.
-        libraries = {c: SkillLibrary(skills, names, criteria=c,
-                                     **({} if c == PER_COORDINATE and not ctx.quick else {"n_orientations": 0})).fit()
-                     for c in (PER_COORDINATE, VECTOR)}
+        libraries = {
+            c: SkillLibrary(
+                skills, names, criteria=c, **({} if c == PER_COORDINATE and not ctx.quick else {"n_orientations": 0})
+            ).fit()
+            for c in (PER_COORDINATE, VECTOR)
+        }
         rows, lines = _rows(title, libraries)
         table += rows
         text += lines
@@ -142,14 +165,26 @@ def run(ctx) -> Section:
             began, cpu = time.perf_counter(), time.process_time()
             out = library.generalize_batch(goal_p, goal_q)
             wall, cpu = time.perf_counter() - began, time.process_time() - cpu
-        text.append(f"{title}: choosing the skill for {len(axes):,} random goal axes and generalizing them took "
-                    f"{wall:.2f} s wall ({cpu:.2f} s CPU) in this run; {100 * out.covered.mean():.1f} % of them "
-                    "predicted covered; weakest goal axes (suggest_goals, library frame): "
-                    + "; ".join(np.array2string(a, precision=2) for a in library.suggest_goals(N_SUGGESTIONS)) + ".")
+        text.append(
+            f"{title}: choosing the skill for {len(axes):,} random goal axes and generalizing them took "
+            f"{wall:.2f} s wall ({cpu:.2f} s CPU) in this run; {100 * out.covered.mean():.1f} % of them "
+            "predicted covered; weakest goal axes (suggest_goals, library frame): "
+            + "; ".join(np.array2string(a, precision=2) for a in library.suggest_goals(N_SUGGESTIONS))
+            + "."
+        )
         figures.append(save(draw_library(library, title), ctx.out, f"library_region_{slug(title.split(' (')[0])}"))
         ctx.progress(f"library region: {lines[0]}")
-    return Section("library", "The skill library — the region map of several skills", text, figures=figures,
-                   tables=[("Covered fraction of the goal-axis sphere: single skills and the library, by the "
-                            "paper's bars in both PCCr readings", "\n".join(table))],
-                   seconds=time.perf_counter() - start)
-
+    return Section(
+        "library",
+        "The skill library — the region map of several skills",
+        text,
+        figures=figures,
+        tables=[
+            (
+                "Covered fraction of the goal-axis sphere: single skills and the library, by the "
+                "paper's bars in both PCCr readings",
+                "\n".join(table),
+            )
+        ],
+        seconds=time.perf_counter() - start,
+    )

@@ -12,6 +12,7 @@ also with their frame-independent global scaling), and movement_primitives'
 ``CartesianDMP`` as published (``smooth_scaling=False``, its default) and with
 smooth scaling.
 """
+
 from __future__ import annotations
 
 from ..baselines import KoutrasQuaternionDMP, UdeQuaternionDMP
@@ -36,8 +37,17 @@ MOVEMENT_PRIMITIVES = "movement_primitives CartesianDMP"
 #: goals so much (axis-path PCCr 0.34-0.83 -> 0.97-0.99 on UE-ADL) that both settings are compared.
 MOVEMENT_PRIMITIVES_SMOOTH = "movement_primitives CartesianDMP (smooth scaling)"
 MOVEMENT_PRIMITIVES_LABELS = (MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH)
-MODEL_LABELS = (EDMP_TANGENT, EDMP_POLAR, EDMP_PAPER, EDMP_PUBLISHED, UDE, KOUTRAS, KOUTRAS_GLOBAL,
-                MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH)
+MODEL_LABELS = (
+    EDMP_TANGENT,
+    EDMP_POLAR,
+    EDMP_PAPER,
+    EDMP_PUBLISHED,
+    UDE,
+    KOUTRAS,
+    KOUTRAS_GLOBAL,
+    MOVEMENT_PRIMITIVES,
+    MOVEMENT_PRIMITIVES_SMOOTH,
+)
 #: The library's EDMP (its three axis systems); EDMP_PUBLISHED is another class with its own reference.
 EDMP_LABELS = (EDMP_TANGENT, EDMP_POLAR, EDMP_PAPER)
 #: The models whose generalize_batch is vectorized (movement_primitives loops per goal).
@@ -57,8 +67,11 @@ def make_model(label: str, n_basis: int = N_BASIS, **params):
     α_q = 5) and N1 = 25 RBFs.
     """
     if label in _AXIS_SYSTEMS:
-        return EDMP(n_basis=n_basis, axis_system=_AXIS_SYSTEMS[label],
-                    **{"start_at_rest": True, "end_velocity": "rest", **params})
+        return EDMP(
+            n_basis=n_basis,
+            axis_system=_AXIS_SYSTEMS[label],
+            **{"start_at_rest": True, "end_velocity": "rest", **params},
+        )
     if label == EDMP_PUBLISHED:
         return PublishedEDMP(n_basis=n_basis, **params)
     if label == UDE:

@@ -44,6 +44,7 @@ enough, whatever the tracking), tracking RMS outside the push window,
 ``message`` of a scene never simulated, ``sim_time_s``, ``wall_time_s``,
 ``cpu_time_s``, ``worker_pid``).
 """
+
 from __future__ import annotations
 
 import math
@@ -88,8 +89,10 @@ NOT_SET_UP = "scene not set up (learning, planning or checks failed)"
 SIM_ERROR = "simulation error"
 TIME_LIMIT = "time limit"
 NOT_REACHED = "reach not completed"
-NOT_TRACKED = (f"reach not tracked (RMS over {1e3 * TRACKING_BAR_POSITION:.0f} mm / "
-               f"{np.degrees(TRACKING_BAR_ORIENTATION):.0f} deg)")
+NOT_TRACKED = (
+    f"reach not tracked (RMS over {1e3 * TRACKING_BAR_POSITION:.0f} mm / "
+    f"{np.degrees(TRACKING_BAR_ORIENTATION):.0f} deg)"
+)
 SLIPPED = "grasp slipped (bottle not in hand)"
 NOT_LIFTED = f"not lifted ({100 * SUCCESS_HEIGHT:.0f} cm)"
 REASONS = (SUCCESS, REFUSED, NOT_SET_UP, SIM_ERROR, TIME_LIMIT, NOT_REACHED, NOT_TRACKED, SLIPPED, NOT_LIFTED)
@@ -122,9 +125,13 @@ class Scene:
     model_error_seed: int = 0
 
 
-def draw_scenes(n_scenes: int, seed: int = SEED, push_share: float = PUSH_SHARE,
-                model_error_share: float = MODEL_ERROR_SHARE,
-                model_error_range: tuple[float, float] = MODEL_ERROR_RANGE) -> list[Scene]:
+def draw_scenes(
+    n_scenes: int,
+    seed: int = SEED,
+    push_share: float = PUSH_SHARE,
+    model_error_share: float = MODEL_ERROR_SHARE,
+    model_error_range: tuple[float, float] = MODEL_ERROR_RANGE,
+) -> list[Scene]:
     """``n_scenes`` scenes from one seeded generator; ``round(push_share * n_scenes)`` of them pushed, and
     ``round(model_error_share * n_scenes)`` (chosen independently) with a model error F uniform in
     ``model_error_range`` (0 <= low <= high < 1)."""
@@ -138,15 +145,23 @@ def draw_scenes(n_scenes: int, seed: int = SEED, push_share: float = PUSH_SHARE,
     if not 0.0 <= low <= high < 1.0:
         raise ValueError(f"model_error_range must be (low, high) with 0 <= low <= high < 1; got {model_error_range!r}")
     rng = np.random.default_rng(seed)
-    pushed = set(rng.permutation(n_scenes)[:int(round(push_share * n_scenes))].tolist())
+    pushed = set(rng.permutation(n_scenes)[: int(round(push_share * n_scenes))].tolist())
     scenes = []
     for index in range(n_scenes):
         placement_seed, demo_seed = (int(s) for s in rng.integers(0, 2**31, size=2))
         force, slot, fraction = rng.uniform(*PUSH_FORCE_N), int(rng.integers(0, 4)), rng.uniform(*PUSH_REACH_FRACTION)
-        scenes.append(Scene(index, placement_seed, demo_seed, float(force) if index in pushed else None,
-                            slot if index in pushed else 0, float(fraction) if index in pushed else 0.0))
+        scenes.append(
+            Scene(
+                index,
+                placement_seed,
+                demo_seed,
+                float(force) if index in pushed else None,
+                slot if index in pushed else 0,
+                float(fraction) if index in pushed else 0.0,
+            )
+        )
     rng = np.random.default_rng([seed, _MODEL_ERROR_STREAM])
-    mismatched = set(rng.permutation(n_scenes)[:int(round(model_error_share * n_scenes))].tolist())
+    mismatched = set(rng.permutation(n_scenes)[: int(round(model_error_share * n_scenes))].tolist())
     for index in range(n_scenes):
         fraction, factor_seed = float(rng.uniform(low, high)), int(rng.integers(0, 2**31))
         if index in mismatched:
@@ -172,11 +187,16 @@ def failure_reason(success: bool, completed: bool, tracked: bool, in_hand: bool,
 def simulate_scene(scene: Scene) -> list[dict]:
     """Learns, plans and picks up one scene (a Dask task); one row per bottle with the scene's draws."""
     start, start_cpu = time.perf_counter(), time.process_time()
-    draws = {"scene": scene.index, "placement_seed": scene.placement_seed, "demo_seed": scene.demo_seed,
-             "pushed": scene.push_force_N is not None,
-             "push_force_N": np.nan if scene.push_force_N is None else scene.push_force_N,
-             "push_fraction": np.nan if scene.push_force_N is None else scene.push_fraction,
-             "model_error": scene.model_error, "model_error_seed": scene.model_error_seed}
+    draws = {
+        "scene": scene.index,
+        "placement_seed": scene.placement_seed,
+        "demo_seed": scene.demo_seed,
+        "pushed": scene.push_force_N is not None,
+        "push_force_N": np.nan if scene.push_force_N is None else scene.push_force_N,
+        "push_fraction": np.nan if scene.push_force_N is None else scene.push_fraction,
+        "model_error": scene.model_error,
+        "model_error_seed": scene.model_error_seed,
+    }
     quiet = lambda message: None  # noqa: E731  the parent reports progress, not the workers
     try:
         start_pose = robot_start_pose()
@@ -185,8 +205,9 @@ def simulate_scene(scene: Scene) -> list[dict]:
     except ValueError as error:
         # Every bottle the scene would have had counts as a trial that failed to be set up.
         order = list(range(N_TARGETS)) if scene.only is None else list(scene.only)
-        return [_unsimulated_row(draws, None, NOT_SET_UP, f"{type(error).__name__}: {error}", start, slot=i)
-                for i in order]
+        return [
+            _unsimulated_row(draws, None, NOT_SET_UP, f"{type(error).__name__}: {error}", start, slot=i) for i in order
+        ]
     order = list(range(len(targets))) if scene.only is None else list(scene.only)
     model = {"model_error": scene.model_error, "model_error_seed": scene.model_error_seed}
     options, push_target, onset = PickupOptions(**model), None, np.nan
@@ -197,38 +218,58 @@ def simulate_scene(scene: Scene) -> list[dict]:
             onset, push_target = a + scene.push_fraction * (b - a), targets[order[slot]].name
             options = PickupOptions(push=(scene.push_force_N, onset), **model)
         outcome = run_pickups(skill, targets, options=options, progress=quiet, only=scene.only)
-    except UnreachableTargetError as error:    # the reachability check refuses the scene before simulating
+    except UnreachableTargetError as error:  # the reachability check refuses the scene before simulating
         return [_unsimulated_row(draws, targets[i], REFUSED, str(error), start) for i in order]
-    except ValueError as error:    # anything else refused before simulating is not the target's fault
+    except ValueError as error:  # anything else refused before simulating is not the target's fault
         return [_unsimulated_row(draws, targets[i], NOT_SET_UP, f"ValueError: {error}", start) for i in order]
     except RuntimeError as error:  # Drake failing while the diagram is built (inside it, run["error"])
         return [_unsimulated_row(draws, targets[i], SIM_ERROR, f"RuntimeError: {error}", start) for i in order]
     run, push = outcome.run, outcome.perturbations.get("push", {})
     # Who was pushed, as the run measured it (the plan's reach windows are nominal).
     push_target = push.get("target", push_target)
-    scene_facts = {**draws, "push_onset_s": onset, "push_target": push_target, "push_stage": push.get("stage"),
-                   "push_max_deviation_m": push.get("max_deviation_m", np.nan),
-                   "push_recovery_time_s": push.get("recovery_time_s", np.nan),
-                   "run_error": run["error"] or "", "sim_time_s": run["sim_time_s"],
-                   "wall_time_s": time.perf_counter() - start,
-                   # CPU seconds of the task: its wall time on a core of its own (the benchmark compares).
-                   "cpu_time_s": time.process_time() - start_cpu, "worker_pid": os.getpid()}
+    scene_facts = {
+        **draws,
+        "push_onset_s": onset,
+        "push_target": push_target,
+        "push_stage": push.get("stage"),
+        "push_max_deviation_m": push.get("max_deviation_m", np.nan),
+        "push_recovery_time_s": push.get("recovery_time_s", np.nan),
+        "run_error": run["error"] or "",
+        "sim_time_s": run["sim_time_s"],
+        "wall_time_s": time.perf_counter() - start,
+        # CPU seconds of the task: its wall time on a core of its own (the benchmark compares).
+        "cpu_time_s": time.process_time() - start_cpu,
+        "worker_pid": os.getpid(),
+    }
     rows = []
     for result, index in zip(outcome.targets, order):
         target = targets[index]
-        rows.append({**scene_facts, "bottle": result.name, "slot": order.index(index),
-                     "x_m": target.placement[0], "y_m": target.placement[1], "yaw_rad": target.placement[2],
-                     "hand_yaw_rad": target.hand_yaw, "pushed_bottle": result.name == push_target,
-                     "success": bool(result.success),
-                     "reason": failure_reason(result.success, result.completed, result.tracked, result.in_hand,
-                                              run["error"]),
-                     "completed": bool(result.completed), "tracked": bool(result.tracked),
-                     "in_hand": bool(result.in_hand), "lift_height_m": result.lift_height_m,
-                     "lifted": result.lifted,
-                     "tracking_rms_position_unperturbed_m": result.tracking_rms_position_unperturbed_m,
-                     "tracking_rms_orientation_unperturbed_rad": result.tracking_rms_orientation_unperturbed_rad,
-                     "max_tilt_before_grasp_rad": result.max_tilt_before_grasp_rad,
-                     "phase_delay_s": result.phase_delay_s, "message": ""})
+        rows.append(
+            {
+                **scene_facts,
+                "bottle": result.name,
+                "slot": order.index(index),
+                "x_m": target.placement[0],
+                "y_m": target.placement[1],
+                "yaw_rad": target.placement[2],
+                "hand_yaw_rad": target.hand_yaw,
+                "pushed_bottle": result.name == push_target,
+                "success": bool(result.success),
+                "reason": failure_reason(
+                    result.success, result.completed, result.tracked, result.in_hand, run["error"]
+                ),
+                "completed": bool(result.completed),
+                "tracked": bool(result.tracked),
+                "in_hand": bool(result.in_hand),
+                "lift_height_m": result.lift_height_m,
+                "lifted": result.lifted,
+                "tracking_rms_position_unperturbed_m": result.tracking_rms_position_unperturbed_m,
+                "tracking_rms_orientation_unperturbed_rad": result.tracking_rms_orientation_unperturbed_rad,
+                "max_tilt_before_grasp_rad": result.max_tilt_before_grasp_rad,
+                "phase_delay_s": result.phase_delay_s,
+                "message": "",
+            }
+        )
     return rows
 
 
@@ -238,18 +279,38 @@ def _unsimulated_row(draws: dict, target, reason: str, message: str, start: floa
     ``target`` None: the scene's targets were never planned; the row stands for the bottle at ``slot``.
     """
     nan = np.nan
-    return {**draws, "push_onset_s": nan, "push_target": None, "push_stage": None, "push_max_deviation_m": nan,
-            "push_recovery_time_s": nan, "run_error": "", "sim_time_s": 0.0,
-            "wall_time_s": time.perf_counter() - start, "cpu_time_s": math.nan, "worker_pid": os.getpid(),
-            "bottle": TARGET_NAMES[slot] if target is None else target.name, "slot": slot,
-            "x_m": nan if target is None else target.placement[0],
-            "y_m": nan if target is None else target.placement[1],
-            "yaw_rad": nan if target is None else target.placement[2],
-            "hand_yaw_rad": nan if target is None else target.hand_yaw, "pushed_bottle": False,
-            "success": False, "reason": reason, "completed": False, "tracked": False, "in_hand": False,
-            "lift_height_m": nan, "lifted": False, "tracking_rms_position_unperturbed_m": nan,
-            "tracking_rms_orientation_unperturbed_rad": nan,
-            "max_tilt_before_grasp_rad": nan, "phase_delay_s": nan, "message": message}
+    return {
+        **draws,
+        "push_onset_s": nan,
+        "push_target": None,
+        "push_stage": None,
+        "push_max_deviation_m": nan,
+        "push_recovery_time_s": nan,
+        "run_error": "",
+        "sim_time_s": 0.0,
+        "wall_time_s": time.perf_counter() - start,
+        "cpu_time_s": math.nan,
+        "worker_pid": os.getpid(),
+        "bottle": TARGET_NAMES[slot] if target is None else target.name,
+        "slot": slot,
+        "x_m": nan if target is None else target.placement[0],
+        "y_m": nan if target is None else target.placement[1],
+        "yaw_rad": nan if target is None else target.placement[2],
+        "hand_yaw_rad": nan if target is None else target.hand_yaw,
+        "pushed_bottle": False,
+        "success": False,
+        "reason": reason,
+        "completed": False,
+        "tracked": False,
+        "in_hand": False,
+        "lift_height_m": nan,
+        "lifted": False,
+        "tracking_rms_position_unperturbed_m": nan,
+        "tracking_rms_orientation_unperturbed_rad": nan,
+        "max_tilt_before_grasp_rad": nan,
+        "phase_delay_s": nan,
+        "message": message,
+    }
 
 
 # --- bookkeeping -----------------------------------------------------------------------------------------
@@ -260,8 +321,7 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tu
     from scipy.stats import binomtest
 
     if trials < 1 or not 0 <= successes <= trials:
-        raise ValueError(f"successes/trials: need 0 <= successes <= trials and trials >= 1; "
-                         f"got {successes}/{trials}")
+        raise ValueError(f"successes/trials: need 0 <= successes <= trials and trials >= 1; got {successes}/{trials}")
     ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=confidence, method="wilson")
     return successes / trials, float(ci.low), float(ci.high)
 
@@ -287,14 +347,16 @@ def breakdown(reasons: Sequence[str]) -> list[tuple[str, int, float]]:
 
 def breakdown_table(rows: Sequence[dict]) -> str:
     """Markdown: outcome, bottles (all / unpushed scenes / pushed scenes), share of all bottles."""
-    groups = {"all": list(rows), "unpushed scenes": [r for r in rows if not r["pushed"]],
-              "pushed scenes": [r for r in rows if r["pushed"]]}
+    groups = {
+        "all": list(rows),
+        "unpushed scenes": [r for r in rows if not r["pushed"]],
+        "pushed scenes": [r for r in rows if r["pushed"]],
+    }
     lines = ["| outcome | bottles | in unpushed scenes | in pushed scenes | share |", "|---|---|---|---|---|"]
     for reason, count, share in breakdown([r["reason"] for r in rows]):
         by = [sum(r["reason"] == reason for r in groups[g]) for g in ("unpushed scenes", "pushed scenes")]
         lines.append(f"| {reason} | {count} | {by[0]} | {by[1]} | {100 * share:.1f} % |")
-    lines.append(f"| total | {len(rows)} | {len(groups['unpushed scenes'])} | {len(groups['pushed scenes'])} "
-                 "| 100 % |")
+    lines.append(f"| total | {len(rows)} | {len(groups['unpushed scenes'])} | {len(groups['pushed scenes'])} | 100 % |")
     return "\n".join(lines)
 
 
@@ -309,61 +371,99 @@ def rate_text(label: str, successes: int, trials: int) -> str:
 # --- the experiment --------------------------------------------------------------------------------------
 
 
-def run(ctx, n_scenes: Optional[int] = None, seed: int = SEED, push_share: float = PUSH_SHARE,
-        model_error_share: float = MODEL_ERROR_SHARE,
-        model_error_range: tuple[float, float] = MODEL_ERROR_RANGE) -> Section:
+def run(
+    ctx,
+    n_scenes: Optional[int] = None,
+    seed: int = SEED,
+    push_share: float = PUSH_SHARE,
+    model_error_share: float = MODEL_ERROR_SHARE,
+    model_error_range: tuple[float, float] = MODEL_ERROR_RANGE,
+) -> Section:
     """The Monte-Carlo pick-up sweep on ``ctx.engine``: ``montecarlo.parquet``, the figure, the breakdown."""
     start = time.perf_counter()
     n = n_scenes if n_scenes is not None else (N_SCENES_QUICK if ctx.quick else N_SCENES)
     scenes = draw_scenes(n, seed, push_share, model_error_share, model_error_range)
     n_pushed = sum(s.push_force_N is not None for s in scenes)
     n_mismatched = sum(s.model_error > 0.0 for s in scenes)
-    ctx.progress(f"montecarlo: {n} scenes ({n_pushed} pushed, {n_mismatched} with a model error), one continuous "
-                 "4-bottle pick-up each")
+    ctx.progress(
+        f"montecarlo: {n} scenes ({n_pushed} pushed, {n_mismatched} with a model error), one continuous "
+        "4-bottle pick-up each"
+    )
     rows = [row for scene_rows in ctx.engine.map(simulate_scene, scenes, "montecarlo") for row in scene_rows]
     write_parquet(rows, ctx.out / "montecarlo.parquet")
     scenes_ok = scene_outcomes(rows)
     pushed_scene = {r["scene"]: r["pushed"] for r in rows}
-    text = [f"{n} randomized scenes (placement seed, demo seed, push on {n_pushed}: "
-            f"{PUSH_FORCE_N[0]:.0f}-{PUSH_FORCE_N[1]:.0f} N along +y for 0.2 s, at "
-            f"{PUSH_REACH_FRACTION[0]:.0%}-{PUSH_REACH_FRACTION[1]:.0%} of a random bottle's reach; "
-            f"model error on {n_mismatched}: F uniform in [{model_error_range[0]:g}, {model_error_range[1]:g}], "
-            "the controller's link masses and inertias off by factors in [1 - F, 1 + F] and joint friction in "
-            f"the simulated arm only, the others with the exact model), {len(rows)} bottles, generator seed {seed}.",
-            rate_text("Bottles lifted", sum(r["success"] for r in rows), len(rows)),
-            rate_text("Scenes with every bottle lifted", sum(scenes_ok.values()), len(scenes_ok)),
-            rate_text("Bottles lifted of those simulated (scenes refused before simulating left out)",
-                      sum(r["success"] for r in rows), sum(r["reason"] not in (REFUSED, NOT_SET_UP) for r in rows)),
-            rate_text("Bottles lifted in unpushed scenes", sum(r["success"] for r in rows if not r["pushed"]),
-                      sum(not r["pushed"] for r in rows)),
-            rate_text("Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed)",
-                      sum(r["success"] for r in rows if r["pushed"]), sum(r["pushed"] for r in rows)),
-            rate_text("Pushed bottles lifted (the bottle whose reach was pushed)",
-                      sum(r["success"] for r in rows if r["pushed_bottle"]), sum(r["pushed_bottle"] for r in rows)),
-            rate_text("Pushed scenes with every bottle lifted",
-                      sum(ok for s, ok in scenes_ok.items() if pushed_scene[s]), sum(pushed_scene.values())),
-            *_model_error_text(rows),
-            "Failures by cause: " + ("; ".join(f"{reason}: {count}" for reason, count, _ in
-                                              breakdown([r["reason"] for r in rows]) if reason != SUCCESS)
-                                     or "none") + ".",
-            _push_text(rows)]
+    text = [
+        f"{n} randomized scenes (placement seed, demo seed, push on {n_pushed}: "
+        f"{PUSH_FORCE_N[0]:.0f}-{PUSH_FORCE_N[1]:.0f} N along +y for 0.2 s, at "
+        f"{PUSH_REACH_FRACTION[0]:.0%}-{PUSH_REACH_FRACTION[1]:.0%} of a random bottle's reach; "
+        f"model error on {n_mismatched}: F uniform in [{model_error_range[0]:g}, {model_error_range[1]:g}], "
+        "the controller's link masses and inertias off by factors in [1 - F, 1 + F] and joint friction in "
+        f"the simulated arm only, the others with the exact model), {len(rows)} bottles, generator seed {seed}.",
+        rate_text("Bottles lifted", sum(r["success"] for r in rows), len(rows)),
+        rate_text("Scenes with every bottle lifted", sum(scenes_ok.values()), len(scenes_ok)),
+        rate_text(
+            "Bottles lifted of those simulated (scenes refused before simulating left out)",
+            sum(r["success"] for r in rows),
+            sum(r["reason"] not in (REFUSED, NOT_SET_UP) for r in rows),
+        ),
+        rate_text(
+            "Bottles lifted in unpushed scenes",
+            sum(r["success"] for r in rows if not r["pushed"]),
+            sum(not r["pushed"] for r in rows),
+        ),
+        rate_text(
+            "Bottles lifted in pushed scenes (every bottle of them; one reach of each was pushed)",
+            sum(r["success"] for r in rows if r["pushed"]),
+            sum(r["pushed"] for r in rows),
+        ),
+        rate_text(
+            "Pushed bottles lifted (the bottle whose reach was pushed)",
+            sum(r["success"] for r in rows if r["pushed_bottle"]),
+            sum(r["pushed_bottle"] for r in rows),
+        ),
+        rate_text(
+            "Pushed scenes with every bottle lifted",
+            sum(ok for s, ok in scenes_ok.items() if pushed_scene[s]),
+            sum(pushed_scene.values()),
+        ),
+        *_model_error_text(rows),
+        "Failures by cause: "
+        + (
+            "; ".join(
+                f"{reason}: {count}" for reason, count, _ in breakdown([r["reason"] for r in rows]) if reason != SUCCESS
+            )
+            or "none"
+        )
+        + ".",
+        _push_text(rows),
+    ]
     unsimulated = sorted({(r["scene"], r["reason"], r["message"]) for r in rows if r["message"]})
     text += [f"Scene {scene} not simulated ({reason}): {message}" for scene, reason, message in unsimulated]
     errors = sorted({f"scene {r['scene']}: {r['run_error']}" for r in rows if r["run_error"]})
     text += [f"Run error, {message}" for message in errors]
     seconds = time.perf_counter() - start
     simulated = sum({r["scene"]: r["sim_time_s"] for r in rows}.values())
-    text.append(f"Wall time {seconds:.1f} s for the sweep on {ctx.engine.n_running_workers} Dask workers and its "
-                f"bookkeeping (the cluster's start included when this stage started it) "
-                f"({simulated:.0f} s simulated in all; load average "
-                + " ".join(f"{x:.2f}" for x in os.getloadavg()) + ").")
+    text.append(
+        f"Wall time {seconds:.1f} s for the sweep on {ctx.engine.n_running_workers} Dask workers and its "
+        f"bookkeeping (the cluster's start included when this stage started it) "
+        f"({simulated:.0f} s simulated in all; load average " + " ".join(f"{x:.2f}" for x in os.getloadavg()) + ")."
+    )
     for line in text:
         ctx.progress(f"montecarlo: {line}")
     figure = _figure(rows, ctx.out / "montecarlo.png")
-    return Section("montecarlo", "Monte-Carlo pick-ups", text=text, figures=[figure.name],
-                   tables=[("Outcome of every bottle, by the first thing that went wrong", breakdown_table(rows)),
-                           ("Outcome of every bottle, exact model against model error", model_error_table(rows))],
-                   files=["montecarlo.parquet"], seconds=seconds)
+    return Section(
+        "montecarlo",
+        "Monte-Carlo pick-ups",
+        text=text,
+        figures=[figure.name],
+        tables=[
+            ("Outcome of every bottle, by the first thing that went wrong", breakdown_table(rows)),
+            ("Outcome of every bottle, exact model against model error", model_error_table(rows)),
+        ],
+        files=["montecarlo.parquet"],
+        seconds=seconds,
+    )
 
 
 def _mismatched(row: dict) -> bool:
@@ -375,20 +475,28 @@ def _model_error_text(rows: Sequence[dict]) -> list[str]:
     """Success with the exact model against with a model error, and the lifts the tracking bar leaves out."""
     exact = [r for r in rows if not _mismatched(r)]
     mismatched = [r for r in rows if _mismatched(r)]
-    lines = [rate_text("Bottles lifted in exact-model scenes", sum(r["success"] for r in exact), len(exact)),
-             rate_text("Bottles lifted in model-error scenes", sum(r["success"] for r in mismatched),
-                       len(mismatched))]
+    lines = [
+        rate_text("Bottles lifted in exact-model scenes", sum(r["success"] for r in exact), len(exact)),
+        rate_text("Bottles lifted in model-error scenes", sum(r["success"] for r in mismatched), len(mismatched)),
+    ]
     if mismatched:
         levels = [float(r["model_error"]) for r in mismatched]
-        lines.append(rate_text(f"Bottles lifted in model-error scenes (F {min(levels):.3f}-{max(levels):.3f}), "
-                               f"the {1e3 * TRACKING_BAR_POSITION:.0f} mm / "
-                               f"{np.degrees(TRACKING_BAR_ORIENTATION):.0f} deg tracking bar aside",
-                               sum(bool(r.get("lifted", r["success"])) for r in mismatched), len(mismatched)))
+        lines.append(
+            rate_text(
+                f"Bottles lifted in model-error scenes (F {min(levels):.3f}-{max(levels):.3f}), "
+                f"the {1e3 * TRACKING_BAR_POSITION:.0f} mm / "
+                f"{np.degrees(TRACKING_BAR_ORIENTATION):.0f} deg tracking bar aside",
+                sum(bool(r.get("lifted", r["success"])) for r in mismatched),
+                len(mismatched),
+            )
+        )
         rms = np.array([r.get("tracking_rms_position_unperturbed_m", np.nan) for r in mismatched], float)
         rms = rms[np.isfinite(rms)]
         if rms.size:
-            lines.append(f"Reach tracking RMS (outside pushes) in model-error scenes: median "
-                         f"{1e3 * np.median(rms):.1f} mm, largest {1e3 * rms.max():.1f} mm over {rms.size} reaches.")
+            lines.append(
+                f"Reach tracking RMS (outside pushes) in model-error scenes: median "
+                f"{1e3 * np.median(rms):.1f} mm, largest {1e3 * rms.max():.1f} mm over {rms.size} reaches."
+            )
     return lines
 
 
@@ -410,11 +518,13 @@ def _push_text(rows: Sequence[dict]) -> str:
     recovery = np.array([r["push_recovery_time_s"] for r in pushed.values()])
     finite = recovery[np.isfinite(recovery)]
     in_reach = sum(r.get("push_stage") == "reach" for r in pushed.values())
-    return (f"Pushes ({in_reach} of {len(pushed)} during a reach): largest deviation from the commanded path "
-            f"{1e3 * deviation.min():.0f}-{1e3 * deviation.max():.0f} mm; back within "
-            f"{1e3 * RECOVERED_WITHIN:g} mm after "
-            + (f"{finite.min():.2f}-{finite.max():.2f} s" if finite.size else "-")
-            + f" ({finite.size} of {len(recovery)} recovered before the pushed bottle's part of the run ended).")
+    return (
+        f"Pushes ({in_reach} of {len(pushed)} during a reach): largest deviation from the commanded path "
+        f"{1e3 * deviation.min():.0f}-{1e3 * deviation.max():.0f} mm; back within "
+        f"{1e3 * RECOVERED_WITHIN:g} mm after "
+        + (f"{finite.min():.2f}-{finite.max():.2f} s" if finite.size else "-")
+        + f" ({finite.size} of {len(recovery)} recovered before the pushed bottle's part of the run ended)."
+    )
 
 
 def rate_bars(rows: Sequence[dict]) -> list[tuple[str, list[bool]]]:
@@ -428,10 +538,15 @@ def rate_bars(rows: Sequence[dict]) -> list[tuple[str, list[bool]]]:
     scenes_ok = scene_outcomes(rows)
     pushed_scene = {r["scene"]: r["pushed"] for r in rows}
     bars = []
-    for group, keep in (("all scenes", lambda p: True), ("unpushed scenes", lambda p: not p),
-                        ("pushed scenes", lambda p: p)):
-        bars += [(f"bottles in\n{group}", [r["success"] for r in rows if keep(r["pushed"])]),
-                 (f"{group}\n(all lifted)", [ok for s, ok in scenes_ok.items() if keep(pushed_scene[s])])]
+    for group, keep in (
+        ("all scenes", lambda p: True),
+        ("unpushed scenes", lambda p: not p),
+        ("pushed scenes", lambda p: p),
+    ):
+        bars += [
+            (f"bottles in\n{group}", [r["success"] for r in rows if keep(r["pushed"])]),
+            (f"{group}\n(all lifted)", [ok for s, ok in scenes_ok.items() if keep(pushed_scene[s])]),
+        ]
     bars.append(("pushed\nbottles", [r["success"] for r in rows if r["pushed_bottle"]]))
     for group, mismatched in (("exact-model", False), ("model-error", True)):
         bars.append((f"bottles in\n{group} scenes", [r["success"] for r in rows if _mismatched(r) == mismatched]))
@@ -446,10 +561,11 @@ def _figure(rows: Sequence[dict], png):
     """Placements by outcome, pushed bottles by force and deviation, success rates with Wilson intervals."""
     fig, (ax_table, ax_push, ax_rate) = pyplot().subplots(1, 3, figsize=(15, 4.8))
     placed = [r for r in rows if np.isfinite(r["x_m"])]
-    for kind, style in (("lifted", dict(marker="o", color="tab:green", label="lifted")),
-                        ("failed", dict(marker="x", color="tab:red", label="failed in the simulation")),
-                        ("refused", dict(marker="^", color="0.6", edgecolors="k", zorder=3, label="scene refused "
-                                         "before simulating"))):
+    for kind, style in (
+        ("lifted", dict(marker="o", color="tab:green", label="lifted")),
+        ("failed", dict(marker="x", color="tab:red", label="failed in the simulation")),
+        ("refused", dict(marker="^", color="0.6", edgecolors="k", zorder=3, label="scene refused before simulating")),
+    ):
         pts = [(r["x_m"], r["y_m"]) for r in placed if _kind(r) == kind]
         if pts:
             x, y = np.array(pts).T
@@ -462,14 +578,20 @@ def _figure(rows: Sequence[dict], png):
     ax_table.grid(alpha=0.3)
 
     pushed = [r for r in rows if r["pushed_bottle"]]
-    for ok, style in ((True, dict(marker="o", color="tab:green", label="pushed bottle lifted")),
-                      (False, dict(marker="x", color="tab:red", label="pushed bottle failed"))):
+    for ok, style in (
+        (True, dict(marker="o", color="tab:green", label="pushed bottle lifted")),
+        (False, dict(marker="x", color="tab:red", label="pushed bottle failed")),
+    ):
         pts = [(r["push_force_N"], 1e3 * r["push_max_deviation_m"]) for r in pushed if r["success"] == ok]
         if pts:
             x, y = np.array(pts).T
             ax_push.scatter(x, y, s=40, linewidths=1.5, **style)
-    ax_push.set(xlabel="push force (N, 0.2 s along +y)", ylabel="largest deviation from the path (mm)",
-                title="Pushed reaches", xlim=(0.9 * PUSH_FORCE_N[0], 1.05 * PUSH_FORCE_N[1]))
+    ax_push.set(
+        xlabel="push force (N, 0.2 s along +y)",
+        ylabel="largest deviation from the path (mm)",
+        title="Pushed reaches",
+        xlim=(0.9 * PUSH_FORCE_N[0], 1.05 * PUSH_FORCE_N[1]),
+    )
     ax_push.set_ylim(bottom=0.0)
     if pushed:
         ax_push.legend(loc="best", fontsize=8)
@@ -490,8 +612,10 @@ def _figure(rows: Sequence[dict], png):
     ax_rate.set(ylabel="success (%)", ylim=(0, 110), title="Success rate, Wilson 95 % interval")
     ax_rate.grid(axis="y", alpha=0.3)
     n_mismatched = len({r["scene"] for r in rows if _mismatched(r)})
-    fig.suptitle(f"Monte-Carlo pick-ups: {len(scenes_ok)} scenes ({n_mismatched} with a controller model error), "
-                 f"{len(rows)} bottles")
+    fig.suptitle(
+        f"Monte-Carlo pick-ups: {len(scenes_ok)} scenes ({n_mismatched} with a controller model error), "
+        f"{len(rows)} bottles"
+    )
     fig.tight_layout()
     save(fig, png.parent, png.stem)
     return png

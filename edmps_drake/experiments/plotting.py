@@ -1,4 +1,5 @@
 """What every experiment figure shares: an off-screen pyplot, file names from case names, PNG + SVG twins."""
+
 from __future__ import annotations
 
 import re

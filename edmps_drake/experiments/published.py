@@ -19,6 +19,7 @@ corrected:
   0.9998, 0.9998, 0.9994) average 0.9997 (the text says 0.999); the Avg is
   kept as printed.
 """
+
 from __future__ import annotations
 
 #: Where the published values come from (shown with them).

@@ -31,6 +31,7 @@ run's Dask engine, submitted before the vectorized models are mapped so that
 the workers roll them out meanwhile; its fraction is that subset's, printed
 beside the other models' fractions on the same goals.
 """
+
 from __future__ import annotations
 
 import time
@@ -111,16 +112,30 @@ class Criteria:
 
 
 #: The headline: the paper's Fig. 5 (caption: "-5° - 5° AAE and 0.8-1 PCCr"), on its one PCCr.
-PAPER_CRITERIA = Criteria("paper", f"the paper's (Fig. 5): AAE ≤ {published.FIG5_AAE_MAX_DEG:g}° and PCCr ≥ "
-                          f"{published.FIG5_PCC_R_MIN:g}", published.FIG5_AAE_MAX_DEG, None,
-                          published.FIG5_PCC_R_MIN, metrics.PAPER)
+PAPER_CRITERIA = Criteria(
+    "paper",
+    f"the paper's (Fig. 5): AAE ≤ {published.FIG5_AAE_MAX_DEG:g}° and PCCr ≥ {published.FIG5_PCC_R_MIN:g}",
+    published.FIG5_AAE_MAX_DEG,
+    None,
+    published.FIG5_PCC_R_MIN,
+    metrics.PAPER,
+)
 #: The project's stricter set, as the project judged before it read the paper's bars (not the paper's).
-STRICT_CRITERIA = Criteria("strict", "the project's stricter set (not the paper's): AAE ≤ 1°, APE θ ≤ 1° and "
-                           "every moving coordinate of the per-coordinate PCCr ≥ 0.9", 1.0, 1.0, 0.9, metrics.PROJECT)
+STRICT_CRITERIA = Criteria(
+    "strict",
+    "the project's stricter set (not the paper's): AAE ≤ 1°, APE θ ≤ 1° and "
+    "every moving coordinate of the per-coordinate PCCr ≥ 0.9",
+    1.0,
+    1.0,
+    0.9,
+    metrics.PROJECT,
+)
 CRITERIA_SETS = (PAPER_CRITERIA, STRICT_CRITERIA)
-CRITERIA = (f"headline, {PAPER_CRITERIA.label}, PCCr being the paper's one coefficient; second, "
-            f"{STRICT_CRITERIA.label} (a coordinate moving less than 1 % of the largest axis coordinate's range is "
-            "not judged, a row with no moving coordinate fails)")
+CRITERIA = (
+    f"headline, {PAPER_CRITERIA.label}, PCCr being the paper's one coefficient; second, "
+    f"{STRICT_CRITERIA.label} (a coordinate moving less than 1 % of the largest axis coordinate's range is "
+    "not judged, a row with no moving coordinate fails)"
+)
 
 
 @dataclass(frozen=True)
@@ -192,8 +207,9 @@ class RegionMap:
         return self.from_goal > 0.5 * np.pi
 
 
-def satisfactory(aae: np.ndarray, ape_theta: np.ndarray, pcc_r: np.ndarray,
-                 criteria: Criteria = PAPER_CRITERIA) -> np.ndarray:
+def satisfactory(
+    aae: np.ndarray, ape_theta: np.ndarray, pcc_r: np.ndarray, criteria: Criteria = PAPER_CRITERIA
+) -> np.ndarray:
     """The verdict ``(B,)`` from AAE ``(B,)`` rad, APE θ ``(B,)`` rad and PCCr ``(B, K)`` (NaN = still)."""
     return criteria.verdict(aae, ape_theta, pcc_r)
 
@@ -214,8 +230,9 @@ def demonstrated_axes(reference: PoseTrajectory, frame: np.ndarray) -> tuple[flo
     return float(theta[-1]), axis[0], axis[-1]
 
 
-def map_goals(model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndarray, theta_g: float,
-              timings: dict | None = None) -> tuple[IndicatorsBatch, np.ndarray, float]:
+def map_goals(
+    model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndarray, theta_g: float, timings: dict | None = None
+) -> tuple[IndicatorsBatch, np.ndarray, float]:
     """Generalizes a fitted ``model`` to the goal axes ``(n, 3)`` (one call), scores and judges them.
 
     Returns the indicators (the paper's definitions), the headline verdict ``(n,)`` (:data:`PAPER_CRITERIA`)
@@ -226,8 +243,9 @@ def map_goals(model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndar
     return rows, verdict, seconds
 
 
-def score_goals(model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndarray, theta_g: float,
-                timings: dict | None = None) -> tuple[IndicatorsBatch, np.ndarray, float]:
+def score_goals(
+    model, reference: PoseTrajectory, frame: np.ndarray, axes: np.ndarray, theta_g: float, timings: dict | None = None
+) -> tuple[IndicatorsBatch, np.ndarray, float]:
     """:func:`map_goals`' indicators and seconds, with the per-coordinate PCCr ``(n, 3)`` of metrics'
     ``definitions="project"`` (the stricter set's), scored from the same decomposition as the paper's
     (:func:`~edmps_drake.metrics.evaluate_batch_each`: the seconds and ``timings["score"]`` cover both)."""
@@ -245,8 +263,14 @@ def _map(model, reference, frame, axes, theta_g, project: bool, timings):
         batch = model.generalize_batch(goal_p, goal_q, *reference.start_pose)
         generalized = time.perf_counter()
         # Both sets of definitions from one decomposition of the batch (its angle and axis are the costly part).
-        scored = evaluate_batch_each(reference, batch, goal_p, goal_q, frame_quaternion=frame,
-                                     definitions=(metrics.PAPER, metrics.PROJECT) if project else (metrics.PAPER,))
+        scored = evaluate_batch_each(
+            reference,
+            batch,
+            goal_p,
+            goal_q,
+            frame_quaternion=frame,
+            definitions=(metrics.PAPER, metrics.PROJECT) if project else (metrics.PAPER,),
+        )
         rows = scored[metrics.PAPER]
         verdict = PAPER_CRITERIA.verdict(rows.aae, rows.ape[:, 3], rows.pcc_r)
         end = time.perf_counter()
@@ -261,14 +285,16 @@ def _map_chunk(item: tuple) -> tuple[IndicatorsBatch, np.ndarray, float, dict]:
     case, label, axes, theta_g = item
     # Wall-clock start and end (time.time: comparable across the workers of one machine) for the map's wall.
     timings = {"started": time.time()}
-    scored = score_goals(case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes, theta_g,
-                         timings)
+    scored = score_goals(
+        case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes, theta_g, timings
+    )
     timings["ended"] = time.time()
     return (*scored, timings)
 
 
-def case_maps(case: ExperimentCase, labels: Sequence[str], axes: np.ndarray, mp_stride: int,
-              engine=None, progress=print) -> list[RegionMap]:
+def case_maps(
+    case: ExperimentCase, labels: Sequence[str], axes: np.ndarray, mp_stride: int, engine=None, progress=print
+) -> list[RegionMap]:
     """The region map of each model in ``labels`` on ``case``; the looping models on a random 1/``mp_stride``
     of the goals (:func:`subset_indices`), in chunks on ``engine`` (a :class:`~edmps_drake.experiments.sweep.SweepEngine`)."""
     # Each model's own reference (EDMP as published: the paper's GMR mean) gives θ_g, the goal and start.
@@ -277,20 +303,38 @@ def case_maps(case: ExperimentCase, labels: Sequence[str], axes: np.ndarray, mp_
     index = {label: subset_indices(len(axes), stride[label]) for label in labels}
     # The looping models' chunks go to the engine first: its workers roll them out while this process maps
     # the vectorized models, and they are gathered in the order of the labels.
-    sweeps = {label: _submit_chunks(case, label, axes[index[label]], demonstrated[label][0], engine)
-              for label in labels if stride[label] != 1}
+    sweeps = {
+        label: _submit_chunks(case, label, axes[index[label]], demonstrated[label][0], engine)
+        for label in labels
+        if stride[label] != 1
+    }
     maps = []
     for label in labels:
         theta_g, start_axis, goal_axis = demonstrated[label]
         if stride[label] == 1:
             timings = {}
-            rows, project_pcc_r, seconds = score_goals(case.fit_model(label), case.reference_for(label),
-                                                       case.frame_quaternion, axes, theta_g, timings)
+            rows, project_pcc_r, seconds = score_goals(
+                case.fit_model(label), case.reference_for(label), case.frame_quaternion, axes, theta_g, timings
+            )
             wall = seconds
         else:
             rows, project_pcc_r, seconds, timings, wall = _gather_chunks(sweeps[label])
-        maps.append(RegionMap(case.name, label, index[label], stride[label], axes[index[label]], rows, project_pcc_r,
-                              seconds, wall, timings["dt"], start_axis, goal_axis))
+        maps.append(
+            RegionMap(
+                case.name,
+                label,
+                index[label],
+                stride[label],
+                axes[index[label]],
+                rows,
+                project_pcc_r,
+                seconds,
+                wall,
+                timings["dt"],
+                start_axis,
+                goal_axis,
+            )
+        )
         progress(f"region {case.name}: {label}: {_coverage(maps[-1])}")
     return maps
 
@@ -308,17 +352,20 @@ def same_goals(maps: Sequence[RegionMap]) -> list[str]:
     for m in (m for m in maps if m.stride != 1):
         whole = [w for w in maps if w.stride == 1 and w.case == m.case]
         if whole:
-            lines.append(f"{m.case}: on the {len(m.verdict):,} goals {m.model} was mapped on, by the paper's criteria, "
-                         + ", ".join(f"{w.model} {100.0 * w.verdict[m.index].mean():.1f} %" for w in whole)
-                         + f" (against {100.0 * m.fraction:.1f} %).")
+            lines.append(
+                f"{m.case}: on the {len(m.verdict):,} goals {m.model} was mapped on, by the paper's criteria, "
+                + ", ".join(f"{w.model} {100.0 * w.verdict[m.index].mean():.1f} %" for w in whole)
+                + f" (against {100.0 * m.fraction:.1f} %)."
+            )
     return lines
 
 
 def _submit_chunks(case: ExperimentCase, label: str, axes: np.ndarray, theta_g: float, engine):
     """:func:`score_goals` of ``axes`` in :data:`MP_CHUNKS` tasks submitted to ``engine`` (a running sweep)."""
     chunks = np.array_split(axes, min(MP_CHUNKS, len(axes)))
-    return engine.submit(_map_chunk, [(case, label, chunk, theta_g) for chunk in chunks],
-                         name=f"region {case.name} {label}")
+    return engine.submit(
+        _map_chunk, [(case, label, chunk, theta_g) for chunk in chunks], name=f"region {case.name} {label}"
+    )
 
 
 def _gather_chunks(sweep):
@@ -334,18 +381,23 @@ def _gather_chunks(sweep):
 
 def _coverage(m: RegionMap) -> str:
     n = len(m.verdict)
-    timing = (f"map {m.seconds:.2f} s for {n:,} goals at dt = {1e3 * m.dt:.2f} ms" if m.stride == 1 else
-              f"a random 1/{m.stride} of the grid at dt = {1e3 * m.dt:.2f} ms; "
-              f"{1e3 * m.seconds / n:.1f} ms a goal in a worker, {m.wall_seconds:.1f} s wall on the engine, "
-              f"≈ {m.seconds / n * N_GOALS:.0f} s for {N_GOALS:,} goals on one worker")
+    timing = (
+        f"map {m.seconds:.2f} s for {n:,} goals at dt = {1e3 * m.dt:.2f} ms"
+        if m.stride == 1
+        else f"a random 1/{m.stride} of the grid at dt = {1e3 * m.dt:.2f} ms; "
+        f"{1e3 * m.seconds / n:.1f} ms a goal in a worker, {m.wall_seconds:.1f} s wall on the engine, "
+        f"≈ {m.seconds / n * N_GOALS:.0f} s for {N_GOALS:,} goals on one worker"
+    )
     reach = 100.0 * np.mean(PAPER_CRITERIA.reached(m.indicators.aae, m.indicators.ape[:, 3]))
     shape = 100.0 * np.mean(PAPER_CRITERIA.similar(m.indicators.pcc_r))
     strict = m.strict_verdict
-    return (f"{int(m.verdict.sum()):,} of {n:,} goal axes satisfactory by the paper's criteria "
-            f"({100.0 * m.fraction:.1f} %; reached {reach:.1f} %, similar {shape:.1f} %; "
-            f"{int(np.sum(m.verdict & m.far)):,} of them on the far hemisphere); by the project's stricter set "
-            f"{int(strict.sum()):,} ({100.0 * m.strict_fraction:.1f} %; {int(np.sum(strict & m.far)):,} on the "
-            f"far hemisphere); {timing}")
+    return (
+        f"{int(m.verdict.sum()):,} of {n:,} goal axes satisfactory by the paper's criteria "
+        f"({100.0 * m.fraction:.1f} %; reached {reach:.1f} %, similar {shape:.1f} %; "
+        f"{int(np.sum(m.verdict & m.far)):,} of them on the far hemisphere); by the project's stricter set "
+        f"{int(strict.sum()):,} ({100.0 * m.strict_fraction:.1f} %; {int(np.sum(strict & m.far)):,} on the "
+        f"far hemisphere); {timing}"
+    )
 
 
 def write_csv(maps: Sequence[RegionMap], path: Path) -> Path:
@@ -357,9 +409,17 @@ def write_csv(maps: Sequence[RegionMap], path: Path) -> Path:
     frames = []
     for m in maps:
         rows = m.indicators
-        columns = {"case": m.case, "model": m.model, "goal": m.index,
-                   "axis_x": m.axes[:, 0], "axis_y": m.axes[:, 1], "axis_z": m.axes[:, 2],
-                   "from_goal_rad": m.from_goal, "travel_rad": m.travel, "far_hemisphere": m.far}
+        columns = {
+            "case": m.case,
+            "model": m.model,
+            "goal": m.index,
+            "axis_x": m.axes[:, 0],
+            "axis_y": m.axes[:, 1],
+            "axis_z": m.axes[:, 2],
+            "from_goal_rad": m.from_goal,
+            "travel_rad": m.travel,
+            "far_hemisphere": m.far,
+        }
         # Column names carry their SI unit (rpe is a ratio; the PCCs have none).
         for name, units in (("ape", ("m", "m", "m", "rad")), ("rpe", ("ratio",) * 4), ("pcc_c", ("",) * 4)):
             for j, (coordinate, unit) in enumerate(zip(("x", "y", "z", "theta"), units)):
@@ -379,8 +439,9 @@ def write_csv(maps: Sequence[RegionMap], path: Path) -> Path:
     return Path(path)
 
 
-def plot_case(maps: Sequence[RegionMap], reference: PoseTrajectory, frame: np.ndarray, out: Path,
-              stem: str) -> list[str]:
+def plot_case(
+    maps: Sequence[RegionMap], reference: PoseTrajectory, frame: np.ndarray, out: Path, stem: str
+) -> list[str]:
     """:func:`draw_case` written as ``stem``.png and .svg in ``out``; returns the PNG's name."""
     return [save(draw_case(maps, reference, frame), out, stem)]
 
@@ -405,10 +466,14 @@ def draw_case(maps: Sequence[RegionMap], reference: PoseTrajectory, frame: np.nd
     for k, m in enumerate(maps):
         ax = figure.add_subplot(rows, columns, k + 1, projection="mollweide")
         longitude, latitude = _lon_lat(m.axes)
-        size = float(np.clip(2e4 / len(m.axes), 2.0, 40.0))   # dot area ∝ sphere area per goal (pt²)
+        size = float(np.clip(2e4 / len(m.axes), 2.0, 40.0))  # dot area ∝ sphere area per goal (pt²)
         paper, strict = m.verdict, m.strict_verdict
-        for mask, colour in ((~paper & ~strict, COLOURS["neither"]), (paper & ~strict, COLOURS["paper"]),
-                             (~paper & strict, COLOURS["strict"]), (paper & strict, COLOURS["both"])):
+        for mask, colour in (
+            (~paper & ~strict, COLOURS["neither"]),
+            (paper & ~strict, COLOURS["paper"]),
+            (~paper & strict, COLOURS["strict"]),
+            (paper & strict, COLOURS["both"]),
+        ):
             ax.scatter(longitude[mask], latitude[mask], s=size, c=colour, linewidths=0, rasterized=True)
         for lon, lat in _boundary(goal_axis):
             ax.plot(lon, lat, ls="--", lw=1.0, c="black", alpha=0.7)
@@ -416,25 +481,33 @@ def draw_case(maps: Sequence[RegionMap], reference: PoseTrajectory, frame: np.nd
             lon, lat = _lon_lat(axis[None])
             ax.scatter(lon, lat, s=140, marker=marker, c="#d62728", edgecolors="black", linewidths=0.8, zorder=3)
         subset = "" if m.stride == 1 else f" (random 1/{m.stride})"
-        ax.set_title(f"{m.model}\npaper's criteria {100.0 * m.fraction:.1f} %, stricter set "
-                     f"{100.0 * m.strict_fraction:.1f} % of {len(m.verdict):,}{subset}", fontsize=9.5)
+        ax.set_title(
+            f"{m.model}\npaper's criteria {100.0 * m.fraction:.1f} %, stricter set "
+            f"{100.0 * m.strict_fraction:.1f} % of {len(m.verdict):,}{subset}",
+            fontsize=9.5,
+        )
         ax.tick_params(labelsize=7)
         ax.grid(True, alpha=0.4)
         if k % columns == 0:
             ax.set_ylabel("elevation asin(v_z) (deg)", fontsize=8)
         if k >= len(maps) - columns:
             ax.set_xlabel("azimuth atan2(v_y, v_x) (deg)", fontsize=8)
-    handles = [Line2D([], [], ls="", marker="o", color=COLOURS["both"], label="satisfactory by both sets"),
-               Line2D([], [], ls="", marker="o", color=COLOURS["paper"], label="by the paper's criteria only"),
-               Line2D([], [], ls="", marker="o", color=COLOURS["strict"], label="by the stricter set only"),
-               Line2D([], [], ls="", marker="o", color=COLOURS["neither"], label="by neither"),
-               Line2D([], [], ls="--", color="black", label="edge of the demonstrated goal's hemisphere"),
-               Line2D([], [], ls="", marker="*", ms=12, mfc="#d62728", mec="black", label="demonstrated goal axis"),
-               Line2D([], [], ls="", marker="^", ms=9, mfc="#d62728", mec="black", label="demonstrated start axis")]
+    handles = [
+        Line2D([], [], ls="", marker="o", color=COLOURS["both"], label="satisfactory by both sets"),
+        Line2D([], [], ls="", marker="o", color=COLOURS["paper"], label="by the paper's criteria only"),
+        Line2D([], [], ls="", marker="o", color=COLOURS["strict"], label="by the stricter set only"),
+        Line2D([], [], ls="", marker="o", color=COLOURS["neither"], label="by neither"),
+        Line2D([], [], ls="--", color="black", label="edge of the demonstrated goal's hemisphere"),
+        Line2D([], [], ls="", marker="*", ms=12, mfc="#d62728", mec="black", label="demonstrated goal axis"),
+        Line2D([], [], ls="", marker="^", ms=9, mfc="#d62728", mec="black", label="demonstrated start axis"),
+    ]
     figure.legend(handles=handles, loc="lower center", ncol=4, fontsize=8.5, frameon=False)
-    figure.suptitle(f"Satisfactory region, {maps[0].case}: goal axis v_g in the skill's frame "
-                    f"(θ_g = {np.degrees(theta_g):.1f}°, demonstrated goal position and start)\n"
-                    f"headline: {PAPER_CRITERIA.label}; second: {STRICT_CRITERIA.label}", fontsize=10)
+    figure.suptitle(
+        f"Satisfactory region, {maps[0].case}: goal axis v_g in the skill's frame "
+        f"(θ_g = {np.degrees(theta_g):.1f}°, demonstrated goal position and start)\n"
+        f"headline: {PAPER_CRITERIA.label}; second: {STRICT_CRITERIA.label}",
+        fontsize=10,
+    )
     figure.tight_layout(rect=(0.0, 0.08, 1.0, 0.94))
     return figure
 
@@ -519,22 +592,27 @@ def far_samples(m: RegionMap, n: int = N_PATH_SAMPLES) -> np.ndarray:
     return np.sort(np.random.default_rng(PATH_SAMPLE_SEED).choice(far, min(n, len(far)), replace=False))
 
 
-def hemisphere_findings(maps: Sequence[RegionMap], shapes: dict[str, tuple[np.ndarray, PathShapes]],
-                        demonstrated: float) -> list[str]:
+def hemisphere_findings(
+    maps: Sequence[RegionMap], shapes: dict[str, tuple[np.ndarray, PathShapes]], demonstrated: float
+) -> list[str]:
     """What the maps of one case say about the far hemisphere (measured): per model, how many satisfactory
     goals lie there, and the reachability, similarity and path shape behind it. ``shapes``: model -> (the
     positions in its map of sampled far goals, :func:`path_shapes` of them), for the vectorized models;
     ``demonstrated``: the demonstration's own arc length over travel."""
     case = maps[0].case
     n_far = int(np.sum(maps[0].far)) if maps[0].stride == 1 else None
-    counts = "; ".join(f"{m.model} {int(np.sum(m.verdict & m.far)):,} of its {int(m.verdict.sum()):,} satisfactory "
-                       f"goals ({100.0 * np.mean(m.verdict[m.far]):.1f} % of the far goals it was mapped on)"
-                       for m in maps)
-    text = [f"{case}: the paper (Sec. 3.1, Fig. 5) finds every reachable goal on the demonstrated goal's "
-            "hemisphere and expects the others to correlate negatively. Here the far hemisphere (goal axis more "
-            "than 90° from the demonstrated one) holds "
-            + (f"{n_far:,} of the {len(maps[0].verdict):,} grid goals" if n_far is not None else "half the goals")
-            + f", and by the paper's criteria: {counts}."]
+    counts = "; ".join(
+        f"{m.model} {int(np.sum(m.verdict & m.far)):,} of its {int(m.verdict.sum()):,} satisfactory "
+        f"goals ({100.0 * np.mean(m.verdict[m.far]):.1f} % of the far goals it was mapped on)"
+        for m in maps
+    )
+    text = [
+        f"{case}: the paper (Sec. 3.1, Fig. 5) finds every reachable goal on the demonstrated goal's "
+        "hemisphere and expects the others to correlate negatively. Here the far hemisphere (goal axis more "
+        "than 90° from the demonstrated one) holds "
+        + (f"{n_far:,} of the {len(maps[0].verdict):,} grid goals" if n_far is not None else "half the goals")
+        + f", and by the paper's criteria: {counts}."
+    ]
     why = []
     for m in maps:
         far, rows = m.far, m.indicators
@@ -545,30 +623,42 @@ def hemisphere_findings(maps: Sequence[RegionMap], shapes: dict[str, tuple[np.nd
         worst_coordinate = np.nanmin(np.where(np.isfinite(m.project_pcc_r), m.project_pcc_r, np.inf), axis=1)
         negative = worst_coordinate < 0.0
         per_coordinate = PAPER_CRITERIA.reached(rows.aae, rows.ape[:, 3]) & Criteria(
-            "", "", 0.0, None, published.FIG5_PCC_R_MIN, metrics.PROJECT).similar(m.project_pcc_r)
-        item = (f"{m.model}: reached (AAE ≤ {PAPER_CRITERIA.aae_max_deg:g}°) {100.0 * reached_far.mean():.1f} %, "
-                f"largest AAE {np.degrees(np.nanmax(rows.aae[far])):.2f}°; similar (PCCr ≥ "
-                f"{PAPER_CRITERIA.pcc_r_min:g}) {100.0 * similar_far.mean():.1f} %, median PCCr "
-                f"{np.nanmedian(rows.pcc_r[far, 0]):.3f}")
+            "", "", 0.0, None, published.FIG5_PCC_R_MIN, metrics.PROJECT
+        ).similar(m.project_pcc_r)
+        item = (
+            f"{m.model}: reached (AAE ≤ {PAPER_CRITERIA.aae_max_deg:g}°) {100.0 * reached_far.mean():.1f} %, "
+            f"largest AAE {np.degrees(np.nanmax(rows.aae[far])):.2f}°; similar (PCCr ≥ "
+            f"{PAPER_CRITERIA.pcc_r_min:g}) {100.0 * similar_far.mean():.1f} %, median PCCr "
+            f"{np.nanmedian(rows.pcc_r[far, 0]):.3f}"
+        )
         if m.model in shapes and len(shapes[m.model][0]):
             where, shape = shapes[m.model]
-            item += (f"; axis-path length over commanded travel median {np.median(shape.ratio):.3f} (90th "
-                     f"percentile {np.percentile(shape.ratio, 90):.3f}) over {len(where)} sampled far goals")
-        item += (f"; a negative coordinate in the per-coordinate PCCr on {100.0 * negative[far].mean():.1f} % of the "
-                 f"far goals and {100.0 * negative[~far].mean():.1f} % of the near ones, and with that PCCr the "
-                 f"paper's bars would keep {int(np.sum(per_coordinate & far)):,} far goals")
+            item += (
+                f"; axis-path length over commanded travel median {np.median(shape.ratio):.3f} (90th "
+                f"percentile {np.percentile(shape.ratio, 90):.3f}) over {len(where)} sampled far goals"
+            )
+        item += (
+            f"; a negative coordinate in the per-coordinate PCCr on {100.0 * negative[far].mean():.1f} % of the "
+            f"far goals and {100.0 * negative[~far].mean():.1f} % of the near ones, and with that PCCr the "
+            f"paper's bars would keep {int(np.sum(per_coordinate & far)):,} far goals"
+        )
         if m.model in shapes and len(shapes[m.model][0]):
             where, shape = shapes[m.model]
             below = m.project_pcc_r[where] < 0.0
             others = ~below & np.isfinite(m.project_pcc_r[where])
             if below.any():
-                item += (f"; on the sampled far goals, a coordinate whose per-coordinate PCCr is negative turns "
-                         f"back over a median {100.0 * np.median(shape.turn_back[below]):.0f} % of its range, the "
-                         f"turned demonstration's over {100.0 * np.median(shape.reference_turn_back[below]):.0f} %, "
-                         f"against {100.0 * np.median(shape.turn_back[others]):.0f} % for the other coordinates")
+                item += (
+                    f"; on the sampled far goals, a coordinate whose per-coordinate PCCr is negative turns "
+                    f"back over a median {100.0 * np.median(shape.turn_back[below]):.0f} % of its range, the "
+                    f"turned demonstration's over {100.0 * np.median(shape.reference_turn_back[below]):.0f} %, "
+                    f"against {100.0 * np.median(shape.turn_back[others]):.0f} % for the other coordinates"
+                )
         why.append(item)
-    text.append(f"{case}, measured on the far hemisphere, per model: " + "; ".join(why)
-                + f". The demonstration's own axis path is {demonstrated:.3f} times its travel.")
+    text.append(
+        f"{case}, measured on the far hemisphere, per model: "
+        + "; ".join(why)
+        + f". The demonstration's own axis path is {demonstrated:.3f} times its travel."
+    )
     edmp = [m for m in maps if (m.model in models.EDMP_LABELS or m.model.startswith("EDMP")) and m.far.any()]
     if edmp:
         text.append(f"{case}: why. " + _why(edmp))
@@ -577,32 +667,41 @@ def hemisphere_findings(maps: Sequence[RegionMap], shapes: dict[str, tuple[np.nd
 
 def _why(edmp: Sequence[RegionMap]) -> str:
     """The far-hemisphere explanation for the EDMP variants' maps ``edmp``, from their numbers."""
+
     def far_reached(m):
         return PAPER_CRITERIA.reached(m.indicators.aae[m.far], m.indicators.ape[m.far, 3])
 
     reaching = [m for m in edmp if far_reached(m).all()]
     missing = [m for m in edmp if not far_reached(m).all()]
-    text = ("Neither of the paper's bars depends on the hemisphere: a far goal fails only when the model misses it "
-            "(AAE) or its axis path stops correlating with the demonstration turned by R_o^ô (PCCr).")
+    text = (
+        "Neither of the paper's bars depends on the hemisphere: a far goal fails only when the model misses it "
+        "(AAE) or its axis path stops correlating with the demonstration turned by R_o^ô (PCCr)."
+    )
     if reaching:
         largest = max(np.degrees(np.nanmax(m.indicators.aae[m.far])) for m in reaching)
         share = min(100.0 * np.mean(PAPER_CRITERIA.similar(m.indicators.pcc_r[m.far])) for m in reaching)
         exact = [m.model for m in reaching if np.degrees(np.nanmax(m.indicators.aae[m.far])) < 0.01]
-        text += (f" {', '.join(m.model for m in reaching)} end on their goal axis wherever it lies (largest AAE on "
-                 f"the far hemisphere {largest:.2f}°"
-                 + (f"; {', '.join(exact)} within 0.01°, as a terminal projection onto the goal makes it" if exact
-                    else "") + f"), and their PCCr stays at {PAPER_CRITERIA.pcc_r_min:g} or more on at least "
-                 f"{share:.1f} % of the far goals: the turned demonstration moves along ô, the start-to-goal "
-                 "chord, as the generalized path does, and the vector correlation measures that common motion "
-                 "(path lengths above).")
+        text += (
+            f" {', '.join(m.model for m in reaching)} end on their goal axis wherever it lies (largest AAE on "
+            f"the far hemisphere {largest:.2f}°"
+            + (f"; {', '.join(exact)} within 0.01°, as a terminal projection onto the goal makes it" if exact else "")
+            + f"), and their PCCr stays at {PAPER_CRITERIA.pcc_r_min:g} or more on at least "
+            f"{share:.1f} % of the far goals: the turned demonstration moves along ô, the start-to-goal "
+            "chord, as the generalized path does, and the vector correlation measures that common motion "
+            "(path lengths above)."
+        )
     for m in missing:
-        text += (f" {m.model} misses {100.0 * np.mean(~far_reached(m)):.1f} % of the far goals by more than "
-                 f"{PAPER_CRITERIA.aae_max_deg:g}° AAE.")
-    return text + (" The negative correlations the paper reports for the far side appear here only in the "
-                   "per-coordinate reading of PCCr (the hemisphere figure): on a long arc an axis coordinate turns "
-                   "back while the turned demonstration's goes mostly one way (the shares above). Which reading "
-                   "gives the paper one PCCr for a 3-D path it does not say (metrics module doc); the hemisphere "
-                   "claim follows the reading, not the criteria.")
+        text += (
+            f" {m.model} misses {100.0 * np.mean(~far_reached(m)):.1f} % of the far goals by more than "
+            f"{PAPER_CRITERIA.aae_max_deg:g}° AAE."
+        )
+    return text + (
+        " The negative correlations the paper reports for the far side appear here only in the "
+        "per-coordinate reading of PCCr (the hemisphere figure): on a long arc an axis coordinate turns "
+        "back while the turned demonstration's goes mostly one way (the shares above). Which reading "
+        "gives the paper one PCCr for a 3-D path it does not say (metrics module doc); the hemisphere "
+        "claim follows the reading, not the criteria."
+    )
 
 
 def draw_hemisphere(by_case: dict[str, Sequence[RegionMap]]):
@@ -619,16 +718,28 @@ def draw_hemisphere(by_case: dict[str, Sequence[RegionMap]]):
             rows = m.indicators
             worst = np.nanmin(np.where(np.isfinite(m.project_pcc_r), m.project_pcc_r, np.inf), axis=1)
             worst = np.where(np.isfinite(worst), worst, np.nan)
-            series = [(m.verdict, np.mean), (PAPER_CRITERIA.reached(rows.aae, rows.ape[:, 3]), np.mean),
-                      (rows.pcc_r[:, 0], np.nanmedian)]
+            series = [
+                (m.verdict, np.mean),
+                (PAPER_CRITERIA.reached(rows.aae, rows.ape[:, 3]), np.mean),
+                (rows.pcc_r[:, 0], np.nanmedian),
+            ]
             for col, (values, stat) in enumerate(series):
                 curve = [stat(values[which == b]) if np.any(which == b) else np.nan for b in range(len(centres))]
-                axes[row, col].plot(centres, 100.0 * np.asarray(curve, float) if col < 2 else curve, "-o", ms=3,
-                                    color=colours(k), label=m.model)
+                axes[row, col].plot(
+                    centres,
+                    100.0 * np.asarray(curve, float) if col < 2 else curve,
+                    "-o",
+                    ms=3,
+                    color=colours(k),
+                    label=m.model,
+                )
             per = [np.nanmedian(worst[which == b]) if np.any(which == b) else np.nan for b in range(len(centres))]
             axes[row, 2].plot(centres, per, "--", color=colours(k), lw=1.0)
-        titles = ("satisfactory by the paper's criteria (%)", f"reached: AAE ≤ {PAPER_CRITERIA.aae_max_deg:g}° (%)",
-                  "median PCCr: the paper's (solid),\nthe per-coordinate reading's worst coordinate (dashed)")
+        titles = (
+            "satisfactory by the paper's criteria (%)",
+            f"reached: AAE ≤ {PAPER_CRITERIA.aae_max_deg:g}° (%)",
+            "median PCCr: the paper's (solid),\nthe per-coordinate reading's worst coordinate (dashed)",
+        )
         for col, title in enumerate(titles):
             ax = axes[row, col]
             ax.axvline(90.0, color="black", ls=":", lw=1.0)
@@ -637,8 +748,9 @@ def draw_hemisphere(by_case: dict[str, Sequence[RegionMap]]):
                 ax.set_ylim(-3.0, 103.0)
             ax.set_xlim(0.0, 180.0)
             ax.grid(True, alpha=0.3)
-            ax.set_xlabel("goal axis from the demonstrated goal axis (deg); right of 90°: the far hemisphere",
-                          fontsize=8)
+            ax.set_xlabel(
+                "goal axis from the demonstrated goal axis (deg); right of 90°: the far hemisphere", fontsize=8
+            )
         axes[row, 2].axhline(PAPER_CRITERIA.pcc_r_min, color="#2a9d3a", lw=1.0)
         axes[row, 2].axhline(0.0, color="grey", lw=0.8)
         axes[row, 2].set_ylim(-1.05, 1.05)
@@ -650,17 +762,24 @@ def draw_hemisphere(by_case: dict[str, Sequence[RegionMap]]):
 
 
 def _table(maps: Sequence[RegionMap]) -> str:
-    lines = ["| case | model | goals mapped | satisfactory (paper's criteria) | covered | of them on the far "
-             "hemisphere | covered (stricter set) | map time (s) |",
-             "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = [
+        "| case | model | goals mapped | satisfactory (paper's criteria) | covered | of them on the far "
+        "hemisphere | covered (stricter set) | map time (s) |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
     for m in maps:
         goals = f"{len(m.verdict):,}" + ("" if m.stride == 1 else f" (random 1/{m.stride})")
-        seconds = (f"{m.seconds:.2f}" if m.stride == 1 else
-                   f"{m.seconds:.1f} in workers ({1e3 * m.seconds / len(m.verdict):.1f} ms a goal), "
-                   f"{m.wall_seconds:.1f} wall")
-        lines.append(f"| {m.case} | {m.model} | {goals} | {int(m.verdict.sum()):,} | "
-                     f"{100.0 * m.fraction:.1f} % | {int(np.sum(m.verdict & m.far)):,} | "
-                     f"{100.0 * m.strict_fraction:.1f} % | {seconds} |")
+        seconds = (
+            f"{m.seconds:.2f}"
+            if m.stride == 1
+            else f"{m.seconds:.1f} in workers ({1e3 * m.seconds / len(m.verdict):.1f} ms a goal), "
+            f"{m.wall_seconds:.1f} wall"
+        )
+        lines.append(
+            f"| {m.case} | {m.model} | {goals} | {int(m.verdict.sum()):,} | "
+            f"{100.0 * m.fraction:.1f} % | {int(np.sum(m.verdict & m.far)):,} | "
+            f"{100.0 * m.strict_fraction:.1f} % | {seconds} |"
+        )
     return "\n".join(lines)
 
 
@@ -684,8 +803,7 @@ def run(ctx, labels: Optional[Sequence[str]] = None, n_goals: int | None = None)
         case_list = case_maps(case, labels, axes, stride, engine, ctx.progress)
         maps += case_list
         by_case[case.name] = case_list
-        figures += plot_case(case_list, case.reference, case.frame_quaternion, ctx.out,
-                             f"region_map_{slug(case.name)}")
+        figures += plot_case(case_list, case.reference, case.frame_quaternion, ctx.out, f"region_map_{slug(case.name)}")
         shapes = {}
         for m in case_list:
             if m.stride == 1 and m.far.any():
@@ -694,23 +812,36 @@ def run(ctx, labels: Optional[Sequence[str]] = None, n_goals: int | None = None)
         hemisphere += hemisphere_findings(case_list, shapes, demonstrated_ratio(case))
     figures.append(save(draw_hemisphere(by_case), ctx.out, "region_hemisphere"))
     write_csv(maps, ctx.out / CSV)
-    text = [f"Goal axes: a Fibonacci grid of {n_goals:,} unit vectors over the whole sphere in each case's frame "
-            "(the frame the skill learned θ and v in); each goal keeps the demonstrated goal angle θ_g, goal "
-            "position and start. One generalize_batch call per model, on the model's own time grid (dt = None: the "
-            "reference's median sample period, fitted to τ; printed per map), scored at τ with evaluate_batch "
-            "(the paper's definitions; the per-coordinate PCCr of the project's for the stricter set).",
-            f"Criteria: {CRITERIA}. The headline map and fraction are the paper's; the stricter set is the "
-            "project's own, shown second.",
-            f"movement_primitives' CartesianDMP loops per goal: it is mapped on a seeded random 1/{stride} of the "
-            "same grid, in chunks on the Dask engine; its fraction is that subset's (the other models' fractions on "
-            "the same goals are given beside it) and its time is the workers' summed compute (fit excluded) and "
-            "the map's wall time.",
-            "Map time = generalize_batch + evaluate_batch + verdict, fit excluded, measured in this run (a busy "
-            "machine makes it longer)."]
+    text = [
+        f"Goal axes: a Fibonacci grid of {n_goals:,} unit vectors over the whole sphere in each case's frame "
+        "(the frame the skill learned θ and v in); each goal keeps the demonstrated goal angle θ_g, goal "
+        "position and start. One generalize_batch call per model, on the model's own time grid (dt = None: the "
+        "reference's median sample period, fitted to τ; printed per map), scored at τ with evaluate_batch "
+        "(the paper's definitions; the per-coordinate PCCr of the project's for the stricter set).",
+        f"Criteria: {CRITERIA}. The headline map and fraction are the paper's; the stricter set is the "
+        "project's own, shown second.",
+        f"movement_primitives' CartesianDMP loops per goal: it is mapped on a seeded random 1/{stride} of the "
+        "same grid, in chunks on the Dask engine; its fraction is that subset's (the other models' fractions on "
+        "the same goals are given beside it) and its time is the workers' summed compute (fit excluded) and "
+        "the map's wall time.",
+        "Map time = generalize_batch + evaluate_batch + verdict, fit excluded, measured in this run (a busy "
+        "machine makes it longer).",
+    ]
     text += [f"{m.case}, {m.model}: {_coverage(m)}." for m in maps]
     text += same_goals(maps)
     text += hemisphere
-    return Section("region", "Fig. 5 — the satisfactory region", text, figures=figures,
-                   tables=[("Covered fraction of the goal-axis sphere per case and model, by the paper's criteria "
-                            "(headline) and by the project's stricter set", _table(maps))],
-                   files=[CSV], seconds=time.perf_counter() - start)
+    return Section(
+        "region",
+        "Fig. 5 — the satisfactory region",
+        text,
+        figures=figures,
+        tables=[
+            (
+                "Covered fraction of the goal-axis sphere per case and model, by the paper's criteria "
+                "(headline) and by the project's stricter set",
+                _table(maps),
+            )
+        ],
+        files=[CSV],
+        seconds=time.perf_counter() - start,
+    )

@@ -10,6 +10,7 @@ it is. Tables arrive as Markdown pipe tables and are converted here (the
 Markdown libraries do not ship with the project's dependencies, and a pipe
 table is all the stages write).
 """
+
 from __future__ import annotations
 
 import html
@@ -70,10 +71,12 @@ def markdown_table_to_html(markdown: str, caption: str = "") -> str:
         raise MarkdownTableError(f"table {caption!r}: a Markdown table needs a header and a rule line")
     header, rule, rows = _cells(lines[0]), _cells(lines[1]), [_cells(line) for line in lines[2:]]
     if len(rule) != len(header) or not all(_RULE.match(cell) for cell in rule):
-        raise MarkdownTableError(f"table {caption!r}: the second line {lines[1]!r} is not a |---| rule of "
-                                 f"{len(header)} columns")
-    align = ["center" if c.startswith(":") and c.endswith(":") else "right" if c.endswith(":")
-             else "left" for c in rule]
+        raise MarkdownTableError(
+            f"table {caption!r}: the second line {lines[1]!r} is not a |---| rule of {len(header)} columns"
+        )
+    align = [
+        "center" if c.startswith(":") and c.endswith(":") else "right" if c.endswith(":") else "left" for c in rule
+    ]
 
     def cell(tag: str, text: str, column: int) -> str:
         body = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", html.escape(text))
@@ -108,8 +111,9 @@ def _inside(out: Path, given) -> str:
         try:
             path = path.resolve().relative_to(out.resolve())
         except ValueError:
-            raise ValueError(f"report link {str(given)!r}: files must be given relative to the output folder, "
-                             "inside it") from None
+            raise ValueError(
+                f"report link {str(given)!r}: files must be given relative to the output folder, inside it"
+            ) from None
     return path.as_posix()
 
 
@@ -118,8 +122,10 @@ def _figure(out: Path, png: str) -> str:
     svg = Path(png).with_suffix(".svg")
     twin = f' · <a href="{_href(str(svg))}">SVG</a>' if (out / svg).is_file() else ""
     name = html.escape(Path(png).name)
-    return (f'<figure><a href="{_href(png)}"><img src="{_href(png)}" alt="{name}" loading="eager"></a>'
-            f"<figcaption>{name}{twin}</figcaption></figure>")
+    return (
+        f'<figure><a href="{_href(png)}"><img src="{_href(png)}" alt="{name}" loading="eager"></a>'
+        f"<figcaption>{name}{twin}</figcaption></figure>"
+    )
 
 
 def _file_link(out: Path, relative: str) -> str:
@@ -136,8 +142,9 @@ def _section(out: Path, section: Section) -> str:
     parts = [f'<section id="{html.escape(section.key)}"><h2>{html.escape(section.title)}</h2>']
     error = getattr(section, "error", "")
     if error:
-        parts.append(f'<p class="failed">This stage failed after {section.seconds:.1f} s: '
-                     f"<code>{html.escape(error)}</code></p>")
+        parts.append(
+            f'<p class="failed">This stage failed after {section.seconds:.1f} s: <code>{html.escape(error)}</code></p>'
+        )
     # The measured results first (tables, then figures), the paragraphs generated from them after.
     for caption, markdown in section.tables:
         try:
@@ -157,23 +164,36 @@ def _rendered(out: Path, section: Section) -> str:
     try:
         return _section(out, section)
     except ValueError as problem:
-        return (f'<section id="{html.escape(section.key)}"><h2>{html.escape(section.title)}</h2>'
-                f'<p class="failed">This section cannot be shown: {html.escape(str(problem))}</p></section>')
+        return (
+            f'<section id="{html.escape(section.key)}"><h2>{html.escape(section.title)}</h2>'
+            f'<p class="failed">This section cannot be shown: {html.escape(str(problem))}</p></section>'
+        )
 
 
 def _times(sections: Sequence[Section], total_seconds: Optional[float]) -> str:
-    rows = "".join(f'<tr><td><a href="#{html.escape(s.key)}">{html.escape(s.key)}</a></td>'
-                   f'<td style="text-align:right">{s.seconds:.1f}</td>'
-                   f"<td>{'failed' if getattr(s, 'error', '') else 'done'}</td></tr>" for s in sections)
+    rows = "".join(
+        f'<tr><td><a href="#{html.escape(s.key)}">{html.escape(s.key)}</a></td>'
+        f'<td style="text-align:right">{s.seconds:.1f}</td>'
+        f"<td>{'failed' if getattr(s, 'error', '') else 'done'}</td></tr>"
+        for s in sections
+    )
     if total_seconds is not None:
         rows += f'<tr><th>total</th><th style="text-align:right">{total_seconds:.1f}</th><th></th></tr>'
-    return ("<table><caption>Stage times (wall clock, s)</caption><thead><tr><th>stage</th><th>s</th>"
-            f"<th>outcome</th></tr></thead><tbody>{rows}</tbody></table>")
+    return (
+        "<table><caption>Stage times (wall clock, s)</caption><thead><tr><th>stage</th><th>s</th>"
+        f"<th>outcome</th></tr></thead><tbody>{rows}</tbody></table>"
+    )
 
 
-def write_index(out, sections: Sequence[Section], total_seconds: Optional[float] = None,
-                quick: Optional[bool] = None, interrupted: bool = False, pending: Sequence[str] = (),
-                skipped: Sequence[str] = ()) -> Path:
+def write_index(
+    out,
+    sections: Sequence[Section],
+    total_seconds: Optional[float] = None,
+    quick: Optional[bool] = None,
+    interrupted: bool = False,
+    pending: Sequence[str] = (),
+    skipped: Sequence[str] = (),
+) -> Path:
     """Writes ``out/index.html`` for ``sections`` (files relative to ``out``); returns its path.
 
     ``pending``: stages still to run (the page is rewritten after every stage), or, when
@@ -184,8 +204,10 @@ def write_index(out, sections: Sequence[Section], total_seconds: Optional[float]
     if interrupted:
         notes.append('<p class="failed">The run was interrupted; the stages below are those that finished.</p>')
     if pending:
-        notes.append(f'<p class="meta">{"Not run" if interrupted else "Still running; to come"}: '
-                     f'{html.escape(", ".join(pending))}.</p>')
+        notes.append(
+            f'<p class="meta">{"Not run" if interrupted else "Still running; to come"}: '
+            f'{html.escape(", ".join(pending))}.</p>'
+        )
     notes += [f'<p class="failed">{html.escape(line)}</p>' for line in skipped]
     failed = [s.key for s in sections if getattr(s, "error", "")]
     if failed:

@@ -8,6 +8,7 @@ stages wrote stays, the page lists the failure, and :func:`failed_stages` tells
 the CLI to exit non-zero. Ctrl-C stops the run, still writes the summary and
 the page of what was done, and always closes the Dask engine.
 """
+
 from __future__ import annotations
 
 import importlib
@@ -23,8 +24,15 @@ from .section import Section
 
 #: Stage keys in the order they run, with their modules in this package.
 STAGES = ("tables", "figures", "region", "library", "sensitivity", "montecarlo", "pickup")
-STAGE_MODULES = {"tables": "tables", "figures": "figures", "region": "region", "library": "library_region",
-                 "sensitivity": "sensitivity", "montecarlo": "montecarlo", "pickup": "recording"}
+STAGE_MODULES = {
+    "tables": "tables",
+    "figures": "figures",
+    "region": "region",
+    "library": "library_region",
+    "sensitivity": "sensitivity",
+    "montecarlo": "montecarlo",
+    "pickup": "recording",
+}
 SUMMARY = "summary.json"
 INDEX = "index.html"
 
@@ -66,8 +74,15 @@ def _run_stage(key: str, ctx: ExperimentContext) -> Section:
     return section
 
 
-def write_summary(out: Path, sections: Sequence[Section], total_seconds: float, quick: bool,
-                  interrupted: bool = False, pending: Sequence[str] = (), skipped: Sequence[str] = ()) -> Path:
+def write_summary(
+    out: Path,
+    sections: Sequence[Section],
+    total_seconds: float,
+    quick: bool,
+    interrupted: bool = False,
+    pending: Sequence[str] = (),
+    skipped: Sequence[str] = (),
+) -> Path:
     """``summary.json``: the mode, the total time and every section (text, figures, tables, files, seconds)."""
     stages = []
     for section in sections:
@@ -75,26 +90,46 @@ def write_summary(out: Path, sections: Sequence[Section], total_seconds: float, 
         entry["tables"] = [{"caption": caption, "markdown": markdown} for caption, markdown in section.tables]
         entry["failed"] = isinstance(section, FailedStage)
         stages.append(entry)
-    summary = {"quick": quick, "total_seconds": total_seconds, "interrupted": interrupted,
-               "pending": list(pending), "skipped": list(skipped), "stages": stages}
+    summary = {
+        "quick": quick,
+        "total_seconds": total_seconds,
+        "interrupted": interrupted,
+        "pending": list(pending),
+        "skipped": list(skipped),
+        "stages": stages,
+    }
     path = Path(out) / SUMMARY
     # default=str: a stage's Path in Section.files is written as the path it names.
     write_text(path, json.dumps(summary, indent=2, default=str))
     return path
 
 
-def _write(out: Path, sections: Sequence[Section], seconds: float, quick: bool, interrupted: bool = False,
-           pending: Sequence[str] = (), skipped: Sequence[str] = ()) -> None:
+def _write(
+    out: Path,
+    sections: Sequence[Section],
+    seconds: float,
+    quick: bool,
+    interrupted: bool = False,
+    pending: Sequence[str] = (),
+    skipped: Sequence[str] = (),
+) -> None:
     from .report import write_index
 
     write_summary(out, sections, seconds, quick, interrupted, pending, skipped)
-    write_index(out, sections, total_seconds=seconds, quick=quick, interrupted=interrupted, pending=pending,
-                skipped=skipped)
+    write_index(
+        out, sections, total_seconds=seconds, quick=quick, interrupted=interrupted, pending=pending, skipped=skipped
+    )
 
 
-def run_experiments(out, quick: bool = False, scheduler: Optional[str] = None,
-                    stages: Optional[Sequence[str]] = None, progress: Callable[[str], None] = print,
-                    include_shared: bool = True, n_workers: Optional[int] = None) -> list[Section]:
+def run_experiments(
+    out,
+    quick: bool = False,
+    scheduler: Optional[str] = None,
+    stages: Optional[Sequence[str]] = None,
+    progress: Callable[[str], None] = print,
+    include_shared: bool = True,
+    n_workers: Optional[int] = None,
+) -> list[Section]:
     """Runs ``stages`` (default: all of :data:`STAGES`, always in that order) into the folder ``out``.
 
     Returns one :class:`Section` per stage run (a :class:`FailedStage` for one that
@@ -105,8 +140,9 @@ def run_experiments(out, quick: bool = False, scheduler: Optional[str] = None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     keys = STAGES if stages is None else parse_stages(",".join(stages))
-    ctx = ExperimentContext(out, quick=quick, scheduler=scheduler, progress=progress,
-                            include_shared=include_shared, n_workers=n_workers)
+    ctx = ExperimentContext(
+        out, quick=quick, scheduler=scheduler, progress=progress, include_shared=include_shared, n_workers=n_workers
+    )
     sections: list[Section] = []
     started = time.perf_counter()
     interrupted = False
@@ -138,7 +174,9 @@ def run_experiments(out, quick: bool = False, scheduler: Optional[str] = None,
             not_run = [key for key in keys if key not in {s.key for s in sections}] if interrupted else ()
             _write(out, sections, total, quick, interrupted=interrupted, pending=not_run, skipped=ctx.skipped)
             failed = failed_stages(sections)
-            progress(f"experiments: {len(sections)} of {len(keys)} stages in {total:.1f} s"
-                     + (f", {len(failed)} failed ({', '.join(s.key for s in failed)})" if failed else "")
-                     + f"; wrote {out / INDEX} and {out / SUMMARY}")
+            progress(
+                f"experiments: {len(sections)} of {len(keys)} stages in {total:.1f} s"
+                + (f", {len(failed)} failed ({', '.join(s.key for s in failed)})" if failed else "")
+                + f"; wrote {out / INDEX} and {out / SUMMARY}"
+            )
     return sections

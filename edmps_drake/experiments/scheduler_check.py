@@ -15,6 +15,7 @@ and ``pickle-protocol``. Anything else within the timeout is "not a Dask
 scheduler". Only ``tcp://`` addresses are probed (other protocols are left
 to Dask).
 """
+
 from __future__ import annotations
 
 import socket
@@ -74,7 +75,7 @@ def _is_handshake(message: bytes) -> bool:
     if start + sum(sizes) != len(message):
         return False
     try:
-        info = msgpack.unpackb(message[start:start + sizes[0]], raw=False, strict_map_key=False)
+        info = msgpack.unpackb(message[start : start + sizes[0]], raw=False, strict_map_key=False)
     except Exception:  # noqa: BLE001 - any undecodable frame means "not Dask"
         return False
     return isinstance(info, dict) and _HANDSHAKE_KEYS <= set(info)
@@ -100,16 +101,24 @@ def check_scheduler(address: str, timeout: float | None = None) -> None:
         try:
             (n_bytes,) = struct.unpack("<Q", _receive(connection, 8, deadline))
             if not 16 <= n_bytes <= MAX_HANDSHAKE_BYTES:
-                raise ValueError(f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its "
-                                 f"first bytes are not Dask's handshake); {_FIX}")
+                raise ValueError(
+                    f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its "
+                    f"first bytes are not Dask's handshake); {_FIX}"
+                )
             message = _receive(connection, n_bytes, deadline)
         except socket.timeout:
-            raise ValueError(f"{_NONE_THERE.format(address)}: a service accepts connections there but sent "
-                             f"no Dask handshake within {timeout:g} s (a web server or the dashboard port?); "
-                             f"{_FIX}") from None
+            raise ValueError(
+                f"{_NONE_THERE.format(address)}: a service accepts connections there but sent "
+                f"no Dask handshake within {timeout:g} s (a web server or the dashboard port?); "
+                f"{_FIX}"
+            ) from None
         except OSError as error:
-            raise ValueError(f"{_NONE_THERE.format(address)}: the connection failed before a Dask handshake "
-                             f"({error.strerror or error}); {_FIX}") from None
+            raise ValueError(
+                f"{_NONE_THERE.format(address)}: the connection failed before a Dask handshake "
+                f"({error.strerror or error}); {_FIX}"
+            ) from None
     if not _is_handshake(message):
-        raise ValueError(f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its first "
-                         f"message is not Dask's handshake); {_FIX}")
+        raise ValueError(
+            f"{_NONE_THERE.format(address)}: the service there is not a Dask scheduler (its first "
+            f"message is not Dask's handshake); {_FIX}"
+        )

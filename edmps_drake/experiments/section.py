@@ -1,4 +1,5 @@
 """What each experiment hands to the report: a :class:`Section` of measured text, figures and tables."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

@@ -41,6 +41,7 @@ NaN where the fit failed), the end errors (``ape_max_position_mm``,
 ``ape_max_theta_deg``, ``aae_max_deg``: largest over R, G1-G3), ``seconds``
 (the point's fit and rollout) and ``verdict``.
 """
+
 from __future__ import annotations
 
 import time
@@ -91,15 +92,21 @@ PEAK_MARGIN = 0.05
 
 #: Per system: (column, label, kind) of the heat maps' indicator panels.
 INDICATORS = {
-    "position": (("rep_rms_position_mm", "reproduction RMS error (mm)", "error"),
-                 ("pcc_position_min", "worst PCCc x,y,z over G1–G3", "pcc"),
-                 ("peak_position_ratio", "peak speed / reference's", "ratio")),
-    "theta": (("rep_rms_theta_deg", "reproduction RMS error (°)", "error"),
-              ("pcc_theta_min", "worst PCCc θ over G1–G3", "pcc"),
-              ("peak_theta_ratio", "peak |dθ/dt| / reference's", "ratio")),
-    "axis": (("rep_rms_axis_deg", "reproduction RMS error (°)", "error"),
-             ("pcc_axis_min", "worst PCCr over G1–G3", "pcc"),
-             ("peak_axis_ratio", "peak axis speed / reference's", "ratio")),
+    "position": (
+        ("rep_rms_position_mm", "reproduction RMS error (mm)", "error"),
+        ("pcc_position_min", "worst PCCc x,y,z over G1–G3", "pcc"),
+        ("peak_position_ratio", "peak speed / reference's", "ratio"),
+    ),
+    "theta": (
+        ("rep_rms_theta_deg", "reproduction RMS error (°)", "error"),
+        ("pcc_theta_min", "worst PCCc θ over G1–G3", "pcc"),
+        ("peak_theta_ratio", "peak |dθ/dt| / reference's", "ratio"),
+    ),
+    "axis": (
+        ("rep_rms_axis_deg", "reproduction RMS error (°)", "error"),
+        ("pcc_axis_min", "worst PCCr over G1–G3", "pcc"),
+        ("peak_axis_ratio", "peak axis speed / reference's", "ratio"),
+    ),
 }
 #: Verdicts, in the order they are checked (the first failing one is reported).
 VERDICTS = ("good", "fit fails", "warning", "reproduction", "similarity", "peak rate")
@@ -126,9 +133,15 @@ class CaseSpec:
     def of(cls, case: ExperimentCase) -> "CaseSpec":
         goals = case.goals
         ref = case.reference
-        return cls(case.name, ref.t, ref.position, ref.quaternion,
-                   np.array([goals[row][0] for row in ROWS]), np.array([goals[row][1] for row in ROWS]),
-                   np.asarray(case.frame_quaternion, float))
+        return cls(
+            case.name,
+            ref.t,
+            ref.position,
+            ref.quaternion,
+            np.array([goals[row][0] for row in ROWS]),
+            np.array([goals[row][1] for row in ROWS]),
+            np.asarray(case.frame_quaternion, float),
+        )
 
     @property
     def reference(self) -> PoseTrajectory:
@@ -168,18 +181,27 @@ def evaluate_task(task: tuple[CaseSpec, tuple[GridPoint, ...]]) -> list[dict]:
 
 def evaluate_point(case: CaseSpec, reference: PoseTrajectory, point: GridPoint) -> dict:
     """One Parquet row: the grid point, its indicators (NaN where the fit failed) and its warnings."""
-    row = {"case": case.name, "system": point.system, "n_basis": point.n_basis, "alpha": point.alpha,
-           "alpha_parameter": ALPHA_PARAMETER[point.system], "is_default": point.is_default,
-           "fit_ok": False, "error": "", "warnings": 0, "warning": ""}
+    row = {
+        "case": case.name,
+        "system": point.system,
+        "n_basis": point.n_basis,
+        "alpha": point.alpha,
+        "alpha_parameter": ALPHA_PARAMETER[point.system],
+        "is_default": point.is_default,
+        "fit_ok": False,
+        "error": "",
+        "warnings": 0,
+        "warning": "",
+    }
     started = time.perf_counter()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GeneralizationWarning)
         try:
             # θ and v learned in the frame they are scored in, as ExperimentCase.fit_model does.
-            model = make_model(EDMP_TANGENT, reference_quaternion=case.frame_quaternion,
-                               **point.params).fit(reference)
-            batch = model.generalize_batch(case.goal_positions, case.goal_quaternions,
-                                           reference.position[0], reference.quaternion[0])
+            model = make_model(EDMP_TANGENT, reference_quaternion=case.frame_quaternion, **point.params).fit(reference)
+            batch = model.generalize_batch(
+                case.goal_positions, case.goal_quaternions, reference.position[0], reference.quaternion[0]
+            )
         except ValueError as error:
             row["error"] = str(error)
             batch = None
@@ -212,9 +234,13 @@ def _angle_axis_like(trajectory: PoseTrajectory, theta_ref: float, axis_ref: np.
 
 def _peak_rates(position: np.ndarray, theta: np.ndarray, axis: np.ndarray, dt: np.ndarray) -> np.ndarray:
     """Largest speed (m/s), |dθ/dt| and axis angular speed (rad/s) of one sampled path."""
-    return np.array([np.max(np.linalg.norm(np.diff(position, axis=0), axis=-1) / dt),
-                     np.max(np.abs(np.diff(theta)) / dt),
-                     np.max(sphere.geodesic_distance(axis[1:], axis[:-1]) / dt)])
+    return np.array(
+        [
+            np.max(np.linalg.norm(np.diff(position, axis=0), axis=-1) / dt),
+            np.max(np.abs(np.diff(theta)) / dt),
+            np.max(sphere.geodesic_distance(axis[1:], axis[:-1]) / dt),
+        ]
+    )
 
 
 def _indicators(case: CaseSpec, reference: PoseTrajectory, batch) -> dict:
@@ -226,9 +252,14 @@ def _indicators(case: CaseSpec, reference: PoseTrajectory, batch) -> dict:
         generalized = batch[k].relative_to(case.frame_quaternion)
         theta, axis = _angle_axis_like(generalized, ref.angle[0], ref.axis[0], ref.quaternion[0])
         peaks.append(_peak_rates(generalized.position, theta, axis, np.diff(generalized.t)) / ref_rates)
-        scores = evaluate(reference, batch[k], (case.goal_positions[k], case.goal_quaternions[k]),
-                          reference.start_pose, frame_quaternion=case.frame_quaternion,
-                          definitions=SIMILARITY_DEFINITIONS)
+        scores = evaluate(
+            reference,
+            batch[k],
+            (case.goal_positions[k], case.goal_quaternions[k]),
+            reference.start_pose,
+            frame_quaternion=case.frame_quaternion,
+            definitions=SIMILARITY_DEFINITIONS,
+        )
         ends.append([np.linalg.norm(scores.ape[:3]), scores.ape[3], scores.aae])
         if row == "R":
             reproduction = _reproduction_errors(ref, generalized, theta, axis)
@@ -239,13 +270,23 @@ def _indicators(case: CaseSpec, reference: PoseTrajectory, batch) -> dict:
     ends = np.max(ends, axis=0)
     peaks = np.max(peaks, axis=0)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)    # all-NaN: a coordinate that does not move
-        worst = [float(np.nanmin(values)) if np.any(np.isfinite(values)) else np.nan
-                 for values in (np.ravel(pcc_position), np.ravel(pcc_theta), np.ravel(pcc_axis))]
-    return {**reproduction, "pcc_position_min": worst[0], "pcc_theta_min": worst[1], "pcc_axis_min": worst[2],
-            "peak_position_ratio": peaks[0], "peak_theta_ratio": peaks[1], "peak_axis_ratio": peaks[2],
-            "ape_max_position_mm": float(ends[0] * 1e3), "ape_max_theta_deg": float(np.degrees(ends[1])),
-            "aae_max_deg": float(np.degrees(ends[2]))}
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN: a coordinate that does not move
+        worst = [
+            float(np.nanmin(values)) if np.any(np.isfinite(values)) else np.nan
+            for values in (np.ravel(pcc_position), np.ravel(pcc_theta), np.ravel(pcc_axis))
+        ]
+    return {
+        **reproduction,
+        "pcc_position_min": worst[0],
+        "pcc_theta_min": worst[1],
+        "pcc_axis_min": worst[2],
+        "peak_position_ratio": peaks[0],
+        "peak_theta_ratio": peaks[1],
+        "peak_axis_ratio": peaks[2],
+        "ape_max_position_mm": float(ends[0] * 1e3),
+        "ape_max_theta_deg": float(np.degrees(ends[1])),
+        "aae_max_deg": float(np.degrees(ends[2])),
+    }
 
 
 def _reproduction_errors(ref: PoseTrajectory, rollout: PoseTrajectory, theta: np.ndarray, axis: np.ndarray) -> dict:
@@ -255,24 +296,34 @@ def _reproduction_errors(ref: PoseTrajectory, rollout: PoseTrajectory, theta: np
     distance = np.linalg.norm(rollout.position - position, axis=-1)
     theta_error = np.abs(theta - ref_theta)
     axis_error = sphere.geodesic_distance(axis, ref_axis)
-    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))     # noqa: E731 (three uses, one line)
-    return {"rep_rms_position_mm": rms(distance) * 1e3, "rep_max_position_mm": float(distance.max()) * 1e3,
-            "rep_rms_theta_deg": np.degrees(rms(theta_error)), "rep_rms_axis_deg": np.degrees(rms(axis_error))}
+    rms = lambda x: float(np.sqrt(np.mean(x**2)))  # noqa: E731 (three uses, one line)
+    return {
+        "rep_rms_position_mm": rms(distance) * 1e3,
+        "rep_max_position_mm": float(distance.max()) * 1e3,
+        "rep_rms_theta_deg": np.degrees(rms(theta_error)),
+        "rep_rms_axis_deg": np.degrees(rms(axis_error)),
+    }
 
 
 # -- the sweep --------------------------------------------------------------
-def tasks(cases: Sequence[ExperimentCase], points: Sequence[GridPoint], per_task: int = POINTS_PER_TASK
-          ) -> list[tuple[CaseSpec, tuple[GridPoint, ...]]]:
+def tasks(
+    cases: Sequence[ExperimentCase], points: Sequence[GridPoint], per_task: int = POINTS_PER_TASK
+) -> list[tuple[CaseSpec, tuple[GridPoint, ...]]]:
     """The grid points of every case, ``per_task`` at a time (one case per task)."""
     out = []
     for case in cases:
         spec = CaseSpec.of(case)
-        out += [(spec, tuple(points[i:i + per_task])) for i in range(0, len(points), per_task)]
+        out += [(spec, tuple(points[i : i + per_task])) for i in range(0, len(points), per_task)]
     return out
 
 
-def sweep(engine, cases: Sequence[ExperimentCase], points: Sequence[GridPoint],
-          per_task: int = POINTS_PER_TASK, name: str = "sensitivity") -> list[dict]:
+def sweep(
+    engine,
+    cases: Sequence[ExperimentCase],
+    points: Sequence[GridPoint],
+    per_task: int = POINTS_PER_TASK,
+    name: str = "sensitivity",
+) -> list[dict]:
     """Every (case, grid point) row, computed on ``engine`` (a :class:`~.sweep.SweepEngine`).
 
     ``name`` names the sweep's tasks: the engine keys them by name and index, so
@@ -316,9 +367,12 @@ def _verdict(row, best, error: str, pcc: str, peak: str, system: str) -> str:
 def good_table(frame) -> dict[str, "object"]:
     """Per system: a boolean table (n_basis × α) of the points good in every case."""
     good = frame.assign(good=frame["verdict"] == "good")
-    return {system: good[good["system"] == system].pivot_table(index="n_basis", columns="alpha", values="good",
-                                                              aggfunc="all")
-            for system in SYSTEMS}
+    return {
+        system: good[good["system"] == system].pivot_table(
+            index="n_basis", columns="alpha", values="good", aggfunc="all"
+        )
+        for system in SYSTEMS
+    }
 
 
 def recommend(tables: dict) -> tuple[int | None, dict[str, float | None]]:
@@ -330,25 +384,37 @@ def recommend(tables: dict) -> tuple[int | None, dict[str, float | None]]:
     (the most robust to the choice of RBFs); ties go to the α nearest the
     default (on a log scale).
     """
-    candidates = [n for n in tables[SYSTEMS[0]].index
-                  if all(table.loc[n].any() for table in tables.values() if n in table.index)]
+    candidates = [
+        n for n in tables[SYSTEMS[0]].index if all(table.loc[n].any() for table in tables.values() if n in table.index)
+    ]
     if not candidates:
         return None, {system: None for system in SYSTEMS}
     n_basis = int(min(candidates))
     alphas = {}
     for system, table in tables.items():
         good = [a for a in table.columns if table.loc[n_basis, a]]
-        alphas[system] = min(good, key=lambda a: (-int(table[a].sum()),
-                                                  abs(np.log(a / DEFAULT_ALPHA[system]))))
+        alphas[system] = min(good, key=lambda a: (-int(table[a].sum()), abs(np.log(a / DEFAULT_ALPHA[system]))))
     return n_basis, alphas
 
 
 # -- figures ----------------------------------------------------------------
-_VERDICT_COLOURS = {"good": "#4daf4a", "fit fails": "#bdbdbd", "warning": "#ff7f00", "reproduction": "#e41a1c",
-                    "similarity": "#984ea3", "peak rate": "#377eb8"}
+_VERDICT_COLOURS = {
+    "good": "#4daf4a",
+    "fit fails": "#bdbdbd",
+    "warning": "#ff7f00",
+    "reproduction": "#e41a1c",
+    "similarity": "#984ea3",
+    "peak rate": "#377eb8",
+}
 #: What a verdict cell says (short enough for a cell of the four-column figures).
-_VERDICT_SHORT = {"good": "ok", "fit fails": "fails", "warning": "warn", "reproduction": "repr.",
-                  "similarity": "sim.", "peak rate": "peak"}
+_VERDICT_SHORT = {
+    "good": "ok",
+    "fit fails": "fails",
+    "warning": "warn",
+    "reproduction": "repr.",
+    "similarity": "sim.",
+    "peak rate": "peak",
+}
 
 
 def _cell(table, n_basis, alpha) -> tuple[int, int] | None:
@@ -369,8 +435,9 @@ def _grid_axes(axes, table, system: str, title: str, best: tuple | None = None) 
     axes.set_title(title, fontsize=10)
     default = _cell(table, DEFAULT_N_BASIS, DEFAULT_ALPHA[system])
     if default is not None:
-        axes.add_patch(Rectangle((default[1] - 0.5, default[0] - 0.5), 1, 1, fill=False, edgecolor="black",
-                                 linewidth=2.5))
+        axes.add_patch(
+            Rectangle((default[1] - 0.5, default[0] - 0.5), 1, 1, fill=False, edgecolor="black", linewidth=2.5)
+        )
     best = _cell(table, *best) if best is not None else None
     if best is not None:
         axes.plot(best[1] + 0.36, best[0] - 0.3, marker="*", color="black", markersize=7)
@@ -420,8 +487,13 @@ def _verdict_panel(axes, table, system: str, title: str, best: tuple | None = No
     from matplotlib.colors import ListedColormap
 
     codes = np.vectorize(VERDICTS.index)(table.to_numpy(object))
-    image = axes.imshow(codes, cmap=ListedColormap([_VERDICT_COLOURS[v] for v in VERDICTS]), vmin=-0.5,
-                        vmax=len(VERDICTS) - 0.5, aspect="auto")
+    image = axes.imshow(
+        codes,
+        cmap=ListedColormap([_VERDICT_COLOURS[v] for v in VERDICTS]),
+        vmin=-0.5,
+        vmax=len(VERDICTS) - 0.5,
+        aspect="auto",
+    )
     _annotate(axes, image, table.to_numpy(object), lambda v: _VERDICT_SHORT[v])
     _grid_axes(axes, table, system, title, best)
 
@@ -431,12 +503,30 @@ def _legend(figure, extra=(), star: bool = True) -> None:
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor=_VERDICT_COLOURS[v], label=f"{v} ({_VERDICT_SHORT[v]})") for v in VERDICTS]
-    handles.append(Patch(facecolor="none", edgecolor="black", linewidth=2.5,
-                         label=f"library default ({DEFAULT_N_BASIS} RBFs, α_p = {DEFAULT_ALPHA['position']:g}, "
-                               f"α_θ = {DEFAULT_ALPHA['theta']:g}, α_v = {DEFAULT_ALPHA['axis']:g})"))
+    handles.append(
+        Patch(
+            facecolor="none",
+            edgecolor="black",
+            linewidth=2.5,
+            label=f"library default ({DEFAULT_N_BASIS} RBFs, α_p = {DEFAULT_ALPHA['position']:g}, "
+            f"α_θ = {DEFAULT_ALPHA['theta']:g}, α_v = {DEFAULT_ALPHA['axis']:g})",
+        )
+    )
     handles += list(extra)
-    handles += [] if not star else [Line2D([], [], marker="*", color="black", linestyle="none",
-                          label="best reproduction (the criteria's reference)")]
+    handles += (
+        []
+        if not star
+        else [
+            Line2D(
+                [],
+                [],
+                marker="*",
+                color="black",
+                linestyle="none",
+                label="best reproduction (the criteria's reference)",
+            )
+        ]
+    )
     figure.legend(handles=handles, loc="lower center", ncol=5, frameon=False, fontsize=9)
 
 
@@ -460,11 +550,18 @@ def case_figure(frame, case: str, out: Path, stem: str) -> str:
         for column, (name, label, kind) in enumerate(INDICATORS[system]):
             table = group.pivot(index="n_basis", columns="alpha", values=name)
             _indicator_panel(figure, axes[row, column], table, system, label, kind, best)
-        _verdict_panel(axes[row, 3], group.pivot(index="n_basis", columns="alpha", values="verdict"), system,
-                       f"{SYSTEM_LABEL[system]}: verdict", best)
-    figure.suptitle(f"EDMP sensitivity, {case}: reproduction error (R), worst similarity (G1–G3) and peak rate "
-                    f"(largest over R, G1–G3) against the RBFs and the system's α (the other α at their defaults)",
-                    fontsize=12)
+        _verdict_panel(
+            axes[row, 3],
+            group.pivot(index="n_basis", columns="alpha", values="verdict"),
+            system,
+            f"{SYSTEM_LABEL[system]}: verdict",
+            best,
+        )
+    figure.suptitle(
+        f"EDMP sensitivity, {case}: reproduction error (R), worst similarity (G1–G3) and peak rate "
+        f"(largest over R, G1–G3) against the RBFs and the system's α (the other α at their defaults)",
+        fontsize=12,
+    )
     _legend(figure)
     figure.tight_layout(rect=(0, 0.05, 1, 0.97))
     return save(figure, out, stem, svg_text=True)
@@ -484,10 +581,22 @@ def region_figure(frame, out: Path, stem: str, recommended: tuple) -> str:
         _verdict_panel(axis, table, system, f"{SYSTEM_LABEL[system]} ({ALPHA_PARAMETER[system]})")
         pick = _cell(table, n_basis, alphas[system]) if n_basis is not None else None
         if pick is not None:
-            axis.add_patch(Rectangle((pick[1] - 0.38, pick[0] - 0.38), 0.76, 0.76, fill=False, edgecolor="white",
-                                     linewidth=2, linestyle="--"))
-    figure.suptitle(f"Where EDMP's parameters are good in every case ({cases}); a cell names the first failing "
-                    f"criterion of the worst case", fontsize=12)
+            axis.add_patch(
+                Rectangle(
+                    (pick[1] - 0.38, pick[0] - 0.38),
+                    0.76,
+                    0.76,
+                    fill=False,
+                    edgecolor="white",
+                    linewidth=2,
+                    linestyle="--",
+                )
+            )
+    figure.suptitle(
+        f"Where EDMP's parameters are good in every case ({cases}); a cell names the first failing "
+        f"criterion of the worst case",
+        fontsize=12,
+    )
     pick = Patch(facecolor="#4daf4a", edgecolor="white", linestyle="--", linewidth=2, label="the study's pick")
     _legend(figure, [pick], star=False)
     figure.tight_layout(rect=(0, 0.1, 1, 0.95))
@@ -512,11 +621,13 @@ def _unit(system: str) -> str:
 def describe_failures(frame) -> list[str]:
     """Reachability, fit failures and warnings over the whole grid."""
     fitted = frame[frame["fit_ok"]]
-    lines = [f"Reachability does not discriminate: over all {len(fitted)} fitted grid points and the rows R, G1–G3 "
-             f"the largest end error is {fitted['ape_max_position_mm'].max():.2g} mm in position, "
-             f"{fitted['ape_max_theta_deg'].max():.2g}° in θ and {fitted['aae_max_deg'].max():.2g}° on the axis "
-             f"(AAE): EDMP ends on its goal at τ by construction, so the study judges reproduction, similarity "
-             f"and peak rates instead."]
+    lines = [
+        f"Reachability does not discriminate: over all {len(fitted)} fitted grid points and the rows R, G1–G3 "
+        f"the largest end error is {fitted['ape_max_position_mm'].max():.2g} mm in position, "
+        f"{fitted['ape_max_theta_deg'].max():.2g}° in θ and {fitted['aae_max_deg'].max():.2g}° on the axis "
+        f"(AAE): EDMP ends on its goal at τ by construction, so the study judges reproduction, similarity "
+        f"and peak rates instead."
+    ]
     failed = frame[~frame["fit_ok"]]
     if len(failed):
         for case, group in failed.groupby("case", sort=False):
@@ -525,10 +636,13 @@ def describe_failures(frame) -> list[str]:
     else:
         lines.append("Every fit succeeds.")
     warned = frame[frame["warnings"] > 0]
-    lines.append("No GeneralizationWarning is raised at any grid point." if not len(warned) else
-                 f"{len(warned)} grid points raise GeneralizationWarnings ({int(warned['warnings'].sum())} in all), "
-                 f"e.g. {warned['system'].iloc[0]} {_point(warned['n_basis'].iloc[0], warned['alpha'].iloc[0])} "
-                 f"on {warned['case'].iloc[0]}: \"{warned['warning'].iloc[0][:160]}\".")
+    lines.append(
+        "No GeneralizationWarning is raised at any grid point."
+        if not len(warned)
+        else f"{len(warned)} grid points raise GeneralizationWarnings ({int(warned['warnings'].sum())} in all), "
+        f"e.g. {warned['system'].iloc[0]} {_point(warned['n_basis'].iloc[0], warned['alpha'].iloc[0])} "
+        f"on {warned['case'].iloc[0]}: \"{warned['warning'].iloc[0][:160]}\"."
+    )
     return lines
 
 
@@ -542,20 +656,26 @@ def describe_system(frame, system: str, table) -> str:
         fitted = group[(group["case"] == row["case"]) & group["fit_ok"]]
         best = fitted.loc[fitted[error].idxmin()]
         growth = _error_minimum_by_alpha(fitted, error)
-        parts.append(f"{row['case']}: {row[error]:.3g}{_unit(system)} RMS at the default, "
-                     f"{best[error]:.3g}{_unit(system)} at best {_point(best['n_basis'], best['alpha'])}, verdict "
-                     f"'{row['verdict']}'; {growth}")
+        parts.append(
+            f"{row['case']}: {row[error]:.3g}{_unit(system)} RMS at the default, "
+            f"{best[error]:.3g}{_unit(system)} at best {_point(best['n_basis'], best['alpha'])}, verdict "
+            f"'{row['verdict']}'; {growth}"
+        )
     n_good, n_all = int(table.to_numpy().sum()), table.size
     default_alpha = DEFAULT_ALPHA[system]
     inside = bool(table.loc[DEFAULT_N_BASIS, default_alpha]) if DEFAULT_N_BASIS in table.index else False
     at_default_n = [a for a in table.columns if table.loc[DEFAULT_N_BASIS, a]] if DEFAULT_N_BASIS in table.index else []
     at_default_a = [n for n in table.index if table.loc[n, default_alpha]] if default_alpha in table.columns else []
     label = SYSTEM_LABEL[system][0].upper() + SYSTEM_LABEL[system][1:]
-    return (f"{label} ({ALPHA_PARAMETER[system]}, default {_point(DEFAULT_N_BASIS, default_alpha)}): "
-            + "; ".join(parts) + f". Good in every case: {n_good} of {n_all} grid points; the default is "
-            + ("inside" if inside else "outside") + " the good region. At the default RBFs the good α are "
-            + f"{{{', '.join(f'{a:g}' for a in at_default_n) or 'none'}}}, at the default α the good RBF counts "
-            + f"{{{', '.join(map(str, at_default_a)) or 'none'}}}.")
+    return (
+        f"{label} ({ALPHA_PARAMETER[system]}, default {_point(DEFAULT_N_BASIS, default_alpha)}): "
+        + "; ".join(parts)
+        + f". Good in every case: {n_good} of {n_all} grid points; the default is "
+        + ("inside" if inside else "outside")
+        + " the good region. At the default RBFs the good α are "
+        + f"{{{', '.join(f'{a:g}' for a in at_default_n) or 'none'}}}, at the default α the good RBF counts "
+        + f"{{{', '.join(map(str, at_default_a)) or 'none'}}}."
+    )
 
 
 def _error_minimum_by_alpha(fitted, error: str) -> str:
@@ -571,18 +691,26 @@ def describe_recommendation(recommended: tuple) -> str:
         return "No RBF count is good for all three systems in every case: the study cannot recommend a setting."
     picks = ", ".join(f"{ALPHA_PARAMETER[s]} = {alphas[s]:g}" for s in SYSTEMS)
     same = n_basis == DEFAULT_N_BASIS and all(alphas[s] == DEFAULT_ALPHA[s] for s in SYSTEMS)
-    return (f"The study points to {n_basis} RBFs (the fewest at which every system has a good α in every case) with "
-            f"{picks} (the α good for the most RBF counts, ties to the nearest default): "
-            + ("the library's defaults." if same else
-               f"not the library's defaults ({DEFAULT_N_BASIS} RBFs, "
-               + ", ".join(f"{ALPHA_PARAMETER[s]} = {DEFAULT_ALPHA[s]:g}" for s in SYSTEMS) + ")."))
+    return (
+        f"The study points to {n_basis} RBFs (the fewest at which every system has a good α in every case) with "
+        f"{picks} (the α good for the most RBF counts, ties to the nearest default): "
+        + (
+            "the library's defaults."
+            if same
+            else f"not the library's defaults ({DEFAULT_N_BASIS} RBFs, "
+            + ", ".join(f"{ALPHA_PARAMETER[s]} = {DEFAULT_ALPHA[s]:g}" for s in SYSTEMS)
+            + ")."
+        )
+    )
 
 
 def criteria_text() -> str:
-    return ("A grid point is good when its fit succeeds without GeneralizationWarning, it reproduces R within "
-            f"{REPRODUCTION_TOLERANCE['position']:g} mm (position) or {REPRODUCTION_TOLERANCE['theta']:g}° "
-            f"(θ, axis) RMS, its worst PCC over G1–G3 is at most {PCC_MARGIN:g} below, and its peak rate "
-            f"within {PEAK_MARGIN:.0%} of, those of the grid point that reproduces best (same case and system).")
+    return (
+        "A grid point is good when its fit succeeds without GeneralizationWarning, it reproduces R within "
+        f"{REPRODUCTION_TOLERANCE['position']:g} mm (position) or {REPRODUCTION_TOLERANCE['theta']:g}° "
+        f"(θ, axis) RMS, its worst PCC over G1–G3 is at most {PCC_MARGIN:g} below, and its peak rate "
+        f"within {PEAK_MARGIN:.0%} of, those of the grid point that reproduces best (same case and system)."
+    )
 
 
 # -- the stage --------------------------------------------------------------
@@ -597,7 +725,7 @@ def run(ctx) -> Section:
     n_basis, alphas = (QUICK_N_BASIS, QUICK_ALPHA) if ctx.quick else (FULL_N_BASIS, FULL_ALPHA)
     engine = ctx.engine
     swept = time.perf_counter()
-    rows = sweep(engine, cases, points, per_task=len(alphas))     # grid() runs α fastest: a task is a row
+    rows = sweep(engine, cases, points, per_task=len(alphas))  # grid() runs α fastest: a task is a row
     swept = time.perf_counter() - swept
     frame = pd.DataFrame(rows)
     frame["verdict"] = verdicts(frame)
@@ -606,19 +734,25 @@ def run(ctx) -> Section:
     recommended = recommend(tables)
     figures = [region_figure(frame, ctx.out, "sensitivity_region", recommended)]
     figures += [case_figure(frame, case.name, ctx.out, f"sensitivity_{slug(case.name)}") for case in cases]
-    text = [f"Grid: n_basis ∈ {{{', '.join(map(str, n_basis))}}} × α ∈ {{{', '.join(f'{a:g}' for a in alphas)}}} "
-            f"for each of the {len(SYSTEMS)} systems (the others at their defaults), EDMP with the tangent axis "
-            f"system, fitted on each case's reference and generalized to R, G1–G3: {len(frame)} fits in "
-            f"{swept:.1f} s on {engine.n_running_workers} Dask workers (one task per case, system and RBF count: "
-            f"{len(alphas)} grid points).",
-            criteria_text(),
-            f"The similarity columns (worst PCCc, PCCr) follow the {DEFINITION_LABELS[SIMILARITY_DEFINITIONS]}: a "
-            "goal that mirrors an axis of the demonstration would otherwise score about -1 on it at every grid point.",
-            *describe_failures(frame)]
+    text = [
+        f"Grid: n_basis ∈ {{{', '.join(map(str, n_basis))}}} × α ∈ {{{', '.join(f'{a:g}' for a in alphas)}}} "
+        f"for each of the {len(SYSTEMS)} systems (the others at their defaults), EDMP with the tangent axis "
+        f"system, fitted on each case's reference and generalized to R, G1–G3: {len(frame)} fits in "
+        f"{swept:.1f} s on {engine.n_running_workers} Dask workers (one task per case, system and RBF count: "
+        f"{len(alphas)} grid points).",
+        criteria_text(),
+        f"The similarity columns (worst PCCc, PCCr) follow the {DEFINITION_LABELS[SIMILARITY_DEFINITIONS]}: a "
+        "goal that mirrors an axis of the demonstration would otherwise score about -1 on it at every grid point.",
+        *describe_failures(frame),
+    ]
     text += [describe_system(frame, system, tables[system]) for system in SYSTEMS]
     text.append(describe_recommendation(recommended))
     ctx.progress(f"sensitivity: {text[-1]}")
-    return Section("sensitivity", "Sensitivity to the number of RBFs and α", text=text, figures=figures,
-                   files=["sensitivity.parquet"], seconds=time.perf_counter() - started)
-
-
+    return Section(
+        "sensitivity",
+        "Sensitivity to the number of RBFs and α",
+        text=text,
+        figures=figures,
+        files=["sensitivity.parquet"],
+        seconds=time.perf_counter() - started,
+    )

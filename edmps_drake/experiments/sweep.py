@@ -6,6 +6,7 @@ shared-memory parallel) or connects to an existing scheduler. A sweep is a
 list of independent items mapped by a picklable module-level function;
 results come back in the items' order.
 """
+
 from __future__ import annotations
 
 import os
@@ -31,8 +32,13 @@ class SweepEngine:
         connect_timeout: seconds to wait for ``scheduler`` to answer before giving up.
     """
 
-    def __init__(self, scheduler: Optional[str] = None, n_workers: Optional[int] = None,
-                 progress_bar: bool = True, connect_timeout: float = 10.0):
+    def __init__(
+        self,
+        scheduler: Optional[str] = None,
+        n_workers: Optional[int] = None,
+        progress_bar: bool = True,
+        connect_timeout: float = 10.0,
+    ):
         self.scheduler = scheduler
         self.n_workers = n_workers
         self.progress_bar = progress_bar
@@ -61,17 +67,20 @@ class SweepEngine:
             try:
                 self._client = Client(self.scheduler, timeout=f"{self.connect_timeout}s")
             except (OSError, TimeoutError, ValueError, MemoryError) as error:
-                raise ValueError(f"--scheduler {self.scheduler!r}: no Dask scheduler answers there ({error}); "
-                                 "start one with `dask scheduler` or leave --scheduler out for a local "
-                                 "cluster") from None
+                raise ValueError(
+                    f"--scheduler {self.scheduler!r}: no Dask scheduler answers there ({error}); "
+                    "start one with `dask scheduler` or leave --scheduler out for a local "
+                    "cluster"
+                ) from None
             return self
         n_workers = self.n_workers or os.cpu_count() or 1
         with warnings.catch_warnings():
             # Without a dashboard the scheduler still serves its HTTP routes, on 8787 by default or on
             # a free port when another cluster holds it, which it warns about: not ours to report.
             warnings.filterwarnings("ignore", message="Port 8787 is already in use")
-            self._cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                         dashboard_address=None, env=_WORKER_ENV)
+            self._cluster = LocalCluster(
+                n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None, env=_WORKER_ENV
+            )
         self._client = Client(self._cluster)
         # Every worker up before the first sweep: a sweep timed (or checked) on fewer workers than
         # asked for would say nothing about them.
@@ -99,8 +108,7 @@ class SweepEngine:
         # A fresh token per sweep: Dask hands back an existing result for a key it still holds, so
         # two sweeps of the same name would otherwise share results.
         token = uuid.uuid4().hex[:8]
-        futures = client.map(function, list(items), pure=False,
-                             key=[f"{name}-{token}-{i}" for i in range(len(items))])
+        futures = client.map(function, list(items), pure=False, key=[f"{name}-{token}-{i}" for i in range(len(items))])
         return Sweep(self, futures, name)
 
     def close(self) -> None:
@@ -134,8 +142,10 @@ def _progress(futures: list, name: str, width: int = 40) -> None:
     start, total, tty, shown = time.perf_counter(), len(futures), sys.stdout.isatty(), -1
     for done, _ in enumerate(as_completed(futures), start=1):
         filled = width * done // total
-        line = (f"[{'#' * filled}{' ' * (width - filled)}] {done}/{total} {name} tasks done "
-                f"({time.perf_counter() - start:.0f} s)")
+        line = (
+            f"[{'#' * filled}{' ' * (width - filled)}] {done}/{total} {name} tasks done "
+            f"({time.perf_counter() - start:.0f} s)"
+        )
         if tty:
             print("\r" + line, end="" if done < total else "\n", flush=True)
         elif 10 * done // total > shown:

@@ -32,6 +32,7 @@ of a still coordinate is NaN (``n/a``, see :mod:`edmps_drake.metrics`) and is
 skipped (NaN only when every row is); an Avg over fewer than four rows is
 marked ``†`` in the Markdown.
 """
+
 from __future__ import annotations
 
 import csv
@@ -51,8 +52,15 @@ from ..trajectory import PoseTrajectory
 from . import models, published
 from .cases import ROWS, ExperimentCase
 from .context import ExperimentContext
-from .models import (EDMP_TANGENT, KOUTRAS, KOUTRAS_GLOBAL, MOVEMENT_PRIMITIVES, MOVEMENT_PRIMITIVES_SMOOTH, UDE,
-                     make_model)
+from .models import (
+    EDMP_TANGENT,
+    KOUTRAS,
+    KOUTRAS_GLOBAL,
+    MOVEMENT_PRIMITIVES,
+    MOVEMENT_PRIMITIVES_SMOOTH,
+    UDE,
+    make_model,
+)
 from .section import Section
 
 AVG = "Avg"
@@ -79,17 +87,21 @@ class Column:
 
 def _position(i: int) -> tuple[Column, Column, Column]:
     a = "xyz"[i]
-    return (Column(f"ape_{a}_mm", f"APE {a} (mm)", lambda r, i=i: r.ape[i] * 1e3, ".4f"),
-            Column(f"rpe_{a}", f"RPE {a}", lambda r, i=i: r.rpe[i], ".4f"),
-            Column(f"pccc_{a}", f"PCCc {a}", lambda r, i=i: r.pcc_c[i], ".4f"))
+    return (
+        Column(f"ape_{a}_mm", f"APE {a} (mm)", lambda r, i=i: r.ape[i] * 1e3, ".4f"),
+        Column(f"rpe_{a}", f"RPE {a}", lambda r, i=i: r.rpe[i], ".4f"),
+        Column(f"pccc_{a}", f"PCCc {a}", lambda r, i=i: r.pcc_c[i], ".4f"),
+    )
 
 
 #: Table 2 (the paper's): θ APE (deg), RPE, PCCc; AAE (deg), PCCr (one coefficient).
-TABLE2 = (Column("ape_theta_deg", "APE θ (deg)", lambda r: r.ape[3] * _DEG, ".4f"),
-          Column("rpe_theta", "RPE θ", lambda r: r.rpe[3], ".4f"),
-          Column("pccc_theta", "PCCc θ", lambda r: r.pcc_c[3], ".4f"),
-          Column("aae_deg", "AAE (deg)", lambda r: r.aae * _DEG, ".4f"),
-          Column("pccr", "PCCr", lambda r: r.pcc_r[0], ".4f"))
+TABLE2 = (
+    Column("ape_theta_deg", "APE θ (deg)", lambda r: r.ape[3] * _DEG, ".4f"),
+    Column("rpe_theta", "RPE θ", lambda r: r.rpe[3], ".4f"),
+    Column("pccc_theta", "PCCc θ", lambda r: r.pcc_c[3], ".4f"),
+    Column("aae_deg", "AAE (deg)", lambda r: r.aae * _DEG, ".4f"),
+    Column("pccr", "PCCr", lambda r: r.pcc_r[0], ".4f"),
+)
 _PER_AXIS = [_position(i) for i in range(3)]
 #: Table 3 (the paper's): APE x, y, z (mm); RPE x, y, z; PCCc x, y, z.
 TABLE3 = tuple(group[k] for k in range(3) for group in _PER_AXIS)
@@ -97,16 +109,23 @@ TABLE3 = tuple(group[k] for k in range(3) for group in _PER_AXIS)
 DIAGNOSTICS = (("axis_arc_deg", "axis arc (deg)", ".2f"), ("axis_travel_deg", "axis travel (deg)", ".2f"))
 #: The project's variants (metrics ``definitions="project"``), scored beside the paper's: not the paper's.
 _COORDINATES = (("x", "x"), ("y", "y"), ("z", "z"), ("theta", "θ"))
-PROJECT = (*(Column(f"rpe_{a}_displacement", f"RPE {label} / displacement", lambda r, i=i: r.rpe[i], ".4f")
-             for i, (a, label) in enumerate(_COORDINATES)),
-           *(Column(f"pccc_{a}_signed_eta", f"PCCc {label}, signed η", lambda r, i=i: r.pcc_c[i], ".4f")
-             for i, (a, label) in enumerate(_COORDINATES)),
-           *(Column(f"pccr_{a}", f"PCCr {a}", lambda r, j=j: r.pcc_r[j], ".4f") for j, a in enumerate("xyz")))
+PROJECT = (
+    *(
+        Column(f"rpe_{a}_displacement", f"RPE {label} / displacement", lambda r, i=i: r.rpe[i], ".4f")
+        for i, (a, label) in enumerate(_COORDINATES)
+    ),
+    *(
+        Column(f"pccc_{a}_signed_eta", f"PCCc {label}, signed η", lambda r, i=i: r.pcc_c[i], ".4f")
+        for i, (a, label) in enumerate(_COORDINATES)
+    ),
+    *(Column(f"pccr_{a}", f"PCCr {a}", lambda r, j=j: r.pcc_r[j], ".4f") for j, a in enumerate("xyz")),
+)
 PROJECT_LABEL = metrics.DEFINITION_LABELS[metrics.PROJECT]
 
 
-def path_diagnostics(reference: PoseTrajectory, generalized: PoseTrajectory, goal_quaternion: np.ndarray,
-                          frame_quaternion: np.ndarray) -> dict[str, float]:
+def path_diagnostics(
+    reference: PoseTrajectory, generalized: PoseTrajectory, goal_quaternion: np.ndarray, frame_quaternion: np.ndarray
+) -> dict[str, float]:
     """Arc length of the generalized axis path and the start-to-goal axis travel (deg); signed η_θ; |θ|'s range.
 
     The signed η_θ = (θ_g - θ_0) / (θ_ref(τ) - θ_ref(0)): negative when the
@@ -122,10 +141,13 @@ def path_diagnostics(reference: PoseTrajectory, generalized: PoseTrajectory, goa
     arc = float(np.sum(sphere.geodesic_distance(gen.axis[1:], gen.axis[:-1])))
     demonstrated = ref.angle[-1] - ref.angle[0]
     eta = (theta_g - ref.angle[0]) / demonstrated if abs(demonstrated) > 1e-9 else np.nan
-    return {"axis_arc_deg": arc * _DEG,
-            "axis_travel_deg": float(sphere.geodesic_distance(start_axis, axis_g)) * _DEG,
-            "eta_theta": float(eta), "theta_min_deg": float(np.abs(gen.angle).min() * _DEG),
-            "theta_max_deg": float(np.abs(gen.angle).max() * _DEG)}
+    return {
+        "axis_arc_deg": arc * _DEG,
+        "axis_travel_deg": float(sphere.geodesic_distance(start_axis, axis_g)) * _DEG,
+        "eta_theta": float(eta),
+        "theta_min_deg": float(np.abs(gen.angle).min() * _DEG),
+        "theta_max_deg": float(np.abs(gen.angle).max() * _DEG),
+    }
 
 
 def fit_model(label: str, case: ExperimentCase, edmp_reference: str = "skill"):
@@ -153,8 +175,9 @@ def edmp_labels(labels: Sequence[str]) -> list[str]:
     return [label for label in labels if label in models.EDMP_LABELS or label.startswith("EDMP")]
 
 
-def score_case(case: ExperimentCase, labels: Optional[Sequence[str]] = None, edmp_reference: str = "skill"
-               ) -> list[dict]:
+def score_case(
+    case: ExperimentCase, labels: Optional[Sequence[str]] = None, edmp_reference: str = "skill"
+) -> list[dict]:
     """One dict per model × row (R, G1-G3): the keys, Table 2's and 3's columns, the project's variants
     (:data:`PROJECT`) and the diagnostics. ``labels`` None: :func:`model_labels`."""
     rows = []
@@ -168,8 +191,10 @@ def score_case(case: ExperimentCase, labels: Optional[Sequence[str]] = None, edm
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 out = model.generalize(goal, reference.start_pose, reference.duration, dt)
-            paper, project = (metrics.evaluate(reference, out, goal_pose=goal, frame_quaternion=case.frame_quaternion,
-                                               definitions=d) for d in (metrics.PAPER, metrics.PROJECT))
+            paper, project = (
+                metrics.evaluate(reference, out, goal_pose=goal, frame_quaternion=case.frame_quaternion, definitions=d)
+                for d in (metrics.PAPER, metrics.PROJECT)
+            )
             record = {"case": case.name, "model": label, "row": row}
             record.update({c.name: float(c.value(paper)) for c in TABLE2 + TABLE3})
             record.update({c.name: float(c.value(project)) for c in PROJECT})
@@ -221,8 +246,7 @@ def with_paper_rows(rows: Sequence[dict]) -> list[dict]:
     for case in dict.fromkeys(r["case"] for r in rows):
         out += [r for r in rows if r["case"] == case]
         values = {**published.TABLE2[AVG], **published.TABLE3[AVG]}
-        out.append({"case": case, "model": PAPER_MODEL, "row": AVG,
-                    **{n: float(values.get(n, np.nan)) for n in names}})
+        out.append({"case": case, "model": PAPER_MODEL, "row": AVG, **{n: float(values.get(n, np.nan)) for n in names}})
     return out
 
 
@@ -244,8 +268,9 @@ def write_csv(rows: Sequence[dict], table: int | str, path: Path) -> Path:
         writer = csv.writer(handle)
         writer.writerow(list(KEYS) + names)
         for row in rows:
-            writer.writerow([row[k] for k in KEYS]
-                            + ["" if not np.isfinite(row[n]) else repr(float(row[n])) for n in names])
+            writer.writerow(
+                [row[k] for k in KEYS] + ["" if not np.isfinite(row[n]) else repr(float(row[n])) for n in names]
+            )
     return path
 
 
@@ -263,8 +288,10 @@ def markdown(rows: Sequence[dict], table: int | str, case: Optional[str] = None,
     columns = _columns(table)
     members = [r for r in rows if (case is None or r["case"] == case) and (only is None or r["row"] == only)]
     lead = ["Case", "Model", "Row"] if case is None else ["Model", "Row"]
-    lines = ["| " + " | ".join(lead + [h for _, h, _ in columns]) + " |",
-             "|" + "---|" * len(lead) + "---:|" * len(columns)]
+    lines = [
+        "| " + " | ".join(lead + [h for _, h, _ in columns]) + " |",
+        "|" + "---|" * len(lead) + "---:|" * len(columns),
+    ]
     for row in members:
         same = [m for m in rows if m["case"] == row["case"] and m["model"] == row["model"] and m["row"] != AVG]
         cells = []
@@ -280,14 +307,16 @@ def markdown(rows: Sequence[dict], table: int | str, case: Optional[str] = None,
 # -- the wins/losses statement, generated from the numbers (the paper's definitions) ------------------
 
 #: (name, columns averaged, lower is better, tie tolerance, unit, format) of each indicator group.
-GROUPS = (("position APE", ("ape_x_mm", "ape_y_mm", "ape_z_mm"), True, 0.01, " mm", ".3f"),
-          ("θ APE", ("ape_theta_deg",), True, 0.01, "°", ".3f"),
-          ("AAE", ("aae_deg",), True, 0.01, "°", ".3f"),
-          ("position RPE", ("rpe_x", "rpe_y", "rpe_z"), True, 1e-4, "", ".4f"),
-          ("θ RPE", ("rpe_theta",), True, 1e-4, "", ".4f"),
-          ("position PCCc", ("pccc_x", "pccc_y", "pccc_z"), False, 0.005, "", ".3f"),
-          ("θ PCCc", ("pccc_theta",), False, 0.005, "", ".3f"),
-          ("PCCr", ("pccr",), False, 0.005, "", ".3f"))
+GROUPS = (
+    ("position APE", ("ape_x_mm", "ape_y_mm", "ape_z_mm"), True, 0.01, " mm", ".3f"),
+    ("θ APE", ("ape_theta_deg",), True, 0.01, "°", ".3f"),
+    ("AAE", ("aae_deg",), True, 0.01, "°", ".3f"),
+    ("position RPE", ("rpe_x", "rpe_y", "rpe_z"), True, 1e-4, "", ".4f"),
+    ("θ RPE", ("rpe_theta",), True, 1e-4, "", ".4f"),
+    ("position PCCc", ("pccc_x", "pccc_y", "pccc_z"), False, 0.005, "", ".3f"),
+    ("θ PCCc", ("pccc_theta",), False, 0.005, "", ".3f"),
+    ("PCCr", ("pccr",), False, 0.005, "", ".3f"),
+)
 
 
 def group_value(row: dict, columns: Sequence[str]) -> float:
@@ -300,7 +329,7 @@ def _fmt(value: float, unit: str, fmt: str = ".3f") -> str:
 
 
 def compare(ours: float, theirs: float, lower: bool, tolerance: float) -> str:
-    """"win", "tie" or "loss" of ``ours`` against ``theirs`` (NaN on either side: "n/a")."""
+    """ "win", "tie" or "loss" of ``ours`` against ``theirs`` (NaN on either side: "n/a")."""
     if not (np.isfinite(ours) and np.isfinite(theirs)):
         return "n/a"
     if abs(ours - theirs) <= tolerance:
@@ -319,8 +348,10 @@ def _best_worst(averages: dict[str, dict], columns, lower: bool, tolerance: floa
     tied_worst = [k for k, v in finite.items() if abs(v - worst) <= tolerance]
     if len(tied_best) == len(finite):
         return f"all models tie ({_fmt(best, unit, fmt)})"
-    return (f"best {_who(tied_best, finite)} ({_fmt(best, unit, fmt)}), "
-            f"worst {_who(tied_worst, finite)} ({_fmt(worst, unit, fmt)})")
+    return (
+        f"best {_who(tied_best, finite)} ({_fmt(best, unit, fmt)}), "
+        f"worst {_who(tied_worst, finite)} ({_fmt(worst, unit, fmt)})"
+    )
 
 
 def _who(labels: Sequence[str], every: Sequence[str]) -> str:
@@ -355,8 +386,11 @@ def _verdicts(averages: dict[str, dict], ours: str, others: Sequence[str]) -> di
 
 
 def _verdict_text(verdicts: dict[str, list[str]]) -> str:
-    parts = [f"{word} on {', '.join(verdicts[key])}" for key, word in
-             (("win", "wins"), ("tie", "ties"), ("loss", "loses")) if verdicts[key]]
+    parts = [
+        f"{word} on {', '.join(verdicts[key])}"
+        for key, word in (("win", "wins"), ("tie", "ties"), ("loss", "loses"))
+        if verdicts[key]
+    ]
     return "; ".join(parts) if parts else "no indicator to compare"
 
 
@@ -364,16 +398,22 @@ def summary(rows: Sequence[dict], case: str) -> list[str]:
     """Paragraphs, from the Avg rows of ``case`` (the paper's definitions): best/worst per indicator group,
     each EDMP variant's wins and losses, and its Avg beside the paper's published one."""
     averages = {r["model"]: r for r in rows if r["case"] == case and r["row"] == AVG and r["model"] != PAPER_MODEL}
-    text = [f"{case}, Avg over R-G3 per indicator group, by the paper's definitions (ties within 0.01 mm or "
-            "0.01° for APE and AAE, 0.0001 for RPE, 0.005 for the PCCs): " + "; ".join(
-        f"{name}: {_best_worst(averages, columns, lower, tolerance, unit, fmt)}"
-        for name, columns, lower, tolerance, unit, fmt in GROUPS) + "."]
+    text = [
+        f"{case}, Avg over R-G3 per indicator group, by the paper's definitions (ties within 0.01 mm or "
+        "0.01° for APE and AAE, 0.0001 for RPE, 0.005 for the PCCs): "
+        + "; ".join(
+            f"{name}: {_best_worst(averages, columns, lower, tolerance, unit, fmt)}"
+            for name, columns, lower, tolerance, unit, fmt in GROUPS
+        )
+        + "."
+    ]
     for label in edmp_labels(list(averages)):
         against_q = _verdicts(averages, label, [q for q in QUATERNION_DMPS if q in averages])
-        sentence = (f"{case}: {label} against the better of the quaternion DMPs per group "
-                    f"{_verdict_text(against_q)}")
-        for mp_label, name in ((MOVEMENT_PRIMITIVES, "movement_primitives"),
-                               (MOVEMENT_PRIMITIVES_SMOOTH, "movement_primitives with smooth scaling")):
+        sentence = f"{case}: {label} against the better of the quaternion DMPs per group {_verdict_text(against_q)}"
+        for mp_label, name in (
+            (MOVEMENT_PRIMITIVES, "movement_primitives"),
+            (MOVEMENT_PRIMITIVES_SMOOTH, "movement_primitives with smooth scaling"),
+        ):
             if mp_label in averages:
                 sentence += f"; against {name} it {_verdict_text(_verdicts(averages, label, [mp_label]))}"
         text.append(sentence + ".")
@@ -382,23 +422,31 @@ def summary(rows: Sequence[dict], case: str) -> list[str]:
 
 
 #: (name, column, unit, format) of the indicators set beside the published Avg.
-_BESIDE = (("θ APE", "ape_theta_deg", "°", ".4f"), ("θ RPE", "rpe_theta", "", ".4f"),
-           ("θ PCCc", "pccc_theta", "", ".4f"), ("AAE", "aae_deg", "°", ".4f"), ("PCCr", "pccr", "", ".4f"),
-           *((f"APE {a}", f"ape_{a}_mm", " mm", ".4f") for a in "xyz"), *((f"RPE {a}", f"rpe_{a}", "", ".4f")
-                                                                          for a in "xyz"),
-           *((f"PCCc {a}", f"pccc_{a}", "", ".4f") for a in "xyz"))
+_BESIDE = (
+    ("θ APE", "ape_theta_deg", "°", ".4f"),
+    ("θ RPE", "rpe_theta", "", ".4f"),
+    ("θ PCCc", "pccc_theta", "", ".4f"),
+    ("AAE", "aae_deg", "°", ".4f"),
+    ("PCCr", "pccr", "", ".4f"),
+    *((f"APE {a}", f"ape_{a}_mm", " mm", ".4f") for a in "xyz"),
+    *((f"RPE {a}", f"rpe_{a}", "", ".4f") for a in "xyz"),
+    *((f"PCCc {a}", f"pccc_{a}", "", ".4f") for a in "xyz"),
+)
 
 
 def satisfactory_by_sec_2_4(row: dict) -> dict[str, bool]:
     """Which of Sec. 2.4's bars an Avg ``row`` meets: RPE < 0.005 (each of x, y, z, θ), θ APE and AAE within 5°,
     PCCc (x, y, z, θ) and PCCr above 0.8. NaN (a still coordinate) is not judged (reported True)."""
+
     def ok(value, good):
         return (not np.isfinite(value)) or bool(good(value))
+
     bars = {f"RPE {a}": ok(row[f"rpe_{a}"], lambda v: v < published.SEC2C_RPE_MAX) for a in ("x", "y", "z", "theta")}
     bars["θ APE"] = ok(row["ape_theta_deg"], lambda v: v <= published.SEC2C_APE_MAX_DEG)
     bars["AAE"] = ok(row["aae_deg"], lambda v: v <= published.SEC2C_APE_MAX_DEG)
-    bars.update({f"PCCc {a}": ok(row[f"pccc_{a}"], lambda v: v > published.SEC2C_PCC_MIN)
-                 for a in ("x", "y", "z", "theta")})
+    bars.update(
+        {f"PCCc {a}": ok(row[f"pccc_{a}"], lambda v: v > published.SEC2C_PCC_MIN) for a in ("x", "y", "z", "theta")}
+    )
     bars["PCCr"] = ok(row["pccr"], lambda v: v > published.SEC2C_PCC_MIN)
     return {name.replace("theta", "θ"): good for name, good in bars.items()}
 
@@ -406,20 +454,28 @@ def satisfactory_by_sec_2_4(row: dict) -> dict[str, bool]:
 def beside_paper(avg: dict, case: str, label: str) -> str:
     """``label``'s Avg beside the paper's published one, and which of Sec. 2.4's bars each misses."""
     paper = {**published.TABLE2[AVG], **published.TABLE3[AVG]}
-    pairs = ", ".join(f"{name} {_fmt(avg[column], unit, fmt)} vs "
-                      + (f"{paper[column]:{fmt}}{AS_PRINTED}" if column in published.UNIT_AS_PRINTED
-                         else _fmt(paper[column], unit, fmt))
-                      for name, column, unit, fmt in _BESIDE)
+    pairs = ", ".join(
+        f"{name} {_fmt(avg[column], unit, fmt)} vs "
+        + (
+            f"{paper[column]:{fmt}}{AS_PRINTED}"
+            if column in published.UNIT_AS_PRINTED
+            else _fmt(paper[column], unit, fmt)
+        )
+        for name, column, unit, fmt in _BESIDE
+    )
     missed = [name for name, good in satisfactory_by_sec_2_4(avg).items() if not good]
     paper_missed = [name for name, good in satisfactory_by_sec_2_4(paper).items() if not good]
 
     def misses(names):
         return "meets every bar" if not names else "misses " + ", ".join(names)
-    return (f"{case}: {label} Avg beside the paper's published Avg ({published.CITATION}, Tables 2-3; its own "
-            f"demonstrations and goals, a reference point rather than a contest): {pairs} ({AS_PRINTED} "
-            f"{published.UNIT_AS_PRINTED['ape_theta_deg']}). By Sec. 2.4's bars (RPE < {published.SEC2C_RPE_MAX:g}, "
-            f"angle errors within {published.SEC2C_APE_MAX_DEG:g}°, PCCs > {published.SEC2C_PCC_MIN:g}) {label} "
-            f"{misses(missed)}; the paper's own Avg {misses(paper_missed)}.")
+
+    return (
+        f"{case}: {label} Avg beside the paper's published Avg ({published.CITATION}, Tables 2-3; its own "
+        f"demonstrations and goals, a reference point rather than a contest): {pairs} ({AS_PRINTED} "
+        f"{published.UNIT_AS_PRINTED['ape_theta_deg']}). By Sec. 2.4's bars (RPE < {published.SEC2C_RPE_MAX:g}, "
+        f"angle errors within {published.SEC2C_APE_MAX_DEG:g}°, PCCs > {published.SEC2C_PCC_MIN:g}) {label} "
+        f"{misses(missed)}; the paper's own Avg {misses(paper_missed)}."
+    )
 
 
 POSITION_COLUMNS = ("ape_x_mm", "ape_y_mm", "ape_z_mm", "pccc_x", "pccc_y", "pccc_z")
@@ -432,9 +488,19 @@ def same_positions(rows: Sequence[dict], case: str, tolerance: float = 1e-3) -> 
     same = []
     for label in dict.fromkeys(r["model"] for r in members):
         theirs = {r["row"]: r for r in members if r["model"] == label}
-        if label != EDMP_TANGENT and mine and all(
-                np.allclose([mine[k][c] for c in POSITION_COLUMNS], [theirs[k][c] for c in POSITION_COLUMNS],
-                            atol=tolerance, equal_nan=True) for k in mine):
+        if (
+            label != EDMP_TANGENT
+            and mine
+            and all(
+                np.allclose(
+                    [mine[k][c] for c in POSITION_COLUMNS],
+                    [theirs[k][c] for c in POSITION_COLUMNS],
+                    atol=tolerance,
+                    equal_nan=True,
+                )
+                for k in mine
+            )
+        ):
             same.append(label)
     return same
 
@@ -445,25 +511,34 @@ def findings(rows: Sequence[dict], case: str) -> list[str]:
     text = []
     same = same_positions(rows, case)
     if same:
-        text.append(f"{case}: the position columns of {', '.join(same)} equal EDMP (tangent)'s within 0.001 on "
-                    "every row: they share the position system, so they differ only in θ and v.")
+        text.append(
+            f"{case}: the position columns of {', '.join(same)} equal EDMP (tangent)'s within 0.001 on "
+            "every row: they share the position system, so they differ only in θ and v."
+        )
     low = [r for r in members if np.isfinite(r["pccr"]) and r["pccr"] < published.FIG5_PCC_R_MIN]
     if low:
-        items = ", ".join(f"{r['model']} {r['row']} (PCCr {r['pccr']:.2f}, "
-                          f"arc {r['axis_arc_deg']:.1f}° for a travel of {r['axis_travel_deg']:.1f}°)"
-                          for r in low)
-        ratios = {label: np.mean([r["axis_arc_deg"] / max(r["axis_travel_deg"], 1e-9)
-                                  for r in members if r["model"] == label])
-                  for label in dict.fromkeys(r["model"] for r in members)}
+        items = ", ".join(
+            f"{r['model']} {r['row']} (PCCr {r['pccr']:.2f}, "
+            f"arc {r['axis_arc_deg']:.1f}° for a travel of {r['axis_travel_deg']:.1f}°)"
+            for r in low
+        )
+        ratios = {
+            label: np.mean(
+                [r["axis_arc_deg"] / max(r["axis_travel_deg"], 1e-9) for r in members if r["model"] == label]
+            )
+            for label in dict.fromkeys(r["model"] for r in members)
+        }
         ratio_text = ", ".join(f"{label} {ratio:.2f}" for label, ratio in ratios.items())
         reference = [r for r in rows if r["case"] == case and r["row"] == "R"][0]
-        text.append(f"{case}: PCCr below the paper's {published.FIG5_PCC_R_MIN:g} in {len(low)} of {len(members)} "
-                    f"generalizations: {items}. The reproduction's axis path (R, {reference['model']}) is "
-                    f"{reference['axis_arc_deg']:.1f}° long for a travel of {reference['axis_travel_deg']:.1f}°; the "
-                    f"ratio of arc length to commanded travel over G1-G3 is {ratio_text}. PCCr correlates the path "
-                    "with the demonstrated one turned by R_o^ô, and a correlation ignores scale, so a path that "
-                    "shrinks with the travel scores near 1 while one that keeps the demonstrated excursion does "
-                    "not: a low PCCr with a large ratio is the model's path, not the score's.")
+        text.append(
+            f"{case}: PCCr below the paper's {published.FIG5_PCC_R_MIN:g} in {len(low)} of {len(members)} "
+            f"generalizations: {items}. The reproduction's axis path (R, {reference['model']}) is "
+            f"{reference['axis_arc_deg']:.1f}° long for a travel of {reference['axis_travel_deg']:.1f}°; the "
+            f"ratio of arc length to commanded travel over G1-G3 is {ratio_text}. PCCr correlates the path "
+            "with the demonstrated one turned by R_o^ô, and a correlation ignores scale, so a path that "
+            "shrinks with the travel scores near 1 while one that keeps the demonstrated excursion does "
+            "not: a low PCCr with a large ratio is the model's path, not the score's."
+        )
     negative = [r for r in members if np.isfinite(r["pccc_theta"]) and r["pccc_theta"] < 0.0]
     if negative:
         opposite = [r for r in negative if r["eta_theta"] < 0.0]
@@ -472,26 +547,33 @@ def findings(rows: Sequence[dict], case: str) -> list[str]:
         sentence = f"{case}: θ PCCc is negative in {len(negative)} of {len(members)} generalizations."
         if opposite:
             leaning = [-r["pccc_theta"] for r in opposite]
-            sentence += (f" In {len(opposite)} of them the goal's θ change runs opposite to the demonstrated one ("
-                         + ", ".join(sorted({f"{r['row']} signed η_θ = {r['eta_theta']:.2f}" for r in opposite}))
-                         + f"): their θ path leans toward the mirrored demonstration (correlation with it "
-                         f"{min(leaning):.2f}-{max(leaning):.2f}), which the paper's PCCc (η = |·| > 0) scores as a "
-                         "negative correlation, as the paper's Fig. 5 discussion expects of goals whose direction "
-                         "is opposite to the demonstration's.")
+            sentence += (
+                f" In {len(opposite)} of them the goal's θ change runs opposite to the demonstrated one ("
+                + ", ".join(sorted({f"{r['row']} signed η_θ = {r['eta_theta']:.2f}" for r in opposite}))
+                + f"): their θ path leans toward the mirrored demonstration (correlation with it "
+                f"{min(leaning):.2f}-{max(leaning):.2f}), which the paper's PCCc (η = |·| > 0) scores as a "
+                "negative correlation, as the paper's Fig. 5 discussion expects of goals whose direction "
+                "is opposite to the demonstration's."
+            )
         kept = [r for r in members if r["eta_theta"] < 0.0 and np.isfinite(r["pccc_theta"]) and r["pccc_theta"] > 0.0]
         if kept:
-            sentence += (" On such goals " + ", ".join(sorted({f"{r['model']} {r['row']} ({r['pccc_theta']:.2f})"
-                                                                 for r in kept}))
-                         + " keep the demonstrated direction of the θ excursion instead (positive PCCc).")
+            sentence += (
+                " On such goals "
+                + ", ".join(sorted({f"{r['model']} {r['row']} ({r['pccc_theta']:.2f})" for r in kept}))
+                + " keep the demonstrated direction of the θ excursion instead (positive PCCc)."
+            )
         if same_way:
             names = ", ".join(f"{r['model']} {r['row']}" for r in same_way)
-            sentence += (f" In {len(same_way)} ({names}) the goal's θ change has the demonstrated sign: the θ path "
-                         "runs against the demonstrated one (the model's behaviour).")
+            sentence += (
+                f" In {len(same_way)} ({names}) the goal's θ change has the demonstrated sign: the θ path "
+                "runs against the demonstrated one (the model's behaviour)."
+            )
         clear = theta_range[0] > 10.0 and theta_range[1] < 170.0
-        sentence += (f" |θ| stays within {theta_range[0]:.1f}°-{theta_range[1]:.1f}° in every generalization"
-                     + (", clear of 0 and 180°, so the θ/axis branch chosen by evaluate is unambiguous there."
-                        if clear else ", near 0 or 180°, where the θ/axis branch is ambiguous: read θ and v "
-                        "with care."))
+        sentence += f" |θ| stays within {theta_range[0]:.1f}°-{theta_range[1]:.1f}° in every generalization" + (
+            ", clear of 0 and 180°, so the θ/axis branch chosen by evaluate is unambiguous there."
+            if clear
+            else ", near 0 or 180°, where the θ/axis branch is ambiguous: read θ and v with care."
+        )
         text.append(sentence)
     return text
 
@@ -505,21 +587,27 @@ def frame_diagnostic(case: ExperimentCase, rows: Sequence[dict]) -> str:
     for label in labels:
         mine = next(r for r in rows if r["case"] == case.name and r["model"] == label and r["row"] == AVG)
         other = next(r for r in auto if r["model"] == label and r["row"] == AVG)
-        parts.append(f"{label} θ PCCc {_fmt(mine['pccc_theta'], '')} -> {_fmt(other['pccc_theta'], '')}, PCCr "
-                     f"{_fmt(mine['pccr'], '')} -> {_fmt(other['pccr'], '')}, AAE "
-                     f"{_fmt(mine['aae_deg'], '°')} -> {_fmt(other['aae_deg'], '°')}")
+        parts.append(
+            f"{label} θ PCCc {_fmt(mine['pccc_theta'], '')} -> {_fmt(other['pccc_theta'], '')}, PCCr "
+            f"{_fmt(mine['pccr'], '')} -> {_fmt(other['pccr'], '')}, AAE "
+            f"{_fmt(mine['aae_deg'], '°')} -> {_fmt(other['aae_deg'], '°')}"
+        )
     model = fit_model(EDMP_TANGENT, case, "auto")
     angle = float(quat.angular_distance(model.reference_quaternion_, np.asarray(case.frame_quaternion, float)))
-    return (f"{case.name}: frame check. EDMP learns θ and v relative to its reference_quaternion; the tables "
-            "set it to the frame the indicators score in (the skill's q_ref). With the library's default "
-            f"('auto', here {angle * _DEG:.1f}° from the skill's q_ref) the scored θ and v would not be the "
-            "learned ones, and the Avg indicators would move: " + "; ".join(parts) + ".")
+    return (
+        f"{case.name}: frame check. EDMP learns θ and v relative to its reference_quaternion; the tables "
+        "set it to the frame the indicators score in (the skill's q_ref). With the library's default "
+        f"('auto', here {angle * _DEG:.1f}° from the skill's q_ref) the scored θ and v would not be the "
+        "learned ones, and the Avg indicators would move: " + "; ".join(parts) + "."
+    )
 
 
 #: (file stem, table key, title) of the stage's tables, in the order the page shows them.
-TABLE_FILES = (("table2", 2, "Table 2 - orientation: angle θ and axis v"),
-               ("table3", 3, "Table 3 - positions"),
-               ("table_project", "project", "The project's variants (not the paper's definitions)"))
+TABLE_FILES = (
+    ("table2", 2, "Table 2 - orientation: angle θ and axis v"),
+    ("table3", 3, "Table 3 - positions"),
+    ("table_project", "project", "The project's variants (not the paper's definitions)"),
+)
 
 
 def run(ctx: ExperimentContext) -> Section:
@@ -565,7 +653,8 @@ def run(ctx: ExperimentContext) -> Section:
         f"{published.CITATION}, Tables 2 and 3 (its own demonstrations and goals); {AS_PRINTED} "
         f"{published.UNIT_AS_PRINTED['ape_theta_deg']}. Axis arc and travel (Table 2, not in the paper) are "
         "diagnostics of the axis path. table_project holds the project's earlier variants, "
-        f"labelled: {PROJECT_LABEL}.")
+        f"labelled: {PROJECT_LABEL}."
+    )
     for case in cases:
         section.text += summary(rows, case) + findings(rows, case)
     section.text += warnings_text(rows)

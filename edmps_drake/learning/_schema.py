@@ -3,6 +3,7 @@
 The on-disk format is unchanged; the generic reading and shape matching are
 :mod:`edmps_drake._npz`'s, the EDMP part is checked by ``EDMP.from_arrays``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -17,8 +18,12 @@ MAX_ROTATIONAL_STIFFNESS = 1e3
 _SKILL_QUATERNIONS = ("reference_quaternion", "chart_quaternion", "mean.quaternion")
 
 #: Shapes of the mixture arrays in a skill file: K components over F = inputs + outputs features.
-GMR_ARRAY_SHAPES: dict[str, tuple | list] = {"weights_": ("K",), "means_": ("K", "F"),
-                                              "covariances_": ("K", "F", "F"), "n_features_in_": ()}
+GMR_ARRAY_SHAPES: dict[str, tuple | list] = {
+    "weights_": ("K",),
+    "means_": ("K", "F"),
+    "covariances_": ("K", "F", "F"),
+    "n_features_in_": (),
+}
 
 
 def check_skill_arrays(contents: dict, source: str) -> None:
@@ -31,20 +36,22 @@ def check_skill_arrays(contents: dict, source: str) -> None:
     """
     check_finite_arrays(contents, source)
     mixture = {key: value for key, value in contents.items() if key.startswith("gmr.") and key != "gmr.params"}
-    check_array_shapes(mixture, source, GMR_ARRAY_SHAPES, key_name=lambda key: ("gmr", ".", key[len("gmr."):]))
+    check_array_shapes(mixture, source, GMR_ARRAY_SHAPES, key_name=lambda key: ("gmr", ".", key[len("gmr.") :]))
     if "gmr.weights_" in mixture and np.any(np.asarray(mixture["gmr.weights_"]) < 0):
         raise ValueError(f"{source} is a corrupt model file: 'gmr.weights_' holds negative mixture weights")
     if "gmr.covariances_" in mixture:
         try:
             np.linalg.cholesky(np.asarray(mixture["gmr.covariances_"], dtype=float))
         except np.linalg.LinAlgError:
-            raise ValueError(f"{source} is a corrupt model file: 'gmr.covariances_' are not all positive "
-                             "definite") from None
+            raise ValueError(
+                f"{source} is a corrupt model file: 'gmr.covariances_' are not all positive definite"
+            ) from None
     if "n_demonstrations" in contents:
         count = np.asarray(contents["n_demonstrations"])
         if count.shape != () or count.dtype.kind not in "iu" or int(count) < 1:
-            raise ValueError(f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1 (one "
-                             f"integer); got {count!r}")
+            raise ValueError(
+                f"{source} is a corrupt model file: 'n_demonstrations' must be at least 1 (one integer); got {count!r}"
+            )
     _check_skill_meaning(contents, source)
 
 
@@ -54,26 +61,35 @@ def _check_skill_meaning(contents: dict, source: str) -> None:
     if "covariance" in contents:
         covariance = np.asarray(contents["covariance"], dtype=float)
         if covariance.ndim != 3 or covariance.shape[1:] != (6, 6):
-            raise ValueError(f"{source} is a corrupt model file: 'covariance' has shape {covariance.shape}, "
-                             "expected (M, 6, 6)")
+            raise ValueError(
+                f"{source} is a corrupt model file: 'covariance' has shape {covariance.shape}, expected (M, 6, 6)"
+            )
         if not np.allclose(covariance, np.swapaxes(covariance, 1, 2), rtol=1e-9, atol=1e-15):
             raise ValueError(f"{source} is a corrupt model file: 'covariance' is not symmetric")
         try:
             np.linalg.cholesky(covariance)
         except np.linalg.LinAlgError:
-            raise ValueError(f"{source} is a corrupt model file: 'covariance' is not positive definite at every "
-                             "sample (a covariance is); write the file again from a learned skill") from None
-    for name, largest, unit in (("translational_stiffness", MAX_TRANSLATIONAL_STIFFNESS, "N/m"),
-                                ("rotational_stiffness", MAX_ROTATIONAL_STIFFNESS, "N·m/rad")):
+            raise ValueError(
+                f"{source} is a corrupt model file: 'covariance' is not positive definite at every "
+                "sample (a covariance is); write the file again from a learned skill"
+            ) from None
+    for name, largest, unit in (
+        ("translational_stiffness", MAX_TRANSLATIONAL_STIFFNESS, "N/m"),
+        ("rotational_stiffness", MAX_ROTATIONAL_STIFFNESS, "N·m/rad"),
+    ):
         key = f"stiffness.{name}"
         if key in contents:
             value = np.asarray(contents[key], dtype=float)
             if value.size and not (np.all(value > 0) and np.all(value <= largest)):
-                raise ValueError(f"{source} is a corrupt model file: {key!r} must lie in (0, {largest:g}] {unit}; "
-                                 f"it holds {value.min():g} to {value.max():g}; learn the skill again")
+                raise ValueError(
+                    f"{source} is a corrupt model file: {key!r} must lie in (0, {largest:g}] {unit}; "
+                    f"it holds {value.min():g} to {value.max():g}; learn the skill again"
+                )
     for key in _SKILL_QUATERNIONS:
         if key in contents:
             norms = np.linalg.norm(np.asarray(contents[key], dtype=float), axis=-1)
             if np.any(np.abs(norms - 1.0) > 1e-6):
-                raise ValueError(f"{source} is a corrupt model file: {key!r} must hold unit quaternions; a norm "
-                                 f"of {norms.flat[np.argmax(np.abs(norms - 1.0))]:.6g} was found")
+                raise ValueError(
+                    f"{source} is a corrupt model file: {key!r} must hold unit quaternions; a norm "
+                    f"of {norms.flat[np.argmax(np.abs(norms - 1.0))]:.6g} was found"
+                )

@@ -21,6 +21,7 @@ is smoothed and made strictly increasing, then interpolated to the full grid.
 The ends are pinned (w(0) = 0, w(1) = 1): the movement still starts and ends
 where it did.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -35,7 +36,7 @@ DEFAULT_BAND = 0.15
 
 def progress_and_speed(u: np.ndarray, positions: np.ndarray) -> np.ndarray:
     """Features ``(N, M, 2)``: arc-length progress in [0, 1] and speed over peak speed of ``(N, M, 3)``."""
-    step = np.linalg.norm(np.diff(positions, axis=1), axis=2)                 # (N, M-1)
+    step = np.linalg.norm(np.diff(positions, axis=1), axis=2)  # (N, M-1)
     arc = np.concatenate([np.zeros((positions.shape[0], 1)), np.cumsum(step, axis=1)], axis=1)
     progress = arc / np.maximum(arc[:, -1:], 1e-12)
     speed = np.linalg.norm(np.gradient(positions, u, axis=1), axis=2)
@@ -49,12 +50,12 @@ def _dtw_path(cost: np.ndarray, band: int) -> tuple[np.ndarray, np.ndarray]:
     acc[0, 0] = 0.0
     for i in range(1, g + 1):
         lo, hi = max(1, i - band), min(g, i + band)
-        diag_up = np.minimum(acc[i - 1, lo - 1:hi], acc[i - 1, lo:hi + 1])   # from (i-1, j-1) or (i-1, j)
-        row = cost[i - 1, lo - 1:hi] + diag_up
+        diag_up = np.minimum(acc[i - 1, lo - 1 : hi], acc[i - 1, lo : hi + 1])  # from (i-1, j-1) or (i-1, j)
+        row = cost[i - 1, lo - 1 : hi] + diag_up
         # The left neighbour (i, j-1) makes the row a running minimum: acc[j] = min(row[j], acc[j-1] + c[j]).
         for j in range(1, len(row)):
             row[j] = min(row[j], row[j - 1] + cost[i - 1, lo - 1 + j])
-        acc[i, lo:hi + 1] = row
+        acc[i, lo : hi + 1] = row
     i, j, rows, cols = g, g, [], []
     while i > 0 and j > 0:
         rows.append(i - 1)
@@ -77,8 +78,7 @@ def _warp_from_path(rows: np.ndarray, cols: np.ndarray, g: int) -> np.ndarray:
     return warp
 
 
-def time_warps(u: np.ndarray, positions: np.ndarray, band: float = DEFAULT_BAND,
-               n_rounds: int = 2) -> np.ndarray:
+def time_warps(u: np.ndarray, positions: np.ndarray, band: float = DEFAULT_BAND, n_rounds: int = 2) -> np.ndarray:
     """Per-demonstration warps ``(N, M)`` of normalized time onto a common template (module doc).
 
     Args:
@@ -91,7 +91,7 @@ def time_warps(u: np.ndarray, positions: np.ndarray, band: float = DEFAULT_BAND,
         raise ValueError(f"alignment band must be in (0, 1]; got {band}")
     grid = np.linspace(0.0, 1.0, DTW_GRID)
     coarse = np.stack([interp_columns(grid, u, p[:, :3]) for p in positions])
-    features = progress_and_speed(grid, coarse)                              # (N, G, 2)
+    features = progress_and_speed(grid, coarse)  # (N, G, 2)
     width = max(1, int(round(band * (DTW_GRID - 1))))
     warps = np.tile(grid, (len(positions), 1))
     template = features.mean(axis=0)

@@ -34,6 +34,7 @@ doubt:
 All three warnings derive from :class:`MergeWarning`, so one filter silences
 or raises every doubt of the merge.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -43,9 +44,19 @@ import numpy as np
 from ..math import quaternion as quat
 from .demonstrations import chordal_mean, interp_columns
 
-__all__ = ["MergeWarning", "GoalDisagreementWarning", "DurationSpreadWarning", "OppositeDemonstrationsWarning",
-           "check_goal_agreement", "warn_duration_spread", "warn_short_mean", "GOAL_ORIENTATION_TOLERANCE",
-           "GOAL_POSITION_TOLERANCE", "MAX_DURATION_RATIO", "MIN_MEAN_PATH_RATIO"]
+__all__ = [
+    "MergeWarning",
+    "GoalDisagreementWarning",
+    "DurationSpreadWarning",
+    "OppositeDemonstrationsWarning",
+    "check_goal_agreement",
+    "warn_duration_spread",
+    "warn_short_mean",
+    "GOAL_ORIENTATION_TOLERANCE",
+    "GOAL_POSITION_TOLERANCE",
+    "MAX_DURATION_RATIO",
+    "MIN_MEAN_PATH_RATIO",
+]
 
 #: Largest angle (rad) between a demonstration's end orientation and the ends' mean (module doc).
 GOAL_ORIENTATION_TOLERANCE = np.radians(45.0)
@@ -92,31 +103,41 @@ def check_goal_agreement(positions: np.ndarray, quaternions: np.ndarray, allow: 
         return
     problems = []
     ends_q = quaternions[:, -1]
-    angle = quat.angular_distance(ends_q, chordal_mean(ends_q)[None])                    # (N,)
+    angle = quat.angular_distance(ends_q, chordal_mean(ends_q)[None])  # (N,)
     far = np.flatnonzero(angle > GOAL_ORIENTATION_TOLERANCE)
     if far.size:
         apart = quat.angular_distance(ends_q[:, None], ends_q[None]).max()
-        problems.append(f"demos {far.tolist()} end {np.degrees(angle.max()):.0f}° from the demonstrations' mean "
-                        f"end orientation (tolerance {np.degrees(GOAL_ORIENTATION_TOLERANCE):.0f}°), their end "
-                        f"orientations up to {np.degrees(apart):.0f}° apart")
+        problems.append(
+            f"demos {far.tolist()} end {np.degrees(angle.max()):.0f}° from the demonstrations' mean "
+            f"end orientation (tolerance {np.degrees(GOAL_ORIENTATION_TOLERANCE):.0f}°), their end "
+            f"orientations up to {np.degrees(apart):.0f}° apart"
+        )
     ends_p = positions[:, -1]
     distance = np.linalg.norm(ends_p - ends_p.mean(axis=0), axis=1)
     travel = float(np.median(np.linalg.norm(ends_p - positions[:, 0], axis=1)))
     limit = max(GOAL_POSITION_TOLERANCE * travel, GOAL_POSITION_FLOOR)
     far = np.flatnonzero(distance > limit)
     if far.size:
-        problems.append(f"demos {far.tolist()} end {distance.max() * 1e3:.0f} mm from the demonstrations' mean end "
-                        f"position (tolerance {limit * 1e3:.0f} mm: {GOAL_POSITION_TOLERANCE:g} of the "
-                        f"{travel * 1e3:.0f} mm they travel, at least {GOAL_POSITION_FLOOR * 1e3:.0f} mm)")
+        problems.append(
+            f"demos {far.tolist()} end {distance.max() * 1e3:.0f} mm from the demonstrations' mean end "
+            f"position (tolerance {limit * 1e3:.0f} mm: {GOAL_POSITION_TOLERANCE:g} of the "
+            f"{travel * 1e3:.0f} mm they travel, at least {GOAL_POSITION_FLOOR * 1e3:.0f} mm)"
+        )
     if not problems:
         return
-    text = (f"the demonstrations disagree at the goal: {'; '.join(problems)}. Demonstrations of one task may "
-            "start anywhere but end at the same grasp; these look like another task (or another hand frame)")
+    text = (
+        f"the demonstrations disagree at the goal: {'; '.join(problems)}. Demonstrations of one task may "
+        "start anywhere but end at the same grasp; these look like another task (or another hand frame)"
+    )
     if not allow:
-        raise ValueError(f"{text}: learn groups of demonstrations of one task separately, or pass "
-                         f"{_OVERRIDE} to merge them anyway")
-    warnings.warn(f"{text}; merged anyway, as allow_goal_disagreement asks: the mean ends between their goals",
-                  GoalDisagreementWarning, stacklevel=3)
+        raise ValueError(
+            f"{text}: learn groups of demonstrations of one task separately, or pass {_OVERRIDE} to merge them anyway"
+        )
+    warnings.warn(
+        f"{text}; merged anyway, as allow_goal_disagreement asks: the mean ends between their goals",
+        GoalDisagreementWarning,
+        stacklevel=3,
+    )
 
 
 def warn_duration_spread(durations: np.ndarray) -> None:
@@ -124,16 +145,24 @@ def warn_duration_spread(durations: np.ndarray) -> None:
     durations = np.asarray(durations, dtype=float)
     if durations.size < 2 or durations.max() <= MAX_DURATION_RATIO * durations.min():
         return
-    warnings.warn(f"the demonstrations last {durations.min():.3g}-{durations.max():.3g} s, more than "
-                  f"{MAX_DURATION_RATIO:g}x apart (demos {int(np.argmin(durations))} and "
-                  f"{int(np.argmax(durations))}): merged at normalized time, the mean lasts their mean "
-                  f"{durations.mean():.3g} s, the speed of none of them; check the recordings' time stamps and "
-                  "segmentation, or learn demonstrations of similar speed together",
-                  DurationSpreadWarning, stacklevel=3)
+    warnings.warn(
+        f"the demonstrations last {durations.min():.3g}-{durations.max():.3g} s, more than "
+        f"{MAX_DURATION_RATIO:g}x apart (demos {int(np.argmin(durations))} and "
+        f"{int(np.argmax(durations))}): merged at normalized time, the mean lasts their mean "
+        f"{durations.mean():.3g} s, the speed of none of them; check the recordings' time stamps and "
+        "segmentation, or learn demonstrations of similar speed together",
+        DurationSpreadWarning,
+        stacklevel=3,
+    )
 
 
-def warn_short_mean(u: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, mean_position: np.ndarray,
-                    mean_quaternion: np.ndarray) -> None:
+def warn_short_mean(
+    u: np.ndarray,
+    positions: np.ndarray,
+    quaternions: np.ndarray,
+    mean_position: np.ndarray,
+    mean_quaternion: np.ndarray,
+) -> None:
     """:class:`OppositeDemonstrationsWarning` when the mean's path is much shorter than the demonstrations'.
 
     Args:
@@ -146,15 +175,22 @@ def warn_short_mean(u: np.ndarray, positions: np.ndarray, quaternions: np.ndarra
     def paths(p: np.ndarray, q: np.ndarray) -> tuple[float, float]:
         p, q = interp_columns(grid, u, p), interp_columns(grid, u, q)
         q /= np.linalg.norm(q, axis=1, keepdims=True)
-        return (float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()),
-                float(quat.angular_distance(q[1:], q[:-1]).sum()))
+        return (
+            float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()),
+            float(quat.angular_distance(q[1:], q[:-1]).sum()),
+        )
 
     demo = np.median([paths(p, q) for p, q in zip(positions, quaternions)], axis=0)
     mean = paths(mean_position, mean_quaternion)
-    for name, scale, unit, d, m, floor in zip(("position", "rotation"), (1e3, np.degrees(1.0)), ("mm", "°"),
-                                              demo, mean, _PATH_FLOORS):
+    for name, scale, unit, d, m, floor in zip(
+        ("position", "rotation"), (1e3, np.degrees(1.0)), ("mm", "°"), demo, mean, _PATH_FLOORS
+    ):
         if d > floor and m < MIN_MEAN_PATH_RATIO * d:
-            warnings.warn(f"the merged mean's {name} path is {m * scale:.3g} {unit}, {m / d:.2g} of the "
-                          f"demonstrations' ({d * scale:.3g} {unit}, median): they go in opposite directions "
-                          "and cancel, so the mean is the shape of none of them; learn the directions as "
-                          "separate skills", OppositeDemonstrationsWarning, stacklevel=3)
+            warnings.warn(
+                f"the merged mean's {name} path is {m * scale:.3g} {unit}, {m / d:.2g} of the "
+                f"demonstrations' ({d * scale:.3g} {unit}, median): they go in opposite directions "
+                "and cancel, so the mean is the shape of none of them; learn the directions as "
+                "separate skills",
+                OppositeDemonstrationsWarning,
+                stacklevel=3,
+            )

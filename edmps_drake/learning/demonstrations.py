@@ -41,6 +41,7 @@ Three steps, each its own function so the learning stage reads as a list:
    θ on ADL001DL4 fell from 0.91 to 0.63). Demonstrations that end far apart
    are refused before (``edmps_drake.learning.checks``).
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -50,8 +51,15 @@ import numpy as np
 from ..math import quaternion as quat
 from ..trajectory import PoseTrajectory
 
-__all__ = ["resample_normalized", "goal_offsets", "to_goal_frame", "chordal_mean", "goal_chart", "from_goal_chart",
-           "merge_coordinates"]
+__all__ = [
+    "resample_normalized",
+    "goal_offsets",
+    "to_goal_frame",
+    "chordal_mean",
+    "goal_chart",
+    "from_goal_chart",
+    "merge_coordinates",
+]
 
 #: Fraction of the movement over which the demonstrations are superposed (goal_offsets).
 END_WINDOW = 0.2
@@ -145,8 +153,9 @@ def from_goal_chart(chart: np.ndarray, rotation_vectors: np.ndarray) -> np.ndarr
     return quat.multiply(np.asarray(chart, dtype=float), quat.from_rotation_vector(rotation_vectors))
 
 
-def merge_coordinates(u: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, merge_frame: str = "goal"
-                      ) -> tuple[np.ndarray, np.ndarray]:
+def merge_coordinates(
+    u: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, merge_frame: str = "goal"
+) -> tuple[np.ndarray, np.ndarray]:
     """What the demonstrations are merged in: q̄_g ``(4,)`` and ``[position, δ]`` ``(N, M, 6)``.
 
     Positions ``(N, M, 3)`` moved to the goal frame (``merge_frame="goal"``,

@@ -59,9 +59,7 @@ def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(
-            f"{name} must be a real numeric array; could not convert it to float64 ({exc})."
-        ) from exc
+        raise ValueError(f"{name} must be a real numeric array; could not convert it to float64 ({exc}).") from exc
     return arr
 
 
@@ -201,19 +199,18 @@ class GaussianMixtureRegression(BaseEstimator):
             except (TypeError, ValueError):
                 ok = False
             if not ok:
-                raise ValueError(f"n_components_range must be a pair (k_min, k_max) of integers with "
-                                 f"1 <= k_min <= k_max, got {lo_hi!r}.")
+                raise ValueError(
+                    f"n_components_range must be a pair (k_min, k_max) of integers with "
+                    f"1 <= k_min <= k_max, got {lo_hi!r}."
+                )
         elif isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
             raise ValueError(f"n_components must be a positive integer or None (BIC), got {k!r}.")
         floor = self.covariance_floor
         if not isinstance(floor, (int, float, np.number)) or not np.isfinite(floor) or floor < 0:
-            raise ValueError(
-                f"covariance_floor must be a finite, non-negative number, got {floor!r}."
-            )
+            raise ValueError(f"covariance_floor must be a finite, non-negative number, got {floor!r}.")
         if self.covariance_floor_mode not in ("relative", "absolute"):
             raise ValueError(
-                "covariance_floor_mode must be 'relative' or 'absolute', "
-                f"got {self.covariance_floor_mode!r}."
+                f"covariance_floor_mode must be 'relative' or 'absolute', got {self.covariance_floor_mode!r}."
             )
         it = self.max_iter
         if isinstance(it, bool) or not isinstance(it, (int, np.integer)) or it < 1:
@@ -225,8 +222,9 @@ class GaussianMixtureRegression(BaseEstimator):
         if nt is not None and (isinstance(nt, bool) or not isinstance(nt, (int, np.integer)) or nt < 1):
             raise ValueError(f"n_threads must be None or a positive integer, got {nt!r}.")
         nb = self.bic_samples
-        if nb is not None and (isinstance(nb, bool) or not isinstance(nb, (int, float, np.number))
-                               or not np.isfinite(nb) or nb < 1):
+        if nb is not None and (
+            isinstance(nb, bool) or not isinstance(nb, (int, float, np.number)) or not np.isfinite(nb) or nb < 1
+        ):
             raise ValueError(f"bic_samples must be None or a finite number >= 1, got {nb!r}.")
         tol = self.tol
         if not isinstance(tol, (int, float, np.number)) or not np.isfinite(tol) or tol < 0:
@@ -239,8 +237,7 @@ class GaussianMixtureRegression(BaseEstimator):
             arr = arr[:, None]
         if arr.ndim != 2:
             raise ValueError(
-                f"{name} must have shape (N, D) (or (N,) for a single column), "
-                f"got an array with shape {arr.shape}."
+                f"{name} must have shape (N, D) (or (N,) for a single column), got an array with shape {arr.shape}."
             )
         if arr.shape[1] < 1:
             raise ValueError(f"{name} must have at least one column, got shape {arr.shape}.")
@@ -250,8 +247,7 @@ class GaussianMixtureRegression(BaseEstimator):
     def _check_is_fitted(self) -> None:
         if not hasattr(self, "weights_"):
             raise NotFittedError(
-                "This GaussianMixtureRegression instance is not fitted yet; call "
-                "fit(X_in, X_out) before predict."
+                "This GaussianMixtureRegression instance is not fitted yet; call fit(X_in, X_out) before predict."
             )
 
     def _check_query(self, X_in: ArrayLike) -> NDArray[np.float64]:
@@ -269,8 +265,7 @@ class GaussianMixtureRegression(BaseEstimator):
             arr = arr[:, None]
         if arr.ndim != 2 or arr.shape[1] != d_in:
             raise ValueError(
-                f"X_in must have shape (Q, {d_in}) to match the data the model was fitted "
-                f"on, got shape {arr.shape}."
+                f"X_in must have shape (Q, {d_in}) to match the data the model was fitted on, got shape {arr.shape}."
             )
         _check_finite(arr, "X_in")
         return arr
@@ -452,9 +447,7 @@ class GaussianMixtureRegression(BaseEstimator):
         return model
 
     # ----------------------------------------------------------------- predict
-    def _responsibilities(
-        self, x: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def _responsibilities(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Return (h (Q, K), diff (Q, K, D_in)) for validated queries ``x`` (Q, D_in)."""
         diff = x[:, None, :] - self._mu_in[None, :, :]  # (Q, K, D_in)
         white = np.einsum("kij,qkj->qki", self._chol_inv, diff)

@@ -46,6 +46,7 @@ The map is made with each skill's demonstrated goal position and start: a
 query's position and start are not in the prediction (the choice records how
 far the nearest grid orientation is, :attr:`SkillChoice.grid_distance`).
 """
+
 from __future__ import annotations
 
 import json
@@ -117,9 +118,11 @@ class SkillChoice:
     def reason(self) -> str:
         """One line: the chosen skill's predicted figures against the runner-up's."""
         order = np.argsort(-self.margins)
-        text = (f"skill {self.skill} ({self.name}): predicted AAE {np.degrees(self.aae[self.skill]):.2f}°, "
-                f"PCCr {self.pcc_r[self.skill]:.3f}, margin {self.margins[self.skill]:+.3f} "
-                f"({'covered' if self.covered else 'NOT covered'})")
+        text = (
+            f"skill {self.skill} ({self.name}): predicted AAE {np.degrees(self.aae[self.skill]):.2f}°, "
+            f"PCCr {self.pcc_r[self.skill]:.3f}, margin {self.margins[self.skill]:+.3f} "
+            f"({'covered' if self.covered else 'NOT covered'})"
+        )
         if len(order) > 1:
             k = int(order[1])
             text += f"; next best skill {k}: margin {self.margins[k]:+.3f}"
@@ -182,10 +185,17 @@ class SkillLibrary:
         learn_params: keyword arguments of :func:`learn_from_demonstrations` for :meth:`fit`'s groups.
     """
 
-    def __init__(self, skills: Sequence[LearnedSkill] | None = None, names: Sequence[str] | None = None,
-                 frame_quaternion: ArrayLike | None = None, goal_angle: float | None = None,
-                 criteria: str = PER_COORDINATE, n_goals: int = N_GOALS, n_orientations: int = N_ORIENTATIONS,
-                 learn_params: dict | None = None):
+    def __init__(
+        self,
+        skills: Sequence[LearnedSkill] | None = None,
+        names: Sequence[str] | None = None,
+        frame_quaternion: ArrayLike | None = None,
+        goal_angle: float | None = None,
+        criteria: str = PER_COORDINATE,
+        n_goals: int = N_GOALS,
+        n_orientations: int = N_ORIENTATIONS,
+        learn_params: dict | None = None,
+    ):
         self.skills = skills
         self.names = names
         self.frame_quaternion = frame_quaternion
@@ -210,10 +220,14 @@ class SkillLibrary:
             raise ValueError(f"names holds {len(names)} names for {len(skills)} skills; give one name a skill")
         self.skills_ = skills
         self.names_ = names
-        self.frame_quaternion_ = (skills[0].reference_quaternion.copy() if self.frame_quaternion is None else
-                                  as_unit_quaternions("frame_quaternion", self.frame_quaternion).reshape(4))
-        self.goal_angle_ = (goal_angle_of(skills[0].mean, self.frame_quaternion_) if self.goal_angle is None
-                            else float(self.goal_angle))
+        self.frame_quaternion_ = (
+            skills[0].reference_quaternion.copy()
+            if self.frame_quaternion is None
+            else as_unit_quaternions("frame_quaternion", self.frame_quaternion).reshape(4)
+        )
+        self.goal_angle_ = (
+            goal_angle_of(skills[0].mean, self.frame_quaternion_) if self.goal_angle is None else float(self.goal_angle)
+        )
         self.criteria_ = self.criteria
         self._grid(int(self.n_goals), int(self.n_orientations))
         maps = [skill_map(s, self.orientations_, self.criteria_) for s in skills]
@@ -229,8 +243,10 @@ class SkillLibrary:
             skills = list(self.skills)
         else:
             if demo_groups is None or len(demo_groups) == 0:
-                raise ValueError("demo_groups is empty; give one group of demonstrations per skill (see "
-                                 "group_by_goal), or pass skills= to the constructor")
+                raise ValueError(
+                    "demo_groups is empty; give one group of demonstrations per skill (see "
+                    "group_by_goal), or pass skills= to the constructor"
+                )
             skills = [learn_from_demonstrations(group, **(self.learn_params or {})) for group in demo_groups]
         if not skills:
             raise ValueError("skills is empty; a library needs at least one LearnedSkill")
@@ -242,9 +258,11 @@ class SkillLibrary:
     def _grid(self, n_goals: int, n_orientations: int) -> None:
         """The map's goal orientations: the sphere's axes at θ_g in q_f, then the SO(3) spiral."""
         self.axes_ = fibonacci_sphere(n_goals)
-        self.orientations_ = np.concatenate([self.goal_orientations(self.axes_),
-                                             super_fibonacci(n_orientations)]) if n_orientations else \
-            self.goal_orientations(self.axes_)
+        self.orientations_ = (
+            np.concatenate([self.goal_orientations(self.axes_), super_fibonacci(n_orientations)])
+            if n_orientations
+            else self.goal_orientations(self.axes_)
+        )
         self._tree = None
 
     def _check_fitted(self) -> None:
@@ -264,7 +282,7 @@ class SkillLibrary:
         self._check_fitted()
         q = as_unit_quaternions("goal_quaternions", goal_quaternions).reshape(-1, 4)
         local = quat.multiply(quat.conjugate(self.frame_quaternion_), q)
-        local = local * np.where(local[:, :1] < 0.0, -1.0, 1.0)       # θ in [0, π]
+        local = local * np.where(local[:, :1] < 0.0, -1.0, 1.0)  # θ in [0, π]
         theta = 2.0 * np.arctan2(np.linalg.norm(local[:, 1:], axis=-1), local[:, 0])
         axis = local[:, 1:] / np.maximum(np.linalg.norm(local[:, 1:], axis=-1, keepdims=True), 1e-12)
         # (θ, v) and (2π - θ, -v) are one rotation: keep the pair nearer the map's θ_g (mod 4π).
@@ -297,12 +315,27 @@ class SkillLibrary:
         axes, offset = self.goal_axes(q)
         k, g = int(best[0]), int(grid[0])
         nearest = self.orientations_[g].copy()
-        return SkillChoice(k, self.names_[k], bool(covered[0]), self.margins()[:, g].copy(),
-                           self.map_aae_[:, g].copy(), self.map_pcc_r_[:, g].copy(), axes[0], float(offset[0]),
-                           nearest, float(quat.angular_distance(nearest, as_unit_quaternions("goal", q)[0])))
+        return SkillChoice(
+            k,
+            self.names_[k],
+            bool(covered[0]),
+            self.margins()[:, g].copy(),
+            self.map_aae_[:, g].copy(),
+            self.map_pcc_r_[:, g].copy(),
+            axes[0],
+            float(offset[0]),
+            nearest,
+            float(quat.angular_distance(nearest, as_unit_quaternions("goal", q)[0])),
+        )
 
-    def generalize(self, goal_pose: PoseLike, start_pose: PoseLike | None = None, duration: float | None = None,
-                   dt: float | None = None, return_choice: bool = False):
+    def generalize(
+        self,
+        goal_pose: PoseLike,
+        start_pose: PoseLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        return_choice: bool = False,
+    ):
         """The chosen skill's :meth:`LearnedSkill.generalize` to ``goal_pose`` ``(position (3,) m, quaternion
         (4,))``; with ``return_choice`` also its :class:`SkillChoice`. The choice is kept as ``last_choice_``.
 
@@ -313,16 +346,25 @@ class SkillLibrary:
         choice = self.explain(goal[1])
         self.last_choice_ = choice
         if not choice.covered:
-            warnings.warn(f"no skill of the library covers the goal with axis {np.round(choice.goal_axis, 3)} "
-                          f"(library frame) by the {self.criteria_} criteria: best {choice.reason}; "
-                          "demonstrate toward it (library.suggest_goals) and add the skill", UncoveredGoalWarning,
-                          stacklevel=2)
+            warnings.warn(
+                f"no skill of the library covers the goal with axis {np.round(choice.goal_axis, 3)} "
+                f"(library frame) by the {self.criteria_} criteria: best {choice.reason}; "
+                "demonstrate toward it (library.suggest_goals) and add the skill",
+                UncoveredGoalWarning,
+                stacklevel=2,
+            )
         out = self.skills_[choice.skill].generalize(goal, start_pose, duration, dt)
         return (out, choice) if return_choice else out
 
-    def generalize_batch(self, goal_positions: ArrayLike, goal_quaternions: ArrayLike,
-                         start_position: ArrayLike | None = None, start_quaternion: ArrayLike | None = None,
-                         duration: float | None = None, dt: float | None = None) -> LibraryBatch:
+    def generalize_batch(
+        self,
+        goal_positions: ArrayLike,
+        goal_quaternions: ArrayLike,
+        start_position: ArrayLike | None = None,
+        start_quaternion: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+    ) -> LibraryBatch:
         """Per goal ``(B, 3)`` m, ``(B, 4)``: the chosen skill; one ``generalize_batch`` call per chosen skill.
 
         A start given per goal ``(B, 3)`` / ``(B, 4)`` is split with its goals. Warns
@@ -332,30 +374,44 @@ class SkillLibrary:
         goal_p = np.asarray(goal_positions, dtype=float).reshape(-1, 3)
         goal_q = as_unit_quaternions("goal_quaternions", goal_quaternions).reshape(-1, 4)
         if len(goal_p) != len(goal_q):
-            raise ValueError(f"goal_positions holds {len(goal_p)} goals and goal_quaternions {len(goal_q)}; "
-                             "give one position per orientation")
+            raise ValueError(
+                f"goal_positions holds {len(goal_p)} goals and goal_quaternions {len(goal_q)}; "
+                "give one position per orientation"
+            )
         best, covered, _ = self.choose(goal_q)
         if not covered.all():
-            warnings.warn(f"{int((~covered).sum())} of {len(covered)} goals are covered by no skill of the library "
-                          f"(by the {self.criteria_} criteria; first: goal {int(np.flatnonzero(~covered)[0])}); "
-                          "demonstrate toward them (library.suggest_goals) and add the skills",
-                          UncoveredGoalWarning, stacklevel=2)
+            warnings.warn(
+                f"{int((~covered).sum())} of {len(covered)} goals are covered by no skill of the library "
+                f"(by the {self.criteria_} criteria; first: goal {int(np.flatnonzero(~covered)[0])}); "
+                "demonstrate toward them (library.suggest_goals) and add the skills",
+                UncoveredGoalWarning,
+                stacklevel=2,
+            )
         parts = {}
         for k in np.unique(best):
             index = np.flatnonzero(best == k)
-            parts[int(k)] = (index, self.skills_[k].generalize_batch(
-                goal_p[index], goal_q[index], _rows(start_position, index, 3), _rows(start_quaternion, index, 4),
-                duration, dt))
+            parts[int(k)] = (
+                index,
+                self.skills_[k].generalize_batch(
+                    goal_p[index],
+                    goal_q[index],
+                    _rows(start_position, index, 3),
+                    _rows(start_quaternion, index, 4),
+                    duration,
+                    dt,
+                ),
+            )
         return LibraryBatch(best, covered, parts)
 
     # -- where to demonstrate next ----------------------------------------------------------------------
     def coverage(self) -> LibraryCoverage:
         """The share of the sphere some skill covers, and the map (:class:`LibraryCoverage`)."""
-        margins = self.margins()[:, :len(self.axes_)]
+        margins = self.margins()[:, : len(self.axes_)]
         best = np.argmax(margins, axis=0)
         margin = margins[best, np.arange(margins.shape[1])]
-        return LibraryCoverage(float(np.mean(margin >= 0.0)), np.mean(margins >= 0.0, axis=1), self.axes_,
-                               margin >= 0.0, best, margin)
+        return LibraryCoverage(
+            float(np.mean(margin >= 0.0)), np.mean(margins >= 0.0, axis=1), self.axes_, margin >= 0.0, best, margin
+        )
 
     def suggest_goals(self, n: int) -> np.ndarray:
         """``n`` goal axes ``(n, 3)`` (library frame) where the library is weakest, spread apart.
@@ -370,7 +426,7 @@ class SkillLibrary:
         cover = self.coverage()
         candidates = np.flatnonzero(~cover.covered)
         if len(candidates) < n:
-            candidates = np.argsort(cover.margin)[:max(int(n), len(cover.margin) // 20)]
+            candidates = np.argsort(cover.margin)[: max(int(n), len(cover.margin) // 20)]
         points = self.axes_[candidates]
         chosen = [int(np.argmin(cover.margin[candidates]))]
         distance = sphere.geodesic_distance(points, points[chosen[0]])
@@ -388,12 +444,18 @@ class SkillLibrary:
     def save(self, path) -> None:
         """One versioned ``.npz`` (format ``edmps_drake.SkillLibrary``, version 1), written atomically."""
         self._check_fitted()
-        arrays = {"format": np.array(FILE_FORMAT), "version": np.array(FILE_VERSION),
-                  "names": np.array(json.dumps(self.names_)), "criteria": np.array(self.criteria_),
-                  "frame_quaternion": self.frame_quaternion_, "goal_angle": np.array(self.goal_angle_),
-                  "n_goals": np.array(len(self.axes_)),
-                  "n_orientations": np.array(len(self.orientations_) - len(self.axes_)),
-                  "map.aae": self.map_aae_, "map.pcc_r": self.map_pcc_r_}
+        arrays = {
+            "format": np.array(FILE_FORMAT),
+            "version": np.array(FILE_VERSION),
+            "names": np.array(json.dumps(self.names_)),
+            "criteria": np.array(self.criteria_),
+            "frame_quaternion": self.frame_quaternion_,
+            "goal_angle": np.array(self.goal_angle_),
+            "n_goals": np.array(len(self.axes_)),
+            "n_orientations": np.array(len(self.orientations_) - len(self.axes_)),
+            "map.aae": self.map_aae_,
+            "map.pcc_r": self.map_pcc_r_,
+        }
         for k, skill in enumerate(self.skills_):
             arrays.update({f"skill{k}/{key}": value for key, value in skill.to_arrays().items()})
         write_npz(path, arrays)
@@ -409,22 +471,35 @@ class SkillLibrary:
             n_goals = int(contents["n_goals"])
             n_orientations = int(contents["n_orientations"])
             aae, pcc_r = contents["map.aae"], contents["map.pcc_r"]
-            skills = [LearnedSkill.from_arrays({key.split("/", 1)[1]: value for key, value in contents.items()
-                                                if key.startswith(f"skill{k}/")}, f"{path} (skill {k})")
-                      for k in range(len(names))]
+            skills = [
+                LearnedSkill.from_arrays(
+                    {key.split("/", 1)[1]: value for key, value in contents.items() if key.startswith(f"skill{k}/")},
+                    f"{path} (skill {k})",
+                )
+                for k in range(len(names))
+            ]
             frame = contents["frame_quaternion"]
             goal_angle = float(contents["goal_angle"])
         except (KeyError, TypeError, json.JSONDecodeError, IndexError) as error:
-            raise ValueError(f"{path} is a corrupt skill library file (missing or bad entry: {error}); write it "
-                             "again with SkillLibrary.save") from error
-        if (criteria not in CRITERIA or not isinstance(names, list)
-                or aae.shape != (len(names), n_goals + n_orientations)
-                or pcc_r.shape != aae.shape or frame.shape != (4,) or not np.all(np.isfinite(aae))):
-            raise ValueError(f"{path} is a corrupt skill library file: criteria {criteria!r}, {len(names)} names, "
-                             f"maps of shape {aae.shape} / {pcc_r.shape} for {n_goals} goals; write it again")
+            raise ValueError(
+                f"{path} is a corrupt skill library file (missing or bad entry: {error}); write it "
+                "again with SkillLibrary.save"
+            ) from error
+        if (
+            criteria not in CRITERIA
+            or not isinstance(names, list)
+            or aae.shape != (len(names), n_goals + n_orientations)
+            or pcc_r.shape != aae.shape
+            or frame.shape != (4,)
+            or not np.all(np.isfinite(aae))
+        ):
+            raise ValueError(
+                f"{path} is a corrupt skill library file: criteria {criteria!r}, {len(names)} names, "
+                f"maps of shape {aae.shape} / {pcc_r.shape} for {n_goals} goals; write it again"
+            )
         library = cls(skills, names, frame, goal_angle, criteria, n_goals, n_orientations)
         library.skills_, library.names_, library.criteria_ = skills, names, criteria
-        as_unit_quaternions(f"{path}: frame_quaternion", frame)      # checked; kept as saved (exact round trip)
+        as_unit_quaternions(f"{path}: frame_quaternion", frame)  # checked; kept as saved (exact round trip)
         library.frame_quaternion_ = np.asarray(frame, dtype=float)
         library.goal_angle_ = goal_angle
         library._grid(n_goals, n_orientations)
@@ -468,8 +543,9 @@ def super_fibonacci(n: int) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-def skill_map(skill: LearnedSkill, goal_quaternions: np.ndarray,
-              criteria: str = PER_COORDINATE) -> tuple[np.ndarray, np.ndarray]:
+def skill_map(
+    skill: LearnedSkill, goal_quaternions: np.ndarray, criteria: str = PER_COORDINATE
+) -> tuple[np.ndarray, np.ndarray]:
     """AAE ``(n,)`` (rad) and worst moving PCCr ``(n,)`` (NaN: none moves) of ``skill`` generalized to the goal
     orientations ``(n, 4)`` (its demonstrated goal position and start), scored against its mean in its own
     frame (as :mod:`edmps_drake.experiments.region` maps a model)."""
@@ -483,11 +559,16 @@ def skill_map(skill: LearnedSkill, goal_quaternions: np.ndarray,
     with threadpool_limits(limits=1, user_api="blas"), warnings.catch_warnings():
         warnings.simplefilter("ignore", GeneralizationWarning)
         batch = skill.generalize_batch(goal_p, goal_q, *reference.start_pose)
-        rows = evaluate_batch(reference, batch, goal_p, goal_q, frame_quaternion=skill.reference_quaternion,
-                              definitions=CRITERIA[criteria])
+        rows = evaluate_batch(
+            reference,
+            batch,
+            goal_p,
+            goal_q,
+            frame_quaternion=skill.reference_quaternion,
+            definitions=CRITERIA[criteria],
+        )
     pcc = rows.pcc_r
-    worst = np.where(np.isfinite(pcc).any(axis=1), np.nanmin(np.where(np.isfinite(pcc), pcc, np.inf), axis=1),
-                     np.nan)
+    worst = np.where(np.isfinite(pcc).any(axis=1), np.nanmin(np.where(np.isfinite(pcc), pcc, np.inf), axis=1), np.nan)
     return rows.aae, worst
 
 
@@ -510,7 +591,8 @@ def group_by_goal(demos: Sequence[PoseTrajectory], max_angle_deg: float = GROUP_
         return [list(range(len(demos)))]
     ends = np.array([d.quaternion[-1] for d in demos])
     distance = quat.angular_distance(ends[:, None], ends[None])
-    labels = AgglomerativeClustering(n_clusters=None, metric="precomputed", linkage="complete",
-                                     distance_threshold=np.radians(float(max_angle_deg))).fit_predict(distance)
+    labels = AgglomerativeClustering(
+        n_clusters=None, metric="precomputed", linkage="complete", distance_threshold=np.radians(float(max_angle_deg))
+    ).fit_predict(distance)
     groups = [list(np.flatnonzero(labels == label)) for label in np.unique(labels)]
     return sorted(([int(i) for i in g] for g in groups), key=lambda g: (-len(g), g[0]))

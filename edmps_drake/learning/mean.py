@@ -30,6 +30,7 @@ from its own smoothed curve), blended in with a quintic Hermite term over the
 first and last ``window`` of the movement that changes neither the start and
 end values nor value, slope and curvature at the window's inner edge.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -65,11 +66,11 @@ def whittaker(values: np.ndarray, order: int = PENALTY_ORDER) -> np.ndarray:
     diff = np.diff(np.eye(m), n=order, axis=0)
     eigval, eigvec = np.linalg.eigh(diff.T @ diff)
     eigval = np.clip(eigval, 0.0, None)
-    coef = eigvec.T @ values                                           # (M, C)
-    shrink = 1.0 / (1.0 + _PENALTIES[:, None] * eigval[None, :])       # (L, M)
-    residual = ((1.0 - shrink) ** 2) @ (coef**2)                       # (L, C): |y - z|² in the eigenbasis
-    dof = m - shrink.sum(axis=1, keepdims=True)                        # (L, 1)
-    best = np.argmin(residual / np.maximum(dof, 1e-9) ** 2, axis=0)   # (C,)
+    coef = eigvec.T @ values  # (M, C)
+    shrink = 1.0 / (1.0 + _PENALTIES[:, None] * eigval[None, :])  # (L, M)
+    residual = ((1.0 - shrink) ** 2) @ (coef**2)  # (L, C): |y - z|² in the eigenbasis
+    dof = m - shrink.sum(axis=1, keepdims=True)  # (L, 1)
+    best = np.argmin(residual / np.maximum(dof, 1e-9) ** 2, axis=0)  # (C,)
     return eigvec @ (shrink[best].T * coef)
 
 
@@ -116,8 +117,13 @@ def _typical_speed(slopes: np.ndarray, durations: np.ndarray) -> np.ndarray:
     return out
 
 
-def match_end_speeds(u: np.ndarray, mean: np.ndarray, values: np.ndarray,
-                     window: float = DEFAULT_BOUNDARY_WINDOW, durations: np.ndarray | None = None) -> np.ndarray:
+def match_end_speeds(
+    u: np.ndarray,
+    mean: np.ndarray,
+    values: np.ndarray,
+    window: float = DEFAULT_BOUNDARY_WINDOW,
+    durations: np.ndarray | None = None,
+) -> np.ndarray:
     """``mean (M, 6)`` with its start and end velocity set to the demonstrations' typical one (module doc).
 
     Position (first 3 columns) and rotation (last 3) are treated separately;
@@ -138,7 +144,7 @@ def match_end_speeds(u: np.ndarray, mean: np.ndarray, values: np.ndarray,
         x = np.abs(u - at) / window
         inside = x < 1.0
         xi = x[inside][:, None]
-        h_slope = xi - 6.0 * xi**3 + 8.0 * xi**4 - 3.0 * xi**5   # slope 1 at x = 0; value, slope, curvature 0 at 1
+        h_slope = xi - 6.0 * xi**3 + 8.0 * xi**4 - 3.0 * xi**5  # slope 1 at x = 0; value, slope, curvature 0 at 1
         # d/du = sign / window * d/dx: a slope change c needs sign * window * c in x units.
         out[inside] += h_slope * (sign * window * change)
     return out

@@ -30,6 +30,7 @@ size is the angle between demonstration and mean, whatever chart the mean
 was computed in, so the spread is a true angle also where demonstrations
 start 120° apart.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,9 +45,12 @@ DEFAULT_POSITION_FLOOR = 1e-8
 DEFAULT_ROTATION_FLOOR = np.radians(0.1) ** 2
 
 
-def demonstration_covariance(u: np.ndarray, values: np.ndarray, smoothing: float = DEFAULT_SMOOTHING,
-                             floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR)
-                             ) -> np.ndarray:
+def demonstration_covariance(
+    u: np.ndarray,
+    values: np.ndarray,
+    smoothing: float = DEFAULT_SMOOTHING,
+    floor: tuple[float, float] = (DEFAULT_POSITION_FLOOR, DEFAULT_ROTATION_FLOOR),
+) -> np.ndarray:
     """Smoothed cross-sectional covariance ``(M, 6, 6)`` of ``values (N, M, 6)`` on the grid ``u (M,)``.
 
     Position (m²) then rotation-vector (rad²) blocks; ``floor`` is added to
@@ -97,7 +101,7 @@ def _smooth(u: np.ndarray, columns: np.ndarray, width: float) -> np.ndarray:
     grid = np.linspace(u[0], u[-1], n_grid)
     step = grid[1] - grid[0]
     index = np.clip(np.searchsorted(grid, u, side="right") - 1, 0, n_grid - 2)
-    upper = (u - grid[index]) / step                                # (M,) share of the upper neighbour
+    upper = (u - grid[index]) / step  # (M,) share of the upper neighbour
     lower = 1.0 - upper
 
     def bins(values: np.ndarray) -> np.ndarray:
@@ -118,7 +122,8 @@ def rotation_deviations(quaternions: np.ndarray, mean: np.ndarray, frame: np.nda
     q_F* ⊗ (q_i ⊗ q̄*) ⊗ q_F is the same rotation about the axis written in F.
     """
     frame = np.asarray(frame, dtype=float)
-    relative = quat.multiply(quat.multiply(quat.conjugate(frame), quaternions),
-                             quat.multiply(quat.conjugate(mean), frame)[None])
+    relative = quat.multiply(
+        quat.multiply(quat.conjugate(frame), quaternions), quat.multiply(quat.conjugate(mean), frame)[None]
+    )
     relative *= np.where(relative[..., :1] < 0.0, -1.0, 1.0)
     return quat.to_rotation_vector(relative)

@@ -150,9 +150,7 @@ class StiffnessSchedule:
         ):
             arr = _float_array(getattr(self, name), name)
             if arr.shape != (m, 3):
-                raise ValueError(
-                    f"{name} must have shape (M, 3) = ({m}, 3) to match phase, got {arr.shape}."
-                )
+                raise ValueError(f"{name} must have shape (M, 3) = ({m}, 3) to match phase, got {arr.shape}.")
             if np.any(arr < 0):
                 raise ValueError(f"{name} must be non-negative.")
             arr.setflags(write=False)
@@ -229,9 +227,7 @@ def _check_range(value: tuple[float, float], name: str) -> tuple[float, float]:
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a pair (k_min, k_max) of numbers, got {value!r}.") from exc
     if not (np.isfinite(lo) and np.isfinite(hi)) or lo < 0 or hi < lo:
-        raise ValueError(
-            f"{name} must satisfy 0 <= k_min <= k_max (finite), got ({lo}, {hi})."
-        )
+        raise ValueError(f"{name} must satisfy 0 <= k_min <= k_max (finite), got ({lo}, {hi}).")
     return lo, hi
 
 

@@ -1,4 +1,5 @@
 """Orthonormal frames from measured, noisy axis directions (paper Eq. 1–3)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -27,8 +28,7 @@ def _first(mask: np.ndarray) -> int:
     return int(np.argmax(mask.reshape(-1)))
 
 
-def gram_schmidt(x_direction: np.ndarray, y_direction: np.ndarray,
-                 z_direction: np.ndarray | None = None) -> np.ndarray:
+def gram_schmidt(x_direction: np.ndarray, y_direction: np.ndarray, z_direction: np.ndarray | None = None) -> np.ndarray:
     """Rotation matrices ``(..., 3, 3)`` from non-orthogonal axis directions ``(..., 3)``.
 
     The x axis keeps the direction of ``x_direction``; y is ``y_direction``
@@ -47,8 +47,7 @@ def gram_schmidt(x_direction: np.ndarray, y_direction: np.ndarray,
     y, y_zero = _scaled(y)
     for name, zero in (("x_direction", x_zero), ("y_direction", y_zero)):
         if np.any(zero):
-            raise ValueError(f"{name} is zero at frame {_first(zero)}; check that the markers defining it "
-                             "are distinct")
+            raise ValueError(f"{name} is zero at frame {_first(zero)}; check that the markers defining it are distinct")
     ex = x / np.linalg.norm(x, axis=-1, keepdims=True)
     ey = y - np.sum(y * ex, axis=-1, keepdims=True) * ex
     # A second pass removes what rounding left of the x component (classical
@@ -58,14 +57,18 @@ def gram_schmidt(x_direction: np.ndarray, y_direction: np.ndarray,
     degenerate = sine < MIN_SINE
     if np.any(degenerate):
         k = _first(degenerate)
-        raise ValueError(f"y_direction is (nearly) parallel to x_direction at frame {k} (sine of the angle "
-                         f"{sine.reshape(-1)[k]:.3g}, at least {MIN_SINE:g} needed), so the frame is undefined; "
-                         "check that the markers defining the axes are not collinear")
+        raise ValueError(
+            f"y_direction is (nearly) parallel to x_direction at frame {k} (sine of the angle "
+            f"{sine.reshape(-1)[k]:.3g}, at least {MIN_SINE:g} needed), so the frame is undefined; "
+            "check that the markers defining the axes are not collinear"
+        )
     ey /= np.linalg.norm(ey, axis=-1, keepdims=True)
     ez = np.cross(ex, ey)
     if z_direction is not None:
         z = as_float_array("z_direction", z_direction, (3,))
         if np.any(np.sum(_scaled(z)[0] * ez, axis=-1) <= 0.0):
-            raise ValueError("z_direction points opposite to x × y: the axis directions form a "
-                             "left-handed frame; swap two of them or negate z_direction")
+            raise ValueError(
+                "z_direction points opposite to x × y: the axis directions form a "
+                "left-handed frame; swap two of them or negate z_direction"
+            )
     return np.stack([ex, ey, ez], axis=-1)

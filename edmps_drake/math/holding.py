@@ -1,4 +1,5 @@
 """Filling the samples of a sequence where a quantity is undefined."""
+
 from __future__ import annotations
 
 import numpy as np

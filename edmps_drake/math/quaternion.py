@@ -4,6 +4,7 @@ All functions broadcast over leading batch axes. A rotation by the angle θ
 about the unit axis v is ``q = [cos(θ/2), sin(θ/2) v]`` and its rotation
 vector is ``θ v``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -55,7 +56,7 @@ def from_rotation_vector(rotation_vector: np.ndarray) -> np.ndarray:
     # from 0 as sin(θ/2)·(r/θ), so that a huge θ does not overflow r·(1/θ).
     small = theta < 1e-6
     safe = np.where(small, 1.0, theta)
-    tiny = np.where(small, theta, 0.0)      # (both branches are evaluated: keep the unused one finite)
+    tiny = np.where(small, theta, 0.0)  # (both branches are evaluated: keep the unused one finite)
     vector = np.where(small, (0.5 - tiny**2 / 48.0) * np.where(small, r, 0.0), np.sin(half) * (r / safe))
     return np.concatenate([np.cos(half), vector], axis=-1)
 
@@ -99,8 +100,9 @@ def make_sign_continuous(q: np.ndarray) -> np.ndarray:
     return q * signs[..., None]
 
 
-def to_angle_axis(quaternions: np.ndarray, min_angle: float = DEFAULT_MIN_AXIS_ANGLE,
-                  name: str = "quaternions") -> tuple[np.ndarray, np.ndarray]:
+def to_angle_axis(
+    quaternions: np.ndarray, min_angle: float = DEFAULT_MIN_AXIS_ANGLE, name: str = "quaternions"
+) -> tuple[np.ndarray, np.ndarray]:
     """Decomposes quaternion trajectories ``(..., M, 4)`` into a continuous angle and axis.
 
     Returns ``theta (..., M)`` in rad and ``axis (..., M, 3)`` unit vectors such that
@@ -122,9 +124,11 @@ def to_angle_axis(quaternions: np.ndarray, min_angle: float = DEFAULT_MIN_AXIS_A
     # sin(θ/2) small means θ near 0 or 2π: the axis direction is noise there.
     defined = n > np.sin(0.5 * min_angle)
     if not np.all(np.any(defined, axis=-1)):
-        raise ValueError(f"{name}: the rotation axis is undefined at every sample (all rotation angles "
-                         f"are below {min_angle} rad); express the orientations relative to a reference "
-                         "orientation that keeps the angle away from 0")
+        raise ValueError(
+            f"{name}: the rotation axis is undefined at every sample (all rotation angles "
+            f"are below {min_angle} rad); express the orientations relative to a reference "
+            "orientation that keeps the angle away from 0"
+        )
     axis = u / np.where(defined, n, 1.0)[..., None]
     if not np.all(defined):
         axis = np.take_along_axis(axis, hold_last_defined(defined)[..., None], axis=-2)
@@ -135,8 +139,9 @@ def to_angle_axis(quaternions: np.ndarray, min_angle: float = DEFAULT_MIN_AXIS_A
     return np.unwrap(theta, period=4.0 * np.pi, axis=-1), axis
 
 
-def to_angle_axis_near(q: np.ndarray, q_near: np.ndarray, theta_near: float,
-                       axis_near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def to_angle_axis_near(
+    q: np.ndarray, q_near: np.ndarray, theta_near: float, axis_near: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(θ ``(...)``, v ``(..., 3)``) of quaternions ``(..., 4)`` on the branch nearest a known one.
 
     q and -q, θ and θ + 4π, (θ, v) and (-θ, -v) all describe one rotation.
@@ -167,8 +172,9 @@ _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(8)
 _NODES, _WEIGHTS = 0.5 * (_NODES + 1.0), 0.5 * _WEIGHTS
 
 
-def angle_axis_path_length(theta_0: np.ndarray, axis_0: np.ndarray, theta_1: np.ndarray,
-                           axis_1: np.ndarray) -> np.ndarray:
+def angle_axis_path_length(
+    theta_0: np.ndarray, axis_0: np.ndarray, theta_1: np.ndarray, axis_1: np.ndarray
+) -> np.ndarray:
     """Rotation angle (rad) swept by [cos θ/2, sin θ/2 v] as θ moves linearly from θ0 to θ1 and v
     along the great circle from v0 to v1 at a uniform rate; angles ``(...)``, unit axes ``(..., 3)``.
 
@@ -181,8 +187,9 @@ def angle_axis_path_length(theta_0: np.ndarray, axis_0: np.ndarray, theta_1: np.
     return speed @ _WEIGHTS
 
 
-def angle_axis_matching(theta: np.ndarray, axis: np.ndarray, theta_from, axis_from: np.ndarray,
-                        theta_to: np.ndarray, axis_to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def angle_axis_matching(
+    theta: np.ndarray, axis: np.ndarray, theta_from, axis_from: np.ndarray, theta_to: np.ndarray, axis_to: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Of the (θ, v) that describe one rotation, the one whose way to a goal is as long as a known start's.
 
     (θ + 2πk, v) and (-θ + 2πk, -v) (k = -1, 0, 1) are one rotation, but their
@@ -200,13 +207,14 @@ def angle_axis_matching(theta: np.ndarray, axis: np.ndarray, theta_from, axis_fr
     ``theta_from`` a float or ``(B,)``, ``axis_from`` ``(3,)`` or ``(B, 3)``.
     """
     shifts = 2.0 * np.pi * np.array([0.0, -1.0, 1.0])
-    thetas = np.concatenate([theta[:, None] + shifts, -theta[:, None] + shifts], axis=1)      # (B, 6)
-    axes = np.repeat(np.stack([axis, -axis], axis=1), 3, axis=1)                              # (B, 6, 3)
+    thetas = np.concatenate([theta[:, None] + shifts, -theta[:, None] + shifts], axis=1)  # (B, 6)
+    axes = np.repeat(np.stack([axis, -axis], axis=1), 3, axis=1)  # (B, 6, 3)
     theta_from = np.broadcast_to(np.asarray(theta_from, float), theta.shape)
     axis_from = np.broadcast_to(axis_from, axis.shape)
     demonstrated = angle_axis_path_length(theta_from, axis_from, theta_to, axis_to)
-    mismatch = np.abs(angle_axis_path_length(thetas, axes, theta_to[:, None], axis_to[:, None, :])
-                      - demonstrated[:, None])
+    mismatch = np.abs(
+        angle_axis_path_length(thetas, axes, theta_to[:, None], axis_to[:, None, :]) - demonstrated[:, None]
+    )
     # Only a clearly closer match changes the branch (rounding must not flip a tie).
     mismatch[:, 1:] += 1e-9 * (1.0 + demonstrated[:, None])
     best = np.argmin(mismatch, axis=1)

@@ -5,6 +5,7 @@ over leading batch axes. Points are assumed to be unit vectors and tangents
 orthogonal to their base point (these are inner-loop functions; the public
 API checks its inputs with ``edmps_drake._validation.as_unit_vectors``).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -29,8 +30,10 @@ def geodesic_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _check_not_antipodal(distance: np.ndarray, what: str) -> None:
     if np.any(distance > np.pi - ANTIPODAL_TOLERANCE):
-        raise ValueError(f"{what}: the points are antipodal, so the geodesic between them is not "
-                         "unique; move one of them off the antipode of the other")
+        raise ValueError(
+            f"{what}: the points are antipodal, so the geodesic between them is not "
+            "unique; move one of them off the antipode of the other"
+        )
 
 
 def log_map(base: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -85,8 +88,11 @@ def minimal_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     antipodal = s < 2.0 * np.sin(0.5 * ANTIPODAL_TOLERANCE)
     w = 0.5 * s
     x = np.cross(a, b) / np.where(antipodal, 1.0, s)[..., None]
-    R = ((w**2 - np.sum(x * x, axis=-1))[..., None, None] * np.eye(3)
-         + 2.0 * x[..., :, None] * x[..., None, :] + 2.0 * w[..., None, None] * _skew(x))
+    R = (
+        (w**2 - np.sum(x * x, axis=-1))[..., None, None] * np.eye(3)
+        + 2.0 * x[..., :, None] * x[..., None, :]
+        + 2.0 * w[..., None, None] * _skew(x)
+    )
     if np.any(antipodal):
         p = perpendicular(a[antipodal])
         R[antipodal] = 2.0 * p[..., :, None] * p[..., None, :] - np.eye(3)
@@ -108,8 +114,11 @@ def rotate_about(axis: np.ndarray, angle: np.ndarray, vector: np.ndarray) -> np.
     """Rodrigues' formula: ``vector`` rotated by ``angle`` (rad) about the unit ``axis``."""
     axis, vector = np.asarray(axis, dtype=float), np.asarray(vector, dtype=float)
     angle = np.asarray(angle, dtype=float)[..., None]
-    return (vector * np.cos(angle) + np.cross(axis, vector) * np.sin(angle)
-            + axis * np.sum(axis * vector, axis=-1, keepdims=True) * (1.0 - np.cos(angle)))
+    return (
+        vector * np.cos(angle)
+        + np.cross(axis, vector) * np.sin(angle)
+        + axis * np.sum(axis * vector, axis=-1, keepdims=True) * (1.0 - np.cos(angle))
+    )
 
 
 def _skew(k: np.ndarray) -> np.ndarray:

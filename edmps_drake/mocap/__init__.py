@@ -10,6 +10,7 @@ Typical pipeline for one Vicon trial::
     reach = segment_reach(hand_poses(markers, spec)).trajectory
     demos = align_to_robot_start([reach, ...], robot_position, robot_quaternion)
 """
+
 from .c3d import load_c3d, save_c3d
 from .filtering import lowpass, lowpass_markers, lowpass_poses
 from .gaps import DEFAULT_MAX_GAP_S, fill_gaps
@@ -24,12 +25,32 @@ from .transform import align_to_robot_start
 from .vicon import load_vicon_csv
 
 __all__ = [
-    "MarkerTrajectories", "strip_subject",
-    "load_vicon_csv", "load_c3d", "save_c3d", "load_pose_file", "save_pose_file",
-    "fill_gaps", "DEFAULT_MAX_GAP_S", "remove_outliers", "DEFAULT_MAX_SPEED_M_S",
-    "lowpass", "lowpass_markers", "lowpass_poses",
-    "HandFrameSpec", "VirtualMarker", "frames_from_markers", "hand_cluster", "styloids", "hand_poses",
-    "ReachSegment", "hand_speed", "segment_reach", "demonstration_from_markers", "demonstrations_as_poses",
+    "MarkerTrajectories",
+    "strip_subject",
+    "load_vicon_csv",
+    "load_c3d",
+    "save_c3d",
+    "load_pose_file",
+    "save_pose_file",
+    "fill_gaps",
+    "DEFAULT_MAX_GAP_S",
+    "remove_outliers",
+    "DEFAULT_MAX_SPEED_M_S",
+    "lowpass",
+    "lowpass_markers",
+    "lowpass_poses",
+    "HandFrameSpec",
+    "VirtualMarker",
+    "frames_from_markers",
+    "hand_cluster",
+    "styloids",
+    "hand_poses",
+    "ReachSegment",
+    "hand_speed",
+    "segment_reach",
+    "demonstration_from_markers",
+    "demonstrations_as_poses",
     "align_to_robot_start",
-    "SyntheticDemos", "synthetic_pickup_demonstrations",
+    "SyntheticDemos",
+    "synthetic_pickup_demonstrations",
 ]

@@ -12,6 +12,7 @@ first frame is not in the C3D standard, so ``save_c3d`` keeps it in the
 parameter ``EDMPS_DRAKE:T0_IN_FRAMES`` (``t[0] * POINT:RATE``); files without
 it (from other software) start at 0 s, as the CSV reader does.
 """
+
 from __future__ import annotations
 
 import struct
@@ -27,15 +28,17 @@ from .vicon import MAX_FRAME_RATE_HZ, MIN_FRAME_RATE_HZ, UNIT_SCALE
 T0_PARAMETER = ("EDMPS_DRAKE", "T0_IN_FRAMES")
 _MAX_HEADER_FRAME = 65535
 #: Processor type byte of the parameter section: byte order of the header words.
-_BIG_ENDIAN_PROCESSOR = 86   # MIPS; 84 (Intel) and 85 (DEC) are little-endian
+_BIG_ENDIAN_PROCESSOR = 86  # MIPS; 84 (Intel) and 85 (DEC) are little-endian
 
 
 def _ezc3d():
     try:
         import ezc3d
     except ImportError as error:
-        raise ImportError("reading and writing C3D files needs the optional dependency ezc3d; install it "
-                          "with: pip install 'edmps-drake[mocap]'") from error
+        raise ImportError(
+            "reading and writing C3D files needs the optional dependency ezc3d; install it "
+            "with: pip install 'edmps-drake[mocap]'"
+        ) from error
     return ezc3d
 
 
@@ -60,8 +63,10 @@ def load_c3d(path: str | Path, units: str | None = None, check_units: bool = Tru
         rate = float(np.ravel(point["RATE"]["value"])[0])
         xyz = np.asarray(c3d["data"]["points"], dtype=float)[:3]  # (3, L, M)
     except (KeyError, IndexError, TypeError, ValueError) as error:
-        raise ValueError(f"{path}: a C3D file needs the parameters POINT:LABELS and POINT:RATE and 3-D points; "
-                         f"missing or malformed: {error!r}") from None
+        raise ValueError(
+            f"{path}: a C3D file needs the parameters POINT:LABELS and POINT:RATE and 3-D points; "
+            f"missing or malformed: {error!r}"
+        ) from None
     scale = _unit_scale(path, point)
     declared = next(name for name, value in UNIT_SCALE.items() if value == scale)
     if units is not None:
@@ -70,15 +75,18 @@ def load_c3d(path: str | Path, units: str | None = None, check_units: bool = Tru
     if data.shape[0] == 0:
         raise ValueError(f"{path}: the file holds no frames")
     if not MIN_FRAME_RATE_HZ <= rate <= MAX_FRAME_RATE_HZ:
-        raise ValueError(f"{path}: POINT:RATE must be a frame rate between {MIN_FRAME_RATE_HZ:g} and "
-                         f"{MAX_FRAME_RATE_HZ:g} Hz; got {rate}")
+        raise ValueError(
+            f"{path}: POINT:RATE must be a frame rate between {MIN_FRAME_RATE_HZ:g} and "
+            f"{MAX_FRAME_RATE_HZ:g} Hz; got {rate}"
+        )
     _check_not_truncated(path, data.shape[0])
     t = (_t0_in_frames(c3d) + np.arange(data.shape[0])) / rate
     if check_units:
         check_plausible_units(str(path), t, data, declared)
     # ezc3d counts from 0; the file header and Nexus (and the CSV reader) from 1.
-    return MarkerTrajectories(t=t, labels=labels, data=data, source=str(path),
-                              first_frame=int(c3d["header"]["points"]["first_frame"]) + 1)
+    return MarkerTrajectories(
+        t=t, labels=labels, data=data, source=str(path), first_frame=int(c3d["header"]["points"]["first_frame"]) + 1
+    )
 
 
 def header_frame_range(path: Path) -> tuple[int, int] | None:
@@ -103,12 +111,14 @@ def _check_not_truncated(path: Path, n_frames: int) -> None:
     """``ValueError`` if the file holds fewer frames than its header announces (a cut-short copy)."""
     frames = header_frame_range(path)
     if frames is None or frames[1] >= _MAX_HEADER_FRAME:
-        return   # no header, or more frames than its 16-bit word can count: nothing to compare
+        return  # no header, or more frames than its 16-bit word can count: nothing to compare
     expected = frames[1] - frames[0] + 1
     if n_frames < expected:
-        raise ValueError(f"{path}: truncated C3D file: its header announces {expected} frames "
-                         f"({frames[0]}-{frames[1]}) but only {n_frames} are in the file (an interrupted "
-                         "export or copy); export or copy it again")
+        raise ValueError(
+            f"{path}: truncated C3D file: its header announces {expected} frames "
+            f"({frames[0]}-{frames[1]}) but only {n_frames} are in the file (an interrupted "
+            "export or copy); export or copy it again"
+        )
 
 
 def _t0_in_frames(c3d) -> float:
@@ -142,16 +152,19 @@ def save_c3d(path: str | Path, markers: MarkerTrajectories) -> None:
         raise ValueError(f"{markers.source}: C3D needs uniformly sampled frames; resample first")
     if markers.first_frame > _MAX_HEADER_FRAME:
         # The header's 16-bit word would wrap round to a wrong frame number.
-        raise ValueError(f"{markers.source}: first frame {markers.first_frame} does not fit the C3D header (at most "
-                         f"{_MAX_HEADER_FRAME}); renumber it first (dataclasses.replace(markers, first_frame=1))")
+        raise ValueError(
+            f"{markers.source}: first frame {markers.first_frame} does not fit the C3D header (at most "
+            f"{_MAX_HEADER_FRAME}); renumber it first (dataclasses.replace(markers, first_frame=1))"
+        )
     c3d = ezc3d.c3d()
     c3d["parameters"]["POINT"]["RATE"]["value"] = [rate]
     c3d["parameters"]["POINT"]["LABELS"]["value"] = list(markers.labels)
     c3d["parameters"]["POINT"]["UNITS"]["value"] = ["m"]
     # Without these the reloaded file starts at frame 0, 0 s, whatever slice was saved.
     c3d["header"]["points"]["first_frame"] = max(markers.first_frame, 1) - 1  # ezc3d counts from 0
-    c3d.add_parameter(*T0_PARAMETER, [markers.t[0] * rate],
-                      "time of the first frame in frames: t[0] = T0_IN_FRAMES / POINT:RATE")
+    c3d.add_parameter(
+        *T0_PARAMETER, [markers.t[0] * rate], "time of the first frame in frames: t[0] = T0_IN_FRAMES / POINT:RATE"
+    )
     points = np.ones((4, len(markers.labels), markers.n_frames))
     points[:3] = np.transpose(markers.data, (2, 1, 0))
     c3d["data"]["points"] = points

@@ -1,4 +1,5 @@
 """Reading a demonstration file of any supported kind, chosen by its contents and suffix."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -36,5 +37,6 @@ def load_demonstration_file(path: str | Path, units: str | None = None) -> PoseT
         return load_vicon_csv(path, units) if first == "Trajectories" else load_pose_file(path, units or "m")
     if suffix == ".npz":
         return load_pose_file(path, units or "m")
-    raise ValueError(f"{path}: unknown demonstration file type {suffix!r}; use a Vicon .csv, a .c3d, "
-                     "or a pose .csv/.npz")
+    raise ValueError(
+        f"{path}: unknown demonstration file type {suffix!r}; use a Vicon .csv, a .c3d, or a pose .csv/.npz"
+    )

@@ -7,6 +7,7 @@ Butterworth low-pass at 10 Hz (human reaching has almost no power above
 onsets are not shifted in time. Second-order sections keep the filter
 numerically stable at low cut-off to sampling ratios.
 """
+
 from __future__ import annotations
 
 from typing import Iterable
@@ -22,8 +23,13 @@ DEFAULT_CUTOFF_HZ = 10.0
 DEFAULT_ORDER = 4
 
 
-def lowpass(signal: np.ndarray, frame_rate: float, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-            order: int = DEFAULT_ORDER, name: str = "signal") -> np.ndarray:
+def lowpass(
+    signal: np.ndarray,
+    frame_rate: float,
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+    order: int = DEFAULT_ORDER,
+    name: str = "signal",
+) -> np.ndarray:
     """Zero-phase Butterworth low-pass along axis 0 of ``signal`` ``(M, ...)`` sampled at ``frame_rate`` Hz.
 
     Raises ``ValueError`` if the cut-off is not below the Nyquist frequency,
@@ -35,15 +41,19 @@ def lowpass(signal: np.ndarray, frame_rate: float, cutoff_hz: float = DEFAULT_CU
     if int(order) != order or order < 1:
         raise ValueError(f"order must be a positive integer; got {order}")
     if cutoff_hz >= 0.5 * frame_rate:
-        raise ValueError(f"cutoff_hz = {cutoff_hz} Hz must be below the Nyquist frequency "
-                         f"{0.5 * frame_rate} Hz of the {frame_rate} Hz data")
+        raise ValueError(
+            f"cutoff_hz = {cutoff_hz} Hz must be below the Nyquist frequency "
+            f"{0.5 * frame_rate} Hz of the {frame_rate} Hz data"
+        )
     signal = np.asarray(signal, dtype=float)
     if np.isnan(signal).any():
         raise ValueError(f"{name} has gaps (NaN); fill them first with edmps_drake.mocap.fill_gaps")
     padlen = padding_length(order)
     if signal.shape[0] <= padlen:
-        raise ValueError(f"{name} has {signal.shape[0]} samples; zero-phase filtering of order {order} needs "
-                         f"more than {padlen} (edge padding); use a longer recording or a lower order")
+        raise ValueError(
+            f"{name} has {signal.shape[0]} samples; zero-phase filtering of order {order} needs "
+            f"more than {padlen} (edge padding); use a longer recording or a lower order"
+        )
     sos = butter(int(order), cutoff_hz, fs=frame_rate, output="sos")
     return sosfiltfilt(sos, signal, axis=0, padlen=padlen)
 
@@ -59,8 +69,12 @@ def padding_length(order: int) -> int:
     return 3 * (2 * n_sections + 1)
 
 
-def lowpass_markers(markers: MarkerTrajectories, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-                    order: int = DEFAULT_ORDER, labels: Iterable[str] | None = None) -> MarkerTrajectories:
+def lowpass_markers(
+    markers: MarkerTrajectories,
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+    order: int = DEFAULT_ORDER,
+    labels: Iterable[str] | None = None,
+) -> MarkerTrajectories:
     """A copy of ``markers`` with the positions of ``labels`` low-pass filtered.
 
     ``labels=None`` filters every marker that is seen in every frame and
@@ -73,13 +87,15 @@ def lowpass_markers(markers: MarkerTrajectories, cutoff_hz: float = DEFAULT_CUTO
     else:
         columns = [markers.index(label) for label in labels]
     for k in columns:
-        data[:, k] = lowpass(data[:, k], markers.frame_rate, cutoff_hz, order,
-                             name=f"marker {markers.labels[k]!r} in {markers.source}")
+        data[:, k] = lowpass(
+            data[:, k], markers.frame_rate, cutoff_hz, order, name=f"marker {markers.labels[k]!r} in {markers.source}"
+        )
     return markers.with_data(data)
 
 
-def lowpass_poses(trajectory: PoseTrajectory, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-                  order: int = DEFAULT_ORDER) -> PoseTrajectory:
+def lowpass_poses(
+    trajectory: PoseTrajectory, cutoff_hz: float = DEFAULT_CUTOFF_HZ, order: int = DEFAULT_ORDER
+) -> PoseTrajectory:
     """The trajectory with its positions low-pass filtered; orientations are kept.
 
     For orientations, filter the markers (:func:`lowpass_markers`) before

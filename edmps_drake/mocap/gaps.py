@@ -12,6 +12,7 @@ Policy:
   (``labels``) they raise ``ValueError`` naming the marker, the file and the
   frame range; in other markers they stay NaN.
 """
+
 from __future__ import annotations
 
 from typing import Iterable
@@ -32,8 +33,12 @@ DEFAULT_MAX_GAP_S = 0.1
 METHODS = ("cubic", "linear")
 
 
-def fill_gaps(markers: MarkerTrajectories, max_gap_s: float = DEFAULT_MAX_GAP_S,
-              labels: Iterable[str] | None = None, method: str = "cubic") -> MarkerTrajectories:
+def fill_gaps(
+    markers: MarkerTrajectories,
+    max_gap_s: float = DEFAULT_MAX_GAP_S,
+    labels: Iterable[str] | None = None,
+    method: str = "cubic",
+) -> MarkerTrajectories:
     """A copy of ``markers`` with gaps of at most ``max_gap_s`` seconds filled (see module doc).
 
     Args:
@@ -65,8 +70,7 @@ def gap_runs(missing: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
 
 
-def _fill_marker(markers: MarkerTrajectories, column: int, max_frames: int, method: str,
-                 required: bool) -> np.ndarray:
+def _fill_marker(markers: MarkerTrajectories, column: int, max_frames: int, method: str, required: bool) -> np.ndarray:
     p = np.array(markers.data[:, column])
     missing = np.isnan(p).any(axis=1)
     label = markers.labels[column]
@@ -98,8 +102,10 @@ def _interpolant(t: np.ndarray, p: np.ndarray, method: str):
 
 def _raise_long_gap(markers: MarkerTrajectories, label: str, start: int, stop: int, max_frames: int) -> None:
     where = "leading" if start == 0 else "trailing" if stop == markers.n_frames else "interior"
-    raise ValueError(f"marker {label!r} in {markers.source} has a gap of {stop - start} frames ({where}, "
-                     f"{(stop - start) / markers.frame_rate:.3f} s) at frames {markers.frame_number(start)}-"
-                     f"{markers.frame_number(stop - 1)}, longer than the {max_frames} frames that may be filled; "
-                     "raise max_gap_s if a longer interpolation is acceptable, or cut the trial "
-                     "(MarkerTrajectories.slice_frames) to the part where the marker is seen")
+    raise ValueError(
+        f"marker {label!r} in {markers.source} has a gap of {stop - start} frames ({where}, "
+        f"{(stop - start) / markers.frame_rate:.3f} s) at frames {markers.frame_number(start)}-"
+        f"{markers.frame_number(stop - 1)}, longer than the {max_frames} frames that may be filled; "
+        "raise max_gap_s if a longer interpolation is acceptable, or cut the trial "
+        "(MarkerTrajectories.slice_frames) to the part where the marker is seen"
+    )

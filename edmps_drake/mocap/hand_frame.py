@@ -10,6 +10,7 @@ Markers that are not visible in a moving trial (anatomical landmarks such as
 the styloids, only measured in the static trial) enter as *virtual markers*:
 fixed offsets in the frame of a rigid cluster, reconstructed frame by frame.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -85,7 +86,7 @@ class HandFrameSpec:
         virtual = {v.label: v for v in self.virtual_markers}
         needed: list[str] = []
         for label in self.origin + self.x_from + self.x_to + self.y_from + self.y_to:
-            for real in (virtual[label].cluster.marker_labels if label in virtual else (label,)):
+            for real in virtual[label].cluster.marker_labels if label in virtual else (label,):
                 if real not in needed:
                     needed.append(real)
         return tuple(needed)
@@ -125,9 +126,11 @@ def _position(markers: MarkerTrajectories, label: str, virtual: dict[str, Virtua
     if gaps.any():
         first = int(np.argmax(gaps))
         last = first + int(np.argmin(gaps[first:])) - 1 if not gaps[first:].all() else len(gaps) - 1
-        raise ValueError(f"marker {markers.resolve(label)!r} in {markers.source} has {int(gaps.sum())} missing "
-                         f"frame(s), the first run at frames {markers.frame_number(first)}-"
-                         f"{markers.frame_number(last)}; fill the gaps first (edmps_drake.mocap.fill_gaps)")
+        raise ValueError(
+            f"marker {markers.resolve(label)!r} in {markers.source} has {int(gaps.sum())} missing "
+            f"frame(s), the first run at frames {markers.frame_number(first)}-"
+            f"{markers.frame_number(last)}; fill the gaps first (edmps_drake.mocap.fill_gaps)"
+        )
     return p
 
 
@@ -147,8 +150,14 @@ def hand_cluster(side: str = "R") -> HandFrameSpec:
     """
     s = _side(side)
     han = [f"{s}HAN{i}" for i in range(1, 5)]
-    return HandFrameSpec(origin=tuple(han), x_from=(han[0], han[3]), x_to=(han[1], han[2]),
-                         y_from=(han[0], han[1]), y_to=(han[2], han[3]), name=f"{s} hand cluster frame")
+    return HandFrameSpec(
+        origin=tuple(han),
+        x_from=(han[0], han[3]),
+        x_to=(han[1], han[2]),
+        y_from=(han[0], han[1]),
+        y_to=(han[2], han[3]),
+        name=f"{s} hand cluster frame",
+    )
 
 
 def styloids(side: str = "R", static: MarkerTrajectories | None = None) -> HandFrameSpec:
@@ -172,9 +181,15 @@ def styloids(side: str = "R", static: MarkerTrajectories | None = None) -> HandF
         local = np.einsum("mji,mj->mi", rotations, static.positions(f"{s}{name}") - origins)
         _check_static(static, f"{s}{name}", local)
         virtual.append(VirtualMarker(f"{s}{name}", cluster, np.nanmean(local, axis=0)))
-    return HandFrameSpec(origin=(f"{s}SPR", f"{s}SPU"), x_from=f"{s}SPU", x_to=f"{s}SPR",
-                         y_from=(f"{s}SPR", f"{s}SPU"), y_to=cluster.origin, virtual_markers=tuple(virtual),
-                         name=f"{s} styloid frame")
+    return HandFrameSpec(
+        origin=(f"{s}SPR", f"{s}SPU"),
+        x_from=f"{s}SPU",
+        x_to=f"{s}SPR",
+        y_from=(f"{s}SPR", f"{s}SPU"),
+        y_to=cluster.origin,
+        virtual_markers=tuple(virtual),
+        name=f"{s} styloid frame",
+    )
 
 
 #: Largest spread (m) of a landmark in the cluster frame over a static trial;
@@ -187,9 +202,11 @@ def _check_static(static: MarkerTrajectories, label: str, local: np.ndarray) -> 
         raise ValueError(f"marker {label!r} is never seen in the static trial {static.source}")
     spread = float(np.nanmax(np.linalg.norm(local - np.nanmean(local, axis=0), axis=1)))
     if spread > STATIC_SPREAD_TOLERANCE:
-        raise ValueError(f"marker {label!r} moves by {spread * 1000:.1f} mm relative to the hand cluster in the "
-                         f"static trial {static.source} (tolerance {STATIC_SPREAD_TOLERANCE * 1000:.0f} mm); "
-                         "use a static trial in which the subject holds still")
+        raise ValueError(
+            f"marker {label!r} moves by {spread * 1000:.1f} mm relative to the hand cluster in the "
+            f"static trial {static.source} (tolerance {STATIC_SPREAD_TOLERANCE * 1000:.0f} mm); "
+            "use a static trial in which the subject holds still"
+        )
 
 
 def _side(side: str) -> str:

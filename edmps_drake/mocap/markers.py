@@ -1,4 +1,5 @@
 """Labelled 3-D marker trajectories from a motion-capture system, in SI units."""
+
 from __future__ import annotations
 
 import difflib
@@ -45,14 +46,17 @@ class MarkerTrajectories:
         labels = tuple(str(label) for label in self.labels)
         data = np.array(self.data, dtype=float)
         if data.ndim != 3 or data.shape[2] != 3 or data.shape[:2] != (len(t), len(labels)):
-            raise ValueError(f"data must have shape (M, L, 3) = ({len(t)}, {len(labels)}, 3) to match t and "
-                             f"labels; got {data.shape} ({self.source})")
+            raise ValueError(
+                f"data must have shape (M, L, 3) = ({len(t)}, {len(labels)}, 3) to match t and "
+                f"labels; got {data.shape} ({self.source})"
+            )
         if np.isinf(data).any():
             raise ValueError(f"data contains infinite values ({self.source}); use NaN for gaps")
         if len(t) > 1 and np.any(np.diff(t) <= 0.0):
             k = int(np.argmax(np.diff(t) <= 0.0))
-            raise ValueError(f"t must be strictly increasing; t[{k + 1}] = {t[k + 1]} follows t[{k}] = "
-                             f"{t[k]} ({self.source})")
+            raise ValueError(
+                f"t must be strictly increasing; t[{k + 1}] = {t[k + 1]} follows t[{k}] = {t[k]} ({self.source})"
+            )
         duplicates = sorted({label for label in labels if labels.count(label) > 1})
         if duplicates:
             raise ValueError(f"labels must be unique; {duplicates} appear more than once ({self.source})")
@@ -88,17 +92,20 @@ class MarkerTrajectories:
         if label in self._index:
             return label
         bare = strip_subject(label)
-        candidates = [stored for stored in self.labels if strip_subject(stored) == bare
-                      and (SUBJECT_SEPARATOR not in label or SUBJECT_SEPARATOR not in stored)]
+        candidates = [
+            stored
+            for stored in self.labels
+            if strip_subject(stored) == bare and (SUBJECT_SEPARATOR not in label or SUBJECT_SEPARATOR not in stored)
+        ]
         if len(candidates) == 1:
             return candidates[0]
         if len(candidates) > 1:
-            raise ValueError(f"marker {label!r} is ambiguous in {self.source}: {candidates}; "
-                             "give the label with its subject prefix")
+            raise ValueError(
+                f"marker {label!r} is ambiguous in {self.source}: {candidates}; give the label with its subject prefix"
+            )
         bare_labels = {strip_subject(stored): stored for stored in self.labels}
         close = difflib.get_close_matches(bare, list(bare_labels), n=5, cutoff=0.5)
-        hint = (f"close matches: {[bare_labels[c] for c in close]}" if close
-                else f"available: {list(self.labels)}")
+        hint = f"close matches: {[bare_labels[c] for c in close]}" if close else f"available: {list(self.labels)}"
         raise ValueError(f"no marker {label!r} in {self.source}; {hint}")
 
     def index(self, label: str) -> int:
@@ -113,9 +120,11 @@ class MarkerTrajectories:
         """
         column = self.data[:, self.index(label)]
         if np.isnan(column).all():
-            raise ValueError(f"marker {self.resolve(label)!r} is never seen in {self.source} (all frames are "
-                             "gaps); choose another marker, or take it from a static trial through a rigid "
-                             "cluster (see edmps_drake.mocap.hand_frame.styloids)")
+            raise ValueError(
+                f"marker {self.resolve(label)!r} is never seen in {self.source} (all frames are "
+                "gaps); choose another marker, or take it from a static trial through a rigid "
+                "cluster (see edmps_drake.mocap.hand_frame.styloids)"
+            )
         return column.copy()
 
     def gap_mask(self, label: str) -> np.ndarray:
@@ -130,5 +139,4 @@ class MarkerTrajectories:
         """Frames ``start:stop`` (sample indices, not frame numbers), times kept as they are."""
         if not 0 <= start < stop <= self.n_frames:
             raise ValueError(f"need 0 <= start < stop <= {self.n_frames}; got start={start}, stop={stop}")
-        return replace(self, t=self.t[start:stop], data=self.data[start:stop],
-                       first_frame=self.first_frame + start)
+        return replace(self, t=self.t[start:stop], data=self.data[start:stop], first_frame=self.first_frame + start)

@@ -9,6 +9,7 @@ hand moving at ``max_speed`` could have gone in the time to the farthest of
 them; outliers become gaps, which :func:`edmps_drake.mocap.fill_gaps`
 fills when short and refuses (naming the frames) when long.
 """
+
 from __future__ import annotations
 
 from typing import Iterable
@@ -37,22 +38,21 @@ def outlier_mask(t: np.ndarray, positions: np.ndarray, max_speed: float = DEFAUL
     seen = np.flatnonzero(~np.isnan(positions).any(axis=1))
     mask = np.zeros(len(positions), dtype=bool)
     if len(seen) <= _HALF_WINDOW:
-        return mask    # too few samples to tell a spike from a movement
+        return mask  # too few samples to tell a spike from a movement
     p, ts = positions[seen], np.asarray(t, dtype=float)[seen]
     # Mirror padding: a spike in the first sample must not be its own median.
     padded = np.pad(p, ((_HALF_WINDOW, _HALF_WINDOW), (0, 0)), mode="reflect")
     windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * _HALF_WINDOW + 1, axis=0)
     median = np.median(windows, axis=-1)
     k = np.arange(len(seen))
-    reach = np.maximum(ts[np.minimum(k + _HALF_WINDOW, len(ts) - 1)] - ts,
-                       ts - ts[np.maximum(k - _HALF_WINDOW, 0)])
+    reach = np.maximum(ts[np.minimum(k + _HALF_WINDOW, len(ts) - 1)] - ts, ts - ts[np.maximum(k - _HALF_WINDOW, 0)])
     mask[seen] = np.linalg.norm(p - median, axis=1) > max_speed * reach + _NOISE_M
     return mask
 
 
-def remove_outliers(markers: MarkerTrajectories, labels: Iterable[str] | None = None,
-                    max_speed: float = DEFAULT_MAX_SPEED_M_S
-                    ) -> tuple[MarkerTrajectories, dict[str, list[tuple[int, int]]]]:
+def remove_outliers(
+    markers: MarkerTrajectories, labels: Iterable[str] | None = None, max_speed: float = DEFAULT_MAX_SPEED_M_S
+) -> tuple[MarkerTrajectories, dict[str, list[tuple[int, int]]]]:
     """A copy of ``markers`` with outlier samples (module doc) set to NaN, and where they were.
 
     Args:
@@ -72,15 +72,18 @@ def remove_outliers(markers: MarkerTrajectories, labels: Iterable[str] | None = 
         mask = outlier_mask(markers.t, data[:, column], max_speed)
         if mask.any():
             data[mask, column] = np.nan
-            found[markers.labels[column]] = [(markers.frame_number(start), markers.frame_number(stop - 1))
-                                             for start, stop in gap_runs(mask)]
+            found[markers.labels[column]] = [
+                (markers.frame_number(start), markers.frame_number(stop - 1)) for start, stop in gap_runs(mask)
+            ]
     return (markers.with_data(data) if found else markers), found
 
 
-def describe_outliers(found: dict[str, list[tuple[int, int]]], source: str,
-                      max_speed: float = DEFAULT_MAX_SPEED_M_S) -> str:
+def describe_outliers(
+    found: dict[str, list[tuple[int, int]]], source: str, max_speed: float = DEFAULT_MAX_SPEED_M_S
+) -> str:
     """One sentence naming the markers and frames :func:`remove_outliers` removed."""
-    parts = [f"{label!r} at frame(s) " + ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
-             for label, runs in found.items()]
-    return (f"{source}: samples implying a hand speed above {max_speed:g} m/s were treated as gaps: "
-            + "; ".join(parts))
+    parts = [
+        f"{label!r} at frame(s) " + ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs)
+        for label, runs in found.items()
+    ]
+    return f"{source}: samples implying a hand speed above {max_speed:g} m/s were treated as gaps: " + "; ".join(parts)

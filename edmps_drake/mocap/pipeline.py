@@ -1,4 +1,5 @@
 """From marker recordings to reach demonstrations (hand poses): outliers, gaps, smoothing, hand frame, segment."""
+
 from __future__ import annotations
 
 import warnings
@@ -16,10 +17,14 @@ class MarkerOutlierWarning(UserWarning):
     """Marker samples beyond any hand speed were treated as gaps and filled."""
 
 
-def demonstration_from_markers(markers: MarkerTrajectories, spec: HandFrameSpec, segment: bool = True,
-                               max_gap_s: float = DEFAULT_MAX_GAP_S,
-                               cutoff_hz: float = DEFAULT_CUTOFF_HZ,
-                               max_speed: float = DEFAULT_MAX_SPEED_M_S) -> PoseTrajectory:
+def demonstration_from_markers(
+    markers: MarkerTrajectories,
+    spec: HandFrameSpec,
+    segment: bool = True,
+    max_gap_s: float = DEFAULT_MAX_GAP_S,
+    cutoff_hz: float = DEFAULT_CUTOFF_HZ,
+    max_speed: float = DEFAULT_MAX_SPEED_M_S,
+) -> PoseTrajectory:
     """Hand poses of a recording: drop outliers, fill gaps, low-pass, Gram-Schmidt frame, and (optionally) the reach.
 
     Only the markers the hand frame needs are processed, so a long gap
@@ -38,8 +43,11 @@ def demonstration_from_markers(markers: MarkerTrajectories, spec: HandFrameSpec,
             raise ValueError(f"{error} ({describe_outliers(outliers, markers.source, max_speed)})") from None
         raise
     if outliers:
-        warnings.warn(describe_outliers(outliers, markers.source, max_speed) + "; they were filled",
-                      MarkerOutlierWarning, stacklevel=2)
+        warnings.warn(
+            describe_outliers(outliers, markers.source, max_speed) + "; they were filled",
+            MarkerOutlierWarning,
+            stacklevel=2,
+        )
     poses = hand_poses(lowpass_markers(filled, cutoff_hz=cutoff_hz, labels=labels), spec)
     return segment_reach(poses).trajectory if segment else poses
 
@@ -53,16 +61,19 @@ def demonstration_list(demos) -> list:
     if isinstance(demos, (PoseTrajectory, MarkerTrajectories)):
         return [demos]
     if demos is None or isinstance(demos, (str, bytes)) or not hasattr(demos, "__iter__"):
-        raise ValueError(f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
-                         f"{type(demos).__name__}; load files with edmps_drake.mocap.files.load_demonstration_file")
+        raise ValueError(
+            f"demos must be a list of PoseTrajectory or MarkerTrajectories demonstrations; got "
+            f"{type(demos).__name__}; load files with edmps_drake.mocap.files.load_demonstration_file"
+        )
     demos = list(demos)
     if not demos:
         raise ValueError("demos is empty; give at least one demonstration")
     return demos
 
 
-def demonstrations_as_poses(demos, hand_frame: HandFrameSpec | None = None, segment: bool = True,
-                            keep_outlier_segments: bool = False) -> list[PoseTrajectory]:
+def demonstrations_as_poses(
+    demos, hand_frame: HandFrameSpec | None = None, segment: bool = True, keep_outlier_segments: bool = False
+) -> list[PoseTrajectory]:
     """Demonstrations as hand poses, converted once where they enter: ``PoseTrajectory`` kept, marker
     recordings turned into poses with ``hand_frame`` (:func:`demonstration_from_markers`).
 
@@ -78,21 +89,24 @@ def demonstrations_as_poses(demos, hand_frame: HandFrameSpec | None = None, segm
     ``ValueError`` naming the argument for anything else, and for markers without ``hand_frame``.
     """
     if hand_frame is not None and not isinstance(hand_frame, HandFrameSpec):
-        raise ValueError(f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
-                         f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})")
+        raise ValueError(
+            f"hand_frame must be a HandFrameSpec (e.g. edmps_drake.mocap.hand_cluster('R') or "
+            f"styloids('R', static)) or None; got {hand_frame!r} ({type(hand_frame).__name__})"
+        )
     poses, segmented = [], []
     for i, demo in enumerate(demonstration_list(demos)):
         if isinstance(demo, PoseTrajectory):
             poses.append(demo)
         elif isinstance(demo, MarkerTrajectories):
             if hand_frame is None:
-                raise ValueError(f"demos[{i}] holds markers; pass hand_frame (e.g. "
-                                 "edmps_drake.mocap.hand_cluster('R')) to build hand poses from them")
+                raise ValueError(
+                    f"demos[{i}] holds markers; pass hand_frame (e.g. "
+                    "edmps_drake.mocap.hand_cluster('R')) to build hand poses from them"
+                )
             poses.append(demonstration_from_markers(demo, hand_frame, segment=segment))
             segmented.append((poses[-1], demo.source))
         else:
-            raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got "
-                             f"{type(demo).__name__}")
+            raise ValueError(f"demos[{i}] must be a PoseTrajectory or MarkerTrajectories; got {type(demo).__name__}")
     if segment and segmented:
         check_reach_consistency(*zip(*segmented), keep_outliers=keep_outlier_segments)
     return poses

@@ -6,6 +6,7 @@
 
 The format is chosen by the file suffix.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,12 +41,11 @@ def load_pose_file(path: str | Path, units: str = "m", check_units: bool = True)
         table = _read_csv(path)
         arrays = {"t": table[:, 0], "position": table[:, 1:4], "quaternion": table[:, 4:8]}
     else:
-        arrays = read_npz(path, "pose", "save_pose_file")   # names the file in its errors
+        arrays = read_npz(path, "pose", "save_pose_file")  # names the file in its errors
     try:
         missing = [key for key in NPZ_KEYS if key not in arrays]
         if missing:
-            raise ValueError(f"missing array(s) {missing}; a pose .npz needs {list(NPZ_KEYS)}, found "
-                             f"{list(arrays)}")
+            raise ValueError(f"missing array(s) {missing}; a pose .npz needs {list(NPZ_KEYS)}, found {list(arrays)}")
         trajectory = PoseTrajectory(arrays["t"], arrays["position"], arrays["quaternion"])
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
@@ -81,8 +81,10 @@ def _read_csv(path: Path) -> np.ndarray:
         raise ValueError(f"{path}: empty file; expected the header {','.join(CSV_HEADER)}")
     header = tuple(cell.strip() for cell in rows[0])
     if header != CSV_HEADER:
-        raise ValueError(f"{path}: line 1 must be exactly {','.join(CSV_HEADER)} (t in s, position in m, "
-                         f"unit quaternion w first); got {','.join(header)}")
+        raise ValueError(
+            f"{path}: line 1 must be exactly {','.join(CSV_HEADER)} (t in s, position in m, "
+            f"unit quaternion w first); got {','.join(header)}"
+        )
     if len(rows) < 2:
         raise ValueError(f"{path}: the file has a header but no samples")
     table = np.empty((len(rows) - 1, len(CSV_HEADER)))
@@ -93,8 +95,9 @@ def _read_csv(path: Path) -> np.ndarray:
 
 def _parse_row(path: Path, line: int, row: list[str]) -> list[float]:
     if len(row) != len(CSV_HEADER):
-        raise ValueError(f"{path}: line {line} has {len(row)} columns, expected {len(CSV_HEADER)} "
-                         f"({','.join(CSV_HEADER)})")
+        raise ValueError(
+            f"{path}: line {line} has {len(row)} columns, expected {len(CSV_HEADER)} ({','.join(CSV_HEADER)})"
+        )
     values = []
     for name, cell in zip(CSV_HEADER, row):
         try:

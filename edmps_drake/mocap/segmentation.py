@@ -54,6 +54,7 @@ reach that absorbed the lift: 3.1 s and 565 mm against about 1.2 s and
 95 mm; a two-hump reach cut after its first hump: 0.36 s). It is refused by
 name, or, asked to keep it, kept with a :class:`SegmentationWarning`.
 """
+
 from __future__ import annotations
 
 import warnings
@@ -109,12 +110,18 @@ def hand_speed(trajectory: PoseTrajectory, smooth_hz: float | None = 10.0) -> np
     return np.linalg.norm(np.gradient(position, trajectory.t, axis=0), axis=1)
 
 
-def segment_reach(trajectory: PoseTrajectory, peak_prominence: float = DEFAULT_PEAK_PROMINENCE,
-                  onset_fraction: float = DEFAULT_ONSET_FRACTION, end_fraction: float = DEFAULT_END_FRACTION,
-                  settle_fraction: float = DEFAULT_SETTLE_FRACTION,
-                  smooth_hz: float | None = 10.0, min_peak_speed: float = DEFAULT_MIN_PEAK_SPEED,
-                  min_travel: float = DEFAULT_MIN_TRAVEL, lift_rise: float = DEFAULT_LIFT_RISE,
-                  up=(0.0, 0.0, 1.0)) -> ReachSegment:
+def segment_reach(
+    trajectory: PoseTrajectory,
+    peak_prominence: float = DEFAULT_PEAK_PROMINENCE,
+    onset_fraction: float = DEFAULT_ONSET_FRACTION,
+    end_fraction: float = DEFAULT_END_FRACTION,
+    settle_fraction: float = DEFAULT_SETTLE_FRACTION,
+    smooth_hz: float | None = 10.0,
+    min_peak_speed: float = DEFAULT_MIN_PEAK_SPEED,
+    min_travel: float = DEFAULT_MIN_TRAVEL,
+    lift_rise: float = DEFAULT_LIFT_RISE,
+    up=(0.0, 0.0, 1.0),
+) -> ReachSegment:
     """Finds the reach-to-grasp (onset to the pause before the lift) in ``trajectory``; see module doc.
 
     ``min_peak_speed`` (m/s) and ``min_travel`` (m) are the absolute floors
@@ -122,8 +129,12 @@ def segment_reach(trajectory: PoseTrajectory, peak_prominence: float = DEFAULT_P
     test off) and ``up`` (3,) define the lift of step 3. Raises ``ValueError``
     when no reach is found.
     """
-    for name, value in (("peak_prominence", peak_prominence), ("onset_fraction", onset_fraction),
-                        ("end_fraction", end_fraction), ("settle_fraction", settle_fraction)):
+    for name, value in (
+        ("peak_prominence", peak_prominence),
+        ("onset_fraction", onset_fraction),
+        ("end_fraction", end_fraction),
+        ("settle_fraction", settle_fraction),
+    ):
         if not 0.0 < value < 1.0:
             raise ValueError(f"{name} must be in (0, 1); got {value}")
     for name, value in (("min_peak_speed", min_peak_speed), ("min_travel", min_travel)):
@@ -140,8 +151,10 @@ def segment_reach(trajectory: PoseTrajectory, peak_prominence: float = DEFAULT_P
     # report "already moving" for a hand that never moves.
     fast = peaks[speed[peaks] >= min_peak_speed]
     if len(fast) == 0:
-        _no_reach(f"its fastest speed peak is {speed[peaks].max():.3g} m/s, below min_peak_speed "
-                  f"{min_peak_speed:.3g} m/s", _travel(trajectory.position))
+        _no_reach(
+            f"its fastest speed peak is {speed[peaks].max():.3g} m/s, below min_peak_speed {min_peak_speed:.3g} m/s",
+            _travel(trajectory.position),
+        )
     peaks = fast
     rise = _lift_start(trajectory.position @ (up / np.linalg.norm(up)), speed, peaks, lift_rise)
     if rise is None:
@@ -154,29 +167,37 @@ def segment_reach(trajectory: PoseTrajectory, peak_prominence: float = DEFAULT_P
         # against the fastest speed before the rise instead of the trial's.
         humps = peaks[peaks <= rise]
         if len(humps) == 0:
-            before = speed[:rise + 1]
+            before = speed[: rise + 1]
             humps = find_peaks(before, prominence=peak_prominence * before.max())[0]
             humps = humps[before[humps] >= min_peak_speed]
         if len(humps) == 0:
-            _no_reach(f"the hand rises to the lift (by {lift_rise * 1e3:.3g} mm or more) before any speed peak "
-                      f"of {min_peak_speed:.3g} m/s", _travel(trajectory.position[:rise + 1]))
+            _no_reach(
+                f"the hand rises to the lift (by {lift_rise * 1e3:.3g} mm or more) before any speed peak "
+                f"of {min_peak_speed:.3g} m/s",
+                _travel(trajectory.position[: rise + 1]),
+            )
         peak = int(humps[np.argmax(speed[humps])])
         start = _onset(speed, int(humps[0]), onset_fraction)
         end = _settle(speed, int(humps[-1]), rise + 1, speed[peak], settle_fraction)
-    travel = _travel(trajectory.position[start:end + 1])
+    travel = _travel(trajectory.position[start : end + 1])
     if travel < min_travel:
-        _no_reach(f"the bout found (peak {speed[peak]:.3g} m/s) moves the hand only {travel * 1e3:.3g} mm, "
-                  f"below min_travel {min_travel * 1e3:.3g} mm", travel)
-    t = trajectory.t[start:end + 1]
-    segment = PoseTrajectory(t - t[0], trajectory.position[start:end + 1], trajectory.quaternion[start:end + 1])
+        _no_reach(
+            f"the bout found (peak {speed[peak]:.3g} m/s) moves the hand only {travel * 1e3:.3g} mm, "
+            f"below min_travel {min_travel * 1e3:.3g} mm",
+            travel,
+        )
+    t = trajectory.t[start : end + 1]
+    segment = PoseTrajectory(t - t[0], trajectory.position[start : end + 1], trajectory.quaternion[start : end + 1])
     return ReachSegment(start=start, stop=end + 1, peak=peak, trajectory=segment)
 
 
 def _prominent_peaks(speed: np.ndarray, peak_prominence: float) -> np.ndarray:
     peaks, _ = find_peaks(speed, prominence=peak_prominence * speed.max())
     if speed.max() <= 0.0 or len(peaks) == 0:
-        raise ValueError(f"no movement found: the speed has no peak with a prominence of "
-                         f"{peak_prominence:.0%} of its maximum ({speed.max():.3g} m/s); is the hand moving?")
+        raise ValueError(
+            f"no movement found: the speed has no peak with a prominence of "
+            f"{peak_prominence:.0%} of its maximum ({speed.max():.3g} m/s); is the hand moving?"
+        )
     return peaks
 
 
@@ -186,17 +207,21 @@ def _travel(position: np.ndarray) -> float:
 
 
 def _no_reach(reason: str, travel: float) -> None:
-    raise ValueError(f"no reach found: {reason} (the hand travels at most {travel * 1e3:.3g} mm from where it "
-                     "starts); is this the moving hand? Check the hand side and markers (e.g. hand_cluster('L') "
-                     "for a left-hand trial), or lower min_peak_speed / min_travel for a slow or short reach")
+    raise ValueError(
+        f"no reach found: {reason} (the hand travels at most {travel * 1e3:.3g} mm from where it "
+        "starts); is this the moving hand? Check the hand side and markers (e.g. hand_cluster('L') "
+        "for a left-hand trial), or lower min_peak_speed / min_travel for a slow or short reach"
+    )
 
 
 def _onset(speed: np.ndarray, peak: int, onset_fraction: float) -> int:
     below = np.flatnonzero(speed[:peak] < onset_fraction * speed[peak])
     if len(below) == 0:
-        raise ValueError(f"the hand is already moving at the first sample (speed {speed[0]:.3g} m/s, above "
-                         f"{onset_fraction:.0%} of the reach peak {speed[peak]:.3g} m/s); the recording must "
-                         "start at rest")
+        raise ValueError(
+            f"the hand is already moving at the first sample (speed {speed[0]:.3g} m/s, above "
+            f"{onset_fraction:.0%} of the reach peak {speed[peak]:.3g} m/s); the recording must "
+            "start at rest"
+        )
     return int(below[-1])
 
 
@@ -209,8 +234,8 @@ def _lift_start(height: np.ndarray, speed: np.ndarray, peaks: np.ndarray, lift_r
     bounds = [0] + valleys + [len(speed) - 1]
     for k, peak in enumerate(peaks):
         a, b = bounds[k], bounds[k + 1]
-        if height[a:b + 1].max() - height[a] >= lift_rise:
-            low = np.flatnonzero(height[a:peak + 1] - height[a] <= 0.2 * lift_rise)
+        if height[a : b + 1].max() - height[a] >= lift_rise:
+            low = np.flatnonzero(height[a : peak + 1] - height[a] <= 0.2 * lift_rise)
             return a + int(low[-1])
     return None
 
@@ -226,8 +251,10 @@ def _end(speed: np.ndarray, peak: int, peaks: np.ndarray, end_fraction: float, s
     level = end_fraction * speed[peak]
     low = np.flatnonzero(speed[peak:] < level)
     if len(low) == 0:
-        raise ValueError(f"the hand never slows below {end_fraction:.0%} of the reach peak ({level:.3g} m/s) "
-                         "after the reach; the recording ends during the movement")
+        raise ValueError(
+            f"the hand never slows below {end_fraction:.0%} of the reach peak ({level:.3g} m/s) "
+            "after the reach; the recording ends during the movement"
+        )
     first_low = peak + int(low[0])
     later = peaks[peaks > first_low]
     lift = int(later[0]) if len(later) else len(speed)
@@ -239,8 +266,12 @@ def reach_travel(reach: PoseTrajectory) -> float:
     return _travel(reach.position)
 
 
-def check_reach_consistency(reaches: Sequence[PoseTrajectory], sources: Sequence[str],
-                            keep_outliers: bool = False, bounds: tuple[float, float] = OUTLIER_RATIO) -> None:
+def check_reach_consistency(
+    reaches: Sequence[PoseTrajectory],
+    sources: Sequence[str],
+    keep_outliers: bool = False,
+    bounds: tuple[float, float] = OUTLIER_RATIO,
+) -> None:
     """Refuses (``ValueError``) or warns about reaches that are outliers among one subject's trials.
 
     A reach is an outlier when its duration or travel is below ``bounds[0]``
@@ -255,8 +286,10 @@ def check_reach_consistency(reaches: Sequence[PoseTrajectory], sources: Sequence
     if len(reaches) < 3:
         return
     lo, hi = bounds
-    measures = {"duration": np.array([r.duration for r in reaches]),
-                "travel": np.array([reach_travel(r) for r in reaches])}
+    measures = {
+        "duration": np.array([r.duration for r in reaches]),
+        "travel": np.array([reach_travel(r) for r in reaches]),
+    }
     units = {"duration": (1.0, "s"), "travel": (1e3, "mm")}
     medians = {name: float(np.median(values)) for name, values in measures.items()}
     problems = []
@@ -266,13 +299,17 @@ def check_reach_consistency(reaches: Sequence[PoseTrajectory], sources: Sequence
             ratio = values[i] / median if median > 0 else 1.0
             if not lo <= ratio <= hi:
                 scale, unit = units[name]
-                problems.append(f"{source}: reach {name} {values[i] * scale:.3g} {unit} is {ratio:.2f}x the "
-                                f"median {median * scale:.3g} {unit} of the {len(reaches)} trials")
+                problems.append(
+                    f"{source}: reach {name} {values[i] * scale:.3g} {unit} is {ratio:.2f}x the "
+                    f"median {median * scale:.3g} {unit} of the {len(reaches)} trials"
+                )
     if not problems:
         return
-    message = ("reach segmentation looks wrong for " + "; ".join(problems) + f" (allowed {lo}-{hi}x). Check that "
-               "trial's speed profile (edmps_drake.mocap.hand_speed), or leave it out; to keep it anyway pass "
-               "keep_outlier_segments=True")
+    message = (
+        "reach segmentation looks wrong for " + "; ".join(problems) + f" (allowed {lo}-{hi}x). Check that "
+        "trial's speed profile (edmps_drake.mocap.hand_speed), or leave it out; to keep it anyway pass "
+        "keep_outlier_segments=True"
+    )
     if keep_outliers:
         warnings.warn(message, SegmentationWarning, stacklevel=2)
     else:

@@ -15,6 +15,7 @@ chosen so that this preset, on noise-free markers, gives back exactly the
 ground-truth pose. Markers get 1 mm white noise and a few short gaps, so
 the whole pipeline (gaps, smoothing, hand frame, segmentation) runs on them.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,8 +35,10 @@ from .markers import MarkerTrajectories
 #: angles stay far from 0 where the rotation axis is undefined.
 DEFAULT_START_POSITION = np.array([0.35, -0.25, 0.25])
 DEFAULT_GOAL_POSITION = np.array([0.55, 0.05, 0.12])
-DEFAULT_START_QUATERNION = quat.multiply(quat.from_angle_axis(np.radians(20.0), np.array([0.0, 0.0, 1.0])),
-                                         quat.from_angle_axis(np.pi, np.array([1.0, 0.0, 0.0])))
+DEFAULT_START_QUATERNION = quat.multiply(
+    quat.from_angle_axis(np.radians(20.0), np.array([0.0, 0.0, 1.0])),
+    quat.from_angle_axis(np.pi, np.array([1.0, 0.0, 0.0])),
+)
 #: Nominal rotation of the hand during the reach: 55° about an oblique body axis.
 DEFAULT_REACH_ROTATION = np.radians(55.0) * np.array([0.3, 0.5, 0.81]) / np.linalg.norm([0.3, 0.5, 0.81])
 
@@ -76,9 +79,16 @@ class SyntheticDemos:
     motion: list[tuple[int, int]]
 
 
-def synthetic_pickup_demonstrations(n_demos: int = 5, seed: int = 0, start_pose=None, goal_pose=None,
-                                    frame_rate: float = 100.0, rest_s: float = 0.3, noise_m: float = 0.001,
-                                    gaps_per_demo: int = 2) -> SyntheticDemos:
+def synthetic_pickup_demonstrations(
+    n_demos: int = 5,
+    seed: int = 0,
+    start_pose=None,
+    goal_pose=None,
+    frame_rate: float = 100.0,
+    rest_s: float = 0.3,
+    noise_m: float = 0.001,
+    gaps_per_demo: int = 2,
+) -> SyntheticDemos:
     """``n_demos`` seeded pick-up demonstrations (see module doc).
 
     Args:
@@ -100,10 +110,13 @@ def synthetic_pickup_demonstrations(n_demos: int = 5, seed: int = 0, start_pose=
     reach_rotation = quat.to_rotation_vector(_shortest(quat.multiply(quat.conjugate(q_start), q_goal)))
     rng = np.random.default_rng(seed)
     spec = hand_cluster("R")
-    demos = [_demo(rng, k, p_start, q_start, p_goal, reach_rotation, frame_rate, rest_s, noise_m, gaps_per_demo)
-             for k in range(int(n_demos))]
-    return SyntheticDemos(markers=[d[0] for d in demos], poses=[d[1] for d in demos], spec=spec,
-                          motion=[d[2] for d in demos])
+    demos = [
+        _demo(rng, k, p_start, q_start, p_goal, reach_rotation, frame_rate, rest_s, noise_m, gaps_per_demo)
+        for k in range(int(n_demos))
+    ]
+    return SyntheticDemos(
+        markers=[d[0] for d in demos], poses=[d[1] for d in demos], spec=spec, motion=[d[2] for d in demos]
+    )
 
 
 def _shortest(q: np.ndarray) -> np.ndarray:
@@ -120,8 +133,9 @@ def _demo(rng, k, p_start, q_start, p_goal, reach_rotation, frame_rate, rest_s, 
     goal = p_goal + rng.normal(0.0, GOAL_SCATTER_M, 3)
     q0 = quat.multiply(q_start, _random_rotation(rng, START_SCATTER_RAD))
     angle = np.linalg.norm(reach_rotation) + rng.uniform(-ROTATION_ANGLE_SPREAD_RAD, ROTATION_ANGLE_SPREAD_RAD)
-    axis = quat.to_rotation_vector(quat.multiply(quat.from_rotation_vector(reach_rotation),
-                                                 _random_rotation(rng, GOAL_SCATTER_RAD)))
+    axis = quat.to_rotation_vector(
+        quat.multiply(quat.from_rotation_vector(reach_rotation), _random_rotation(rng, GOAL_SCATTER_RAD))
+    )
     rotation = angle * axis / np.linalg.norm(axis)
     height, bow = rng.uniform(*ARC_HEIGHT_RANGE_M), rng.normal(0.0, BOW_SCATTER_M)
 
@@ -153,4 +167,4 @@ def _punch_gaps(rng, markers: np.ndarray, n_gaps: int, first: int, last: int) ->
     for _ in range(n_gaps):
         length = int(rng.integers(2, 7))
         begin = int(rng.integers(first, max(first + 1, last - length)))
-        markers[begin:begin + length, int(rng.integers(markers.shape[1]))] = np.nan
+        markers[begin : begin + length, int(rng.integers(markers.shape[1]))] = np.nan

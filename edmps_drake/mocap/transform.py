@@ -16,6 +16,7 @@ Two placements of the rotation part are offered:
   directions in the world are kept; the hand frame is re-labelled as the
   gripper frame. Also rigid and identical for all demonstrations.
 """
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -29,8 +30,9 @@ from ..trajectory import PoseTrajectory
 MODES = ("world", "tool")
 
 
-def align_to_robot_start(demonstrations: Sequence[PoseTrajectory], start_position, start_quaternion,
-                         mode: str = "world") -> list[PoseTrajectory]:
+def align_to_robot_start(
+    demonstrations: Sequence[PoseTrajectory], start_position, start_quaternion, mode: str = "world"
+) -> list[PoseTrajectory]:
     """All ``demonstrations`` moved by the one rigid transform that takes the first one's
     initial pose to ``(start_position (3,) m, start_quaternion (4,) [w, x, y, z])``.
     """
@@ -49,10 +51,11 @@ def align_to_robot_start(demonstrations: Sequence[PoseTrajectory], start_positio
         translation = p_robot - rotation @ p0
         return [_world(demo, q_world, rotation, translation) for demo in demonstrations]
     q_tool = quat.multiply(quat.conjugate(q0), q_robot)
-    return [PoseTrajectory(demo.t, demo.position + (p_robot - p0), quat.multiply(demo.quaternion, q_tool))
-            for demo in demonstrations]
+    return [
+        PoseTrajectory(demo.t, demo.position + (p_robot - p0), quat.multiply(demo.quaternion, q_tool))
+        for demo in demonstrations
+    ]
 
 
-def _world(demo: PoseTrajectory, q_world: np.ndarray, rotation: np.ndarray,
-           translation: np.ndarray) -> PoseTrajectory:
+def _world(demo: PoseTrajectory, q_world: np.ndarray, rotation: np.ndarray, translation: np.ndarray) -> PoseTrajectory:
     return PoseTrajectory(demo.t, demo.position @ rotation.T + translation, quat.multiply(q_world, demo.quaternion))

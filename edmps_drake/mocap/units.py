@@ -10,6 +10,7 @@ Here the loaded positions are checked against :data:`MAX_EXTENT_M` (the
 extent of all positions, robust to where the lab's origin is) and
 :data:`MAX_SPEED_M_PER_S`, and the unit that would make them plausible is named.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,17 +43,21 @@ def check_plausible_units(source: str, t: np.ndarray, positions: np.ndarray, uni
         return
     extent = float(np.max(np.percentile(finite, 99, axis=0) - np.percentile(finite, 1, axis=0)))
     if extent > MAX_EXTENT_M:
-        raise ValueError(f"{source}: the positions span {extent:.4g} m when read as {units!r}, more than any "
-                         f"recording of a reach ({MAX_EXTENT_M:g} m); {_guess(extent, TYPICAL_EXTENT_M, units)}")
+        raise ValueError(
+            f"{source}: the positions span {extent:.4g} m when read as {units!r}, more than any "
+            f"recording of a reach ({MAX_EXTENT_M:g} m); {_guess(extent, TYPICAL_EXTENT_M, units)}"
+        )
     steps = np.linalg.norm(np.diff(points, axis=0), axis=-1) / np.diff(t)[:, None]
     steps = steps[np.isfinite(steps)]
     if len(steps):
         speed = float(np.percentile(steps, 95))
         if speed > MAX_SPEED_M_PER_S:
-            raise ValueError(f"{source}: the points move at {speed:.4g} m/s (95th percentile) when read as "
-                             f"{units!r} over the file's times, faster than a hand ({MAX_SPEED_M_PER_S:g} m/s); "
-                             f"{_guess(speed, TYPICAL_SPEED_M_PER_S, units)}, or the times are not in seconds "
-                             "(check the frame rate / the t column)")
+            raise ValueError(
+                f"{source}: the points move at {speed:.4g} m/s (95th percentile) when read as "
+                f"{units!r} over the file's times, faster than a hand ({MAX_SPEED_M_PER_S:g} m/s); "
+                f"{_guess(speed, TYPICAL_SPEED_M_PER_S, units)}, or the times are not in seconds "
+                "(check the frame rate / the t column)"
+            )
 
 
 def _guess(value: float, typical: float, units: str) -> str:

@@ -11,6 +11,7 @@ Layout (one section, as Nexus writes it)::
 
 Positions are converted to metres here, at the edge of the library.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -57,14 +58,18 @@ def load_vicon_csv(path: str | Path, units: str | None = None, check_units: bool
     # parses: refuse rather than load a wrong number.
     if text and not text.endswith(("\n", "\r")):
         last_line = text.count("\n") + 1
-        raise ValueError(f"{path}: the last line (line {last_line}) does not end with a newline, so the file "
-                         "looks truncated (an interrupted export or copy); export or copy it again, or, if "
-                         "it is complete, add a final newline")
+        raise ValueError(
+            f"{path}: the last line (line {last_line}) does not end with a newline, so the file "
+            "looks truncated (an interrupted export or copy); export or copy it again, or, if "
+            "it is complete, add a final newline"
+        )
     rows = _strip_trailing_blank_rows(split_csv_rows(text))
     _check_delimiter(path, rows[:_HEADER_LINES])
     if len(rows) < _HEADER_LINES:
-        raise ValueError(f"{path}: truncated header: {len(rows)} line(s), a Trajectories export has "
-                         f"{_HEADER_LINES} header lines (name, rate, labels, axes, units) before the frames")
+        raise ValueError(
+            f"{path}: truncated header: {len(rows)} line(s), a Trajectories export has "
+            f"{_HEADER_LINES} header lines (name, rate, labels, axes, units) before the frames"
+        )
     _check_section(path, rows[0])
     rate = _parse_rate(path, rows[1])
     labels = _parse_labels(path, rows[2])
@@ -77,8 +82,7 @@ def load_vicon_csv(path: str | Path, units: str | None = None, check_units: bool
     t = (frames - frames[0]) / rate
     if check_units:
         check_plausible_units(str(path), t, positions * scale, declared)
-    return MarkerTrajectories(t=t, labels=labels, data=positions * scale, source=str(path),
-                              first_frame=int(frames[0]))
+    return MarkerTrajectories(t=t, labels=labels, data=positions * scale, source=str(path), first_frame=int(frames[0]))
 
 
 def read_csv_text(path: Path) -> str:
@@ -116,8 +120,10 @@ def number_text_ok(cell: str) -> bool:
 
 def not_utf8_error(path: Path, error: UnicodeDecodeError) -> ValueError:
     """The error for a file that does not decode as UTF-8 (the bare decode error names neither file nor fix)."""
-    return ValueError(f"{path}: not a UTF-8 text CSV (undecodable bytes {error.object[error.start:error.end]!r}); "
-                      "export it again as CSV, or re-save it as UTF-8 text")
+    return ValueError(
+        f"{path}: not a UTF-8 text CSV (undecodable bytes {error.object[error.start : error.end]!r}); "
+        "export it again as CSV, or re-save it as UTF-8 text"
+    )
 
 
 def _strip_trailing_blank_rows(rows: list[list[str]]) -> list[list[str]]:
@@ -131,16 +137,20 @@ def _check_delimiter(path: Path, rows: list[list[str]]) -> None:
     header = [row[0] for row in rows[2:] if len(row) == 1]
     for delimiter, name in _OTHER_DELIMITERS.items():
         if header and any(delimiter in line for line in header):
-            raise ValueError(f"{path}: the header lines are separated by {name}s ({delimiter!r}), not commas; "
-                             "export the trajectories again as comma-separated CSV, or replace the "
-                             f"{name}s by commas (and decimal commas by points)")
+            raise ValueError(
+                f"{path}: the header lines are separated by {name}s ({delimiter!r}), not commas; "
+                "export the trajectories again as comma-separated CSV, or replace the "
+                f"{name}s by commas (and decimal commas by points)"
+            )
 
 
 def _check_section(path: Path, row: list[str]) -> None:
     name = row[0].strip() if row else ""
     if name != "Trajectories":
-        raise ValueError(f"{path}: not a Vicon Trajectories export: line 1 is {name!r}, expected "
-                         "'Trajectories'; export the trajectories section from Nexus as CSV")
+        raise ValueError(
+            f"{path}: not a Vicon Trajectories export: line 1 is {name!r}, expected "
+            "'Trajectories'; export the trajectories section from Nexus as CSV"
+        )
 
 
 def _parse_rate(path: Path, row: list[str]) -> float:
@@ -150,8 +160,10 @@ def _parse_rate(path: Path, row: list[str]) -> float:
     except ValueError:
         rate = float("nan")
     if not MIN_FRAME_RATE_HZ <= rate <= MAX_FRAME_RATE_HZ:  # False for NaN too
-        raise ValueError(f"{path}: line 2 must hold the frame rate in Hz, between {MIN_FRAME_RATE_HZ:g} and "
-                         f"{MAX_FRAME_RATE_HZ:g} (e.g. '100'); got {text!r}")
+        raise ValueError(
+            f"{path}: line 2 must hold the frame rate in Hz, between {MIN_FRAME_RATE_HZ:g} and "
+            f"{MAX_FRAME_RATE_HZ:g} (e.g. '100'); got {text!r}"
+        )
     return rate
 
 
@@ -165,8 +177,10 @@ def _parse_labels(path: Path, row: list[str]) -> list[str]:
         if not cell:
             continue
         if offset < 0 or offset % 3:
-            raise ValueError(f"{path}: line 3, column {column + 1}: label {cell!r} is not at the start of an "
-                             "X,Y,Z column triple; the labels line is malformed")
+            raise ValueError(
+                f"{path}: line 3, column {column + 1}: label {cell!r} is not at the start of an "
+                "X,Y,Z column triple; the labels line is malformed"
+            )
         if offset // 3 != len(labels):
             raise ValueError(f"{path}: line 3: a marker label is missing before column {column + 1}")
         labels.append(cell)
@@ -183,22 +197,28 @@ def _check_axes(path: Path, row: list[str], labels: list[str]) -> None:
     if cells != expected:
         # Only the start of the line: a whole wrong line can be hundreds of cells.
         shown = ",".join(cells[:8]) + (",..." if len(cells) > 8 else "")
-        raise ValueError(f"{path}: line 4 must be the column header 'Frame,Sub Frame' followed by X,Y,Z for each "
-                         f"of the {len(labels)} markers of line 3 ({len(expected)} cells); got {shown!r} "
-                         f"({len(cells)} cells); the header is malformed or a header line is missing")
+        raise ValueError(
+            f"{path}: line 4 must be the column header 'Frame,Sub Frame' followed by X,Y,Z for each "
+            f"of the {len(labels)} markers of line 3 ({len(expected)} cells); got {shown!r} "
+            f"({len(cells)} cells); the header is malformed or a header line is missing"
+        )
 
 
 def _parse_units(path: Path, row: list[str], labels: list[str]) -> float:
     if row and row[0].strip().isdigit():
         # A frame row where the units belong: say so instead of listing its numbers.
-        raise ValueError(f"{path}: units line missing: line 5 starts with frame number {row[0].strip()}, but it "
-                         "must give the unit of each column (',,mm,mm,mm,...'); insert the units line after "
-                         "the 'Frame,Sub Frame,X,Y,Z,...' line")
-    cells = [cell.strip() for cell in row[_FIRST_MARKER_COLUMN:_FIRST_MARKER_COLUMN + 3 * len(labels)]]
+        raise ValueError(
+            f"{path}: units line missing: line 5 starts with frame number {row[0].strip()}, but it "
+            "must give the unit of each column (',,mm,mm,mm,...'); insert the units line after "
+            "the 'Frame,Sub Frame,X,Y,Z,...' line"
+        )
+    cells = [cell.strip() for cell in row[_FIRST_MARKER_COLUMN : _FIRST_MARKER_COLUMN + 3 * len(labels)]]
     units = set(cells)
     if len(cells) != 3 * len(labels) or len(units) != 1 or units - set(UNIT_SCALE):
-        raise ValueError(f"{path}: line 5 must give one length unit for all {3 * len(labels)} coordinate "
-                         f"columns, one of {sorted(UNIT_SCALE)}; got {sorted(units)} over {len(cells)} columns")
+        raise ValueError(
+            f"{path}: line 5 must give one length unit for all {3 * len(labels)} coordinate "
+            f"columns, one of {sorted(UNIT_SCALE)}; got {sorted(units)} over {len(cells)} columns"
+        )
     return UNIT_SCALE[units.pop()]
 
 
@@ -211,18 +231,24 @@ def _parse_frames(path: Path, rows: list[list[str]], n_markers: int) -> tuple[np
     for k, row in enumerate(rows):
         line = _HEADER_LINES + k + 1
         if len(row) < width or any(cell.strip() for cell in row[width:]):
-            raise ValueError(f"{path}: line {line} has {len(row)} columns, expected {width} (Frame, Sub Frame "
-                             f"and X,Y,Z for {n_markers} markers); the file is truncated or its rows are ragged")
+            raise ValueError(
+                f"{path}: line {line} has {len(row)} columns, expected {width} (Frame, Sub Frame "
+                f"and X,Y,Z for {n_markers} markers); the file is truncated or its rows are ragged"
+            )
         frames[k] = _parse_frame_number(path, line, row)
-        positions[k] = [_parse_cell(path, line, column, cell)
-                        for column, cell in enumerate(row[_FIRST_MARKER_COLUMN:width], _FIRST_MARKER_COLUMN)]
+        positions[k] = [
+            _parse_cell(path, line, column, cell)
+            for column, cell in enumerate(row[_FIRST_MARKER_COLUMN:width], _FIRST_MARKER_COLUMN)
+        ]
     # Consecutive, not just increasing: the times, the Butterworth filter and
     # the gap limits all assume one row per frame at the file's rate.
     if np.any(np.diff(frames) != 1):
         k = int(np.argmax(np.diff(frames) != 1))
-        raise ValueError(f"{path}: frame numbers must be consecutive (one row per frame); line "
-                         f"{_HEADER_LINES + k + 2} has frame {frames[k + 1]:.0f} after frame {frames[k]:.0f}; "
-                         "export the trial again, or put missing frames back as rows with empty cells (gaps)")
+        raise ValueError(
+            f"{path}: frame numbers must be consecutive (one row per frame); line "
+            f"{_HEADER_LINES + k + 2} has frame {frames[k + 1]:.0f} after frame {frames[k]:.0f}; "
+            "export the trial again, or put missing frames back as rows with empty cells (gaps)"
+        )
     positions = positions.reshape(len(rows), n_markers, 3)
     _check_complete_triples(path, positions)
     return frames, positions
@@ -234,11 +260,14 @@ def _parse_frame_number(path: Path, line: int, row: list[str]) -> float:
             raise ValueError
         frame, sub_frame = int(row[0]), int(row[1])
     except ValueError:
-        raise ValueError(f"{path}: line {line}: Frame and Sub Frame must be integers; got "
-                         f"{_shown(row[0])}, {_shown(row[1])}") from None
+        raise ValueError(
+            f"{path}: line {line}: Frame and Sub Frame must be integers; got {_shown(row[0])}, {_shown(row[1])}"
+        ) from None
     if sub_frame != 0:
-        raise ValueError(f"{path}: line {line}: Sub Frame {sub_frame} is not supported (trajectories are "
-                         "sampled once per frame); export the Trajectories section without sub-frames")
+        raise ValueError(
+            f"{path}: line {line}: Sub Frame {sub_frame} is not supported (trajectories are "
+            "sampled once per frame); export the Trajectories section without sub-frames"
+        )
     return float(frame)
 
 
@@ -251,8 +280,10 @@ def _parse_cell(path: Path, line: int, column: int, cell: str) -> float:
     except ValueError:
         value = np.nan
     if not np.isfinite(value):
-        raise ValueError(f"{path}: line {line}, column {column + 1}: {_shown(cell)} is not a finite number "
-                         "(digits 0-9, '.', 'e' and a sign; leave the cell empty for a gap)")
+        raise ValueError(
+            f"{path}: line {line}, column {column + 1}: {_shown(cell)} is not a finite number "
+            "(digits 0-9, '.', 'e' and a sign; leave the cell empty for a gap)"
+        )
     return value
 
 
@@ -266,5 +297,7 @@ def _check_complete_triples(path: Path, positions: np.ndarray) -> None:
     partial = gaps.any(axis=2) & ~gaps.all(axis=2)
     if partial.any():
         k, marker = np.argwhere(partial)[0]
-        raise ValueError(f"{path}: line {_HEADER_LINES + k + 1}: marker number {marker + 1} has only some of "
-                         "X, Y, Z; a gap must leave all three cells empty")
+        raise ValueError(
+            f"{path}: line {_HEADER_LINES + k + 1}: marker number {marker + 1} has only some of "
+            "X, Y, Z; a gap must leave all three cells empty"
+        )

@@ -1,4 +1,5 @@
 """What a continuous pick-up run did, from its 100 Hz telemetry: per target and per perturbation."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
@@ -62,22 +63,51 @@ class Telemetry:
         rows = np.array(data, dtype=float).T
         part = {name: rows[:, sl] for name, sl in layout.items()}
         floor, width = part.get("floor_force"), part.get("width_command")
-        return cls(np.asarray(times, dtype=float).copy(), part["hand_position"], part["hand_quaternion"],
-                   part["desired_position"], part["desired_quaternion"], part["phase"][:, 0],
-                   part["stiffness"], _indices(part["target_index"][:, 0]), _indices(part["stage"][:, 0]),
-                   part["bodies"].reshape(len(rows), -1, 7), part.get("grip_force"),
-                   None if floor is None else floor[:, 0], part.get("arm_state"), part.get("arm_torque"),
-                   part.get("goal_position"), part.get("goal_quaternion"), None if width is None else width[:, 0])
+        return cls(
+            np.asarray(times, dtype=float).copy(),
+            part["hand_position"],
+            part["hand_quaternion"],
+            part["desired_position"],
+            part["desired_quaternion"],
+            part["phase"][:, 0],
+            part["stiffness"],
+            _indices(part["target_index"][:, 0]),
+            _indices(part["stage"][:, 0]),
+            part["bodies"].reshape(len(rows), -1, 7),
+            part.get("grip_force"),
+            None if floor is None else floor[:, 0],
+            part.get("arm_state"),
+            part.get("arm_torque"),
+            part.get("goal_position"),
+            part.get("goal_quaternion"),
+            None if width is None else width[:, 0],
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The trajectory.npz fields (``stage`` indexes ``stage_names``; the measured forces and the live
         goal where logged)."""
-        arrays = {"t": self.t, "hand_position": self.hand_position, "hand_quaternion": self.hand_quaternion,
-                  "desired_position": self.desired_position, "desired_quaternion": self.desired_quaternion,
-                  "phase": self.phase, "stiffness": self.stiffness, "target_index": self.target_index,
-                  "stage": self.stage, "stage_names": np.array(STAGES), "bottle_poses": self.body_poses}
-        for name in ("grip_force", "floor_force", "arm_state", "arm_torque", "goal_position", "goal_quaternion",
-                     "width_command"):
+        arrays = {
+            "t": self.t,
+            "hand_position": self.hand_position,
+            "hand_quaternion": self.hand_quaternion,
+            "desired_position": self.desired_position,
+            "desired_quaternion": self.desired_quaternion,
+            "phase": self.phase,
+            "stiffness": self.stiffness,
+            "target_index": self.target_index,
+            "stage": self.stage,
+            "stage_names": np.array(STAGES),
+            "bottle_poses": self.body_poses,
+        }
+        for name in (
+            "grip_force",
+            "floor_force",
+            "arm_state",
+            "arm_torque",
+            "goal_position",
+            "goal_quaternion",
+            "width_command",
+        ):
             if getattr(self, name) is not None:
                 arrays[name] = getattr(self, name)
         return arrays
@@ -93,8 +123,9 @@ class Telemetry:
         if not bad.any():
             return self
         n = int(np.argmax(bad))
-        return replace(self, **{f.name: getattr(self, f.name)[:n] for f in fields(self)
-                                if getattr(self, f.name) is not None})
+        return replace(
+            self, **{f.name: getattr(self, f.name)[:n] for f in fields(self) if getattr(self, f.name) is not None}
+        )
 
     @property
     def position_error(self) -> np.ndarray:
@@ -151,13 +182,14 @@ def recovery(log: Telemetry, start: float, end: float, until: float) -> tuple[fl
     inside = error[after] <= RECOVERED_WITHIN
     span = max(1, int(round(RECOVERED_FOR / max(float(np.median(np.diff(log.t))), 1e-9))))
     for k in np.flatnonzero(inside):
-        if np.all(inside[k:k + span]):          # shorter at the end of the search: what is left
+        if np.all(inside[k : k + span]):  # shorter at the end of the search: what is left
             return deviation, float(max(log.t[after[k]] - end, 0.0))
     return deviation, float("inf")
 
 
-def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alpha_s: float,
-                  excluded: list[tuple[float, float]] = ()) -> Optional[dict]:
+def assess_target(
+    log: Telemetry, index: int, bottle_slot: int, tau: float, alpha_s: float, excluded: list[tuple[float, float]] = ()
+) -> Optional[dict]:
     """Figures of the pick-up of bottle ``index`` (``bottle_slot`` in ``body_poses``), or None if its
     reach never started. ``excluded``: time windows (perturbations) left out of the tracking bars."""
     mine = log.target_index == index
@@ -194,26 +226,37 @@ def assess_target(log: Telemetry, index: int, bottle_slot: int, tau: float, alph
     reach_index = np.flatnonzero(reach)
     # Near the grasp: the last half second of the movement (phase past its value at τ - 0.5 s) and the settling.
     near = reach & (log.phase <= canonical.phase(max(tau - 0.5, 0.0), tau, alpha_s)) & (log.t > log.t[first])
-    return {"success": bool(completed and lift >= SUCCESS_HEIGHT and in_hand and tracked),
-            "completed": bool(completed), "lift_height_m": lift, "in_hand": in_hand, "tracked": tracked,
-            "max_tilt_before_grasp_rad": tilt,
-            "tracking_rms_position_m": rms(error_p), "tracking_rms_orientation_rad": rms(error_q),
-            "tracking_max_position_m": float(error_p.max()),
-            "tracking_rms_position_near_grasp_m": rms(log.position_error[near]),
-            "tracking_rms_orientation_near_grasp_rad": rms(log.orientation_error[near]),
-            "tracking_rms_position_unperturbed_m": tracked_p,
-            "tracking_rms_orientation_unperturbed_rad": tracked_q,
-            "max_neighbour_displacement_m": float(moved.max()) if moved.size else 0.0,
-            "reach_start_time_s": float(log.t[first]),
-            "reach_start_position": log.hand_position[first].tolist(),
-            "reach_start_quaternion": log.hand_quaternion[first].tolist(),
-            "reach_duration_s": float(log.t[reach_index[-1]] - log.t[first]),
-            "phase_delay_s": phase_delay(log, reach, tau, alpha_s),
-            "span_s": [float(log.t[span[0]]), float(log.t[span[-1]])]}
+    return {
+        "success": bool(completed and lift >= SUCCESS_HEIGHT and in_hand and tracked),
+        "completed": bool(completed),
+        "lift_height_m": lift,
+        "in_hand": in_hand,
+        "tracked": tracked,
+        "max_tilt_before_grasp_rad": tilt,
+        "tracking_rms_position_m": rms(error_p),
+        "tracking_rms_orientation_rad": rms(error_q),
+        "tracking_max_position_m": float(error_p.max()),
+        "tracking_rms_position_near_grasp_m": rms(log.position_error[near]),
+        "tracking_rms_orientation_near_grasp_rad": rms(log.orientation_error[near]),
+        "tracking_rms_position_unperturbed_m": tracked_p,
+        "tracking_rms_orientation_unperturbed_rad": tracked_q,
+        "max_neighbour_displacement_m": float(moved.max()) if moved.size else 0.0,
+        "reach_start_time_s": float(log.t[first]),
+        "reach_start_position": log.hand_position[first].tolist(),
+        "reach_start_quaternion": log.hand_quaternion[first].tolist(),
+        "reach_duration_s": float(log.t[reach_index[-1]] - log.t[first]),
+        "phase_delay_s": phase_delay(log, reach, tau, alpha_s),
+        "span_s": [float(log.t[span[0]]), float(log.t[span[-1]])],
+    }
 
 
-def continuity(log: Telemetry, initializations: int, period: float, excluded: list[tuple[float, float]] = (),
-               bar: float = MAX_HAND_STEP) -> dict:
+def continuity(
+    log: Telemetry,
+    initializations: int,
+    period: float,
+    excluded: list[tuple[float, float]] = (),
+    bar: float = MAX_HAND_STEP,
+) -> dict:
     """Whether the run was one continuous simulation, measured from its telemetry.
 
     Continuous: the simulator was initialized once (``initializations``), the samples run from the start
@@ -236,10 +279,17 @@ def continuity(log: Telemetry, initializations: int, period: float, excluded: li
 
     step, step_time = largest(outside)
     whole, whole_time = largest(np.ones(len(steps), dtype=bool))
-    return {"continuous": bool(initializations == 1 and starts and gap <= period * (1 + 1e-6) and step <= bar),
-            "initializations": int(initializations), "samples": int(len(t)), "max_sample_gap_s": gap,
-            "hand_step_bar_m": float(bar), "max_hand_step_m": whole, "max_hand_step_time_s": whole_time,
-            "max_hand_step_unperturbed_m": step, "max_hand_step_unperturbed_time_s": step_time}
+    return {
+        "continuous": bool(initializations == 1 and starts and gap <= period * (1 + 1e-6) and step <= bar),
+        "initializations": int(initializations),
+        "samples": int(len(t)),
+        "max_sample_gap_s": gap,
+        "hand_step_bar_m": float(bar),
+        "max_hand_step_m": whole,
+        "max_hand_step_time_s": whole_time,
+        "max_hand_step_unperturbed_m": step,
+        "max_hand_step_unperturbed_time_s": step_time,
+    }
 
 
 def reach_span(log: Telemetry, index: int) -> Optional[tuple[int, int]]:
@@ -251,8 +301,16 @@ def reach_span(log: Telemetry, index: int) -> Optional[tuple[int, int]]:
     return int(reach[int(np.argmax(log.phase[reach]))]), int(reach[-1])
 
 
-def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: float, approach_height: float,
-              time_constant: float, grasp_tilt: float = 0.0) -> tuple[np.ndarray, np.ndarray, str]:
+def live_goal(
+    log: Telemetry,
+    index: int,
+    at: int,
+    bottle_slot: int,
+    hand_yaw: float,
+    approach_height: float,
+    time_constant: float,
+    grasp_tilt: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, str]:
     """The reach's live goal (pre-grasp position (3,), quaternion (4,)) at sample ``at``, and where it came
     from: the logged goal (``"telemetry"``) or, where the telemetry has none, rebuilt from the logged pose
     of the bottle in ``bottle_slot`` as :class:`~edmps_drake.pickup.grasp_goal.GraspGoal` builds it — the
@@ -265,8 +323,9 @@ def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: f
     from .scene import bottle_grasp_pose
 
     def grasp(k):
-        return bottle_grasp_pose(pose_transform(log.body_poses[k, bottle_slot, :3], log.body_poses[k, bottle_slot, 3:]),
-                                 hand_yaw, grasp_tilt)
+        return bottle_grasp_pose(
+            pose_transform(log.body_poses[k, bottle_slot, :3], log.body_poses[k, bottle_slot, 3:]), hand_yaw, grasp_tilt
+        )
 
     mine = np.flatnonzero((log.target_index == index) & (np.arange(len(log.t)) <= at))
     # The target's samples up to ``at`` since it last became the target (the filter restarts there).
@@ -279,8 +338,7 @@ def live_goal(log: Telemetry, index: int, at: int, bottle_slot: int, hand_yaw: f
         gain = 1.0 - np.exp(-(log.t[k] - log.t[k - 1]) / time_constant)
         p_f = p_f + gain * (grasp(k).translation() - p_f)
     _, q = pose_vectors(grasp(at))
-    return (p_f + np.array([0.0, 0.0, approach_height]), q,
-            "rebuilt from the logged bottle poses")
+    return (p_f + np.array([0.0, 0.0, approach_height]), q, "rebuilt from the logged bottle poses")
 
 
 def executed_reach(log: Telemetry, span: tuple[int, int]):
@@ -302,9 +360,11 @@ def grip_figures(log: Telemetry, index: int) -> dict:
     mine = log.target_index == index
     hold = mine & (log.stage == STAGES.index("hold"))
     force = log.grip_force
-    return {"grip_force_hold_mean_N": float(force[hold].mean()) if hold.any() else nan,
-            "grip_force_hold_min_N": float(force[hold].min()) if hold.any() else nan,
-            "grip_force_max_N": float(force[mine].max()) if mine.any() else nan}
+    return {
+        "grip_force_hold_mean_N": float(force[hold].mean()) if hold.any() else nan,
+        "grip_force_hold_min_N": float(force[hold].min()) if hold.any() else nan,
+        "grip_force_max_N": float(force[mine].max()) if mine.any() else nan,
+    }
 
 
 def stage_figures(log: Telemetry, index: int) -> dict:
@@ -321,7 +381,10 @@ def stage_figures(log: Telemetry, index: int) -> dict:
             continue
         rows = np.flatnonzero(mine & (log.stage == code))
         start, end = float(log.phase[rows].max()), float(log.phase[rows[-1]])
-        figures[STAGES[code]] = {"duration_s": float(log.t[rows[-1]] - log.t[rows[0]]) + period,
-                                 "phase_start": start, "phase_end": end,
-                                 "phase_advanced": bool(start - end >= PHASE_ADVANCE)}
+        figures[STAGES[code]] = {
+            "duration_s": float(log.t[rows[-1]] - log.t[rows[0]]) + period,
+            "phase_start": start,
+            "phase_end": end,
+            "phase_advanced": bool(start - end >= PHASE_ADVANCE),
+        }
     return figures

@@ -1,5 +1,6 @@
 """The pick-up diagram: one closed loop for all bottles — plant, the EDMP driven by its canonical system,
 live goals from the bottles' measured poses, the sequencer, the controllers, telemetry and Meshcat."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -86,9 +87,15 @@ def constant_stiffness_of(skill: LearnedSkill) -> np.ndarray:
     return np.asarray(skill.stiffness.stiffness, dtype=float).mean(axis=0)
 
 
-def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], order: Sequence[int], home_pose,
-                         duration: float, speed_limit: Optional[float] = SPEED_LIMIT,
-                         reach_skills: Optional[Sequence[LearnedSkill]] = None) -> list[float]:
+def plan_reach_durations(
+    skill: LearnedSkill,
+    targets: Sequence[PickupTarget],
+    order: Sequence[int],
+    home_pose,
+    duration: float,
+    speed_limit: Optional[float] = SPEED_LIMIT,
+    reach_skills: Optional[Sequence[LearnedSkill]] = None,
+) -> list[float]:
     """τ (s) of each reach: ``duration``, stretched (to a tenth of a second) where the commanded path
     from the expected start — home for the first reach, the previous bottle's pre-grasp pose after
     it — would be faster than ``speed_limit`` (m/s; None: no limit). A DMP slowed by a factor keeps
@@ -111,15 +118,25 @@ def plan_reach_durations(skill: LearnedSkill, targets: Sequence[PickupTarget], o
     return durations
 
 
-def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *, order: Sequence[int] = None,
-                         reach_duration: float = 2.0, speed_limit: Optional[float] = SPEED_LIMIT,
-                         reach_durations: Optional[Sequence[float]] = None,
-                         time_step: float = 2e-3, stiffness: str = "variable",
-                         error_gain: float = DEFAULT_ERROR_GAIN,
-                         goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
-                         push: Optional[tuple[float, float]] = None, meshcat: Optional[Meshcat] = None,
-                         drake_models_path=None, model_error: Optional[ModelError] = None,
-                         library=None, disturbance_observer: bool = True) -> PickupDiagram:
+def build_pickup_diagram(
+    skill: LearnedSkill,
+    targets: Sequence[PickupTarget],
+    *,
+    order: Sequence[int] = None,
+    reach_duration: float = 2.0,
+    speed_limit: Optional[float] = SPEED_LIMIT,
+    reach_durations: Optional[Sequence[float]] = None,
+    time_step: float = 2e-3,
+    stiffness: str = "variable",
+    error_gain: float = DEFAULT_ERROR_GAIN,
+    goal_time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
+    push: Optional[tuple[float, float]] = None,
+    meshcat: Optional[Meshcat] = None,
+    drake_models_path=None,
+    model_error: Optional[ModelError] = None,
+    library=None,
+    disturbance_observer: bool = True,
+) -> PickupDiagram:
     """Assembles one diagram that picks up ``targets[i]`` for i in ``order`` (default: all), one after the other.
 
     Args:
@@ -158,16 +175,27 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     order = list(range(len(targets))) if order is None else [int(i) for i in order]
     builder = DiagramBuilder()
     plant, scene_graph, panda, scene = AddPandaPickupPlant(
-        builder, time_step=time_step, bottle_placements=[t.placement for t in targets],
-        drake_models_path=drake_models_path, joint_friction=None if model_error is None else model_error.friction)
+        builder,
+        time_step=time_step,
+        bottle_placements=[t.placement for t in targets],
+        drake_models_path=drake_models_path,
+        joint_friction=None if model_error is None else model_error.friction,
+    )
     constant = constant_stiffness_of(skill) if stiffness == "constant" else None
     controller, gripper = AddPandaControllers(
-        builder, plant, panda, drake_models_path=drake_models_path,
+        builder,
+        plant,
+        panda,
+        drake_models_path=drake_models_path,
         controller_kwargs={"stiffness_frame": skill.reference_quaternion, "integral_period": time_step},
-        model_error=model_error)
+        model_error=model_error,
+    )
     connect = builder.Connect
-    observer = (AddDisturbanceObserver(builder, plant, panda.arm, controller, period=time_step)
-                if disturbance_observer else None)
+    observer = (
+        AddDisturbanceObserver(builder, plant, panda.arm, controller, period=time_step)
+        if disturbance_observer
+        else None
+    )
 
     hand_body = panda.grasp_frame.body()
     X_HG = panda.grasp_frame.GetFixedPoseInBodyFrame()
@@ -175,9 +203,17 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(plant.get_body_poses_output_port(), hand.GetInputPort("body_poses"))
     connect(plant.get_body_spatial_velocities_output_port(), hand.GetInputPort("body_spatial_velocities"))
     bottles = [b.body.index() for b in scene.bottles]
-    goal = builder.AddNamedSystem("grasp_goal", GraspGoal(
-        bottles, [t.hand_yaw for t in targets], APPROACH_HEIGHT, MOVEMENT_PERIOD, goal_time_constant,
-        [t.grasp_tilt for t in targets]))
+    goal = builder.AddNamedSystem(
+        "grasp_goal",
+        GraspGoal(
+            bottles,
+            [t.hand_yaw for t in targets],
+            APPROACH_HEIGHT,
+            MOVEMENT_PERIOD,
+            goal_time_constant,
+            [t.grasp_tilt for t in targets],
+        ),
+    )
     connect(plant.get_body_poses_output_port(), goal.GetInputPort("body_poses"))
 
     skills, skill_of = reach_skill_choice(skill, library, targets)
@@ -191,22 +227,45 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     else:
         durations = [float(tau) for tau in reach_durations]
         if len(durations) != len(order):
-            raise ValueError(f"reach_durations must hold one τ per target of order ({len(order)}); got "
-                             f"{len(durations)}")
+            raise ValueError(
+                f"reach_durations must hold one τ per target of order ({len(order)}); got {len(durations)}"
+            )
     # One clock for the whole run: the canonical system's movements are the stages of every target.
-    reaches = [builder.AddNamedSystem("reach" if len(skills) == 1 else f"reach_{k}",
-                                      EdmpDiagram(s.edmp, MOVEMENT_PERIOD, durations, clock="external"))
-               for k, s in enumerate(skills)]
+    reaches = [
+        builder.AddNamedSystem(
+            "reach" if len(skills) == 1 else f"reach_{k}",
+            EdmpDiagram(s.edmp, MOVEMENT_PERIOD, durations, clock="external"),
+        )
+        for k, s in enumerate(skills)
+    ]
     edmp = reaches[0]
     if len({r.alpha_s for r in reaches}) != 1:
         raise ValueError("library: its skills' EDMPs have different α_s; the run's one clock needs one")
-    canonical = builder.AddNamedSystem("canonical", CanonicalSystem(
-        phase_plan(durations, STAGE_DURATIONS), MOVEMENT_PERIOD, edmp.alpha_s,
-        error_gain=phase_error_gains(len(order), error_gain)))
-    sequencer = builder.AddNamedSystem("task_sequencer", TaskSequencer(
-        order, durations, MOVEMENT_PERIOD, alpha_s=canonical.alpha_s, open_width=GRIPPER_OPEN,
-        closed_width=GRIPPER_CLOSED, cap_width=2.0 * BOTTLE_CAP_RADIUS, approach_height=APPROACH_HEIGHT,
-        lift_height=LIFT_HEIGHT, place_clearance=PLACE_CLEARANCE, durations=STAGE_DURATIONS))
+    canonical = builder.AddNamedSystem(
+        "canonical",
+        CanonicalSystem(
+            phase_plan(durations, STAGE_DURATIONS),
+            MOVEMENT_PERIOD,
+            edmp.alpha_s,
+            error_gain=phase_error_gains(len(order), error_gain),
+        ),
+    )
+    sequencer = builder.AddNamedSystem(
+        "task_sequencer",
+        TaskSequencer(
+            order,
+            durations,
+            MOVEMENT_PERIOD,
+            alpha_s=canonical.alpha_s,
+            open_width=GRIPPER_OPEN,
+            closed_width=GRIPPER_CLOSED,
+            cap_width=2.0 * BOTTLE_CAP_RADIUS,
+            approach_height=APPROACH_HEIGHT,
+            lift_height=LIFT_HEIGHT,
+            place_clearance=PLACE_CLEARANCE,
+            durations=STAGE_DURATIONS,
+        ),
+    )
     for reach in reaches:
         connect(hand.get_pose_output_port(), reach.get_start_pose_input_port())
     connect(hand.get_pose_output_port(), canonical.GetInputPort("measured_pose"))
@@ -222,16 +281,24 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         connect(sequencer.GetOutputPort("reach_phase"), reach.get_phase_input_port())
         connect(sequencer.GetOutputPort("reach_phase_rate"), reach.get_phase_rate_input_port())
         connect(sequencer.GetOutputPort("movement"), reach.get_movement_input_port())
-        schedulers.append(builder.AddNamedSystem(
-            "stiffness_scheduler" if len(skills) == 1 else f"stiffness_scheduler_{k}",
-            StiffnessScheduler(s.stiffness if constant is None else None,
-                               **({} if constant is None else {"stiffness": constant}))))
+        schedulers.append(
+            builder.AddNamedSystem(
+                "stiffness_scheduler" if len(skills) == 1 else f"stiffness_scheduler_{k}",
+                StiffnessScheduler(
+                    s.stiffness if constant is None else None, **({} if constant is None else {"stiffness": constant})
+                ),
+            )
+        )
         connect(sequencer.GetOutputPort("reach_phase"), schedulers[-1].get_phase_input_port())
     scheduler = schedulers[0]
     if len(skills) == 1:
         connect(goal.get_pre_grasp_pose_output_port(), edmp.get_goal_pose_input_port())
-        reach_ports = (edmp.get_desired_pose_output_port(), edmp.get_desired_spatial_velocity_output_port(),
-                       edmp.get_desired_spatial_acceleration_output_port(), scheduler.get_stiffness_output_port())
+        reach_ports = (
+            edmp.get_desired_pose_output_port(),
+            edmp.get_desired_spatial_velocity_output_port(),
+            edmp.get_desired_spatial_acceleration_output_port(),
+            scheduler.get_stiffness_output_port(),
+        )
     else:
         router = builder.AddNamedSystem("skill_router", SkillRouter(skill_of, [s.mean.goal_pose for s in skills]))
         connect(sequencer.GetOutputPort("target"), router.GetInputPort("target"))
@@ -240,11 +307,13 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
             connect(router.GetOutputPort(f"goal_pose_{k}"), reach.get_goal_pose_input_port())
             connect(reach.get_desired_pose_output_port(), router.GetInputPort(f"reach_pose_{k}"))
             connect(reach.get_desired_spatial_velocity_output_port(), router.GetInputPort(f"reach_velocity_{k}"))
-            connect(reach.get_desired_spatial_acceleration_output_port(),
-                    router.GetInputPort(f"reach_acceleration_{k}"))
+            connect(
+                reach.get_desired_spatial_acceleration_output_port(), router.GetInputPort(f"reach_acceleration_{k}")
+            )
             connect(sched.get_stiffness_output_port(), router.GetInputPort(f"reach_stiffness_{k}"))
-        reach_ports = tuple(router.GetOutputPort(f"reach_{name}")
-                            for name in ("pose", "velocity", "acceleration", "stiffness"))
+        reach_ports = tuple(
+            router.GetOutputPort(f"reach_{name}") for name in ("pose", "velocity", "acceleration", "stiffness")
+        )
     for port, name in zip(reach_ports, ("reach_pose", "reach_velocity", "reach_acceleration", "reach_stiffness")):
         connect(port, sequencer.GetInputPort(name))
     connect(goal.get_grasp_pose_output_port(), sequencer.GetInputPort("grasp_pose"))
@@ -275,8 +344,10 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     connect(plant.get_body_poses_output_port(), telemetry.GetInputPort("body_poses"))
     # Measured forces: finger-bottle and bottle-floor contact, and the controller's actual torques.
     fingers = [plant.GetBodyByName(name, panda.hand).index() for name in ("panda_leftfinger", "panda_rightfinger")]
-    forces = builder.AddNamedSystem("contact_forces", ContactForceSensor(
-        [([fingers[0]], bottles), ([fingers[1]], bottles), (bottles, [scene.floor_body.index()])]))
+    forces = builder.AddNamedSystem(
+        "contact_forces",
+        ContactForceSensor([([fingers[0]], bottles), ([fingers[1]], bottles), (bottles, [scene.floor_body.index()])]),
+    )
     connect(plant.get_contact_results_output_port(), forces.get_contact_results_input_port())
     connect(forces.get_normal_forces_output_port(), telemetry.GetInputPort("contact_forces"))
     connect(plant.get_state_output_port(panda.arm), telemetry.GetInputPort("arm_state"))
@@ -287,8 +358,9 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
     pusher = None
     if push is not None:
         force, start = push
-        pusher = builder.AddNamedSystem("push", BodyPush(hand_body.index(), X_HG.translation(),
-                                                         float(force) * PUSH_DIRECTION, start, PUSH_DURATION))
+        pusher = builder.AddNamedSystem(
+            "push", BodyPush(hand_body.index(), X_HG.translation(), float(force) * PUSH_DIRECTION, start, PUSH_DURATION)
+        )
         connect(pusher.get_spatial_forces_output_port(), plant.get_applied_spatial_force_input_port())
 
     visualizer = None
@@ -297,9 +369,29 @@ def build_pickup_diagram(skill: LearnedSkill, targets: Sequence[PickupTarget], *
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
     diagram = builder.Build()
     diagram.set_name("continuous_pickup")
-    return PickupDiagram(diagram, plant, scene, panda, edmp, canonical, scheduler, sequencer, goal, telemetry, log,
-                         list(targets), order, durations, float(time_step),
-                         stiffness, constant, pusher, visualizer, reach_skills, observer)
+    return PickupDiagram(
+        diagram,
+        plant,
+        scene,
+        panda,
+        edmp,
+        canonical,
+        scheduler,
+        sequencer,
+        goal,
+        telemetry,
+        log,
+        list(targets),
+        order,
+        durations,
+        float(time_step),
+        stiffness,
+        constant,
+        pusher,
+        visualizer,
+        reach_skills,
+        observer,
+    )
 
 
 def reach_skill_choice(skill: LearnedSkill, library, targets: Sequence[PickupTarget]) -> tuple[list, list[int]]:
@@ -308,5 +400,5 @@ def reach_skill_choice(skill: LearnedSkill, library, targets: Sequence[PickupTar
     if library is None:
         return [skill], [0] * len(targets)
     chosen = [library.explain(t.pre_grasp_pose[1]).skill for t in targets]
-    used = sorted(set(chosen))          # one EDMP block for each skill some target uses
+    used = sorted(set(chosen))  # one EDMP block for each skill some target uses
     return [library.skills_[k] for k in used], [used.index(k) for k in chosen]

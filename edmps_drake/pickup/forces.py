@@ -1,6 +1,7 @@
 """Forces a pick-up run measures rather than states: contact normal forces from the plant's contact
 results (grip, floor) and the task-space force of the controller's actual joint torques (the pull back
 of a push)."""
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -43,8 +44,9 @@ class ContactForceSensor(LeafSystem):
                             self._pairs[key].append(k)
         self._n = len(pairs)
         self._results = self.DeclareAbstractInputPort("contact_results", AbstractValue.Make(ContactResults()))
-        self.DeclareVectorOutputPort("normal_forces", self._n, self._calc,
-                                     prerequisites_of_calc={self._results.ticket()})
+        self.DeclareVectorOutputPort(
+            "normal_forces", self._n, self._calc, prerequisites_of_calc={self._results.ticket()}
+        )
 
     def get_contact_results_input_port(self):
         return self._results
@@ -66,8 +68,9 @@ class ContactForceSensor(LeafSystem):
         output.SetFromVector(forces)
 
 
-def task_space_forces(plant: MultibodyPlant, frame, arm_state: np.ndarray, arm_torque: np.ndarray,
-                      arm_model) -> np.ndarray:
+def task_space_forces(
+    plant: MultibodyPlant, frame, arm_state: np.ndarray, arm_torque: np.ndarray, arm_model
+) -> np.ndarray:
     """The force (N, world, (N, 3)) the arm's joint torques exert at ``frame`` beyond gravity.
 
     For each sample of ``arm_state`` ``(N, 14)`` (q, v of the 7 arm joints) and ``arm_torque`` ``(N, 7)``
@@ -81,8 +84,9 @@ def task_space_forces(plant: MultibodyPlant, frame, arm_state: np.ndarray, arm_t
     arm_state = np.atleast_2d(np.asarray(arm_state, float))
     arm_torque = np.atleast_2d(np.asarray(arm_torque, float))
     if arm_state.shape[1:] != (14,) or arm_torque.shape != (len(arm_state), 7):
-        raise ValueError(f"arm_state must be (N, 14) and arm_torque (N, 7); got {arm_state.shape} and "
-                         f"{arm_torque.shape}")
+        raise ValueError(
+            f"arm_state must be (N, 14) and arm_torque (N, 7); got {arm_state.shape} and {arm_torque.shape}"
+        )
     context = plant.CreateDefaultContext()
     arm_v = plant.GetVelocitiesFromArray(arm_model, np.arange(plant.num_velocities(), dtype=float)).astype(int)
     world = plant.world_frame()
@@ -91,8 +95,9 @@ def task_space_forces(plant: MultibodyPlant, frame, arm_state: np.ndarray, arm_t
         plant.SetPositions(context, arm_model, x[:7])
         M = plant.CalcMassMatrix(context)[np.ix_(arm_v, arm_v)]
         tau_g = plant.CalcGravityGeneralizedForces(context)[arm_v]
-        J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, [0.0, 0.0, 0.0], world,
-                                              world)[:, arm_v]
+        J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame, [0.0, 0.0, 0.0], world, world)[
+            :, arm_v
+        ]
         M_inv_J = np.linalg.solve(M, J.T)
         wrench = np.linalg.solve(J @ M_inv_J, M_inv_J.T @ (tau + tau_g))
         forces[k] = wrench[3:]

@@ -60,17 +60,23 @@ class GraspGoal(LeafSystem):
     unfiltered pose.
     """
 
-    def __init__(self, bottle_bodies: Sequence, hand_yaws: Sequence[float], approach_height: float,
-                 dt: float, time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
-                 grasp_tilts: Sequence[float] | None = None):
+    def __init__(
+        self,
+        bottle_bodies: Sequence,
+        hand_yaws: Sequence[float],
+        approach_height: float,
+        dt: float,
+        time_constant: float = DEFAULT_GOAL_TIME_CONSTANT,
+        grasp_tilts: Sequence[float] | None = None,
+    ):
         """Args:
-            bottle_bodies: BodyIndex of each bottle that can be a target.
-            hand_yaws: hand yaw (rad) of the top grasp of each, about world z.
-            approach_height: height (m) of the pre-grasp pose above the grasp pose, >= 0.
-            dt: filter period (s), > 0.
-            time_constant: T (s), > 0.
-            grasp_tilts: the hand's tilt about its closing axis for each (rad; 0: top grasp, π/2: side grasp,
-                ``bottle_grasp_pose``); None: all top grasps.
+        bottle_bodies: BodyIndex of each bottle that can be a target.
+        hand_yaws: hand yaw (rad) of the top grasp of each, about world z.
+        approach_height: height (m) of the pre-grasp pose above the grasp pose, >= 0.
+        dt: filter period (s), > 0.
+        time_constant: T (s), > 0.
+        grasp_tilts: the hand's tilt about its closing axis for each (rad; 0: top grasp, π/2: side grasp,
+            ``bottle_grasp_pose``); None: all top grasps.
         """
         LeafSystem.__init__(self)
         self._bodies = [int(b) for b in bottle_bodies]
@@ -79,8 +85,10 @@ class GraspGoal(LeafSystem):
         if len(self._tilts) != len(self._yaws):
             raise ValueError(f"grasp_tilts must have one tilt per bottle ({len(self._yaws)}); got {len(self._tilts)}")
         if len(self._bodies) != len(self._yaws) or not self._bodies:
-            raise ValueError(f"bottle_bodies and hand_yaws must have the same, non-zero length; got "
-                             f"{len(self._bodies)} and {len(self._yaws)}")
+            raise ValueError(
+                f"bottle_bodies and hand_yaws must have the same, non-zero length; got "
+                f"{len(self._bodies)} and {len(self._yaws)}"
+            )
         if not (np.isfinite(approach_height) and approach_height >= 0.0):
             raise ValueError(f"approach_height must be a non-negative length in m; got {approach_height!r}")
         self._lift = np.array([0.0, 0.0, float(approach_height)])
@@ -91,13 +99,21 @@ class GraspGoal(LeafSystem):
         self._target = self.DeclareVectorInputPort("target", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
         depends = {self.xd_ticket(), self._poses.ticket(), self._target.ticket()}
-        self.DeclareAbstractOutputPort("grasp_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_grasp, prerequisites_of_calc=depends)
-        self.DeclareAbstractOutputPort("pre_grasp_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_pre_grasp, prerequisites_of_calc=depends)
-        self.DeclareAbstractOutputPort("measured_grasp_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_measured,
-                                       prerequisites_of_calc={self._poses.ticket(), self._target.ticket()})
+        self.DeclareAbstractOutputPort(
+            "grasp_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_grasp, prerequisites_of_calc=depends
+        )
+        self.DeclareAbstractOutputPort(
+            "pre_grasp_pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_pre_grasp,
+            prerequisites_of_calc=depends,
+        )
+        self.DeclareAbstractOutputPort(
+            "measured_grasp_pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_measured,
+            prerequisites_of_calc={self._poses.ticket(), self._target.ticket()},
+        )
 
     def get_grasp_pose_output_port(self):
         return self.GetOutputPort("grasp_pose")
@@ -115,8 +131,7 @@ class GraspGoal(LeafSystem):
         return index
 
     def _measured(self, context, index: int) -> RigidTransform:
-        return bottle_grasp_pose(self._poses.Eval(context)[self._bodies[index]], self._yaws[index],
-                                 self._tilts[index])
+        return bottle_grasp_pose(self._poses.Eval(context)[self._bodies[index]], self._yaws[index], self._tilts[index])
 
     def _filtered(self, context) -> RigidTransform:
         index = self._target_index(context)

@@ -1,5 +1,6 @@
 """A simulator monitor that stops a run by name when the plant's state is non-finite or the arm leaves
 its joint limits (a push that throws the arm), before SceneGraph or the report meet the garbage."""
+
 from __future__ import annotations
 
 import math
@@ -39,8 +40,15 @@ class ArmStateMonitor:
     once per step (a few microseconds), vectorized.
     """
 
-    def __init__(self, plant: MultibodyPlant, arm_model, *, position_tolerance: Optional[float] = None,
-                 velocity_factor: Optional[float] = None, joint_names: Optional[Sequence[str]] = None):
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        arm_model,
+        *,
+        position_tolerance: Optional[float] = None,
+        velocity_factor: Optional[float] = None,
+        joint_names: Optional[Sequence[str]] = None,
+    ):
         """``position_tolerance`` (rad, default :data:`POSITION_TOLERANCE`), ``velocity_factor`` (default:
         :data:`MAX_STEP_ANGLE` per ``plant.time_step()``, per joint, over its rated speed); ``joint_names``: the arm joints to watch (default: every 1-dof joint
         of ``arm_model``, in order)."""
@@ -48,11 +56,13 @@ class ArmStateMonitor:
         if not (np.isfinite(position_tolerance) and position_tolerance >= 0.0):
             raise ValueError(f"position_tolerance must be a non-negative angle in rad; got {position_tolerance!r}")
         if velocity_factor is not None and not (np.isfinite(velocity_factor) and velocity_factor > 0.0):
-            raise ValueError(f"velocity_factor must be a positive multiple of the velocity limits; "
-                             f"got {velocity_factor!r}")
+            raise ValueError(
+                f"velocity_factor must be a positive multiple of the velocity limits; got {velocity_factor!r}"
+            )
         self._plant = plant
-        joints = [plant.get_joint(j) for j in plant.GetJointIndices(arm_model)
-                  if plant.get_joint(j).num_positions() == 1]
+        joints = [
+            plant.get_joint(j) for j in plant.GetJointIndices(arm_model) if plant.get_joint(j).num_positions() == 1
+        ]
         if joint_names is not None:
             by_name = {j.name(): j for j in joints}
             joints = [by_name[n] for n in joint_names]
@@ -70,15 +80,21 @@ class ArmStateMonitor:
         # One vectorized test per step: r = |x[index] - centre| / half, over the arm's positions (centre and
         # half-width of the rated range) then velocities (0 and the rated speed); r > 1 is beyond a rated
         # limit, r > stop beyond the stop bar (the position tolerance, the velocity factor).
-        self._index = np.concatenate([[j.position_start() for j in joints],
-                                      plant.num_positions() + np.array([j.velocity_start() for j in joints])])
+        self._index = np.concatenate(
+            [
+                [j.position_start() for j in joints],
+                plant.num_positions() + np.array([j.velocity_start() for j in joints]),
+            ]
+        )
         # A joint without a finite limit is not tested on it (r stays 0).
         limited = np.isfinite(np.concatenate([self._rated_upper - self._rated_lower, self._speed]))
         half = np.where(limited[:n], 0.5 * (self._rated_upper - self._rated_lower), 1.0)
-        self._centre = np.concatenate([np.where(limited[:n], 0.5 * (self._rated_upper + self._rated_lower), 0.0),
-                                       np.zeros(n)])
-        self._inverse_half = np.where(limited, 1.0 / np.concatenate([half, np.where(limited[n:], self._speed, 1.0)]),
-                                      0.0)
+        self._centre = np.concatenate(
+            [np.where(limited[:n], 0.5 * (self._rated_upper + self._rated_lower), 0.0), np.zeros(n)]
+        )
+        self._inverse_half = np.where(
+            limited, 1.0 / np.concatenate([half, np.where(limited[n:], self._speed, 1.0)]), 0.0
+        )
         self._stop = np.concatenate([(half + position_tolerance) / half, self._factor])
         self._n = n
         self._state_names = None
@@ -94,16 +110,16 @@ class ArmStateMonitor:
     @property
     def peak_speed_ratio(self) -> np.ndarray:
         """Largest |v| / rated velocity limit seen so far, per arm joint."""
-        return self._peak[self._n:].copy()
+        return self._peak[self._n :].copy()
 
     @property
     def peak_limit_excursion(self) -> np.ndarray:
         """Farthest (rad) each arm joint went beyond its rated position limit so far (0: never)."""
         half = np.nan_to_num(0.5 * (self._rated_upper - self._rated_lower), posinf=0.0)
-        return np.maximum(self._peak[:self._n] - 1.0, 0.0) * half
+        return np.maximum(self._peak[: self._n] - 1.0, 0.0) * half
 
     def __call__(self, root_context) -> EventStatus:
-        if root_context is not self._root:          # the simulator passes the same root context every step
+        if root_context is not self._root:  # the simulator passes the same root context every step
             self._root, self._plant_context = root_context, self._plant.GetMyContextFromRoot(root_context)
         message = self.check(self._plant.GetPositionsAndVelocities(self._plant_context), root_context.get_time())
         if message is None:
@@ -121,7 +137,7 @@ class ArmStateMonitor:
         ratio = np.abs(x[self._index] - self._centre)
         ratio *= self._inverse_half
         np.maximum(self._peak, ratio, out=self._peak)
-        if ratio.max() <= 1.0:                       # the common case: everything within its rated limits
+        if ratio.max() <= 1.0:  # the common case: everything within its rated limits
             return None
         n = self._n
         over = (ratio[n:] > 1.0) & np.isnan(self.first_over_speed_s)
@@ -135,8 +151,10 @@ class ArmStateMonitor:
             rated = self._rated_lower[k] if value < self._centre[k] else self._rated_upper[k]
             return f"arm joint {k + 1} beyond its position limit ({value:.4f} rad, limit {rated:.4f}) at {time:.2f} s"
         k -= n
-        return (f"arm joint {k + 1} beyond its velocity limit ({value:.2f} rad/s, limit {self._speed[k]:.2f} "
-                f"x {self._factor[k]:.3g}) at {time:.2f} s")
+        return (
+            f"arm joint {k + 1} beyond its velocity limit ({value:.2f} rad/s, limit {self._speed[k]:.2f} "
+            f"x {self._factor[k]:.3g}) at {time:.2f} s"
+        )
 
     def _state_name_list(self) -> list:
         if self._state_names is None:

@@ -1,5 +1,6 @@
 """Straight rest-to-rest pose segments on the clock: a :class:`~edmps_drake.pickup.stages.StagePrimitive`
 whose progress is time, u = (t - t0) / duration (for references played by time, e.g. controller tests)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass

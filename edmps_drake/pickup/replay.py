@@ -10,6 +10,7 @@ on the recorded ``width_command``, so the hand closes on the bottles and lifts
 them as in the run. No Python runs inside the simulation: what the pick-up takes beyond this replay
 is the cost of its own systems (:func:`overhead` in ``benchmarks/bench_simulation.py``).
 """
+
 from __future__ import annotations
 
 import time
@@ -91,9 +92,15 @@ def _selection(rows: int, columns: int, pairs: Sequence[tuple[int, int]]) -> np.
     return S
 
 
-def build_replay_diagram(targets: Sequence[PickupTarget], log: Telemetry, *, time_step: float = 2e-3,
-                         drake_models_path=None, joint_friction=None,
-                         end_time: Optional[float] = None) -> ReplayDiagram:
+def build_replay_diagram(
+    targets: Sequence[PickupTarget],
+    log: Telemetry,
+    *,
+    time_step: float = 2e-3,
+    drake_models_path=None,
+    joint_friction=None,
+    end_time: Optional[float] = None,
+) -> ReplayDiagram:
     """The pick-up's plant with ``targets``' bottles, replaying ``log`` (a run's telemetry, with its
     ``arm_state`` and ``width_command``) up to ``end_time`` (s; default its last sample).
 
@@ -102,20 +109,35 @@ def build_replay_diagram(targets: Sequence[PickupTarget], log: Telemetry, *, tim
     if log.width_command is None:
         raise ValueError("log: a replay needs the run's width_command telemetry (record it with this version)")
     builder = DiagramBuilder()
-    plant, _, panda, _ = AddPandaPickupPlant(builder, time_step=time_step,
-                                             bottle_placements=[t.placement for t in targets],
-                                             drake_models_path=drake_models_path, joint_friction=joint_friction)
+    plant, _, panda, _ = AddPandaPickupPlant(
+        builder,
+        time_step=time_step,
+        bottle_placements=[t.placement for t in targets],
+        drake_models_path=drake_models_path,
+        joint_friction=joint_friction,
+    )
     model, model_panda = MakePandaControllerPlant(drake_models_path)
     # The model's q and v: the arm's 7 joints then the two fingers (checked, not assumed).
-    arm_q = [model.GetJointByName(n, model_panda.arm).position_start() for n in
-             [model.get_joint(j).name() for j in model.GetJointIndices(model_panda.arm)
-              if model.get_joint(j).num_positions() == 1]]
+    arm_q = [
+        model.GetJointByName(n, model_panda.arm).position_start()
+        for n in [
+            model.get_joint(j).name()
+            for j in model.GetJointIndices(model_panda.arm)
+            if model.get_joint(j).num_positions() == 1
+        ]
+    ]
     if arm_q != list(range(7)) or model.num_positions() != 9:
         raise ValueError("the controller model's positions must be the 7 arm joints then the 2 fingers")
     # Fingers: no gain in the IDC (its finger output is dropped; the gripper law drives them).
-    idc = builder.AddSystem(InverseDynamicsController(
-        model, kp=np.r_[np.full(7, REPLAY_KP), 0.0, 0.0], ki=np.zeros(9), kd=np.r_[np.full(7, REPLAY_KD), 0.0, 0.0],
-        has_reference_acceleration=True))
+    idc = builder.AddSystem(
+        InverseDynamicsController(
+            model,
+            kp=np.r_[np.full(7, REPLAY_KP), 0.0, 0.0],
+            ki=np.zeros(9),
+            kd=np.r_[np.full(7, REPLAY_KD), 0.0, 0.0],
+            has_reference_acceleration=True,
+        )
+    )
 
     # Estimated state: [q_arm, q_fingers, v_arm, v_fingers] from the plant's arm (q 7, v 7) and hand (4).
     measured = builder.AddSystem(Multiplexer([14, 4]))
@@ -144,8 +166,9 @@ def build_replay_diagram(targets: Sequence[PickupTarget], log: Telemetry, *, tim
     builder.Connect(idc.get_output_port_control(), arm_torque.get_input_port())
     builder.Connect(arm_torque.get_output_port(), plant.get_actuation_input_port(panda.arm))
 
-    width = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
-        log.t, np.asarray(log.width_command, float)[None, :])))
+    width = builder.AddSystem(
+        TrajectorySource(PiecewisePolynomial.ZeroOrderHold(log.t, np.asarray(log.width_command, float)[None, :]))
+    )
     gripper = builder.AddSystem(MakePandaGripperLaw())
     builder.Connect(width.get_output_port(), gripper.GetInputPort("width_command"))
     builder.Connect(plant.get_state_output_port(panda.hand), gripper.GetInputPort("hand_state"))

@@ -1,4 +1,5 @@
 """The pick-up scenario: learn a reach, pick up every bottle in one continuous simulation, report."""
+
 from __future__ import annotations
 
 import functools
@@ -26,13 +27,33 @@ from ..systems.edmp.canonical_system import DEFAULT_ERROR_GAIN
 from ..trajectory import PoseTrajectory
 from ..systems.robot.model_error import ModelError, check_model_error
 from .sequencer import STAGE_DURATIONS, STAGES
-from .assess import (RECOVERED_WITHIN, SUCCESS_HEIGHT, Telemetry, assess_target, continuity, executed_reach,
-                     grip_figures, live_goal, reach_span, recovery, stage_figures)
+from .assess import (
+    RECOVERED_WITHIN,
+    SUCCESS_HEIGHT,
+    Telemetry,
+    assess_target,
+    continuity,
+    executed_reach,
+    grip_figures,
+    live_goal,
+    reach_span,
+    recovery,
+    stage_figures,
+)
 from .forces import task_space_forces
 from .grasp_goal import DEFAULT_GOAL_TIME_CONSTANT
 from .scene import FLOOR_HEIGHT
-from .diagram import (LOG_PERIOD, PUSH_DIRECTION, PUSH_DURATION, SETTLE, SPEED_LIMIT, PickupDiagram,
-                      build_pickup_diagram, plan_reach_durations, reach_skill_choice)
+from .diagram import (
+    LOG_PERIOD,
+    PUSH_DIRECTION,
+    PUSH_DURATION,
+    SETTLE,
+    SPEED_LIMIT,
+    PickupDiagram,
+    build_pickup_diagram,
+    plan_reach_durations,
+    reach_skill_choice,
+)
 from .targets import APPROACH_HEIGHT, PickupTarget, ReachabilityChecker, check_placement, plan_targets
 from .monitor import ArmStateMonitor
 
@@ -227,8 +248,9 @@ def synthetic_goal_pose() -> tuple[np.ndarray, np.ndarray]:
     return target.pre_grasp_pose
 
 
-def pickup_demonstrations(demos: str | Sequence = "synthetic", seed: int = 0, start_pose=None,
-                          progress: Callable[[str], None] = print) -> list[PoseTrajectory]:
+def pickup_demonstrations(
+    demos: str | Sequence = "synthetic", seed: int = 0, start_pose=None, progress: Callable[[str], None] = print
+) -> list[PoseTrajectory]:
     """The reach demonstrations, segmented and mapped to the robot's start pose (paper Sec. 3.2).
 
     ``demos`` is ``"synthetic"`` (five seeded built-in demonstrations, as markers),
@@ -237,8 +259,9 @@ def pickup_demonstrations(demos: str | Sequence = "synthetic", seed: int = 0, st
     """
     start_pose = robot_start_pose() if start_pose is None else start_pose
     if isinstance(demos, str) and demos == "synthetic":
-        synthetic = synthetic_pickup_demonstrations(n_demos=5, seed=seed, start_pose=start_pose,
-                                                    goal_pose=synthetic_goal_pose())
+        synthetic = synthetic_pickup_demonstrations(
+            n_demos=5, seed=seed, start_pose=start_pose, goal_pose=synthetic_goal_pose()
+        )
         poses = demonstrations_as_poses(synthetic.markers, synthetic.spec)
         progress(f"built-in demonstrations: {len(poses)} synthetic marker recordings (seed {seed})")
     else:
@@ -248,8 +271,9 @@ def pickup_demonstrations(demos: str | Sequence = "synthetic", seed: int = 0, st
     return align_to_robot_start(poses, *start_pose)
 
 
-def learn_pickup_skill(demos: str | Sequence = "synthetic", seed: int = 0, start_pose=None,
-                       progress: Callable[[str], None] = print) -> LearnedSkill:
+def learn_pickup_skill(
+    demos: str | Sequence = "synthetic", seed: int = 0, start_pose=None, progress: Callable[[str], None] = print
+) -> LearnedSkill:
     """Learns the reach from :func:`pickup_demonstrations` (same arguments)."""
     mapped = pickup_demonstrations(demos, seed, start_pose, progress)
     # The robot starts at rest, whatever speed the segmented demonstrations start with.
@@ -270,8 +294,9 @@ def reach_windows(durations: Sequence[float]) -> list[tuple[float, float]]:
     return windows
 
 
-def moved_placement(targets: list[PickupTarget], index: int, distance: float,
-                    placement=None) -> tuple[tuple[float, float, float], np.ndarray]:
+def moved_placement(
+    targets: list[PickupTarget], index: int, distance: float, placement=None
+) -> tuple[tuple[float, float, float], np.ndarray]:
     """Where ``--move-target`` puts bottle ``index``: ``distance`` m in the table plane, directly away
     from its nearest neighbour; returns (placement, unit direction (2,))."""
     here = np.asarray(targets[index].placement[:2] if placement is None else placement[:2], float)
@@ -282,13 +307,21 @@ def moved_placement(targets: list[PickupTarget], index: int, distance: float,
     return (float(x), float(y), float(targets[index].placement[2])), direction
 
 
-def planned_reach_windows(skill: LearnedSkill, targets: list[PickupTarget], order: Sequence[int] | None = None,
-                          options: PickupOptions = PickupOptions(), drake_models_path=None) -> list[tuple]:
+def planned_reach_windows(
+    skill: LearnedSkill,
+    targets: list[PickupTarget],
+    order: Sequence[int] | None = None,
+    options: PickupOptions = PickupOptions(),
+    drake_models_path=None,
+) -> list[tuple]:
     """Nominal (start, end) times (s) of the reaches of a run without perturbations, e.g. to place a
     ``move_target`` in one."""
     order = list(range(len(targets))) if order is None else list(order)
-    return reach_windows(plan_reach_durations(skill, targets, order, robot_start_pose(drake_models_path),
-                                              options.reach_duration, options.speed_limit))
+    return reach_windows(
+        plan_reach_durations(
+            skill, targets, order, robot_start_pose(drake_models_path), options.reach_duration, options.speed_limit
+        )
+    )
 
 
 def _check_move(targets, order, durations, options: PickupOptions, checker: ReachabilityChecker) -> None:
@@ -297,12 +330,15 @@ def _check_move(targets, order, durations, options: PickupOptions, checker: Reac
     windows = reach_windows(durations)
     slot = next((k for k, (a, b) in enumerate(windows) if a < at < b), None)
     if slot is None:
-        raise ValueError(f"--move-target {distance}@{at}: T must fall in a reach; the reaches run at "
-                         + ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in windows))
+        raise ValueError(
+            f"--move-target {distance}@{at}: T must fall in a reach; the reaches run at "
+            + ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in windows)
+        )
     index = order[slot]
     placement, _ = moved_placement(targets, index, distance)
-    moved = PickupTarget(targets[index].name, targets[index].colour, placement, targets[index].hand_yaw,
-                         targets[index].grasp_tilt)
+    moved = PickupTarget(
+        targets[index].name, targets[index].colour, placement, targets[index].hand_yaw, targets[index].grasp_tilt
+    )
     check_placement(f"{moved.name} (moved by --move-target)", placement)
     for stage, (p, q) in (("pre-grasp", moved.pre_grasp_pose), ("grasp", moved.grasp_pose)):
         checker.check(f"{moved.name} moved by --move-target ({stage})", p, q)
@@ -321,9 +357,14 @@ def _relocate(pd: PickupDiagram, context, distance: float) -> dict:
     after = np.array([placement[0], placement[1], before[2]])
     pd.plant.SetFreeBodyPose(plant_context, body, RigidTransform(RotationMatrix(X.rotation()), after))
     pd.plant.SetFreeBodySpatialVelocity(plant_context, body, SpatialVelocity.Zero())
-    return {"target": pd.targets[index].name, "target_index": index, "from": before.tolist(),
-            "to": after.tolist(), "direction": [float(direction[0]), float(direction[1]), 0.0],
-            "stage": pd.sequencer.stage(seq_context)}
+    return {
+        "target": pd.targets[index].name,
+        "target_index": index,
+        "from": before.tolist(),
+        "to": after.tolist(),
+        "direction": [float(direction[0]), float(direction[1]), 0.0],
+        "stage": pd.sequencer.stage(seq_context),
+    }
 
 
 def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict, Telemetry]:
@@ -352,8 +393,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
         # A single BLAS thread: the controller's 6x6 / 7x7 algebra runs every step, and thread
         # hand-offs cost far more than the arithmetic (10x on a busy 2-core machine).
         with threadpool_limits(limits=1, user_api="blas"):
-            while (monitor.failure is None and pd.sequencer.stage(seq_context) != "done"
-                   and t < max_time - 1e-9):
+            while monitor.failure is None and pd.sequencer.stage(seq_context) != "done" and t < max_time - 1e-9:
                 stop = min(t + CHUNK, max_time)
                 if move_at is not None and t < move_at <= stop:
                     stop = move_at
@@ -361,7 +401,7 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
                 simulator.AdvanceTo(stop)
                 wall += time.perf_counter() - start
                 cpu += time.process_time() - start_cpu
-                t = context.get_time()           # earlier than ``stop`` when the monitor stopped the run
+                t = context.get_time()  # earlier than ``stop`` when the monitor stopped the run
                 if monitor.failure is not None:
                     break
                 if move_at is not None and abs(t - move_at) < 1e-12:
@@ -374,8 +414,10 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
         if monitor.failure is not None:
             facts["error"] = f"{monitor.failure}; stage {pd.sequencer.stage(seq_context)!r}"
         elif pd.sequencer.stage(seq_context) != "done":
-            facts["error"] = (f"stopped at {t:.1f} s simulated (max_time) before every bottle was done; "
-                              f"stage {pd.sequencer.stage(seq_context)!r}")
+            facts["error"] = (
+                f"stopped at {t:.1f} s simulated (max_time) before every bottle was done; "
+                f"stage {pd.sequencer.stage(seq_context)!r}"
+            )
     except KeyboardInterrupt:
         # Ctrl-C: the run stops here, and what was simulated is kept: the report of the bottles
         # done so far and the trajectory up to now are written as after any other early stop.
@@ -384,10 +426,14 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
         facts["error"] = f"{type(error).__name__} at {context.get_time():.2f} s simulated: {error}"
     finally:
         log = pd.log.FindLog(context)
-        facts.update(sim_time_s=float(context.get_time()), wall_time_s=wall, cpu_time_s=cpu,
-                     peak_joint_speed_ratio=monitor.peak_speed_ratio.tolist(),
-                     peak_joint_limit_excursion_rad=monitor.peak_limit_excursion.tolist(),
-                     first_over_speed_s=monitor.first_over_speed_s.tolist())
+        facts.update(
+            sim_time_s=float(context.get_time()),
+            wall_time_s=wall,
+            cpu_time_s=cpu,
+            peak_joint_speed_ratio=monitor.peak_speed_ratio.tolist(),
+            peak_joint_limit_excursion_rad=monitor.peak_limit_excursion.tolist(),
+            first_over_speed_s=monitor.first_over_speed_s.tolist(),
+        )
         full = Telemetry.from_log(log.sample_times(), log.data(), pd.telemetry.layout)
         finite = full.finite_prefix()
         facts["non_finite_samples_dropped"] = int(len(full.t) - len(finite.t))
@@ -396,9 +442,17 @@ def _simulate(pd: PickupDiagram, options: PickupOptions, progress) -> tuple[dict
     return facts, facts.pop("telemetry")
 
 
-def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=None,
-                options: PickupOptions = PickupOptions(), progress: Callable[[str], None] = print,
-                only: Sequence[int] | None = None, drake_models_path=None, library=None) -> PickupRun:
+def run_pickups(
+    skill: LearnedSkill,
+    targets: list[PickupTarget],
+    *,
+    meshcat=None,
+    options: PickupOptions = PickupOptions(),
+    progress: Callable[[str], None] = print,
+    only: Sequence[int] | None = None,
+    drake_models_path=None,
+    library=None,
+) -> PickupRun:
     """Picks up ``targets`` (all, or those in ``only``, in order) in one continuous simulation.
 
     Every target is checked first (placement on the table and reachability),
@@ -415,41 +469,78 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     checker.check_targets(targets)
     order = list(range(len(targets))) if only is None else [int(i) for i in only]
     skills, chosen = reach_skill_choice(skill, library, targets)
-    durations = plan_reach_durations(skill, targets, order, checker.home_pose(), options.reach_duration,
-                                     options.speed_limit, [skills[k] for k in chosen])
+    durations = plan_reach_durations(
+        skill,
+        targets,
+        order,
+        checker.home_pose(),
+        options.reach_duration,
+        options.speed_limit,
+        [skills[k] for k in chosen],
+    )
     if options.move_target is not None:
         _check_move(targets, order, durations, options, checker)
     model_error = options.model_error_spec()
-    pd = build_pickup_diagram(skill, targets, order=order, reach_durations=durations,
-                              time_step=options.time_step, stiffness=options.stiffness,
-                              error_gain=options.error_gain, push=options.push, meshcat=meshcat,
-                              drake_models_path=drake_models_path, model_error=model_error, library=library,
-                              disturbance_observer=options.disturbance_observer)
+    pd = build_pickup_diagram(
+        skill,
+        targets,
+        order=order,
+        reach_durations=durations,
+        time_step=options.time_step,
+        stiffness=options.stiffness,
+        error_gain=options.error_gain,
+        push=options.push,
+        meshcat=meshcat,
+        drake_models_path=drake_models_path,
+        model_error=model_error,
+        library=library,
+        disturbance_observer=options.disturbance_observer,
+    )
     facts, log = _simulate(pd, options, progress)
     perturbations = _perturbation_figures(pd, options, facts, log, checker.robot_model)
     excluded = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
     outcomes = facts.pop("outcomes")
-    results = [_with_outcome(_target_result(pd.reach_skills[index], pd, log, index, excluded, options), outcome)
-               for index, outcome in zip(order, outcomes)]
+    results = [
+        _with_outcome(_target_result(pd.reach_skills[index], pd, log, index, excluded, options), outcome)
+        for index, outcome in zip(order, outcomes)
+    ]
     if library is not None:
         for index, r in zip(order, results):
             choice = library.explain(targets[index].pre_grasp_pose[1])
-            r.skill_choice = {"skill": choice.skill, "name": choice.name, "covered": choice.covered,
-                              "reason": choice.reason, "grasp_tilt_rad": targets[index].grasp_tilt}
+            r.skill_choice = {
+                "skill": choice.skill,
+                "name": choice.name,
+                "covered": choice.covered,
+                "reason": choice.reason,
+                "grasp_tilt_rad": targets[index].grasp_tilt,
+            }
             if not choice.covered:
                 import warnings
 
                 from ..learning import UncoveredGoalWarning
 
-                warnings.warn(f"target {r.name!r}: no skill of the library covers its pre-grasp orientation; it was "
-                              f"reached with the best predicted, {choice.reason}", UncoveredGoalWarning, stacklevel=2)
+                warnings.warn(
+                    f"target {r.name!r}: no skill of the library covers its pre-grasp orientation; it was "
+                    f"reached with the best predicted, {choice.reason}",
+                    UncoveredGoalWarning,
+                    stacklevel=2,
+                )
     for r in results:
-        verdict = ("lifted" if r.success else f"DROPPED in {r.dropped['stage']}" if r.dropped
-                   else f"FAILED in {r.failed['stage']} ({r.failed['cause']})" if r.failed else "FAILED")
+        verdict = (
+            "lifted"
+            if r.success
+            else f"DROPPED in {r.dropped['stage']}"
+            if r.dropped
+            else f"FAILED in {r.failed['stage']} ({r.failed['cause']})"
+            if r.failed
+            else "FAILED"
+        )
         via = f" (skill {r.skill_choice['name']})" if r.skill_choice else ""
-        progress(f"  {r.name}{via}: {verdict} - bottle {100 * r.lift_height_m:.1f} cm "
-                 f"above the table, reach tracking RMS {1e3 * r.tracking_rms_position_m:.2f} mm / "
-                 f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg")
+        progress(
+            f"  {r.name}{via}: {verdict} - bottle {100 * r.lift_height_m:.1f} cm "
+            f"above the table, reach tracking RMS {1e3 * r.tracking_rms_position_m:.2f} mm / "
+            f"{np.degrees(r.tracking_rms_orientation_rad):.2f} deg"
+        )
     if "move_target" in perturbations:
         moved = next((r for r in results if r.name == perturbations["move_target"]["target"]), None)
         perturbations["move_target"]["lifted"] = bool(moved is not None and moved.success)
@@ -458,26 +549,35 @@ def run_pickups(skill: LearnedSkill, targets: list[PickupTarget], *, meshcat=Non
     windows = [tuple(p["window_s"]) for p in perturbations.values() if p.get("window_s")]
     windows += _moved_reach_window(log, perturbations.get("move_target"))
     continuity_figures = continuity(log, facts["initializations"], LOG_PERIOD, windows)
-    run = {**continuity_figures, "stiffness": options.stiffness,
-           "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
-           "phase_stopping_gain": options.error_gain, "reach_duration_s": options.reach_duration,
-           "speed_limit_m_per_s": options.speed_limit, "reach_durations_s": list(pd.reach_durations),
-           "time_step_s": options.time_step, "log_rate_hz": 1.0 / LOG_PERIOD, "order": [targets[i].name for i in order],
-           "sim_time_s": facts["sim_time_s"], "wall_time_s": facts["wall_time_s"],
-           "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
-           # CPU seconds of this process (all its threads): what the wall time would be on an idle machine.
-           "cpu_time_s": facts["cpu_time_s"],
-           "realtime_factor_cpu": facts["sim_time_s"] / facts["cpu_time_s"] if facts["cpu_time_s"] > 0 else 0.0,
-           "load_average": list(os.getloadavg()),
-           # What the monitor saw: the fastest each arm joint moved, as a fraction of its velocity limit.
-           "peak_joint_speed_ratio": facts["peak_joint_speed_ratio"],
-           "peak_joint_limit_excursion_rad": facts["peak_joint_limit_excursion_rad"],
-           # When each joint first passed its rated speed (null: never): recorded, a failure only far beyond.
-           "first_over_speed_s": facts["first_over_speed_s"],
-           "non_finite_samples_dropped": facts["non_finite_samples_dropped"],
-           "bottles_on_floor": _bottles_on_floor(pd, log), "error": facts["error"],
-           "model_error": None if model_error is None else model_error.as_dict(),
-           "disturbance_observer": None if pd.observer is None else pd.observer.as_dict()}
+    run = {
+        **continuity_figures,
+        "stiffness": options.stiffness,
+        "constant_stiffness": None if pd.constant_stiffness is None else pd.constant_stiffness.tolist(),
+        "phase_stopping_gain": options.error_gain,
+        "reach_duration_s": options.reach_duration,
+        "speed_limit_m_per_s": options.speed_limit,
+        "reach_durations_s": list(pd.reach_durations),
+        "time_step_s": options.time_step,
+        "log_rate_hz": 1.0 / LOG_PERIOD,
+        "order": [targets[i].name for i in order],
+        "sim_time_s": facts["sim_time_s"],
+        "wall_time_s": facts["wall_time_s"],
+        "realtime_factor": facts["sim_time_s"] / facts["wall_time_s"] if facts["wall_time_s"] > 0 else 0.0,
+        # CPU seconds of this process (all its threads): what the wall time would be on an idle machine.
+        "cpu_time_s": facts["cpu_time_s"],
+        "realtime_factor_cpu": facts["sim_time_s"] / facts["cpu_time_s"] if facts["cpu_time_s"] > 0 else 0.0,
+        "load_average": list(os.getloadavg()),
+        # What the monitor saw: the fastest each arm joint moved, as a fraction of its velocity limit.
+        "peak_joint_speed_ratio": facts["peak_joint_speed_ratio"],
+        "peak_joint_limit_excursion_rad": facts["peak_joint_limit_excursion_rad"],
+        # When each joint first passed its rated speed (null: never): recorded, a failure only far beyond.
+        "first_over_speed_s": facts["first_over_speed_s"],
+        "non_finite_samples_dropped": facts["non_finite_samples_dropped"],
+        "bottles_on_floor": _bottles_on_floor(pd, log),
+        "error": facts["error"],
+        "model_error": None if model_error is None else model_error.as_dict(),
+        "disturbance_observer": None if pd.observer is None else pd.observer.as_dict(),
+    }
     return PickupRun(results, run, perturbations, log)
 
 
@@ -501,8 +601,21 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
     span = reach_span(log, index)
     if figures is None or span is None:
         nan = math.nan
-        return TargetResult(target.name, False, nan, False, nan, nan, nan, nan, nan, goal_p.tolist(),
-                            goal_q.tolist(), list(target.placement), {})
+        return TargetResult(
+            target.name,
+            False,
+            nan,
+            False,
+            nan,
+            nan,
+            nan,
+            nan,
+            nan,
+            goal_p.tolist(),
+            goal_q.tolist(),
+            list(target.placement),
+            {},
+        )
     indicators, live = {}, {}
     first, last = span
     handed_over = bool(np.any((log.target_index == index) & (log.stage > STAGES.index("reach"))))
@@ -510,20 +623,41 @@ def _target_result(skill, pd: PickupDiagram, log: Telemetry, index: int, exclude
         # The executed reach (the hand as logged, from the phase's restart to the hand-over) against the
         # goal it was driven to at the hand-over; θ and v relative to the skill's reference orientation
         # (the quantities its EDMP learned: in the world frame θ of a top grasp stays at π).
-        live_p, live_q, source = live_goal(log, index, last, index, target.hand_yaw, APPROACH_HEIGHT,
-                                           DEFAULT_GOAL_TIME_CONSTANT, target.grasp_tilt)
+        live_p, live_q, source = live_goal(
+            log, index, last, index, target.hand_yaw, APPROACH_HEIGHT, DEFAULT_GOAL_TIME_CONSTANT, target.grasp_tilt
+        )
         start = (log.hand_position[first], log.hand_quaternion[first])
-        indicators = evaluate(skill.mean, executed_reach(log, span), goal_pose=(live_p, live_q),
-                              start_pose=start, frame_quaternion=skill.reference_quaternion).as_dict()
-        live = {"live_goal_position": live_p.tolist(), "live_goal_quaternion": live_q.tolist(),
-                "live_goal_source": source,
-                "handover_position_error_m": float(np.linalg.norm(log.hand_position[last] - live_p))}
-    success, lift, in_hand, tilt = (figures.pop(k) for k in ("success", "lift_height_m", "in_hand",
-                                                              "max_tilt_before_grasp_rad"))
-    return TargetResult(target.name, success, lift, in_hand, tilt, **figures, goal_position=goal_p.tolist(),
-                        goal_quaternion=goal_q.tolist(), bottle_placement=list(target.placement),
-                        indicators=indicators, **live, **grip_figures(log, index),
-                        stages=stage_figures(log, index))
+        indicators = evaluate(
+            skill.mean,
+            executed_reach(log, span),
+            goal_pose=(live_p, live_q),
+            start_pose=start,
+            frame_quaternion=skill.reference_quaternion,
+        ).as_dict()
+        live = {
+            "live_goal_position": live_p.tolist(),
+            "live_goal_quaternion": live_q.tolist(),
+            "live_goal_source": source,
+            "handover_position_error_m": float(np.linalg.norm(log.hand_position[last] - live_p)),
+        }
+    success, lift, in_hand, tilt = (
+        figures.pop(k) for k in ("success", "lift_height_m", "in_hand", "max_tilt_before_grasp_rad")
+    )
+    return TargetResult(
+        target.name,
+        success,
+        lift,
+        in_hand,
+        tilt,
+        **figures,
+        goal_position=goal_p.tolist(),
+        goal_quaternion=goal_q.tolist(),
+        bottle_placement=list(target.placement),
+        indicators=indicators,
+        **live,
+        **grip_figures(log, index),
+        stages=stage_figures(log, index),
+    )
 
 
 def _moved_reach_window(log: Telemetry, moved: Optional[dict]) -> list[tuple[float, float]]:
@@ -564,8 +698,7 @@ def _restoring_force(log: Telemetry, start: float, end: float, robot_model) -> t
     return float(against[k]), float(log.t[window[k]])
 
 
-def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry,
-                          robot_model) -> dict:
+def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict, log: Telemetry, robot_model) -> dict:
     """Deviation from the commanded path, recovery time and phase delay of each perturbation
     (``robot_model``: (plant, panda) of the nominal robot-only Panda, for the restoring force)."""
     figures = {}
@@ -579,35 +712,57 @@ def _perturbation_figures(pd: PickupDiagram, options: PickupOptions, facts: dict
         window_end = end + recovered if np.isfinite(recovered) else until
         restoring, restoring_time = _restoring_force(log, start, window_end, robot_model)
         figures["push"] = {
-            "force_N": float(force), "time_s": float(start), "duration_s": PUSH_DURATION,
-            "direction": PUSH_DIRECTION.tolist(), "target": None if target is None else pd.targets[target].name,
+            "force_N": float(force),
+            "time_s": float(start),
+            "duration_s": PUSH_DURATION,
+            "direction": PUSH_DIRECTION.tolist(),
+            "target": None if target is None else pd.targets[target].name,
             "stage": STAGES[int(log.stage[np.flatnonzero(during)[0]])] if np.any(during) else None,
-            "max_deviation_m": deviation, "recovery_time_s": recovered, "recovered_within_m": RECOVERED_WITHIN,
-            "max_restoring_force_N": restoring, "max_restoring_force_time_s": restoring_time,
+            "max_deviation_m": deviation,
+            "recovery_time_s": recovered,
+            "recovered_within_m": RECOVERED_WITHIN,
+            "max_restoring_force_N": restoring,
+            "max_restoring_force_time_s": restoring_time,
             "restoring_force_how": "largest component against the push of the task-space force "
-                                   "Λ J M⁻¹ (τ + τ_g) of the controller's actual joint torques at the grasp "
-                                   "frame (Drake's model of the Panda), from the push to the recovery",
+            "Λ J M⁻¹ (τ + τ_g) of the controller's actual joint torques at the grasp "
+            "frame (Drake's model of the Panda), from the push to the recovery",
             # Left out of the tracking bars: until the hand is back, or to the end of the pushed
             # target's part of the run (never beyond it: later bottles are judged on their own).
-            "window_s": [float(start), float(window_end)]}
+            "window_s": [float(start), float(window_end)],
+        }
     if options.move_target is not None:
         distance, at = options.move_target
         moved = facts.get("move_target") or {}
-        entry = {"distance_m": float(distance), "time_s": float(at), "how": "scripted relocation of the bottle "
-                 "(SetFreeBodyPose, at rest), directly away from its nearest neighbour", **moved}
+        entry = {
+            "distance_m": float(distance),
+            "time_s": float(at),
+            "how": "scripted relocation of the bottle "
+            "(SetFreeBodyPose, at rest), directly away from its nearest neighbour",
+            **moved,
+        }
         if moved:
             until = _span_end(log, moved["target_index"], at)
             deviation, recovered = recovery(log, at, at, until)
-            entry.update(max_deviation_m=deviation, recovery_time_s=recovered,
-                         window_s=[float(at), float(at + recovered) if np.isfinite(recovered) else until])
+            entry.update(
+                max_deviation_m=deviation,
+                recovery_time_s=recovered,
+                window_s=[float(at), float(at + recovered) if np.isfinite(recovered) else until],
+            )
         figures["move_target"] = entry
     return figures
 
 
-def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_dir=None,
-                        with_meshcat: bool = True, options: PickupOptions = PickupOptions(),
-                        progress: Callable[[str], None] = print, drake_models_path=None,
-                        library=None, side_grasps: int | None = None) -> PickupReport:
+def run_pickup_scenario(
+    demos: str | Sequence = "synthetic",
+    seed: int = 0,
+    out_dir=None,
+    with_meshcat: bool = True,
+    options: PickupOptions = PickupOptions(),
+    progress: Callable[[str], None] = print,
+    drake_models_path=None,
+    library=None,
+    side_grasps: int | None = None,
+) -> PickupReport:
     """Learns, plans the four bottles, picks them all up in one continuous simulation, and writes
     ``report.json``, ``trajectory.npz`` and ``meshcat.html`` — also when the run fails part-way
     (the report then says where, in ``run.error``).
@@ -632,19 +787,35 @@ def run_pickup_scenario(demos: str | Sequence = "synthetic", seed: int = 0, out_
         # Side-grasp the bottles some skill covers, the farthest from the base first (see plan_targets).
         def prefer(target):
             return (library.explain(target.pre_grasp_pose[1]).covered, float(np.hypot(*target.placement[:2])))
+
     targets = plan_targets(skill.edmp.generalize().goal_pose, seed=seed, side_grasps=side_grasps, prefer=prefer)
     meshcat = None
     if with_meshcat:
         from pydrake.geometry import Meshcat
+
         meshcat = Meshcat()
         meshcat.SetCameraPose(CAMERA_POSITION, CAMERA_TARGET)
     # A failure inside the simulation comes back as run["error"] with everything up to it.
-    outcome = run_pickups(skill, targets, meshcat=meshcat, options=options, progress=progress,
-                          drake_models_path=drake_models_path, library=library)
+    outcome = run_pickups(
+        skill,
+        targets,
+        meshcat=meshcat,
+        options=options,
+        progress=progress,
+        drake_models_path=drake_models_path,
+        library=library,
+    )
     run = outcome.run
-    report = PickupReport(seed, demos if isinstance(demos, str) else ",".join(map(str, demos)),
-                          run["realtime_factor"], run["sim_time_s"], run["wall_time_s"], outcome.targets, run,
-                          outcome.perturbations)
+    report = PickupReport(
+        seed,
+        demos if isinstance(demos, str) else ",".join(map(str, demos)),
+        run["realtime_factor"],
+        run["sim_time_s"],
+        run["wall_time_s"],
+        outcome.targets,
+        run,
+        outcome.perturbations,
+    )
     if out_dir is not None:
         write_outputs(report, out_dir, meshcat, outcome.telemetry)
     return report
@@ -663,7 +834,14 @@ def write_outputs(report: PickupReport, out_dir, meshcat=None, telemetry: Option
         meshcat.PublishRecording()
         html = meshcat.StaticHtml()
         page = lambda stream: stream.write(html)  # noqa: E731
-    replace_together(out, {
-        "report.json": lambda stream: stream.write(report.to_json()),
-        "trajectory.npz": None if telemetry is None else lambda stream: write_npz_stream(stream, telemetry.arrays()),
-        "meshcat.html": page}, binary={"trajectory.npz": True})
+    replace_together(
+        out,
+        {
+            "report.json": lambda stream: stream.write(report.to_json()),
+            "trajectory.npz": None
+            if telemetry is None
+            else lambda stream: write_npz_stream(stream, telemetry.arrays()),
+            "meshcat.html": page,
+        },
+        binary={"trajectory.npz": True},
+    )

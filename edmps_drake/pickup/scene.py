@@ -125,9 +125,7 @@ def AddTable(plant: MultibodyPlant, X_WTop: RigidTransform = RigidTransform([*TA
     return model, body
 
 
-def AddBottle(
-    plant: MultibodyPlant, color: str, placement: BottlePlacement, name: Optional[str] = None
-) -> Bottle:
+def AddBottle(plant: MultibodyPlant, color: str, placement: BottlePlacement, name: Optional[str] = None) -> Bottle:
     """Adds a free bottle ("blue" or "yellow") standing at ``placement``."""
     if color not in ("blue", "yellow"):
         raise ValueError(f"color must be 'blue' or 'yellow', got {color!r}")
@@ -167,8 +165,12 @@ def AddPickupScene(
             raise ValueError(f"need {len(bottles)} bottle placements, got {len(bottle_placements)}")
         for bottle, placement in zip(bottles, bottle_placements):
             plant.SetDefaultFloatingBaseBodyPose(bottle.body, bottle_pose(placement))
-    return PickupScene(table, plant.GetBodyByName("table_top", table), tuple(bottles),
-                       plant.GetBodyByName("floor_top", plant.GetModelInstanceByName("floor")))
+    return PickupScene(
+        table,
+        plant.GetBodyByName("table_top", table),
+        tuple(bottles),
+        plant.GetBodyByName("floor_top", plant.GetModelInstanceByName("floor")),
+    )
 
 
 def DefaultPlantConfig(time_step: float = 2e-3) -> MultibodyPlantConfig:
@@ -276,6 +278,9 @@ def bottle_grasp_pose(X_WBottle: RigidTransform, yaw: float = 0.0, tilt: float =
     top = BOTTLE_BODY_HEIGHT + 0.5 * BOTTLE_CAP_HEIGHT + 0.005
     side = BOTTLE_HEIGHT - SIDE_GRASP_BELOW_TOP
     R = RotationMatrix.MakeZRotation(yaw) @ RotationMatrix.MakeXRotation(np.pi) @ RotationMatrix.MakeYRotation(tilt)
-    p = (X_WBottle.translation() + X_WBottle.rotation().col(2) * ((1.0 - share) * top + share * side)
-         - share * SIDE_GRASP_BACK * R.col(2))
+    p = (
+        X_WBottle.translation()
+        + X_WBottle.rotation().col(2) * ((1.0 - share) * top + share * side)
+        - share * SIDE_GRASP_BACK * R.col(2)
+    )
     return RigidTransform(R, p)

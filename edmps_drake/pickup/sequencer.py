@@ -1,6 +1,7 @@
 """The task sequencer of a continuous pick-up of several bottles: reach (learned) -> approach -> close -> lift
 -> hold -> place -> release -> retreat -> the next reach, every stage on the canonical system's phase, each
 handing over on arrival or failing by name; all of it discrete state in the Context."""
+
 from __future__ import annotations
 
 from typing import Mapping, Optional, Sequence
@@ -13,14 +14,28 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from ..systems.edmp.canonical_system import PHASE_FLOOR
 from ..systems.robot.impedance_controller import DEFAULT_STIFFNESS, as_gains
 from ..systems.pose import pose_transform, pose_vectors
-from .stages import (CAP_WIDTH_TOLERANCE, FINGER_STALL_SPEED, IN_HAND_DISTANCE, StagePrimitive, arrived,
-                     nominal_progress, phase_ran_out)
+from .stages import (
+    CAP_WIDTH_TOLERANCE,
+    FINGER_STALL_SPEED,
+    IN_HAND_DISTANCE,
+    StagePrimitive,
+    arrived,
+    nominal_progress,
+    phase_ran_out,
+)
 
 #: Stage codes of the ``stage`` output port, in order; ``done`` follows the last retreat.
 STAGES = ("reach", "approach", "close", "lift", "hold", "place", "release", "retreat", "done")
 #: Nominal durations τ (s) of the stages after the reach: the canonical system's τ of each.
-STAGE_DURATIONS = {"approach": 1.0, "close": 0.6, "lift": 1.0, "hold": 1.0, "place": 1.0,
-                   "release": 0.5, "retreat": 0.8}
+STAGE_DURATIONS = {
+    "approach": 1.0,
+    "close": 0.6,
+    "lift": 1.0,
+    "hold": 1.0,
+    "place": 1.0,
+    "release": 0.5,
+    "retreat": 0.8,
+}
 #: The stages after the reach are held back this much harder by a tracking error than the reach
 #: (α_e x 16: with the default, a 1 cm error slows a stage to a fifth, the 15 mm of a 30 N push
 #: to a tenth, the 0.65 mm sag of the payload by 2 %): the manipulation stiffness is higher than
@@ -35,7 +50,7 @@ TIMEOUT_MARGIN = 3.0
 #: Why a stage failed (the ``cause`` of a target's outcome).
 CAUSES = ("timeout", "closed on nothing", "dropped")
 _TIMED = STAGES[1:-1]
-_PER_TARGET = len(STAGES) - 1                # canonical movements per target: reach ... retreat
+_PER_TARGET = len(STAGES) - 1  # canonical movements per target: reach ... retreat
 _MOVING = ("approach", "lift", "place", "retreat")
 _CLOSED = ("close", "lift", "hold", "place")
 #: These stages hand over on arrival (once their phase has run out), the others on the fingers.
@@ -43,16 +58,24 @@ _ARRIVING = ("reach", *_MOVING, "hold")
 #: The in-hand check runs in these stages (from closure to release).
 _CARRYING = ("lift", "hold", "place")
 #: Where a failure goes: open the hand, then retreat up; a failed retreat goes on to the next target.
-_ON_FAILURE = {"reach": "retreat", "approach": "release", "close": "release", "lift": "release",
-               "hold": "release", "place": "release", "release": "retreat", "retreat": None}
+_ON_FAILURE = {
+    "reach": "retreat",
+    "approach": "release",
+    "close": "release",
+    "lift": "release",
+    "hold": "release",
+    "place": "release",
+    "release": "retreat",
+    "retreat": None,
+}
 # Discrete state "mode": [stage, slot, stage start (s), reach movement, phase movement, started | p0, q0 |
 # latched grasp p, q | the stage's goal p, q as of the last update | u̇ of the last step (1/s)];
 # "outcomes": per target [code (0 none, 1 failed, 2 dropped), stage, time (s), cause].
 _STAGE, _SLOT, _START, _REACH_MOVEMENT, _PHASE_MOVEMENT, _STARTED = range(6)
 _P0, _Q0, _GP, _GQ, _P1, _Q1 = slice(6, 9), slice(9, 13), slice(13, 16), slice(16, 20), slice(20, 23), slice(23, 27)
 _U_RATE = 27
-_RECOVERING = 28                             # from a failure to the next reach: 1 braking, 2 at rest (open)
-_HELD_WIDTH = 29                             # the width command while braking: the failed stage's
+_RECOVERING = 28  # from a failure to the next reach: 1 braking, 2 at rest (open)
+_HELD_WIDTH = 29  # the width command while braking: the failed stage's
 BRAKING, AT_REST = 1.0, 2.0
 #: After a failure the hand is held where it is (re-anchored to the measured pose at every update,
 #: so only the damping acts), its fingers as they were, until it moves slower than this (m/s, rad/s);
@@ -64,18 +87,19 @@ RETREAT_TIME_PER_METRE = 10.0
 FAILED, DROPPED = 1, 2
 
 
-def phase_plan(reach_durations: Sequence[float], durations: Mapping[str, float] = STAGE_DURATIONS
-               ) -> tuple[float, ...]:
+def phase_plan(reach_durations: Sequence[float], durations: Mapping[str, float] = STAGE_DURATIONS) -> tuple[float, ...]:
     """The canonical system's τ (s) per movement of a run: per target its reach τ, then each stage's."""
     return tuple(float(tau) for reach in reach_durations for tau in (reach, *(durations[s] for s in _TIMED)))
 
 
-def phase_error_gains(n_targets: int, error_gain: float, factor: float = STAGE_ERROR_GAIN_FACTOR
-                      ) -> tuple[float, ...]:
+def phase_error_gains(n_targets: int, error_gain: float, factor: float = STAGE_ERROR_GAIN_FACTOR) -> tuple[float, ...]:
     """The canonical system's α_e (1/m²) per movement of :func:`phase_plan`: ``error_gain`` for each
     reach, ``factor`` times it for the stages after it (0 turns phase stopping off everywhere)."""
-    return tuple(float(error_gain) * (1.0 if stage == 0 else float(factor))
-                 for _ in range(n_targets) for stage in range(_PER_TARGET))
+    return tuple(
+        float(error_gain) * (1.0 if stage == 0 else float(factor))
+        for _ in range(n_targets)
+        for stage in range(_PER_TARGET)
+    )
 
 
 class TaskSequencer(LeafSystem):
@@ -164,26 +188,39 @@ class TaskSequencer(LeafSystem):
     per target its outcome.
     """
 
-    def __init__(self, targets: Sequence[int], reach_durations, dt: float, *, alpha_s: float,
-                 open_width: float, closed_width: float = 0.0, cap_width: float, approach_height: float,
-                 lift_height: float, place_clearance: float, durations: Mapping[str, float] = STAGE_DURATIONS,
-                 timeout_margin: float = TIMEOUT_MARGIN, in_hand_distance: float = IN_HAND_DISTANCE,
-                 stiffness=MANIPULATION_STIFFNESS):
+    def __init__(
+        self,
+        targets: Sequence[int],
+        reach_durations,
+        dt: float,
+        *,
+        alpha_s: float,
+        open_width: float,
+        closed_width: float = 0.0,
+        cap_width: float,
+        approach_height: float,
+        lift_height: float,
+        place_clearance: float,
+        durations: Mapping[str, float] = STAGE_DURATIONS,
+        timeout_margin: float = TIMEOUT_MARGIN,
+        in_hand_distance: float = IN_HAND_DISTANCE,
+        stiffness=MANIPULATION_STIFFNESS,
+    ):
         """Args:
-            targets: the bottles to pick up, in order (indices for the ``target`` output, e.g. into a
-                :class:`GraspGoal`'s bottles); at least one.
-            reach_durations: τ (s) of each target's reach (one, or one per target).
-            dt: update period (s).
-            alpha_s: the canonical system's α_s (the phase's nominal progress).
-            open_width, closed_width: gripper commands (m).
-            cap_width: the gap (m) of fingers closed on the cap.
-            approach_height: height (m) of the pre-grasp pose over the grasp pose (the retreat's end).
-            lift_height: how far (m) the bottle is lifted.
-            place_clearance: the bottle is put down this far (m) above where it was grasped.
-            durations: nominal τ (s) per stage after the reach (every key of ``STAGE_DURATIONS``).
-            timeout_margin: s beyond a stage's τ after which it has failed.
-            in_hand_distance: m, the in-hand check's bound.
-            stiffness: the 6-vector used after the reach.
+        targets: the bottles to pick up, in order (indices for the ``target`` output, e.g. into a
+            :class:`GraspGoal`'s bottles); at least one.
+        reach_durations: τ (s) of each target's reach (one, or one per target).
+        dt: update period (s).
+        alpha_s: the canonical system's α_s (the phase's nominal progress).
+        open_width, closed_width: gripper commands (m).
+        cap_width: the gap (m) of fingers closed on the cap.
+        approach_height: height (m) of the pre-grasp pose over the grasp pose (the retreat's end).
+        lift_height: how far (m) the bottle is lifted.
+        place_clearance: the bottle is put down this far (m) above where it was grasped.
+        durations: nominal τ (s) per stage after the reach (every key of ``STAGE_DURATIONS``).
+        timeout_margin: s beyond a stage's τ after which it has failed.
+        in_hand_distance: m, the in-hand check's bound.
+        stiffness: the 6-vector used after the reach.
         """
         LeafSystem.__init__(self)
         self._targets = [int(t) for t in targets]
@@ -191,20 +228,22 @@ class TaskSequencer(LeafSystem):
             raise ValueError("targets must name at least one bottle to pick up")
         taus = np.atleast_1d(np.asarray(reach_durations, dtype=float))
         if not (taus.size and np.all(np.isfinite(taus) & (taus > 0.0))):
-            raise ValueError(f"reach_durations must be positive durations in s, one or one per target; "
-                             f"got {reach_durations!r}")
+            raise ValueError(
+                f"reach_durations must be positive durations in s, one or one per target; got {reach_durations!r}"
+            )
         missing = [stage for stage in _TIMED if not float(durations.get(stage, 0.0)) > 0.0]
         if missing:
-            raise ValueError(f"durations must give every stage after the reach a positive time in s; "
-                             f"missing or not positive: {missing}")
+            raise ValueError(
+                f"durations must give every stage after the reach a positive time in s; "
+                f"missing or not positive: {missing}"
+            )
         if not (np.isfinite(float(open_width)) and float(open_width) > 0.0):
             raise ValueError(f"open_width must be a positive gripper opening in m; got {open_width!r}")
         self._reach_taus = tuple(float(t) for t in taus)
         self._durations = {stage: float(durations[stage]) for stage in _TIMED}
         self._alpha_s = float(alpha_s)
         self._open, self._closed, self._cap = float(open_width), float(closed_width), float(cap_width)
-        self._up = {"approach": float(approach_height), "lift": float(lift_height),
-                    "place": float(place_clearance)}
+        self._up = {"approach": float(approach_height), "lift": float(lift_height), "place": float(place_clearance)}
         self._timeout_margin = float(timeout_margin)
         self._in_hand = float(in_hand_distance)
         self._stiffness = as_gains("stiffness", stiffness, 6)
@@ -237,39 +276,64 @@ class TaskSequencer(LeafSystem):
         state = {self.xd_ticket()}
         own = state | {self._phase_movement.ticket()}
         self._goal_cache = self.DeclareCacheEntry(
-            "stage goal", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_goal), state)
+            "stage goal", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_goal), state
+        )
         self._passing_cache = self.DeclareCacheEntry(
-            "passing", ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
-            state | {self._reach_movement.ticket()})
+            "passing",
+            ValueProducer(allocate=lambda: AbstractValue.Make(False), calc=self._calc_passing),
+            state | {self._reach_movement.ticket()},
+        )
         self._pose_cache = self.DeclareCacheEntry(
-            "stage pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_stage_pose),
-            own | {self._goal_cache.ticket(), self._phase.ticket()})
+            "stage pose",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_stage_pose),
+            own | {self._goal_cache.ticket(), self._phase.ticket()},
+        )
         passing = state | {self._passing_cache.ticket()}
         self.DeclareAbstractOutputPort(
-            "desired_pose", pose, self._calc_pose,
-            prerequisites_of_calc=passing | {self._pose_cache.ticket(), self._reach_pose.ticket()})
+            "desired_pose",
+            pose,
+            self._calc_pose,
+            prerequisites_of_calc=passing | {self._pose_cache.ticket(), self._reach_pose.ticket()},
+        )
         rates = own | {self._goal_cache.ticket(), self._phase.ticket()}
-        self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity,
-                                     prerequisites_of_calc=passing | rates | {self._reach_velocity.ticket()})
-        self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
-                                     prerequisites_of_calc=passing | rates | {self._reach_acceleration.ticket()})
-        self.DeclareVectorOutputPort("stiffness", 6, self._calc_stiffness,
-                                     prerequisites_of_calc=passing | {self._reach_stiffness.ticket()})
+        self.DeclareVectorOutputPort(
+            "desired_spatial_velocity",
+            6,
+            self._calc_velocity,
+            prerequisites_of_calc=passing | rates | {self._reach_velocity.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "desired_spatial_acceleration",
+            6,
+            self._calc_acceleration,
+            prerequisites_of_calc=passing | rates | {self._reach_acceleration.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "stiffness", 6, self._calc_stiffness, prerequisites_of_calc=passing | {self._reach_stiffness.ticket()}
+        )
         self.DeclareVectorOutputPort("width_command", 1, self._calc_width, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("stage", 1, self._calc_stage, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("target", 1, self._calc_target, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("movement", 1, self._state_output(_REACH_MOVEMENT), prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("phase_movement", 1, self._state_output(_PHASE_MOVEMENT),
-                                     prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("reach_phase", 1, self._calc_reach_phase,
-                                     prerequisites_of_calc=own | {self._phase.ticket()})
-        self.DeclareVectorOutputPort("reach_phase_rate", 1, self._calc_reach_phase_rate,
-                                     prerequisites_of_calc=own | {self._phase_rate.ticket()})
-        self.DeclareAbstractOutputPort("goal_pose", pose, self._calc_goal_pose,
-                                       prerequisites_of_calc={self._goal_cache.ticket()})
+        self.DeclareVectorOutputPort(
+            "phase_movement", 1, self._state_output(_PHASE_MOVEMENT), prerequisites_of_calc=state
+        )
+        self.DeclareVectorOutputPort(
+            "reach_phase", 1, self._calc_reach_phase, prerequisites_of_calc=own | {self._phase.ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "reach_phase_rate", 1, self._calc_reach_phase_rate, prerequisites_of_calc=own | {self._phase_rate.ticket()}
+        )
+        self.DeclareAbstractOutputPort(
+            "goal_pose", pose, self._calc_goal_pose, prerequisites_of_calc={self._goal_cache.ticket()}
+        )
         self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time, prerequisites_of_calc=state)
-        self.DeclareVectorOutputPort("settle", 1, self._calc_settle,
-                                     prerequisites_of_calc=own | {self._phase.ticket(), self._reach_movement.ticket()})
+        self.DeclareVectorOutputPort(
+            "settle",
+            1,
+            self._calc_settle,
+            prerequisites_of_calc=own | {self._phase.ticket(), self._reach_movement.ticket()},
+        )
 
     # -- the plan ------------------------------------------------------------
     @property
@@ -304,10 +368,17 @@ class TaskSequencer(LeafSystem):
         """Per target of the order: None (not failed, so far), or {"outcome": "failed" | "dropped",
         "stage", "cause", "time_s"}."""
         rows = context.get_discrete_state(self._outcome_index).get_value().reshape(-1, 4)
-        return [None if code == 0 else {"outcome": "dropped" if code == DROPPED else "failed",
-                                        "stage": STAGES[int(stage)], "cause": CAUSES[int(cause)],
-                                        "time_s": float(time)}
-                for code, stage, time, cause in rows]
+        return [
+            None
+            if code == 0
+            else {
+                "outcome": "dropped" if code == DROPPED else "failed",
+                "stage": STAGES[int(stage)],
+                "cause": CAUSES[int(cause)],
+                "time_s": float(time),
+            }
+            for code, stage, time, cause in rows
+        ]
 
     def _own_phase(self, context) -> bool:
         """Whether the canonical system's phase belongs to the current stage (it restarts one step after)."""
@@ -341,8 +412,8 @@ class TaskSequencer(LeafSystem):
             p1, q1 = grasp_p + self._up[name] * up, grasp_q
         elif name == "retreat":
             p1, q1 = grasp_p + self._up["approach"] * up, grasp_q
-            p1[2] = max(p1[2], p0[2])             # never down: a retreat after a failure goes up or stays
-        else:                                       # close, hold, release, done: hold the start pose
+            p1[2] = max(p1[2], p0[2])  # never down: a retreat after a failure goes up or stays
+        else:  # close, hold, release, done: hold the start pose
             p1, q1 = p0, q0
         return p1, q1
 
@@ -405,8 +476,7 @@ class TaskSequencer(LeafSystem):
                 return DROPPED, "dropped"
         if name == "close":
             q_left, q_right, v_left, v_right = self._fingers.Eval(context)
-            if (q_left + q_right < self._cap - CAP_WIDTH_TOLERANCE
-                    and abs(v_left + v_right) < FINGER_STALL_SPEED):
+            if q_left + q_right < self._cap - CAP_WIDTH_TOLERANCE and abs(v_left + v_right) < FINGER_STALL_SPEED:
                 return FAILED, "closed on nothing"
         slot = int(self._x(context)[_SLOT])
         x = self._x(context)
@@ -433,8 +503,8 @@ class TaskSequencer(LeafSystem):
         if failure is not None:
             code, cause = failure
             outcomes = context.get_discrete_state(self._outcome_index).get_value().copy()
-            if outcomes[4 * slot] == 0.0:          # the first failure is the target's (a drop, not what follows)
-                outcomes[4 * slot:4 * slot + 4] = [code, STAGES.index(name), t, CAUSES.index(cause)]
+            if outcomes[4 * slot] == 0.0:  # the first failure is the target's (a drop, not what follows)
+                outcomes[4 * slot : 4 * slot + 4] = [code, STAGES.index(name), t, CAUSES.index(cause)]
                 discrete_state.get_mutable_vector(self._outcome_index).SetFromVector(outcomes)
             following = _ON_FAILURE[name]
         elif self._handed_over(context, name):
@@ -459,7 +529,7 @@ class TaskSequencer(LeafSystem):
         if name in ("reach", "approach"):
             # The fingers close (or the reach gave up) here: the live grasp goal is latched.
             x[_GP], x[_GQ] = pose_vectors(self._grasp.Eval(context))
-        if following is None:                      # after the retreat: the next target's reach, or done
+        if following is None:  # after the retreat: the next target's reach, or done
             if slot + 1 < len(self._targets):
                 slot, following = slot + 1, "reach"
                 x[_REACH_MOVEMENT] += 1
@@ -475,22 +545,28 @@ class TaskSequencer(LeafSystem):
 
     # -- outputs -------------------------------------------------------------
     def _calc_pose(self, context, output) -> None:
-        output.set_value(pose_transform(*self._commanded(context)) if not self._passing_cache.Eval(context)
-                         else self._reach_pose.Eval(context))
+        output.set_value(
+            pose_transform(*self._commanded(context))
+            if not self._passing_cache.Eval(context)
+            else self._reach_pose.Eval(context)
+        )
 
     def _calc_velocity(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._reach_velocity.Eval(context) if self._passing_cache.Eval(context)
-                             else self._rates(context)[0])
+        output.SetFromVector(
+            self._reach_velocity.Eval(context) if self._passing_cache.Eval(context) else self._rates(context)[0]
+        )
 
     def _calc_acceleration(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self._reach_acceleration.Eval(context) if self._passing_cache.Eval(context)
-                             else self._rates(context)[1])
+        output.SetFromVector(
+            self._reach_acceleration.Eval(context) if self._passing_cache.Eval(context) else self._rates(context)[1]
+        )
 
     def _calc_stiffness(self, context, output: BasicVector) -> None:
         # The schedule only once the reach's own movement has started (the pose's gate): before that
         # the phase still belongs to the previous movement and the schedule is at its end.
-        output.SetFromVector(self._reach_stiffness.Eval(context) if self._passing_cache.Eval(context)
-                             else self._stiffness)
+        output.SetFromVector(
+            self._reach_stiffness.Eval(context) if self._passing_cache.Eval(context) else self._stiffness
+        )
 
     def _calc_width(self, context, output: BasicVector) -> None:
         x = self._x(context)
@@ -508,6 +584,7 @@ class TaskSequencer(LeafSystem):
     def _state_output(self, index: int):
         def calc(context, output: BasicVector) -> None:
             output.SetAtIndex(0, self._x(context)[index])
+
         return calc
 
     def _reaching(self, context) -> bool:

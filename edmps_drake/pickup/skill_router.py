@@ -43,18 +43,31 @@ class SkillRouter(LeafSystem):
         pose = lambda: AbstractValue.Make(RigidTransform())  # noqa: E731
         self._target = self.DeclareVectorInputPort("target", 1)
         self._goal = self.DeclareAbstractInputPort("goal_pose", pose())
-        self._inputs = [{"pose": self.DeclareAbstractInputPort(f"reach_pose_{k}", pose()),
-                         "velocity": self.DeclareVectorInputPort(f"reach_velocity_{k}", 6),
-                         "acceleration": self.DeclareVectorInputPort(f"reach_acceleration_{k}", 6),
-                         "stiffness": self.DeclareVectorInputPort(f"reach_stiffness_{k}", 6)} for k in range(n)]
+        self._inputs = [
+            {
+                "pose": self.DeclareAbstractInputPort(f"reach_pose_{k}", pose()),
+                "velocity": self.DeclareVectorInputPort(f"reach_velocity_{k}", 6),
+                "acceleration": self.DeclareVectorInputPort(f"reach_acceleration_{k}", 6),
+                "stiffness": self.DeclareVectorInputPort(f"reach_stiffness_{k}", 6),
+            }
+            for k in range(n)
+        ]
         for k in range(n):
-            self.DeclareAbstractOutputPort(f"goal_pose_{k}", pose, lambda c, o, k=k: self._calc_goal(c, o, k),
-                                           prerequisites_of_calc={self._target.ticket(), self._goal.ticket()})
+            self.DeclareAbstractOutputPort(
+                f"goal_pose_{k}",
+                pose,
+                lambda c, o, k=k: self._calc_goal(c, o, k),
+                prerequisites_of_calc={self._target.ticket(), self._goal.ticket()},
+            )
         everything = {self.all_input_ports_ticket()}
         self.DeclareAbstractOutputPort("reach_pose", pose, self._calc_pose, prerequisites_of_calc=everything)
         for name in ("velocity", "acceleration", "stiffness"):
-            self.DeclareVectorOutputPort(f"reach_{name}", 6, lambda c, o, name=name: o.SetFromVector(
-                self._inputs[self.chosen(c)][name].Eval(c)), prerequisites_of_calc=everything)
+            self.DeclareVectorOutputPort(
+                f"reach_{name}",
+                6,
+                lambda c, o, name=name: o.SetFromVector(self._inputs[self.chosen(c)][name].Eval(c)),
+                prerequisites_of_calc=everything,
+            )
 
     def chosen(self, context) -> int:
         """The skill driving the current target."""

@@ -1,5 +1,6 @@
 """The stage primitive of the pick-up: a straight minimum-jerk pose motion driven by the canonical system's
 phase (not by the clock), and the arrival test every stage hands over on."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -52,7 +53,7 @@ class StagePrimitive:
 
     def __post_init__(self) -> None:
         # The rotation is read by pose and rates alike: computed once per primitive.
-        q1 = self.q1 if self.q1 @ self.q0 >= 0.0 else -self.q1        # the short way round
+        q1 = self.q1 if self.q1 @ self.q0 >= 0.0 else -self.q1  # the short way round
         object.__setattr__(self, "_rotation", quat.to_rotation_vector(quat.multiply(q1, quat.conjugate(self.q0))))
 
     def pose(self, u: float) -> tuple[np.ndarray, np.ndarray]:
@@ -70,14 +71,18 @@ class StagePrimitive:
         _, d1, d2 = minimum_jerk_with_derivatives(float(u))
         sigma_dot, sigma_ddot = d1 * u_rate, d2 * u_rate**2
         rotation, dp = self._rotation, self.p1 - self.p0
-        return (np.concatenate([rotation * sigma_dot, dp * sigma_dot]),
-                np.concatenate([rotation * sigma_ddot, dp * sigma_ddot]))
+        return (
+            np.concatenate([rotation * sigma_dot, dp * sigma_dot]),
+            np.concatenate([rotation * sigma_ddot, dp * sigma_ddot]),
+        )
 
 
 def pose_distance(p_a, q_a, p_b, q_b) -> tuple[float, float]:
     """(distance (m), angle (rad)) between two poses (quaternions of either sign)."""
-    return (float(np.linalg.norm(np.asarray(p_a) - np.asarray(p_b))),
-            float(quat.angular_distance(np.asarray(q_a, float), np.asarray(q_b, float))))
+    return (
+        float(np.linalg.norm(np.asarray(p_a) - np.asarray(p_b))),
+        float(quat.angular_distance(np.asarray(q_a, float), np.asarray(q_b, float))),
+    )
 
 
 def arrived(hand_p, hand_q, hand_speed: float, goal_p, goal_q) -> bool:

@@ -1,4 +1,5 @@
 """Bottle targets of the pick-up: placement on the table, grasp poses, validation before simulating."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,8 +13,7 @@ from .._validation import as_pose
 from ..math import quaternion as quat
 from ..systems.pose import pose_vectors
 from ..systems.robot.panda import MakePandaControllerPlant
-from .scene import (BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_grasp_pose,
-                    bottle_pose)
+from .scene import BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_grasp_pose, bottle_pose
 
 #: Height of the pre-grasp pose above the grasp pose: the reach ends here, a straight approach follows.
 APPROACH_HEIGHT = 0.08
@@ -40,10 +40,14 @@ MAX_REACH = 0.8
 MIN_BASE_DISTANCE = 0.25
 #: Where a bottle centre may stand: the table top less the bottle radius, so the whole
 #: bottom stays on the table (a bottle over the edge falls off).
-TABLE_X = (TABLE_TOP_CENTER_XY[0] - 0.5 * TABLE_TOP_SIZE_XY[0] + BOTTLE_RADIUS,
-           TABLE_TOP_CENTER_XY[0] + 0.5 * TABLE_TOP_SIZE_XY[0] - BOTTLE_RADIUS)
-TABLE_Y = (TABLE_TOP_CENTER_XY[1] - 0.5 * TABLE_TOP_SIZE_XY[1] + BOTTLE_RADIUS,
-           TABLE_TOP_CENTER_XY[1] + 0.5 * TABLE_TOP_SIZE_XY[1] - BOTTLE_RADIUS)
+TABLE_X = (
+    TABLE_TOP_CENTER_XY[0] - 0.5 * TABLE_TOP_SIZE_XY[0] + BOTTLE_RADIUS,
+    TABLE_TOP_CENTER_XY[0] + 0.5 * TABLE_TOP_SIZE_XY[0] - BOTTLE_RADIUS,
+)
+TABLE_Y = (
+    TABLE_TOP_CENTER_XY[1] - 0.5 * TABLE_TOP_SIZE_XY[1] + BOTTLE_RADIUS,
+    TABLE_TOP_CENTER_XY[1] + 0.5 * TABLE_TOP_SIZE_XY[1] - BOTTLE_RADIUS,
+)
 
 
 #: Tilt (rad) of a side grasp's hand about its closing axis, from the top grasp. 45°: tilted grasps pointing away
@@ -78,10 +82,14 @@ class PickupTarget:
     def __post_init__(self) -> None:
         # A NaN reaches Drake's MakeZRotation, which aborts the process (SystemExit), not a ValueError.
         if len(self.placement) != 3:
-            raise ValueError(f"PickupTarget {self.name!r}: placement must be (x, y, yaw) in m and rad; "
-                             f"got {self.placement!r}")
-        for field, value in (*zip(("x", "y", "yaw"), self.placement), ("hand_yaw", self.hand_yaw),
-                             ("grasp_tilt", self.grasp_tilt)):
+            raise ValueError(
+                f"PickupTarget {self.name!r}: placement must be (x, y, yaw) in m and rad; got {self.placement!r}"
+            )
+        for field, value in (
+            *zip(("x", "y", "yaw"), self.placement),
+            ("hand_yaw", self.hand_yaw),
+            ("grasp_tilt", self.grasp_tilt),
+        ):
             if not np.isfinite(float(value)):
                 raise ValueError(f"PickupTarget {self.name!r}: {field} must be a finite number; got {value}")
 
@@ -97,8 +105,6 @@ class PickupTarget:
         return p + np.array([0.0, 0.0, APPROACH_HEIGHT]), q
 
 
-
-
 def hand_yaw_of(quaternion: np.ndarray) -> float:
     """The top-grasp hand yaw closest to an orientation: from its y axis projected on the table."""
     y_axis = quat.to_rotation_matrix(np.asarray(quaternion, float))[:, 1]
@@ -109,35 +115,50 @@ def check_placement(name: str, placement) -> None:
     """``ValueError`` naming the bottle when it would not stand on the table clear of the robot base."""
     x, y = float(placement[0]), float(placement[1])
     if not (TABLE_X[0] <= x <= TABLE_X[1] and TABLE_Y[0] <= y <= TABLE_Y[1]):
-        raise ValueError(f"target {name!r}: bottle at ({x:.3f}, {y:.3f}) is not fully on the table; its centre "
-                         f"must be in x {np.round(TABLE_X, 3)}, y {np.round(TABLE_Y, 3)} m")
+        raise ValueError(
+            f"target {name!r}: bottle at ({x:.3f}, {y:.3f}) is not fully on the table; its centre "
+            f"must be in x {np.round(TABLE_X, 3)}, y {np.round(TABLE_Y, 3)} m"
+        )
     if np.hypot(x, y) < MIN_BASE_DISTANCE:
-        raise ValueError(f"target {name!r}: bottle at ({x:.3f}, {y:.3f}) is {np.hypot(x, y):.3f} m from the "
-                         f"robot base; move it at least {MIN_BASE_DISTANCE} m away")
+        raise ValueError(
+            f"target {name!r}: bottle at ({x:.3f}, {y:.3f}) is {np.hypot(x, y):.3f} m from the "
+            f"robot base; move it at least {MIN_BASE_DISTANCE} m away"
+        )
 
 
 def check_placements(targets: list[PickupTarget]) -> None:
     """``ValueError`` unless ``targets`` has one target per scene bottle, in its colour order, every
     bottle on the table clear of the base and at least ``MIN_SPACING`` from the others."""
     if len(targets) != N_TARGETS:
-        raise ValueError(f"targets: the scene has {N_TARGETS} bottles and every one needs a placement "
-                         f"({', '.join(TARGET_COLOURS)}); got {len(targets)} targets (use `only` to pick "
-                         "up fewer of them)")
+        raise ValueError(
+            f"targets: the scene has {N_TARGETS} bottles and every one needs a placement "
+            f"({', '.join(TARGET_COLOURS)}); got {len(targets)} targets (use `only` to pick "
+            "up fewer of them)"
+        )
     for target, colour in zip(targets, TARGET_COLOURS):
         if target.colour != colour:
-            raise ValueError(f"target {target.name!r}: is {target.colour!r} but the scene's bottle at its "
-                             f"index is {colour!r}; order the targets {', '.join(TARGET_COLOURS)}")
+            raise ValueError(
+                f"target {target.name!r}: is {target.colour!r} but the scene's bottle at its "
+                f"index is {colour!r}; order the targets {', '.join(TARGET_COLOURS)}"
+            )
         check_placement(target.name, target.placement)
     for i, a in enumerate(targets):
-        for b in targets[i + 1:]:
+        for b in targets[i + 1 :]:
             distance = np.hypot(a.placement[0] - b.placement[0], a.placement[1] - b.placement[1])
             if distance < MIN_SPACING:
-                raise ValueError(f"targets {a.name!r} and {b.name!r}: bottles are {distance:.3f} m apart; "
-                                 f"place them at least {MIN_SPACING} m apart")
+                raise ValueError(
+                    f"targets {a.name!r} and {b.name!r}: bottles are {distance:.3f} m apart; "
+                    f"place them at least {MIN_SPACING} m apart"
+                )
 
 
-def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0,
-                 n_yellow: int = 3, side_grasps: int = 0, prefer=None) -> list[PickupTarget]:
+def plan_targets(
+    demonstrated_goal: tuple[np.ndarray, np.ndarray],
+    seed: int = 0,
+    n_yellow: int = 3,
+    side_grasps: int = 0,
+    prefer=None,
+) -> list[PickupTarget]:
     """The blue bottle at the demonstrated goal and ``n_yellow`` seeded random yellow ones.
 
     The blue bottle stands under the demonstrated goal position, grasped with
@@ -165,26 +186,41 @@ def plan_targets(demonstrated_goal: tuple[np.ndarray, np.ndarray], seed: int = 0
             break
         x, y = rng.uniform(*WORKSPACE_X), rng.uniform(*WORKSPACE_Y)
         if all(np.hypot(x - t.placement[0], y - t.placement[1]) >= MIN_SPACING for t in targets):
-            targets.append(PickupTarget(f"yellow_{len(targets)}", "yellow",
-                                        (float(x), float(y), float(rng.uniform(-np.pi, np.pi))),
-                                        float(rng.uniform(-0.8, 0.8))))
+            targets.append(
+                PickupTarget(
+                    f"yellow_{len(targets)}",
+                    "yellow",
+                    (float(x), float(y), float(rng.uniform(-np.pi, np.pi))),
+                    float(rng.uniform(-0.8, 0.8)),
+                )
+            )
     if len(targets) < n_yellow + 1:
-        raise ValueError(f"n_yellow: only {len(targets) - 1} of {n_yellow} yellow bottles fit {MIN_SPACING} m "
-                         "apart in the workspace; ask for fewer")
-    if isinstance(side_grasps, bool) or not isinstance(side_grasps, (int, np.integer)) or not \
-            0 <= side_grasps <= n_yellow:
+        raise ValueError(
+            f"n_yellow: only {len(targets) - 1} of {n_yellow} yellow bottles fit {MIN_SPACING} m "
+            "apart in the workspace; ask for fewer"
+        )
+    if (
+        isinstance(side_grasps, bool)
+        or not isinstance(side_grasps, (int, np.integer))
+        or not 0 <= side_grasps <= n_yellow
+    ):
         raise ValueError(f"side_grasps must be an int from 0 to n_yellow ({n_yellow}); got {side_grasps!r}")
     sides = {k: side_grasp(targets[k]) for k in range(1, len(targets))}
     key = prefer or (lambda t: float(np.hypot(t.placement[0], t.placement[1])))
-    for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[:int(side_grasps)]:
+    for k in sorted(sides, key=lambda k: key(sides[k]), reverse=True)[: int(side_grasps)]:
         targets[k] = sides[k]
     return targets
 
 
 def side_grasp(target: PickupTarget) -> PickupTarget:
     """``target`` grasped from the side: tilted by :data:`SIDE_GRASP_TILT`, pointing away from the base."""
-    return PickupTarget(target.name, target.colour, target.placement,
-                        float(np.arctan2(target.placement[1], target.placement[0])), float(SIDE_GRASP_TILT))
+    return PickupTarget(
+        target.name,
+        target.colour,
+        target.placement,
+        float(np.arctan2(target.placement[1], target.placement[0])),
+        float(SIDE_GRASP_TILT),
+    )
 
 
 class ReachabilityChecker:
@@ -215,21 +251,28 @@ class ReachabilityChecker:
         p = np.asarray(position, dtype=float)
         q = np.asarray(quaternion, dtype=float)
         if p.shape != (3,) or q.shape != (4,) or not (np.all(np.isfinite(p)) and np.all(np.isfinite(q))):
-            raise ValueError(f"target {name!r}: pose must be a finite position (3,) and quaternion (4,); "
-                             f"got {p} and {q}")
+            raise ValueError(
+                f"target {name!r}: pose must be a finite position (3,) and quaternion (4,); got {p} and {q}"
+            )
         if abs(np.linalg.norm(q) - 1.0) > 1e-3:
             raise ValueError(f"target {name!r}: quaternion {q} is not a unit quaternion [w, x, y, z]")
         if p[2] < MIN_GRASP_HEIGHT:
-            raise UnreachableTargetError(f"target {name!r}: grasp position {p} is inside or too close to the table "
-                             f"(z must be at least {MIN_GRASP_HEIGHT} m above the top at z = 0)")
+            raise UnreachableTargetError(
+                f"target {name!r}: grasp position {p} is inside or too close to the table "
+                f"(z must be at least {MIN_GRASP_HEIGHT} m above the top at z = 0)"
+            )
         reach = np.linalg.norm(p - np.array([0.0, 0.0, 0.333]))
         if reach > MAX_REACH:
-            raise UnreachableTargetError(f"target {name!r}: {p} is {reach:.2f} m from the shoulder, outside the Panda's "
-                             f"reach of {MAX_REACH} m; move the bottle closer")
+            raise UnreachableTargetError(
+                f"target {name!r}: {p} is {reach:.2f} m from the shoulder, outside the Panda's "
+                f"reach of {MAX_REACH} m; move the bottle closer"
+            )
         if not self._inverse_kinematics(p, q):
-            raise UnreachableTargetError(f"target {name!r}: no joint configuration puts the hand at {np.round(p, 3)} "
-                             "with the requested orientation within the joint limits; change the "
-                             "bottle position or the grasp yaw")
+            raise UnreachableTargetError(
+                f"target {name!r}: no joint configuration puts the hand at {np.round(p, 3)} "
+                "with the requested orientation within the joint limits; change the "
+                "bottle position or the grasp yaw"
+            )
 
     def _inverse_kinematics(self, p: np.ndarray, q: np.ndarray) -> bool:
         ik = InverseKinematics(self._plant, with_joint_limits=True)

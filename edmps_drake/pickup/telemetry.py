@@ -1,4 +1,5 @@
 """Everything a pick-up run is judged by, as one vector signal for a VectorLogSink (the log lives in the Context)."""
+
 from __future__ import annotations
 
 from typing import Sequence
@@ -19,11 +20,24 @@ def telemetry_layout(n_bodies: int) -> dict[str, slice]:
     the bottles (``grip_force``, 2, N), the bottles' on the floor (``floor_force``, 1, N), and the arm's
     state (q, v: 14), the controller's actual joint torques (``arm_torque``, 7, N·m) and the gripper's
     commanded finger gap (``width_command``, 1, m): with the arm state, what a replay of the run needs."""
-    sizes = (("hand_position", 3), ("hand_quaternion", 4), ("desired_position", 3),
-             ("desired_quaternion", 4), ("phase", 1), ("stiffness", 6), ("target_index", 1), ("stage", 1),
-             ("goal_position", 3), ("goal_quaternion", 4), ("bodies", 7 * n_bodies), ("grip_force", 2),
-             ("floor_force", 1), ("arm_state", 14), ("arm_torque", 7),
-             ("width_command", 1))
+    sizes = (
+        ("hand_position", 3),
+        ("hand_quaternion", 4),
+        ("desired_position", 3),
+        ("desired_quaternion", 4),
+        ("phase", 1),
+        ("stiffness", 6),
+        ("target_index", 1),
+        ("stage", 1),
+        ("goal_position", 3),
+        ("goal_quaternion", 4),
+        ("bodies", 7 * n_bodies),
+        ("grip_force", 2),
+        ("floor_force", 1),
+        ("arm_state", 14),
+        ("arm_torque", 7),
+        ("width_command", 1),
+    )
     layout, start = {}, 0
     for name, size in sizes:
         layout[name] = slice(start, start + size)
@@ -83,12 +97,22 @@ class PickupTelemetry(LeafSystem):
 
     def _calc(self, context, output: BasicVector) -> None:
         poses = self._poses.Eval(context)
-        parts = [*pose_vectors(self._hand.Eval(context)), *pose_vectors(self._desired.Eval(context)),
-                 self._phase.Eval(context), self._stiffness.Eval(context), self._target.Eval(context),
-                 self._stage.Eval(context), *pose_vectors(self._goal.Eval(context))]
+        parts = [
+            *pose_vectors(self._hand.Eval(context)),
+            *pose_vectors(self._desired.Eval(context)),
+            self._phase.Eval(context),
+            self._stiffness.Eval(context),
+            self._target.Eval(context),
+            self._stage.Eval(context),
+            *pose_vectors(self._goal.Eval(context)),
+        ]
         parts += [np.concatenate(pose_vectors(poses[b])) for b in self._bodies]
-        parts += [self._contact_forces.Eval(context), self._arm_state.Eval(context), self._arm_torque.Eval(context),
-                  self._width.Eval(context)]
+        parts += [
+            self._contact_forces.Eval(context),
+            self._arm_state.Eval(context),
+            self._arm_torque.Eval(context),
+            self._width.Eval(context),
+        ]
         output.SetFromVector(np.concatenate(parts))
 
 

@@ -1,4 +1,5 @@
 """RigidTransform <-> (position, quaternion): the one conversion every system of the package uses at its ports."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -56,4 +56,5 @@ class AxisTransformationSystem(EdmpComponentSystem):
     def _calc(self, field: str):
         def calc(context, output: BasicVector) -> None:
             output.SetFromVector(getattr(self.output_value(context), field))
+
         return calc

@@ -70,8 +70,15 @@ class CanonicalSystem(LeafSystem):
     is s_k = exp(-α_s k dt / τ), the grid ``EDMP.generalize`` samples.
     """
 
-    def __init__(self, tau, dt: float, alpha_s: float = DEFAULT_ALPHA_S, *,
-                 error_gain=DEFAULT_ERROR_GAIN, rotation_length: float = DEFAULT_ROTATION_LENGTH):
+    def __init__(
+        self,
+        tau,
+        dt: float,
+        alpha_s: float = DEFAULT_ALPHA_S,
+        *,
+        error_gain=DEFAULT_ERROR_GAIN,
+        rotation_length: float = DEFAULT_ROTATION_LENGTH,
+    ):
         """Constructs the canonical system.
 
         Args:
@@ -92,8 +99,9 @@ class CanonicalSystem(LeafSystem):
         gains = np.atleast_1d(np.asarray(error_gain, dtype=float))
         for name, value in (("error_gain", gains), ("rotation_length", np.atleast_1d(rotation_length))):
             if not (value.size and np.all(np.isfinite(value) & (value >= 0.0))):
-                raise ValueError(f"{name} must be a finite non-negative number (error_gain: or one per "
-                                 f"movement); got {value!r}")
+                raise ValueError(
+                    f"{name} must be a finite non-negative number (error_gain: or one per movement); got {value!r}"
+                )
         self._error_gains = tuple(float(g) for g in gains)
         self._rotation_length = float(rotation_length)
         # [s, movement]; movement -1 means "no movement started yet".
@@ -104,9 +112,17 @@ class CanonicalSystem(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
         # The phase is the state: everything downstream that depends on it only changes at updates.
         self.DeclareVectorOutputPort("phase", 1, self._calc_phase, prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("phase_rate", 1, self._calc_rate,
-                                     prerequisites_of_calc={self.xd_ticket(), self._movement.ticket(),
-                                                            self._desired.ticket(), self._measured.ticket()})
+        self.DeclareVectorOutputPort(
+            "phase_rate",
+            1,
+            self._calc_rate,
+            prerequisites_of_calc={
+                self.xd_ticket(),
+                self._movement.ticket(),
+                self._desired.ticket(),
+                self._measured.ticket(),
+            },
+        )
         self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc={self.xd_ticket()})
 
     @property

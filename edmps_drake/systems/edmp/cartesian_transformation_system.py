@@ -47,9 +47,14 @@ class CartesianTransformationSystem(EdmpComponentSystem):
         ``goal``: the geometry vectors (7), (13) of the default state (see :class:`EdmpComponentSystem`)."""
         EdmpComponentSystem.__init__(self, steppers, start, goal)
         depends = {self._output_cache.ticket()}
-        for name, size, field in (("position", 3, "position"), ("velocity", 3, "velocity"),
-                                  ("acceleration", 3, "acceleration"), ("angle", 1, "theta"),
-                                  ("angle_rate", 1, "theta_rate"), ("angle_acceleration", 1, "theta_acceleration")):
+        for name, size, field in (
+            ("position", 3, "position"),
+            ("velocity", 3, "velocity"),
+            ("acceleration", 3, "acceleration"),
+            ("angle", 1, "theta"),
+            ("angle_rate", 1, "theta_rate"),
+            ("angle_acceleration", 1, "theta_acceleration"),
+        ):
             self.DeclareVectorOutputPort(name, size, self._calc(field), prerequisites_of_calc=depends)
 
     @staticmethod
@@ -62,4 +67,5 @@ class CartesianTransformationSystem(EdmpComponentSystem):
     def _calc(self, field: str):
         def calc(context, output: BasicVector) -> None:
             output.SetFromVector(np.atleast_1d(getattr(self.output_value(context), field)))
+
         return calc

@@ -16,8 +16,11 @@ def edmp_steppers(edmp, dt: float, duration) -> tuple:
     """One ``EDMPStepper`` per movement (``duration``: τ, one τ per movement, or None for the demonstrated
     one); steppers hold constants only, so equal durations share one."""
     dt = check_positive("dt", dt)
-    durations = [None] if duration is None else [check_positive("duration", d)
-                                                 for d in np.atleast_1d(np.asarray(duration, dtype=float))]
+    durations = (
+        [None]
+        if duration is None
+        else [check_positive("duration", d) for d in np.atleast_1d(np.asarray(duration, dtype=float))]
+    )
     steppers = {d: edmp.stepper(dt, d) for d in dict.fromkeys(durations)}
     return tuple(steppers[d] for d in durations)
 
@@ -48,23 +51,26 @@ class EdmpComponentSystem(LeafSystem):
 
     def __init__(self, steppers, start, goal):
         """Args:
-            steppers: one ``EDMPStepper`` per movement (:func:`edmp_steppers`), all with one dt.
-            start, goal: the ``start_geometry`` (7) and ``goal_geometry`` (13) vectors of the default
-                state (a context that was not initialized), e.g. the demonstrated ones.
+        steppers: one ``EDMPStepper`` per movement (:func:`edmp_steppers`), all with one dt.
+        start, goal: the ``start_geometry`` (7) and ``goal_geometry`` (13) vectors of the default
+            state (a context that was not initialized), e.g. the demonstrated ones.
         """
         LeafSystem.__init__(self)
         self._steppers = tuple(steppers)
         if not self._steppers or len({s.dt for s in self._steppers}) != 1:
-            raise ValueError("steppers must hold at least one EDMPStepper, all with the same dt; "
-                             "build them with edmp_steppers(edmp, dt, duration)")
+            raise ValueError(
+                "steppers must hold at least one EDMPStepper, all with the same dt; "
+                "build them with edmp_steppers(edmp, dt, duration)"
+            )
         start = np.asarray(start, dtype=float)
         goal = np.asarray(goal, dtype=float)
         if start.shape != (START_GEOMETRY_SIZE,) or goal.shape != (GOAL_GEOMETRY_SIZE,):
-            raise ValueError(f"start and goal must be the ({START_GEOMETRY_SIZE},) and ({GOAL_GEOMETRY_SIZE},) "
-                             f"vectors of goal_geometry.start_geometry_vector and goal_geometry_vector; got "
-                             f"shapes {start.shape} and {goal.shape}")
-        self._x_index = self.DeclareDiscreteState(self._initial_state(self._steppers[0], start,
-                                                                      goal_geometry_of(goal)))
+            raise ValueError(
+                f"start and goal must be the ({START_GEOMETRY_SIZE},) and ({GOAL_GEOMETRY_SIZE},) "
+                f"vectors of goal_geometry.start_geometry_vector and goal_geometry_vector; got "
+                f"shapes {start.shape} and {goal.shape}"
+            )
+        self._x_index = self.DeclareDiscreteState(self._initial_state(self._steppers[0], start, goal_geometry_of(goal)))
         self._goal_index = self.DeclareDiscreteState(goal)
         self._movement_index = self.DeclareDiscreteState(np.array([-1.0]))
         self._time_index = self.DeclareDiscreteState(np.array([0.0]))
@@ -81,10 +87,11 @@ class EdmpComponentSystem(LeafSystem):
         # algebraic loop; the goal and start only enter the updates, so the live goal and the hand pose,
         # which change at every plant step, do not invalidate the outputs between updates.
         self._output_cache = self.DeclareCacheEntry(
-            "component output", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_output),
-            {self.xd_ticket(), self._phase.ticket()})
-        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time,
-                                     prerequisites_of_calc={self.xd_ticket()})
+            "component output",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_output),
+            {self.xd_ticket(), self._phase.ticket()},
+        )
+        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time, prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("movement", 1, self._calc_movement, prerequisites_of_calc={self.xd_ticket()})
 
     # -- what a subclass provides ----------------------------------------------
@@ -144,8 +151,7 @@ class EdmpComponentSystem(LeafSystem):
         else:
             x = context.get_discrete_state(self._x_index).get_value().copy()
             s, rate = float(self._phase.Eval(context)[0]), float(self._phase_rate.Eval(context)[0])
-        discrete_state.get_mutable_vector(self._x_index).SetFromVector(self._component(stepper).step(x, s, rate,
-                                                                                                    goal))
+        discrete_state.get_mutable_vector(self._x_index).SetFromVector(self._component(stepper).step(x, s, rate, goal))
         discrete_state.get_mutable_vector(self._goal_index).SetFromVector(goal_vector)
         discrete_state.get_mutable_vector(self._movement_index).SetAtIndex(0, movement)
         discrete_state.get_mutable_vector(self._time_index).SetAtIndex(0, context.get_time() + stepper.dt)
@@ -157,12 +163,14 @@ class EdmpComponentSystem(LeafSystem):
         # The goal the state was stepped toward (or initialized at), not the live one.
         goal = goal_geometry_of(state(self._goal_index).get_value())
         kappa = state(self._speed_index).get_value()[0]
-        value.set_value(self._component(stepper).output(state(self._x_index).get_value().copy(),
-                                                        float(self._phase.Eval(context)[0]), goal, kappa))
+        value.set_value(
+            self._component(stepper).output(
+                state(self._x_index).get_value().copy(), float(self._phase.Eval(context)[0]), goal, kappa
+            )
+        )
 
     def _calc_sample_time(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._time_index).get_value()[0])
 
     def _calc_movement(self, context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state(self._movement_index).get_value()[0])
-

@@ -82,8 +82,16 @@ class EdmpDiagram(Diagram):
     ``clock`` = ``"external"`` there is no canonical system inside.
     """
 
-    def __init__(self, edmp, dt: float, duration=None, *, error_gain: Optional[float] = None,
-                 rotation_length: Optional[float] = None, clock: str = "internal"):
+    def __init__(
+        self,
+        edmp,
+        dt: float,
+        duration=None,
+        *,
+        error_gain: Optional[float] = None,
+        rotation_length: Optional[float] = None,
+        clock: str = "internal",
+    ):
         """Builds the diagram.
 
         Args:
@@ -103,8 +111,10 @@ class EdmpDiagram(Diagram):
         if clock == "external":
             for name, value in (("error_gain", error_gain), ("rotation_length", rotation_length)):
                 if value is not None:
-                    raise ValueError(f"{name} is a parameter of the canonical system; with clock='external' "
-                                     f"give it to the CanonicalSystem that drives the phase inputs, not here")
+                    raise ValueError(
+                        f"{name} is a parameter of the canonical system; with clock='external' "
+                        f"give it to the CanonicalSystem that drives the phase inputs, not here"
+                    )
         Diagram.__init__(self)
         self._clock = clock
         builder = DiagramBuilder()
@@ -114,16 +124,24 @@ class EdmpDiagram(Diagram):
         self._geometry = builder.AddNamedSystem("goal_geometry", GoalGeometrySystem(stepper, stepper.dt))
         # A context that was never initialized describes the demonstrated start at rest.
         goal = stepper.goal(edmp.position_.goal_, edmp.goal_quaternion_)
-        default = (start_geometry_vector(stepper, edmp.position_.y0_, edmp.start_quaternion_, goal),
-                   goal_geometry_vector(goal))
+        default = (
+            start_geometry_vector(stepper, edmp.position_.y0_, edmp.start_quaternion_, goal),
+            goal_geometry_vector(goal),
+        )
         self._cartesian = builder.AddNamedSystem("cartesian", CartesianTransformationSystem(steppers, *default))
         self._axis = builder.AddNamedSystem("axis", AxisTransformationSystem(steppers, *default))
         self._canonical = None
         if clock == "internal":
-            self._canonical = builder.AddNamedSystem("canonical", CanonicalSystem(
-                self._cartesian.durations, stepper.dt, stepper.alpha_s,
-                error_gain=DEFAULT_ERROR_GAIN if error_gain is None else error_gain,
-                rotation_length=DEFAULT_ROTATION_LENGTH if rotation_length is None else rotation_length))
+            self._canonical = builder.AddNamedSystem(
+                "canonical",
+                CanonicalSystem(
+                    self._cartesian.durations,
+                    stepper.dt,
+                    stepper.alpha_s,
+                    error_gain=DEFAULT_ERROR_GAIN if error_gain is None else error_gain,
+                    rotation_length=DEFAULT_ROTATION_LENGTH if rotation_length is None else rotation_length,
+                ),
+            )
         self._assembler = builder.AddNamedSystem("pose", PoseAssembler(stepper))
         connect = builder.Connect
         for system in (self._cartesian, self._axis):

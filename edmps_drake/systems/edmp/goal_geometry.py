@@ -79,12 +79,19 @@ class GoalGeometrySystem(LeafSystem):
         self._start = self.DeclareAbstractInputPort("start_pose", AbstractValue.Make(RigidTransform()))
         self._movement = self.DeclareVectorInputPort("movement", 1)
         self._geometry = self.DeclareCacheEntry(
-            "goal geometry", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_geometry),
-            {self._goal.ticket(), self._movement.ticket(), self.xd_ticket()})
-        self.DeclareVectorOutputPort("goal_geometry", GOAL_GEOMETRY_SIZE, self._calc_goal_output,
-                                     prerequisites_of_calc={self._geometry.ticket()})
-        self.DeclareVectorOutputPort("start_geometry", START_GEOMETRY_SIZE, self._calc_start_output,
-                                     prerequisites_of_calc={self._geometry.ticket(), self._start.ticket()})
+            "goal geometry",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_geometry),
+            {self._goal.ticket(), self._movement.ticket(), self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "goal_geometry", GOAL_GEOMETRY_SIZE, self._calc_goal_output, prerequisites_of_calc={self._geometry.ticket()}
+        )
+        self.DeclareVectorOutputPort(
+            "start_geometry",
+            START_GEOMETRY_SIZE,
+            self._calc_start_output,
+            prerequisites_of_calc={self._geometry.ticket(), self._start.ticket()},
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
 
     def get_goal_geometry_output_port(self):
@@ -121,4 +128,5 @@ class GoalGeometrySystem(LeafSystem):
     def _update(self, context, discrete_state) -> None:
         goal = self._geometry.Eval(context)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            np.concatenate([[self._movement_id(context), 1.0, goal.theta], goal.axis]))
+            np.concatenate([[self._movement_id(context), 1.0, goal.theta], goal.axis])
+        )

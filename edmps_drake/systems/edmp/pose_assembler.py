@@ -66,22 +66,36 @@ class PoseAssembler(LeafSystem):
         """``stepper``: an ``EDMPStepper`` of the EDMP (for its reference orientation and ``compose``)."""
         LeafSystem.__init__(self)
         self._stepper = stepper
-        sizes = (("position", 3), ("velocity", 3), ("acceleration", 3), ("angle", 1), ("angle_rate", 1),
-                 ("angle_acceleration", 1), ("axis", 3), ("axis_rate", 3), ("axis_acceleration", 3),
-                 ("sample_time", 1))
+        sizes = (
+            ("position", 3),
+            ("velocity", 3),
+            ("acceleration", 3),
+            ("angle", 1),
+            ("angle_rate", 1),
+            ("angle_acceleration", 1),
+            ("axis", 3),
+            ("axis_rate", 3),
+            ("axis_acceleration", 3),
+            ("sample_time", 1),
+        )
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in sizes}
         value_inputs = {port.ticket() for name, port in self._inputs.items() if name != "sample_time"}
         self._pose_cache = self.DeclareCacheEntry(
-            "composed pose", ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_composed),
-            value_inputs)
+            "composed pose",
+            ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_composed),
+            value_inputs,
+        )
         depends = {self._pose_cache.ticket()}
-        self.DeclareAbstractOutputPort("desired_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_pose, prerequisites_of_calc=depends)
+        self.DeclareAbstractOutputPort(
+            "desired_pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, prerequisites_of_calc=depends
+        )
         self.DeclareVectorOutputPort("desired_spatial_velocity", 6, self._calc_velocity, prerequisites_of_calc=depends)
-        self.DeclareVectorOutputPort("desired_spatial_acceleration", 6, self._calc_acceleration,
-                                     prerequisites_of_calc=depends)
-        self.DeclareVectorOutputPort("sample_time", 1, self._calc_sample_time,
-                                     prerequisites_of_calc={self._inputs["sample_time"].ticket()})
+        self.DeclareVectorOutputPort(
+            "desired_spatial_acceleration", 6, self._calc_acceleration, prerequisites_of_calc=depends
+        )
+        self.DeclareVectorOutputPort(
+            "sample_time", 1, self._calc_sample_time, prerequisites_of_calc={self._inputs["sample_time"].ticket()}
+        )
 
     def get_desired_pose_output_port(self):
         return self.GetOutputPort("desired_pose")
@@ -97,13 +111,27 @@ class PoseAssembler(LeafSystem):
 
     def _calc_composed(self, context, value) -> None:
         get = lambda name: self._value(context, name)  # noqa: E731
-        cartesian = CartesianOutput(get("position"), get("velocity"), get("acceleration"), float(get("angle")[0]),
-                                    float(get("angle_rate")[0]), float(get("angle_acceleration")[0]))
+        cartesian = CartesianOutput(
+            get("position"),
+            get("velocity"),
+            get("acceleration"),
+            float(get("angle")[0]),
+            float(get("angle_rate")[0]),
+            float(get("angle_acceleration")[0]),
+        )
         axis = AxisOutput(get("axis"), get("axis_rate"), get("axis_acceleration"))
         out = self._stepper.compose(cartesian, axis)
         # The rotation matrix once per movement update, not at every controller step.
-        value.set_value(_Pose(out.position, out.velocity, out.acceleration, out.angular_velocity,
-                              out.angular_acceleration, pose_transform(out.position, out.quaternion).rotation()))
+        value.set_value(
+            _Pose(
+                out.position,
+                out.velocity,
+                out.acceleration,
+                out.angular_velocity,
+                out.angular_acceleration,
+                pose_transform(out.position, out.quaternion).rotation(),
+            )
+        )
 
     def _calc_pose(self, context, output) -> None:
         out = self._pose_cache.Eval(context)

@@ -39,8 +39,7 @@ class StiffnessScheduler(LeafSystem):
     it from the stiffness and the arm's task-space inertia.
     """
 
-    def __init__(self, schedule: Optional[StiffnessSchedule] = None, *,
-                 stiffness: Sequence[float] = DEFAULT_STIFFNESS):
+    def __init__(self, schedule: Optional[StiffnessSchedule] = None, *, stiffness: Sequence[float] = DEFAULT_STIFFNESS):
         """Constructs the scheduler.
 
         Args:
@@ -53,8 +52,7 @@ class StiffnessScheduler(LeafSystem):
         self._schedule = schedule
         self._stiffness = _six("stiffness", stiffness)
         self._phase = self.DeclareVectorInputPort("phase", 1)
-        self.DeclareVectorOutputPort("stiffness", 6, self._calc_stiffness,
-                                     prerequisites_of_calc={self._phase.ticket()})
+        self.DeclareVectorOutputPort("stiffness", 6, self._calc_stiffness, prerequisites_of_calc={self._phase.ticket()})
 
     @property
     def schedule(self) -> Optional[StiffnessSchedule]:
@@ -76,6 +74,5 @@ class StiffnessScheduler(LeafSystem):
 def _six(name: str, value) -> np.ndarray:
     array = np.asarray(value, dtype=float).copy()
     if array.shape != (6,) or not np.all(np.isfinite(array)) or np.any(array < 0.0):
-        raise ValueError(f"{name} must be 6 finite non-negative numbers [rot x, y, z; trans x, y, z]; "
-                         f"got {value!r}")
+        raise ValueError(f"{name} must be 6 finite non-negative numbers [rot x, y, z; trans x, y, z]; got {value!r}")
     return array

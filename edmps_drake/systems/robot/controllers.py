@@ -1,4 +1,5 @@
 """The Panda's controllers wired to a plant: the Cartesian impedance controller on the arm, the gripper on the hand."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,7 +41,8 @@ def AddPandaControllers(
         (controller, gripper).
     """
     control_plant, control_panda = MakePandaControllerPlant(
-        drake_models_path, inertia_factors=None if model_error is None else model_error.inertia_factors)
+        drake_models_path, inertia_factors=None if model_error is None else model_error.inertia_factors
+    )
     controller = builder.AddSystem(
         CartesianImpedanceController(
             control_plant,

@@ -124,20 +124,30 @@ class DisturbanceObserver(LeafSystem):
     ``model_dynamics`` is unconnected) is a cache entry of this system's Context.
     """
 
-    def __init__(self, plant: MultibodyPlant, arm: ModelInstanceIndex, frame: Frame, *, period: float,
-                 observer_gain: float = OBSERVER_GAIN, compensation_time: float = COMPENSATION_TIME,
-                 gate_force: float = GATE_FORCE, gate_torque: float = GATE_TORQUE,
-                 compensation_limit=COMPENSATION_LIMIT, finger_positions: Optional[dict] = None):
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        arm: ModelInstanceIndex,
+        frame: Frame,
+        *,
+        period: float,
+        observer_gain: float = OBSERVER_GAIN,
+        compensation_time: float = COMPENSATION_TIME,
+        gate_force: float = GATE_FORCE,
+        gate_torque: float = GATE_TORQUE,
+        compensation_limit=COMPENSATION_LIMIT,
+        finger_positions: Optional[dict] = None,
+    ):
         """Args:
-            plant: the controller's model of the arm (e.g. ``controller.model_plant``), finalized.
-            arm: its 7-joint arm model instance.
-            frame: the frame the gate's wrench is taken at (the controlled frame).
-            period: update period h (s), the plant's step (the residual uses the step's velocity change).
-            observer_gain: L (1/s), L h ≤ 1.
-            compensation_time: T_c (s), ≥ h.
-            gate_force, gate_torque: the gate (N, N·m).
-            compensation_limit: |c| per joint (7,) N·m.
-            finger_positions: {model instance: q} of the model's other joints (as the controller's).
+        plant: the controller's model of the arm (e.g. ``controller.model_plant``), finalized.
+        arm: its 7-joint arm model instance.
+        frame: the frame the gate's wrench is taken at (the controlled frame).
+        period: update period h (s), the plant's step (the residual uses the step's velocity change).
+        observer_gain: L (1/s), L h ≤ 1.
+        compensation_time: T_c (s), ≥ h.
+        gate_force, gate_torque: the gate (N, N·m).
+        compensation_limit: |c| per joint (7,) N·m.
+        finger_positions: {model instance: q} of the model's other joints (as the controller's).
         """
         LeafSystem.__init__(self)
         if plant.num_positions(arm) != 7 or plant.num_velocities(arm) != 7:
@@ -146,9 +156,11 @@ class DisturbanceObserver(LeafSystem):
         self._L = check_positive("observer_gain", observer_gain)
         self._T = check_positive("compensation_time", compensation_time)
         if self._L * self._h > 1.0 or self._T < self._h:
-            raise ValueError(f"observer_gain * period must be <= 1 and compensation_time >= period (a filter "
-                             f"step must not overshoot); got L = {observer_gain}, T_c = {compensation_time}, "
-                             f"h = {period}")
+            raise ValueError(
+                f"observer_gain * period must be <= 1 and compensation_time >= period (a filter "
+                f"step must not overshoot); got L = {observer_gain}, T_c = {compensation_time}, "
+                f"h = {period}"
+            )
         self._gate = (check_positive("gate_force", gate_force), check_positive("gate_torque", gate_torque))
         self._limit = as_float_array("compensation_limit", compensation_limit, (7,), ndim=1).copy()
         if np.any(self._limit < 0.0):
@@ -165,8 +177,11 @@ class DisturbanceObserver(LeafSystem):
         self._x = self.DeclareDiscreteState(np.zeros(29 + 98))
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         # The model's context (and a forces buffer) per Context of this system, set to the state at each update.
-        self._model = self.DeclareCacheEntry("model context", ValueProducer(
-            allocate=self._allocate, calc=lambda context, value: None), {self.nothing_ticket()})
+        self._model = self.DeclareCacheEntry(
+            "model context",
+            ValueProducer(allocate=self._allocate, calc=lambda context, value: None),
+            {self.nothing_ticket()},
+        )
         state = {self.xd_ticket()}
         self.DeclareVectorOutputPort("compensation_torque", 7, self._calc_compensation, prerequisites_of_calc=state)
         self.DeclareVectorOutputPort("disturbance_torque", 7, self._calc_disturbance, prerequisites_of_calc=state)
@@ -179,9 +194,14 @@ class DisturbanceObserver(LeafSystem):
 
     def as_dict(self) -> dict:
         """Its parameters, for a run's report (SI units)."""
-        return {"observer_gain_per_s": self._L, "compensation_time_s": self._T, "gate_force_N": self._gate[0],
-                "gate_torque_N_m": self._gate[1], "compensation_limit_N_m": self._limit.tolist(),
-                "period_s": self._h}
+        return {
+            "observer_gain_per_s": self._L,
+            "compensation_time_s": self._T,
+            "gate_force_N": self._gate[0],
+            "gate_torque_N_m": self._gate[1],
+            "compensation_limit_N_m": self._limit.tolist(),
+            "period_s": self._h,
+        }
 
     def get_compensation_output_port(self):
         return self.GetOutputPort("compensation_torque")
@@ -200,8 +220,9 @@ class DisturbanceObserver(LeafSystem):
     def _calc_disturbance(self, context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._x).get_value()[_D])
 
-    def _residual_from_dynamics(self, before: np.ndarray, v: np.ndarray,
-                                tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _residual_from_dynamics(
+        self, before: np.ndarray, v: np.ndarray, tau: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_residual` from the model's dynamics kept in ``before`` (read from ``model_dynamics`` at the
         step's start): ID = M̂ v̇ + (Ĉ v + B̂ v − τ̂_g), the same inverse dynamics without recomputing it."""
         vdot = (v - before[_V]) / self._h
@@ -221,8 +242,9 @@ class DisturbanceObserver(LeafSystem):
         # ID = M̂ v̇ + Ĉ v + B̂ v − τ̂_g.
         plant.CalcForceElementsContribution(pc, forces)
         tau_id = plant.CalcInverseDynamics(pc, vdot, forces)[self._v_idx]
-        J = plant.CalcJacobianSpatialVelocity(pc, JacobianWrtVariable.kV, self._frame, np.zeros(3),
-                                              plant.world_frame(), plant.world_frame())[:, self._v_idx]
+        J = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame, np.zeros(3), plant.world_frame(), plant.world_frame()
+        )[:, self._v_idx]
         return tau_id - tau, J
 
     def _gate_open(self, J: np.ndarray, innovation: np.ndarray) -> bool:
@@ -246,8 +268,7 @@ class DisturbanceObserver(LeafSystem):
             new[_DYNAMICS] = self._dynamics_port.Eval(context)
         if x[_STARTED] > 0.5:
             tau = self._torque_port.Eval(context)
-            residual, J = (self._residual_from_dynamics(x, v, tau) if shared else
-                           self._residual(context, x, v, tau))
+            residual, J = self._residual_from_dynamics(x, v, tau) if shared else self._residual(context, x, v, tau)
             d = x[_D] + self._L * self._h * (residual - x[_D])
             c = x[_C]
             held = self._hold_port.HasValue(context) and float(self._hold_port.Eval(context)[0]) > 0.5
@@ -257,17 +278,25 @@ class DisturbanceObserver(LeafSystem):
         discrete_state.get_mutable_vector(self._x).SetFromVector(new)
 
 
-def AddDisturbanceObserver(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, controller,
-                           **kwargs) -> DisturbanceObserver:
+def AddDisturbanceObserver(
+    builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, controller, **kwargs
+) -> DisturbanceObserver:
     """Adds a :class:`DisturbanceObserver` on ``controller``'s model, wired to the arm's state and net
     actuation in ``plant`` (discrete, sampled output ports: Drake's default) and the controller's
     ``compensation_torque`` input, and reading the controller's ``model_dynamics`` (the model's M, bias and J
     it computes anyway) instead of recomputing them. ``kwargs`` go to the observer
     (``period`` is required: the plant's step)."""
     model = controller.model_plant
-    observer = builder.AddNamedSystem("disturbance_observer", DisturbanceObserver(
-        model, controller.model_arm, controller.controlled_frame,
-        finger_positions=controller.model_finger_positions, **kwargs))
+    observer = builder.AddNamedSystem(
+        "disturbance_observer",
+        DisturbanceObserver(
+            model,
+            controller.model_arm,
+            controller.controlled_frame,
+            finger_positions=controller.model_finger_positions,
+            **kwargs,
+        ),
+    )
     builder.Connect(plant.get_state_output_port(arm), observer.GetInputPort("robot_state"))
     builder.Connect(plant.get_net_actuation_output_port(arm), observer.GetInputPort("arm_torque"))
     builder.Connect(observer.get_compensation_output_port(), controller.GetInputPort("compensation_torque"))

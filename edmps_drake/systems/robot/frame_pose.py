@@ -37,12 +37,21 @@ class FramePoseSensor(LeafSystem):
         self._body = int(body_index)
         self._X_BF = RigidTransform(X_BF)
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareAbstractOutputPort("pose", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose,
-                                       prerequisites_of_calc={self._poses.ticket()})
-        self._velocities = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                         AbstractValue.Make([SpatialVelocity()]))
-        self.DeclareVectorOutputPort("spatial_velocity", 6, self._calc_velocity,
-                                     prerequisites_of_calc={self._poses.ticket(), self._velocities.ticket()})
+        self.DeclareAbstractOutputPort(
+            "pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_pose,
+            prerequisites_of_calc={self._poses.ticket()},
+        )
+        self._velocities = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()])
+        )
+        self.DeclareVectorOutputPort(
+            "spatial_velocity",
+            6,
+            self._calc_velocity,
+            prerequisites_of_calc={self._poses.ticket(), self._velocities.ticket()},
+        )
 
     def get_pose_output_port(self):
         return self.GetOutputPort("pose")
@@ -57,5 +66,6 @@ class FramePoseSensor(LeafSystem):
         V = self._velocities.Eval(context)[self._body]
         R_WB = self._poses.Eval(context)[self._body].rotation()
         omega = V.rotational()
-        output.SetFromVector(np.concatenate([omega, V.translational()
-                                             + np.cross(omega, R_WB.multiply(self._X_BF.translation()))]))
+        output.SetFromVector(
+            np.concatenate([omega, V.translational() + np.cross(omega, R_WB.multiply(self._X_BF.translation()))])
+        )

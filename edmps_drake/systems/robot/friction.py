@@ -45,9 +45,12 @@ class JointFriction:
         return -np.asarray(self.viscous) * v - np.asarray(self.coulomb) * np.tanh(v / self.coulomb_speed)
 
     def as_dict(self) -> dict:
-        return {"model": "tau = -b v - tau_c tanh(v / v_s) per arm joint",
-                "viscous_N_m_s_per_rad": list(self.viscous), "coulomb_N_m": list(self.coulomb),
-                "coulomb_speed_rad_per_s": self.coulomb_speed}
+        return {
+            "model": "tau = -b v - tau_c tanh(v / v_s) per arm joint",
+            "viscous_N_m_s_per_rad": list(self.viscous),
+            "coulomb_N_m": list(self.coulomb),
+            "coulomb_speed_rad_per_s": self.coulomb_speed,
+        }
 
 
 #: Friction the simulated arm gets with a model error, of the order of a real Panda's (its identified joint
@@ -78,8 +81,13 @@ class JointCoulombFriction(LeafSystem):
         if plant.num_velocities(arm) != 7:
             raise ValueError("arm must be the Panda's 7-joint model instance")
         self._nv = plant.num_velocities()
-        self._v_idx = np.array(sorted(plant.get_joint(j).velocity_start() for j in plant.GetJointIndices(arm)
-                                      if plant.get_joint(j).num_velocities() == 1))
+        self._v_idx = np.array(
+            sorted(
+                plant.get_joint(j).velocity_start()
+                for j in plant.GetJointIndices(arm)
+                if plant.get_joint(j).num_velocities() == 1
+            )
+        )
         self._coulomb = np.asarray(friction.coulomb, float)
         self._speed = friction.coulomb_speed
         self._state = self.DeclareVectorInputPort("arm_state", 14)
@@ -97,8 +105,9 @@ def set_arm_joint_damping(plant: MultibodyPlant, arm: ModelInstanceIndex, joint_
         plant.GetJointByName(name, arm).set_default_damping(b)
 
 
-def AddJointCoulombFriction(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex,
-                            friction: JointFriction) -> JointCoulombFriction:
+def AddJointCoulombFriction(
+    builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, friction: JointFriction
+) -> JointCoulombFriction:
     """Adds :class:`JointCoulombFriction` wired to the (finalized) plant's arm state and applied generalized
     force input (which it then owns)."""
     system = builder.AddNamedSystem("joint_coulomb_friction", JointCoulombFriction(plant, arm, friction))

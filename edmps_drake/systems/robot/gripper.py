@@ -95,8 +95,9 @@ class PandaGripperController(LeafSystem):
         output.SetFromVector(np.array([f - f_center, f + f_center]))
 
 
-def MakePandaGripperLaw(*, max_force: float = GRIPPER_MAX_FORCE, k_width: float = GRIPPER_K_WIDTH,
-                        k_center: float = GRIPPER_K_CENTER) -> Diagram:
+def MakePandaGripperLaw(
+    *, max_force: float = GRIPPER_MAX_FORCE, k_width: float = GRIPPER_K_WIDTH, k_center: float = GRIPPER_K_CENTER
+) -> Diagram:
     """:class:`PandaGripperController`'s law as a Diagram of Drake's C++ primitives (two gains, a
     saturation): the same ports (``hand_state``, ``width_command`` in; ``finger_force`` out) and the same
     forces (to rounding), without a Python call at every plant step.

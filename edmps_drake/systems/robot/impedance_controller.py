@@ -96,9 +96,13 @@ def _extrapolated(R: np.ndarray, p: np.ndarray, V: np.ndarray, A: np.ndarray, h:
         # Rodrigues: exp([a k]×) = I + sin a [k]× + (1 - cos a) [k]×², k the unit axis.
         x, y, z = (rotation / angle).tolist()
         sa, ca = math.sin(angle), 1.0 - math.cos(angle)
-        turn = np.array([[1.0 - ca * (y * y + z * z), ca * x * y - sa * z, ca * x * z + sa * y],
-                         [ca * x * y + sa * z, 1.0 - ca * (x * x + z * z), ca * y * z - sa * x],
-                         [ca * x * z - sa * y, ca * y * z + sa * x, 1.0 - ca * (x * x + y * y)]])
+        turn = np.array(
+            [
+                [1.0 - ca * (y * y + z * z), ca * x * y - sa * z, ca * x * z + sa * y],
+                [ca * x * y + sa * z, 1.0 - ca * (x * x + z * z), ca * y * z - sa * x],
+                [ca * x * z - sa * y, ca * y * z + sa * x, 1.0 - ca * (x * x + y * y)],
+            ]
+        )
         R = turn @ R
     return R, p + V[3:] * h + 0.5 * A[3:] * h * h, V + A * h
 
@@ -134,8 +138,9 @@ def stiffness_matrix(stiffness: np.ndarray, R_WF: np.ndarray) -> np.ndarray:
     return K
 
 
-def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 1.0,
-                     inverse_inertia: Optional[np.ndarray] = None) -> np.ndarray:
+def critical_damping(
+    inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 1.0, inverse_inertia: Optional[np.ndarray] = None
+) -> np.ndarray:
     """Damping D (6, 6) that gives every mode of Λ ë + D ė + K e = 0 the damping ratio ``ratio``.
 
     Double diagonalization: the generalized eigenvectors Φ of K φ = ω² Λ φ
@@ -152,8 +157,14 @@ def critical_damping(inertia: np.ndarray, stiffness: np.ndarray, ratio: float = 
     return _modal_damping(C, np.linalg.inv(C), stiffness, ratio)
 
 
-def integral_gain(C: np.ndarray, C_inv: np.ndarray, stiffness: np.ndarray, ratio: float,
-                  time: float = INTEGRAL_TIME, mode_ratio: float = INTEGRAL_MODE_RATIO) -> np.ndarray:
+def integral_gain(
+    C: np.ndarray,
+    C_inv: np.ndarray,
+    stiffness: np.ndarray,
+    ratio: float,
+    time: float = INTEGRAL_TIME,
+    mode_ratio: float = INTEGRAL_MODE_RATIO,
+) -> np.ndarray:
     """K_I (6, 6): the settling integral's gain, K / T mode by mode (w' = K_I e).
 
     In the modes of :func:`critical_damping` (K = B diag(ω²) Bᵀ, D = B diag(2ζω) Bᵀ), each gets
@@ -421,21 +432,25 @@ class CartesianImpedanceController(LeafSystem):
         self._q_lower = np.array([j.position_lower_limits()[0] for j in arm_joints])
         self._q_upper = np.array([j.position_upper_limits()[0] for j in arm_joints])
         self._limit_gain = self._tau_max / self._limit_margin if self._limit_margin > 0.0 else np.zeros(7)
-        self._joint_damping = np.array([plant.get_joint(j).default_damping() for j in plant.GetJointIndices(arm)
-                                        if plant.get_joint(j).num_velocities() == 1])
+        self._joint_damping = np.array(
+            [
+                plant.get_joint(j).default_damping()
+                for j in plant.GetJointIndices(arm)
+                if plant.get_joint(j).num_velocities() == 1
+            ]
+        )
         self._integral_time = float(as_gains("integral_time", [integral_time], 1)[0])
         self._integral_period = float(as_gains("integral_period", [integral_period], 1)[0])
         if self._integral_time <= 0.0 or self._integral_period <= 0.0:
-            raise ValueError(f"integral_time and integral_period must be positive (s); got {integral_time}, "
-                             f"{integral_period}")
+            raise ValueError(
+                f"integral_time and integral_period must be positive (s); got {integral_time}, {integral_period}"
+            )
         self._integral_limit = as_gains("integral_limit", integral_limit, 6)
         self._zero3 = np.zeros(3)
         self._zero6 = np.zeros(6)
 
         self._state_port = self.DeclareVectorInputPort("robot_state", 14)
-        self._pose_port = self.DeclareAbstractInputPort(
-            "desired_pose", AbstractValue.Make(RigidTransform())
-        )
+        self._pose_port = self.DeclareAbstractInputPort("desired_pose", AbstractValue.Make(RigidTransform()))
         self._velocity_port = self.DeclareVectorInputPort("desired_spatial_velocity", 6)
         self._acceleration_port = self.DeclareVectorInputPort("desired_spatial_acceleration", 6)
         self._stiffness_port = self.DeclareVectorInputPort("stiffness", 6)
@@ -458,8 +473,13 @@ class CartesianImpedanceController(LeafSystem):
         self._reference_entry = self.DeclareCacheEntry(
             "reference at the context time",
             ValueProducer(allocate=lambda: AbstractValue.Make(None), calc=self._calc_reference),
-            {self._pose_port.ticket(), self._velocity_port.ticket(), self._acceleration_port.ticket(),
-             self._reference_time_port.ticket(), self.time_ticket()},
+            {
+                self._pose_port.ticket(),
+                self._velocity_port.ticket(),
+                self._acceleration_port.ticket(),
+                self._reference_time_port.ticket(),
+                self.time_ticket(),
+            },
         )
         self._stiffness_entry = self.DeclareCacheEntry(
             "task-space stiffness K",
@@ -479,12 +499,20 @@ class CartesianImpedanceController(LeafSystem):
             {self._model.ticket(), self._reference_entry.ticket()},
         )
         self.DeclareVectorOutputPort("arm_torque", 7, self._calc_torque)
-        self.DeclareAbstractOutputPort("reference_pose", lambda: AbstractValue.Make(RigidTransform()),
-                                       self._calc_reference_pose, {self._reference_entry.ticket()})
+        self.DeclareAbstractOutputPort(
+            "reference_pose",
+            lambda: AbstractValue.Make(RigidTransform()),
+            self._calc_reference_pose,
+            {self._reference_entry.ticket()},
+        )
         # The arm model's dynamics at robot_state, copied from the model cache entry (no recomputation), for
         # a disturbance observer on the same model (it would otherwise redo them on a plant context of its own).
-        self.DeclareVectorOutputPort("model_dynamics", MODEL_DYNAMICS_SIZE, self._calc_model_dynamics,
-                                     prerequisites_of_calc={self._model.ticket()})
+        self.DeclareVectorOutputPort(
+            "model_dynamics",
+            MODEL_DYNAMICS_SIZE,
+            self._calc_model_dynamics,
+            prerequisites_of_calc={self._model.ticket()},
+        )
 
     @property
     def model_plant(self) -> MultibodyPlant:
@@ -602,11 +630,7 @@ class CartesianImpedanceController(LeafSystem):
         X_d = self._pose_port.Eval(context)
         R, p = X_d.rotation().matrix(), X_d.translation()
         V_d = self._velocity_port.Eval(context)
-        A_d = (
-            self._acceleration_port.Eval(context)
-            if self._acceleration_port.HasValue(context)
-            else self._zero6
-        )
+        A_d = self._acceleration_port.Eval(context) if self._acceleration_port.HasValue(context) else self._zero6
         if self._reference_time_port.HasValue(context):
             h = context.get_time() - float(self._reference_time_port.Eval(context)[0])
             if h != 0.0:
@@ -625,8 +649,8 @@ class CartesianImpedanceController(LeafSystem):
         depth = np.maximum(self._limit_margin - np.minimum(below, above), 0.0)
         if not depth.any():
             return np.zeros(7)
-        away = np.where(below < above, 1.0, -1.0)          # the direction off the nearer limit
-        towards = np.minimum(away * v, 0.0)                 # speed towards it (<= 0)
+        away = np.where(below < above, 1.0, -1.0)  # the direction off the nearer limit
+        towards = np.minimum(away * v, 0.0)  # speed towards it (<= 0)
         damping = 2.0 * np.sqrt(self._limit_gain * M_diag)
         return np.where(depth > 0.0, away * (self._limit_gain * depth - damping * towards), 0.0)
 
@@ -638,11 +662,7 @@ class CartesianImpedanceController(LeafSystem):
 
     def _calc_stiffness(self, context, value) -> None:
         """K (6, 6) from the stiffness input (or the default)."""
-        k = (
-            self._stiffness_port.Eval(context)
-            if self._stiffness_port.HasValue(context)
-            else self._K_default
-        )
+        k = self._stiffness_port.Eval(context) if self._stiffness_port.HasValue(context) else self._K_default
         value.set_value(stiffness_matrix(k, self._R_WF))
 
     def _calc_error(self, context, value) -> None:
@@ -689,7 +709,7 @@ class CartesianImpedanceController(LeafSystem):
         # fast, where C(q, v) v and Λ J̇ v reach thousands of N·m that mostly cancel) clipping the sum
         # per joint would inject energy; the passive part (gravity, the spring-dampers, the buffer)
         # comes first and the model's feed-forward gets what room is left.
-        passive = (model.gravity + model.J.T @ feedback + tau_null + self._limit_torque(q, v, model.M_diag))
+        passive = model.gravity + model.J.T @ feedback + tau_null + self._limit_torque(q, v, model.M_diag)
         if self._compensation_port.HasValue(context):
             passive = passive + self._compensation_port.Eval(context)  # with gravity: what the model lacks
         active = model.J.T @ feedforward + model.velocity_bias

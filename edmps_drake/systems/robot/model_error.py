@@ -15,8 +15,7 @@ from edmps_drake.systems.robot.friction import PANDA_JOINT_FRICTION, JointFricti
 #: massless links such as ``panda_link8`` have nothing to scale). The base link is welded to the world, so
 #: its factor changes nothing the controller computes; it is drawn anyway so that every link's draw is the
 #: same whichever links matter.
-MODEL_ERROR_LINKS = tuple(f"panda_link{i}" for i in range(8)) + ("panda_hand", "panda_leftfinger",
-                                                                  "panda_rightfinger")
+MODEL_ERROR_LINKS = tuple(f"panda_link{i}" for i in range(8)) + ("panda_hand", "panda_leftfinger", "panda_rightfinger")
 #: Mixed with the run's seed: the factors are not correlated with the other draws made from that seed
 #: (demonstrations, bottle placement).
 _STREAM = 16
@@ -30,8 +29,10 @@ def check_model_error(value, name: str = "model_error") -> float:
         fraction = math.nan
     if not (math.isfinite(fraction) and 0.0 <= fraction < 1.0):
         also = "" if name == "--model-error" else " (--model-error F)"
-        raise ValueError(f"{name}{also} must be a fraction F in [0, 1): the controller model's link masses and "
-                         f"inertias are scaled by factors in [1 - F, 1 + F]; got {value!r}")
+        raise ValueError(
+            f"{name}{also} must be a fraction F in [0, 1): the controller model's link masses and "
+            f"inertias are scaled by factors in [1 - F, 1 + F]; got {value!r}"
+        )
     return fraction
 
 
@@ -70,9 +71,11 @@ class ModelError:
 
     def as_dict(self) -> dict:
         """The run report's ``model_error``: F, the seed, the factors per link, the plant's friction."""
-        return {"fraction": self.fraction, "seed": int(self.seed),
-                "links": {name: {"mass_factor": m, "inertia_factor": i}
-                          for name, (m, i) in self.inertia_factors.items()},
-                "payload": "not modelled",
-                "plant_joint_friction": None if self.friction is None else self.friction.as_dict(),
-                "controller_joint_friction": "its model's nominal viscous damping only"}
+        return {
+            "fraction": self.fraction,
+            "seed": int(self.seed),
+            "links": {name: {"mass_factor": m, "inertia_factor": i} for name, (m, i) in self.inertia_factors.items()},
+            "payload": "not modelled",
+            "plant_joint_friction": None if self.friction is None else self.friction.as_dict(),
+            "controller_joint_friction": "its model's nominal viscous damping only",
+        }

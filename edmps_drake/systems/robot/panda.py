@@ -148,8 +148,7 @@ def _scale_inertials(urdf: str, factors: Mapping[str, tuple[float, float]], scal
             continue
         mass_factor, inertia_factor = (float(f) for f in factors[name])
         if not (mass_factor > 0.0 and inertia_factor > 0.0 and np.isfinite([mass_factor, inertia_factor]).all()):
-            raise ValueError(f"inertia_factors[{name!r}] must be two finite positive factors; "
-                             f"got {factors[name]!r}")
+            raise ValueError(f"inertia_factors[{name!r}] must be two finite positive factors; got {factors[name]!r}")
         mass = inertial.find("mass")
         mass.set("value", repr(float(mass.get("value")) * mass_factor))
         inertia = inertial.find("inertia")
@@ -187,8 +186,7 @@ def _add_actuators(plant: MultibodyPlant, model: ModelInstanceIndex, names, limi
         joint = plant.GetJointByName(name, model)
         # drake_models' URDFs already declare transmissions.
         if any(
-            plant.get_joint_actuator(a).joint().index() == joint.index()
-            for a in plant.GetJointActuatorIndices(model)
+            plant.get_joint_actuator(a).joint().index() == joint.index() for a in plant.GetJointActuatorIndices(model)
         ):
             continue
         plant.AddJointActuator(f"{name}_actuator", joint, float(limit))
@@ -244,12 +242,17 @@ def AddPanda(
         urdf_dir = models / "franka_description" / "urdf"
         missing = [name for name in ("panda_arm.urdf", "hand.urdf") if not (urdf_dir / name).is_file()]
         if missing:
-            raise ValueError(f"drake_models_path={str(models)!r} is not a drake_models checkout: "
-                             f"{', '.join(missing)} missing under {urdf_dir}; point it to the folder that "
-                             "holds franka_description/, or leave it unset for the bundled Panda")
+            raise ValueError(
+                f"drake_models_path={str(models)!r} is not a drake_models checkout: "
+                f"{', '.join(missing)} missing under {urdf_dir}; point it to the folder that "
+                "holds franka_description/, or leave it unset for the bundled Panda"
+            )
         parser.package_map().Add("drake_models", str(models))
-        urdfs = None if inertia_factors is None else tuple(
-            (urdf_dir / name).read_text() for name in ("panda_arm.urdf", "hand.urdf"))
+        urdfs = (
+            None
+            if inertia_factors is None
+            else tuple((urdf_dir / name).read_text() for name in ("panda_arm.urdf", "hand.urdf"))
+        )
     if urdfs is None:
         (arm,) = parser.AddModels(str(urdf_dir / "panda_arm.urdf"))
         (hand,) = parser.AddModels(str(urdf_dir / "hand.urdf"))
@@ -259,15 +262,15 @@ def AddPanda(
             urdfs = tuple(_scale_inertials(text, inertia_factors, scaled) for text in urdfs)
             unknown = sorted(set(inertia_factors) - scaled)
             if unknown:
-                raise ValueError(f"inertia_factors: {unknown} are not links with an inertial of the Panda; "
-                                 "use link names such as 'panda_link3' or 'panda_hand'")
+                raise ValueError(
+                    f"inertia_factors: {unknown} are not links with an inertial of the Panda; "
+                    "use link names such as 'panda_link3' or 'panda_hand'"
+                )
         (arm,) = parser.AddModelsFromString(urdfs[0], "urdf")
         (hand,) = parser.AddModelsFromString(urdfs[1], "urdf")
 
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("panda_link0", arm), X_WBase)
-    plant.WeldFrames(
-        plant.GetFrameByName("panda_link8", arm), plant.GetFrameByName("panda_hand", hand), _X_L8H
-    )
+    plant.WeldFrames(plant.GetFrameByName("panda_link8", arm), plant.GetFrameByName("panda_hand", hand), _X_L8H)
     _add_actuators(plant, arm, ARM_JOINT_NAMES, ARM_TORQUE_LIMITS)
     _add_actuators(plant, hand, FINGER_JOINT_NAMES, [FINGER_FORCE_LIMIT] * 2)
     for name in ARM_JOINT_NAMES:
@@ -290,9 +293,7 @@ def AddPanda(
 
     hand_frame = plant.GetFrameByName("panda_hand", hand)
     grasp_frame = plant.AddFrame(
-        FixedOffsetFrame(
-            GRASP_FRAME_NAME, hand_frame, RigidTransform([0.0, 0.0, GRASP_FRAME_OFFSET_Z]), hand
-        )
+        FixedOffsetFrame(GRASP_FRAME_NAME, hand_frame, RigidTransform([0.0, 0.0, GRASP_FRAME_OFFSET_Z]), hand)
     )
     if plant.geometry_source_is_registered():
         if scene_graph is None:
@@ -312,9 +313,7 @@ def _filter_self_collisions(plant: MultibodyPlant, scene_graph: SceneGraph, arm,
     the arm folding back onto its base/shoulder.
     """
     arm_bodies = [plant.GetBodyByName(f"panda_link{i}", arm) for i in range(8)]
-    hand_bodies = [
-        plant.GetBodyByName(n, hand) for n in ("panda_hand", "panda_leftfinger", "panda_rightfinger")
-    ]
+    hand_bodies = [plant.GetBodyByName(n, hand) for n in ("panda_hand", "panda_leftfinger", "panda_rightfinger")]
     declaration = CollisionFilterDeclaration()
     for i in range(len(arm_bodies) - 2):
         declaration.ExcludeWithin(plant.CollectRegisteredGeometries(arm_bodies[i : i + 3]))
@@ -336,7 +335,6 @@ def MakePandaControllerPlant(
     nominal viscous damping whatever friction the simulated arm is given.
     """
     plant = MultibodyPlant(0.0)
-    panda = AddPanda(plant, drake_models_path=drake_models_path, add_finger_pads=False,
-                     inertia_factors=inertia_factors)
+    panda = AddPanda(plant, drake_models_path=drake_models_path, add_finger_pads=False, inertia_factors=inertia_factors)
     plant.Finalize()
     return plant, panda

@@ -28,11 +28,11 @@ class BodyPush(LeafSystem):
 
     def __init__(self, body_index, point_in_body, force, start: float, duration: float = 0.2):
         """Args:
-            body_index: BodyIndex of the pushed body.
-            point_in_body: p_BoBq_B (3,) m, where the force acts (e.g. the grasp frame origin).
-            force: f (3,) N, in world.
-            start: when the push begins (s, simulation time), >= 0.
-            duration: how long it lasts (s), > 0.
+        body_index: BodyIndex of the pushed body.
+        point_in_body: p_BoBq_B (3,) m, where the force acts (e.g. the grasp frame origin).
+        force: f (3,) N, in world.
+        start: when the push begins (s, simulation time), >= 0.
+        duration: how long it lasts (s), > 0.
         """
         LeafSystem.__init__(self)
         self._body = body_index
@@ -42,8 +42,12 @@ class BodyPush(LeafSystem):
             raise ValueError(f"start must be a time >= 0 s; got {start!r}")
         self._start = float(start)
         self._end = self._start + check_positive("duration", duration)
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-                                       self._calc, prerequisites_of_calc={self.time_ticket()})
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+            prerequisites_of_calc={self.time_ticket()},
+        )
 
     @property
     def interval(self) -> tuple[float, float]:
