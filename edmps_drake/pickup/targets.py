@@ -58,7 +58,9 @@ SIDE_GRASP_TILT = np.radians(45.0)
 #: Offsets (rad) a flipped grasp's half turn may take, from the bottle's drawn top grasp (:func:`flipped_grasp`):
 #: a top grasp turned by π about the vertical puts joint 7 near one end of its range (:mod:`.wrist`), so the
 #: turn is π + δ with δ the one the reach's wrist and the goal's hemisphere prefer (:func:`plan_targets`).
-FLIP_OFFSETS = np.radians(np.arange(-40.0, 40.1, 5.0))
+#: ±50°: at ±40° seed 3 had no plan with both decompositions past 90° and a predicted wrist margin of 0.15 rad
+#: (the best, 0.09 rad, stalled); δ = 50° gives one at 91.6° with 0.18 rad.
+FLIP_OFFSETS = np.radians(np.arange(-50.0, 50.1, 5.0))
 
 
 class UnreachableTargetError(ValueError):
