@@ -98,8 +98,8 @@ class FlippedGraspTest(unittest.TestCase):
                 drawn = next(t for t in plan_targets(goal, seed=seed) if t.name == flip.name)
                 R, R0 = (quat.to_rotation_matrix(t.grasp_pose[1]) for t in (flip, drawn))
                 np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-9)  # still a top grasp
-                # The closing axis turned about the vertical by about half a turn (π + δ, |δ| <= 40°).
-                self.assertLess(R[:, 1] @ R0[:, 1], -np.cos(np.radians(40.0)) + 1e-9)
+                # The closing axis turned about the vertical by about half a turn (π + δ, |δ| <= 50°, FLIP_OFFSETS).
+                self.assertLess(R[:, 1] @ R0[:, 1], -np.cos(np.radians(50.0)) + 1e-9)
                 np.testing.assert_allclose(flip.grasp_pose[0], drawn.grasp_pose[0], atol=1e-12)
                 goal = _rotvec_in(skill.reference_quaternion, flip.pre_grasp_pose[1])
                 angle = np.degrees(np.arccos(goal @ demonstrated / np.linalg.norm(goal) / np.linalg.norm(demonstrated)))
