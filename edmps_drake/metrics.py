@@ -344,7 +344,6 @@ def evaluate_batch(
     Returns:
         :class:`IndicatorsBatch`; row i equals ``evaluate`` of ``batch[i]`` and goal i.
     """
-    check_definitions(definitions)
     return evaluate_batch_each(
         reference, batch, goal_positions, goal_quaternions, start_pose, duration, frame_quaternion, (definitions,)
     )[definitions]

@@ -44,10 +44,7 @@ def part_of(module: str) -> str | None:
 def imported_modules(path: Path, package_root: Path) -> list[tuple[int, str]]:
     """(line, absolute module) of every import in the file at ``path``."""
     here = ["edmps_drake", *path.relative_to(package_root).with_suffix("").parts]
-    if here[-1] == "__init__":
-        here = here[:-1]
-    else:
-        here = here[:-1]  # the package the module is in
+    here = here[:-1]  # the package: __init__'s own, or the one the module is in
     found = []
     for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
         if isinstance(node, ast.Import):

@@ -21,16 +21,13 @@ import numpy as np
 from ..learning import SkillLibrary
 from ..learning.library import PER_COORDINATE, VECTOR
 from .plotting import pyplot, save, slug
+from .region import _lon_lat
 from .section import Section
 
 #: Colours of the library panel, one per skill (covered goals), and of uncovered goals.
 SKILL_COLOURS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 UNCOVERED = "#c8c8c8"
 N_SUGGESTIONS = 4
-
-
-def _lon_lat(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return np.arctan2(axes[:, 1], axes[:, 0]), np.arcsin(np.clip(axes[:, 2], -1.0, 1.0))
 
 
 def demonstrated_goal_axes(library: SkillLibrary) -> np.ndarray:

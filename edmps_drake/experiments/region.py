@@ -46,7 +46,7 @@ from .._atomic import atomic_open
 from .. import metrics
 from ..math import quaternion as quat
 from ..math import sphere
-from ..math.sphere import fibonacci_sphere  # noqa: F401 (the grid, here since the skill library needs it too)
+from ..math.sphere import fibonacci_sphere
 from ..metrics import IndicatorsBatch, evaluate_batch_each
 from ..trajectory import PoseTrajectory
 from . import models, published

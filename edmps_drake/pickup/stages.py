@@ -26,7 +26,7 @@ def nominal_progress(phase: float, phase_rate: float, alpha_s: float) -> tuple[f
     slows ṡ and with it u̇ = -ṡ/(α_s s) — a held-back hand holds the stage back. Past u = 1 the
     rate is 0 (the motion has ended; the phase still decays).
     """
-    s = max(float(phase), 1e-300)
+    s = max(float(phase), canonical.PHASE_MIN)
     u = canonical.phase_time(s, 1.0, alpha_s)
     if u >= 1.0:
         return 1.0, 0.0
