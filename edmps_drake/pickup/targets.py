@@ -14,6 +14,7 @@ from .._validation import as_pose
 from ..math import quaternion as quat
 from ..systems.pose import pose_vectors
 from ..systems.robot.panda import MakePandaControllerPlant
+from .wrist import _wrap
 from .scene import BOTTLE_NAMES, BOTTLE_RADIUS, TABLE_TOP_CENTER_XY, TABLE_TOP_SIZE_XY, bottle_grasp_pose, bottle_pose
 
 #: Height of the pre-grasp pose above the grasp pose: the reach ends here, a straight approach follows.
@@ -294,11 +295,6 @@ def default_flip_preference(plan: list[PickupTarget], demonstrated_yaw: float) -
         -sum(abs(flip_offset(t)) for t in flips),
         -sum(abs(_wrap(t.hand_yaw - t.flip_turn - demonstrated_yaw)) for t in flips),
     )
-
-
-def _wrap(angle: float) -> float:
-    """``angle`` (rad) wrapped to [-π, π)."""
-    return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
 
 
 def flipped_grasp(target: PickupTarget, offset: float = 0.0) -> PickupTarget:

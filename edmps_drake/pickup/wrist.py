@@ -17,6 +17,7 @@ or −2.72 (seed 1, whose next reach, turning on the same way, failed too).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -41,18 +42,25 @@ def _wrap(angle: float) -> float:
     return float(np.mod(angle + np.pi, 2.0 * np.pi) - np.pi)
 
 
+@lru_cache(maxsize=None)
+def _goal_yaw(target) -> float:
+    """The hand yaw (rad) of ``target``'s pre-grasp pose, once per target: the planner asks it of the same
+    (frozen, hashable) targets for every candidate plan and pick order."""
+    from .targets import hand_yaw_of
+
+    return hand_yaw_of(target.pre_grasp_pose[1])
+
+
 def predicted_wrist_angles(
     targets: Sequence, order: Sequence[int] | None = None, start: tuple[float, float, float] = HOME_WRIST
 ) -> np.ndarray:
     """Joint 7 (rad) ``(len(order),)`` at the end of each reach, picking ``targets`` (
     :class:`~edmps_drake.pickup.targets.PickupTarget`) in ``order`` (default: as listed) from ``start``."""
-    from .targets import hand_yaw_of
-
     q7, yaw, azimuth = start
     out = []
     for k in range(len(targets)) if order is None else order:
         target = targets[int(k)]
-        goal_yaw = hand_yaw_of(target.pre_grasp_pose[1])
+        goal_yaw = _goal_yaw(target)
         goal_azimuth = float(np.arctan2(target.placement[1], target.placement[0]))
         q7 += (goal_azimuth - azimuth) - _wrap(goal_yaw - yaw)
         yaw, azimuth = goal_yaw, goal_azimuth
@@ -64,11 +72,7 @@ def hand_turns(
     targets: Sequence, order: Sequence[int] | None = None, start: tuple[float, float, float] = HOME_WRIST
 ) -> np.ndarray:
     """The short-way turn (rad, -π..π) of the hand's yaw in each reach ``(len(order),)``."""
-    from .targets import hand_yaw_of
-
-    yaws = [start[1]] + [
-        hand_yaw_of(targets[int(k)].pre_grasp_pose[1]) for k in (range(len(targets)) if order is None else order)
-    ]
+    yaws = [start[1]] + [_goal_yaw(targets[int(k)]) for k in (range(len(targets)) if order is None else order)]
     return np.array([_wrap(b - a) for a, b in zip(yaws[:-1], yaws[1:])])
 
 
