@@ -233,7 +233,6 @@ class SkillLibrary:
         maps = [skill_map(s, self.orientations_, self.criteria_) for s in skills]
         self.map_aae_ = np.array([m[0] for m in maps])
         self.map_pcc_r_ = np.array([m[1] for m in maps])
-        self._tree = None
         return self
 
     def _skills(self, demo_groups) -> list[LearnedSkill]:
@@ -313,7 +312,8 @@ class SkillLibrary:
             tree = self._tree = cKDTree(np.concatenate([self.orientations_, -self.orientations_]))
         _, grid = tree.query(q)
         grid = grid % len(self.orientations_)
-        margins = self.margins()[:, grid]
+        # Only the looked-up columns: the margin is element-wise, the whole map is (K, 30,000).
+        margins = criteria_margin(self.map_aae_[:, grid], self.map_pcc_r_[:, grid])
         best = np.argmax(margins, axis=0)
         return best, margins[best, np.arange(len(grid))] >= 0.0, grid
 
@@ -328,7 +328,7 @@ class SkillLibrary:
             k,
             self.names_[k],
             bool(covered[0]),
-            self.margins()[:, g].copy(),
+            criteria_margin(self.map_aae_[:, g], self.map_pcc_r_[:, g]),
             self.map_aae_[:, g].copy(),
             self.map_pcc_r_[:, g].copy(),
             axes[0],
