@@ -253,6 +253,7 @@ def overhead(seed: int, options: PickupOptions, rounds: int) -> None:
             stiffness=options.stiffness,
             error_gain=options.error_gain,
             model_error=model_error,
+            disturbance_observer=options.disturbance_observer,
         )
         chunks = _interleaved(pd, replay, 0.5)
         total = chunks.sum(axis=0)

@@ -216,7 +216,6 @@ class _ArmModel:
 
     def __init__(self, plant_context):
         self.plant_context = plant_context
-        self.X_WG = RigidTransform()
         self.R_WG = np.eye(3)
         self.p_WG = np.zeros(3)
         self.q = np.zeros(7)
@@ -576,8 +575,8 @@ class CartesianImpedanceController(LeafSystem):
         plant, pc, idx = self._plant, model.plant_context, self._v_idx
         plant.SetPositionsAndVelocities(pc, self._arm, x)
         model.q, model.v = x[:7], x[7:]
-        model.X_WG = self._frame.CalcPoseInWorld(pc)
-        model.R_WG, model.p_WG = model.X_WG.rotation().matrix(), model.X_WG.translation()
+        X_WG = self._frame.CalcPoseInWorld(pc)
+        model.R_WG, model.p_WG = X_WG.rotation().matrix(), X_WG.translation()
         J = plant.CalcJacobianSpatialVelocity(
             pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
         )[:, idx]
